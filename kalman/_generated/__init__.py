@@ -1,0 +1,1 @@
+"""Generated numeric code (see :mod:`kalman.codegen`); do not edit by hand."""
