@@ -1,0 +1,165 @@
+"""The ``kalman`` command line.
+
+``kalman check`` (the main job) decides every registered claim of the paper;
+``kalman show`` prints the derived model, Kalman determinants and brackets.
+Bad usage or input prints one line and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from kalman.errors import KalmanError
+
+__all__ = ["main"]
+
+
+class UsageError(Exception):
+    """Bad usage: one line to stderr, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, not the usage block
+        raise UsageError(message)
+
+
+def _writable(path: str) -> Path:
+    p = Path(path)
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError(f"{path}: the folder {parent} does not exist")
+    if p.is_dir():
+        raise UsageError(f"{path}: is a folder, not a file")
+    return p
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from kalman.claims import Verdict, load_registry
+    from kalman.latex import parse_printed
+    from kalman.report import (
+        paper_transcription_problems,
+        render_json,
+        render_markdown,
+        render_table,
+        run_claims,
+        write_atomically,
+    )
+
+    registry = load_registry(args.claims)
+    if args.list:
+        width = max(len(i) for i in registry.ids())
+        for c in registry.claims:
+            print(f"{c.id.ljust(width)}  {c.location}")
+        return 0
+    if args.jobs < 1:
+        raise UsageError(f"-j: must be at least 1, got {args.jobs}")
+    selected = registry.select(args.ids) if args.ids else registry
+    outputs = [_writable(p) for p in (args.json, args.markdown) if p]
+    tex = None
+    if args.paper:
+        paper = Path(args.paper)
+        if not paper.is_file():
+            raise UsageError(f"--paper: no such file {args.paper}")
+        tex = paper.read_text(encoding="utf-8", errors="replace")
+    printed = {}
+    if args.printed:
+        if len(args.ids) != 1:
+            raise UsageError("--printed: give exactly one claim id")
+        from kalman.checks.notation import PAPER
+
+        for text in args.printed:
+            parse_printed(text, PAPER)  # raises a one-line error if unparsable
+        printed[args.ids[0]] = tuple(" ".join(t.split()) for t in args.printed)
+    results = run_claims(selected, printed=printed, jobs=args.jobs, folders=tuple(args.claims))
+    sys.stdout.write(render_table(results, timings=args.timings))
+    if tex is not None:
+        problems = paper_transcription_problems(selected, tex)
+        if problems:
+            print(f"\n{len(problems)} printed formula(s) not found in {Path(args.paper).name}:")
+            for claim_id, formula in problems:
+                print(f"  {claim_id}: {formula}")
+        else:
+            n = sum(len(c.printed_latex) for c in selected.claims)
+            print(f"\nall {n} printed formulas found in {Path(args.paper).name}")
+    if args.json:
+        write_atomically(args.json, render_json(results, timings=args.timings))
+    if args.markdown:
+        write_atomically(args.markdown, render_markdown(results, timings=args.timings))
+    del outputs
+    bad = {Verdict.REFUTED, Verdict.INCONCLUSIVE}
+    if args.strict and any(r.outcome.verdict in bad for r in results):
+        return 1
+    return 0
+
+
+def _cmd_show(args: argparse.Namespace) -> int:
+    import sympy as sp
+
+    from kalman.controllability import kalman_determinant, partial_kalman_determinant
+    from kalman.linearise import linearise
+    from kalman.models import BUILTIN_FLOWS, swimmer_in_flow
+
+    if args.flow not in BUILTIN_FLOWS:
+        raise UsageError(f"--flow: unknown flow {args.flow!r} (one of {', '.join(BUILTIN_FLOWS)})")
+    system = swimmer_in_flow(args.flow)
+    print(f"Equations of motion of the spheroid in the {args.flow} flow (Faxén laws):")
+    for s, rate in zip(system.states, system.field):
+        print(f"  d{s.name}/dt = {sp.sstr(rate)}")
+    lin = linearise(system)
+    print("Kalman determinant det(B | B1 | B2) about (zbar, u_bar):")
+    print(f"  {sp.sstr(kalman_determinant(lin))}")
+    rest = linearise(system, 0)
+    print("Partial Kalman determinant for (x, y) at u_bar = 0:")
+    print(f"  {sp.sstr(partial_kalman_determinant(rest, ['x', 'y']))}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``kalman`` command."""
+    parser = _Parser(prog="kalman", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+    check = sub.add_parser("check", help="check the paper's claims (the main job)")
+    check.add_argument("ids", nargs="*", help="claim ids (default: all)")
+    check.add_argument("--list", action="store_true", help="list claim ids and locations")
+    check.add_argument("--printed", action="append", help="check this LaTeX instead of the printed one")
+    check.add_argument("--json", metavar="FILE", help="write a machine-readable report")
+    check.add_argument("--markdown", metavar="FILE", help="write a Markdown report")
+    check.add_argument("--paper", metavar="FILE.tex", help="check transcriptions against the paper")
+    check.add_argument("--strict", action="store_true", help="exit 1 if any claim is refuted or inconclusive")
+    check.add_argument("-j", "--jobs", type=int, default=1, help="worker processes")
+    check.add_argument("--timings", action="store_true", help="include wall times in the reports")
+    check.add_argument(
+        "--claims", action="append", default=[], metavar="DIR", help="also load claims from DIR"
+    )
+    check.set_defaults(run=_cmd_check)
+    show = sub.add_parser("show", help="print the derived model and Kalman determinants")
+    show.add_argument("--flow", default="shear", help="built-in flow (default: shear)")
+    show.set_defaults(run=_cmd_show)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``kalman`` console script."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        if args.command is None:
+            parser.print_help()
+            return 0
+        return args.run(args)
+    except UsageError as exc:
+        print(f"kalman: error: {exc}", file=sys.stderr)
+        return 2
+    except KalmanError as exc:
+        print(f"kalman: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"kalman: error: {exc.filename or ''}: {exc.strerror}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
