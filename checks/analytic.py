@@ -166,14 +166,14 @@ def sphere_orientation_independent(claim: Claim, printed: tuple[str, ...]) -> Ou
 
 @check("leishmania_rotation_rate")
 def leishmania_rotation_rate(claim: Claim, printed: tuple[str, ...]) -> Outcome:
-    """Rotations per second ``gamma sqrt(1 - E^2)/(4 pi)`` from the exact Jeffery period."""
+    """Rotations per second ``gamma/(2 pi (r + 1/r))`` from the exact Jeffery period."""
     data = claim.data
     aspect = sp.Rational(str(data["aspect_ratio"]))
     gamma = sp.Rational(str(data["shear_rate"]))
     stated = sp.Rational(str(data["rotations_per_second"]))
     tol = sp.Rational(str(data["relative_tolerance"]))
     period = jeffery_period()
-    T = period.subs({E: shape_parameter(aspect), u: gamma})
+    T = period.subs({r: aspect, u: gamma})
     rate = sp.nsimplify(1 / T) if T.is_rational else 1 / T
     with mpmath.workdps(40):
         value = mpmath.mpf(sp.N(rate, 40))
@@ -182,7 +182,7 @@ def leishmania_rotation_rate(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     text = mpmath.nstr(value, 12)
     return Outcome(
         Verdict.CONFIRMED if ok else Verdict.REFUTED,
-        "exact Jeffery period 4 pi/(|u| sqrt(1 - E^2)) of a full turn, evaluated with mpmath",
+        "exact Jeffery period 2 pi (r + 1/r)/|u| of a full turn, evaluated with mpmath",
         f"{text} rotations per second (relative difference {mpmath.nstr(rel, 3)} to {stated})",
         canonical(1 / period),
         _meanings(period),
@@ -300,28 +300,47 @@ def kalman_criterion(claim: Claim, printed: tuple[str, ...]) -> Outcome:
 
 
 def _delta_never_zero(delta: sp.Expr) -> bool:
-    """Exact: for u_bar != 0 and 0 <= E < 1, every factor of Delta is non-zero for all theta."""
-    _, factors = sp.factor_list(delta.subs({sp.cos(4 * theta): 2 * C**2 - 1, sp.cos(2 * theta): C}))
-    for factor, _power in factors:
-        if factor == u_bar:
-            continue
-        if factor.free_symbols == {E}:
-            roots = sp.solve(factor, E)
-            if any(sp.Interval.Ropen(0, 1).contains(rt) == sp.true for rt in roots):
-                return False
-            continue
-        if not _positive_on_box(factor) and not _positive_on_box(-factor):
-            return False
-    return True
+    """Exact: for u_bar != 0 and 0 <= E < 1, every factor of Delta is non-zero for all theta.
+
+    Delta is a polynomial in ``C = cos 2 theta`` (``cos 4 theta = 2 C^2 - 1``);
+    each factor is shown to have no zero on ``0 <= E < 1, -1 <= C <= 1``.
+    """
+    in_C = sp.expand(delta.subs({sp.cos(4 * theta): 2 * C**2 - 1, sp.cos(2 * theta): C}))
+    if in_C.has(theta):
+        return False
+    _, factors = sp.factor_list(in_C)
+    return all(f == u_bar or _nonzero_on_domain(f) for f, _ in factors)
+
+
+def _no_root_in_shape_range(poly: sp.Expr) -> bool:
+    """A polynomial in ``E`` alone has constant non-zero sign on ``[0, 1)``."""
+    roots = sp.Poly(poly, E).real_roots()
+    return all(not (0 <= rt < 1) for rt in roots) and poly.subs(E, sp.Rational(1, 2)) != 0
+
+
+def _nonzero_on_domain(factor: sp.Expr) -> bool:
+    """Exact: ``factor(E, C)`` has no zero on ``0 <= E < 1, -1 <= C <= 1``.
+
+    Constant in ``C``: its real roots in ``E``.  Linear in ``C``: it is monotone
+    in ``C``, so it suffices that both ends ``C = -1, 1`` keep one sign on
+    ``[0, 1)``.  Otherwise: a positive (or negative) lower bound by exact
+    rational interval bisection on the closed box, which proves more.
+    """
+    degree = sp.Poly(factor, C).degree()
+    if degree == 0:
+        return _no_root_in_shape_range(factor)
+    if degree == 1:
+        ends = [sp.expand(factor.subs(C, c)) for c in (-1, 1)]
+        signs = {sp.sign(end.subs(E, sp.Rational(1, 2))) for end in ends}
+        return all(_no_root_in_shape_range(end) for end in ends) and len(signs) == 1
+    return _positive_on_box(factor) or _positive_on_box(-factor)
 
 
 def _positive_on_box(poly: sp.Expr, depth: int = 12) -> bool:
-    """Prove ``poly(E, C) > 0`` on ``0 <= E < 1, -1 <= C <= 1`` by exact interval bisection.
+    """Prove ``poly(E, C) > 0`` on ``[0, 1] x [-1, 1]`` by exact interval bisection.
 
-    Interval arithmetic on rational boxes (``sympy.Interval``) is rigorous:
-    a positive lower bound on every sub-box proves positivity.  A box at
-    ``E = 1`` is excluded only where ``poly`` is linear in ``E``... it is not:
-    the box is closed at ``E = 1``, which proves slightly more.
+    Each monomial is bounded below on a rational sub-box exactly; a positive
+    sum of lower bounds on every sub-box proves positivity.
     """
     p = sp.Poly(sp.expand(poly), E, C)
 
@@ -331,8 +350,7 @@ def _positive_on_box(poly: sp.Expr, depth: int = 12) -> bool:
             e_rng = sorted([e_lo**i, e_hi**i])
             c_vals = [c_lo**j, c_hi**j] + ([0] if j % 2 == 0 and c_lo < 0 < c_hi else [])
             c_rng = (min(c_vals), max(c_vals))
-            products = [coeff * a * b for a in e_rng for b in c_rng]
-            total += min(products)
+            total += min(coeff * a * b for a in e_rng for b in c_rng)
         return total
 
     boxes = [(sp.S.Zero, sp.S.One, -sp.S.One, sp.S.One, 0)]
@@ -514,7 +532,7 @@ def hamiltonian_split(claim: Claim, printed: tuple[str, ...]) -> Outcome:
         compare_identity(H0, ham.H0, what="H0"),
         compare_identity(H1, ham.H1, what="H1"),
     ]
-    rest = sp.expand(ham.H - (H0 + u * H1))
+    rest = canonical(ham.H - (H0 + u * H1))
     out = _combine(parts, "Hamiltonian split", sp.ImmutableMatrix([ham.H0, ham.H1]))
     if out.verdict == Verdict.CONFIRMED and rest != 0:
         if rest == p0:
@@ -664,44 +682,40 @@ def _nonneg_given_bounds(expr: sp.Expr, u_min: sp.Symbol, u_max: sp.Symbol) -> b
 
 @cache
 def jeffery_period() -> sp.Expr:
-    """Exact period of a full turn of ``theta`` under constant shear ``u``.
+    """Exact period of a full turn of ``theta`` under constant shear ``u``, in terms of ``r``.
 
-    ``F(theta) = atan(sqrt((1+E)/(1-E)) tan theta)/sqrt(1-E^2)`` satisfies
-    ``F' = 1/(1 - E cos 2 theta)`` (checked by the CAS), and increases by
-    ``pi/sqrt(1-E^2)`` over a half turn, so a full turn takes
-    ``4 pi/(|u| sqrt(1 - E^2))``.
+    With ``E = (r^2-1)/(r^2+1)``, ``F(theta) = (r + 1/r) atan(r tan theta)/2``
+    satisfies ``F' = 1/(1 - E cos 2 theta)`` (checked by the CAS) and grows by
+    ``pi (r + 1/r)/2`` over a half turn; since ``dt = 2 dF/|u|``, a full turn
+    takes ``2 pi (r + 1/r)/|u|``, Jeffery's period.
     """
-    k = sp.sqrt((1 + E) / (1 - E))
-    F = sp.atan(k * sp.tan(theta)) / sp.sqrt(1 - E**2)
-    rate = sp.diff(F, theta) - 1 / (1 - E * sp.cos(2 * theta))
-    if not is_zero(sp.simplify(rate.rewrite(sp.cos))):
+    F = (r + 1 / r) * sp.atan(r * sp.tan(theta)) / 2
+    rate = sp.diff(F, theta) - 1 / (1 - shape_parameter(r) * sp.cos(2 * theta))
+    if not is_zero(rate):
         raise ClaimsError("jeffery: the antiderivative check failed")
     half_turn = sp.limit(F, theta, sp.pi / 2, "-") - sp.limit(F, theta, -sp.pi / 2, "+")
-    return sp.simplify(2 * half_turn * 2 / sp.Abs(u))
+    return sp.simplify(2 * (2 * half_turn) / sp.Abs(u))
 
 
 @check("jeffery_period_monotone")
 def jeffery_period_monotone(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """dT/de of the exact Jeffery period is ``> 0`` on ``0 < e < 1``."""
-    period_E = jeffery_period()
-    period_e = sp.simplify(period_E.subs(E, e**2 / (2 - e**2)))
+    period_e = sp.simplify(jeffery_period().subs(r, 1 / sp.sqrt(1 - e**2)))
     slope = sp.factor(sp.simplify(sp.diff(period_e, e)))
-    ee = sp.Symbol("ee", positive=True)
-    # e in (0, 1): write e = 1/(1 + s) with s > 0 so that positivity is an assumption query
-    s = sp.Symbol("s", positive=True)
-    positive = sp.simplify(slope.subs(e, 1 / (1 + s)).subs(sp.Abs(u), ee)).is_positive
+    # e in (0, 1): write e = 1/(1 + s) with s > 0, |u| = w > 0, so positivity is an assumption query
+    s, w = sp.Symbol("s", positive=True), sp.Symbol("w", positive=True)
+    positive = sp.simplify(slope.subs({e: 1 / (1 + s), u: w})).is_positive
     verdict = Verdict.CONFIRMED if positive else Verdict.INCONCLUSIVE
-    in_r = sp.simplify(period_E.subs(E, shape_parameter(r)))
     return Outcome(
         verdict,
         "exact antiderivative of the Jeffery equation; sign of dT/de by SymPy's assumptions with "
         "e = 1/(1+s), s > 0",
-        f"T = {sp.sstr(in_r)}; dT/de = {sp.sstr(slope)} > 0 on (0, 1)"
+        f"T = {sp.sstr(jeffery_period())}; dT/de = {sp.sstr(slope)} > 0 on (0, 1)"
         if positive
         else "could not decide the sign of dT/de",
         period_e,
         _meanings(period_e),
-        details={"period in r": sp.sstr(in_r), "dT/de": sp.sstr(slope)},
+        details={"period in r": sp.sstr(jeffery_period()), "dT/de": sp.sstr(slope)},
     )
 
 

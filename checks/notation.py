@@ -43,6 +43,9 @@ PAPER = Notation(
         r"p_x": costate(x),
         r"p_y": costate(y),
         r"p_{\theta}": costate(theta),
+        r"\Delta": sp.Symbol("Delta", real=True),
+        "H_0": sp.Symbol("H_0", real=True),
+        "H_1": sp.Symbol("H_1", real=True),
     }
 )
 

@@ -112,13 +112,19 @@ def canonical_matrix(matrix: sp.MatrixBase) -> sp.ImmutableMatrix:
 
 
 def is_zero(expr: sp.Expr) -> bool:
-    """Exact zero test for rational functions of sines and cosines.
+    """Exact zero test, for trigonometric and algebraic expressions.
 
-    The expression is expanded into multiple angles (``TR8``) and rational
-    functions of the other symbols; for trigonometric polynomials whose
-    angles are rational multiples of independent symbols this is a normal
-    form, so ``True`` is a proof that the expression vanishes identically.
-    ``False`` is not by itself a proof of the contrary; the claims checks
-    back it with a numeric witness.
+    First the multiple-angle normal form: the expression is expanded into
+    multiple angles (``TR8``) and rational functions of the other symbols;
+    for trigonometric polynomials whose angles are rational multiples of
+    independent symbols this is a normal form.  If it is not 0 (radicals, for
+    instance, are not normalised by it), ``sympy.simplify`` after
+    ``radsimp`` is tried.  ``True`` is a proof that the expression vanishes
+    identically (both steps preserve equality); ``False`` is not by itself a
+    proof of the contrary, and the claims checks back it with a numeric
+    witness.
     """
-    return multiple_angles(sp.cancel(sp.together(sp.sympify(expr)))) == 0
+    expr = sp.sympify(expr)
+    if multiple_angles(sp.cancel(sp.together(expr))) == 0:
+        return True
+    return sp.simplify(sp.radsimp(expr)) == 0

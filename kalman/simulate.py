@@ -169,8 +169,10 @@ class PiecewiseLinear:
             w = np.clip((t - kk[i]) / (kk[i + 1] - kk[i]), 0.0, 1.0)
             return vv[i] + (vv[i + 1] - vv[i]) * w
         i = min(max(bisect_right(k, t) - 1, 0), last)
-        w = min(max((t - k[i]) / (k[i + 1] - k[i]), 0), 1)
-        return v[i] + (v[i + 1] - v[i]) * w
+        zero = t - t  # lifts the data into the arithmetic of t (an mpf time keeps its precision)
+        k0, k1, v0, v1 = (zero + c for c in (k[i], k[i + 1], v[i], v[i + 1]))
+        w = min(max((t - k0) / (k1 - k0), 0), 1)
+        return v0 + (v1 - v0) * w
 
     def discontinuities(self) -> tuple[float, ...]:
         """The kinks: every knot when there are at least two, else none."""

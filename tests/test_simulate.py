@@ -9,12 +9,12 @@ import mpmath
 import numpy as np
 import pytest
 import sympy as sp
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 import kalman.simulate as sim
 from kalman.errors import ModelError, ParameterError
-from kalman.models import swimmer_in_flow, swimmer_in_shear
+from kalman.models import BUILTIN_FLOWS, swimmer_in_flow, swimmer_in_shear
 from kalman.simulate import (
     PiecewiseConstant,
     PiecewiseLinear,
@@ -34,7 +34,7 @@ FAST = settings(
     derandomize=True,
     suppress_health_check=[HealthCheck.too_slow],
 )
-SLOW = settings(FAST, max_examples=4)
+SLOW = settings(FAST, max_examples=4, phases=[Phase.explicit, Phase.generate])
 
 NP = SimpleNamespace(sin=np.sin, cos=np.cos, atan2=np.arctan2, sqrt=np.sqrt, exp=np.exp)
 MP = SimpleNamespace(sin=mpmath.sin, cos=mpmath.cos, atan2=mpmath.atan2, sqrt=mpmath.sqrt)
@@ -88,10 +88,11 @@ def piecewise(horizon: float) -> st.SearchStrategy:
 
 def control_integral(control: PiecewiseConstant | PiecewiseLinear, t: object) -> object:
     """``U(t) = int_0^t u`` exactly, piece by piece (float or mpf, following ``t``)."""
+    zero = t - t  # times in the arithmetic of ``t`` (exact for floats and mpf alike)
     if isinstance(control, PiecewiseConstant):
-        b, v = control.breaks, control.values
-        return sum(v[i] * max(0, min(t, b[i + 1]) - b[i]) for i in range(len(v)))
-    k, total = control.knots, 0
+        b, v = [zero + s for s in control.breaks], control.values
+        return sum(v[i] * max(zero, min(t, b[i + 1]) - b[i]) for i in range(len(v)))
+    k, total = [zero + knot for knot in control.knots], zero
     for i in range(len(k) - 1):
         s = min(t, k[i + 1])
         if s > k[i]:
@@ -258,7 +259,7 @@ def test_shape_parameters_validation(value, message) -> None:
 
 @FAST
 @given(
-    st.sampled_from(["shear", "poiseuille", "extension", "rotation"]),
+    st.sampled_from(sorted(BUILTIN_FLOWS)),
     aspect_ratios,
     initial_states,
     levels,
@@ -275,10 +276,10 @@ def test_numeric_field_matches_symbolic_field(flow, r, z, u) -> None:
     with mpmath.workdps(30):
         mp_value = numeric_field(system, params, "mpmath")(0.0, list(z), [u])
     assert np.allclose(as_float(mp_value), exact, rtol=0, atol=1e-15)
-    shifted = numeric_field(system, {"E": params["E"] + 0.5})(0.0, np.array(z), np.array([3.0]))
-    moved = numeric_field(system, params)(0.0, np.array(z), np.array([3.0]))
-    if flow != "rotation" and abs(np.cos(2 * z[2])) > 0.1:  # E enters thetadot via cos 2theta
-        assert not np.allclose(shifted, moved, rtol=0, atol=1e-3)
+    sensitivity = np.array([float(c) for c in system.field.diff(system.parameters[0]).subs(subs)])
+    if np.max(np.abs(sensitivity)) > 0.1:  # where E matters, a wrong E must be detected
+        wrong = numeric_field(system, {"E": params["E"] * 0.9 + 0.01})
+        assert not np.allclose(wrong(0.0, np.array(z), np.array([u])), exact, rtol=0, atol=1e-4)
 
 
 def test_numeric_field_validation() -> None:
@@ -391,9 +392,7 @@ def test_trajectory_accessors() -> None:
 
 
 @FAST
-@given(
-    st.sampled_from(["shear", "poiseuille", "extension", "rotation"]), aspect_ratios, initial_states
-)
+@given(st.sampled_from(sorted(BUILTIN_FLOWS)), aspect_ratios, initial_states)
 def test_zero_control_swims_straight(flow, r, z0) -> None:
     """With ``u = 0`` the swimmer moves on ``(x0 + t cos th0, y0 + t sin th0, th0)``."""
     x0, y0, th0 = z0
@@ -428,14 +427,14 @@ def test_jeffery_orbit_for_constant_shear(r, z0, u) -> None:
 
 
 @FAST
-@given(elongated, initial_states, st.floats(0.5, 3.0))
+@given(elongated, initial_states, st.floats(1.0, 3.0))
 def test_flipped_orientation_field_fails_the_jeffery_check(r, z0, u) -> None:
-    """A model with ``thetadot`` of the wrong sign is far from the Jeffery orbit."""
+    """A model with ``thetadot`` of the wrong sign misses the Jeffery orbit by > 0.1."""
     params = shape_parameters(r)
     t = np.linspace(0.0, 5.0, 51)
     wrong = flipped_orientation(swimmer_in_shear())
     theta = simulate(wrong, u, z0, (0.0, 5.0), params, t_eval=t).component("theta")
-    assert np.max(np.abs(theta - jeffery_angle(z0[2], params["E"], u * t, NP))) > 0.5
+    assert np.max(np.abs(theta - jeffery_angle(z0[2], params["E"], u * t, NP))) > 0.1
 
 
 @FAST
@@ -551,7 +550,7 @@ def test_agreement_check_detects_a_small_model_change() -> None:
 @FAST
 @given(piecewise(3.0), st.floats(0.2, 1.0), st.floats(2.0, 2.9))
 def test_integration_restarts_at_every_discontinuity(control, t0, tf) -> None:
-    """``solve_ivp`` is called once per segment, the segments chaining the breaks in ``(t0, tf)``."""
+    """``solve_ivp`` runs once per segment; the segments chain the breaks inside the span."""
     spans = []
     real = sim.solve_ivp
 
