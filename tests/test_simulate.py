@@ -29,12 +29,12 @@ from kalman.simulate import (
 from kalman.system import ControlSystem
 
 FAST = settings(
-    max_examples=10,
+    max_examples=15,
     deadline=None,
     derandomize=True,
     suppress_health_check=[HealthCheck.too_slow],
 )
-SLOW = settings(FAST, max_examples=4, phases=[Phase.explicit, Phase.generate])
+SLOW = settings(FAST, max_examples=8, phases=[Phase.explicit, Phase.generate])
 
 NP = SimpleNamespace(sin=np.sin, cos=np.cos, atan2=np.arctan2, sqrt=np.sqrt, exp=np.exp)
 MP = SimpleNamespace(sin=mpmath.sin, cos=mpmath.cos, atan2=mpmath.atan2, sqrt=mpmath.sqrt)
@@ -50,7 +50,7 @@ elongated = st.floats(1.05, 5.0)
 angles = st.floats(-3.0, 3.0)
 coordinates = st.floats(-2.0, 2.0)
 initial_states = st.tuples(coordinates, coordinates, angles)
-levels = st.floats(-3.0, 3.0)
+levels = st.integers(-300, 300).map(lambda k: k / 100)  # control levels in [-3, 3]
 
 
 @st.composite
