@@ -48,8 +48,10 @@ def main() -> None:
                 simplifying += ct
     print(f"analytic claims: {len(analytic.claims)}")
     print(f"wall time of the full analytic check (cold, unprofiled): {cold:.2f} s")
-    print(f"profiled run: {total:.2f} s, of which simplification {simplifying:.2f} s "
-          f"({100 * simplifying / total:.0f} %)")
+    print(
+        f"profiled run: {total:.2f} s, of which simplification {simplifying:.2f} s "
+        f"({100 * simplifying / total:.0f} %)"
+    )
 
 
 if __name__ == "__main__":

@@ -103,7 +103,7 @@ def quantities() -> list[NumericQuantity]:
 
 @dataclass(frozen=True)
 class Timing:
-    """Best wall-clock times of one quantity, in seconds."""
+    """Best CPU times of one quantity, in seconds."""
 
     name: str
     generated: float
@@ -118,15 +118,19 @@ class Timing:
 def best_times(
     generated: Callable, hand: Callable, arguments: tuple, repeat: int
 ) -> tuple[float, float]:
-    """Minimum over ``repeat`` interleaved runs of each function."""
+    """Minimum CPU time over ``repeat`` interleaved runs of each function.
+
+    CPU time of this process (:func:`time.process_time`) rather than wall-clock
+    time, so that other processes sharing the cores do not inflate one side.
+    """
     best_g = best_h = float("inf")
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = time.process_time()
         generated(*arguments)
-        best_g = min(best_g, time.perf_counter() - start)
-        start = time.perf_counter()
+        best_g = min(best_g, time.process_time() - start)
+        start = time.process_time()
         hand(*arguments)
-        best_h = min(best_h, time.perf_counter() - start)
+        best_h = min(best_h, time.process_time() - start)
     return best_g, best_h
 
 
@@ -171,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--check", action="store_true")
     args = parser.parse_args(argv)
     timings = run(args.points, args.repeat, args.seed)
-    print(f"{args.points} points, best of {args.repeat} runs")
+    print(f"{args.points} points, best CPU time of {args.repeat} runs")
     print(f"{'quantity':<22}{'generated (ms)':>16}{'hand (ms)':>12}{'ratio':>8}")
     for t in timings:
         print(f"{t.name:<22}{1e3 * t.generated:>16.2f}{1e3 * t.hand:>12.2f}{t.ratio:>8.3f}")

@@ -68,7 +68,9 @@ def _combine(outcomes: list[Outcome], what: str, derived: object) -> Outcome:
     return Outcome(
         worst.verdict,
         worst.method,
-        f"{what}: {worst.reason}" if worst.verdict != Verdict.CONFIRMED else f"{what}: all parts equal",
+        f"{what}: {worst.reason}"
+        if worst.verdict != Verdict.CONFIRMED
+        else f"{what}: all parts equal",
         derived,
         _meanings(derived),
         witness=worst.witness,
@@ -262,7 +264,9 @@ def kalman_criterion(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     rank_claimed = kalman_rank(sp.Matrix.hstack(*seq[:2])).rank
     # x1 - t x2 is conserved iff (1, -t) B = 0 and d/dt(1, -t) + (1, -t) A = 0.
     row = sp.Matrix([[1, -t]])
-    is_conserved = sp.simplify(row * B)[0] == 0 and sp.simplify(row.diff(t) + row * A) == sp.zeros(1, 2)
+    is_conserved = sp.simplify(row * B)[0] == 0 and sp.simplify(row.diff(t) + row * A) == sp.zeros(
+        1, 2
+    )
     if rank_claimed == 2 and is_conserved:
         return Outcome(
             Verdict.REFUTED,
@@ -454,7 +458,9 @@ def partial_controllability_exceptions(claim: Claim, printed: tuple[str, ...]) -
                 p = bool(printed_set.subs(point))
                 if d != p:
                     mismatches.append((E_value, th0, y0))
-    factor_note = "(E cos 2 theta_bar_0 - 1) = 0 needs E cos 2 theta_bar_0 = 1, impossible for 0 <= E < 1"
+    factor_note = (
+        "(E cos 2 theta_bar_0 - 1) = 0 needs E cos 2 theta_bar_0 = 1, impossible for 0 <= E < 1"
+    )
     in_range = [m for m in mismatches if m[0] < 1]
     at_limit = [m for m in mismatches if m[0] == 1]
     if in_range:
@@ -476,7 +482,8 @@ def partial_controllability_exceptions(claim: Claim, printed: tuple[str, ...]) -
         Verdict.CONFIRMED,
         "exact: factor the maximal minors along the reference; a factor polynomial in t vanishes "
         "identically iff its coefficients do; " + factor_note,
-        "exceptional set is exactly as printed for every r in [1, inf); " + limit_note.split(":")[0],
+        "exceptional set is exactly as printed for every r in [1, inf); "
+        + limit_note.split(":")[0],
         derived_set,
         _meanings(derived_set),
         details={
@@ -542,7 +549,9 @@ def hamiltonian_split(claim: Claim, printed: tuple[str, ...]) -> Outcome:
                 "H0, H1 as printed; H = p0 + H0 + u H1 (p0 is folded out of H0)",
                 out.derived,
                 out.symbols,
-                details={"convention": "the constant p0 is omitted from H0; brackets are unaffected"},
+                details={
+                    "convention": "the constant p0 is omitted from H0; brackets are unaffected"
+                },
             )
         return Outcome(
             Verdict.REFUTED,
@@ -621,7 +630,9 @@ def singular_control_zero(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     )
 
 
-_BRANCH = re.compile(r"([^&\\]+?|\\?u_\{\\text\{(?:min|max)\}\}|0)\s*&\s*\\text\{if\s*\}\s*H_1\s*([<>=])\s*0")
+_BRANCH = re.compile(
+    r"([^&\\]+?|\\?u_\{\\text\{(?:min|max)\}\}|0)\s*&\s*\\text\{if\s*\}\s*H_1\s*([<>=])\s*0"
+)
 
 
 @check("command_law")
@@ -646,7 +657,10 @@ def command_law(claim: Claim, printed: tuple[str, ...]) -> Outcome:
         for candidate in (u_min, u_max):
             excess = (candidate - w) * sign
             worst = [excess.subs(w, u_min), excess.subs(w, u_max)]
-            if all(sp.simplify(x).is_nonnegative or _nonneg_given_bounds(x, u_min, u_max) for x in worst):
+            if all(
+                sp.simplify(x).is_nonnegative or _nonneg_given_bounds(x, u_min, u_max)
+                for x in worst
+            ):
                 derived[relation] = candidate
                 break
     derived["="] = singular_control(_hamiltonian()).control
@@ -725,7 +739,9 @@ def _sde_terms(text: str) -> tuple[sp.Expr, sp.Expr]:
     match = re.fullmatch(r"(.*)\\mathrm\{d\}t\s*\+(.*)\\mathrm\{d\}W_t\s*", rhs.replace(r"\,", " "))
     if match is None:
         raise ClaimsError("ito-stratonovich: expected 'd theta_t = a dt + b dW_t'")
-    drift, diffusion = (parse_printed(part.replace(r"\theta_t", r"\theta"), PAPER) for part in match.groups())
+    drift, diffusion = (
+        parse_printed(part.replace(r"\theta_t", r"\theta"), PAPER) for part in match.groups()
+    )
     return drift, diffusion
 
 
@@ -751,4 +767,3 @@ def ito_stratonovich(claim: Claim, printed: tuple[str, ...]) -> Outcome:
         correction,
         _meanings(correction),
     )
-

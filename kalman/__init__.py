@@ -1,5 +1,38 @@
-"""kalman: symbolic re-derivation and checking of microswimmer control theory."""
+"""kalman: symbolic re-derivation and checking of microswimmer control theory.
 
+The public API; every name a user needs is importable from here.
+"""
+
+from kalman.brackets import (
+    AccessibilityResult,
+    BracketTerm,
+    accessibility,
+    iterated_brackets,
+    lie_bracket,
+    lyndon_words,
+)
+from kalman.canonical import canonical, canonical_matrix, is_zero, multiple_angles
+from kalman.claims import (
+    Claim,
+    ClaimKind,
+    Outcome,
+    Registry,
+    Verdict,
+    Witness,
+    check,
+    compare_identity,
+    load_registry,
+)
+from kalman.codegen import NumericQuantity, numpy_function, print_module
+from kalman.controllability import (
+    KalmanRank,
+    kalman_determinant,
+    kalman_matrix,
+    kalman_rank,
+    partial_kalman_determinant,
+    partial_kalman_matrix,
+    silverman_meadows,
+)
 from kalman.errors import (
     FlowError,
     KalmanError,
@@ -8,6 +41,7 @@ from kalman.errors import (
     ParameterError,
 )
 from kalman.faxen import (
+    FaxenVelocities,
     Flow,
     extensional_flow,
     faxen_velocities,
@@ -17,25 +51,108 @@ from kalman.faxen import (
     shear_flow,
     swimmer_system,
 )
+from kalman.latex import Notation, parse_printed, to_latex
+from kalman.linearise import (
+    Linearisation,
+    along_reference,
+    linearise,
+    reference_trajectory,
+    total_derivative,
+)
 from kalman.models import swimmer_in_flow, swimmer_in_shear
+from kalman.numeric import derived_quantities, numeric_model
+from kalman.pontryagin import (
+    Hamiltonian,
+    SingularControl,
+    command_law,
+    costate_equations,
+    hamiltonian,
+    poisson_bracket,
+    singular_control,
+    switching_derivatives,
+)
+from kalman.simulate import (
+    PiecewiseConstant,
+    PiecewiseLinear,
+    SmoothControl,
+    Trajectory,
+    shape_parameters,
+    simulate,
+    simulate_mpmath,
+)
 from kalman.system import ControlAffineSplit, ControlSystem
 
 __all__ = [
+    "AccessibilityResult",
+    "BracketTerm",
+    "Claim",
+    "ClaimKind",
     "ControlAffineSplit",
     "ControlSystem",
+    "FaxenVelocities",
     "Flow",
     "FlowError",
+    "Hamiltonian",
     "KalmanError",
+    "KalmanRank",
+    "Linearisation",
     "ModelError",
     "NotControlAffineError",
+    "Notation",
+    "NumericQuantity",
+    "Outcome",
     "ParameterError",
+    "PiecewiseConstant",
+    "PiecewiseLinear",
+    "Registry",
+    "SingularControl",
+    "SmoothControl",
+    "Trajectory",
+    "Verdict",
+    "Witness",
+    "accessibility",
+    "along_reference",
+    "canonical",
+    "canonical_matrix",
+    "check",
+    "command_law",
+    "compare_identity",
+    "costate_equations",
+    "derived_quantities",
     "extensional_flow",
     "faxen_velocities",
+    "hamiltonian",
+    "is_zero",
+    "iterated_brackets",
+    "kalman_determinant",
+    "kalman_matrix",
+    "kalman_rank",
+    "lie_bracket",
+    "linearise",
+    "load_registry",
+    "lyndon_words",
+    "multiple_angles",
+    "numeric_model",
+    "numpy_function",
+    "parse_printed",
+    "partial_kalman_determinant",
+    "partial_kalman_matrix",
     "poiseuille_flow",
+    "poisson_bracket",
+    "print_module",
+    "reference_trajectory",
     "rotational_flow",
     "shape_parameter",
+    "shape_parameters",
     "shear_flow",
+    "silverman_meadows",
+    "simulate",
+    "simulate_mpmath",
+    "singular_control",
     "swimmer_in_flow",
     "swimmer_in_shear",
     "swimmer_system",
+    "switching_derivatives",
+    "to_latex",
+    "total_derivative",
 ]

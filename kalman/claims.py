@@ -19,7 +19,7 @@ import sys
 import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 from importlib import resources
 from pathlib import Path
 
@@ -51,7 +51,7 @@ class ClaimsError(KalmanError):
     """A claims file or check is malformed, or an id is unknown."""
 
 
-class Verdict(str, Enum):
+class Verdict(StrEnum):
     """The verdict on a claim."""
 
     CONFIRMED = "confirmed"
@@ -61,7 +61,7 @@ class Verdict(str, Enum):
     INCONCLUSIVE = "inconclusive"
 
 
-class ClaimKind(str, Enum):
+class ClaimKind(StrEnum):
     """What sort of statement a claim is."""
 
     IDENTITY = "identity"

@@ -117,6 +117,14 @@ def _cmd_show(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_codegen(args: argparse.Namespace) -> int:
+    from kalman.numeric import GENERATED, regenerate
+
+    target = _writable(args.out) if args.out else GENERATED
+    print(f"wrote {regenerate(target).name}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``kalman`` command."""
     parser = _Parser(prog="kalman", description=__doc__.splitlines()[0])
@@ -124,11 +132,15 @@ def build_parser() -> argparse.ArgumentParser:
     check = sub.add_parser("check", help="check the paper's claims (the main job)")
     check.add_argument("ids", nargs="*", help="claim ids (default: all)")
     check.add_argument("--list", action="store_true", help="list claim ids and locations")
-    check.add_argument("--printed", action="append", help="check this LaTeX instead of the printed one")
+    check.add_argument(
+        "--printed", action="append", help="check this LaTeX instead of the printed one"
+    )
     check.add_argument("--json", metavar="FILE", help="write a machine-readable report")
     check.add_argument("--markdown", metavar="FILE", help="write a Markdown report")
     check.add_argument("--paper", metavar="FILE.tex", help="check transcriptions against the paper")
-    check.add_argument("--strict", action="store_true", help="exit 1 if any claim is refuted or inconclusive")
+    check.add_argument(
+        "--strict", action="store_true", help="exit 1 if any claim is refuted or inconclusive"
+    )
     check.add_argument("-j", "--jobs", type=int, default=1, help="worker processes")
     check.add_argument("--timings", action="store_true", help="include wall times in the reports")
     check.add_argument(
@@ -138,6 +150,9 @@ def build_parser() -> argparse.ArgumentParser:
     show = sub.add_parser("show", help="print the derived model and Kalman determinants")
     show.add_argument("--flow", default="shear", help="built-in flow (default: shear)")
     show.set_defaults(run=_cmd_show)
+    codegen = sub.add_parser("codegen", help="regenerate the generated NumPy module of the model")
+    codegen.add_argument("--out", metavar="FILE", help="write here instead of the package")
+    codegen.set_defaults(run=_cmd_codegen)
     return parser
 
 

@@ -23,7 +23,7 @@ together to a shape ``batch``.  The result is a new array of shape
 ``(n, *batch)`` for a rank-1 :class:`sympy.Array` or a list of expressions.
 Entries that are constant or depend on the parameters only are broadcast to
 ``batch``.  Arguments are converted to ``float64`` (``complex128`` if any is
-complex) before evaluation.
+complex or the quantity involves ``I``) before evaluation.
 
 Efficiency
 ----------
@@ -31,7 +31,8 @@ Subexpressions are shared with :func:`sympy.cse`; sines and cosines of
 integer multiples of one angle are computed from a single ``np.sin``/``np.cos``
 pair when that saves calls (``share_trig``); small integer powers of a symbol
 become products of squares; outputs are preallocated with ``np.empty`` (or
-``np.zeros`` when some entry vanishes) and filled entry by entry.  The printer
+``np.zeros`` when some entry vanishes) and filled entry by entry, the outermost
+operation of an entry writing straight into the output (``out=``).  The printer
 prints the expression it is given: pass canonical forms
 (:mod:`kalman.canonical`) for the shortest code.
 
@@ -61,11 +62,11 @@ from types import ModuleType
 
 import numpy as np
 import sympy as sp
-from sympy.printing.codeprinter import PrintMethodNotImplementedError
 from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.precedence import PRECEDENCE
 
 from kalman.errors import KalmanError, ModelError
+from kalman.system import ControlSystem
 
 __all__ = [
     "FORMAT_VERSION",
@@ -238,7 +239,7 @@ class NumericQuantity:
 
 
 def system_arguments(
-    system: object,
+    system: ControlSystem,
     *,
     costates: Sequence[sp.Symbol] = (),
     include_time: bool = False,
@@ -461,10 +462,11 @@ class BroadcastingNumPyPrinter(NumPyPrinter):
         return f"{self._module_format('numpy.' + name)}({printed}, out={target})"
 
     def doprint_into(self, expr: sp.Expr, target: str) -> str:
-        """A statement storing ``expr`` into the array view ``target``, e.g. ``_out[0, 1]``.
+        """A statement storing ``expr`` into the array view ``target``, e.g. ``_out[0, 1, ...]``.
 
-        When the outermost operation is a NumPy ufunc (a sum, product, quotient,
-        square or elementary function) it is called with ``out=target``, which
+        When the outermost operation is a NumPy ufunc (a sum, difference, product,
+        negation, quotient, square or elementary function) it is called with
+        ``out=target``, which
         saves a temporary and a copy; otherwise the value is assigned, which
         broadcasts constants to the shape of ``target``.
         """
@@ -480,6 +482,8 @@ class BroadcastingNumPyPrinter(NumPyPrinter):
             if denominator != 1:
                 return self._ufunc_call("divide", (numerator, denominator), target)
             factors = expr.as_ordered_factors()
+            if factors[0] == -1:
+                return self._ufunc_call("negative", (sp.Mul(*factors[1:]),), target)
             return self._ufunc_call("multiply", (sp.Mul(*factors[:-1]), factors[-1]), target)
         if isinstance(expr, sp.Pow) and expr.exp == 2 and expr.is_commutative:
             return self._ufunc_call("square", (expr.base,), target)
@@ -560,7 +564,9 @@ def _function_doc(q: NumericQuantity, names: Mapping[sp.Symbol, str]) -> list[st
     return lines
 
 
-def _reduce(exprs: list[sp.Expr], prefix: str, use_cse: bool) -> tuple[list, list[sp.Expr]]:
+def _reduce(
+    exprs: list[sp.Expr], prefix: str, use_cse: bool
+) -> tuple[list[tuple[sp.Symbol, sp.Expr]], list[sp.Expr]]:
     """Common subexpressions ``[(symbol, value), ...]`` in order of definition, and the rest."""
     if not use_cse or not exprs:
         return [], list(exprs)
@@ -587,7 +593,7 @@ def _print_function(q: NumericQuantity, options: PrintOptions) -> tuple[str, set
     def show(e: sp.Expr, target: str | None = None) -> str:
         try:
             return printer.doprint(e) if target is None else printer.doprint_into(e, target)
-        except PrintMethodNotImplementedError as error:
+        except (NotImplementedError, ValueError) as error:
             first = str(error).splitlines()[0]
             raise ModelError(f"{q.name}: cannot print with NumPy ({first})") from None
 
@@ -610,7 +616,7 @@ def _print_function(q: NumericQuantity, options: PrintOptions) -> tuple[str, set
     shape = f"{tuple(q.shape)!r} + _shape" if q.shape else "_shape"
     lines.append(f"    _out = np.{allocate}({shape}, dtype=_dtype)")
     for (index, _), value in zip(nonzero, reduced, strict=True):
-        target = f"_out[{', '.join(map(str, index)) or '...'}]"
+        target = f"_out[{''.join(f'{i}, ' for i in index)}...]"
         lines.append(f"    {show(value, target)}")
     lines.append("    return _out")
     return "\n".join(lines), set(printer.module_imports)
@@ -645,7 +651,8 @@ def print_module(quantities: Iterable[NumericQuantity], options: PrintOptions | 
         text, needed = _print_function(q, options)
         functions.append(text)
         modules |= needed
-    imports = ["import numpy as np", *(f"import {m}" for m in sorted(modules - {"numpy"}))]
+    others = [f"import {m}" for m in sorted(modules - {"numpy"})]
+    imports = [*others, *([""] if others else []), "import numpy as np"]
     exported = ", ".join(f'"{q.name}"' for q in ordered)
     head = [
         HEADER.format(version=FORMAT_VERSION),

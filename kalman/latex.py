@@ -17,7 +17,7 @@ Why a parser of our own
 SymPy's Lark grammar reads the argument of ``\cos`` as the whole rest of the
 expression and keeps every reading, so ``\cos \theta + u y`` comes back as an
 unresolved ambiguity (``cos(theta + u*y)`` or ``cos(theta) + u*y``); it also
-rejects ``x^{2} y`` and ``(a + b) \cos c``, and misreads ``\left(`` as
+rejects ``x^{2} y`` and ``(a + b) \cos c``, and also reads ``\left(`` as
 ``\le ft(``.  The paper's formulas are full of exactly these forms.  So
 :func:`parse_printed` runs a tokenising pre-pass and then a small
 recursive-descent parser with the paper's conventions (below), which either
@@ -40,7 +40,7 @@ same pass it
 * reads ``\{``/``\lbrace`` and ``\}``/``\rbrace`` as grouping braces and
   ``\vert``/``\lvert``/``\rvert`` as ``|``;
 * splits a digit run after ``_`` or ``^`` as TeX does (``x^23`` is
-  ``x^{2} 3``).
+  ``x^{2} 3``, which the parser then refuses for want of a ``\cdot``).
 
 Then trailing punctuation (``,``, ``.``, ``;``, ``\\``) is dropped, a
 single-token argument of ``_``, ``^`` or an accent is braced (``\bar\theta_0``
@@ -53,8 +53,10 @@ Conventions of the parser
 * ``\cos 2 \theta`` is ``cos(2 theta)``: an unbraced argument is an optional
   number followed by one symbol (with its own superscript, if any), so
   ``\cos \theta + u y`` is ``cos(theta) + u y`` and ``\cos \bar{\theta}_0
-  (E - 1)`` is ``cos(theta_bar_0) (E - 1)``; ``\cos(...)`` and
-  ``\cos{...}`` take the group; ``\cos^2 \theta`` is ``cos(theta)^2``.
+  (E - 1)`` is ``cos(theta_bar_0) (E - 1)``; a symbol or number right after
+  such an argument (``\cos \theta y``, ``\sin \pi t``, ``\cos 2 \cdot
+  \theta``) is refused as ambiguous.  ``\cos(...)`` and ``\cos{...}`` take
+  the group; ``\cos^2 \theta`` is ``cos(theta)^2``.
 * Adjacent factors multiply.  A factor that starts with a number needs an
   explicit ``\cdot`` (``x 2`` is refused), and ``a / b c`` is refused as
   ambiguous: write ``\frac{a}{b c}`` or ``(a / b) c``.
@@ -66,6 +68,23 @@ Conventions of the parser
 * Decimal numbers are read as exact rationals (``0.5`` is ``1/2``).
 * ``=``, ``\neq``, ``<``, ``>``, ``\leq``, ``\geq`` (and ``\le``,
   ``\leqslant``...) give an unevaluated relation; chains are refused.
+* ``\int_{a}^{b} f \intd\xi`` is an unevaluated :class:`sympy.Integral`.
+
+SymPy's parser, for checking exports
+------------------------------------
+:func:`parse_with_sympy` runs the same pre-pass, writes each notation symbol
+(and ``\pi``) as a placeholder SymPy's grammar reads as one symbol
+(``Q_{aa}``, ``Q_{ab}``...), calls ``parse_latex(..., backend="lark")`` and
+maps the placeholders back to the notation's Symbols.
+
+Limits
+------
+Operator formulas (Faxén integrals of ``\nabla`` terms, Poisson brackets,
+cross products, abstract ``f(z, u)``) are refused, not approximated.  The
+imaginary unit is not read.  A Float prints as a decimal and parses back as
+the exact rational of that decimal.  SymPy's grammar also reads ``\cosh`` as
+``\cos h``, so hyperbolic functions round-trip through :func:`parse_printed`
+only (:attr:`RoundTrip.via_sympy` is then ``False``).
 """
 
 from __future__ import annotations
@@ -112,7 +131,7 @@ class NotationError(KalmanError):
 
 
 class _Token(NamedTuple):
-    kind: str  # space-free kinds: num letter cmd op begin end diff rowsep sym
+    kind: str  # num, letter, cmd, op, begin, end, diff, rowsep; sym after notation matching
     text: str  # canonical text (``\lbrace`` -> ``\{``)
     pos: int  # offset in the original string
     value: object = None  # the Symbol of a ``sym`` token, the environment of begin/end
@@ -252,8 +271,12 @@ def _key_tokens(key: str) -> tuple[str, ...]:
         tokens = _brace_arguments(_tokenise(key))
     except LatexParseError as exc:
         raise NotationError(f"symbols: key '{key}' is not valid LaTeX ({exc})") from None
+    if not tokens:
+        raise NotationError(f"symbols: key '{key}' must be a non-empty LaTeX string")
     depth = 0
-    for tok in tokens:
+    for i, tok in enumerate(tokens):
+        if tok.text in _SCRIPTS and (i + 1 == len(tokens) or tokens[i + 1].text != "{"):
+            raise NotationError(f"symbols: key '{key}' has a script without an argument")
         allowed = tok.kind in ("letter", "num") or (tok.kind == "cmd" and tok.text not in _RESERVED)
         allowed = allowed or (tok.kind == "op" and tok.text in {"_", "^", "{", "}"})
         if not allowed:
@@ -740,30 +763,42 @@ class _Parser:
                 raise self.error(
                     f"{name.text}^{{{exponent}}} is ambiguous; write an inverse or a quotient", name
                 )
-        arg = self.function_argument(name)
+        tok = self.peek()
+        if tok is not None and tok.kind == "op" and tok.text in _OPENERS:
+            arg = self.group()
+        else:
+            arg = self.bare_argument(name)
+            nxt = self.peek()
+            if nxt is not None and (
+                nxt.kind in ("sym", "num", "letter")
+                or nxt.text in _FRACTIONS
+                or nxt.text in _CONSTANTS
+                or nxt.text == r"\sqrt"
+            ):
+                raise self.error(f"where the argument of {name.text} ends is ambiguous; brace it")
         if _is_matrix(arg):
             raise self.error(f"{name.text} of a matrix", name)
         value = _FUNCTIONS[name.text](arg)
         return value if exponent is None else value**exponent
 
-    def function_argument(self, name: _Token) -> sp.Basic:
+    def bare_argument(self, name: _Token) -> sp.Basic:
+        """An unbraced argument: ``\\frac{..}{..}``, or ``[number] [symbol[^script]]``."""
         tok = self.peek()
-        if tok is None:
-            raise self.error(f"{name.text} needs an argument", name)
-        if tok.kind == "op" and tok.text in _OPENERS:
-            return self.group()
-        if tok.kind == "cmd" and tok.text in _FRACTIONS:
+        if tok is not None and tok.kind == "cmd" and tok.text in _FRACTIONS:
             return self.command()
         coefficient: sp.Basic = sp.Integer(1)
-        if tok.kind == "num":
+        if tok is not None and tok.kind == "num":
             self.take()
             coefficient = sp.Rational(tok.text)
             tok = self.peek()
-            if tok is not None and tok.kind == "op" and tok.text in _OPENERS:
+            follows = tok is not None and tok.kind in ("op", "cmd")
+            if follows and (tok.text in _OPENERS or tok.text in _MULTIPLY | _DIVIDE):
                 raise self.error(f"ambiguous argument of {name.text}; brace it", tok)
             if tok is None or not (tok.kind == "sym" or tok.text in _CONSTANTS):
                 return coefficient
-        if tok.kind == "sym" or (tok.kind == "cmd" and tok.text in _CONSTANTS):
+        if tok is not None and (
+            tok.kind == "sym" or (tok.kind == "cmd" and tok.text in _CONSTANTS)
+        ):
             atom = self.symbol() if tok.kind == "sym" else _CONSTANTS[self.take().text]
             if self.at("^"):
                 atom = self.power(atom)
@@ -834,7 +869,15 @@ def parse_printed(latex: str, notation: Notation | None = None) -> Parsed:
     tokens = _prepare(latex, notation)
     if not tokens:
         raise LatexParseError("latex: the formula is empty")
-    return _Parser(tokens, latex, notation).statement()
+    parsed = _Parser(tokens, latex, notation).statement()
+    _check_defined(parsed)
+    return parsed
+
+
+def _check_defined(parsed: Parsed) -> None:
+    """Refuse results with an undefined part (``0^{-1}`` gives ``zoo``)."""
+    if parsed.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
+        raise LatexParseError("latex: the formula has an infinite or undefined part")
 
 
 # --------------------------------------------------------------------------- SymPy's parser
@@ -877,6 +920,18 @@ def parse_with_sympy(latex: str, notation: Notation | None = None) -> Parsed:
     independent parser.  The paper's own formulas are mostly beyond it (see
     the module docstring); use :func:`parse_printed` for them.
 
+    Parameters
+    ----------
+    latex : str
+        LaTeX, typically the output of :func:`to_latex`.
+    notation : Notation, optional
+        Token -> Symbol table (default :func:`paper_notation`).
+
+    Returns
+    -------
+    sympy.Expr, sympy relational or sympy.ImmutableMatrix
+        SymPy's reading, over the notation's Symbols.
+
     Raises
     ------
     LatexParseError
@@ -884,24 +939,30 @@ def parse_with_sympy(latex: str, notation: Notation | None = None) -> Parsed:
         symbol that is not in the notation.
     """
     from lark import Tree
+    from lark.exceptions import LarkError
     from sympy.parsing.latex import parse_latex
+    from sympy.parsing.latex.errors import LaTeXParsingError
 
     notation = _resolve(notation)
     text, placeholders = _lark_text(latex, notation)
     try:
         result = parse_latex(text, backend="lark")
-    except Exception as exc:  # Lark raises several unrelated exception types
+    except (LarkError, LaTeXParsingError, TypeError, ValueError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise LatexParseError(f"latex: SymPy's parser failed: {first}") from None
     if isinstance(result, Tree):
         raise LatexParseError("latex: SymPy's parser found several readings")
     if isinstance(result, sp.MatrixBase):
         result = sp.ImmutableMatrix(result)
+    if not isinstance(result, sp.Basic):
+        raise LatexParseError(f"latex: SymPy's parser returned a {type(result).__name__}")
     by_name = {s: placeholders[str(s.name)] for s in result.free_symbols}
     unknown = sorted(str(s) for s in result.free_symbols if str(s.name) not in placeholders)
     if unknown:
         raise LatexParseError(f"latex: SymPy's parser produced unknown symbols {unknown}")
-    return result.xreplace(by_name)
+    result = result.xreplace(by_name)
+    _check_defined(result)
+    return result
 
 
 # --------------------------------------------------------------------------- printing

@@ -212,9 +212,7 @@ def render_table(results: Sequence[ClaimResult], timings: bool = False) -> str:
             lines.append("  ".join("-" * w for w in widths) + "  " + "-" * 6)
     counts = verdict_counts(results)
     lines.append("")
-    lines.append(
-        f"{len(results)} claims: " + ", ".join(f"{n} {v}" for v, n in counts.items() if n)
-    )
+    lines.append(f"{len(results)} claims: " + ", ".join(f"{n} {v}" for v, n in counts.items() if n))
     return "\n".join(lines) + "\n"
 
 
@@ -230,7 +228,11 @@ def render_markdown(results: Sequence[ClaimResult], timings: bool = False) -> st
     out += ["", "Summary: " + ", ".join(f"{n} {v}" for v, n in counts.items()), ""]
     for r in results:
         rec = result_record(r, timings)
-        out += [f"## `{rec['id']}` — {rec['verdict']}", "", f"*{rec['location']}.* {rec['statement']}"]
+        out += [
+            f"## `{rec['id']}` — {rec['verdict']}",
+            "",
+            f"*{rec['location']}.* {rec['statement']}",
+        ]
         out += ["", f"- Method: {rec['method']}", f"- Reason: {rec['reason']}"]
         for p in rec["printed_latex"]:
             out.append(f"- Printed: $${p}$$")
@@ -272,6 +274,4 @@ def _squash(text: str) -> str:
 def paper_transcription_problems(registry: Registry, tex: str) -> list[tuple[str, str]]:
     """``(id, formula)`` for every printed formula not found in the paper (whitespace-insensitive)."""
     source = _squash(tex)
-    return [
-        (c.id, p) for c in registry.claims for p in c.printed_latex if _squash(p) not in source
-    ]
+    return [(c.id, p) for c in registry.claims for p in c.printed_latex if _squash(p) not in source]

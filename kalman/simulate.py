@@ -393,10 +393,14 @@ def _initial_state(system: ControlSystem, z0: object) -> tuple[object, ...]:
     """``z0`` validated: length ``n`` and finite entries (returned unconverted)."""
     if isinstance(z0, (str, bytes)) or not isinstance(z0, (Sequence, np.ndarray)):
         raise ModelError(f"z0: must be a sequence of {system.dimension} numbers, got {z0!r}")
-    entries = tuple(np.asarray(z0, dtype=object).ravel()) if np.ndim(z0) == 1 else None
+    try:
+        entries = tuple(np.asarray(z0, dtype=object).ravel()) if np.ndim(z0) == 1 else None
+    except ValueError:  # a ragged nesting
+        entries = None
     if entries is None or len(entries) != system.dimension:
         names = ", ".join(s.name for s in system.states)
-        raise ModelError(f"z0: needs {system.dimension} values ({names}), got shape {np.shape(z0)}")
+        shape = np.shape(np.asarray(z0, dtype=object))
+        raise ModelError(f"z0: needs {system.dimension} values ({names}), got shape {shape}")
     for i, v in enumerate(entries):
         numeric_parameter(f"z0[{i}]", v)
     return entries
@@ -692,7 +696,7 @@ def simulate_mpmath(
         z = [+v for v in z]
         p = [mpmath.mpf(v) for v in values]
         tol = mpmath.mpf(10) ** (-(dps + 3))
-        step = mpmath.mpf(tf - t0)
+        step = mpmath.mpf(min(tf - t0, 1.0))
         for (a, b), out_times in zip(pairwise(ends), _split_outputs(times, ends), strict=True):
             a_mp, b_mp = mpmath.mpf(a), mpmath.mpf(b)
             rate = _segment_rate(raw, controls, p, a_mp, b_mp)

@@ -176,7 +176,9 @@ def test_console_script_runs_from_another_directory(tmp_path):
     assert "kalman-det-full" in out.stdout
 
 
-@pytest.mark.skipif(not SEED.is_file(), reason="the paper's LaTeX source (shared/seed) is not present")
+@pytest.mark.skipif(
+    not SEED.is_file(), reason="the paper's LaTeX source (shared/seed) is not present"
+)
 def test_printed_formulas_appear_in_the_paper(registry):
     """Every registered printed formula is found verbatim (whitespace aside) in the paper."""
     assert paper_transcription_problems(registry, SEED.read_text(encoding="utf-8")) == []
@@ -184,5 +186,7 @@ def test_printed_formulas_appear_in_the_paper(registry):
 
 def test_transcription_slip_is_caught(registry):
     """A formula missing from the source is reported by the --paper check."""
-    problems = paper_transcription_problems(registry.select(["shape-parameter"]), "E=(r^2-1)/(r^2+1)")
+    problems = paper_transcription_problems(
+        registry.select(["shape-parameter"]), "E=(r^2-1)/(r^2+1)"
+    )
     assert [p[1] for p in problems] == [r"E = e^2/(2-e^2)", r"e=\sqrt{1-1/r^2}"]

@@ -266,6 +266,24 @@ def test_broadcasting_layout():
     assert vector(np.ones(5), 0.0, 0.0, 0.0).shape == (3, 5)
 
 
+def test_other_functions_match_lambdify():
+    """Negation, quotients, exp, Abs, atan2, Max and Piecewise entries agree with lambdify."""
+    matrix = sp.Matrix(
+        [
+            [-X, -X * Y, -sp.sin(X) / (Y + 3), X**2, sp.exp(X)],
+            [sp.Abs(X), sp.atan2(X, Y), sp.Max(X, Y), sp.Piecewise((X, X > 0), (Y, True)), 2],
+        ]
+    )
+    function = numpy_function(matrix, (X, Y))
+    values = random_values((X, Y), (11,))
+    assert agrees_with_lambdify(function, matrix, (X, Y), values)
+    assert agrees_with_evalf(function, matrix, (X, Y), values)
+    assert not agrees_with_lambdify(function, shifted(matrix), (X, Y), values)
+    assert "import functools\n\nimport numpy as np\n" in print_module(
+        [NumericQuantity("m", matrix, (X, Y))]
+    )
+
+
 def test_output_is_a_new_array():
     """The result never aliases an argument, even for the identity quantity."""
     identity = numpy_function(X, ARGS)
@@ -311,19 +329,22 @@ def test_generated_source_is_efficient_and_readable():
 
 def test_share_trigonometric_is_an_identity():
     """Rewritten multiple angles equal the originals; an off-by-one multiple does not."""
-    exprs = [sp.cos(4 * THETA) * sp.sin(3 * THETA), sp.cos(THETA / 2) + sp.sin(THETA), X]
-    rewritten = share_trigonometric(exprs)
-    assert rewritten != exprs
     values = random_values((THETA, X), (9,))
-    for before, after in zip(exprs, rewritten, strict=True):
-        f_after = numpy_function(after, (THETA, X))
-        assert agrees_with_lambdify(f_after, before, (THETA, X), values)
-    assert not agrees_with_lambdify(
-        numpy_function(rewritten[0], (THETA, X)),
-        sp.cos(4 * THETA) * sp.sin(2 * THETA),
-        (THETA, X),
-        values,
-    )
+    groups = [
+        [sp.cos(4 * THETA) * sp.sin(3 * THETA) + sp.sin(THETA), X],
+        [sp.cos(THETA / 2) + sp.cos(THETA) * sp.cos(3 * THETA / 2)],
+    ]
+    for exprs in groups:
+        rewritten = share_trigonometric(exprs)
+        assert rewritten[0] != exprs[0]
+        assert len(rewritten[0].atoms(sp.sin, sp.cos)) < len(exprs[0].atoms(sp.sin, sp.cos))
+        for before, after in zip(exprs, rewritten, strict=True):
+            options = PrintOptions(share_trig=False)
+            f_after = numpy_function(after, (THETA, X), options=options)
+            assert agrees_with_lambdify(f_after, before, (THETA, X), values)
+    wrong = sp.cos(4 * THETA) * sp.sin(2 * THETA) + sp.sin(THETA)
+    f_first = numpy_function(share_trigonometric(groups[0])[0], (THETA, X))
+    assert not agrees_with_lambdify(f_first, wrong, (THETA, X), values)
     lonely = [sp.cos(2 * THETA) + 1]
     assert share_trigonometric(lonely) == lonely
 
@@ -458,7 +479,7 @@ def test_write_refuses_foreign_files_and_texts(tmp_path):
 
 def test_load_module_from_source_and_path(tmp_path):
     """Loading from text and from a path give equal results; a str path is rejected."""
-    quantities = demo_quantities()[:1]
+    quantities = demo_quantities()[:2]
     text = print_module(quantities)
     path = write_module(text, tmp_path / "demo.py")
     values = random_values(SYMBOLS, (3,))

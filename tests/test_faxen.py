@@ -25,11 +25,17 @@ def _numeric_faxen(flow: Flow, ecc: float, centre, angle: float, amplitude: floa
 
     def grad(p):
         return np.array(
-            [(field(p + h * np.eye(3)[j]) - field(p - h * np.eye(3)[j])) / (2 * h) for j in range(3)]
+            [
+                (field(p + h * np.eye(3)[j]) - field(p - h * np.eye(3)[j])) / (2 * h)
+                for j in range(3)
+            ]
         ).T  # G[i, j] = d v_i / d x_j
 
     def lap(fun, p):
-        return sum((fun(p + h * np.eye(3)[j]) - 2 * fun(p) + fun(p - h * np.eye(3)[j])) / h**2 for j in range(3))
+        return sum(
+            (fun(p + h * np.eye(3)[j]) - 2 * fun(p) + fun(p - h * np.eye(3)[j])) / h**2
+            for j in range(3)
+        )
 
     d = np.array([np.cos(angle), np.sin(angle), 0.0])
     xc = np.array([centre[0], centre[1], 0.0])
@@ -46,15 +52,22 @@ def _numeric_faxen(flow: Flow, ecc: float, centre, angle: float, amplitude: floa
     def comp(fun, i):
         return lambda s: fun(s)[i]
 
-    U_int = lambda s: field(xc + s * d) + (ecc**2 - s**2) * (1 - ecc**2) / (4 * ecc**2) * lap(field, xc + s * d)  # noqa: E731
+    U_int = lambda s: (
+        field(xc + s * d) + (ecc**2 - s**2) * (1 - ecc**2) / (4 * ecc**2) * lap(field, xc + s * d)
+    )  # noqa: E731
     W1 = lambda s: (ecc**2 - s**2) * curl(xc + s * d)  # noqa: E731
-    W2 = lambda s: (ecc**2 - s**2) * (  # noqa: E731
-        strain_term(xc + s * d)
-        + (ecc**2 - s**2) * (1 - ecc**2) / (8 * ecc**2) * lap(strain_term, xc + s * d)
+    W2 = lambda s: (
+        (ecc**2 - s**2)
+        * (  # noqa: E731
+            strain_term(xc + s * d)
+            + (ecc**2 - s**2) * (1 - ecc**2) / (8 * ecc**2) * lap(strain_term, xc + s * d)
+        )
     )
     U = np.array([quad(comp(U_int, i), -ecc, ecc)[0] for i in range(3)]) / (2 * ecc)
     w = np.array([quad(comp(W1, i), -ecc, ecc)[0] for i in range(3)]) * 3 / (8 * ecc**3)
-    w += np.array([quad(comp(W2, i), -ecc, ecc)[0] for i in range(3)]) * 3 / (4 * ecc * (2 - ecc**2))
+    w += (
+        np.array([quad(comp(W2, i), -ecc, ecc)[0] for i in range(3)]) * 3 / (4 * ecc * (2 - ecc**2))
+    )
     return U, w
 
 
@@ -101,7 +114,9 @@ def test_shear_gives_eq_motion_exactly():
 def test_poiseuille_laplacian_terms_matter():
     """In Poiseuille flow the Laplacian terms change U_x, so dropping them is detectable."""
     vel = faxen_velocities(BUILTIN_FLOWS["poiseuille"]())
-    naive = sp.integrate(sp.expand(u * (1 - (y + sp.Symbol("xi") * sp.sin(theta)) ** 2)), (sp.Symbol("xi"), -e, e)) / (2 * e)
+    naive = sp.integrate(
+        sp.expand(u * (1 - (y + sp.Symbol("xi") * sp.sin(theta)) ** 2)), (sp.Symbol("xi"), -e, e)
+    ) / (2 * e)
     assert not is_zero(vel.U[0] - naive)
 
 

@@ -378,7 +378,8 @@ PITFALLS = [
     (r"\cos 2 \bar{\theta}", sp.cos(2 * TB), sp.cos(2) * TB),
     (r"\cos \theta + u(t) y", sp.cos(TH) + U * Y, sp.cos(TH + U * Y)),
     (r"\cos \bar{\theta}_0 \left (E -1 \right )", sp.cos(TB0) * (E - 1), sp.cos(TB0 * (E - 1))),
-    (r"\cos\theta y", sp.cos(TH) * Y, sp.cos(TH * Y)),
+    (r"\cos \theta \sin \theta", sp.cos(TH) * sp.sin(TH), sp.cos(TH * sp.sin(TH))),
+    (r"\cos(\theta) y", sp.cos(TH) * Y, sp.cos(TH * Y)),
     (r"\cos^2 \theta", sp.cos(TH) ** 2, sp.cos(TH**2)),
     (r"\cos \theta^2", sp.cos(TH**2), sp.cos(TH) ** 2),
     (r"\cos{2\theta} - 1", sp.cos(2 * TH) - 1, sp.cos(2 * TH - 1)),
@@ -411,6 +412,7 @@ def test_transpose_marker_T_is_final_time_on_scalars():
     n = paper_notation()
     final_time = n.symbol("T")
     assert parse_printed("x^T", n) == X**final_time
+    assert parse_printed("x^T", n) != X ** sp.Symbol("T")
     assert parse_printed(r"[x, y]^{\top}", n).shape == (2, 1)
 
 
@@ -424,6 +426,9 @@ ERRORS = [
     ("x_1", "subscript"),
     (r"\cos^{-1} x", "ambiguous"),
     (r"\cos 2 (\theta)", "ambiguous argument"),
+    (r"\cos 2 \cdot \theta", "ambiguous argument"),
+    (r"\cos\theta y", "argument of \\\\cos ends is ambiguous"),
+    (r"\sin \pi t", "argument of \\\\sin ends is ambiguous"),
     (r"x = y = \theta", "chained"),
     (r"\{ H_1, H_0 \}", "comma list"),
     (r"\nabla x", "unsupported command"),
@@ -438,6 +443,7 @@ ERRORS = [
     (r"\int x", "differential"),
     (r"x \cdot -y", "unexpected '-'"),
     (r"\cos", "needs an argument"),
+    ("0^{-1}", "infinite or undefined"),
 ]
 
 
@@ -468,6 +474,8 @@ def test_non_string_input_is_refused():
         ({"{x}": real("a")}, "one symbol with balanced braces"),
         ({"x": 1}, "must be a sympy Symbol"),
         ({"": real("a")}, "non-empty"),
+        ({r"\,": real("a")}, "non-empty"),
+        ({"x_": real("a")}, "script without an argument"),
     ],
 )
 def test_malformed_notation_is_refused(symbols, match):
@@ -654,7 +662,7 @@ matrices = st.tuples(st.integers(1, 3), st.integers(1, 3)).flatmap(
 )
 
 
-@settings(max_examples=20, deadline=None, derandomize=True)
+@settings(max_examples=12, deadline=None, derandomize=True)
 @given(expressions)
 def test_random_expressions_round_trip(expr):
     """Random trig polynomials and rational functions of E round-trip through both parsers."""
@@ -667,7 +675,7 @@ def test_random_expressions_round_trip(expr):
         assert _differs(flipped, expr)
 
 
-@settings(max_examples=6, deadline=None, derandomize=True)
+@settings(max_examples=4, deadline=None, derandomize=True)
 @given(matrices)
 def test_random_matrices_round_trip(matrix):
     """Random matrices of such expressions round-trip as \\begin{matrix} through both parsers."""

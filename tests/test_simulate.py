@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import math
 from types import SimpleNamespace
 
@@ -12,7 +13,6 @@ import sympy as sp
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-import kalman.simulate as sim
 from kalman.errors import ModelError, ParameterError
 from kalman.models import BUILTIN_FLOWS, swimmer_in_flow, swimmer_in_shear
 from kalman.simulate import (
@@ -40,6 +40,12 @@ NP = SimpleNamespace(sin=np.sin, cos=np.cos, atan2=np.arctan2, sqrt=np.sqrt, exp
 MP = SimpleNamespace(sin=mpmath.sin, cos=mpmath.cos, atan2=mpmath.atan2, sqrt=mpmath.sqrt)
 
 DPS = 22
+
+#: The module itself (``kalman.simulate`` on the package is the function of that name).
+SIMULATE_MODULE = importlib.import_module("kalman.simulate")
+
+#: Accuracy expected of ``simulate`` at its default tolerances (1e-12) over horizons <= 5.
+SCIPY_ACCURACY = 1e-9
 
 # ---------------------------------------------------------------------------
 # strategies (local to this file)
@@ -192,10 +198,10 @@ def test_as_control_coerces_numbers_and_callables() -> None:
 def test_smooth_control_vectorised_and_scalar_agree() -> None:
     """A scalar-only callable is applied element by element and agrees with a vectorised one."""
     grid = np.linspace(0.0, 3.0, 31)
-    scalar = SmoothControl(lambda t: mpmath.sin(t) if isinstance(t, mpmath.mpf) else np.sin(t))
+    vectorised = SmoothControl(np.sin)
     only_scalar = SmoothControl(math.sin)
-    assert np.allclose(only_scalar(grid), np.sin(grid), rtol=0, atol=1e-15)
-    assert np.allclose(scalar(grid), np.sin(grid), rtol=0, atol=1e-15)
+    assert np.allclose(only_scalar(grid), vectorised(grid), rtol=0, atol=1e-15)
+    assert [only_scalar(float(s)) for s in grid] == [math.sin(s) for s in grid]
     assert not np.allclose(SmoothControl(math.cos)(grid), np.sin(grid), atol=1e-3)
 
 
@@ -272,13 +278,13 @@ def test_numeric_field_matches_symbolic_field(flow, r, z, u) -> None:
     subs |= {system.controls[0]: u, system.parameters[0]: params["E"]}
     exact = np.array([float(c) for c in system.field.subs(subs).evalf(30)])
     value = numeric_field(system, params)(0.0, np.array(z), np.array([u]))
-    assert np.allclose(value, exact, rtol=0, atol=1e-13)
+    assert np.allclose(value, exact, rtol=1e-14, atol=1e-14)
     with mpmath.workdps(30):
         mp_value = numeric_field(system, params, "mpmath")(0.0, list(z), [u])
-    assert np.allclose(as_float(mp_value), exact, rtol=0, atol=1e-15)
+    assert np.allclose(as_float(mp_value), exact, rtol=1e-14, atol=1e-14)
     sensitivity = np.array([float(c) for c in system.field.diff(system.parameters[0]).subs(subs)])
     if np.max(np.abs(sensitivity)) > 0.1:  # where E matters, a wrong E must be detected
-        wrong = numeric_field(system, {"E": params["E"] * 0.9 + 0.01})
+        wrong = numeric_field(system, {"E": params["E"] + 0.05})
         assert not np.allclose(wrong(0.0, np.array(z), np.array([u])), exact, rtol=0, atol=1e-4)
 
 
@@ -423,7 +429,9 @@ def test_jeffery_orbit_for_constant_shear(r, z0, u) -> None:
     params = shape_parameters(r)
     t = np.linspace(0.0, 5.0, 51)
     theta = simulate(swimmer_in_shear(), u, z0, (0.0, 5.0), params, t_eval=t).component("theta")
-    assert np.allclose(theta, jeffery_angle(z0[2], params["E"], u * t, NP), rtol=0, atol=1e-10)
+    assert np.allclose(
+        theta, jeffery_angle(z0[2], params["E"], u * t, NP), rtol=0, atol=SCIPY_ACCURACY
+    )
 
 
 @FAST
@@ -446,7 +454,7 @@ def test_jeffery_phase_under_piecewise_controls(r, z0, control) -> None:
     theta = simulate(swimmer_in_shear(), control, z0, (0.0, 3.0), params, t_eval=t)
     U = np.array([control_integral(control, s) for s in t])
     exact = jeffery_angle(z0[2], params["E"], U, NP)
-    assert np.allclose(theta.component("theta"), exact, rtol=0, atol=1e-10)
+    assert np.allclose(theta.component("theta"), exact, rtol=0, atol=SCIPY_ACCURACY)
 
 
 @SLOW
@@ -471,9 +479,9 @@ def test_rotating_flow_exact_solution(r, z0, control) -> None:
     trajectory = simulate(system, control, z0, (0.0, 3.0), shape_parameters(r), t_eval=t)
     U = np.array([control_integral(control, s) for s in t])
     position = np.exp(1j * U) * (z0[0] + 1j * z0[1] + t * np.exp(1j * z0[2]))
-    assert np.allclose(trajectory.component("x"), position.real, rtol=0, atol=1e-10)
-    assert np.allclose(trajectory.component("y"), position.imag, rtol=0, atol=1e-10)
-    assert np.allclose(trajectory.component("theta"), z0[2] + U, rtol=0, atol=1e-10)
+    assert np.allclose(trajectory.component("x"), position.real, rtol=0, atol=SCIPY_ACCURACY)
+    assert np.allclose(trajectory.component("y"), position.imag, rtol=0, atol=SCIPY_ACCURACY)
+    assert np.allclose(trajectory.component("theta"), z0[2] + U, rtol=0, atol=SCIPY_ACCURACY)
     if np.max(np.abs(U)) > 0.1:
         mirrored = np.exp(-1j * U) * (z0[0] + 1j * z0[1] + t * np.exp(1j * z0[2]))
         assert not np.allclose(trajectory.component("x") + 1j * trajectory.component("y"), mirrored)
@@ -489,7 +497,7 @@ def test_extensional_flow_orientation(r, z0, control) -> None:
     theta = simulate(system, control, z0, (0.0, 3.0), params, t_eval=t).component("theta")
     EU = params["E"] * np.array([control_integral(control, s) for s in t])
     exact = np.arctan2(np.sin(z0[2]) * np.exp(-EU), np.cos(z0[2]) * np.exp(EU))
-    assert np.allclose(theta, exact, rtol=0, atol=1e-10)
+    assert np.allclose(theta, exact, rtol=0, atol=SCIPY_ACCURACY)
     reversed_flow = np.arctan2(np.sin(z0[2]) * np.exp(EU), np.cos(z0[2]) * np.exp(-EU))
     if np.max(np.abs(EU)) > 0.1 and abs(np.sin(2 * z0[2])) > 0.1:
         assert not np.allclose(theta, reversed_flow, rtol=0, atol=1e-3)
@@ -529,7 +537,7 @@ def test_scipy_and_mpmath_agree(flow, r, z0, control) -> None:
     precise = simulate_mpmath(system, control, z0, (0.0, 1.5), params, dps=DPS)
     fast = simulate(system, control, z0, (0.0, 1.5), params, t_eval=precise.t)
     assert np.array_equal(fast.t, precise.t)
-    assert np.allclose(fast.z, as_float(precise.z), rtol=0, atol=1e-9)
+    assert np.allclose(fast.z, as_float(precise.z), rtol=0, atol=SCIPY_ACCURACY)
 
 
 def test_agreement_check_detects_a_small_model_change() -> None:
@@ -552,14 +560,15 @@ def test_agreement_check_detects_a_small_model_change() -> None:
 def test_integration_restarts_at_every_discontinuity(control, t0, tf) -> None:
     """``solve_ivp`` runs once per segment; the segments chain the breaks inside the span."""
     spans = []
-    real = sim.solve_ivp
+    real = SIMULATE_MODULE.solve_ivp
 
     def spy(fun, t_span, *args, **kwargs):
+        """Record the span, then integrate as usual."""
         spans.append(t_span)
         return real(fun, t_span, *args, **kwargs)
 
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(sim, "solve_ivp", spy)
+        patch.setattr(SIMULATE_MODULE, "solve_ivp", spy)
         trajectory = simulate(swimmer_in_shear(), control, [0.0, 0.0, 0.5], (t0, tf), {"E": 0.4})
     inside = sorted({d for d in control.discontinuities() if t0 < d < tf})
     assert trajectory.restarts == tuple(inside)

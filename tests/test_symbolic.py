@@ -23,8 +23,11 @@ def test_delta_is_independent_of_y_and_compact():
     """Delta = u (E-1)(E cos 2th - 1)^2 (E cos 4th + 2 cos 2th + E + 4)/32, exactly."""
     delta = kalman_determinant(linearise(swimmer_in_shear()))
     expected = (
-        u_bar * (E - 1) * (E * sp.cos(2 * theta) - 1) ** 2
-        * (E * sp.cos(4 * theta) + 2 * sp.cos(2 * theta) + E + 4) / 32
+        u_bar
+        * (E - 1)
+        * (E * sp.cos(2 * theta) - 1) ** 2
+        * (E * sp.cos(4 * theta) + 2 * sp.cos(2 * theta) + E + 4)
+        / 32
     )
     assert is_zero(delta - expected)
     assert not delta.has(y)
@@ -75,7 +78,11 @@ def test_brackets_jacobi_identity():
     f0, f1 = s.control_affine().drift, s.control_affine().inputs[0]
     z = s.states
     g = lie_bracket(f0, f1, z)
-    jac = lie_bracket(f0, lie_bracket(f1, g, z), z) + lie_bracket(f1, lie_bracket(g, f0, z), z) + lie_bracket(g, lie_bracket(f0, f1, z), z)
+    jac = (
+        lie_bracket(f0, lie_bracket(f1, g, z), z)
+        + lie_bracket(f1, lie_bracket(g, f0, z), z)
+        + lie_bracket(g, lie_bracket(f0, f1, z), z)
+    )
     assert all(is_zero(c) for c in jac)
     terms = iterated_brackets([f0, f1], z, 3)
     assert [t.label for t in terms] == ["f0", "f1", "[f0, f1]", "[f0, [f0, f1]]", "[[f0, f1], f1]"]
@@ -114,11 +121,16 @@ def test_sign_flip_breaks_singular_structure():
     x, yy, th = s.states
     u = s.controls[0]
     wrong = ControlSystem(
-        "wrong", s.states, s.controls, s.parameters,
+        "wrong",
+        s.states,
+        s.controls,
+        s.parameters,
         sp.ImmutableMatrix([sp.cos(th) - u * yy, sp.sin(th), u * (E * sp.cos(2 * th) - 1) / 2]),
     )
     assert not is_zero(hamiltonian(wrong).H1 - hamiltonian(s).H1)
-    assert canonical(kalman_determinant(linearise(wrong))) != canonical(kalman_determinant(linearise(s)))
+    assert canonical(kalman_determinant(linearise(wrong))) != canonical(
+        kalman_determinant(linearise(s))
+    )
 
 
 def test_kalman_rank_of_user_system():

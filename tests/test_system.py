@@ -5,7 +5,13 @@ from __future__ import annotations
 import pytest
 import sympy as sp
 
-from kalman import ControlSystem, ModelError, NotControlAffineError, ParameterError, swimmer_in_shear
+from kalman import (
+    ControlSystem,
+    ModelError,
+    NotControlAffineError,
+    ParameterError,
+    swimmer_in_shear,
+)
 from kalman.canonical import is_zero
 
 a, b, v, k = sp.symbols("a b v k", real=True)
@@ -67,7 +73,8 @@ def test_unknown_state_name():
 
 
 @pytest.mark.parametrize(
-    ("value", "message"), [("abc", "real number"), (float("nan"), "finite"), (float("inf"), "finite")]
+    ("value", "message"),
+    [("abc", "real number"), (float("nan"), "finite"), (float("inf"), "finite")],
 )
 def test_bad_parameter_values(value, message):
     """Non-numeric and non-finite parameter values raise ParameterError naming the parameter."""
