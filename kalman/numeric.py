@@ -95,4 +95,3 @@ def fresh_text() -> str:
     """The text a regeneration of the paper's model module would write."""
     system = swimmer_in_shear()
     return print_module(derived_quantities(system), _options(system))
-
