@@ -125,6 +125,14 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_derive(args: argparse.Namespace) -> int:
+    from kalman.derive import write_derivations
+
+    names = write_derivations(args.out)
+    print(f"wrote {len(names)} derived quantities to {Path(args.out).name}/")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``kalman`` command."""
     parser = _Parser(prog="kalman", description=__doc__.splitlines()[0])
@@ -153,6 +161,9 @@ def build_parser() -> argparse.ArgumentParser:
     codegen = sub.add_parser("codegen", help="regenerate the generated NumPy module of the model")
     codegen.add_argument("--out", metavar="FILE", help="write here instead of the package")
     codegen.set_defaults(run=_cmd_codegen)
+    derive = sub.add_parser("derive", help="rewrite the derivations folder from scratch")
+    derive.add_argument("--out", default="derivations", metavar="DIR", help="default: derivations")
+    derive.set_defaults(run=_cmd_derive)
     return parser
 
 
