@@ -221,8 +221,8 @@ def render_markdown(results: Sequence[ClaimResult], timings: bool = False) -> st
     out = ["# kalman check report", "", "| id | location | verdict | reason |", "|---|---|---|---|"]
     for r in results:
         out.append(
-            f"| `{r.claim.id}` | {r.claim.location} | **{r.outcome.verdict.value}** "
-            f"| {r.outcome.reason.replace('|', '/')} |"
+            f"| `{r.claim.id}` | {r.claim.location.replace('|', chr(92) + '|')} "
+            f"| **{r.outcome.verdict.value}** | {r.outcome.reason.replace('|', chr(92) + '|')} |"
         )
     counts = verdict_counts(results)
     out += ["", "Summary: " + ", ".join(f"{n} {v}" for v, n in counts.items()), ""]
