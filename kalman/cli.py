@@ -57,7 +57,9 @@ def _cmd_check(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise UsageError(f"-j: must be at least 1, got {args.jobs}")
     selected = registry.select(args.ids) if args.ids else registry
-    outputs = [_writable(p) for p in (args.json, args.markdown) if p]
+    for path in (args.json, args.markdown):  # refuse bad destinations before any work
+        if path:
+            _writable(path)
     tex = None
     if args.paper:
         paper = Path(args.paper)
@@ -88,7 +90,6 @@ def _cmd_check(args: argparse.Namespace) -> int:
         write_atomically(args.json, render_json(results, timings=args.timings))
     if args.markdown:
         write_atomically(args.markdown, render_markdown(results, timings=args.timings))
-    del outputs
     bad = {Verdict.REFUTED, Verdict.INCONCLUSIVE}
     if args.strict and any(r.outcome.verdict in bad for r in results):
         return 1
