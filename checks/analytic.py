@@ -176,7 +176,7 @@ def leishmania_rotation_rate(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     tol = sp.Rational(str(data["relative_tolerance"]))
     period = jeffery_period()
     T = period.subs({r: aspect, u: gamma})
-    rate = sp.nsimplify(1 / T) if T.is_rational else 1 / T
+    rate = 1 / T
     with mpmath.workdps(40):
         value = mpmath.mpf(sp.N(rate, 40))
         rel = abs(value - mpmath.mpf(sp.N(stated, 40))) / mpmath.mpf(sp.N(stated, 40))
@@ -295,9 +295,12 @@ def kalman_criterion(claim: Claim, printed: tuple[str, ...]) -> Outcome:
         ),
         details={
             "sufficiency": "rank (B | B1 | B2) = 3 at one t implies controllability for C^2 data",
-            "necessity": "for analytic data, rank < 3 for all t implies B_k in a fixed proper span for all k, so not controllable; for smooth data it can fail (B = bump functions with disjoint supports)",
-            "u_bar = 0": "B_2 = B_3 = B_4 = 0 exactly, rank (B | B1) <= 2: not controllable",
-            "u_bar != 0": "Delta has no zero for r >= 1 finite: controllable on every interval",
+            "necessity": "for analytic data, rank < 3 for all t implies B_k in a fixed proper "
+            "span for all k, so not controllable; for smooth data it can fail (B = bump "
+            "functions with disjoint supports)",
+            "u_bar = 0: B_2, B_3, B_4": [sp.sstr(b.T) for b in higher],
+            "u_bar != 0: Delta": sp.sstr(delta),
+            "u_bar != 0: Delta has no zero for 0 <= E < 1": nonvanishing,
             "sign check": "the recursion's sign was tested on A = [[0,1],[0,0]], B = (t, 1)",
         },
     )
