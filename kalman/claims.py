@@ -28,6 +28,7 @@ import sympy as sp
 
 from kalman.canonical import canonical, is_zero
 from kalman.errors import KalmanError
+from kalman.faxen import PARAMETER_RANGES
 
 __all__ = [
     "Claim",
@@ -301,16 +302,27 @@ def load_registry(folders: Iterable[str | Path] = (), *, include_default: bool =
 # -- the verdict machinery shared by the checks ---------------------------------------
 
 
-def _sample_points(symbols: Sequence[sp.Symbol], count: int, seed: int) -> list[dict]:
-    """Deterministic rational sample points, respecting sign assumptions."""
+def _sample_points(
+    symbols: Sequence[sp.Symbol],
+    count: int,
+    seed: int,
+    ranges: Mapping[sp.Symbol, tuple[sp.Expr, sp.Expr]],
+) -> list[dict]:
+    """Deterministic rational sample points, inside declared ranges and sign assumptions.
+
+    A symbol with a declared range ``(lo, hi)`` is sampled strictly inside it;
+    any other symbol takes a rational of either sign (positive only if its
+    assumptions say so).
+    """
     rng = random.Random(seed)
     points = []
     for _ in range(count):
         point = {}
         for s in symbols:
             value = sp.Rational(rng.randint(1, 997), rng.choice([97, 101, 103, 107, 109]))
-            if s.is_nonnegative and s.name in ("E", "e"):
-                value = sp.Rational(rng.randint(1, 96), 97)
+            if s in ranges:
+                lo, hi = ranges[s]
+                value = lo + (hi - lo) * sp.Rational(rng.randint(1, 96), 97)
             elif not (s.is_positive or s.is_nonnegative) and rng.random() < 0.5:
                 value = -value
             point[s] = value
@@ -329,14 +341,23 @@ def _digits(value: object) -> str:
 
 
 def find_witness(
-    printed: sp.Expr, derived: sp.Expr, tries: int = 64, seed: int = 20210601
+    printed: sp.Expr,
+    derived: sp.Expr,
+    tries: int = 64,
+    seed: int = 20210601,
+    ranges: Mapping[sp.Symbol, tuple[sp.Expr, sp.Expr]] | None = None,
 ) -> Witness | None:
-    """A rational point where ``printed`` and ``derived`` differ, evaluated with mpmath."""
+    """A rational point where ``printed`` and ``derived`` differ, evaluated with mpmath.
+
+    ``ranges`` maps symbols to the open interval their values are drawn from
+    (default: :data:`kalman.faxen.PARAMETER_RANGES`, the physical shape values).
+    """
+    ranges = PARAMETER_RANGES if ranges is None else ranges
     symbols = sorted(
         sp.sympify(printed - derived).free_symbols | sp.sympify(derived).free_symbols,
         key=lambda s: s.name,
     )
-    for point in _sample_points(symbols, tries, seed):
+    for point in _sample_points(symbols, tries, seed, ranges):
         p, d = _evaluate(printed, point), _evaluate(derived, point)
         scale = max(abs(p), abs(d), mpmath.mpf(1))
         if abs(p - d) > mpmath.mpf(10) ** (-WITNESS_DIGITS // 2) * scale:

@@ -47,6 +47,14 @@ u = sp.Symbol("u", real=True)
 
 SPACE = (x, y, z)
 
+#: Open intervals of the physical values of the shape symbols (``0 <= E, e < 1`` for a
+#: spheroid of finite aspect ratio), used where values are sampled (mpmath witnesses).
+PARAMETER_RANGES: dict[sp.Symbol, tuple[sp.Rational, sp.Rational]] = {
+    E: (sp.Integer(0), sp.Integer(1)),
+    e: (sp.Integer(0), sp.Integer(1)),
+    r: (sp.Integer(1), sp.Integer(10)),
+}
+
 MEANINGS = {
     "x": "centre position along e_x",
     "y": "centre position along e_y",
