@@ -1,0 +1,104 @@
+"""The figure writer behind ``kalman figures``: selection, atomic output, determinism."""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from kalman.errors import KalmanError
+from kalman.figures import FigureSpec, figure_specs
+from kalman.figures._output import ProgressBar, select_figures, write_figures
+
+pytest.importorskip("matplotlib", reason="the plot extra (matplotlib) is not installed")
+
+
+@dataclass(frozen=True)
+class _Line:
+    x: np.ndarray
+    y: np.ndarray
+
+
+def _compute(progress):
+    for k in range(3):
+        progress(k + 1, 3)
+    x = np.linspace(0.0, 1.0, 11)
+    return _Line(x, x**2)
+
+
+def _draw(data):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    ax.plot(data.x, data.y)
+    return fig
+
+
+def _broken_draw(data):
+    raise RuntimeError("drawing failed")
+
+
+SPEC = FigureSpec("toy", "fig:toy", "a parabola", _compute, _draw)
+BROKEN = FigureSpec("broken", "fig:broken", "fails", _compute, _broken_draw)
+
+
+def test_writes_png_and_pdf(tmp_path):
+    """Each figure gives NAME.png and NAME.pdf, and nothing else is left behind."""
+    written = write_figures(tmp_path, [SPEC], progress=lambda name: lambda d, t: None)
+    assert [p.name for p in written] == ["toy.png", "toy.pdf"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["toy.pdf", "toy.png"]
+    assert (tmp_path / "toy.png").read_bytes()[:4] == b"\x89PNG"
+    assert (tmp_path / "toy.pdf").read_bytes()[:4] == b"%PDF"
+
+
+def test_output_is_byte_identical(tmp_path):
+    """Two runs give byte-identical files (no dates or versions in the metadata)."""
+    quiet = lambda name: lambda d, t: None
+    write_figures(tmp_path / "a", [SPEC], progress=quiet)
+    write_figures(tmp_path / "b", [SPEC], progress=quiet)
+    for fmt in ("png", "pdf"):
+        a = (tmp_path / "a" / f"toy.{fmt}").read_bytes()
+        b = (tmp_path / "b" / f"toy.{fmt}").read_bytes()
+        assert a == b
+
+
+def test_failure_leaves_previous_output(tmp_path):
+    """A figure that fails to draw leaves the folder as it was (no half-written set)."""
+    quiet = lambda name: lambda d, t: None
+    write_figures(tmp_path, [SPEC], progress=quiet)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    with pytest.raises(RuntimeError):
+        write_figures(tmp_path, [SPEC, BROKEN], progress=quiet)
+    after = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    assert after == before
+
+
+def test_select_unknown_figure():
+    """An unknown figure name is a one-line KalmanError listing the known ones."""
+    with pytest.raises(KalmanError, match="unknown figure 'nope'"):
+        select_figures(["nope"])
+
+
+def test_select_by_label_and_name():
+    """Figures can be chosen by file stem or by LaTeX label, in registry order."""
+    specs = figure_specs()
+    if not specs:
+        pytest.skip("no figure modules registered")
+    first = specs[0]
+    assert select_figures([first.label]) == (first,)
+    assert select_figures([first.name]) == (first,)
+    assert select_figures([]) == specs
+
+
+def test_progress_bar_logs_only_the_end():
+    """Off a terminal the bar writes just its finished line."""
+    stream = io.StringIO()
+    bar = ProgressBar("toy", stream=stream, width=10)
+    for k in range(1, 5):
+        bar(k, 4)
+    assert stream.getvalue() == "\rtoy                  [##########] 4/4\n"
