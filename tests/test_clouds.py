@@ -1,0 +1,302 @@
+"""Tests of :mod:`kalman.clouds`, the claim ``controllability-clouds`` and ``fig:controllability``."""
+
+from __future__ import annotations
+
+import importlib
+import math
+import tomllib
+from importlib import resources
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from kalman._generated import swimmer_shear
+from kalman.claims import Verdict, registered_check
+from kalman.clouds import (
+    APPENDIX_C_AMPLITUDE,
+    Cloud,
+    RandomControl,
+    amplitude_exponent,
+    appendix_c_draws,
+    controllability_cloud,
+    kalman_range,
+    principal_spread,
+    subspace_angle,
+)
+from kalman.errors import ModelError, ParameterError
+from kalman.models import swimmer_in_shear
+from kalman.simulate import shape_parameters
+from kalman.system import ControlSystem
+
+checks = importlib.import_module("kalman.checks.robustness")
+
+
+def registered(claim_id: str) -> SimpleNamespace:
+    """``data`` and ``printed`` of one claim of ``robustness.toml`` (read on its own, so that
+    another claims file being edited cannot break these tests)."""
+    text = (resources.files("kalman.checks") / "robustness.toml").read_text(encoding="utf-8")
+    (record,) = [c for c in tomllib.loads(text)["claim"] if c["id"] == claim_id]
+    printed = tuple(" ".join(p.split()) for p in record.get("printed_latex", ()))
+    assert registered_check(record["check"]) is not None
+    return SimpleNamespace(data=record["data"], printed_latex=printed, check=record["check"])
+
+
+E2 = shape_parameters(2.0)
+
+
+def flipped(system: ControlSystem) -> ControlSystem:
+    """The system with the flow's sign reversed (u -> -u in the field): a wrong model."""
+    (u,) = system.controls
+    return ControlSystem(
+        f"{system.name}_flipped",
+        system.states,
+        system.controls,
+        system.parameters,
+        system.field.subs(u, -u),
+        system.meanings,
+    )
+
+
+def synthetic(points: np.ndarray) -> Cloud:
+    """A cloud whose final deviations are ``points`` (reference at the origin)."""
+    k = points.shape[0]
+    perturbed = np.stack([np.zeros((k, 3)), points], axis=1)
+    return Cloud(np.array([0.0, 1.0]), np.zeros((2, 3)), perturbed, ("x", "y", "theta"), 0.0)
+
+
+@pytest.fixture(scope="module")
+def model():
+    return swimmer_in_shear()
+
+
+# -- the random controls ----------------------------------------------------------------------
+
+
+def test_random_control_formula():
+    """u = ubar + (u1 sin(10 w1 t + phi1) + u2 sin(100 w2 t + phi2))/30, scalar and vectorised."""
+    draw = (0.5, -0.25, 0.3, -0.7, 0.1, 0.9)
+    c = RandomControl(2.0, draw)
+    t = 0.37
+    expected = 2.0 + (0.5 * math.sin(3.0 * t + 0.1) - 0.25 * math.sin(-70.0 * t + 0.9)) / 30
+    assert c(t) == pytest.approx(expected, abs=1e-15)
+    times = np.linspace(0.0, 1.0, 7)
+    assert np.allclose(c(times), [c(float(s)) for s in times], rtol=0, atol=1e-15)
+    assert c.control()(t) == pytest.approx(expected, abs=1e-15)
+    assert RandomControl(2.0, draw, amplitude=0.1)(t) != pytest.approx(expected)
+
+
+def test_random_control_validation():
+    """A draw needs six numbers."""
+    with pytest.raises(ParameterError, match="draw"):
+        RandomControl(0.0, (1.0, 2.0))
+
+
+def test_draws_are_seeded_and_uniform():
+    """The same seed gives the same draws, another seed others; all lie in [-1, 1]."""
+    a, b, c = appendix_c_draws(50, 3), appendix_c_draws(50, 3), appendix_c_draws(50, 4)
+    assert a.shape == (50, 6) and np.array_equal(a, b) and not np.array_equal(a, c)
+    assert a.min() >= -1.0 and a.max() <= 1.0 and a.min() < -0.9 and a.max() > 0.9
+    with pytest.raises(ParameterError, match="count"):
+        appendix_c_draws(0, 1)
+
+
+# -- measuring a cloud -------------------------------------------------------------------------
+
+
+def test_principal_spread_of_a_flat_and_a_round_cloud():
+    """Points on a plane give a zero smallest deviation along its normal; a box gives none."""
+    rng = np.random.default_rng(7)
+    a, b = rng.normal(size=(2, 200))
+    normal = np.array([1.0, -1.0, 1.0]) / math.sqrt(3)
+    e1 = np.array([1.0, 1.0, 0.0]) / math.sqrt(2)
+    e2 = np.cross(normal, e1)
+    flat = synthetic(np.outer(a, e1) + np.outer(0.5 * b, e2))
+    spread = principal_spread(flat, ("x", "y", "theta"))
+    assert spread.ratio < 1e-12
+    assert abs(abs(spread.thin_axis @ normal) - 1) < 1e-12
+    assert spread.deviations[0] == pytest.approx(np.std(a, ddof=1), rel=0.2)
+    round_ = synthetic(rng.uniform(-1, 1, size=(200, 3)))
+    assert principal_spread(round_, ("x", "y", "theta")).ratio > 0.5
+
+
+def test_amplitude_exponent_separates_first_and_second_order():
+    """Deviations linear in the amplitude give exponent 1, quadratic ones 2."""
+    rng = np.random.default_rng(8)
+    p = rng.normal(size=(100, 2))
+
+    def cloud(a):
+        return synthetic(np.column_stack((a * p[:, 0], a * p[:, 1], a**2 * p[:, 0] * p[:, 1])))
+
+    big = principal_spread(cloud(0.1), ("x", "y", "theta"))
+    small = principal_spread(cloud(0.05), ("x", "y", "theta"))
+    exponents = amplitude_exponent(big, small, 2.0)
+    assert exponents[:2] == pytest.approx([1.0, 1.0], abs=1e-3)
+    assert exponents[2] == pytest.approx(2.0, abs=1e-3)
+    with pytest.raises(ParameterError, match="factor"):
+        amplitude_exponent(big, small, 1.0)
+
+
+def test_subspace_angle():
+    """A vector in a plane has angle 0 to it, the normal pi/2, a diagonal pi/4."""
+    plane = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    assert subspace_angle((1.0, 2.0, 0.0), plane) == pytest.approx(0.0, abs=1e-12)
+    assert subspace_angle((0.0, 0.0, 3.0), plane) == pytest.approx(math.pi / 2)
+    assert subspace_angle((1.0, 0.0, 1.0), plane) == pytest.approx(math.pi / 4)
+
+
+# -- the Kalman range ----------------------------------------------------------------------------
+
+
+def test_kalman_range_at_rest_is_the_plane_of_b_and_b1(model):
+    """At ubar = 0 the range has rank 2 with normal B x B1 (the generated numeric B, B1)."""
+    state = (0.2, 0.7, 0.78)
+    reach = kalman_range(model, 0.0, state, E2)
+    assert reach.rank == 2
+    b = swimmer_shear.B(*state, 0.0, E2["E"])[:, 0]
+    b1 = swimmer_shear.B1(*state, 0.0, E2["E"])[:, 0]
+    normal = np.cross(b, b1) / np.linalg.norm(np.cross(b, b1))
+    assert abs(abs(reach.normal() @ normal) - 1) < 1e-12
+    assert kalman_range(model, 20.0, state, E2).rank == 3
+
+
+@pytest.mark.parametrize(("theta0", "rank"), [(math.pi / 4, 2), (math.pi / 2, 1), (0.0, 1)])
+def test_partial_kalman_rank_in_the_plane(model, theta0, rank):
+    """At ubar = 0 from (0, 0, theta0) the (x, y) rank at T = 1 drops exactly where sin cos = 0."""
+    state = (math.cos(theta0), math.sin(theta0), theta0)  # the straight reference at t = 1
+    assert kalman_range(model, 0.0, state, E2, names=("x", "y")).rank == rank
+
+
+def test_kalman_range_validation(model):
+    """A state of the wrong length and a normal of a full range are refused."""
+    with pytest.raises(ModelError, match="state"):
+        kalman_range(model, 0.0, (0.0, 0.0), E2)
+    with pytest.raises(ModelError, match="rank"):
+        kalman_range(model, 20.0, (0.0, 0.1, 0.3), E2).normal()
+
+
+# -- clouds of the paper's swimmer --------------------------------------------------------------
+
+
+def test_cloud_is_seeded(model):
+    """The same seed gives identical clouds; another seed a different one."""
+    a = controllability_cloud(model, (0, 0, 0.5), 0.0, E2, count=3, seed=1, points=3)
+    b = controllability_cloud(model, (0, 0, 0.5), 0.0, E2, count=3, seed=1, points=3)
+    c = controllability_cloud(model, (0, 0, 0.5), 0.0, E2, count=3, seed=2, points=3)
+    assert np.array_equal(a.perturbed, b.perturbed)
+    assert not np.allclose(a.deviations, c.deviations)
+    assert a.deviations.shape == (3, 3)
+
+
+def test_thin_direction_is_second_order_and_normal_to_the_kalman_range(model):
+    """At ubar = 0 from pi/4 the thinnest axis scales as amplitude^2 and is the Kalman normal."""
+    args = (model, (0.0, 0.0, math.pi / 4), 0.0, E2)
+    full = controllability_cloud(*args, count=20, seed=5, points=2)
+    half = controllability_cloud(
+        *args, count=20, seed=5, points=2, amplitude=APPENDIX_C_AMPLITUDE / 2
+    )
+    names = ("x", "y", "theta")
+    exponents = amplitude_exponent(principal_spread(full, names), principal_spread(half, names), 2)
+    assert exponents[-1] == pytest.approx(2.0, abs=0.05)
+    assert exponents[0] == pytest.approx(1.0, abs=0.05)
+    reach = kalman_range(model, 0.0, full.reference[-1], E2)
+    thin = principal_spread(full, names).thin_axis
+    assert subspace_angle(thin, reach.basis) > math.radians(89)
+    planar = amplitude_exponent(
+        principal_spread(full, ("x", "y")), principal_spread(half, ("x", "y")), 2
+    )
+    assert planar[-1] == pytest.approx(1.0, abs=0.05)  # (x, y) is covered at first order
+
+
+def test_shape_rule_both_sides():
+    """covered needs a large ratio and a first-order exponent; thin the opposite; else mixed."""
+    assert checks._shape_of(0.2, 1.0, 0.01, 1.5) == "covered"
+    assert checks._shape_of(0.001, 2.0, 0.01, 1.5) == "thin"
+    assert checks._shape_of(0.001, 1.0, 0.01, 1.5) == "mixed"
+    assert checks._shape_of(0.2, 2.0, 0.01, 1.5) == "mixed"
+
+
+@pytest.fixture(scope="module")
+def small_claim_data():
+    data = dict(registered("controllability-clouds").data)
+    data["count"] = "12"
+    return data
+
+
+def test_clouds_claim_with_few_controls(model, small_claim_data):
+    """With 12 controls per panel every caption statement still holds: evidence."""
+    outcome = checks.decide_clouds(model, small_claim_data)
+    assert outcome.verdict == Verdict.EVIDENCE, outcome.reason
+    key = "(b) ubar=0, theta0=0.785398, x/y/theta: amplitude exponents"
+    assert float(outcome.details[key][-1]) > 1.9
+    assert outcome.details["Kalman determinant at ubar_rest (exact)"] == "0"
+
+
+def test_clouds_claim_refuted_for_a_wrong_initial_angle(model, small_claim_data):
+    """Panel (d) from pi/4 instead of pi/2 is covered in (x, y), contradicting the caption."""
+    data = {**small_claim_data, "theta_d": "pi/4"}
+    outcome = checks.decide_clouds(model, data)
+    assert outcome.verdict == Verdict.REFUTED
+    assert "d" in outcome.reason
+
+
+def test_clouds_claim_numbers_change_for_a_flipped_flow(model, small_claim_data):
+    """u -> -u changes the ubar = 20 cloud (a different reference orbit); the verdict is sign-blind."""
+    right = checks.decide_clouds(model, small_claim_data)
+    wrong = checks.decide_clouds(flipped(model), small_claim_data)
+    key = "(f) ubar=20, theta0=0.785398, x/y/theta: principal std devs"
+    assert right.details[key] != wrong.details[key]
+    assert wrong.verdict == Verdict.EVIDENCE  # the caption's statements hold for ubar = -20 too
+
+
+# -- the figure -------------------------------------------------------------------------------
+
+
+def test_figure_plots_the_computed_clouds(model):
+    """Drawn deviation curves, paths and endpoint markers equal the computed data."""
+    pytest.importorskip("matplotlib", reason="the plot extra (matplotlib) is not installed")
+    from kalman.figures.controllability import CASES, FIGURE, controllability_data
+
+    assert FIGURE.label == "fig:controllability"
+    data = controllability_data(model, count=3)
+    fig = FIGURE.draw(data)
+    ax_a, ax_b, ax_c, ax_d, ax_e, ax_f = fig.axes
+    (inset,) = ax_a.child_axes
+    assert inset.get_gid() == "inset"
+    names = list(CASES)
+    for ax, case in ((ax_a, "rest_quarter"), (ax_d, "rest_half"), (ax_e, "rest_zero")):
+        dev = data.deviations(case)
+        lines = {ln.get_gid(): ln.get_xydata() for ln in ax.get_lines()}
+        for k in range(3):
+            assert np.array_equal(lines[f"deviation-{k}"], dev[k][:, :2])
+        assert np.array_equal(np.asarray(ax.collections[0].get_offsets()), dev[:, -1, :2])
+    for ax, case in ((ax_b, "rest_quarter"), (ax_f, "shear_quarter")):
+        dev = data.deviations(case)
+        lines = {ln.get_gid(): np.array(ln.get_data_3d()).T for ln in ax.get_lines()}
+        for k in range(3):
+            assert np.allclose(lines[f"deviation-{k}"], dev[k], rtol=0, atol=0)
+    for ax, case in ((inset, "rest_quarter"), (ax_c, "shear_quarter")):
+        i = names.index(case)
+        lines = {ln.get_gid(): ln.get_xydata() for ln in ax.get_lines()}
+        assert np.array_equal(lines["reference"], data.references[i][:, :2])
+        assert np.array_equal(lines["path-2"], data.perturbed[i, 2][:, :2])
+    other = controllability_data(model, count=3, seed=1)
+    lines = {ln.get_gid(): ln.get_xydata() for ln in ax_a.get_lines()}
+    assert not np.allclose(lines["deviation-0"], other.deviations("rest_quarter")[0][:, :2])
+
+
+def test_figure_defaults_are_the_claim_data():
+    """The figure draws the clouds the claim decides (same r, T, count, seed, amplitude)."""
+    import inspect
+
+    from kalman.figures.controllability import CASES, controllability_data
+
+    data = registered("controllability-clouds").data
+    defaults = inspect.signature(controllability_data).parameters
+    for name, key in (("aspect_ratio", "aspect_ratio"), ("t_final", "t_final")):
+        assert defaults[name].default == checks._value(data, key)
+    assert defaults["count"].default == int(checks._value(data, "count"))
+    assert defaults["seed"].default == int(checks._value(data, "seed"))
+    assert defaults["amplitude"].default == pytest.approx(checks._value(data, "amplitude"))
+    assert CASES["rest_half"] == (checks._value(data, "ubar_rest"), checks._value(data, "theta_d"))
+    assert CASES["shear_quarter"][0] == checks._value(data, "ubar_shear")
