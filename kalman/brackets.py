@@ -17,6 +17,7 @@ import sympy as sp
 from kalman.canonical import canonical_matrix
 from kalman.controllability import KalmanRank, kalman_rank
 from kalman.errors import ModelError
+from kalman.latex import latex_display
 from kalman.system import ControlSystem
 
 __all__ = [
@@ -72,6 +73,10 @@ class BracketTerm:
     word: tuple[int, ...]
     label: str
     field: sp.ImmutableMatrix
+
+    def _repr_latex_(self) -> str:
+        """The bracket field as LaTeX (Jupyter)."""
+        return latex_display(self.field)
 
 
 def iterated_brackets(
@@ -132,6 +137,10 @@ class AccessibilityResult:
         )
         s = np.linalg.svd(M, compute_uv=False)
         return int(np.sum(s > tol * max(s[0], 1.0))) if s.size else 0
+
+    def _repr_latex_(self) -> str:
+        """The matrix of the spanning fields as LaTeX (Jupyter)."""
+        return latex_display(sp.ImmutableMatrix.hstack(*(b.field for b in self.brackets)))
 
 
 def accessibility(

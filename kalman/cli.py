@@ -1,13 +1,16 @@
 """The ``kalman`` command line.
 
 ``kalman check`` (the main job) decides every registered claim of the paper;
-``kalman show`` prints the derived model, Kalman determinants and brackets.
+``kalman show`` prints the derived model, Kalman determinants and brackets;
+``kalman derive`` rewrites the derivations folder (also for a model file);
+``kalman latex`` writes (and with ``--pdf`` compiles) the LaTeX document.
 Bad usage or input prints one line and exits with status 2.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -126,11 +129,85 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
     return 0
 
 
+def _budget(value: float | None) -> float | None:
+    if value is not None and not 0 < value < float("inf"):
+        raise UsageError(f"--budget: must be a positive number of seconds, got {value:g}")
+    return value
+
+
+def _out_folder(path: str) -> Path:
+    out = Path(path)
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError(f"{path}: the folder {parent} does not exist")
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"{path}: exists and is not a folder")
+    return out
+
+
 def _cmd_derive(args: argparse.Namespace) -> int:
     from kalman.derive import write_derivations
 
-    names = write_derivations(args.out)
-    print(f"wrote {len(names)} derived quantities to {Path(args.out).name}/")
+    budget = _budget(args.budget)
+    systems = None
+    if args.model:
+        from kalman.model_file import load_model_file
+
+        model = load_model_file(args.model)  # a bad file stops here, before anything is written
+        systems = {model.label: model.system}
+    out = _out_folder(args.out or (f"derivations-{model.label}" if args.model else "derivations"))
+    names = write_derivations(out, systems, budget_seconds=budget)
+    index = json.loads((out / "index.json").read_text(encoding="utf-8"))
+    skipped = len(index["skipped"])
+    print(
+        f"wrote {len(names)} derived quantities to {out.name}/ ({skipped} not applicable, see README.md)"
+    )
+    return 0
+
+
+def _cmd_latex(args: argparse.Namespace) -> int:
+    from kalman.document import (
+        build_document,
+        claim_records,
+        derivation_groups,
+        find_figures,
+        read_report,
+    )
+    from kalman.report import write_atomically
+
+    out = _writable(args.out)
+    if out.suffix != ".tex":
+        raise UsageError(f"--out: {args.out} must end in .tex")
+    if args.jobs < 1:
+        raise UsageError(f"-j: must be at least 1, got {args.jobs}")
+    budget = _budget(args.budget)
+    if args.pdf:
+        from kalman.pdflatex import pdflatex_executable
+
+        pdflatex_executable()  # fail before the work if it is missing
+    figures_dir = Path(args.figures) if args.figures else Path("figures")
+    if args.figures and not figures_dir.is_dir():
+        raise UsageError(f"--figures: no such folder {args.figures}")
+    claims = read_report(args.report) if args.report else None
+    systems = None
+    if args.model:
+        from kalman.model_file import load_model_file
+
+        model = load_model_file(args.model)
+        systems = {model.label: model.system}
+    groups = derivation_groups(systems, budget_seconds=budget)
+    if claims is None:
+        claims = claim_records(jobs=args.jobs, folders=tuple(args.claims))
+    tex_dir = out.resolve().parent
+    figures = find_figures(figures_dir, tex_dir)
+    note = f"No figure files were found in {figures_dir.as_posix()}/ (run kalman figures)."
+    write_atomically(out, build_document(groups, claims, figures, figures_note=note))
+    print(f"wrote {out.name}: {sum(len(e) for _, e in groups)} derivation entries, "
+          f"{len(claims)} claims, {len(figures)} figures")  # fmt: skip
+    if args.pdf:
+        from kalman.pdflatex import compile_pdf
+
+        print(f"wrote {compile_pdf(out).name}")
     return 0
 
 
@@ -163,8 +240,38 @@ def build_parser() -> argparse.ArgumentParser:
     codegen.add_argument("--out", metavar="FILE", help="write here instead of the package")
     codegen.set_defaults(run=_cmd_codegen)
     derive = sub.add_parser("derive", help="rewrite the derivations folder from scratch")
-    derive.add_argument("--out", default="derivations", metavar="DIR", help="default: derivations")
+    derive.add_argument(
+        "--out", metavar="DIR", help="default: derivations (derivations-LABEL with --model)"
+    )
+    derive.add_argument(
+        "--model", metavar="FILE.py", help="derive for the SYSTEM or FLOW defined in FILE.py"
+    )
+    derive.add_argument(
+        "--budget", type=float, metavar="SECONDS", help="time allowed for each derivation step"
+    )
     derive.set_defaults(run=_cmd_derive)
+    latex = sub.add_parser("latex", help="write a LaTeX document of derivations, claims, figures")
+    latex.add_argument(
+        "--out", default="kalman.tex", metavar="FILE.tex", help="default: kalman.tex"
+    )
+    latex.add_argument("--pdf", action="store_true", help="also compile it with pdflatex")
+    latex.add_argument(
+        "--report", metavar="REPORT.json", help="take verdicts from kalman check --json output"
+    )
+    latex.add_argument(
+        "--figures", metavar="DIR", help="include the PDF/PNG figures of DIR (default: figures)"
+    )
+    latex.add_argument(
+        "--model", metavar="FILE.py", help="derivations of FILE.py instead of the built-in flows"
+    )
+    latex.add_argument(
+        "--budget", type=float, metavar="SECONDS", help="time allowed for each derivation step"
+    )
+    latex.add_argument("-j", "--jobs", type=int, default=1, help="worker processes for the checks")
+    latex.add_argument(
+        "--claims", action="append", default=[], metavar="DIR", help="also load claims from DIR"
+    )
+    latex.set_defaults(run=_cmd_latex)
     return parser
 
 

@@ -18,6 +18,7 @@ import sympy as sp
 
 from kalman.canonical import canonical, canonical_matrix
 from kalman.errors import ModelError
+from kalman.latex import latex_display
 from kalman.linearise import Linearisation, total_derivative
 
 __all__ = [
@@ -102,6 +103,10 @@ class KalmanRank:
     rank: int
     full: bool
     minors: tuple[sp.Expr, ...]
+
+    def _repr_latex_(self) -> str:
+        """The column of maximal minors as LaTeX (Jupyter)."""
+        return latex_display(sp.ImmutableMatrix(list(self.minors)))
 
 
 def kalman_rank(matrix: sp.MatrixBase) -> KalmanRank:

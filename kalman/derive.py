@@ -3,34 +3,54 @@
 For each derived quantity a LaTeX fragment (``NAME.tex``) and a
 machine-readable record (``NAME.json``: SymPy text, symbols and meanings,
 assumptions, the derivation that produced it) are written, plus an index
-``README.md``.  The whole folder is built in a temporary sibling and swapped
-in at the end, so a failing run leaves the previous record intact.  The
-output is a function of the library alone (byte-identical across runs).
+(``README.md`` for people, ``index.json`` for programs) that also lists the
+quantities that do not apply to a system and why.  The whole folder is built
+in a temporary sibling and swapped in at the end, so a failing run leaves the
+previous record intact.  The output is a function of the library alone
+(byte-identical across runs).
+
+The same :class:`Derived` records feed the LaTeX document of
+:mod:`kalman.document`, so the two cannot drift apart.
 """
 
 from __future__ import annotations
 
 import json
+import math
+import re
 import shutil
+import signal
 import tempfile
-from collections.abc import Iterator
+import threading
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 
 import sympy as sp
 
 from kalman.brackets import accessibility
-from kalman.canonical import canonical_matrix
+from kalman.canonical import canonical, canonical_matrix
 from kalman.controllability import kalman_determinant, partial_kalman_determinant, silverman_meadows
-from kalman.errors import KalmanError
+from kalman.errors import KalmanError, NotControlAffineError
 from kalman.faxen import MEANINGS
-from kalman.latex import to_latex
+from kalman.latex import Notation, NotationError, latex_display, paper_notation, to_latex
 from kalman.linearise import linearise, reference_trajectory
 from kalman.models import BUILTIN_FLOWS, swimmer_in_flow
 from kalman.pontryagin import hamiltonian, singular_control
 from kalman.system import ControlSystem
 
-__all__ = ["Derived", "derive_system", "write_derivations"]
+__all__ = [
+    "Derived",
+    "Skipped",
+    "builtin_systems",
+    "derive_all",
+    "derive_paper",
+    "derive_system",
+    "notation_for",
+    "write_derivations",
+]
 
 _MEANINGS = {
     **MEANINGS,
@@ -44,6 +64,63 @@ _MEANINGS = {
 }
 
 
+# --------------------------------------------------------------------------- notation
+
+
+def _token(name: str) -> str:
+    """A LaTeX token for a symbol name: ``x_bar_0`` is ``\\bar{x}_0``, ``p_x`` is ``p_{x}``."""
+    for suffix, wrap in (("_bar_0", r"\bar{{{}}}_0"), ("_bar", r"\bar{{{}}}")):
+        if name.endswith(suffix) and len(name) > len(suffix):
+            return wrap.format(_token(name[: -len(suffix)]))
+    if name.startswith("p_") and len(name) > 2:
+        return f"p_{{{_token(name[2:])}}}"
+    token = sp.latex(sp.Symbol(name))
+    if re.fullmatch(r"[A-Za-z]{2,}", token):
+        return rf"\mathrm{{{token}}}"
+    return token
+
+
+@cache
+def _notation(symbols: tuple[sp.Symbol, ...]) -> Notation:
+    base = paper_notation()
+    extra: dict[str, sp.Symbol] = {}
+    taken = {token for token, symbol in base.symbols.items() if symbol in symbols}
+    for symbol in symbols:
+        try:
+            base.token(symbol)
+            continue
+        except NotationError:
+            pass
+        for token in (
+            _token(symbol.name),
+            rf"\mathrm{{{re.sub(r'[^A-Za-z0-9]', '', symbol.name)}}}",
+        ):
+            if token in extra or token in taken:
+                continue
+            try:
+                Notation({token: symbol})
+            except NotationError:
+                continue
+            extra[token] = symbol
+            break
+    return base.extended(extra) if extra else base
+
+
+def notation_for(symbols: Iterable[sp.Symbol]) -> Notation:
+    """The paper's notation, extended with a token for every other symbol given.
+
+    A symbol already in :func:`kalman.latex.paper_notation` keeps its token;
+    another gets one from its name (``omega`` is ``\\omega``, ``x1`` is
+    ``x_{1}``, ``x1_bar_0`` is ``\\bar{x_{1}}_0``, ``p_x1`` is
+    ``p_{x_{1}}``, ``vel`` is ``\\mathrm{vel}``), replacing a paper token it
+    collides with.  The result depends on the set of symbols alone.
+    """
+    return _notation(tuple(sorted(set(symbols), key=lambda s: (s.name, str(s.assumptions0)))))
+
+
+# --------------------------------------------------------------------------- records
+
+
 @dataclass(frozen=True)
 class Derived:
     """One derived quantity: a name, the expression and where it came from."""
@@ -54,54 +131,210 @@ class Derived:
     derivation: str
     assumptions: tuple[str, ...] = ()
 
+    @property
+    def notation(self) -> Notation:
+        """The notation the record is printed in (see :func:`notation_for`)."""
+        return notation_for(self.expr.free_symbols)
+
+    @property
+    def latex(self) -> str:
+        """The exported LaTeX: :func:`kalman.latex.to_latex` in :attr:`notation`."""
+        return to_latex(self.expr, self.notation)
+
     def _repr_latex_(self) -> str:
-        return f"$${to_latex(self.expr)}$$"
+        return latex_display(self.expr, self.notation)
 
 
-def derive_system(system: ControlSystem, label: str) -> Iterator[Derived]:
-    """Every derived quantity of a single-input, control-affine system."""
-    yield Derived(f"{label}-field", "equations of motion f(z, u)", canonical_matrix(system.field),
-                  "kalman.faxen.swimmer_system / ControlSystem.field")  # fmt: skip
-    lin = linearise(system)
-    yield Derived(
-        f"{label}-A",
-        "A = df/dz at (zbar, u_bar)",
-        canonical_matrix(lin.A),
-        "kalman.linearise.linearise",
-    )
-    yield Derived(
-        f"{label}-B",
-        "B = df/du at (zbar, u_bar)",
-        canonical_matrix(lin.B),
-        "kalman.linearise.linearise",
-    )
-    for k, block in enumerate(silverman_meadows(lin, 2)[1:], start=1):
-        yield Derived(
-            f"{label}-B{k}",
-            f"Silverman-Meadows B_{k}",
-            block,
-            "kalman.controllability.silverman_meadows",
-        )
-    yield Derived(
-        f"{label}-kalman-det",
-        "det(B | B1 | B2)",
-        kalman_determinant(lin),
-        "kalman.controllability.kalman_determinant",
-    )
-    rest = linearise(system, 0)
-    names = [s.name for s in system.states][:2]
-    yield Derived(f"{label}-partial-kalman-det", f"partial Kalman determinant for {', '.join(names)} at u_bar = 0",
-                  partial_kalman_determinant(rest, names), "kalman.controllability.partial_kalman_determinant")  # fmt: skip
+@dataclass(frozen=True)
+class Skipped:
+    """A quantity that does not apply to a system, and why (listed in the index)."""
+
+    name: str
+    title: str
+    reason: str
+
+
+Entry = Derived | Skipped
+
+
+def _reference_controls(system: ControlSystem) -> tuple[sp.Symbol, ...]:
+    """``u_bar`` for a control ``u`` (``<name>_bar`` in general)."""
+    return tuple(sp.Symbol(f"{c.name}_bar", real=True) for c in system.controls)
+
+
+def _kalman_title(n: int) -> str:
+    return "det(" + " | ".join(["B", *(f"B{k}" for k in range(1, n))]) + ")"
+
+
+class _OverBudget(Exception):
+    pass
+
+
+@contextmanager
+def _time_budget(seconds: float | None) -> Iterator[None]:
+    """Raise :class:`_OverBudget` inside the block after ``seconds`` (Unix main thread only)."""
+    usable = hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
+    if seconds is None or not usable:
+        yield
+        return
+
+    def _alarm(signum, frame):  # pragma: no cover - signal handler
+        raise _OverBudget
+
+    previous = signal.signal(signal.SIGALRM, _alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
     try:
-        line = reference_trajectory(rest)
-        yield Derived(f"{label}-reference-at-rest", "reference trajectory at u_bar = 0", line,
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+#: one step of a derivation: the (name suffix, title) pairs it may produce, and the step
+_Step = tuple[tuple[tuple[str, str], ...], Callable[[], Iterator[Entry]]]
+
+
+def derive_system(
+    system: ControlSystem, label: str, *, budget_seconds: float | None = None
+) -> Iterator[Entry]:
+    """Every derived quantity of ``system`` that applies to it, under the names ``label-*``.
+
+    Linearisation about ``(zbar, u_bar)`` (``eq:motion-lin``), the
+    Silverman-Meadows blocks ``B_1 .. B_{n-1}`` and, for one control, the
+    Kalman determinant (Section 3); the partial Kalman determinant for
+    ``(x, y)`` at ``u_bar = 0`` and the reference trajectory at rest; the
+    maximal minors of the accessibility matrix (brackets up to depth 3); the
+    Hamiltonian's switching function and brackets and the singular control
+    (``eq:hamiltonian``); Jeffery's orbit where the orientation obeys
+    eq. ``eq:motion``'s third row.  A quantity that does not apply (several
+    controls, no ``x, y`` states, a field that is not control-affine, a Lie
+    series that does not terminate...) is yielded as :class:`Skipped` with
+    the reason.
+
+    Parameters
+    ----------
+    system : ControlSystem
+        Any system ``dz/dt = f(z, u)``.
+    label : str
+        Prefix of the record names.
+    budget_seconds : float, optional
+        Time allowed for each step (Unix, main thread); a step that takes
+        longer is recorded as :class:`Skipped`.  ``None`` (default): no limit,
+        so the output depends on the system alone.
+    """
+    if budget_seconds is not None and not (
+        isinstance(budget_seconds, int | float) and 0 < budget_seconds < math.inf
+    ):
+        raise KalmanError(f"budget_seconds: must be a positive number, got {budget_seconds!r}")
+    for names, step in _steps(system, label):
+        try:
+            with _time_budget(budget_seconds):
+                entries = list(step())
+        except _OverBudget:
+            reason = f"took longer than the time budget of {budget_seconds:g} s"
+            entries = [Skipped(f"{label}-{suffix}", title, reason) for suffix, title in names]
+        yield from entries
+
+
+def _steps(system: ControlSystem, label: str) -> list[_Step]:
+    n, m = system.dimension, len(system.controls)
+    lin = cache(lambda: linearise(system, _reference_controls(system)))
+    rest = cache(lambda: linearise(system, (0,) * m))
+    name = lambda suffix: f"{label}-{suffix}"  # noqa: E731
+
+    def field() -> Iterator[Entry]:
+        yield Derived(name("field"), "equations of motion f(z, u)", canonical_matrix(system.field),
+                      "kalman.faxen.swimmer_system / ControlSystem.field")  # fmt: skip
+
+    def jacobians() -> Iterator[Entry]:
+        yield Derived(
+            name("A"), "A = df/dz at (zbar, u_bar)", canonical_matrix(lin().A),
+            "kalman.linearise.linearise",
+        )  # fmt: skip
+        yield Derived(
+            name("B"), "B = df/du at (zbar, u_bar)", canonical_matrix(lin().B),
+            "kalman.linearise.linearise",
+        )  # fmt: skip
+
+    def blocks() -> Iterator[Entry]:
+        for k, block in enumerate(silverman_meadows(lin(), n - 1)[1:], start=1):
+            yield Derived(name(f"B{k}"), f"Silverman-Meadows B_{k}", block,
+                          "kalman.controllability.silverman_meadows")  # fmt: skip
+
+    def kalman_det() -> Iterator[Entry]:
+        if m != 1:
+            yield Skipped(name("kalman-det"), _kalman_title(n),
+                          f"needs exactly one control, the system has {m}; see the accessibility minors")  # fmt: skip
+            return
+        yield Derived(name("kalman-det"), _kalman_title(n), kalman_determinant(lin()),
+                      "kalman.controllability.kalman_determinant")  # fmt: skip
+
+    def partial() -> Iterator[Entry]:
+        title = "partial Kalman determinant for x, y at u_bar = 0"
+        if not {"x", "y"} <= {s.name for s in system.states} or n < 3:
+            reason = "needs position states named x and y and at least one more state"
+            yield Skipped(name("partial-kalman-det"), title, reason)
+        elif m != 1:
+            reason = f"needs exactly one control, the system has {m}"
+            yield Skipped(name("partial-kalman-det"), title, reason)
+        else:
+            yield Derived(name("partial-kalman-det"), title,
+                          partial_kalman_determinant(rest(), ["x", "y"]),
+                          "kalman.controllability.partial_kalman_determinant")  # fmt: skip
+
+    def at_rest() -> Iterator[Entry]:
+        title = "reference trajectory at u_bar = 0"
+        try:
+            line = reference_trajectory(rest())
+        except KalmanError as exc:
+            yield Skipped(name("reference-at-rest"), title, str(exc))
+            return
+        yield Derived(name("reference-at-rest"), title, line,
                       "kalman.linearise.reference_trajectory (terminating Lie series)")  # fmt: skip
-    except KalmanError:
-        pass
-    acc = accessibility(system, 3)
-    yield Derived(f"{label}-accessibility-minors", f"maximal minors of the accessibility matrix (rank {acc.rank.rank})",
-                  sp.ImmutableMatrix(list(acc.rank.minors)), "kalman.brackets.accessibility, depth 3")  # fmt: skip
-    ham = hamiltonian(system)
+
+    def minors() -> Iterator[Entry]:
+        title = "maximal minors of the accessibility matrix"
+        try:
+            acc = accessibility(system, 3)
+        except NotControlAffineError as exc:
+            yield Skipped(name("accessibility-minors"), title, str(exc))
+            return
+        yield Derived(name("accessibility-minors"), f"{title} (rank {acc.rank.rank})",
+                      sp.ImmutableMatrix(list(acc.rank.minors)),
+                      "kalman.brackets.accessibility, depth 3")  # fmt: skip
+
+    field_step: _Step = ((("field", "equations of motion f(z, u)"),), field)
+    if m == 0:
+        return [field_step]
+    return [
+        field_step,
+        ((("A", "A = df/dz at (zbar, u_bar)"), ("B", "B = df/du at (zbar, u_bar)")), jacobians),
+        (tuple((f"B{k}", f"Silverman-Meadows B_{k}") for k in range(1, n)), blocks),
+        ((("kalman-det", _kalman_title(n)),), kalman_det),
+        ((("partial-kalman-det", "partial Kalman determinant for x, y at u_bar = 0"),), partial),
+        ((("reference-at-rest", "reference trajectory at u_bar = 0"),), at_rest),
+        ((("accessibility-minors", "maximal minors of the accessibility matrix"),), minors),
+        (_PONTRYAGIN, lambda: _pontryagin(system, label)),
+        ((("jeffery", _JEFFERY_GROUP),), lambda: _jeffery(system, label)),
+    ]
+
+
+_PONTRYAGIN = (
+    ("H1", "switching function H1"),
+    ("H10", "{H1, H0}"),
+    ("H100", "{{H1, H0}, H0}"),
+    ("H101", "{{H1, H0}, H1}"),
+    ("singular-control", "singular control"),
+)
+
+
+def _pontryagin(system: ControlSystem, label: str) -> Iterator[Entry]:
+    try:
+        ham = hamiltonian(system)
+    except KalmanError as exc:  # several controls, or not control-affine
+        for suffix, title in _PONTRYAGIN:
+            yield Skipped(f"{label}-{suffix}", title, str(exc))
+        return
     sing = singular_control(ham)
     yield Derived(f"{label}-H1", "switching function H1", ham.H1, "kalman.pontryagin.hamiltonian")
     yield Derived(f"{label}-H10", "{H1, H0}", sing.H10, "kalman.pontryagin.singular_control")
@@ -114,49 +347,195 @@ def derive_system(system: ControlSystem, label: str) -> Iterator[Derived]:
     if sing.control is not None:
         yield Derived(f"{label}-singular-control", "singular control", sing.control,
                       "kalman.pontryagin.singular_control", ("valid where {{H1, H0}, H1} != 0",))  # fmt: skip
+    else:
+        yield Skipped(f"{label}-singular-control", "singular control",
+                      "{{H1, H0}, H1} vanishes identically, so d^2H1/dt^2 = 0 does not determine u")  # fmt: skip
 
 
-def _record(d: Derived) -> dict:
+# --------------------------------------------------------------------------- Jeffery, small noise
+
+
+_JEFFERY = (
+    ("jeffery-ratio", "Jeffery ratio k of tan(theta) = k tan(phi)"),
+    ("jeffery-phase-rate", "Jeffery phase rate Omega = dphi/dt at constant u"),
+    ("jeffery-initial-phase", "Jeffery phase phi_0 at t = 0, from theta_0"),
+    ("jeffery-orbit", "Jeffery orbit theta(phi), phi = phi_0 + Omega t"),
+    ("jeffery-y", "Jeffery orbit: Y(phi), y(t) = y_0 + Y(phi(t)) - Y(phi_0)"),
+    ("jeffery-cos-integral", "Jeffery orbit: C(phi), int_0^t cos(theta) = C(phi(t)) - C(phi_0)"),
+    ("jeffery-period", "Jeffery period of a full turn of theta"),
+)
+_JEFFERY_GROUP = "Jeffery orbit and period (records jeffery-*)"
+#: the field of kalman.jeffery.JefferySolution behind each record of _JEFFERY
+_JEFFERY_FIELDS = (
+    "ratio", "phase_rate", "initial_phase", "theta_of_phase", "y_of_phase", "cos_of_phase",
+    "period",
+)  # fmt: skip
+
+
+def _jeffery(system: ControlSystem, label: str) -> Iterator[Entry]:
+    """Jeffery's orbit and period (``kalman.jeffery``) where the orientation obeys eq. (2)."""
+    paper = swimmer_in_flow("shear")
+    theta = paper.states[2]
+    applies = (
+        theta in system.states
+        and system.controls == paper.controls
+        and paper.parameters[0] in system.parameters
+        and canonical(system.field[system.states.index(theta)] - paper.field[2]) == 0
+    )
+    if not applies:
+        reason = (
+            "the orientation does not obey eq:motion's theta equation (Jeffery's equation)"
+            if theta in system.states
+            else "no orientation state theta"
+        )
+        yield Skipped(f"{label}-jeffery", _JEFFERY_GROUP, reason)
+        return
+    from kalman.jeffery import jeffery_solution
+
+    solution = jeffery_solution()
+    for (suffix, title), attribute in zip(_JEFFERY, _JEFFERY_FIELDS, strict=True):
+        expr = getattr(solution, attribute)
+        how = f"kalman.jeffery.jeffery_solution().{attribute}"
+        if expr.has(sp.asinh):  # printed as log, which both LaTeX parsers read
+            expr, how = expr.rewrite(sp.log), f"{how}, asinh(z) = log(z + sqrt(z^2 + 1))"
+        yield Derived(f"{label}-{suffix}", title, expr, how, ("u constant and non-zero",))
+
+
+#: the set-up of fig:amplification: sphere, eq:noisy_flow on [0, 5 pi], z(0) = (0, 0, pi/4)
+_NOISE_SETUP = "sphere E = 0, control eq:noisy_flow on [0, 5 pi], z(0) = (0, 0, pi/4)"
+
+
+def derive_paper() -> Iterator[Entry]:
+    """The paper's records outside any one system: the small-noise endpoint covariance.
+
+    Leading order in ``D`` of eq. ``eq:sde`` for the set-up of
+    ``fig:amplification`` (``kalman.small_noise``): ``Cov(x_e, y_e) = D C +
+    O(D^2)`` with and without the flow, ``sigma_e^2 = D tr C + O(D^2)``
+    (``eq:sigma_e``) and the exact limit of ``sigma_e(flow)/sigma_e(no flow)``.
+    """
+    from kalman.small_noise import paper_small_noise_amplification
+
+    amplification = paper_small_noise_amplification()
+    how = "kalman.small_noise.paper_small_noise_amplification"
+    assumptions = (_NOISE_SETUP, "leading order as D -> 0")
+    for case, result in (
+        ("flow", amplification.with_flow),
+        ("no-flow", amplification.without_flow),
+    ):
+        words = case.replace("-", " ")
+        yield Derived(f"paper-small-noise-covariance-{case}",
+                      f"small-noise endpoint covariance of (x_e, y_e) / D, {words}",
+                      result.covariance, f"{how} (covariance)", assumptions)  # fmt: skip
+        yield Derived(f"paper-small-noise-spread-{case}", f"sigma_e^2 / D as D -> 0, {words}",
+                      result.spread_coefficient, f"{how} (spread_coefficient)", assumptions)  # fmt: skip
+    yield Derived("paper-small-noise-amplification", "lim sigma_e(flow) / sigma_e(no flow) as D -> 0",
+                  amplification.factor, f"{how} (factor)", assumptions)  # fmt: skip
+
+
+# --------------------------------------------------------------------------- the folder
+
+
+def builtin_systems() -> dict[str, ControlSystem]:
+    """The spheroid in every built-in flow, labelled ``spheroid-<flow>``."""
+    return {f"spheroid-{name}": swimmer_in_flow(name) for name in BUILTIN_FLOWS}
+
+
+def derive_all(
+    systems: Mapping[str, ControlSystem] | None = None,
+    *,
+    budget_seconds: float | None = None,
+) -> Iterator[tuple[Entry, Mapping[str, str]]]:
+    """Every entry of every system, each with the meanings of its system's symbols.
+
+    ``systems`` defaults to :func:`builtin_systems`, followed by
+    :func:`derive_paper`; ``budget_seconds`` is passed to :func:`derive_system`.
+    """
+    for label, system in (builtin_systems() if systems is None else systems).items():
+        if budget_seconds is None:
+            entries = derive_system(system, label)
+        else:
+            entries = derive_system(system, label, budget_seconds=budget_seconds)
+        for entry in entries:
+            yield entry, system.meanings
+    if systems is None:
+        for entry in derive_paper():
+            yield entry, {}
+
+
+def _record(d: Derived, meanings: Mapping[str, str]) -> dict:
     symbols = sorted(d.expr.free_symbols, key=lambda s: s.name)
     text = sp.sstr(d.expr.tolist() if isinstance(d.expr, sp.MatrixBase) else d.expr, order="lex")
     return {
         "name": d.name,
         "title": d.title,
         "sympy": text,
-        "latex": to_latex(d.expr),
-        "symbols": [{"name": s.name, "meaning": _MEANINGS.get(s.name, "")} for s in symbols],
+        "latex": d.latex,
+        "symbols": [
+            {"name": s.name, "meaning": meanings.get(s.name, _MEANINGS.get(s.name, ""))}
+            for s in symbols
+        ],
         "assumptions": list(d.assumptions),
         "derivation": d.derivation,
     }
 
 
+def _cell(text: str) -> str:
+    return text.replace("|", r"\|")
+
+
 def write_derivations(
-    out: str | Path, systems: dict[str, ControlSystem] | None = None
+    out: str | Path,
+    systems: Mapping[str, ControlSystem] | None = None,
+    *,
+    budget_seconds: float | None = None,
 ) -> list[str]:
-    """Rewrite ``out`` from scratch; returns the names written."""
+    """Rewrite the folder ``out`` from scratch; returns the names written.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        The folder; its parent must exist.  It is replaced only once every
+        record has been derived and written, so on any error the previous
+        folder is left as it was.
+    systems : mapping of label to ControlSystem, optional
+        Default: :func:`builtin_systems` plus :func:`derive_paper`.
+    budget_seconds : float, optional
+        Time allowed for each derivation step (see :func:`derive_system`).
+    """
     out = Path(out)
-    if systems is None:
-        systems = {f"spheroid-{name}": swimmer_in_flow(name) for name in BUILTIN_FLOWS}
     parent = out.resolve().parent
     if not parent.is_dir():
         raise KalmanError(f"out: the folder {parent.name} does not exist")
+    if out.exists() and not out.is_dir():
+        raise KalmanError(f"out: {out.name} exists and is not a folder")
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
-    names = []
+    names, skipped = [], []
     try:
         index = ["# Derived results", "", "Regenerated by `kalman derive`; do not edit.", "",
                  "| quantity | title | files |", "|---|---|---|"]  # fmt: skip
-        for label, system in systems.items():
-            for d in derive_system(system, label):
-                record = _record(d)
-                (staging / f"{d.name}.json").write_text(
-                    json.dumps(record, indent=2) + "\n", encoding="utf-8"
-                )
-                (staging / f"{d.name}.tex").write_text(f"% {d.title}\n\\begin{{equation}}\n{record['latex']}\n\\end{{equation}}\n", encoding="utf-8")  # fmt: skip
-                index.append(
-                    f"| `{d.name}` | {d.title} | [tex]({d.name}.tex), [json]({d.name}.json) |"
-                )
-                names.append(d.name)
+        for entry, meanings in derive_all(systems, budget_seconds=budget_seconds):
+            if isinstance(entry, Skipped):
+                skipped.append(entry)
+                continue
+            d = entry
+            record = _record(d, meanings)
+            (staging / f"{d.name}.json").write_text(
+                json.dumps(record, indent=2) + "\n", encoding="utf-8"
+            )
+            (staging / f"{d.name}.tex").write_text(f"% {d.title}\n\\begin{{equation}}\n{record['latex']}\n\\end{{equation}}\n", encoding="utf-8")  # fmt: skip
+            index.append(
+                f"| `{d.name}` | {_cell(d.title)} | [tex]({d.name}.tex), [json]({d.name}.json) |"
+            )
+            names.append(d.name)
+        if skipped:
+            index += ["", "## Not derived", "", "| quantity | title | reason |", "|---|---|---|"]
+            index += [f"| `{s.name}` | {_cell(s.title)} | {_cell(s.reason)} |" for s in skipped]
         (staging / "README.md").write_text("\n".join(index) + "\n", encoding="utf-8")
+        machine = {
+            "records": names,
+            "skipped": [{"name": s.name, "title": s.title, "reason": s.reason} for s in skipped],
+        }
+        (staging / "index.json").write_text(json.dumps(machine, indent=2) + "\n", encoding="utf-8")
         backup = parent / f".{out.name}.old"
         if out.exists():
             shutil.rmtree(backup, ignore_errors=True)

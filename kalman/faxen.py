@@ -17,6 +17,7 @@ from typing import Literal
 import sympy as sp
 
 from kalman.errors import FlowError
+from kalman.latex import latex_display
 from kalman.system import TIME, ControlSystem
 
 __all__ = [
@@ -132,6 +133,10 @@ class Flow:
         object.__setattr__(self, "velocity", v)
         object.__setattr__(self, "meanings", dict(self.meanings))
 
+    def _repr_latex_(self) -> str:
+        """The velocity ``u_inf`` as LaTeX (Jupyter)."""
+        return latex_display(self.velocity)
+
 
 def shear_flow() -> Flow:
     """The paper's shear flow ``u(t) y e_x`` (eq. (1), ``eq:flow``)."""
@@ -193,6 +198,10 @@ class FaxenVelocities:
 
     U: sp.ImmutableMatrix
     omega: sp.ImmutableMatrix
+
+    def _repr_latex_(self) -> str:
+        """The matrix ``(U | omega)`` as LaTeX (Jupyter)."""
+        return latex_display(sp.ImmutableMatrix.hstack(self.U, self.omega))
 
 
 def faxen_velocities(flow: Flow) -> FaxenVelocities:

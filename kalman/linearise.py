@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from kalman.errors import ModelError
+from kalman.latex import latex_display
 from kalman.system import ControlSystem
 
 __all__ = [
@@ -52,6 +53,10 @@ class Linearisation:
     A: sp.ImmutableMatrix
     B: sp.ImmutableMatrix
     reference_field: sp.ImmutableMatrix
+
+    def _repr_latex_(self) -> str:
+        """The matrix ``(A | B)`` as LaTeX (Jupyter)."""
+        return latex_display(sp.ImmutableMatrix.hstack(self.A, self.B))
 
 
 def linearise(system: ControlSystem, reference_control: object = u_bar) -> Linearisation:

@@ -16,6 +16,7 @@ import sympy as sp
 
 from kalman.canonical import canonical
 from kalman.errors import ModelError
+from kalman.latex import latex_display
 from kalman.system import ControlSystem
 
 __all__ = [
@@ -64,6 +65,10 @@ class Hamiltonian:
     def bracket(self, F: sp.Expr, G: sp.Expr) -> sp.Expr:
         """Canonical Poisson bracket ``{F, G}`` on this phase space."""
         return poisson_bracket(F, G, self.system.states, self.costates)
+
+    def _repr_latex_(self) -> str:
+        """The Hamiltonian ``H`` as LaTeX (Jupyter)."""
+        return latex_display(self.H)
 
 
 def hamiltonian(system: ControlSystem) -> Hamiltonian:
@@ -128,6 +133,14 @@ class SingularControl:
     H101: sp.Expr
     control: sp.Expr | None
     condition: sp.Expr
+
+    def _repr_latex_(self) -> str:
+        """The singular control (or, if undetermined, ``H10, H100, H101``) as LaTeX."""
+        return latex_display(
+            self.control
+            if self.control is not None
+            else sp.ImmutableMatrix([self.H10, self.H100, self.H101])
+        )
 
 
 def singular_control(ham: Hamiltonian) -> SingularControl:

@@ -15,6 +15,7 @@ from numbers import Real
 import sympy as sp
 
 from kalman.errors import ModelError, NotControlAffineError, ParameterError
+from kalman.latex import latex_display
 
 __all__ = ["ControlAffineSplit", "ControlSystem", "numeric_parameter"]
 
@@ -201,3 +202,7 @@ class ControlSystem:
         if extra:
             raise ParameterError(f"parameters: unknown names {extra} for {self.name}")
         return tuple(out)
+
+    def _repr_latex_(self) -> str:
+        """The field ``f(z, u)`` as LaTeX (Jupyter)."""
+        return latex_display(self.field)

@@ -1,0 +1,102 @@
+"""Compiling a LaTeX document with ``pdflatex`` (``kalman latex --pdf``).
+
+The document is compiled twice (for cross-references) in a temporary
+folder, with ``-interaction=nonstopmode -halt-on-error``, from the folder of
+the ``.tex`` file so that relative figure paths resolve; only the PDF is
+copied back, atomically.  ``SOURCE_DATE_EPOCH`` is fixed so that the PDF
+carries no date of the run.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+from kalman.errors import KalmanError
+
+__all__ = ["LatexCompileError", "compile_pdf", "pdflatex_executable"]
+
+
+class LatexCompileError(KalmanError):
+    """pdflatex is missing, fails, or stops with a LaTeX error."""
+
+
+def pdflatex_executable() -> str:
+    """The path of ``pdflatex``, or a :class:`LatexCompileError` if it is not installed."""
+    found = shutil.which("pdflatex")
+    if found is None:
+        raise LatexCompileError(
+            "pdflatex: not found on PATH (install texlive-latex-base, -recommended and -extra)"
+        )
+    return found
+
+
+def _first_error(log: Path) -> str:
+    """The first ``!`` line of a TeX log, with the input line (``l.N``) that follows it."""
+    if not log.is_file():
+        return "no log written"
+    lines = log.read_text(encoding="utf-8", errors="replace").splitlines()
+    for k, line in enumerate(lines):
+        if line.startswith("!"):
+            where = next(
+                (w.split(" ", 1)[0] for w in lines[k + 1 : k + 30] if w.startswith("l.")), ""
+            )
+            return f"{line.strip()} ({where.replace('l.', 'line ')})" if where else line.strip()
+    return "no '!' line in the log"
+
+
+def compile_pdf(tex: str | Path, pdf: str | Path | None = None, timeout: float = 300.0) -> Path:
+    """Compile ``tex`` twice with pdflatex and copy the PDF to ``pdf`` (default: next to it).
+
+    Raises
+    ------
+    LatexCompileError
+        If pdflatex is not installed, takes longer than ``timeout`` seconds, or
+        reports an error (the message is the log's first ``!`` line).
+    """
+    tex = Path(tex).resolve()
+    if not tex.is_file():
+        raise LatexCompileError(f"tex: no such file {tex.name}")
+    target = tex.with_suffix(".pdf") if pdf is None else Path(pdf)
+    executable = pdflatex_executable()
+    env = {**os.environ, "SOURCE_DATE_EPOCH": "0", "FORCE_SOURCE_DATE": "1"}
+    with tempfile.TemporaryDirectory(prefix="kalman-latex-") as tmp:
+        command = [
+            executable,
+            "-interaction=nonstopmode",
+            "-halt-on-error",
+            "-no-shell-escape",
+            f"-output-directory={tmp}",
+            tex.name,
+        ]
+        for _ in range(2):
+            try:
+                run = subprocess.run(
+                    command,
+                    cwd=tex.parent,
+                    env=env,
+                    stdin=subprocess.DEVNULL,
+                    stdout=subprocess.PIPE,
+                    stderr=subprocess.STDOUT,
+                    timeout=timeout,
+                    check=False,
+                )
+            except subprocess.TimeoutExpired:
+                raise LatexCompileError(f"pdflatex: took longer than {timeout:g} s") from None
+            if run.returncode != 0:
+                message = _first_error(Path(tmp) / f"{tex.stem}.log")
+                raise LatexCompileError(f"pdflatex: {tex.name}: {message}")
+        built = Path(tmp) / f"{tex.stem}.pdf"
+        if not built.is_file():
+            raise LatexCompileError(f"pdflatex: {tex.name}: no PDF was written")
+        partial = target.with_name(f".{target.name}.tmp{os.getpid()}")
+        try:
+            shutil.copyfile(built, partial)
+            os.replace(partial, target)
+        finally:
+            if partial.exists():
+                partial.unlink()
+    return target

@@ -1,0 +1,152 @@
+"""Every exported expression parses back to itself; a corrupted export does not.
+
+The exports are the records of ``kalman derive`` (the ``latex`` field of each
+``NAME.json``, also the body of ``NAME.tex``), each entry of a matrix record,
+and every equation of the LaTeX document (its lines joined).  Each is parsed
+with SymPy's own LaTeX parser (``kalman.latex.parse_with_sympy``, Lark
+backend) in the record's notation and compared exactly with the record's
+expression (``kalman.canonical.is_zero`` of the difference).
+"""
+
+from __future__ import annotations
+
+import json
+import random
+import re
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from kalman.canonical import is_zero
+from kalman.derive import Derived, derive_all
+from kalman.document import record_equations
+from kalman.latex import LatexParseError, parse_with_sympy
+from kalman.texlayout import joined
+
+COMMITTED = Path(__file__).resolve().parents[1] / "derivations"
+NAMES = json.loads((COMMITTED / "index.json").read_text(encoding="utf-8"))["records"]
+#: exports longer than this take SymPy's Earley parser several seconds: run them in CI (slow)
+LONG = 1000
+
+
+def _by_name() -> list:
+    """One parameter per record; the long ones are marked slow."""
+    params = []
+    for name in NAMES:
+        size = len(json.loads((COMMITTED / f"{name}.json").read_text(encoding="utf-8"))["latex"])
+        marks = [pytest.mark.slow] if size > LONG else []
+        params.append(pytest.param(name, marks=marks, id=name))
+    return params
+
+
+BY_NAME = _by_name()
+
+
+@pytest.fixture(scope="module")
+def records() -> dict[str, Derived]:
+    """Every record of a fresh derivation (the same set as the committed folder)."""
+    return {e.name: e for e, _ in derive_all() if isinstance(e, Derived)}
+
+
+def _equal(parsed: object, expected: object) -> bool:
+    """Exact equality of expressions or matrices (same shape, every entry)."""
+    if isinstance(expected, sp.MatrixBase):
+        return (
+            isinstance(parsed, sp.MatrixBase)
+            and parsed.shape == expected.shape
+            and all(_equal(p, q) for p, q in zip(parsed, expected, strict=True))
+        )
+    if isinstance(parsed, sp.MatrixBase):
+        return False
+    difference = sp.sympify(parsed - expected)
+    if difference == 0 or sp.expand(difference) == 0:
+        return True
+    if _clearly_nonzero(difference):
+        return False
+    return is_zero(difference)
+
+
+def _clearly_nonzero(expr: sp.Expr, seed: int = 6) -> bool:
+    """``expr`` is far from 0 at a seeded random rational point in (0, 1) (a disproof)."""
+    rng = random.Random(seed)
+    point = {s: sp.Rational(rng.randint(11, 89), 101) for s in expr.free_symbols}
+    value = sp.N(expr.xreplace(point), 30)
+    return bool(value.is_number and value.is_finite and abs(value) > 1e-15)
+
+
+@cache
+def _parse(latex: str, notation) -> object:
+    """SymPy's reading of ``latex`` (memoised: the same export is parsed once)."""
+    try:
+        return parse_with_sympy(latex, notation)
+    except LatexParseError as exc:
+        return exc
+
+
+def _reads_as(latex: str, expected: object, notation) -> bool:
+    parsed = _parse(latex, notation)
+    return not isinstance(parsed, LatexParseError) and _equal(parsed, expected)
+
+
+def _flip_first_sign(latex: str) -> str | None:
+    """``latex`` with its first binary sign flipped, or None if it has none."""
+    match = re.search(r" ([+-]) ", latex)
+    if match is None:
+        return None
+    flipped = "-" if match.group(1) == "+" else "+"
+    return latex[: match.start(1)] + flipped + latex[match.end(1) :]
+
+
+def test_index_lists_every_record(records):
+    """The committed index names exactly the records a fresh derivation yields."""
+    assert sorted(NAMES) == sorted(records)
+
+
+@pytest.mark.parametrize("name", BY_NAME)
+def test_record_round_trips(name, records):
+    """The record's LaTeX (committed .json and .tex) parses back to the derived expression."""
+    record = records[name]
+    committed = json.loads((COMMITTED / f"{name}.json").read_text(encoding="utf-8"))
+    assert committed["latex"] == record.latex
+    assert record.latex in (COMMITTED / f"{name}.tex").read_text(encoding="utf-8")
+    parsed = _parse(record.latex, record.notation)
+    assert not isinstance(parsed, LatexParseError), parsed
+    if isinstance(record.expr, sp.MatrixBase):  # entry by entry, so a failure names the entry
+        assert isinstance(parsed, sp.MatrixBase) and parsed.shape == record.expr.shape
+        for (i, j), entry in np.ndenumerate(np.array(record.expr.tolist(), dtype=object)):
+            assert _equal(parsed[i, j], entry), f"entry ({i + 1}, {j + 1})"
+    else:
+        assert _equal(parsed, record.expr)
+
+
+@pytest.mark.parametrize("name", BY_NAME)
+def test_document_equations_round_trip(name, records):
+    """Each equation the document shows for the record (lines joined) parses back exactly."""
+    record = records[name]
+    shown = record_equations(record)
+    assert shown
+    for eq in shown:
+        assert _reads_as(joined(eq.lines), eq.expr, eq.notation), eq.label
+    if isinstance(record.expr, sp.MatrixBase) and shown[0].caption:
+        rebuilt = sp.zeros(*record.expr.shape)
+        for eq in shown:
+            index = tuple(int(k) - 1 for k in eq.label.rsplit(":", 1)[1].split("-"))
+            rebuilt[index if len(index) == 2 else (index[0], 0)] = eq.expr
+        assert rebuilt == record.expr  # the non-zero entries shown, and only those
+
+
+@pytest.mark.parametrize("name", BY_NAME)
+def test_corrupted_export_fails(name, records):
+    """Flipping the first sign of the exported LaTeX (or scaling it) no longer round-trips."""
+    record = records[name]
+    flipped = _flip_first_sign(record.latex)
+    if flipped is None:  # no binary sign: corrupt by doubling instead
+        flipped = rf"2 \cdot \left({record.latex}\right)"
+        if record.expr == 0 or (
+            isinstance(record.expr, sp.MatrixBase) and record.expr == sp.zeros(*record.expr.shape)
+        ):
+            flipped = "1"
+    assert not _reads_as(flipped, record.expr, record.notation)
