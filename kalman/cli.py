@@ -3,7 +3,8 @@
 ``kalman check`` (the main job) decides every registered claim of the paper;
 ``kalman show`` prints the derived model, Kalman determinants and brackets;
 ``kalman derive`` rewrites the derivations folder (also for a model file);
-``kalman latex`` writes (and with ``--pdf`` compiles) the LaTeX document.
+``kalman latex`` writes (and with ``--pdf`` compiles) the LaTeX document;
+``kalman figures`` regenerates the paper's figures as PNG and PDF.
 Bad usage or input prints one line and exits with status 2.
 """
 
@@ -211,6 +212,25 @@ def _cmd_latex(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_figures(args: argparse.Namespace) -> int:
+    from kalman.figures._output import select_figures, write_figures
+
+    specs = select_figures(args.names)  # an unknown name stops here
+    if args.list:
+        width = max((len(s.name) for s in specs), default=0)
+        for spec in specs:
+            print(f"{spec.name.ljust(width)}  {spec.label}  {spec.caption}")
+        return 0
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        raise UsageError("figures need matplotlib: pip install 'kalman[plot]'") from None
+    out = _out_folder(args.out)
+    written = write_figures(out, specs)
+    print(f"wrote {len(written)} files ({len(specs)} figures) to {out.as_posix()}/")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``kalman`` command."""
     parser = _Parser(prog="kalman", description=__doc__.splitlines()[0])
@@ -272,6 +292,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--claims", action="append", default=[], metavar="DIR", help="also load claims from DIR"
     )
     latex.set_defaults(run=_cmd_latex)
+    figures = sub.add_parser("figures", help="regenerate the paper's figures (PNG and PDF)")
+    figures.add_argument("names", nargs="*", help="figure names or labels (default: all)")
+    figures.add_argument("--out", default="figures", metavar="DIR", help="default: figures")
+    figures.add_argument("--list", action="store_true", help="list the figures and stop")
+    figures.set_defaults(run=_cmd_figures)
     return parser
 
 

@@ -102,3 +102,38 @@ def test_progress_bar_logs_only_the_end():
     for k in range(1, 5):
         bar(k, 4)
     assert stream.getvalue() == "\rtoy                  [##########] 4/4\n"
+
+
+def test_cli_unknown_figure_exits_2(capsys):
+    """``kalman figures nope`` is one line on stderr and exit status 2."""
+    from kalman.cli import main
+
+    assert main(["figures", "nope"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "unknown figure 'nope'" in err
+
+
+def test_cli_lists_every_figure(capsys):
+    """``kalman figures --list`` names each registered figure with its label."""
+    from kalman.cli import main
+
+    assert main(["figures", "--list"]) == 0
+    out = capsys.readouterr().out
+    for spec in figure_specs():
+        assert spec.name in out and spec.label in out
+
+
+def test_cli_bad_out_exits_2(tmp_path, capsys):
+    """An output path inside a missing folder is refused before any work."""
+    from kalman.cli import main
+
+    assert main(["figures", "leishmania", "--out", str(tmp_path / "no" / "such")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+def test_cli_writes_one_figure(tmp_path, capsys):
+    """``kalman figures fig:leish --out DIR`` writes exactly its PNG and PDF."""
+    from kalman.cli import main
+
+    assert main(["figures", "fig:leish", "--out", str(tmp_path)]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["leishmania.pdf", "leishmania.png"]
