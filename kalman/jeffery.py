@@ -336,39 +336,47 @@ def _vanishes(expr: sp.Expr) -> bool:
     return sp.simplify(candidate) == 0
 
 
-def _witness(expr: sp.Expr, seed: int = 20210601) -> dict[str, str] | None:
-    """A rational point (``0 < k < 1``) where ``expr`` is clearly non-zero, else ``None``."""
+def _witness(expr: sp.Expr, seed: int = 20210601, tries: int = 4) -> dict[str, str] | None:
+    """A rational point (``0 < k < 1``) where ``expr`` is clearly non-zero (30 digits), else ``None``."""
     rng = random.Random(seed)
     symbols = sorted(expr.free_symbols, key=lambda s: s.name)
-    for _ in range(12):
+    value_of = sp.lambdify(symbols, expr, modules="mpmath")
+    for _ in range(tries):
         point = {}
         for s in symbols:
-            if s == k:
-                point[s] = sp.Rational(rng.randint(5, 95), 100)
-            elif s == E:
+            if s in (k, E):
                 point[s] = sp.Rational(rng.randint(5, 95), 100)
             else:
                 point[s] = sp.Rational(rng.randint(-300, 300), 97)
-        with mpmath.workdps(40):
-            value = sp.N(expr.subs(point), 30)
-        if value.is_number and abs(complex(value)) > 1e-20:
-            out = {s.name: str(v) for s, v in point.items()}
-            out["residual"] = str(sp.N(value, 20))
-            return out
+        with mpmath.workdps(30):
+            try:
+                value = value_of(*(mpmath.mpf(v.p) / v.q for v in point.values()))
+            except (ZeroDivisionError, ValueError):
+                continue
+            if abs(value) > mpmath.mpf(10) ** -20:
+                out = {s.name: str(v) for s, v in point.items()}
+                out["residual"] = mpmath.nstr(value, 20)
+                return out
     return None
 
 
 def _decide(name: str, residual: sp.Expr) -> EquationCheck:
-    if _vanishes(residual):
-        return EquationCheck(name, "proved")
+    """A witness is looked for first (cheap); without one the CAS must prove the residual 0."""
     witness = _witness(residual)
-    return EquationCheck(name, "refuted" if witness else "undecided", witness)
+    if witness is not None:
+        return EquationCheck(name, "refuted", witness)
+    return EquationCheck(name, "proved" if _vanishes(residual) else "undecided")
 
 
 def _at_phase(expr: sp.Expr, solution: JefferySolution) -> sp.Expr:
-    """Replace ``phi_0 + Omega t`` by the phase symbol ``phi`` (``t = (phi - phi_0)/Omega``)."""
-    time = (phi - solution.initial_phase) / solution.phase_rate
-    return expr.subs(t, time)
+    """Replace ``phi(t)`` by the phase symbol ``phi`` (``t = (phi - phi_0)/(dphi/dt)``).
+
+    The rate is read off ``solution.phase`` itself, so the time-dependent fields
+    are checked with the phase they were built from.
+    """
+    rate = sp.diff(solution.phase, t)
+    start = solution.phase.subs(t, 0)
+    return expr.subs(t, (phi - start) / rate)
 
 
 def verify_jeffery_solution(solution: JefferySolution | None = None) -> tuple[EquationCheck, ...]:

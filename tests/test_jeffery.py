@@ -150,15 +150,14 @@ def test_orientation_is_continuous_across_multiples_of_half_pi() -> None:
     aspect = math.sqrt((1 + Ev) / (1 - Ev))
     period = 2 * math.pi * (aspect + 1 / aspect) / uu
     times = np.linspace(0, 3 * period, 6001)
-    th = jeffery_states(np.array([0.0, 0.0, 0.4]), np.array(uu), times, Ev)[0, :, 2]
+    start = np.array([[0.0, 0.0, 0.4]])
+    th = jeffery_states(start, np.array([uu]), times[None, :], Ev)[0, :, 2]
     steps = np.diff(th)
     assert np.all(steps < 0)
     assert np.max(np.abs(steps)) < uu * (1 + Ev) / 2 * (times[1] - times[0]) * 1.001
-    turns = jeffery_states(np.array([0.0, 0.0, 0.4]), np.array(uu), np.array([period]), Ev)[0, 0, 2]
+    turns = jeffery_states(start, np.array([uu]), np.array([[period]]), Ev)[0, 0, 2]
     assert abs(turns - (0.4 - 2 * math.pi)) < 1e-12
-    half = jeffery_states(np.array([0.0, 0.0, 0.4]), np.array(uu), np.array([period / 2]), Ev)[
-        0, 0, 2
-    ]
+    half = jeffery_states(start, np.array([uu]), np.array([[period / 2]]), Ev)[0, 0, 2]
     assert abs(half - (0.4 - 2 * math.pi)) > 1.0
 
 
@@ -182,7 +181,7 @@ def test_quadrature_of_the_x_integral_is_at_machine_precision(a) -> None:
         for p, g in zip(phases, got):
             ref = mpmath.quad(lambda s: mpmath.asinh(a * mpmath.cos(s)), mpmath.linspace(0, p, 12))
             assert abs(g - float(ref)) < 1e-15 * (1 + abs(float(ref)))
-    assert abs(_asinh_cos_integral(np.array([0.9]), a * 1.001)[0] - got[4]) > 1e-6
+    assert abs(_asinh_cos_integral(np.array([0.9]), a * 1.001)[0] - got[4]) > 1e-5 * abs(got[4])
 
 
 def test_transition_matrix_matches_finite_differences() -> None:

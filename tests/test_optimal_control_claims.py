@@ -1,0 +1,155 @@
+"""Tests of the minimum-time claims (``checks/optimal_control``) and of their two figures."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from kalman.claims import ClaimsError, Verdict, load_registry, registered_check
+from kalman.figures import care_needed, figure_specs, orientation
+
+IDS = ("robustness-asymmetry", "orientation-min-time", "command-law-numerics")
+
+
+@pytest.fixture(scope="module")
+def registry():
+    """The embedded claims registry."""
+    return load_registry()
+
+
+@pytest.fixture
+def small_grids(monkeypatch):
+    """Figure 3 on r in {1, 1.5, 2} and Appendix D on four headings, with empty caches."""
+    monkeypatch.setattr(care_needed, "ASPECT_RATIOS", (1.0, 1.5, 2.0))
+    monkeypatch.setattr(care_needed, "_DATA", {})
+    monkeypatch.setattr(care_needed, "_SOLUTIONS", {})
+    headings = (0.0, 3 * math.pi / 8, math.pi, 3 * math.pi / 2)
+    monkeypatch.setattr(orientation, "HEADINGS", headings)
+    monkeypatch.setattr(orientation, "_DATA", {})
+    monkeypatch.setattr(orientation, "_SOLUTIONS", {})
+    return headings
+
+
+def _with_data(claim, **changes):
+    return dataclasses.replace(claim, data={**claim.data, **changes})
+
+
+def _run(claim):
+    return registered_check(claim.check)(claim, claim.printed_latex)
+
+
+def test_claims_are_registered(registry) -> None:
+    """The three claims load, with their checks registered and budgets set."""
+    for claim_id in IDS:
+        claim = registry.get(claim_id)
+        assert registered_check(claim.check)
+        assert 0 < claim.budget_seconds <= 60
+        assert claim.assumptions
+
+
+def test_robustness_rule_decides_both_ways(registry, small_grids) -> None:
+    """On a 3-point grid the stated factor refutes; a factor far below 1 gives evidence."""
+    claim = _with_data(registry.get("robustness-asymmetry"), grid_points="3")
+    out = _run(claim)
+    assert out.verdict in (Verdict.REFUTED, Verdict.EVIDENCE)
+    lenient = _run(_with_data(claim, contrast_factor="0.01"))
+    assert lenient.verdict == Verdict.EVIDENCE
+    strict = _run(_with_data(claim, contrast_factor="1000"))
+    assert strict.verdict == Verdict.REFUTED
+    assert "minimum time, r = 1.5" in out.details
+
+
+def test_robustness_setup_mismatch_is_an_error(registry, small_grids) -> None:
+    """A stated target other than the computed one is refused, not silently used."""
+    claim = _with_data(registry.get("robustness-asymmetry"), grid_points="3", target="1, 3")
+    with pytest.raises(ClaimsError, match="target"):
+        _run(claim)
+
+
+def test_orientation_rule_decides_both_ways(registry, small_grids) -> None:
+    """Four headings: the stated threshold gives evidence, an impossible one refutes."""
+    claim = _with_data(registry.get("orientation-min-time"), headings=str(len(small_grids)))
+    out = _run(claim)
+    assert out.verdict == Verdict.EVIDENCE
+    assert _run(_with_data(claim, relative_range_threshold="100")).verdict == Verdict.REFUTED
+    times = [v for k, v in out.details.items() if k.startswith("minimum time")]
+    assert len(times) == len(small_grids)
+    assert all(len(t.replace(".", "").lstrip("0")) >= 12 for t in times)
+
+
+def test_command_law_check_fails_for_a_wrong_singular_control(registry, small_grids, monkeypatch):
+    """With u = 0 from singular_control the optima pass; a pretended u_s = 1 refutes."""
+    claim = registry.get("command-law-numerics")
+    import kalman.checks.optimal_control as module
+
+    assert _run(claim).verdict == Verdict.EVIDENCE
+    monkeypatch.setattr(module, "_singular_control_value", lambda: 1.0)
+    assert _run(claim).verdict == Verdict.REFUTED
+
+
+def test_figures_are_registered() -> None:
+    """Both figures are found by figure_specs with the paper's labels."""
+    labels = {spec.name: spec.label for spec in figure_specs()}
+    assert labels["care_needed"] == "fig:care_needed"
+    assert labels["orientation"] == "fig:orientation"
+
+
+def _lines(ax) -> dict[str, np.ndarray]:
+    return {line.get_gid(): line.get_xydata() for line in ax.get_lines() if line.get_gid()}
+
+
+def _same(drawn: np.ndarray, expected: np.ndarray) -> bool:
+    return drawn.shape == expected.shape and np.allclose(
+        drawn, expected, rtol=0, atol=1e-12, equal_nan=True
+    )
+
+
+def test_care_needed_figure_plots_the_computed_data(small_grids) -> None:
+    """Every path and inset control of both panels is the computed array; a shifted one is not."""
+    calls = []
+    data = care_needed.FIGURE.compute(lambda done, total: calls.append((done, total)))
+    assert calls and calls[-1][0] == calls[-1][1]
+    fig = care_needed.FIGURE.draw(data)
+    panel_a, panel_b = fig.axes[0], fig.axes[1]
+    lines_a, lines_b = _lines(panel_a), _lines(panel_b)
+    for i in range(data.aspect_ratios.size):
+        assert _same(lines_a[f"path-{i}"], data.path_a[i])
+        assert _same(lines_b[f"path-{i}"], data.path_b[i])
+        assert not _same(lines_b[f"path-{i}"], data.path_b[i] + 1e-3)
+    inset_a, inset_b = _lines(panel_a.child_axes[0]), _lines(panel_b.child_axes[0])
+    assert set(inset_a) == {f"control-{data.nominal}"}
+    for i in range(data.aspect_ratios.size):
+        expected = np.column_stack([data.control_t[i], data.control_u[i]])
+        assert _same(inset_b[f"control-{i}"], expected)
+    nominal = np.column_stack([data.control_t[data.nominal], data.control_u[data.nominal]])
+    assert _same(inset_a[f"control-{data.nominal}"], nominal)
+    assert data.minimum_times[data.nominal] == pytest.approx(2.0106804262, abs=1e-9)
+
+
+def test_orientation_figure_plots_the_computed_data(small_grids) -> None:
+    """Paths, controls and the dashed minimal times are exactly the computed data."""
+    data = orientation.FIGURE.compute(lambda done, total: None)
+    fig = orientation.FIGURE.draw(data)
+    lines_a, lines_b = _lines(fig.axes[0]), _lines(fig.axes[1])
+    for i in range(data.headings.size):
+        assert _same(lines_a[f"path-{i}"], data.paths[i])
+        expected = np.column_stack([data.control_t[i], data.control_u[i]])
+        assert _same(lines_b[f"control-{i}"], expected)
+        assert np.all(lines_b[f"time-{i}"][:, 0] == data.minimum_times[i])
+        assert not np.all(lines_b[f"time-{i}"][:, 0] == data.minimum_times[i] + 1e-6)
+    assert np.allclose(data.paths[:, -1], data.target, atol=1e-9)
+
+
+@pytest.mark.slow
+def test_the_registered_claims_run(registry) -> None:
+    """The full claims: evidence for Appendix D and the command law; a verdict for Figure 3."""
+    outcomes = {claim_id: _run(registry.get(claim_id)) for claim_id in IDS}
+    assert outcomes["orientation-min-time"].verdict == Verdict.EVIDENCE
+    assert outcomes["command-law-numerics"].verdict == Verdict.EVIDENCE
+    assert outcomes["robustness-asymmetry"].verdict in (Verdict.EVIDENCE, Verdict.REFUTED)
+    details = outcomes["robustness-asymmetry"].details
+    for r in (1, 1.25, 1.5, 1.75, 2):
+        assert len(details[f"minimum time, r = {r:g}"].replace(".", "")) >= 12
