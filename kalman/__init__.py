@@ -12,6 +12,7 @@ from kalman.brackets import (
     lyndon_words,
 )
 from kalman.canonical import canonical, canonical_matrix, is_zero, multiple_angles
+from kalman.certificate import Certificate, Condition, certify
 from kalman.claims import (
     Claim,
     ClaimKind,
@@ -23,6 +24,7 @@ from kalman.claims import (
     compare_identity,
     load_registry,
 )
+from kalman.clouds import RandomControl, controllability_cloud, principal_spread
 from kalman.codegen import NumericQuantity, numpy_function, print_module
 from kalman.controllability import (
     KalmanRank,
@@ -33,6 +35,7 @@ from kalman.controllability import (
     partial_kalman_matrix,
     silverman_meadows,
 )
+from kalman.derive import Derived, derive_system, write_derivations
 from kalman.errors import (
     FlowError,
     KalmanError,
@@ -51,6 +54,12 @@ from kalman.faxen import (
     shear_flow,
     swimmer_system,
 )
+from kalman.jeffery import (
+    JefferySolution,
+    jeffery_period,
+    jeffery_solution,
+    verify_jeffery_solution,
+)
 from kalman.latex import Notation, parse_printed, to_latex
 from kalman.linearise import (
     Linearisation,
@@ -59,7 +68,19 @@ from kalman.linearise import (
     reference_trajectory,
     total_derivative,
 )
+from kalman.mintime import (
+    Arc,
+    InfeasibleError,
+    MinTimeProblem,
+    MinTimeSolution,
+    SearchOptions,
+    UncertifiedError,
+    solve_family,
+    solve_min_time,
+)
+from kalman.model_file import load_model_file
 from kalman.models import swimmer_in_flow, swimmer_in_shear
+from kalman.noise import Ensemble, euler_maruyama, spread, spread_ratio, square_wave
 from kalman.numeric import derived_quantities, numeric_model
 from kalman.pontryagin import (
     Hamiltonian,
@@ -71,6 +92,8 @@ from kalman.pontryagin import (
     singular_control,
     switching_derivatives,
 )
+from kalman.response import Scales, dimensional_trajectory, ramped_switching
+from kalman.robustness import closure, mirror_symmetry, shape_sweep, signed_miss
 from kalman.simulate import (
     PiecewiseConstant,
     PiecewiseLinear,
@@ -80,22 +103,36 @@ from kalman.simulate import (
     simulate,
     simulate_mpmath,
 )
+from kalman.small_noise import (
+    SmallNoiseCovariance,
+    small_noise_amplification,
+    small_noise_covariance,
+)
 from kalman.system import ControlAffineSplit, ControlSystem
 
 __all__ = [
     "AccessibilityResult",
+    "Arc",
     "BracketTerm",
+    "Certificate",
     "Claim",
     "ClaimKind",
+    "Condition",
     "ControlAffineSplit",
     "ControlSystem",
+    "Derived",
+    "Ensemble",
     "FaxenVelocities",
     "Flow",
     "FlowError",
     "Hamiltonian",
+    "InfeasibleError",
+    "JefferySolution",
     "KalmanError",
     "KalmanRank",
     "Linearisation",
+    "MinTimeProblem",
+    "MinTimeSolution",
     "ModelError",
     "NotControlAffineError",
     "Notation",
@@ -104,33 +141,48 @@ __all__ = [
     "ParameterError",
     "PiecewiseConstant",
     "PiecewiseLinear",
+    "RandomControl",
     "Registry",
+    "Scales",
+    "SearchOptions",
     "SingularControl",
+    "SmallNoiseCovariance",
     "SmoothControl",
     "Trajectory",
+    "UncertifiedError",
     "Verdict",
     "Witness",
     "accessibility",
     "along_reference",
     "canonical",
     "canonical_matrix",
+    "certify",
     "check",
+    "closure",
     "command_law",
     "compare_identity",
+    "controllability_cloud",
     "costate_equations",
+    "derive_system",
     "derived_quantities",
+    "dimensional_trajectory",
+    "euler_maruyama",
     "extensional_flow",
     "faxen_velocities",
     "hamiltonian",
     "is_zero",
     "iterated_brackets",
+    "jeffery_period",
+    "jeffery_solution",
     "kalman_determinant",
     "kalman_matrix",
     "kalman_rank",
     "lie_bracket",
     "linearise",
+    "load_model_file",
     "load_registry",
     "lyndon_words",
+    "mirror_symmetry",
     "multiple_angles",
     "numeric_model",
     "numpy_function",
@@ -139,20 +191,33 @@ __all__ = [
     "partial_kalman_matrix",
     "poiseuille_flow",
     "poisson_bracket",
+    "principal_spread",
     "print_module",
+    "ramped_switching",
     "reference_trajectory",
     "rotational_flow",
     "shape_parameter",
     "shape_parameters",
+    "shape_sweep",
     "shear_flow",
+    "signed_miss",
     "silverman_meadows",
     "simulate",
     "simulate_mpmath",
     "singular_control",
+    "small_noise_amplification",
+    "small_noise_covariance",
+    "solve_family",
+    "solve_min_time",
+    "spread",
+    "spread_ratio",
+    "square_wave",
     "swimmer_in_flow",
     "swimmer_in_shear",
     "swimmer_system",
     "switching_derivatives",
     "to_latex",
     "total_derivative",
+    "verify_jeffery_solution",
+    "write_derivations",
 ]
