@@ -4,15 +4,12 @@ from __future__ import annotations
 
 import importlib
 import math
-import tomllib
-from importlib import resources
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 import sympy as sp
 
-from kalman.claims import Verdict, registered_check
+from kalman.claims import Claim, Verdict, load_registry
 from kalman.errors import ModelError, ParameterError
 from kalman.models import swimmer_in_shear
 from kalman.response import (
@@ -34,14 +31,9 @@ from kalman.system import ControlSystem
 checks = importlib.import_module("kalman.checks.robustness")
 
 
-def registered(claim_id: str) -> SimpleNamespace:
-    """``data`` and ``printed`` of one claim of ``robustness.toml`` (read on its own, so that
-    another claims file being edited cannot break these tests)."""
-    text = (resources.files("kalman.checks") / "robustness.toml").read_text(encoding="utf-8")
-    (record,) = [c for c in tomllib.loads(text)["claim"] if c["id"] == claim_id]
-    printed = tuple(" ".join(p.split()) for p in record.get("printed_latex", ()))
-    assert registered_check(record["check"]) is not None
-    return SimpleNamespace(data=record["data"], printed_latex=printed, check=record["check"])
+def registered(claim_id: str) -> Claim:
+    """The registered claim ``claim_id`` (its ``data``, ``printed_latex`` and ``check``)."""
+    return load_registry().get(claim_id)
 
 
 LEISH = shape_parameters(LEISHMANIA_ASPECT_RATIO)
