@@ -61,9 +61,13 @@ def _cmd_check(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise UsageError(f"-j: must be at least 1, got {args.jobs}")
     selected = registry.select(args.ids) if args.ids else registry
+    if args.json == "-" and args.markdown == "-":
+        raise UsageError("--json - and --markdown -: only one report can go to standard output")
     for path in (args.json, args.markdown):  # refuse bad destinations before any work
-        if path:
+        if path and path != "-":
             _writable(path)
+    # a report sent to standard output ("-") moves the table to standard error
+    table_stream = sys.stderr if "-" in (args.json, args.markdown) else sys.stdout
     tex = None
     if args.paper:
         paper = Path(args.paper)
@@ -80,20 +84,24 @@ def _cmd_check(args: argparse.Namespace) -> int:
             parse_printed(text, PAPER)  # raises a one-line error if unparsable
         printed[args.ids[0]] = tuple(" ".join(t.split()) for t in args.printed)
     results = run_claims(selected, printed=printed, jobs=args.jobs, folders=tuple(args.claims))
-    sys.stdout.write(render_table(results, timings=args.timings))
+    table_stream.write(render_table(results, timings=args.timings))
     if tex is not None:
         problems = paper_transcription_problems(selected, tex)
         if problems:
-            print(f"\n{len(problems)} printed formula(s) not found in {Path(args.paper).name}:")
+            print(
+                f"\n{len(problems)} printed formula(s) not found in {Path(args.paper).name}:",
+                file=table_stream,
+            )
             for claim_id, formula in problems:
-                print(f"  {claim_id}: {formula}")
+                print(f"  {claim_id}: {formula}", file=table_stream)
         else:
             n = sum(len(c.printed_latex) for c in selected.claims)
-            print(f"\nall {n} printed formulas found in {Path(args.paper).name}")
-    if args.json:
-        write_atomically(args.json, render_json(results, timings=args.timings))
-    if args.markdown:
-        write_atomically(args.markdown, render_markdown(results, timings=args.timings))
+            print(f"\nall {n} printed formulas found in {Path(args.paper).name}", file=table_stream)
+    for path, render in ((args.json, render_json), (args.markdown, render_markdown)):
+        if path == "-":
+            sys.stdout.write(render(results, timings=args.timings))
+        elif path:
+            write_atomically(path, render(results, timings=args.timings))
     bad = {Verdict.REFUTED, Verdict.INCONCLUSIVE}
     if args.strict and any(r.outcome.verdict in bad for r in results):
         return 1
@@ -241,8 +249,12 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument(
         "--printed", action="append", help="check this LaTeX instead of the printed one"
     )
-    check.add_argument("--json", metavar="FILE", help="write a machine-readable report")
-    check.add_argument("--markdown", metavar="FILE", help="write a Markdown report")
+    check.add_argument(
+        "--json", metavar="FILE", help="write a machine-readable report (- for standard output)"
+    )
+    check.add_argument(
+        "--markdown", metavar="FILE", help="write a Markdown report (- for standard output)"
+    )
     check.add_argument("--paper", metavar="FILE.tex", help="check transcriptions against the paper")
     check.add_argument(
         "--strict", action="store_true", help="exit 1 if any claim is refuted or inconclusive"

@@ -190,3 +190,21 @@ def test_transcription_slip_is_caught(registry):
         registry.select(["shape-parameter"]), "E=(r^2-1)/(r^2+1)"
     )
     assert [p[1] for p in problems] == [r"E = e^2/(2-e^2)", r"e=\sqrt{1-1/r^2}"]
+
+
+def test_json_report_to_standard_output(capsys, tmp_path, monkeypatch):
+    """``--json -`` writes the report to stdout and the table to stderr, and no file named -."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["check", "shape-parameter", "--json", "-"]) == 0
+    captured = capsys.readouterr()
+    report = json.loads(captured.out)
+    assert [c["id"] for c in report["claims"]] == ["shape-parameter"]
+    assert "shape-parameter" in captured.err
+    assert not (tmp_path / "-").exists()
+
+
+def test_two_reports_to_standard_output_is_refused(capsys):
+    """``--json - --markdown -`` is a usage error (exit 2, one line)."""
+    assert main(["check", "shape-parameter", "--json", "-", "--markdown", "-"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "only one report" in err
