@@ -95,6 +95,8 @@ def robustness_asymmetry(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     }
     deviation = {"a": float(np.max(data.distance_a)), "b": float(np.max(data.distance_b))}
     miss = {"a": float(np.max(data.miss_a)), "b": float(np.max(data.miss_b))}
+    nominal_path = data.path_a[data.nominal]  # r = 1.5 under its own policy (same in panel b)
+    length = float(np.sum(np.linalg.norm(np.diff(nominal_path, axis=0), axis=1)))
     local = spread["b"] >= factor * spread["a"]
     whole = deviation["b"] >= factor * deviation["a"]
     certified = all(s.certificate.passed for s in family.solutions)
@@ -115,6 +117,7 @@ def robustness_asymmetry(claim: Claim, printed: tuple[str, ...]) -> Outcome:
             "spread ratio (b)/(a)": _g(ratios["spread"]),
             "largest path deviation, panel (a)": _g(deviation["a"]),
             "largest path deviation, panel (b)": _g(deviation["b"]),
+            "nominal path length": _g(length),
             "deviation ratio (b)/(a)": _g(ratios["deviation"]),
             "largest endpoint miss, panel (a)": _g(miss["a"]),
             "largest endpoint miss, panel (b)": _g(miss["b"]),
@@ -137,7 +140,9 @@ def robustness_asymmetry(claim: Claim, printed: tuple[str, ...]) -> Outcome:
         if not whole:
             parts.append(
                 f"but the whole paths deviate alike in both panels (largest distances "
-                f"{deviation['a']:.2g} and {deviation['b']:.2g}, about 1 % of the path length)"
+                f"{deviation['a']:.2g} and {deviation['b']:.2g}, "
+                f"{100 * deviation['a'] / length:.2g} % and {100 * deviation['b'] / length:.2g} % "
+                f"of the nominal path length)"
             )
         if not certified:
             parts.append("and some optimum failed its certificate")
