@@ -35,9 +35,9 @@ from scipy.integrate import solve_ivp
 
 from kalman.codegen import numpy_function
 from kalman.errors import KalmanError, ModelError, ParameterError
-from kalman.jeffery import jeffery_arc, jeffery_states
+from kalman.jeffery import _jeffery_arc_with_trig, jeffery_arc, jeffery_states
 from kalman.models import swimmer_in_shear
-from kalman.pontryagin import costate_equations, hamiltonian, singular_control
+from kalman.pontryagin import Hamiltonian, costate_equations, hamiltonian, singular_control
 from kalman.system import ControlSystem
 
 __all__ = [
@@ -49,6 +49,7 @@ __all__ = [
     "Propagator",
     "ShearSwimmerArcs",
     "SymbolicHamiltonian",
+    "cached_hamiltonian",
     "hamiltonian_numerics",
     "is_shear_swimmer",
     "propagator_for",
@@ -235,6 +236,17 @@ class SymbolicHamiltonian:
     costate_rhs: sp.Matrix
 
 
+_HAMILTONIANS: dict[tuple, Hamiltonian] = {}
+
+
+def cached_hamiltonian(system: ControlSystem) -> Hamiltonian:
+    """:func:`kalman.pontryagin.hamiltonian` of ``system``, formed once per system."""
+    key = system_key(system, ())
+    if key not in _HAMILTONIANS:
+        _HAMILTONIANS[key] = hamiltonian(system)
+    return _HAMILTONIANS[key]
+
+
 _SYMBOLIC: dict[tuple, SymbolicHamiltonian] = {}
 
 
@@ -246,7 +258,7 @@ def symbolic_hamiltonian(system: ControlSystem) -> SymbolicHamiltonian:
     if len(system.controls) != 1:
         raise ModelError("system: the minimum-time solver needs exactly one control")
     split = system.control_affine()
-    ham = hamiltonian(system)
+    ham = cached_hamiltonian(system)
     sing = singular_control(ham)
     if sing.control is None:
         singular, note = None, "no singular arcs: {{H1, H0}, H1} vanishes identically"
@@ -281,7 +293,7 @@ def _generated(system: ControlSystem) -> tuple:
         return _GENERATED[key]
     sym = symbolic_hamiltonian(system)
     z, params = list(system.states), list(system.parameters)
-    p = list(hamiltonian(system).costates)
+    p = list(cached_hamiltonian(system).costates)
     f0, f1 = sym.drift, sym.input_field
     out = (
         _vectorised(list(f0), z + params),
@@ -321,7 +333,10 @@ def hamiltonian_numerics(
 
     def columns(fn: Callable, *arrays: np.ndarray) -> np.ndarray:
         """Evaluate on ``(..., n)`` arrays, flattened to 2-d and reshaped back."""
-        lead = np.shape(arrays[0])[:-1]
+        first = arrays[0]
+        if all(isinstance(a, np.ndarray) and a.ndim == 2 and a.dtype == np.float64 for a in arrays):
+            return fn(*(c for a in arrays for c in a.T), *values)
+        lead = np.shape(first)[:-1]
         flat = [np.asarray(a, dtype=float).reshape(-1, np.shape(a)[-1]) for a in arrays]
         out = fn(*(c for a in flat for c in a.T), *values)
         return out.reshape(lead + out.shape[-1:])
@@ -432,16 +447,16 @@ class ShearSwimmerArcs(Propagator):
     def step(self, z0, p0, control, singular, tau) -> ArcStep:
         """Closed-form ends, costates, ``Psi`` and end rates (see the class docstring)."""
         E_value = self.E
-        u = np.where(np.asarray(singular), 0.0, np.asarray(control, dtype=float))
+        u = np.where(singular, 0.0, control)
         tau = np.asarray(tau, dtype=float)
-        arc = jeffery_arc(z0, u, tau, E_value)
+        arc, (s0, c0, s1, c1) = _jeffery_arc_with_trig(z0, u, tau, E_value)
         z1, Phi = arc.state, arc.transition
         th0, th1 = z0[:, 2], z1[:, 2]
         px, py, pt0 = p0[:, 0], p0[:, 1], p0[:, 2]
         straight = u == 0
-        any_straight = bool(np.any(straight))
-        py1 = py - u * tau * px
-        s0, c0, s1, c1 = np.sin(th0), np.cos(th0), np.sin(th1), np.cos(th1)
+        any_straight = bool(straight.any())
+        ut = Phi[:, 0, 1]  # u tau
+        py1 = py - ut * px
         om0, om1 = arc.omega0, arc.omega1
         om0s = np.where(straight, 1.0, om0) if any_straight else om0
         om1s = np.where(straight, 1.0, om1) if any_straight else om1
@@ -449,12 +464,14 @@ class ShearSwimmerArcs(Propagator):
         n23 = Phi[:, 1, 2] * om0
         pt1 = (om0 * pt0 - n13 * px - n23 * py1) / om1s
         ratio = om1 / om0s  # dtheta1/dtheta0
-        d_om0 = -u * E_value * np.sin(2 * th0)
-        d_om1 = -u * E_value * np.sin(2 * th1)
-        dn13 = -s1 * ratio + s0 + u * n23 / om0s - u * tau * c0
+        uE = u * E_value
+        sin_2th1 = np.sin(2 * th1)
+        d_om0 = -uE * np.sin(2 * th0)
+        d_om1 = -uE * sin_2th1
+        dn13 = -s1 * ratio + s0 + u * n23 / om0s - ut * c0
         dn23 = c1 * ratio - c0
         d_theta = (d_om0 * pt0 - dn13 * px - dn23 * py1 - pt1 * d_om1 * ratio) / om1s
-        d_px = (-n13 + u * tau * n23) / om1s
+        d_px = (-n13 + ut * n23) / om1s
         d_py = -n23 / om1s
         d_pt = om0 / om1s
         if any_straight:
@@ -467,19 +484,24 @@ class ShearSwimmerArcs(Propagator):
         Psi = np.zeros((B, 6, 6))
         Psi[:, :3, :3] = Phi
         Psi[:, 3, 3] = 1.0
-        Psi[:, 4, 3] = -u * tau
+        Psi[:, 4, 3] = -ut
         Psi[:, 4, 4] = 1.0
         Psi[:, 5, 2] = d_theta
         Psi[:, 5, 3] = d_px
         Psi[:, 5, 4] = d_py
         Psi[:, 5, 5] = d_pt
-        p1 = np.stack([px, py1, pt1], axis=-1)
-        # dp/dt = -dH/dz at the end: (0, -u p_x, p_x sin th - p_y cos th + u E p_theta sin 2th)
-        costate_rate = np.stack(
-            [np.zeros(B), -u * px, px * s1 - py1 * c1 + u * E_value * pt1 * np.sin(2 * th1)],
-            axis=-1,
-        )
-        return ArcStep(z1, p1, Psi, np.concatenate([arc.rate, costate_rate], axis=-1))
+        # (state, costate) and its rate; dp/dt = -dH/dz at the end:
+        # (0, -u p_x, p_x sin th - p_y cos th + u E p_theta sin 2th)
+        out = np.empty((B, 12))
+        out[:, :3] = z1
+        out[:, 3] = px
+        out[:, 4] = py1
+        out[:, 5] = pt1
+        out[:, 6:9] = arc.rate
+        out[:, 9] = 0.0
+        out[:, 10] = -u * px
+        out[:, 11] = px * s1 - py1 * c1 + uE * pt1 * sin_2th1
+        return ArcStep(z1, out[:, 3:6], Psi, out[:, 6:])
 
     def state_step(self, z0, control, singular, tau):
         """End states, ``Phi`` and end rates from :func:`kalman.jeffery.jeffery_arc`."""
@@ -501,7 +523,7 @@ def _augmented(system: ControlSystem) -> tuple:
     if key in _AUGMENTED:
         return _AUGMENTED[key]
     sym = symbolic_hamiltonian(system)
-    ham = hamiltonian(system)
+    ham = cached_hamiltonian(system)
     z, p = list(system.states), list(ham.costates)
     (u,) = system.controls
     w = z + p

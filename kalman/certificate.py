@@ -45,11 +45,13 @@ from kalman.arcs import (
     Arc,
     Propagator,
     ShearSwimmerArcs,
+    cached_hamiltonian,
     propagator_for,
+    symbolic_hamiltonian,
     system_key,
 )
 from kalman.errors import KalmanError, ParameterError
-from kalman.pontryagin import costate_equations, hamiltonian, singular_control
+from kalman.pontryagin import costate_equations
 
 if TYPE_CHECKING:
     from kalman.mintime import MinTimeProblem
@@ -191,7 +193,7 @@ def _cached(name: str, problem: MinTimeProblem, build):
 
 def _adjoint_function(system):
     """``dp/dt = -dH/dz`` of :func:`kalman.pontryagin.costate_equations`, lambdified."""
-    ham = hamiltonian(system)
+    ham = cached_hamiltonian(system)
     rhs = costate_equations(ham)
     args = [*system.states, *ham.costates, *system.controls, *system.parameters]
     return sp.lambdify(args, list(rhs), modules="numpy", cse=True)
@@ -242,12 +244,16 @@ def _basis_integrated(
 
 
 def _singular_formula(system):
-    """``H100(z, p)`` and ``H101(z, p)`` (:func:`kalman.pontryagin.singular_control`), lambdified."""
-    ham = hamiltonian(system)
-    sing = singular_control(ham)
+    """``H100(z, p)`` and ``H101(z, p)`` (:func:`kalman.pontryagin.singular_control`), lambdified.
+
+    The brackets are those of :func:`kalman.arcs.symbolic_hamiltonian` (derived
+    once per system, when the problem is built), not derived again.
+    """
+    ham = cached_hamiltonian(system)
+    sing = symbolic_hamiltonian(system)
     args = [*system.states, *ham.costates, *system.parameters]
-    h100 = sp.lambdify(args, sing.H100, modules="numpy")
-    h101 = sp.lambdify(args, sing.H101, modules="numpy")
+    h100 = sp.lambdify(args, sing.h100, modules="numpy")
+    h101 = sp.lambdify(args, sing.h101, modules="numpy")
     return h100, h101
 
 

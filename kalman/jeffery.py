@@ -486,9 +486,16 @@ def _asinh_cos_integral(phase: np.ndarray, a: float) -> np.ndarray:
     return sign * reduced * (values @ weights)
 
 
-def _phase_of(theta_value: np.ndarray, ratio: float) -> np.ndarray:
-    """The continuous inverse lift: ``tan(phi) = tan(theta)/k``, ``phi = theta`` at multiples of pi/2."""
-    s, c = np.sin(theta_value), np.cos(theta_value)
+def _phase_of(
+    theta_value: np.ndarray,
+    ratio: float,
+    sin_cos: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
+    """The continuous inverse lift: ``tan(phi) = tan(theta)/k``, ``phi = theta`` at multiples of pi/2.
+
+    ``sin_cos`` may pass ``(sin theta, cos theta)`` when already computed.
+    """
+    s, c = (np.sin(theta_value), np.cos(theta_value)) if sin_cos is None else sin_cos
     return theta_value + np.arctan((1 / ratio - 1) * s * c / (c * c + s * s / ratio))
 
 
@@ -583,19 +590,37 @@ def angular_rate(theta_value: np.ndarray, control: np.ndarray, E_value: float) -
     return control * (E_value * np.cos(2 * theta_value) - 1) / 2
 
 
-def _arc_ends(z0: np.ndarray, u: np.ndarray, tau: np.ndarray, Ev: float) -> np.ndarray:
-    """End states of a batch (``(B, 3)``, ``(B,)``, ``(B,)``) of arcs; ``u != 0`` only."""
+def _columns3(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """``np.stack([a, b, c], axis=-1)`` for three 1-d arrays of one length, without the overhead."""
+    out = np.empty((a.shape[0], 3))
+    out[:, 0] = a
+    out[:, 1] = b
+    out[:, 2] = c
+    return out
+
+
+def _arc_ends(
+    z0: np.ndarray,
+    u: np.ndarray,
+    tau: np.ndarray,
+    Ev: float,
+    sin_cos: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
+    """End states of a batch (``(B, 3)``, ``(B,)``, ``(B,)``) of arcs; ``u != 0`` only.
+
+    ``sin_cos`` may pass ``(sin theta_0, cos theta_0)`` when already computed.
+    """
     x_0, y_0, th_0 = z0[:, 0], z0[:, 1], z0[:, 2]
     if Ev == 0.0:
         th = th_0 - u * tau / 2
         y_t = y_0 + 2 * (np.cos(th) - np.cos(th_0)) / u
         x_t = x_0 + u * y_0 * tau - 2 * tau * np.cos(th_0) - 6 * (np.sin(th) - np.sin(th_0)) / u
-        return np.stack([x_t, y_t, th], axis=-1)
+        return _columns3(x_t, y_t, th)
     k_ = math.sqrt((1 - Ev) / (1 + Ev))
     a = math.sqrt(2 * Ev / (1 - Ev))
     b = math.sqrt(2 * Ev / (1 + Ev))
     Om = -u * (math.sqrt(1 - Ev * Ev) / 2)
-    ph0 = _phase_of(th_0, k_)
+    ph0 = _phase_of(th_0, k_, sin_cos)
     ph = ph0 + Om * tau
     both = np.concatenate([ph0, ph])
     c_both, s_both = np.cos(both), np.sin(both)
@@ -610,7 +635,7 @@ def _arc_ends(z0: np.ndarray, u: np.ndarray, tau: np.ndarray, Ev: float) -> np.n
     y_int = (y_0 + A_both[:B] / aOm) * tau - (G_both[B:] - G_both[:B]) / (aOm * Om)
     C_both = np.arcsin(b * s_both)
     x_t = x_0 + (C_both[B:] - C_both[:B]) / (b * Om) + u * y_int
-    return np.stack([x_t, y_t, th], axis=-1)
+    return _columns3(x_t, y_t, th)
 
 
 def jeffery_arc(
@@ -639,19 +664,32 @@ def jeffery_arc(
     -------
     JefferyArc
     """
+    return _jeffery_arc_with_trig(state0, control, duration, E_value)[0]
+
+
+def _jeffery_arc_with_trig(
+    state0: np.ndarray, control: np.ndarray, duration: np.ndarray, E_value: float
+) -> tuple[JefferyArc, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """:func:`jeffery_arc` and ``(sin theta_0, cos theta_0, sin theta_1, cos theta_1)``.
+
+    The Jeffery formulas are evaluated on the arcs with ``u != 0`` only; the
+    straight arcs take their closed form.
+    """
     Ev = _shape(E_value)
     z0 = np.asarray(state0, dtype=float)
     uu = np.asarray(control, dtype=float)
     tau = np.asarray(duration, dtype=float)
     straight = uu == 0
-    any_straight = bool(np.any(straight))
-    w = np.where(straight, 1.0, uu) if any_straight else uu
-    z1 = _arc_ends(z0, w, tau, Ev)
+    any_straight = bool(straight.any())
     th_0 = z0[:, 2]
     s0, c0 = np.sin(th_0), np.cos(th_0)
     if any_straight:
-        line = np.stack([z0[:, 0] + tau * c0, z0[:, 1] + tau * s0, th_0], axis=-1)
-        z1 = np.where(straight[:, None], line, z1)
+        z1 = _columns3(z0[:, 0] + tau * c0, z0[:, 1] + tau * s0, th_0)
+        bang = ~straight
+        if bang.any():
+            z1[bang] = _arc_ends(z0[bang], uu[bang], tau[bang], Ev, (s0[bang], c0[bang]))
+    else:
+        z1 = _arc_ends(z0, uu, tau, Ev, (s0, c0))
     y_0, y_1, th_1 = z0[:, 1], z1[:, 1], z1[:, 2]
     s1, c1 = np.sin(th_1), np.cos(th_1)
     om0 = angular_rate(th_0, uu, Ev)
@@ -671,5 +709,5 @@ def jeffery_arc(
     transition[:, 0, 2] = phi13
     transition[:, 1, 2] = phi23
     transition[:, 2, 2] = phi33
-    rate = np.stack([c1 + uu * y_1, s1, om1], axis=-1)
-    return JefferyArc(z1, transition, rate, om0, om1)
+    rate = _columns3(c1 + uu * y_1, s1, om1)
+    return JefferyArc(z1, transition, rate, om0, om1), (s0, c0, s1, c1)

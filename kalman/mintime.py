@@ -40,6 +40,7 @@ import math
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from itertools import product
 
 import numpy as np
@@ -248,12 +249,21 @@ class MinTimeProblem:
             return self.u_max
         raise ParameterError(f"kind: a bound is 'min' or 'max', got {kind!r}")
 
+    @cached_property
+    def _terminal_spec(self) -> tuple[tuple[int, ...], np.ndarray, np.ndarray]:
+        """Constrained indices, target values and wrap flags (computed once)."""
+        idx = self.constrained_indices
+        names = self.state_names
+        values = np.array([self.target[names[i]] for i in idx])
+        wrap = np.array([names[i] in self.periodic for i in idx])
+        return idx, values, wrap
+
     def terminal_residual(self, final: np.ndarray) -> np.ndarray:
         """``z_k(T) - target_k`` for the constrained states (angles wrapped), shape ``(B, m)``."""
-        idx = self.constrained_indices
-        values = np.array([self.target[self.state_names[i]] for i in idx])
+        idx, values, wrap = self._terminal_spec
         delta = np.asarray(final)[..., idx] - values
-        wrap = np.array([self.state_names[i] in self.periodic for i in idx])
+        if not wrap.any():
+            return delta
         return np.where(wrap, _wrap(delta), delta)
 
 
@@ -633,11 +643,16 @@ class _Shooting:
         first_u = self.prop.arc_controls(z[:, None, :], U[:, 0], S[:, 0])[:, 0]
         r[:, N + 1] = num.hamiltonian(z, p, first_u) - 1.0
         J[:, N + 1] = np.einsum("bi,bij->bj", num.hamiltonian_gradient(z, p, first_u), D)
+        # where H1 = 0 is required: interior switches, and the ends of singular arcs
+        j_ = np.arange(N + 1)[:, None]
+        uses = ((j_ > 0) & (j_ < L)) | ((j_ == 0) & S[:, 0]) | ((j_ == L) & last_singular)
+        any_use = uses.any(axis=1).tolist()
         for j in range(N + 1):
-            use = ((j > 0) & (j < L)) | ((j == 0) & S[:, 0]) | ((j == L) & last_singular)
-            if np.any(use):
-                h1 = num.switching(z, p)
-                g = np.einsum("bi,bij->bj", num.switching_gradient(z, p), D)
+            use = uses[j]
+            if any_use[j]:
+                gradient = num.switching_gradient(z, p)  # (dH1/dz, f1(z))
+                h1 = np.einsum("bi,bi->b", p, gradient[:, n:])
+                g = np.einsum("bi,bij->bj", gradient, D)
                 r[:, j] = np.where(use, h1, 0.0)
                 J[:, j] = np.where(use[:, None], g, 0.0)
             if j == N:
@@ -673,14 +688,14 @@ def _levenberg_marquardt(residual, x, lower, fixed, iterations, tolerance):
     """
     B, k = x.shape
     r, J = residual(x, np.arange(B))
-    cost = np.sum(r * r, axis=1)
+    cost = (r * r).sum(axis=1)
     mu = np.full(B, 1e-3)
     reference = cost.copy()
     progress = np.zeros(B, dtype=int)
     active = np.ones(B, dtype=bool)
     eye = np.eye(k)
     for it in range(iterations):
-        active &= (np.max(np.abs(r), axis=1) > tolerance) & (mu < 1e8)
+        active &= (np.abs(r).max(axis=1) > tolerance) & (mu < 1e8)
         active &= it - progress <= STALL_ITERATIONS
         idx = np.flatnonzero(active)
         if idx.size == 0:
@@ -695,7 +710,7 @@ def _levenberg_marquardt(residual, x, lower, fixed, iterations, tolerance):
         trial = x[idx] + step
         trial[:, lower] = np.maximum(trial[:, lower], 0.0)
         r_new, J_new = residual(trial, idx)
-        cost_new = np.sum(r_new * r_new, axis=1)
+        cost_new = (r_new * r_new).sum(axis=1)
         good = np.isfinite(cost_new) & (cost_new < cost[idx])
         chosen = idx[good]
         x[chosen] = trial[good]
@@ -705,7 +720,7 @@ def _levenberg_marquardt(residual, x, lower, fixed, iterations, tolerance):
         better = chosen[cost[chosen] < 0.5 * reference[chosen]]
         reference[better] = cost[better]
         progress[better] = it + 1
-    return x, np.max(np.abs(r), axis=1)
+    return x, np.abs(r).max(axis=1)
 
 
 def _time_scale(problem: MinTimeProblem, shooting: _Shooting, options: SearchOptions) -> float:
