@@ -82,6 +82,21 @@ def _check_figure3_setup(claim: Claim) -> None:
         _same(claim, key, stated[1], b)
 
 
+def _panel_contrast(data) -> tuple[dict[str, float], dict[str, float]]:
+    """The x-spread at the crossing level and the largest path deviation, per panel."""
+    spread = {
+        k: float(np.nanmax(c) - np.nanmin(c))
+        for k, c in (("a", data.crossing_a), ("b", data.crossing_b))
+    }
+    deviation = {"a": float(np.max(data.distance_a)), "b": float(np.max(data.distance_b))}
+    return spread, deviation
+
+
+def _headings(claim: Claim, key: str) -> tuple[float, ...]:
+    text = str(claim.data.get(key, "")).strip()
+    return tuple(float(sp.sympify(h)) for h in text.split(",")) if text else ()
+
+
 @check("robustness_asymmetry")
 def robustness_asymmetry(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """Spread at ``y = 1.4`` and largest path deviation, panel (b) against panel (a)."""
@@ -89,11 +104,7 @@ def robustness_asymmetry(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     factor = _number(claim, "contrast_factor")
     data = care_needed.care_needed_data()
     family = care_needed.care_needed_solutions()
-    spread = {
-        k: float(np.nanmax(c) - np.nanmin(c))
-        for k, c in (("a", data.crossing_a), ("b", data.crossing_b))
-    }
-    deviation = {"a": float(np.max(data.distance_a)), "b": float(np.max(data.distance_b))}
+    spread, deviation = _panel_contrast(data)
     miss = {"a": float(np.max(data.miss_a)), "b": float(np.max(data.miss_b))}
     nominal_path = data.path_a[data.nominal]  # r = 1.5 under its own policy (same in panel b)
     length = float(np.sum(np.linalg.norm(np.diff(nominal_path, axis=0), axis=1)))
@@ -126,6 +137,20 @@ def robustness_asymmetry(claim: Claim, printed: tuple[str, ...]) -> Outcome:
             "continuation": f"{family.rounds} seeding round(s), improved: {list(family.improved)}",
         }
     )
+    # does the verdict hinge on the initial heading the paper does not print?
+    other_verdicts = []
+    for h_text, heading in zip(
+        str(claim.data.get("sensitivity_headings", "")).split(","),
+        _headings(claim, "sensitivity_headings"),
+    ):
+        s_h, d_h = _panel_contrast(care_needed.care_needed_data(theta0=heading))
+        ratio_s, ratio_d = s_h["b"] / s_h["a"], d_h["b"] / d_h["a"]
+        holds_h = ratio_s >= factor and ratio_d >= factor
+        other_verdicts.append(holds_h)
+        details[f"theta_0 = {h_text.strip()}: spread ratio, deviation ratio (b)/(a)"] = [
+            _g(ratio_s),
+            _g(ratio_d),
+        ]
     reason = (
         f"spread at y = 1.4: (b)/(a) = {ratios['spread']:.3g}; largest path deviation: "
         f"(b)/(a) = {ratios['deviation']:.3g} (required >= {factor:g} for both)"
@@ -147,6 +172,12 @@ def robustness_asymmetry(claim: Claim, printed: tuple[str, ...]) -> Outcome:
         if not certified:
             parts.append("and some optimum failed its certificate")
         parts.append(f"every optimal policy has the arc sequence {', '.join(sequences)}")
+        if other_verdicts:
+            agree = sum(not v for v in other_verdicts)
+            parts.append(
+                f"the rule also fails at {agree} of the {len(other_verdicts)} other initial "
+                "headings tried (details)"
+            )
         conclusion = "; ".join(parts)
     return Outcome(
         Verdict.EVIDENCE if holds else Verdict.REFUTED,

@@ -69,20 +69,23 @@ def figure3_problem(aspect_ratio: float, theta0: float = math.pi / 2) -> MinTime
     )
 
 
-_SOLUTIONS: dict[tuple[float, ...], FamilySolution] = {}
-_DATA: dict[tuple[float, ...], CareNeededData] = {}
+_SOLUTIONS: dict[tuple[tuple[float, ...], float], FamilySolution] = {}
+_DATA: dict[tuple[tuple[float, ...], float], CareNeededData] = {}
 
 
 def care_needed_solutions(
-    aspect_ratios: tuple[float, ...] | None = None, progress: Progress = no_progress
+    aspect_ratios: tuple[float, ...] | None = None,
+    progress: Progress = no_progress,
+    theta0: float = math.pi / 2,
 ) -> FamilySolution:
     """The certified minimum-time solutions for every aspect ratio (computed once, cached).
 
-    By default the grid :data:`ASPECT_RATIOS`.
+    By default the grid :data:`ASPECT_RATIOS`, from the initial heading ``theta0``.
     """
-    key = tuple(float(r) for r in (ASPECT_RATIOS if aspect_ratios is None else aspect_ratios))
+    ratios = tuple(float(r) for r in (ASPECT_RATIOS if aspect_ratios is None else aspect_ratios))
+    key = (ratios, float(theta0))
     if key not in _SOLUTIONS:
-        problems = [figure3_problem(r) for r in key]
+        problems = [figure3_problem(r, theta0) for r in ratios]
         _SOLUTIONS[key] = solve_family(problems, OPTIONS, progress=progress)
     else:
         progress(1, 1)
@@ -172,12 +175,18 @@ def _crossing(problem: MinTimeProblem, solution: MinTimeSolution, times, ys, lev
     return float(states_at(problem, solution.arcs, np.array([t_cross]))[0, 0])
 
 
-def care_needed_data(progress: Progress = no_progress) -> CareNeededData:
-    """Compute Figure 3: the optimal policies of every shape and their cross-applications (cached)."""
-    if ASPECT_RATIOS in _DATA:
+def care_needed_data(
+    progress: Progress = no_progress, theta0: float = math.pi / 2
+) -> CareNeededData:
+    """Compute Figure 3: the optimal policies of every shape and their cross-applications (cached).
+
+    ``theta0`` is the initial heading, which the paper does not print (default pi/2).
+    """
+    key = (tuple(float(r) for r in ASPECT_RATIOS), float(theta0))
+    if key in _DATA:
         progress(1, 1)
-        return _DATA[ASPECT_RATIOS]
-    family = care_needed_solutions(ASPECT_RATIOS, progress)
+        return _DATA[key]
+    family = care_needed_solutions(ASPECT_RATIOS, progress, theta0)
     solutions = family.solutions
     ratios = np.array(ASPECT_RATIOS)
     nominal = int(np.argmin(np.abs(ratios - NOMINAL)))
@@ -188,7 +197,8 @@ def care_needed_data(progress: Progress = no_progress) -> CareNeededData:
     for name in ("a", "b"):
         paths, misses, crossings = [], [], []
         for i, r in enumerate(ratios):
-            problem = figure3_problem(float(r) if name == "a" else float(ratios[nominal]))
+            shape = float(r) if name == "a" else float(ratios[nominal])
+            problem = figure3_problem(shape, theta0)
             chosen = policy if name == "a" else solutions[i]
             times = np.linspace(0.0, chosen.T, PATH_SAMPLES)
             z = states_at(problem, chosen.arcs, times)
@@ -216,7 +226,7 @@ def care_needed_data(progress: Progress = no_progress) -> CareNeededData:
         distance_b=distances["b"],
         target=target,
     )
-    _DATA[ASPECT_RATIOS] = data
+    _DATA[key] = data
     return data
 
 
