@@ -154,17 +154,23 @@ def _out_folder(path: str) -> Path:
     return out
 
 
+def _model_systems(path: str | None) -> dict | None:
+    """``{label: system}`` of a ``--model`` file, or ``None`` for the built-in models."""
+    if not path:
+        return None
+    from kalman.model_file import load_model_file
+
+    model = load_model_file(path)
+    return {model.label: model.system}
+
+
 def _cmd_derive(args: argparse.Namespace) -> int:
     from kalman.derive import write_derivations
 
     budget = _budget(args.budget)
-    systems = None
-    if args.model:
-        from kalman.model_file import load_model_file
-
-        model = load_model_file(args.model)  # a bad file stops here, before anything is written
-        systems = {model.label: model.system}
-    out = _out_folder(args.out or (f"derivations-{model.label}" if args.model else "derivations"))
+    systems = _model_systems(args.model)  # a bad file stops here, before anything is written
+    label = next(iter(systems)) if systems else None
+    out = _out_folder(args.out or (f"derivations-{label}" if label else "derivations"))
     names = write_derivations(out, systems, budget_seconds=budget)
     index = json.loads((out / "index.json").read_text(encoding="utf-8"))
     skipped = len(index["skipped"])
@@ -198,12 +204,7 @@ def _cmd_latex(args: argparse.Namespace) -> int:
     if args.figures and not figures_dir.is_dir():
         raise UsageError(f"--figures: no such folder {args.figures}")
     claims = read_report(args.report) if args.report else None
-    systems = None
-    if args.model:
-        from kalman.model_file import load_model_file
-
-        model = load_model_file(args.model)
-        systems = {model.label: model.system}
+    systems = _model_systems(args.model)
     groups = derivation_groups(systems, budget_seconds=budget)
     if claims is None:
         claims = claim_records(jobs=args.jobs, folders=tuple(args.claims))
@@ -239,6 +240,19 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_model_options(parser: argparse.ArgumentParser, model_help: str) -> None:
+    parser.add_argument("--model", metavar="FILE.py", help=model_help)
+    parser.add_argument(
+        "--budget", type=float, metavar="SECONDS", help="time allowed for each derivation step"
+    )
+
+
+def _add_claims_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--claims", action="append", default=[], metavar="DIR", help="also load claims from DIR"
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``kalman`` command."""
     parser = _Parser(prog="kalman", description=__doc__.splitlines()[0])
@@ -261,9 +275,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     check.add_argument("-j", "--jobs", type=int, default=1, help="worker processes")
     check.add_argument("--timings", action="store_true", help="include wall times in the reports")
-    check.add_argument(
-        "--claims", action="append", default=[], metavar="DIR", help="also load claims from DIR"
-    )
+    _add_claims_option(check)
     check.set_defaults(run=_cmd_check)
     show = sub.add_parser("show", help="print the derived model and Kalman determinants")
     show.add_argument("--flow", default="shear", help="built-in flow (default: shear)")
@@ -275,12 +287,7 @@ def build_parser() -> argparse.ArgumentParser:
     derive.add_argument(
         "--out", metavar="DIR", help="default: derivations (derivations-LABEL with --model)"
     )
-    derive.add_argument(
-        "--model", metavar="FILE.py", help="derive for the SYSTEM or FLOW defined in FILE.py"
-    )
-    derive.add_argument(
-        "--budget", type=float, metavar="SECONDS", help="time allowed for each derivation step"
-    )
+    _add_model_options(derive, "derive for the SYSTEM or FLOW defined in FILE.py")
     derive.set_defaults(run=_cmd_derive)
     latex = sub.add_parser("latex", help="write a LaTeX document of derivations, claims, figures")
     latex.add_argument(
@@ -293,16 +300,9 @@ def build_parser() -> argparse.ArgumentParser:
     latex.add_argument(
         "--figures", metavar="DIR", help="include the PDF/PNG figures of DIR (default: figures)"
     )
-    latex.add_argument(
-        "--model", metavar="FILE.py", help="derivations of FILE.py instead of the built-in flows"
-    )
-    latex.add_argument(
-        "--budget", type=float, metavar="SECONDS", help="time allowed for each derivation step"
-    )
+    _add_model_options(latex, "derivations of FILE.py instead of the built-in flows")
     latex.add_argument("-j", "--jobs", type=int, default=1, help="worker processes for the checks")
-    latex.add_argument(
-        "--claims", action="append", default=[], metavar="DIR", help="also load claims from DIR"
-    )
+    _add_claims_option(latex)
     latex.set_defaults(run=_cmd_latex)
     figures = sub.add_parser("figures", help="regenerate the paper's figures (PNG and PDF)")
     figures.add_argument("names", nargs="*", help="figure names or labels (default: all)")

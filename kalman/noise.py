@@ -532,6 +532,14 @@ def _run(
     )
 
 
+def _sampling(n_paths: object, seed: object, max_step: object) -> tuple[int, int, float]:
+    """Validated ``n_paths >= 1``, ``seed >= 0`` and ``max_step > 0``."""
+    max_step = numeric_parameter("max_step", max_step)
+    if max_step <= 0:
+        raise ParameterError(f"max_step: must be positive, got {max_step!r}")
+    return _positive_int("n_paths", n_paths), _positive_int("seed", seed, 0), max_step
+
+
 def euler_maruyama(
     system: ControlSystem,
     control: object,
@@ -591,14 +599,10 @@ def euler_maruyama(
     Ensemble
     """
     setup = _setup(system, control, z0, t_span, parameters, noisy, diffusion)
-    n_paths = _positive_int("n_paths", n_paths)
-    seed = _positive_int("seed", seed, 0)
+    n_paths, seed, max_step = _sampling(n_paths, seed, max_step)
     store_every = _positive_int("store_every", store_every, 0)
     if block_steps is not None:
         block_steps = _positive_int("block_steps", block_steps)
-    max_step = numeric_parameter("max_step", max_step)
-    if max_step <= 0:
-        raise ParameterError(f"max_step: must be positive, got {max_step!r}")
     grid = _grid(setup.controls, setup.t0, setup.tf, max_step, 1)
     return _run(
         setup,
@@ -645,11 +649,7 @@ def step_halving(
     that of :func:`euler_maruyama` with the same seed (two draws per coarse step).
     """
     setup = _setup(system, control, z0, t_span, parameters, noisy, diffusion)
-    n_paths = _positive_int("n_paths", n_paths)
-    seed = _positive_int("seed", seed, 0)
-    max_step = numeric_parameter("max_step", max_step)
-    if max_step <= 0:
-        raise ParameterError(f"max_step: must be positive, got {max_step!r}")
+    n_paths, seed, max_step = _sampling(n_paths, seed, max_step)
     backend = _resolve_backend(backend)
     options = dict(n_paths=n_paths, seed=seed, store_every=0, backend=backend, block_steps=None)
     coarse = _grid(setup.controls, setup.t0, setup.tf, max_step, 1)

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+import kalman.figures
 from kalman.claims import ClaimsError, Verdict, load_registry, registered_check
 from kalman.figures import care_needed, figure_specs, orientation
 
@@ -25,11 +26,10 @@ def small_grids(monkeypatch):
     """Figure 3 on r in {1, 1.5, 2} and Appendix D on four headings, with empty caches."""
     monkeypatch.setattr(care_needed, "ASPECT_RATIOS", (1.0, 1.5, 2.0))
     monkeypatch.setattr(care_needed, "_DATA", {})
-    monkeypatch.setattr(care_needed, "_SOLUTIONS", {})
+    monkeypatch.setattr(kalman.figures, "_FAMILIES", {})
     headings = (0.0, 3 * math.pi / 8, math.pi, 3 * math.pi / 2)
     monkeypatch.setattr(orientation, "HEADINGS", headings)
     monkeypatch.setattr(orientation, "_DATA", {})
-    monkeypatch.setattr(orientation, "_SOLUTIONS", {})
     return headings
 
 

@@ -19,7 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["FigureSpec", "Progress", "figure_specs", "no_progress"]
+__all__ = ["FigureSpec", "Progress", "cached_family", "figure_specs", "no_progress"]
 
 #: ``progress(done, total)`` is called as a long computation advances.
 Progress = Callable[[int, int], None]
@@ -53,6 +53,25 @@ class FigureSpec:
     caption: str
     compute: Callable[[Progress], Any]
     draw: Callable[[Any], Any]
+
+
+_FAMILIES: dict[tuple, Any] = {}
+
+
+def cached_family(
+    key: tuple, make_problems: Callable[[], list], options: Any, progress: Progress
+) -> Any:
+    """``solve_family(make_problems(), options)``, solved once per ``key`` and then reused.
+
+    Figures and the claims that read their numbers share one computation this way.
+    """
+    if key not in _FAMILIES:
+        from kalman.mintime import solve_family
+
+        _FAMILIES[key] = solve_family(make_problems(), options, progress=progress)
+    else:
+        progress(1, 1)
+    return _FAMILIES[key]
 
 
 def figure_specs() -> tuple[FigureSpec, ...]:

@@ -22,13 +22,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from kalman.figures import FigureSpec, Progress, no_progress
+from kalman.figures import FigureSpec, Progress, cached_family, no_progress
 from kalman.mintime import (
     FamilySolution,
     MinTimeProblem,
     MinTimeSolution,
     SearchOptions,
-    solve_family,
     states_at,
 )
 from kalman.models import swimmer_in_shear
@@ -69,7 +68,6 @@ def figure3_problem(aspect_ratio: float, theta0: float = math.pi / 2) -> MinTime
     )
 
 
-_SOLUTIONS: dict[tuple[tuple[float, ...], float], FamilySolution] = {}
 _DATA: dict[tuple[tuple[float, ...], float], CareNeededData] = {}
 
 
@@ -83,13 +81,12 @@ def care_needed_solutions(
     By default the grid :data:`ASPECT_RATIOS`, from the initial heading ``theta0``.
     """
     ratios = tuple(float(r) for r in (ASPECT_RATIOS if aspect_ratios is None else aspect_ratios))
-    key = (ratios, float(theta0))
-    if key not in _SOLUTIONS:
-        problems = [figure3_problem(r, theta0) for r in ratios]
-        _SOLUTIONS[key] = solve_family(problems, OPTIONS, progress=progress)
-    else:
-        progress(1, 1)
-    return _SOLUTIONS[key]
+    return cached_family(
+        ("care_needed", ratios, float(theta0)),
+        lambda: [figure3_problem(r, theta0) for r in ratios],
+        OPTIONS,
+        progress,
+    )
 
 
 @dataclass(frozen=True)

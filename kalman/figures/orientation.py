@@ -17,9 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kalman.figures import FigureSpec, Progress, no_progress
+from kalman.figures import FigureSpec, Progress, cached_family, no_progress
 from kalman.figures.care_needed import control_steps
-from kalman.mintime import FamilySolution, MinTimeProblem, SearchOptions, solve_family, states_at
+from kalman.mintime import FamilySolution, MinTimeProblem, SearchOptions, states_at
 from kalman.models import swimmer_in_shear
 from kalman.simulate import shape_parameters
 
@@ -58,7 +58,6 @@ def orientation_problem(theta_f: float, aspect_ratio: float = ASPECT_RATIO) -> M
     )
 
 
-_SOLUTIONS: dict[tuple, FamilySolution] = {}
 _DATA: dict[tuple, OrientationData] = {}
 
 
@@ -72,13 +71,13 @@ def orientation_solutions(
     By default the headings :data:`HEADINGS`.
     """
     chosen = HEADINGS if headings is None else headings
-    key = (float(aspect_ratio), tuple(float(h) for h in chosen))
-    if key not in _SOLUTIONS:
-        problems = [orientation_problem(h, aspect_ratio) for h in key[1]]
-        _SOLUTIONS[key] = solve_family(problems, OPTIONS, progress=progress)
-    else:
-        progress(1, 1)
-    return _SOLUTIONS[key]
+    headings_key = tuple(float(h) for h in chosen)
+    return cached_family(
+        ("orientation", float(aspect_ratio), headings_key),
+        lambda: [orientation_problem(h, aspect_ratio) for h in headings_key],
+        OPTIONS,
+        progress,
+    )
 
 
 @dataclass(frozen=True)
