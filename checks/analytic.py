@@ -23,6 +23,7 @@ from kalman.controllability import (
     silverman_meadows,
 )
 from kalman.faxen import E, e, faxen_velocities, r, shape_parameter, shear_flow, theta, u
+from kalman.jeffery import jeffery_period
 from kalman.latex import parse_printed
 from kalman.linearise import along_reference, linearise, reference_trajectory, u_bar
 from kalman.models import BUILTIN_FLOWS, swimmer_in_shear
@@ -698,22 +699,6 @@ def _nonneg_given_bounds(expr: sp.Expr, u_min: sp.Symbol, u_max: sp.Symbol) -> b
 
 
 @cache
-def jeffery_period() -> sp.Expr:
-    """Exact period of a full turn of ``theta`` under constant shear ``u``, in terms of ``r``.
-
-    With ``E = (r^2-1)/(r^2+1)``, ``F(theta) = (r + 1/r) atan(r tan theta)/2``
-    satisfies ``F' = 1/(1 - E cos 2 theta)`` (checked by the CAS) and grows by
-    ``pi (r + 1/r)/2`` over a half turn; since ``dt = 2 dF/|u|``, a full turn
-    takes ``2 pi (r + 1/r)/|u|``, Jeffery's period.
-    """
-    F = (r + 1 / r) * sp.atan(r * sp.tan(theta)) / 2
-    rate = sp.diff(F, theta) - 1 / (1 - shape_parameter(r) * sp.cos(2 * theta))
-    if not is_zero(rate):
-        raise ClaimsError("jeffery: the antiderivative check failed")
-    half_turn = sp.limit(F, theta, sp.pi / 2, "-") - sp.limit(F, theta, -sp.pi / 2, "+")
-    return sp.simplify(2 * (2 * half_turn) / sp.Abs(u))
-
-
 @check("jeffery_period_monotone")
 def jeffery_period_monotone(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """dT/de of the exact Jeffery period is ``> 0`` on ``0 < e < 1``."""

@@ -31,6 +31,7 @@ from kalman.clouds import (
 from kalman.controllability import kalman_determinant
 from kalman.faxen import r as r_symbol
 from kalman.faxen import u as u_symbol
+from kalman.jeffery import jeffery_period
 from kalman.linearise import linearise
 from kalman.models import swimmer_in_shear
 from kalman.response import Scales, response_time_study
@@ -46,8 +47,6 @@ from kalman.robustness import (
 )
 from kalman.simulate import PiecewiseConstant, shape_parameters
 from kalman.system import ControlSystem
-
-from .analytic import jeffery_period
 
 __all__ = [
     "decide_closed_orbit",
