@@ -87,8 +87,7 @@ def test_select_unknown_figure():
 def test_select_by_label_and_name():
     """Figures can be chosen by file stem or by LaTeX label, in registry order."""
     specs = figure_specs()
-    if not specs:
-        pytest.skip("no figure modules registered")
+    assert len(specs) == len({s.name for s in specs}) >= 6  # names unique; the paper's six
     first = specs[0]
     assert select_figures([first.label]) == (first,)
     assert select_figures([first.name]) == (first,)
