@@ -16,8 +16,8 @@ SIMPLIFIERS = ("simplify", "factor", "cancel", "TR8", "radsimp", "factor_list", 
 
 
 def main() -> None:
-    from kalman.claims import load_registry
-    from kalman.report import run_claims
+    from kalman.claims.registry import load_registry
+    from kalman.claims.report import run_claims
 
     registry = load_registry()
     analytic = registry.select([c.id for c in registry.claims if c.source == "analytic.toml"])
@@ -32,7 +32,7 @@ def main() -> None:
         obj = getattr(module, name)
         if hasattr(obj, "cache_clear"):
             obj.cache_clear()
-    from kalman.models import swimmer_in_flow
+    from kalman.systems.models import swimmer_in_flow
 
     swimmer_in_flow.cache_clear()
     profiler.enable()

@@ -9,7 +9,7 @@ Both solve the problem of eq. (``eq:ocp``) for the swimmer of eq. (``eq:motion``
   prescribed final heading ``theta_f`` (met modulo ``2 pi``); the paper does not
   state ``r`` there, ``r = 1.5`` (the Figure 3 reference shape) is assumed.
 
-Ours is :func:`kalman.mintime.solve_min_time`, timed over the whole solve (arc
+Ours is :func:`kalman.numerics.mintime.solve_min_time`, timed over the whole solve (arc
 search and certificate), best of ``--repeat`` runs.  CasADi is
 :mod:`direct_transcription` at ``N`` = 50, 100, 200, 400 intervals, RK4 multiple
 shooting (4 substeps) and Gauss-Legendre collocation (degree 3), each from six
@@ -37,8 +37,8 @@ from dataclasses import dataclass
 
 from direct_transcription import DirectResult, Guess, cold_starts, transcribe
 
-from kalman.models import swimmer_in_shear
-from kalman.simulate import PiecewiseConstant, shape_parameters, simulate
+from kalman.numerics.simulate import PiecewiseConstant, shape_parameters, simulate
+from kalman.systems.models import swimmer_in_shear
 
 #: Relative gap in ``T`` separating distinct local optima from discretisation error: the
 #: latter, at the optimum, was at most about 4e-7 (Figure 3, N = 50) and 1.3e-5 (Appendix D,
@@ -99,7 +99,7 @@ class Direct:
 
 def problem_for(r: float, u_bound: float, target: dict[str, float]):
     """The minimum-time problem of eq. (``eq:ocp``) for aspect ratio ``r``."""
-    from kalman.mintime import MinTimeProblem
+    from kalman.numerics.mintime import MinTimeProblem
 
     return MinTimeProblem(
         swimmer_in_shear(),
@@ -125,9 +125,9 @@ def best_of(repeat: int, run: Callable[[], object]) -> tuple[object, float]:
 
 
 def solve_ours(problem, repeat: int) -> Ours:
-    """Time :func:`kalman.mintime.solve_min_time` on ``problem``, best of ``repeat``."""
+    """Time :func:`kalman.numerics.mintime.solve_min_time` on ``problem``, best of ``repeat``."""
     from kalman.errors import KalmanError
-    from kalman.mintime import solve_min_time
+    from kalman.numerics.mintime import solve_min_time
 
     try:
         solution, seconds = best_of(repeat, lambda: solve_min_time(problem))

@@ -5,11 +5,11 @@ free final time ``T`` becomes a decision variable, time is scaled to
 ``s = t / T`` in ``[0, 1]``, the control is constant on ``N`` equal intervals and
 bounded by ``[u_min, u_max]``, and the dynamics are imposed either by RK4
 multiple shooting or by direct collocation.  The field is taken from the
-:class:`~kalman.system.ControlSystem` and converted from SymPy to CasADi ``SX``
+:class:`~kalman.systems.system.ControlSystem` and converted from SymPy to CasADi ``SX``
 symbolically (:func:`to_casadi`), so nothing here is specific to the swimmer.
 
 ``problem`` is any object with the attributes of
-:class:`kalman.mintime.MinTimeProblem`: ``system``, ``u_min``, ``u_max``,
+:class:`kalman.numerics.mintime.MinTimeProblem`: ``system``, ``u_min``, ``u_max``,
 ``initial`` (a value for every state), ``target`` (values for a subset of the
 states), ``parameters``, ``t_max`` (``None`` for no bound) and, optionally,
 ``periodic`` (names of angle-like states whose target is met modulo ``2 pi``).
@@ -33,7 +33,7 @@ import numpy as np
 import sympy as sp
 
 from kalman.errors import ModelError, ParameterError
-from kalman.system import ControlSystem, numeric_parameter
+from kalman.systems.system import ControlSystem, numeric_parameter
 
 __all__ = [
     "IPOPT_OPTIONS",
@@ -84,7 +84,7 @@ CASADI_FUNCTIONS: Mapping[str, Callable[..., object]] = {
 
 
 class MinTimeLike(Protocol):
-    """The attributes of :class:`kalman.mintime.MinTimeProblem` read here."""
+    """The attributes of :class:`kalman.numerics.mintime.MinTimeProblem` read here."""
 
     system: ControlSystem
     u_min: float

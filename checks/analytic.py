@@ -1,7 +1,7 @@
 """Checks of the paper's analytic claims (registered in ``analytic.toml``).
 
 Each check re-derives its quantity with the library and decides the printed
-statement with :func:`kalman.claims.compare_identity` or an exact argument
+statement with :func:`kalman.claims.registry.compare_identity` or an exact argument
 spelled out in its docstring.
 """
 
@@ -13,21 +13,21 @@ from functools import cache
 import mpmath
 import sympy as sp
 
-from kalman.canonical import canonical, is_zero
-from kalman.claims import Claim, ClaimsError, Outcome, Verdict, check, compare_identity
-from kalman.controllability import (
+from kalman.analysis.controllability import (
     kalman_determinant,
     kalman_rank,
     partial_kalman_determinant,
     partial_kalman_matrix,
     silverman_meadows,
 )
-from kalman.faxen import E, e, faxen_velocities, r, shape_parameter, shear_flow, theta, u
-from kalman.jeffery import jeffery_period
-from kalman.latex import parse_printed
-from kalman.linearise import along_reference, linearise, reference_trajectory, u_bar
-from kalman.models import BUILTIN_FLOWS, swimmer_in_shear
-from kalman.pontryagin import hamiltonian, p0, singular_control, switching_derivatives
+from kalman.analysis.faxen import E, e, faxen_velocities, r, shape_parameter, shear_flow, theta, u
+from kalman.analysis.jeffery import jeffery_period
+from kalman.analysis.linearise import along_reference, linearise, reference_trajectory, u_bar
+from kalman.analysis.pontryagin import hamiltonian, p0, singular_control, switching_derivatives
+from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check, compare_identity
+from kalman.export.latex import parse_printed
+from kalman.systems.canonical import canonical, is_zero
+from kalman.systems.models import BUILTIN_FLOWS, swimmer_in_shear
 
 from .notation import PAPER, SYMBOL_MEANINGS, theta_bar_0, y_bar_0
 

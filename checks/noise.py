@@ -1,8 +1,8 @@
 """Checks of Section 4.3: flow amplification of rotational noise (``noise.toml``).
 
 The decision rests on the exact small-noise limit of the ratio of spreads
-(:mod:`kalman.small_noise`); the Euler--Maruyama ensembles of
-:mod:`kalman.noise` must agree with it, and their time-step effect must be
+(:mod:`kalman.numerics.small_noise`); the Euler--Maruyama ensembles of
+:mod:`kalman.numerics.noise` must agree with it, and their time-step effect must be
 negligible, for the verdict to stand.  :func:`decide_noise_amplification`
 takes the control system so that the same decision can be run on a
 deliberately wrong model (the tests flip the sign of the flow).
@@ -17,20 +17,20 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 import sympy as sp
-from scipy.stats import norm
-
-from kalman.claims import Claim, ClaimsError, Outcome, Verdict, check
-from kalman.faxen import shape_parameter
-from kalman.models import swimmer_in_shear
-from kalman.noise import (
+from kalman.checks.experiments.noise_setup import (
     BASE_SEED,
     DIFFUSIONS,
-    AmplificationTable,
-    amplification_table,
     paper_noise_setting,
+    paper_small_noise_amplification,
 )
-from kalman.small_noise import paper_small_noise_amplification, sphere_spread
-from kalman.system import ControlSystem
+from scipy.stats import norm
+
+from kalman.analysis.faxen import shape_parameter
+from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check
+from kalman.numerics.noise import AmplificationTable, amplification_table
+from kalman.numerics.small_noise import sphere_spread
+from kalman.systems.models import swimmer_in_shear
+from kalman.systems.system import ControlSystem
 
 __all__ = ["CHECK_ROWS", "FIT_LIMIT", "decide_noise_amplification", "printed_setting"]
 

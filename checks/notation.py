@@ -6,15 +6,17 @@ state with the plain state symbols, so ``\\bar{\\theta}`` is ``theta``.
 
 from __future__ import annotations
 
+from functools import cache
+
 import sympy as sp
 
-from kalman.faxen import E, e, r, theta, u, x, y
-from kalman.latex import Notation
-from kalman.linearise import u_bar
-from kalman.pontryagin import costate, p0
-from kalman.system import TIME
+from kalman.analysis.faxen import E, e, r, theta, u, x, y
+from kalman.analysis.linearise import u_bar
+from kalman.analysis.pontryagin import costate, p0
+from kalman.export.latex import Notation
+from kalman.systems.system import TIME
 
-__all__ = ["PAPER", "SYMBOL_MEANINGS", "x_bar_0", "y_bar_0", "theta_bar_0"]
+__all__ = ["PAPER", "paper_notation", "SYMBOL_MEANINGS", "x_bar_0", "y_bar_0", "theta_bar_0"]
 
 x_bar_0 = sp.Symbol("x_bar_0", real=True)
 y_bar_0 = sp.Symbol("y_bar_0", real=True)
@@ -68,3 +70,44 @@ SYMBOL_MEANINGS = {
     "p_0": "cost multiplier p^0",
     "D": "rotational diffusion coefficient",
 }
+
+
+@cache
+def paper_notation() -> Notation:
+    r"""The notation of the paper, over the symbols of :func:`kalman.swimmer_in_shear`.
+
+    Returns
+    -------
+    Notation
+        States ``x, y, \theta``, control ``u``, shape parameter ``E``, time
+        ``t``, aspect ratio ``r``, eccentricity ``e`` and ``\xi`` (those of
+        :mod:`kalman.analysis.faxen`); the reference quantities of Section 3
+        (``\bar{u}``, ``\bar{x}``, ``\bar{x}_0``...: ``u_bar``, ``x_bar``,
+        ``x_bar_0``...); ``x_0, y_0, \theta_0``; the rates ``\dot{x}``...
+        (``x_dot``...); the adjoint ``p^0, p_x, p_y, p_{\theta}`` (``p_0``,
+        ``p_x``, ``p_y``, ``p_theta``) and ``H, H_0, H_1`` of eq.
+        ``eq:hamiltonian``; ``\Delta``, the final time ``T`` and the
+        diffusion coefficient ``D`` of eq. ``eq:sde``.
+    """
+    from kalman.analysis import faxen
+    from kalman.systems.models import swimmer_in_shear
+
+    system = swimmer_in_shear()
+    x, y, theta = system.states
+    (u,) = system.controls
+    (E,) = system.parameters
+    real = lambda name: sp.Symbol(name, real=True)
+    table: dict[str, sp.Symbol] = {
+        "x": x, "y": y, r"\theta": theta, "u": u, "E": E, "t": system.time,
+        "r": faxen.r, "e": faxen.e, r"\xi": faxen.xi,
+        r"\bar{u}": real("u_bar"), r"\bar{x}": real("x_bar"), r"\bar{y}": real("y_bar"),
+        r"\bar{\theta}": real("theta_bar"), r"\bar{x}_0": real("x_bar_0"),
+        r"\bar{y}_0": real("y_bar_0"), r"\bar{\theta}_0": real("theta_bar_0"),
+        "x_0": real("x_0"), "y_0": real("y_0"), r"\theta_0": real("theta_0"),
+        r"\dot{x}": real("x_dot"), r"\dot{y}": real("y_dot"), r"\dot{\theta}": real("theta_dot"),
+        "p^0": real("p_0"), "p_x": real("p_x"), "p_y": real("p_y"),
+        r"p_{\theta}": real("p_theta"), "H": real("H"), "H_0": real("H_0"), "H_1": real("H_1"),
+        r"\Delta": real("Delta"), "T": sp.Symbol("T", positive=True),
+        "D": sp.Symbol("D", nonnegative=True),
+    }  # fmt: skip
+    return Notation(table, time="t")

@@ -1,6 +1,6 @@
 """Checks of the numerical claims on the minimum-time problem (``optimal_control.toml``).
 
-Each check recomputes the certified optima with :mod:`kalman.mintime` (through
+Each check recomputes the certified optima with :mod:`kalman.numerics.mintime` (through
 the data functions of the figures, cached within a process) and decides the
 claim by the rule stated in its ``[claim.data]`` and assumptions.  Verdicts
 are ``evidence`` (numerical, not a proof) or ``refuted``.
@@ -12,13 +12,13 @@ import math
 
 import numpy as np
 import sympy as sp
+from kalman.checks.figures import care_needed, orientation
 
-from kalman.certificate import certify
-from kalman.claims import Claim, ClaimsError, Outcome, Verdict, check
-from kalman.figures import care_needed, orientation
-from kalman.mintime import MinTimeProblem, MinTimeSolution
-from kalman.models import swimmer_in_shear
-from kalman.pontryagin import hamiltonian, singular_control
+from kalman.analysis.pontryagin import hamiltonian, singular_control
+from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check
+from kalman.numerics.certificate import certify
+from kalman.numerics.mintime import MinTimeProblem, MinTimeSolution
+from kalman.systems.models import swimmer_in_shear
 
 #: significant digits of the minimal times in the details
 TIME_DIGITS = 13
@@ -201,7 +201,7 @@ def _bangarc_structure(problem: MinTimeProblem, solution: MinTimeSolution, u_sin
 
 
 def _singular_control_value() -> float:
-    """The singular control of eq. (2) from :func:`kalman.pontryagin.singular_control`."""
+    """The singular control of eq. (2) from :func:`kalman.analysis.pontryagin.singular_control`."""
     control = singular_control(hamiltonian(swimmer_in_shear())).control
     if control is None or control.free_symbols:
         raise ClaimsError("command-law-numerics: the singular control of eq. (2) is not a constant")

@@ -1,7 +1,7 @@
 """Checks of the paper's numerical claims on robustness and controllability (``robustness.toml``).
 
-Each claim is decided by simulation with :mod:`kalman.simulate`, measured
-with :mod:`kalman.robustness`, :mod:`kalman.clouds` or :mod:`kalman.response`,
+Each claim is decided by simulation with :mod:`kalman.numerics.simulate`, measured
+with :mod:`kalman.numerics.robustness`, :mod:`kalman.numerics.clouds` or :mod:`kalman.numerics.response`,
 and compared with decision thresholds stated in the claim's ``[claim.data]``
 and ``assumptions``.  A simulation is evidence, not proof: a claim that meets
 its thresholds gets ``evidence``, one that fails them ``refuted``.
@@ -19,23 +19,23 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 import sympy as sp
+from kalman.checks.experiments.clouds_setup import APPENDIX_C_FREQUENCIES
 
-from kalman.claims import Claim, ClaimsError, Outcome, Verdict, check
-from kalman.clouds import (
+from kalman.analysis.controllability import kalman_determinant
+from kalman.analysis.faxen import r as r_symbol
+from kalman.analysis.faxen import u as u_symbol
+from kalman.analysis.jeffery import jeffery_period
+from kalman.analysis.linearise import linearise
+from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check
+from kalman.numerics.clouds import (
     amplitude_exponent,
     controllability_cloud,
     kalman_range,
     principal_spread,
     subspace_angle,
 )
-from kalman.controllability import kalman_determinant
-from kalman.faxen import r as r_symbol
-from kalman.faxen import u as u_symbol
-from kalman.jeffery import jeffery_period
-from kalman.linearise import linearise
-from kalman.models import swimmer_in_shear
-from kalman.response import Scales, response_time_study
-from kalman.robustness import (
+from kalman.numerics.response import Scales, response_time_study
+from kalman.numerics.robustness import (
     closure,
     extended_reference,
     mirror_symmetry,
@@ -45,8 +45,9 @@ from kalman.robustness import (
     trajectory_on_grid,
     wrap_angle,
 )
-from kalman.simulate import PiecewiseConstant, shape_parameters
-from kalman.system import ControlSystem
+from kalman.numerics.simulate import PiecewiseConstant, shape_parameters
+from kalman.systems.models import swimmer_in_shear
+from kalman.systems.system import ControlSystem
 
 __all__ = [
     "decide_closed_orbit",
@@ -378,7 +379,13 @@ def decide_clouds(system: ControlSystem, data: Mapping[str, object], claim_id: s
         ubar, theta0 = _value(data, key_u, claim_id), _value(data, key_theta, claim_id)
         common = dict(t_final=t_final, count=count, seed=seed)
         full = controllability_cloud(
-            system, (0.0, 0.0, theta0), ubar, parameters, amplitude=amplitude, **common
+            system,
+            (0.0, 0.0, theta0),
+            ubar,
+            parameters,
+            amplitude=amplitude,
+            frequencies=APPENDIX_C_FREQUENCIES,
+            **common,
         )
         small = controllability_cloud(
             system,
@@ -386,6 +393,7 @@ def decide_clouds(system: ControlSystem, data: Mapping[str, object], claim_id: s
             ubar,
             parameters,
             amplitude=amplitude / factor,
+            frequencies=APPENDIX_C_FREQUENCIES,
             points=2,
             **common,
         )

@@ -1,33 +1,16 @@
-"""kalman: symbolic re-derivation and checking of microswimmer control theory.
+"""kalman: symbolic re-derivation and checking of control results for swimmers in flow.
 
-The public API; every name a user needs is importable from here.
+The general toolkit: systems and flows, symbolic analysis (Faxén laws,
+linearisation, Kalman tests, brackets, the maximum principle, Jeffery
+orbits), numerics (generated code, simulation, noise, minimum time) and
+claims.  A paper is a client package (see :class:`Paper`); the first one
+ships as :mod:`kalman.checks`.  Everything else is in the subpackages
+:mod:`kalman.systems`, :mod:`kalman.analysis`, :mod:`kalman.numerics`,
+:mod:`kalman.claims` and :mod:`kalman.export`.
 """
 
-from kalman.brackets import (
-    AccessibilityResult,
-    BracketTerm,
-    accessibility,
-    iterated_brackets,
-    lie_bracket,
-    lyndon_words,
-)
-from kalman.canonical import canonical, canonical_matrix, is_zero, multiple_angles
-from kalman.certificate import Certificate, Condition, certify
-from kalman.claims import (
-    Claim,
-    ClaimKind,
-    Outcome,
-    Registry,
-    Verdict,
-    Witness,
-    check,
-    compare_identity,
-    load_registry,
-)
-from kalman.clouds import RandomControl, controllability_cloud, principal_spread
-from kalman.codegen import NumericQuantity, numpy_function, print_module
-from kalman.controllability import (
-    KalmanRank,
+from kalman.analysis.brackets import accessibility, lie_bracket
+from kalman.analysis.controllability import (
     kalman_determinant,
     kalman_matrix,
     kalman_rank,
@@ -35,16 +18,7 @@ from kalman.controllability import (
     partial_kalman_matrix,
     silverman_meadows,
 )
-from kalman.derive import Derived, derive_system, write_derivations
-from kalman.errors import (
-    FlowError,
-    KalmanError,
-    ModelError,
-    NotControlAffineError,
-    ParameterError,
-)
-from kalman.faxen import (
-    FaxenVelocities,
+from kalman.analysis.faxen import (
     Flow,
     extensional_flow,
     faxen_velocities,
@@ -54,124 +28,66 @@ from kalman.faxen import (
     shear_flow,
     swimmer_system,
 )
-from kalman.jeffery import (
-    JefferySolution,
-    jeffery_period,
-    jeffery_solution,
-    verify_jeffery_solution,
-)
-from kalman.latex import Notation, parse_printed, to_latex
-from kalman.linearise import (
-    Linearisation,
-    along_reference,
-    linearise,
-    reference_trajectory,
-    total_derivative,
-)
-from kalman.mintime import (
-    Arc,
-    InfeasibleError,
-    MinTimeProblem,
-    MinTimeSolution,
-    SearchOptions,
-    UncertifiedError,
-    solve_family,
-    solve_min_time,
-)
-from kalman.model_file import load_model_file
-from kalman.models import swimmer_in_flow, swimmer_in_shear
-from kalman.noise import Ensemble, euler_maruyama, spread, spread_ratio, square_wave
-from kalman.numeric import derived_quantities, numeric_model
-from kalman.pontryagin import (
+from kalman.analysis.jeffery import jeffery_period, jeffery_solution
+from kalman.analysis.linearise import Linearisation, linearise, reference_trajectory
+from kalman.analysis.pontryagin import (
     Hamiltonian,
-    SingularControl,
     command_law,
     costate_equations,
     hamiltonian,
     poisson_bracket,
     singular_control,
-    switching_derivatives,
 )
-from kalman.response import Scales, dimensional_trajectory, ramped_switching
-from kalman.robustness import closure, mirror_symmetry, shape_sweep, signed_miss
-from kalman.simulate import (
-    PiecewiseConstant,
-    PiecewiseLinear,
-    SmoothControl,
-    Trajectory,
-    shape_parameters,
-    simulate,
-    simulate_mpmath,
-)
-from kalman.small_noise import (
-    SmallNoiseCovariance,
-    small_noise_amplification,
-    small_noise_covariance,
-)
-from kalman.system import ControlAffineSplit, ControlSystem
+from kalman.claims.paper import Paper
+from kalman.claims.registry import Claim, Outcome, Verdict, check, load_registry
+from kalman.errors import KalmanError, ModelError, ParameterError
+from kalman.export.derive import derive_system
+from kalman.export.latex import Notation, parse_printed, to_latex
+from kalman.numerics.certificate import Certificate, certify
+from kalman.numerics.codegen import numpy_function
+from kalman.numerics.mintime import MinTimeSolution, SearchOptions, solve_min_time
+from kalman.numerics.noise import euler_maruyama, spread
+from kalman.numerics.problem import MinTimeProblem
+from kalman.numerics.simulate import PiecewiseConstant, Trajectory, simulate
+from kalman.numerics.small_noise import small_noise_covariance
+from kalman.systems.canonical import canonical
+from kalman.systems.model_file import load_model_file
+from kalman.systems.models import swimmer_in_flow, swimmer_in_shear
+from kalman.systems.system import ControlSystem
+
+#: the spelling of SymPy mechanics and python-control
+linearize = linearise
 
 __all__ = [
-    "AccessibilityResult",
-    "Arc",
-    "BracketTerm",
     "Certificate",
     "Claim",
-    "ClaimKind",
-    "Condition",
-    "ControlAffineSplit",
     "ControlSystem",
-    "Derived",
-    "Ensemble",
-    "FaxenVelocities",
     "Flow",
-    "FlowError",
     "Hamiltonian",
-    "InfeasibleError",
-    "JefferySolution",
     "KalmanError",
-    "KalmanRank",
     "Linearisation",
     "MinTimeProblem",
     "MinTimeSolution",
     "ModelError",
-    "NotControlAffineError",
     "Notation",
-    "NumericQuantity",
     "Outcome",
+    "Paper",
     "ParameterError",
     "PiecewiseConstant",
-    "PiecewiseLinear",
-    "RandomControl",
-    "Registry",
-    "Scales",
     "SearchOptions",
-    "SingularControl",
-    "SmallNoiseCovariance",
-    "SmoothControl",
     "Trajectory",
-    "UncertifiedError",
     "Verdict",
-    "Witness",
     "accessibility",
-    "along_reference",
     "canonical",
-    "canonical_matrix",
     "certify",
     "check",
-    "closure",
     "command_law",
-    "compare_identity",
-    "controllability_cloud",
     "costate_equations",
     "derive_system",
-    "derived_quantities",
-    "dimensional_trajectory",
     "euler_maruyama",
     "extensional_flow",
     "faxen_velocities",
     "hamiltonian",
-    "is_zero",
-    "iterated_brackets",
     "jeffery_period",
     "jeffery_solution",
     "kalman_determinant",
@@ -179,45 +95,27 @@ __all__ = [
     "kalman_rank",
     "lie_bracket",
     "linearise",
+    "linearize",
     "load_model_file",
     "load_registry",
-    "lyndon_words",
-    "mirror_symmetry",
-    "multiple_angles",
-    "numeric_model",
     "numpy_function",
     "parse_printed",
     "partial_kalman_determinant",
     "partial_kalman_matrix",
     "poiseuille_flow",
     "poisson_bracket",
-    "principal_spread",
-    "print_module",
-    "ramped_switching",
     "reference_trajectory",
     "rotational_flow",
     "shape_parameter",
-    "shape_parameters",
-    "shape_sweep",
     "shear_flow",
-    "signed_miss",
     "silverman_meadows",
     "simulate",
-    "simulate_mpmath",
     "singular_control",
-    "small_noise_amplification",
     "small_noise_covariance",
-    "solve_family",
     "solve_min_time",
     "spread",
-    "spread_ratio",
-    "square_wave",
     "swimmer_in_flow",
     "swimmer_in_shear",
     "swimmer_system",
-    "switching_derivatives",
     "to_latex",
-    "total_derivative",
-    "verify_jeffery_solution",
-    "write_derivations",
 ]

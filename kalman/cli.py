@@ -40,10 +40,16 @@ def _writable(path: str) -> Path:
     return p
 
 
+def _paper():
+    """The installed paper (a :class:`kalman.claims.paper.Paper`), or ``None``."""
+    from kalman.claims.paper import default_paper
+
+    return default_paper()
+
+
 def _cmd_check(args: argparse.Namespace) -> int:
-    from kalman.claims import Verdict, load_registry
-    from kalman.latex import parse_printed
-    from kalman.report import (
+    from kalman.claims.registry import Verdict, load_registry
+    from kalman.claims.report import (
         paper_transcription_problems,
         render_json,
         render_markdown,
@@ -51,6 +57,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
         run_claims,
         write_atomically,
     )
+    from kalman.export.latex import parse_printed
 
     registry = load_registry(args.claims)
     if args.list:
@@ -78,10 +85,11 @@ def _cmd_check(args: argparse.Namespace) -> int:
     if args.printed:
         if len(args.ids) != 1:
             raise UsageError("--printed: give exactly one claim id")
-        from kalman.checks.notation import PAPER
-
+        paper = _paper()
         for text in args.printed:
-            parse_printed(text, PAPER)  # raises a one-line error if unparsable
+            parse_printed(
+                text, None if paper is None else paper.reading_notation
+            )  # raises a one-line error if unparsable
         printed[args.ids[0]] = tuple(" ".join(t.split()) for t in args.printed)
     results = run_claims(selected, printed=printed, jobs=args.jobs, folders=tuple(args.claims))
     table_stream.write(render_table(results, timings=args.timings))
@@ -111,9 +119,9 @@ def _cmd_check(args: argparse.Namespace) -> int:
 def _cmd_show(args: argparse.Namespace) -> int:
     import sympy as sp
 
-    from kalman.controllability import kalman_determinant, partial_kalman_determinant
-    from kalman.linearise import linearise
-    from kalman.models import BUILTIN_FLOWS, swimmer_in_flow
+    from kalman.analysis.controllability import kalman_determinant, partial_kalman_determinant
+    from kalman.analysis.linearise import linearise
+    from kalman.systems.models import BUILTIN_FLOWS, swimmer_in_flow
 
     if args.flow not in BUILTIN_FLOWS:
         raise UsageError(f"--flow: unknown flow {args.flow!r} (one of {', '.join(BUILTIN_FLOWS)})")
@@ -131,7 +139,7 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
 
 def _cmd_codegen(args: argparse.Namespace) -> int:
-    from kalman.numeric import GENERATED, regenerate
+    from kalman.numerics.numeric import GENERATED, regenerate
 
     target = _writable(args.out) if args.out else GENERATED
     print(f"wrote {regenerate(target).name}")
@@ -158,20 +166,27 @@ def _model_systems(path: str | None) -> dict | None:
     """``{label: system}`` of a ``--model`` file, or ``None`` for the built-in models."""
     if not path:
         return None
-    from kalman.model_file import load_model_file
+    from kalman.systems.model_file import load_model_file
 
     model = load_model_file(path)
     return {model.label: model.system}
 
 
 def _cmd_derive(args: argparse.Namespace) -> int:
-    from kalman.derive import write_derivations
+    from kalman.export.derive import write_derivations
 
     budget = _budget(args.budget)
     systems = _model_systems(args.model)  # a bad file stops here, before anything is written
     label = next(iter(systems)) if systems else None
     out = _out_folder(args.out or (f"derivations-{label}" if label else "derivations"))
-    names = write_derivations(out, systems, budget_seconds=budget)
+    paper = _paper()
+    notation = None if paper is None else paper.notation
+    records = () if systems is not None or paper is None else paper.records()
+    if systems is None and paper is not None:
+        systems = paper.systems()
+    names = write_derivations(
+        out, systems, records=records, notation=notation, budget_seconds=budget
+    )
     index = json.loads((out / "index.json").read_text(encoding="utf-8"))
     skipped = len(index["skipped"])
     print(
@@ -181,14 +196,14 @@ def _cmd_derive(args: argparse.Namespace) -> int:
 
 
 def _cmd_latex(args: argparse.Namespace) -> int:
-    from kalman.document import (
+    from kalman.claims.report import write_atomically
+    from kalman.export.document import (
         build_document,
         claim_records,
         derivation_groups,
         find_figures,
         read_report,
     )
-    from kalman.report import write_atomically
 
     out = _writable(args.out)
     if out.suffix != ".tex":
@@ -197,7 +212,7 @@ def _cmd_latex(args: argparse.Namespace) -> int:
         raise UsageError(f"-j: must be at least 1, got {args.jobs}")
     budget = _budget(args.budget)
     if args.pdf:
-        from kalman.pdflatex import pdflatex_executable
+        from kalman.export.pdflatex import pdflatex_executable
 
         pdflatex_executable()  # fail before the work if it is missing
     figures_dir = Path(args.figures) if args.figures else Path("figures")
@@ -205,26 +220,38 @@ def _cmd_latex(args: argparse.Namespace) -> int:
         raise UsageError(f"--figures: no such folder {args.figures}")
     claims = read_report(args.report) if args.report else None
     systems = _model_systems(args.model)
-    groups = derivation_groups(systems, budget_seconds=budget)
+    paper = _paper()
+    groups = derivation_groups(systems, paper=paper, budget_seconds=budget)
     if claims is None:
         claims = claim_records(jobs=args.jobs, folders=tuple(args.claims))
     tex_dir = out.resolve().parent
-    figures = find_figures(figures_dir, tex_dir)
+    specs = tuple if paper is None else paper.figures
+    figures = find_figures(figures_dir, tex_dir, specs)
     note = f"No figure files were found in {figures_dir.as_posix()}/ (run kalman figures)."
-    write_atomically(out, build_document(groups, claims, figures, figures_note=note))
+    write_atomically(
+        out,
+        build_document(
+            groups,
+            claims,
+            figures,
+            figures_note=note,
+            notation=None if paper is None else paper.notation,
+        ),
+    )
     print(f"wrote {out.name}: {sum(len(e) for _, e in groups)} derivation entries, "
           f"{len(claims)} claims, {len(figures)} figures")  # fmt: skip
     if args.pdf:
-        from kalman.pdflatex import compile_pdf
+        from kalman.export.pdflatex import compile_pdf
 
         print(f"wrote {compile_pdf(out).name}")
     return 0
 
 
 def _cmd_figures(args: argparse.Namespace) -> int:
-    from kalman.figures._output import select_figures, write_figures
+    from kalman.export.figures import select_figures, write_figures
 
-    specs = select_figures(args.names)  # an unknown name stops here
+    paper = _paper()
+    specs = select_figures(() if paper is None else paper.figures(), args.names)
     if args.list:
         width = max((len(s.name) for s in specs), default=0)
         for spec in specs:

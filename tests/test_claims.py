@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from kalman.claims import Verdict, load_registry
+from kalman.claims.registry import Verdict, load_registry
+from kalman.claims.report import paper_transcription_problems, render_json, run_claims
 from kalman.cli import main
-from kalman.report import paper_transcription_problems, render_json, run_claims
 
 SEED = Path(__file__).resolve().parents[2] / "shared" / "seed" / "000_887f87a3c2a62c23.txt"
 REQUIRED = [

@@ -1,4 +1,4 @@
-"""Tests of :mod:`kalman.clouds`, the claim ``controllability-clouds`` and ``fig:controllability``."""
+"""Tests of :mod:`kalman.numerics.clouds`, the claim ``controllability-clouds`` and ``fig:controllability``."""
 
 from __future__ import annotations
 
@@ -7,24 +7,24 @@ import math
 
 import numpy as np
 import pytest
+from kalman.checks.experiments.clouds_setup import APPENDIX_C_AMPLITUDE, APPENDIX_C_FREQUENCIES
 
 from kalman._generated import swimmer_shear
-from kalman.claims import Claim, Verdict, load_registry
-from kalman.clouds import (
-    APPENDIX_C_AMPLITUDE,
+from kalman.claims.registry import Claim, Verdict, load_registry
+from kalman.errors import ModelError, ParameterError
+from kalman.numerics.clouds import (
     Cloud,
     RandomControl,
     amplitude_exponent,
-    appendix_c_draws,
     controllability_cloud,
     kalman_range,
     principal_spread,
     subspace_angle,
+    uniform_draws,
 )
-from kalman.errors import ModelError, ParameterError
-from kalman.models import swimmer_in_shear
-from kalman.simulate import shape_parameters
-from kalman.system import ControlSystem
+from kalman.numerics.simulate import shape_parameters
+from kalman.systems.models import swimmer_in_shear
+from kalman.systems.system import ControlSystem
 
 checks = importlib.import_module("kalman.checks.robustness")
 
@@ -57,6 +57,9 @@ def synthetic(points: np.ndarray) -> Cloud:
     return Cloud(np.array([0.0, 1.0]), np.zeros((2, 3)), perturbed, ("x", "y", "theta"), 0.0)
 
 
+APPENDIX_C = {"amplitude": APPENDIX_C_AMPLITUDE, "frequencies": APPENDIX_C_FREQUENCIES}
+
+
 @pytest.fixture(scope="module")
 def model():
     return swimmer_in_shear()
@@ -68,29 +71,29 @@ def model():
 def test_random_control_formula():
     """u = ubar + (u1 sin(10 w1 t + phi1) + u2 sin(100 w2 t + phi2))/30, scalar and vectorised."""
     draw = (0.5, -0.25, 0.3, -0.7, 0.1, 0.9)
-    c = RandomControl(2.0, draw)
+    c = RandomControl(2.0, draw, 1 / 30, (10.0, 100.0))
     t = 0.37
     expected = 2.0 + (0.5 * math.sin(3.0 * t + 0.1) - 0.25 * math.sin(-70.0 * t + 0.9)) / 30
     assert c(t) == pytest.approx(expected, abs=1e-15)
     times = np.linspace(0.0, 1.0, 7)
     assert np.allclose(c(times), [c(float(s)) for s in times], rtol=0, atol=1e-15)
     assert c.control()(t) == pytest.approx(expected, abs=1e-15)
-    assert RandomControl(2.0, draw, amplitude=0.1)(t) != pytest.approx(expected)
+    assert RandomControl(2.0, draw, 0.1, (10.0, 100.0))(t) != pytest.approx(expected)
 
 
 def test_random_control_validation():
     """A draw needs six numbers."""
     with pytest.raises(ParameterError, match="draw"):
-        RandomControl(0.0, (1.0, 2.0))
+        RandomControl(0.0, (1.0, 2.0), 1 / 30, (10.0, 100.0))
 
 
 def test_draws_are_seeded_and_uniform():
     """The same seed gives the same draws, another seed others; all lie in [-1, 1]."""
-    a, b, c = appendix_c_draws(50, 3), appendix_c_draws(50, 3), appendix_c_draws(50, 4)
+    a, b, c = uniform_draws(50, 3), uniform_draws(50, 3), uniform_draws(50, 4)
     assert a.shape == (50, 6) and np.array_equal(a, b) and not np.array_equal(a, c)
     assert a.min() >= -1.0 and a.max() <= 1.0 and a.min() < -0.9 and a.max() > 0.9
     with pytest.raises(ParameterError, match="count"):
-        appendix_c_draws(0, 1)
+        uniform_draws(0, 1)
 
 
 # -- measuring a cloud -------------------------------------------------------------------------
@@ -172,9 +175,9 @@ def test_kalman_range_validation(model):
 
 def test_cloud_is_seeded(model):
     """The same seed gives identical clouds; another seed a different one."""
-    a = controllability_cloud(model, (0, 0, 0.5), 0.0, E2, count=3, seed=1, points=3)
-    b = controllability_cloud(model, (0, 0, 0.5), 0.0, E2, count=3, seed=1, points=3)
-    c = controllability_cloud(model, (0, 0, 0.5), 0.0, E2, count=3, seed=2, points=3)
+    a = controllability_cloud(model, (0, 0, 0.5), 0.0, E2, count=3, seed=1, points=3, **APPENDIX_C)
+    b = controllability_cloud(model, (0, 0, 0.5), 0.0, E2, count=3, seed=1, points=3, **APPENDIX_C)
+    c = controllability_cloud(model, (0, 0, 0.5), 0.0, E2, count=3, seed=2, points=3, **APPENDIX_C)
     assert np.array_equal(a.perturbed, b.perturbed)
     assert not np.allclose(a.deviations, c.deviations)
     assert a.deviations.shape == (3, 3)
@@ -183,9 +186,14 @@ def test_cloud_is_seeded(model):
 def test_thin_direction_is_second_order_and_normal_to_the_kalman_range(model):
     """At ubar = 0 from pi/4 the thinnest axis scales as amplitude^2 and is the Kalman normal."""
     args = (model, (0.0, 0.0, math.pi / 4), 0.0, E2)
-    full = controllability_cloud(*args, count=20, seed=5, points=2)
+    full = controllability_cloud(*args, count=20, seed=5, points=2, **APPENDIX_C)
     half = controllability_cloud(
-        *args, count=20, seed=5, points=2, amplitude=APPENDIX_C_AMPLITUDE / 2
+        *args,
+        count=20,
+        seed=5,
+        points=2,
+        amplitude=APPENDIX_C_AMPLITUDE / 2,
+        frequencies=APPENDIX_C_FREQUENCIES,
     )
     names = ("x", "y", "theta")
     exponents = amplitude_exponent(principal_spread(full, names), principal_spread(half, names), 2)
@@ -247,7 +255,7 @@ def test_clouds_claim_numbers_change_for_a_flipped_flow(model, small_claim_data)
 def test_figure_plots_the_computed_clouds(model):
     """Drawn deviation curves, paths and endpoint markers equal the computed data."""
     pytest.importorskip("matplotlib", reason="the plot extra (matplotlib) is not installed")
-    from kalman.figures.controllability import CASES, FIGURE, controllability_data
+    from kalman.checks.figures.controllability import CASES, FIGURE, controllability_data
 
     assert FIGURE.label == "fig:controllability"
     data = controllability_data(model, count=3)
@@ -281,7 +289,7 @@ def test_figure_defaults_are_the_claim_data():
     """The figure draws the clouds the claim decides (same r, T, count, seed, amplitude)."""
     import inspect
 
-    from kalman.figures.controllability import CASES, controllability_data
+    from kalman.checks.figures.controllability import CASES, controllability_data
 
     data = registered("controllability-clouds").data
     defaults = inspect.signature(controllability_data).parameters

@@ -1,4 +1,4 @@
-"""Tests of :mod:`kalman.codegen`: agreement with sympy, layout, determinism, files, cache."""
+"""Tests of :mod:`kalman.numerics.codegen`: agreement with sympy, layout, determinism, files, cache."""
 
 from __future__ import annotations
 
@@ -14,8 +14,9 @@ import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import kalman.codegen as codegen
-from kalman.codegen import (
+import kalman.numerics.codegen as codegen
+from kalman.errors import KalmanError, ModelError
+from kalman.numerics.codegen import (
     HEADER,
     NumericQuantity,
     PrintOptions,
@@ -31,8 +32,7 @@ from kalman.codegen import (
     system_arguments,
     write_module,
 )
-from kalman.errors import KalmanError, ModelError
-from kalman.models import swimmer_in_shear
+from kalman.systems.models import swimmer_in_shear
 
 SYSTEM = swimmer_in_shear()
 X, Y, THETA = SYSTEM.states
@@ -383,7 +383,7 @@ def test_printing_is_deterministic_across_hash_seeds():
     """Subprocesses with other PYTHONHASHSEED values print byte-identical text."""
     script = (
         "import runpy, sys\n"
-        "from kalman.codegen import print_module\n"
+        "from kalman.numerics.codegen import print_module\n"
         f"ns = runpy.run_path({str(Path(__file__))!r})\n"
         "sys.stdout.write(print_module(ns['demo_quantities']()))\n"
     )

@@ -10,19 +10,19 @@ from pathlib import Path
 import pytest
 import sympy as sp
 
-import kalman.derive as derive
-from kalman.canonical import is_zero
+import kalman.export.derive as derive
 from kalman.cli import main
-from kalman.derive import Derived, Skipped, derive_system, notation_for
-from kalman.latex import parse_with_sympy
-from kalman.system import ControlSystem
+from kalman.export.derive import Derived, Skipped, derive_system, notation_for
+from kalman.export.latex import parse_with_sympy
+from kalman.systems.canonical import is_zero
+from kalman.systems.system import ControlSystem
 
 COMMITTED = Path(__file__).resolve().parents[1] / "derivations"
 
 #: a hand-written 2-state system: a forced oscillator with a control a
 OSCILLATOR = """\
 import sympy as sp
-from kalman.system import ControlSystem
+from kalman.systems.system import ControlSystem
 q, v, a = sp.symbols("q v a", real=True)
 omega = sp.Symbol("omega", positive=True)
 SYSTEM = ControlSystem.from_equations(
@@ -32,7 +32,7 @@ SYSTEM = ControlSystem.from_equations(
 #: a swimmer in a user-defined polynomial flow u k y^2 e_x
 QUADRATIC_FLOW = """\
 import sympy as sp
-from kalman.faxen import Flow, u, y
+from kalman.analysis.faxen import Flow, u, y
 k = sp.Symbol("k", positive=True)
 FLOW = Flow("quadratic", sp.ImmutableMatrix([u * k * y**2, 0, 0]), parameters=(k,),
             meanings={"k": "curvature of the flow"})
@@ -80,7 +80,7 @@ def test_failing_run_leaves_previous_record_intact(tmp_path, monkeypatch):
     out.mkdir()
     (out / "old.txt").write_text("previous")
 
-    def broken(system, label):
+    def broken(system, label, **options):
         yield from []
         raise derive.KalmanError("boom")
 
@@ -248,8 +248,8 @@ def test_step_over_budget_is_skipped(monkeypatch):
         ("import no_such_module_anywhere", "failed to run: ModuleNotFoundError"),
         ("x = 1", "defines neither SYSTEM nor FLOW"),
         ("SYSTEM = 3", "must be a kalman ControlSystem, got int"),
-        ("FLOW = 'shear'", "must be a kalman.faxen.Flow"),
-        (OSCILLATOR + "from kalman.faxen import shear_flow\nFLOW = shear_flow()\n", "both SYSTEM and FLOW"),
+        ("FLOW = 'shear'", "must be a kalman.analysis.faxen.Flow"),
+        (OSCILLATOR + "from kalman.analysis.faxen import shear_flow\nFLOW = shear_flow()\n", "both SYSTEM and FLOW"),
         (OSCILLATOR + "LABEL = 'bad label!'\n", "LABEL"),
         ("import sys\nsys.exit(3)", "failed to run: SystemExit"),
     ],

@@ -17,8 +17,8 @@ import pytest
 import sympy as sp
 
 from kalman.errors import ModelError, ParameterError
-from kalman.models import swimmer_in_shear
-from kalman.system import ControlSystem
+from kalman.systems.models import swimmer_in_shear
+from kalman.systems.system import ControlSystem
 
 pytest.importorskip(
     "casadi",
@@ -43,7 +43,7 @@ SCHEMES = ("multiple_shooting", "collocation")
 
 @dataclass(frozen=True)
 class Problem:
-    """A stand-in with the attributes of ``kalman.mintime.MinTimeProblem`` that are read."""
+    """A stand-in with the attributes of ``kalman.numerics.mintime.MinTimeProblem`` that are read."""
 
     system: ControlSystem
     u_min: float

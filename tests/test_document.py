@@ -13,11 +13,14 @@ from pathlib import Path
 
 import pytest
 import sympy as sp
+from kalman.checks.derivations import derive_paper
+from kalman.checks.notation import paper_notation
 
-from kalman.claims import load_registry
+from kalman.claims.registry import load_registry
 from kalman.cli import main
-from kalman.derive import Derived, Skipped, derive_paper, derive_system
-from kalman.document import (
+from kalman.errors import KalmanError
+from kalman.export.derive import Derived, Skipped, derive_system
+from kalman.export.document import (
     build_document,
     claim_records,
     displayed_equations,
@@ -28,11 +31,10 @@ from kalman.document import (
     render_equation,
     tex_escape,
 )
-from kalman.errors import KalmanError
-from kalman.latex import paper_notation, parse_printed, parse_with_sympy
-from kalman.models import swimmer_in_shear
-from kalman.pdflatex import LatexCompileError, compile_pdf
-from kalman.texlayout import LINE_WIDTH, break_lines, display_lines, estimated_width, joined
+from kalman.export.latex import parse_printed, parse_with_sympy
+from kalman.export.pdflatex import LatexCompileError, compile_pdf
+from kalman.export.texlayout import LINE_WIDTH, break_lines, display_lines, estimated_width, joined
+from kalman.systems.models import swimmer_in_shear
 
 HAVE_PDFLATEX = shutil.which("pdflatex") is not None
 needs_pdflatex = pytest.mark.skipif(not HAVE_PDFLATEX, reason="pdflatex is not installed")
@@ -96,7 +98,7 @@ def model_file(tmp_path_factory):
     path = tmp_path_factory.mktemp("model") / "oscillator.py"
     path.write_text(
         "import sympy as sp\n"
-        "from kalman.system import ControlSystem\n"
+        "from kalman.systems.system import ControlSystem\n"
         "q, v, a = sp.symbols('q v a', real=True)\n"
         "omega = sp.Symbol('omega', positive=True)\n"
         "SYSTEM = ControlSystem.from_equations(\n"

@@ -3,9 +3,9 @@
 The exports are the records of ``kalman derive`` (the ``latex`` field of each
 ``NAME.json``, also the body of ``NAME.tex``), each entry of a matrix record,
 and every equation of the LaTeX document (its lines joined).  Each is parsed
-with SymPy's own LaTeX parser (``kalman.latex.parse_with_sympy``, Lark
+with SymPy's own LaTeX parser (``kalman.export.latex.parse_with_sympy``, Lark
 backend) in the record's notation and compared exactly with the record's
-expression (``kalman.canonical.is_zero`` of the difference).
+expression (``kalman.systems.canonical.is_zero`` of the difference).
 """
 
 from __future__ import annotations
@@ -20,11 +20,11 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from kalman.canonical import is_zero
-from kalman.derive import Derived, derive_all
-from kalman.document import record_equations
-from kalman.latex import LatexParseError, parse_with_sympy
-from kalman.texlayout import joined
+from kalman.export.derive import Derived, derive_all
+from kalman.export.document import record_equations
+from kalman.export.latex import LatexParseError, parse_with_sympy
+from kalman.export.texlayout import joined
+from kalman.systems.canonical import is_zero
 
 COMMITTED = Path(__file__).resolve().parents[1] / "derivations"
 NAMES = json.loads((COMMITTED / "index.json").read_text(encoding="utf-8"))["records"]

@@ -7,10 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from kalman.checks.figures import FigureSpec, figure_specs
 
 from kalman.errors import KalmanError
-from kalman.figures import FigureSpec, figure_specs
-from kalman.figures._output import ProgressBar, select_figures, write_figures
+from kalman.export.figures import ProgressBar, select_figures, write_figures
 
 pytest.importorskip("matplotlib", reason="the plot extra (matplotlib) is not installed")
 

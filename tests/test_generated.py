@@ -7,11 +7,11 @@ from pathlib import Path
 import numpy as np
 import sympy as sp
 
-from kalman.controllability import kalman_determinant
-from kalman.faxen import E, theta, y
-from kalman.linearise import linearise, u_bar
-from kalman.models import swimmer_in_shear
-from kalman.numeric import fresh_text, numeric_model
+from kalman.analysis.controllability import kalman_determinant
+from kalman.analysis.faxen import E, theta, y
+from kalman.analysis.linearise import linearise, u_bar
+from kalman.numerics.numeric import fresh_text, numeric_model
+from kalman.systems.models import swimmer_in_shear
 
 CHECKED_IN = Path(__file__).resolve().parents[1] / "kalman" / "_generated" / "swimmer_shear.py"
 

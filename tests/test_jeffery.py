@@ -1,4 +1,4 @@
-"""Tests of :mod:`kalman.jeffery`: the CAS proof, the closed forms and their numeric code."""
+"""Tests of :mod:`kalman.analysis.jeffery`: the CAS proof, the closed forms and their numeric code."""
 
 from __future__ import annotations
 
@@ -12,9 +12,8 @@ import sympy as sp
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from kalman.errors import ParameterError
-from kalman.faxen import E, r, u
-from kalman.jeffery import (
+from kalman.analysis.faxen import E, r, u
+from kalman.analysis.jeffery import (
     _asinh_cos_integral,
     jeffery_arc,
     jeffery_period,
@@ -26,9 +25,10 @@ from kalman.jeffery import (
     x0,
     y0,
 )
-from kalman.models import swimmer_in_shear
-from kalman.simulate import PiecewiseConstant, simulate_mpmath
-from kalman.system import TIME
+from kalman.errors import ParameterError
+from kalman.numerics.simulate import PiecewiseConstant, simulate_mpmath
+from kalman.systems.models import swimmer_in_shear
+from kalman.systems.system import TIME
 
 FAST = settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

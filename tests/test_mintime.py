@@ -1,4 +1,4 @@
-"""Tests of :mod:`kalman.mintime`, :mod:`kalman.arcs` and :mod:`kalman.certificate`."""
+"""Tests of :mod:`kalman.numerics.mintime`, :mod:`kalman.numerics.arcs` and :mod:`kalman.numerics.certificate`."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from kalman.arcs import (
+from kalman.errors import KalmanError, ParameterError
+from kalman.numerics.arcs import (
     Arc,
     IntegratedArcs,
     ShearSwimmerArcs,
@@ -18,9 +19,8 @@ from kalman.arcs import (
     is_shear_swimmer,
     propagator_for,
 )
-from kalman.certificate import certify
-from kalman.errors import KalmanError, ParameterError
-from kalman.mintime import (
+from kalman.numerics.certificate import certify
+from kalman.numerics.mintime import (
     InfeasibleError,
     MinTimeProblem,
     SearchOptions,
@@ -28,9 +28,9 @@ from kalman.mintime import (
     solve_min_time,
     states_at,
 )
-from kalman.models import swimmer_in_flow, swimmer_in_shear
-from kalman.simulate import PiecewiseConstant, shape_parameters, simulate, simulate_mpmath
-from kalman.system import ControlSystem
+from kalman.numerics.simulate import PiecewiseConstant, shape_parameters, simulate, simulate_mpmath
+from kalman.systems.models import swimmer_in_flow, swimmer_in_shear
+from kalman.systems.system import ControlSystem
 
 X, Y, TH, V, U = sp.symbols("x y theta v u", real=True)
 
@@ -289,7 +289,7 @@ def test_closed_form_arc_derivatives_match_the_integrated_variational_equation()
 
 def test_shooting_jacobian_is_exact() -> None:
     """The Jacobian of the Pontryagin residual equals central differences (no FD in the solver)."""
-    from kalman.mintime import _batch_of, _Shooting
+    from kalman.numerics.mintime import _batch_of, _Shooting
 
     problem = figure3()
     prop = propagator_for(problem.system, problem.parameters)

@@ -1,4 +1,4 @@
-"""Tests of :mod:`kalman.noise`, the ``noise-amplification`` check and ``fig:amplification``.
+"""Tests of :mod:`kalman.numerics.noise`, the ``noise-amplification`` check and ``fig:amplification``.
 
 Statistical tests use fixed seeds; each states the level at which it would
 reject a correct implementation (so a failure is not bad luck at that level),
@@ -13,27 +13,27 @@ import mpmath
 import numpy as np
 import pytest
 import sympy as sp
+from kalman.checks.experiments.noise_setup import BASE_SEED, paper_noise_setting
 from scipy.stats import binomtest, chi2, norm
 
-import kalman.noise as noise
-from kalman.claims import Verdict, load_registry
+import kalman.numerics.noise as noise
+from kalman.claims.registry import Verdict, load_registry
 from kalman.errors import ModelError, ParameterError
-from kalman.models import swimmer_in_shear
-from kalman.noise import (
+from kalman.numerics.noise import (
     cos_sin,
     euler_maruyama,
     numba_available,
-    paper_noise_setting,
     spread,
     spread_ratio,
     square_wave,
     step_halving,
 )
-from kalman.simulate import PiecewiseConstant, SmoothControl, shape_parameters, simulate
-from kalman.small_noise import D as D_SYMBOL
-from kalman.small_noise import T as T_SYMBOL
-from kalman.small_noise import straight_swimming_variance
-from kalman.system import ControlSystem
+from kalman.numerics.simulate import PiecewiseConstant, SmoothControl, shape_parameters, simulate
+from kalman.numerics.small_noise import D as D_SYMBOL
+from kalman.numerics.small_noise import T as T_SYMBOL
+from kalman.numerics.small_noise import straight_swimming_variance
+from kalman.systems.models import swimmer_in_shear
+from kalman.systems.system import ControlSystem
 
 NEEDS_NUMBA = pytest.mark.skipif(
     not numba_available(), reason="numba (optional extra 'fast') is not installed"
@@ -401,7 +401,7 @@ def test_a_flipped_flow_sign_changes_the_verdict(claim):
 
 @pytest.fixture(scope="module")
 def small_figure():
-    from kalman.figures.amplification import FIGURE, amplification_data
+    from kalman.checks.figures.amplification import FIGURE, amplification_data
 
     data = amplification_data(
         (0.0, 1e-3, 1e-2, 1e-1), (1e-3, 1e-2), n_paths=40, panel_paths=5, curve_points=4
@@ -470,11 +470,14 @@ def test_figure_comparison_detects_wrong_data(small_figure):
 
 def test_figure_data_come_from_the_library(small_figure):
     """Panel (e) rows equal amplification_table and the asymptotes use the exact coefficients."""
-    from kalman.noise import amplification_table
-    from kalman.small_noise import paper_small_noise_amplification
+    from kalman.checks.experiments.noise_setup import paper_small_noise_amplification
+
+    from kalman.numerics.noise import amplification_table
 
     _, data, _ = small_figure
-    table = amplification_table((1e-3, 1e-2), n_paths=40, setting=paper_noise_setting())
+    table = amplification_table(
+        (1e-3, 1e-2), n_paths=40, setting=paper_noise_setting(), base_seed=BASE_SEED
+    )
     assert np.array_equal(data.sigma_flow[:, 0], [r.with_flow.sigma for r in table.rows])
     assert np.array_equal(data.ratio[:, 2], [r.ratio.high for r in table.rows])
     c = float(sp.N(paper_small_noise_amplification().with_flow.spread_coefficient, 20))

@@ -5,12 +5,12 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import kalman.checks.figures
 import numpy as np
 import pytest
+from kalman.checks.figures import care_needed, figure_specs, orientation
 
-import kalman.figures
-from kalman.claims import ClaimsError, Verdict, load_registry, registered_check
-from kalman.figures import care_needed, figure_specs, orientation
+from kalman.claims.registry import ClaimsError, Verdict, load_registry, registered_check
 
 IDS = ("robustness-asymmetry", "orientation-min-time", "command-law-numerics")
 
@@ -26,7 +26,7 @@ def small_grids(monkeypatch):
     """Figure 3 on r in {1, 1.5, 2} and Appendix D on four headings, with empty caches."""
     monkeypatch.setattr(care_needed, "ASPECT_RATIOS", (1.0, 1.5, 2.0))
     monkeypatch.setattr(care_needed, "_DATA", {})
-    monkeypatch.setattr(kalman.figures, "_FAMILIES", {})
+    monkeypatch.setattr(kalman.checks.figures, "_FAMILIES", {})
     headings = (0.0, 3 * math.pi / 8, math.pi, 3 * math.pi / 2)
     monkeypatch.setattr(orientation, "HEADINGS", headings)
     monkeypatch.setattr(orientation, "_DATA", {})

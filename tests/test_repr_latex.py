@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import pytest
 import sympy as sp
+from kalman.checks.notation import paper_notation
 
-from kalman.brackets import accessibility
-from kalman.controllability import kalman_matrix, kalman_rank
-from kalman.derive import Derived
-from kalman.faxen import faxen_velocities, shear_flow
-from kalman.latex import paper_notation, parse_with_sympy
-from kalman.linearise import linearise
-from kalman.models import swimmer_in_shear
-from kalman.pontryagin import hamiltonian, singular_control
+from kalman.analysis.brackets import accessibility
+from kalman.analysis.controllability import kalman_matrix, kalman_rank
+from kalman.analysis.faxen import faxen_velocities, shear_flow
+from kalman.analysis.linearise import linearise
+from kalman.analysis.pontryagin import hamiltonian, singular_control
+from kalman.export.derive import Derived
+from kalman.export.latex import parse_with_sympy
+from kalman.systems.models import swimmer_in_shear
 
 SYSTEM = swimmer_in_shear()
 
@@ -57,7 +58,7 @@ def test_repr_latex_round_trips(name, obj, shown):
 
 def test_singular_control_without_a_formula_shows_the_brackets():
     """Where {{H1, H0}, H1} vanishes, the display is the column (H10, H100, H101)."""
-    from kalman.models import swimmer_in_flow
+    from kalman.systems.models import swimmer_in_flow
 
     sing = singular_control(hamiltonian(swimmer_in_flow("rotation")))
     assert sing.control is None

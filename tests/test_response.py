@@ -1,4 +1,4 @@
-"""Tests of :mod:`kalman.response`, the claim ``response-times`` and ``fig:leish``."""
+"""Tests of :mod:`kalman.numerics.response`, the claim ``response-times`` and ``fig:leish``."""
 
 from __future__ import annotations
 
@@ -8,25 +8,32 @@ import math
 import numpy as np
 import pytest
 import sympy as sp
-
-from kalman.claims import Claim, Verdict, load_registry
-from kalman.errors import ModelError, ParameterError
-from kalman.models import swimmer_in_shear
-from kalman.response import (
+from kalman.checks.experiments.leishmania import (
     LEISHMANIA_ASPECT_RATIO,
     LEISHMANIA_SCALES,
     POLICY_INITIAL_ANGLE,
     POLICY_LEVELS,
     POLICY_RAMPS,
     POLICY_SWITCH_TIMES,
+)
+
+from kalman.claims.registry import Claim, Verdict, load_registry
+from kalman.errors import ModelError, ParameterError
+from kalman.numerics.response import (
     Scales,
     dimensional_trajectory,
     ramped_switching,
     rescale_control,
     response_time_study,
 )
-from kalman.simulate import PiecewiseConstant, PiecewiseLinear, SmoothControl, shape_parameters
-from kalman.system import ControlSystem
+from kalman.numerics.simulate import (
+    PiecewiseConstant,
+    PiecewiseLinear,
+    SmoothControl,
+    shape_parameters,
+)
+from kalman.systems.models import swimmer_in_shear
+from kalman.systems.system import ControlSystem
 
 checks = importlib.import_module("kalman.checks.robustness")
 
@@ -136,7 +143,7 @@ def test_no_shear_gives_a_straight_line(model):
 
 def test_rescaling_matches_a_dimensional_model(model):
     """The rescaled dimensionless run equals eq. (2) integrated in physical units."""
-    from kalman.simulate import simulate
+    from kalman.numerics.simulate import simulate
 
     gamma = ramped_switching(POLICY_SWITCH_TIMES, POLICY_LEVELS, 0.01)
     run = dimensional_trajectory(model, gamma, (0.0, 0.0, 0.5), 1.0, Scales(10, 20), LEISH)
@@ -253,7 +260,7 @@ def test_response_claim_numbers_change_for_a_flipped_flow(model, claim):
 def test_figure_plots_the_computed_paths_and_controls(model):
     """Drawn paths, controls and markers equal the computed data; other data is detected."""
     pytest.importorskip("matplotlib", reason="the plot extra (matplotlib) is not installed")
-    from kalman.figures.leishmania import FIGURE, leishmania_data
+    from kalman.checks.figures.leishmania import FIGURE, leishmania_data
 
     assert FIGURE.label == "fig:leish"
     data = leishmania_data(model)

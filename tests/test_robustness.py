@@ -1,4 +1,4 @@
-"""Tests of :mod:`kalman.robustness`, its claims and ``fig:non-monotonicity``."""
+"""Tests of :mod:`kalman.numerics.robustness`, its claims and ``fig:non-monotonicity``."""
 
 from __future__ import annotations
 
@@ -8,26 +8,28 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-
-from kalman.claims import Claim, ClaimsError, Verdict, load_registry, registered_check
-from kalman.errors import ModelError, ParameterError
-from kalman.models import swimmer_in_shear
-from kalman.robustness import (
+from kalman.checks.experiments.nonmonotone import (
     APPENDIX_E_INITIAL_STATE,
     APPENDIX_E_T_STAR,
+    nonmonotone_setup,
+)
+
+from kalman.claims.registry import Claim, ClaimsError, Verdict, load_registry, registered_check
+from kalman.errors import ModelError, ParameterError
+from kalman.numerics.robustness import (
     closure,
     extended_reference,
     mirror_symmetry,
     miss_versus_shape,
-    nonmonotone_setup,
     shape_sweep,
     signed_miss,
     switching_policy,
     trajectory_on_grid,
     wrap_angle,
 )
-from kalman.simulate import Trajectory, shape_parameters
-from kalman.system import ControlSystem
+from kalman.numerics.simulate import Trajectory, shape_parameters
+from kalman.systems.models import swimmer_in_shear
+from kalman.systems.system import ControlSystem
 
 checks = importlib.import_module("kalman.checks.robustness")
 
@@ -299,7 +301,7 @@ def _lines(fig) -> dict[str, np.ndarray]:
 def test_figure_plots_the_computed_paths(setup):
     """Every drawn path equals the computed one, and a wrong data set is detected."""
     pytest.importorskip("matplotlib", reason="the plot extra (matplotlib) is not installed")
-    from kalman.figures.non_monotonicity import FIGURE, non_monotonicity_data
+    from kalman.checks.figures.non_monotonicity import FIGURE, non_monotonicity_data
 
     assert FIGURE.label == "fig:non-monotonicity"
     data = non_monotonicity_data(setup, aspect_ratios=(1.0, 1.5, 2.0))

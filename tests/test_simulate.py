@@ -1,4 +1,4 @@
-"""Tests of :mod:`kalman.simulate`: controls, both integrators, exact solutions, segmentation."""
+"""Tests of :mod:`kalman.numerics.simulate`: controls, both integrators, exact solutions, segmentation."""
 
 from __future__ import annotations
 
@@ -14,8 +14,7 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from kalman.errors import ModelError, ParameterError
-from kalman.models import BUILTIN_FLOWS, swimmer_in_flow, swimmer_in_shear
-from kalman.simulate import (
+from kalman.numerics.simulate import (
     PiecewiseConstant,
     PiecewiseLinear,
     SmoothControl,
@@ -26,7 +25,8 @@ from kalman.simulate import (
     simulate,
     simulate_mpmath,
 )
-from kalman.system import ControlSystem
+from kalman.systems.models import BUILTIN_FLOWS, swimmer_in_flow, swimmer_in_shear
+from kalman.systems.system import ControlSystem
 
 FAST = settings(
     max_examples=15,
@@ -41,8 +41,8 @@ MP = SimpleNamespace(sin=mpmath.sin, cos=mpmath.cos, atan2=mpmath.atan2, sqrt=mp
 
 DPS = 22
 
-#: The module itself (``kalman.simulate`` on the package is the function of that name).
-SIMULATE_MODULE = importlib.import_module("kalman.simulate")
+#: The module itself (``kalman.numerics.simulate`` on the package is the function of that name).
+SIMULATE_MODULE = importlib.import_module("kalman.numerics.simulate")
 
 #: Accuracy expected of ``simulate`` at its default tolerances (1e-12) over horizons <= 5.
 SCIPY_ACCURACY = 1e-9

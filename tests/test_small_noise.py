@@ -1,4 +1,4 @@
-"""Tests of :mod:`kalman.small_noise`: exact small-noise covariance, exact sphere spreads.
+"""Tests of :mod:`kalman.numerics.small_noise`: exact small-noise covariance, exact sphere spreads.
 
 The closed forms are compared with independent numerics (the differential
 Lyapunov equation integrated by SciPy, Gauss--Legendre quadrature, Monte
@@ -15,21 +15,21 @@ import pytest
 import sympy as sp
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from kalman.checks.experiments.noise_setup import paper_noise_setting, paper_small_noise_amplification
 
 from kalman.errors import ModelError, ParameterError
-from kalman.models import swimmer_in_shear
-from kalman.noise import paper_noise_setting, spread
-from kalman.simulate import PiecewiseConstant
-from kalman.small_noise import (
+from kalman.numerics.noise import spread
+from kalman.numerics.simulate import PiecewiseConstant
+from kalman.numerics.small_noise import (
     D,
     T,
-    paper_small_noise_amplification,
     small_noise_covariance,
     small_noise_covariance_numeric,
     sphere_spread,
     straight_swimming_variance,
 )
-from kalman.system import ControlSystem
+from kalman.systems.models import swimmer_in_shear
+from kalman.systems.system import ControlSystem
 
 FEW = settings(
     max_examples=5, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]

@@ -4,19 +4,24 @@ from __future__ import annotations
 
 import sympy as sp
 
-from kalman.brackets import accessibility, iterated_brackets, lie_bracket, lyndon_words
-from kalman.canonical import canonical, is_zero
-from kalman.controllability import (
+from kalman.analysis.brackets import accessibility, iterated_brackets, lie_bracket, lyndon_words
+from kalman.analysis.controllability import (
     kalman_determinant,
     kalman_rank,
     partial_kalman_determinant,
     silverman_meadows,
 )
-from kalman.faxen import E, theta, y
-from kalman.linearise import linearise, reference_trajectory, u_bar
-from kalman.models import swimmer_in_shear
-from kalman.pontryagin import hamiltonian, poisson_bracket, singular_control, switching_derivatives
-from kalman.system import ControlSystem
+from kalman.analysis.faxen import E, theta, y
+from kalman.analysis.linearise import linearise, reference_trajectory, u_bar
+from kalman.analysis.pontryagin import (
+    hamiltonian,
+    poisson_bracket,
+    singular_control,
+    switching_derivatives,
+)
+from kalman.systems.canonical import canonical, is_zero
+from kalman.systems.models import swimmer_in_shear
+from kalman.systems.system import ControlSystem
 
 
 def test_delta_is_independent_of_y_and_compact():

@@ -8,11 +8,11 @@ import sympy as sp
 from kalman import (
     ControlSystem,
     ModelError,
-    NotControlAffineError,
     ParameterError,
     swimmer_in_shear,
 )
-from kalman.canonical import is_zero
+from kalman.errors import NotControlAffineError
+from kalman.systems.canonical import is_zero
 
 a, b, v, k = sp.symbols("a b v k", real=True)
 

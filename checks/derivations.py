@@ -1,0 +1,37 @@
+"""The paper's derivation records outside any one system, and the systems it derives."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+from kalman.export.derive import Derived, Entry
+
+#: the set-up of fig:amplification: sphere, eq:noisy_flow on [0, 5 pi], z(0) = (0, 0, pi/4)
+_NOISE_SETUP = "sphere E = 0, control eq:noisy_flow on [0, 5 pi], z(0) = (0, 0, pi/4)"
+
+
+def derive_paper() -> Iterator[Entry]:
+    """The paper's records outside any one system: the small-noise endpoint covariance.
+
+    Leading order in ``D`` of eq. ``eq:sde`` for the set-up of
+    ``fig:amplification`` (``kalman.numerics.small_noise``): ``Cov(x_e, y_e) = D C +
+    O(D^2)`` with and without the flow, ``sigma_e^2 = D tr C + O(D^2)``
+    (``eq:sigma_e``) and the exact limit of ``sigma_e(flow)/sigma_e(no flow)``.
+    """
+    from kalman.checks.experiments.noise_setup import paper_small_noise_amplification
+
+    amplification = paper_small_noise_amplification()
+    how = "kalman.checks.experiments.noise_setup.paper_small_noise_amplification"
+    assumptions = (_NOISE_SETUP, "leading order as D -> 0")
+    for case, result in (
+        ("flow", amplification.with_flow),
+        ("no-flow", amplification.without_flow),
+    ):
+        words = case.replace("-", " ")
+        yield Derived(f"paper-small-noise-covariance-{case}",
+                      f"small-noise endpoint covariance of (x_e, y_e) / D, {words}",
+                      result.covariance, f"{how} (covariance)", assumptions)  # fmt: skip
+        yield Derived(f"paper-small-noise-spread-{case}", f"sigma_e^2 / D as D -> 0, {words}",
+                      result.spread_coefficient, f"{how} (spread_coefficient)", assumptions)  # fmt: skip
+    yield Derived("paper-small-noise-amplification", "lim sigma_e(flow) / sigma_e(no flow) as D -> 0",
+                  amplification.factor, f"{how} (factor)", assumptions)  # fmt: skip

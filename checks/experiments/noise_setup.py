@@ -1,0 +1,92 @@
+"""Section 4.3: the set-up of the rotational-noise experiment (fig:amplification)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import sympy as sp
+
+from kalman.errors import ParameterError
+from kalman.numerics.noise import NoiseSetting, _positive_int, square_wave
+from kalman.numerics.simulate import PiecewiseConstant, shape_parameters
+from kalman.numerics.small_noise import (
+    SmallNoiseAmplification,
+    small_noise_amplification,
+    small_noise_covariance,
+)
+from kalman.systems.models import swimmer_in_shear
+from kalman.systems.system import ControlSystem, numeric_parameter
+
+
+def paper_noise_setting(
+    system: ControlSystem | None = None,
+    *,
+    aspect_ratio: float = 1.0,
+    theta0: float = math.pi / 4,
+    t_end: float = 5 * math.pi,
+    steps_per_half_period: int = 400,
+) -> NoiseSetting:
+    """Section 4.3: a sphere (``r = 1``) from ``(0, 0, pi/4)`` over ``[0, 5 pi]`` (defaults).
+
+    ``system`` defaults to :func:`kalman.systems.models.swimmer_in_shear`; the flow is
+    :func:`square_wave` (``eq:noisy_flow``) and the time step is at most
+    ``pi / steps_per_half_period`` (so every switch of the flow is a grid point).
+    """
+    system = swimmer_in_shear() if system is None else system
+    steps = _positive_int("steps_per_half_period", steps_per_half_period)
+    t_end = numeric_parameter("t_end", t_end)
+    flow = square_wave(t_end)
+    still = PiecewiseConstant(flow.breaks, tuple(0.0 for _ in flow.values))
+    z0 = (0.0, 0.0, numeric_parameter("theta0", theta0))
+    return NoiseSetting(
+        system, shape_parameters(aspect_ratio), z0, t_end, flow, still, math.pi / steps
+    )
+
+
+#: the ``D`` values of ``fig:amplification`` e: ten, log-spaced over ``[1e-4, 1e-1]``
+DIFFUSIONS = tuple(float(d) for d in np.logspace(-4.0, -1.0, 10))
+
+
+#: seed of the row for ``DIFFUSIONS[i]`` is ``BASE_SEED + i``
+BASE_SEED = 20210
+
+
+def paper_small_noise_amplification(
+    system: ControlSystem | None = None,
+    *,
+    theta0: object = sp.pi / 4,
+    half_periods: int = 5,
+) -> SmallNoiseAmplification:
+    """The limit for ``fig:amplification``: sphere, ``eq:noisy_flow``, ``z0 = (0, 0, theta0)``.
+
+    The horizon is ``[0, half_periods * pi]`` (``5 pi`` in the paper) and
+    ``theta0`` may be a number or a real symbol.  ``system`` defaults to
+    :func:`kalman.systems.models.swimmer_in_shear` with ``E = 0``; another system must
+    have the states ``x, y, theta`` and the parameter ``E``.
+    """
+    system = swimmer_in_shear() if system is None else system
+    if isinstance(half_periods, bool) or not isinstance(half_periods, int) or half_periods < 1:
+        raise ParameterError(f"half_periods: must be a positive integer, got {half_periods!r}")
+    theta0 = sp.sympify(theta0)
+    key = (sp.srepr(system.field), system.states, system.controls, sp.srepr(theta0), half_periods)
+    if key not in _PAPER_CACHE:
+        _PAPER_CACHE[key] = _paper_amplification(system, theta0, half_periods)
+    return _PAPER_CACHE[key]
+
+
+#: results of :func:`paper_small_noise_amplification`, by the system's field and the set-up
+_PAPER_CACHE: dict[tuple, SmallNoiseAmplification] = {}
+
+
+def _paper_amplification(
+    system: ControlSystem, theta0: sp.Expr, half_periods: int
+) -> SmallNoiseAmplification:
+    breaks = tuple(k * sp.pi for k in range(half_periods + 1))
+    flow = tuple(sp.Integer(1 if k % 2 == 0 else -1) for k in range(half_periods))
+    start = (sp.Integer(0), sp.Integer(0), theta0)
+    cases = [
+        small_noise_covariance(system, breaks, v, start, {"E": 0})
+        for v in (flow, (sp.Integer(0),) * half_periods)
+    ]
+    return small_noise_amplification(*cases)

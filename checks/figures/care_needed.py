@@ -1,0 +1,286 @@
+"""Figure 3 (``fig:care_needed``): robustness of a minimum-time policy to the swimmer's shape.
+
+The problem of Section 4.1: from ``(0, 0)`` to ``(1, 2)`` with ``u in [-1, 1]``
+in the shear flow of eq. (2), final orientation free.  The paper does not
+print the initial orientation; ``theta_0 = pi/2`` (as in Appendix D) is
+assumed.  For every aspect ratio of a grid over ``[1, 2]`` the minimum-time
+policy is computed with a Pontryagin certificate
+(:func:`kalman.numerics.mintime.solve_family`).  Panel (a) applies the policy optimal
+for ``r = 1.5`` to swimmers of every ``r``; panel (b) applies the policy
+optimal for every ``r`` to the swimmer with ``r = 1.5``.  Both panels are
+quantified by the endpoint misses, the ``x`` where each path first crosses
+``y = 1.4`` and the largest distance of each path to the nominal one (the
+``r = 1.5`` swimmer under its own policy, a Hausdorff distance between the
+sampled paths, measured to the polyline).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from kalman.checks.figures import FigureSpec, Progress, cached_family, no_progress
+from scipy.optimize import brentq
+
+from kalman.numerics.mintime import (
+    FamilySolution,
+    MinTimeProblem,
+    MinTimeSolution,
+    SearchOptions,
+    states_at,
+)
+from kalman.numerics.simulate import shape_parameters
+from kalman.systems.models import swimmer_in_shear
+
+__all__ = [
+    "ASPECT_RATIOS",
+    "CareNeededData",
+    "FIGURE",
+    "care_needed_data",
+    "care_needed_solutions",
+    "figure3_problem",
+    "path_distance",
+]
+
+#: the aspect ratios of the grid (21 points over [1, 2], including 1, 1.25, 1.5, 1.75, 2)
+ASPECT_RATIOS: tuple[float, ...] = tuple(1.0 + k / 20 for k in range(21))
+#: the shape the policy of panel (a) is tailored to, and the swimmer of panel (b)
+NOMINAL = 1.5
+#: the level ``y`` at which the paper compares the paths
+CROSSING_LEVEL = 1.4
+#: samples of each path (uniform in time)
+PATH_SAMPLES = 401
+#: the search: arc sequences up to 4 arcs, 6 starts each, then continuation in r
+OPTIONS = SearchOptions(max_arcs=4, starts=6)
+
+
+def figure3_problem(aspect_ratio: float, theta0: float = math.pi / 2) -> MinTimeProblem:
+    """The problem of Section 4.1 (``eq:ocp``): ``(0, 0)`` to ``(1, 2)``, ``|u| <= 1``."""
+    return MinTimeProblem(
+        swimmer_in_shear(),
+        u_min=-1.0,
+        u_max=1.0,
+        initial={"x": 0.0, "y": 0.0, "theta": theta0},
+        target={"x": 1.0, "y": 2.0},
+        parameters=shape_parameters(aspect_ratio),
+        periodic=("theta",),
+    )
+
+
+_DATA: dict[tuple[tuple[float, ...], float], CareNeededData] = {}
+
+
+def care_needed_solutions(
+    aspect_ratios: tuple[float, ...] | None = None,
+    progress: Progress = no_progress,
+    theta0: float = math.pi / 2,
+) -> FamilySolution:
+    """The certified minimum-time solutions for every aspect ratio (computed once, cached).
+
+    By default the grid :data:`ASPECT_RATIOS`, from the initial heading ``theta0``.
+    """
+    ratios = tuple(float(r) for r in (ASPECT_RATIOS if aspect_ratios is None else aspect_ratios))
+    return cached_family(
+        ("care_needed", ratios, float(theta0)),
+        lambda: [figure3_problem(r, theta0) for r in ratios],
+        OPTIONS,
+        progress,
+    )
+
+
+@dataclass(frozen=True)
+class CareNeededData:
+    """The data of Figure 3.
+
+    Attributes
+    ----------
+    aspect_ratios : numpy.ndarray, shape ``(R,)``
+    nominal : int
+        Index of ``r = 1.5``.
+    minimum_times : numpy.ndarray, shape ``(R,)``
+        The minimal time of each shape.
+    control_t, control_u : numpy.ndarray, shape ``(R, 2 K)``
+        Each optimal policy as a step curve (``NaN``-padded), for the insets.
+    path_a, path_b : numpy.ndarray, shape ``(R, M, 2)``
+        Panel (a): swimmer ``r_i`` under the nominal policy; panel (b): the
+        nominal swimmer under the policy of ``r_i``; ``(x, y)`` at uniform times.
+    miss_a, miss_b : numpy.ndarray, shape ``(R,)``
+        Distance of each endpoint to the target.
+    crossing_a, crossing_b : numpy.ndarray, shape ``(R,)``
+        ``x`` where each path first reaches ``y = 1.4`` (``NaN`` if never).
+    distance_a, distance_b : numpy.ndarray, shape ``(R,)``
+        Largest distance between each path and the nominal path.
+    target : numpy.ndarray, shape ``(2,)``
+    """
+
+    aspect_ratios: np.ndarray
+    nominal: int
+    minimum_times: np.ndarray
+    control_t: np.ndarray
+    control_u: np.ndarray
+    path_a: np.ndarray
+    path_b: np.ndarray
+    miss_a: np.ndarray
+    miss_b: np.ndarray
+    crossing_a: np.ndarray
+    crossing_b: np.ndarray
+    distance_a: np.ndarray
+    distance_b: np.ndarray
+    target: np.ndarray
+
+
+def control_steps(solutions: tuple[MinTimeSolution, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Step curves ``(t, u)`` of piecewise-constant policies, ``NaN``-padded to one length."""
+    width = 2 * max(len(s.arcs) for s in solutions)
+    T = np.full((len(solutions), width), np.nan)
+    V = np.full((len(solutions), width), np.nan)
+    for i, s in enumerate(solutions):
+        breaks = np.concatenate([[0.0], np.cumsum([a.duration for a in s.arcs])])
+        for k, a in enumerate(s.arcs):
+            T[i, 2 * k : 2 * k + 2] = breaks[k : k + 2]
+            V[i, 2 * k : 2 * k + 2] = a.control
+    return T, V
+
+
+def _segment_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
+    """Distance of every point to a polyline, shape ``(len(points),)``."""
+    a, b = polyline[:-1], polyline[1:]
+    ab = b - a
+    length2 = np.maximum(np.sum(ab * ab, axis=1), 1e-300)
+    rel = points[:, None, :] - a[None, :, :]
+    w = np.clip(np.einsum("psk,sk->ps", rel, ab) / length2, 0.0, 1.0)
+    nearest = a[None, :, :] + w[..., None] * ab[None, :, :]
+    return np.min(np.linalg.norm(points[:, None, :] - nearest, axis=-1), axis=1)
+
+
+def path_distance(path: np.ndarray, reference: np.ndarray) -> float:
+    """Hausdorff distance between two sampled paths, each point measured to the other polyline."""
+    return float(
+        max(np.max(_segment_distance(path, reference)), np.max(_segment_distance(reference, path)))
+    )
+
+
+def _crossing(problem: MinTimeProblem, solution: MinTimeSolution, times, ys, level) -> float:
+    """``x`` at the first time ``y = level`` (root refined on the closed-form trajectory)."""
+    above = np.flatnonzero((ys[:-1] < level) & (ys[1:] >= level))
+    if above.size == 0:
+        return math.nan
+    k = int(above[0])
+    y_at = lambda t: states_at(problem, solution.arcs, np.array([t]))[0, 1] - level
+    t_cross = brentq(y_at, times[k], times[k + 1], xtol=1e-15, rtol=1e-15)
+    return float(states_at(problem, solution.arcs, np.array([t_cross]))[0, 0])
+
+
+def care_needed_data(
+    progress: Progress = no_progress, theta0: float = math.pi / 2
+) -> CareNeededData:
+    """Compute Figure 3: the optimal policies of every shape and their cross-applications (cached).
+
+    ``theta0`` is the initial heading, which the paper does not print (default pi/2).
+    """
+    key = (tuple(float(r) for r in ASPECT_RATIOS), float(theta0))
+    if key in _DATA:
+        progress(1, 1)
+        return _DATA[key]
+    family = care_needed_solutions(ASPECT_RATIOS, progress, theta0)
+    solutions = family.solutions
+    ratios = np.array(ASPECT_RATIOS)
+    nominal = int(np.argmin(np.abs(ratios - NOMINAL)))
+    policy = solutions[nominal]
+    control_t, control_u = control_steps(solutions)
+    target = np.array([1.0, 2.0])
+    panels = {}
+    for name in ("a", "b"):
+        paths, misses, crossings = [], [], []
+        for i, r in enumerate(ratios):
+            shape = float(r) if name == "a" else float(ratios[nominal])
+            problem = figure3_problem(shape, theta0)
+            chosen = policy if name == "a" else solutions[i]
+            times = np.linspace(0.0, chosen.T, PATH_SAMPLES)
+            z = states_at(problem, chosen.arcs, times)
+            paths.append(z[:, :2])
+            misses.append(float(np.linalg.norm(z[-1, :2] - target)))
+            crossings.append(_crossing(problem, chosen, times, z[:, 1], CROSSING_LEVEL))
+        panels[name] = (np.array(paths), np.array(misses), np.array(crossings))
+    reference = panels["a"][0][nominal]
+    distances = {
+        name: np.array([path_distance(p, reference) for p in panels[name][0]]) for name in panels
+    }
+    data = CareNeededData(
+        aspect_ratios=ratios,
+        nominal=nominal,
+        minimum_times=np.array([s.T for s in solutions]),
+        control_t=control_t,
+        control_u=control_u,
+        path_a=panels["a"][0],
+        path_b=panels["b"][0],
+        miss_a=panels["a"][1],
+        miss_b=panels["b"][1],
+        crossing_a=panels["a"][2],
+        crossing_b=panels["b"][2],
+        distance_a=distances["a"],
+        distance_b=distances["b"],
+        target=target,
+    )
+    _DATA[key] = data
+    return data
+
+
+def _compute(progress: Progress) -> CareNeededData:
+    return care_needed_data(progress)
+
+
+def draw(data: CareNeededData):
+    """Panels (a) and (b): paths coloured by ``r``, with the policies as insets."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import cm, colors
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(10, 4.6))
+    axes = fig.subplots(1, 2, sharex=True, sharey=True)
+    ratios = data.aspect_ratios
+    norm = colors.Normalize(vmin=float(ratios.min()), vmax=float(ratios.max()))
+    cmap = matplotlib.colormaps["viridis"]
+    for ax, paths, label, insets in (
+        (axes[0], data.path_a, "(a)", [data.nominal]),
+        (axes[1], data.path_b, "(b)", list(range(ratios.size))),
+    ):
+        for i, path in enumerate(paths):
+            ax.plot(path[:, 0], path[:, 1], color=cmap(norm(ratios[i])), lw=1.0, gid=f"path-{i}")
+        ax.plot([data.target[0]], [data.target[1]], "k*", ms=9, gid="target")
+        ax.axhline(CROSSING_LEVEL, color="0.7", lw=0.6, ls=":", gid="crossing-level")
+        ax.set_xlabel("$x$")
+        ax.set_title(label, loc="left")
+        inset = ax.inset_axes([0.52, 0.1, 0.43, 0.38])
+        for i in insets:
+            inset.plot(
+                data.control_t[i],
+                data.control_u[i],
+                color=cmap(norm(ratios[i])),
+                lw=0.9,
+                gid=f"control-{i}",
+            )
+        inset.set_xlabel("$t$", fontsize=7)
+        inset.set_ylabel("$u$", fontsize=7)
+        inset.tick_params(labelsize=6)
+        inset.set_ylim(-1.2, 1.2)
+    axes[0].set_ylabel("$y$")
+    bar = cm.ScalarMappable(norm=norm, cmap=cmap)
+    fig.colorbar(bar, ax=axes, label="$r$", shrink=0.85)
+    return fig
+
+
+FIGURE = FigureSpec(
+    name="care_needed",
+    label="fig:care_needed",
+    caption=(
+        "Minimum-time policies from (0,0) to (1,2), |u| <= 1, theta_0 = pi/2 (assumed): "
+        "(a) the r = 1.5 policy applied to r in [1, 2]; (b) the policies of r in [1, 2] "
+        "applied to r = 1.5; insets: the policies (certified bang/singular arcs)."
+    ),
+    compute=_compute,
+    draw=draw,
+)

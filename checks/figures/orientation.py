@@ -1,0 +1,195 @@
+"""Appendix D (``fig:orientation``): minimum time with the final orientation prescribed.
+
+The problem ``eq:ocp`` with the extra terminal condition ``theta(T) = theta_f``
+(modulo ``2 pi``): from ``(0, 0)`` with ``theta_0 = pi/2`` to ``(1, 2)``,
+``u in [-5, 5]``.  The paper does not print the swimmer's shape; ``r = 1.5``
+is assumed (the data function takes ``r`` as an argument).  The final
+orientations are the 16 multiples of ``pi/8`` in ``[0, 2 pi)``.  Each problem
+has several local optima: every arc sequence of up to 5 arcs is started from
+20 seeded points, and the family is then re-searched from the optima of the
+other headings until no heading improves (:func:`kalman.numerics.mintime.solve_family`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from kalman.checks.figures import FigureSpec, Progress, cached_family, no_progress
+from kalman.checks.figures.care_needed import control_steps
+
+from kalman.numerics.mintime import FamilySolution, MinTimeProblem, SearchOptions, states_at
+from kalman.numerics.simulate import shape_parameters
+from kalman.systems.models import swimmer_in_shear
+
+__all__ = [
+    "ASPECT_RATIO",
+    "FIGURE",
+    "HEADINGS",
+    "OrientationData",
+    "orientation_data",
+    "orientation_problem",
+    "orientation_solutions",
+]
+
+#: the assumed aspect ratio
+ASPECT_RATIO = 1.5
+#: the prescribed final orientations: the 16 multiples of pi/8 in [0, 2 pi)
+HEADINGS: tuple[float, ...] = tuple(k * math.pi / 8 for k in range(16))
+#: the control bound (|u| <= 5)
+U_BOUND = 5.0
+#: the search of each heading
+OPTIONS = SearchOptions(max_arcs=5, starts=20)
+#: samples of each path (uniform in time)
+PATH_SAMPLES = 301
+
+
+def orientation_problem(theta_f: float, aspect_ratio: float = ASPECT_RATIO) -> MinTimeProblem:
+    """The problem of Appendix D: ``(0, 0, pi/2)`` to ``(1, 2, theta_f)``, ``|u| <= 5``."""
+    return MinTimeProblem(
+        swimmer_in_shear(),
+        u_min=-U_BOUND,
+        u_max=U_BOUND,
+        initial={"x": 0.0, "y": 0.0, "theta": math.pi / 2},
+        target={"x": 1.0, "y": 2.0, "theta": theta_f},
+        parameters=shape_parameters(aspect_ratio),
+        periodic=("theta",),
+    )
+
+
+_DATA: dict[tuple, OrientationData] = {}
+
+
+def orientation_solutions(
+    aspect_ratio: float = ASPECT_RATIO,
+    headings: tuple[float, ...] | None = None,
+    progress: Progress = no_progress,
+) -> FamilySolution:
+    """The certified minimum-time solutions for every heading (computed once, cached).
+
+    By default the headings :data:`HEADINGS`.
+    """
+    chosen = HEADINGS if headings is None else headings
+    headings_key = tuple(float(h) for h in chosen)
+    return cached_family(
+        ("orientation", float(aspect_ratio), headings_key),
+        lambda: [orientation_problem(h, aspect_ratio) for h in headings_key],
+        OPTIONS,
+        progress,
+    )
+
+
+@dataclass(frozen=True)
+class OrientationData:
+    """The data of the Appendix D figure.
+
+    Attributes
+    ----------
+    aspect_ratio : float
+    headings : numpy.ndarray, shape ``(H,)``
+        The prescribed ``theta_f``.
+    minimum_times : numpy.ndarray, shape ``(H,)``
+    paths : numpy.ndarray, shape ``(H, M, 2)``
+        ``(x, y)`` of each optimal trajectory at uniform times.
+    control_t, control_u : numpy.ndarray, shape ``(H, 2 K)``
+        The optimal controls as step curves (``NaN``-padded).
+    start, target : numpy.ndarray, shape ``(2,)``
+    initial_heading : float
+    """
+
+    aspect_ratio: float
+    headings: np.ndarray
+    minimum_times: np.ndarray
+    paths: np.ndarray
+    control_t: np.ndarray
+    control_u: np.ndarray
+    start: np.ndarray
+    target: np.ndarray
+    initial_heading: float
+
+
+def orientation_data(
+    aspect_ratio: float = ASPECT_RATIO, progress: Progress = no_progress
+) -> OrientationData:
+    """Compute the Appendix D figure for a swimmer of aspect ratio ``aspect_ratio`` (cached)."""
+    key = float(aspect_ratio)
+    if (key, HEADINGS) in _DATA:
+        progress(1, 1)
+        return _DATA[key, HEADINGS]
+    family = orientation_solutions(key, HEADINGS, progress)
+    paths = []
+    for heading, solution in zip(HEADINGS, family.solutions, strict=True):
+        times = np.linspace(0.0, solution.T, PATH_SAMPLES)
+        paths.append(states_at(orientation_problem(heading, key), solution.arcs, times)[:, :2])
+    control_t, control_u = control_steps(family.solutions)
+    data = OrientationData(
+        aspect_ratio=key,
+        headings=np.array(HEADINGS),
+        minimum_times=np.array([s.T for s in family.solutions]),
+        paths=np.array(paths),
+        control_t=control_t,
+        control_u=control_u,
+        start=np.array([0.0, 0.0]),
+        target=np.array([1.0, 2.0]),
+        initial_heading=math.pi / 2,
+    )
+    _DATA[key, HEADINGS] = data
+    return data
+
+
+def _compute(progress: Progress) -> OrientationData:
+    return orientation_data(ASPECT_RATIO, progress)
+
+
+def draw(data: OrientationData):
+    """(a) the optimal paths, coloured by ``theta_f``; (b) the controls, dashed at the minimal times."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import cm, colors
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(11, 4.6))
+    ax_a, ax_b = fig.subplots(1, 2)
+    norm = colors.Normalize(vmin=0.0, vmax=2 * math.pi)
+    cmap = matplotlib.colormaps["twilight"]
+    for i, heading in enumerate(data.headings):
+        colour = cmap(norm(heading))
+        ax_a.plot(data.paths[i, :, 0], data.paths[i, :, 1], color=colour, lw=1.0, gid=f"path-{i}")
+        ax_b.plot(data.control_t[i], data.control_u[i], color=colour, lw=0.9, gid=f"control-{i}")
+        ax_b.axvline(data.minimum_times[i], color=colour, ls="--", lw=0.8, gid=f"time-{i}")
+    ends = np.vstack([data.start, data.target])
+    ax_a.plot(ends[:, 0], ends[:, 1], "k.", ms=10, gid="ends")
+    length = 0.25
+    ax_a.annotate(
+        "",
+        xy=(
+            data.start[0] + length * math.cos(data.initial_heading),
+            data.start[1] + length * math.sin(data.initial_heading),
+        ),
+        xytext=tuple(data.start),
+        arrowprops={"arrowstyle": "->", "color": "k"},
+    )
+    ax_a.set_xlabel("$x$")
+    ax_a.set_ylabel("$y$")
+    ax_a.set_title("(a)", loc="left")
+    ax_b.set_xlabel("$t$")
+    ax_b.set_ylabel("$u$")
+    ax_b.set_title("(b)", loc="left")
+    bar = cm.ScalarMappable(norm=norm, cmap=cmap)
+    fig.colorbar(bar, ax=[ax_a, ax_b], label=r"$\theta_{\mathrm{f}}$", shrink=0.85)
+    return fig
+
+
+FIGURE = FigureSpec(
+    name="orientation",
+    label="fig:orientation",
+    caption=(
+        "Minimum-time paths (a) and controls (b) from (0,0), theta_0 = pi/2, to (1,2) with "
+        "theta(T) = theta_f for 16 headings, |u| <= 5, r = 1.5 (assumed); dashed: the "
+        "certified minimal times."
+    ),
+    compute=_compute,
+    draw=draw,
+)

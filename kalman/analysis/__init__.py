@@ -1,0 +1,1 @@
+"""Symbolic analysis: Faxén laws, linearisation, Kalman tests, Lie and Poisson brackets, Jeffery orbits."""

@@ -1,0 +1,98 @@
+"""A paper as a client of the library: its claims, notation, systems, records and figures.
+
+The library knows no paper.  A paper is a package that builds a :class:`Paper`
+and registers it under the entry-point group ``kalman.papers`` in its
+``pyproject.toml``::
+
+    [project.entry-points."kalman.papers"]
+    mypaper = "mypaper.client:PAPER"
+
+The command line then checks its claims (``kalman check``), writes its
+derivations (``kalman derive``), figures and document.  See
+``docs/architecture.md`` for the layout of such a package.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from functools import cache
+from importlib.metadata import entry_points
+from typing import Any
+
+from kalman.errors import KalmanError
+from kalman.export.latex import Notation
+
+__all__ = ["ENTRY_POINT_GROUP", "Paper", "default_paper", "installed_papers"]
+
+#: the entry-point group under which installed papers register their :class:`Paper`
+ENTRY_POINT_GROUP = "kalman.papers"
+
+
+def _nothing() -> tuple[()]:
+    return ()
+
+
+@dataclass(frozen=True)
+class Paper:
+    """One paper: what the command line needs to check, derive and draw it.
+
+    Attributes
+    ----------
+    name : str
+        Short name (the entry point's name).
+    title : str
+        The paper's title, for reports and the document.
+    package : str
+        Import path of the package holding the claims (``*.toml``) and the
+        modules that register their checks.
+    notation : Notation
+        How the library's symbols print in the paper's LaTeX (derivations,
+        report, document).
+    reading : Notation, optional
+        How the paper's printed tokens read as the library's symbols, where
+        that differs from ``notation`` (a paper may write the reference
+        state ``\\bar{x}`` for the state ``x``); default ``notation``.
+    systems : callable
+        ``systems() -> {label: ControlSystem}``, the systems ``kalman derive``
+        records by default.
+    records : callable
+        ``records() -> iterable of derivation entries`` outside any one system.
+    records_title : str
+        The heading of those records in the document.
+    figures : callable
+        ``figures() -> sequence of figure specs`` for ``kalman figures``.
+    """
+
+    name: str
+    title: str
+    package: str
+    notation: Notation
+    reading: Notation | None = None
+    systems: Callable[[], Mapping[str, Any]] = dict
+    records: Callable[[], Iterable[Any]] = _nothing
+    records_title: str = "records outside any one system"
+    figures: Callable[[], Sequence[Any]] = _nothing
+
+    @property
+    def reading_notation(self) -> Notation:
+        """:attr:`reading`, or :attr:`notation` where the paper gives none."""
+        return self.notation if self.reading is None else self.reading
+
+
+@cache
+def installed_papers() -> dict[str, Paper]:
+    """Every installed :class:`Paper`, by entry-point name (sorted)."""
+    out: dict[str, Paper] = {}
+    for ep in sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name):
+        paper = ep.load()
+        if not isinstance(paper, Paper):
+            raise KalmanError(f"entry point {ep.name!r}: {ep.value} is not a kalman Paper")
+        out[ep.name] = paper
+    return out
+
+
+def default_paper() -> Paper | None:
+    """The installed paper the command line works on (the first by name), or ``None``."""
+    papers = installed_papers()
+    return papers[min(papers)] if papers else None

@@ -1,0 +1,1 @@
+"""Export: LaTeX in and out, the derivation record, the document and pdflatex."""

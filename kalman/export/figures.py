@@ -1,0 +1,167 @@
+"""Figures computed from data, and writing them to disk: the engine of ``kalman figures``."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+import tempfile
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TextIO
+
+from kalman.errors import KalmanError
+
+__all__ = [
+    "FORMATS",
+    "FigureSpec",
+    "Progress",
+    "ProgressBar",
+    "no_progress",
+    "select_figures",
+    "write_figures",
+]
+
+#: ``progress(done, total)`` is called as a long computation advances.
+Progress = Callable[[int, int], None]
+
+
+def no_progress(done: int, total: int) -> None:
+    """A :data:`Progress` callback that reports nothing."""
+
+
+@dataclass(frozen=True)
+class FigureSpec:
+    """One figure: how its data are computed and how they are drawn.
+
+    Attributes
+    ----------
+    name : str
+        File stem of the output (``care_needed`` gives ``care_needed.png`` and ``.pdf``).
+    label : str
+        The paper's LaTeX label (``fig:care_needed``).
+    caption : str
+        One line in our words: what is plotted and from which computation.
+    compute : callable
+        ``compute(progress) -> data``: runs the computation, calling
+        ``progress(done, total)`` as it goes; ``data`` is a dataclass of arrays.
+    draw : callable
+        ``draw(data) -> matplotlib.figure.Figure``; must plot exactly ``data``.
+    """
+
+    name: str
+    label: str
+    caption: str
+    compute: Callable[[Progress], Any]
+    draw: Callable[[Any], Any]
+
+
+#: Output formats, in the order they are written.
+FORMATS = ("png", "pdf")
+
+#: Metadata that would make two runs differ (dates, software versions) is blanked.
+_METADATA = {
+    "png": {"Software": None},
+    "pdf": {"CreationDate": None, "Producer": None, "Creator": None},
+}
+
+
+class ProgressBar:
+    """A one-line text progress bar on a stream, for ``progress(done, total)`` callbacks.
+
+    On a terminal the bar is redrawn in place; on anything else (a log, a pipe)
+    only the finished line is written, so logs stay short.
+    """
+
+    def __init__(self, name: str, stream: TextIO | None = None, width: int = 30) -> None:
+        self.name = name
+        self.stream = stream if stream is not None else sys.stderr
+        self.width = width
+        self._live = bool(getattr(self.stream, "isatty", lambda: False)())
+
+    def __call__(self, done: int, total: int) -> None:
+        total = max(int(total), 1)
+        done = min(max(int(done), 0), total)
+        if not self._live and done < total:
+            return
+        filled = self.width * done // total
+        bar = "#" * filled + "." * (self.width - filled)
+        end = "\n" if done == total else ""
+        self.stream.write(f"\r{self.name:<20} [{bar}] {done}/{total}{end}")
+        self.stream.flush()
+
+
+def select_figures(
+    specs: Sequence[FigureSpec], names: Sequence[str] = ()
+) -> tuple[FigureSpec, ...]:
+    """The figures of ``specs`` named (by file stem or LaTeX label), or all; unknown names raise."""
+    specs = tuple(specs)
+    if not names:
+        return specs
+    index = {s.name: s for s in specs} | {s.label: s for s in specs}
+    unknown = [n for n in names if n not in index]
+    if unknown:
+        known = ", ".join(s.name for s in specs)
+        raise KalmanError(f"unknown figure {unknown[0]!r}; known figures: {known}")
+    chosen = {index[n].name: index[n] for n in names}
+    return tuple(s for s in specs if s.name in chosen)
+
+
+def write_figures(
+    out: str | Path,
+    specs: Sequence[FigureSpec],
+    progress: Callable[[str], Progress] | None = None,
+) -> tuple[Path, ...]:
+    """Compute and draw every figure and write ``NAME.png`` and ``NAME.pdf`` into ``out``.
+
+    All files are first written to a staging folder next to ``out``; they are
+    moved into place only once every figure has been drawn, so a failing run
+    leaves what was in ``out`` untouched.
+
+    Parameters
+    ----------
+    out : path
+        Output folder (created if missing).
+    specs : sequence of FigureSpec
+        The figures (a paper's ``figures()``).
+    progress : callable, optional
+        ``progress(name)`` returns the :data:`~Progress` callback
+        for the figure ``name`` (default: a :class:`ProgressBar` on stderr).
+
+    Returns
+    -------
+    tuple of Path
+        The files written, in order.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    specs = tuple(specs)
+    make_progress = progress if progress is not None else ProgressBar
+    out.mkdir(parents=True, exist_ok=True)
+    if not os.access(out, os.W_OK):
+        raise KalmanError(f"cannot write figures to {out}: folder is not writable")
+    staging = Path(tempfile.mkdtemp(prefix=".figures-", dir=out))
+    try:
+        names = []
+        for spec in specs:
+            data = spec.compute(make_progress(spec.name))
+            figure = spec.draw(data)
+            try:
+                for fmt in FORMATS:
+                    target = staging / f"{spec.name}.{fmt}"
+                    figure.savefig(target, format=fmt, metadata=_METADATA[fmt])
+                    names.append(target.name)
+            finally:
+                plt.close(figure)
+        written = []
+        for name in names:
+            os.replace(staging / name, out / name)
+            written.append(out / name)
+        return tuple(written)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)

@@ -1,0 +1,1 @@
+"""Numerics: generated code, simulation, noise, arcs, minimum time and its certificate."""

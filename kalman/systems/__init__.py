@@ -1,0 +1,1 @@
+"""Control systems: the one representation, canonical forms, the built-in models."""
