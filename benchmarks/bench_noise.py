@@ -25,8 +25,8 @@ import time
 from collections.abc import Callable
 
 import numpy as np
-from kalman.checks.experiments.noise_setup import paper_noise_setting
 
+from kalman.checks.experiments.noise_setup import paper_noise_setting
 from kalman.numerics.noise import BLOCK_VARIATES, numba_available
 
 

@@ -17,15 +17,15 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 import sympy as sp
+from scipy.stats import norm
+
+from kalman.analysis.faxen import shape_parameter
 from kalman.checks.experiments.noise_setup import (
     BASE_SEED,
     DIFFUSIONS,
     paper_noise_setting,
     paper_small_noise_amplification,
 )
-from scipy.stats import norm
-
-from kalman.analysis.faxen import shape_parameter
 from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check
 from kalman.numerics.noise import AmplificationTable, amplification_table
 from kalman.numerics.small_noise import sphere_spread

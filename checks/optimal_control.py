@@ -12,9 +12,9 @@ import math
 
 import numpy as np
 import sympy as sp
-from kalman.checks.figures import care_needed, orientation
 
 from kalman.analysis.pontryagin import hamiltonian, singular_control
+from kalman.checks.figures import care_needed, orientation
 from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check
 from kalman.numerics.certificate import certify
 from kalman.numerics.mintime import MinTimeProblem, MinTimeSolution

@@ -19,13 +19,13 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 import sympy as sp
-from kalman.checks.experiments.clouds_setup import APPENDIX_C_FREQUENCIES
 
 from kalman.analysis.controllability import kalman_determinant
 from kalman.analysis.faxen import r as r_symbol
 from kalman.analysis.faxen import u as u_symbol
 from kalman.analysis.jeffery import jeffery_period
 from kalman.analysis.linearise import linearise
+from kalman.checks.experiments.clouds_setup import APPENDIX_C_FREQUENCIES
 from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check
 from kalman.numerics.clouds import (
     amplitude_exponent,

@@ -7,9 +7,9 @@ import math
 
 import numpy as np
 import pytest
-from kalman.checks.experiments.clouds_setup import APPENDIX_C_AMPLITUDE, APPENDIX_C_FREQUENCIES
 
 from kalman._generated import swimmer_shear
+from kalman.checks.experiments.clouds_setup import APPENDIX_C_AMPLITUDE, APPENDIX_C_FREQUENCIES
 from kalman.claims.registry import Claim, Verdict, load_registry
 from kalman.errors import ModelError, ParameterError
 from kalman.numerics.clouds import (

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import pytest
 import sympy as sp
+
 from kalman.checks.derivations import derive_paper
 from kalman.checks.notation import paper_notation
-
 from kalman.claims.registry import load_registry
 from kalman.cli import main
 from kalman.errors import KalmanError
@@ -239,7 +239,7 @@ def test_wide_matrix_is_shown_by_its_nonzero_entries():
     assert [eq.label for eq in shown] == ["eq:w:1-1", "eq:w:2-2"]
     narrow = sp.ImmutableMatrix([[E, 0], [0, Y]])
     (whole,) = displayed_equations(narrow, paper_notation(), "eq:n")
-    assert whole.caption == "" and parse_with_sympy(whole.lines[0]) == narrow
+    assert whole.caption == "" and parse_with_sympy(whole.lines[0], paper_notation()) == narrow
 
 
 # --------------------------------------------------------------------------- document
@@ -267,7 +267,7 @@ def test_document_lists_skipped_quantities():
 
 def test_printed_beside_derived_with_verdict(subset_claims):
     """Each claim shows its verdict, its printed formulas as printed, and its derived expression."""
-    text = build_document([], subset_claims)
+    text = build_document([], subset_claims, notation=paper_notation())
     for claim in subset_claims:
         assert rf"\item[Verdict] \textbf{{{tex_escape(claim['verdict'])}}}" in text
         for printed in claim["printed_latex"]:

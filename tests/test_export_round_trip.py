@@ -20,7 +20,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from kalman.export.derive import Derived, derive_all
+from kalman.checks.client import PAPER
+from kalman.export.derive import Derived
 from kalman.export.document import record_equations
 from kalman.export.latex import LatexParseError, parse_with_sympy
 from kalman.export.texlayout import joined
@@ -48,7 +49,7 @@ BY_NAME = _by_name()
 @pytest.fixture(scope="module")
 def records() -> dict[str, Derived]:
     """Every record of a fresh derivation (the same set as the committed folder)."""
-    return {e.name: e for e, _ in derive_all() if isinstance(e, Derived)}
+    return {e.name: e for e, _ in PAPER.derivations() if isinstance(e, Derived)}
 
 
 def _equal(parsed: object, expected: object) -> bool:

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
-from kalman.checks.figures import FigureSpec, figure_specs
 
+from kalman.checks.figures import FigureSpec, figure_specs
 from kalman.errors import KalmanError
 from kalman.export.figures import ProgressBar, select_figures, write_figures
 
@@ -81,7 +81,7 @@ def test_failure_leaves_previous_output(tmp_path):
 def test_select_unknown_figure():
     """An unknown figure name is a one-line KalmanError listing the known ones."""
     with pytest.raises(KalmanError, match="unknown figure 'nope'"):
-        select_figures(["nope"])
+        select_figures(figure_specs(), ["nope"])
 
 
 def test_select_by_label_and_name():
@@ -89,9 +89,9 @@ def test_select_by_label_and_name():
     specs = figure_specs()
     assert len(specs) == len({s.name for s in specs}) >= 6  # names unique; the paper's six
     first = specs[0]
-    assert select_figures([first.label]) == (first,)
-    assert select_figures([first.name]) == (first,)
-    assert select_figures([]) == specs
+    assert select_figures(specs, [first.label]) == (first,)
+    assert select_figures(specs, [first.name]) == (first,)
+    assert select_figures(specs, []) == specs
 
 
 def test_progress_bar_logs_only_the_end():

@@ -17,9 +17,9 @@ import pytest
 import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from kalman.checks.notation import paper_notation
 
 from kalman.analysis import faxen
+from kalman.checks.notation import paper_notation
 from kalman.errors import KalmanError
 from kalman.export.latex import (
     LatexParseError,
@@ -557,34 +557,36 @@ def test_sympy_parser_is_ambiguous_on_the_papers_forms():
 
 def test_matrix_export_format():
     """Matrices export as \\left[\\begin{matrix}...\\end{matrix}\\right] and parse back."""
-    latex = to_latex(SYSTEM.field)
+    latex = to_latex(SYSTEM.field, paper_notation())
     assert latex.startswith(r"\left[\begin{matrix}") and latex.endswith(r"\end{matrix}\right]")
-    assert parse_printed(latex) == SYSTEM.field
-    assert _differs(parse_printed(latex.replace(r"\sin", r"\cos")), SYSTEM.field)
+    assert parse_printed(latex, paper_notation()) == SYSTEM.field
+    assert _differs(parse_printed(latex.replace(r"\sin", r"\cos"), paper_notation()), SYSTEM.field)
 
 
 def test_exp_and_eccentricity_are_kept_apart():
     """exp prints as \\exp, so the eccentricity e is never mistaken for Euler's number."""
-    latex = to_latex(ECC * sp.exp(TH) + sp.E)
+    latex = to_latex(ECC * sp.exp(TH) + sp.E, paper_notation())
     assert r"\exp" in latex and "e^" not in latex
-    assert parse_printed(latex) == ECC * sp.exp(TH) + sp.E
-    assert parse_printed(r"e \cdot {\exp{\left(\theta \right)}}") != sp.E * sp.exp(TH)
+    assert parse_printed(latex, paper_notation()) == ECC * sp.exp(TH) + sp.E
+    assert parse_printed(
+        r"e \cdot {\exp{\left(\theta \right)}}", paper_notation()
+    ) != sp.E * sp.exp(TH)
 
 
 def test_to_latex_uses_notation_tokens():
     """Symbols print as the notation's tokens, e.g. \\bar{\\theta}_0 and p^0."""
-    latex = to_latex(TB0**2 + P0)
+    latex = to_latex(TB0**2 + P0, paper_notation())
     assert r"\bar{\theta}_0" in latex and "p^0" in latex
     assert "theta_bar" not in latex
 
 
 def test_to_latex_is_deterministic():
     """The same expression prints identically however built; a different one does not."""
-    a = to_latex(sp.expand(DELTA))
-    b = to_latex(sp.expand(DELTA.subs(UB, UB)))
-    c = to_latex(sp.Add(*reversed(sp.expand(DELTA).args)))
+    a = to_latex(sp.expand(DELTA), paper_notation())
+    b = to_latex(sp.expand(DELTA.subs(UB, UB)), paper_notation())
+    c = to_latex(sp.Add(*reversed(sp.expand(DELTA).args)), paper_notation())
     assert a == b == c
-    assert to_latex(sp.expand(DELTA) + Y) != a
+    assert to_latex(sp.expand(DELTA) + Y, paper_notation()) != a
 
 
 def test_to_latex_independent_of_hash_seed():
@@ -603,20 +605,20 @@ def test_to_latex_independent_of_hash_seed():
             [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
         )
         outputs.append(run.stdout)
-    assert outputs[0] == outputs[1] == to_latex(sp.expand(DELTA)) + "\n"
+    assert outputs[0] == outputs[1] == to_latex(sp.expand(DELTA), paper_notation()) + "\n"
 
 
 def test_latex_display():
     """latex_display wraps the export in $$ for notebooks."""
-    shown = latex_display(SYSTEM.field[2])
-    assert shown == "$$" + to_latex(SYSTEM.field[2]) + "$$"
-    assert shown != "$$" + to_latex(SYSTEM.field[1]) + "$$"
+    shown = latex_display(SYSTEM.field[2], paper_notation())
+    assert shown == "$$" + to_latex(SYSTEM.field[2], paper_notation()) + "$$"
+    assert shown != "$$" + to_latex(SYSTEM.field[1], paper_notation()) + "$$"
 
 
 def test_to_latex_refuses_non_expressions():
     """Objects SymPy cannot represent raise LatexParseError naming the argument."""
     with pytest.raises(LatexParseError, match="expr: cannot print object"):
-        to_latex(object())
+        to_latex(object(), paper_notation())
 
 
 # --------------------------------------------------------------------------- hypothesis
@@ -668,10 +670,10 @@ def test_random_expressions_round_trip(expr):
     """Random trig polynomials and rational functions of E round-trip through both parsers."""
     result = round_trip(expr, paper_notation())
     assert result.ok, result.latex
-    parsed = parse_printed(result.latex)
+    parsed = parse_printed(result.latex, paper_notation())
     assert _differs(parsed, expr + Y * E / 1000)  # a slightly wrong expression is told apart
     if " + " in result.latex:
-        flipped = parse_printed(result.latex.replace(" + ", " - ", 1))
+        flipped = parse_printed(result.latex.replace(" + ", " - ", 1), paper_notation())
         assert _differs(flipped, expr)
 
 
@@ -682,7 +684,7 @@ def test_random_matrices_round_trip(matrix):
     result = round_trip(matrix, paper_notation())
     assert result.ok, result.latex
     wrong = matrix.T if matrix.shape[0] != matrix.shape[1] else matrix + sp.eye(matrix.shape[0])
-    assert _differs(parse_printed(result.latex), wrong)
+    assert _differs(parse_printed(result.latex, paper_notation()), wrong)
 
 
 @pytest.mark.slow

@@ -13,10 +13,10 @@ import mpmath
 import numpy as np
 import pytest
 import sympy as sp
-from kalman.checks.experiments.noise_setup import BASE_SEED, paper_noise_setting
 from scipy.stats import binomtest, chi2, norm
 
 import kalman.numerics.noise as noise
+from kalman.checks.experiments.noise_setup import BASE_SEED, paper_noise_setting
 from kalman.claims.registry import Verdict, load_registry
 from kalman.errors import ModelError, ParameterError
 from kalman.numerics.noise import (
@@ -471,7 +471,6 @@ def test_figure_comparison_detects_wrong_data(small_figure):
 def test_figure_data_come_from_the_library(small_figure):
     """Panel (e) rows equal amplification_table and the asymptotes use the exact coefficients."""
     from kalman.checks.experiments.noise_setup import paper_small_noise_amplification
-
     from kalman.numerics.noise import amplification_table
 
     _, data, _ = small_figure

@@ -5,11 +5,11 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import kalman.checks.figures
 import numpy as np
 import pytest
-from kalman.checks.figures import care_needed, figure_specs, orientation
 
+import kalman.checks.figures
+from kalman.checks.figures import care_needed, figure_specs, orientation
 from kalman.claims.registry import ClaimsError, Verdict, load_registry, registered_check
 
 IDS = ("robustness-asymmetry", "orientation-min-time", "command-law-numerics")

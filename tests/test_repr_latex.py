@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import pytest
 import sympy as sp
-from kalman.checks.notation import paper_notation
 
 from kalman.analysis.brackets import accessibility
 from kalman.analysis.controllability import kalman_matrix, kalman_rank
@@ -12,7 +11,7 @@ from kalman.analysis.faxen import faxen_velocities, shear_flow
 from kalman.analysis.linearise import linearise
 from kalman.analysis.pontryagin import hamiltonian, singular_control
 from kalman.export.derive import Derived
-from kalman.export.latex import parse_with_sympy
+from kalman.export.latex import notation_for, parse_with_sympy
 from kalman.systems.models import swimmer_in_shear
 
 SYSTEM = swimmer_in_shear()
@@ -49,7 +48,7 @@ def test_repr_latex_round_trips(name, obj, shown):
     """_repr_latex_ is $$...$$ whose body parses back to the object's expression, exactly."""
     text = obj._repr_latex_()
     assert text.startswith("$$") and text.endswith("$$") and text.count("$$") == 2
-    parsed = parse_with_sympy(text[2:-2], paper_notation())
+    parsed = parse_with_sympy(text[2:-2], notation_for(shown.free_symbols))
     difference = sp.simplify(parsed - shown)
     assert difference == (sp.zeros(*shown.shape) if shown.is_Matrix else 0)
     wrong = 2 * shown + (sp.ones(*shown.shape) if shown.is_Matrix else 1)
@@ -63,5 +62,8 @@ def test_singular_control_without_a_formula_shows_the_brackets():
     sing = singular_control(hamiltonian(swimmer_in_flow("rotation")))
     assert sing.control is None
     text = sing._repr_latex_()
-    parsed = parse_with_sympy(text[2:-2], paper_notation())
+    parsed = parse_with_sympy(
+        text[2:-2],
+        notation_for(sing.H10.free_symbols | sing.H100.free_symbols | sing.H101.free_symbols),
+    )
     assert parsed == sp.ImmutableMatrix([sing.H10, sing.H100, sing.H101])

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 import sympy as sp
+
 from kalman.checks.experiments.leishmania import (
     LEISHMANIA_ASPECT_RATIO,
     LEISHMANIA_SCALES,
@@ -16,7 +17,6 @@ from kalman.checks.experiments.leishmania import (
     POLICY_RAMPS,
     POLICY_SWITCH_TIMES,
 )
-
 from kalman.claims.registry import Claim, Verdict, load_registry
 from kalman.errors import ModelError, ParameterError
 from kalman.numerics.response import (

@@ -8,12 +8,12 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+
 from kalman.checks.experiments.nonmonotone import (
     APPENDIX_E_INITIAL_STATE,
     APPENDIX_E_T_STAR,
     nonmonotone_setup,
 )
-
 from kalman.claims.registry import Claim, ClaimsError, Verdict, load_registry, registered_check
 from kalman.errors import ModelError, ParameterError
 from kalman.numerics.robustness import (

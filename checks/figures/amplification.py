@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import sympy as sp
+
 from kalman.checks.experiments.noise_setup import (
     BASE_SEED,
     DIFFUSIONS,
@@ -25,7 +26,6 @@ from kalman.checks.experiments.noise_setup import (
     paper_small_noise_amplification,
 )
 from kalman.checks.figures import FigureSpec, Progress, no_progress
-
 from kalman.numerics.noise import amplification_table
 from kalman.numerics.small_noise import sphere_spread
 

@@ -20,9 +20,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from kalman.checks.figures import FigureSpec, Progress, cached_family, no_progress
 from scipy.optimize import brentq
 
+from kalman.checks.figures import FigureSpec, Progress, cached_family, no_progress
 from kalman.numerics.mintime import (
     FamilySolution,
     MinTimeProblem,

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+
 from kalman.checks.experiments.leishmania import (
     LEISHMANIA_ASPECT_RATIO,
     LEISHMANIA_SCALES,
@@ -23,7 +24,6 @@ from kalman.checks.experiments.leishmania import (
     POLICY_SWITCH_TIMES,
 )
 from kalman.checks.figures import FigureSpec, Progress, no_progress
-
 from kalman.numerics.response import Scales, ramped_switching, response_time_study
 from kalman.numerics.simulate import shape_parameters
 from kalman.systems.models import swimmer_in_shear

@@ -12,9 +12,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+
 from kalman.checks.experiments.nonmonotone import NonmonotoneSetup, nonmonotone_setup
 from kalman.checks.figures import FigureSpec, Progress, no_progress
-
 from kalman.numerics.robustness import shape_sweep
 
 __all__ = ["FIGURE", "NonMonotonicityData", "non_monotonicity_data"]

@@ -16,9 +16,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from kalman.checks.figures import FigureSpec, Progress, cached_family, no_progress
 from kalman.checks.figures.care_needed import control_steps
-
 from kalman.numerics.mintime import FamilySolution, MinTimeProblem, SearchOptions, states_at
 from kalman.numerics.simulate import shape_parameters
 from kalman.systems.models import swimmer_in_shear

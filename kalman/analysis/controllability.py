@@ -109,8 +109,18 @@ class KalmanRank:
         return latex_display(sp.ImmutableMatrix(list(self.minors)))
 
 
-def kalman_rank(matrix: sp.MatrixBase) -> KalmanRank:
-    """Exact generic rank by minors, with the maximal minors describing where it drops."""
+def kalman_rank(matrix: Linearisation | sp.MatrixBase) -> KalmanRank:
+    """Exact generic rank by minors, with the maximal minors describing where it drops.
+
+    ``matrix`` is a :class:`~kalman.analysis.linearise.Linearisation` (as for
+    :func:`kalman_determinant`: its :func:`kalman_matrix` is used) or any matrix.
+    """
+    if isinstance(matrix, Linearisation):
+        matrix = kalman_matrix(matrix)
+    if not isinstance(matrix, sp.MatrixBase):
+        raise ModelError(
+            f"matrix: must be a Linearisation or a sympy Matrix, got {type(matrix).__name__}"
+        )
     M = sp.Matrix(matrix)
     for k in range(min(M.shape), 0, -1):
         found = []

@@ -68,6 +68,16 @@ MEANINGS = {
 }
 
 
+def _same_named(symbols: Iterable[sp.Symbol], library: Iterable[sp.Symbol]) -> dict:
+    """A user's ``x, y, z, t`` (e.g. from ``sp.symbols("x y")``, other assumptions) -> ours."""
+    by_name = {s.name: s for s in library}
+    return {
+        s: by_name[s.name]
+        for s in symbols
+        if isinstance(s, sp.Symbol) and s.name in by_name and s != by_name[s.name]
+    }
+
+
 def shape_parameter(aspect_ratio: sp.Expr) -> sp.Expr:
     """Shape parameter ``E = (r^2 - 1)/(r^2 + 1)`` of eq. (2) (``eq:motion``)."""
     return (aspect_ratio**2 - 1) / (aspect_ratio**2 + 1)
@@ -115,6 +125,7 @@ class Flow:
             )
         if v == sp.zeros(3, 1):
             raise FlowError("velocity: the flow is empty (identically zero)")
+        v = v.xreplace(_same_named(v.free_symbols, (*SPACE, TIME)))
         allowed = {*SPACE, TIME, *self.controls, *self.parameters}
         unknown = sorted(str(s) for s in v.free_symbols - allowed)
         if unknown:

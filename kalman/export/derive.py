@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
 import shutil
 import signal
 import tempfile
@@ -40,7 +39,7 @@ from kalman.analysis.faxen import MEANINGS
 from kalman.analysis.linearise import linearise, reference_trajectory
 from kalman.analysis.pontryagin import hamiltonian, singular_control
 from kalman.errors import KalmanError, NotControlAffineError
-from kalman.export.latex import Notation, NotationError, latex_display, to_latex
+from kalman.export.latex import Notation, latex_display, notation_for, to_latex
 from kalman.systems.canonical import canonical, canonical_matrix
 from kalman.systems.models import BUILTIN_FLOWS, swimmer_in_flow
 from kalman.systems.system import ControlSystem
@@ -68,61 +67,6 @@ _MEANINGS = {
 
 
 # --------------------------------------------------------------------------- notation
-
-
-def _token(name: str) -> str:
-    """A LaTeX token for a symbol name: ``x_bar_0`` is ``\\bar{x}_0``, ``p_x`` is ``p_{x}``."""
-    for suffix, wrap in (("_bar_0", r"\bar{{{}}}_0"), ("_bar", r"\bar{{{}}}")):
-        if name.endswith(suffix) and len(name) > len(suffix):
-            return wrap.format(_token(name[: -len(suffix)]))
-    if name.startswith("p_") and len(name) > 2:
-        return f"p_{{{_token(name[2:])}}}"
-    token = sp.latex(sp.Symbol(name))
-    if re.fullmatch(r"[A-Za-z]{2,}", token):
-        return rf"\mathrm{{{token}}}"
-    return token
-
-
-#: no tokens: every symbol gets one from its name
-_NO_NOTATION = Notation({})
-
-
-@cache
-def _notation(symbols: tuple[sp.Symbol, ...], base: Notation) -> Notation:
-    extra: dict[str, sp.Symbol] = {}
-    taken = {token for token, symbol in base.symbols.items() if symbol in symbols}
-    for symbol in symbols:
-        try:
-            base.token(symbol)
-            continue
-        except NotationError:
-            pass
-        for token in (
-            _token(symbol.name),
-            rf"\mathrm{{{re.sub(r'[^A-Za-z0-9]', '', symbol.name)}}}",
-        ):
-            if token in extra or token in taken:
-                continue
-            try:
-                Notation({token: symbol})
-            except NotationError:
-                continue
-            extra[token] = symbol
-            break
-    return base.extended(extra) if extra else base
-
-
-def notation_for(symbols: Iterable[sp.Symbol], base: Notation | None = None) -> Notation:
-    """``base`` (a paper's notation), extended with a token for every other symbol given.
-
-    A symbol already in ``base`` keeps its token;
-    another gets one from its name (``omega`` is ``\\omega``, ``x1`` is
-    ``x_{1}``, ``x1_bar_0`` is ``\\bar{x_{1}}_0``, ``p_x1`` is
-    ``p_{x_{1}}``, ``vel`` is ``\\mathrm{vel}``), replacing a paper token it
-    collides with.  The result depends on the set of symbols alone.
-    """
-    ordered = tuple(sorted(set(symbols), key=lambda s: (s.name, str(s.assumptions0))))
-    return _notation(ordered, _NO_NOTATION if base is None else base)
 
 
 # --------------------------------------------------------------------------- records

@@ -90,8 +90,9 @@ only (:attr:`RoundTrip.via_sympy` is then ``False``).
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
+from functools import cache
 from types import MappingProxyType
 from typing import NamedTuple
 
@@ -106,6 +107,7 @@ __all__ = [
     "NotationError",
     "RoundTrip",
     "latex_display",
+    "notation_for",
     "parse_printed",
     "parse_with_sympy",
     "round_trip",
@@ -375,6 +377,57 @@ class Notation:
 
 #: the notation with no tokens (the default): symbols print by SymPy's own rules
 _EMPTY = Notation({})
+
+
+def _token(name: str) -> str:
+    """A LaTeX token for a symbol name: ``x_bar_0`` is ``\\bar{x}_0``, ``p_x`` is ``p_{x}``."""
+    for suffix, wrap in (("_bar_0", r"\bar{{{}}}_0"), ("_bar", r"\bar{{{}}}")):
+        if name.endswith(suffix) and len(name) > len(suffix):
+            return wrap.format(_token(name[: -len(suffix)]))
+    if name.startswith("p_") and len(name) > 2:
+        return f"p_{{{_token(name[2:])}}}"
+    token = sp.latex(sp.Symbol(name))
+    if re.fullmatch(r"[A-Za-z]{2,}", token):
+        return rf"\mathrm{{{token}}}"
+    return token
+
+
+@cache
+def _notation(symbols: tuple[sp.Symbol, ...], base: Notation) -> Notation:
+    extra: dict[str, sp.Symbol] = {}
+    taken = {token for token, symbol in base.symbols.items() if symbol in symbols}
+    for symbol in symbols:
+        try:
+            base.token(symbol)
+            continue
+        except NotationError:
+            pass
+        for token in (
+            _token(symbol.name),
+            rf"\mathrm{{{re.sub(r'[^A-Za-z0-9]', '', symbol.name)}}}",
+        ):
+            if token in extra or token in taken:
+                continue
+            try:
+                Notation({token: symbol})
+            except NotationError:
+                continue
+            extra[token] = symbol
+            break
+    return base.extended(extra) if extra else base
+
+
+def notation_for(symbols: Iterable[sp.Symbol], base: Notation | None = None) -> Notation:
+    """``base`` (a paper's notation), extended with a token for every other symbol given.
+
+    A symbol already in ``base`` keeps its token;
+    another gets one from its name (``omega`` is ``\\omega``, ``x1`` is
+    ``x_{1}``, ``x1_bar_0`` is ``\\bar{x_{1}}_0``, ``p_x1`` is
+    ``p_{x_{1}}``, ``vel`` is ``\\mathrm{vel}``), replacing a paper token it
+    collides with.  The result depends on the set of symbols alone.
+    """
+    ordered = tuple(sorted(set(symbols), key=lambda s: (s.name, str(s.assumptions0))))
+    return _notation(ordered, _EMPTY if base is None else base)
 
 
 def _resolve(notation: Notation | None) -> Notation:
@@ -824,8 +877,8 @@ def parse_printed(latex: str, notation: Notation | None = None) -> Parsed:
     Examples
     --------
     >>> import sympy as sp
-    >>> u, E, th = sp.symbols("u E theta", real=True)
-    >>> n = Notation({"u": u, "E": E, r"\theta": th})
+    >>> u, E, th, t = sp.symbols("u E theta t", real=True)
+    >>> n = Notation({"u": u, "E": E, r"\theta": th, "t": t})
     >>> parse_printed(r"\frac{1}{2} u(t) \left ( -1 +  E \cos 2 \theta \right )\,,", n)
     u*(E*cos(2*theta) - 1)/2
     """
@@ -1004,7 +1057,13 @@ def to_latex(expr: object, notation: Notation | None = None) -> str:
 
 
 def latex_display(expr: object, notation: Notation | None = None) -> str:
-    """``$$...$$`` around :func:`to_latex`, for ``_repr_latex_`` and notebooks."""
+    """``$$...$$`` around :func:`to_latex`, for ``_repr_latex_`` and notebooks.
+
+    Without a ``notation`` the symbols get tokens from their names
+    (:func:`notation_for`), so the display parses back.
+    """
+    if notation is None and isinstance(expr, sp.Basic):
+        notation = notation_for(expr.free_symbols)
     return f"$${to_latex(expr, notation)}$$"
 
 

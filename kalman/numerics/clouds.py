@@ -1,10 +1,9 @@
-"""Clouds of perturbed trajectories around a reference (Section 3, Figure 2, Appendix C).
+"""Clouds of perturbed trajectories around a reference.
 
 Local controllability around ``(zbar, ubar)`` means that small controls
-``ubar + v`` reach a neighbourhood of ``zbar(T)``.  Following
-``fig:controllability``, the deviations ``z(T) - zbar(T)`` under many random
-small controls (the family of ``app:controllability``) form a cloud; this
-module measures its shape:
+``ubar + v`` reach a neighbourhood of ``zbar(T)``.  The deviations
+``z(T) - zbar(T)`` under many random small controls (sums of two random
+sines, :class:`RandomControl`) form a cloud; this module measures its shape:
 
 * :func:`principal_spread` -- the principal standard deviations of the cloud in
   chosen coordinates (a flat cloud has a tiny smallest one);
@@ -13,7 +12,7 @@ module measures its shape:
   order, ``2`` for one reached only at second order);
 * :func:`kalman_range` -- the column space of the (partial) Kalman matrix
   ``(B | B_1 | ... )`` at the reference state, the directions the
-  linearisation ``eq:motion-lin`` reaches, to compare with the cloud.
+  linearisation reaches, to compare with the cloud.
 """
 
 from __future__ import annotations

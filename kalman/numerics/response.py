@@ -1,9 +1,9 @@
-"""Finite flow response times, in dimensional units (Appendix A, ``app:leish``).
+"""Finite flow response times, in dimensional units.
 
 A shear rate that switches between levels cannot jump: a real device ramps
 it over a response time.  :func:`ramped_switching` builds such a
 piecewise-linear policy; :func:`dimensional_trajectory` simulates the
-dimensionless eq. (2) (``eq:motion``) and rescales the result to physical
+dimensionless system and rescales the result to physical
 units; :func:`response_time_study` compares the endpoints reached with
 several response times.
 

@@ -1,20 +1,18 @@
-"""Sensitivity of a fixed flow policy to the swimmer's shape (Section 4.2, Appendix E).
+"""Sensitivity of a fixed flow policy to the swimmer's shape.
 
-A policy tailored to one shape (the sphere, ``r = 1``, in
-``sec:results:non-monotonic``) is applied to swimmers of other shapes.  This
-module provides the policy of ``app:non-monotonicity``, sweeps the shape,
-and measures what the paper describes in words:
+A policy tailored to one shape is applied to swimmers of other shapes.  This
+module provides a bang-bang switching policy, sweeps the shape, and measures
+what a reader describes in words:
 
 * :func:`closure` -- how far a trajectory is from closing (in the plane and in
   orientation);
 * :func:`mirror_symmetry` -- the distance of a trajectory from its own mirror
   image ``(x, y, theta)(t) -> (a - x, y, -theta)(t0 + tf - t)``, a symmetry of
-  eq. (2) (``eq:motion``) under a policy symmetric in time, for every ``E``;
+  the spheroid in shear under a policy symmetric in time, for every ``E``;
 * :func:`signed_miss` -- where an endpoint lies along a reference path, signed
   (positive: beyond the reference endpoint, an overshoot).
 
-Every function takes the system, control and parameters as arguments; the
-paper's swimmer and policy are only the defaults of :func:`nonmonotone_setup`.
+Every function takes the system, control and parameters as arguments.
 """
 
 from __future__ import annotations

@@ -9,12 +9,14 @@ from __future__ import annotations
 from functools import cache
 
 from kalman.analysis.faxen import (
+    Flow,
     extensional_flow,
     poiseuille_flow,
     rotational_flow,
     shear_flow,
     swimmer_system,
 )
+from kalman.errors import FlowError
 from kalman.systems.system import ControlSystem
 
 __all__ = ["BUILTIN_FLOWS", "swimmer_in_flow", "swimmer_in_shear"]
@@ -27,11 +29,25 @@ BUILTIN_FLOWS = {
 }
 
 
+def swimmer_in_flow(flow: Flow | str) -> ControlSystem:
+    """The spheroidal swimmer (shape parameter ``E``) in ``flow``.
+
+    Parameters
+    ----------
+    flow : Flow or str
+        A :class:`~kalman.analysis.faxen.Flow`, or the name of a built-in
+        flow (one of :data:`BUILTIN_FLOWS`: ``shear``, ``poiseuille``,
+        ``extension``, ``rotation``).
+    """
+    if isinstance(flow, Flow):
+        return swimmer_system(flow)
+    if not isinstance(flow, str) or flow not in BUILTIN_FLOWS:
+        raise FlowError(f"flow: must be a Flow or one of {', '.join(BUILTIN_FLOWS)}, got {flow!r}")
+    return _builtin(flow)
+
+
 @cache
-def swimmer_in_flow(name: str) -> ControlSystem:
-    """The spheroidal swimmer (shape parameter ``E``) in a built-in flow."""
-    if name not in BUILTIN_FLOWS:
-        raise KeyError(name)
+def _builtin(name: str) -> ControlSystem:
     return swimmer_system(BUILTIN_FLOWS[name]())
 
 
