@@ -16,7 +16,8 @@ import sympy as sp
 from kalman.checks.experiments.noise_setup import BASE_SEED, paper_noise_setting
 from scipy.stats import binomtest, chi2, norm
 
-import kalman.numerics.noise as noise
+import kalman.numerics.ensembles as ensembles
+import kalman.numerics.kernels as kernels
 from kalman.claims.registry import Verdict, load_registry
 from kalman.errors import ModelError, ParameterError
 from kalman.numerics.noise import (
@@ -36,7 +37,7 @@ from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 
 NEEDS_NUMBA = pytest.mark.skipif(
-    not numba_available(), reason="numba (optional extra 'fast') is not installed"
+    not numba_available(), reason="numba is not installed (not a CPython platform)"
 )
 
 #: two-sided level of the statistical tests: a correct implementation fails with probability 0.001
@@ -80,8 +81,8 @@ def test_cos_sin_within_two_ulps_of_mpmath():
 
 def test_cos_sin_accuracy_test_detects_a_three_part_reduction():
     """The same kernel without the last part of pi/2 breaks the 2 ulp bound near k pi/2."""
-    namespace = {"floor": np.floor, "select": np.where, **noise._CONSTANTS, "PIO2_3T": 0.0}
-    exec(noise._COS_SIN_SOURCE, namespace)
+    namespace = {"floor": np.floor, "select": np.where, **kernels.CONSTANTS, "PIO2_3T": 0.0}
+    exec(kernels.COS_SIN_SOURCE, namespace)
     x = np.arange(1, 201) * (np.pi / 2)
     assert _max_ulps(x, *cos_sin(x)) <= 2.0
     assert _max_ulps(x, *namespace["_cos_sin"](x)) > 2.0
@@ -107,6 +108,30 @@ def _run(**overrides):
     )
     options.update(overrides)
     return euler_maruyama(**options)
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [{"n_paths": 10**8}, {"store_every": 1, "max_step": 1e-5}, {"max_step": 1e-10}],
+    ids=["paths", "stored", "steps"],
+)
+def test_runs_too_large_for_memory_are_refused_up_front(overrides):
+    """10**8 paths, every step stored on a fine grid, or a tiny step: one-line refusal, no run."""
+    with pytest.raises(
+        ParameterError, match=r"needs about [0-9.e+]+ GiB .* limit of 2 GiB"
+    ) as info:
+        _run(**overrides)
+    assert "\n" not in str(info.value)
+
+
+def test_memory_estimate_counts_paths_steps_and_stored_samples():
+    """The estimate grows with paths, steps and stored samples; the paper's run fits."""
+    base = ensembles.memory_estimate(2000, 1000, 3, 1, 1)
+    assert base < ensembles.MEMORY_LIMIT / 100
+    assert ensembles.memory_estimate(2000, 2000, 3, 1, 1) > base
+    assert ensembles.memory_estimate(4000, 1000, 3, 1, 1) > base
+    stored = ensembles.memory_estimate(2000, 1000, 3, 1, 1, store_every=1)
+    assert stored - base >= 8 * 2000 * 1000 * 3
 
 
 def test_same_seed_same_paths_other_seed_other_paths():
@@ -274,7 +299,7 @@ def test_invalid_arguments_raise_library_errors(monkeypatch):
     odd = ControlSystem.from_equations("odd", {x: sp.gamma(theta), theta: u}, [u])
     with pytest.raises(ModelError):
         _run(system=odd, z0=(0.0, 0.0), parameters={})
-    monkeypatch.setattr(noise, "numba_available", lambda: False)
+    monkeypatch.setattr(ensembles, "numba_available", lambda: False)
     with pytest.raises(ParameterError):
         _run(backend="numba")
     assert _run(backend="auto", n_paths=2).backend == "numpy"

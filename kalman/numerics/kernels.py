@@ -1,0 +1,168 @@
+"""Source text of the Euler--Maruyama step kernel, for NumPy and for numba alike.
+
+The drift of a :class:`~kalman.systems.system.ControlSystem` is printed once
+(:class:`~kalman.numerics.printers.KernelPrinter`) as straight-line scalar code
+in the names ``t, z<i>, u<i>, p<i>``; every ``cos``/``sin`` pair of one argument
+becomes one call of the polynomial kernel :data:`COS_SIN_SOURCE`.  The same text
+runs vectorised over paths under NumPy and as a compiled loop under numba, with
+the same operations in the same order, so both give identical bits.  This module
+only prints; :mod:`kalman.numerics.codegen` loads.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+
+from kalman.errors import ModelError
+from kalman.numerics.printers import KernelPrinter
+from kalman.systems.system import ControlSystem
+
+__all__ = [
+    "CONSTANTS",
+    "COS_SIN_RANGE",
+    "COS_SIN_SOURCE",
+    "FUNCTIONS",
+    "KernelProgram",
+    "kernel_program",
+    "kernel_source",
+]
+
+# Cody--Waite reduction by pi/2 in four parts (the first three have 33 significant
+# bits, so k * part is exact for |k| < 2**20) and the minimax polynomials of
+# fdlibm's __kernel_sin / __kernel_cos on [-pi/4, pi/4].
+CONSTANTS = {
+    "TWO_OVER_PI": 6.36619772367581382433e-01,
+    "PIO2_1": 1.57079632673412561417e00,
+    "PIO2_2": 6.07710050630396597660e-11,
+    "PIO2_3": 2.02226624871116645580e-21,
+    "PIO2_3T": 8.47842766036889956997e-32,
+    "S1": -1.66666666666666324348e-01,
+    "S2": 8.33333333332248946124e-03,
+    "S3": -1.98412698298579493134e-04,
+    "S4": 2.75573137070700676789e-06,
+    "S5": -2.50507602534068634195e-08,
+    "S6": 1.58969099521155010221e-10,
+    "C1": 4.16666666666666019037e-02,
+    "C2": -1.38888888888741095749e-03,
+    "C3": 2.48015872894767294178e-05,
+    "C4": -2.75573143513906633035e-07,
+    "C5": 2.08757232129817482790e-09,
+    "C6": -1.13596475577881948265e-11,
+}
+
+#: arguments beyond this size lose the exactness of the reduction (``|k| < 2**19``)
+COS_SIN_RANGE = 2.0**19 * math.pi / 2
+
+COS_SIN_SOURCE = """
+def _cos_sin(x):
+    k = floor(x * TWO_OVER_PI + 0.5)
+    r = (((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3) - k * PIO2_3T
+    z = r * r
+    s = r + (r * z) * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))))
+    c = 1.0 - (0.5 * z - (z * z) * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6))))))
+    q = k - 4.0 * floor(k * 0.25)
+    odd = (q == 1.0) | (q == 3.0)
+    sine = select(q >= 2.0, -1.0, 1.0) * select(odd, c, s)
+    cosine = select((q == 1.0) | (q == 2.0), -1.0, 1.0) * select(odd, s, c)
+    return cosine, sine
+"""
+
+
+#: functions allowed in a field besides cos and sin: name -> (scalar, NumPy)
+FUNCTIONS: dict[str, tuple[Callable, Callable]] = {
+    "exp": (math.exp, np.exp),
+    "log": (math.log, np.log),
+    "sqrt": (math.sqrt, np.sqrt),
+    "tan": (math.tan, np.tan),
+    "tanh": (math.tanh, np.tanh),
+    "sinh": (math.sinh, np.sinh),
+    "cosh": (math.cosh, np.cosh),
+    "atan": (math.atan, np.arctan),
+    "atan2": (math.atan2, np.arctan2),
+}
+_ALLOWED = {sp.exp, sp.log, sp.tan, sp.tanh, sp.sinh, sp.cosh, sp.atan, sp.atan2, sp.Abs}
+
+
+@dataclass(frozen=True)
+class KernelProgram:
+    """The drift as straight-line code in the names ``t, z<i>, u<i>, p<i>``."""
+
+    lines: tuple[str, ...]
+    outputs: tuple[str, ...]
+    parameters: tuple[float, ...]
+
+
+def _trig_free(expr: sp.Basic) -> bool:
+    return not expr.has(sp.sin, sp.cos)
+
+
+def kernel_program(system: ControlSystem, values: tuple[float, ...]) -> KernelProgram:
+    """Straight-line code of ``f``; integer-valued parameters are substituted exactly."""
+    names: dict[sp.Symbol, sp.Symbol] = {system.time: sp.Symbol("t")}
+    names.update({s: sp.Symbol(f"z{i}") for i, s in enumerate(system.states)})
+    names.update({c: sp.Symbol(f"u{i}") for i, c in enumerate(system.controls)})
+    kept = []
+    for p, v in zip(system.parameters, values):
+        if float(v).is_integer():
+            names[p] = sp.Integer(int(v))
+        else:
+            names[p] = sp.Symbol(f"p{len(kept)}")
+            kept.append(float(v))
+    exprs = [sp.sympify(e).xreplace(names) for e in system.field]
+    unknown = {
+        type(f).__name__
+        for e in exprs
+        for f in e.atoms(sp.Function)
+        if type(f) not in _ALLOWED and not isinstance(f, (sp.sin, sp.cos))
+    }
+    if unknown:
+        raise ModelError(f"system: the field uses functions {sorted(unknown)} with no kernel")
+    printer = KernelPrinter()
+    lines: list[str] = []
+    count = 0
+    while not all(_trig_free(e) for e in exprs):
+        innermost = {
+            f.args[0] for e in exprs for f in e.atoms(sp.sin, sp.cos) if _trig_free(f.args[0])
+        }
+        replace = {}
+        for argument in sorted(innermost, key=sp.default_sort_key):
+            c, s = sp.Symbol(f"c{count}"), sp.Symbol(f"s{count}")
+            lines.append(f"w{count} = {printer.doprint(argument)}")
+            lines.append(f"c{count}, s{count} = _cos_sin(w{count})")
+            replace[sp.cos(argument)] = c
+            replace[sp.sin(argument)] = s
+            count += 1
+        exprs = [e.xreplace(replace) for e in exprs]
+    shared, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("e"), order="canonical")
+    lines += [f"{name} = {printer.doprint(value)}" for name, value in shared]
+    return KernelProgram(tuple(lines), tuple(printer.doprint(e) for e in reduced), tuple(kept))
+
+
+def kernel_source(
+    program: KernelProgram, n: int, n_controls: int, noisy: tuple[int, ...], vectorised: bool
+) -> str:
+    """``kernel(Z, xi, steps, times, controls, amp, params)``: advance ``Z`` over a block."""
+    step_pad, path_pad = " " * 8, " " * (8 if vectorised else 12)
+    head = [
+        "def kernel(Z, xi, times, steps, controls, amp, params):",
+        "    for k in range(xi.shape[0]):",
+        f"{step_pad}t = times[k]",
+        f"{step_pad}h = steps[k]",
+    ]
+    head += [f"{step_pad}u{i} = controls[k, {i}]" for i in range(n_controls)]
+    head += [f"{step_pad}a{j} = amp[k, {j}]" for j in range(len(noisy))]
+    head += [f"{step_pad}p{i} = params[{i}]" for i in range(len(program.parameters))]
+    at = "" if vectorised else ", j"
+    noise = {i: f" + a{j} * xi[k, {j}{at}]" for j, i in enumerate(noisy)}
+    body = [] if vectorised else [f"{step_pad}for j in range(Z.shape[1]):"]
+    body += [f"{path_pad}z{i} = Z[{i}{at}]" for i in range(n)]
+    body += [f"{path_pad}{line}" for line in program.lines]
+    body += [f"{path_pad}f{i} = {out}" for i, out in enumerate(program.outputs)]
+    body += [f"{path_pad}n{i} = z{i} + h * f{i}{noise.get(i, '')}" for i in range(n)]
+    body += [f"{path_pad}Z[{i}{at}] = n{i}" for i in range(n)]
+    return "\n".join(head + body) + "\n"
