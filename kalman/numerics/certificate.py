@@ -37,7 +37,6 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
-import sympy as sp
 from scipy.integrate import solve_ivp
 
 from kalman.analysis.pontryagin import costate_equations
@@ -52,6 +51,7 @@ from kalman.numerics.arcs import (
     symbolic_hamiltonian,
     system_key,
 )
+from kalman.numerics.codegen import lambdified
 
 if TYPE_CHECKING:
     from kalman.numerics.problem import MinTimeProblem
@@ -196,7 +196,7 @@ def _adjoint_function(system):
     ham = cached_hamiltonian(system)
     rhs = costate_equations(ham)
     args = [*system.states, *ham.costates, *system.controls, *system.parameters]
-    return sp.lambdify(args, list(rhs), modules="numpy", cse=True)
+    return lambdified(args, list(rhs), backend="numpy", cse=True)
 
 
 def _basis_integrated(
@@ -252,8 +252,8 @@ def _singular_formula(system):
     ham = cached_hamiltonian(system)
     sing = symbolic_hamiltonian(system)
     args = [*system.states, *ham.costates, *system.parameters]
-    h100 = sp.lambdify(args, sing.h100, modules="numpy")
-    h101 = sp.lambdify(args, sing.h101, modules="numpy")
+    h100 = lambdified(args, sing.h100, backend="numpy")
+    h101 = lambdified(args, sing.h101, backend="numpy")
     return h100, h101
 
 

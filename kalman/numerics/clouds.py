@@ -28,6 +28,7 @@ import sympy as sp
 from kalman.analysis.controllability import kalman_matrix
 from kalman.analysis.linearise import linearise
 from kalman.errors import ModelError, ParameterError
+from kalman.numerics.codegen import lambdified
 from kalman.numerics.simulate import SmoothControl, simulate
 from kalman.systems.system import ControlSystem, numeric_parameter
 
@@ -306,7 +307,7 @@ def _kalman_function(system: ControlSystem, reference_control: float):
     if key not in _KALMAN_FUNCTIONS:
         lin = linearise(system, sp.nsimplify(reference_control))
         args = [system.time, system.states, system.parameters]
-        _KALMAN_FUNCTIONS[key] = sp.lambdify(args, kalman_matrix(lin), modules="numpy")
+        _KALMAN_FUNCTIONS[key] = lambdified(args, kalman_matrix(lin), backend="numpy")
     return _KALMAN_FUNCTIONS[key]
 
 

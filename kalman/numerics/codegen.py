@@ -91,6 +91,7 @@ __all__ = [
     "content_hash",
     "cos_sin",
     "generate_module",
+    "lambdified",
     "load_module",
     "numpy_function",
     "numba_available",
@@ -551,3 +552,123 @@ def step_kernel(source: str, backend: Literal["numpy", "numba"]) -> Callable:
         raise ModelError(f"backend: must be 'numpy' or 'numba', got {backend!r}")
     namespace = {**_kernel_namespace(False), "_cos_sin": _cos_sin_numpy}
     return _exec_source(source, namespace, "kernel")
+
+
+# --------------------------------------------------------------------------- scalar functions
+
+#: Printer and namespace of each backend of :func:`lambdified`, as :func:`sympy.lambdify` has them.
+_BACKENDS = ("numpy", "mpmath")
+
+
+def _named_printer(backend: str, names: Mapping[sp.Symbol, str]):
+    """The printer :func:`sympy.lambdify` uses for ``backend``, printing symbols by ``names``."""
+    from sympy.printing.numpy import NumPyPrinter
+    from sympy.printing.pycode import MpmathPrinter
+
+    base = NumPyPrinter if backend == "numpy" else MpmathPrinter
+
+    class Printer(base):
+        def _print_Symbol(self, expr: sp.Symbol) -> str:
+            return names.get(expr) or super()._print_Symbol(expr)
+
+        _print_Dummy = _print_Symbol
+
+    settings = {"fully_qualified_modules": False, "inline": True, "allow_unknown_functions": True}
+    return Printer({**settings, "user_functions": {}})
+
+
+@functools.cache
+def _backend_namespace(backend: str) -> dict[str, object]:
+    if backend == "numpy":
+        return {**vars(np), "I": 1j}
+    import mpmath
+
+    return {**vars(mpmath), "I": mpmath.mpc(0, 1)}
+
+
+def _safe_name(symbol: sp.Symbol, taken: set[str]) -> str:
+    name = symbol.name
+    if not name.isidentifier() or keyword.iskeyword(name) or name in taken:
+        name = f"_arg{len(taken)}"
+    taken.add(name)
+    return name
+
+
+def lambdified(
+    arguments: Sequence[object],
+    expr: object,
+    *,
+    backend: str = "numpy",
+    cse: bool = False,
+    name: str = "function",
+) -> Callable[..., object]:
+    """A scalar (or elementwise) function of ``expr``, printed and loaded by this module.
+
+    The drop-in for :func:`sympy.lambdify` in the library: the same printer
+    (``NumPyPrinter`` or ``MpmathPrinter``, with lambdify's settings), the same
+    common subexpressions (``cse=True`` runs :func:`sympy.cse` as lambdify does)
+    and the same return structure (a list for a list, an array for a Matrix), so
+    the values are identical to lambdify's, bit for bit.  The text is loaded
+    under an inspectable file name.
+
+    Parameters
+    ----------
+    arguments : sequence of sympy.Symbol or of sequences of sympy.Symbol
+        The positional arguments; a nested sequence is unpacked (``[x, y] = arg``).
+    expr : sympy expression, Matrix or list of them
+        The value.
+    backend : {"numpy", "mpmath"}
+        The numeric library.
+    cse : bool
+        Share common subexpressions.
+    name : str
+        The function's ``__name__``.
+
+    Returns
+    -------
+    callable
+        ``f(*arguments)``.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> t, x, y = sp.symbols("t x y")
+    >>> f = lambdified([t, (x, y)], [x * y, sp.cos(t)])
+    >>> [float(v) for v in f(0.0, (2.0, 3.0))]
+    [6.0, 1.0]
+    """
+    if backend not in _BACKENDS:
+        raise ModelError(f"backend: must be one of {_BACKENDS}, got {backend!r}")
+    if not name.isidentifier() or keyword.iskeyword(name):
+        raise ModelError(f"name: must be a Python identifier, got {name!r}")
+    if isinstance(arguments, sp.Basic) or not isinstance(arguments, Sequence):
+        raise ModelError("arguments: must be a sequence of symbols or of sequences of symbols")
+    taken: set[str] = set()
+    names: dict[sp.Symbol, str] = {}
+    signature, unpack = [], []
+    for i, argument in enumerate(arguments):
+        if isinstance(argument, sp.Symbol):
+            names[argument] = _safe_name(argument, taken)
+            signature.append(names[argument])
+            continue
+        if not all(isinstance(s, sp.Symbol) for s in argument):
+            raise ModelError(f"arguments: item {i} must be a symbol or a sequence of symbols")
+        group = f"_group{i}"
+        signature.append(group)
+        members = [names.setdefault(s, _safe_name(s, taken)) for s in argument]
+        unpack.append(f"    [{', '.join(members)}] = {group}")
+    value = expr if isinstance(expr, (list, tuple)) else sp.sympify(expr)
+    shared, value = sp.cse(value, list=False) if cse else ((), value)
+    printer = _named_printer(backend, names)
+    body = [*unpack]
+    for i, (symbol, definition) in enumerate(shared):
+        names[symbol] = f"_cse{i}"
+        body.append(f"    _cse{i} = {printer.doprint(definition)}")
+    body.append(f"    return {printer.doprint(value)}")
+    order = ", ".join(
+        s.name if isinstance(s, sp.Symbol) else f"({', '.join(m.name for m in s)})"
+        for s in arguments
+    )
+    doc = f'    """Generated by kalman.numerics.codegen ({backend}); arguments ``{order}``."""'
+    source = "\n".join([f"def {name}({', '.join(signature)}):", doc, *body]) + "\n"
+    return _exec_source(source, dict(_backend_namespace(backend)), name)

@@ -33,6 +33,7 @@ from scipy.integrate import solve_ivp
 
 from kalman.analysis.faxen import shape_parameter
 from kalman.errors import KalmanError, ModelError, ParameterError
+from kalman.numerics.codegen import lambdified
 from kalman.systems.system import ControlSystem, numeric_parameter
 
 __all__ = [
@@ -321,7 +322,7 @@ def _check_system(system: object) -> ControlSystem:
 def _lambdified(system: ControlSystem, backend: str) -> Callable:
     """``f(t, z, u, p)`` from ``sympy.lambdify`` with common subexpressions eliminated."""
     arguments = [system.time, system.states, system.controls, system.parameters]
-    return sp.lambdify(arguments, list(system.field), modules=backend, cse=True)
+    return lambdified(arguments, list(system.field), backend=backend, cse=True)
 
 
 def numeric_field(

@@ -37,6 +37,7 @@ from scipy.integrate import solve_ivp
 
 from kalman.analysis.linearise import linearise, u_bar
 from kalman.errors import KalmanError, ModelError, ParameterError
+from kalman.numerics.codegen import lambdified
 from kalman.numerics.simulate import PiecewiseConstant, as_control, numeric_field
 from kalman.systems.system import ControlSystem, numeric_parameter
 
@@ -441,10 +442,10 @@ def small_noise_covariance_numeric(
     f = numeric_field(system, parameters)
     values = dict(zip((p.name for p in system.parameters), system.parameter_values(parameters)))
     lin = linearise(system, u_bar)
-    jac = sp.lambdify(
+    jac = lambdified(
         [system.states, u_bar],
         lin.A.subs({p: values[p.name] for p in system.parameters}),
-        modules="numpy",
+        backend="numpy",
     )
     n = system.dimension
     noisy_names = (noisy,) if isinstance(noisy, str) else tuple(noisy)
