@@ -107,6 +107,15 @@ def test_source_is_inspectable_and_names_its_arguments():
     assert "_cse0 = " in source
 
 
+def test_equal_inputs_share_one_function_and_other_options_do_not():
+    """The cache returns the same function for equal inputs, another one for other options."""
+    arguments, expr, _ = _cases()["field"]
+    first = lambdified(arguments, expr, cse=True)
+    assert lambdified([a for a in arguments], list(expr), cse=True) is first
+    assert lambdified(arguments, expr, cse=False) is not first
+    assert lambdified(arguments, expr, cse=True, backend="mpmath") is not first
+
+
 def test_awkward_symbol_names_are_renamed():
     """Symbols that are not Python identifiers still give a working function."""
     a, b = sp.Symbol(r"\bar{u}"), sp.Symbol("lambda")

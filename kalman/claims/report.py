@@ -29,6 +29,8 @@ from kalman.claims.registry import (
     load_registry,
     registered_check,
 )
+from kalman.claims.schedule import load_costs, record_costs, submission_order
+from kalman.systems.derivation_cache import run_cache
 
 __all__ = [
     "ClaimResult",
@@ -108,18 +110,29 @@ def run_claims(
     jobs: int = 1,
     folders: Sequence[str] = (),
 ) -> list[ClaimResult]:
-    """Run every claim of ``registry`` (in order), optionally over ``jobs`` processes.
+    """Run every claim of ``registry``, optionally over ``jobs`` processes; results in order.
 
     ``printed`` maps a claim id to replacement printed formulas (``--printed``).
+    With ``jobs > 1`` the claims are submitted longest first by the recorded
+    history (:mod:`kalman.claims.schedule`) and the workers share one derivation
+    cache for the run (:func:`kalman.systems.derivation_cache.run_cache`); the
+    results, and so the reports, are the same in any order.
     """
     printed = dict(printed or {})
+    claims = list(registry.claims)
     if jobs <= 1:
-        return [run_one(c, printed.get(c.id, c.printed_latex)) for c in registry.claims]
-    tasks = [(tuple(folders), c.id, printed.get(c.id)) for c in registry.claims]
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        results = list(pool.map(_run_in_worker, tasks))
-    # the claims as loaded here (a notation does not cross processes)
-    return [dataclasses.replace(r, claim=c) for r, c in zip(results, registry.claims, strict=True)]
+        results = [run_one(c, printed.get(c.id, c.printed_latex)) for c in claims]
+    else:
+        tasks = [(tuple(folders), c.id, printed.get(c.id)) for c in claims]
+        order = submission_order([c.id for c in claims], load_costs())
+        done: dict[int, ClaimResult] = {}
+        with run_cache(), ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = {i: pool.submit(_run_in_worker, tasks[i]) for i in order}
+            done = {i: future.result() for i, future in futures.items()}
+        # the claims as loaded here (a notation does not cross processes)
+        results = [dataclasses.replace(done[i], claim=c) for i, c in enumerate(claims)]
+    record_costs({r.claim.id: r.seconds for r in results})
+    return results
 
 
 def _sympy_text(obj: object) -> str | None:

@@ -37,6 +37,7 @@ from kalman.analysis.jeffery import _jeffery_arc_with_trig, jeffery_arc, jeffery
 from kalman.analysis.pontryagin import Hamiltonian, costate_equations, hamiltonian, singular_control
 from kalman.errors import KalmanError, ModelError, ParameterError
 from kalman.numerics.codegen import numpy_function
+from kalman.systems.derivation_cache import cached_derivation
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 
@@ -250,6 +251,7 @@ def cached_hamiltonian(system: ControlSystem) -> Hamiltonian:
 _SYMBOLIC: dict[tuple, SymbolicHamiltonian] = {}
 
 
+@cached_derivation("symbolic-hamiltonian")
 def symbolic_hamiltonian(system: ControlSystem) -> SymbolicHamiltonian:
     """The Hamiltonian quantities of ``system`` (cached per system)."""
     key = system_key(system, ())

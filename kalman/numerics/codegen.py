@@ -36,6 +36,14 @@ operation of an entry writing straight into the output (``out=``).  The printer
 prints the expression it is given: pass canonical forms
 (:mod:`kalman.systems.canonical`) for the shortest code.
 
+Other generated functions
+-------------------------
+The same module is the entry point for the two other kinds of generated code:
+:func:`lambdified`, scalar functions printed as :func:`sympy.lambdify` prints
+them (:mod:`kalman.numerics.scalar_functions`), and :func:`step_kernel`, the
+Euler--Maruyama step shared by NumPy and numba (:mod:`kalman.numerics.kernels`).
+The simulator, certificate, clouds, small-noise and noise modules use nothing else.
+
 Determinism
 -----------
 The text is a function of the quantities and options only: quantities are
@@ -46,13 +54,11 @@ imports are sorted, and nothing depends on time, paths or hash seeds.
 from __future__ import annotations
 
 import difflib
-import functools
 import hashlib
 import importlib.util
 import itertools
 import keyword
 import linecache
-import math
 import os
 import re
 import tempfile
@@ -60,14 +66,15 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import Literal
 
-import numpy as np
 import sympy as sp
 
 from kalman.errors import KalmanError, ModelError
-from kalman.numerics.kernels import CONSTANTS, COS_SIN_SOURCE, FUNCTIONS
-from kalman.numerics.printers import BroadcastingNumPyPrinter, share_trigonometric
+from kalman.numerics.kernels import cos_sin, numba_available, step_kernel
+from kalman.numerics.printers import (
+    BroadcastingNumPyPrinter,
+    share_trigonometric,
+)
 from kalman.numerics.quantities import (
     FORMAT_VERSION,
     RESERVED,
@@ -78,6 +85,7 @@ from kalman.numerics.quantities import (
     sorted_quantities,
     system_arguments,
 )
+from kalman.numerics.scalar_functions import clear_functions, lambdified
 
 __all__ = [
     "FORMAT_VERSION",
@@ -479,196 +487,6 @@ def numpy_function(
 
 
 def clear_cache() -> None:
-    """Forget every module loaded by :func:`numpy_module`."""
+    """Forget every module loaded by :func:`numpy_module` and function of :func:`lambdified`."""
     _MODULE_CACHE.clear()
-
-
-# --------------------------------------------------------------------------- step kernels
-
-
-def _exec_source(source: str, namespace: dict[str, object], name: str) -> Callable:
-    """Compile ``source`` under an inspectable file name and return its function ``name``."""
-    digest = hashlib.sha256(source.encode("utf-8")).hexdigest()[:16]
-    filename = f"<kalman.numerics.codegen kernel {digest}>"
-    linecache.cache[filename] = (len(source), None, source.splitlines(True), filename)
-    exec(compile(source, filename, "exec"), namespace)  # noqa: S102 - printed by kalman
-    return namespace[name]
-
-
-def _build_cos_sin(select: Callable) -> Callable:
-    namespace: dict[str, object] = {"floor": np.floor, "select": select, **CONSTANTS}
-    return _exec_source(COS_SIN_SOURCE, namespace, "_cos_sin")
-
-
-_cos_sin_numpy = _build_cos_sin(np.where)
-
-
-def cos_sin(x: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(cos x, sin x)`` from the polynomial kernel used by every Euler--Maruyama backend.
-
-    Within about 1.5 units in the last place of the exact values for
-    ``|x| <= 1e4`` (tested against mpmath); the reduction by ``pi/2`` is exact
-    for ``|x| < COS_SIN_RANGE`` (:mod:`kalman.numerics.kernels`).  It is written
-    once as source text and evaluated by NumPy here and by numba in the compiled
-    kernel, with the same operations in the same order, so both give identical bits.
-    """
-    return _cos_sin_numpy(np.asarray(x, dtype=float))
-
-
-def numba_available() -> bool:
-    """Whether the accelerator ``numba`` can be imported (a dependency on CPython)."""
-    return importlib.util.find_spec("numba") is not None
-
-
-def _kernel_namespace(scalar: bool) -> dict[str, object]:
-    names: dict[str, object] = {n: pair[0 if scalar else 1] for n, pair in FUNCTIONS.items()}
-    names.update(pi=math.pi, e=math.e)
-    return names
-
-
-@functools.cache
-def _numba_cos_sin() -> Callable:
-    import numba
-
-    select = numba.njit(inline="always")(lambda cond, a, b: a if cond else b)
-    return numba.njit(inline="always", error_model="numpy")(_build_cos_sin(select))
-
-
-@functools.cache
-def step_kernel(source: str, backend: Literal["numpy", "numba"]) -> Callable:
-    """Load the step kernel printed by :func:`kalman.numerics.kernels.kernel_source`.
-
-    ``"numpy"`` runs the vectorised text with NumPy ufuncs and :func:`cos_sin`;
-    ``"numba"`` compiles the loop over paths (``error_model="numpy"``, no
-    fastmath, so the roundings are those of the NumPy text).  Cached by the text.
-    """
-    if backend == "numba":
-        import numba
-
-        namespace = {**_kernel_namespace(True), "_cos_sin": _numba_cos_sin()}
-        kernel = _exec_source(source, namespace, "kernel")
-        return numba.njit(error_model="numpy", fastmath=False)(kernel)
-    if backend != "numpy":
-        raise ModelError(f"backend: must be 'numpy' or 'numba', got {backend!r}")
-    namespace = {**_kernel_namespace(False), "_cos_sin": _cos_sin_numpy}
-    return _exec_source(source, namespace, "kernel")
-
-
-# --------------------------------------------------------------------------- scalar functions
-
-#: Printer and namespace of each backend of :func:`lambdified`, as :func:`sympy.lambdify` has them.
-_BACKENDS = ("numpy", "mpmath")
-
-
-def _named_printer(backend: str, names: Mapping[sp.Symbol, str]):
-    """The printer :func:`sympy.lambdify` uses for ``backend``, printing symbols by ``names``."""
-    from sympy.printing.numpy import NumPyPrinter
-    from sympy.printing.pycode import MpmathPrinter
-
-    base = NumPyPrinter if backend == "numpy" else MpmathPrinter
-
-    class Printer(base):
-        def _print_Symbol(self, expr: sp.Symbol) -> str:
-            return names.get(expr) or super()._print_Symbol(expr)
-
-        _print_Dummy = _print_Symbol
-
-    settings = {"fully_qualified_modules": False, "inline": True, "allow_unknown_functions": True}
-    return Printer({**settings, "user_functions": {}})
-
-
-@functools.cache
-def _backend_namespace(backend: str) -> dict[str, object]:
-    if backend == "numpy":
-        return {**vars(np), "I": 1j}
-    import mpmath
-
-    return {**vars(mpmath), "I": mpmath.mpc(0, 1)}
-
-
-def _safe_name(symbol: sp.Symbol, taken: set[str]) -> str:
-    name = symbol.name
-    if not name.isidentifier() or keyword.iskeyword(name) or name in taken:
-        name = f"_arg{len(taken)}"
-    taken.add(name)
-    return name
-
-
-def lambdified(
-    arguments: Sequence[object],
-    expr: object,
-    *,
-    backend: str = "numpy",
-    cse: bool = False,
-    name: str = "function",
-) -> Callable[..., object]:
-    """A scalar (or elementwise) function of ``expr``, printed and loaded by this module.
-
-    The drop-in for :func:`sympy.lambdify` in the library: the same printer
-    (``NumPyPrinter`` or ``MpmathPrinter``, with lambdify's settings), the same
-    common subexpressions (``cse=True`` runs :func:`sympy.cse` as lambdify does)
-    and the same return structure (a list for a list, an array for a Matrix), so
-    the values are identical to lambdify's, bit for bit.  The text is loaded
-    under an inspectable file name.
-
-    Parameters
-    ----------
-    arguments : sequence of sympy.Symbol or of sequences of sympy.Symbol
-        The positional arguments; a nested sequence is unpacked (``[x, y] = arg``).
-    expr : sympy expression, Matrix or list of them
-        The value.
-    backend : {"numpy", "mpmath"}
-        The numeric library.
-    cse : bool
-        Share common subexpressions.
-    name : str
-        The function's ``__name__``.
-
-    Returns
-    -------
-    callable
-        ``f(*arguments)``.
-
-    Examples
-    --------
-    >>> import sympy as sp
-    >>> t, x, y = sp.symbols("t x y")
-    >>> f = lambdified([t, (x, y)], [x * y, sp.cos(t)])
-    >>> [float(v) for v in f(0.0, (2.0, 3.0))]
-    [6.0, 1.0]
-    """
-    if backend not in _BACKENDS:
-        raise ModelError(f"backend: must be one of {_BACKENDS}, got {backend!r}")
-    if not name.isidentifier() or keyword.iskeyword(name):
-        raise ModelError(f"name: must be a Python identifier, got {name!r}")
-    if isinstance(arguments, sp.Basic) or not isinstance(arguments, Sequence):
-        raise ModelError("arguments: must be a sequence of symbols or of sequences of symbols")
-    taken: set[str] = set()
-    names: dict[sp.Symbol, str] = {}
-    signature, unpack = [], []
-    for i, argument in enumerate(arguments):
-        if isinstance(argument, sp.Symbol):
-            names[argument] = _safe_name(argument, taken)
-            signature.append(names[argument])
-            continue
-        if not all(isinstance(s, sp.Symbol) for s in argument):
-            raise ModelError(f"arguments: item {i} must be a symbol or a sequence of symbols")
-        group = f"_group{i}"
-        signature.append(group)
-        members = [names.setdefault(s, _safe_name(s, taken)) for s in argument]
-        unpack.append(f"    [{', '.join(members)}] = {group}")
-    value = expr if isinstance(expr, (list, tuple)) else sp.sympify(expr)
-    shared, value = sp.cse(value, list=False) if cse else ((), value)
-    printer = _named_printer(backend, names)
-    body = [*unpack]
-    for i, (symbol, definition) in enumerate(shared):
-        names[symbol] = f"_cse{i}"
-        body.append(f"    _cse{i} = {printer.doprint(definition)}")
-    body.append(f"    return {printer.doprint(value)}")
-    order = ", ".join(
-        s.name if isinstance(s, sp.Symbol) else f"({', '.join(m.name for m in s)})"
-        for s in arguments
-    )
-    doc = f'    """Generated by kalman.numerics.codegen ({backend}); arguments ``{order}``."""'
-    source = "\n".join([f"def {name}({', '.join(signature)}):", doc, *body]) + "\n"
-    return _exec_source(source, dict(_backend_namespace(backend)), name)
+    clear_functions()

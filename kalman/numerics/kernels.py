@@ -6,14 +6,20 @@ in the names ``t, z<i>, u<i>, p<i>``; every ``cos``/``sin`` pair of one argument
 becomes one call of the polynomial kernel :data:`COS_SIN_SOURCE`.  The same text
 runs vectorised over paths under NumPy and as a compiled loop under numba, with
 the same operations in the same order, so both give identical bits.  This module
-only prints; :mod:`kalman.numerics.codegen` loads.
+prints (:func:`kernel_source`) and loads (:func:`step_kernel`) in separate steps;
+:mod:`kalman.numerics.codegen` re-exports the loaders as part of the one generator.
 """
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import importlib.util
+import linecache
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import sympy as sp
@@ -28,8 +34,12 @@ __all__ = [
     "COS_SIN_SOURCE",
     "FUNCTIONS",
     "KernelProgram",
+    "cos_sin",
     "kernel_program",
     "kernel_source",
+    "load_function",
+    "numba_available",
+    "step_kernel",
 ]
 
 # Cody--Waite reduction by pi/2 in four parts (the first three have 33 significant
@@ -166,3 +176,78 @@ def kernel_source(
     body += [f"{path_pad}n{i} = z{i} + h * f{i}{noise.get(i, '')}" for i in range(n)]
     body += [f"{path_pad}Z[{i}{at}] = n{i}" for i in range(n)]
     return "\n".join(head + body) + "\n"
+
+
+# --------------------------------------------------------------------------- step kernels
+
+
+def load_function(source: str, namespace: dict[str, object], name: str) -> Callable:
+    """Compile ``source`` under an inspectable file name and return its function ``name``.
+
+    The loading step of every generated function: ``inspect.getsource`` and
+    tracebacks show the printed text (registered in :mod:`linecache`).
+    """
+    digest = hashlib.sha256(source.encode("utf-8")).hexdigest()[:16]
+    filename = f"<kalman.numerics.codegen kernel {digest}>"
+    linecache.cache[filename] = (len(source), None, source.splitlines(True), filename)
+    exec(compile(source, filename, "exec"), namespace)  # noqa: S102 - printed by kalman
+    return namespace[name]
+
+
+def _build_cos_sin(select: Callable) -> Callable:
+    namespace: dict[str, object] = {"floor": np.floor, "select": select, **CONSTANTS}
+    return load_function(COS_SIN_SOURCE, namespace, "_cos_sin")
+
+
+_cos_sin_numpy = _build_cos_sin(np.where)
+
+
+def cos_sin(x: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(cos x, sin x)`` from the polynomial kernel used by every Euler--Maruyama backend.
+
+    Within about 1.5 units in the last place of the exact values for
+    ``|x| <= 1e4`` (tested against mpmath); the reduction by ``pi/2`` is exact
+    for ``|x| < COS_SIN_RANGE`` (:mod:`kalman.numerics.kernels`).  It is written
+    once as source text and evaluated by NumPy here and by numba in the compiled
+    kernel, with the same operations in the same order, so both give identical bits.
+    """
+    return _cos_sin_numpy(np.asarray(x, dtype=float))
+
+
+def numba_available() -> bool:
+    """Whether the accelerator ``numba`` can be imported (a dependency on CPython)."""
+    return importlib.util.find_spec("numba") is not None
+
+
+def _kernel_namespace(scalar: bool) -> dict[str, object]:
+    names: dict[str, object] = {n: pair[0 if scalar else 1] for n, pair in FUNCTIONS.items()}
+    names.update(pi=math.pi, e=math.e)
+    return names
+
+
+@functools.cache
+def _numba_cos_sin() -> Callable:
+    import numba
+
+    select = numba.njit(inline="always")(lambda cond, a, b: a if cond else b)
+    return numba.njit(inline="always", error_model="numpy")(_build_cos_sin(select))
+
+
+@functools.cache
+def step_kernel(source: str, backend: Literal["numpy", "numba"]) -> Callable:
+    """Load the step kernel printed by :func:`kalman.numerics.kernels.kernel_source`.
+
+    ``"numpy"`` runs the vectorised text with NumPy ufuncs and :func:`cos_sin`;
+    ``"numba"`` compiles the loop over paths (``error_model="numpy"``, no
+    fastmath, so the roundings are those of the NumPy text).  Cached by the text.
+    """
+    if backend == "numba":
+        import numba
+
+        namespace = {**_kernel_namespace(True), "_cos_sin": _numba_cos_sin()}
+        kernel = load_function(source, namespace, "kernel")
+        return numba.njit(error_model="numpy", fastmath=False)(kernel)
+    if backend != "numpy":
+        raise ModelError(f"backend: must be 'numpy' or 'numba', got {backend!r}")
+    namespace = {**_kernel_namespace(False), "_cos_sin": _cos_sin_numpy}
+    return load_function(source, namespace, "kernel")

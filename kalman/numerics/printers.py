@@ -16,9 +16,14 @@ import numpy as np
 import sympy as sp
 from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.precedence import PRECEDENCE
-from sympy.printing.pycode import PythonCodePrinter
+from sympy.printing.pycode import MpmathPrinter, PythonCodePrinter
 
-__all__ = ["BroadcastingNumPyPrinter", "KernelPrinter", "share_trigonometric"]
+__all__ = [
+    "BroadcastingNumPyPrinter",
+    "KernelPrinter",
+    "lambdify_printer",
+    "share_trigonometric",
+]
 
 #: Largest multiple ``m`` for which ``cos(m a)`` and ``sin(m a)`` are rebuilt from ``a``.
 _MAX_MULTIPLE = 4
@@ -210,3 +215,21 @@ class KernelPrinter(PythonCodePrinter):
             product = "*".join([factor] * abs(int(exponent)))
             return f"({product})" if exponent > 0 else f"(1.0/({product}))"
         return super()._print_Pow(expr, rational)
+
+
+def lambdify_printer(backend: str, names: Mapping[sp.Symbol, str]):
+    """The printer :func:`sympy.lambdify` uses for ``backend``, printing symbols by ``names``.
+
+    ``NumPyPrinter`` or ``MpmathPrinter`` with lambdify's settings, so that the
+    printed arithmetic, and hence every rounding, is lambdify's.
+    """
+    base = NumPyPrinter if backend == "numpy" else MpmathPrinter
+
+    class Printer(base):
+        def _print_Symbol(self, expr: sp.Symbol) -> str:
+            return names.get(expr) or super()._print_Symbol(expr)
+
+        _print_Dummy = _print_Symbol
+
+    settings = {"fully_qualified_modules": False, "inline": True, "allow_unknown_functions": True}
+    return Printer({**settings, "user_functions": {}})

@@ -1,0 +1,91 @@
+"""The order in which ``kalman check -j N`` hands claims to its workers.
+
+With a few claims far costlier than the rest, the wall time of a parallel run
+is set by when the costliest one starts.  :func:`submission_order` submits the
+claims longest first (the LPT rule: within ``4/3`` of the best makespan), using
+the wall times of earlier runs recorded by :func:`record_costs`; claims with
+no recorded time go first, in registry order, so that none of them is left to
+straggle at the end.  Only the order of submission changes: results are
+reported in registry order, so the report does not depend on the history.
+
+The history is a JSON file ``costs-<version>.json`` in the user's cache
+directory (``$KALMAN_CACHE_DIR``, else ``$XDG_CACHE_HOME/kalman``, else
+``~/.cache/kalman``); ``KALMAN_CACHE_DIR=""`` turns it off.  A history that
+cannot be read or written is ignored.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from kalman.systems.derivation_cache import library_version
+
+__all__ = ["COSTS_ENV", "cost_file", "load_costs", "record_costs", "submission_order"]
+
+#: environment variable naming the cache directory ("" disables the history)
+COSTS_ENV = "KALMAN_CACHE_DIR"
+
+
+def cost_file() -> Path | None:
+    """The history file of this library version, or ``None`` when disabled."""
+    value = os.environ.get(COSTS_ENV)
+    if value == "":
+        return None
+    if value:
+        base = Path(value)
+    else:
+        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "kalman"
+    return base / f"costs-{library_version()}.json"
+
+
+def load_costs(path: Path | None = None) -> dict[str, float]:
+    """Recorded wall times by claim id (empty when there is no readable history)."""
+    path = cost_file() if path is None else path
+    if path is None:
+        return {}
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    if not isinstance(data, dict):
+        return {}
+    return {
+        str(k): float(v)
+        for k, v in data.items()
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0
+    }
+
+
+def record_costs(seconds: Mapping[str, float], path: Path | None = None) -> None:
+    """Merge measured wall times into the history (atomically; errors are ignored)."""
+    path = cost_file() if path is None else path
+    if path is None or not seconds:
+        return
+    merged = {**load_costs(path), **{k: round(float(v), 3) for k, v in seconds.items()}}
+    text = json.dumps(dict(sorted(merged.items())), indent=1) + "\n"
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=".costs.", suffix=".tmp")
+        try:
+            with os.fdopen(handle, "w", encoding="utf-8") as stream:
+                stream.write(text)
+            os.replace(temporary, path)
+        except BaseException:
+            Path(temporary).unlink(missing_ok=True)
+            raise
+    except OSError:
+        pass
+
+
+def submission_order(ids: Sequence[str], costs: Mapping[str, float]) -> list[int]:
+    """Indices of ``ids``: unknown costs first (in order), then known costs longest first.
+
+    Ties keep registry order, so the order is a function of ``ids`` and ``costs``.
+    """
+    unknown = [i for i, c in enumerate(ids) if c not in costs]
+    known = sorted((i for i, c in enumerate(ids) if c in costs), key=lambda i: (-costs[ids[i]], i))
+    return unknown + known
