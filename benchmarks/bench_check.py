@@ -1,58 +1,98 @@
-"""Wall time of a full `kalman check` over the analytic claims, and the share spent simplifying.
+"""Wall time of the whole ``kalman check``, serial and over two workers.
 
-Run: ``python benchmarks/bench_check.py``.  The run is profiled with cProfile; the
-"simplification" share is the cumulative time inside SymPy's simplification and
-factorisation entry points (simplify, factor, cancel, TR8, radsimp) as a fraction of the
-profiled total.  Both numbers come from the same run.
+Each run is a fresh ``kalman check`` process, as a user starts it, timed from
+here; the load average of the machine before and after each run is printed
+with it, because on a shared machine the wall time depends on what else runs.
+The JSON reports of the runs are compared: they must be byte-identical (the
+verdicts do not depend on the number of workers), and ``--check`` fails if not.
+
+Run ``python benchmarks/bench_check.py [--jobs 1 2] [--check [SECONDS]]``;
+``--check`` exits with status 1 if the run with the most workers takes longer
+than ``SECONDS`` (default 20, the target of issue 14).
 """
 
 from __future__ import annotations
 
-import cProfile
-import pstats
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
 import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
 
-SIMPLIFIERS = ("simplify", "factor", "cancel", "TR8", "radsimp", "factor_list", "together")
+#: the target of issue 14 for ``kalman check -j 2`` on two cores, in seconds
+TARGET = 20.0
 
 
-def main() -> None:
-    from kalman.claims.registry import load_registry
-    from kalman.claims.report import run_claims
+@dataclass(frozen=True)
+class CheckRun:
+    """One timed ``kalman check -j jobs`` and the load average around it."""
 
-    registry = load_registry()
-    analytic = registry.select([c.id for c in registry.claims if c.source == "analytic.toml"])
-    start = time.perf_counter()
-    run_claims(analytic)
-    cold = time.perf_counter() - start
+    jobs: int
+    seconds: float
+    load_before: float
+    load_after: float
+    report: bytes
 
-    profiler = cProfile.Profile()
-    import kalman.checks.analytic as module
 
-    for name in dir(module):  # clear per-process caches so the profiled run is also cold
-        obj = getattr(module, name)
-        if hasattr(obj, "cache_clear"):
-            obj.cache_clear()
-    from kalman.systems.models import swimmer_in_flow
+def _kalman() -> list[str]:
+    found = shutil.which("kalman", path=str(Path(sys.executable).parent))
+    return [found] if found else [sys.executable, "-m", "kalman.cli"]
 
-    swimmer_in_flow.cache_clear()
-    profiler.enable()
-    run_claims(analytic)
-    profiler.disable()
-    stats = pstats.Stats(profiler)
-    total = stats.total_tt
-    simplifying = 0.0
-    # cumulative time of the outermost simplifier frames: count a frame only if no caller is one
-    for key, (_cc, _nc, _tt, ct, callers) in stats.stats.items():
-        if key[2] in SIMPLIFIERS and "sympy" in key[0]:
-            if not any(c[2] in SIMPLIFIERS and "sympy" in c[0] for c in callers):
-                simplifying += ct
-    print(f"analytic claims: {len(analytic.claims)}")
-    print(f"wall time of the full analytic check (cold, unprofiled): {cold:.2f} s")
-    print(
-        f"profiled run: {total:.2f} s, of which simplification {simplifying:.2f} s "
-        f"({100 * simplifying / total:.0f} %)"
-    )
+
+def time_check(jobs: int) -> CheckRun:
+    """Run ``kalman check -j jobs --json FILE`` in a fresh process and time it."""
+    with tempfile.TemporaryDirectory() as directory:
+        report = Path(directory) / "report.json"
+        before = os.getloadavg()[0]
+        start = time.perf_counter()
+        done = subprocess.run(
+            [*_kalman(), "check", "-j", str(jobs), "--json", str(report)],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+            check=False,
+        )
+        seconds = time.perf_counter() - start
+        if done.returncode != 0:
+            raise SystemExit(f"kalman check -j {jobs} failed: {done.stderr.strip()[-300:]}")
+        return CheckRun(jobs, seconds, before, os.getloadavg()[0], report.read_bytes())
+
+
+def measure(jobs: Sequence[int] = (1, 2)) -> list[CheckRun]:
+    """Time one run per entry of ``jobs``."""
+    return [time_check(j) for j in jobs]
+
+
+def identical(runs: Sequence[CheckRun]) -> bool:
+    """Whether every run wrote the same JSON report."""
+    return len({r.report for r in runs}) <= 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the wall times; with ``--check``, fail when the last run misses the target."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--jobs", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--check", type=float, nargs="?", const=TARGET, default=None)
+    args = parser.parse_args(argv)
+    runs = measure(args.jobs)
+    print(f"{'run':<22}{'wall (s)':>10}{'load before':>13}{'load after':>12}")
+    for r in runs:
+        print(f"{'kalman check -j ' + str(r.jobs):<22}{r.seconds:>10.1f}"
+              f"{r.load_before:>13.2f}{r.load_after:>12.2f}")  # fmt: skip
+    same = identical(runs)
+    print(f"{os.cpu_count()} logical cores; reports identical across runs: {same}")
+    last = max(runs, key=lambda r: r.jobs)
+    if args.check is not None and (last.seconds > args.check or not same):
+        print(f"-j {last.jobs}: {last.seconds:.1f} s (target {args.check:g} s), "
+              f"identical reports: {same}", file=sys.stderr)  # fmt: skip
+        return 1
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

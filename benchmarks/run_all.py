@@ -1,0 +1,223 @@
+"""Every benchmark of the project, one table of ratios, written to ``docs/performance.md``.
+
+Runs, in this one process (the ``kalman check`` runs as timed child processes):
+
+* :mod:`bench_codegen` -- generated NumPy code against hand-written NumPy (CPU time);
+* :mod:`bench_noise` -- Euler--Maruyama ensembles against drawing their normals alone
+  (CPU time), on the default backend and on the NumPy fallback;
+* :mod:`bench_mintime` -- the structured minimum-time solver against CasADi + IPOPT
+  at ``N = 200`` (wall time, side by side);
+* :mod:`bench_check` -- the whole ``kalman check``, serial and ``-j 2`` (wall time).
+
+It prints one table (measure, value, target, met) and writes it to
+``docs/performance.md`` with a description of the machine and its load.  Every
+number in the table and in the closing note comes from this run.
+
+The prose of that file, above its marker line, is kept; everything below the
+marker is replaced.  Run it from the repository root so that the sibling
+benchmark modules import (``python benchmarks/run_all.py``):
+``[--quick] [--check] [--no-write] [--skip NAME ...]``;
+``--check`` exits with status 1 if a measured value misses its target.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import importlib.metadata as metadata
+import os
+import platform
+import statistics
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import bench_check
+import bench_codegen
+import bench_noise
+
+HERE = Path(__file__).resolve().parent
+DOC = HERE.parent / "docs" / "performance.md"
+
+#: the line of ``docs/performance.md`` after which this script writes; the text above is prose
+MARKER = "<!-- measured: everything below is written by benchmarks/run_all.py -->"
+NAMES = ("codegen", "noise", "mintime", "check")
+
+
+@dataclass(frozen=True)
+class Row:
+    """One line of the table: a measured value and its target (``None``: no target)."""
+
+    measure: str
+    value: float
+    unit: str
+    target: str
+    met: bool | None
+
+    def cells(self) -> list[str]:
+        """The row as table cells."""
+        mark = {True: "yes", False: "no", None: "-"}[self.met]
+        return [self.measure, f"{self.value:.3g}{self.unit}", self.target, mark]
+
+
+def codegen_rows(quick: bool) -> list[Row]:
+    """The slowest generated/hand-written ratio and the one per quantity."""
+    timings = bench_codegen.run(10**5 if quick else 10**6, 5 if quick else 15, 20210101)
+    rows = [Row(f"codegen {t.name}: generated / hand", t.ratio, " x", "<= 1", t.ratio <= 1)
+            for t in timings]  # fmt: skip
+    return rows
+
+
+def noise_rows(quick: bool) -> list[Row]:
+    """Ensemble / RNG floor on the default backend and on the NumPy fallback."""
+    timing = bench_noise.measure(paths=1000, steps=400, repeat=2 if quick else 5)
+    default = timing.default_backend
+    rows = [
+        Row(
+            f"Euler-Maruyama 1000 paths, default install ({default}) / RNG floor",
+            timing.ratio(default),
+            " x",
+            f"<= {bench_noise.TARGET:g}",
+            timing.ratio(default) <= bench_noise.TARGET,
+        )
+    ]
+    if default != "numpy":
+        rows.append(
+            Row(
+                "Euler-Maruyama 1000 paths, NumPy fallback / RNG floor",
+                timing.ratio("numpy"),
+                " x",
+                "-",
+                None,
+            )  # fmt: skip
+        )
+    return rows
+
+
+#: the target of issue 14 for CasADi(N = 200) / ours
+MINTIME_TARGET = 30.0
+
+
+def mintime_rows(quick: bool) -> list[Row]:
+    """CasADi (N = 200, faster scheme, one cold start) over the structured solver."""
+    try:
+        import bench_mintime
+    except ImportError as error:  # CasADi is the optional "bench" extra
+        print(f"minimum time skipped: {error}")
+        return []
+    ratios = bench_mintime.figure3((1.0, 1.5) if quick else bench_mintime.FIGURE3_RATIOS,
+                                   (bench_mintime.RATIO_N,), 1 if quick else 3)  # fmt: skip
+    if not ratios:
+        return []
+    median = statistics.median(ratios)
+    return [Row(f"minimum time: CasADi(N = {bench_mintime.RATIO_N}) / ours, median over r",
+                median, " x", f">= {MINTIME_TARGET:g}", median >= MINTIME_TARGET)]  # fmt: skip
+
+
+#: worker counts of the timed ``kalman check`` runs (``--check-jobs``)
+CHECK_JOBS: list[int] = [1, 2]
+
+
+def check_rows(quick: bool) -> list[Row]:
+    """Wall times of ``kalman check`` serial and ``-j 2``, and whether the reports agree."""
+    runs = bench_check.measure(CHECK_JOBS)
+    rows = []
+    for run in runs:
+        load = f" (load {run.load_before:.1f} -> {run.load_after:.1f})"
+        target = f"< {bench_check.TARGET:g} s" if run.jobs == 2 else "-"
+        met = run.seconds < bench_check.TARGET if run.jobs == 2 else None
+        rows.append(Row(f"kalman check -j {run.jobs}, wall{load}", run.seconds, " s", target, met))
+    if sorted(r.jobs for r in runs) == [1, 2]:
+        serial, parallel = sorted(runs, key=lambda r: r.jobs)
+        rows.append(Row("kalman check: -j 2 / serial", parallel.seconds / serial.seconds,
+                        " x", "-", None))  # fmt: skip
+    rows.append(Row("kalman check: reports identical across -j", float(bench_check.identical(runs)),
+                    "", "1", bench_check.identical(runs)))  # fmt: skip
+    return rows
+
+
+RUNNERS: dict[str, Callable[[bool], list[Row]]] = {
+    "codegen": codegen_rows,
+    "noise": noise_rows,
+    "mintime": mintime_rows,
+    "check": check_rows,
+}
+
+
+def _version(name: str) -> str:
+    try:
+        return metadata.version(name)
+    except metadata.PackageNotFoundError:
+        return "not installed"
+
+
+def machine() -> list[str]:
+    """A description of this machine and installation, one item per line."""
+    model = platform.processor() or "unknown processor"
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        for line in cpuinfo.read_text(encoding="utf-8", errors="replace").splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    load = ", ".join(f"{v:.2f}" for v in os.getloadavg())
+    packages = ", ".join(
+        f"{p} {_version(p)}" for p in ("numpy", "scipy", "sympy", "numba", "casadi")
+    )
+    return [
+        f"{model}, {os.cpu_count()} logical cores, {platform.system()} {platform.machine()}",
+        f"Python {platform.python_version()}; {packages}",
+        f"load average (1, 5, 15 min) at the end of the run: {load}",
+    ]
+
+
+def table(rows: list[Row]) -> str:
+    """The rows as a Markdown table."""
+    lines = ["| Measure | Value | Target | Met |", "|---|---|---|---|"]
+    lines += ["| " + " | ".join(r.cells()) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def document(old: str, rows: list[Row], date: str, quick: bool) -> str:
+    """``docs/performance.md``: its prose up to :data:`MARKER`, then this run's numbers."""
+    header = old.split(MARKER, 1)[0].rstrip() + "\n\n" + MARKER
+    missed = [r.measure for r in rows if r.met is False]
+    note = "every target met" if not missed else "targets missed: " + "; ".join(missed)
+    return "\n".join([
+        header, "", f"## Measured on {date}{' (quick settings)' if quick else ''}", "",
+        *(f"- {line}" for line in machine()), "", table(rows), "",
+        f"Closing note: {len(rows)} measures, {note}.", "",
+    ])  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the selected benchmarks, print the table, write the document."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer points, repeats and runs")
+    parser.add_argument("--check", action="store_true", help="exit 1 if a target is missed")
+    parser.add_argument("--no-write", action="store_true", help=f"do not write {DOC.name}")
+    parser.add_argument("--skip", nargs="*", default=[], choices=NAMES)
+    parser.add_argument("--check-jobs", type=int, nargs="+", default=[1, 2],
+                        help="worker counts of the timed kalman check runs")  # fmt: skip
+    args = parser.parse_args(argv)
+    CHECK_JOBS[:] = args.check_jobs
+    rows: list[Row] = []
+    for name in NAMES:
+        if name not in args.skip:
+            print(f"== {name}", flush=True)
+            rows += RUNNERS[name](args.quick)
+    print()
+    print(table(rows))
+    for line in machine():
+        print(line)
+    if not args.no_write:
+        date = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d")
+        old = DOC.read_text(encoding="utf-8") if DOC.exists() else "# Performance\n"
+        DOC.write_text(document(old, rows, date, args.quick), encoding="utf-8")
+        print(f"wrote {DOC.relative_to(HERE.parent)}")
+    return 1 if args.check and any(r.met is False for r in rows) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
