@@ -1,8 +1,10 @@
 """Wall time of the whole ``kalman check``, serial and over two workers.
 
 Each run is a fresh ``kalman check`` process, as a user starts it, timed from
-here; the load average of the machine before and after each run is printed
-with it, because on a shared machine the wall time depends on what else runs.
+here, with the CPU time of all its processes (user plus system, workers
+included); the load average of the machine before and after each run is
+printed with it, because on a shared machine the wall time depends on what
+else runs.
 The JSON reports of the runs are compared: they must be byte-identical (the
 verdicts do not depend on the number of workers), and ``--check`` fails if not.
 
@@ -15,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -34,6 +37,7 @@ class CheckRun:
 
     jobs: int
     seconds: float
+    cpu_seconds: float
     load_before: float
     load_after: float
     report: bytes
@@ -49,6 +53,7 @@ def time_check(jobs: int) -> CheckRun:
     with tempfile.TemporaryDirectory() as directory:
         report = Path(directory) / "report.json"
         before = os.getloadavg()[0]
+        usage = resource.getrusage(resource.RUSAGE_CHILDREN)
         start = time.perf_counter()
         done = subprocess.run(
             [*_kalman(), "check", "-j", str(jobs), "--json", str(report)],
@@ -58,9 +63,11 @@ def time_check(jobs: int) -> CheckRun:
             check=False,
         )
         seconds = time.perf_counter() - start
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime - usage.ru_utime) + (after.ru_stime - usage.ru_stime)
         if done.returncode != 0:
             raise SystemExit(f"kalman check -j {jobs} failed: {done.stderr.strip()[-300:]}")
-        return CheckRun(jobs, seconds, before, os.getloadavg()[0], report.read_bytes())
+        return CheckRun(jobs, seconds, cpu, before, os.getloadavg()[0], report.read_bytes())
 
 
 def measure(jobs: Sequence[int] = (1, 2)) -> list[CheckRun]:
@@ -80,9 +87,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--check", type=float, nargs="?", const=TARGET, default=None)
     args = parser.parse_args(argv)
     runs = measure(args.jobs)
-    print(f"{'run':<22}{'wall (s)':>10}{'load before':>13}{'load after':>12}")
+    print(f"{'run':<22}{'wall (s)':>10}{'CPU (s)':>9}{'load before':>13}{'load after':>12}")
     for r in runs:
-        print(f"{'kalman check -j ' + str(r.jobs):<22}{r.seconds:>10.1f}"
+        print(f"{'kalman check -j ' + str(r.jobs):<22}{r.seconds:>10.1f}{r.cpu_seconds:>9.1f}"
               f"{r.load_before:>13.2f}{r.load_after:>12.2f}")  # fmt: skip
     same = identical(runs)
     print(f"{os.cpu_count()} logical cores; reports identical across runs: {same}")

@@ -128,6 +128,8 @@ def check_rows(quick: bool) -> list[Row]:
         target = f"< {bench_check.TARGET:g} s" if run.jobs == 2 else "-"
         met = run.seconds < bench_check.TARGET if run.jobs == 2 else None
         rows.append(Row(f"kalman check -j {run.jobs}, wall{load}", run.seconds, " s", target, met))
+        rows.append(Row(f"kalman check -j {run.jobs}, CPU of all its processes",
+                        run.cpu_seconds, " s", "-", None))  # fmt: skip
     if sorted(r.jobs for r in runs) == [1, 2]:
         serial, parallel = sorted(runs, key=lambda r: r.jobs)
         rows.append(Row("kalman check: -j 2 / serial", parallel.seconds / serial.seconds,
