@@ -70,9 +70,12 @@ def time_check(jobs: int) -> CheckRun:
         return CheckRun(jobs, seconds, cpu, before, os.getloadavg()[0], report.read_bytes())
 
 
-def measure(jobs: Sequence[int] = (1, 2)) -> list[CheckRun]:
-    """Time one run per entry of ``jobs``."""
-    return [time_check(j) for j in jobs]
+def measure(jobs: Sequence[int] = (1, 2), keep: Path | None = None) -> list[CheckRun]:
+    """Time one run per entry of ``jobs``; ``keep`` receives the last JSON report."""
+    runs = [time_check(j) for j in jobs]
+    if keep is not None and runs:
+        keep.write_bytes(runs[-1].report)
+    return runs
 
 
 def identical(runs: Sequence[CheckRun]) -> bool:

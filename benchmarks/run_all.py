@@ -118,10 +118,13 @@ def mintime_rows(quick: bool) -> list[Row]:
 #: worker counts of the timed ``kalman check`` runs (``--check-jobs``)
 CHECK_JOBS: list[int] = [1, 2]
 
+#: where to copy the last ``kalman check`` JSON report (``--keep-report``)
+KEEP: list[Path] = []
+
 
 def check_rows(quick: bool) -> list[Row]:
     """Wall times of ``kalman check`` serial and ``-j 2``, and whether the reports agree."""
-    runs = bench_check.measure(CHECK_JOBS)
+    runs = bench_check.measure(CHECK_JOBS, KEEP[0] if KEEP else None)
     rows = []
     for run in runs:
         load = f" (load {run.load_before:.1f} -> {run.load_after:.1f})"
@@ -134,8 +137,9 @@ def check_rows(quick: bool) -> list[Row]:
         serial, parallel = sorted(runs, key=lambda r: r.jobs)
         rows.append(Row("kalman check: -j 2 / serial", parallel.seconds / serial.seconds,
                         " x", "-", None))  # fmt: skip
-    rows.append(Row("kalman check: reports identical across -j", float(bench_check.identical(runs)),
-                    "", "1", bench_check.identical(runs)))  # fmt: skip
+    if len(runs) >= 2:
+        same = bench_check.identical(runs)
+        rows.append(Row("kalman check: reports identical across -j", float(same), "", "1", same))
     return rows
 
 
@@ -202,8 +206,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--skip", nargs="*", default=[], choices=NAMES)
     parser.add_argument("--check-jobs", type=int, nargs="+", default=[1, 2],
                         help="worker counts of the timed kalman check runs")  # fmt: skip
+    parser.add_argument("--keep-report", type=Path, default=None, metavar="FILE")
     args = parser.parse_args(argv)
     CHECK_JOBS[:] = args.check_jobs
+    KEEP[:] = [args.keep_report] if args.keep_report else []
     rows: list[Row] = []
     for name in NAMES:
         if name not in args.skip:

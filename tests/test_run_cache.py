@@ -118,3 +118,44 @@ def test_reports_do_not_depend_on_the_recorded_history(tmp_path, monkeypatch):
     record_costs({claim: float(i) for i, claim in enumerate(ids)})
     assert submission_order(ids, load_costs()) == [2, 1, 0]
     assert render_json(run_claims(selected, jobs=2)) == first
+
+
+def _budget_claim(check_name: str, seconds: float):
+    from kalman.claims.registry import Claim, ClaimKind
+
+    return Claim(
+        id=check_name,
+        location="test",
+        kind=ClaimKind.IDENTITY,
+        statement="a test claim",
+        printed_latex=(),
+        assumptions=(),
+        check=check_name,
+        budget_seconds=seconds,
+    )
+
+
+def test_the_budget_counts_cpu_time_not_wall_time():
+    """A check that waits longer than its budget is decided; one that computes past it is not."""
+    import time
+
+    from kalman.claims.registry import Outcome, Verdict, check
+    from kalman.claims.report import run_one
+
+    @check("test-budget-waits")
+    def waits(claim, printed):
+        time.sleep(0.6)
+        return Outcome(Verdict.CONFIRMED, "waited", "waited")
+
+    @check("test-budget-computes")
+    def computes(claim, printed):
+        deadline = time.process_time() + 2.0
+        while time.process_time() < deadline:
+            pass
+        return Outcome(Verdict.CONFIRMED, "computed", "computed")
+
+    waited = run_one(_budget_claim("test-budget-waits", 0.3), ())
+    computed = run_one(_budget_claim("test-budget-computes", 0.3), ())
+    assert waited.outcome.verdict == Verdict.CONFIRMED
+    assert computed.outcome.verdict == Verdict.INCONCLUSIVE
+    assert computed.outcome.reason == "CPU time budget of 0.3 s exceeded"

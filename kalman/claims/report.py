@@ -64,12 +64,17 @@ def _alarm(signum, frame):  # pragma: no cover - signal handler
 
 
 def run_one(claim: Claim, printed: tuple[str, ...]) -> ClaimResult:
-    """Run one check within its time budget; any failure becomes ``inconclusive``."""
+    """Run one check within its time budget; any failure becomes ``inconclusive``.
+
+    The budget counts the CPU time of this process (``ITIMER_PROF``), not wall
+    time, so that the load of the machine or the number of workers does not
+    decide a verdict.
+    """
     start = time.perf_counter()
     use_alarm = hasattr(signal, "setitimer")
     if use_alarm:
-        previous = signal.signal(signal.SIGALRM, _alarm)
-        signal.setitimer(signal.ITIMER_REAL, claim.budget_seconds)
+        previous = signal.signal(signal.SIGPROF, _alarm)
+        signal.setitimer(signal.ITIMER_PROF, claim.budget_seconds)
     try:
         outcome = registered_check(claim.check)(claim, printed)
         if not isinstance(outcome, Outcome):
@@ -78,7 +83,7 @@ def run_one(claim: Claim, printed: tuple[str, ...]) -> ClaimResult:
         outcome = Outcome(
             Verdict.INCONCLUSIVE,
             "time budget exceeded",
-            f"time budget of {claim.budget_seconds:g} s exceeded",
+            f"CPU time budget of {claim.budget_seconds:g} s exceeded",
         )
     except Exception as exc:  # a failing check must not stop the run
         where = traceback.extract_tb(exc.__traceback__)[-1]
@@ -90,8 +95,8 @@ def run_one(claim: Claim, printed: tuple[str, ...]) -> ClaimResult:
         )
     finally:
         if use_alarm:
-            signal.setitimer(signal.ITIMER_REAL, 0)
-            signal.signal(signal.SIGALRM, previous)
+            signal.setitimer(signal.ITIMER_PROF, 0)
+            signal.signal(signal.SIGPROF, previous)
     return ClaimResult(claim, outcome, time.perf_counter() - start, printed)
 
 

@@ -1,4 +1,4 @@
-"""Source text of the Euler--Maruyama step kernel, for NumPy and for numba alike.
+"""The Euler--Maruyama step kernel, printed once and loaded for NumPy and for numba alike.
 
 The drift of a :class:`~kalman.systems.system.ControlSystem` is printed once
 (:class:`~kalman.numerics.printers.KernelPrinter`) as straight-line scalar code
@@ -188,7 +188,7 @@ def load_function(source: str, namespace: dict[str, object], name: str) -> Calla
     tracebacks show the printed text (registered in :mod:`linecache`).
     """
     digest = hashlib.sha256(source.encode("utf-8")).hexdigest()[:16]
-    filename = f"<kalman.numerics.codegen kernel {digest}>"
+    filename = f"<kalman generated {name} {digest}>"
     linecache.cache[filename] = (len(source), None, source.splitlines(True), filename)
     exec(compile(source, filename, "exec"), namespace)  # noqa: S102 - printed by kalman
     return namespace[name]
