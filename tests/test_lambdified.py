@@ -114,6 +114,10 @@ def test_equal_inputs_share_one_function_and_other_options_do_not():
     assert lambdified([a for a in arguments], list(expr), cse=True) is first
     assert lambdified(arguments, expr, cse=False) is not first
     assert lambdified(arguments, expr, cse=True, backend="mpmath") is not first
+    x, y = sp.symbols("x y")
+    mutable = lambdified([x, y], sp.Matrix([[x * y, x]]))
+    assert lambdified([x, y], sp.Matrix([[x * y, x]])) is mutable  # by content
+    assert lambdified([x, y], sp.Matrix([[x * y, y]])) is not mutable
 
 
 def test_awkward_symbol_names_are_renamed():

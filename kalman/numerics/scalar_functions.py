@@ -117,20 +117,50 @@ def lambdified(
             raise ModelError(f"arguments: item {i} must be a symbol or a sequence of symbols")
         items.append(argument if isinstance(argument, sp.Symbol) else group)
     arguments = items
+    identity = _identity((backend, cse, name, tuple(arguments), expr))
+    known = _IDENTITY_CACHE.get(identity) if identity is not None else None
+    if known is not None:
+        return known[1]
     layout = sp.Tuple(*(a if isinstance(a, sp.Symbol) else sp.Tuple(*a) for a in arguments))
     text = f"{backend}\n{cse}\n{name}\n{sp.srepr(layout)}\n{sp.srepr(expr)}"
     key = hashlib.sha256(text.encode("utf-8")).hexdigest()
     function = _FUNCTION_CACHE.get(key)
     if function is None:
         function = _print_and_load(arguments, expr, backend, cse, name)
-        if len(_FUNCTION_CACHE) >= _CACHE_SIZE:
-            del _FUNCTION_CACHE[next(iter(_FUNCTION_CACHE))]
-        _FUNCTION_CACHE[key] = function
+        _bounded_put(_FUNCTION_CACHE, key, function)
+    if identity is not None:  # keeps the objects alive, so their ids stay theirs
+        _bounded_put(_IDENTITY_CACHE, identity, ((arguments, expr), function))
     return function
+
+
+def _identity(value: object) -> tuple | None:
+    """A key of the very objects in ``value`` (immutable SymPy objects, strings, flags).
+
+    ``None`` when ``value`` holds anything mutable (a mutable Matrix), which
+    then goes by content only.
+    """
+    if isinstance(value, (list, tuple)):
+        parts = [_identity(v) for v in value]
+        return None if any(p is None for p in parts) else (type(value).__name__, *parts)
+    if isinstance(value, sp.Basic):
+        return ("id", id(value))
+    if isinstance(value, (str, bool, int)):
+        return ("value", value)
+    return None
+
+
+def _bounded_put(cache: dict, key: object, value: object) -> None:
+    if len(cache) >= _CACHE_SIZE:
+        del cache[next(iter(cache))]
+    cache[key] = value
 
 
 #: functions of :func:`lambdified`, by the SHA-256 of backend, options, arguments and expression
 _FUNCTION_CACHE: dict[str, Callable[..., object]] = {}
+
+#: the same functions by the identity of the (immutable) argument and expression objects,
+#: which saves the ``srepr`` of an expression passed again, as the simulator does per call
+_IDENTITY_CACHE: dict[tuple, tuple[tuple[object, object], Callable[..., object]]] = {}
 
 
 def _print_and_load(
@@ -169,3 +199,4 @@ def _print_and_load(
 def clear_functions() -> None:
     """Forget every function made by :func:`lambdified`."""
     _FUNCTION_CACHE.clear()
+    _IDENTITY_CACHE.clear()
