@@ -11,5 +11,9 @@ import os
 
 from hypothesis import settings
 
+# the suite never writes the user's cost history (kalman.claims.schedule); tests that need
+# one point KALMAN_CACHE_DIR at a temporary folder themselves
+os.environ.setdefault("KALMAN_CACHE_DIR", "")
+
 settings.register_profile("ci", derandomize=True, deadline=None, max_examples=15)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
