@@ -13,6 +13,7 @@ import math
 import numpy as np
 import sympy as sp
 from kalman.checks.figures import care_needed, orientation
+from kalman.checks.policy import Case, sweep_outcome
 
 from kalman.analysis.pontryagin import hamiltonian, singular_control
 from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check
@@ -82,108 +83,128 @@ def _check_figure3_setup(claim: Claim) -> None:
         _same(claim, key, stated[1], b)
 
 
-def _panel_contrast(data) -> tuple[dict[str, float], dict[str, float]]:
-    """The x-spread at the crossing level and the largest path deviation, per panel."""
-    spread = {
-        k: float(np.nanmax(c) - np.nanmin(c))
-        for k, c in (("a", data.crossing_a), ("b", data.crossing_b))
-    }
-    deviation = {"a": float(np.max(data.distance_a)), "b": float(np.max(data.distance_b))}
-    return spread, deviation
-
-
-def _headings(claim: Claim, key: str) -> tuple[float, ...]:
+def _list(claim: Claim, key: str) -> tuple[tuple[str, float], ...]:
+    """A comma-separated list of ``[claim.data]``, each entry as text and as a number."""
     text = str(claim.data.get(key, "")).strip()
-    return tuple(float(sp.sympify(h)) for h in text.split(",")) if text else ()
+    if not text:
+        raise ClaimsError(f"{claim.id}: [claim.data] needs {key!r}")
+    try:
+        return tuple((h.strip(), float(sp.sympify(h))) for h in text.split(","))
+    except (sp.SympifyError, TypeError, ValueError):
+        raise ClaimsError(
+            f"{claim.id}: [claim.data] {key} = {text!r} is not a list of numbers"
+        ) from None
+
+
+def printed_level(printed: tuple[str, ...], claim_id: str) -> tuple[float, float]:
+    """The level of a printed ``y\\approx1.4`` and half a unit in its last printed digit."""
+    matches = [p for p in printed if p.replace(" ", "").startswith("y\\approx")]
+    if len(matches) != 1:
+        raise ClaimsError(f"{claim_id}: needs one printed formula 'y\\approx ...'")
+    text = matches[0].replace(" ", "")[len("y\\approx") :]
+    try:
+        value = float(text)
+    except ValueError:
+        raise ClaimsError(f"{claim_id}: cannot read the printed level {matches[0]!r}") from None
+    decimals = len(text.split(".")[1]) if "." in text else 0
+    return value, 0.5 * 10.0**-decimals
+
+
+def _asymmetry_cases(profile, level: float, half_unit: float, setting: str) -> list[Case]:
+    """The four readings of the panel contrast at one initial heading."""
+    at = care_needed.crossing_spreads
+    data = care_needed.care_needed_data(theta0=profile.theta0)
+    at_level = at(data.path_b, np.array([level]))[0] / at(data.path_a, np.array([level]))[0]
+    along = profile.spread_b / profile.spread_a
+    return [
+        Case(setting, f"x-spread at y = {level:g}, (b)/(a)", float(at_level), 1.0),
+        Case(
+            setting,
+            "x-spread along the path, smallest (b)/(a) over the levels",
+            float(np.nanmin(along)),
+            1.0,
+        ),
+        Case(
+            setting,
+            "largest path deviation, (b)/(a)",
+            profile.deviation_b / profile.deviation_a,
+            1.0,
+        ),
+        Case(
+            setting,
+            f"|y - {level:g}| at the largest deviation of (b)",
+            abs(float(profile.farthest_b[1]) - level),
+            half_unit,
+            "<",
+        ),
+    ]
 
 
 @check("robustness_asymmetry")
 def robustness_asymmetry(claim: Claim, printed: tuple[str, ...]) -> Outcome:
-    """Spread at ``y = 1.4`` and largest path deviation, panel (b) against panel (a)."""
+    """Panel (b) against panel (a) under four readings, from every declared initial heading."""
     _check_figure3_setup(claim)
-    factor = _number(claim, "contrast_factor")
-    data = care_needed.care_needed_data()
-    family = care_needed.care_needed_solutions()
-    spread, deviation = _panel_contrast(data)
-    miss = {"a": float(np.max(data.miss_a)), "b": float(np.max(data.miss_b))}
-    nominal_path = data.path_a[data.nominal]  # r = 1.5 under its own policy (same in panel b)
-    length = float(np.sum(np.linalg.norm(np.diff(nominal_path, axis=0), axis=1)))
-    local = spread["b"] >= factor * spread["a"]
-    whole = deviation["b"] >= factor * deviation["a"]
-    certified = all(s.certificate.passed for s in family.solutions)
-    holds = local and whole and certified
-    ratios = {"spread": spread["b"] / spread["a"], "deviation": deviation["b"] / deviation["a"]}
-    sequences = sorted({_sequence(s) for s in family.solutions})
+    level, half_unit = printed_level(printed, claim.id)
+    headings = _list(claim, "initial_headings")
+    lo, hi, count = (v for _, v in _list(claim, "levels"))
+    levels = np.linspace(lo, hi, int(count))
+    cases: list[Case] = []
     details: dict[str, object] = {}
-    for r, s in zip(data.aspect_ratios, family.solutions):
-        details[f"minimum time, r = {r:g}"] = _t(s.T)
-    for r, s in zip(data.aspect_ratios, family.solutions):
-        details[f"switching times, r = {r:g}"] = _switches(s)
-    details.update(
-        {
-            "arc sequences": sequences,
-            "all certified": str(certified),
-            "x-spread at y = 1.4, panel (a)": _g(spread["a"]),
-            "x-spread at y = 1.4, panel (b)": _g(spread["b"]),
-            "spread ratio (b)/(a)": _g(ratios["spread"]),
-            "largest path deviation, panel (a)": _g(deviation["a"]),
-            "largest path deviation, panel (b)": _g(deviation["b"]),
-            "nominal path length": _g(length),
-            "deviation ratio (b)/(a)": _g(ratios["deviation"]),
-            "largest endpoint miss, panel (a)": _g(miss["a"]),
-            "largest endpoint miss, panel (b)": _g(miss["b"]),
-            "contrast factor required": _g(factor),
-            "search": _family_search(family),
-            "continuation": f"{family.rounds} seeding round(s), improved: {list(family.improved)}",
-        }
-    )
-    # does the verdict hinge on the initial heading the paper does not print?
-    other_verdicts = []
-    for h_text, heading in zip(
-        str(claim.data.get("sensitivity_headings", "")).split(","),
-        _headings(claim, "sensitivity_headings"),
-    ):
-        s_h, d_h = _panel_contrast(care_needed.care_needed_data(theta0=heading))
-        ratio_s, ratio_d = s_h["b"] / s_h["a"], d_h["b"] / d_h["a"]
-        holds_h = ratio_s >= factor and ratio_d >= factor
-        other_verdicts.append(holds_h)
-        details[f"theta_0 = {h_text.strip()}: spread ratio, deviation ratio (b)/(a)"] = [
-            _g(ratio_s),
-            _g(ratio_d),
+    profiles = {}
+    for text, heading in headings:
+        profile = care_needed.asymmetry_profile(heading, levels)
+        if not profile.certified:
+            return Outcome(
+                Verdict.INCONCLUSIVE,
+                "certified minimum-time policies",
+                f"theta_0 = {text}: an optimum failed its Pontryagin certificate",
+            )
+        profiles[text] = profile
+        cases += _asymmetry_cases(profile, level, half_unit, f"theta_0 = {text}")
+        ratio = profile.spread_b / profile.spread_a
+        details[f"theta_0 = {text}: spread ratio (b)/(a) at y = {lo:g}..{hi:g}"] = [
+            _g(v) for v in ratio
         ]
-    reason = (
-        f"spread at y = 1.4: (b)/(a) = {ratios['spread']:.3g}; largest path deviation: "
-        f"(b)/(a) = {ratios['deviation']:.3g} (required >= {factor:g} for both)"
+        details[f"theta_0 = {text}: largest deviation (a), (b), nominal path length"] = [
+            _g(profile.deviation_a),
+            _g(profile.deviation_b),
+            _g(profile.path_length),
+        ]
+        details[f"theta_0 = {text}: farthest point of (a), of (b)"] = [
+            [_g(v) for v in profile.farthest_a],
+            [_g(v) for v in profile.farthest_b],
+        ]
+    family = care_needed.care_needed_solutions()
+    for r, s in zip(care_needed.ASPECT_RATIOS, family.solutions):
+        details[f"theta_0 = pi/2: minimum time, r = {r:g}"] = _t(s.T)
+    details["theta_0 = pi/2: arc sequences"] = sorted({_sequence(s) for s in family.solutions})
+    details["theta_0 = pi/2: search"] = _family_search(family)
+    first_text, first = next(iter(profiles.items()))
+    ratio = first.spread_b / first.spread_a
+    others = [p for t, p in profiles.items() if t != first_text]
+    largest = max((max(p.deviation_a, p.deviation_b) / p.path_length for p in others), default=0)
+    conclusion = (
+        f"from theta_0 = {first_text}: the x-spread of panel (b) exceeds that of panel (a) by a "
+        f"factor {np.nanmin(ratio):.2g} to {np.nanmax(ratio):.2g} for y in [{lo:g}, {hi:g}], and "
+        f"the point of (b) farthest from the nominal path is at y = {first.farthest_b[1]:.3g}; "
+        f"the largest deviations are {first.deviation_a:.2g} in (a)"
+        + (" (its endpoint miss)" if first.endpoint_is_farthest_a else "")
+        + f" and {first.deviation_b:.2g} in (b), "
+        f"{100 * max(first.deviation_a, first.deviation_b) / first.path_length:.2g} % of the "
+        "nominal path at most, so as a whole the paths of (b) deviate "
+        + ("less than" if first.deviation_b < first.deviation_a else "more than")
+        + " those of (a)"
+        + (
+            f"; from the other headings the deviations reach {100 * largest:.2g} % of the path "
+            "and the contrast changes with the heading (sweep table)"
+            if others
+            else ""
+        )
     )
-    conclusion = ""
-    if not holds:
-        parts = []
-        if local:
-            parts.append(
-                f"the larger spread of panel (b) near y = 1.4 is reproduced (x {ratios['spread']:.2g})"
-            )
-        if not whole:
-            parts.append(
-                f"but the whole paths deviate alike in both panels (largest distances "
-                f"{deviation['a']:.2g} and {deviation['b']:.2g}, "
-                f"{100 * deviation['a'] / length:.2g} % and {100 * deviation['b'] / length:.2g} % "
-                f"of the nominal path length)"
-            )
-        if not certified:
-            parts.append("and some optimum failed its certificate")
-        parts.append(f"every optimal policy has the arc sequence {', '.join(sequences)}")
-        if other_verdicts:
-            agree = sum(not v for v in other_verdicts)
-            parts.append(
-                f"the rule also fails at {agree} of the {len(other_verdicts)} other initial "
-                "headings tried (details)"
-            )
-        conclusion = "; ".join(parts)
-    return Outcome(
-        Verdict.EVIDENCE if holds else Verdict.REFUTED,
+    return sweep_outcome(
+        cases,
         "certified minimum-time policies (arc-sequence shooting, Pontryagin certificate), "
-        "closed-form Jeffery arcs; path metrics on 401 uniform samples",
-        reason,
+        "closed-form Jeffery arcs; path metrics on 401 uniform samples, crossings interpolated",
         details=details,
         conclusion=conclusion,
     )

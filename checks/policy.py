@@ -106,14 +106,20 @@ def _names(cases: Iterable[Case], attribute: str) -> list[str]:
     return seen
 
 
-def _describe(cases: Sequence[Case], everything: Sequence[Case]) -> str:
-    """Which readings at which settings (compactly: 'all settings' when every one)."""
-    all_settings = _names(everything, "setting")
+def _describe(cases: Sequence[Case]) -> str:
+    """Per reading, the settings at which it holds ('every setting' or 'none' when so)."""
     parts = []
     for reading in _names(cases, "reading"):
-        settings = [c.setting for c in cases if c.reading == reading]
-        where = "every setting" if len(settings) == len(all_settings) else ", ".join(settings)
-        parts.append(f"{reading} ({where})")
+        mine = [c for c in cases if c.reading == reading]
+        good = [c.setting for c in mine if c.holds]
+        where = (
+            "every setting"
+            if len(good) == len(mine)
+            else "no setting"
+            if not good
+            else ", ".join(good)
+        )
+        parts.append(f"{reading}: holds at {where}")
     return "; ".join(parts)
 
 
@@ -151,10 +157,7 @@ def decide_sweep(cases: Sequence[Case]) -> SweepDecision:
         )
     else:
         verdict = Verdict.EVIDENCE
-        reason = (
-            f"holds in {len(held)} of {len(cases)} cases ({size}): holds for "
-            f"{_describe(held, cases)}; fails for {_describe(failed, cases)}"
-        )
+        reason = f"holds in {len(held)} of {len(cases)} cases ({size}); {_describe(cases)}"
     return SweepDecision(verdict, reason, table, witness, held, failed)
 
 

@@ -35,11 +35,15 @@ from kalman.systems.models import swimmer_in_shear
 
 __all__ = [
     "ASPECT_RATIOS",
+    "AsymmetryProfile",
     "CareNeededData",
     "FIGURE",
+    "asymmetry_profile",
     "care_needed_data",
     "care_needed_solutions",
     "figure3_problem",
+    "crossing_spreads",
+    "farthest_point",
     "path_distance",
 ]
 
@@ -154,6 +158,32 @@ def _segment_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
     return np.min(np.linalg.norm(points[:, None, :] - nearest, axis=-1), axis=1)
 
 
+def farthest_point(path: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """The sample of ``path`` farthest from the polyline ``reference``, shape ``(2,)``."""
+    return path[int(np.argmax(_segment_distance(path, reference)))]
+
+
+def crossing_spreads(paths: np.ndarray, levels: np.ndarray) -> np.ndarray:
+    """``max - min`` over the paths of ``x`` where each first reaches ``y = level``, per level.
+
+    ``paths`` has shape ``(R, M, 2)``; the crossing is interpolated linearly between the
+    samples (paths that never reach a level are left out of its spread; ``NaN`` if none do).
+    """
+    spreads = np.full(len(levels), np.nan)
+    for k, level in enumerate(levels):
+        xs = []
+        for path in paths:
+            y = path[:, 1]
+            up = np.flatnonzero((y[:-1] < level) & (y[1:] >= level))
+            if up.size:
+                i = int(up[0])
+                w = (level - y[i]) / (y[i + 1] - y[i])
+                xs.append(path[i, 0] + w * (path[i + 1, 0] - path[i, 0]))
+        if xs:
+            spreads[k] = max(xs) - min(xs)
+    return spreads
+
+
 def path_distance(path: np.ndarray, reference: np.ndarray) -> float:
     """Hausdorff distance between two sampled paths, each point measured to the other polyline."""
     return float(
@@ -225,6 +255,68 @@ def care_needed_data(
     )
     _DATA[key] = data
     return data
+
+
+@dataclass(frozen=True)
+class AsymmetryProfile:
+    """The panel contrast of Figure 3 from one initial heading (the data of its decision).
+
+    Attributes
+    ----------
+    theta0 : float
+    levels : numpy.ndarray, shape ``(L,)``
+        The levels ``y`` of the along-path reading.
+    spread_a, spread_b : numpy.ndarray, shape ``(L,)``
+        ``x``-spread of the first crossings of each level, per panel.
+    deviation_a, deviation_b : float
+        Largest Hausdorff distance to the nominal path, per panel.
+    farthest_a, farthest_b : numpy.ndarray, shape ``(2,)``
+        The point of the most deviating path of each panel farthest from the nominal path.
+    endpoint_is_farthest_a : bool
+        Whether that point of panel (a) is its path's endpoint.
+    path_length : float
+        Length of the nominal path.
+    certified : bool
+        Whether every optimum passed its Pontryagin certificate.
+    """
+
+    theta0: float
+    levels: np.ndarray
+    spread_a: np.ndarray
+    spread_b: np.ndarray
+    deviation_a: float
+    deviation_b: float
+    farthest_a: np.ndarray
+    farthest_b: np.ndarray
+    endpoint_is_farthest_a: bool
+    path_length: float
+    certified: bool
+
+
+def asymmetry_profile(
+    theta0: float, levels: np.ndarray, progress: Progress = no_progress
+) -> AsymmetryProfile:
+    """Spreads along ``y`` and largest deviations of both panels, from the initial heading ``theta0``."""
+    data = care_needed_data(progress, theta0=theta0)
+    family = care_needed_solutions(ASPECT_RATIOS, progress, theta0)
+    levels = np.asarray(levels, dtype=float)
+    reference = data.path_a[data.nominal]
+    worst = {k: int(np.argmax(getattr(data, f"distance_{k}"))) for k in "ab"}
+    farthest = {k: farthest_point(getattr(data, f"path_{k}")[worst[k]], reference) for k in "ab"}
+    end_a = data.path_a[worst["a"]][-1]
+    return AsymmetryProfile(
+        theta0=float(theta0),
+        levels=levels,
+        spread_a=crossing_spreads(data.path_a, levels),
+        spread_b=crossing_spreads(data.path_b, levels),
+        deviation_a=float(np.max(data.distance_a)),
+        deviation_b=float(np.max(data.distance_b)),
+        farthest_a=farthest["a"],
+        farthest_b=farthest["b"],
+        endpoint_is_farthest_a=bool(np.array_equal(farthest["a"], end_a)),
+        path_length=float(np.sum(np.linalg.norm(np.diff(reference, axis=0), axis=1))),
+        certified=all(s.certificate.passed for s in family.solutions),
+    )
 
 
 def _compute(progress: Progress) -> CareNeededData:
