@@ -23,6 +23,7 @@ from kalman.checks.experiments.noise_setup import (
     paper_noise_setting,
     paper_small_noise_amplification,
 )
+from kalman.checks.policy import Case, sweep_outcome
 from scipy.stats import norm
 
 from kalman.analysis.faxen import shape_parameter
@@ -84,6 +85,15 @@ def _number(data: Mapping[str, object], key: str, claim_id: str) -> float:
     return float(str(data[key]))
 
 
+def _numbers(data: Mapping[str, object], key: str, claim_id: str) -> tuple[float, ...]:
+    if key not in data:
+        raise ClaimsError(f"{claim_id}: [claim.data] lacks {key!r}")
+    try:
+        return tuple(float(v) for v in str(data[key]).split(","))
+    except ValueError:
+        raise ClaimsError(f"{claim_id}: [claim.data] {key} is not a list of numbers") from None
+
+
 @dataclasses.dataclass(frozen=True)
 class _Fit:
     intercept: float
@@ -118,7 +128,7 @@ def decide_noise_amplification(
     """Decide "about 65 %" for ``system`` from the exact limit, checked by Monte Carlo."""
     setup = printed_setting(printed, claim_id)
     stated = _number(data, "amplification", claim_id)
-    tolerance = _number(data, "tolerance", claim_id)
+    tolerances = _numbers(data, "tolerances", claim_id)
     fraction = _number(data, "step_fraction", claim_id)
     n_paths = int(_number(data, "realisations", claim_id))
     if shape_parameter(setup["r"]) != 0:
@@ -192,7 +202,6 @@ def decide_noise_amplification(
         "exact small-noise limit (SymPy: variational equations along the noise-free paths, "
         "closed-form quadrature) cross-checked by Euler-Maruyama Monte Carlo"
     )
-    lo, hi = stated - tolerance, stated + tolerance
     factors = ", ".join(
         f"{_interval(r.ratio.value, r.ratio.low, r.ratio.high, 3)} at D = {r.diffusion:.0e}"
         for r in table.rows
@@ -208,24 +217,35 @@ def decide_noise_amplification(
         return Outcome(
             Verdict.INCONCLUSIVE, method, f"{why}: {summary}", exact.factor, {}, details=details
         )
-    if lo <= amplification <= hi:
-        return Outcome(
-            Verdict.CONFIRMED,
-            method,
-            f"{summary}; within [{100 * lo:.0f} %, {100 * hi:.0f} %]",
-            exact.factor,
-            {},
-            details=details,
+    settings = [("D -> 0 (exact)", factor)] + [
+        (f"D = {r.diffusion:.0e} (Monte Carlo)", r.ratio.value) for r in table.rows
+    ]
+    cases = [
+        Case(
+            setting, f"|{name} - 1 - {stated:g}| within {tol:g}", abs(value - 1 - stated), tol, "<"
         )
-    return Outcome(
-        Verdict.REFUTED,
-        method,
-        f"{summary}; outside [{100 * lo:.0f} %, {100 * hi:.0f} %]",
-        exact.factor,
-        {},
-        details=details,
-        conclusion="the flow still changes the spread; the derived factor is in the details",
+        for tol in tolerances
+        for name, power in (("sigma_e ratio", 1), ("sigma_e^2 ratio", 2))
+        for setting, ratio in settings
+        for value in (ratio**power,)
+    ]
+    squared = float(sp.N(exact.factor_squared, 30)) - 1
+    conclusion = (
+        f"the paper prints {100 * stated:g} %; the exact small-noise value is "
+        f"{100 * amplification:.2f} % as a ratio of sigma_e and {100 * squared:.1f} % as a ratio "
+        f"of sigma_e^2 (an effective diffusion coefficient); Monte Carlo gives "
+        + ", ".join(
+            f"{100 * (r.ratio.value - 1):.1f} % at D = {r.diffusion:.0e}" for r in table.rows
+        )
     )
+    outcome = sweep_outcome(
+        cases,
+        method,
+        details={**details, "summary": summary},
+        conclusion=conclusion,
+        prefix=f"exact small-noise amplification {100 * amplification:.2f} %; ",
+    )
+    return dataclasses.replace(outcome, derived=exact.factor)
 
 
 @check("noise_amplification")

@@ -246,10 +246,13 @@ def _family_search(family) -> str:
     )
 
 
+def _relative_range(times: np.ndarray) -> float:
+    return float((times.max() - times.min()) / times.min())
+
+
 @check("orientation_min_time")
 def orientation_min_time(claim: Claim, printed: tuple[str, ...]) -> Outcome:
-    """Relative range of the certified minimal times over 16 final orientations."""
-    r = _number(claim, "aspect_ratio")
+    """Minimal times over the final orientations, under both heading readings, against Figure 3."""
     _same(claim, "u_bound", _number(claim, "u_bound"), orientation.U_BOUND)
     _same(claim, "headings", _number(claim, "headings"), len(orientation.HEADINGS))
     _same(claim, "initial_heading", _number(claim, "initial_heading"), math.pi / 2)
@@ -257,50 +260,62 @@ def orientation_min_time(claim: Claim, printed: tuple[str, ...]) -> Outcome:
         pair = _pair(claim, key)
         _same(claim, key, pair[0], stated[0])
         _same(claim, key, pair[1], stated[1])
-    threshold = _number(claim, "relative_range_threshold")
-    family = orientation.orientation_solutions(r)
+    periods = _list(claim, "heading_periods")
     u_singular = _singular_control_value()
-    times = np.array([s.T for s in family.solutions])
-    spread = float((times.max() - times.min()) / times.min())
-    structure = []
-    for heading, s in zip(orientation.HEADINGS, family.solutions):
-        ok, _ = _bangarc_structure(orientation.orientation_problem(heading, r), s, u_singular)
-        structure.append(ok)
-    certified = [s.certificate.passed for s in family.solutions]
-    holds = spread >= threshold and all(structure) and all(certified)
+    figure3 = np.array([s.T for s in care_needed.care_needed_solutions().solutions])
+    scale = _relative_range(figure3)
+    cases: list[Case] = []
+    details: dict[str, object] = {
+        "Figure 3 minimal times over r in [1, 2], relative range (the comparison)": _g(scale)
+    }
     label = lambda h: f"theta_f = {h / math.pi:g} pi"
-    details: dict[str, object] = {}
-    for field, value in (
-        ("minimum time", _t),
-        ("arc sequence", _sequence),
-        ("switching times", _switches),
-    ):
-        for h, s in zip(orientation.HEADINGS, family.solutions):
-            details[f"{field}, {label(h)}"] = value(s.T) if field == "minimum time" else value(s)
-    details.update(
-        {
-            "shortest time": _t(float(times.min())),
-            "longest time": _t(float(times.max())),
-            "relative range (max - min)/min": _g(spread),
-            "threshold": _g(threshold),
-            "all bang/singular (u = 0)": str(all(structure)),
-            "all certified": str(all(certified)),
-            "search": _family_search(family),
-            "continuation": f"{family.rounds} seeding round(s), improved headings: "
-            f"{[label(orientation.HEADINGS[i]) for i in family.improved]}",
-        }
+    for r_text, r in _list(claim, "aspect_ratios"):
+        family = orientation.orientation_solutions(r)
+        certified = [s.certificate.passed for s in family.solutions]
+        if not all(certified):
+            return Outcome(
+                Verdict.INCONCLUSIVE,
+                "certified minimum-time solutions",
+                f"r = {r_text}: {certified.count(False)} optima failed their certificate",
+            )
+        off_law = sum(
+            not _bangarc_structure(orientation.orientation_problem(h, r), s, u_singular)[0]
+            for h, s in zip(orientation.HEADINGS, family.solutions)
+        )
+        times = np.array([s.T for s in family.solutions])
+        for p_text, period in periods:
+            setting = f"r = {r_text}, theta_f modulo {p_text}"
+            chosen, best = orientation.times_modulo(np.array(orientation.HEADINGS), times, period)
+            spread = _relative_range(best)
+            cases.append(
+                Case(
+                    setting, "relative range of T over theta_f vs Figure 3's over r", spread, scale
+                )
+            )
+            cases.append(
+                Case(setting, "arcs off the command law (bang at +-5 or u = 0)", off_law, 0.5, "<")
+            )
+            details[f"{setting}: minimal times"] = [
+                f"{label(h)}: {_t(t)}" for h, t in zip(chosen, best)
+            ]
+            details[f"{setting}: relative range (max - min)/min"] = _g(spread)
+        for field, value in (("arc sequence", _sequence), ("switching times", _switches)):
+            for h, s in zip(orientation.HEADINGS, family.solutions):
+                details[f"r = {r_text}: {field}, {label(h)}"] = value(s)
+        details[f"r = {r_text}: search"] = _family_search(family)
+    best_case = max((c for c in cases if "range" in c.reading), key=lambda c: c.value)
+    low_case = min((c for c in cases if "range" in c.reading), key=lambda c: c.value)
+    conclusion = (
+        f"the minimal time varies over theta_f by {low_case.value:.3g} ({low_case.setting}) to "
+        f"{best_case.value:.3g} ({best_case.setting}) of its shortest value, against "
+        f"{scale:.2g} over the shapes of Figure 3"
     )
-    return Outcome(
-        Verdict.EVIDENCE if holds else Verdict.REFUTED,
+    return sweep_outcome(
+        cases,
         "certified minimum-time solutions (every arc sequence up to 5 arcs, multi-start, "
         "continuation over theta_f), closed-form Jeffery arcs",
-        f"minimal times from {times.min():.6g} to {times.max():.6g} "
-        f"(relative range {spread:.3g}, threshold {threshold:g}); "
-        f"{sum(certified)}/{len(certified)} certified, bang/singular: {all(structure)}",
         details=details,
-        conclusion=""
-        if holds
-        else "the minimal times do not vary by the stated factor, or an optimum is not bang/singular",
+        conclusion=conclusion,
     )
 
 

@@ -73,6 +73,11 @@ class Case:
         return float(gap if self.sense == ">" else -gap)
 
     @property
+    def relative_margin(self) -> float:
+        """The margin in units of the threshold (the margin itself if the threshold is 0)."""
+        return self.margin / abs(self.threshold) if self.threshold else self.margin
+
+    @property
     def holds(self) -> bool:
         """Whether the reading holds at this setting."""
         return self.margin > 0
@@ -137,14 +142,14 @@ def decide_sweep(cases: Sequence[Case]) -> SweepDecision:
     witness = None
     if not failed:
         verdict = Verdict.CONFIRMED
-        worst = min(cases, key=lambda c: c.margin)
+        worst = min(cases, key=lambda c: c.relative_margin)
         reason = (
             f"holds in all {len(cases)} cases of the declared sweep ({size}); smallest margin "
-            f"{_g(worst.margin)} ({worst.reading}, {worst.setting})"
+            f"{_g(worst.margin)} on {_g(worst.threshold)} ({worst.reading}, {worst.setting})"
         )
     elif not held:
         verdict = Verdict.REFUTED
-        best = max(cases, key=lambda c: c.margin)
+        best = max(cases, key=lambda c: c.relative_margin)
         witness = Witness(
             {"setting": best.setting, "reading": best.reading},
             f"{best.sense} {_g(best.threshold)}",

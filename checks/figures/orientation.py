@@ -31,6 +31,7 @@ __all__ = [
     "orientation_data",
     "orientation_problem",
     "orientation_solutions",
+    "times_modulo",
 ]
 
 #: the assumed aspect ratio
@@ -136,6 +137,21 @@ def orientation_data(
     )
     _DATA[key, HEADINGS] = data
     return data
+
+
+def times_modulo(headings: np.ndarray, times: np.ndarray, period: float) -> tuple:
+    """Minimal times when ``theta(T) = theta_f`` is read modulo ``period`` (``2 pi`` or ``pi``).
+
+    Modulo ``pi`` (the axis of the body rather than its heading) the minimal time of
+    ``theta_f`` is the smaller of those of ``theta_f`` and ``theta_f + pi``; ``headings``
+    must contain both.  Returns the headings in ``[0, period)`` and their times.
+    """
+    headings, times = np.asarray(headings, dtype=float), np.asarray(times, dtype=float)
+    wrapped = np.mod(headings, period)
+    keys = np.round(wrapped, 12)
+    chosen = np.unique(keys)
+    best = np.array([times[keys == k].min() for k in chosen])
+    return chosen, best
 
 
 def _compute(progress: Progress) -> OrientationData:
