@@ -18,7 +18,7 @@ from kalman.checks.policy import Case, sweep_outcome
 from kalman.analysis.pontryagin import hamiltonian, singular_control
 from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check
 from kalman.numerics.certificate import certify
-from kalman.numerics.mintime import MinTimeProblem, MinTimeSolution
+from kalman.numerics.mintime import MinTimeProblem, MinTimeSolution, states_at
 from kalman.systems.models import swimmer_in_shear
 
 #: significant digits of the minimal times in the details
@@ -207,6 +207,74 @@ def robustness_asymmetry(claim: Claim, printed: tuple[str, ...]) -> Outcome:
         "closed-form Jeffery arcs; path metrics on 401 uniform samples, crossings interpolated",
         details=details,
         conclusion=conclusion,
+    )
+
+
+def switch_off_times(solution: MinTimeSolution) -> tuple[float, float]:
+    """When the flow is first switched off (start of the first ``u = 0`` arc, ``nan`` if none)
+    and when it is last on (end of the last arc with ``u != 0``)."""
+    ends = np.cumsum([a.duration for a in solution.arcs])
+    starts = ends - np.array([a.duration for a in solution.arcs])
+    off = [i for i, a in enumerate(solution.arcs) if a.control == 0.0]
+    on = [i for i, a in enumerate(solution.arcs) if a.control != 0.0]
+    first = float(starts[off[0]]) if off else math.nan
+    last = float(ends[on[-1]]) if on else 0.0
+    return first, last
+
+
+def _length(path: np.ndarray) -> float:
+    return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
+
+
+@check("early_switch_off_shorter_paths")
+def early_switch_off_shorter_paths(claim: Claim, printed: tuple[str, ...]) -> Outcome:
+    """Kendall's tau between the switch-off time of each Figure 3 policy and its path length."""
+    from scipy.stats import kendalltau
+
+    cases: list[Case] = []
+    details: dict[str, object] = {}
+    for text, heading in _list(claim, "initial_headings"):
+        data = care_needed.care_needed_data(theta0=heading)
+        family = care_needed.care_needed_solutions(theta0=heading)
+        off = np.array([switch_off_times(s) for s in family.solutions])
+        own = []
+        for r, s in zip(care_needed.ASPECT_RATIOS, family.solutions):
+            times = np.linspace(0.0, s.T, care_needed.PATH_SAMPLES)
+            problem = care_needed.figure3_problem(r, heading)
+            own.append(_length(states_at(problem, s.arcs, times)[:, :2]))
+        lengths = {
+            "r = 1.5 swimmer under each policy (panel b)": np.array(
+                [_length(p) for p in data.path_b]
+            ),
+            "each policy on its own swimmer": np.array(own),
+        }
+        details[f"theta_0 = {text}: first switch-off, last time on"] = [
+            [_g(a), _g(b)] for a, b in off
+        ]
+        for path_name, length in lengths.items():
+            details[f"theta_0 = {text}: path lengths, {path_name}"] = [_g(v) for v in length]
+            for k, off_name in enumerate(("first switch-off", "last time on")):
+                times = off[:, k]
+                keep = np.isfinite(times)
+                tau = (
+                    kendalltau(times[keep], length[keep]).statistic if keep.sum() > 2 else math.nan
+                )
+                tau = -1.0 if not np.isfinite(tau) else float(tau)
+                cases.append(
+                    Case(
+                        f"theta_0 = {text}",
+                        f"Kendall tau({off_name}, length of {path_name})",
+                        tau,
+                        0.0,
+                    )
+                )
+    return sweep_outcome(
+        cases,
+        "certified minimum-time policies of Figure 3; switch-off times from the arc sequences; "
+        "path lengths on 401 samples; Kendall's tau (positive: earlier switch-off, shorter path; "
+        "a constant or missing switch-off time counts as -1)",
+        details=details,
+        conclusion="",
     )
 
 
