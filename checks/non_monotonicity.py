@@ -1,0 +1,242 @@
+"""Checks of the side statements of Section 4.2 on the shapes ``r > 1`` (``robustness.toml``).
+
+``symmetry-broken-elongated``: the mirror symmetry of the sphere's path under the
+Appendix E policy is broken "to varying degrees" for ``r > 1``.
+``overshoot-initial-rotation``: the ``r = 1.1`` swimmer rotates more at first than
+the sphere, the ``r = 1.7`` one "only briefly enters ``y > 0``" in the first
+half, and later it is oriented "approximately 30 degrees" away from the sphere.
+
+Both run over the two printed horizons (Appendix E's ``[0, 3 pi + 2 t*]`` and
+Section 4.2's ``[0, 5 pi]``) and decide by :mod:`kalman.checks.policy`; the
+sphere's own numbers are the scale of every comparison the paper gives no
+number for.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+import sympy as sp
+from kalman.checks.policy import Case, sweep_outcome
+from kalman.checks.robustness import printed_initial_state, printed_interval_end, printed_t_star
+
+from kalman.claims.registry import Claim, ClaimsError, Outcome, check
+from kalman.numerics.robustness import (
+    closure,
+    mirror_symmetry,
+    switching_policy,
+    trajectory_on_grid,
+    wrap_angle,
+)
+from kalman.numerics.simulate import shape_parameters
+from kalman.systems.models import swimmer_in_shear
+from kalman.systems.system import ControlSystem
+
+__all__ = ["decide_initial_rotation", "decide_symmetry_broken", "horizons", "printed_degrees"]
+
+
+def _numbers(data: Mapping[str, object], key: str, claim_id: str) -> tuple[float, ...]:
+    if key not in data:
+        raise ClaimsError(f"{claim_id}: [claim.data] lacks {key!r}")
+    try:
+        return tuple(float(sp.sympify(p)) for p in str(data[key]).split(",") if p.strip())
+    except (sp.SympifyError, TypeError, ValueError):
+        raise ClaimsError(f"{claim_id}: [claim.data] {key} is not a list of numbers") from None
+
+
+def horizons(printed: Sequence[str], t_star: float, claim_id: str = "") -> dict[str, float]:
+    """The printed horizons ``t\\in[0, ...]``, by their text (the declared range of ``T``)."""
+    texts = [p for p in printed if p.replace(" ", "").startswith(r"t\in[0,")]
+    if not texts:
+        raise ClaimsError(f"{claim_id}: needs a printed time interval t\\in[0, ...]")
+    return {t.replace(" ", ""): printed_interval_end(t, t_star) for t in texts}
+
+
+def decide_symmetry_broken(
+    system: ControlSystem, data: Mapping[str, object], printed: Sequence[str], claim_id: str = ""
+) -> Outcome:
+    """Mirror error of each shape against the sphere's, and its spread over the shapes."""
+    z0, t_star = printed_initial_state(printed, claim_id), printed_t_star(printed, claim_id)
+    reference = _numbers(data, "reference_ratio", claim_id)[0]
+    shapes = _numbers(data, "shapes", claim_id)
+    policy = switching_policy(t_star)
+    cases, details = [], {}
+    for text, t_final in horizons(printed, t_star, claim_id).items():
+        errors = {}
+        for r in (reference, *shapes):
+            run = trajectory_on_grid(system, policy, z0, t_final, shape_parameters(r))
+            errors[r] = mirror_symmetry(run).planar / closure(run).path_length
+        floor = errors[reference]
+        details[f"{text}: mirror error / path length, r = {reference:g} then {list(shapes)}"] = [
+            f"{errors[r]:.4g}" for r in (reference, *shapes)
+        ]
+        for r in shapes:
+            cases.append(
+                Case(
+                    f"{text}, r = {r:g}",
+                    "broken: mirror error above the sphere's",
+                    errors[r],
+                    floor,
+                )
+            )
+        spread = max(errors[r] for r in shapes) - min(errors[r] for r in shapes)
+        cases.append(
+            Case(
+                f"{text}, all r",
+                "to varying degrees: range over r above the sphere's error",
+                spread,
+                floor,
+            )
+        )
+    floors = [c.threshold for c in cases if c.setting.endswith("all r")]
+    conclusion = (
+        "the sphere's own mirror error is "
+        + ", ".join(f"{f:.2g}" for f in floors)
+        + " of its path length over the printed horizons (in that order), the scale each shape "
+        "is compared with"
+    )
+    return sweep_outcome(
+        cases,
+        conclusion=conclusion,
+        method="simulate (DOP853) each shape under the Appendix E policy on a time-symmetric grid; "
+        "mirror map (x, y, theta)(t) -> (x(0) + x(T) - x, y, -theta)(T - t), error over the "
+        "path length; the sphere's error is the scale",
+        details=details,
+    )
+
+
+@check("symmetry_broken_elongated")
+def symmetry_broken_elongated(claim: Claim, printed: tuple[str, ...]) -> Outcome:
+    """The sphere's mirror symmetry broken to varying degrees for r > 1."""
+    return decide_symmetry_broken(swimmer_in_shear(), claim.data, printed, claim.id)
+
+
+def printed_degrees(printed: Sequence[str], claim_id: str = "") -> tuple[float, tuple[float, ...]]:
+    """A printed ``\\SI{30}{\\degree}`` and the tolerances its digits allow.
+
+    Half a unit in the last digit (``0.5`` for ``30``) and, when that digit is a
+    trailing zero (``30`` may have one significant digit), half a unit in the last
+    nonzero digit (``5``).
+    """
+    found = [re.fullmatch(r"\\SI\{([0-9.]+)\}\{\\degree\}", p.replace(" ", "")) for p in printed]
+    found = [m for m in found if m]
+    if len(found) != 1:
+        raise ClaimsError(f"{claim_id}: needs one printed angle \\SI{{...}}{{\\degree}}")
+    text = found[0].group(1)
+    value = float(text)
+    decimals = len(text.split(".")[1]) if "." in text else 0
+    tolerances = [0.5 * 10.0**-decimals]
+    digits = text.replace(".", "").rstrip("0")
+    if "." not in text and len(digits) < len(text):
+        tolerances.append(0.5 * 10.0 ** (len(text) - len(digits)))
+    return value, tuple(tolerances)
+
+
+def _rotation(run, until: float) -> float:
+    """``|theta(t) - theta(0)|`` at the last sample ``t <= until``."""
+    theta = run.component("theta")
+    k = int(np.searchsorted(run.t, until, side="right") - 1)
+    return float(abs(theta[k] - theta[0]))
+
+
+def decide_initial_rotation(
+    system: ControlSystem, data: Mapping[str, object], printed: Sequence[str], claim_id: str = ""
+) -> Outcome:
+    """The three sub-statements on r = 1.1 and r = 1.7, each under its declared readings."""
+    z0, t_star = printed_initial_state(printed, claim_id), printed_t_star(printed, claim_id)
+    reference, over, under = (
+        _numbers(data, k, claim_id)[0]
+        for k in ("reference_ratio", "overshoot_ratio", "undershoot_ratio")
+    )
+    angle, tolerances = printed_degrees(printed, claim_id)
+    policy = switching_policy(t_star)
+    cases, details = [], {}
+    for text, t_final in horizons(printed, t_star, claim_id).items():
+        runs = {
+            r: trajectory_on_grid(system, policy, z0, t_final, shape_parameters(r))
+            for r in (reference, over, under)
+        }
+        windows = {
+            "initial = [0, t*]": t_star,
+            "initial = the first u = +1 arc, [0, t* + pi]": t_star + math.pi,
+            "initial = the first half, [0, T/2]": t_final / 2,
+        }
+        for name, until in windows.items():
+            turned = _rotation(runs[over], until), _rotation(runs[reference], until)
+            cases.append(
+                Case(
+                    text,
+                    f"S1: r = {over:g} turns more than the sphere, {name}",
+                    turned[0],
+                    turned[1],
+                )
+            )
+            details[
+                f"{text}: |theta - theta(0)| at the end of {name}, r = {over:g} and {reference:g} (rad)"
+            ] = [f"{v:.5g}" for v in turned]
+        half = runs[reference].t <= t_final / 2
+        share = {r: float(np.mean(runs[r].component("y")[half] > 0)) for r in (reference, under)}
+        details[
+            f"{text}: fraction of the first half with y > 0, r = {under:g} and {reference:g}"
+        ] = [
+            f"{share[under]:.4g}",
+            f"{share[reference]:.4g}",
+        ]
+        cases.append(
+            Case(text, f"S2: r = {under:g} enters y > 0 in the first half", share[under], 0.0)
+        )
+        cases.append(
+            Case(
+                text,
+                "S2: briefly, less of the first half than the sphere",
+                share[under],
+                share[reference],
+                "<",
+            )
+        )
+        offset = np.degrees(
+            np.abs(wrap_angle(runs[under].component("theta") - runs[reference].component("theta")))
+        )
+        latter = {
+            "the last u = +1 arc": runs[reference].t >= t_star + 2 * math.pi,
+            "the second half": runs[reference].t >= t_final / 2,
+        }
+        values = {f"mean over {k}": float(np.mean(offset[m])) for k, m in latter.items() if m.any()}
+        values["at the end, t = T"] = float(offset[-1])
+        for name, mean in values.items():
+            details[f"{text}: |heading offset| r = {under:g} vs {reference:g}, {name} (deg)"] = (
+                f"{mean:.4g}"
+            )
+            for tol in tolerances:
+                cases.append(
+                    Case(
+                        text,
+                        f"S3: offset {name}, |offset - {angle:g} deg| < {tol:g} deg",
+                        abs(mean - angle),
+                        tol,
+                        "<",
+                    )
+                )
+    measured = [float(v) for k, v in details.items() if "|heading offset|" in k]
+    conclusion = (
+        f"the printed offset is {angle:g} deg; the computed |heading offset| of r = {under:g} from "
+        f"the sphere is {min(measured):.3g} to {max(measured):.3g} deg over the readings of "
+        "'latter portion' and the horizons"
+    )
+    return sweep_outcome(
+        cases,
+        conclusion=conclusion,
+        method="simulate (DOP853) the three shapes under the Appendix E policy; heading turned in each "
+        "reading of 'initial', time share with y > 0, |heading offset| (mean, or at t = T) in each reading of "
+        "'latter portion'",
+        details=details,
+    )
+
+
+@check("overshoot_initial_rotation")
+def overshoot_initial_rotation(claim: Claim, printed: tuple[str, ...]) -> Outcome:
+    """Initial rotation of r = 1.1, brief y > 0 and 30 degree offset of r = 1.7."""
+    return decide_initial_rotation(swimmer_in_shear(), claim.data, printed, claim.id)
