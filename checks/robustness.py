@@ -20,6 +20,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import sympy as sp
 from kalman.checks.experiments.clouds_setup import APPENDIX_C_FREQUENCIES
+from kalman.checks.policy import Case, sweep_outcome
 
 from kalman.analysis.controllability import kalman_determinant
 from kalman.analysis.faxen import r as r_symbol
@@ -140,43 +141,23 @@ def _intervals(printed: Sequence[str], t_star: float, claim_id: str) -> dict[str
     return {t: printed_interval_end(t, t_star) for t in texts}
 
 
-def decide_closed_orbit(
-    system: ControlSystem, data: Mapping[str, object], printed: Sequence[str], claim_id: str = ""
-) -> Outcome:
-    """Closure and mirror symmetry of the ``r = data["aspect_ratio"]`` trajectory, both intervals."""
-    z0 = printed_initial_state(printed, claim_id)
-    t_star = printed_t_star(printed, claim_id)
-    r = _value(data, "aspect_ratio", claim_id)
-    limit = _value(data, "relative_tolerance", claim_id)
-    rounding = _value(data, "printed_rounding", claim_id)
-    policy = switching_policy(t_star)
-    parameters = shape_parameters(r)
-    details: dict[str, object] = {"initial state": [_fmt(v) for v in z0], "t_star": _fmt(t_star)}
-    closes: dict[str, bool] = {}
-    chosen = None
-    for text, t_final in _intervals(printed, t_star, claim_id).items():
-        run = trajectory_on_grid(system, policy, z0, t_final, parameters)
-        c, m = closure(run), mirror_symmetry(run)
-        ok = c.relative <= limit and m.planar / c.path_length <= limit
-        closes[text] = ok
-        details[f"{text}: T"] = _fmt(t_final)
-        details[f"{text}: planar closure |z(T)-z(0)|"] = _fmt(c.planar)
-        details[f"{text}: path length"] = _fmt(c.path_length)
-        details[f"{text}: closure / path length"] = _fmt(c.relative)
-        details[f"{text}: theta(T) - theta(0) mod 2 pi"] = _fmt(c.angle)
-        details[f"{text}: theta(T) + theta(0) mod 2 pi"] = _fmt(
-            wrap_angle(run.component("theta")[-1] + run.component("theta")[0])
-        )
-        details[f"{text}: mirror error in the plane"] = _fmt(m.planar)
-        details[f"{text}: mirror error / path length"] = _fmt(m.planar / c.path_length)
-        details[f"{text}: mirror error in theta"] = _fmt(m.angle)
-        details[f"{text}: mirror line x"] = _fmt(m.mirror_line)
-        if "t^{\\star}" in text:
-            chosen = (text, t_final, c)
-    if chosen is None:
-        raise ClaimsError(f"{claim_id}: needs the Appendix E interval t in [0, 3 pi + 2 t*]")
-    text, t_final, base = chosen
-    # how much of the closure error the printed rounding of t* and z0 can explain
+def rounding_floor(
+    system: ControlSystem,
+    z0: Sequence[float],
+    t_star: float,
+    interval: str,
+    rounding: float,
+    parameters: Mapping[str, float],
+) -> float:
+    """How far the endpoint moves when ``t*`` or one entry of ``z0`` moves by ``+-rounding``.
+
+    The printed digits leave the endpoint this uncertain (planar distance, largest
+    over the eight perturbations, the horizon re-evaluated with the perturbed ``t*``);
+    it is the scale of 'approximately closed' and of a miss that matters.
+    """
+    base = trajectory_on_grid(
+        system, switching_policy(t_star), z0, printed_interval_end(interval, t_star), parameters, 2
+    )
     shifts = []
     for k in range(4):
         for sign in (-1.0, 1.0):
@@ -186,29 +167,81 @@ def decide_closed_orbit(
             else:
                 start[k - 1] += sign * rounding
             run = trajectory_on_grid(
-                system, switching_policy(ts), start, 3 * math.pi + 2 * ts, parameters, points=2
+                system,
+                switching_policy(ts),
+                start,
+                printed_interval_end(interval, ts),
+                parameters,
+                2,
             )
-            shifts.append(closure(run).planar)
-    details["closure range under printed rounding (+-half a last digit)"] = [
-        _fmt(min(shifts)),
-        _fmt(max(shifts)),
-    ]
-    verdict = Verdict.EVIDENCE if closes[text] else Verdict.REFUTED
-    others = [t for t, ok in closes.items() if t != text and not ok]
-    conclusion = (
-        f"over {others[0]} (the interval stated in Section 4.2) the orbit does not close; "
-        f"it closes over {text} (Appendix E)"
-        if others
-        else ""
+            shifts.append(float(np.hypot(*(run.z[-1, :2] - base.z[-1, :2]))))
+    return max(shifts)
+
+
+def decide_closed_orbit(
+    system: ControlSystem, data: Mapping[str, object], printed: Sequence[str], claim_id: str = ""
+) -> Outcome:
+    """Closure and mirror symmetry of the sphere over both printed horizons, against the rounding floor."""
+    z0 = printed_initial_state(printed, claim_id)
+    t_star = printed_t_star(printed, claim_id)
+    r = _value(data, "aspect_ratio", claim_id)
+    rounding = _value(data, "printed_rounding", claim_id)
+    policy = switching_policy(t_star)
+    parameters = shape_parameters(r)
+    details: dict[str, object] = {"initial state": [_fmt(v) for v in z0], "t_star": _fmt(t_star)}
+    cases = []
+    for text, t_final in _intervals(printed, t_star, claim_id).items():
+        run = trajectory_on_grid(system, policy, z0, t_final, parameters)
+        c, m = closure(run), mirror_symmetry(run)
+        floor = rounding_floor(system, z0, t_star, text, rounding, parameters)
+        cases.append(
+            Case(
+                text,
+                "closed: |z(T) - z(0)| in the plane within the rounding floor",
+                c.planar,
+                floor,
+                "<",
+            )
+        )
+        cases.append(
+            Case(
+                text,
+                "mirror symmetric: mirror error within the rounding floor",
+                m.planar,
+                floor,
+                "<",
+            )
+        )
+        details[f"{text}: T"] = _fmt(t_final)
+        details[f"{text}: planar closure |z(T)-z(0)|, path length"] = [
+            _fmt(c.planar),
+            _fmt(c.path_length),
+        ]
+        details[f"{text}: endpoint shift under the printed rounding (the floor)"] = _fmt(floor)
+        details[f"{text}: theta(T) - theta(0) mod 2 pi"] = _fmt(c.angle)
+        details[f"{text}: theta(T) + theta(0) mod 2 pi"] = _fmt(
+            wrap_angle(run.component("theta")[-1] + run.component("theta")[0])
+        )
+        details[f"{text}: mirror error in the plane, in theta"] = [_fmt(m.planar), _fmt(m.angle)]
+        details[f"{text}: mirror line x"] = _fmt(m.mirror_line)
+    closing = [c.setting for c in cases if c.holds and c.reading.startswith("closed")]
+    open_ = [c for c in cases if not c.holds and c.reading.startswith("closed")]
+    conclusion = "; ".join(
+        [
+            f"the orbit closes over {', '.join(closing)}"
+            if closing
+            else "the orbit closes over no printed horizon"
+        ]
+        + [
+            f"over {c.setting} the ends are {_fmt(c.value)} apart, {_fmt(c.value / c.threshold)} times the rounding floor"
+            for c in open_
+        ]
     )
-    return Outcome(
-        verdict,
+    return sweep_outcome(
+        cases,
         "simulate (DOP853, rtol = atol = 1e-12) on a time-symmetric grid; closure and the mirror "
-        "map (x, y, theta)(t) -> (x(0) + x(T) - x, y, -theta)(T - t)",
-        f"r = {_fmt(r)}, T = 3 pi + 2 t*: closure {_fmt(base.planar)} "
-        f"({_fmt(base.relative)} of the path), "
-        + ("closed and mirror symmetric" if closes[text] else "not closed or not symmetric")
-        + (f"; not closed over {others[0]}" if others else ""),
+        "map (x, y, theta)(t) -> (x(0) + x(T) - x, y, -theta)(T - t), each against the endpoint "
+        "shift that half a unit in the last printed digit of t* and z(0) causes",
         details=details,
         conclusion=conclusion,
     )
@@ -271,7 +304,7 @@ def decide_overshoot_undershoot(
         _value(data, "overshoot_ratio", claim_id),
         _value(data, "undershoot_ratio", claim_id),
     )
-    threshold = _value(data, "relative_miss", claim_id)
+    rounding = _value(data, "printed_rounding", claim_id)
     window = _value(data, "window", claim_id)
     lo, hi, count = _values(data, "sweep", claim_id)
     reference_r = _value(data, "reference_ratio", claim_id)
@@ -279,54 +312,56 @@ def decide_overshoot_undershoot(
     grid = np.concatenate((np.linspace(lo, hi, int(count)), [reference_r, over, under]))
     ratios = np.unique(np.round(grid, 12))
     details: dict[str, object] = {}
-    decided = None
+    cases = []
     for text, t_final in _intervals(printed, t_star, claim_id).items():
         reference = extended_reference(
             system, policy, z0, t_final, window, shape_parameters(reference_r)
         )
         sweep = shape_sweep(system, policy, z0, t_final, ratios, points=2)
         misses = miss_versus_shape(sweep, reference, t_final, window)
-        rel = np.array([m.relative for m in misses])
-        at = {float(q): rel[int(np.argmin(np.abs(ratios - q)))] for q in (reference_r, over, under)}
+        value = np.array([m.miss for m in misses])
+        at = {
+            float(q): value[int(np.argmin(np.abs(ratios - q)))] for q in (reference_r, over, under)
+        }
+        floor = rounding_floor(system, z0, t_star, text, rounding, shape_parameters(reference_r))
         details[f"{text}: r"] = [_fmt(q) for q in ratios]
-        details[f"{text}: signed miss"] = [_fmt(m.miss) for m in misses]
-        details[f"{text}: signed miss / reference path length"] = [_fmt(v) for v in rel]
-        details[f"{text}: distance of endpoint to reference path"] = [
-            _fmt(m.distance) for m in misses
-        ]
+        details[f"{text}: signed miss"] = [_fmt(v) for v in value]
         details[f"{text}: reference path length"] = _fmt(misses[0].reference_length)
-        details[f"{text}: r of the largest overshoot"] = _fmt(ratios[int(np.argmax(rel))])
-        signs = np.sign(np.diff(rel))
+        details[f"{text}: endpoint shift under the printed rounding (the floor)"] = _fmt(floor)
+        signs = np.sign(np.diff(value))
         details[f"{text}: changes of direction of the miss in r"] = int(
             np.sum(signs[1:] != signs[:-1])
         )
-        ok = at[over] >= threshold and at[under] <= -threshold
-        details[f"{text}: decision"] = (
-            f"miss(r={_fmt(over)})/L = {_fmt(at[over])} vs +{_fmt(threshold)}, "
-            f"miss(r={_fmt(under)})/L = {_fmt(at[under])} vs -{_fmt(threshold)}: "
-            + ("overshoot then undershoot" if ok else "not both")
+        cases.append(
+            Case(text, f"overshoot at r = {_fmt(over)}: miss above the floor", at[over], floor)
+        )
+        cases.append(
+            Case(
+                text,
+                f"undershoot at r = {_fmt(under)}: miss below minus the floor",
+                at[under],
+                -floor,
+                "<",
+            )
         )
         if "t^{\\star}" in text:
-            decided = (ok, at)
             _orientation_details(system, policy, z0, t_final, t_star, reference_r, under, details)
-    if decided is None:
-        raise ClaimsError(f"{claim_id}: needs the Appendix E interval t in [0, 3 pi + 2 t*]")
     slope, positive = _jeffery_slope()
     details["Jeffery period T(r)"] = sp.sstr(jeffery_period())
     details["dT/dr"] = sp.sstr(slope)
     details["dT/dr > 0 for r > 1 (exact)"] = "yes" if positive else "undecided"
-    ok, at = decided
-    verdict = Verdict.EVIDENCE if ok else Verdict.REFUTED
-    return Outcome(
-        verdict,
+    return sweep_outcome(
+        cases,
         "simulate each shape; arclength position of the closest point of the sphere's path "
         "(extended past T by the same policy, searched within |t - T| <= window) minus that of "
-        "the sphere's endpoint",
-        f"T = 3 pi + 2 t*: miss/L = {_fmt(at[over])} at r = {_fmt(over)}, {_fmt(at[under])} at "
-        f"r = {_fmt(under)} "
-        + ("(overshoot, then undershoot: non-monotone in r)" if ok else "(no sign reversal)")
-        + ("; the Jeffery period is monotone in r" if positive else ""),
+        "the sphere's endpoint, against the endpoint shift the printed rounding causes",
         details=details,
+        conclusion=(
+            "the Jeffery period is monotone in r (exact), while the miss changes direction "
+            "in r (details)"
+            if positive
+            else ""
+        ),
     )
 
 
@@ -467,59 +502,64 @@ def controllability_clouds(claim: Claim, printed: tuple[str, ...]) -> Outcome:
 # ---------------------------------------------------------------------------
 
 
+def _protocols(data: Mapping[str, object], claim_id: str) -> list[tuple[str, tuple, tuple, float]]:
+    """The declared switching protocols: ``switch times; levels; initial angle`` each."""
+    if "protocols" not in data:
+        raise ClaimsError(f"{claim_id}: [claim.data] lacks 'protocols'")
+    protocols = []
+    for text in data["protocols"]:
+        parts = str(text).split(";")
+        if len(parts) != 3:
+            raise ClaimsError(f"{claim_id}: protocol {text!r} needs 'switch times; levels; angle'")
+        times, levels = (_values({"p": p}, "p", claim_id) for p in parts[:2])
+        protocols.append((str(text), times, levels, _value({"p": parts[2]}, "p", claim_id)))
+    return protocols
+
+
 def decide_response_times(
     system: ControlSystem, data: Mapping[str, object], claim_id: str = ""
 ) -> Outcome:
-    """Endpoint differences after the stated duration between the stated response times."""
+    """Endpoint gaps between the response times, for every declared protocol, on two scales."""
     scales = Scales(_value(data, "body_length", claim_id), _value(data, "speed", claim_id))
     ramps = _values(data, "ramps", claim_id)
     duration = _value(data, "duration", claim_id)
-    limit = _value(data, "relative_gap", claim_id)
-    args = (
-        system,
-        _values(data, "switch_times", claim_id),
-        _values(data, "levels", claim_id),
-        ramps,
-        (0.0, 0.0, _value(data, "initial_angle", claim_id)),
-        duration,
-    )
     parameters = shape_parameters(_value(data, "aspect_ratio", claim_id))
     max_shear = _value(data, "max_shear", claim_id)
-    study = response_time_study(*args, scales, parameters, max_shear=max_shear)
-    half = response_time_study(
-        *args, Scales(scales.length / 2, scales.speed), parameters, max_shear=max_shear
-    )
-    relative = study.largest_gap / study.shortest_path
-    angle = _value(data, "initial_angle", claim_id)
-    free = scales.speed * duration * np.array([math.cos(angle), math.sin(angle)])
-    details: dict[str, object] = {
-        "ramps (s)": [_fmt(v) for v in ramps],
-        "endpoints (um)": [[_fmt(c) for c in p] for p in study.endpoints],
-        "path lengths (um)": [_fmt(run.path_length) for run in study.runs],
-        "largest endpoint gap (um)": _fmt(study.largest_gap),
-        "largest gap / shortest path": _fmt(relative),
-        "distance of each endpoint from the no-flow endpoint (um)": [
-            _fmt(np.hypot(*(p - free))) for p in study.endpoints
-        ],
-        "time unit L/V (s)": _fmt(scales.time),
-        "dimensionless shear bound": _fmt(max_shear * scales.time),
-        "endpoints with L = body length / 2, largest shift (um)": _fmt(
+    cases, details = [], {"ramps (s)": [_fmt(v) for v in ramps]}
+    for k, (text, switch_times, levels, angle) in enumerate(_protocols(data, claim_id), 1):
+        args = (system, switch_times, levels, ramps, (0.0, 0.0, angle), duration)
+        study = response_time_study(*args, scales, parameters, max_shear=max_shear)
+        half = response_time_study(
+            *args, Scales(scales.length / 2, scales.speed), parameters, max_shear=max_shear
+        )
+        free = scales.speed * duration * np.array([math.cos(angle), math.sin(angle)])
+        deflection = float(min(np.hypot(*(p - free)) for p in study.endpoints))
+        tag = f"protocol {k}"
+        details[f"{tag}: switch times (s); levels (1/s); initial angle"] = text
+        details[f"{tag}: endpoints (um)"] = [[_fmt(c) for c in p] for p in study.endpoints]
+        details[f"{tag}: largest endpoint gap (um)"] = _fmt(study.largest_gap)
+        details[f"{tag}: smallest distance from the no-flow endpoint (um)"] = _fmt(deflection)
+        details[f"{tag}: largest endpoint shift with L = body length / 2 (um)"] = _fmt(
             float(np.max(np.abs(half.endpoints - study.endpoints)))
-        ),
-    }
-    for i in range(len(ramps)):
-        for j in range(i + 1, len(ramps)):
-            details[f"gap {_fmt(ramps[i])} s vs {_fmt(ramps[j])} s (um)"] = _fmt(
-                study.endpoint_gap(i, j)
-            )
-    ok = relative <= limit
-    return Outcome(
-        Verdict.EVIDENCE if ok else Verdict.REFUTED,
+        )
+        cases.append(
+            Case(tag, "gap below the flow's own deflection", study.largest_gap, deflection, "<")
+        )
+        cases.append(Case(tag, "gap below one body length", study.largest_gap, scales.length, "<"))
+    details["time unit L/V (s)"] = _fmt(scales.time)
+    details["dimensionless shear bound"] = _fmt(max_shear * scales.time)
+    gaps = [c.value for c in cases[::2]]
+    ratios = [c.value / c.threshold for c in cases[::2]]
+    return sweep_outcome(
+        cases,
         "dimensionless eq:motion simulated under piecewise-linear ramps, rescaled by L and L/V; "
-        "largest pairwise endpoint distance over the shortest path",
-        f"endpoints after {_fmt(duration)} s differ by at most {_fmt(study.largest_gap)} um, "
-        f"{_fmt(relative)} of the path ({'within' if ok else 'above'} {_fmt(limit)})",
+        "largest pairwise endpoint distance between the response times",
         details=details,
+        conclusion=(
+            f"over the declared protocols the endpoints after {_fmt(duration)} s differ by "
+            f"{_fmt(min(gaps))} to {_fmt(max(gaps))} um, {_fmt(min(ratios))} to "
+            f"{_fmt(max(ratios))} of the deflection the flow itself causes"
+        ),
     )
 
 
