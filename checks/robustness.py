@@ -357,10 +357,14 @@ def decide_overshoot_undershoot(
         "the sphere's endpoint, against the endpoint shift the printed rounding causes",
         details=details,
         conclusion=(
-            "the Jeffery period is monotone in r (exact), while the miss changes direction "
-            "in r (details)"
-            if positive
-            else ""
+            ("the Jeffery period is monotone in r (exact); " if positive else "")
+            + "the miss changes direction "
+            + ", ".join(
+                f"{v} time(s) over {k.split(': ')[0]}"
+                for k, v in details.items()
+                if k.endswith("changes of direction of the miss in r")
+            )
+            + f" for r in [{_fmt(lo)}, {_fmt(hi)}]"
         ),
     )
 
