@@ -16,7 +16,7 @@ exact finite-``D`` sphere spread :func:`kalman.numerics.small_noise.sphere_sprea
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import mpmath
 import numpy as np
@@ -60,13 +60,17 @@ def _half_periods(t_end: sp.Expr, claim_id: str) -> int:
     return int(n)
 
 
-def _flows(n: int) -> dict[str, tuple[sp.Integer, ...]]:
-    """The declared flows on ``n`` half periods: eq:noisy_flow and the two constant shears."""
-    return {
-        "square wave eq:noisy_flow": tuple(sp.Integer(1 if k % 2 == 0 else -1) for k in range(n)),
-        "constant shear u = +1": (sp.Integer(1),) * n,
-        "constant shear u = -1": (sp.Integer(-1),) * n,
-    }
+def _square_wave(n: int) -> tuple[sp.Integer, ...]:
+    """eq:noisy_flow on ``n`` half periods."""
+    return tuple(sp.Integer(1 if k % 2 == 0 else -1) for k in range(n))
+
+
+def _flows(n: int, shears: Sequence[str]) -> dict[str, tuple[sp.Expr, ...]]:
+    """The declared flows on ``n`` half periods: eq:noisy_flow and each constant shear."""
+    flows = {"square wave eq:noisy_flow": _square_wave(n)}
+    for text in shears:
+        flows[f"constant shear u = {text}"] = (sp.Rational(sp.sympify(text)),) * n
+    return flows
 
 
 def decide_amplification_elsewhere(
@@ -85,7 +89,8 @@ def decide_amplification_elsewhere(
     cases, details = [], {}
     details["sigma_e^2 / D as D -> 0, no flow"] = sp.sstr(still.spread_coefficient)
     free_of_y0 = y0 not in still.spread_coefficient.free_symbols
-    for name, values in _flows(n).items():
+    shears = [t for t, _ in _list(data, "constant_shears", claim_id)]
+    for name, values in _flows(n, shears).items():
         flow = small_noise_covariance(system, breaks, values, start, shape)
         ratio = small_noise_amplification(flow, still)
         free_of_y0 &= y0 not in ratio.factor_squared.free_symbols
@@ -158,7 +163,7 @@ def decide_as_diffusion(
                 (setup["x0"], setup["y0"], setup["theta0"]),
                 {"E": 0},
             )
-            for v in (_flows(n)["square wave eq:noisy_flow"], (sp.Integer(0),) * n)
+            for v in (_square_wave(n), (sp.Integer(0),) * n)
         )
     )
     kappa0 = float(sp.N(exact.factor_squared, 30))

@@ -95,9 +95,9 @@ def decide_inaccessibility(
     system: ControlSystem, data: Mapping[str, object], printed: tuple[str, ...], claim_id: str = ""
 ) -> Outcome:
     """Panels (d) and (e): a proved half-space bound where one exists, else the cloud's exponent."""
-    panels = {panel: printed_heading(text, claim_id) for panel, text in zip("de", printed)}
-    if len(panels) != 2:
-        raise ClaimsError(f"{claim_id}: needs the two printed initial states of panels (d), (e)")
+    panels = {text: printed_heading(text, claim_id) for text in printed}
+    if not panels:
+        raise ClaimsError(f"{claim_id}: needs the printed initial states of panels (d), (e)")
     amplitude = _number(data, "amplitude", claim_id)
     factor = _number(data, "amplitude_factor", claim_id)
     exponent_limit = _number(data, "exponent", claim_id)
@@ -113,7 +113,7 @@ def decide_inaccessibility(
     cases, details = [], {}
     proved = []
     for panel, theta0 in panels.items():
-        setting = f"({panel}) theta0 = {sp.sstr(theta0)}, ubar = 0"
+        setting = f"z(0) = {panel.split('[')[-1].split(']')[0]}, ubar = 0"
         bounds = heading_bounds(system, "theta", theta0)
         cases.append(
             Case(setting, "a coordinate bounded by the reference (proved)", len(bounds), 0.5)

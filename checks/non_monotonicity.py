@@ -21,7 +21,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import sympy as sp
 from kalman.checks.policy import Case, sweep_outcome
-from kalman.checks.robustness import printed_initial_state, printed_interval_end, printed_t_star
+from kalman.checks.robustness import printed_horizons, printed_initial_state, printed_t_star
 
 from kalman.claims.registry import Claim, ClaimsError, Outcome, check
 from kalman.numerics.robustness import (
@@ -35,7 +35,7 @@ from kalman.numerics.simulate import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 
-__all__ = ["decide_initial_rotation", "decide_symmetry_broken", "horizons", "printed_degrees"]
+__all__ = ["decide_initial_rotation", "decide_symmetry_broken", "printed_degrees"]
 
 
 def _numbers(data: Mapping[str, object], key: str, claim_id: str) -> tuple[float, ...]:
@@ -47,14 +47,6 @@ def _numbers(data: Mapping[str, object], key: str, claim_id: str) -> tuple[float
         raise ClaimsError(f"{claim_id}: [claim.data] {key} is not a list of numbers") from None
 
 
-def horizons(printed: Sequence[str], t_star: float, claim_id: str = "") -> dict[str, float]:
-    """The printed horizons ``t\\in[0, ...]``, by their text (the declared range of ``T``)."""
-    texts = [p for p in printed if p.replace(" ", "").startswith(r"t\in[0,")]
-    if not texts:
-        raise ClaimsError(f"{claim_id}: needs a printed time interval t\\in[0, ...]")
-    return {t.replace(" ", ""): printed_interval_end(t, t_star) for t in texts}
-
-
 def decide_symmetry_broken(
     system: ControlSystem, data: Mapping[str, object], printed: Sequence[str], claim_id: str = ""
 ) -> Outcome:
@@ -64,7 +56,7 @@ def decide_symmetry_broken(
     shapes = _numbers(data, "shapes", claim_id)
     policy = switching_policy(t_star)
     cases, details = [], {}
-    for text, t_final in horizons(printed, t_star, claim_id).items():
+    for text, t_final in printed_horizons(printed, t_star, claim_id).items():
         errors = {}
         for r in (reference, *shapes):
             run = trajectory_on_grid(system, policy, z0, t_final, shape_parameters(r))
@@ -154,7 +146,7 @@ def decide_initial_rotation(
     angle, tolerances = printed_degrees(printed, claim_id)
     policy = switching_policy(t_star)
     cases, details = [], {}
-    for text, t_final in horizons(printed, t_star, claim_id).items():
+    for text, t_final in printed_horizons(printed, t_star, claim_id).items():
         runs = {
             r: trajectory_on_grid(system, policy, z0, t_final, shape_parameters(r))
             for r in (reference, over, under)

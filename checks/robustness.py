@@ -13,6 +13,7 @@ model (tests flip the sign of the flow).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from collections.abc import Mapping, Sequence
@@ -27,7 +28,7 @@ from kalman.analysis.faxen import r as r_symbol
 from kalman.analysis.faxen import u as u_symbol
 from kalman.analysis.jeffery import jeffery_period
 from kalman.analysis.linearise import linearise
-from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check
+from kalman.claims.registry import Claim, ClaimsError, Outcome, check
 from kalman.numerics.clouds import (
     amplitude_exponent,
     controllability_cloud,
@@ -55,6 +56,7 @@ __all__ = [
     "decide_clouds",
     "decide_overshoot_undershoot",
     "decide_response_times",
+    "printed_horizons",
     "printed_initial_state",
     "printed_interval_end",
     "printed_t_star",
@@ -134,10 +136,11 @@ def _paper_model() -> ControlSystem:
 # ---------------------------------------------------------------------------
 
 
-def _intervals(printed: Sequence[str], t_star: float, claim_id: str) -> dict[str, float]:
+def printed_horizons(printed: Sequence[str], t_star: float, claim_id: str) -> dict[str, float]:
+    """The printed horizons ``t\\in[0, ...]`` (the declared range of ``T``), by their text."""
     texts = [p for p in printed if p.replace(" ", "").startswith(r"t\in[0,")]
-    if len(texts) != 2:
-        raise ClaimsError(f"{claim_id}: needs the two printed time intervals")
+    if not texts:
+        raise ClaimsError(f"{claim_id}: needs a printed time interval t\\in[0, ...]")
     return {t: printed_interval_end(t, t_star) for t in texts}
 
 
@@ -190,7 +193,7 @@ def decide_closed_orbit(
     parameters = shape_parameters(r)
     details: dict[str, object] = {"initial state": [_fmt(v) for v in z0], "t_star": _fmt(t_star)}
     cases = []
-    for text, t_final in _intervals(printed, t_star, claim_id).items():
+    for text, t_final in printed_horizons(printed, t_star, claim_id).items():
         run = trajectory_on_grid(system, policy, z0, t_final, parameters)
         c, m = closure(run), mirror_symmetry(run)
         floor = rounding_floor(system, z0, t_star, text, rounding, parameters)
@@ -313,7 +316,7 @@ def decide_overshoot_undershoot(
     ratios = np.unique(np.round(grid, 12))
     details: dict[str, object] = {}
     cases = []
-    for text, t_final in _intervals(printed, t_star, claim_id).items():
+    for text, t_final in printed_horizons(printed, t_star, claim_id).items():
         reference = extended_reference(
             system, policy, z0, t_final, window, shape_parameters(reference_r)
         )
@@ -389,108 +392,104 @@ _PANELS = {
 }
 
 
-def _shape_of(ratio: float, exponent: float, ratio_limit: float, exponent_limit: float) -> str:
-    """``covered``, ``thin`` or ``mixed`` from the spread ratio and the amplitude exponent."""
-    if ratio >= ratio_limit and exponent < exponent_limit:
-        return "covered"
-    if ratio < ratio_limit and exponent >= exponent_limit:
-        return "thin"
-    return "mixed"
+def _until(cloud, t: float):
+    """The same cloud cut at the sample time ``t`` (the clouds of horizon ``t``)."""
+    k = int(np.argmin(np.abs(cloud.t - t)))
+    if not math.isclose(cloud.t[k], t, rel_tol=0, abs_tol=1e-12):
+        raise ClaimsError(f"clouds: t = {t:g} is not a sample time of the cloud")
+    return dataclasses.replace(
+        cloud,
+        t=cloud.t[: k + 1],
+        reference=cloud.reference[: k + 1],
+        perturbed=cloud.perturbed[:, : k + 1],
+    )
 
 
 def decide_clouds(system: ControlSystem, data: Mapping[str, object], claim_id: str = "") -> Outcome:
-    """Decide the statements (a)-(f) of ``fig:controllability`` from computed clouds."""
+    """Decide the statements (a)-(f) of ``fig:controllability`` at every declared horizon."""
     r = _value(data, "aspect_ratio", claim_id)
-    t_final = _value(data, "t_final", claim_id)
+    horizons = _values(data, "t_finals", claim_id)
     count = int(_value(data, "count", claim_id))
     seed = int(_value(data, "seed", claim_id))
     amplitude = _value(data, "amplitude", claim_id)
     factor = _value(data, "amplitude_factor", claim_id)
-    ratio_limit = _value(data, "spread_ratio", claim_id)
     exponent_limit = _value(data, "exponent", claim_id)
-    deviation_limit = _value(data, "relative_deviation", claim_id)
     parameters = shape_parameters(r)
+    t_max = max(horizons)
+    points = int(_value(data, "samples_per_unit_time", claim_id) * t_max) + 1
     clouds = {}
     for key_u, key_theta, _, _ in _PANELS.values():
         key = (key_u, key_theta)
         if key in clouds:
             continue
         ubar, theta0 = _value(data, key_u, claim_id), _value(data, key_theta, claim_id)
-        common = dict(t_final=t_final, count=count, seed=seed)
-        full = controllability_cloud(
-            system,
-            (0.0, 0.0, theta0),
-            ubar,
-            parameters,
-            amplitude=amplitude,
-            frequencies=APPENDIX_C_FREQUENCIES,
-            **common,
+        common = dict(
+            t_final=t_max, count=count, seed=seed, frequencies=APPENDIX_C_FREQUENCIES, points=points
         )
-        small = controllability_cloud(
-            system,
-            (0.0, 0.0, theta0),
-            ubar,
-            parameters,
-            amplitude=amplitude / factor,
-            frequencies=APPENDIX_C_FREQUENCIES,
-            points=2,
-            **common,
+        clouds[key] = (ubar,) + tuple(
+            controllability_cloud(
+                system, (0.0, 0.0, theta0), ubar, parameters, amplitude=a, **common
+            )
+            for a in (amplitude, amplitude / factor)
         )
-        clouds[key] = (ubar, full, small)
     details: dict[str, object] = {}
-    failures = []
-    mixed = []
-    for panel, (key_u, key_theta, names, expected) in _PANELS.items():
-        ubar, full, small = clouds[(key_u, key_theta)]
-        spread, spread_small = principal_spread(full, names), principal_spread(small, names)
-        exponents = amplitude_exponent(spread, spread_small, factor)
-        found = _shape_of(spread.ratio, float(exponents[-1]), ratio_limit, exponent_limit)
-        reach = kalman_range(system, ubar, full.reference[-1], parameters, names=names, t=t_final)
-        prefix = (
-            f"({panel}) ubar={_fmt(ubar)}, theta0={_fmt(full.reference[0, 2])}, {'/'.join(names)}"
-        )
-        details[f"{prefix}: principal std devs"] = [_fmt(v) for v in spread.deviations]
-        details[f"{prefix}: smallest/largest"] = _fmt(spread.ratio)
-        details[f"{prefix}: amplitude exponents"] = [f"{v:.3f}" for v in exponents]
-        details[f"{prefix}: cloud shape"] = f"{found} (expected {expected})"
-        details[f"{prefix}: Kalman rank at T"] = f"{reach.rank} of {len(names)}"
-        details[f"{prefix}: angle(thin axis, Kalman range) deg"] = (
-            f"{math.degrees(subspace_angle(spread.thin_axis, reach.basis)):.3f}"
-        )
-        details[f"{prefix}: angle(main axis, Kalman range) deg"] = (
-            f"{math.degrees(subspace_angle(spread.main_axis, reach.basis)):.3f}"
-        )
-        if found == "mixed":
-            mixed.append(panel)
-        elif found != expected:
-            failures.append(panel)
-    for panel, key in (("c", ("ubar_shear", "theta_f")), ("a inset", ("ubar_rest", "theta_a"))):
-        _, full, _ = clouds[key]
-        relative = full.largest_deviation() / full.path_length()
-        details[f"({panel}) max |z - zbar| in the plane / path length"] = _fmt(relative)
-        if relative > deviation_limit:
-            failures.append(panel)
+    cases = []
+    for t_final in horizons:
+        tag = f"T = {_fmt(t_final)}"
+        for panel, (key_u, key_theta, names, expected) in _PANELS.items():
+            ubar, full, small = clouds[(key_u, key_theta)]
+            full, small = _until(full, t_final), _until(small, t_final)
+            spread, spread_small = principal_spread(full, names), principal_spread(small, names)
+            exponents = amplitude_exponent(spread, spread_small, factor)
+            reach = kalman_range(
+                system, ubar, full.reference[-1], parameters, names=names, t=t_final
+            )
+            setting = f"{tag}, ({panel}) {'/'.join(names)}"
+            sense = ">" if expected == "thin" else "<"
+            cases.append(
+                Case(
+                    setting,
+                    f"{expected}: thin-axis amplitude exponent {sense} {_fmt(exponent_limit)}",
+                    float(exponents[-1]),
+                    exponent_limit,
+                    sense,
+                )
+            )
+            cases.append(
+                Case(
+                    setting,
+                    f"{expected}: smallest/largest spread {'<' if expected == 'thin' else '>'} the amplitude",
+                    spread.ratio,
+                    amplitude,
+                    "<" if expected == "thin" else ">",
+                )
+            )
+            prefix = f"{tag} ({panel}) ubar={_fmt(ubar)}, theta0={_fmt(full.reference[0, 2])}, {'/'.join(names)}"
+            details[f"{prefix}: principal std devs"] = [_fmt(v) for v in spread.deviations]
+            details[f"{prefix}: amplitude exponents"] = [f"{v:.3f}" for v in exponents]
+            details[f"{prefix}: Kalman rank at T"] = f"{reach.rank} of {len(names)}"
+            details[f"{prefix}: angle(thin axis, Kalman range) deg"] = (
+                f"{math.degrees(subspace_angle(spread.thin_axis, reach.basis)):.3f}"
+            )
+        for panel, key in (("c", ("ubar_shear", "theta_f")), ("a inset", ("ubar_rest", "theta_a"))):
+            full = _until(clouds[key][1], t_final)
+            relative = full.largest_deviation() / full.path_length()
+            cases.append(
+                Case(
+                    f"{tag}, ({panel})",
+                    "close to the reference: max |z - zbar| / path length < the amplitude",
+                    relative,
+                    amplitude,
+                    "<",
+                )
+            )
     delta_rest = kalman_determinant(linearise(system, _value(data, "ubar_rest", claim_id)))
     details["Kalman determinant at ubar_rest (exact)"] = sp.sstr(delta_rest)
-    if failures:
-        verdict, reason = Verdict.REFUTED, f"panels {', '.join(failures)} do not look as stated"
-    elif mixed:
-        verdict, reason = (
-            Verdict.INCONCLUSIVE,
-            f"panels {', '.join(mixed)}: ratio and exponent disagree",
-        )
-    else:
-        verdict, reason = (
-            Verdict.EVIDENCE,
-            "(a) covered in (x, y), (b) flat in (x, y, theta), (d), (e) lines in (x, y), "
-            "(f) full in (x, y, theta), (c) small deviations",
-        )
-    return Outcome(
-        verdict,
-        f"{count} seeded Appendix C controls per panel, T = {_fmt(t_final)}, r = {_fmt(r)}; "
-        "principal std devs of z(T) - zbar(T) and their scaling under amplitude / "
-        f"{_fmt(factor)}; Kalman range at zbar(T)",
-        reason,
+    return sweep_outcome(
+        cases,
+        f"{count} seeded Appendix C controls per panel, r = {_fmt(r)}, clouds cut at each declared "
+        "T; principal std devs of z(T) - zbar(T), their scaling under amplitude / "
+        f"{_fmt(factor)}, and the Kalman range at zbar(T)",
         details=details,
     )
 
