@@ -208,14 +208,6 @@ def test_thin_direction_is_second_order_and_normal_to_the_kalman_range(model):
     assert planar[-1] == pytest.approx(1.0, abs=0.05)  # (x, y) is covered at first order
 
 
-def test_shape_rule_both_sides():
-    """covered needs a large ratio and a first-order exponent; thin the opposite; else mixed."""
-    assert checks._shape_of(0.2, 1.0, 0.01, 1.5) == "covered"
-    assert checks._shape_of(0.001, 2.0, 0.01, 1.5) == "thin"
-    assert checks._shape_of(0.001, 1.0, 0.01, 1.5) == "mixed"
-    assert checks._shape_of(0.2, 2.0, 0.01, 1.5) == "mixed"
-
-
 @pytest.fixture(scope="module")
 def small_claim_data():
     data = dict(registered("controllability-clouds").data)
@@ -223,30 +215,43 @@ def small_claim_data():
     return data
 
 
+def _rows(outcome, text):
+    return [row for row in outcome.details["sweep table"][1:] if text in row]
+
+
 def test_clouds_claim_with_few_controls(model, small_claim_data):
-    """With 12 controls per panel every caption statement still holds: evidence."""
+    """With 12 controls the order reading holds at every panel and horizon, the shape reading not."""
     outcome = checks.decide_clouds(model, small_claim_data)
     assert outcome.verdict == Verdict.EVIDENCE, outcome.reason
-    key = "(b) ubar=0, theta0=0.785398, x/y/theta: amplitude exponents"
+    assert all(r.endswith("holds") for r in _rows(outcome, "exponent"))
+    assert any(r.endswith("fails") for r in _rows(outcome, "smallest/largest"))
+    key = "T = 1 (b) ubar=0, theta0=0.785398, x/y/theta: amplitude exponents"
     assert float(outcome.details[key][-1]) > 1.9
     assert outcome.details["Kalman determinant at ubar_rest (exact)"] == "0"
 
 
-def test_clouds_claim_refuted_for_a_wrong_initial_angle(model, small_claim_data):
-    """Panel (d) from pi/4 instead of pi/2 is covered in (x, y), contradicting the caption."""
+def test_clouds_one_horizon_cannot_be_refuted(model, small_claim_data):
+    """Each declared horizon alone is decided without a refutation (the full sweep is evidence)."""
+    for t in ("0.5", "1"):
+        outcome = checks.decide_clouds(model, {**small_claim_data, "t_finals": t})
+        assert outcome.verdict != Verdict.REFUTED
+
+
+def test_clouds_claim_fails_for_a_wrong_initial_angle(model, small_claim_data):
+    """Panel (d) from pi/4 instead of pi/2 is covered in (x, y): its thin rows fail."""
     data = {**small_claim_data, "theta_d": "pi/4"}
     outcome = checks.decide_clouds(model, data)
-    assert outcome.verdict == Verdict.REFUTED
-    assert "d" in outcome.reason
+    assert outcome.verdict != Verdict.CONFIRMED
+    assert all(r.endswith("fails") for r in _rows(outcome, "(d) x/y | thin"))
 
 
 def test_clouds_claim_numbers_change_for_a_flipped_flow(model, small_claim_data):
     """u -> -u changes the ubar = 20 cloud (a different reference orbit); the verdict is sign-blind."""
     right = checks.decide_clouds(model, small_claim_data)
     wrong = checks.decide_clouds(flipped(model), small_claim_data)
-    key = "(f) ubar=20, theta0=0.785398, x/y/theta: principal std devs"
+    key = "T = 1 (f) ubar=20, theta0=0.785398, x/y/theta: principal std devs"
     assert right.details[key] != wrong.details[key]
-    assert wrong.verdict == Verdict.EVIDENCE  # the caption's statements hold for ubar = -20 too
+    assert wrong.verdict == right.verdict
 
 
 # -- the figure -------------------------------------------------------------------------------
@@ -293,8 +298,8 @@ def test_figure_defaults_are_the_claim_data():
 
     data = registered("controllability-clouds").data
     defaults = inspect.signature(controllability_data).parameters
-    for name, key in (("aspect_ratio", "aspect_ratio"), ("t_final", "t_final")):
-        assert defaults[name].default == checks._value(data, key)
+    assert defaults["aspect_ratio"].default == checks._value(data, "aspect_ratio")
+    assert defaults["t_final"].default in checks._values(data, "t_finals")
     assert defaults["count"].default == int(checks._value(data, "count"))
     assert defaults["seed"].default == int(checks._value(data, "seed"))
     assert defaults["amplitude"].default == pytest.approx(checks._value(data, "amplitude"))

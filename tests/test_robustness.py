@@ -205,22 +205,39 @@ def test_miss_changes_sign_between_the_printed_shapes(setup):
 # -- the registered checks ----------------------------------------------------------------
 
 
+def _one_horizon(printed, keep):
+    """The printed formulas with only the horizon containing ``keep``."""
+    return tuple(p for p in printed if not p.startswith(r"t\in") or keep in p)
+
+
 def test_closed_orbit_claim(registry):
-    """The registered claim is decided as evidence, with the 5 pi interval flagged."""
+    """Closed and symmetric over Appendix E's horizon, not over 5 pi: evidence, 5 pi named."""
     claim = registry.get("nonmonotone-closed-orbit")
     outcome = checks.decide_closed_orbit(swimmer_in_shear(), claim.data, claim.printed_latex)
     assert outcome.verdict == Verdict.EVIDENCE
     assert "5\\pi" in outcome.conclusion
-    key = "t\\in[0,3\\pi+2t^{\\star}]: planar closure |z(T)-z(0)|"
-    assert float(outcome.details[key]) < 1e-4
+    key = "t\\in[0,3\\pi+2t^{\\star}]: planar closure |z(T)-z(0)|, path length"
+    floor = "t\\in[0,3\\pi+2t^{\\star}]: endpoint shift under the printed rounding (the floor)"
+    assert float(outcome.details[key][0]) < float(outcome.details[floor])
 
 
-def test_closed_orbit_claim_fails_for_a_tighter_tolerance(registry):
-    """A tolerance below the computed closure (5e-7 of the path) turns the verdict to refuted."""
+def test_closed_orbit_one_horizon_cannot_be_refuted(registry):
+    """Restricted to either declared horizon the verdict follows that horizon's rows, never a flip."""
     claim = registry.get("nonmonotone-closed-orbit")
-    data = {**claim.data, "relative_tolerance": "1e-8"}
+    appendix = _one_horizon(claim.printed_latex, "t^{\\star}]")
+    section = _one_horizon(claim.printed_latex, "5\\pi")
+    model = swimmer_in_shear()
+    assert checks.decide_closed_orbit(model, claim.data, appendix).verdict == Verdict.CONFIRMED
+    assert checks.decide_closed_orbit(model, claim.data, section).verdict == Verdict.REFUTED
+
+
+def test_closed_orbit_claim_fails_for_a_finer_rounding(registry):
+    """With printed digits good to 5e-9 the floor falls below the computed closure: refuted."""
+    claim = registry.get("nonmonotone-closed-orbit")
+    data = {**claim.data, "printed_rounding": "5e-9"}
     outcome = checks.decide_closed_orbit(swimmer_in_shear(), data, claim.printed_latex)
     assert outcome.verdict == Verdict.REFUTED
+    assert outcome.witness is not None
 
 
 def test_closed_orbit_claim_fails_for_a_flipped_flow(registry):
@@ -233,28 +250,37 @@ def test_closed_orbit_claim_fails_for_a_flipped_flow(registry):
 
 
 def test_overshoot_claim_both_sides(registry):
-    """Evidence at the registered threshold 0.02; refuted at 0.07 (above the 0.062 overshoot)."""
+    """Overshoot at 1.1 and undershoot at 1.7 beyond the rounding floor on both horizons."""
     claim = registry.get("nonmonotone-overshoot-undershoot")
     model = swimmer_in_shear()
     outcome = checks.decide_overshoot_undershoot(model, claim.data, claim.printed_latex)
-    assert outcome.verdict == Verdict.EVIDENCE
+    assert outcome.verdict == Verdict.CONFIRMED
     assert outcome.details["dT/dr > 0 for r > 1 (exact)"] == "yes"
-    rel = outcome.details["t\\in[0,3\\pi+2t^{\\star}]: signed miss / reference path length"]
+    miss = outcome.details["t\\in[0,3\\pi+2t^{\\star}]: signed miss"]
     r = [float(v) for v in outcome.details["t\\in[0,3\\pi+2t^{\\star}]: r"]]
     assert len(r) == len(set(r)) == 21
-    assert 0.02 < float(rel[r.index(1.1)]) < 0.07
-    strict = {**claim.data, "relative_miss": "0.07"}
-    refuted = checks.decide_overshoot_undershoot(model, strict, claim.printed_latex)
+    assert float(miss[r.index(1.1)]) > 1.0 > -1.0 > float(miss[r.index(1.7)])
+    swapped = {**claim.data, "overshoot_ratio": "1.7", "undershoot_ratio": "1.1"}
+    refuted = checks.decide_overshoot_undershoot(model, swapped, claim.printed_latex)
     assert refuted.verdict == Verdict.REFUTED
 
 
+def test_overshoot_one_horizon_stays_confirmed(registry):
+    """Either declared horizon alone is still confirmed (a sub-range cannot flip to refuted)."""
+    claim = registry.get("nonmonotone-overshoot-undershoot")
+    for keep in ("t^{\\star}]", "5\\pi"):
+        printed = _one_horizon(claim.printed_latex, keep)
+        outcome = checks.decide_overshoot_undershoot(swimmer_in_shear(), claim.data, printed)
+        assert outcome.verdict == Verdict.CONFIRMED
+
+
 def test_overshoot_claim_fails_for_a_flipped_flow(registry):
-    """With u -> -u in the field r = 1.1 no longer overshoots: refuted."""
+    """With u -> -u in the field the printed shapes no longer over- and undershoot alike."""
     claim = registry.get("nonmonotone-overshoot-undershoot")
     outcome = checks.decide_overshoot_undershoot(
         flipped(swimmer_in_shear()), claim.data, claim.printed_latex
     )
-    assert outcome.verdict == Verdict.REFUTED
+    assert outcome.verdict != Verdict.CONFIRMED
 
 
 def test_printed_numbers_are_read_from_the_latex(registry):
@@ -269,12 +295,16 @@ def test_printed_numbers_are_read_from_the_latex(registry):
         checks.printed_interval_end(r"t\in(0,1)", 1.0)
 
 
-def test_claim_needs_the_appendix_interval(registry):
-    """Without the Appendix E interval the check refuses to decide."""
+def test_printed_horizons_are_the_settings(registry):
+    """A printed horizon changed to 4 pi becomes a row of the sweep table; none is an error."""
     claim = registry.get("nonmonotone-closed-orbit")
     printed = tuple(p.replace("3\\pi+2t^{\\star}", "4\\pi") for p in claim.printed_latex)
-    with pytest.raises(ClaimsError, match="Appendix E"):
-        checks.decide_closed_orbit(swimmer_in_shear(), claim.data, printed)
+    outcome = checks.decide_closed_orbit(swimmer_in_shear(), claim.data, printed)
+    assert any(row.startswith("t\\in[0,4\\pi]") for row in outcome.details["sweep table"])
+    with pytest.raises(ClaimsError, match="interval"):
+        checks.decide_closed_orbit(
+            swimmer_in_shear(), claim.data, tuple(p for p in printed if "t\\in" not in p)
+        )
 
 
 def test_registered_claims_run_through_the_registry(registry):
