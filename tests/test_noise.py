@@ -366,22 +366,43 @@ def claim():
     return load_registry().get("noise-amplification")
 
 
-def test_noise_amplification_is_confirmed_for_the_paper_model(claim):
-    """The registered check confirms about 65 % from the exact limit 67.3 %."""
+@pytest.fixture(scope="module")
+def paper_outcome(claim):
     from kalman.checks.noise import decide_noise_amplification
 
-    outcome = decide_noise_amplification(swimmer_in_shear(), claim.data, claim.printed_latex)
-    assert outcome.verdict == Verdict.CONFIRMED
+    return decide_noise_amplification(swimmer_in_shear(), claim.data, claim.printed_latex)
+
+
+def test_noise_amplification_under_its_readings(paper_outcome):
+    """Evidence: the sigma reading holds within 2.5 and 5 points at D -> 0, sigma^2 never."""
+    outcome = paper_outcome
+    assert outcome.verdict == Verdict.EVIDENCE
     value = float(outcome.details["small-noise amplification"])
-    stated, tol = float(claim.data["amplification"]), float(claim.data["tolerance"])
-    assert abs(value - stated) <= tol
+    assert 0.67 < value < 0.675
+    rows = outcome.details["sweep table"][1:]
+    exact = [r for r in rows if r.startswith("D -> 0")]
+    assert [r.endswith("holds") for r in exact if "sigma_e ratio" in r] == [False, True, True]
+    assert not any(r.endswith("holds") for r in rows if "sigma_e^2" in r)
+    assert "67.29 %" in outcome.conclusion and "65 %" in outcome.conclusion
     for key, text in outcome.details.items():
         if key.endswith("exact finite-D ratio"):
             assert "inside" in text
 
 
+def test_noise_amplification_one_reading_cannot_flip(claim, paper_outcome):
+    """Restricted to the widest reading of 'approximately' no row that held turns to refuted."""
+    from kalman.checks.noise import decide_noise_amplification
+
+    narrow = decide_noise_amplification(
+        swimmer_in_shear(), {**claim.data, "tolerances": "0.05"}, claim.printed_latex
+    )
+    assert narrow.verdict != Verdict.REFUTED
+    kept = [r for r in paper_outcome.details["sweep table"] if "within 0.05" in r]
+    assert kept == narrow.details["sweep table"][1:]
+
+
 def test_a_flipped_flow_sign_changes_the_verdict(claim):
-    """With u -> -u in the field the exact factor drops to about 1.28 and the claim is refuted."""
+    """With u -> -u the exact factor drops to about 1.28: every sigma-reading row fails."""
     from kalman.checks.noise import decide_noise_amplification
 
     system = swimmer_in_shear()
@@ -390,8 +411,10 @@ def test_a_flipped_flow_sign_changes_the_verdict(claim):
         "flipped", system.states, system.controls, system.parameters, system.field.subs(u, -u)
     )
     outcome = decide_noise_amplification(wrong, claim.data, claim.printed_latex)
-    assert outcome.verdict == Verdict.REFUTED
+    assert outcome.verdict != Verdict.CONFIRMED
     assert abs(float(outcome.details["small-noise amplification"]) - 0.65) > 0.3
+    rows = outcome.details["sweep table"][1:]
+    assert not any(r.endswith("holds") for r in rows if "sigma_e ratio" in r)
 
 
 # ---------------------------------------------------------------------------

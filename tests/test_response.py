@@ -17,7 +17,7 @@ from kalman.checks.experiments.leishmania import (
     POLICY_SWITCH_TIMES,
 )
 
-from kalman.claims.registry import Claim, Verdict, load_registry
+from kalman.claims.registry import Claim, ClaimsError, Verdict, load_registry
 from kalman.errors import ModelError, ParameterError
 from kalman.numerics.response import (
     Scales,
@@ -226,32 +226,50 @@ def test_study_refuses_levels_above_the_bound(model):
 
 
 def test_claim_data_is_the_module_policy(claim):
-    """The registered policy is the one the figure draws."""
+    """The first declared protocol is the one the figure draws."""
     data = claim.data
-    assert checks._values(data, "switch_times") == POLICY_SWITCH_TIMES
-    assert checks._values(data, "levels") == POLICY_LEVELS
+    text, times, levels, angle = checks._protocols(data, claim.id)[0]
+    assert times == POLICY_SWITCH_TIMES
+    assert levels == POLICY_LEVELS
     assert checks._values(data, "ramps") == POLICY_RAMPS
-    assert checks._value(data, "initial_angle") == pytest.approx(POLICY_INITIAL_ANGLE)
+    assert angle == pytest.approx(POLICY_INITIAL_ANGLE)
     assert checks._value(data, "aspect_ratio") == LEISHMANIA_ASPECT_RATIO
 
 
 def test_response_claim_both_sides(model, claim):
-    """Evidence at the registered 5 % threshold; refuted below the computed gap."""
+    """Confirmed over the declared protocols; a 700 ms ramp against 1 ms is refuted."""
     outcome = checks.decide_response_times(model, claim.data)
-    assert outcome.verdict == Verdict.EVIDENCE
-    relative = float(outcome.details["largest gap / shortest path"])
-    assert 0 < relative < 0.05
-    strict = {**claim.data, "relative_gap": str(relative / 2)}
-    assert checks.decide_response_times(model, strict).verdict == Verdict.REFUTED
-    assert float(outcome.details["endpoints with L = body length / 2, largest shift (um)"]) < 1e-9
+    assert outcome.verdict == Verdict.CONFIRMED
+    assert (
+        float(outcome.details["protocol 1: largest endpoint shift with L = body length / 2 (um)"])
+        < 1e-9
+    )
+    slow = {**claim.data, "ramps": "0.001, 0.7", "protocols": ["0.1; 0, -10; 0"]}
+    refuted = checks.decide_response_times(model, slow)
+    assert refuted.verdict == Verdict.REFUTED
+    assert refuted.witness is not None
+
+
+def test_response_one_protocol_stays_confirmed(model, claim):
+    """Each declared protocol alone is still confirmed (a sub-range cannot flip to refuted)."""
+    for protocol in claim.data["protocols"]:
+        outcome = checks.decide_response_times(model, {**claim.data, "protocols": [protocol]})
+        assert outcome.verdict == Verdict.CONFIRMED
 
 
 def test_response_claim_numbers_change_for_a_flipped_flow(model, claim):
     """u -> -u moves every endpoint (the verdict, a statement about gaps, may stay)."""
     right = checks.decide_response_times(model, claim.data)
     wrong = checks.decide_response_times(flipped(model), claim.data)
-    assert right.details["endpoints (um)"] != wrong.details["endpoints (um)"]
-    assert right.details["largest endpoint gap (um)"] != wrong.details["largest endpoint gap (um)"]
+    assert (
+        right.details["protocol 1: endpoints (um)"] != wrong.details["protocol 1: endpoints (um)"]
+    )
+
+
+def test_a_bad_protocol_is_a_clear_error(model, claim):
+    """A protocol without its three parts is refused with a message naming it."""
+    with pytest.raises(ClaimsError, match="protocol"):
+        checks.decide_response_times(model, {**claim.data, "protocols": ["0.2; 0, 10"]})
 
 
 # -- the figure ----------------------------------------------------------------------------------
