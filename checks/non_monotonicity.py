@@ -20,7 +20,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 import sympy as sp
-from kalman.checks.policy import Case, sweep_outcome
+from kalman.checks.policy import Case, digit_tolerances, sweep_outcome
 from kalman.checks.robustness import printed_horizons, printed_initial_state, printed_t_star
 
 from kalman.claims.registry import Claim, ClaimsError, Outcome, check
@@ -118,12 +118,7 @@ def printed_degrees(printed: Sequence[str], claim_id: str = "") -> tuple[float, 
     if len(found) != 1:
         raise ClaimsError(f"{claim_id}: needs one printed angle \\SI{{...}}{{\\degree}}")
     text = found[0].group(1)
-    value = float(text)
-    decimals = len(text.split(".")[1]) if "." in text else 0
-    tolerances = [0.5 * 10.0**-decimals]
-    digits = text.replace(".", "").rstrip("0")
-    if "." not in text and len(digits) < len(text):
-        tolerances.append(0.5 * 10.0 ** (len(text) - len(digits)))
+    value, tolerances = float(text), digit_tolerances(text)
     return value, tuple(tolerances)
 
 

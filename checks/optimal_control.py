@@ -13,7 +13,7 @@ import math
 import numpy as np
 import sympy as sp
 from kalman.checks.figures import care_needed, orientation
-from kalman.checks.policy import Case, sweep_outcome
+from kalman.checks.policy import Case, digit_tolerances, sweep_outcome
 
 from kalman.analysis.pontryagin import hamiltonian, singular_control
 from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check
@@ -106,8 +106,7 @@ def printed_level(printed: tuple[str, ...], claim_id: str) -> tuple[float, float
         value = float(text)
     except ValueError:
         raise ClaimsError(f"{claim_id}: cannot read the printed level {matches[0]!r}") from None
-    decimals = len(text.split(".")[1]) if "." in text else 0
-    return value, 0.5 * 10.0**-decimals
+    return value, digit_tolerances(text)[0]
 
 
 def _asymmetry_cases(profile, level: float, half_unit: float, setting: str) -> list[Case]:

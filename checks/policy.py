@@ -28,7 +28,7 @@ from typing import Literal
 
 from kalman.claims.registry import ClaimsError, Outcome, Verdict, Witness
 
-__all__ = ["Case", "SweepDecision", "decide_sweep", "sweep_outcome"]
+__all__ = ["Case", "SweepDecision", "decide_sweep", "digit_tolerances", "sweep_outcome"]
 
 #: significant digits of the numbers in a sweep table
 DIGITS = 4
@@ -36,6 +36,31 @@ DIGITS = 4
 
 def _g(value: float) -> str:
     return f"{float(value):.{DIGITS}g}"
+
+
+def digit_tolerances(text: str) -> tuple[float, ...]:
+    """The tolerances a printed number's digits allow, narrowest first.
+
+    Half a unit in the last printed digit (``"65"`` gives ``0.5``, ``"1.4"`` gives
+    ``0.05``) and, when the number ends in zeros before the point (``"30"`` may have
+    one significant digit), also half a unit in its last nonzero digit (``5``).
+
+    Examples
+    --------
+    >>> digit_tolerances("1.4")
+    (0.05,)
+    >>> digit_tolerances("30")
+    (0.5, 5.0)
+    """
+    body = text.strip().lstrip("+-")
+    if not body or body.count(".") > 1 or not body.replace(".", "").isdigit():
+        raise ClaimsError(f"digit_tolerances: {text!r} is not a printed decimal number")
+    if "." in body:
+        return (0.5 * 10.0 ** -len(body.split(".")[1]),)
+    zeros = len(body) - len(body.rstrip("0"))
+    if zeros and zeros < len(body):
+        return (0.5, 0.5 * 10.0**zeros)
+    return (0.5,)
 
 
 @dataclass(frozen=True)
