@@ -50,16 +50,33 @@ def test_claims_are_registered(registry) -> None:
         assert claim.assumptions
 
 
-def test_robustness_rule_decides_both_ways(registry, small_grids) -> None:
-    """On a 3-point grid the stated factor refutes; a factor far below 1 gives evidence."""
+def _rows(outcome, setting: str) -> list[str]:
+    return [r for r in outcome.details["sweep table"][1:] if r.startswith(setting + " |")]
+
+
+def test_robustness_sweep_decomposes_by_heading(registry, small_grids) -> None:
+    """Each declared heading alone reproduces its rows of the full sweep: no verdict can flip."""
     claim = _with_data(registry.get("robustness-asymmetry"), grid_points="3")
-    out = _run(claim)
-    assert out.verdict in (Verdict.REFUTED, Verdict.EVIDENCE)
-    lenient = _run(_with_data(claim, contrast_factor="0.01"))
-    assert lenient.verdict == Verdict.EVIDENCE
-    strict = _run(_with_data(claim, contrast_factor="1000"))
-    assert strict.verdict == Verdict.REFUTED
-    assert "minimum time, r = 1.5" in out.details
+    full = _run(claim)
+    assert len(full.details["sweep table"]) == 1 + 4 * 4
+    for text in ("pi/2", "0", "pi/4", "3*pi/4"):
+        alone = _run(_with_data(claim, initial_headings=text))
+        assert alone.details["sweep table"][1:] == _rows(full, f"theta_0 = {text}")
+        if full.verdict == Verdict.CONFIRMED:
+            assert alone.verdict == Verdict.CONFIRMED
+    assert "theta_0 = pi/2: minimum time, r = 1.5" in full.details
+
+
+def test_robustness_reads_the_printed_level(registry, small_grids) -> None:
+    """The level comes from the printed y\\approx1.4; its tolerance from the printed digit."""
+    from kalman.checks.optimal_control import printed_level
+
+    claim = _with_data(registry.get("robustness-asymmetry"), grid_points="3")
+    assert printed_level(claim.printed_latex, claim.id) == (1.4, pytest.approx(0.05))
+    moved = tuple(p.replace("1.4", "0.40") for p in claim.printed_latex)
+    assert printed_level(moved, claim.id) == (0.4, pytest.approx(0.005))
+    out = registered_check(claim.check)(claim, moved)
+    assert any("y = 0.4" in r for r in out.details["sweep table"])
 
 
 def test_robustness_setup_mismatch_is_an_error(registry, small_grids) -> None:
@@ -69,15 +86,59 @@ def test_robustness_setup_mismatch_is_an_error(registry, small_grids) -> None:
         _run(claim)
 
 
-def test_orientation_rule_decides_both_ways(registry, small_grids) -> None:
-    """Four headings: the stated threshold gives evidence, an impossible one refutes."""
+def test_orientation_sweep_by_heading_reading(registry, small_grids, monkeypatch) -> None:
+    """Confirmed on four headings; each heading reading alone too; a wrong singular u is caught."""
+    import kalman.checks.optimal_control as module
+
     claim = _with_data(registry.get("orientation-min-time"), headings=str(len(small_grids)))
     out = _run(claim)
-    assert out.verdict == Verdict.EVIDENCE
-    assert _run(_with_data(claim, relative_range_threshold="100")).verdict == Verdict.REFUTED
-    times = [v for k, v in out.details.items() if k.startswith("minimum time")]
+    assert out.verdict == Verdict.CONFIRMED
+    for period in ("2*pi", "pi"):
+        alone = _run(_with_data(claim, heading_periods=period))
+        assert alone.verdict == Verdict.CONFIRMED
+    times = out.details["r = 1.5, theta_f modulo 2*pi: minimal times"]
     assert len(times) == len(small_grids)
-    assert all(len(t.replace(".", "").lstrip("0")) >= 12 for t in times)
+    assert all(len(t.split(": ")[1].replace(".", "").lstrip("0")) >= 12 for t in times)
+    monkeypatch.setattr(module, "_singular_control_value", lambda: 1.0)
+    assert _run(claim).verdict != Verdict.CONFIRMED
+
+
+def test_early_switch_off_decomposes_by_heading(registry, small_grids) -> None:
+    """Kendall's tau per heading: each heading alone reproduces its rows of the full sweep."""
+    claim = registry.get("early-switch-off-shorter-paths")
+    full = _run(claim)
+    assert len(full.details["sweep table"]) == 1 + 4 * 4
+    alone = _run(_with_data(claim, initial_headings="pi/2"))
+    assert alone.details["sweep table"][1:] == _rows(full, "theta_0 = pi/2")
+
+
+def test_switch_off_times_of_an_arc_sequence(small_grids) -> None:
+    """The first u = 0 arc starts at the end of the first bang; the last bang ends at T."""
+    from kalman.checks.optimal_control import switch_off_times
+
+    solution = care_needed.care_needed_solutions().solutions[1]
+    assert [a.control for a in solution.arcs] == [-1.0, 0.0, 1.0]
+    first, last = switch_off_times(solution)
+    arcs = solution.arcs
+    assert first == pytest.approx(arcs[0].duration) and last == pytest.approx(solution.T)
+
+
+def test_decisions_figure_plots_the_swept_data(small_grids) -> None:
+    """The decision figure draws exactly the spread ratios and minimal times of the checks."""
+    from kalman.checks.figures import decisions
+
+    data = decisions.FIGURE.compute(lambda done, total: None)
+    fig = decisions.FIGURE.draw(data)
+    lines_a, lines_b = _lines(fig.axes[0]), _lines(fig.axes[1])
+    for i in range(len(data.headings)):
+        drawn = lines_a[f"ratio-{i}"]
+        assert _same(drawn, np.column_stack([data.levels, data.spread_ratios[i]]))
+    for i in range(len(data.periods)):
+        expected = np.column_stack([data.theta_f[i] / math.pi, data.minimum_times[i]])
+        assert _same(lines_b[f"times-{i}"], expected)
+        assert not _same(lines_b[f"times-{i}"], expected + 1e-6)
+    full = orientation.orientation_solutions(1.5)
+    assert data.minimum_times[0].min() == pytest.approx(min(s.T for s in full.solutions))
 
 
 def test_command_law_check_fails_for_a_wrong_singular_control(registry, small_grids, monkeypatch):
@@ -145,11 +206,11 @@ def test_orientation_figure_plots_the_computed_data(small_grids) -> None:
 
 @pytest.mark.slow
 def test_the_registered_claims_run(registry) -> None:
-    """The full claims: evidence for Appendix D and the command law; a verdict for Figure 3."""
+    """The full claims: Appendix D confirmed, the command law evidence, Figure 3 evidence."""
     outcomes = {claim_id: _run(registry.get(claim_id)) for claim_id in IDS}
-    assert outcomes["orientation-min-time"].verdict == Verdict.EVIDENCE
+    assert outcomes["orientation-min-time"].verdict == Verdict.CONFIRMED
     assert outcomes["command-law-numerics"].verdict == Verdict.EVIDENCE
-    assert outcomes["robustness-asymmetry"].verdict in (Verdict.EVIDENCE, Verdict.REFUTED)
+    assert outcomes["robustness-asymmetry"].verdict == Verdict.EVIDENCE
     details = outcomes["robustness-asymmetry"].details
     for r in (1, 1.25, 1.5, 1.75, 2):
-        assert len(details[f"minimum time, r = {r:g}"].replace(".", "")) >= 12
+        assert len(details[f"theta_0 = pi/2: minimum time, r = {r:g}"].replace(".", "")) >= 12
