@@ -1,0 +1,178 @@
+"""Tests of the claims registered for issue 12, each decided over its declared ranges.
+
+For every claim, one declared setting alone reproduces its rows of the full sweep
+table, so changing a setting inside its range cannot turn ``confirmed`` into
+``refuted``; and each check notices a deliberately wrong statement or model.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import sympy as sp
+from kalman.checks import amplification, inaccessibility, non_monotonicity, units
+
+from kalman.analysis.faxen import faxen_velocities, poiseuille_flow, shear_flow
+from kalman.claims.registry import ClaimsError, Verdict, load_registry
+from kalman.systems.models import swimmer_in_shear
+
+
+@pytest.fixture(scope="module")
+def registry():
+    return load_registry()
+
+
+def _rows(outcome) -> list[str]:
+    return list(outcome.details["sweep table"][1:])
+
+
+def _sub_sweep(full, part) -> None:
+    """``part`` is a restriction of ``full``: its rows are full's rows, and no verdict flips."""
+    assert set(_rows(part)) <= set(_rows(full))
+    if full.verdict == Verdict.CONFIRMED:
+        assert part.verdict == Verdict.CONFIRMED
+    if full.verdict == Verdict.REFUTED:
+        assert part.verdict == Verdict.REFUTED
+
+
+def _one_horizon(printed, keep):
+    return tuple(p for p in printed if not p.startswith(r"t\in") or keep in p)
+
+
+# -- Section 4.3 ------------------------------------------------------------------------------
+
+
+def test_amplification_elsewhere_is_proved_for_every_y0(registry):
+    """Exact limit with y0 symbolic: independent of y0, amplified under all three flows."""
+    claim = registry.get("amplification-elsewhere")
+    model = swimmer_in_shear()
+    full = amplification.decide_amplification_elsewhere(model, claim.data, claim.printed_latex)
+    assert full.verdict == Verdict.CONFIRMED
+    assert full.details["the limit is independent of y0 (exact)"] == "yes"
+    assert full.details["square wave eq:noisy_flow: amplification"] == "67.29 %"
+    one = {**claim.data, "constant_shears": "1"}
+    _sub_sweep(full, amplification.decide_amplification_elsewhere(model, one, claim.printed_latex))
+
+
+def test_amplification_as_diffusion_rows_and_a_wrong_number(registry):
+    """kappa - 1 is 180 %, not 65 %: that reading fails everywhere, and a printed 180 % holds."""
+    claim = registry.get("amplification-as-diffusion")
+    full = amplification.decide_as_diffusion(claim.data, claim.printed_latex)
+    assert full.verdict == Verdict.EVIDENCE
+    assert not any(r.endswith("holds") for r in _rows(full) if "kappa - 1 -" in r)
+    assert "179.9 %" in full.conclusion
+    part = amplification.decide_as_diffusion(
+        {**claim.data, "diffusions": "1e-4"}, claim.printed_latex
+    )
+    _sub_sweep(full, part)
+    other = amplification.decide_as_diffusion(
+        {**claim.data, "amplification": "1.8"}, claim.printed_latex
+    )
+    assert any(r.endswith("holds") for r in _rows(other) if r.startswith("D -> 0"))
+
+
+def test_effective_diffusion_inverts_the_straight_variance():
+    """kappa solves sigma^2(no flow, kappa D) = target; a spread beyond the maximum has none."""
+    from kalman.numerics.small_noise import D, T, straight_swimming_variance
+
+    variance = sp.lambdify(D, straight_swimming_variance().subs(T, 5 * sp.pi), "mpmath")
+    target = float(variance(2.5e-3))
+    assert amplification.effective_diffusion(target, 1e-3, 5 * math.pi) == pytest.approx(2.5)
+    assert math.isnan(amplification.effective_diffusion(1e6, 1e-3, 5 * math.pi))
+
+
+# -- Section 3 --------------------------------------------------------------------------------
+
+
+def test_heading_bounds_found_from_the_equations():
+    """y' = sin(theta) is largest at pi/2 and smallest at -pi/2; nothing is bounded at pi/4."""
+    model = swimmer_in_shear()
+    (upper,) = inaccessibility.heading_bounds(model, "theta", sp.pi / 2)
+    assert (upper.coordinate, upper.sense) == ("y", "<=")
+    (lower,) = inaccessibility.heading_bounds(model, "theta", -sp.pi / 2)
+    assert lower.sense == ">="
+    assert inaccessibility.heading_bounds(model, "theta", sp.pi / 4) == []
+    with pytest.raises(ClaimsError, match="not a state"):
+        inaccessibility.heading_bounds(model, "phi", 0)
+
+
+def test_inaccessibility_panel_d_alone_is_confirmed(registry):
+    """Panel (d) is proved and second order: confirmed; with (e) the sweep is evidence."""
+    claim = registry.get("nonlinear-partial-inaccessibility")
+    data = {**claim.data, "count": "12"}
+    model = swimmer_in_shear()
+    full = inaccessibility.decide_inaccessibility(model, data, claim.printed_latex)
+    assert full.verdict == Verdict.EVIDENCE
+    part = inaccessibility.decide_inaccessibility(model, data, claim.printed_latex[:1])
+    assert part.verdict == Verdict.CONFIRMED
+    _sub_sweep(full, part)
+    wrong = inaccessibility.decide_inaccessibility(model, data, (r"\vec{z}(0) = [0,0,\pi/4]^T",))
+    assert wrong.verdict == Verdict.REFUTED
+
+
+# -- Section 4.2 ------------------------------------------------------------------------------
+
+
+def test_symmetry_broken_one_shape(registry):
+    """One declared shape alone reproduces its rows; every shape breaks Appendix E's symmetry."""
+    claim = registry.get("symmetry-broken-elongated")
+    model = swimmer_in_shear()
+    full = non_monotonicity.decide_symmetry_broken(model, claim.data, claim.printed_latex)
+    appendix = [r for r in _rows(full) if r.startswith(r"t\in[0,3\pi") and "r = " in r]
+    assert appendix and all(r.endswith("holds") for r in appendix)
+    part = non_monotonicity.decide_symmetry_broken(
+        model, {**claim.data, "shapes": "1.7"}, claim.printed_latex
+    )
+    assert set(_rows(part)) - set(_rows(full)) == {
+        r for r in _rows(part) if "all r" in r
+    }  # the range over one shape is a new row (zero spread)
+    sphere = {**claim.data, "shapes": "1"}
+    out = non_monotonicity.decide_symmetry_broken(model, sphere, claim.printed_latex)
+    assert out.verdict == Verdict.REFUTED
+
+
+def test_initial_rotation_one_horizon_and_the_printed_angle(registry):
+    """Either horizon alone gives rows of the full table; 30 deg allows 0.5 and 5 deg."""
+    claim = registry.get("overshoot-initial-rotation")
+    model = swimmer_in_shear()
+    full = non_monotonicity.decide_initial_rotation(model, claim.data, claim.printed_latex)
+    assert full.verdict == Verdict.EVIDENCE
+    part = non_monotonicity.decide_initial_rotation(
+        model, claim.data, _one_horizon(claim.printed_latex, "5\\pi")
+    )
+    _sub_sweep(full, part)
+    assert non_monotonicity.printed_degrees([r"\SI{30}{\degree}"]) == (30.0, (0.5, 5.0))
+    assert non_monotonicity.printed_degrees([r"\SI{15}{\degree}"]) == (15.0, (0.5,))
+    printed = tuple(p.replace("30", "15") if "degree" in p else p for p in claim.printed_latex)
+    other = non_monotonicity.decide_initial_rotation(model, claim.data, printed)
+    assert any(r.endswith("holds") for r in _rows(other) if r.split(" | ")[1].startswith("S3"))
+
+
+# -- Appendix B and D -------------------------------------------------------------------------
+
+
+def test_faxen_translation_matches_the_library_at_unit_semi_axis():
+    """The general-a law at a = 1 is the library's; shear is a-free, Poiseuille is not."""
+    for flow in (shear_flow(), poiseuille_flow()):
+        general = units.faxen_translation(flow)
+        library = faxen_velocities(flow).U
+        assert sp.simplify(units._same_symbols(general.subs(units.a, 1), library) - library) == (
+            sp.zeros(3, 1)
+        )
+    assert units.a not in units.faxen_translation(shear_flow()).free_symbols
+    assert units.a in units.faxen_translation(poiseuille_flow()).free_symbols
+
+
+def test_units_claim_reads_the_printed_range_and_bound(registry):
+    """The check reads [-e, e] and 5 from the printed text; a range [-2e, 2e] is refused."""
+    claim = registry.get("appendix-b-units")
+    assert units.printed_bound(claim.printed_latex) == 5.0
+    from kalman.claims.registry import registered_check
+
+    outcome = registered_check(claim.check)(claim, claim.printed_latex)
+    assert outcome.verdict == Verdict.CONFIRMED_UP_TO_CONVENTION
+    assert "2.5" in outcome.reason
+    wide = tuple(p.replace("[-e,e]", "[-2*e,2*e]") for p in claim.printed_latex)
+    with pytest.raises(ClaimsError, match="focal range"):
+        registered_check(claim.check)(claim, wide)
