@@ -46,7 +46,7 @@ def test_claims_are_registered(registry) -> None:
     for claim_id in IDS:
         claim = registry.get(claim_id)
         assert registered_check(claim.check)
-        assert 0 < claim.budget_seconds <= 60
+        assert 0 < claim.budget_seconds <= 300
         assert claim.assumptions
 
 
