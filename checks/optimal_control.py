@@ -273,7 +273,12 @@ def early_switch_off_shorter_paths(claim: Claim, printed: tuple[str, ...]) -> Ou
         "path lengths on 401 samples; Kendall's tau (positive: earlier switch-off, shorter path; "
         "a constant or missing switch-off time counts as -1)",
         details=details,
-        conclusion="",
+        conclusion="; ".join(
+            f"{heading}: tau = "
+            + ", ".join(f"{c.value:.2g}" for c in cases if c.setting == heading)
+            for heading in dict.fromkeys(c.setting for c in cases)
+        )
+        + " (readings in the order of the sweep table)",
     )
 
 

@@ -491,6 +491,11 @@ def decide_clouds(system: ControlSystem, data: Mapping[str, object], claim_id: s
         "T; principal std devs of z(T) - zbar(T), their scaling under amplitude / "
         f"{_fmt(factor)}, and the Kalman range at zbar(T)",
         details=details,
+        conclusion="; ".join(
+            f"{c.setting}: {c.reading.split(': ', 1)[1]} fails ({_fmt(c.value)})"
+            for c in cases
+            if not c.holds
+        ),
     )
 
 
