@@ -176,3 +176,37 @@ def test_units_claim_reads_the_printed_range_and_bound(registry):
     wide = tuple(p.replace("[-e,e]", "[-2*e,2*e]") for p in claim.printed_latex)
     with pytest.raises(ClaimsError, match="focal range"):
         registered_check(claim.check)(claim, wide)
+
+
+NEW = (
+    "amplification-elsewhere",
+    "amplification-as-diffusion",
+    "nonlinear-partial-inaccessibility",
+    "early-switch-off-shorter-paths",
+    "symmetry-broken-elongated",
+    "overshoot-initial-rotation",
+    "appendix-b-units",
+)
+
+
+def test_the_new_claims_are_registered_with_their_ranges(registry):
+    """Each new claim has a registered check and states its declared ranges and readings."""
+    from kalman.claims.registry import registered_check
+
+    for claim_id in NEW:
+        claim = registry.get(claim_id)
+        assert registered_check(claim.check)
+        assert claim.assumptions and claim.printed_latex
+
+
+def test_the_new_transcriptions_are_in_the_paper(registry):
+    """Every printed formula of the new claims occurs in the paper's source (whitespace aside)."""
+    from pathlib import Path
+
+    from kalman.claims.report import paper_transcription_problems
+
+    seed = Path(__file__).resolve().parents[2] / "shared" / "seed" / "000_887f87a3c2a62c23.txt"
+    if not seed.exists():
+        pytest.skip("the paper's source is not next to the project")
+    problems = paper_transcription_problems(registry, seed.read_text(encoding="utf-8"))
+    assert [p for p in problems if p[0] in NEW] == []
