@@ -21,6 +21,7 @@ from collections.abc import Mapping, Sequence
 import mpmath
 import numpy as np
 import sympy as sp
+from kalman.checks.experiments.noise_setup import paper_small_noise_amplification
 from kalman.checks.noise import printed_setting
 from kalman.checks.policy import Case, sweep_outcome
 from scipy.optimize import brentq
@@ -154,18 +155,9 @@ def decide_as_diffusion(
     flow = square_wave(t_end)
     still = PiecewiseConstant(flow.breaks, tuple(0.0 for _ in flow.values))
     n = _half_periods(setup["t_end"], claim_id)
-    exact = small_noise_amplification(
-        *(
-            small_noise_covariance(
-                swimmer_in_shear(),
-                tuple(k * sp.pi for k in range(n + 1)),
-                v,
-                (setup["x0"], setup["y0"], setup["theta0"]),
-                {"E": 0},
-            )
-            for v in (_square_wave(n), (sp.Integer(0),) * n)
-        )
-    )
+    if setup["x0"] != 0 or setup["y0"] != 0:
+        raise ClaimsError(f"{claim_id}: the set-up of fig:amplification starts at (0, 0)")
+    exact = paper_small_noise_amplification(theta0=setup["theta0"], half_periods=n)
     kappa0 = float(sp.N(exact.factor_squared, 30))
     rows = [("D -> 0 (exact)", kappa0, float(sp.N(exact.factor, 30)))]
     for text, d in _list(data, "diffusions", claim_id):
