@@ -15,10 +15,7 @@ import pytest
 import sympy as sp
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from kalman.checks.experiments.noise_setup import (
-    paper_noise_setting,
-    paper_small_noise_amplification,
-)
+from kalman.checks.experiments.noise_setup import paper_noise_setting, paper_small_noise_amplification
 
 from kalman.errors import ModelError, ParameterError
 from kalman.numerics.noise import spread
