@@ -186,9 +186,9 @@ def robustness_asymmetry(claim: Claim, printed: tuple[str, ...]) -> Outcome:
         f"from theta_0 = {first_text}: the x-spread of panel (b) exceeds that of panel (a) by a "
         f"factor {np.nanmin(ratio):.2g} to {np.nanmax(ratio):.2g} for y in [{lo:g}, {hi:g}], and "
         f"the point of (b) farthest from the nominal path is at y = {first.farthest_b[1]:.3g}; "
-        f"the largest deviations are {first.deviation_a:.2g} in (a)"
+        f"the largest deviations are {first.deviation_a:.3g} in (a)"
         + (" (its endpoint miss)" if first.endpoint_is_farthest_a else "")
-        + f" and {first.deviation_b:.2g} in (b), "
+        + f" and {first.deviation_b:.3g} in (b), "
         f"{100 * max(first.deviation_a, first.deviation_b) / first.path_length:.2g} % of the "
         "nominal path at most, so as a whole the paths of (b) deviate "
         + ("less than" if first.deviation_b < first.deviation_a else "more than")
