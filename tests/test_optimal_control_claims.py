@@ -124,7 +124,7 @@ def test_switch_off_times_of_an_arc_sequence(small_grids) -> None:
 
 
 def test_decisions_figure_plots_the_swept_data(small_grids) -> None:
-    """The decision figure draws exactly the spread ratios and minimal times of the checks."""
+    """The decision figure draws exactly the spread ratios, minimal times and amplifications."""
     from kalman.checks.figures import decisions
 
     data = decisions.FIGURE.compute(lambda done, total: None)
@@ -139,6 +139,15 @@ def test_decisions_figure_plots_the_swept_data(small_grids) -> None:
         assert not _same(lines_b[f"times-{i}"], expected + 1e-6)
     full = orientation.orientation_solutions(1.5)
     assert data.minimum_times[0].min() == pytest.approx(min(s.T for s in full.solutions))
+    lines_c = _lines(fig.axes[2])
+    assert _same(
+        lines_c["sigma"], np.column_stack([data.diffusions, 100 * data.sigma_amplification])
+    )
+    assert _same(
+        lines_c["variance"],
+        np.column_stack([data.diffusions, 100 * data.variance_amplification]),
+    )
+    assert data.limits[0] == pytest.approx(0.6729454865, abs=1e-9)
 
 
 def test_command_law_check_fails_for_a_wrong_singular_control(registry, small_grids, monkeypatch):

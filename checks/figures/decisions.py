@@ -1,4 +1,4 @@
-"""The sweeps behind two numerical verdicts, drawn from the data their checks decide on.
+"""The sweeps behind three numerical verdicts, drawn from the data their checks decide on.
 
 (a) ``robustness-asymmetry``: the ``x``-spread ratio (b)/(a) of Figure 3 along
 ``y``, one curve per declared initial heading, with the panel-against-panel
@@ -7,7 +7,10 @@ the certified minimal time against ``theta_f`` under both heading readings
 (modulo ``2 pi`` and modulo ``pi``).  Both use the same functions as the checks
 (:func:`~kalman.checks.figures.care_needed.asymmetry_profile`,
 :func:`~kalman.checks.figures.orientation.times_modulo`) and the declared
-ranges of the registered claims.
+ranges of the registered claims.  (c) ``noise-amplification``: both readings of
+the amplification (ratio of ``sigma_e`` and of ``sigma_e^2``, exact finite-``D``
+sphere spreads and the exact limit) against the printed 65 % and its declared
+tolerances.
 """
 
 from __future__ import annotations
@@ -49,6 +52,14 @@ class DecisionData:
         The minimal times of each reading.
     figure3_range : float
         The relative range of Figure 3's minimal times (the comparison of panel b).
+    diffusions : numpy.ndarray, shape ``(K,)``
+        The ``D`` of fig:amplification e.
+    sigma_amplification, variance_amplification : numpy.ndarray, shape ``(K,)``
+        ``sigma_e`` ratio - 1 and ``sigma_e^2`` ratio - 1 (exact finite-``D`` sphere spreads).
+    limits : tuple of float
+        The same two readings in the exact limit ``D -> 0``.
+    printed, tolerances : float, tuple of float
+        The printed 65 % and the declared tolerances of 'approximately'.
     """
 
     headings: tuple[str, ...]
@@ -59,6 +70,44 @@ class DecisionData:
     theta_f: tuple[np.ndarray, ...]
     minimum_times: tuple[np.ndarray, ...]
     figure3_range: float
+    diffusions: np.ndarray
+    sigma_amplification: np.ndarray
+    variance_amplification: np.ndarray
+    limits: tuple[float, float]
+    printed: float
+    tolerances: tuple[float, ...]
+
+
+def _noise_readings() -> tuple:
+    """Both readings of the amplification, exact, at the figure's ``D`` and as ``D -> 0``."""
+    from kalman.checks.experiments.noise_setup import (
+        DIFFUSIONS,
+        paper_noise_setting,
+        paper_small_noise_amplification,
+    )
+
+    from kalman.numerics.small_noise import sphere_spread
+
+    setting = paper_noise_setting()
+    ratios = np.array(
+        [
+            sphere_spread(setting.flow, setting.z0[2], setting.t_end, d)
+            / sphere_spread(setting.still, setting.z0[2], setting.t_end, d)
+            for d in DIFFUSIONS
+        ]
+    )
+    exact = paper_small_noise_amplification()
+    limit = float(sp.N(exact.factor, 30))
+    data = load_registry().get("noise-amplification").data
+    tolerances = tuple(float(t) for t in str(data["tolerances"]).split(","))
+    return (
+        np.array(DIFFUSIONS),
+        ratios - 1,
+        ratios**2 - 1,
+        (limit - 1, limit**2 - 1),
+        float(data["amplification"]),
+        tolerances,
+    )
 
 
 def decision_data(progress: Progress = no_progress) -> DecisionData:
@@ -87,6 +136,19 @@ def decision_data(progress: Progress = no_progress) -> DecisionData:
         theta_f=tuple(c[0] for c in chosen),
         minimum_times=tuple(c[1] for c in chosen),
         figure3_range=float((figure3.max() - figure3.min()) / figure3.min()),
+        **dict(
+            zip(
+                (
+                    "diffusions",
+                    "sigma_amplification",
+                    "variance_amplification",
+                    "limits",
+                    "printed",
+                    "tolerances",
+                ),
+                _noise_readings(),
+            )
+        ),
     )
 
 
@@ -97,8 +159,8 @@ def draw(data: DecisionData):
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(11, 4.4))
-    ax_a, ax_b = fig.subplots(1, 2)
+    fig = Figure(figsize=(15, 4.4))
+    ax_a, ax_b, ax_c = fig.subplots(1, 3)
     for i, heading in enumerate(data.headings):
         ax_a.semilogy(
             data.levels,
@@ -129,6 +191,28 @@ def draw(data: DecisionData):
         fontsize=9,
     )
     ax_b.legend(fontsize=7)
+    for values, limit, label, gid in (
+        (data.sigma_amplification, data.limits[0], r"$\sigma_e$ ratio $- 1$", "sigma"),
+        (data.variance_amplification, data.limits[1], r"$\sigma_e^2$ ratio $- 1$", "variance"),
+    ):
+        (line,) = ax_c.semilogx(data.diffusions, 100 * values, marker=".", label=label, gid=gid)
+        ax_c.axhline(100 * limit, color=line.get_color(), lw=0.7, ls=":", gid=f"{gid}-limit")
+    for k, tol in enumerate(sorted(data.tolerances, reverse=True)):
+        ax_c.axhspan(
+            100 * (data.printed - tol),
+            100 * (data.printed + tol),
+            color="0.85",
+            alpha=0.5,
+            gid=f"band-{k}",
+        )
+    ax_c.set_xlabel("$D$")
+    ax_c.set_ylabel("amplification (%)")
+    ax_c.set_title(
+        f"(c) Section 4.3: printed {100 * data.printed:g} % and its readings",
+        loc="left",
+        fontsize=9,
+    )
+    ax_c.legend(fontsize=7)
     return fig
 
 
@@ -136,9 +220,11 @@ FIGURE = FigureSpec(
     name="decisions",
     label="fig:decisions",
     caption=(
-        "The sweeps behind two verdicts: (a) the x-spread ratio (b)/(a) of Figure 3 along y for "
+        "The sweeps behind three verdicts: (a) the x-spread ratio (b)/(a) of Figure 3 along y for "
         "each declared initial heading (threshold 1, printed level y = 1.4 dotted); (b) the "
-        "certified minimal time of Appendix D against theta_f under both heading readings."
+        "certified minimal time of Appendix D against theta_f under both heading readings; (c) the "
+        "flow's amplification of sigma_e and of sigma_e^2 (exact, finite D; dotted: D -> 0) "
+        "against the printed 65 % and the declared tolerances (bands)."
     ),
     compute=decision_data,
     draw=draw,
