@@ -175,7 +175,7 @@ def leishmania_rotation_rate(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     gamma = sp.Rational(str(data["shear_rate"]))
     stated = sp.Rational(str(data["rotations_per_second"]))
     tol = sp.Rational(str(data["relative_tolerance"]))
-    period = jeffery_period()
+    period = jeffery_period(swimmer_in_shear(), {E: shape_parameter(r)})
     T = period.subs({r: aspect, u: gamma})
     rate = 1 / T
     with mpmath.workdps(40):
@@ -702,7 +702,8 @@ def _nonneg_given_bounds(expr: sp.Expr, u_min: sp.Symbol, u_max: sp.Symbol) -> b
 @check("jeffery_period_monotone")
 def jeffery_period_monotone(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """dT/de of the exact Jeffery period is ``> 0`` on ``0 < e < 1``."""
-    period_e = sp.simplify(jeffery_period().subs(r, 1 / sp.sqrt(1 - e**2)))
+    period_r = jeffery_period(swimmer_in_shear(), {E: shape_parameter(r)})
+    period_e = sp.simplify(period_r.subs(r, 1 / sp.sqrt(1 - e**2)))
     slope = sp.factor(sp.simplify(sp.diff(period_e, e)))
     # e in (0, 1): write e = 1/(1 + s) with s > 0, |u| = w > 0, so positivity is an assumption query
     s, w = sp.Symbol("s", positive=True), sp.Symbol("w", positive=True)
@@ -712,12 +713,12 @@ def jeffery_period_monotone(claim: Claim, printed: tuple[str, ...]) -> Outcome:
         verdict,
         "exact antiderivative of the Jeffery equation; sign of dT/de by SymPy's assumptions with "
         "e = 1/(1+s), s > 0",
-        f"T = {sp.sstr(jeffery_period())}; dT/de = {sp.sstr(slope)} > 0 on (0, 1)"
+        f"T = {sp.sstr(period_r)}; dT/de = {sp.sstr(slope)} > 0 on (0, 1)"
         if positive
         else "could not decide the sign of dT/de",
         period_e,
         _meanings(period_e),
-        details={"period in r": sp.sstr(jeffery_period()), "dT/de": sp.sstr(slope)},
+        details={"period in r": sp.sstr(period_r), "dT/de": sp.sstr(slope)},
     )
 
 

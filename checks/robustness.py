@@ -22,7 +22,9 @@ import sympy as sp
 from kalman.checks.experiments.clouds_setup import APPENDIX_C_FREQUENCIES
 
 from kalman.analysis.controllability import kalman_determinant
+from kalman.analysis.faxen import E as E_symbol
 from kalman.analysis.faxen import r as r_symbol
+from kalman.analysis.faxen import shape_parameter
 from kalman.analysis.faxen import u as u_symbol
 from kalman.analysis.jeffery import jeffery_period
 from kalman.analysis.linearise import linearise
@@ -225,9 +227,14 @@ def nonmonotone_closed_orbit(claim: Claim, printed: tuple[str, ...]) -> Outcome:
 # ---------------------------------------------------------------------------
 
 
-def _jeffery_slope() -> tuple[sp.Expr, bool]:
+def _jeffery_period(system: ControlSystem) -> sp.Expr:
+    """The Jeffery period of ``system``'s own orientation equation, in the aspect ratio."""
+    return jeffery_period(system, {E_symbol: shape_parameter(r_symbol)})
+
+
+def _jeffery_slope(system: ControlSystem) -> tuple[sp.Expr, bool]:
     """``dT/dr`` of the exact Jeffery period and whether it is positive for ``r > 1``."""
-    slope = sp.simplify(sp.diff(jeffery_period(), r_symbol))
+    slope = sp.simplify(sp.diff(_jeffery_period(system), r_symbol))
     s, w = sp.Symbol("s", positive=True), sp.Symbol("w", positive=True)
     numerator, denominator = sp.fraction(sp.together(slope.subs({r_symbol: 1 + s, u_symbol: w})))
     positive = sp.expand(numerator).is_positive and sp.expand(denominator).is_positive
@@ -311,8 +318,8 @@ def decide_overshoot_undershoot(
             _orientation_details(system, policy, z0, t_final, t_star, reference_r, under, details)
     if decided is None:
         raise ClaimsError(f"{claim_id}: needs the Appendix E interval t in [0, 3 pi + 2 t*]")
-    slope, positive = _jeffery_slope()
-    details["Jeffery period T(r)"] = sp.sstr(jeffery_period())
+    slope, positive = _jeffery_slope(system)
+    details["Jeffery period T(r)"] = sp.sstr(_jeffery_period(system))
     details["dT/dr"] = sp.sstr(slope)
     details["dT/dr > 0 for r > 1 (exact)"] = "yes" if positive else "undecided"
     ok, at = decided

@@ -1,4 +1,4 @@
-"""Tests of :mod:`kalman.analysis.jeffery`: the CAS proof, the closed forms and their numeric code."""
+"""Tests of :mod:`kalman.analysis.jeffery` and :mod:`kalman.numerics.jeffery_arcs`: the CAS proof, the closed forms and their numeric code."""
 
 from __future__ import annotations
 
@@ -12,13 +12,10 @@ import sympy as sp
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from kalman.analysis.faxen import E, r, u
+from kalman.analysis.faxen import E, r, shape_parameter, u
 from kalman.analysis.jeffery import (
-    _asinh_cos_integral,
-    jeffery_arc,
     jeffery_period,
     jeffery_solution,
-    jeffery_states,
     phi,
     theta0,
     verify_jeffery_solution,
@@ -26,6 +23,7 @@ from kalman.analysis.jeffery import (
     y0,
 )
 from kalman.errors import ParameterError
+from kalman.numerics.jeffery_arcs import _asinh_cos_integral, jeffery_arc, jeffery_states
 from kalman.numerics.simulate import PiecewiseConstant, simulate_mpmath
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import TIME
@@ -79,7 +77,7 @@ def test_ratio_and_phase_rate_have_the_stated_form() -> None:
 
 def test_jeffery_period_is_the_classical_one() -> None:
     """2 pi (r^2 + 1)/(r |u|) = 2 pi (r + 1/r)/|u|; half of it is not."""
-    T = jeffery_period()
+    T = jeffery_period(swimmer_in_shear(), {E: shape_parameter(r)})
     assert sp.simplify(T - 2 * sp.pi * (r**2 + 1) / (r * sp.Abs(u))) == 0
     assert sp.simplify(T - 2 * sp.pi * (r + 1 / r) / sp.Abs(u)) == 0
     assert sp.simplify(T - sp.pi * (r + 1 / r) / sp.Abs(u)) != 0

@@ -16,7 +16,6 @@ from kalman.numerics.arcs import (
     IntegratedArcs,
     ShearSwimmerArcs,
     hamiltonian_numerics,
-    is_shear_swimmer,
     propagator_for,
 )
 from kalman.numerics.certificate import certify
@@ -334,8 +333,14 @@ def test_dubins_car_to_a_point_matches_the_analytic_time() -> None:
     sol = solve_min_time(problem, SearchOptions(max_arcs=2, starts=3))
     assert sol.kinds == ("min", "singular")
     assert abs(sol.T - (math.pi / 2 + 2)) < 1e-10
-    assert sol.certificate.passed and sol.coverage.propagation == "integrated"
-    assert not is_shear_swimmer(dubins())
+    # theta' = u is Jeffery's form with a = u, b = c = 0, and x' = cos, y' = sin: closed form
+    assert sol.certificate.passed and sol.coverage.propagation == "closed form"
+    assert isinstance(propagator_for(dubins(), {}), ShearSwimmerArcs)
+
+
+def test_double_integrator_has_no_closed_form_arcs() -> None:
+    """A system without an orientation state falls back to the integrated arcs."""
+    assert isinstance(propagator_for(double_integrator(), {}), IntegratedArcs)
 
 
 def test_double_integrator_is_bang_bang_with_the_classical_time() -> None:

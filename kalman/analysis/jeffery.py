@@ -1,21 +1,23 @@
-"""Jeffery arcs: the swimmer of eq. (2) (``eq:motion``) under a constant shear ``u``.
+"""Jeffery arcs: closed-form constant-control arcs of a swimmer turning in a shear-type field.
+
+The fields with these arcs are recognised from their equations by
+:func:`kalman.analysis.orientation.shear_arc_structure`; each is the normal form
+:func:`normal_form`, ``dtheta/dt = u (E cos 2theta - 1)/2``, ``dy/dt = sin theta``,
+``dx/dt = cos theta + u y``, under a substitution of its derived coefficients
+(the swimmer of eq. (2), ``eq:motion``, is the normal form itself).
 
 On an arc of constant ``u != 0`` the orientation follows a Jeffery orbit.  The
 substitution ``tan(theta) = k tan(phi)`` with ``k = sqrt((1 - E)/(1 + E))``
 turns it into a uniform rotation of the *Jeffery phase* ``phi``,
-``dphi/dt = -u sqrt(1 - E^2)/2``; then
+``dphi/dt = -u sqrt(1 - E^2)/2`` (both solved for from the normal form's rate); then
 
 * ``y(t) = y_0 - (asinh(a cos phi) - asinh(a cos phi_0))/(a Omega)`` with
   ``a = sqrt(2E/(1 - E))`` and ``Omega = dphi/dt``;
 * ``int_0^t cos(theta) ds = (asin(b sin phi) - asin(b sin phi_0))/(b Omega)`` with
   ``b = sqrt(2E/(1 + E))``;
 * ``int_0^t y ds`` needs ``int asinh(a cos phi) dphi``, for which SymPy finds no
-  closed form.  Numerically it is evaluated by Gauss--Legendre quadrature of
-  the analytic integrand: ``G(phi) = int_0^phi asinh(a cos s) ds`` is odd and
-  ``G(phi + pi) = -G(phi)``, so every value reduces to one panel
-  ``|phi| <= pi/2`` whose node count is chosen from the distance of the
-  integrand's complex singularities to the real axis, for an error below
-  ``1e-17`` (machine precision);
+  closed form (the numeric code, :mod:`kalman.numerics.jeffery_arcs`, uses
+  Gauss--Legendre quadrature);
 * ``x(t) = x_0 + int_0^t cos(theta) ds + u int_0^t y ds``.
 
 The orientation is followed continuously through the lift
@@ -23,41 +25,35 @@ The orientation is followed continuously through the lift
 whose denominator never vanishes, so ``theta`` and ``phi`` agree at every
 multiple of ``pi/2`` and no branch of ``atan(k tan phi)`` has to be tracked.  A
 full turn of ``theta`` is a full turn of ``phi``: the Jeffery period is
-``2 pi/|Omega| = 2 pi (r + 1/r)/|u|``.  The sphere ``E = 0`` (``k = 1``,
-``a = b = 0``) is the limit ``theta = theta_0 - u t/2``, handled by its own
-closed form.
+``2 pi/|Omega|``, for any orientation equation ``a + b cos 2theta + c sin 2theta``
+``2 pi/sqrt(a^2 - b^2 - c^2)`` (:func:`jeffery_period`).  The sphere ``E = 0``
+(``k = 1``, ``a = b = 0``) is the limit ``theta = theta_0 - u t/2``, handled by
+its own closed form.
 
 :func:`jeffery_solution` derives all of this with SymPy and
-:func:`verify_jeffery_solution` proves by the CAS that it solves eq. (2);
-:func:`jeffery_states` and :func:`jeffery_arc` are the vectorised NumPy
-propagation used by :mod:`kalman.numerics.arcs`, with the transition matrix of the
-variational equation in closed form.
+:func:`verify_jeffery_solution` proves by the CAS that it solves the normal form.
 """
 
 from __future__ import annotations
 
-import math
 import random
 from dataclasses import dataclass
 from functools import cache
 
 import mpmath
-import numpy as np
 import sympy as sp
 
 from kalman.analysis.faxen import E, r, shape_parameter, u
-from kalman.errors import ParameterError
-from kalman.systems.system import TIME
+from kalman.analysis.orientation import orientation_equation, shear_arc_structure
+from kalman.systems.system import TIME, ControlSystem
 
 __all__ = [
     "EquationCheck",
-    "JefferyArc",
     "JefferySolution",
     "SphereArc",
-    "jeffery_arc",
     "jeffery_period",
     "jeffery_solution",
-    "jeffery_states",
+    "normal_form",
     "verify_jeffery_solution",
 ]
 
@@ -93,9 +89,9 @@ class SphereArc:
 
 @dataclass(frozen=True)
 class JefferySolution:
-    """Closed-form solution of eq. (2) (``eq:motion``) for constant ``u != 0``.
+    """Closed-form constant-control arc (``u != 0``) of a field of the normal form.
 
-    Expressions are in the symbols of eq. (2) (``E``, ``u``, ``t``), the initial
+    Expressions are in the model's symbols (for :func:`normal_form`: ``E``, ``u``, ``t``), the initial
     state ``x_0, y_0, theta_0`` and, for the ``*_of_phase`` fields, the Jeffery
     phase ``phi``; the time-dependent fields are those functions of
     ``phi(t) = phi_0 + Omega t``.
@@ -176,17 +172,38 @@ def _lift(angle: sp.Expr, ratio: sp.Expr) -> sp.Expr:
     return angle + sp.atan((ratio - 1) * s * c / (c**2 + ratio * s**2))
 
 
+@cache
+def normal_form() -> ControlSystem:
+    """The normal form of the closed-form arcs, ``dtheta/dt = u (E cos 2theta - 1)/2``.
+
+    ``dx/dt = cos theta + u y``, ``dy/dt = sin theta``: the field
+    :func:`kalman.analysis.orientation.shear_arc_structure` recognises, with
+    turning ``w = u``, shear ``s = u`` and shape ``epsilon = E``.  A model of
+    that structure is this normal form under ``u -> w(u)``, ``E -> epsilon``
+    and ``u y -> s(u) y``.
+    """
+    angle = sp.Symbol("theta", real=True)
+    X, Y = sp.symbols("x y", real=True)
+    field = [sp.cos(angle) + u * Y, sp.sin(angle), u * (E * sp.cos(2 * angle) - 1) / 2]
+    return ControlSystem(
+        "jeffery_normal_form", (X, Y, angle), (u,), (E,), sp.ImmutableMatrix(field)
+    )
+
+
 def _phase_substitution() -> tuple[sp.Expr, sp.Expr]:
     """Solve for ``k > 0`` and ``Omega`` making ``tan(theta) = k tan(phi)`` uniform in ``phi``.
 
-    With ``X = tan(theta)``, ``dtheta/dphi = (k + X^2/k)/(1 + X^2)`` and
-    ``cos 2theta = (1 - X^2)/(1 + X^2)``; equating ``Omega dtheta/dphi`` with
-    ``u (E cos 2theta - 1)/2`` for every ``X`` gives two equations.
+    With ``X = tan(theta)``, ``dtheta/dphi = (k + X^2/k)/(1 + X^2)``,
+    ``cos 2theta = (1 - X^2)/(1 + X^2)`` and ``sin 2theta = 2X/(1 + X^2)``;
+    equating ``Omega dtheta/dphi`` with the normal form's rate ``a + b cos 2theta
+    + c sin 2theta`` (:func:`kalman.analysis.orientation.orientation_equation`)
+    for every ``X`` gives polynomial equations.
     """
+    eq = orientation_equation(normal_form())
     X, kappa, Om = sp.Symbol("X", real=True), sp.Symbol("kappa", positive=True), sp.Symbol("Om")
     tan_phi = X / kappa
     dtheta_dphi = sp.cancel(kappa * (1 + tan_phi**2) / (1 + kappa**2 * tan_phi**2))
-    rate = u * (E * (1 - X**2) / (1 + X**2) - 1) / 2
+    rate = eq.a + eq.b * (1 - X**2) / (1 + X**2) + eq.c * 2 * X / (1 + X**2)
     numer = sp.numer(sp.cancel(Om * dtheta_dphi - rate))
     equations = sp.Poly(numer, X).coeffs()
     (solution,) = sp.solve(equations, [kappa, Om], dict=True)
@@ -200,9 +217,58 @@ def _phase_substitution() -> tuple[sp.Expr, sp.Expr]:
 phi0 = sp.Symbol("phi_0", real=True)
 
 
+def jeffery_solution(system: ControlSystem | None = None) -> JefferySolution:
+    """The constant-control arc of ``system`` in closed form, derived from its field.
+
+    The normal form (:func:`normal_form`) is solved once with SymPy; for a
+    ``system`` of the structure :func:`kalman.analysis.orientation.shear_arc_structure`
+    recognises, its derived turning ``w(u)``, shape ``epsilon`` and shear
+    ``s(u)`` are substituted (for the swimmer of eq. (2), ``eq:motion``, these
+    are ``u``, ``E`` and ``u``).  The period is written in the aspect ratio
+    ``r`` when the system has the spheroid's shape parameter ``E``.
+
+    Parameters
+    ----------
+    system : ControlSystem, optional
+        Default: the normal form itself.
+
+    Raises
+    ------
+    ModelError
+        When ``system`` does not have that structure (the reason in one line).
+    """
+    base = _normal_solution()
+    if system is None:
+        return base
+    structure = shear_arc_structure(system)
+    into = {E: structure.shape, u: structure.turning}
+    sub = lambda expr: expr.xreplace(into)
+    fields = {
+        name: sub(getattr(base, name))
+        for name in (
+            "ratio", "phase_rate", "asinh_scale", "asin_scale", "theta_of_phase", "y_of_phase",
+            "cos_of_phase", "initial_phase", "phase", "theta", "y", "cos_integral", "y_integral",
+        )
+    }  # fmt: skip
+    fields["x"] = x0 + fields["cos_integral"] + structure.shear * fields["y_integral"]
+    sphere = base.sphere
+    w_, s_ = structure.turning, structure.shear
+    sphere_x = sp.expand(
+        x0 + s_ * y0 * t - 2 * s_ * t * sp.cos(theta0) / w_
+        - (2 + 4 * s_ / w_) * (sp.sin(sphere.theta.xreplace(into)) - sp.sin(theta0)) / w_
+    )  # fmt: skip
+    aspect = {E: shape_parameter(r)} if E in system.parameters else {}
+    return JefferySolution(
+        **fields,
+        y_integral_closed_form=base.y_integral_closed_form,
+        period=structure.equation.period_in(aspect),
+        sphere=SphereArc(sub(sphere.theta), sub(sphere.y), sphere_x),
+    )
+
+
 @cache
-def jeffery_solution() -> JefferySolution:
-    """Derive the constant-control arc of eq. (2) (``eq:motion``) with SymPy.
+def _normal_solution() -> JefferySolution:
+    """Derive the constant-control arc of the normal form (:func:`normal_form`) with SymPy.
 
     ``k`` and ``Omega`` solve the linear conditions of :func:`_phase_substitution`;
     ``y`` and ``int cos(theta)`` are SymPy antiderivatives after the substitutions
@@ -212,7 +278,7 @@ def jeffery_solution() -> JefferySolution:
     Returns
     -------
     JefferySolution
-        Proved to solve eq. (2) by :func:`verify_jeffery_solution`.
+        Proved to solve the normal form by :func:`verify_jeffery_solution`.
     """
     ratio, rate = _phase_substitution()
     a = sp.sqrt(2 * E / (1 - E))
@@ -257,13 +323,13 @@ def jeffery_solution() -> JefferySolution:
         y_integral=y_integral,
         x=x0 + cos_integral + u * y_integral,
         y_integral_closed_form=closed,
-        period=jeffery_period(),
+        period=jeffery_period(normal_form(), {E: shape_parameter(r)}),
         sphere=_sphere_arc(),
     )
 
 
 def _sphere_arc() -> SphereArc:
-    """Integrate eq. (2) at ``E = 0`` directly (elementary); ``u != 0``."""
+    """Integrate the normal form at ``E = 0`` directly (elementary); ``u != 0``."""
     w = sp.Symbol("w", real=True, nonzero=True)
     theta_t = theta0 - w * t / 2
     y_t = y0 + sp.integrate(sp.sin(theta_t.subs(t, _s)), (_s, 0, t))
@@ -272,21 +338,32 @@ def _sphere_arc() -> SphereArc:
     return SphereArc(theta_t.subs(back), sp.expand(y_t).subs(back), sp.expand(x_t).subs(back))
 
 
-@cache
-def jeffery_period() -> sp.Expr:
-    """The Jeffery period ``2 pi (r + 1/r)/|u|`` of a full turn of ``theta``.
+def jeffery_period(system: ControlSystem, substitutions: dict | None = None) -> sp.Expr:
+    """The period ``2 pi/sqrt(a^2 - b^2 - c^2)`` of a full turn, from ``system``'s own field.
 
-    A full turn of ``theta`` is a full turn of the phase ``phi`` (``theta - phi`` is
-    bounded and ``pi``-periodic), so the period is ``2 pi/|Omega|``, written in
-    the aspect ratio with ``E = (r^2 - 1)/(r^2 + 1)``.
+    The orientation equation ``dtheta/dt = a + b cos 2theta + c sin 2theta`` is
+    derived by :func:`kalman.analysis.orientation.orientation_equation`; a full
+    turn of ``theta`` is a full turn of the Jeffery phase.  For the spheroid in
+    shear, with ``substitutions = {E: (r^2 - 1)/(r^2 + 1)}``, this is
+    ``2 pi (r + 1/r)/|u|``.  Valid where the discriminant is positive.
+
+    Parameters
+    ----------
+    system : ControlSystem
+    substitutions : dict, optional
+        Applied to the discriminant before simplification (e.g. a shape parameter
+        in the aspect ratio).
+
+    Raises
+    ------
+    ModelError
+        When the orientation equation is not of Jeffery's form.
     """
-    _, rate = _phase_substitution()
-    rate_r = sp.factor(sp.simplify(rate.subs(E, shape_parameter(r))))
-    return sp.factor(sp.simplify(2 * sp.pi / sp.Abs(rate_r)))
+    return orientation_equation(system).period_in(substitutions)
 
 
 # ---------------------------------------------------------------------------
-# proof that the solution satisfies eq. (2)
+# proof that the solution satisfies the normal form
 # ---------------------------------------------------------------------------
 
 
@@ -380,7 +457,12 @@ def _at_phase(expr: sp.Expr, solution: JefferySolution) -> sp.Expr:
 
 
 def verify_jeffery_solution(solution: JefferySolution | None = None) -> tuple[EquationCheck, ...]:
-    """Prove by the CAS that ``solution`` solves eq. (2) (``eq:motion``) for constant ``u``.
+    """Prove by the CAS that ``solution`` solves the normal form (:func:`normal_form`) for constant ``u``.
+
+    The residuals are formed with the rows of the normal form's own field; a
+    model reaches the normal form through
+    :func:`kalman.analysis.orientation.shear_arc_structure`, which proves its
+    field equal to the normal form under the substitution of its coefficients.
 
     With ``E = (1 - k^2)/(1 + k^2)`` and ``d/dt = Omega d/dphi``, the residuals
     ``Omega theta'(phi) - u (E cos 2theta - 1)/2``, ``Omega Y'(phi) - sin(theta)``
@@ -389,7 +471,7 @@ def verify_jeffery_solution(solution: JefferySolution | None = None) -> tuple[Eq
     ``Integral`` is its integrand) and written in the phase.  The initial state
     is checked at ``t = 0``, ``theta`` through ``tan(theta(0)) = tan(theta_0)``
     (the lift stays within ``pi/2`` of its argument, so the two agree).  The
-    sphere arc is checked against eq. (2) at ``E = 0``, and as the limit
+    sphere arc is checked against the normal form at ``E = 0``, and as the limit
     ``E -> 0`` of ``y``.
 
     Parameters
@@ -403,16 +485,21 @@ def verify_jeffery_solution(solution: JefferySolution | None = None) -> tuple[Eq
     tuple of EquationCheck
     """
     sol = jeffery_solution() if solution is None else solution
-    angle = sp.Dummy("angle")
-    rate_theta = u * (E * sp.cos(2 * angle) - 1) / 2  # eq. (2), theta component
+    system = normal_form()
+    X, Y, angle = system.states
+    f_x, f_y, f_theta = system.field
+    rate_theta = f_theta  # the normal form's own rows
     th = sol.theta_of_phase
     Om = sol.phase_rate
     checks = [
         _decide("theta", _in_k(Om * sp.diff(th, phi) - rate_theta.subs(angle, th))),
-        _decide("y", _in_k(Om * sp.diff(sol.y_of_phase, phi) - sp.sin(th))),
-        _decide("cos integral", _in_k(Om * sp.diff(sol.cos_of_phase, phi) - sp.cos(th))),
+        _decide("y", _in_k(Om * sp.diff(sol.y_of_phase, phi) - f_y.subs(angle, th))),
+        _decide(
+            "cos integral",
+            _in_k(Om * sp.diff(sol.cos_of_phase, phi) - f_x.subs({angle: th, Y: 0})),
+        ),
     ]
-    residual_x = (sp.diff(sol.x, t) - sp.cos(sol.theta) - u * sol.y).doit()
+    residual_x = (sp.diff(sol.x, t) - f_x.subs({angle: sol.theta, Y: sol.y})).doit()
     checks.append(_decide("x", _in_k(_at_phase(residual_x, sol))))
     at_zero = [
         sp.tan(sol.theta.subs(t, 0)) - sp.tan(theta0),
@@ -423,8 +510,8 @@ def verify_jeffery_solution(solution: JefferySolution | None = None) -> tuple[Eq
     sphere = sol.sphere
     rates = (
         sp.diff(sphere.theta, t) - rate_theta.subs({angle: sphere.theta, E: 0}),
-        sp.diff(sphere.y, t) - sp.sin(sphere.theta),
-        sp.diff(sphere.x, t) - sp.cos(sphere.theta) - u * sphere.y,
+        sp.diff(sphere.y, t) - f_y.subs(angle, sphere.theta),
+        sp.diff(sphere.x, t) - f_x.subs({angle: sphere.theta, Y: sphere.y}),
         sphere.theta.subs(t, 0) - theta0,
         sphere.y.subs(t, 0) - y0,
         sphere.x.subs(t, 0) - x0,
@@ -433,281 +520,3 @@ def verify_jeffery_solution(solution: JefferySolution | None = None) -> tuple[Eq
     limit = sp.limit(sol.y, E, 0, "+") - sphere.y
     checks.append(_decide("sphere limit of y", limit))
     return tuple(checks)
-
-
-# ---------------------------------------------------------------------------
-# numeric propagation (NumPy, vectorised)
-# ---------------------------------------------------------------------------
-
-#: target error of the Gauss--Legendre panel for ``G(phi)`` (below float64 resolution)
-QUADRATURE_ERROR = 1e-17
-
-
-def _shape(E_value: float) -> float:
-    value = float(E_value)
-    if not (math.isfinite(value) and 0.0 <= value < 1.0):
-        raise ParameterError(f"E: must satisfy 0 <= E < 1 (a prolate spheroid), got {E_value!r}")
-    return value
-
-
-@cache
-def _gauss_legendre(a: float) -> tuple[np.ndarray, np.ndarray]:
-    """Nodes in ``[0, 1]`` and weights for ``int_0^phi asinh(a cos s) ds``, ``|phi| <= pi/2``.
-
-    The integrand is analytic except where ``1 + a^2 cos^2 s = 0``, nearest at
-    ``s = pi/2 +- i asinh(1/a)``; for the panel ``[0, pi/2]`` mapped to
-    ``[-1, 1]`` that point has Bernstein-ellipse parameter ``rho`` and the
-    ``n``-point rule errs by about ``rho^(-2n)``.
-    """
-    d = math.asinh(1.0 / a) if a > 0 else math.inf
-    if math.isinf(d):
-        n = 8
-    else:
-        z = complex(1.0, d / (math.pi / 4))
-        w = np.sqrt(z * z - 1)
-        rho = max(abs(z + w), abs(z - w))
-        n = int(math.ceil(-math.log(QUADRATURE_ERROR) / (2 * math.log(rho)))) + 2
-        n = min(max(n, 8), 400)
-    nodes, weights = np.polynomial.legendre.leggauss(n)
-    return (nodes + 1) / 2, weights / 2
-
-
-def _asinh_cos_integral(phase: np.ndarray, a: float) -> np.ndarray:
-    """``G(phi) = int_0^phi asinh(a cos s) ds`` by one Gauss--Legendre panel after reduction.
-
-    ``G`` is odd with ``G(phi + pi) = -G(phi)``, so ``G(phi_r + j pi) = (-1)^j G(phi_r)``
-    with ``|phi_r| <= pi/2``.
-    """
-    j = np.round(phase / np.pi)
-    reduced = phase - j * np.pi
-    sign = np.where(np.mod(j, 2) == 0, 1.0, -1.0)
-    nodes, weights = _gauss_legendre(a)
-    values = np.arcsinh(a * np.cos(reduced[..., None] * nodes))
-    return sign * reduced * (values @ weights)
-
-
-def _phase_of(
-    theta_value: np.ndarray,
-    ratio: float,
-    sin_cos: tuple[np.ndarray, np.ndarray] | None = None,
-) -> np.ndarray:
-    """The continuous inverse lift: ``tan(phi) = tan(theta)/k``, ``phi = theta`` at multiples of pi/2.
-
-    ``sin_cos`` may pass ``(sin theta, cos theta)`` when already computed.
-    """
-    s, c = (np.sin(theta_value), np.cos(theta_value)) if sin_cos is None else sin_cos
-    return theta_value + np.arctan((1 / ratio - 1) * s * c / (c * c + s * s / ratio))
-
-
-def _theta_of(phase: np.ndarray, ratio: float) -> np.ndarray:
-    """The continuous lift of ``tan(theta) = k tan(phi)``."""
-    s, c = np.sin(phase), np.cos(phase)
-    return phase + np.arctan((ratio - 1) * s * c / (c * c + ratio * s * s))
-
-
-def jeffery_states(
-    state0: np.ndarray, control: np.ndarray, times: np.ndarray, E_value: float
-) -> np.ndarray:
-    """States of eq. (2) (``eq:motion``) at ``times`` under a constant control, in closed form.
-
-    Parameters
-    ----------
-    state0 : array_like, shape ``(..., 3)``
-        ``(x, y, theta)`` at time 0.
-    control : array_like, shape ``(...)``
-        The constant ``u`` of each arc; ``u = 0`` gives the straight (singular) arc.
-    times : array_like, shape ``(..., m)`` or broadcastable
-        Times since the start of the arc (any sign).
-    E_value : float
-        The shape parameter, ``0 <= E < 1``.
-
-    Returns
-    -------
-    numpy.ndarray, shape ``(..., m, 3)``
-    """
-    Ev = _shape(E_value)
-    z0 = np.asarray(state0, dtype=float)
-    uu = np.asarray(control, dtype=float)[..., None]
-    tt = np.asarray(times, dtype=float)
-    x_0, y_0, th_0 = (z0[..., i, None] for i in range(3))
-    straight = uu == 0
-    w = np.where(straight, 1.0, uu)
-    if Ev == 0.0:
-        th = th_0 - w * tt / 2
-        y_t = y_0 + 2 * (np.cos(th) - np.cos(th_0)) / w
-        x_t = x_0 + w * y_0 * tt - 2 * tt * np.cos(th_0) - 6 * (np.sin(th) - np.sin(th_0)) / w
-    else:
-        k_ = math.sqrt((1 - Ev) / (1 + Ev))
-        a = math.sqrt(2 * Ev / (1 - Ev))
-        b = math.sqrt(2 * Ev / (1 + Ev))
-        Om = -w * math.sqrt(1 - Ev * Ev) / 2
-        ph0 = _phase_of(th_0, k_)
-        ph = ph0 + Om * tt
-        th = _theta_of(ph, k_)
-        Y = lambda p: -np.arcsinh(a * np.cos(p)) / (a * Om)
-        C = lambda p: np.arcsin(b * np.sin(p)) / (b * Om)
-        y_t = y_0 + Y(ph) - Y(ph0)
-        G = _asinh_cos_integral(ph, a) - _asinh_cos_integral(ph0 + 0 * ph, a)
-        y_int = (y_0 - Y(ph0)) * tt - G / (a * Om * Om)
-        x_t = x_0 + C(ph) - C(ph0) + w * y_int
-    x_s = x_0 + tt * np.cos(th_0)
-    y_s = y_0 + tt * np.sin(th_0)
-    out = np.stack(
-        np.broadcast_arrays(
-            np.where(straight, x_s, x_t), np.where(straight, y_s, y_t), np.where(straight, th_0, th)
-        ),
-        axis=-1,
-    )
-    return out
-
-
-@dataclass(frozen=True)
-class JefferyArc:
-    """The end of a batch of constant-control arcs of eq. (2) (``eq:motion``).
-
-    Attributes
-    ----------
-    state : numpy.ndarray, shape ``(B, 3)``
-        ``(x, y, theta)`` at the end of each arc.
-    transition : numpy.ndarray, shape ``(B, 3, 3)``
-        ``Phi = d state / d state0``, the transition matrix of the variational
-        equation along the arc, in closed form (see :func:`jeffery_arc`).
-    rate : numpy.ndarray, shape ``(B, 3)``
-        ``f(state, u)``, the derivative of the end state with respect to the duration.
-    omega0, omega1 : numpy.ndarray, shape ``(B,)``
-        ``dtheta/dt`` at the start and the end.
-    """
-
-    state: np.ndarray
-    transition: np.ndarray
-    rate: np.ndarray
-    omega0: np.ndarray
-    omega1: np.ndarray
-
-
-def angular_rate(theta_value: np.ndarray, control: np.ndarray, E_value: float) -> np.ndarray:
-    """``dtheta/dt = u (E cos 2theta - 1)/2`` of eq. (2)."""
-    return control * (E_value * np.cos(2 * theta_value) - 1) / 2
-
-
-def _columns3(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """``np.stack([a, b, c], axis=-1)`` for three 1-d arrays of one length, without the overhead."""
-    out = np.empty((a.shape[0], 3))
-    out[:, 0] = a
-    out[:, 1] = b
-    out[:, 2] = c
-    return out
-
-
-def _arc_ends(
-    z0: np.ndarray,
-    u: np.ndarray,
-    tau: np.ndarray,
-    Ev: float,
-    sin_cos: tuple[np.ndarray, np.ndarray] | None = None,
-) -> np.ndarray:
-    """End states of a batch (``(B, 3)``, ``(B,)``, ``(B,)``) of arcs; ``u != 0`` only.
-
-    ``sin_cos`` may pass ``(sin theta_0, cos theta_0)`` when already computed.
-    """
-    x_0, y_0, th_0 = z0[:, 0], z0[:, 1], z0[:, 2]
-    if Ev == 0.0:
-        th = th_0 - u * tau / 2
-        y_t = y_0 + 2 * (np.cos(th) - np.cos(th_0)) / u
-        x_t = x_0 + u * y_0 * tau - 2 * tau * np.cos(th_0) - 6 * (np.sin(th) - np.sin(th_0)) / u
-        return _columns3(x_t, y_t, th)
-    k_ = math.sqrt((1 - Ev) / (1 + Ev))
-    a = math.sqrt(2 * Ev / (1 - Ev))
-    b = math.sqrt(2 * Ev / (1 + Ev))
-    Om = -u * (math.sqrt(1 - Ev * Ev) / 2)
-    ph0 = _phase_of(th_0, k_, sin_cos)
-    ph = ph0 + Om * tau
-    both = np.concatenate([ph0, ph])
-    c_both, s_both = np.cos(both), np.sin(both)
-    B = th_0.size
-    th = ph + np.arctan(
-        (k_ - 1) * s_both[B:] * c_both[B:] / (c_both[B:] ** 2 + k_ * s_both[B:] ** 2)
-    )
-    A_both = np.arcsinh(a * c_both)
-    G_both = _asinh_cos_integral(both, a)
-    aOm = a * Om
-    y_t = y_0 - (A_both[B:] - A_both[:B]) / aOm
-    y_int = (y_0 + A_both[:B] / aOm) * tau - (G_both[B:] - G_both[:B]) / (aOm * Om)
-    C_both = np.arcsin(b * s_both)
-    x_t = x_0 + (C_both[B:] - C_both[:B]) / (b * Om) + u * y_int
-    return _columns3(x_t, y_t, th)
-
-
-def jeffery_arc(
-    state0: np.ndarray, control: np.ndarray, duration: np.ndarray, E_value: float
-) -> JefferyArc:
-    """End state, transition matrix and end rate of constant-control arcs of eq. (2).
-
-    Since ``theta`` obeys an autonomous equation, a change ``d theta_0`` moves
-    the orbit along itself: ``d theta(t) = (omega(t)/omega_0) d theta_0`` with
-    ``omega = dtheta/dt``; integrating ``dy = cos(theta) d theta`` and
-    ``dx = -sin(theta) d theta + u dy`` gives the closed form
-
-    ``Phi = [[1, u t, (cos th - cos th_0 + u (y - y_0) - u t sin th_0)/omega_0],
-    [0, 1, (sin th - sin th_0)/omega_0], [0, 0, omega/omega_0]]``
-
-    for ``u != 0``, and ``[[1, 0, -t sin th_0], [0, 1, t cos th_0], [0, 0, 1]]``
-    on a straight arc (``u = 0``).
-
-    Parameters
-    ----------
-    state0 : array_like, shape ``(B, 3)``
-    control, duration : array_like, shape ``(B,)``
-    E_value : float
-
-    Returns
-    -------
-    JefferyArc
-    """
-    return _jeffery_arc_with_trig(state0, control, duration, E_value)[0]
-
-
-def _jeffery_arc_with_trig(
-    state0: np.ndarray, control: np.ndarray, duration: np.ndarray, E_value: float
-) -> tuple[JefferyArc, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
-    """:func:`jeffery_arc` and ``(sin theta_0, cos theta_0, sin theta_1, cos theta_1)``.
-
-    The Jeffery formulas are evaluated on the arcs with ``u != 0`` only; the
-    straight arcs take their closed form.
-    """
-    Ev = _shape(E_value)
-    z0 = np.asarray(state0, dtype=float)
-    uu = np.asarray(control, dtype=float)
-    tau = np.asarray(duration, dtype=float)
-    straight = uu == 0
-    any_straight = bool(straight.any())
-    th_0 = z0[:, 2]
-    s0, c0 = np.sin(th_0), np.cos(th_0)
-    if any_straight:
-        z1 = _columns3(z0[:, 0] + tau * c0, z0[:, 1] + tau * s0, th_0)
-        bang = ~straight
-        if bang.any():
-            z1[bang] = _arc_ends(z0[bang], uu[bang], tau[bang], Ev, (s0[bang], c0[bang]))
-    else:
-        z1 = _arc_ends(z0, uu, tau, Ev, (s0, c0))
-    y_0, y_1, th_1 = z0[:, 1], z1[:, 1], z1[:, 2]
-    s1, c1 = np.sin(th_1), np.cos(th_1)
-    om0 = angular_rate(th_0, uu, Ev)
-    om1 = angular_rate(th_1, uu, Ev)
-    safe = np.where(straight, 1.0, om0) if any_straight else om0
-    transition = np.zeros(z0.shape[:-1] + (3, 3))
-    transition[:, 0, 0] = 1.0
-    transition[:, 1, 1] = 1.0
-    transition[:, 0, 1] = uu * tau
-    phi13 = (c1 - c0 + uu * (y_1 - y_0) - uu * tau * s0) / safe
-    phi23 = (s1 - s0) / safe
-    phi33 = om1 / safe
-    if any_straight:
-        phi13 = np.where(straight, -tau * s0, phi13)
-        phi23 = np.where(straight, tau * c0, phi23)
-        phi33 = np.where(straight, 1.0, phi33)
-    transition[:, 0, 2] = phi13
-    transition[:, 1, 2] = phi23
-    transition[:, 2, 2] = phi33
-    rate = _columns3(c1 + uu * y_1, s1, om1)
-    return JefferyArc(z1, transition, rate, om0, om1), (s0, c0, s1, c1)

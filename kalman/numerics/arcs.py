@@ -14,8 +14,11 @@ Chaining them gives the derivative of the final state with respect to every
 duration: lengthening arc ``i`` adds its field at its end, transported along
 the later arcs by their transition matrices.
 
-* :class:`ShearSwimmerArcs` uses the closed forms of :mod:`kalman.analysis.jeffery`
-  (Jeffery arcs and straight singular arcs), with ``Psi`` in closed form;
+* :class:`ShearSwimmerArcs` uses the closed forms of :mod:`kalman.numerics.jeffery_arcs`
+  (Jeffery arcs and straight singular arcs), with ``Psi`` in closed form.  It
+  is chosen by the structure of the equations
+  (:func:`kalman.analysis.orientation.shear_arc_structure`), with the turning
+  ``w(u)``, shear ``s(u)`` and shape ``epsilon`` derived from the system;
 * :class:`IntegratedArcs` serves any other single-input control-affine system:
   the Hamiltonian system and its variational equation, generated with SymPy
   once per system, are integrated with SciPy's ``DOP853`` (the integrator of
@@ -33,11 +36,18 @@ import numpy as np
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from kalman.analysis.jeffery import _jeffery_arc_with_trig, jeffery_arc, jeffery_states
-from kalman.analysis.pontryagin import Hamiltonian, costate_equations, hamiltonian, singular_control
+from kalman.analysis.orientation import shear_arc_structure
 from kalman.errors import KalmanError, ModelError, ParameterError
-from kalman.numerics.codegen import numpy_function
-from kalman.systems.models import swimmer_in_shear
+from kalman.numerics.hamiltonian_numerics import (
+    HamiltonianNumerics,
+    SymbolicHamiltonian,
+    _vectorised,
+    cached_hamiltonian,
+    hamiltonian_numerics,
+    symbolic_hamiltonian,
+    system_key,
+)
+from kalman.numerics.jeffery_arcs import _jeffery_arc_with_trig, jeffery_arc, jeffery_states
 from kalman.systems.system import ControlSystem
 
 __all__ = [
@@ -51,7 +61,6 @@ __all__ = [
     "SymbolicHamiltonian",
     "cached_hamiltonian",
     "hamiltonian_numerics",
-    "is_shear_swimmer",
     "propagator_for",
     "symbolic_hamiltonian",
     "system_key",
@@ -110,270 +119,6 @@ class ArcStep:
 
 
 # ---------------------------------------------------------------------------
-# numeric Hamiltonian quantities, generated once per system
-# ---------------------------------------------------------------------------
-
-
-def _vectorised(exprs: list[sp.Expr], args: list[sp.Symbol]) -> Callable[..., np.ndarray]:
-    """Generated NumPy code (:func:`kalman.numerics.codegen.numpy_function`) for a list of expressions.
-
-    ``call(*values)`` takes 1-d arrays (or scalars) and returns shape ``(B, len(exprs))``.
-    """
-    fn = numpy_function(sp.Matrix(exprs), list(args))
-
-    def call(*values: np.ndarray) -> np.ndarray:
-        return fn(*values)[:, 0].T
-
-    return call
-
-
-@dataclass(frozen=True)
-class HamiltonianNumerics:
-    """The minimum-time Hamiltonian quantities of one system as batched NumPy functions.
-
-    All functions take state arrays ``z`` of shape ``(B, n)`` (and costates
-    ``p`` of the same shape) with the parameters already bound.
-
-    Attributes
-    ----------
-    n : int
-        Number of states.
-    drift, input_field : callable
-        ``f0(z)`` and ``f1(z)``, shape ``(B, n)`` (``eq:hamiltonian``: ``f = f0 + u f1``).
-    drift_jacobian, input_jacobian : callable
-        ``df0/dz`` and ``df1/dz``, shape ``(B, n, n)``.
-    h10, h101 : callable
-        ``{H1, H0}(z, p)`` and ``{{H1, H0}, H1}(z, p)``, shape ``(B,)``.
-    singular_feedback : callable or None
-        The singular control ``u_s(z)`` when it is free of the costates (for
-        the swimmer ``u_s = 0``), else ``None``.
-    singular_value : float or None
-        ``u_s`` when it is a constant.
-    singular_note : str
-        Why singular arcs are or are not searched.
-    """
-
-    n: int
-    drift: Callable[[np.ndarray], np.ndarray]
-    input_field: Callable[[np.ndarray], np.ndarray]
-    drift_jacobian: Callable[[np.ndarray], np.ndarray]
-    input_jacobian: Callable[[np.ndarray], np.ndarray]
-    h10: Callable[[np.ndarray, np.ndarray], np.ndarray]
-    h101: Callable[[np.ndarray, np.ndarray], np.ndarray]
-    singular_feedback: Callable[[np.ndarray], np.ndarray] | None
-    singular_value: float | None
-    singular_note: str
-
-    def field(self, z: np.ndarray, control: np.ndarray) -> np.ndarray:
-        """``f(z, u) = f0(z) + u f1(z)``."""
-        return self.drift(z) + np.asarray(control)[..., None] * self.input_field(z)
-
-    def switching(self, z: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """The switching function ``H1 = p . f1(z)`` (``eq:hamiltonian``)."""
-        return np.einsum("...i,...i->...", p, self.input_field(z))
-
-    def switching_gradient(self, z: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """``(dH1/dz, dH1/dp)``, shape ``(B, 2n)``."""
-        gz = np.einsum("...ij,...i->...j", self.input_jacobian(z), p)
-        return np.concatenate([gz, self.input_field(z)], axis=-1)
-
-    def hamiltonian(self, z: np.ndarray, p: np.ndarray, control: np.ndarray) -> np.ndarray:
-        """``p . f(z, u)`` (the Hamiltonian without ``p0``)."""
-        return np.einsum("...i,...i->...", p, self.field(z, control))
-
-    def hamiltonian_gradient(self, z: np.ndarray, p: np.ndarray, control: np.ndarray) -> np.ndarray:
-        """``(d(p . f)/dz, f)``, shape ``(B, 2n)``, ``u`` held fixed."""
-        jac = self.drift_jacobian(z) + np.asarray(control)[..., None, None] * self.input_jacobian(z)
-        gz = np.einsum("...ij,...i->...j", jac, p)
-        return np.concatenate([gz, self.field(z, control)], axis=-1)
-
-    def costate_rate(self, z: np.ndarray, p: np.ndarray, control: np.ndarray) -> np.ndarray:
-        """``dp/dt = -dH/dz`` (:func:`kalman.analysis.pontryagin.costate_equations`), ``u`` held fixed."""
-        jac = self.drift_jacobian(z) + np.asarray(control)[..., None, None] * self.input_jacobian(z)
-        return -np.einsum("...ij,...i->...j", jac, p)
-
-
-_NUMERICS: dict[tuple, HamiltonianNumerics] = {}
-
-
-_KEYS: dict[int, tuple[ControlSystem, tuple]] = {}
-
-
-def system_key(system: ControlSystem, values: tuple[float, ...]) -> tuple:
-    """A hashable key for a system and its parameter values (the field's ``srepr``, cached)."""
-    known = _KEYS.get(id(system))
-    if known is None or known[0] is not system:
-        names = tuple(s.name for s in (*system.states, *system.controls, *system.parameters))
-        known = (system, (system.name, names, sp.srepr(system.field)))
-        _KEYS[id(system)] = known
-    return (*known[1], tuple(values))
-
-
-@dataclass(frozen=True)
-class SymbolicHamiltonian:
-    """The symbolic minimum-time quantities of a system, derived once per system.
-
-    Attributes
-    ----------
-    drift, input_field : sympy.Matrix
-        ``f0`` and ``f1``.
-    h10, h100, h101 : sympy expressions
-        ``{H1, H0}``, ``{{H1, H0}, H0}``, ``{{H1, H0}, H1}`` (:func:`kalman.analysis.pontryagin.singular_control`).
-    singular : sympy expression or None
-        The singular control when it is free of the costates (``None`` otherwise).
-    singular_note : str
-    costate_rhs : sympy.Matrix
-        ``dp/dt = -dH/dz`` (:func:`kalman.analysis.pontryagin.costate_equations`).
-    """
-
-    drift: sp.Matrix
-    input_field: sp.Matrix
-    h10: sp.Expr
-    h100: sp.Expr
-    h101: sp.Expr
-    singular: sp.Expr | None
-    singular_note: str
-    costate_rhs: sp.Matrix
-
-
-_HAMILTONIANS: dict[tuple, Hamiltonian] = {}
-
-
-def cached_hamiltonian(system: ControlSystem) -> Hamiltonian:
-    """:func:`kalman.analysis.pontryagin.hamiltonian` of ``system``, formed once per system."""
-    key = system_key(system, ())
-    if key not in _HAMILTONIANS:
-        _HAMILTONIANS[key] = hamiltonian(system)
-    return _HAMILTONIANS[key]
-
-
-_SYMBOLIC: dict[tuple, SymbolicHamiltonian] = {}
-
-
-def symbolic_hamiltonian(system: ControlSystem) -> SymbolicHamiltonian:
-    """The Hamiltonian quantities of ``system`` (cached per system)."""
-    key = system_key(system, ())
-    if key in _SYMBOLIC:
-        return _SYMBOLIC[key]
-    if len(system.controls) != 1:
-        raise ModelError("system: the minimum-time solver needs exactly one control")
-    split = system.control_affine()
-    ham = cached_hamiltonian(system)
-    sing = singular_control(ham)
-    if sing.control is None:
-        singular, note = None, "no singular arcs: {{H1, H0}, H1} vanishes identically"
-    else:
-        control = sp.simplify(sing.control)
-        if control.free_symbols & set(ham.costates):
-            singular = None
-            note = "no singular arcs searched: the singular control depends on the costate"
-        else:
-            singular, note = control, f"singular control u = {sp.sstr(control)}"
-    out = SymbolicHamiltonian(
-        drift=sp.Matrix(split.drift),
-        input_field=sp.Matrix(split.inputs[0]),
-        h10=sing.H10,
-        h100=sing.H100,
-        h101=sing.H101,
-        singular=singular,
-        singular_note=note,
-        costate_rhs=sp.Matrix(costate_equations(ham)),
-    )
-    _SYMBOLIC[key] = out
-    return out
-
-
-_GENERATED: dict[tuple, tuple] = {}
-
-
-def _generated(system: ControlSystem) -> tuple:
-    """NumPy code of the Hamiltonian quantities, arguments ``(states[, costates], parameters)``."""
-    key = system_key(system, ())
-    if key in _GENERATED:
-        return _GENERATED[key]
-    sym = symbolic_hamiltonian(system)
-    z, params = list(system.states), list(system.parameters)
-    p = list(cached_hamiltonian(system).costates)
-    f0, f1 = sym.drift, sym.input_field
-    out = (
-        _vectorised(list(f0), z + params),
-        _vectorised(list(f1), z + params),
-        _vectorised(list(f0.jacobian(z)), z + params),
-        _vectorised(list(f1.jacobian(z)), z + params),
-        _vectorised([sym.h10], z + p + params),
-        _vectorised([sym.h101], z + p + params),
-        None if sym.singular is None else _vectorised([sym.singular], z + params),
-    )
-    _GENERATED[key] = out
-    return out
-
-
-def hamiltonian_numerics(
-    system: ControlSystem, parameters: Mapping[str, float]
-) -> HamiltonianNumerics:
-    """The numeric Hamiltonian quantities of ``system`` at the given parameter values.
-
-    The symbolic derivation and the code generation happen once per system;
-    the values are bound here (cached per system and values).
-
-    Parameters
-    ----------
-    system : ControlSystem
-        A single-input control-affine system.
-    parameters : Mapping[str, float]
-        A value for every parameter.
-    """
-    values = system.parameter_values(parameters)
-    key = system_key(system, values)
-    if key in _NUMERICS:
-        return _NUMERICS[key]
-    sym = symbolic_hamiltonian(system)
-    f0_fn, f1_fn, j0_fn, j1_fn, h10_fn, h101_fn, sing_fn = _generated(system)
-    n = system.dimension
-
-    def columns(fn: Callable, *arrays: np.ndarray) -> np.ndarray:
-        """Evaluate on ``(..., n)`` arrays, flattened to 2-d and reshaped back."""
-        first = arrays[0]
-        if all(isinstance(a, np.ndarray) and a.ndim == 2 and a.dtype == np.float64 for a in arrays):
-            return fn(*(c for a in arrays for c in a.T), *values)
-        lead = np.shape(first)[:-1]
-        flat = [np.asarray(a, dtype=float).reshape(-1, np.shape(a)[-1]) for a in arrays]
-        out = fn(*(c for a in flat for c in a.T), *values)
-        return out.reshape(lead + out.shape[-1:])
-
-    feedback = value = None
-    note = sym.singular_note
-    if sym.singular is not None:
-        if sym.singular.free_symbols & set(system.states):
-
-            def feedback(zz: np.ndarray) -> np.ndarray:
-                return columns(sing_fn, zz)[..., 0]
-
-            note = f"singular control u_s(z) = {sp.sstr(sym.singular)}"
-        else:
-            value = float(sym.singular.subs(dict(zip(system.parameters, values))))
-
-            def feedback(zz: np.ndarray) -> np.ndarray:
-                return np.full(np.shape(zz)[:-1], value)
-
-            note = f"singular control u = {value:g}"
-    out = HamiltonianNumerics(
-        n=n,
-        drift=lambda zz: columns(f0_fn, zz),
-        input_field=lambda zz: columns(f1_fn, zz),
-        drift_jacobian=lambda zz: columns(j0_fn, zz).reshape(np.shape(zz)[:-1] + (n, n)),
-        input_jacobian=lambda zz: columns(j1_fn, zz).reshape(np.shape(zz)[:-1] + (n, n)),
-        h10=lambda zz, pp: columns(h10_fn, zz, pp)[..., 0],
-        h101=lambda zz, pp: columns(h101_fn, zz, pp)[..., 0],
-        singular_feedback=feedback,
-        singular_value=value,
-        singular_note=note,
-    )
-    _NUMERICS[key] = out
-    return out
-
-
-# ---------------------------------------------------------------------------
 # propagators
 # ---------------------------------------------------------------------------
 
@@ -422,34 +167,64 @@ class Propagator:
 
 
 class ShearSwimmerArcs(Propagator):
-    """Closed-form arcs of the swimmer in shear (eq. (2), ``eq:motion``).
+    """Closed-form arcs of a field with the structure of the swimmer in shear.
 
-    Bang arcs are Jeffery arcs (:func:`kalman.analysis.jeffery.jeffery_arc`), singular
-    arcs are straight (``u = 0``).  The costate follows from the transition
-    matrix, ``p_1 = Phi^{-T} p_0``: ``p_x`` is constant,
-    ``p_y(t) = p_y(0) - u t p_x`` and
-    ``p_theta(t) = (omega_0 p_theta(0) - N_13 p_x - N_23 p_y(t))/omega(t)``
-    (``omega = dtheta/dt``, ``N_13``, ``N_23`` the numerators of ``Phi_13``,
-    ``Phi_23``), which keeps ``H`` constant; on a straight arc
-    ``p_theta(t) = p_theta(0) + t (p_x sin theta - p_y cos theta)``.  ``Psi``
-    is the derivative of these formulas.
+    The field is ``dtheta/dt = w(u) (epsilon cos 2theta - 1)/2``, ``dy/dt = sin
+    theta``, ``dx/dt = cos theta + s(u) y``
+    (:func:`kalman.analysis.orientation.shear_arc_structure`).  Arcs with ``w
+    != 0`` are Jeffery arcs (:func:`kalman.numerics.jeffery_arcs.jeffery_arc`),
+    arcs with ``w = 0`` are straight.  The costate follows from the transition
+    matrix, ``p_1 = Phi^{-T} p_0``: ``p_x`` is constant, ``p_y(t) = p_y(0) - s t
+    p_x`` and ``p_theta(t) = (omega_0 p_theta(0) - N_13 p_x - N_23
+    p_y(t))/omega(t)`` (``omega = dtheta/dt``, ``N_13``, ``N_23`` the numerators
+    of ``Phi_13``, ``Phi_23``), which keeps ``H`` constant; on a straight arc
+    ``p_theta(t) = p_theta(0) + t (p_x sin theta - p_y cos theta)``.  ``Psi`` is
+    the derivative of these formulas.
+
+    Parameters
+    ----------
+    E_value : float
+        The shape ``epsilon``, ``0 <= epsilon < 1``.
+    numerics : HamiltonianNumerics
+    turning, shear : callable, optional
+        ``w`` and ``s`` as functions of the control array; ``None`` is the
+        identity (as in the normal form :func:`kalman.analysis.jeffery.normal_form`).
     """
 
-    def __init__(self, E_value: float, numerics: HamiltonianNumerics) -> None:
+    def __init__(
+        self,
+        E_value: float,
+        numerics: HamiltonianNumerics,
+        turning: Callable[[np.ndarray], np.ndarray] | None = None,
+        shear: Callable[[np.ndarray], np.ndarray] | None = None,
+    ) -> None:
         self.E = float(E_value)
         self.numerics = numerics
+        self._turning = turning
+        self._shear = shear
+
+    def _coefficients(self, control, singular) -> tuple[np.ndarray, np.ndarray]:
+        """``(w, s)`` of each arc; singular arcs take the constant singular control."""
+        singular = np.asarray(singular, dtype=bool)
+        value = self.numerics.singular_value
+        if value is None and np.any(singular):
+            raise ModelError("singular: this system has no constant singular control")
+        u = np.where(singular, 0.0 if value is None else value, np.asarray(control, dtype=float))
+        w = u if self._turning is None else self._turning(u)
+        s = u if self._shear is None else self._shear(u)
+        return w, s
 
     def states(self, z0, control, singular, times) -> np.ndarray:
-        """Closed-form states (:func:`kalman.analysis.jeffery.jeffery_states`)."""
-        u = np.where(np.asarray(singular), 0.0, np.asarray(control, dtype=float))
-        return jeffery_states(z0, u, times, self.E)
+        """Closed-form states (:func:`kalman.numerics.jeffery_arcs.jeffery_states`)."""
+        w, s = self._coefficients(control, singular)
+        return jeffery_states(z0, w, times, self.E, s)
 
     def step(self, z0, p0, control, singular, tau) -> ArcStep:
         """Closed-form ends, costates, ``Psi`` and end rates (see the class docstring)."""
         E_value = self.E
-        u = np.where(singular, 0.0, control)
+        u, shear = self._coefficients(control, singular)
         tau = np.asarray(tau, dtype=float)
-        arc, (s0, c0, s1, c1) = _jeffery_arc_with_trig(z0, u, tau, E_value)
+        arc, (s0, c0, s1, c1) = _jeffery_arc_with_trig(z0, u, tau, E_value, shear)
         z1, Phi = arc.state, arc.transition
         th0, th1 = z0[:, 2], z1[:, 2]
         px, py, pt0 = p0[:, 0], p0[:, 1], p0[:, 2]
@@ -468,7 +243,7 @@ class ShearSwimmerArcs(Propagator):
         sin_2th1 = np.sin(2 * th1)
         d_om0 = -uE * np.sin(2 * th0)
         d_om1 = -uE * sin_2th1
-        dn13 = -s1 * ratio + s0 + u * n23 / om0s - ut * c0
+        dn13 = -s1 * ratio + s0 + shear * n23 / om0s - ut * c0
         dn23 = c1 * ratio - c0
         d_theta = (d_om0 * pt0 - dn13 * px - dn23 * py1 - pt1 * d_om1 * ratio) / om1s
         d_px = (-n13 + ut * n23) / om1s
@@ -491,7 +266,7 @@ class ShearSwimmerArcs(Propagator):
         Psi[:, 5, 4] = d_py
         Psi[:, 5, 5] = d_pt
         # (state, costate) and its rate; dp/dt = -dH/dz at the end:
-        # (0, -u p_x, p_x sin th - p_y cos th + u E p_theta sin 2th)
+        # (0, -s p_x, p_x sin th - p_y cos th + w epsilon p_theta sin 2th), u below is w
         out = np.empty((B, 12))
         out[:, :3] = z1
         out[:, 3] = px
@@ -499,14 +274,14 @@ class ShearSwimmerArcs(Propagator):
         out[:, 5] = pt1
         out[:, 6:9] = arc.rate
         out[:, 9] = 0.0
-        out[:, 10] = -u * px
+        out[:, 10] = -shear * px
         out[:, 11] = px * s1 - py1 * c1 + uE * pt1 * sin_2th1
         return ArcStep(z1, out[:, 3:6], Psi, out[:, 6:])
 
     def state_step(self, z0, control, singular, tau):
-        """End states, ``Phi`` and end rates from :func:`kalman.analysis.jeffery.jeffery_arc`."""
-        u = np.where(np.asarray(singular), 0.0, np.asarray(control, dtype=float))
-        arc = jeffery_arc(z0, u, np.asarray(tau, dtype=float), self.E)
+        """End states, ``Phi`` and end rates from :func:`kalman.numerics.jeffery_arcs.jeffery_arc`."""
+        w, s = self._coefficients(control, singular)
+        arc = jeffery_arc(z0, w, np.asarray(tau, dtype=float), self.E, s)
         return arc.state, arc.transition, arc.rate
 
 
@@ -642,54 +417,59 @@ class IntegratedArcs(Propagator):
 # ---------------------------------------------------------------------------
 
 
-_SWIMMER: dict[tuple, bool] = {}
+def _closed_form(
+    system: ControlSystem, parameters: Mapping[str, float], numerics: HamiltonianNumerics
+) -> ShearSwimmerArcs | None:
+    """The closed-form propagator when the structure of ``system`` allows it, else ``None``.
 
+    The structure (:func:`kalman.analysis.orientation.shear_arc_structure`) gives
+    ``w(u)``, ``s(u)`` and ``epsilon``; the arcs need ``0 <= epsilon < 1`` at the
+    parameter values, a singular control that is absent or constant, and ``s =
+    0`` wherever ``w = 0`` (the straight arcs), proved at the real roots of ``w``.
+    """
+    try:
+        structure = shear_arc_structure(system)
+    except ModelError:
+        return None
+    values = dict(zip(system.parameters, system.parameter_values(parameters)))
+    epsilon = structure.shape.subs(values)
+    if not epsilon.is_number or not (0 <= float(epsilon) < 1):
+        return None
+    if numerics.singular_feedback is not None and numerics.singular_value is None:
+        return None
+    (u,) = system.controls
+    w, s = structure.turning.subs(values), structure.shear.subs(values)
+    try:
+        roots = sp.solve(w, u)
+    except NotImplementedError:
+        return None
+    if any(not sp.simplify(s.subs(u, root)).is_zero for root in roots):
+        return None
 
-def is_shear_swimmer(system: ControlSystem) -> bool:
-    """Whether ``system`` is the paper's model, eq. (2), with states ``x, y, theta``, control ``u``."""
-    key = system_key(system, ())
-    if key not in _SWIMMER:
-        _SWIMMER[key] = _same_as_swimmer(system)
-    return _SWIMMER[key]
+    def generated(expr: sp.Expr) -> Callable[[np.ndarray], np.ndarray] | None:
+        if expr == u:
+            return None  # the identity: the control array itself
+        fn = _vectorised([expr], [u])
+        return lambda control: np.broadcast_to(fn(control)[:, 0], np.shape(control)).astype(float)
 
-
-def _same_as_swimmer(system: ControlSystem) -> bool:
-    reference = swimmer_in_shear()
-    names = lambda s: tuple(v.name for v in s)
-    if (names(system.states), names(system.controls), names(system.parameters)) != (
-        names(reference.states),
-        names(reference.controls),
-        names(reference.parameters),
-    ):
-        return False
-    rename = {
-        a: b
-        for a, b in zip(
-            (*system.states, *system.controls, *system.parameters),
-            (*reference.states, *reference.controls, *reference.parameters),
-        )
-    }
-    difference = system.field.subs(rename) - reference.field
-    return all(sp.simplify(sp.expand_trig(d)) == 0 for d in difference)
+    return ShearSwimmerArcs(float(epsilon), numerics, generated(w), generated(s))
 
 
 _PROPAGATORS: dict[tuple, Propagator] = {}
 
 
 def propagator_for(system: ControlSystem, parameters: Mapping[str, float]) -> Propagator:
-    """The closed-form propagator for eq. (2) (``eq:motion``), else the integrated one.
+    """The closed-form propagator where the structure of the equations allows it, else the integrated one.
 
-    Generated once per system and parameter values (cached).
+    The closed form is chosen by :func:`kalman.analysis.orientation.shear_arc_structure`
+    (never by comparison with a built-in model), with coefficients derived from
+    ``system``.  Generated once per system and parameter values (cached).
     """
     key = system_key(system, system.parameter_values(parameters))
     if key in _PROPAGATORS:
         return _PROPAGATORS[key]
     numerics = hamiltonian_numerics(system, parameters)
-    out: Propagator | None = None
-    if is_shear_swimmer(system):
-        (E_value,) = system.parameter_values(parameters)
-        if 0.0 <= E_value < 1.0:
-            out = ShearSwimmerArcs(E_value, numerics)
+    out: Propagator | None = _closed_form(system, parameters, numerics)
     if out is None:
         out = IntegratedArcs(system, parameters, numerics)
     _PROPAGATORS[key] = out

@@ -9,8 +9,8 @@ necessary condition of the maximum principle for a free final time:
   lengths and bang arcs sit at the bounds;
 * the costate solves the adjoint equation ``dp/dt = -dH/dz``
   (:func:`kalman.analysis.pontryagin.costate_equations`).  Being linear in ``p``, every
-  solution is ``p(t) = G(t) p(T)`` with ``G(T) = I``; for the swimmer of eq. (2)
-  ``G(t)^T`` is the closed-form transition matrix of :mod:`kalman.analysis.jeffery`
+  solution is ``p(t) = G(t) p(T)`` with ``G(T) = I``; for fields with closed-form arcs
+  ``G(t)^T`` is the closed-form transition matrix of :mod:`kalman.numerics.jeffery_arcs`
   (``p_x`` constant, ``p_y`` and ``p_theta`` from the transported conditions),
   for other systems the adjoint equation is integrated backward along the
   trajectory with DOP853;
