@@ -150,7 +150,9 @@ def test_two_state_system_is_derived(oscillator_out):
     assert _record(oscillator_out, "oscillator-kalman-det")["sympy"] != "0"
     assert _record(oscillator_out, "oscillator-H1")["sympy"] == "p_v"
     assert "states named x and y" in skipped["oscillator-partial-kalman-det"]
-    assert skipped["oscillator-jeffery"] == "no orientation state theta"
+    assert skipped["oscillator-jeffery"] == (
+        "no Jeffery orbit: system: no orientation state (the field is periodic in no state)"
+    )
     assert "does not terminate" in skipped["oscillator-reference-at-rest"]
     assert "identically" in skipped["oscillator-singular-control"]
     a_matrix = _record(oscillator_out, "oscillator-A")

@@ -284,8 +284,18 @@ def jeffery_orbit(equation: OrientationEquation) -> JefferyOrbit:
     -------
     JefferyOrbit
         Valid where ``Delta = a^2 - b^2 - c^2 > 0``; its ``proof`` says what the CAS proved.
+
+    Raises
+    ------
+    ModelError
+        When ``Delta <= 0`` is proved for all values (only fixed points).
     """
     a, b, c, angle = equation.a, equation.b, equation.c, equation.angle
+    if equation.discriminant.is_nonpositive:
+        raise ModelError(
+            f"equation: a^2 - b^2 - c^2 = {sp.sstr(equation.discriminant)} is never positive: "
+            f"{angle} tends to a fixed point and has no orbit"
+        )
     if is_zero(c):
         amplitude, shift = b, sp.S.Zero
     else:

@@ -36,12 +36,14 @@ from kalman.analysis.controllability import (
     partial_kalman_determinant,
     silverman_meadows,
 )
-from kalman.analysis.faxen import MEANINGS
+from kalman.analysis.faxen import MEANINGS, E, r, shape_parameter
+from kalman.analysis.jeffery import jeffery_solution
 from kalman.analysis.linearise import linearise, reference_trajectory
+from kalman.analysis.orientation import jeffery_orbit, orientation_equation, shear_arc_structure
 from kalman.analysis.pontryagin import hamiltonian, singular_control
 from kalman.errors import KalmanError, NotControlAffineError
 from kalman.export.latex import Notation, NotationError, latex_display, to_latex
-from kalman.systems.canonical import canonical, canonical_matrix
+from kalman.systems.canonical import canonical_matrix, is_zero
 from kalman.systems.models import BUILTIN_FLOWS, swimmer_in_flow
 from kalman.systems.system import ControlSystem
 
@@ -393,32 +395,64 @@ _JEFFERY_FIELDS = (
 
 
 def _jeffery(system: ControlSystem, label: str) -> Iterator[Entry]:
-    """Jeffery's orbit and period (``kalman.analysis.jeffery``) where the orientation obeys eq. (2)."""
-    paper = swimmer_in_flow("shear")
-    theta = paper.states[2]
-    applies = (
-        theta in system.states
-        and system.controls == paper.controls
-        and paper.parameters[0] in system.parameters
-        and canonical(system.field[system.states.index(theta)] - paper.field[2]) == 0
-    )
-    if not applies:
-        reason = (
-            "the orientation does not obey eq:motion's theta equation (Jeffery's equation)"
-            if theta in system.states
-            else "no orientation state theta"
-        )
-        yield Skipped(f"{label}-jeffery", _JEFFERY_GROUP, reason)
-        return
-    from kalman.analysis.jeffery import jeffery_solution
+    """Jeffery records wherever the orientation equation has Jeffery's form (chosen by structure).
 
-    solution = jeffery_solution()
-    for (suffix, title), attribute in zip(_JEFFERY, _JEFFERY_FIELDS, strict=True):
-        expr = getattr(solution, attribute)
-        how = f"kalman.analysis.jeffery.jeffery_solution().{attribute}"
-        if expr.has(sp.asinh):  # printed as log, which both LaTeX parsers read
-            expr, how = expr.rewrite(sp.log), f"{how}, asinh(z) = log(z + sqrt(z^2 + 1))"
-        yield Derived(f"{label}-{suffix}", title, expr, how, ("u constant and non-zero",))
+    Every such system gets the coefficients ``(a, b, c)`` and the discriminant;
+    a field of the closed-form arc structure gets the closed-form arc of
+    :func:`kalman.analysis.jeffery.jeffery_solution`, any other the orbit of
+    :func:`kalman.analysis.orientation.jeffery_orbit` where it can rotate and
+    the fixed points where it can stop.
+    """
+    try:
+        eq = orientation_equation(system)
+    except KalmanError as exc:
+        yield Skipped(f"{label}-jeffery", _JEFFERY_GROUP, f"no Jeffery orbit: {exc}")
+        return
+    here = "kalman.analysis.orientation.orientation_equation"
+    form = f"d{eq.angle}/dt = a + b cos 2{eq.angle} + c sin 2{eq.angle}"
+    yield Derived(f"{label}-jeffery-coefficients", f"Jeffery coefficients (a, b, c) of {form}",
+                  sp.ImmutableMatrix([eq.a, eq.b, eq.c]), f"{here}, proved by the CAS")  # fmt: skip
+    delta = eq.discriminant
+    yield Derived(f"{label}-jeffery-discriminant", "Jeffery discriminant a^2 - b^2 - c^2",
+                  delta, f"{here}: rotation where > 0, fixed points where <= 0")  # fmt: skip
+    controls = ", ".join(c.name for c in system.controls)
+    try:
+        solution = jeffery_solution(system)
+    except KalmanError:
+        solution = None
+    if solution is not None:
+        st = shear_arc_structure(system)
+        (u,) = system.controls
+        moved = {"E": st.shape, u.name: st.turning, f"{u.name}*y": st.shear * st.states[1]}
+        under = ", ".join(f"{k} -> {sp.sstr(v)}" for k, v in moved.items() if sp.sstr(v) != k)
+        under = f" under {under}" if under else ""
+        nonzero = (f"{u.name} constant and non-zero" if st.turning == u
+                   else f"{u.name} constant, {sp.sstr(st.turning)} != 0")  # fmt: skip
+        for (suffix, title), attribute in zip(_JEFFERY, _JEFFERY_FIELDS, strict=True):
+            expr = getattr(solution, attribute)
+            how = f"kalman.analysis.jeffery.jeffery_solution().{attribute}{under}"
+            if expr.has(sp.asinh):  # printed as log, which both LaTeX parsers read
+                expr, how = expr.rewrite(sp.log), f"{how}, asinh(z) = log(z + sqrt(z^2 + 1))"
+            yield Derived(f"{label}-{suffix}", title, expr, how, (nonzero,))
+        return
+    rotating = f"{controls} constant, a^2 - b^2 - c^2 > 0"
+    if not delta.is_nonpositive:
+        orbit = jeffery_orbit(eq)
+        how = f"kalman.analysis.orientation.jeffery_orbit ({orbit.proof})"
+        for (suffix, title), expr in zip(
+            _JEFFERY[:2] + _JEFFERY[3:4],
+            (orbit.ratio, orbit.phase_rate, orbit.theta_of_phase),
+            strict=True,
+        ):
+            yield Derived(f"{label}-{suffix}", title, expr, how, (rotating,))
+        aspect = {E: shape_parameter(r)} if E in system.parameters else {}
+        yield Derived(f"{label}-jeffery-period", _JEFFERY[6][1], eq.period_in(aspect),
+                      f"{here}: 2 pi/sqrt(a^2 - b^2 - c^2)", (rotating,))  # fmt: skip
+    if not delta.is_positive and not is_zero(eq.b**2 + eq.c**2):
+        yield Derived(f"{label}-jeffery-fixed-points",
+                      f"fixed orientations (psi +- acos(-a/R))/2 mod pi of {form}",
+                      sp.ImmutableMatrix(eq.fixed_points), f"{here}.fixed_points",
+                      (f"{controls} constant, a^2 - b^2 - c^2 <= 0",))  # fmt: skip
 
 
 # --------------------------------------------------------------------------- the folder
