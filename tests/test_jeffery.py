@@ -26,7 +26,7 @@ from kalman.errors import ParameterError
 from kalman.numerics.jeffery_arcs import _asinh_cos_integral, jeffery_arc, jeffery_states
 from kalman.numerics.simulate import PiecewiseConstant, simulate_mpmath
 from kalman.systems.models import swimmer_in_shear
-from kalman.systems.system import TIME
+from kalman.systems.system import TIME, ControlSystem
 
 FAST = settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -220,3 +220,72 @@ def test_phase_symbol_is_the_argument_of_the_phase_functions() -> None:
     for expr in (sol.theta_of_phase, sol.y_of_phase, sol.cos_of_phase):
         assert phi in expr.free_symbols
         assert expr.free_symbols <= {phi, E, u}
+
+
+# ---------------------------------------------------------------------------
+# derived from the model: the closed form follows a mutated Faxén coefficient
+# ---------------------------------------------------------------------------
+
+
+def _mutated_shear(factor: sp.Rational) -> ControlSystem:
+    """A copy of the paper's model with the Faxén coefficient E of dtheta/dt scaled by ``factor``."""
+    model = swimmer_in_shear()
+    rate = model.field[2].subs(E, factor * E)
+    return dataclasses.replace(model, field=sp.ImmutableMatrix([*model.field[:2], rate]))
+
+
+def test_solution_of_the_model_is_the_normal_form_for_the_paper() -> None:
+    """For eq. (2) the derived coefficients are the normal form's (w = s = u, epsilon = E)."""
+    assert jeffery_solution(swimmer_in_shear()) == jeffery_solution()
+    mutated = jeffery_solution(_mutated_shear(sp.Rational(9, 10)))
+    assert sp.simplify(mutated.ratio**2 - (1 - 9 * E / 10) / (1 + 9 * E / 10)) == 0
+    assert mutated.period != jeffery_solution().period
+
+
+def test_period_follows_a_mutated_faxen_coefficient() -> None:
+    """With 9E/10 in dtheta/dt the period is 2 pi/sqrt(u^2 (1 - 81 E^2/100)/4), not the paper's."""
+    T = jeffery_period(_mutated_shear(sp.Rational(9, 10)))
+    assert sp.simplify(T - 4 * sp.pi / (sp.Abs(u) * sp.sqrt(1 - sp.Rational(81, 100) * E**2))) == 0
+    assert sp.simplify(T - jeffery_period(swimmer_in_shear())) != 0
+
+
+def test_claims_numbers_change_with_a_mutated_model(monkeypatch) -> None:
+    """The rotation-rate, period-monotone and overshoot claims read the period from the model."""
+    from kalman.checks import analytic, robustness
+
+    from kalman.claims.registry import load_registry
+
+    registry = load_registry()
+    rate_claim = registry.get("leishmania-rotation-rate")
+    monotone_claim = registry.get("jeffery-period-monotone")
+    before_rate = analytic.leishmania_rotation_rate(rate_claim, rate_claim.printed_latex)
+    before_monotone = analytic.jeffery_period_monotone.__wrapped__(
+        monotone_claim, monotone_claim.printed_latex
+    )
+    before_period = robustness._jeffery_period(swimmer_in_shear())
+    mutated = _mutated_shear(sp.Rational(9, 10))
+    monkeypatch.setattr(analytic, "swimmer_in_shear", lambda: mutated)
+    after_rate = analytic.leishmania_rotation_rate(rate_claim, rate_claim.printed_latex)
+    after_monotone = analytic.jeffery_period_monotone.__wrapped__(
+        monotone_claim, monotone_claim.printed_latex
+    )
+    key = "rotations_per_second"
+    assert after_rate.details[key] != before_rate.details[key]
+    assert after_monotone.details["period in r"] != before_monotone.details["period in r"]
+    assert sp.sstr(robustness._jeffery_period(mutated)) != sp.sstr(before_period)
+
+
+def test_overshoot_claim_reports_the_mutated_models_period() -> None:
+    """decide_overshoot_undershoot on a mutated copy reports that copy's Jeffery period."""
+    from kalman.checks import robustness
+
+    from kalman.claims.registry import load_registry
+
+    claim = load_registry().get("nonmonotone-overshoot-undershoot")
+    mutated = _mutated_shear(sp.Rational(9, 10))
+    outcome = robustness.decide_overshoot_undershoot(
+        mutated, claim.data, claim.printed_latex, claim.id
+    )
+    reported = outcome.details["Jeffery period T(r)"]
+    assert reported == sp.sstr(robustness._jeffery_period(mutated))
+    assert reported != sp.sstr(robustness._jeffery_period(swimmer_in_shear()))
