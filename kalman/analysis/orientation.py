@@ -51,8 +51,8 @@ __all__ = [
 
 #: the Jeffery phase and its initial value
 phi, phi0 = sp.symbols("phi phi_0", real=True)
-#: normal-form symbols: ``k > 0`` of ``tan(eta) = k tan(phi)``, the amplitude ``R``, the angle ``psi``
-k, R, psi = sp.Symbol("k", positive=True), sp.Symbol("R", real=True), sp.Symbol("psi", real=True)
+#: normal-form symbols: ``k > 0`` of ``tan(eta) = k tan(phi)`` and the amplitude ``R``
+k, R = sp.Symbol("k", positive=True), sp.Symbol("R", real=True)
 
 
 @dataclass(frozen=True)
@@ -75,6 +75,12 @@ class OrientationEquation:
     a: sp.Expr
     b: sp.Expr
     c: sp.Expr
+
+    def _repr_latex_(self) -> str:
+        """``dtheta/dt = a + b cos 2theta + c sin 2theta`` with the derived coefficients."""
+        q = self.angle
+        rhs = self.a + self.b * sp.cos(2 * q) + self.c * sp.sin(2 * q)
+        return rf"$\dot{{{sp.latex(q)}}} = {sp.latex(rhs)}$"
 
     @property
     def discriminant(self) -> sp.Expr:
@@ -103,15 +109,6 @@ class OrientationEquation:
         angle = sp.atan2(self.c, self.b)
         turn = sp.acos(-self.a / amplitude)
         return ((angle + turn) / 2, (angle - turn) / 2)
-
-    def rotates(self, values: dict) -> bool | None:
-        """Whether ``Delta > 0`` at the given values (``None`` if not decided)."""
-        value = sp.sympify(self.discriminant.subs(values))
-        return (
-            None
-            if value.is_positive is None and value.is_nonpositive is None
-            else bool(value.is_positive)
-        )
 
 
 def _periodic_in(field: sp.ImmutableMatrix, angle: sp.Symbol) -> bool:
