@@ -203,3 +203,12 @@ def test_derive_gives_jeffery_records_for_user_flows(tmp_path, label, vx, vy, re
 def _locals(expr: sp.Expr) -> dict[str, sp.Symbol]:
     """The symbols of ``expr`` by name, for ``sympify`` of a record."""
     return {s.name: s for s in expr.free_symbols}
+
+
+def test_uniform_rotation_has_the_trivial_orbit() -> None:
+    """Solid-body rotation: theta = phi_0 + u t, proved from the model's own equation, period 2 pi/|u|."""
+    orbit = jeffery_orbit(orientation_equation(swimmer_in_flow("rotation")))
+    assert orbit.proof == "proved"
+    assert is_zero(orbit.theta - (phi0 + u * TIME))
+    assert is_zero(orbit.period - 2 * sp.pi / sp.Abs(u))
+    assert not is_zero(orbit.period - sp.pi / sp.Abs(u))

@@ -249,7 +249,8 @@ class JefferyOrbit:
         ``2 pi/|Omega| = 2 pi/sqrt(Delta)``.
     proof : str
         ``"proved"``: the normal form's residual is 0 (:func:`_orbit_residual`) and
-        the model's rate equals ``a + R cos(2theta - psi)``.
+        the model's rate equals ``a + R cos(2theta - psi)`` (for ``R = 0`` the
+        residual of the model's own equation is 0); ``"undecided"`` otherwise.
     """
 
     equation: OrientationEquation
@@ -301,7 +302,12 @@ def jeffery_orbit(equation: OrientationEquation) -> JefferyOrbit:
     ratio = sp.sqrt(sp.factor((a + amplitude) / (a - amplitude)))
     rate = sp.factor((a + amplitude) / ratio)
     theta_of_phase = shift / 2 + _lift(phi, ratio)
-    proof = "proved" if same and _normal_form_proved() else "undecided"
+    if is_zero(amplitude):  # uniform rotation: k = 1, theta = phi, Omega = a; checked directly
+        residual = rate * sp.diff(theta_of_phase, phi) - equation.rate.subs(angle, theta_of_phase)
+        proved = is_zero(residual)
+    else:  # the normal form in (k, R) covers R != 0
+        proved = same and _normal_form_proved()
+    proof = "proved" if proved else "undecided"
     return JefferyOrbit(
         equation=equation,
         amplitude=amplitude,
