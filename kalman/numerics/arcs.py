@@ -222,16 +222,16 @@ class ShearSwimmerArcs(Propagator):
     def step(self, z0, p0, control, singular, tau) -> ArcStep:
         """Closed-form ends, costates, ``Psi`` and end rates (see the class docstring)."""
         E_value = self.E
-        u, shear = self._coefficients(control, singular)
+        w, shear = self._coefficients(control, singular)
         tau = np.asarray(tau, dtype=float)
-        arc, (s0, c0, s1, c1) = _jeffery_arc_with_trig(z0, u, tau, E_value, shear)
+        arc, (s0, c0, s1, c1) = _jeffery_arc_with_trig(z0, w, tau, E_value, shear)
         z1, Phi = arc.state, arc.transition
         th0, th1 = z0[:, 2], z1[:, 2]
         px, py, pt0 = p0[:, 0], p0[:, 1], p0[:, 2]
-        straight = u == 0
+        straight = w == 0
         any_straight = bool(straight.any())
-        ut = Phi[:, 0, 1]  # u tau
-        py1 = py - ut * px
+        st = Phi[:, 0, 1]  # s tau
+        py1 = py - st * px
         om0, om1 = arc.omega0, arc.omega1
         om0s = np.where(straight, 1.0, om0) if any_straight else om0
         om1s = np.where(straight, 1.0, om1) if any_straight else om1
@@ -239,14 +239,14 @@ class ShearSwimmerArcs(Propagator):
         n23 = Phi[:, 1, 2] * om0
         pt1 = (om0 * pt0 - n13 * px - n23 * py1) / om1s
         ratio = om1 / om0s  # dtheta1/dtheta0
-        uE = u * E_value
+        wE = w * E_value
         sin_2th1 = np.sin(2 * th1)
-        d_om0 = -uE * np.sin(2 * th0)
-        d_om1 = -uE * sin_2th1
-        dn13 = -s1 * ratio + s0 + shear * n23 / om0s - ut * c0
+        d_om0 = -wE * np.sin(2 * th0)
+        d_om1 = -wE * sin_2th1
+        dn13 = -s1 * ratio + s0 + shear * n23 / om0s - st * c0
         dn23 = c1 * ratio - c0
         d_theta = (d_om0 * pt0 - dn13 * px - dn23 * py1 - pt1 * d_om1 * ratio) / om1s
-        d_px = (-n13 + ut * n23) / om1s
+        d_px = (-n13 + st * n23) / om1s
         d_py = -n23 / om1s
         d_pt = om0 / om1s
         if any_straight:
@@ -259,14 +259,14 @@ class ShearSwimmerArcs(Propagator):
         Psi = np.zeros((B, 6, 6))
         Psi[:, :3, :3] = Phi
         Psi[:, 3, 3] = 1.0
-        Psi[:, 4, 3] = -ut
+        Psi[:, 4, 3] = -st
         Psi[:, 4, 4] = 1.0
         Psi[:, 5, 2] = d_theta
         Psi[:, 5, 3] = d_px
         Psi[:, 5, 4] = d_py
         Psi[:, 5, 5] = d_pt
         # (state, costate) and its rate; dp/dt = -dH/dz at the end:
-        # (0, -s p_x, p_x sin th - p_y cos th + w epsilon p_theta sin 2th), u below is w
+        # (0, -s p_x, p_x sin th - p_y cos th + w epsilon p_theta sin 2th)
         out = np.empty((B, 12))
         out[:, :3] = z1
         out[:, 3] = px
@@ -275,7 +275,7 @@ class ShearSwimmerArcs(Propagator):
         out[:, 6:9] = arc.rate
         out[:, 9] = 0.0
         out[:, 10] = -shear * px
-        out[:, 11] = px * s1 - py1 * c1 + uE * pt1 * sin_2th1
+        out[:, 11] = px * s1 - py1 * c1 + wE * pt1 * sin_2th1
         return ArcStep(z1, out[:, 3:6], Psi, out[:, 6:])
 
     def state_step(self, z0, control, singular, tau):
