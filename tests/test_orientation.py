@@ -212,3 +212,14 @@ def test_uniform_rotation_has_the_trivial_orbit() -> None:
     assert is_zero(orbit.theta - (phi0 + u * TIME))
     assert is_zero(orbit.period - 2 * sp.pi / sp.Abs(u))
     assert not is_zero(orbit.period - sp.pi / sp.Abs(u))
+
+
+def test_fixed_points_of_extension_with_rotation_zero_the_rate() -> None:
+    """Extension + slow rotation (Delta < 0): both fixed points zero the rate; theta = 0 does not."""
+    eq = orientation_equation(swimmer_system(EXTENSION_ROTATION))
+    values = {E: sp.Rational(1, 2), u: 1, W: sp.Rational(1, 4)}
+    assert eq.discriminant.subs(values) < 0
+    rate = eq.rate.subs(values)
+    for point in eq.fixed_points:
+        assert abs(float(rate.subs(theta, point.subs(values)))) < 1e-14
+    assert abs(float(rate.subs(theta, 0))) > 0.1

@@ -14,8 +14,7 @@ alone, never by comparing it with a built-in model:
   rate of another form is rejected, not mis-fitted;
 * with ``Delta = a^2 - b^2 - c^2``, the orientation rotates with period
   ``2 pi/sqrt(Delta)`` where ``Delta > 0``; where ``Delta <= 0`` it has fixed
-  points ``cos(2theta - psi) = -a/R`` (``R = sqrt(b^2 + c^2)``,
-  ``psi = atan2(c, b)``) instead;
+  points ``tan(theta) = (-c +- sqrt(-Delta))/(a - b)`` instead;
 * the orbit is ``theta = psi/2 + eta``, ``tan(eta) = k tan(phi)`` with the
   phase ``phi = phi_0 + Omega t`` turning uniformly: ``k^2 = (a + R)/(a - R)``
   and ``Omega = (a + R)/k``.  :func:`jeffery_orbit` proves this normal form
@@ -103,12 +102,18 @@ class OrientationEquation:
         return sp.factor(sp.simplify(2 * sp.pi / sp.sqrt(sp.factor(sp.simplify(delta)))))
 
     @property
-    def fixed_points(self) -> tuple[sp.Expr, sp.Expr]:
-        """The two fixed orientations mod ``pi``, ``(psi +- acos(-a/R))/2`` (real where ``Delta <= 0``)."""
-        amplitude = sp.sqrt(self.b**2 + self.c**2)
-        angle = sp.atan2(self.c, self.b)
-        turn = sp.acos(-self.a / amplitude)
-        return ((angle + turn) / 2, (angle - turn) / 2)
+    def fixed_points(self) -> tuple[sp.Expr, ...]:
+        """The fixed orientations mod ``pi`` (real where ``Delta <= 0``), through ``T = tan(theta)``.
+
+        ``a + b cos 2theta + c sin 2theta = 0`` is ``(a - b) T^2 + 2 c T + (a + b) = 0``,
+        so ``theta = atan((-c +- sqrt(-Delta))/(a - b))``; where ``a = b`` identically
+        the roots are ``theta = pi/2`` and, if ``c`` does not vanish, ``atan(-a/c)``.
+        """
+        a, b, c = self.a, self.b, self.c
+        if is_zero(a - b):
+            return (sp.atan(sp.factor(-a / c)), sp.pi / 2) if not is_zero(c) else (sp.pi / 2,)
+        root = sp.sqrt(sp.factor(-self.discriminant))
+        return tuple(sp.atan(sp.factor((-c + sign * root) / (a - b))) for sign in (1, -1))
 
 
 def _periodic_in(field: sp.ImmutableMatrix, angle: sp.Symbol) -> bool:

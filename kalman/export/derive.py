@@ -450,7 +450,7 @@ def _jeffery(system: ControlSystem, label: str) -> Iterator[Entry]:
                       f"{here}: 2 pi/sqrt(a^2 - b^2 - c^2)", (rotating,))  # fmt: skip
     if not delta.is_positive and not is_zero(eq.b**2 + eq.c**2):
         yield Derived(f"{label}-jeffery-fixed-points",
-                      f"fixed orientations (psi +- acos(-a/R))/2 mod pi of {form}",
+                      f"fixed orientations mod pi of {form}",
                       sp.ImmutableMatrix(eq.fixed_points), f"{here}.fixed_points",
                       (f"{controls} constant, a^2 - b^2 - c^2 <= 0",))  # fmt: skip
 
