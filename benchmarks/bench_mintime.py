@@ -11,10 +11,10 @@ Both solve the problem of eq. (``eq:ocp``) for the swimmer of eq. (``eq:motion``
 
 Ours is :func:`kalman.numerics.mintime.solve_min_time`, timed over the whole solve (arc
 search and certificate), best of ``--repeat`` runs.  CasADi is
-:mod:`direct_transcription` at ``N`` = 50, 100, 200, 400 intervals, RK4 multiple
+:mod:`kalman.export.transcription` at ``N`` = 50, 100, 200, 400 intervals, RK4 multiple
 shooting (4 substeps) and Gauss-Legendre collocation (degree 3), each from six
 constant-control cold starts; IPOPT settings are
-``direct_transcription.IPOPT_OPTIONS`` (tol = constr_viol_tol = 1e-10).  Times
+``kalman.export.transcription.IPOPT_OPTIONS`` (tol = constr_viol_tol = 1e-10).  Times
 are measured side by side in this one process, so their ratios do not depend
 on the machine; absolute seconds do.
 
@@ -35,8 +35,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from direct_transcription import DirectResult, Guess, cold_starts, transcribe
-
+from kalman.export.transcription import DirectResult, Guess, cold_starts, transcribe
 from kalman.numerics.simulate import PiecewiseConstant, shape_parameters, simulate
 from kalman.systems.models import swimmer_in_shear
 

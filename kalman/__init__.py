@@ -6,7 +6,9 @@ orbits), numerics (generated code, simulation, noise, minimum time) and
 claims.  A paper is a client package (see :class:`Paper`); the first one
 ships as :mod:`kalman.checks`.  Everything else is in the subpackages
 :mod:`kalman.systems`, :mod:`kalman.analysis`, :mod:`kalman.numerics`,
-:mod:`kalman.claims` and :mod:`kalman.export`.
+:mod:`kalman.claims` and :mod:`kalman.export`.  ``kalman.to_casadi`` and
+``kalman.to_control`` export a system to CasADi and python-control; they need
+the optional extras ``casadi`` and ``control`` and are imported on first use.
 """
 
 from kalman.analysis.brackets import accessibility, lie_bracket
@@ -57,6 +59,29 @@ from kalman.systems.system import ControlSystem
 
 #: the spelling of SymPy mechanics and python-control
 linearize = linearise
+
+#: exports that need an optional extra, imported on first use (not in ``__all__``, so
+#: ``import kalman`` and ``from kalman import *`` never need CasADi or python-control)
+_OPTIONAL = {
+    "to_casadi": ("kalman.export.casadi", "casadi"),
+    "to_control": ("kalman.export.control", "control"),
+}
+
+
+def __getattr__(name: str) -> object:
+    """``kalman.to_casadi`` and ``kalman.to_control``, imported when first asked for."""
+    if name not in _OPTIONAL:
+        raise AttributeError(f"module 'kalman' has no attribute {name!r}")
+    import importlib
+
+    module, extra = _OPTIONAL[name]
+    try:
+        return getattr(importlib.import_module(module), name)
+    except ImportError as exc:
+        raise ImportError(
+            f"kalman.{name} needs the optional extra: pip install 'kalman[{extra}]'"
+        ) from exc
+
 
 __all__ = [
     "Certificate",

@@ -1,16 +1,12 @@
-"""Tests of the CasADi direct-transcription baseline (``benchmarks/direct_transcription.py``).
+"""Tests of the CasADi translator and direct transcription (``kalman.export.casadi``, ``.transcription``).
 
-The module is loaded from its file (``benchmarks/`` is not a package); every
-test is skipped, with the reason shown by ``-ra``, when CasADi is absent.
+Every test is skipped, with the reason shown by ``-ra``, when CasADi is absent.
 """
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,22 +18,12 @@ from kalman.systems.system import ControlSystem
 
 pytest.importorskip(
     "casadi",
-    reason="casadi is not installed (optional extra 'bench'): direct transcription skipped",
+    reason="casadi is not installed (optional extra 'casadi'): direct transcription skipped",
 )
 
-_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "direct_transcription.py"
+from kalman.export import casadi as kc  # noqa: E402
+from kalman.export import transcription as dt  # noqa: E402
 
-
-def _load():
-    """Import ``benchmarks/direct_transcription.py`` as a module."""
-    spec = importlib.util.spec_from_file_location("direct_transcription", _PATH)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-dt = _load()
 SCHEMES = ("multiple_shooting", "collocation")
 
 
@@ -136,7 +122,7 @@ def test_casadi_field_equals_the_sympy_field() -> None:
     system = swimmer_in_shear()
     rng = np.random.default_rng(20210527)
     E = 5 / 13
-    f = dt.casadi_field(system, (E,))
+    f = kc.casadi_field(system, (E,))
     exact = sp.lambdify((system.states, system.controls, system.parameters), list(system.field))
     flipped = sp.lambdify(
         (system.states, system.controls, system.parameters),
@@ -209,7 +195,7 @@ def test_unsupported_function_is_rejected() -> None:
     """A field with a function CasADi lacks here (``besselj``) raises :class:`ModelError`."""
     system = ControlSystem.from_equations("odd", {X: sp.besselj(0, X) + U}, [U])
     with pytest.raises(ModelError, match=r"field: functions \['besselj'\]"):
-        dt.casadi_field(system, ())
+        kc.casadi_field(system, ())
 
 
 def test_to_casadi_matches_sympy_on_every_supported_node() -> None:
@@ -226,7 +212,9 @@ def test_to_casadi_matches_sympy_on_every_supported_node() -> None:
         sp.tanh(a) - sp.asin(a / 4) + sp.acos(b / 4) + sp.atan(a) + sp.sinh(b) / sp.cosh(a),
         sp.log(1 + a**2),
     ]
-    g = ca.Function("g", [A, B], [ca.vertcat(*[dt.to_casadi(e, {a: A, b: B}) for e in exprs])])
+    g = ca.Function(
+        "g", [A, B], [ca.vertcat(*[kc.casadi_expression(e, {a: A, b: B}) for e in exprs])]
+    )
     wrong = [e.subs(sp.Max(a, b, 1), sp.Min(a, b, 1)) for e in exprs]
     rng = np.random.default_rng(7)
     for va, vb in rng.uniform(-2, 2, (10, 2)):
@@ -242,4 +230,4 @@ def test_to_casadi_rejects_unknown_symbols() -> None:
 
     a, b = sp.symbols("a b")
     with pytest.raises(ModelError, match=r"symbols \['b'\] have no CasADi value"):
-        dt.to_casadi(a + b, {a: ca.SX.sym("A")})
+        kc.casadi_expression(a + b, {a: ca.SX.sym("A")})
