@@ -1,0 +1,253 @@
+"""Independent work items run in-process, on this machine's cores, or on a Dask cluster.
+
+Why one small module: every long computation of the project (the claims, the
+points of a sweep, the chunks of a Monte Carlo ensemble, the figures' data) is
+a list of independent items.  :func:`run_tasks` maps a function over such a
+list and returns the results *in the order of the items*, whatever ran them
+and whatever order they finished in, so a report built from them is
+byte-identical under any scheduler.  Randomness is made independent of the
+schedule too: :func:`chunk_seeds` derives one seed per chunk from the run's
+seed (NumPy's ``SeedSequence.spawn``), so chunk ``k`` draws the same numbers
+wherever and whenever it runs.
+
+Schedulers (:func:`parse_scheduler`):
+
+- ``None`` (the default): a plain loop in this process; Dask is not needed.
+- ``"local"``: a ``distributed.LocalCluster`` of one single-threaded worker
+  process per core, started for the run and closed after it.
+- ``"tcp://HOST:PORT"``: an existing ``dask scheduler``, with its workers.
+
+The distributed schedulers need the optional extra ``dask``.  Progress is
+shown with tqdm on standard error when it is a terminal, never otherwise.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import os
+import re
+import sys
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from typing import Any, TextIO
+
+import numpy as np
+
+from kalman.errors import ParameterError
+
+__all__ = [
+    "Scheduler",
+    "TaskRun",
+    "chunk_seeds",
+    "parse_scheduler",
+    "progress_bar",
+    "run_tasks",
+]
+
+_ADDRESS = re.compile(r"^tcp://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9.-]+):(\d{1,5})$")
+
+
+@dataclass(frozen=True)
+class Scheduler:
+    """Where :func:`run_tasks` runs its items.
+
+    Attributes
+    ----------
+    address : str or None
+        ``None`` for in-process, ``"local"`` for a LocalCluster, or a
+        ``tcp://HOST:PORT`` scheduler address.
+    """
+
+    address: str | None = None
+
+    @property
+    def distributed(self) -> bool:
+        """Whether the items go to Dask workers."""
+        return self.address is not None
+
+
+def parse_scheduler(text: str | Scheduler | None) -> Scheduler:
+    """Validate a ``--scheduler`` value: ``None``, ``"local"`` or ``"tcp://HOST:PORT"``.
+
+    Raises
+    ------
+    ParameterError
+        For any other text, naming the argument.
+
+    Examples
+    --------
+    >>> parse_scheduler("tcp://127.0.0.1:8786").address
+    'tcp://127.0.0.1:8786'
+    >>> parse_scheduler(None).distributed
+    False
+    """
+    if text is None or isinstance(text, Scheduler):
+        return text or Scheduler()
+    text = str(text).strip()
+    if text == "local":
+        return Scheduler("local")
+    match = _ADDRESS.match(text)
+    if match is None or not 0 < int(match.group(2)) < 65536:
+        raise ParameterError(f"--scheduler: expected 'local' or tcp://HOST:PORT, got {text!r}")
+    return Scheduler(text)
+
+
+def chunk_seeds(seed: int, count: int) -> tuple[int, ...]:
+    """``count`` independent 64-bit seeds derived from ``seed``, one per chunk.
+
+    Chunk ``k`` always gets the same seed for the same ``(seed, count)``,
+    whatever runs it: the seeds are ``SeedSequence(seed).spawn(count)``, each
+    reduced to one ``uint64`` word.
+
+    Examples
+    --------
+    >>> chunk_seeds(1, 3) == chunk_seeds(1, 3)
+    True
+    >>> len(set(chunk_seeds(1, 100)))
+    100
+    """
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ParameterError(f"seed: must be a non-negative integer, got {seed!r}")
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
+        raise ParameterError(f"count: must be a non-negative integer, got {count!r}")
+    children = np.random.SeedSequence(int(seed)).spawn(int(count))
+    return tuple(int(c.generate_state(1, dtype=np.uint64)[0]) for c in children)
+
+
+@dataclass(frozen=True)
+class TaskRun:
+    """The results of :func:`run_tasks`, in item order, and where they ran.
+
+    Attributes
+    ----------
+    results : tuple
+        ``function(item)`` for each item, in the order of the items.
+    workers : tuple of str
+        The sorted addresses of the Dask workers that ran at least one item;
+        empty for an in-process run.
+    scheduler : Scheduler
+        The scheduler used.
+    """
+
+    results: tuple[Any, ...]
+    workers: tuple[str, ...]
+    scheduler: Scheduler
+
+
+def progress_bar(total: int, description: str, stream: TextIO | None = None):
+    """A tqdm bar of ``total`` steps on ``stream`` (stderr), disabled off a terminal.
+
+    Returns an object with ``update(n)`` and ``close()``; without tqdm
+    installed, one that does nothing.
+    """
+    stream = sys.stderr if stream is None else stream
+    live = bool(getattr(stream, "isatty", lambda: False)())
+    try:
+        from tqdm import tqdm
+    except ImportError:  # the bar is cosmetic; tqdm is an optional extra
+        return _Silent()
+    return tqdm(total=total, desc=description, file=stream, disable=not live, leave=False)
+
+
+class _Silent:
+    def update(self, n: int = 1) -> None:
+        """Nothing to show."""
+
+    def close(self) -> None:
+        """Nothing to close."""
+
+
+def _on_worker(function: Callable[[Any], Any], item: Any) -> tuple[Any, str]:
+    """Run one item on a Dask worker and report which worker ran it."""
+    from distributed import get_worker
+
+    return function(item), get_worker().address
+
+
+@contextlib.contextmanager
+def _client(scheduler: Scheduler) -> Iterator[Any]:
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise ParameterError(
+            "--scheduler: needs dask.distributed: pip install 'kalman[dask]'"
+        ) from None
+    if scheduler.address == "local":
+        cluster = LocalCluster(
+            n_workers=os.cpu_count() or 1,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+        )
+        with cluster, Client(cluster) as client:
+            yield client
+        return
+    try:
+        client = Client(scheduler.address, timeout=30)
+    except OSError as exc:
+        raise ParameterError(f"--scheduler: cannot reach {scheduler.address}: {exc}") from None
+    with client:
+        yield client
+
+
+def run_tasks(
+    function: Callable[[Any], Any],
+    items: Sequence[Any],
+    *,
+    scheduler: str | Scheduler | None = None,
+    description: str = "tasks",
+    stream: TextIO | None = None,
+) -> TaskRun:
+    """``function(item)`` for every item, in item order, on the chosen scheduler.
+
+    Parameters
+    ----------
+    function : callable
+        A function of one item; for Dask it and its items must pickle
+        (cloudpickle), and its module must be importable on the workers.
+    items : sequence
+        The independent work items.
+    scheduler : str, Scheduler or None
+        See the module docstring; ``None`` runs in this process.
+    description : str
+        The progress bar's label.
+    stream : text stream, optional
+        Where the progress bar goes (default: standard error).
+
+    Returns
+    -------
+    TaskRun
+        The results in item order, whatever order the tasks finished in.
+
+    Raises
+    ------
+    ParameterError
+        For a bad scheduler, a missing ``dask`` extra or an unreachable address.
+    Exception
+        Whatever ``function`` raised for the first failing item.
+    """
+    scheduler = parse_scheduler(scheduler)
+    items = list(items)
+    bar = progress_bar(len(items), description, stream)
+    try:
+        if not scheduler.distributed:
+            results = []
+            for item in items:
+                results.append(function(item))
+                bar.update(1)
+            return TaskRun(tuple(results), (), scheduler)
+        from distributed import as_completed
+
+        with _client(scheduler) as client:
+            futures = client.map(functools.partial(_on_worker, function), items, pure=False)
+            index = {f.key: k for k, f in enumerate(futures)}
+            done: list[Any] = [None] * len(items)
+            for future in as_completed(futures):
+                done[index[future.key]] = future.result()
+                bar.update(1)
+        results = tuple(r for r, _ in done)
+        workers = tuple(sorted({w for _, w in done}))
+        return TaskRun(results, workers, scheduler)
+    finally:
+        bar.close()

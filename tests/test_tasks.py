@@ -1,0 +1,152 @@
+"""Work items give the same results, in item order, in-process and on a real two-worker cluster."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kalman.errors import ParameterError
+from kalman.numerics.tasks import chunk_seeds, parse_scheduler, progress_bar, run_tasks
+
+
+def _free_port() -> int:
+    """A TCP port on 127.0.0.1 that nothing listens on now."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@contextlib.contextmanager
+def dask_cluster(workers: int = 2, *, cwd: Path | None = None) -> Iterator[str]:
+    """Start a scheduler and ``workers`` single-threaded workers; yield the scheduler address.
+
+    The processes are this interpreter's ``python -m dask scheduler`` and
+    ``python -m dask worker``; they are terminated (and waited for) on exit.
+    """
+    from distributed import Client
+
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env, "cwd": cwd}
+    dask = [sys.executable, "-m", "dask"]
+    processes = [
+        subprocess.Popen(
+            [*dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+            **quiet,
+        )  # fmt: skip
+    ]
+    try:
+        processes += [
+            subprocess.Popen(
+                [
+                    *dask,
+                    "worker",
+                    address,
+                    "--nthreads",
+                    "1",
+                    "--nworkers",
+                    "1",
+                    "--no-dashboard",
+                    "--name",
+                    f"test-worker-{k}",
+                ],
+                **quiet,
+            )  # fmt: skip
+            for k in range(workers)
+        ]
+        deadline = time.monotonic() + 120
+        while True:
+            try:
+                with Client(address, timeout=5) as client:
+                    client.wait_for_workers(workers, timeout=max(deadline - time.monotonic(), 1))
+                break
+            except (OSError, TimeoutError):
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.5)
+        yield address
+    finally:
+        for p in reversed(processes):
+            p.terminate()
+        for p in reversed(processes):
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+
+@pytest.fixture(scope="module")
+def cluster_address() -> Iterator[str]:
+    """The address of a two-worker cluster shared by the tests of this module."""
+    pytest.importorskip("distributed", reason="dask.distributed is not installed (extra 'dask')")
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # workers cannot import tests/
+    with dask_cluster(2) as address:
+        yield address
+
+
+def _draws(item: tuple[int, int]) -> tuple[int, bytes]:
+    """Chunk ``k``: sleep so that later chunks finish first, then draw from its own seed."""
+    k, seed = item
+    time.sleep(0.02 * (5 - k % 6))
+    return k, np.random.default_rng(seed).standard_normal(64).tobytes()
+
+
+def test_chunk_seeds_are_a_function_of_the_run_seed():
+    """Same seed gives the same chunk seeds; another seed gives others; all distinct."""
+    assert chunk_seeds(20210527, 8) == chunk_seeds(20210527, 8)
+    assert chunk_seeds(20210527, 8) != chunk_seeds(20210528, 8)
+    assert len(set(chunk_seeds(3, 50))) == 50
+    assert chunk_seeds(3, 5) == chunk_seeds(3, 50)[:5]  # a prefix: chunks do not depend on count
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [("tcp://host", "tcp://HOST:PORT"), ("localhost:8786", "tcp://HOST:PORT"),
+     ("tcp://h:99999", "tcp://HOST:PORT"), ("cluster", "got 'cluster'")],
+)  # fmt: skip
+def test_bad_scheduler_is_refused(text, match):
+    """A --scheduler value that is not 'local' or tcp://HOST:PORT is one clear error."""
+    with pytest.raises(ParameterError, match=match):
+        parse_scheduler(text)
+
+
+def test_progress_bar_is_silent_off_a_terminal():
+    """The tqdm bar writes nothing to a stream that is not a terminal."""
+    stream = io.StringIO()
+    bar = progress_bar(3, "toy", stream)
+    for _ in range(3):
+        bar.update(1)
+    bar.close()
+    assert stream.getvalue() == ""
+
+
+def test_in_process_results_come_in_item_order():
+    """Without a scheduler the items run here, in order, and no worker is named."""
+    run = run_tasks(_draws, [(k, s) for k, s in enumerate(chunk_seeds(7, 6))])
+    assert [k for k, _ in run.results] == list(range(6)) and run.workers == ()
+
+
+@pytest.mark.slow
+def test_two_worker_cluster_is_byte_identical_to_in_process(cluster_address):
+    """On a real scheduler with two workers (127.0.0.1) the results equal the serial ones."""
+    items = [(k, s) for k, s in enumerate(chunk_seeds(20210527, 12))]
+    serial = run_tasks(_draws, items)
+    remote = run_tasks(_draws, items, scheduler=cluster_address)
+    assert remote.results == serial.results
+    assert len(remote.workers) == 2  # both workers ran items
+    shifted = run_tasks(_draws, [(k, s + 1) for k, s in items])
+    assert shifted.results != serial.results  # the comparison can fail
