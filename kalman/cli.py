@@ -91,7 +91,14 @@ def _cmd_check(args: argparse.Namespace) -> int:
                 text, None if paper is None else paper.reading_notation
             )  # raises a one-line error if unparsable
         printed[args.ids[0]] = tuple(" ".join(t.split()) for t in args.printed)
-    results = run_claims(selected, printed=printed, jobs=args.jobs, folders=tuple(args.claims))
+    results = run_claims(
+        selected,
+        printed=printed,
+        jobs=args.jobs,
+        folders=tuple(args.claims),
+        scheduler=_scheduler(args),
+        on_workers=_report_workers,
+    )
     table_stream.write(render_table(results, timings=args.timings))
     if tex is not None:
         problems = paper_transcription_problems(selected, tex)
@@ -114,6 +121,26 @@ def _cmd_check(args: argparse.Namespace) -> int:
     if args.strict and any(r.outcome.verdict in bad for r in results):
         return 1
     return 0
+
+
+def _scheduler(args: argparse.Namespace) -> str | None:
+    """The validated ``--scheduler`` address, or ``None`` for an in-process run."""
+    from kalman.numerics.tasks import parse_scheduler
+
+    return parse_scheduler(getattr(args, "scheduler", None)).address
+
+
+def _report_workers(workers: tuple[str, ...]) -> None:
+    """Say on standard error which Dask workers ran the tasks (never in a report)."""
+    print(f"ran on {len(workers)} Dask worker(s): {', '.join(workers)}", file=sys.stderr)
+
+
+def _add_scheduler_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the work on Dask: 'local' (a LocalCluster) or tcp://HOST:PORT",
+    )
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
@@ -303,6 +330,7 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("-j", "--jobs", type=int, default=1, help="worker processes")
     check.add_argument("--timings", action="store_true", help="include wall times in the reports")
     _add_claims_option(check)
+    _add_scheduler_option(check)
     check.set_defaults(run=_cmd_check)
     show = sub.add_parser("show", help="print the derived model and Kalman determinants")
     show.add_argument("--flow", default="shear", help="built-in flow (default: shear)")

@@ -150,3 +150,29 @@ def test_two_worker_cluster_is_byte_identical_to_in_process(cluster_address):
     assert len(remote.workers) == 2  # both workers ran items
     shifted = run_tasks(_draws, [(k, s + 1) for k, s in items])
     assert shifted.results != serial.results  # the comparison can fail
+
+
+FAST_CLAIMS = ["shape-parameter", "faxen-shear", "kalman-det-full", "hamiltonian-split"]
+
+
+@pytest.mark.slow
+def test_check_on_the_cluster_gives_the_serial_report(cluster_address, tmp_path, capsys):
+    """``kalman check --scheduler tcp://...`` writes the serial JSON report byte for byte."""
+    from kalman.cli import main
+
+    serial, remote = tmp_path / "serial.json", tmp_path / "remote.json"
+    assert main(["check", *FAST_CLAIMS, "--json", str(serial)]) == 0
+    capsys.readouterr()
+    assert main(["check", *FAST_CLAIMS, "--json", str(remote), "--scheduler", cluster_address]) == 0
+    err = capsys.readouterr().err
+    assert "Dask worker(s): tcp://127.0.0.1:" in err  # the claims ran on the cluster's workers
+    assert remote.read_bytes() == serial.read_bytes()
+
+
+def test_check_refuses_a_bad_scheduler(capsys):
+    """``kalman check --scheduler nowhere`` is one line on stderr and exit status 2."""
+    from kalman.cli import main
+
+    assert main(["check", "shape-parameter", "--scheduler", "nowhere"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--scheduler" in err

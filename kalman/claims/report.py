@@ -11,10 +11,11 @@ import dataclasses
 import json
 import os
 import signal
+import threading
 import time
 import traceback
 from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -64,7 +65,10 @@ def _alarm(signum, frame):  # pragma: no cover - signal handler
 def run_one(claim: Claim, printed: tuple[str, ...]) -> ClaimResult:
     """Run one check within its time budget; any failure becomes ``inconclusive``."""
     start = time.perf_counter()
-    use_alarm = hasattr(signal, "setitimer")
+    # signals reach only the main thread (a Dask worker runs tasks in a thread pool)
+    use_alarm = (
+        hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
+    )
     if use_alarm:
         previous = signal.signal(signal.SIGALRM, _alarm)
         signal.setitimer(signal.ITIMER_REAL, claim.budget_seconds)
@@ -107,17 +111,31 @@ def run_claims(
     printed: Mapping[str, tuple[str, ...]] | None = None,
     jobs: int = 1,
     folders: Sequence[str] = (),
+    scheduler: str | None = None,
+    on_workers: Callable[[tuple[str, ...]], None] | None = None,
 ) -> list[ClaimResult]:
     """Run every claim of ``registry`` (in order), optionally over ``jobs`` processes.
 
     ``printed`` maps a claim id to replacement printed formulas (``--printed``).
+    ``scheduler`` (``"local"`` or ``"tcp://HOST:PORT"``) runs one Dask task per
+    claim instead (:func:`kalman.numerics.tasks.run_tasks`); the results are
+    gathered in registry order either way, and ``on_workers`` receives the
+    addresses of the workers that ran them.
     """
     printed = dict(printed or {})
-    if jobs <= 1:
-        return [run_one(c, printed.get(c.id, c.printed_latex)) for c in registry.claims]
     tasks = [(tuple(folders), c.id, printed.get(c.id)) for c in registry.claims]
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        results = list(pool.map(_run_in_worker, tasks))
+    if scheduler is not None:
+        from kalman.numerics.tasks import run_tasks
+
+        run = run_tasks(_run_in_worker, tasks, scheduler=scheduler, description="claims")
+        if on_workers is not None:
+            on_workers(run.workers)
+        results = list(run.results)
+    elif jobs <= 1:
+        return [run_one(c, printed.get(c.id, c.printed_latex)) for c in registry.claims]
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            results = list(pool.map(_run_in_worker, tasks))
     # the claims as loaded here (a notation does not cross processes)
     return [dataclasses.replace(r, claim=c) for r, c in zip(results, registry.claims, strict=True)]
 
