@@ -289,7 +289,7 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     except ImportError:
         raise UsageError("figures need matplotlib: pip install 'kalman[plot]'") from None
     out = _out_folder(args.out)
-    written = write_figures(out, specs)
+    written = write_figures(out, specs, scheduler=_scheduler(args))
     print(f"wrote {len(written)} files ({len(specs)} figures) to {out.as_posix()}/")
     return 0
 
@@ -363,6 +363,7 @@ def build_parser() -> argparse.ArgumentParser:
     figures.add_argument("names", nargs="*", help="figure names or labels (default: all)")
     figures.add_argument("--out", default="figures", metavar="DIR", help="default: figures")
     figures.add_argument("--list", action="store_true", help="list the figures and stop")
+    _add_scheduler_option(figures)
     figures.set_defaults(run=_cmd_figures)
     return parser
 

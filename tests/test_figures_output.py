@@ -94,13 +94,13 @@ def test_select_by_label_and_name():
     assert select_figures([]) == specs
 
 
-def test_progress_bar_logs_only_the_end():
-    """Off a terminal the bar writes just its finished line."""
+def test_progress_bar_is_off_a_terminal():
+    """Off a terminal the (tqdm) bar writes nothing, so logs stay clean."""
     stream = io.StringIO()
-    bar = ProgressBar("toy", stream=stream, width=10)
+    bar = ProgressBar("toy", stream=stream)
     for k in range(1, 5):
         bar(k, 4)
-    assert stream.getvalue() == "\rtoy                  [##########] 4/4\n"
+    assert stream.getvalue() == ""
 
 
 def test_cli_unknown_figure_exits_2(capsys):

@@ -68,28 +68,34 @@ _METADATA = {
 
 
 class ProgressBar:
-    """A one-line text progress bar on a stream, for ``progress(done, total)`` callbacks.
+    """A tqdm progress bar on a stream, for ``progress(done, total)`` callbacks.
 
     On a terminal the bar is redrawn in place; on anything else (a log, a pipe)
-    only the finished line is written, so logs stay short.
+    it is off, so logs stay clean.  Without tqdm installed it is always off.
     """
 
-    def __init__(self, name: str, stream: TextIO | None = None, width: int = 30) -> None:
+    def __init__(self, name: str, stream: TextIO | None = None) -> None:
         self.name = name
         self.stream = stream if stream is not None else sys.stderr
-        self.width = width
-        self._live = bool(getattr(self.stream, "isatty", lambda: False)())
+        self._bar = None
+        self._done = 0
 
     def __call__(self, done: int, total: int) -> None:
+        from kalman.numerics.tasks import progress_bar
+
         total = max(int(total), 1)
         done = min(max(int(done), 0), total)
-        if not self._live and done < total:
-            return
-        filled = self.width * done // total
-        bar = "#" * filled + "." * (self.width - filled)
-        end = "\n" if done == total else ""
-        self.stream.write(f"\r{self.name:<20} [{bar}] {done}/{total}{end}")
-        self.stream.flush()
+        if self._bar is None:
+            self._bar = progress_bar(total, self.name, self.stream)
+        self._bar.update(done - self._done)
+        self._done = done
+        if done == total:
+            self._bar.close()
+
+
+def _compute(spec: FigureSpec) -> Any:
+    """The data of one figure, without progress (one task of a distributed run)."""
+    return spec.compute(no_progress)
 
 
 def select_figures(
@@ -112,6 +118,7 @@ def write_figures(
     out: str | Path,
     specs: Sequence[FigureSpec],
     progress: Callable[[str], Progress] | None = None,
+    scheduler: str | None = None,
 ) -> tuple[Path, ...]:
     """Compute and draw every figure and write ``NAME.png`` and ``NAME.pdf`` into ``out``.
 
@@ -128,6 +135,10 @@ def write_figures(
     progress : callable, optional
         ``progress(name)`` returns the :data:`~Progress` callback
         for the figure ``name`` (default: a :class:`ProgressBar` on stderr).
+    scheduler : str, optional
+        ``"local"`` or ``"tcp://HOST:PORT"``: compute each figure's data as one
+        Dask task (:func:`kalman.numerics.tasks.run_tasks`) and draw here; the
+        data, and so the files, are those of an in-process run.
 
     Returns
     -------
@@ -148,8 +159,17 @@ def write_figures(
     staging = Path(tempfile.mkdtemp(prefix=".figures-", dir=out))
     try:
         names = []
-        for spec in specs:
-            data = spec.compute(make_progress(spec.name))
+        if scheduler is None:
+            computed = None
+        else:
+            from kalman.numerics.tasks import run_tasks
+
+            computed = run_tasks(_compute, specs, scheduler=scheduler, description="figures")
+        for k, spec in enumerate(specs):
+            if computed is None:
+                data = spec.compute(make_progress(spec.name))
+            else:
+                data = computed.results[k]
             figure = spec.draw(data)
             try:
                 for fmt in FORMATS:
