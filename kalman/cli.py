@@ -4,7 +4,8 @@
 ``kalman show`` prints the derived model, Kalman determinants and brackets;
 ``kalman derive`` rewrites the derivations folder (also for a model file);
 ``kalman latex`` writes (and with ``--pdf`` compiles) the LaTeX document;
-``kalman figures`` regenerates the paper's figures as PNG and PDF.
+``kalman figures`` regenerates the paper's figures as PNG and PDF;
+``kalman sweep`` runs a declared parameter sweep (a CSV table and a figure).
 Bad usage or input prints one line and exits with status 2.
 """
 
@@ -294,6 +295,62 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep_file(name: str) -> Path:
+    """``name`` as a path, or the paper's shipped sweep of that file name."""
+    path = Path(name)
+    if path.is_file():
+        return path
+    shipped = _shipped_sweeps()
+    stem = path.name if path.suffix == ".toml" else f"{path.name}.toml"
+    if stem in shipped:
+        return shipped[stem]
+    known = ", ".join(sorted(shipped)) or "none"
+    raise UsageError(f"no such sweep file {name} (shipped sweeps: {known})")
+
+
+def _shipped_sweeps() -> dict[str, Path]:
+    """The sweep files a paper ships in its ``sweeps`` subpackage, by file name."""
+    from importlib.resources import files
+
+    paper = _paper()
+    if paper is None:
+        return {}
+    try:
+        folder = files(f"{paper.package}.sweeps")
+    except ModuleNotFoundError:
+        return {}
+    return {p.name: Path(str(p)) for p in folder.iterdir() if p.name.endswith(".toml")}
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from kalman.claims.report import write_atomically
+    from kalman.numerics.sweep import load_sweep, render_csv, run_sweep, sweep_points
+
+    if args.list:
+        for name, path in sorted(_shipped_sweeps().items()):
+            spec = load_sweep(path)
+            print(f"{name}  {len(sweep_points(spec))} points  {spec.title}")
+        return 0
+    if not args.file:
+        raise UsageError("sweep: give a sweep file FILE.toml (or --list)")
+    spec = load_sweep(_sweep_file(args.file))
+    out = _out_folder(args.out)
+    scheduler = _scheduler(args)
+    try:
+        from kalman.export.sweep_figure import write_sweep_figure
+    except ImportError:
+        raise UsageError("sweep figures need matplotlib: pip install 'kalman[plot]'") from None
+    result = run_sweep(spec, scheduler=scheduler)
+    out.mkdir(parents=True, exist_ok=True)
+    write_atomically(out / f"{spec.name}.csv", render_csv(result))
+    write_sweep_figure(result, out / f"{spec.name}.png")
+    print(f"wrote {spec.name}.csv ({len(result.rows)} points) and {spec.name}.png "
+          f"to {out.as_posix()}/")  # fmt: skip
+    if scheduler is not None:
+        _report_workers(result.workers)
+    return 0
+
+
 def _add_model_options(parser: argparse.ArgumentParser, model_help: str) -> None:
     parser.add_argument("--model", metavar="FILE.py", help=model_help)
     parser.add_argument(
@@ -365,6 +422,12 @@ def build_parser() -> argparse.ArgumentParser:
     figures.add_argument("--list", action="store_true", help="list the figures and stop")
     _add_scheduler_option(figures)
     figures.set_defaults(run=_cmd_figures)
+    sweep = sub.add_parser("sweep", help="run a declared parameter sweep: a CSV table and a figure")
+    sweep.add_argument("file", nargs="?", help="FILE.toml, or the name of a shipped sweep")
+    sweep.add_argument("--out", default="sweeps", metavar="DIR", help="default: sweeps")
+    sweep.add_argument("--list", action="store_true", help="list the shipped sweeps and stop")
+    _add_scheduler_option(sweep)
+    sweep.set_defaults(run=_cmd_sweep)
     return parser
 
 

@@ -176,3 +176,22 @@ def test_check_refuses_a_bad_scheduler(capsys):
     assert main(["check", "shape-parameter", "--scheduler", "nowhere"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--scheduler" in err
+
+
+@pytest.mark.slow
+def test_sweep_on_the_cluster_gives_the_serial_table(cluster_address, tmp_path, capsys):
+    """``kalman sweep --scheduler tcp://...`` of a seeded Monte Carlo sweep writes the serial CSV."""
+    from kalman.cli import main
+
+    shipped = Path(__file__).resolve().parents[1] / "checks" / "sweeps" / "amplification.toml"
+    text = shipped.read_text(encoding="utf-8").replace("n_paths = 200", "n_paths = 24")
+    small = tmp_path / "small.toml"
+    small.write_text(text.replace("values = [0.5, 1.0, 2.0]", "values = [1.0]"), encoding="utf-8")
+    assert main(["sweep", str(small), "--out", str(tmp_path / "serial")]) == 0
+    args = ["sweep", str(small), "--out", str(tmp_path / "remote"), "--scheduler", cluster_address]
+    assert main(args) == 0
+    assert "Dask worker(s): tcp://127.0.0.1:" in capsys.readouterr().err
+    name = "amplification-noise-flow-offset.csv"
+    serial = (tmp_path / "serial" / name).read_bytes()
+    assert (tmp_path / "remote" / name).read_bytes() == serial
+    assert serial.count(b"\n") == 1 + 9  # header and 3 offsets x 3 noise levels
