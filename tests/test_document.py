@@ -239,7 +239,7 @@ def test_wide_matrix_is_shown_by_its_nonzero_entries():
     assert [eq.label for eq in shown] == ["eq:w:1-1", "eq:w:2-2"]
     narrow = sp.ImmutableMatrix([[E, 0], [0, Y]])
     (whole,) = displayed_equations(narrow, paper_notation(), "eq:n")
-    assert whole.caption == "" and parse_with_sympy(whole.lines[0]) == narrow
+    assert whole.caption == "" and parse_printed(whole.lines[0], paper_notation()) == narrow
 
 
 # --------------------------------------------------------------------------- document

@@ -1,11 +1,12 @@
 """Every exported expression parses back to itself; a corrupted export does not.
 
-The exports are the records of ``kalman derive`` (the ``latex`` field of each
-``NAME.json``, also the body of ``NAME.tex``), each entry of a matrix record,
-and every equation of the LaTeX document (its lines joined).  Each is parsed
-with SymPy's own LaTeX parser (``kalman.export.latex.parse_with_sympy``, Lark
-backend) in the record's notation and compared exactly with the record's
-expression (``kalman.systems.canonical.is_zero`` of the difference).
+The exports are the records of ``kalman derive`` (the strict ``latex`` field of
+each ``NAME.json``, parsed with SymPy's own LaTeX parser,
+``kalman.export.latex.parse_with_sympy``, Lark backend), the paper-style body
+of each ``NAME.tex`` and every equation of the LaTeX document (its lines
+joined), both parsed with the project's own ``parse_printed``.  Each is read
+in the record's notation and compared exactly with the record's expression
+(``kalman.systems.canonical.is_zero`` of the difference).
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ import sympy as sp
 
 from kalman.export.derive import Derived, derive_all
 from kalman.export.document import record_equations
-from kalman.export.latex import LatexParseError, parse_with_sympy
+from kalman.export.latex import LatexParseError, parse_printed, parse_with_sympy
+from kalman.export.paper_style import to_paper_latex
 from kalman.export.texlayout import joined
 from kalman.systems.canonical import is_zero
 
@@ -91,6 +93,15 @@ def _reads_as(latex: str, expected: object, notation) -> bool:
     return not isinstance(parsed, LatexParseError) and _equal(parsed, expected)
 
 
+def _reads_as_printed(latex: str, expected: object, notation) -> bool:
+    """The project's own parser (the paper style's reader) gives back ``expected``."""
+    try:
+        parsed = parse_printed(latex, notation)
+    except LatexParseError:
+        return False
+    return _equal(parsed, expected)
+
+
 def _flip_first_sign(latex: str) -> str | None:
     """``latex`` with its first binary sign flipped, or None if it has none."""
     match = re.search(r" ([+-]) ", latex)
@@ -111,7 +122,9 @@ def test_record_round_trips(name, records):
     record = records[name]
     committed = json.loads((COMMITTED / f"{name}.json").read_text(encoding="utf-8"))
     assert committed["latex"] == record.latex
-    assert record.latex in (COMMITTED / f"{name}.tex").read_text(encoding="utf-8")
+    paper = to_paper_latex(record.expr, record.notation)  # people get the paper style
+    assert paper in (COMMITTED / f"{name}.tex").read_text(encoding="utf-8")
+    assert _reads_as_printed(paper, record.expr, record.notation)
     parsed = _parse(record.latex, record.notation)
     assert not isinstance(parsed, LatexParseError), parsed
     if isinstance(record.expr, sp.MatrixBase):  # entry by entry, so a failure names the entry
@@ -129,7 +142,7 @@ def test_document_equations_round_trip(name, records):
     shown = record_equations(record)
     assert shown
     for eq in shown:
-        assert _reads_as(joined(eq.lines), eq.expr, eq.notation), eq.label
+        assert _reads_as_printed(joined(eq.lines), eq.expr, eq.notation), eq.label
     if isinstance(record.expr, sp.MatrixBase) and shown[0].caption:
         rebuilt = sp.zeros(*record.expr.shape)
         for eq in shown:

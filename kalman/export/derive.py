@@ -41,6 +41,7 @@ from kalman.analysis.linearise import linearise, reference_trajectory
 from kalman.analysis.pontryagin import hamiltonian, singular_control
 from kalman.errors import KalmanError, NotControlAffineError
 from kalman.export.latex import Notation, NotationError, latex_display, to_latex
+from kalman.export.paper_style import math_title, to_paper_latex
 from kalman.systems.canonical import canonical, canonical_matrix
 from kalman.systems.models import BUILTIN_FLOWS, swimmer_in_flow
 from kalman.systems.system import ControlSystem
@@ -518,7 +519,9 @@ def write_derivations(
             (staging / f"{d.name}.json").write_text(
                 json.dumps(record, indent=2) + "\n", encoding="utf-8"
             )
-            (staging / f"{d.name}.tex").write_text(f"% {d.title}\n\\begin{{equation}}\n{record['latex']}\n\\end{{equation}}\n", encoding="utf-8")  # fmt: skip
+            # the paper style for people (the JSON keeps the strict style for machines)
+            tex = to_paper_latex(d.expr, d.notation)
+            (staging / f"{d.name}.tex").write_text(f"% {math_title(d.title)}\n\\begin{{equation}}\n{tex}\n\\end{{equation}}\n", encoding="utf-8")  # fmt: skip
             index.append(
                 f"| `{d.name}` | {_cell(d.title)} | [tex]({d.name}.tex), [json]({d.name}.json) |"
             )

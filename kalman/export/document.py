@@ -10,11 +10,17 @@ r"""The standalone LaTeX document of ``kalman latex``: derivations, claims, figu
   ``docs/report-schema.md``) the paper's printed formulas, typeset as
   printed, beside the derived expression, with the verdict, method, reason,
   assumptions and details.
+* **Errata**: every refuted claim, the printed formula beside the corrected
+  one, with the witness and whether the conclusion survives
+  (:mod:`kalman.export.errata`).
 * **Figures**: every ``NAME.pdf`` (or ``.png``/``.jpg``) of a figures
   folder, captioned from :func:`kalman.checks.figures.figure_specs` where a figure
   of that name is defined.
 
-Everything taken from text fields is escaped (:func:`tex_escape`).  A
+Formulas are printed in the paper's style (:mod:`kalman.export.paper_style`),
+each read back with :func:`parse_printed`; record titles are typeset as
+mathematics.  Everything taken from text fields is escaped (:func:`tex_escape`,
+:mod:`kalman.export.tex_text`).  A
 printed formula is typeset only if :func:`is_safe_math` accepts it (known
 commands and environments, balanced groups); otherwise its source is shown
 as text, so the document always compiles.  The text is a function of its
@@ -26,7 +32,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import unicodedata
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -35,8 +40,11 @@ import sympy as sp
 
 from kalman.errors import KalmanError
 from kalman.export.derive import Derived, Entry, Skipped
-from kalman.export.latex import LatexParseError, Notation, parse_printed, to_latex
-from kalman.export.texlayout import LINE_WIDTH, display_lines, estimated_width
+from kalman.export.errata import errata_section
+from kalman.export.latex import LatexParseError, Notation, parse_printed
+from kalman.export.paper_style import math_title, paper_latex, reads_back, to_paper_latex
+from kalman.export.tex_text import breakable, code, fitted, is_safe_math, tex_escape, tex_label
+from kalman.export.texlayout import LINE_WIDTH, break_lines, display_lines, estimated_width, joined
 
 __all__ = [
     "DisplayedEquation",
@@ -45,212 +53,16 @@ __all__ = [
     "claim_records",
     "derivation_groups",
     "displayed_equations",
+    "equation_lines",
     "find_figures",
     "is_safe_math",
     "iter_equations",
     "read_report",
+    "record_title",
     "record_equations",
     "render_equation",
     "tex_escape",
 ]
-
-# --------------------------------------------------------------------------- text
-
-_ESCAPES = {
-    "\\": r"\textbackslash{}", "{": r"\{", "}": r"\}", "$": r"\$", "&": r"\&", "%": r"\%",
-    "#": r"\#", "_": r"\_", "^": r"\textasciicircum{}", "~": r"\textasciitilde{}",
-    "<": r"\textless{}", ">": r"\textgreater{}", "|": r"\textbar{}",
-}  # fmt: skip
-_UNICODE = {
-    "\u2212": r"\ensuremath{-}", "\u2013": "--", "\u2014": "---", "\u2018": "`", "\u2019": "'",
-    "\u201c": "``", "\u201d": "''", "\u2026": r"\ldots{}", "\u2248": r"\ensuremath{\approx}",
-    "\u2264": r"\ensuremath{\leq}", "\u2265": r"\ensuremath{\geq}", "\u2260": r"\ensuremath{\neq}",
-    "\u2192": r"\ensuremath{\to}", "\u2190": r"\ensuremath{\leftarrow}",
-    "\u221e": r"\ensuremath{\infty}", "\u00b7": r"\ensuremath{\cdot}", "\u221a": r"\ensuremath{\surd}",
-    "\u2208": r"\ensuremath{\in}", "\u00b1": r"\ensuremath{\pm}", "\u00d7": r"\ensuremath{\times}",
-    "\u2032": r"\ensuremath{'}", "\u2202": r"\ensuremath{\partial}", "\u2207": r"\ensuremath{\nabla}",
-    "\u00b0": r"\ensuremath{^\circ}", "\u00b5": r"\ensuremath{\mu}", "\u00a0": "~", "\u00a7": r"\S{}", "\u00b6": r"\P{}",
-}  # fmt: skip
-_GREEK = {
-    "alpha", "beta", "gamma", "delta", "epsilon", "zeta", "eta", "theta", "iota", "kappa",
-    "lamda", "mu", "nu", "xi", "pi", "rho", "sigma", "tau", "upsilon", "phi", "chi", "psi",
-    "omega",
-}  # fmt: skip
-_UPPER_GREEK = {"gamma", "delta", "theta", "lamda", "xi", "pi", "sigma", "upsilon", "phi", "psi",
-                "omega"}  # fmt: skip
-
-
-def _greek(char: str) -> str | None:
-    name = unicodedata.name(char, "")
-    match = re.fullmatch(r"GREEK (SMALL|CAPITAL) LETTER ([A-Z]+)", name)
-    if not match:
-        return None
-    letter = match.group(2).lower()
-    if letter not in _GREEK or (match.group(1) == "CAPITAL" and letter not in _UPPER_GREEK):
-        return None
-    letter = "lambda" if letter == "lamda" else letter
-    return rf"\ensuremath{{\{letter.capitalize() if match.group(1) == 'CAPITAL' else letter}}}"
-
-
-_ACCENTS = {
-    "\u0300": "`", "\u0301": "'", "\u0302": "^", "\u0303": "~", "\u0308": '"', "\u030a": "r",
-    "\u0327": "c", "\u030c": "v", "\u0304": "=", "\u0306": "u", "\u0307": ".", "\u030b": "H",
-}  # fmt: skip
-_LETTERS = {"\u00df": r"\ss{}", "\u00e6": r"\ae{}", "\u00c6": r"\AE{}", "\u00f8": r"\o{}",
-            "\u00d8": r"\O{}", "\u0153": r"\oe{}", "\u0152": r"\OE{}", "\u0142": r"\l{}",
-            "\u0141": r"\L{}", "\u0131": r"\i{}"}  # fmt: skip
-
-
-def _accented(char: str) -> str | None:
-    """``é`` as ``\\'{e}``: an ASCII letter with accents LaTeX's default fonts have."""
-    base, *marks = unicodedata.normalize("NFD", char)
-    if not ("a" <= base.lower() <= "z") or not marks or any(m not in _ACCENTS for m in marks):
-        return None
-    out = "i" if base == "i" and marks else base
-    out = r"\i{}" if out == "i" else out
-    for mark in marks:
-        out = f"\\{_ACCENTS[mark]}{{{out}}}"
-    return out
-
-
-def tex_escape(text: object) -> str:
-    """``text`` as LaTeX text in plain ASCII, for the document's default (OT1) fonts.
-
-    ASCII specials (``\\ { } $ & % # _ ^ ~ < > |``) are escaped; accented Latin
-    letters become accent commands (``é`` is ``\\'{e}``); Greek letters and
-    common symbols (``≈ ≤ → −``...) become math; anything else is written
-    ``[U+XXXX]``.
-    """
-    out = []
-    for char in str(text):
-        if char in _ESCAPES:
-            out.append(_ESCAPES[char])
-        elif char in "\n\t\r":
-            out.append(" ")
-        elif " " <= char <= "~":
-            out.append(char)
-        elif char in _UNICODE:
-            out.append(_UNICODE[char])
-        elif char in _LETTERS:
-            out.append(_LETTERS[char])
-        elif (greek := _greek(char)) is not None:
-            out.append(greek)
-        elif (accented := _accented(char)) is not None:
-            out.append(accented)
-        elif unicodedata.category(char).startswith("C"):
-            continue
-        else:
-            out.append(rf"\texttt{{[U+{ord(char):04X}]}}")
-    return "".join(out)
-
-
-_BREAK_AFTER = re.compile(r"(?<=[-_.,*/(=+])(?=\S)")
-
-
-def _breakable(text: object) -> str:
-    """Escaped text that may also break after ``_ - . , * / ( = +`` (formulas, long names)."""
-    return r"\kb{}".join(tex_escape(piece) for piece in _BREAK_AFTER.split(str(text)))
-
-
-def _code(text: object) -> str:
-    """``\\texttt`` of escaped text, breakable like :func:`_breakable`."""
-    return rf"\texttt{{{_breakable(text)}}}"
-
-
-def _label(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9:.-]", "-", text)
-
-
-# --------------------------------------------------------------------------- printed formulas
-
-_GREEK_COMMANDS = {
-    *_GREEK - {"lamda"}, "lambda", "varepsilon", "vartheta", "varphi", "varrho", "varsigma",
-    "Gamma", "Delta", "Theta", "Lambda", "Xi", "Pi", "Sigma", "Upsilon", "Phi", "Psi", "Omega",
-}  # fmt: skip
-_SAFE_COMMANDS = _GREEK_COMMANDS | {
-    "sin", "cos", "tan", "cot", "sec", "csc", "arcsin", "arccos", "arctan", "sinh", "cosh",
-    "tanh", "exp", "ln", "log", "lim", "max", "min", "sup", "inf", "det", "Re", "Im",
-    "frac", "dfrac", "tfrac", "sqrt", "cdot", "times", "div", "pm", "mp", "cdots", "ldots",
-    "dots", "vdots", "ddots", "sum", "prod", "int", "iint", "oint", "partial", "nabla",
-    "infty", "to", "rightarrow", "leftarrow", "Rightarrow", "Leftarrow", "leftrightarrow",
-    "mapsto", "approx", "sim", "simeq", "equiv", "propto", "neq", "ne", "leq", "le", "geq",
-    "ge", "leqslant", "geqslant", "ll", "gg", "in", "notin", "subset", "subseteq", "cup",
-    "cap", "setminus", "forall", "exists", "wedge", "vee", "land", "lor", "neg", "star",
-    "ast", "circ", "bullet", "prime", "top", "intercal", "perp", "parallel", "mid", "colon",
-    "ell", "hbar", "not", "left", "right", "big", "Big", "bigg", "Bigg", "bigl", "bigr",
-    "Bigl", "Bigr", "biggl", "biggr", "langle", "rangle", "lbrace", "rbrace", "lvert",
-    "rvert", "vert", "Vert", "lfloor", "rfloor", "lceil", "rceil", "bar", "vec", "dot",
-    "ddot", "hat", "tilde", "check", "breve", "acute", "grave", "widehat", "widetilde",
-    "overline", "underline", "mathrm", "mathbf", "mathit", "mathsf", "mathcal", "mathbb",
-    "mathfrak", "bm", "boldsymbol", "text", "textrm", "textit", "textbf", "operatorname",
-    "mathop", "quad", "qquad", "displaystyle", "textstyle", "limits", "nolimits", "begin",
-    "end", "intd", "SI", "si", "per", "second", "metre", "meter", "micro", "milli", "nano",
-    "kilo", "degree", "hertz", "percent",
-}  # fmt: skip
-_SAFE_ENVIRONMENTS = {"array", "matrix", "pmatrix", "bmatrix", "Bmatrix", "vmatrix", "Vmatrix",
-                      "cases", "aligned", "gathered"}  # fmt: skip
-_COMMAND_RE = re.compile(r"\\([A-Za-z]+)|\\(.)", re.DOTALL)
-
-
-def is_safe_math(latex: str) -> bool:
-    r"""Whether ``latex`` can be typeset in math mode by the document's preamble.
-
-    Every command and environment must be known (standard math, ``amsmath``,
-    ``siunitx`` units, the paper's ``\intd``), braces, ``\left``/``\right``
-    and ``\begin``/``\end`` balanced, and ``$``, ``#`` or an unescaped ``%``
-    absent.
-    """
-    if not isinstance(latex, str) or not latex.strip():
-        return False
-    depth, environments = 0, []
-    left = right = 0
-    i = 0
-    while i < len(latex):
-        char = latex[i]
-        if char == "\\":
-            match = _COMMAND_RE.match(latex, i)
-            if match is None:
-                return False
-            name, symbol = match.groups()
-            i = match.end()
-            if symbol is not None:
-                if symbol not in "{}|,;:! \\%&_^#$":
-                    return False
-                continue
-            if name not in _SAFE_COMMANDS:
-                return False
-            left += name == "left"
-            right += name == "right"
-            if name in ("begin", "end"):
-                env = re.match(r"\s*\{([A-Za-z]+)\}", latex[i:])
-                if env is None or env.group(1) not in _SAFE_ENVIRONMENTS:
-                    return False
-                i += env.end()
-                if name == "begin":
-                    environments.append(env.group(1))
-                elif not environments or environments.pop() != env.group(1):
-                    return False
-            continue
-        if char in "$#%" or not " " <= char <= "~" and char not in "\n\t":
-            return False
-        if char == "{":
-            depth += 1
-        elif char == "}":
-            depth -= 1
-            if depth < 0:
-                return False
-        i += 1
-    return depth == 0 and not environments and left == right
-
-
-def _fitted(latex: str) -> str:
-    """A printed formula, typeset as printed, shrunk to the line width if wider."""
-    if not is_safe_math(latex):
-        return rf"\begin{{quote}}\small {_code(latex)} \emph{{(source shown: not typeset)}}\end{{quote}}"
-    return (
-        "\\begin{fitmath}\n\\begin{aligned}\n" + latex.strip() + "\n\\end{aligned}\n\\end{fitmath}"
-    )
-
 
 # --------------------------------------------------------------------------- equations
 
@@ -282,8 +94,28 @@ class DisplayedEquation:
 
 
 def _matrix_width(matrix: sp.MatrixBase, notation: Notation) -> float:
-    widths = [[estimated_width(to_latex(e, notation)) for e in row] for row in matrix.tolist()]
+    widths = [
+        [estimated_width(to_paper_latex(e, notation)) for e in row] for row in matrix.tolist()
+    ]
     return sum(max(col) + 2.0 for col in zip(*widths)) + 2.0 if widths else 0.0
+
+
+def equation_lines(
+    expr: sp.Basic, notation: Notation, width: float = LINE_WIDTH
+) -> tuple[str, ...]:
+    """The lines of one displayed equation, in the paper style when they read back.
+
+    The paper-style text (:func:`kalman.export.paper_style.paper_latex`) is cut
+    by :func:`kalman.export.texlayout.break_lines`; if the joined lines do not
+    read back to ``expr`` with :func:`parse_printed`, the strict layout
+    (:func:`kalman.export.texlayout.display_lines`) is used instead.
+    """
+    paper = paper_latex(expr, notation)
+    if paper.style == "paper":
+        lines = break_lines(paper.latex, width)
+        if len(lines) == 1 or reads_back(joined(lines), expr, notation):
+            return lines
+    return display_lines(expr, notation, width)
 
 
 def displayed_equations(
@@ -291,10 +123,14 @@ def displayed_equations(
 ) -> tuple[DisplayedEquation, ...]:
     """The equations showing ``expr``: one, or one per non-zero entry of a wide matrix."""
     if not isinstance(expr, sp.MatrixBase):
-        return (DisplayedEquation(label, "", display_lines(expr, notation, width), expr, notation),)
+        return (
+            DisplayedEquation(label, "", equation_lines(expr, notation, width), expr, notation),
+        )
     matrix = sp.ImmutableMatrix(expr)
     if _matrix_width(matrix, notation) <= width:
-        return (DisplayedEquation(label, "", (to_latex(matrix, notation),), matrix, notation),)
+        return (
+            DisplayedEquation(label, "", (to_paper_latex(matrix, notation),), matrix, notation),
+        )
     out = []
     column = matrix.cols == 1
     for i in range(matrix.rows):
@@ -304,7 +140,7 @@ def displayed_equations(
                 continue
             caption = f"component {i + 1}" if column else f"entry ({i + 1}, {j + 1})"
             where = f"{i + 1}" if column else f"{i + 1}-{j + 1}"
-            lines = display_lines(entry, notation, width)
+            lines = equation_lines(entry, notation, width)
             out.append(DisplayedEquation(f"{label}:{where}", caption, lines, entry, notation))
     return tuple(out)
 
@@ -326,9 +162,9 @@ def render_equation(eq: DisplayedEquation) -> str:
     """The LaTeX of one equation: ``equation`` for one line, ``multline`` for several."""
     head = f"\\noindent {tex_escape(eq.caption)}:\n" if eq.caption else ""
     if len(eq.lines) == 1:
-        return f"{head}\\begin{{equation}}\\label{{{_label(eq.label)}}}\n{eq.lines[0]}\n\\end{{equation}}\n"
+        return f"{head}\\begin{{equation}}\\label{{{tex_label(eq.label)}}}\n{eq.lines[0]}\n\\end{{equation}}\n"
     body = " \\\\\n".join(eq.lines)
-    return f"{head}\\begin{{multline}}\\label{{{_label(eq.label)}}}\n{body}\n\\end{{multline}}\n"
+    return f"{head}\\begin{{multline}}\\label{{{tex_label(eq.label)}}}\n{body}\n\\end{{multline}}\n"
 
 
 def _equations_block(expr: sp.Basic, notation: Notation, label: str, width: float) -> str:
@@ -400,12 +236,12 @@ def _derived_block(claim: Mapping[str, object], width: float, notation: Notation
         expr = None
     if isinstance(expr, sp.Expr | sp.MatrixBase):
         return _equations_block(expr, notation, f"eq:claim:{claim['id']}", width)
-    return _fitted(latex) + "\n"
+    return fitted(latex) + "\n"
 
 
 def _claim_section(claim: Mapping[str, object], width: float, notation: Notation) -> str:
     out = [
-        f"\\subsection{{{tex_escape(claim['id'])}}}\\label{{{_label('claim:' + str(claim['id']))}}}"
+        f"\\subsection{{{tex_escape(claim['id'])}}}\\label{{{tex_label('claim:' + str(claim['id']))}}}"
     ]
     out += [
         "\\begin{description}",
@@ -417,26 +253,26 @@ def _claim_section(claim: Mapping[str, object], width: float, notation: Notation
         "\\kalmanpart{Printed in the paper.}",
     ]
     printed = claim["printed_latex"]
-    out += [_fitted(p) for p in printed] if printed else ["\\emph{No formula is printed.}"]
+    out += [fitted(p) for p in printed] if printed else ["\\emph{No formula is printed.}"]
     out += ["\\kalmanpart{Derived.}", _derived_block(claim, width, notation).rstrip()]
-    out += ["\\kalmanpart{How.}", f"Method: {_breakable(claim['method'])}.", "",
-            f"Reason: {_breakable(claim['reason'])}."]  # fmt: skip
+    out += ["\\kalmanpart{How.}", f"Method: {breakable(claim['method'])}.", "",
+            f"Reason: {breakable(claim['reason'])}."]  # fmt: skip
     if claim.get("conclusion"):
-        out += ["", f"Conclusion: {_breakable(claim['conclusion'])}"]
+        out += ["", f"Conclusion: {breakable(claim['conclusion'])}"]
     witness = claim.get("witness")
     if isinstance(witness, dict):
         point = ", ".join(f"{k} = {v}" for k, v in dict(witness.get("point", {})).items())
-        out += ["", f"Witness at {_breakable(point)}: printed = {_breakable(witness.get('printed'))}, "
-                f"derived = {_breakable(witness.get('derived'))}."]  # fmt: skip
+        out += ["", f"Witness at {breakable(point)}: printed = {breakable(witness.get('printed'))}, "
+                f"derived = {breakable(witness.get('derived'))}."]  # fmt: skip
     if claim["assumptions"]:
         out += ["\\kalmanpart{Assumptions.}", "\\begin{itemize}"]
-        out += [f"\\item {_breakable(a)}" for a in claim["assumptions"]]
+        out += [f"\\item {breakable(a)}" for a in claim["assumptions"]]
         out.append("\\end{itemize}")
     if claim["details"]:
         out += ["\\kalmanpart{Details.}", "\\begin{itemize}"]
         for key, value in claim["details"].items():
             text = value if isinstance(value, str) else json.dumps(value, ensure_ascii=False)
-            out.append(f"\\item {tex_escape(key)}: {_breakable(text)}")
+            out.append(f"\\item {tex_escape(key)}: {breakable(text)}")
         out.append("\\end{itemize}")
     return "\n".join(out) + "\n"
 
@@ -524,7 +360,7 @@ def _figure_block(figure: FigureFile) -> str:
         "\\begin{figure}[htbp]\n\\centering\n"
         f"\\includegraphics[width=\\linewidth,height=0.4\\textheight,keepaspectratio]{{{figure.path}}}\n"
         f"\\caption{{{tex_escape(figure.caption)} (\\texttt{{{tex_escape(figure.name)}}})}}"
-        f"\\label{{{_label(figure.label)}}}\n\\end{{figure}}\n"
+        f"\\label{{{tex_label(figure.label)}}}\n\\end{{figure}}\n"
     )
 
 
@@ -567,6 +403,15 @@ _PREAMBLE = r"""% Written by `kalman latex`; do not edit.
 """
 
 
+def record_title(title: str) -> str:
+    """A record's title with its mathematics typeset, or escaped text if that is not safe."""
+    typeset = math_title(title)
+    pieces = typeset.split("$")
+    if len(pieces) % 2 == 1 and all(is_safe_math(m) for m in pieces[1::2]):
+        return typeset
+    return tex_escape(title)
+
+
 def _derivations(groups: Sequence[tuple[str, Sequence[Entry]]], width: float) -> str:
     out = [
         "\\section{Derived results}",
@@ -577,8 +422,8 @@ def _derivations(groups: Sequence[tuple[str, Sequence[Entry]]], width: float) ->
         out.append(f"\\subsection{{{tex_escape(heading)}}}")
         skipped = [e for e in entries if isinstance(e, Skipped)]
         for record in (e for e in entries if isinstance(e, Derived)):
-            out.append(f"\\subsubsection*{{{tex_escape(record.title)}}}")
-            line = f"\\noindent Record {_code(record.name)}, from {_code(record.derivation)}."
+            out.append(f"\\subsubsection*{{{record_title(record.title)}}}")
+            line = f"\\noindent Record {code(record.name)}, from {code(record.derivation)}."
             if record.assumptions:
                 line += (
                     " Assumptions: " + "; ".join(tex_escape(a) for a in record.assumptions) + "."
@@ -590,7 +435,7 @@ def _derivations(groups: Sequence[tuple[str, Sequence[Entry]]], width: float) ->
             )
         if skipped:
             out += ["\\kalmanpart{Not derived.}", "\\begin{itemize}"]
-            out += [f"\\item {_code(s.name)} ({tex_escape(s.title)}): {tex_escape(s.reason)}"
+            out += [f"\\item {code(s.name)} ({tex_escape(s.title)}): {tex_escape(s.reason)}"
                     for s in skipped]  # fmt: skip
             out.append("\\end{itemize}")
     return "\n".join(out) + "\n"
@@ -640,6 +485,7 @@ def build_document(
     if claims:
         parts.append(_claims_summary(claims))
         parts += [_claim_section(c, width, notation) for c in claims]
+        parts.append(errata_section(claims, notation))
     else:
         parts.append("No claims were checked.\n")
     parts.append("\\section{Figures}\n")

@@ -31,7 +31,7 @@ from sympy.simplify.fu import TR8
 from kalman.errors import KalmanError
 from kalman.export.latex import Notation, parse_printed, to_latex
 
-__all__ = ["PaperLatex", "math_title", "paper_latex", "to_paper_latex"]
+__all__ = ["PaperLatex", "math_title", "paper_latex", "reads_back", "to_paper_latex"]
 
 #: functions written without parentheses around a simple argument (``\cos 2\theta``)
 _BARE = frozenset({"sin", "cos", "tan", "cot", "sec", "csc"})
@@ -149,7 +149,8 @@ def _equal(parsed: object, original: sp.Basic) -> bool:
     return difference == 0 or sp.simplify(difference) == 0
 
 
-def _reads_back(text: str, original: sp.Basic, notation: Notation | None) -> bool:
+def reads_back(text: str, original: sp.Basic, notation: Notation | None) -> bool:
+    """Whether :func:`parse_printed` reads ``text`` as an expression equal to ``original``."""
     try:
         return _equal(parse_printed(text, notation), original)
     except KalmanError:
@@ -179,7 +180,7 @@ def _best(expr: sp.Expr, printer: _PaperPrinter, notation: Notation | None) -> s
         key=lambda pair: (len(pair[0]), pair[1]),
     )
     for text, _ in texts:
-        if _reads_back(text, expr, notation):
+        if reads_back(text, expr, notation):
             return text
     return None
 
@@ -225,7 +226,7 @@ def paper_latex(expr: object, notation: Notation | None = None) -> PaperLatex:
             for i in range(original.rows)
         ]
         text = r"\left[\begin{matrix}" + r"\\".join(rows) + r"\end{matrix}\right]"
-        if _reads_back(text, original, notation):
+        if reads_back(text, original, notation):
             return PaperLatex(text, "paper")
         return PaperLatex(to_latex(original, notation), "strict")
     best = _best(original, printer, notation)
