@@ -135,3 +135,17 @@ def test_min_time_opti_solves_the_double_integrator() -> None:
     T = float(solution.value(built.T))
     assert math.isclose(T, 2.0, rel_tol=0, abs_tol=1e-6)
     assert np.allclose(solution.value(built.z)[:, -1], [0.0, 0.0], atol=1e-8)
+
+
+def test_min_time_opti_agrees_with_the_pontryagin_solver():
+    """For Section 4.1's problem (r = 1.5) IPOPT on the Opti finds the certified T to 1e-5."""
+    from kalman.numerics.mintime import solve_min_time
+
+    system = swimmer_in_flow("shear")
+    problem = MinTimeProblem(
+        system, -1.0, 1.0, {"x": 0.0, "y": 0.0, "theta": math.pi / 2}, {"x": 1.0, "y": 2.0},
+        {"E": 5 / 13},
+    )  # fmt: skip
+    built = min_time_opti(problem, 100)
+    T = float(built.opti.solve().value(built.T))
+    assert abs(T - solve_min_time(problem).T) < 1e-5
