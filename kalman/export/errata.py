@@ -72,7 +72,7 @@ def _erratum(claim: Mapping[str, object], notation: Notation) -> str:
     out = [
         f"\\subsection*{{Erratum: {tex_escape(claim['id'])}}}"
         f"\\label{{{tex_label('erratum:' + str(claim['id']))}}}",
-        f"\\noindent {tex_escape(claim['location'])}. {tex_escape(claim['statement'])}",
+        f"\\noindent {tex_escape(claim['location'])}: {tex_escape(claim['statement'])}.",
         "",
         "\\noindent\\begin{tabular}{@{}p{0.48\\linewidth}@{\\hspace{0.04\\linewidth}}"
         "p{0.48\\linewidth}@{}}",
