@@ -195,3 +195,34 @@ def test_sweep_on_the_cluster_gives_the_serial_table(cluster_address, tmp_path, 
     serial = (tmp_path / "serial" / name).read_bytes()
     assert (tmp_path / "remote" / name).read_bytes() == serial
     assert serial.count(b"\n") == 1 + 9  # header and 3 offsets x 3 noise levels
+
+
+def _ensemble_sample():
+    """A small noisy-sphere sampler (Section 4.3 set-up) for the chunked ensembles."""
+    import functools
+
+    from kalman.checks.experiments.noise_setup import paper_noise_setting
+
+    setting = paper_noise_setting(steps_per_half_period=50)
+    return functools.partial(setting.ensemble, True, 0.01)
+
+
+def test_chunks_partition_the_paths():
+    """250 paths in chunks of 100 are 100, 100 and 50; the ensemble has all 250 endpoints."""
+    from kalman.numerics.ensembles import chunk_sizes, chunked_ensemble
+
+    assert chunk_sizes(250, 100) == (100, 100, 50) and chunk_sizes(200, 100) == (100, 100)
+    ensemble = chunked_ensemble(_ensemble_sample(), 250, 3, chunk_paths=100)
+    assert ensemble.endpoints.shape == (250, 3) and ensemble.seed == 3
+    other = chunked_ensemble(_ensemble_sample(), 250, 4, chunk_paths=100)
+    assert not np.array_equal(other.endpoints, ensemble.endpoints)  # the seed matters
+
+
+@pytest.mark.slow
+def test_chunked_ensemble_on_the_cluster_is_byte_identical(cluster_address):
+    """Chunks of a Monte Carlo ensemble run on two workers give the in-process endpoints."""
+    from kalman.numerics.ensembles import chunked_ensemble
+
+    here = chunked_ensemble(_ensemble_sample(), 90, 11, chunk_paths=20)
+    there = chunked_ensemble(_ensemble_sample(), 90, 11, chunk_paths=20, scheduler=cluster_address)
+    assert there.endpoints.tobytes() == here.endpoints.tobytes()

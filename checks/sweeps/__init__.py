@@ -9,7 +9,7 @@ are independent, so a sweep runs unchanged in-process or on a Dask cluster.
 from __future__ import annotations
 
 import math
-from functools import cache
+from functools import cache, partial
 
 import numpy as np
 from kalman.checks.experiments.noise_setup import paper_noise_setting
@@ -17,6 +17,7 @@ from kalman.checks.figures.care_needed import figure3_problem, path_distance
 from kalman.checks.figures.orientation import orientation_problem
 
 from kalman.errors import KalmanError
+from kalman.numerics.ensembles import chunked_ensemble
 from kalman.numerics.mintime import MinTimeSolution, SearchOptions, solve_min_time, states_at
 from kalman.numerics.noise import spread, spread_ratio, square_wave
 
@@ -76,12 +77,18 @@ def orientation_point(
 
 
 def amplification_point(
-    diffusion: float, amplitude: float, offset: float, seed: int, n_paths: int = 200
+    diffusion: float,
+    amplitude: float,
+    offset: float,
+    seed: int,
+    n_paths: int = 200,
+    chunk_paths: int = 100,
 ) -> dict[str, float]:
     """Section 4.3: spreads with the square-wave flow of ``amplitude`` and without, paired.
 
     The sphere starts at ``(0, 0, pi/4 + offset)``; both ensembles share the
-    seed (common random numbers).  ``ratio`` is ``sigma_e`` with flow over
+    seed (common random numbers), drawn in chunks of ``chunk_paths`` paths
+    (:func:`kalman.numerics.ensembles.chunked_ensemble`).  ``ratio`` is ``sigma_e`` with flow over
     ``sigma_e`` without (``eq:sigma_e``), with its 95 % interval.
     """
     setting = paper_noise_setting(theta0=math.pi / 4 + float(offset))
@@ -90,8 +97,11 @@ def amplification_point(
         setting.system, setting.parameters, setting.z0, setting.t_end, flow, setting.still,
         setting.max_step,
     )  # fmt: skip
-    a = with_flow.ensemble(True, float(diffusion), int(n_paths), int(seed))
-    b = setting.ensemble(False, float(diffusion), int(n_paths), int(seed))
+    a = chunked_ensemble(
+        partial(with_flow.ensemble, True, float(diffusion)), n_paths, seed, chunk_paths=chunk_paths
+    )
+    b = chunked_ensemble(partial(setting.ensemble, False, float(diffusion)), n_paths, seed,
+                         chunk_paths=chunk_paths)  # fmt: skip
     ends_a, ends_b = a.endpoints[:, :2], b.endpoints[:, :2]
     ratio = spread_ratio(ends_a, ends_b)
     return {
