@@ -36,7 +36,7 @@ def draw_sweep(result: SweepResult):
     axes_by_name = {a.name: a for a in spec.axes}
     facets = axes_by_name[plan.facet].values if plan.facet else (None,)
     rows, cols = len(plan.values), len(facets)
-    fig = Figure(figsize=(3.6 * cols + 1.2, 3.0 * rows + 0.6), layout="constrained")
+    fig = Figure(figsize=(max(3.6 * cols + 1.2, 7.0), 3.0 * rows + 0.6), layout="constrained")
     grid = np.atleast_2d(fig.subplots(rows, cols, squeeze=False))
     x_values = axes_by_name[plan.x].values
     x_column = _numbers(result.column(plan.x))
