@@ -145,7 +145,7 @@ def to_casadi(system: ControlSystem, *, time: bool = False) -> ca.Function:
     --------
     >>> from kalman.systems.models import swimmer_in_shear
     >>> f = to_casadi(swimmer_in_shear())
-    >>> [float(v) for v in f([0.0, 1.0, 0.0], [0.5], [0.0])]
+    >>> f([0.0, 1.0, 0.0], [0.5], [0.0]).full().ravel().tolist()
     [1.5, 0.0, -0.25]
     """
     if system.time in system.field.free_symbols and not time:
