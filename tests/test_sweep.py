@@ -100,7 +100,7 @@ def test_cli_bad_sweep_file_exits_2(tmp_path, capsys):
 
 
 def test_cli_writes_the_table_and_the_figure(tmp_path, capsys):
-    """``kalman sweep FILE --out DIR`` writes NAME.csv and NAME.png."""
+    """``kalman sweep FILE --out DIR`` writes NAME.csv and NAME.png, the same on a rerun."""
     pytest.importorskip("matplotlib")
     from kalman.cli import main
 
@@ -108,6 +108,9 @@ def test_cli_writes_the_table_and_the_figure(tmp_path, capsys):
     assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 0
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["tiny.csv", "tiny.png"]
     assert (tmp_path / "out" / "tiny.png").read_bytes()[:4] == b"\x89PNG"
+    assert main(["sweep", str(path), "--out", str(tmp_path / "again")]) == 0
+    for name in ("tiny.csv", "tiny.png"):  # byte-identical files from a second run
+        assert (tmp_path / "again" / name).read_bytes() == (tmp_path / "out" / name).read_bytes()
 
 
 def test_shipped_sweeps_are_valid():
