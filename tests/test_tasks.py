@@ -226,3 +226,20 @@ def test_chunked_ensemble_on_the_cluster_is_byte_identical(cluster_address):
     here = chunked_ensemble(_ensemble_sample(), 90, 11, chunk_paths=20)
     there = chunked_ensemble(_ensemble_sample(), 90, 11, chunk_paths=20, scheduler=cluster_address)
     assert there.endpoints.tobytes() == here.endpoints.tobytes()
+
+
+@pytest.mark.slow
+def test_figure_data_on_the_cluster_gives_the_same_files(cluster_address, tmp_path):
+    """A figure whose data are computed on the cluster is the serial PNG and PDF byte for byte."""
+    pytest.importorskip("matplotlib")
+    from kalman.checks.figures import figure_specs
+
+    from kalman.export.figures import select_figures, write_figures
+
+    specs = select_figures(figure_specs(), ["leishmania"])
+    serial = write_figures(tmp_path / "serial", specs)
+    remote = write_figures(tmp_path / "remote", specs, scheduler=cluster_address)
+    assert (
+        [p.name for p in remote] == [p.name for p in serial] == ["leishmania.png", "leishmania.pdf"]
+    )
+    assert all(a.read_bytes() == b.read_bytes() for a, b in zip(serial, remote))
