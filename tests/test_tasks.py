@@ -209,7 +209,7 @@ def _ensemble_sample():
 
 def test_chunks_partition_the_paths():
     """250 paths in chunks of 100 are 100, 100 and 50; the ensemble has all 250 endpoints."""
-    from kalman.numerics.ensembles import chunk_sizes, chunked_ensemble
+    from kalman.numerics.chunks import chunk_sizes, chunked_ensemble
 
     assert chunk_sizes(250, 100) == (100, 100, 50) and chunk_sizes(200, 100) == (100, 100)
     ensemble = chunked_ensemble(_ensemble_sample(), 250, 3, chunk_paths=100)
@@ -221,7 +221,7 @@ def test_chunks_partition_the_paths():
 @pytest.mark.slow
 def test_chunked_ensemble_on_the_cluster_is_byte_identical(cluster_address):
     """Chunks of a Monte Carlo ensemble run on two workers give the in-process endpoints."""
-    from kalman.numerics.ensembles import chunked_ensemble
+    from kalman.numerics.chunks import chunked_ensemble
 
     here = chunked_ensemble(_ensemble_sample(), 90, 11, chunk_paths=20)
     there = chunked_ensemble(_ensemble_sample(), 90, 11, chunk_paths=20, scheduler=cluster_address)

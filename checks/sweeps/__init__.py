@@ -17,7 +17,7 @@ from kalman.checks.figures.care_needed import figure3_problem, path_distance
 from kalman.checks.figures.orientation import orientation_problem
 
 from kalman.errors import KalmanError
-from kalman.numerics.ensembles import chunked_ensemble
+from kalman.numerics.chunks import chunked_ensemble
 from kalman.numerics.mintime import MinTimeSolution, SearchOptions, solve_min_time, states_at
 from kalman.numerics.noise import spread, spread_ratio, square_wave
 
@@ -88,7 +88,7 @@ def amplification_point(
 
     The sphere starts at ``(0, 0, pi/4 + offset)``; both ensembles share the
     seed (common random numbers), drawn in chunks of ``chunk_paths`` paths
-    (:func:`kalman.numerics.ensembles.chunked_ensemble`).  ``ratio`` is ``sigma_e`` with flow over
+    (:func:`kalman.numerics.chunks.chunked_ensemble`).  ``ratio`` is ``sigma_e`` with flow over
     ``sigma_e`` without (``eq:sigma_e``), with its 95 % interval.
     """
     setting = paper_noise_setting(theta0=math.pi / 4 + float(offset))
