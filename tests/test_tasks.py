@@ -243,3 +243,24 @@ def test_figure_data_on_the_cluster_gives_the_same_files(cluster_address, tmp_pa
         [p.name for p in remote] == [p.name for p in serial] == ["leishmania.png", "leishmania.pdf"]
     )
     assert all(a.read_bytes() == b.read_bytes() for a, b in zip(serial, remote))
+
+
+def test_budget_off_the_main_thread_gives_the_interrupted_verdict():
+    """In a worker thread (no signals) a check over its budget is still 'time budget exceeded'."""
+    import dataclasses
+    import threading
+
+    from kalman.claims.registry import load_registry
+    from kalman.claims.report import run_one
+
+    claim = dataclasses.replace(load_registry().get("faxen-shear"), budget_seconds=1e-9)
+    box = {}
+    worker = threading.Thread(target=lambda: box.update(r=run_one(claim, claim.printed_latex)))
+    worker.start()
+    worker.join()
+    assert box["r"].outcome.method == "time budget exceeded"
+    relaxed = dataclasses.replace(claim, budget_seconds=600.0)
+    worker = threading.Thread(target=lambda: box.update(r=run_one(relaxed, relaxed.printed_latex)))
+    worker.start()
+    worker.join()
+    assert box["r"].outcome.verdict.value == "confirmed"

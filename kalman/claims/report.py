@@ -65,7 +65,10 @@ def _alarm(signum, frame):  # pragma: no cover - signal handler
 def run_one(claim: Claim, printed: tuple[str, ...]) -> ClaimResult:
     """Run one check within its time budget; any failure becomes ``inconclusive``."""
     start = time.perf_counter()
-    # signals reach only the main thread (a Dask worker runs tasks in a thread pool)
+    cpu_start = time.thread_time()
+    # signals reach only the main thread (a Dask worker runs tasks in a thread pool): there
+    # the budget is applied after the check, to the CPU time of its thread, so the verdict is
+    # the one an interrupted run would give
     use_alarm = (
         hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
     )
@@ -77,11 +80,7 @@ def run_one(claim: Claim, printed: tuple[str, ...]) -> ClaimResult:
         if not isinstance(outcome, Outcome):
             raise TypeError(f"check {claim.check!r} returned {type(outcome).__name__}")
     except _Budget:
-        outcome = Outcome(
-            Verdict.INCONCLUSIVE,
-            "time budget exceeded",
-            f"time budget of {claim.budget_seconds:g} s exceeded",
-        )
+        outcome = _over_budget(claim)
     except Exception as exc:  # a failing check must not stop the run
         where = traceback.extract_tb(exc.__traceback__)[-1]
         outcome = Outcome(
@@ -94,7 +93,18 @@ def run_one(claim: Claim, printed: tuple[str, ...]) -> ClaimResult:
         if use_alarm:
             signal.setitimer(signal.ITIMER_REAL, 0)
             signal.signal(signal.SIGALRM, previous)
+    if not use_alarm and time.thread_time() - cpu_start > claim.budget_seconds:
+        outcome = _over_budget(claim)
     return ClaimResult(claim, outcome, time.perf_counter() - start, printed)
+
+
+def _over_budget(claim: Claim) -> Outcome:
+    """The outcome of a check that exceeded its time budget."""
+    return Outcome(
+        Verdict.INCONCLUSIVE,
+        "time budget exceeded",
+        f"time budget of {claim.budget_seconds:g} s exceeded",
+    )
 
 
 def _run_in_worker(args: tuple[tuple[str, ...], str, tuple[str, ...] | None]) -> ClaimResult:
