@@ -4,7 +4,8 @@
 ``kalman show`` prints the derived model, Kalman determinants and brackets;
 ``kalman derive`` rewrites the derivations folder (also for a model file);
 ``kalman latex`` writes (and with ``--pdf`` compiles) the LaTeX document;
-``kalman figures`` regenerates the paper's figures as PNG and PDF.
+``kalman figures`` regenerates the paper's figures as PNG and PDF;
+``kalman sweep`` runs a declared parameter sweep (a CSV table and a figure).
 Bad usage or input prints one line and exits with status 2.
 """
 
@@ -91,7 +92,14 @@ def _cmd_check(args: argparse.Namespace) -> int:
                 text, None if paper is None else paper.reading_notation
             )  # raises a one-line error if unparsable
         printed[args.ids[0]] = tuple(" ".join(t.split()) for t in args.printed)
-    results = run_claims(selected, printed=printed, jobs=args.jobs, folders=tuple(args.claims))
+    results = run_claims(
+        selected,
+        printed=printed,
+        jobs=args.jobs,
+        folders=tuple(args.claims),
+        scheduler=_scheduler(args),
+        on_workers=_report_workers,
+    )
     table_stream.write(render_table(results, timings=args.timings))
     if tex is not None:
         problems = paper_transcription_problems(selected, tex)
@@ -114,6 +122,26 @@ def _cmd_check(args: argparse.Namespace) -> int:
     if args.strict and any(r.outcome.verdict in bad for r in results):
         return 1
     return 0
+
+
+def _scheduler(args: argparse.Namespace) -> str | None:
+    """The validated ``--scheduler`` address, or ``None`` for an in-process run."""
+    from kalman.numerics.tasks import parse_scheduler
+
+    return parse_scheduler(getattr(args, "scheduler", None)).address
+
+
+def _report_workers(workers: tuple[str, ...]) -> None:
+    """Say on standard error which Dask workers ran the tasks (never in a report)."""
+    print(f"ran on {len(workers)} Dask worker(s): {', '.join(workers)}", file=sys.stderr)
+
+
+def _add_scheduler_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the work on Dask: 'local' (a LocalCluster) or tcp://HOST:PORT",
+    )
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
@@ -262,8 +290,64 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     except ImportError:
         raise UsageError("figures need matplotlib: pip install 'kalman[plot]'") from None
     out = _out_folder(args.out)
-    written = write_figures(out, specs)
+    written = write_figures(out, specs, scheduler=_scheduler(args))
     print(f"wrote {len(written)} files ({len(specs)} figures) to {out.as_posix()}/")
+    return 0
+
+
+def _sweep_file(name: str) -> Path:
+    """``name`` as a path, or the paper's shipped sweep of that file name."""
+    path = Path(name)
+    if path.is_file():
+        return path
+    shipped = _shipped_sweeps()
+    stem = path.name if path.suffix == ".toml" else f"{path.name}.toml"
+    if stem in shipped:
+        return shipped[stem]
+    known = ", ".join(sorted(shipped)) or "none"
+    raise UsageError(f"no such sweep file {name} (shipped sweeps: {known})")
+
+
+def _shipped_sweeps() -> dict[str, Path]:
+    """The sweep files a paper ships in its ``sweeps`` subpackage, by file name."""
+    from importlib.resources import files
+
+    paper = _paper()
+    if paper is None:
+        return {}
+    try:
+        folder = files(f"{paper.package}.sweeps")
+    except ModuleNotFoundError:
+        return {}
+    return {p.name: Path(str(p)) for p in folder.iterdir() if p.name.endswith(".toml")}
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from kalman.claims.report import write_atomically
+    from kalman.numerics.sweep import load_sweep, render_csv, run_sweep, sweep_points
+
+    if args.list:
+        for name, path in sorted(_shipped_sweeps().items()):
+            spec = load_sweep(path)
+            print(f"{name}  {len(sweep_points(spec))} points  {spec.title}")
+        return 0
+    if not args.file:
+        raise UsageError("sweep: give a sweep file FILE.toml (or --list)")
+    spec = load_sweep(_sweep_file(args.file))
+    out = _out_folder(args.out)
+    scheduler = _scheduler(args)
+    try:
+        from kalman.export.sweep_figure import write_sweep_figure
+    except ImportError:
+        raise UsageError("sweep figures need matplotlib: pip install 'kalman[plot]'") from None
+    result = run_sweep(spec, scheduler=scheduler)
+    out.mkdir(parents=True, exist_ok=True)
+    write_atomically(out / f"{spec.name}.csv", render_csv(result))
+    write_sweep_figure(result, out / f"{spec.name}.png")
+    print(f"wrote {spec.name}.csv ({len(result.rows)} points) and {spec.name}.png "
+          f"to {out.as_posix()}/")  # fmt: skip
+    if scheduler is not None:
+        _report_workers(result.workers)
     return 0
 
 
@@ -303,6 +387,7 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("-j", "--jobs", type=int, default=1, help="worker processes")
     check.add_argument("--timings", action="store_true", help="include wall times in the reports")
     _add_claims_option(check)
+    _add_scheduler_option(check)
     check.set_defaults(run=_cmd_check)
     show = sub.add_parser("show", help="print the derived model and Kalman determinants")
     show.add_argument("--flow", default="shear", help="built-in flow (default: shear)")
@@ -335,7 +420,14 @@ def build_parser() -> argparse.ArgumentParser:
     figures.add_argument("names", nargs="*", help="figure names or labels (default: all)")
     figures.add_argument("--out", default="figures", metavar="DIR", help="default: figures")
     figures.add_argument("--list", action="store_true", help="list the figures and stop")
+    _add_scheduler_option(figures)
     figures.set_defaults(run=_cmd_figures)
+    sweep = sub.add_parser("sweep", help="run a declared parameter sweep: a CSV table and a figure")
+    sweep.add_argument("file", nargs="?", help="FILE.toml, or the name of a shipped sweep")
+    sweep.add_argument("--out", default="sweeps", metavar="DIR", help="default: sweeps")
+    sweep.add_argument("--list", action="store_true", help="list the shipped sweeps and stop")
+    _add_scheduler_option(sweep)
+    sweep.set_defaults(run=_cmd_sweep)
     return parser
 
 

@@ -11,10 +11,11 @@ import dataclasses
 import json
 import os
 import signal
+import threading
 import time
 import traceback
 from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -71,7 +72,13 @@ def run_one(claim: Claim, printed: tuple[str, ...]) -> ClaimResult:
     decide a verdict.
     """
     start = time.perf_counter()
-    use_alarm = hasattr(signal, "setitimer")
+    cpu_start = time.thread_time()
+    # signals reach only the main thread (a Dask worker runs tasks in a thread pool): there
+    # the budget is applied after the check, to the CPU time of its thread, so the verdict is
+    # the one an interrupted run would give
+    use_alarm = (
+        hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
+    )
     if use_alarm:
         previous = signal.signal(signal.SIGPROF, _alarm)
         signal.setitimer(signal.ITIMER_PROF, claim.budget_seconds)
@@ -80,11 +87,7 @@ def run_one(claim: Claim, printed: tuple[str, ...]) -> ClaimResult:
         if not isinstance(outcome, Outcome):
             raise TypeError(f"check {claim.check!r} returned {type(outcome).__name__}")
     except _Budget:
-        outcome = Outcome(
-            Verdict.INCONCLUSIVE,
-            "time budget exceeded",
-            f"CPU time budget of {claim.budget_seconds:g} s exceeded",
-        )
+        outcome = _over_budget(claim)
     except Exception as exc:  # a failing check must not stop the run
         where = traceback.extract_tb(exc.__traceback__)[-1]
         outcome = Outcome(
@@ -97,7 +100,18 @@ def run_one(claim: Claim, printed: tuple[str, ...]) -> ClaimResult:
         if use_alarm:
             signal.setitimer(signal.ITIMER_PROF, 0)
             signal.signal(signal.SIGPROF, previous)
+    if not use_alarm and time.thread_time() - cpu_start > claim.budget_seconds:
+        outcome = _over_budget(claim)
     return ClaimResult(claim, outcome, time.perf_counter() - start, printed)
+
+
+def _over_budget(claim: Claim) -> Outcome:
+    """The outcome of a check that exceeded its time budget."""
+    return Outcome(
+        Verdict.INCONCLUSIVE,
+        "time budget exceeded",
+        f"CPU time budget of {claim.budget_seconds:g} s exceeded",
+    )
 
 
 def _run_in_worker(args: tuple[tuple[str, ...], str, tuple[str, ...] | None]) -> ClaimResult:
@@ -114,23 +128,36 @@ def run_claims(
     printed: Mapping[str, tuple[str, ...]] | None = None,
     jobs: int = 1,
     folders: Sequence[str] = (),
+    scheduler: str | None = None,
+    on_workers: Callable[[tuple[str, ...]], None] | None = None,
 ) -> list[ClaimResult]:
     """Run every claim of ``registry``, optionally over ``jobs`` processes; results in order.
 
     ``printed`` maps a claim id to replacement printed formulas (``--printed``).
     With ``jobs > 1`` the claims are submitted longest first by the recorded
     history (:mod:`kalman.claims.schedule`) and the workers share one derivation
-    cache for the run (:func:`kalman.systems.derivation_cache.run_cache`); the
-    results, and so the reports, are the same in any order.
+    cache for the run (:func:`kalman.systems.derivation_cache.run_cache`).
+    ``scheduler`` (``"local"`` or ``"tcp://HOST:PORT"``) runs one Dask task per
+    claim instead (:func:`kalman.numerics.tasks.run_tasks`), and ``on_workers``
+    receives the addresses of the workers that ran them.  The results, and so the
+    reports, are gathered in registry order and are the same in any order of running.
     """
     printed = dict(printed or {})
     claims = list(registry.claims)
-    if jobs <= 1:
+    tasks = [(tuple(folders), c.id, printed.get(c.id)) for c in claims]
+    if scheduler is not None:
+        from kalman.numerics.tasks import run_tasks
+
+        run = run_tasks(_run_in_worker, tasks, scheduler=scheduler, description="claims")
+        if on_workers is not None:
+            on_workers(run.workers)
+        results = [
+            dataclasses.replace(r, claim=c) for r, c in zip(run.results, claims, strict=True)
+        ]
+    elif jobs <= 1:
         results = [run_one(c, printed.get(c.id, c.printed_latex)) for c in claims]
     else:
-        tasks = [(tuple(folders), c.id, printed.get(c.id)) for c in claims]
         order = submission_order([c.id for c in claims], load_costs())
-        done: dict[int, ClaimResult] = {}
         with run_cache(), ProcessPoolExecutor(max_workers=jobs) as pool:
             futures = {i: pool.submit(_run_in_worker, tasks[i]) for i in order}
             done = {i: future.result() for i, future in futures.items()}
