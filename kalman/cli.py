@@ -5,7 +5,9 @@
 ``kalman derive`` rewrites the derivations folder (also for a model file);
 ``kalman latex`` writes (and with ``--pdf`` compiles) the LaTeX document;
 ``kalman figures`` regenerates the paper's figures as PNG and PDF.
-Bad usage or input prints one line and exits with status 2.
+Bad usage or input prints one line and exits with status 2; Ctrl-C prints one
+line and exits with status 130.  ``--model FILE.py`` and ``--claims DIR`` run
+the user's Python code, as a plugin would.
 """
 
 from __future__ import annotations
@@ -30,14 +32,37 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-def _writable(path: str) -> Path:
-    p = Path(path)
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise UsageError(f"{path}: the folder {parent} does not exist")
-    if p.is_dir():
-        raise UsageError(f"{path}: is a folder, not a file")
-    return p
+def _destination(path: str, what: str):
+    """A checked :class:`kalman.claims.report.Destination` for ``path`` (refused: exit 2)."""
+    from kalman.claims.report import open_destination
+
+    return open_destination(path, what)
+
+
+def _refuse_same(pairs: Sequence[tuple[str, str | None, str, str | None]]) -> None:
+    """Refuse two options naming one file (``--json`` over ``--paper`` would overwrite it)."""
+    from kalman.claims.report import same_file
+
+    for name_a, a, name_b, b in pairs:
+        if a and b and a != "-" and b != "-" and same_file(a, b):
+            raise UsageError(f"{name_a} and {name_b}: both name {a}; give two different files")
+
+
+def _read_tex(path: str) -> str:
+    """The text of a ``--paper`` file: it must exist and be non-empty UTF-8 text."""
+    paper = Path(path)
+    if not paper.is_file():
+        raise UsageError(f"--paper: no such file {path}")
+    data = paper.read_bytes()
+    if b"\0" in data:
+        raise UsageError(f"--paper: {path} is a binary file, not LaTeX source")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise UsageError(f"--paper: {path} is not UTF-8 text (byte {exc.start})") from None
+    if not text.strip():
+        raise UsageError(f"--paper: {path} is empty")
+    return text
 
 
 def _paper():
@@ -45,6 +70,41 @@ def _paper():
     from kalman.claims.paper import default_paper
 
     return default_paper()
+
+
+def _shape(parsed: object) -> str:
+    import sympy as sp
+
+    if isinstance(parsed, sp.MatrixBase):
+        return f"a {parsed.rows}x{parsed.cols} matrix"
+    if isinstance(parsed, sp.core.relational.Relational):
+        return "a relation"
+    return "an expression"
+
+
+def _check_printed(claim, texts: Sequence[str], notation) -> tuple[str, ...]:
+    """``--printed`` formulas that have the number and kinds of the claim's registered ones."""
+    from kalman.export.latex import LatexParseError, parse_printed
+
+    expected = claim.printed_latex
+    if not expected:
+        raise UsageError(f"--printed: claim {claim.id} takes no printed formula")
+    if len(texts) != len(expected):
+        raise UsageError(
+            f"--printed: claim {claim.id} expects {len(expected)} formula(s) "
+            f"(one --printed each, in registry order), got {len(texts)}"
+        )
+    for k, (text, registered) in enumerate(zip(texts, expected, strict=True), start=1):
+        given = _shape(parse_printed(text, notation))  # a one-line error if unparsable
+        try:
+            wanted = _shape(parse_printed(registered, notation))
+        except LatexParseError:
+            continue  # the registered formula is not one the parser reads: nothing to compare
+        if given != wanted:
+            raise UsageError(
+                f"--printed: formula {k} of claim {claim.id} must be {wanted}, got {given}"
+            )
+    return tuple(" ".join(t.split()) for t in texts)
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
@@ -55,9 +115,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
         render_markdown,
         render_table,
         run_claims,
-        write_atomically,
     )
-    from kalman.export.latex import parse_printed
 
     registry = load_registry(args.claims)
     if args.list:
@@ -67,53 +125,80 @@ def _cmd_check(args: argparse.Namespace) -> int:
         return 0
     if args.jobs < 1:
         raise UsageError(f"-j: must be at least 1, got {args.jobs}")
-    selected = registry.select(args.ids) if args.ids else registry
+    ids = list(dict.fromkeys(args.ids))  # a claim named twice is run once
+    selected = registry.select(ids) if ids else registry
     if args.json == "-" and args.markdown == "-":
         raise UsageError("--json - and --markdown -: only one report can go to standard output")
-    for path in (args.json, args.markdown):  # refuse bad destinations before any work
-        if path and path != "-":
-            _writable(path)
-    # a report sent to standard output ("-") moves the table to standard error
-    table_stream = sys.stderr if "-" in (args.json, args.markdown) else sys.stdout
-    tex = None
-    if args.paper:
-        paper = Path(args.paper)
-        if not paper.is_file():
-            raise UsageError(f"--paper: no such file {args.paper}")
-        tex = paper.read_text(encoding="utf-8", errors="replace")
+    _refuse_same(
+        [
+            ("--json", args.json, "--markdown", args.markdown),
+            ("--json", args.json, "--paper", args.paper),
+            ("--markdown", args.markdown, "--paper", args.paper),
+        ]
+    )
+    tex = None if not args.paper else _read_tex(args.paper)
     printed = {}
     if args.printed:
-        if len(args.ids) != 1:
+        if len(ids) != 1:
             raise UsageError("--printed: give exactly one claim id")
         paper = _paper()
-        for text in args.printed:
-            parse_printed(
-                text, None if paper is None else paper.reading_notation
-            )  # raises a one-line error if unparsable
-        printed[args.ids[0]] = tuple(" ".join(t.split()) for t in args.printed)
-    results = run_claims(selected, printed=printed, jobs=args.jobs, folders=tuple(args.claims))
-    table_stream.write(render_table(results, timings=args.timings))
-    if tex is not None:
-        problems = paper_transcription_problems(selected, tex)
-        if problems:
-            print(
-                f"\n{len(problems)} printed formula(s) not found in {Path(args.paper).name}:",
-                file=table_stream,
-            )
-            for claim_id, formula in problems:
-                print(f"  {claim_id}: {formula}", file=table_stream)
-        else:
-            n = sum(len(c.printed_latex) for c in selected.claims)
-            print(f"\nall {n} printed formulas found in {Path(args.paper).name}", file=table_stream)
-    for path, render in ((args.json, render_json), (args.markdown, render_markdown)):
-        if path == "-":
-            sys.stdout.write(render(results, timings=args.timings))
-        elif path:
-            write_atomically(path, render(results, timings=args.timings))
+        notation = None if paper is None else paper.reading_notation
+        printed[ids[0]] = _check_printed(selected.claims[0], args.printed, notation)
+    # refuse bad destinations before any work; devices and FIFOs are opened now
+    destinations = {
+        option: _destination(path, option)
+        for option, path in (("--json", args.json), ("--markdown", args.markdown))
+        if path and path != "-"
+    }
+    try:
+        # a report sent to standard output ("-") moves the table to standard error
+        table_stream = sys.stderr if "-" in (args.json, args.markdown) else sys.stdout
+        results = run_claims(selected, printed=printed, jobs=args.jobs, folders=tuple(args.claims))
+        table_stream.write(render_table(results, timings=args.timings))
+        problems = []
+        if tex is not None:
+            name = Path(args.paper).name
+            problems = paper_transcription_problems(selected, tex)
+            if problems:
+                print(
+                    f"\n{len(problems)} printed formula(s) not found in {name}:", file=table_stream
+                )
+                for claim_id, formula in problems:
+                    print(f"  {claim_id}: {formula}", file=table_stream)
+            else:
+                n = sum(len(c.printed_latex) for c in selected.claims)
+                print(f"\nall {n} printed formulas found in {name}", file=table_stream)
+        for option, path, render in (
+            ("--json", args.json, render_json),
+            ("--markdown", args.markdown, render_markdown),
+        ):
+            if path == "-":
+                sys.stdout.write(render(results, timings=args.timings))
+            elif path:
+                destinations.pop(option).write(render(results, timings=args.timings))
+    finally:
+        for destination in destinations.values():
+            destination.close()
     bad = {Verdict.REFUTED, Verdict.INCONCLUSIVE}
-    if args.strict and any(r.outcome.verdict in bad for r in results):
+    if args.strict and (problems or any(r.outcome.verdict in bad for r in results)):
         return 1
     return 0
+
+
+def _system_for(args: argparse.Namespace):
+    """The system of ``--model``, else the swimmer in the built-in ``--flow``."""
+    from kalman.systems.models import BUILTIN_FLOWS, swimmer_in_flow
+
+    if args.model:
+        from kalman.systems.model_file import load_model_file
+
+        if args.flow is not None:
+            raise UsageError("--flow and --model: give one of them")
+        return load_model_file(args.model, budget_seconds=_budget(args.budget)).system
+    flow = args.flow or "shear"
+    if flow not in BUILTIN_FLOWS:
+        raise UsageError(f"--flow: unknown flow {flow!r} (one of {', '.join(BUILTIN_FLOWS)})")
+    return swimmer_in_flow(flow)
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
@@ -121,28 +206,54 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
     from kalman.analysis.controllability import kalman_determinant, partial_kalman_determinant
     from kalman.analysis.linearise import linearise
-    from kalman.systems.models import BUILTIN_FLOWS, swimmer_in_flow
 
-    if args.flow not in BUILTIN_FLOWS:
-        raise UsageError(f"--flow: unknown flow {args.flow!r} (one of {', '.join(BUILTIN_FLOWS)})")
-    system = swimmer_in_flow(args.flow)
-    print(f"Equations of motion of the spheroid in the {args.flow} flow (Faxén laws):")
+    system = _system_for(args)
+    if args.model:
+        print(f"Equations of motion of {system.name} ({Path(args.model).name}):")
+    else:
+        print(
+            f"Equations of motion of the spheroid in the {args.flow or 'shear'} flow (Faxén laws):"
+        )
     for s, rate in zip(system.states, system.field):
         print(f"  d{s.name}/dt = {sp.sstr(rate)}")
-    lin = linearise(system)
-    print("Kalman determinant det(B | B1 | B2) about (zbar, u_bar):")
-    print(f"  {sp.sstr(kalman_determinant(lin))}")
-    rest = linearise(system, 0)
-    print("Partial Kalman determinant for (x, y) at u_bar = 0:")
-    print(f"  {sp.sstr(partial_kalman_determinant(rest, ['x', 'y']))}")
+    blocks = " | ".join(["B", *(f"B{k}" for k in range(1, len(system.states)))])
+    sections = (
+        (f"Kalman determinant det({blocks}) about (zbar, u_bar):",
+         lambda: kalman_determinant(linearise(system))),
+        ("Partial Kalman determinant for (x, y) at u_bar = 0:",
+         lambda: partial_kalman_determinant(linearise(system, 0), ["x", "y"])),
+    )  # fmt: skip
+    for title, derive in sections:
+        print(title)
+        try:
+            print(f"  {sp.sstr(derive())}")
+        except KalmanError as exc:  # a model it does not apply to (several controls, no x, y)
+            print(f"  not applicable: {exc}")
     return 0
 
 
 def _cmd_codegen(args: argparse.Namespace) -> int:
-    from kalman.numerics.numeric import GENERATED, regenerate
+    from kalman.numerics.codegen import PrintOptions, print_module, write_module
+    from kalman.numerics.numeric import GENERATED, derived_quantities, fresh_text
 
-    target = _writable(args.out) if args.out else GENERATED
-    print(f"wrote {regenerate(target).name}")
+    if args.model:
+        system = _system_for(args)
+        default = f"{Path(args.model).stem}_numeric.py"
+    else:
+        system, default = None, GENERATED.name
+    out = args.out or default  # the current folder, never the installed package
+    if not out.endswith(".py"):
+        raise UsageError(f"--out: {out} must end in .py")
+    destination = _destination(out, "--out")
+    destination.close()
+    if destination.through:
+        raise UsageError(f"--out: {out} is not a regular file; a module must be one")
+    if system is None:
+        text = fresh_text()
+    else:
+        title = f"Derived quantities of {system.name}, as vectorised NumPy code."
+        text = print_module(derived_quantities(system), PrintOptions(title=title))
+    print(f"wrote {write_module(text, destination.target).name}")
     return 0
 
 
@@ -162,30 +273,33 @@ def _out_folder(path: str) -> Path:
     return out
 
 
-def _model_systems(path: str | None) -> dict | None:
+def _model_systems(path: str | None, budget: float | None = None) -> dict | None:
     """``{label: system}`` of a ``--model`` file, or ``None`` for the built-in models."""
     if not path:
         return None
     from kalman.systems.model_file import load_model_file
 
-    model = load_model_file(path)
+    model = load_model_file(path, budget_seconds=budget)
     return {model.label: model.system}
 
 
 def _cmd_derive(args: argparse.Namespace) -> int:
     from kalman.export.derive import write_derivations
+    from kalman.export.folders import check_out_folder
 
     budget = _budget(args.budget)
-    systems = _model_systems(args.model)  # a bad file stops here, before anything is written
+    # a bad file stops here, before anything is written
+    systems = _model_systems(args.model, budget)
     label = next(iter(systems)) if systems else None
     out = _out_folder(args.out or (f"derivations-{label}" if label else "derivations"))
+    check_out_folder(out, force=args.force)  # before the work, not after it
     paper = _paper()
     notation = None if paper is None else paper.notation
     records = () if systems is not None or paper is None else paper.records()
     if systems is None and paper is not None:
         systems = paper.systems()
     names = write_derivations(
-        out, systems, records=records, notation=notation, budget_seconds=budget
+        out, systems, records=records, notation=notation, budget_seconds=budget, force=args.force
     )
     index = json.loads((out / "index.json").read_text(encoding="utf-8"))
     skipped = len(index["skipped"])
@@ -196,7 +310,18 @@ def _cmd_derive(args: argparse.Namespace) -> int:
 
 
 def _cmd_latex(args: argparse.Namespace) -> int:
-    from kalman.claims.report import write_atomically
+    if not args.out.endswith(".tex"):
+        raise UsageError(f"--out: {args.out} must end in .tex")
+    _refuse_same([("--out", args.out, "--report", args.report)])
+    destination = _destination(args.out, "--out")
+    try:
+        return _write_latex(args, destination)
+    finally:
+        destination.close()
+
+
+def _write_latex(args: argparse.Namespace, destination) -> int:
+    """The work of ``kalman latex`` once its destination is known to be writable."""
     from kalman.export.document import (
         build_document,
         claim_records,
@@ -205,9 +330,9 @@ def _cmd_latex(args: argparse.Namespace) -> int:
         read_report,
     )
 
-    out = _writable(args.out)
-    if out.suffix != ".tex":
-        raise UsageError(f"--out: {args.out} must end in .tex")
+    out = Path(args.out)
+    if args.pdf and destination.through:
+        raise UsageError(f"--pdf: {args.out} must be a regular file for pdflatex")
     if args.jobs < 1:
         raise UsageError(f"-j: must be at least 1, got {args.jobs}")
     budget = _budget(args.budget)
@@ -219,7 +344,7 @@ def _cmd_latex(args: argparse.Namespace) -> int:
     if args.figures and not figures_dir.is_dir():
         raise UsageError(f"--figures: no such folder {args.figures}")
     claims = read_report(args.report) if args.report else None
-    systems = _model_systems(args.model)
+    systems = _model_systems(args.model, budget)
     paper = _paper()
     groups = derivation_groups(systems, paper=paper, budget_seconds=budget)
     if claims is None:
@@ -228,8 +353,7 @@ def _cmd_latex(args: argparse.Namespace) -> int:
     specs = tuple if paper is None else paper.figures
     figures = find_figures(figures_dir, tex_dir, specs)
     note = f"No figure files were found in {figures_dir.as_posix()}/ (run kalman figures)."
-    write_atomically(
-        out,
+    destination.write(
         build_document(
             groups,
             claims,
@@ -267,16 +391,27 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
+#: said wherever an option runs a user's Python, as for any plugin
+_RUNS_CODE = "runs the file's Python code, like a plugin: use only files you trust"
+
+
 def _add_model_options(parser: argparse.ArgumentParser, model_help: str) -> None:
-    parser.add_argument("--model", metavar="FILE.py", help=model_help)
+    parser.add_argument("--model", metavar="FILE.py", help=f"{model_help} ({_RUNS_CODE})")
     parser.add_argument(
-        "--budget", type=float, metavar="SECONDS", help="time allowed for each derivation step"
+        "--budget",
+        type=float,
+        metavar="SECONDS",
+        help="time allowed for running --model and for each derivation step",
     )
 
 
 def _add_claims_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--claims", action="append", default=[], metavar="DIR", help="also load claims from DIR"
+        "--claims",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="also load claims from DIR (imports its *.py check modules: use only folders you trust)",
     )
 
 
@@ -305,16 +440,28 @@ def build_parser() -> argparse.ArgumentParser:
     _add_claims_option(check)
     check.set_defaults(run=_cmd_check)
     show = sub.add_parser("show", help="print the derived model and Kalman determinants")
-    show.add_argument("--flow", default="shear", help="built-in flow (default: shear)")
+    show.add_argument("--flow", help="built-in flow (default: shear)")
+    _add_model_options(show, "show the SYSTEM or FLOW defined in FILE.py")
     show.set_defaults(run=_cmd_show)
-    codegen = sub.add_parser("codegen", help="regenerate the generated NumPy module of the model")
-    codegen.add_argument("--out", metavar="FILE", help="write here instead of the package")
-    codegen.set_defaults(run=_cmd_codegen)
+    codegen = sub.add_parser("codegen", help="write the generated NumPy module of a model")
+    codegen.add_argument(
+        "--out",
+        metavar="FILE.py",
+        help="default: swimmer_shear.py (FILE_numeric.py with --model) in the current folder; "
+        "a source checkout refreshes its copy with --out kalman/_generated/swimmer_shear.py",
+    )
+    _add_model_options(codegen, "generate for the SYSTEM or FLOW defined in FILE.py")
+    codegen.set_defaults(run=_cmd_codegen, flow=None)
     derive = sub.add_parser("derive", help="rewrite the derivations folder from scratch")
     derive.add_argument(
         "--out", metavar="DIR", help="default: derivations (derivations-LABEL with --model)"
     )
     _add_model_options(derive, "derive for the SYSTEM or FLOW defined in FILE.py")
+    derive.add_argument(
+        "--force",
+        action="store_true",
+        help="replace a non-empty --out folder that is not an earlier kalman derive output",
+    )
     derive.set_defaults(run=_cmd_derive)
     latex = sub.add_parser("latex", help="write a LaTeX document of derivations, claims, figures")
     latex.add_argument(
@@ -355,7 +502,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"kalman: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:
-        print(f"kalman: error: {exc.filename or ''}: {exc.strerror}", file=sys.stderr)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"kalman: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("kalman: interrupted", file=sys.stderr)
+        return 130
+    except MemoryError:
+        print("kalman: error: out of memory; ask for a smaller computation", file=sys.stderr)
+        return 2
+    except (ValueError, ArithmeticError, RecursionError) as exc:  # bad input reaching a library
+        text = str(exc).strip().splitlines()
+        print(f"kalman: error: {text[0] if text else type(exc).__name__}", file=sys.stderr)
         return 2
 
 

@@ -8,14 +8,17 @@ number of worker processes, and wall times appear only when asked for.
 from __future__ import annotations
 
 import dataclasses
+import errno
 import json
+import multiprocessing
 import os
 import signal
+import stat
+import threading
 import time
 import traceback
 from collections import Counter
 from collections.abc import Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,14 +32,21 @@ from kalman.claims.registry import (
     load_registry,
     registered_check,
 )
+from kalman.claims.transcription import paper_transcription_problems
+from kalman.errors import KalmanError
 
 __all__ = [
     "ClaimResult",
+    "Destination",
+    "open_destination",
     "paper_transcription_problems",
     "render_json",
     "render_markdown",
     "render_table",
     "run_claims",
+    "same_file",
+    "safety_seconds",
+    "worker_count",
     "write_atomically",
 ]
 
@@ -53,30 +63,48 @@ class ClaimResult:
     printed: tuple[str, ...]
 
 
-class _Budget(Exception):
+#: the wall-clock safety net of a claim is this many times its ``budget_seconds``
+SAFETY_FACTOR = 10
+
+
+def safety_seconds(claim: Claim) -> float:
+    """The wall-clock safety net of ``claim``: :data:`SAFETY_FACTOR` times its budget.
+
+    The net only protects a user from a runaway check.  A check decides with
+    machine-independent work limits (step, iteration and sample counts), so
+    on any machine that is not grossly overloaded the net is never reached;
+    when it is, the verdict is ``inconclusive`` and the reason says so.
+    """
+    return SAFETY_FACTOR * claim.budget_seconds
+
+
+class _SafetyNet(BaseException):  # a broad except in a check must not swallow it
     pass
 
 
 def _alarm(signum, frame):  # pragma: no cover - signal handler
-    raise _Budget
+    raise _SafetyNet
 
 
 def run_one(claim: Claim, printed: tuple[str, ...]) -> ClaimResult:
-    """Run one check within its time budget; any failure becomes ``inconclusive``."""
+    """Run one check under its wall-clock safety net; any failure becomes ``inconclusive``."""
     start = time.perf_counter()
-    use_alarm = hasattr(signal, "setitimer")
+    seconds = safety_seconds(claim)
+    use_alarm = (
+        hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
+    )
     if use_alarm:
         previous = signal.signal(signal.SIGALRM, _alarm)
-        signal.setitimer(signal.ITIMER_REAL, claim.budget_seconds)
+        signal.setitimer(signal.ITIMER_REAL, seconds)
     try:
         outcome = registered_check(claim.check)(claim, printed)
         if not isinstance(outcome, Outcome):
             raise TypeError(f"check {claim.check!r} returned {type(outcome).__name__}")
-    except _Budget:
+    except _SafetyNet:
         outcome = Outcome(
             Verdict.INCONCLUSIVE,
-            "time budget exceeded",
-            f"time budget of {claim.budget_seconds:g} s exceeded",
+            "wall-clock safety net",
+            f"safety budget of {seconds:g} s reached on this machine",
         )
     except Exception as exc:  # a failing check must not stop the run
         where = traceback.extract_tb(exc.__traceback__)[-1]
@@ -101,6 +129,15 @@ def _run_in_worker(args: tuple[tuple[str, ...], str, tuple[str, ...] | None]) ->
     return dataclasses.replace(result, claim=dataclasses.replace(claim, notation=None))
 
 
+def _ignore_interrupt() -> None:  # pragma: no cover - runs in the workers
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent alone answers Ctrl-C
+
+
+def worker_count(jobs: int, claims: int) -> int:
+    """``jobs`` capped at the number of claims and of CPUs (at least 1)."""
+    return max(1, min(jobs, claims, os.cpu_count() or 1))
+
+
 def run_claims(
     registry: Registry,
     *,
@@ -111,13 +148,23 @@ def run_claims(
     """Run every claim of ``registry`` (in order), optionally over ``jobs`` processes.
 
     ``printed`` maps a claim id to replacement printed formulas (``--printed``).
+    ``jobs`` is capped by :func:`worker_count`; the results do not depend on it.
+    On Ctrl-C the workers are stopped and :class:`KeyboardInterrupt` propagates.
     """
     printed = dict(printed or {})
+    jobs = worker_count(jobs, len(registry.claims))
     if jobs <= 1:
         return [run_one(c, printed.get(c.id, c.printed_latex)) for c in registry.claims]
     tasks = [(tuple(folders), c.id, printed.get(c.id)) for c in registry.claims]
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        results = list(pool.map(_run_in_worker, tasks))
+    pool = multiprocessing.Pool(jobs, initializer=_ignore_interrupt)
+    try:
+        results = pool.map(_run_in_worker, tasks, chunksize=1)
+        pool.close()
+    except BaseException:
+        pool.terminate()
+        raise
+    finally:
+        pool.join()
     # the claims as loaded here (a notation does not cross processes)
     return [dataclasses.replace(r, claim=c) for r, c in zip(results, registry.claims, strict=True)]
 
@@ -266,23 +313,112 @@ def render_markdown(results: Sequence[ClaimResult], timings: bool = False) -> st
     return "\n".join(out)
 
 
-def write_atomically(path: str | Path, text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary file and ``os.replace``."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+class Destination:
+    """Where a report goes, checked before any work (see :func:`open_destination`).
+
+    A missing path or a regular file (also behind a symbolic link, which is
+    kept) is written atomically: a temporary file beside it, then
+    :func:`os.replace`, so a failed run never leaves half a file.  A character
+    device (``/dev/null``, a terminal) or a FIFO with a reader is written
+    straight through the descriptor opened by :func:`open_destination`, never
+    renamed over.  Everything else is refused.
+    """
+
+    def __init__(self, given: str | Path, target: Path, fd: int | None) -> None:
+        self.given = str(given)
+        self.target = target
+        self._fd = fd
+
+    @property
+    def through(self) -> bool:
+        """Whether the bytes go straight through to a device or FIFO (not a regular file)."""
+        return self._fd is not None
+
+    def write(self, text: str) -> None:
+        """Write ``text`` (UTF-8) and close; errors name the path the user gave."""
+        data = text.encode("utf-8")
+        if self._fd is not None:
+            fd, self._fd = self._fd, None
+            try:
+                with os.fdopen(fd, "wb") as stream:
+                    stream.write(data)
+            except OSError as exc:
+                raise KalmanError(f"{self.given}: cannot write ({exc.strerror})") from None
+            return
+        tmp = self.target.with_name(f".{self.target.name}.tmp{os.getpid()}")
+        try:
+            tmp.write_bytes(data)
+            os.replace(tmp, self.target)
+        except OSError as exc:
+            raise KalmanError(f"{self.given}: cannot write ({exc.strerror})") from None
+        finally:
+            if tmp.exists():
+                tmp.unlink()
+
+    def close(self) -> None:
+        """Release a descriptor that was never written to."""
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+
+def open_destination(path: str | Path, what: str = "output") -> Destination:
+    """Check that ``path`` can take a file written by ``kalman`` and return its :class:`Destination`.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The destination the user gave.
+    what : str
+        The option it came from, for the messages (``--json``).
+
+    Raises
+    ------
+    KalmanError
+        A folder, a block device, a socket, a FIFO nobody reads, a missing
+        parent folder or an unwritable place; the message names ``path``.
+    """
+    given = Path(path)
+    target = Path(os.path.realpath(given))  # follow symbolic links: the link itself stays
     try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+        mode = os.stat(target).st_mode
+    except FileNotFoundError:
+        if not target.parent.is_dir():
+            raise KalmanError(f"{what}: {path}: the folder {given.parent} does not exist") from None
+        if not os.access(target.parent, os.W_OK):
+            raise KalmanError(
+                f"{what}: {path}: the folder {given.parent} is not writable"
+            ) from None
+        return Destination(path, target, None)
+    except OSError as exc:
+        raise KalmanError(f"{what}: {path}: {exc.strerror}") from None
+    if stat.S_ISREG(mode):
+        if not os.access(target, os.W_OK) or not os.access(target.parent, os.W_OK):
+            raise KalmanError(f"{what}: {path}: not writable")
+        return Destination(path, target, None)
+    if stat.S_ISDIR(mode):
+        raise KalmanError(f"{what}: {path}: is a folder, not a file")
+    if stat.S_ISCHR(mode) or stat.S_ISFIFO(mode):
+        flags = os.O_WRONLY | (os.O_NONBLOCK if stat.S_ISFIFO(mode) else 0)
+        try:
+            fd = os.open(target, flags)
+        except OSError as exc:
+            if exc.errno == errno.ENXIO:
+                raise KalmanError(f"{what}: {path}: a FIFO that no process reads") from None
+            raise KalmanError(f"{what}: {path}: {exc.strerror}") from None
+        os.set_blocking(fd, True)
+        return Destination(path, target, fd)
+    raise KalmanError(f"{what}: {path}: not a regular file, character device or FIFO; refused")
 
 
-def _squash(text: str) -> str:
-    return "".join(text.split())
+def same_file(a: str | Path, b: str | Path) -> bool:
+    """Whether two paths name the same file (after symbolic links), existing or not."""
+    a, b = Path(a), Path(b)
+    if a.exists() and b.exists():
+        return os.path.samefile(a, b)
+    return os.path.realpath(a) == os.path.realpath(b)
 
 
-def paper_transcription_problems(registry: Registry, tex: str) -> list[tuple[str, str]]:
-    """``(id, formula)`` for every printed formula not found in the paper (whitespace-insensitive)."""
-    source = _squash(tex)
-    return [(c.id, p) for c in registry.claims for p in c.printed_latex if _squash(p) not in source]
+def write_atomically(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` by the rules of :class:`Destination`."""
+    open_destination(path).write(text)

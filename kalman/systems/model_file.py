@@ -17,13 +17,23 @@ and ``-``; default: the file name without ``.py``, with ``_`` written ``-``).
 Anything that goes wrong (no such file, an exception while it runs, neither
 or both of ``SYSTEM`` and ``FLOW``, a value of the wrong type) raises
 :class:`kalman.errors.ModelError` with a one-line message naming the file.
+
+Running the file runs its Python code with the user's rights, as any plugin
+does: load only files you trust.  The run is bounded by a wall-clock limit
+(``budget_seconds``, default :data:`RUN_SECONDS`; Unix, main thread), so a
+file that never returns ends in a :class:`ModelError` instead of a hang.
 """
 
 from __future__ import annotations
 
 import importlib.util
+import math
 import re
+import signal
 import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,7 +41,10 @@ from kalman.analysis.faxen import Flow, swimmer_system
 from kalman.errors import KalmanError, ModelError
 from kalman.systems.system import ControlSystem
 
-__all__ = ["ModelFile", "load_model_file"]
+__all__ = ["RUN_SECONDS", "ModelFile", "load_model_file"]
+
+#: wall-clock limit on running a model file when no budget is given
+RUN_SECONDS = 60.0
 
 _LABEL_RE = re.compile(r"[A-Za-z0-9]+(?:-[A-Za-z0-9]+)*")
 
@@ -60,8 +73,32 @@ def _first_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text.splitlines()[0]}" if text else type(exc).__name__
 
 
-def _run(path: Path) -> dict[str, object]:
-    """Execute the file as a fresh module and return its namespace."""
+class _TooLong(BaseException):  # not caught by a broad except in the file
+    pass
+
+
+@contextmanager
+def _limit(seconds: float) -> Iterator[None]:
+    """Raise :class:`_TooLong` inside the block after ``seconds`` (Unix main thread only)."""
+    usable = hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
+    if not usable:
+        yield
+        return
+
+    def _alarm(signum, frame):  # pragma: no cover - signal handler
+        raise _TooLong
+
+    previous = signal.signal(signal.SIGALRM, _alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def _run(path: Path, seconds: float) -> dict[str, object]:
+    """Execute the file as a fresh module within ``seconds`` and return its namespace."""
     name = f"_kalman_model_{re.sub(r'[^A-Za-z0-9_]', '_', path.stem)}"
     spec = importlib.util.spec_from_file_location(name, path)
     if spec is None or spec.loader is None:
@@ -70,7 +107,13 @@ def _run(path: Path) -> dict[str, object]:
     previous = sys.modules.get(name)
     sys.modules[name] = module  # dataclasses in the file look themselves up here
     try:
-        spec.loader.exec_module(module)
+        with _limit(seconds):
+            spec.loader.exec_module(module)
+    except _TooLong:
+        raise ModelError(
+            f"model: {path.name} was still running after {seconds:g} s; "
+            "a model file should only define SYSTEM or FLOW (see --budget)"
+        ) from None
     except (Exception, SystemExit) as exc:  # the user's code may raise anything
         raise ModelError(f"model: {path.name} failed to run: {_first_line(exc)}") from None
     finally:
@@ -86,27 +129,33 @@ def _default_label(path: Path) -> str:
     return label or "model"
 
 
-def load_model_file(path: str | Path) -> ModelFile:
+def load_model_file(path: str | Path, *, budget_seconds: float | None = None) -> ModelFile:
     """Run a model file and return the system it defines (contract in the module docstring).
 
     Parameters
     ----------
     path : str or pathlib.Path
         A ``.py`` file defining ``SYSTEM`` or ``FLOW`` (and optionally ``LABEL``).
+    budget_seconds : float, optional
+        Wall-clock limit on running the file (default :data:`RUN_SECONDS`).
 
     Raises
     ------
     ModelError
         If the file does not exist, is not a ``.py`` file, fails to run,
         defines neither or both of ``SYSTEM`` and ``FLOW``, or defines one of
-        the wrong type; also if ``FLOW`` does not give a planar swimmer.
+        the wrong type, or runs longer than ``budget_seconds``; also if
+        ``FLOW`` does not give a planar swimmer.
     """
+    seconds = RUN_SECONDS if budget_seconds is None else budget_seconds
+    if not (isinstance(seconds, int | float) and 0 < seconds < math.inf):
+        raise ModelError(f"budget_seconds: must be a positive number, got {budget_seconds!r}")
     path = Path(path)
     if not path.is_file():
         raise ModelError(f"model: no such file {path}")
     if path.suffix != ".py":
         raise ModelError(f"model: {path.name} must be a Python file ending in .py")
-    namespace = _run(path)
+    namespace = _run(path, seconds)
     found = [key for key in ("SYSTEM", "FLOW") if key in namespace]
     if len(found) != 1:
         what = "neither SYSTEM nor FLOW" if not found else "both SYSTEM and FLOW"
