@@ -362,7 +362,7 @@ def test_integrator_specific_validation() -> None:
         simulate(**arguments, rtol=0.0)
     with pytest.raises(ParameterError, match=r"^method: must be one of"):
         simulate(**arguments, method="Euler")
-    with pytest.raises(ParameterError, match=r"^dps: must be an integer >= 5"):
+    with pytest.raises(ParameterError, match=r"^dps: must be an integer from 5 to"):
         simulate_mpmath(**arguments, dps=3)
     with pytest.raises(ModelError, match=r"^system: must be a ControlSystem"):
         simulate(**(arguments | {"system": "shear"}))
