@@ -113,7 +113,7 @@ CASES = [
          _write(**{"p.tex": r"$E=(r^2-1)/(r^2+1)$"}), ("p.tex",)),
     Case("strict-paper-sign-before-formula",
          ("check", "shape-parameter", "--strict", "--paper", "p.tex"), 1, None,
-         _write(**{"p.tex": "-" + SHAPE_FORMULAS.replace("$E=", "$-E=")}), ("p.tex",)),
+         _write(**{"p.tex": SHAPE_FORMULAS.replace("$E=", "$-E=")}), ("p.tex",)),
     Case("strict-paper-power-after-formula",
          ("check", "shape-parameter", "--strict", "--paper", "p.tex"), 1, None,
          _write(**{"p.tex": SHAPE_FORMULAS.replace("(2-e^2)$", "(2-e^2)^2$")}), ("p.tex",)),

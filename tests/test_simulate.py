@@ -602,3 +602,25 @@ def test_boundary_times_take_the_restart_state() -> None:
     assert np.array_equal(whole.z, again.z)
     late = simulate(system, control, z0, (0.0, 0.9), params, t_eval=[0.0, 0.9])
     assert not np.array_equal(whole.z[1], late.final())
+
+
+def test_oversized_outputs_are_refused_with_the_estimate(monkeypatch) -> None:
+    """An output grid beyond the memory limit is refused up front, naming its size in GiB."""
+    import kalman.numerics.trajectory as trajectory
+
+    monkeypatch.setattr(trajectory, "MAX_OUTPUT_BYTES", 1000)
+    arguments = {**good_call(), "t_eval": np.linspace(0.0, 1.0, 100)}
+    with pytest.raises(ParameterError, match=r"^t_eval: the trajectory of 100 times x 3 states"):
+        simulate(**arguments)
+    with pytest.raises(ParameterError, match=r"GiB \(limit .* GiB\); ask for fewer output times"):
+        simulate_mpmath(**arguments)
+    monkeypatch.setattr(trajectory, "MAX_OUTPUT_BYTES", 10_000)
+    assert simulate(**arguments).z.shape == (100, 3)
+
+
+def test_mpmath_precision_is_capped() -> None:
+    """``dps`` above MAX_DPS is refused instead of running for hours."""
+    from kalman.numerics.extrapolation import MAX_DPS
+
+    with pytest.raises(ParameterError, match=rf"^dps: must be an integer from 5 to {MAX_DPS}"):
+        simulate_mpmath(**good_call(), dps=MAX_DPS + 1)
