@@ -253,7 +253,11 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
     else:
         title = f"Derived quantities of {system.name}, as vectorised NumPy code."
         text = print_module(derived_quantities(system), PrintOptions(title=title))
-    print(f"wrote {write_module(text, destination.target).name}")
+    try:
+        written = write_module(text, destination.target)
+    except OSError as exc:  # name the user's file, not the temporary one beside it
+        raise UsageError(f"--out: cannot write {out} ({exc.strerror or exc})") from None
+    print(f"wrote {written.name}")
     return 0
 
 
