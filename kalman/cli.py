@@ -17,8 +17,14 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from kalman.errors import KalmanError
+
+if TYPE_CHECKING:  # only for the annotations: the command line imports lazily
+    from kalman.claims.registry import Claim
+    from kalman.claims.report import Destination
+    from kalman.export.latex import Notation
 
 __all__ = ["main"]
 
@@ -32,7 +38,7 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-def _destination(path: str, what: str):
+def _destination(path: str, what: str) -> Destination:
     """A checked :class:`kalman.claims.report.Destination` for ``path`` (refused: exit 2)."""
     from kalman.claims.report import open_destination
 
@@ -73,6 +79,7 @@ def _paper():
 
 
 def _shape(parsed: object) -> str:
+    """What a parsed formula is, in words: a relation, an expression, an m x n matrix."""
     import sympy as sp
 
     if isinstance(parsed, sp.MatrixBase):
@@ -82,7 +89,9 @@ def _shape(parsed: object) -> str:
     return "an expression"
 
 
-def _check_printed(claim, texts: Sequence[str], notation) -> tuple[str, ...]:
+def _check_printed(
+    claim: Claim, texts: Sequence[str], notation: Notation | None
+) -> tuple[str, ...]:
     """``--printed`` formulas that have the number and kinds of the claim's registered ones."""
     from kalman.export.latex import LatexParseError, parse_printed
 
@@ -324,7 +333,7 @@ def _cmd_latex(args: argparse.Namespace) -> int:
         destination.close()
 
 
-def _write_latex(args: argparse.Namespace, destination) -> int:
+def _write_latex(args: argparse.Namespace, destination: Destination) -> int:
     """The work of ``kalman latex`` once its destination is known to be writable."""
     from kalman.export.document import (
         build_document,

@@ -69,6 +69,13 @@ def stands_in(formula: str, source: str) -> bool:
     return False
 
 
+_COMMENT = re.compile(r"(?<!\\)%.*")
+
+
 def paper_transcription_problems(registry: Registry, tex: str) -> list[tuple[str, str]]:
-    """``(id, formula)`` for every printed formula that does not stand in the paper as a whole."""
-    return [(c.id, p) for c in registry.claims for p in c.printed_latex if not stands_in(p, tex)]
+    """``(id, formula)`` for every printed formula that does not stand in the paper as a whole.
+
+    LaTeX comments (``%`` to the end of the line) are not part of the paper.
+    """
+    source = _COMMENT.sub("", tex)
+    return [(c.id, p) for c in registry.claims for p in c.printed_latex if not stands_in(p, source)]
