@@ -270,9 +270,16 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
     return 0
 
 
+#: the largest --budget (about 11 days; a timer much longer overflows the platform's time_t)
+_MAX_BUDGET = 1e6
+
+
 def _budget(value: float | None) -> float | None:
-    if value is not None and not 0 < value < float("inf"):
-        raise UsageError(f"--budget: must be a positive number of seconds, got {value:g}")
+    """A ``--budget`` checked to be a positive number of seconds, at most :data:`_MAX_BUDGET`."""
+    if value is not None and not 0 < value <= _MAX_BUDGET:
+        raise UsageError(
+            f"--budget: must be a positive number of seconds up to {_MAX_BUDGET:g}, got {value:g}"
+        )
     return value
 
 

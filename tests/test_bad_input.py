@@ -170,6 +170,8 @@ CASES = [
          _write(**{"m.py": "SYSTEM = 42\n"})),
     Case("budget-zero", ("derive", "--budget", "0"), 2, "positive number"),
     Case("budget-nan", ("derive", "--budget", "nan"), 2, "positive number"),
+    Case("budget-overflowing-the-timer", ("show", "--model", "osc.py", "--budget", "1e300"), 2,
+         "up to 1e+06", _write(**{"osc.py": OSCILLATOR})),
     # -- latex, codegen, show
     Case("latex-out-not-tex", ("latex", "--out", "doc.txt"), 2, "must end in .tex"),
     Case("latex-out-parent-missing", ("latex", "--out", "no/doc.tex"), 2, "does not exist"),

@@ -78,6 +78,10 @@ def safety_seconds(claim: Claim) -> float:
     return SAFETY_FACTOR * claim.budget_seconds
 
 
+#: longer timers overflow the platform's time_t; this one is over three years
+_LONGEST_TIMER = 1e8
+
+
 class _SafetyNet(BaseException):  # a broad except in a check must not swallow it
     pass
 
@@ -95,7 +99,7 @@ def run_one(claim: Claim, printed: tuple[str, ...]) -> ClaimResult:
     )
     if use_alarm:
         previous = signal.signal(signal.SIGALRM, _alarm)
-        signal.setitimer(signal.ITIMER_REAL, seconds)
+        signal.setitimer(signal.ITIMER_REAL, min(seconds, _LONGEST_TIMER))
     try:
         outcome = registered_check(claim.check)(claim, printed)
         if not isinstance(outcome, Outcome):

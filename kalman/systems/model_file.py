@@ -73,6 +73,10 @@ def _first_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text.splitlines()[0]}" if text else type(exc).__name__
 
 
+#: longer timers overflow the platform's time_t; this one is over three years
+_LONGEST_TIMER = 1e8
+
+
 class _TooLong(BaseException):  # not caught by a broad except in the file
     pass
 
@@ -89,7 +93,7 @@ def _limit(seconds: float) -> Iterator[None]:
         raise _TooLong
 
     previous = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    signal.setitimer(signal.ITIMER_REAL, min(seconds, _LONGEST_TIMER))
     try:
         yield
     finally:
