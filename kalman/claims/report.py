@@ -8,15 +8,17 @@ number of worker processes, and wall times appear only when asked for.
 from __future__ import annotations
 
 import dataclasses
+import errno
 import json
+import multiprocessing
 import os
 import signal
+import stat
 import threading
 import time
 import traceback
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,15 +33,22 @@ from kalman.claims.registry import (
     registered_check,
 )
 from kalman.claims.schedule import load_costs, record_costs, submission_order
+from kalman.claims.transcription import paper_transcription_problems
+from kalman.errors import KalmanError
 from kalman.systems.derivation_cache import run_cache
 
 __all__ = [
     "ClaimResult",
+    "Destination",
+    "open_destination",
     "paper_transcription_problems",
     "render_json",
     "render_markdown",
     "render_table",
     "run_claims",
+    "same_file",
+    "safety_seconds",
+    "worker_count",
     "write_atomically",
 ]
 
@@ -56,38 +65,55 @@ class ClaimResult:
     printed: tuple[str, ...]
 
 
-class _Budget(Exception):
+#: the wall-clock safety net of a claim is this many times its ``budget_seconds``
+SAFETY_FACTOR = 10
+
+
+def safety_seconds(claim: Claim) -> float:
+    """The wall-clock safety net of ``claim``: :data:`SAFETY_FACTOR` times its budget.
+
+    The net only protects a user from a runaway check.  A check decides with
+    machine-independent work limits (step, iteration and sample counts), so
+    on any machine that is not grossly overloaded the net is never reached;
+    when it is, the verdict is ``inconclusive`` and the reason says so.
+    """
+    return SAFETY_FACTOR * claim.budget_seconds
+
+
+#: longer timers overflow the platform's time_t; this one is over three years
+_LONGEST_TIMER = 1e8
+
+
+class _SafetyNet(BaseException):  # a broad except in a check must not swallow it
     pass
 
 
 def _alarm(signum, frame):  # pragma: no cover - signal handler
-    raise _Budget
+    raise _SafetyNet
 
 
 def run_one(claim: Claim, printed: tuple[str, ...]) -> ClaimResult:
-    """Run one check within its time budget; any failure becomes ``inconclusive``.
+    """Run one check under its wall-clock safety net; any failure becomes ``inconclusive``.
 
-    The budget counts the CPU time of this process (``ITIMER_PROF``), not wall
-    time, so that the load of the machine or the number of workers does not
-    decide a verdict.
+    The safety net (:func:`safety_seconds`) is generous and protects a user from a
+    runaway check; no verdict a report or test relies on depends on it.  Signals
+    reach only the main thread (a Dask worker runs tasks in a thread pool): there
+    the net is applied after the check.
     """
     start = time.perf_counter()
-    cpu_start = time.thread_time()
-    # signals reach only the main thread (a Dask worker runs tasks in a thread pool): there
-    # the budget is applied after the check, to the CPU time of its thread, so the verdict is
-    # the one an interrupted run would give
+    seconds = safety_seconds(claim)
     use_alarm = (
         hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
     )
     if use_alarm:
-        previous = signal.signal(signal.SIGPROF, _alarm)
-        signal.setitimer(signal.ITIMER_PROF, claim.budget_seconds)
+        previous = signal.signal(signal.SIGALRM, _alarm)
+        signal.setitimer(signal.ITIMER_REAL, min(seconds, _LONGEST_TIMER))
     try:
         outcome = registered_check(claim.check)(claim, printed)
         if not isinstance(outcome, Outcome):
             raise TypeError(f"check {claim.check!r} returned {type(outcome).__name__}")
-    except _Budget:
-        outcome = _over_budget(claim)
+    except _SafetyNet:
+        outcome = _safety_net_reached(seconds)
     except Exception as exc:  # a failing check must not stop the run
         where = traceback.extract_tb(exc.__traceback__)[-1]
         outcome = Outcome(
@@ -98,19 +124,19 @@ def run_one(claim: Claim, printed: tuple[str, ...]) -> ClaimResult:
         )
     finally:
         if use_alarm:
-            signal.setitimer(signal.ITIMER_PROF, 0)
-            signal.signal(signal.SIGPROF, previous)
-    if not use_alarm and time.thread_time() - cpu_start > claim.budget_seconds:
-        outcome = _over_budget(claim)
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, previous)
+    if not use_alarm and time.perf_counter() - start > seconds:
+        outcome = _safety_net_reached(seconds)
     return ClaimResult(claim, outcome, time.perf_counter() - start, printed)
 
 
-def _over_budget(claim: Claim) -> Outcome:
-    """The outcome of a check that exceeded its time budget."""
+def _safety_net_reached(seconds: float) -> Outcome:
+    """The outcome of a check stopped by the wall-clock safety net (says so, names the limit)."""
     return Outcome(
         Verdict.INCONCLUSIVE,
-        "time budget exceeded",
-        f"CPU time budget of {claim.budget_seconds:g} s exceeded",
+        "wall-clock safety net",
+        f"safety budget of {seconds:g} s reached on this machine",
     )
 
 
@@ -120,6 +146,15 @@ def _run_in_worker(args: tuple[tuple[str, ...], str, tuple[str, ...] | None]) ->
     claim = registry.get(claim_id)
     result = run_one(claim, printed if printed is not None else claim.printed_latex)
     return dataclasses.replace(result, claim=dataclasses.replace(claim, notation=None))
+
+
+def _ignore_interrupt() -> None:  # pragma: no cover - runs in the workers
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent alone answers Ctrl-C
+
+
+def worker_count(jobs: int, claims: int) -> int:
+    """``jobs`` capped at the number of claims and of CPUs (at least 1)."""
+    return max(1, min(jobs, claims, os.cpu_count() or 1))
 
 
 def run_claims(
@@ -134,6 +169,7 @@ def run_claims(
     """Run every claim of ``registry``, optionally over ``jobs`` processes; results in order.
 
     ``printed`` maps a claim id to replacement printed formulas (``--printed``).
+    ``jobs`` is capped by :func:`worker_count`; the results do not depend on it.
     With ``jobs > 1`` the claims are submitted longest first by the recorded
     history (:mod:`kalman.claims.schedule`) and the workers share one derivation
     cache for the run (:func:`kalman.systems.derivation_cache.run_cache`).
@@ -141,10 +177,12 @@ def run_claims(
     claim instead (:func:`kalman.numerics.tasks.run_tasks`), and ``on_workers``
     receives the addresses of the workers that ran them.  The results, and so the
     reports, are gathered in registry order and are the same in any order of running.
+    On Ctrl-C the workers are stopped and :class:`KeyboardInterrupt` propagates.
     """
     printed = dict(printed or {})
     claims = list(registry.claims)
     tasks = [(tuple(folders), c.id, printed.get(c.id)) for c in claims]
+    jobs = worker_count(jobs, len(claims))
     if scheduler is not None:
         from kalman.numerics.tasks import run_tasks
 
@@ -158,9 +196,17 @@ def run_claims(
         results = [run_one(c, printed.get(c.id, c.printed_latex)) for c in claims]
     else:
         order = submission_order([c.id for c in claims], load_costs())
-        with run_cache(), ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = {i: pool.submit(_run_in_worker, tasks[i]) for i in order}
-            done = {i: future.result() for i, future in futures.items()}
+        with run_cache():
+            pool = multiprocessing.Pool(jobs, initializer=_ignore_interrupt)
+            try:
+                ran = pool.map(_run_in_worker, [tasks[i] for i in order], chunksize=1)
+                pool.close()
+            except BaseException:
+                pool.terminate()
+                raise
+            finally:
+                pool.join()
+        done = dict(zip(order, ran, strict=True))
         # the claims as loaded here (a notation does not cross processes)
         results = [dataclasses.replace(done[i], claim=c) for i, c in enumerate(claims)]
     record_costs({r.claim.id: r.seconds for r in results})
@@ -311,23 +357,112 @@ def render_markdown(results: Sequence[ClaimResult], timings: bool = False) -> st
     return "\n".join(out)
 
 
-def write_atomically(path: str | Path, text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary file and ``os.replace``."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+class Destination:
+    """Where a report goes, checked before any work (see :func:`open_destination`).
+
+    A missing path or a regular file (also behind a symbolic link, which is
+    kept) is written atomically: a temporary file beside it, then
+    :func:`os.replace`, so a failed run never leaves half a file.  A character
+    device (``/dev/null``, a terminal) or a FIFO with a reader is written
+    straight through the descriptor opened by :func:`open_destination`, never
+    renamed over.  Everything else is refused.
+    """
+
+    def __init__(self, given: str | Path, target: Path, fd: int | None) -> None:
+        self.given = str(given)
+        self.target = target
+        self._fd = fd
+
+    @property
+    def through(self) -> bool:
+        """Whether the bytes go straight through to a device or FIFO (not a regular file)."""
+        return self._fd is not None
+
+    def write(self, text: str) -> None:
+        """Write ``text`` (UTF-8) and close; errors name the path the user gave."""
+        data = text.encode("utf-8")
+        if self._fd is not None:
+            fd, self._fd = self._fd, None
+            try:
+                with os.fdopen(fd, "wb") as stream:
+                    stream.write(data)
+            except OSError as exc:
+                raise KalmanError(f"{self.given}: cannot write ({exc.strerror})") from None
+            return
+        tmp = self.target.with_name(f".{self.target.name}.tmp{os.getpid()}")
+        try:
+            tmp.write_bytes(data)
+            os.replace(tmp, self.target)
+        except OSError as exc:
+            raise KalmanError(f"{self.given}: cannot write ({exc.strerror})") from None
+        finally:
+            if tmp.exists():
+                tmp.unlink()
+
+    def close(self) -> None:
+        """Release a descriptor that was never written to."""
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+
+def open_destination(path: str | Path, what: str = "output") -> Destination:
+    """Check that ``path`` can take a file written by ``kalman`` and return its :class:`Destination`.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The destination the user gave.
+    what : str
+        The option it came from, for the messages (``--json``).
+
+    Raises
+    ------
+    KalmanError
+        A folder, a block device, a socket, a FIFO nobody reads, a missing
+        parent folder or an unwritable place; the message names ``path``.
+    """
+    given = Path(path)
+    target = Path(os.path.realpath(given))  # follow symbolic links: the link itself stays
     try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+        mode = os.stat(target).st_mode
+    except FileNotFoundError:
+        if not target.parent.is_dir():
+            raise KalmanError(f"{what}: {path}: the folder {given.parent} does not exist") from None
+        if not os.access(target.parent, os.W_OK):
+            raise KalmanError(
+                f"{what}: {path}: the folder {given.parent} is not writable"
+            ) from None
+        return Destination(path, target, None)
+    except OSError as exc:
+        raise KalmanError(f"{what}: {path}: {exc.strerror}") from None
+    if stat.S_ISREG(mode):
+        if not os.access(target, os.W_OK) or not os.access(target.parent, os.W_OK):
+            raise KalmanError(f"{what}: {path}: not writable")
+        return Destination(path, target, None)
+    if stat.S_ISDIR(mode):
+        raise KalmanError(f"{what}: {path}: is a folder, not a file")
+    if stat.S_ISCHR(mode) or stat.S_ISFIFO(mode):
+        flags = os.O_WRONLY | (os.O_NONBLOCK if stat.S_ISFIFO(mode) else 0)
+        try:
+            fd = os.open(target, flags)
+        except OSError as exc:
+            if exc.errno == errno.ENXIO:
+                raise KalmanError(f"{what}: {path}: a FIFO that no process reads") from None
+            raise KalmanError(f"{what}: {path}: {exc.strerror}") from None
+        os.set_blocking(fd, True)
+        return Destination(path, target, fd)
+    raise KalmanError(f"{what}: {path}: not a regular file, character device or FIFO; refused")
 
 
-def _squash(text: str) -> str:
-    return "".join(text.split())
+def same_file(a: str | Path, b: str | Path) -> bool:
+    """Whether two paths name the same file (after symbolic links), existing or not."""
+    a, b = Path(a), Path(b)
+    if a.exists() and b.exists():
+        return os.path.samefile(a, b)
+    return os.path.realpath(a) == os.path.realpath(b)
 
 
-def paper_transcription_problems(registry: Registry, tex: str) -> list[tuple[str, str]]:
-    """``(id, formula)`` for every printed formula not found in the paper (whitespace-insensitive)."""
-    source = _squash(tex)
-    return [(c.id, p) for c in registry.claims for p in c.printed_latex if _squash(p) not in source]
+def write_atomically(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` by the rules of :class:`Destination`."""
+    open_destination(path).write(text)
