@@ -37,7 +37,7 @@ def test_same_verdict_on_a_loaded_machine():
             p.kill()
             p.wait()
     assert loaded == alone
-    assert '"verdict": "evidence"' in alone
+    assert '"inconclusive": 0' in alone  # decided, not stopped by any limit
 
 
 def test_the_safety_net_is_generous_and_says_so_when_reached():
