@@ -150,6 +150,7 @@ def robustness_asymmetry(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     cases: list[Case] = []
     details: dict[str, object] = {}
     profiles = {}
+    care_needed.care_needed_families([heading for _, heading in headings])  # shared out in a run
     for text, heading in headings:
         profile = care_needed.asymmetry_profile(heading, levels)
         if not profile.certified:
@@ -232,7 +233,9 @@ def early_switch_off_shorter_paths(claim: Claim, printed: tuple[str, ...]) -> Ou
 
     cases: list[Case] = []
     details: dict[str, object] = {}
-    for text, heading in _list(claim, "initial_headings"):
+    headings = _list(claim, "initial_headings")
+    care_needed.care_needed_families([heading for _, heading in headings])  # shared out in a run
+    for text, heading in headings:
         data = care_needed.care_needed_data(theta0=heading)
         family = care_needed.care_needed_solutions(theta0=heading)
         off = np.array([switch_off_times(s) for s in family.solutions])

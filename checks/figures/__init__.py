@@ -15,31 +15,44 @@ from __future__ import annotations
 
 import importlib
 import pkgutil
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from kalman.export.figures import FigureSpec, Progress, no_progress
 
-__all__ = ["FigureSpec", "Progress", "cached_family", "figure_specs", "no_progress"]
-
-
-_FAMILIES: dict[tuple, Any] = {}
+__all__ = [
+    "FigureSpec",
+    "Progress",
+    "cached_families",
+    "cached_family",
+    "figure_specs",
+    "no_progress",
+]
 
 
 def cached_family(
-    key: tuple, make_problems: Callable[[], list], options: Any, progress: Progress
+    make_problems: Callable[[], list], options: Any, progress: Progress = no_progress
 ) -> Any:
-    """``solve_family(make_problems(), options)``, solved once per ``key`` and then reused.
+    """``solve_family(make_problems(), options)``, solved once and then reused.
 
-    Figures and the claims that read their numbers share one computation this way.
+    Figures and the claims that read their numbers share one computation this
+    way, in one process and across the workers of a run, keyed by the content of
+    the problems and options (:func:`kalman.numerics.family_cache.shared_family`).
     """
-    if key not in _FAMILIES:
-        from kalman.numerics.mintime import solve_family
+    return cached_families([make_problems], options, progress)[0]
 
-        _FAMILIES[key] = solve_family(make_problems(), options, progress=progress)
-    else:
-        progress(1, 1)
-    return _FAMILIES[key]
+
+def cached_families(
+    makers: Sequence[Callable[[], list]], options: Any, progress: Progress = no_progress
+) -> list:
+    """:func:`cached_family` of several families, shared out with the other workers of a run.
+
+    The families no other worker is solving are solved first
+    (:func:`kalman.numerics.family_cache.shared_families`).
+    """
+    from kalman.numerics.family_cache import shared_families
+
+    return shared_families([(make(), options) for make in makers], progress=progress)
 
 
 def figure_specs() -> tuple[FigureSpec, ...]:

@@ -17,12 +17,13 @@ sampled paths, measured to the polyline).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import brentq
 
-from kalman.checks.figures import FigureSpec, Progress, cached_family, no_progress
+from kalman.checks.figures import FigureSpec, Progress, cached_families, no_progress
 from kalman.numerics.mintime import (
     FamilySolution,
     MinTimeProblem,
@@ -40,6 +41,7 @@ __all__ = [
     "FIGURE",
     "asymmetry_profile",
     "care_needed_data",
+    "care_needed_families",
     "care_needed_solutions",
     "figure3_problem",
     "crossing_spreads",
@@ -84,13 +86,25 @@ def care_needed_solutions(
 
     By default the grid :data:`ASPECT_RATIOS`, from the initial heading ``theta0``.
     """
+    return care_needed_families((theta0,), aspect_ratios, progress)[0]
+
+
+def care_needed_families(
+    headings: Sequence[float],
+    aspect_ratios: tuple[float, ...] | None = None,
+    progress: Progress = no_progress,
+) -> list[FamilySolution]:
+    """:func:`care_needed_solutions` from every initial heading of ``headings``, in order.
+
+    Solved once per run and shared out with the other workers that need them
+    (:func:`kalman.checks.figures.cached_families`).
+    """
     ratios = tuple(float(r) for r in (ASPECT_RATIOS if aspect_ratios is None else aspect_ratios))
-    return cached_family(
-        ("care_needed", ratios, float(theta0)),
-        lambda: [figure3_problem(r, theta0) for r in ratios],
-        OPTIONS,
-        progress,
-    )
+    makers = [
+        lambda theta0=float(theta0): [figure3_problem(r, theta0) for r in ratios]
+        for theta0 in headings
+    ]
+    return cached_families(makers, OPTIONS, progress)
 
 
 @dataclass(frozen=True)
@@ -148,14 +162,28 @@ def control_steps(solutions: tuple[MinTimeSolution, ...]) -> tuple[np.ndarray, n
 
 
 def _segment_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
-    """Distance of every point to a polyline, shape ``(len(points),)``."""
+    """Distance of every point to a polyline, shape ``(len(points),)``.
+
+    The foot of each point on each segment is clipped to the segment; the
+    coordinates are kept apart (arrays of shape ``(points, segments)``) and the
+    square root is taken after the minimum, which gives the same numbers as the
+    norm of every difference at a third of the cost.
+    """
     a, b = polyline[:-1], polyline[1:]
     ab = b - a
     length2 = np.maximum(np.sum(ab * ab, axis=1), 1e-300)
-    rel = points[:, None, :] - a[None, :, :]
-    w = np.clip(np.einsum("psk,sk->ps", rel, ab) / length2, 0.0, 1.0)
-    nearest = a[None, :, :] + w[..., None] * ab[None, :, :]
-    return np.min(np.linalg.norm(points[:, None, :] - nearest, axis=-1), axis=1)
+    ax, ay, abx, aby = a[:, 0], a[:, 1], ab[:, 0], ab[:, 1]
+    px, py = points[:, 0:1], points[:, 1:2]
+    w = (px - ax) * abx
+    w += (py - ay) * aby
+    w /= length2
+    np.clip(w, 0.0, 1.0, out=w)
+    dx = px - (ax + w * abx)
+    dy = py - (ay + w * aby)
+    dx *= dx
+    dy *= dy
+    dx += dy
+    return np.sqrt(np.min(dx, axis=1))
 
 
 def farthest_point(path: np.ndarray, reference: np.ndarray) -> np.ndarray:

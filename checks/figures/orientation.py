@@ -74,10 +74,7 @@ def orientation_solutions(
     chosen = HEADINGS if headings is None else headings
     headings_key = tuple(float(h) for h in chosen)
     return cached_family(
-        ("orientation", float(aspect_ratio), headings_key),
-        lambda: [orientation_problem(h, aspect_ratio) for h in headings_key],
-        OPTIONS,
-        progress,
+        lambda: [orientation_problem(h, aspect_ratio) for h in headings_key], OPTIONS, progress
     )
 
 

@@ -14,6 +14,15 @@ the function.
 Entries are pickles written atomically (temporary file, then ``os.replace``), so
 two processes deriving the same quantity at once both write a complete file and
 a reader never sees half of one; an unreadable entry is derived again.
+
+:func:`run_cached` is the same store for any value with a text describing its
+inputs (a minimum-time family, for instance: the problems and the options of its
+search).  While a worker computes an entry it holds an advisory lock on it
+(``fcntl.flock``, released by the system if the worker dies), so another worker
+needing the same entry waits for the file instead of computing it a second time;
+:func:`run_cached_all` first computes the entries of a list that no other worker
+holds, so that two workers needing the same list share it out.  A worker waits
+only while it holds no lock itself, so waits cannot form a cycle.
 """
 
 from __future__ import annotations
@@ -23,7 +32,7 @@ import hashlib
 import os
 import pickle
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from importlib import metadata
 from pathlib import Path
@@ -33,12 +42,30 @@ import sympy as sp
 
 from kalman.systems.system import ControlSystem
 
-__all__ = ["CACHE_ENV", "cached_derivation", "library_version", "model_hash", "run_cache"]
+try:  # POSIX; elsewhere entries are not locked (workers may then compute one twice)
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX
+    fcntl = None
+
+__all__ = [
+    "CACHE_ENV",
+    "cached_derivation",
+    "content_hash",
+    "library_version",
+    "model_content",
+    "model_hash",
+    "run_cache",
+    "run_cached",
+    "run_cached_all",
+]
 
 #: environment variable holding the directory of the current run's cache (inherited by workers)
 CACHE_ENV = "KALMAN_DERIVATION_CACHE"
 
 T = TypeVar("T")
+
+#: errors of reading an entry that make it count as absent (it is then computed again)
+_UNREADABLE = (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError, IndexError)
 
 
 @functools.cache
@@ -50,34 +77,62 @@ def library_version() -> str:
         return "unknown"
 
 
+def content_hash(kind: str, content: str) -> str:
+    """SHA-256 of the library version, ``kind`` and the text ``content`` describing the inputs."""
+    text = f"kalman {library_version()}\nkind {kind}\n{content}"
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+_CONTENTS: dict[int, tuple[ControlSystem, str]] = {}
+
+
+def model_content(system: ControlSystem) -> str:
+    """The content of ``system`` as text (name, time, states, controls, parameters, field by ``srepr``).
+
+    Remembered per system object (which it keeps alive), since ``srepr`` is not free.
+    """
+    known = _CONTENTS.get(id(system))
+    if known is None or known[0] is not system:
+        parts = [
+            f"name {system.name}",
+            f"time {sp.srepr(system.time)}",
+            f"states {sp.srepr(sp.Tuple(*system.states))}",
+            f"controls {sp.srepr(sp.Tuple(*system.controls))}",
+            f"parameters {sp.srepr(sp.Tuple(*system.parameters))}",
+            f"field {sp.srepr(sp.ImmutableMatrix(system.field))}",
+        ]
+        known = (system, "\n".join(parts))
+        _CONTENTS[id(system)] = known
+    return known[1]
+
+
 def model_hash(system: ControlSystem, kind: str) -> str:
     """SHA-256 of ``kind``, the library version and the content of ``system``."""
-    parts = [
-        f"kalman {library_version()}",
-        f"kind {kind}",
-        f"name {system.name}",
-        f"time {sp.srepr(system.time)}",
-        f"states {sp.srepr(sp.Tuple(*system.states))}",
-        f"controls {sp.srepr(sp.Tuple(*system.controls))}",
-        f"parameters {sp.srepr(sp.Tuple(*system.parameters))}",
-        f"field {sp.srepr(sp.ImmutableMatrix(system.field))}",
-    ]
-    return hashlib.sha256("\n".join(parts).encode("utf-8")).hexdigest()
+    return content_hash(kind, model_content(system))
 
 
-_KEYS: dict[tuple[int, str], tuple[ControlSystem, str]] = {}
-
-#: values read or derived in this process, by cache file (a new run has a new directory)
+#: values read or computed in this process, by cache file (a new run has a new directory)
 _VALUES: dict[Path, object] = {}
 
+#: how many entry locks this process holds (it waits for another lock only when it holds none)
+_HELD = [0]
 
-def _key(system: ControlSystem, kind: str) -> str:
-    """:func:`model_hash`, remembered per system object (which it keeps alive)."""
-    known = _KEYS.get((id(system), kind))
-    if known is None or known[0] is not system:
-        known = (system, model_hash(system, kind))
-        _KEYS[(id(system), kind)] = known
-    return known[1]
+
+def _entry(kind: str, content: str) -> Path | None:
+    """The file of an entry in the current run's directory (``None`` outside a run)."""
+    directory = os.environ.get(CACHE_ENV)
+    if not directory:
+        return None
+    return Path(directory) / f"{kind}-{content_hash(kind, content)}.pickle"
+
+
+def _load(path: Path) -> tuple[bool, object]:
+    """``(True, value)`` for a readable entry, ``(False, None)`` otherwise."""
+    try:
+        with path.open("rb") as stream:
+            return True, pickle.load(stream)
+    except _UNREADABLE:
+        return False, None
 
 
 def _store(path: Path, value: object) -> None:
@@ -89,6 +144,98 @@ def _store(path: Path, value: object) -> None:
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
+
+
+@contextmanager
+def _claimed(path: Path, wait: bool) -> Iterator[bool]:
+    """Hold the lock of the entry ``path``; yields whether it was acquired.
+
+    Waits for it only if ``wait`` and this process holds no other lock; otherwise
+    yields ``False`` at once when another process holds it.
+    """
+    if fcntl is None:
+        yield True
+        return
+    try:
+        handle = os.open(path.with_suffix(".lock"), os.O_CREAT | os.O_RDWR, 0o600)
+    except OSError:
+        yield True  # a lock that cannot be made is only a chance of computing twice
+        return
+    try:
+        flags = fcntl.LOCK_EX if wait and not _HELD[0] else fcntl.LOCK_EX | fcntl.LOCK_NB
+        try:
+            fcntl.flock(handle, flags)
+        except OSError:  # held by another process (BlockingIOError) or not lockable
+            yield False
+            return
+        _HELD[0] += 1
+        try:
+            yield True
+        finally:
+            _HELD[0] -= 1
+            fcntl.flock(handle, fcntl.LOCK_UN)
+    finally:
+        os.close(handle)
+
+
+def _compute_and_store(path: Path, compute: Callable[[], T]) -> T:
+    value = compute()
+    try:
+        _store(path, value)
+    except (OSError, pickle.PicklingError, TypeError, AttributeError):
+        pass  # a cache that cannot be written is only a slower run
+    return value
+
+
+def run_cached(kind: str, content: str, compute: Callable[[], T]) -> T:
+    """``compute()``, stored in the current run's cache under ``kind`` and ``content``.
+
+    Parameters
+    ----------
+    kind : str
+        What is computed (part of the key and of the file name).
+    content : str
+        A text that determines the value: every input of ``compute``, exactly
+        (floats by ``repr``).  A different text is a different entry.
+    compute : callable
+        Computes the value; called only when no worker of the run has stored it.
+
+    Outside a run (no :func:`run_cache`) this is ``compute()``.  Inside one, a
+    value stored by any worker is read; one that another worker is computing is
+    waited for (unless this process is itself inside a computation holding a
+    lock, when it computes the value too).
+    """
+    path = _entry(kind, content)
+    if path is None:
+        return compute()
+    if path in _VALUES:
+        return _VALUES[path]
+    found, value = _load(path)
+    if not found:
+        with _claimed(path, wait=True):
+            found, value = _load(path)  # stored while this process waited
+            if not found:
+                value = _compute_and_store(path, compute)
+    _VALUES[path] = value
+    return value
+
+
+def run_cached_all(entries: Sequence[tuple[str, str, Callable[[], T]]]) -> list[T]:
+    """:func:`run_cached` of every ``(kind, content, compute)``, sharing the work with other workers.
+
+    First every entry that is neither stored nor being computed by another
+    worker is computed, in order; then the others are read, waiting for those
+    still being computed.  Two workers asking for the same list at once thus
+    compute about half of it each, and neither computes an entry twice.
+    """
+    for kind, content, compute in entries:
+        path = _entry(kind, content)
+        if path is None or path in _VALUES or path.exists():
+            continue
+        with _claimed(path, wait=False) as mine:
+            if mine and not path.exists():
+                _VALUES[path] = _compute_and_store(path, compute)
+    return [run_cached(kind, content, compute) for kind, content, compute in entries]
 
 
 def cached_derivation(kind: str) -> Callable[[Callable[[ControlSystem], T]], Callable]:
@@ -103,23 +250,9 @@ def cached_derivation(kind: str) -> Callable[[Callable[[ControlSystem], T]], Cal
     def decorate(derive: Callable[[ControlSystem], T]) -> Callable[[ControlSystem], T]:
         @functools.wraps(derive)
         def cached(system: ControlSystem) -> T:
-            directory = os.environ.get(CACHE_ENV)
-            if not directory or not isinstance(system, ControlSystem):
+            if not os.environ.get(CACHE_ENV) or not isinstance(system, ControlSystem):
                 return derive(system)
-            path = Path(directory) / f"{kind}-{_key(system, kind)}.pickle"
-            if path in _VALUES:
-                return _VALUES[path]
-            try:
-                with path.open("rb") as stream:
-                    value = pickle.load(stream)
-            except (OSError, pickle.UnpicklingError, EOFError, AttributeError):
-                value = derive(system)
-                try:
-                    _store(path, value)
-                except (OSError, pickle.PicklingError, TypeError, AttributeError):
-                    pass  # a cache that cannot be written is only a slower run
-            _VALUES[path] = value
-            return value
+            return run_cached(kind, model_content(system), lambda: derive(system))
 
         return cached
 
