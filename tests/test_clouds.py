@@ -305,3 +305,67 @@ def test_figure_defaults_are_the_claim_data():
     assert defaults["amplitude"].default == pytest.approx(checks._value(data, "amplitude"))
     assert CASES["rest_half"] == (checks._value(data, "ubar_rest"), checks._value(data, "theta_d"))
     assert CASES["shear_quarter"][0] == checks._value(data, "ubar_shear")
+
+
+def _one_by_one(system, draws, times, rtol, atol):
+    """The perturbed trajectories of a cloud, each integrated alone by ``simulate``."""
+    from kalman.numerics.simulate import simulate
+
+    z0 = (0.0, 0.0, math.pi / 4)
+    runs = [
+        simulate(
+            system,
+            RandomControl(0.0, tuple(d), APPENDIX_C_AMPLITUDE, APPENDIX_C_FREQUENCIES).control(),
+            z0,
+            (0.0, float(times[-1])),
+            E2,
+            t_eval=times,
+            rtol=rtol,
+            atol=atol,
+        ).z
+        for d in draws
+    ]
+    return np.stack(runs)
+
+
+@pytest.mark.parametrize("rtol", [1e-12, 5e-14], ids=["one stack", "stacks of five"])
+def test_batched_trajectories_agree_with_separate_integrations(rtol):
+    """simulate_batch gives each trajectory to its tolerance (also when cut into stacks)."""
+    from kalman.numerics.batched import SMALLEST_RTOL, simulate_batch
+    from kalman.numerics.clouds import _appendix_c_control
+
+    system = swimmer_in_shear()
+    draws = uniform_draws(10, 3)
+    times = np.linspace(0.0, 1.0, 11)
+    columns = tuple(draws.T)
+    batched = simulate_batch(
+        system,
+        lambda t: _appendix_c_control(
+            0.0, columns, APPENDIX_C_AMPLITUDE, APPENDIX_C_FREQUENCIES, t, np.sin
+        ),
+        np.repeat([[0.0, 0.0, math.pi / 4]], len(draws), axis=0),
+        times,
+        E2,
+        rtol=rtol,
+        atol=rtol,
+    )
+    alone = _one_by_one(system, draws, times, rtol, rtol)
+    assert batched.shape == alone.shape == (10, 11, 3)
+    assert int((rtol / SMALLEST_RTOL) ** 2) == (2028 if rtol == 1e-12 else 5)
+    assert np.max(np.abs(batched - alone)) < 1e-11
+    assert np.array_equal(batched[:, 0], alone[:, 0])  # the initial states exactly
+    assert np.max(np.abs(batched[:, -1] - batched[0, -1])) > 1e-4  # the controls differ
+
+
+def test_batched_trajectories_reject_bad_shapes():
+    """simulate_batch names the argument of a wrong initial state or time grid."""
+    from kalman.numerics.batched import simulate_batch
+
+    system = swimmer_in_shear()
+    zero = lambda t: np.zeros(2)
+    with pytest.raises(ParameterError, match=r"z0: must have shape \(K, 3\)"):
+        simulate_batch(system, zero, np.zeros((2, 2)), [0.0, 1.0], E2)
+    with pytest.raises(ParameterError, match="t_eval: must be at least two"):
+        simulate_batch(system, zero, np.zeros((2, 3)), [1.0, 0.0], E2)
+    with pytest.raises(ParameterError, match="rtol: must be a positive number"):
+        simulate_batch(system, zero, np.zeros((2, 3)), [0.0, 1.0], E2, rtol=0.0)

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-import kalman.checks.figures
+import kalman.numerics.family_cache as family_cache
 from kalman.checks.figures import care_needed, figure_specs, orientation
 from kalman.claims.registry import ClaimsError, Verdict, load_registry, registered_check
 
@@ -26,7 +26,7 @@ def small_grids(monkeypatch):
     """Figure 3 on r in {1, 1.5, 2} and Appendix D on four headings, with empty caches."""
     monkeypatch.setattr(care_needed, "ASPECT_RATIOS", (1.0, 1.5, 2.0))
     monkeypatch.setattr(care_needed, "_DATA", {})
-    monkeypatch.setattr(kalman.checks.figures, "_FAMILIES", {})
+    monkeypatch.setattr(family_cache, "_SOLVED", {})
     headings = (0.0, 3 * math.pi / 8, math.pi, 3 * math.pi / 2)
     monkeypatch.setattr(orientation, "HEADINGS", headings)
     monkeypatch.setattr(orientation, "_DATA", {})

@@ -41,7 +41,7 @@ def test_a_run_derives_once_and_reads_the_disk_afterwards():
         first = _traced_jacobian(system)
         derivation_cache._VALUES.clear()  # as in another worker process
         second = _traced_jacobian(system)
-        files = sorted(p.name for p in directory.iterdir())
+        files = sorted(p.name for p in directory.glob("*.pickle"))  # and its lock
     assert CALLS == [system.name]
     assert second == first == system.field.jacobian(sp.Matrix(system.states))
     assert files == [f"test-trace-{model_hash(system, 'test-trace')}.pickle"]

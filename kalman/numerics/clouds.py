@@ -27,6 +27,7 @@ import sympy as sp
 from kalman.analysis.controllability import kalman_matrix
 from kalman.analysis.linearise import linearise
 from kalman.errors import ModelError, ParameterError
+from kalman.numerics.batched import simulate_batch
 from kalman.numerics.codegen import lambdified
 from kalman.numerics.simulate import SmoothControl, simulate
 from kalman.systems.system import ControlSystem, numeric_parameter
@@ -46,6 +47,13 @@ __all__ = [
 
 #: Number of parameters of one draw: ``u1, u2, omega1, omega2, phi1, phi2``.
 DRAW_SIZE = 6
+
+
+def _appendix_c_control(reference, draw, amplitude, frequencies, t, sin):
+    """``ubar + a (u1 sin(f1 w1 t + phi1) + u2 sin(f2 w2 t + phi2))``; ``draw`` entries may be arrays."""
+    u1, u2, w1, w2, phi1, phi2 = draw
+    f1, f2 = frequencies
+    return reference + amplitude * (u1 * sin(f1 * w1 * t + phi1) + u2 * sin(f2 * w2 * t + phi2))
 
 
 @dataclass(frozen=True)
@@ -83,11 +91,10 @@ class RandomControl:
 
     def __call__(self, t: float | np.ndarray) -> float | np.ndarray:
         """The control at ``t`` (``math`` for a scalar, NumPy for an array)."""
-        u1, u2, w1, w2, phi1, phi2 = self.draw
-        f1, f2 = self.frequencies
         sin = np.sin if isinstance(t, np.ndarray) else math.sin
-        wave = u1 * sin(f1 * w1 * t + phi1) + u2 * sin(f2 * w2 * t + phi2)
-        return self.reference + self.amplitude * wave
+        return _appendix_c_control(
+            self.reference, self.draw, self.amplitude, self.frequencies, t, sin
+        )
 
     def control(self) -> SmoothControl:
         """As a :class:`~kalman.numerics.simulate.SmoothControl` (smooth: no breakpoints)."""
@@ -162,7 +169,9 @@ def controllability_cloud(
     :func:`uniform_draws` (``count``, ``seed``) and the given amplitude and
     frequency multipliers;
     the reference is the trajectory under the constant ``ubar``.  The paper
-    does not state the final time; ``t_final`` defaults to ``1``.
+    does not state the final time; ``t_final`` defaults to ``1``.  The
+    perturbed trajectories are integrated together
+    (:func:`kalman.numerics.batched.simulate_batch`), each to ``rtol``, ``atol``.
     """
     if len(system.controls) != 1:
         raise ModelError("system: a controllability cloud needs exactly one control")
@@ -178,13 +187,21 @@ def controllability_cloud(
     )
     reference = run(ubar)
     draws = uniform_draws(count, seed)
-    perturbed = [
-        run(RandomControl(ubar, tuple(d), amplitude, frequencies).control()).z for d in draws
-    ]
+    first = RandomControl(ubar, tuple(draws[0]), amplitude, frequencies)  # validated
+    columns = tuple(draws.T)
+    perturbed = simulate_batch(
+        system,
+        lambda t: _appendix_c_control(ubar, columns, first.amplitude, first.frequencies, t, np.sin),
+        np.repeat(reference.z[:1], count, axis=0),
+        times,
+        parameters,
+        rtol=rtol,
+        atol=atol,
+    )
     return Cloud(
         t=reference.t,
         reference=np.asarray(reference.z, dtype=float),
-        perturbed=np.stack(perturbed).astype(float),
+        perturbed=perturbed,
         states=reference.states,
         reference_control=ubar,
     )
