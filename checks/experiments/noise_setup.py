@@ -15,6 +15,7 @@ from kalman.numerics.small_noise import (
     small_noise_amplification,
     small_noise_covariance,
 )
+from kalman.systems.derivation_cache import content_hash, model_content, run_cached
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem, numeric_parameter
 
@@ -69,14 +70,19 @@ def paper_small_noise_amplification(
     if isinstance(half_periods, bool) or not isinstance(half_periods, int) or half_periods < 1:
         raise ParameterError(f"half_periods: must be a positive integer, got {half_periods!r}")
     theta0 = sp.sympify(theta0)
-    key = (sp.srepr(system.field), system.states, system.controls, sp.srepr(theta0), half_periods)
-    if key not in _PAPER_CACHE:
-        _PAPER_CACHE[key] = _paper_amplification(system, theta0, half_periods)
+    content = f"{model_content(system)}\ntheta0 {sp.srepr(theta0)}\nhalf_periods {half_periods}"
+    key = content_hash(_KIND, content)
+    if key not in _PAPER_CACHE:  # and across the workers of a run, through its cache
+        _PAPER_CACHE[key] = run_cached(
+            _KIND, content, lambda: _paper_amplification(system, theta0, half_periods)
+        )
     return _PAPER_CACHE[key]
 
 
-#: results of :func:`paper_small_noise_amplification`, by the system's field and the set-up
-_PAPER_CACHE: dict[tuple, SmallNoiseAmplification] = {}
+_KIND = "paper-small-noise-amplification"
+
+#: results of :func:`paper_small_noise_amplification` in this process, by content hash
+_PAPER_CACHE: dict[str, SmallNoiseAmplification] = {}
 
 
 def _paper_amplification(
