@@ -14,7 +14,7 @@ import numpy as np
 import sympy as sp
 
 from kalman.analysis.pontryagin import hamiltonian, singular_control
-from kalman.checks.figures import care_needed, orientation
+from kalman.checks.figures import cached_families, care_needed, orientation
 from kalman.checks.policy import Case, digit_tolerances, sweep_outcome
 from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check
 from kalman.numerics.certificate import certify
@@ -336,6 +336,9 @@ def orientation_min_time(claim: Claim, printed: tuple[str, ...]) -> Outcome:
         _same(claim, key, pair[0], stated[0])
         _same(claim, key, pair[1], stated[1])
     periods = _list(claim, "heading_periods")
+    shapes = _list(claim, "aspect_ratios")
+    requests = [care_needed.family_request()] + [orientation.family_request(r) for _, r in shapes]
+    cached_families(requests)  # solved once per run, shared out with the other workers
     u_singular = _singular_control_value()
     figure3 = np.array([s.T for s in care_needed.care_needed_solutions().solutions])
     scale = _relative_range(figure3)
@@ -344,7 +347,7 @@ def orientation_min_time(claim: Claim, printed: tuple[str, ...]) -> Outcome:
         "Figure 3 minimal times over r in [1, 2], relative range (the comparison)": _g(scale)
     }
     label = lambda h: f"theta_f = {h / math.pi:g} pi"
-    for r_text, r in _list(claim, "aspect_ratios"):
+    for r_text, r in shapes:
         family = orientation.orientation_solutions(r)
         certified = [s.certificate.passed for s in family.solutions]
         if not all(certified):
@@ -399,6 +402,7 @@ def command_law_numerics(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """Structure of ``bangarc`` and a passed certificate for every computed optimum."""
     u_singular = _singular_control_value()
     cases = []
+    cached_families([care_needed.family_request(), orientation.family_request()])  # shared out
     fig3 = care_needed.care_needed_solutions()
     for r, s in zip(care_needed.ASPECT_RATIOS, fig3.solutions):
         cases.append((f"Figure 3, r = {r:g}", care_needed.figure3_problem(r), s))

@@ -21,38 +21,31 @@ from typing import Any
 from kalman.export.figures import FigureSpec, Progress, no_progress
 
 __all__ = [
+    "FamilyRequest",
     "FigureSpec",
     "Progress",
     "cached_families",
-    "cached_family",
     "figure_specs",
     "no_progress",
 ]
 
 
-def cached_family(
-    make_problems: Callable[[], list], options: Any, progress: Progress = no_progress
-) -> Any:
-    """``solve_family(make_problems(), options)``, solved once and then reused.
+#: a family as a figure module describes it: a function making its problems, and the options
+FamilyRequest = tuple[Callable[[], list], Any]
+
+
+def cached_families(requests: Sequence[FamilyRequest], progress: Progress = no_progress) -> list:
+    """``solve_family(make_problems(), options)`` of every request, each solved once and reused.
 
     Figures and the claims that read their numbers share one computation this
     way, in one process and across the workers of a run, keyed by the content of
-    the problems and options (:func:`kalman.numerics.family_cache.shared_family`).
-    """
-    return cached_families([make_problems], options, progress)[0]
-
-
-def cached_families(
-    makers: Sequence[Callable[[], list]], options: Any, progress: Progress = no_progress
-) -> list:
-    """:func:`cached_family` of several families, shared out with the other workers of a run.
-
-    The families no other worker is solving are solved first
-    (:func:`kalman.numerics.family_cache.shared_families`).
+    the problems and options (:mod:`kalman.numerics.family_cache`).  The families
+    no other worker is solving are solved first, so a claim needing several
+    families does not wait for one while another is still to be solved.
     """
     from kalman.numerics.family_cache import shared_families
 
-    return shared_families([(make(), options) for make in makers], progress=progress)
+    return shared_families([(make(), options) for make, options in requests], progress=progress)
 
 
 def figure_specs() -> tuple[FigureSpec, ...]:

@@ -23,7 +23,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from kalman.checks.figures import FigureSpec, Progress, cached_families, no_progress
+from kalman.checks.figures import (
+    FamilyRequest,
+    FigureSpec,
+    Progress,
+    cached_families,
+    no_progress,
+)
 from kalman.numerics.mintime import (
     FamilySolution,
     MinTimeProblem,
@@ -45,6 +51,7 @@ __all__ = [
     "care_needed_solutions",
     "figure3_problem",
     "crossing_spreads",
+    "family_request",
     "farthest_point",
     "path_distance",
 ]
@@ -99,12 +106,16 @@ def care_needed_families(
     Solved once per run and shared out with the other workers that need them
     (:func:`kalman.checks.figures.cached_families`).
     """
+    return cached_families([family_request(h, aspect_ratios) for h in headings], progress)
+
+
+def family_request(
+    theta0: float = math.pi / 2, aspect_ratios: tuple[float, ...] | None = None
+) -> FamilyRequest:
+    """The Figure 3 family from ``theta0`` as a request for :func:`~kalman.checks.figures.cached_families`."""
     ratios = tuple(float(r) for r in (ASPECT_RATIOS if aspect_ratios is None else aspect_ratios))
-    makers = [
-        lambda theta0=float(theta0): [figure3_problem(r, theta0) for r in ratios]
-        for theta0 in headings
-    ]
-    return cached_families(makers, OPTIONS, progress)
+    theta0 = float(theta0)
+    return (lambda: [figure3_problem(r, theta0) for r in ratios]), OPTIONS
 
 
 @dataclass(frozen=True)

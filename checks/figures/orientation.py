@@ -17,7 +17,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kalman.checks.figures import FigureSpec, Progress, cached_family, no_progress
+from kalman.checks.figures import (
+    FamilyRequest,
+    FigureSpec,
+    Progress,
+    cached_families,
+    no_progress,
+)
 from kalman.checks.figures.care_needed import control_steps
 from kalman.numerics.mintime import FamilySolution, MinTimeProblem, SearchOptions, states_at
 from kalman.numerics.simulate import shape_parameters
@@ -28,6 +34,7 @@ __all__ = [
     "FIGURE",
     "HEADINGS",
     "OrientationData",
+    "family_request",
     "orientation_data",
     "orientation_problem",
     "orientation_solutions",
@@ -71,11 +78,15 @@ def orientation_solutions(
 
     By default the headings :data:`HEADINGS`.
     """
-    chosen = HEADINGS if headings is None else headings
-    headings_key = tuple(float(h) for h in chosen)
-    return cached_family(
-        lambda: [orientation_problem(h, aspect_ratio) for h in headings_key], OPTIONS, progress
-    )
+    return cached_families([family_request(aspect_ratio, headings)], progress)[0]
+
+
+def family_request(
+    aspect_ratio: float = ASPECT_RATIO, headings: tuple[float, ...] | None = None
+) -> FamilyRequest:
+    """The Appendix D family as a request for :func:`~kalman.checks.figures.cached_families`."""
+    chosen = tuple(float(h) for h in (HEADINGS if headings is None else headings))
+    return (lambda: [orientation_problem(h, aspect_ratio) for h in chosen]), OPTIONS
 
 
 @dataclass(frozen=True)
