@@ -94,6 +94,21 @@ def simulate_batch(
     ``n`` states, ``m`` controls, ``K`` trajectories, ``M`` output times.  The
     stacked vector handed to ``solve_ivp`` is ``z[i, k]`` flattened with the
     state ``i`` outermost: ``(x_1 .. x_K, y_1 .. y_K, ...)``.
+
+    Examples
+    --------
+    Two headings of the swimmer of eq. (2) with the flow off swim straight:
+
+    >>> import numpy as np
+    >>> from kalman.systems.models import swimmer_in_shear
+    >>> z = simulate_batch(
+    ...     swimmer_in_shear(), lambda t: np.zeros(2),
+    ...     [[0.0, 0.0, 0.0], [0.0, 0.0, np.pi / 2]], [0.0, 0.5, 1.0], {"E": 0.0},
+    ... )
+    >>> z.shape
+    (2, 3, 3)
+    >>> bool(np.allclose(z[:, -1], [[1.0, 0.0, 0.0], [0.0, 1.0, np.pi / 2]], atol=1e-12))
+    True
     """
     if not isinstance(system, ControlSystem):
         raise ModelError(f"system: must be a ControlSystem, got {type(system).__name__}")
