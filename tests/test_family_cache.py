@@ -176,3 +176,39 @@ def test_an_entry_needed_while_holding_a_lock_is_computed_not_waited_for():
             release.set()
             other.join(30)
     assert value == "own"  # no wait (which would deadlock if the other waited for "outer")
+
+
+def test_two_workers_sharing_families_report_as_one(monkeypatch, tmp_path):
+    """-j 2 on the two claims sharing the Figure 3 families solves each once, as the serial run."""
+    import kalman.claims.report as report
+    from kalman.checks.figures import care_needed
+    from kalman.claims.registry import load_registry
+    from kalman.claims.report import render_json, run_claims
+
+    monkeypatch.setenv("KALMAN_CACHE_DIR", str(tmp_path))  # a history of this test only
+    monkeypatch.setattr(care_needed, "ASPECT_RATIOS", (1.0, 1.5, 2.0))  # inherited by the workers
+    monkeypatch.setattr(care_needed, "_DATA", {})
+    registry = load_registry()
+    ids = ["robustness-asymmetry", "early-switch-off-shorter-paths"]
+    claims = [
+        dataclasses.replace(c, data={**c.data, "grid_points": "3"}) if c.id == ids[0] else c
+        for c in registry.select(ids).claims
+    ]
+    selected = dataclasses.replace(registry.select(ids), claims=tuple(claims))
+    monkeypatch.setattr(report, "load_registry", lambda folders=(): selected)  # in the workers
+    log = tmp_path / "solves"
+
+    def logged(problems, options, **kwargs):
+        with log.open("a") as stream:  # one line per real solve, from any process
+            stream.write(f"{len(problems)}\n")
+        return solve_family(problems, options, **kwargs)
+
+    monkeypatch.setattr(family_cache, "solve_family", logged)
+    _forget_in_process()
+    parallel = render_json(run_claims(selected, jobs=2))
+    assert log.read_text().split() == ["3"] * 4  # four headings, each solved once by one worker
+    _forget_in_process()
+    monkeypatch.setattr(care_needed, "_DATA", {})
+    serial = render_json(run_claims(selected, jobs=1))
+    assert parallel == serial
+    assert '"verdict": "inconclusive"' not in serial
