@@ -30,6 +30,7 @@ from kalman.checks.figures import (
     cached_families,
     no_progress,
 )
+from kalman.numerics.family_cache import family_content
 from kalman.numerics.mintime import (
     FamilySolution,
     MinTimeProblem,
@@ -38,6 +39,7 @@ from kalman.numerics.mintime import (
     states_at,
 )
 from kalman.numerics.simulate import shape_parameters
+from kalman.systems.derivation_cache import run_cached
 from kalman.systems.models import swimmer_in_shear
 
 __all__ = [
@@ -253,6 +255,20 @@ def care_needed_data(
         progress(1, 1)
         return _DATA[key]
     family = care_needed_solutions(ASPECT_RATIOS, progress, theta0)
+    make_problems, options = family_request(theta0)
+    content = "\n".join(
+        [
+            family_content(make_problems(), options),
+            f"nominal {NOMINAL!r}, level {CROSSING_LEVEL!r}, samples {PATH_SAMPLES!r}",
+        ]
+    )  # what the data depend on: the family and this module's constants
+    data = run_cached("figure3-data", content, lambda: _cross_applications(family, theta0))
+    _DATA[key] = data
+    return data
+
+
+def _cross_applications(family: FamilySolution, theta0: float) -> CareNeededData:
+    """The data of Figure 3 from its solved family (see :func:`care_needed_data`)."""
     solutions = family.solutions
     ratios = np.array(ASPECT_RATIOS)
     nominal = int(np.argmin(np.abs(ratios - NOMINAL)))
@@ -276,7 +292,7 @@ def care_needed_data(
     distances = {
         name: np.array([path_distance(p, reference) for p in panels[name][0]]) for name in panels
     }
-    data = CareNeededData(
+    return CareNeededData(
         aspect_ratios=ratios,
         nominal=nominal,
         minimum_times=np.array([s.T for s in solutions]),
@@ -292,8 +308,6 @@ def care_needed_data(
         distance_b=distances["b"],
         target=target,
     )
-    _DATA[key] = data
-    return data
 
 
 @dataclass(frozen=True)
