@@ -51,6 +51,13 @@ def claim_cpu(claim_id: str) -> tuple[float, str]:
     return cpu, verdict
 
 
+def measure(ids: Sequence[str] | None = None) -> dict[str, tuple[float, str]]:
+    """CPU seconds and verdict of every claim of ``ids`` (default: all), each run alone."""
+    from kalman.claims.registry import load_registry
+
+    return {i: claim_cpu(i) for i in (list(ids) if ids else load_registry().ids())}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Print the CPU time of every claim (costliest first) and the total."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -68,7 +75,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if unknown:
         print(f"bench_claims: unknown claim ids {unknown}", file=sys.stderr)
         return 2
-    costs = {i: claim_cpu(i) for i in ids}
+    costs = measure(ids)
     width = max(len(i) for i in ids)
     for claim_id, (cpu, verdict) in sorted(costs.items(), key=lambda kv: -kv[1][0]):
         print(f"{claim_id:<{width}}  {cpu:7.2f} s CPU  {verdict}")

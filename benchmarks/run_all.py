@@ -7,6 +7,8 @@ Runs, in this one process (the ``kalman check`` runs as timed child processes):
   (CPU time), on the default backend and on the NumPy fallback;
 * :mod:`bench_mintime` -- the structured minimum-time solver against CasADi + IPOPT
   at ``N = 200`` (wall time, side by side);
+* :mod:`bench_claims` -- every claim alone in a forked child (CPU time): the
+  costliest one and the sum;
 * :mod:`bench_check` -- the whole ``kalman check``, serial and ``-j 2`` (wall time).
 
 It prints one table (measure, value, target, met) and writes it to
@@ -34,6 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import bench_check
+import bench_claims
 import bench_codegen
 import bench_noise
 
@@ -42,7 +45,7 @@ DOC = HERE.parent / "docs" / "performance.md"
 
 #: the line of ``docs/performance.md`` after which this script writes; the text above is prose
 MARKER = "<!-- measured: everything below is written by benchmarks/run_all.py -->"
-NAMES = ("codegen", "noise", "mintime", "check")
+NAMES = ("codegen", "noise", "mintime", "claims", "check")
 
 
 @dataclass(frozen=True)
@@ -115,6 +118,20 @@ def mintime_rows(quick: bool) -> list[Row]:
                 median, " x", f">= {MINTIME_TARGET:g}", median >= MINTIME_TARGET)]  # fmt: skip
 
 
+def claims_rows(quick: bool) -> list[Row]:
+    """The CPU time of the costliest claim run alone, and of all claims each alone."""
+    if not hasattr(os, "fork"):
+        print("claims skipped: needs os.fork (POSIX)")
+        return []
+    costs = bench_claims.measure()
+    worst = max(costs, key=lambda i: costs[i][0])
+    seconds = costs[worst][0]
+    total = sum(cpu for cpu, _ in costs.values())
+    return [Row(f"costliest claim alone ({worst}), CPU", seconds, " s",
+                f"<= {bench_claims.TARGET:g} s", seconds <= bench_claims.TARGET),
+            Row(f"all {len(costs)} claims, each alone, CPU", total, " s", "-", None)]  # fmt: skip
+
+
 #: worker counts of the timed ``kalman check`` runs (``--check-jobs``)
 CHECK_JOBS: list[int] = [1, 2]
 
@@ -147,6 +164,7 @@ RUNNERS: dict[str, Callable[[bool], list[Row]]] = {
     "codegen": codegen_rows,
     "noise": noise_rows,
     "mintime": mintime_rows,
+    "claims": claims_rows,
     "check": check_rows,
 }
 
