@@ -136,7 +136,19 @@ def simulate_batch(
     )
 
 
-def _integrate(field, controls, start, times, p, m, rtol, atol, method, first, largest):
+def _integrate(
+    field: Callable[..., np.ndarray],
+    controls: Callable[[float], np.ndarray],
+    start: np.ndarray,
+    times: np.ndarray,
+    p: list[float],
+    m: int,
+    rtol: float,
+    atol: float,
+    method: str,
+    first: int,
+    largest: int,
+) -> np.ndarray:
     """The trajectories ``first .. first + largest - 1`` of :func:`simulate_batch`, stacked."""
     total = start.shape[0]
     chosen = slice(first, min(first + largest, total))

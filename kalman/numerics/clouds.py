@@ -18,7 +18,7 @@ sines, :class:`RandomControl`) form a cloud; this module measures its shape:
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,7 +49,14 @@ __all__ = [
 DRAW_SIZE = 6
 
 
-def _appendix_c_control(reference, draw, amplitude, frequencies, t, sin):
+def _appendix_c_control(
+    reference: float,
+    draw: Sequence,
+    amplitude: float,
+    frequencies: tuple[float, float],
+    t: float | np.ndarray,
+    sin: Callable,
+) -> float | np.ndarray:
     """``ubar + a (u1 sin(f1 w1 t + phi1) + u2 sin(f2 w2 t + phi2))``; ``draw`` entries may be arrays."""
     u1, u2, w1, w2, phi1, phi2 = draw
     f1, f2 = frequencies
