@@ -15,31 +15,37 @@ from __future__ import annotations
 
 import importlib
 import pkgutil
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from kalman.export.figures import FigureSpec, Progress, no_progress
 
-__all__ = ["FigureSpec", "Progress", "cached_family", "figure_specs", "no_progress"]
+__all__ = [
+    "FamilyRequest",
+    "FigureSpec",
+    "Progress",
+    "cached_families",
+    "figure_specs",
+    "no_progress",
+]
 
 
-_FAMILIES: dict[tuple, Any] = {}
+#: a family as a figure module describes it: a function making its problems, and the options
+FamilyRequest = tuple[Callable[[], list], Any]
 
 
-def cached_family(
-    key: tuple, make_problems: Callable[[], list], options: Any, progress: Progress
-) -> Any:
-    """``solve_family(make_problems(), options)``, solved once per ``key`` and then reused.
+def cached_families(requests: Sequence[FamilyRequest], progress: Progress = no_progress) -> list:
+    """``solve_family(make_problems(), options)`` of every request, each solved once and reused.
 
-    Figures and the claims that read their numbers share one computation this way.
+    Figures and the claims that read their numbers share one computation this
+    way, in one process and across the workers of a run, keyed by the content of
+    the problems and options (:mod:`kalman.numerics.family_cache`).  The families
+    no other worker is solving are solved first, so a claim needing several
+    families does not wait for one while another is still to be solved.
     """
-    if key not in _FAMILIES:
-        from kalman.numerics.mintime import solve_family
+    from kalman.numerics.family_cache import shared_families
 
-        _FAMILIES[key] = solve_family(make_problems(), options, progress=progress)
-    else:
-        progress(1, 1)
-    return _FAMILIES[key]
+    return shared_families([(make(), options) for make, options in requests], progress=progress)
 
 
 def figure_specs() -> tuple[FigureSpec, ...]:

@@ -17,12 +17,20 @@ sampled paths, measured to the polyline).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import brentq
 
-from kalman.checks.figures import FigureSpec, Progress, cached_family, no_progress
+from kalman.checks.figures import (
+    FamilyRequest,
+    FigureSpec,
+    Progress,
+    cached_families,
+    no_progress,
+)
+from kalman.numerics.family_cache import family_content
 from kalman.numerics.mintime import (
     FamilySolution,
     MinTimeProblem,
@@ -31,6 +39,7 @@ from kalman.numerics.mintime import (
     states_at,
 )
 from kalman.numerics.simulate import shape_parameters
+from kalman.systems.derivation_cache import run_cached
 from kalman.systems.models import swimmer_in_shear
 
 __all__ = [
@@ -40,9 +49,11 @@ __all__ = [
     "FIGURE",
     "asymmetry_profile",
     "care_needed_data",
+    "care_needed_families",
     "care_needed_solutions",
     "figure3_problem",
     "crossing_spreads",
+    "family_request",
     "farthest_point",
     "path_distance",
 ]
@@ -84,13 +95,29 @@ def care_needed_solutions(
 
     By default the grid :data:`ASPECT_RATIOS`, from the initial heading ``theta0``.
     """
+    return care_needed_families((theta0,), aspect_ratios, progress)[0]
+
+
+def care_needed_families(
+    headings: Sequence[float],
+    aspect_ratios: tuple[float, ...] | None = None,
+    progress: Progress = no_progress,
+) -> list[FamilySolution]:
+    """:func:`care_needed_solutions` from every initial heading of ``headings``, in order.
+
+    Solved once per run and shared out with the other workers that need them
+    (:func:`kalman.checks.figures.cached_families`).
+    """
+    return cached_families([family_request(h, aspect_ratios) for h in headings], progress)
+
+
+def family_request(
+    theta0: float = math.pi / 2, aspect_ratios: tuple[float, ...] | None = None
+) -> FamilyRequest:
+    """The Figure 3 family from ``theta0`` as a request for :func:`~kalman.checks.figures.cached_families`."""
     ratios = tuple(float(r) for r in (ASPECT_RATIOS if aspect_ratios is None else aspect_ratios))
-    return cached_family(
-        ("care_needed", ratios, float(theta0)),
-        lambda: [figure3_problem(r, theta0) for r in ratios],
-        OPTIONS,
-        progress,
-    )
+    theta0 = float(theta0)
+    return (lambda: [figure3_problem(r, theta0) for r in ratios]), OPTIONS
 
 
 @dataclass(frozen=True)
@@ -148,14 +175,28 @@ def control_steps(solutions: tuple[MinTimeSolution, ...]) -> tuple[np.ndarray, n
 
 
 def _segment_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
-    """Distance of every point to a polyline, shape ``(len(points),)``."""
+    """Distance of every point to a polyline, shape ``(len(points),)``.
+
+    The foot of each point on each segment is clipped to the segment; the
+    coordinates are kept apart (arrays of shape ``(points, segments)``) and the
+    square root is taken after the minimum, which gives the same numbers as the
+    norm of every difference at a third of the cost.
+    """
     a, b = polyline[:-1], polyline[1:]
     ab = b - a
     length2 = np.maximum(np.sum(ab * ab, axis=1), 1e-300)
-    rel = points[:, None, :] - a[None, :, :]
-    w = np.clip(np.einsum("psk,sk->ps", rel, ab) / length2, 0.0, 1.0)
-    nearest = a[None, :, :] + w[..., None] * ab[None, :, :]
-    return np.min(np.linalg.norm(points[:, None, :] - nearest, axis=-1), axis=1)
+    ax, ay, abx, aby = a[:, 0], a[:, 1], ab[:, 0], ab[:, 1]
+    px, py = points[:, 0:1], points[:, 1:2]
+    w = (px - ax) * abx
+    w += (py - ay) * aby
+    w /= length2
+    np.clip(w, 0.0, 1.0, out=w)
+    dx = px - (ax + w * abx)
+    dy = py - (ay + w * aby)
+    dx *= dx
+    dy *= dy
+    dx += dy
+    return np.sqrt(np.min(dx, axis=1))
 
 
 def farthest_point(path: np.ndarray, reference: np.ndarray) -> np.ndarray:
@@ -214,6 +255,20 @@ def care_needed_data(
         progress(1, 1)
         return _DATA[key]
     family = care_needed_solutions(ASPECT_RATIOS, progress, theta0)
+    make_problems, options = family_request(theta0)
+    content = "\n".join(
+        [
+            family_content(make_problems(), options),
+            f"nominal {NOMINAL!r}, level {CROSSING_LEVEL!r}, samples {PATH_SAMPLES!r}",
+        ]
+    )  # what the data depend on: the family and this module's constants
+    data = run_cached("figure3-data", content, lambda: _cross_applications(family, theta0))
+    _DATA[key] = data
+    return data
+
+
+def _cross_applications(family: FamilySolution, theta0: float) -> CareNeededData:
+    """The data of Figure 3 from its solved family (see :func:`care_needed_data`)."""
     solutions = family.solutions
     ratios = np.array(ASPECT_RATIOS)
     nominal = int(np.argmin(np.abs(ratios - NOMINAL)))
@@ -237,7 +292,7 @@ def care_needed_data(
     distances = {
         name: np.array([path_distance(p, reference) for p in panels[name][0]]) for name in panels
     }
-    data = CareNeededData(
+    return CareNeededData(
         aspect_ratios=ratios,
         nominal=nominal,
         minimum_times=np.array([s.T for s in solutions]),
@@ -253,8 +308,6 @@ def care_needed_data(
         distance_b=distances["b"],
         target=target,
     )
-    _DATA[key] = data
-    return data
 
 
 @dataclass(frozen=True)
