@@ -48,6 +48,28 @@ PAPER = Notation(
         r"\Delta": sp.Symbol("Delta", real=True),
         "H_0": sp.Symbol("H_0", real=True),
         "H_1": sp.Symbol("H_1", real=True),
+        r"\ddot{H_1}": sp.Symbol("H_1_ddot", real=True),
+        # matrices of the linearisation (eq:motion-lin): products do not commute
+        "A": sp.Symbol("A", commutative=False),
+        "B": sp.Symbol("B", commutative=False),
+        "B_1": sp.Symbol("B_1", commutative=False),
+        "B_2": sp.Symbol("B_2", commutative=False),
+        r"\dot{B}": sp.Symbol("B_dot", commutative=False),
+        r"\dot{B_1}": sp.Symbol("B_1_dot", commutative=False),
+        r"u_{\text{min}}": sp.Symbol("u_min", real=True),
+        r"u_{\text{max}}": sp.Symbol("u_max", real=True),
+        # eq:sde: the orientation process and the Wiener process
+        r"\theta_t": theta,
+        "W_t": sp.Symbol("W_t", real=True),
+        # the numerical experiments (Section 4, Appendices C and E)
+        r"\vec{z}": sp.Symbol("z", commutative=False),
+        r"\theta_{\mathrm{f}}": sp.Symbol("theta_f", real=True),
+        r"t^{\star}": sp.Symbol("t_star", positive=True),
+        **{
+            f"{name}_{k}": sp.Symbol(f"{name.lstrip(chr(92))}_{k}", real=True)
+            for name in ("u", r"\omega", r"\phi")
+            for k in (1, 2)
+        },
     }
 )
 

@@ -20,6 +20,7 @@ __all__ = [
     "costates",
     "grid_angles",
     "headings",
+    "latex_token_streams",
     "observation_times",
     "positions",
     "states",
@@ -100,3 +101,20 @@ def grid_angles(denominator: int = 12) -> st.SearchStrategy[GridAngle]:
     return st.builds(
         GridAngle, st.integers(min_value=-denominator, max_value=denominator), st.just(denominator)
     )
+
+
+#: tokens a LaTeX formula of the paper is made of, and a few it is not
+LATEX_TOKENS = (
+    "x", "y", r"\theta", "u", "E", "t", "r", "H_1", "H_0", "B", "A", r"\bar{u}", "0", "1",
+    "2", "10", "5.49", "+", "-", "/", "^", "_", "=", "<", ">", r"\neq", r"\approx", r"\in",
+    "(", ")", "[", "]", "{", "}", r"\{", r"\}", ",", "&", r"\\", r"\frac", r"\sqrt",
+    r"\cos", r"\sin", r"\cdot", r"\left(", r"\right)", r"\left.", r"\mathrm{d}",
+    r"\int", r"\SI", r"\per", r"\second", r"\pm", r"\text{if }", r"\begin{array}{l l}",
+    r"\end{array}", r"\begin{matrix}", r"\end{matrix}", r"\dot", r"\ddot", "^T", "|",
+    r"\pi", "'", "!", "%",
+)  # fmt: skip
+
+
+def latex_token_streams(max_size: int = 40) -> st.SearchStrategy[str]:
+    """Random sequences of LaTeX tokens joined by spaces (well-formed or not)."""
+    return st.lists(st.sampled_from(LATEX_TOKENS), max_size=max_size).map(" ".join)

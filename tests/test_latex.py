@@ -325,12 +325,10 @@ OUT_OF_SCOPE = [
     r"\vec{u}(x,y,t) = u(t)y\vec{e}_x\,,",  # a field of several variables
     r"\dot{\vec{z}} = \vec{f}(\vec{z},u)",  # an abstract function
     r"\vec{z}(T)=\vec{z}_1",  # evaluation at another time
-    r"H = p^0 + \vec{p} \cdot \vec{f}(\vec{z},u) = H_0 + u H_1",  # chained
-    r"\{ \{ H_1, H_0 \}, H_0 \} = 0",  # Poisson bracket
+    r"H = p^0 + \vec{p} \cdot \vec{f}(\vec{z},u) = H_0 + u H_1",  # an abstract function
     r"\vec{U} = \frac{1}{2e}\int\limits_{-e}^{e}\left[1 + (e^2 - \xi^2)\frac{1-e^2}{4e^2}"
     r"\nabla^2\right]\vec{u}^{\infty}(\vec{x})\intd\xi",  # differential operators
     r"\dot{\vec{d}} = \vec{\omega}\wedge\vec{d}",  # cross product
-    r"\xi \in[-e,e]",  # set membership
 ]
 
 
@@ -344,7 +342,7 @@ def test_every_printed_formula_parses(printed):
 
 @pytest.mark.parametrize("printed", OUT_OF_SCOPE)
 def test_operator_formulas_are_refused_in_one_line(printed):
-    """Operator formulas (integrals of fields, brackets, chains) raise LatexParseError, one line."""
+    """Operator formulas (integrals of fields, abstract functions) raise LatexParseError, one line."""
     with pytest.raises(LatexParseError, match=r"^latex: [^\n]*$"):
         parse_printed(printed, VECTORS)
 
@@ -417,7 +415,7 @@ def test_transpose_marker_T_is_final_time_on_scalars():
 
 
 ERRORS = [
-    ("y(0)", "reads as an evaluation"),
+    ("y(x)", "reads as an evaluation"),
     ("x^23", r"explicit \\cdot"),
     ("2 3", r"explicit \\cdot"),
     ("1/r y", "ambiguous"),
@@ -429,15 +427,16 @@ ERRORS = [
     (r"\cos 2 \cdot \theta", "ambiguous argument"),
     (r"\cos\theta y", "argument of \\\\cos ends is ambiguous"),
     (r"\sin \pi t", "argument of \\\\sin ends is ambiguous"),
-    (r"x = y = \theta", "chained"),
-    (r"\{ H_1, H_0 \}", "comma list"),
+    (r"x \in y", "needs an interval"),
+    (r"\{ H_1, H_0, x \}", "two entries"),
     (r"\nabla x", "unsupported command"),
     ("(x", r"expected '\)'"),
     ("x # y", "unexpected character '#'"),
     ("[x, y] + 1", "incompatible operands"),
     (r"\frac{1}{0}", "division by zero"),
     (r"\,.", "empty"),
-    (r"\begin{cases} x \end{cases}", "unsupported environment"),
+    (r"\begin{cases} x \end{cases}", "expected '&'"),
+    (r"\begin{tabular} x \end{tabular}", "unsupported environment"),
     (r"\begin{matrix} x & y \\ 1 \end{matrix}", "equal length"),
     (r"\theta^{\top}", "transpose of a scalar"),
     (r"\int x", "differential"),

@@ -67,7 +67,18 @@ Conventions of the parser
   ``pmatrix``, ``bmatrix`` and ``array`` give matrices.
 * Decimal numbers are read as exact rationals (``0.5`` is ``1/2``).
 * ``=``, ``\neq``, ``<``, ``>``, ``\leq``, ``\geq`` (and ``\le``,
-  ``\leqslant``...) give an unevaluated relation; chains are refused.
+  ``\leqslant``...) and ``\approx`` give an unevaluated relation; a chain
+  ``a = 0 = b`` is the conjunction of its links, ``t \in [a, b]`` a
+  ``Contains`` of an interval.
+* ``\{F, G\}`` is an unevaluated Poisson bracket, ``(a, b)`` a tuple,
+  ``x(0)`` the value of ``x`` at time 0, ``\mathrm{d}X`` outside an integral the
+  increment of ``X`` (stochastic equations), ``\pm a`` a plus-minus form
+  (all in :mod:`kalman.export.forms`); a case array
+  ``\left\{\begin{array} v & \text{if } c \\ ... \end{array}\right.`` is a
+  Piecewise; ``\SI{v}{units}`` is ``v`` times exact SI base units.
+* Hostile input is refused in one line before any work: nesting deeper than
+  :data:`~kalman.export.parser.MAX_NESTING` levels, powers of numbers of more
+  than :data:`~kalman.export.parser.MAX_POWER_BITS` bits (``10^{10^{10}}``).
 * ``\int_{a}^{b} f \intd\xi`` is an unevaluated :class:`sympy.Integral`.
 
 SymPy's parser, for checking exports
@@ -79,8 +90,8 @@ maps the placeholders back to the notation's Symbols.
 
 Limits
 ------
-Operator formulas (Faxén integrals of ``\nabla`` terms, Poisson brackets,
-cross products, abstract ``f(z, u)``) are refused, not approximated.  The
+Operator formulas (Faxén integrals of ``\nabla`` terms, cross products,
+abstract ``f(z, u)``) are refused, not approximated.  The
 imaginary unit is not read.  A Float prints as a decimal and parses back as
 the exact rational of that decimal.  SymPy's grammar also reads ``\cosh`` as
 ``\cos h``, so hyperbolic functions round-trip through :func:`parse_printed`

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sympy as sp
 
+from kalman.export.forms import Increment, PlusMinus, PoissonBracket
 from kalman.export.notation import Notation, prepare, resolve
 from kalman.export.tokens import (
     _ACCENTS,
@@ -24,7 +25,18 @@ from kalman.export.tokens import (
 __all__ = ["Parsed", "parse_printed"]
 
 #: what :func:`parse_printed` can return
-Parsed = sp.Expr | sp.core.relational.Relational | sp.ImmutableMatrix
+Parsed = sp.Expr | sp.core.relational.Relational | sp.ImmutableMatrix | sp.logic.boolalg.Boolean
+
+#: deepest nesting of groups, fractions and scripts the reader follows (it recurses)
+MAX_NESTING = 60
+#: largest number of bits of an exact power of numbers the reader evaluates
+MAX_POWER_BITS = 100_000
+#: largest integer exponent of a non-numeric base (expanding more would not end in time)
+MAX_SYMBOLIC_EXPONENT = 1_000
+#: siunitx prefixes and units, as exact factors of SI base units
+_SI_PREFIXES = {r"\nano": sp.Rational(1, 10**9), r"\micro": sp.Rational(1, 10**6),
+                r"\milli": sp.Rational(1, 1000), r"\centi": sp.Rational(1, 100),
+                r"\kilo": sp.Integer(1000)}  # fmt: skip
 
 # --------------------------------------------------------------------------- parser
 
@@ -39,6 +51,7 @@ class _Parser:
         self.time = notation.time_symbol
         self.abs_depth = 0
         self.integral_depth = 0
+        self.nesting = 0
 
     # -- helpers
     def peek(self, k: int = 0) -> Token | None:
@@ -69,21 +82,61 @@ class _Parser:
 
     # -- grammar
     def statement(self) -> Parsed:
-        lhs = self.expression()
+        value = self.relation()
+        self.finish()
+        return value
+
+    def at_relation(self) -> bool:
         tok = self.peek()
-        if tok is not None and tok.kind in ("op", "cmd") and tok.text in _RELATIONS:
-            self.take()
-            rhs = self.expression()
-            nxt = self.peek()
-            if nxt is not None and nxt.text in _RELATIONS and nxt.kind in ("op", "cmd"):
-                raise self.error("chained relations are not supported; parse each one")
-            self.finish()
+        return tok is not None and tok.kind in ("op", "cmd") and tok.text in (*_RELATIONS, r"\in")
+
+    def relation(self) -> Parsed:
+        """``a``, ``a R b`` or a chain ``a R b S c`` (the conjunction of its links)."""
+        terms = [self.expression()]
+        links = []
+        while self.at_relation():
+            tok = self.take()
+            if tok.text == r"\in":
+                links.append((tok, self.interval()))
+                terms.append(None)
+                continue
+            if terms[-1] is None:
+                raise self.error("a membership cannot be chained", tok)
+            terms.append(self.expression())
+            links.append((tok, terms[-1]))
+        if not links:
+            return terms[0]
+        relations = []
+        for k, (tok, rhs) in enumerate(links):
+            lhs = terms[k]
             try:
-                return _RELATIONS[tok.text](lhs, rhs, evaluate=False)
+                if tok.text == r"\in":
+                    relations.append(sp.Contains(lhs, rhs, evaluate=False))
+                else:
+                    relations.append(_RELATIONS[tok.text](lhs, rhs, evaluate=False))
             except (TypeError, ValueError) as exc:
                 raise self.error(f"cannot form the relation ({exc})", tok) from None
-        self.finish()
-        return lhs
+        return relations[0] if len(relations) == 1 else sp.And(*relations, evaluate=False)
+
+    def interval(self) -> sp.Interval:
+        """``[a, b]``, ``(a, b)``, ``[a, b)`` or ``]a, b[`` after ``\\in``."""
+        opener = self.take()
+        if opener.text not in ("[", "(", "]"):
+            raise self.error("'\\in' needs an interval such as [a, b]", opener)
+        lower = self.expression()
+        self.expect(",")
+        upper = self.expression()
+        closer = self.take()
+        if closer.text not in ("]", ")", "["):
+            raise self.error("expected the end of the interval", closer)
+        if _is_matrix(lower) or _is_matrix(upper):
+            raise self.error("interval ends must be scalars", opener)
+        try:
+            return sp.Interval(
+                lower, upper, left_open=opener.text != "[", right_open=closer.text != "]"
+            )
+        except (TypeError, ValueError) as exc:
+            raise self.error(f"cannot form the interval ({exc})", opener) from None
 
     def finish(self) -> None:
         tok = self.peek()
@@ -91,13 +144,21 @@ class _Parser:
             raise self.error(f"unexpected '{tok.text}'")
 
     def expression(self) -> sp.Basic:
-        sign = self.take().text if self.at("+", "-") else "+"
-        value = self.term()
-        value = -value if sign == "-" else value
+        self.nesting += 1
+        if self.nesting > MAX_NESTING:
+            raise self.error(f"nesting deeper than {MAX_NESTING} levels")
+        if self.at(r"\pm"):
+            self.take()
+            value = PlusMinus(self.term())
+        else:
+            sign = self.take().text if self.at("+", "-") else "+"
+            value = self.term()
+            value = -value if sign == "-" else value
         while self.at("+", "-"):
             op = self.take()
             rhs = self.term()
             value = self.combine(op, value, rhs)
+        self.nesting -= 1
         return value
 
     def combine(self, op: Token, a: sp.Basic, b: sp.Basic) -> sp.Basic:
@@ -119,6 +180,8 @@ class _Parser:
             return False
         if tok.kind in ("num", "sym", "begin"):
             return True
+        if tok.kind == "diff":
+            return not self.integral_depth
         if tok.kind == "letter":
             return not (self.integral_depth and tok.text == "d")
         if tok.kind == "cmd":
@@ -126,7 +189,7 @@ class _Parser:
                 tok.text in _FUNCTIONS
                 or tok.text in _FRACTIONS
                 or tok.text in _ACCENTS
-                or (tok.text in (r"\sqrt", r"\int", *_CONSTANTS))
+                or (tok.text in (r"\sqrt", r"\int", r"\SI", *_CONSTANTS))
             )
         if tok.kind == "op":
             return tok.text in _OPENERS or (tok.text == "|" and not self.abs_depth)
@@ -179,10 +242,26 @@ class _Parser:
             raise self.error("transpose of a scalar", caret)
         self.i = start
         exponent = self.braced()
+        self.bound_power(base, exponent, caret)
         try:
             return base**exponent
         except (TypeError, ValueError, sp.NonSquareMatrixError) as exc:
             raise self.error(f"cannot raise to this power ({exc})", caret) from None
+
+    def bound_power(self, base: sp.Basic, exponent: sp.Basic, caret: Token) -> None:
+        """Refuse a power too large to evaluate exactly (``10^{10^{10}}``) before SymPy tries."""
+        if not (isinstance(exponent, sp.Rational) and not _is_matrix(base)):
+            return
+        if isinstance(base, sp.Rational):
+            size = max(abs(base.p), abs(base.q)).bit_length()
+            if size > 1 and abs(exponent) * size > MAX_POWER_BITS:
+                raise self.error(
+                    f"the power has more than {MAX_POWER_BITS} bits; write a smaller one", caret
+                )
+        elif abs(exponent) > MAX_SYMBOLIC_EXPONENT:
+            raise self.error(
+                f"exponent larger than {MAX_SYMBOLIC_EXPONENT} in absolute value", caret
+            )
 
     def braced(self) -> sp.Basic:
         self.expect("{")
@@ -217,8 +296,21 @@ class _Parser:
             return sp.Rational(tok.text)
         if tok.kind == "sym":
             return self.symbol()
+        if tok.kind == "begin" and tok.value == "cases":
+            return self.cases()
         if tok.kind == "begin":
             return self.matrix()
+        if tok.kind == "diff":
+            self.take()
+            variable = self.peek()
+            if variable is None or variable.kind != "sym":
+                raise self.error("a differential needs a symbol: \\mathrm{d}t")
+            return Increment(self.symbol())
+        if tok.text == r"\{" and tok.kind == "op":
+            after = self.peek(1)
+            if after is not None and after.kind == "begin" and after.value in ("array", "cases"):
+                self.take()
+                return self.cases()
         if tok.kind == "letter":
             raise self.error(f"unknown symbol '{tok.text}'; add it to the Notation")
         if tok.kind == "op" and tok.text in _OPENERS:
@@ -242,6 +334,9 @@ class _Parser:
             single = closer is not None and closer.text == ")" and closer.kind == "op"
             if single and inner is not None and inner.kind == "sym" and inner.value == self.time:
                 self.i += 3  # u(t) is u
+            elif single and inner is not None and inner.kind == "num":
+                self.i += 3  # x(0): the value at that time
+                return sp.Function(tok.value.name)(sp.Rational(inner.text))
             elif single and inner is not None and inner.kind in ("sym", "num", "letter"):
                 raise self.error(
                     f"'{tok.text}({inner.text})' reads as an evaluation; "
@@ -260,11 +355,52 @@ class _Parser:
         self.expect(closer)
         if len(items) == 1:
             return items[0]
-        if opener.text != "[":
-            raise self.error("a comma list is a vector only in brackets: [a, b]^T", opener)
         if any(_is_matrix(item) for item in items):
             raise self.error("vector entries must be scalars", opener)
+        if opener.text == r"\{":
+            if len(items) != 2:
+                raise self.error("a bracket \\{F, G\\} has two entries", opener)
+            return PoissonBracket(*items)
+        if opener.text == "(":
+            return sp.Tuple(*items)
+        if opener.text != "[":
+            raise self.error(
+                "a comma list is a vector in brackets [a, b]^T or a tuple (a, b)", opener
+            )
         return sp.ImmutableMatrix([items])
+
+    def cases(self) -> sp.Piecewise:
+        """``\\begin{array} value & \\text{if } condition \\\\ ... \\end{array}`` as a Piecewise."""
+        begin = self.take()
+        pieces = []
+        while self.peek() is not None and self.peek().kind != "end":
+            value = self.expression()
+            self.expect("&")
+            word = self.peek()
+            if word is not None and word.kind == "word" and word.text == "otherwise":
+                self.take()
+                condition = sp.true
+            else:
+                if word is not None and word.kind == "word":
+                    self.take()
+                condition = self.relation()
+            pieces.append((value, condition))
+            while self.at(",", "."):
+                self.take()
+            if self.peek() is not None and self.peek().kind == "rowsep":
+                self.take()
+            elif self.peek() is None or self.peek().kind != "end":
+                raise self.error("expected '\\\\' or the end of the cases")
+        end = self.peek()
+        if end is None or end.value != begin.value:
+            raise self.error(f"expected \\end{{{begin.value}}}")
+        self.take()
+        if not pieces:
+            raise self.error("cases need at least one branch", begin)
+        try:
+            return sp.Piecewise(*pieces, evaluate=False)
+        except (TypeError, ValueError) as exc:
+            raise self.error(f"cannot form the cases ({exc})", begin) from None
 
     def matrix(self) -> sp.ImmutableMatrix:
         begin = self.take()
@@ -311,6 +447,8 @@ class _Parser:
             return sp.sqrt(radicand) if degree is None else sp.root(radicand, degree)
         if name in _FUNCTIONS:
             return self.function(tok)
+        if name == r"\SI":
+            return self.quantity(tok)
         if name == r"\int":
             return self.integral(tok)
         if name in _CONSTANTS:
@@ -319,6 +457,28 @@ class _Parser:
             self.i -= 1
             raise self.error(f"unknown symbol '{self.spelling()}'; add it to the Notation", tok)
         raise self.error(f"unsupported command '{name}'", tok)
+
+    def quantity(self, tok: Token) -> sp.Basic:
+        """``\\SI{value}{units}`` (siunitx) as ``value`` times exact SI base units."""
+        from sympy.physics import units
+
+        base = {r"\metre": units.meter, r"\meter": units.meter, r"\second": units.second}
+        value = self.braced()
+        self.expect("{")
+        factor, power = sp.Integer(1), 1
+        while not self.at("}"):
+            unit = self.take()
+            if unit.text == r"\per":
+                power = -1
+            elif unit.text in _SI_PREFIXES:
+                factor *= _SI_PREFIXES[unit.text] ** power
+            elif unit.text in base:
+                factor *= base[unit.text] ** power
+                power = 1
+            else:
+                raise self.error(f"unknown unit '{unit.text}' in \\SI", unit)
+        self.expect("}")
+        return value * factor
 
     def spelling(self) -> str:
         """The text of an accent construct at the cursor (for messages)."""

@@ -16,6 +16,7 @@ from typing import NamedTuple
 import sympy as sp
 
 from kalman.errors import KalmanError
+from kalman.export.forms import Approximately
 
 __all__ = ["LatexParseError", "NotationError", "Token", "brace_arguments", "fail", "tokenise"]
 
@@ -32,7 +33,7 @@ class NotationError(KalmanError):
 
 
 class Token(NamedTuple):
-    kind: str  # num, letter, cmd, op, begin, end, diff, rowsep; sym after notation matching
+    kind: str  # num, letter, cmd, op, begin, end, diff, rowsep, word; sym after notation matching
     text: str  # canonical text (``\lbrace`` -> ``\{``)
     pos: int  # offset in the original string
     value: object = None  # the Symbol of a ``sym`` token, the environment of begin/end
@@ -46,6 +47,7 @@ _TOKEN_RE = re.compile(
     |(?P<nulldelim>\\(?:left|right)\s*\.)
     |(?P<sizer>\\(?:left|right|[bB]igg?[lr]?)(?![A-Za-z]))
     |(?P<rowsep>\\\\)
+    |(?P<word>\\text\s*\{\s*(?P<wtext>if|otherwise)\s*\})
     |(?P<diff>\\intd(?![A-Za-z])|\\(?:mathrm|text|operatorname)\s*\{\s*d\s*\})
     |(?P<begin>\\begin\s*\{\s*(?P<benv>[A-Za-z]+)\s*\})
     |(?P<end>\\end\s*\{\s*(?P<eenv>[A-Za-z]+)\s*\})
@@ -85,7 +87,7 @@ _RELATIONS: Mapping[str, type] = MappingProxyType(
     {
         "=": sp.Eq, r"\neq": sp.Ne, r"\ne": sp.Ne, "<": sp.Lt, ">": sp.Gt,
         r"\leq": sp.Le, r"\le": sp.Le, r"\leqslant": sp.Le,
-        r"\geq": sp.Ge, r"\ge": sp.Ge, r"\geqslant": sp.Ge,
+        r"\geq": sp.Ge, r"\ge": sp.Ge, r"\geqslant": sp.Ge, r"\approx": Approximately,
     }
 )  # fmt: skip
 _CONSTANTS: Mapping[str, sp.Expr] = MappingProxyType({r"\pi": sp.pi})
@@ -130,6 +132,8 @@ def tokenise(source: str) -> list[Token]:
         elif kind == "end":
             env = m.group("eenv")
             tokens.append(Token("end", rf"\end{{{env}}}", pos, env))
+        elif kind == "word":
+            tokens.append(Token("word", m.group("wtext"), pos))
         elif kind == "diff":
             tokens.append(Token("diff", r"\mathrm{d}", pos))
         elif kind == "lbrace":

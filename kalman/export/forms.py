@@ -1,0 +1,64 @@
+r"""The unevaluated forms a printed statement can hold besides expressions and relations.
+
+A reader of a paper meets ``r \approx 5.49``, Poisson brackets ``\{F, G\}``,
+the differentials ``\mathrm{d}\theta_t`` of a stochastic equation and ``\pm``.
+:func:`~kalman.export.parser.parse_printed` returns them as the classes below,
+which SymPy never evaluates, so a check can read every part of what was printed.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+from sympy.logic.boolalg import BooleanFunction
+
+__all__ = ["Approximately", "Increment", "PlusMinus", "PoissonBracket"]
+
+
+class Approximately(BooleanFunction):
+    """The printed relation ``lhs \\approx rhs`` (its tolerance is the check's to state)."""
+
+    nargs = 2
+
+    @classmethod
+    def eval(cls, lhs: sp.Basic, rhs: sp.Basic) -> None:
+        return None
+
+    @property
+    def lhs(self) -> sp.Basic:
+        """The left-hand side."""
+        return self.args[0]
+
+    @property
+    def rhs(self) -> sp.Basic:
+        """The right-hand side."""
+        return self.args[1]
+
+
+class PoissonBracket(sp.Function):
+    """The printed bracket ``{F, G}``, unevaluated (the check computes it from the model)."""
+
+    nargs = 2
+
+    @classmethod
+    def eval(cls, first: sp.Basic, second: sp.Basic) -> None:
+        return None
+
+
+class Increment(sp.Function):
+    """The differential ``d X`` of a printed stochastic or differential equation (an increment)."""
+
+    nargs = 1
+
+    @classmethod
+    def eval(cls, variable: sp.Basic) -> None:
+        return None
+
+
+class PlusMinus(sp.Function):
+    """The printed ``\\pm a``: the pair of values ``a`` and ``-a``."""
+
+    nargs = 1
+
+    @classmethod
+    def eval(cls, value: sp.Basic) -> None:
+        return None
