@@ -11,7 +11,7 @@ from __future__ import annotations
 import sympy as sp
 from sympy.logic.boolalg import BooleanFunction
 
-__all__ = ["Approximately", "Increment", "PlusMinus", "PoissonBracket"]
+__all__ = ["Approximately", "Increment", "PlusMinus", "PoissonBracket", "si_units"]
 
 
 class Approximately(BooleanFunction):
@@ -62,3 +62,31 @@ class PlusMinus(sp.Function):
     @classmethod
     def eval(cls, value: sp.Basic) -> None:
         return None
+
+
+#: siunitx prefixes, as exact factors
+_SI_PREFIXES = {r"\nano": sp.Rational(1, 10**9), r"\micro": sp.Rational(1, 10**6),
+                r"\milli": sp.Rational(1, 1000), r"\centi": sp.Rational(1, 100),
+                r"\kilo": sp.Integer(1000)}  # fmt: skip
+
+
+def si_units(macros: list[str]) -> sp.Expr:
+    """The unit of a siunitx list such as ``[\\micro, \\metre, \\per, \\second]``, exactly.
+
+    Raises ``KeyError`` with the unknown macro.
+    """
+    from sympy.physics import units
+
+    base = {r"\metre": units.meter, r"\meter": units.meter, r"\second": units.second}
+    factor, power = sp.Integer(1), 1
+    for macro in macros:
+        if macro == r"\per":
+            power = -1
+        elif macro in _SI_PREFIXES:
+            factor *= _SI_PREFIXES[macro] ** power
+        elif macro in base:
+            factor *= base[macro] ** power
+            power = 1
+        else:
+            raise KeyError(macro)
+    return factor

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from kalman.export.forms import Increment, PlusMinus, PoissonBracket
+from kalman.export.forms import Increment, PlusMinus, PoissonBracket, si_units
 from kalman.export.notation import Notation, prepare, resolve
 from kalman.export.tokens import (
     _ACCENTS,
@@ -33,10 +33,6 @@ MAX_NESTING = 60
 MAX_POWER_BITS = 100_000
 #: largest integer exponent of a non-numeric base (expanding more would not end in time)
 MAX_SYMBOLIC_EXPONENT = 1_000
-#: siunitx prefixes and units, as exact factors of SI base units
-_SI_PREFIXES = {r"\nano": sp.Rational(1, 10**9), r"\micro": sp.Rational(1, 10**6),
-                r"\milli": sp.Rational(1, 1000), r"\centi": sp.Rational(1, 100),
-                r"\kilo": sp.Integer(1000)}  # fmt: skip
 
 # --------------------------------------------------------------------------- parser
 
@@ -460,25 +456,16 @@ class _Parser:
 
     def quantity(self, tok: Token) -> sp.Basic:
         """``\\SI{value}{units}`` (siunitx) as ``value`` times exact SI base units."""
-        from sympy.physics import units
-
-        base = {r"\metre": units.meter, r"\meter": units.meter, r"\second": units.second}
         value = self.braced()
         self.expect("{")
-        factor, power = sp.Integer(1), 1
+        units = []
         while not self.at("}"):
-            unit = self.take()
-            if unit.text == r"\per":
-                power = -1
-            elif unit.text in _SI_PREFIXES:
-                factor *= _SI_PREFIXES[unit.text] ** power
-            elif unit.text in base:
-                factor *= base[unit.text] ** power
-                power = 1
-            else:
-                raise self.error(f"unknown unit '{unit.text}' in \\SI", unit)
+            units.append(self.take())
         self.expect("}")
-        return value * factor
+        try:
+            return value * si_units([u.text for u in units])
+        except KeyError as exc:
+            raise self.error(f"unknown unit '{exc.args[0]}' in \\SI", tok) from None
 
     def spelling(self) -> str:
         """The text of an accent construct at the cursor (for messages)."""
