@@ -11,7 +11,17 @@ from __future__ import annotations
 import sympy as sp
 from sympy.logic.boolalg import BooleanFunction
 
-__all__ = ["Approximately", "Increment", "PlusMinus", "PoissonBracket", "si_units"]
+from kalman.export.tokens import LatexParseError
+
+__all__ = [
+    "Approximately",
+    "Increment",
+    "PlusMinus",
+    "PoissonBracket",
+    "check_defined",
+    "is_matrix",
+    "si_units",
+]
 
 
 class Approximately(BooleanFunction):
@@ -90,3 +100,14 @@ def si_units(macros: list[str]) -> sp.Expr:
         else:
             raise KeyError(macro)
     return factor
+
+
+def is_matrix(value: object) -> bool:
+    """Whether ``value`` is a SymPy matrix."""
+    return isinstance(value, sp.MatrixBase)
+
+
+def check_defined(parsed: sp.Basic) -> None:
+    """Refuse results with an undefined part (``0^{-1}`` gives ``zoo``)."""
+    if parsed.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
+        raise LatexParseError("latex: the formula has an infinite or undefined part")

@@ -4,7 +4,15 @@ from __future__ import annotations
 
 import sympy as sp
 
-from kalman.export.forms import Increment, PlusMinus, PoissonBracket, si_units
+from kalman.export.forms import (
+    Approximately,
+    Increment,
+    PlusMinus,
+    PoissonBracket,
+    si_units,
+)
+from kalman.export.forms import check_defined as _check_defined
+from kalman.export.forms import is_matrix as _is_matrix
 from kalman.export.notation import Notation, prepare, resolve
 from kalman.export.tokens import (
     _ACCENTS,
@@ -15,16 +23,15 @@ from kalman.export.tokens import (
     _MATRIX_ENVIRONMENTS,
     _MULTIPLY,
     _OPENERS,
-    _RELATIONS,
     _TRANSPOSE_MARKS,
     LatexParseError,
     Token,
     fail,
 )
+from kalman.export.tokens import _RELATIONS as _ORDER_RELATIONS
 
 __all__ = ["Parsed", "parse_printed"]
 
-#: what :func:`parse_printed` can return
 Parsed = sp.Expr | sp.core.relational.Relational | sp.ImmutableMatrix | sp.logic.boolalg.Boolean
 
 #: deepest nesting of groups, fractions and scripts the reader follows (it recurses)
@@ -33,8 +40,7 @@ MAX_NESTING = 60
 MAX_POWER_BITS = 100_000
 #: largest integer exponent of a non-numeric base (expanding more would not end in time)
 MAX_SYMBOLIC_EXPONENT = 1_000
-
-# --------------------------------------------------------------------------- parser
+_RELATIONS = {**_ORDER_RELATIONS, r"\approx": Approximately}
 
 
 class _Parser:
@@ -373,13 +379,11 @@ class _Parser:
             value = self.expression()
             self.expect("&")
             word = self.peek()
-            if word is not None and word.kind == "word" and word.text == "otherwise":
+            if word is not None and word.kind == "word":
                 self.take()
-                condition = sp.true
-            else:
-                if word is not None and word.kind == "word":
-                    self.take()
-                condition = self.relation()
+            condition = (
+                sp.true if word is not None and word.text == "otherwise" else self.relation()
+            )
             pieces.append((value, condition))
             while self.at(",", "."):
                 self.take()
@@ -554,10 +558,6 @@ class _Parser:
         return sp.Integral(integrand, limits)
 
 
-def _is_matrix(value: object) -> bool:
-    return isinstance(value, sp.MatrixBase)
-
-
 def parse_printed(latex: str, notation: Notation | None = None) -> Parsed:
     r"""Parse a formula printed in the paper into SymPy, exactly.
 
@@ -598,9 +598,3 @@ def parse_printed(latex: str, notation: Notation | None = None) -> Parsed:
     parsed = _Parser(tokens, latex, notation).statement()
     _check_defined(parsed)
     return parsed
-
-
-def _check_defined(parsed: Parsed) -> None:
-    """Refuse results with an undefined part (``0^{-1}`` gives ``zoo``)."""
-    if parsed.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
-        raise LatexParseError("latex: the formula has an infinite or undefined part")

@@ -7,8 +7,10 @@ from dataclasses import dataclass
 import sympy as sp
 from sympy.printing.latex import LatexPrinter
 
+from kalman.export.forms import check_defined as _check_defined
+from kalman.export.forms import is_matrix as _is_matrix
 from kalman.export.notation import Notation, prepare, resolve
-from kalman.export.parser import Parsed, _check_defined, _is_matrix, parse_printed
+from kalman.export.parser import Parsed, parse_printed
 from kalman.export.tokens import _CONSTANTS, LatexParseError, fail
 
 __all__ = [

@@ -16,7 +16,6 @@ from typing import NamedTuple
 import sympy as sp
 
 from kalman.errors import KalmanError
-from kalman.export.forms import Approximately
 
 __all__ = ["LatexParseError", "NotationError", "Token", "brace_arguments", "fail", "tokenise"]
 
@@ -87,7 +86,7 @@ _RELATIONS: Mapping[str, type] = MappingProxyType(
     {
         "=": sp.Eq, r"\neq": sp.Ne, r"\ne": sp.Ne, "<": sp.Lt, ">": sp.Gt,
         r"\leq": sp.Le, r"\le": sp.Le, r"\leqslant": sp.Le,
-        r"\geq": sp.Ge, r"\ge": sp.Ge, r"\geqslant": sp.Ge, r"\approx": Approximately,
+        r"\geq": sp.Ge, r"\ge": sp.Ge, r"\geqslant": sp.Ge,
     }
 )  # fmt: skip
 _CONSTANTS: Mapping[str, sp.Expr] = MappingProxyType({r"\pi": sp.pi})
