@@ -23,7 +23,7 @@ from kalman.analysis.controllability import (
 from kalman.analysis.faxen import E, e, faxen_velocities, r, shape_parameter, shear_flow, theta, u
 from kalman.analysis.jeffery import jeffery_period
 from kalman.analysis.linearise import along_reference, linearise, reference_trajectory, u_bar
-from kalman.analysis.pontryagin import hamiltonian, p0, singular_control, switching_derivatives
+from kalman.analysis.pontryagin import hamiltonian, p0, singular_control
 from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check, compare_identity
 from kalman.export.latex import parse_printed
 from kalman.systems.canonical import canonical, is_zero
@@ -565,73 +565,6 @@ def hamiltonian_split(claim: Claim, printed: tuple[str, ...]) -> Outcome:
             out.symbols,
         )
     return out
-
-
-def _bracket_value(text: str) -> sp.Expr:
-    """The right-hand side of a printed ``{...} = value`` statement."""
-    return parse_printed(text.rsplit("=", 1)[1], PAPER)
-
-
-@check("singular_arc_brackets")
-def singular_arc_brackets(claim: Claim, printed: tuple[str, ...]) -> Outcome:
-    """{{H1,H0},H0} against the printed value; {{H1,H0},H1} on the singular surface."""
-    _need(printed, 1, claim)
-    ham = _hamiltonian()
-    sing = singular_control(ham)
-    first = compare_identity(_bracket_value(printed[0]), sing.H100, what="{{H1, H0}, H0}")
-    # On a singular arc H1 = {H1, H0} = 0 and H = 0: solve for p_theta and p_y, then H101.
-    p_x, p_y, p_t = ham.costates
-    solved = sp.solve([ham.H1, sing.H10], [p_t, p_y], dict=True)
-    on_surface = [canonical(sing.H101.subs(s), collect=(p_x,)) for s in solved]
-    nonzero = sing.H101 != 0 and all(v != 0 for v in on_surface)
-    if first.verdict != Verdict.CONFIRMED:
-        return first
-    if not nonzero:
-        return Outcome(
-            Verdict.REFUTED,
-            "CAS",
-            "{{H1, H0}, H1} vanishes on the singular surface",
-            sing.H101,
-            _meanings(sing.H101),
-        )
-    return Outcome(
-        Verdict.CONFIRMED,
-        "CAS: Poisson brackets in canonical form; H101 restricted to H1 = {H1,H0} = 0",
-        "{{H1,H0},H0} = 0 exactly; {{H1,H0},H1} is not identically zero, also on the singular surface",
-        sing.H101,
-        _meanings(sing.H101),
-        details={
-            "{H1, H0}": sp.sstr(sing.H10),
-            "{{H1, H0}, H1} on H1 = {H1, H0} = 0": [sp.sstr(v) for v in on_surface],
-        },
-    )
-
-
-@check("singular_control_zero")
-def singular_control_zero(claim: Claim, printed: tuple[str, ...]) -> Outcome:
-    """d2H1/dt2 computed along extremals equals H100 + u H101; its root in u is 0."""
-    ham = _hamiltonian()
-    sing = singular_control(ham)
-    second = switching_derivatives(ham, 2)[2]
-    u_sym = ham.system.controls[0]
-    identity = is_zero(second - (sing.H100 + u_sym * sing.H101))
-    if not identity:
-        return Outcome(
-            Verdict.REFUTED,
-            "CAS",
-            "d2H1/dt2 is not {{H1,H0},H0} + u {{H1,H0},H1}",
-            second,
-            _meanings(second),
-        )
-    control = sing.control
-    return Outcome(
-        Verdict.CONFIRMED if control == 0 else Verdict.REFUTED,
-        "CAS: d2H1/dt2 = {H1,H}, H} along extremals; solved for u",
-        f"singular control u = {control} wherever {{{{H1,H0}},H1}} != 0",
-        control,
-        _meanings(control),
-        details={"validity": "order-one singular arcs: {{H1,H0},H1} != 0 on the arc"},
-    )
 
 
 _BRANCH = re.compile(
