@@ -24,7 +24,16 @@ from kalman.analysis.faxen import E, e, faxen_velocities, r, shape_parameter, sh
 from kalman.analysis.jeffery import jeffery_period
 from kalman.analysis.linearise import along_reference, linearise, reference_trajectory, u_bar
 from kalman.analysis.pontryagin import hamiltonian, p0, singular_control
-from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check, compare_identity
+from kalman.claims.registry import (
+    Claim,
+    ClaimsError,
+    Outcome,
+    Verdict,
+    Witness,
+    check,
+    compare_identity,
+)
+from kalman.export.forms import Approximately
 from kalman.export.latex import parse_printed
 from kalman.systems.canonical import canonical, is_zero
 from kalman.systems.models import BUILTIN_FLOWS, swimmer_in_shear
@@ -167,12 +176,34 @@ def sphere_orientation_independent(claim: Claim, printed: tuple[str, ...]) -> Ou
     )
 
 
+def _second() -> sp.Expr:
+    from sympy.physics.units import second
+
+    return second
+
+
+def _printed_value(text: str, symbol: sp.Symbol, claim: Claim, unit: sp.Expr = sp.S.One) -> sp.Expr:
+    """The number ``v`` of a printed ``symbol = v`` or ``symbol \\approx v`` (in ``unit``)."""
+    parsed = parse_printed(text, PAPER)
+    if not isinstance(parsed, sp.Eq | Approximately) or parsed.lhs != symbol:
+        raise ClaimsError(f"{claim.id}: expects '{symbol} = value' or '{symbol} \\approx value'")
+    value = sp.simplify(parsed.rhs / unit)
+    if not value.is_number or not value.is_positive:
+        raise ClaimsError(f"{claim.id}: {text!r} does not give a positive number in {unit}")
+    return value
+
+
 @check("leishmania_rotation_rate")
 def leishmania_rotation_rate(claim: Claim, printed: tuple[str, ...]) -> Outcome:
-    """Rotations per second ``gamma/(2 pi (r + 1/r))`` from the exact Jeffery period."""
+    """Rotations per second ``gamma/(2 pi (r + 1/r))`` from the exact Jeffery period.
+
+    The aspect ratio and the shear rate are read from the printed statements
+    (``r \\approx 5.49``, ``u = \\SI{100}{\\per\\second}``), not from the data.
+    """
+    _need(printed, 2, claim)
     data = claim.data
-    aspect = sp.Rational(str(data["aspect_ratio"]))
-    gamma = sp.Rational(str(data["shear_rate"]))
+    aspect = _printed_value(printed[0], r, claim)
+    gamma = _printed_value(printed[1], u, claim, unit=1 / _second())
     stated = sp.Rational(str(data["rotations_per_second"]))
     tol = sp.Rational(str(data["relative_tolerance"]))
     period = jeffery_period()
@@ -500,17 +531,51 @@ def partial_controllability_exceptions(claim: Claim, printed: tuple[str, ...]) -
 
 @check("full_controllability_nonzero_shear")
 def full_controllability_nonzero_shear(claim: Claim, printed: tuple[str, ...]) -> Outcome:
-    """Delta has no zero at all for u_bar != 0 and 0 <= E < 1 (exact factor-by-factor proof)."""
+    """The printed hypothesis on u_bar read as a set; Delta decided on it.
+
+    The printed relation (``\\bar{u} \\neq 0``) is solved for ``u_bar`` over the
+    reals.  If the set holds ``u_bar = 0``, where the linearisation gives
+    ``Delta = 0`` identically, the claim is refuted with that witness.  Otherwise
+    the set lies in ``u_bar != 0`` and the exact proof that Delta has no zero
+    there decides it; if the proof fails the verdict is ``inconclusive`` (a
+    failed proof is not a refutation).
+    """
+    _need(printed, 1, claim)
+    hypothesis = parse_printed(printed[0], PAPER)
+    if not isinstance(hypothesis, sp.core.relational.Relational) or hypothesis.free_symbols != {
+        u_bar
+    }:
+        raise ClaimsError(
+            f"{claim.id}: expects a relation on \\bar{{u}}, such as \\bar{{u}} \\neq 0"
+        )
+    allowed = sp.solveset(hypothesis, u_bar, sp.S.Reals)
     delta = _delta()
-    if not _delta_never_zero(delta):
+    at_rest = kalman_determinant(linearise(swimmer_in_shear(), 0))
+    if sp.S.Zero in allowed:
+        witness_point = {s.name: "1/3" for s in sorted(delta.free_symbols - {u_bar}, key=str)}
         return Outcome(
             Verdict.REFUTED,
-            "exact factor analysis of Delta",
-            "Delta has zeros for some u_bar != 0",
+            "solveset of the printed hypothesis; Delta of the linearisation at u_bar = 0",
+            f"the hypothesis allows u_bar = 0, where Delta = {sp.sstr(at_rest)} identically",
             delta,
             _meanings(delta),
+            witness=Witness(
+                point={"u_bar": "0", **witness_point},
+                printed="non-zero Delta",
+                derived=mpmath.nstr(mpmath.mpf(sp.N(at_rest, 30)), 30),
+            ),
+        )
+    if not _delta_never_zero(delta):
+        return Outcome(
+            Verdict.INCONCLUSIVE,
+            "exact factor analysis of Delta (a proof that did not conclude)",
+            "could not prove that Delta has no zero for u_bar != 0; this is no refutation",
+            delta,
+            _meanings(delta),
+            details={"hypothesis set": sp.sstr(allowed)},
         )
     at_needle = canonical(delta.subs(E, 1))
+    needle_never_zero = _delta_never_zero(at_needle) and at_needle != 0
     return Outcome(
         Verdict.CONFIRMED,
         "exact: factors of Delta in C = cos 2 theta; the quadratic factor is bounded below on "
@@ -523,8 +588,14 @@ def full_controllability_nonzero_shear(claim: Claim, printed: tuple[str, ...]) -
             "(an analytic function can vanish identically); the conclusion holds because "
             "Delta has no zero at all",
             "needle limit E = 1": f"Delta = {sp.sstr(at_needle)}",
+            "hypothesis set": sp.sstr(allowed),
         },
-        conclusion="conclusion survives and is stronger; it fails only in the limit r -> infinity",
+        conclusion="conclusion survives and is stronger (Delta has no zero for 0 <= E < 1); "
+        + (
+            "at the needle limit E = 1 the same proof also gives no zero"
+            if needle_never_zero
+            else "at the needle limit E = 1 the proof does not conclude"
+        ),
     )
 
 
