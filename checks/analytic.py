@@ -33,7 +33,7 @@ from kalman.claims.registry import (
     check,
     compare_identity,
 )
-from kalman.export.forms import Approximately
+from kalman.export.forms import Approximately, Increment
 from kalman.export.latex import parse_printed
 from kalman.systems.canonical import canonical, is_zero
 from kalman.systems.models import BUILTIN_FLOWS, swimmer_in_shear
@@ -725,29 +725,47 @@ def jeffery_period_monotone(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     )
 
 
-def _sde_terms(text: str) -> tuple[sp.Expr, sp.Expr]:
-    """Drift and diffusion of a printed ``d theta_t = a dt + b dW_t``."""
-    rhs = text.split("=", 1)[1]
-    match = re.fullmatch(r"(.*)\\mathrm\{d\}t\s*\+(.*)\\mathrm\{d\}W_t\s*", rhs.replace(r"\,", " "))
-    if match is None:
-        raise ClaimsError("ito-stratonovich: expected 'd theta_t = a dt + b dW_t'")
-    drift, diffusion = (
-        parse_printed(part.replace(r"\theta_t", r"\theta"), PAPER) for part in match.groups()
-    )
-    return drift, diffusion
+def _sde_terms(text: str, claim: Claim) -> tuple[sp.Symbol, sp.Expr, sp.Expr]:
+    """State, drift and diffusion of a printed ``d X = a dt + b dW_t``, read term by term."""
+    parsed = parse_printed(text, PAPER)
+    time, wiener = PAPER.symbol("t"), PAPER.symbol("W_t")
+    if not (isinstance(parsed, sp.Eq) and isinstance(parsed.lhs, Increment)):
+        raise ClaimsError(f"{claim.id}: expects 'd X = a dt + b dW_t'")
+    rhs = sp.expand(parsed.rhs)
+    drift = rhs.coeff(Increment(time))
+    diffusion = rhs.coeff(Increment(wiener))
+    rest = canonical(rhs - drift * Increment(time) - diffusion * Increment(wiener))
+    if rest != 0 or drift.has(Increment) or diffusion.has(Increment):
+        raise ClaimsError(f"{claim.id}: expects 'd X = a dt + b dW_t', with no other terms")
+    return parsed.lhs.args[0], canonical(drift), diffusion
 
 
 @check("ito_stratonovich")
 def ito_stratonovich(claim: Claim, printed: tuple[str, ...]) -> Outcome:
-    """The Ito-Stratonovich drift correction ``b db/dtheta / 2`` of the printed SDE is exactly 0."""
+    """The printed SDE read term by term: its drift against the model, its correction exactly 0.
+
+    The increment on the left must be that of a state of the model; the drift
+    (coefficient of ``dt``) must equal that state's rate in the model at the
+    same control; the Stratonovich-to-Ito correction ``b db/dX / 2`` of the
+    diffusion (coefficient of ``dW_t``) must vanish exactly.
+    """
     _need(printed, 1, claim)
-    drift, diffusion = _sde_terms(printed[0])
-    correction = canonical(diffusion * sp.diff(diffusion, theta) / 2)
+    state, drift, diffusion = _sde_terms(printed[0], claim)
+    system = swimmer_in_shear()
+    if state not in system.states:
+        raise ClaimsError(f"{claim.id}: the increment d{state} is not of a state of the model")
+    rate = system.field[list(system.states).index(state)]
+    drift_outcome = compare_identity(
+        drift, rate, what=f"drift of d{state}", symbols=_meanings(rate)
+    )
+    if drift_outcome.verdict != Verdict.CONFIRMED:
+        return drift_outcome
+    correction = sp.simplify(sp.expand_trig(diffusion * sp.diff(diffusion, state) / 2))
     if correction == 0:
         return Outcome(
             Verdict.CONFIRMED,
             "CAS: Stratonovich-to-Ito drift correction (1/2) b(theta) b'(theta)",
-            "the correction is exactly 0: both readings give the same process",
+            f"{drift_outcome.reason}; the correction is exactly 0: both readings give the same process",
             correction,
             {},
             details={"drift": sp.sstr(canonical(drift)), "diffusion": sp.sstr(diffusion)},
