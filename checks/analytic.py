@@ -8,6 +8,7 @@ spelled out in its docstring.
 from __future__ import annotations
 
 import re
+from dataclasses import replace
 from functools import cache
 
 import mpmath
@@ -20,7 +21,17 @@ from kalman.analysis.controllability import (
     partial_kalman_matrix,
     silverman_meadows,
 )
-from kalman.analysis.faxen import E, e, faxen_velocities, r, shape_parameter, shear_flow, theta, u
+from kalman.analysis.faxen import (
+    E,
+    e,
+    faxen_velocities,
+    r,
+    shape_parameter,
+    shear_flow,
+    theta,
+    u,
+    y,
+)
 from kalman.analysis.jeffery import jeffery_period
 from kalman.analysis.linearise import along_reference, linearise, reference_trajectory, u_bar
 from kalman.analysis.pontryagin import hamiltonian, p0, singular_control
@@ -409,22 +420,38 @@ def _positive_on_box(poly: sp.Expr, depth: int = 12) -> bool:
     return True
 
 
+def _determinant_conclusion(printed: sp.Expr, derived: sp.Expr, zero_free: bool | None) -> str:
+    """Sentences on what survives a wrong printed determinant, each from a computed predicate."""
+    facts = []
+    if is_zero(printed + derived):
+        facts.append(
+            "the printed determinant is the negative of the derived one, a sign the paper's own "
+            "definitions (B_{k+1} = dB_k/dt - A B_k, columns in the order B, B_1, ...) fix; "
+            "the zero set, and so every controllability conclusion drawn from it, is unchanged"
+        )
+    if zero_free is not None and not derived.has(y):
+        facts.append("the derived determinant does not depend on y")
+    if zero_free is True:
+        facts.append(
+            "it has no zero for u_bar != 0 and 0 <= E < 1 (exact proof), so local "
+            "controllability for u_bar != 0 survives, at every time"
+        )
+    elif zero_free is False:
+        facts.append("no proof was found that it has no zero for u_bar != 0")
+    return "; ".join(facts)
+
+
 @check("kalman_det_full")
 def kalman_det_full(claim: Claim, printed: tuple[str, ...]) -> Outcome:
-    """Delta = det(B | B1 | B2) derived and compared exactly."""
+    """Delta = det(B | B1 | B2) derived and compared exactly (the column order is the paper's)."""
     _need(printed, 1, claim)
-    return compare_identity(
-        _expr(printed[0]),
-        _delta(),
-        what="Delta",
-        conventions={"reversed column order (B2 | B1 | B), i.e. overall sign": lambda d: -d},
-        symbols=_meanings(_delta()),
-        conclusion_if_refuted=(
-            "The derived Delta does not depend on y and has no zero for u_bar != 0 and finite r: "
-            "the paper's conclusion (local controllability for u_bar != 0) survives and is "
-            "stronger: Delta != 0 at every time, not merely somewhere."
-        ),
-    )
+    delta = _delta()
+    value = _expr(printed[0])
+    out = compare_identity(value, delta, what="Delta", symbols=_meanings(delta))
+    if out.verdict != Verdict.REFUTED:
+        return out
+    conclusion = _determinant_conclusion(value, delta, _delta_never_zero(delta))
+    return replace(out, conclusion=conclusion[0].upper() + conclusion[1:] + ".")
 
 
 @check("kalman_det_zero_at_rest")
@@ -442,14 +469,15 @@ def kalman_det_partial(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     rest = linearise(swimmer_in_shear(), 0)
     det = partial_kalman_determinant(rest, ["x", "y"])
     derived = canonical(along_reference(det, reference_trajectory(rest), rest))
-    return compare_identity(
-        _expr(printed[0]),
-        derived,
-        what="partial Kalman determinant",
-        conventions={
-            "opposite recursion sign B_{k+1} = A B_k - dB_k/dt (or columns (B1 | B))": lambda d: -d
-        },
-        symbols=_meanings(derived),
+    value = _expr(printed[0])
+    out = compare_identity(
+        value, derived, what="partial Kalman determinant", symbols=_meanings(derived)
+    )
+    if out.verdict != Verdict.REFUTED:
+        return out
+    conclusion = _determinant_conclusion(value, derived, None)
+    return replace(
+        out, conclusion=conclusion[0].upper() + conclusion[1:] + "." if conclusion else ""
     )
 
 
