@@ -161,10 +161,10 @@ def singular_control_zero(claim: Claim, printed: tuple[str, ...]) -> Outcome:
             _meanings(second),
         )
     parts = []
-    for name, value in values:
+    for term, (name, value) in zip(terms, values):
         if value is second:
             continue
-        if value == 0:
+        if term == 0:  # a printed 0 (not a term that evaluates to 0): the value on the arc
             parts.append(
                 Outcome(
                     Verdict.CONFIRMED, "H1 = 0 on an interval", "d2H1/dt2 = 0 on a singular arc"

@@ -1,0 +1,111 @@
+"""Every analytic check decides the whole printed statement (issue 15, items 1, 5, 6, 7)."""
+
+from __future__ import annotations
+
+from unittest import mock
+
+import pytest
+
+from kalman.claims.registry import Verdict, load_registry, registered_check
+
+REGISTRY = load_registry()
+
+
+def _verdict(claim_id: str, *printed: str):
+    claim = REGISTRY.get(claim_id)
+    outcome = registered_check(claim.check)(claim, printed or claim.printed_latex)
+    return outcome
+
+
+SDE = r"\mathrm{d}\theta_t = \frac{1}{2} u(t) \left ( {} +  E \cos 2 \theta_t \right )\,\mathrm{d}t + {}\,\mathrm{d}W_t"
+
+#: (claim, a slightly wrong printed statement the old check confirmed)
+WRONG = [
+    (
+        "singular-control-zero",
+        r"\ddot{H_1} = 0 = \{ \{ H_1, H_0 \}, H_0 \} - u \{ \{ H_1, H_0 \}, H_1 \}",
+    ),
+    ("singular-control-zero", r"\ddot{H_1} = 0 = \{ \{ H_1, H_0 \}, H_0 \}"),
+    ("full-controllability-nonzero-shear", r"\bar{u} = 0"),
+    ("full-controllability-nonzero-shear", r"\bar{u} \geq 0"),
+    ("singular-arc-brackets", r"\{ \{ H_1, H_0 \}, H_1 \} = 0"),
+    ("singular-arc-brackets", r"\{ \{ H_1, H_0 \}, H_0 \} \neq 0"),
+    ("ito-stratonovich", SDE.replace("{}", "1", 1).replace("{}", r"\sqrt{D}")),
+    ("ito-stratonovich", SDE.replace("{}", "-1", 1).replace("{}", r"\sqrt{D} \cos \theta_t")),
+]
+
+
+@pytest.mark.parametrize(
+    ("claim_id", "printed"), WRONG, ids=[f"{c}-{i}" for i, (c, _) in enumerate(WRONG)]
+)
+def test_a_wrong_statement_is_refuted(claim_id, printed):
+    """A slightly wrong printed statement is refuted, never confirmed."""
+    assert _verdict(claim_id, printed).verdict == Verdict.REFUTED
+
+
+def test_leishmania_reads_the_printed_aspect_ratio():
+    """r approx 2 at 100/s is refuted (the old check read only the claim's data)."""
+    assert (
+        _verdict("leishmania-rotation-rate", r"r\approx2", r"u=\SI{100}{\per\second}").verdict
+        == Verdict.REFUTED
+    )
+    assert _verdict("leishmania-rotation-rate").verdict == Verdict.CONFIRMED
+
+
+@pytest.mark.parametrize(
+    "claim_id",
+    [
+        "singular-control-zero",
+        "full-controllability-nonzero-shear",
+        "singular-arc-brackets",
+        "ito-stratonovich",
+    ],
+)
+def test_the_registered_statement_is_confirmed(claim_id):
+    """Each registered statement of these checks is still confirmed."""
+    assert _verdict(claim_id).verdict == Verdict.CONFIRMED
+
+
+def test_correct_rewrites_are_confirmed():
+    """Correct rewrites (term order, an equivalent hypothesis) are confirmed."""
+    rewrite = r"\ddot{H_1} = 0 = u \{ \{ H_1, H_0 \}, H_1 \} + \{ \{ H_1, H_0 \}, H_0 \}"
+    assert _verdict("singular-control-zero", rewrite).verdict == Verdict.CONFIRMED
+    assert (
+        _verdict("full-controllability-nonzero-shear", r"\bar{u} > 0").verdict == Verdict.CONFIRMED
+    )
+
+
+def test_a_failed_proof_is_inconclusive_not_refuted():
+    """When the positivity prover fails, the verdict is inconclusive and says so."""
+    with mock.patch("kalman.checks.analytic._delta_never_zero", return_value=False):
+        outcome = _verdict("full-controllability-nonzero-shear")
+    assert outcome.verdict == Verdict.INCONCLUSIVE
+    assert "no refutation" in outcome.reason
+
+
+def test_a_formula_and_its_negation_are_not_both_confirmed():
+    """The printed determinants and their negations never both come back confirmed."""
+    for claim_id in ("kalman-det-full", "kalman-det-partial"):
+        (printed,) = REGISTRY.get(claim_id).printed_latex
+        verdicts = {
+            _verdict(claim_id, printed).verdict,
+            _verdict(claim_id, f"-({printed})").verdict,
+        }
+        assert not verdicts <= {Verdict.CONFIRMED, Verdict.CONFIRMED_UP_TO_CONVENTION}
+
+
+def test_a_sign_difference_is_reported_with_its_consequence():
+    """The partial determinant's sign is refuted; the conclusion says the zero set is unchanged."""
+    outcome = _verdict("kalman-det-partial")
+    assert outcome.verdict == Verdict.REFUTED
+    assert "negative of the derived" in outcome.conclusion and "zero set" in outcome.conclusion
+
+
+def test_conclusions_follow_the_computation():
+    """The determinant's conclusion drops its no-zero sentence when the proof fails."""
+    (printed,) = REGISTRY.get("kalman-det-full").printed_latex
+    proved = _verdict("kalman-det-full", printed).conclusion
+    with mock.patch("kalman.checks.analytic._delta_never_zero", return_value=False):
+        unproved = _verdict("kalman-det-full", printed).conclusion
+    assert "no zero for u_bar != 0" in proved and "survives" in proved
+    assert "survives" not in unproved and "no proof" in unproved
