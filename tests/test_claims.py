@@ -43,7 +43,7 @@ def test_expected_verdicts(results):
     """The verdicts the derivations support (computed, not typed: this pins regressions)."""
     verdicts = {k: v.outcome.verdict for k, v in results.items()}
     assert verdicts["kalman-det-full"] == Verdict.REFUTED
-    assert verdicts["kalman-det-partial"] == Verdict.CONFIRMED_UP_TO_CONVENTION
+    assert verdicts["kalman-det-partial"] == Verdict.REFUTED  # a sign the paper's definitions fix
     assert verdicts["hamiltonian-split"] == Verdict.CONFIRMED_UP_TO_CONVENTION
     for claim in ("faxen-shear", "singular-arc-brackets", "full-controllability-nonzero-shear"):
         assert verdicts[claim] == Verdict.CONFIRMED
