@@ -26,12 +26,14 @@ def main() -> None:
     cold = time.perf_counter() - start
 
     profiler = cProfile.Profile()
-    import kalman.checks.analytic as module
+    import importlib
 
-    for name in dir(module):  # clear per-process caches so the profiled run is also cold
-        obj = getattr(module, name)
-        if hasattr(obj, "cache_clear"):
-            obj.cache_clear()
+    for module_name in ("analytic", "kalman_claims", "hamiltonian_claims", "singular_arcs"):
+        module = importlib.import_module(f"kalman.checks.{module_name}")
+        for name in dir(module):  # clear per-process caches so the profiled run is also cold
+            obj = getattr(module, name)
+            if hasattr(obj, "cache_clear"):
+                obj.cache_clear()
     from kalman.systems.models import swimmer_in_flow
 
     swimmer_in_flow.cache_clear()

@@ -91,7 +91,7 @@ def test_no_import_cycles():
 
 #: modules still being split by concept (each entry is removed when its module is split)
 SPLITTING = {
-    "document.py", "arcs.py", "jeffery.py", "simulate.py", "analytic.py", "codegen.py",
+    "document.py", "arcs.py", "jeffery.py", "simulate.py", "codegen.py",
     "noise.py", "mintime.py",
 }  # fmt: skip
 

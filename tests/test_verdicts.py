@@ -77,7 +77,7 @@ def test_correct_rewrites_are_confirmed():
 
 def test_a_failed_proof_is_inconclusive_not_refuted():
     """When the positivity prover fails, the verdict is inconclusive and says so."""
-    with mock.patch("kalman.checks.analytic._delta_never_zero", return_value=False):
+    with mock.patch("kalman.checks.kalman_claims._delta_never_zero", return_value=False):
         outcome = _verdict("full-controllability-nonzero-shear")
     assert outcome.verdict == Verdict.INCONCLUSIVE
     assert "no refutation" in outcome.reason
@@ -105,7 +105,7 @@ def test_conclusions_follow_the_computation():
     """The determinant's conclusion drops its no-zero sentence when the proof fails."""
     (printed,) = REGISTRY.get("kalman-det-full").printed_latex
     proved = _verdict("kalman-det-full", printed).conclusion
-    with mock.patch("kalman.checks.analytic._delta_never_zero", return_value=False):
+    with mock.patch("kalman.checks.kalman_claims._delta_never_zero", return_value=False):
         unproved = _verdict("kalman-det-full", printed).conclusion
     assert "no zero for u_bar != 0" in proved and "survives" in proved
     assert "survives" not in unproved and "no proof" in unproved

@@ -1,0 +1,128 @@
+"""Checks of the Hamiltonian claims of Section 3: the split H = p0 + H0 + u H1 and the command law."""
+
+from __future__ import annotations
+
+import re
+from functools import cache
+
+import sympy as sp
+
+from kalman.analysis.faxen import (
+    u,
+)
+from kalman.analysis.pontryagin import hamiltonian, p0, singular_control
+from kalman.claims.registry import (
+    Claim,
+    ClaimsError,
+    Outcome,
+    Verdict,
+    check,
+    compare_identity,
+)
+from kalman.systems.canonical import canonical
+from kalman.systems.models import swimmer_in_shear
+
+from .reading import _combine, _expr, _need
+
+
+@cache
+def _hamiltonian():
+    return hamiltonian(swimmer_in_shear())
+
+
+@check("hamiltonian_split")
+def hamiltonian_split(claim: Claim, printed: tuple[str, ...]) -> Outcome:
+    """H0 and H1 compared exactly; H - (H0 + u H1) computed to name the p0 convention."""
+    _need(printed, 2, claim)
+    ham = _hamiltonian()
+    H0, H1 = (_expr(p) for p in printed)
+    parts = [
+        compare_identity(H0, ham.H0, what="H0"),
+        compare_identity(H1, ham.H1, what="H1"),
+    ]
+    rest = canonical(ham.H - (H0 + u * H1))
+    out = _combine(parts, "Hamiltonian split", sp.ImmutableMatrix([ham.H0, ham.H1]))
+    if out.verdict == Verdict.CONFIRMED and rest != 0:
+        if rest == p0:
+            return Outcome(
+                Verdict.CONFIRMED_UP_TO_CONVENTION,
+                out.method + "; H - (H0 + u H1) = p0 computed",
+                "H0, H1 as printed; H = p0 + H0 + u H1 (p0 is folded out of H0)",
+                out.derived,
+                out.symbols,
+                details={
+                    "convention": "the constant p0 is omitted from H0; brackets are unaffected"
+                },
+            )
+        return Outcome(
+            Verdict.REFUTED,
+            "CAS",
+            f"H - (H0 + u H1) = {rest}",
+            out.derived,
+            out.symbols,
+        )
+    return out
+
+
+_BRANCH = re.compile(
+    r"([^&\\]+?|\\?u_\{\\text\{(?:min|max)\}\}|0)\s*&\s*\\text\{if\s*\}\s*H_1\s*([<>=])\s*0"
+)
+
+
+@check("command_law")
+def command_law(claim: Claim, printed: tuple[str, ...]) -> Outcome:
+    """Maximise H0 + u H1 over [u_min, u_max]: H(u*) - H(u) = (u* - u) H1 >= 0 decides each branch."""
+    _need(printed, 1, claim)
+    u_min, u_max = sp.symbols("u_min u_max", real=True)
+    names = {r"u_{\text{min}}": u_min, r"u_{\text{max}}": u_max, "0": sp.S.Zero}
+    branches = {}
+    for value, relation in _BRANCH.findall(printed[0]):
+        key = " ".join(value.split())
+        if key not in names:
+            raise ClaimsError(f"command-law: cannot read the branch value {value!r}")
+        branches[relation] = names[key]
+    if set(branches) != {"<", ">", "="}:
+        raise ClaimsError("command-law: expected three branches H_1 < 0, H_1 > 0, H_1 = 0")
+    h1 = sp.Symbol("H_1", real=True)
+    w = sp.Symbol("w", real=True)  # any admissible control
+    derived = {}
+    for relation, sign in (("<", -1), (">", 1)):
+        # choose the endpoint whose excess (u* - w) H1 is >= 0 for every w in [u_min, u_max]
+        for candidate in (u_min, u_max):
+            excess = (candidate - w) * sign
+            worst = [excess.subs(w, u_min), excess.subs(w, u_max)]
+            if all(
+                sp.simplify(x).is_nonnegative or _nonneg_given_bounds(x, u_min, u_max)
+                for x in worst
+            ):
+                derived[relation] = candidate
+                break
+    derived["="] = singular_control(_hamiltonian()).control
+    law = sp.Piecewise((derived["<"], h1 < 0), (derived[">"], h1 > 0), (derived["="], True))
+    wrong = [rel for rel in ("<", ">", "=") if sp.simplify(branches[rel] - derived[rel]) != 0]
+    if wrong:
+        return Outcome(
+            Verdict.REFUTED,
+            "exact maximisation of the affine Hamiltonian; singular control from the brackets",
+            f"branch H_1 {wrong[0]} 0 should be u = {derived[wrong[0]]}, printed {branches[wrong[0]]}",
+            law,
+            {"H_1": "switching function", "u_min": "lower bound", "u_max": "upper bound"},
+        )
+    return Outcome(
+        Verdict.CONFIRMED,
+        "exact maximisation of the affine Hamiltonian over [u_min, u_max]; singular branch from "
+        "{{H1,H0},H0} = 0",
+        "bang arcs as printed; u = 0 on singular arcs (H1 = 0 on an interval)",
+        law,
+        {"H_1": "switching function", "u_min": "lower bound", "u_max": "upper bound"},
+        details={
+            "note": "the branch H_1 = 0 applies on intervals where H1 vanishes (singular arcs); "
+            "at isolated zeros of H1 the value of u is immaterial"
+        },
+    )
+
+
+def _nonneg_given_bounds(expr: sp.Expr, u_min: sp.Symbol, u_max: sp.Symbol) -> bool:
+    """Is ``expr >= 0`` whenever ``u_min < 0 < u_max``?  Exact for affine ``expr``."""
+    a, b = sp.symbols("a b", positive=True)
+    return sp.simplify(expr.subs({u_min: -a, u_max: b})).is_nonnegative is True

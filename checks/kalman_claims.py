@@ -1,0 +1,404 @@
+"""Checks of the Kalman-criterion claims of Section 3: the recursion, the determinants of
+(B | B1 | B2) and of the partial matrix, and the controllability they decide."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import replace
+from functools import cache
+
+import mpmath
+import sympy as sp
+
+from kalman.analysis.controllability import (
+    kalman_determinant,
+    kalman_rank,
+    partial_kalman_determinant,
+    partial_kalman_matrix,
+    silverman_meadows,
+)
+from kalman.analysis.faxen import (
+    E,
+    theta,
+    y,
+)
+from kalman.analysis.linearise import along_reference, linearise, reference_trajectory, u_bar
+from kalman.claims.registry import (
+    Claim,
+    ClaimsError,
+    Outcome,
+    Verdict,
+    Witness,
+    check,
+    compare_identity,
+)
+from kalman.export.latex import parse_printed
+from kalman.systems.canonical import canonical, is_zero
+from kalman.systems.models import swimmer_in_shear
+
+from .notation import PAPER, theta_bar_0, y_bar_0
+from .reading import C, _expr, _meanings, _need
+
+
+@cache
+def _shear_linearisation():
+    return linearise(swimmer_in_shear())
+
+
+@cache
+def _delta() -> sp.Expr:
+    return kalman_determinant(_shear_linearisation())
+
+
+def _recursion_sign(text: str) -> int:
+    """+1 for ``dot{B} - A B``, -1 for ``dot{B} + A B``, from a printed definition."""
+    body = "".join(text.split("=", 1)[-1].split())
+    match = re.fullmatch(r"\\dot\{B(?:_\d)?\}([+-])AB(?:_\d)?", body)
+    if match is None:
+        raise ClaimsError(f"kalman-criterion: cannot read the recursion {text!r}")
+    return 1 if match.group(1) == "-" else -1
+
+
+@check("kalman_criterion")
+def kalman_criterion(claim: Claim, printed: tuple[str, ...]) -> Outcome:
+    """The rank test with the printed recursion, against exact controllability.
+
+    Test case 1, a system where the sign matters: ``A = [[0, 1], [0, 0]]``,
+    ``B = (t, 1)``; ``x1 - t x2`` is conserved, so it is not controllable.
+    Test case 2, the paper's swimmer: at ``u_bar = 0`` every ``B_k`` with
+    ``k >= 2`` vanishes (so, the data being analytic, the reachable space
+    has dimension 2: not controllable); at ``u_bar != 0`` ``Delta`` never
+    vanishes (see ``full-controllability-nonzero-shear``).
+    """
+    _need(printed, 2, claim)
+    signs = {_recursion_sign(p) for p in printed}
+    if len(signs) != 1:
+        raise ClaimsError("kalman-criterion: the two printed recursions use different signs")
+    sign = signs.pop()
+    t = sp.Symbol("t", real=True)
+    A = sp.Matrix([[0, 1], [0, 0]])
+    B = sp.Matrix([t, 1])
+    seq = [B]
+    for _ in range(3):
+        seq.append(sp.diff(seq[-1], t) - sign * A * seq[-1])
+    rank_claimed = kalman_rank(sp.Matrix.hstack(*seq[:2])).rank
+    # x1 - t x2 is conserved iff (1, -t) B = 0 and d/dt(1, -t) + (1, -t) A = 0.
+    row = sp.Matrix([[1, -t]])
+    is_conserved = sp.simplify(row * B)[0] == 0 and sp.simplify(row.diff(t) + row * A) == sp.zeros(
+        1, 2
+    )
+    if rank_claimed == 2 and is_conserved:
+        return Outcome(
+            Verdict.REFUTED,
+            "exact counterexample: rank test with the printed recursion vs a conserved quantity",
+            "with this recursion the test calls a non-controllable system controllable",
+            sp.ImmutableMatrix(sp.Matrix.hstack(*seq[:2])),
+            {"t": "time"},
+            conclusion="the correct recursion is B_{k+1} = dB_k/dt - A B_k",
+        )
+    rest = linearise(swimmer_in_shear(), 0)
+    higher = silverman_meadows(rest, 4)[2:]
+    vanish = all(b == sp.zeros(3, 1) for b in higher)
+    delta = _delta()
+    nonvanishing = _delta_never_zero(delta)
+    decided = vanish and nonvanishing
+    return Outcome(
+        Verdict.CONFIRMED if decided else Verdict.INCONCLUSIVE,
+        "theorem (Silverman & Meadows; Chang) + CAS: B_k = 0 for k >= 2 at u_bar = 0; Delta != 0 at u_bar != 0",
+        "holds as stated for analytic data (true here); for merely smooth data only 'if' holds"
+        if decided
+        else "could not decide the paper's two cases",
+        delta,
+        _meanings(delta),
+        assumptions=(
+            "the reference pair is real-analytic (the field is polynomial in y, trigonometric in theta, u_bar constant)",
+        ),
+        details={
+            "sufficiency": "rank (B | B1 | B2) = 3 at one t implies controllability for C^2 data",
+            "necessity": "for analytic data, rank < 3 for all t implies B_k in a fixed proper "
+            "span for all k, so not controllable; for smooth data it can fail (B = bump "
+            "functions with disjoint supports)",
+            "u_bar = 0: B_2, B_3, B_4": [sp.sstr(b.T) for b in higher],
+            "u_bar != 0: Delta": sp.sstr(delta),
+            "u_bar != 0: Delta has no zero for 0 <= E < 1": nonvanishing,
+            "sign check": "the recursion's sign was tested on A = [[0,1],[0,0]], B = (t, 1)",
+        },
+    )
+
+
+def _delta_never_zero(delta: sp.Expr) -> bool:
+    """Exact: for u_bar != 0 and 0 <= E < 1, every factor of Delta is non-zero for all theta.
+
+    Delta is a polynomial in ``C = cos 2 theta`` (``cos 4 theta = 2 C^2 - 1``);
+    each factor is shown to have no zero on ``0 <= E < 1, -1 <= C <= 1``.
+    """
+    in_C = sp.expand(delta.subs({sp.cos(4 * theta): 2 * C**2 - 1, sp.cos(2 * theta): C}))
+    if in_C.has(theta):
+        return False
+    _, factors = sp.factor_list(in_C)
+    return all(f == u_bar or _nonzero_on_domain(f) for f, _ in factors)
+
+
+def _no_root_in_shape_range(poly: sp.Expr) -> bool:
+    """A polynomial in ``E`` alone has constant non-zero sign on ``[0, 1)``."""
+    roots = sp.Poly(poly, E).real_roots()
+    return all(not (0 <= rt < 1) for rt in roots) and poly.subs(E, sp.Rational(1, 2)) != 0
+
+
+def _nonzero_on_domain(factor: sp.Expr) -> bool:
+    """Exact: ``factor(E, C)`` has no zero on ``0 <= E < 1, -1 <= C <= 1``.
+
+    Constant in ``C``: its real roots in ``E``.  Linear in ``C``: it is monotone
+    in ``C``, so it suffices that both ends ``C = -1, 1`` keep one sign on
+    ``[0, 1)``.  Otherwise: a positive (or negative) lower bound by exact
+    rational interval bisection on the closed box, which proves more.
+    """
+    degree = sp.Poly(factor, C).degree()
+    if degree == 0:
+        return _no_root_in_shape_range(factor)
+    if degree == 1:
+        ends = [sp.expand(factor.subs(C, c)) for c in (-1, 1)]
+        signs = {sp.sign(end.subs(E, sp.Rational(1, 2))) for end in ends}
+        return all(_no_root_in_shape_range(end) for end in ends) and len(signs) == 1
+    return _positive_on_box(factor) or _positive_on_box(-factor)
+
+
+def _positive_on_box(poly: sp.Expr, depth: int = 12) -> bool:
+    """Prove ``poly(E, C) > 0`` on ``[0, 1] x [-1, 1]`` by exact interval bisection.
+
+    Each monomial is bounded below on a rational sub-box exactly; a positive
+    sum of lower bounds on every sub-box proves positivity.
+    """
+    p = sp.Poly(sp.expand(poly), E, C)
+
+    def lower(e_lo, e_hi, c_lo, c_hi) -> sp.Rational:
+        total = sp.S.Zero
+        for (i, j), coeff in p.terms():
+            e_rng = sorted([e_lo**i, e_hi**i])
+            c_vals = [c_lo**j, c_hi**j] + ([0] if j % 2 == 0 and c_lo < 0 < c_hi else [])
+            c_rng = (min(c_vals), max(c_vals))
+            total += min(coeff * a * b for a in e_rng for b in c_rng)
+        return total
+
+    boxes = [(sp.S.Zero, sp.S.One, -sp.S.One, sp.S.One, 0)]
+    while boxes:
+        e_lo, e_hi, c_lo, c_hi, level = boxes.pop()
+        if lower(e_lo, e_hi, c_lo, c_hi) > 0:
+            continue
+        if level >= depth:
+            return False
+        e_mid, c_mid = (e_lo + e_hi) / 2, (c_lo + c_hi) / 2
+        boxes += [
+            (e_lo, e_mid, c_lo, c_mid, level + 1),
+            (e_mid, e_hi, c_lo, c_mid, level + 1),
+            (e_lo, e_mid, c_mid, c_hi, level + 1),
+            (e_mid, e_hi, c_mid, c_hi, level + 1),
+        ]
+    return True
+
+
+def _determinant_conclusion(printed: sp.Expr, derived: sp.Expr, zero_free: bool | None) -> str:
+    """Sentences on what survives a wrong printed determinant, each from a computed predicate."""
+    facts = []
+    if is_zero(printed + derived):
+        facts.append(
+            "the printed determinant is the negative of the derived one, a sign the paper's own "
+            "definitions (B_{k+1} = dB_k/dt - A B_k, columns in the order B, B_1, ...) fix; "
+            "the zero set, and so every controllability conclusion drawn from it, is unchanged"
+        )
+    if zero_free is not None and not derived.has(y):
+        facts.append("the derived determinant does not depend on y")
+    if zero_free is True:
+        facts.append(
+            "it has no zero for u_bar != 0 and 0 <= E < 1 (exact proof), so local "
+            "controllability for u_bar != 0 survives, at every time"
+        )
+    elif zero_free is False:
+        facts.append("no proof was found that it has no zero for u_bar != 0")
+    return "; ".join(facts)
+
+
+@check("kalman_det_full")
+def kalman_det_full(claim: Claim, printed: tuple[str, ...]) -> Outcome:
+    """Delta = det(B | B1 | B2) derived and compared exactly (the column order is the paper's)."""
+    _need(printed, 1, claim)
+    delta = _delta()
+    value = _expr(printed[0])
+    out = compare_identity(value, delta, what="Delta", symbols=_meanings(delta))
+    if out.verdict != Verdict.REFUTED:
+        return out
+    conclusion = _determinant_conclusion(value, delta, _delta_never_zero(delta))
+    return replace(out, conclusion=conclusion[0].upper() + conclusion[1:] + ".")
+
+
+@check("kalman_det_zero_at_rest")
+def kalman_det_zero_at_rest(claim: Claim, printed: tuple[str, ...]) -> Outcome:
+    """Delta with u_bar = 0, from the linearisation at rest (not by substituting in a formula)."""
+    _need(printed, 1, claim)
+    derived = kalman_determinant(linearise(swimmer_in_shear(), 0))
+    return compare_identity(_expr(printed[0]), derived, what="Delta at u_bar = 0")
+
+
+@check("kalman_det_partial")
+def kalman_det_partial(claim: Claim, printed: tuple[str, ...]) -> Outcome:
+    """det of the (x, y) rows of (B | B1) at u_bar = 0, along the straight reference."""
+    _need(printed, 1, claim)
+    rest = linearise(swimmer_in_shear(), 0)
+    det = partial_kalman_determinant(rest, ["x", "y"])
+    derived = canonical(along_reference(det, reference_trajectory(rest), rest))
+    value = _expr(printed[0])
+    out = compare_identity(
+        value, derived, what="partial Kalman determinant", symbols=_meanings(derived)
+    )
+    if out.verdict != Verdict.REFUTED:
+        return out
+    conclusion = _determinant_conclusion(value, derived, None)
+    return replace(
+        out, conclusion=conclusion[0].upper() + conclusion[1:] + "." if conclusion else ""
+    )
+
+
+@check("partial_controllability_exceptions")
+def partial_controllability_exceptions(claim: Claim, printed: tuple[str, ...]) -> Outcome:
+    """Exceptional set of the (x, y) rank at u_bar = 0, for every r in [1, inf) and the limit.
+
+    Along the straight reference the (x, y) rows of ``(B | B1 | B2)`` have
+    rank 2 at some ``t`` iff the 2 x 2 minor
+    ``-(y0 + t sin th0) cos th0 (E cos 2 th0 - 1)/2`` is not identically zero
+    in ``t`` (the other minors vanish since ``B2 = 0``).  A polynomial in
+    ``t`` vanishes identically iff its coefficients do.
+    """
+    _need(printed, 3, claim)
+    cos_zero, sin_zero, y_zero = (parse_printed(p, PAPER) for p in printed)
+    rest = linearise(swimmer_in_shear(), 0)
+    P = partial_kalman_matrix(rest, ["x", "y"])
+    rank = kalman_rank(P)
+    line = reference_trajectory(rest)
+    t = rest.system.time
+    minors = [canonical(along_reference(m, line, rest)) for m in rank.minors]
+    conditions = []
+    for m in minors:
+        _, factors = sp.factor_list(m)
+        for f, _ in factors:
+            if f.has(t):
+                coeffs = sp.Poly(f, t).all_coeffs()
+                conditions.append(sp.And(*[sp.Eq(c, 0) for c in coeffs]))
+            else:
+                conditions.append(sp.Eq(f, 0))
+    derived_set = sp.Or(*conditions)
+    printed_set = sp.Or(cos_zero, sp.And(sin_zero, y_zero))
+    angles = [sp.Rational(k, 24) * sp.pi for k in range(48)]
+    shapes = [sp.S.Zero, sp.Rational(1, 3), sp.Rational(99, 100), sp.S.One]
+    mismatches = []
+    for E_value in shapes:
+        for th0 in angles:
+            for y0 in (sp.S.Zero, sp.Rational(1, 3)):
+                point = {theta_bar_0: th0, y_bar_0: y0, E: E_value}
+                d = bool(derived_set.subs(point))
+                p = bool(printed_set.subs(point))
+                if d != p:
+                    mismatches.append((E_value, th0, y0))
+    factor_note = (
+        "(E cos 2 theta_bar_0 - 1) = 0 needs E cos 2 theta_bar_0 = 1, impossible for 0 <= E < 1"
+    )
+    in_range = [m for m in mismatches if m[0] < 1]
+    at_limit = [m for m in mismatches if m[0] == 1]
+    if in_range:
+        E_value, th0, y0 = in_range[0]
+        return Outcome(
+            Verdict.REFUTED,
+            "exact zero set of the maximal minors, compared on a grid of exact angles",
+            f"sets differ, e.g. at E = {E_value}, theta_bar_0 = {th0}, y_bar_0 = {y0}",
+            derived_set,
+            _meanings(derived_set),
+        )
+    limit_note = (
+        "at the needle limit r -> infinity (E = 1) the set is larger: sin theta_bar_0 = 0 "
+        "fails for every y_bar_0, since E cos 2 theta_bar_0 - 1 = 0 there"
+        if at_limit
+        else "the limit E = 1 adds no exceptions"
+    )
+    return Outcome(
+        Verdict.CONFIRMED,
+        "exact: factor the maximal minors along the reference; a factor polynomial in t vanishes "
+        "identically iff its coefficients do; " + factor_note,
+        "exceptional set is exactly as printed for every r in [1, inf); "
+        + limit_note.split(":")[0],
+        derived_set,
+        _meanings(derived_set),
+        details={
+            "minors along the reference": [sp.sstr(m) for m in minors],
+            "limit E = 1": limit_note,
+            "grid": "48 exact angles k pi/24, y_bar_0 in {0, 1/3}, E in {0, 1/3, 99/100, 1}",
+        },
+    )
+
+
+@check("full_controllability_nonzero_shear")
+def full_controllability_nonzero_shear(claim: Claim, printed: tuple[str, ...]) -> Outcome:
+    """The printed hypothesis on u_bar read as a set; Delta decided on it.
+
+    The printed relation (``\\bar{u} \\neq 0``) is solved for ``u_bar`` over the
+    reals.  If the set holds ``u_bar = 0``, where the linearisation gives
+    ``Delta = 0`` identically, the claim is refuted with that witness.  Otherwise
+    the set lies in ``u_bar != 0`` and the exact proof that Delta has no zero
+    there decides it; if the proof fails the verdict is ``inconclusive`` (a
+    failed proof is not a refutation).
+    """
+    _need(printed, 1, claim)
+    hypothesis = parse_printed(printed[0], PAPER)
+    if not isinstance(hypothesis, sp.core.relational.Relational) or hypothesis.free_symbols != {
+        u_bar
+    }:
+        raise ClaimsError(
+            f"{claim.id}: expects a relation on \\bar{{u}}, such as \\bar{{u}} \\neq 0"
+        )
+    allowed = sp.solveset(hypothesis, u_bar, sp.S.Reals)
+    delta = _delta()
+    at_rest = kalman_determinant(linearise(swimmer_in_shear(), 0))
+    if sp.S.Zero in allowed:
+        witness_point = {s.name: "1/3" for s in sorted(delta.free_symbols - {u_bar}, key=str)}
+        return Outcome(
+            Verdict.REFUTED,
+            "solveset of the printed hypothesis; Delta of the linearisation at u_bar = 0",
+            f"the hypothesis allows u_bar = 0, where Delta = {sp.sstr(at_rest)} identically",
+            delta,
+            _meanings(delta),
+            witness=Witness(
+                point={"u_bar": "0", **witness_point},
+                printed="non-zero Delta",
+                derived=mpmath.nstr(mpmath.mpf(sp.N(at_rest, 30)), 30),
+            ),
+        )
+    if not _delta_never_zero(delta):
+        return Outcome(
+            Verdict.INCONCLUSIVE,
+            "exact factor analysis of Delta (a proof that did not conclude)",
+            "could not prove that Delta has no zero for u_bar != 0; this is no refutation",
+            delta,
+            _meanings(delta),
+            details={"hypothesis set": sp.sstr(allowed)},
+        )
+    at_needle = canonical(delta.subs(E, 1))
+    needle_never_zero = _delta_never_zero(at_needle) and at_needle != 0
+    return Outcome(
+        Verdict.CONFIRMED,
+        "exact: factors of Delta in C = cos 2 theta; the quadratic factor is bounded below on "
+        "[0, 1] x [-1, 1] by exact rational interval bisection; the linear factors solved",
+        "Delta != 0 at every time for u_bar != 0 (stronger than 'not identically zero')",
+        delta,
+        _meanings(delta),
+        details={
+            "paper's argument": "'analytic, hence not identically zero' is not valid by itself "
+            "(an analytic function can vanish identically); the conclusion holds because "
+            "Delta has no zero at all",
+            "needle limit E = 1": f"Delta = {sp.sstr(at_needle)}",
+            "hypothesis set": sp.sstr(allowed),
+        },
+        conclusion="conclusion survives and is stronger (Delta has no zero for 0 <= E < 1); "
+        + (
+            "at the needle limit E = 1 the same proof also gives no zero"
+            if needle_never_zero
+            else "at the needle limit E = 1 the proof does not conclude"
+        ),
+    )
