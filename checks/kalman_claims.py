@@ -38,6 +38,7 @@ from kalman.systems.models import swimmer_in_shear
 
 from .notation import PAPER, theta_bar_0, y_bar_0
 from .reading import C, _expr, _meanings, _need
+from .zero_sets import compare_zero_sets
 
 
 @cache
@@ -258,79 +259,102 @@ def kalman_det_partial(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     )
 
 
+def _proved_nonzero(factor: sp.Expr) -> bool:
+    """A factor in ``E`` and ``theta_bar_0`` proved to have no zero for ``0 <= E < 1``."""
+    in_C = sp.expand(canonical(factor).subs(sp.cos(2 * theta_bar_0), C))
+    if in_C.has(theta_bar_0) or not in_C.free_symbols <= {E, C}:
+        return False
+    return _nonzero_on_domain(in_C)
+
+
+def _proved_nonzero_at_needle(factor: sp.Expr) -> bool:
+    """A factor free of E proved non-zero (a non-zero number)."""
+    return factor.is_number and not is_zero(factor)
+
+
 @check("partial_controllability_exceptions")
 def partial_controllability_exceptions(claim: Claim, printed: tuple[str, ...]) -> Outcome:
-    """Exceptional set of the (x, y) rank at u_bar = 0, for every r in [1, inf) and the limit.
+    """Exceptional set of the (x, y) rank at u_bar = 0, compared exactly, for r in [1, inf) and the limit.
 
     Along the straight reference the (x, y) rows of ``(B | B1 | B2)`` have
-    rank 2 at some ``t`` iff the 2 x 2 minor
-    ``-(y0 + t sin th0) cos th0 (E cos 2 th0 - 1)/2`` is not identically zero
-    in ``t`` (the other minors vanish since ``B2 = 0``).  A polynomial in
-    ``t`` vanishes identically iff its coefficients do.
+    rank 2 at some ``t`` iff some maximal minor is not identically zero in
+    ``t``; a polynomial in ``t`` vanishes identically iff its coefficients do.
+    The exceptional set is compared with the printed one by
+    :func:`~kalman.checks.zero_sets.compare_zero_sets` (irreducible factors
+    solved exactly on one period), for ``0 <= E < 1`` (every finite ``r``,
+    factors in ``E`` proved non-zero) and at the needle limit ``E = 1``.
     """
     _need(printed, 3, claim)
     cos_zero, sin_zero, y_zero = (parse_printed(p, PAPER) for p in printed)
+    if not all(isinstance(c, sp.Eq) for c in (cos_zero, sin_zero, y_zero)):
+        raise ClaimsError(f"{claim.id}: expects three equations")
     rest = linearise(swimmer_in_shear(), 0)
-    P = partial_kalman_matrix(rest, ["x", "y"])
-    rank = kalman_rank(P)
+    rank = kalman_rank(partial_kalman_matrix(rest, ["x", "y"]))
     line = reference_trajectory(rest)
     t = rest.system.time
     minors = [canonical(along_reference(m, line, rest)) for m in rank.minors]
-    conditions = []
+    vanishing = []  # the rank drops where every maximal minor vanishes identically in t
     for m in minors:
-        _, factors = sp.factor_list(m)
-        for f, _ in factors:
-            if f.has(t):
-                coeffs = sp.Poly(f, t).all_coeffs()
-                conditions.append(sp.And(*[sp.Eq(c, 0) for c in coeffs]))
-            else:
-                conditions.append(sp.Eq(f, 0))
-    derived_set = sp.Or(*conditions)
+        coeffs = sp.Poly(m, t).all_coeffs()
+        vanishing.append(sp.And(*[sp.Eq(sp.factor(c), 0) for c in coeffs]))
+    derived_set = sp.And(*vanishing)
     printed_set = sp.Or(cos_zero, sp.And(sin_zero, y_zero))
-    angles = [sp.Rational(k, 24) * sp.pi for k in range(48)]
-    shapes = [sp.S.Zero, sp.Rational(1, 3), sp.Rational(99, 100), sp.S.One]
-    mismatches = []
-    for E_value in shapes:
-        for th0 in angles:
-            for y0 in (sp.S.Zero, sp.Rational(1, 3)):
-                point = {theta_bar_0: th0, y_bar_0: y0, E: E_value}
-                d = bool(derived_set.subs(point))
-                p = bool(printed_set.subs(point))
-                if d != p:
-                    mismatches.append((E_value, th0, y0))
-    factor_note = (
-        "(E cos 2 theta_bar_0 - 1) = 0 needs E cos 2 theta_bar_0 = 1, impossible for 0 <= E < 1"
+    finite = compare_zero_sets(printed_set, derived_set, theta_bar_0, y_bar_0, _proved_nonzero)
+    needle = compare_zero_sets(
+        printed_set.subs(E, 1),
+        derived_set.subs(E, 1),
+        theta_bar_0,
+        y_bar_0,
+        _proved_nonzero_at_needle,
     )
-    in_range = [m for m in mismatches if m[0] < 1]
-    at_limit = [m for m in mismatches if m[0] == 1]
-    if in_range:
-        E_value, th0, y0 = in_range[0]
+    details = {"minors along the reference": [sp.sstr(m) for m in minors]}
+    if finite is None:
         return Outcome(
-            Verdict.REFUTED,
-            "exact zero set of the maximal minors, compared on a grid of exact angles",
-            f"sets differ, e.g. at E = {E_value}, theta_bar_0 = {th0}, y_bar_0 = {y0}",
+            Verdict.INCONCLUSIVE,
+            "exact zero-set comparison out of reach (a factor in both variables or an infinite solution set)",
+            "could not compare the exceptional sets exactly",
             derived_set,
             _meanings(derived_set),
+            details=details,
         )
-    limit_note = (
-        "at the needle limit r -> infinity (E = 1) the set is larger: sin theta_bar_0 = 0 "
-        "fails for every y_bar_0, since E cos 2 theta_bar_0 - 1 = 0 there"
-        if at_limit
-        else "the limit E = 1 adds no exceptions"
-    )
+    if not finite.equal:
+        point = {s.name: sp.sstr(v) for s, v in finite.point.items()}
+        values = {
+            "printed": "in the set" if finite.in_first else "not in the set",
+            "derived": "not in the set" if finite.in_first else "in the set",
+        }
+        minor_value = mpmath.nstr(
+            mpmath.mpf(sp.N(minors[0].subs(finite.point).subs({E: sp.Rational(1, 2), t: 1}), 30)),
+            30,
+        )
+        return Outcome(
+            Verdict.REFUTED,
+            "exact: irreducible factors of the printed and derived conditions solved on one period",
+            f"sets differ at {point} (printed: {values['printed']}, derived: {values['derived']})",
+            derived_set,
+            _meanings(derived_set),
+            witness=Witness(
+                point={**point, "E": "1/2", "t": "1"},
+                printed=values["printed"],
+                derived=f"{values['derived']}; minor = {minor_value}",
+            ),
+            details=details,
+        )
+    if needle is None:
+        limit_note = "at the needle limit E = 1 the exact comparison is out of reach"
+    elif needle.equal:
+        limit_note = "at the needle limit E = 1 the sets are also equal"
+    else:
+        point = {s.name: sp.sstr(v) for s, v in needle.point.items()}
+        limit_note = f"at the needle limit E = 1 the sets differ, e.g. at {point}"
     return Outcome(
         Verdict.CONFIRMED,
-        "exact: factor the maximal minors along the reference; a factor polynomial in t vanishes "
-        "identically iff its coefficients do; " + factor_note,
-        "exceptional set is exactly as printed for every r in [1, inf); "
-        + limit_note.split(":")[0],
+        "exact: irreducible factors of the conditions solved on one period; factors in E proved "
+        "non-zero for 0 <= E < 1; slices compared at every solution angle and a generic one",
+        "the exceptional set equals the printed one for every r in [1, inf); " + limit_note,
         derived_set,
         _meanings(derived_set),
-        details={
-            "minors along the reference": [sp.sstr(m) for m in minors],
-            "limit E = 1": limit_note,
-            "grid": "48 exact angles k pi/24, y_bar_0 in {0, 1/3}, E in {0, 1/3, 99/100, 1}",
-        },
+        details={**details, "limit E = 1": limit_note},
     )
 
 

@@ -109,3 +109,28 @@ def test_conclusions_follow_the_computation():
         unproved = _verdict("kalman-det-full", printed).conclusion
     assert "no zero for u_bar != 0" in proved and "survives" in proved
     assert "survives" not in unproved and "no proof" in unproved
+
+
+COS, SIN, Y0 = r"\cos{\bar{\theta}_0}=0", r"\sin{\bar{\theta}_0}=0", r"\bar{y}_0=0"
+
+
+@pytest.mark.parametrize(
+    "sets",
+    [
+        (COS, SIN, r"\bar{y}_0(\bar{y}_0 - 1)=0"),
+        (COS, SIN, r"\bar{y}_0(2\bar{y}_0 - 1)=0"),
+        (r"\cos{\bar{\theta}_0} (7 \bar{\theta}_0 - \pi)=0", SIN, Y0),
+        (COS, r"\cos{\bar{\theta}_0}=0", Y0),
+    ],
+)
+def test_wrong_exceptional_sets_are_refuted(sets):
+    """Exceptional sets the old grid comparison confirmed are refuted exactly, with a point."""
+    outcome = _verdict("partial-controllability-exceptions", *sets)
+    assert outcome.verdict == Verdict.REFUTED and outcome.witness is not None
+
+
+def test_equivalent_set_descriptions_are_confirmed():
+    """sin 2 theta_0 = 0 with y_0 = 0 describes the same set together with cos theta_0 = 0."""
+    outcome = _verdict("partial-controllability-exceptions", COS, r"\sin{2 \bar{\theta}_0}=0", Y0)
+    assert outcome.verdict == Verdict.CONFIRMED
+    assert "exact" in outcome.method and "grid" not in outcome.method
