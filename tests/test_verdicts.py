@@ -134,3 +134,22 @@ def test_equivalent_set_descriptions_are_confirmed():
     outcome = _verdict("partial-controllability-exceptions", COS, r"\sin{2 \bar{\theta}_0}=0", Y0)
     assert outcome.verdict == Verdict.CONFIRMED
     assert "exact" in outcome.method and "grid" not in outcome.method
+
+
+def test_partial_rank_sees_what_the_square_determinant_misses():
+    """A vehicle steered by its turning rate: 2 x 2 determinant 0, full partial rank 2 (item 8)."""
+    import sympy as sp
+
+    from kalman import ControlSystem, linearise
+    from kalman.analysis.controllability import partial_kalman_determinant, partial_kalman_rank
+
+    x, y, th, w = sp.symbols("x y theta w", real=True)
+    car = ControlSystem("car", (x, y, th), (w,), (), sp.Matrix([sp.cos(th), sp.sin(th), w]))
+    lin = linearise(car)
+    assert partial_kalman_determinant(lin, ["x", "y"]) == 0
+    position = partial_kalman_rank(lin, ["x", "y"])
+    assert position.rank == 2 and position.full
+    assert len(position.minors) == 1 and position.minors[0].free_symbols == {
+        sp.Symbol("u_bar", real=True)
+    }
+    assert partial_kalman_rank(linearise(car, 0), ["x", "y"]).rank == 1

@@ -28,6 +28,7 @@ __all__ = [
     "kalman_rank",
     "partial_kalman_determinant",
     "partial_kalman_matrix",
+    "partial_kalman_rank",
     "silverman_meadows",
 ]
 
@@ -123,3 +124,29 @@ def kalman_rank(matrix: sp.MatrixBase) -> KalmanRank:
             found.sort(key=sp.default_sort_key)
             return KalmanRank(k, k == M.rows, tuple(found))
     return KalmanRank(0, M.rows == 0, ())
+
+
+def partial_kalman_rank(lin: Linearisation, states: Sequence[str]) -> KalmanRank:
+    """Rank of the full partial matrix ``P(B | B_1 | ... | B_{n-1})`` for the chosen states.
+
+    Unlike :func:`partial_kalman_determinant`, which keeps only ``(B | ... |
+    B_{p-1})`` so that the matrix is square, this keeps every block up to
+    ``B_{n-1}``: a vehicle steered by its turning rate, whose ``B`` has no
+    position component, has a zero ``2 x 2`` determinant and yet position
+    rank 2 through ``B_2`` when it turns.  The maximal minors describe the exceptional set:
+    the rank is lower exactly where all of them vanish.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from kalman import ControlSystem, linearise
+    >>> x, y, th, w = sp.symbols("x y theta w", real=True)
+    >>> car = ControlSystem("car", (x, y, th), (w,), (), sp.Matrix([sp.cos(th), sp.sin(th), w]))
+    >>> lin = linearise(car)  # about a constant turning rate u_bar
+    >>> partial_kalman_determinant(lin, ["x", "y"])
+    0
+    >>> position = partial_kalman_rank(lin, ["x", "y"])
+    >>> position.rank, position.minors  # rank 2, lower only where u_bar = 0
+    (2, (u_bar,))
+    """
+    return kalman_rank(partial_kalman_matrix(lin, states))

@@ -34,6 +34,7 @@ from kalman.analysis.brackets import accessibility
 from kalman.analysis.controllability import (
     kalman_determinant,
     partial_kalman_determinant,
+    partial_kalman_rank,
     silverman_meadows,
 )
 from kalman.analysis.faxen import MEANINGS
@@ -290,13 +291,20 @@ def _steps(system: ControlSystem, label: str) -> list[_Step]:
         if not {"x", "y"} <= {s.name for s in system.states} or n < 3:
             reason = "needs position states named x and y and at least one more state"
             yield Skipped(name("partial-kalman-det"), title, reason)
+            yield Skipped(name("partial-kalman-rank"), _PARTIAL_RANK_TITLE, reason)
         elif m != 1:
             reason = f"needs exactly one control, the system has {m}"
             yield Skipped(name("partial-kalman-det"), title, reason)
+            yield Skipped(name("partial-kalman-rank"), _PARTIAL_RANK_TITLE, reason)
         else:
             yield Derived(name("partial-kalman-det"), title,
                           partial_kalman_determinant(rest(), ["x", "y"]),
                           "kalman.analysis.controllability.partial_kalman_determinant")  # fmt: skip
+            position = partial_kalman_rank(lin(), ["x", "y"])
+            yield Derived(name("partial-kalman-rank"), f"{_PARTIAL_RANK_TITLE} (rank {position.rank})",
+                          sp.ImmutableMatrix(list(position.minors) or [0]),
+                          "kalman.analysis.controllability.partial_kalman_rank: the rank is lower "
+                          "exactly where every listed minor vanishes")  # fmt: skip
 
     def at_rest() -> Iterator[Entry]:
         title = "reference trajectory at u_bar = 0"
@@ -327,13 +335,21 @@ def _steps(system: ControlSystem, label: str) -> list[_Step]:
         ((("A", "A = df/dz at (zbar, u_bar)"), ("B", "B = df/du at (zbar, u_bar)")), jacobians),
         (tuple((f"B{k}", f"Silverman-Meadows B_{k}") for k in range(1, n)), blocks),
         ((("kalman-det", _kalman_title(n)),), kalman_det),
-        ((("partial-kalman-det", "partial Kalman determinant for x, y at u_bar = 0"),), partial),
+        (
+            (
+                ("partial-kalman-det", "partial Kalman determinant for x, y at u_bar = 0"),
+                ("partial-kalman-rank", _PARTIAL_RANK_TITLE),
+            ),
+            partial,
+        ),  # fmt: skip
         ((("reference-at-rest", "reference trajectory at u_bar = 0"),), at_rest),
         ((("accessibility-minors", "maximal minors of the accessibility matrix"),), minors),
         (_PONTRYAGIN, lambda: _pontryagin(system, label)),
         ((("jeffery", _JEFFERY_GROUP),), lambda: _jeffery(system, label)),
     ]
 
+
+_PARTIAL_RANK_TITLE = "maximal minors of the x, y rows of (B | B1 | ... | B_{n-1})"
 
 _PONTRYAGIN = (
     ("H1", "switching function H1"),
