@@ -39,20 +39,19 @@ from kalman.systems.canonical import canonical, is_zero
 from kalman.systems.models import BUILTIN_FLOWS, swimmer_in_shear
 
 from .notation import PAPER
-from .reading import _combine, _expr, _meanings, _need
+from .reading import _combine, _decide, _expr, _meanings, _need
 
 
 @check("shape_parameter")
 def shape_parameter_check(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """E from r, E from e, and e from r, each compared exactly after substituting r."""
     _need(printed, 3, claim)
-    E_of_r, E_of_e, e_of_r = (_expr(p) for p in printed)
     derived_E = shape_parameter(r)
     ecc = sp.sqrt(1 - 1 / r**2)
     parts = [
-        compare_identity(E_of_r, derived_E, what="E(r)"),
-        compare_identity(E_of_e.subs(e, ecc), derived_E, what="e^2/(2-e^2) at e(r)"),
-        compare_identity(e_of_r, ecc, what="e(r)"),
+        _decide(printed[0], E, derived_E, what="E(r)"),
+        _decide(printed[1], E, derived_E, what="e^2/(2-e^2) at e(r)", at={e: ecc}),
+        _decide(printed[2], e, ecc, what="e(r)"),
     ]
     return _combine(parts, "shape parameter", derived_E)
 

@@ -17,12 +17,12 @@ from kalman.claims.registry import (
     Outcome,
     Verdict,
     check,
-    compare_identity,
 )
 from kalman.systems.canonical import canonical
 from kalman.systems.models import swimmer_in_shear
 
-from .reading import _combine, _expr, _need
+from .notation import PAPER
+from .reading import _combine, _decide, _expr, _need
 
 
 @cache
@@ -37,8 +37,8 @@ def hamiltonian_split(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     ham = _hamiltonian()
     H0, H1 = (_expr(p) for p in printed)
     parts = [
-        compare_identity(H0, ham.H0, what="H0"),
-        compare_identity(H1, ham.H1, what="H1"),
+        _decide(printed[0], PAPER.symbol("H_0"), ham.H0, what="H0"),
+        _decide(printed[1], PAPER.symbol("H_1"), ham.H1, what="H1"),
     ]
     rest = canonical(ham.H - (H0 + u * H1))
     out = _combine(parts, "Hamiltonian split", sp.ImmutableMatrix([ham.H0, ham.H1]))

@@ -37,7 +37,7 @@ from kalman.systems.canonical import canonical, is_zero
 from kalman.systems.models import swimmer_in_shear
 
 from .notation import PAPER, theta_bar_0, y_bar_0
-from .reading import C, _expr, _meanings, _need
+from .reading import C, _decide, _expr, _meanings, _need
 from .zero_sets import compare_zero_sets
 
 
@@ -237,7 +237,7 @@ def kalman_det_zero_at_rest(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """Delta with u_bar = 0, from the linearisation at rest (not by substituting in a formula)."""
     _need(printed, 1, claim)
     derived = kalman_determinant(linearise(swimmer_in_shear(), 0))
-    return compare_identity(_expr(printed[0]), derived, what="Delta at u_bar = 0")
+    return _decide(printed[0], PAPER.symbol(r"\Delta"), derived, what="Delta at u_bar = 0")
 
 
 @check("kalman_det_partial")

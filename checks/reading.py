@@ -9,6 +9,7 @@ from kalman.claims.registry import (
     ClaimsError,
     Outcome,
     Verdict,
+    compare_identity,
 )
 from kalman.export.latex import parse_printed
 
@@ -29,6 +30,32 @@ def _expr(text: str) -> sp.Expr:
     if isinstance(parsed, sp.Equality):
         return parsed.rhs
     return parsed
+
+
+def _decide(
+    text: str,
+    name: sp.Symbol,
+    derived: sp.Expr,
+    *,
+    what: str,
+    at: dict | None = None,
+    **options: object,
+) -> Outcome:
+    """Decide a printed ``name = value`` (or a bare ``value``) against ``derived``.
+
+    Both sides are read: the statement ``lhs = rhs`` holds when ``lhs`` and
+    ``rhs``, with ``name`` replaced by ``derived``, are identically equal; so
+    ``E^2 = ...`` or ``1 = ...`` are refuted, not read as ``E = ...``.  ``at``
+    substitutes further values (``e`` as a function of ``r``) on both sides.
+    """
+    parsed = parse_printed(text, PAPER)
+    if isinstance(parsed, sp.Equality):
+        lhs = parsed.lhs.subs(name, derived).subs(at or {})
+        rhs = parsed.rhs.subs(name, derived).subs(at or {})
+        return compare_identity(rhs, lhs, what=what, **options)
+    if isinstance(parsed, sp.core.relational.Relational | sp.logic.boolalg.Boolean):
+        raise ClaimsError(f"{what}: expects '{name} = value' or a value, got {parsed}")
+    return compare_identity(parsed.subs(at or {}), derived, what=what, **options)
 
 
 def _need(printed: tuple[str, ...], count: int, claim: Claim) -> None:
