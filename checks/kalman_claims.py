@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import re
 from dataclasses import replace
 from functools import cache
 
@@ -51,13 +50,22 @@ def _delta() -> sp.Expr:
     return kalman_determinant(_shear_linearisation())
 
 
-def _recursion_sign(text: str) -> int:
-    """+1 for ``dot{B} - A B``, -1 for ``dot{B} + A B``, from a printed definition."""
-    body = "".join(text.split("=", 1)[-1].split())
-    match = re.fullmatch(r"\\dot\{B(?:_\d)?\}([+-])AB(?:_\d)?", body)
-    if match is None:
-        raise ClaimsError(f"kalman-criterion: cannot read the recursion {text!r}")
-    return 1 if match.group(1) == "-" else -1
+def _recursion(text: str, k: int) -> tuple[sp.Expr, sp.Expr] | str:
+    """``(c1, c2)`` of a printed ``B_k = c1 dB_{k-1}/dt + c2 A B_{k-1}``, or what is wrong."""
+    parsed = parse_printed(text, PAPER)
+    block = {0: "B", 1: "B_1", 2: "B_2"}
+    rate = {0: r"\dot{B}", 1: r"\dot{B_1}"}
+    if not isinstance(parsed, sp.Eq) or parsed.lhs != PAPER.symbol(block[k]):
+        return f"the statement is not a definition of {block[k]}"
+    d, q = sp.symbols("d q")
+    A, previous = PAPER.symbol("A"), PAPER.symbol(block[k - 1])
+    rhs = sp.expand(parsed.rhs).subs(A * previous, q).subs(PAPER.symbol(rate[k - 1]), d)
+    if not rhs.free_symbols <= {d, q} or not sp.Poly(rhs, d, q).is_linear:
+        return f"{block[k]} is not built from d{block[k - 1]}/dt and A {block[k - 1]} alone"
+    poly = sp.Poly(rhs, d, q)
+    if poly.coeff_monomial(1) != 0:
+        return f"{block[k]} has a term besides d{block[k - 1]}/dt and A {block[k - 1]}"
+    return poly.coeff_monomial(d), poly.coeff_monomial(q)
 
 
 @check("kalman_criterion")
@@ -72,16 +80,32 @@ def kalman_criterion(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     vanishes (see ``full-controllability-nonzero-shear``).
     """
     _need(printed, 2, claim)
-    signs = {_recursion_sign(p) for p in printed}
-    if len(signs) != 1:
-        raise ClaimsError("kalman-criterion: the two printed recursions use different signs")
-    sign = signs.pop()
+    read = [_recursion(p, k) for k, p in enumerate(printed, start=1)]
+    wrong = [r for r in read if isinstance(r, str)]
+    if wrong:
+        return Outcome(
+            Verdict.REFUTED,
+            "reading of the printed recursion",
+            wrong[0],
+            None,
+            {},
+            conclusion="the recursion is B_{k+1} = dB_k/dt - A B_k",
+        )
+    if len(set(read)) != 1:
+        return Outcome(
+            Verdict.REFUTED,
+            "reading of the printed recursion",
+            f"the two printed recursions differ: coefficients {read[0]} and {read[1]}",
+            None,
+            {},
+        )
+    c1, c2 = read[0]
     t = sp.Symbol("t", real=True)
     A = sp.Matrix([[0, 1], [0, 0]])
     B = sp.Matrix([t, 1])
     seq = [B]
     for _ in range(3):
-        seq.append(sp.diff(seq[-1], t) - sign * A * seq[-1])
+        seq.append(c1 * sp.diff(seq[-1], t) + c2 * A * seq[-1])
     rank_claimed = kalman_rank(sp.Matrix.hstack(*seq[:2])).rank
     # x1 - t x2 is conserved iff (1, -t) B = 0 and d/dt(1, -t) + (1, -t) A = 0.
     row = sp.Matrix([[1, -t]])
@@ -96,6 +120,14 @@ def kalman_criterion(claim: Claim, printed: tuple[str, ...]) -> Outcome:
             sp.ImmutableMatrix(sp.Matrix.hstack(*seq[:2])),
             {"t": "time"},
             conclusion="the correct recursion is B_{k+1} = dB_k/dt - A B_k",
+        )
+    if (c1, c2) != (1, -1):
+        return Outcome(
+            Verdict.REFUTED,
+            "reading of the printed recursion against the Silverman-Meadows recursion of the library",
+            f"the printed recursion is B_(k+1) = {c1} dB_k/dt + {c2} A B_k, not dB_k/dt - A B_k",
+            None,
+            {},
         )
     rest = linearise(swimmer_in_shear(), 0)
     higher = silverman_meadows(rest, 4)[2:]

@@ -12,6 +12,7 @@ from kalman.claims.registry import (
     compare_identity,
 )
 from kalman.export.latex import parse_printed
+from kalman.systems.canonical import is_zero
 
 from .notation import PAPER, SYMBOL_MEANINGS
 
@@ -53,6 +54,16 @@ def _decide(
         lhs = parsed.lhs.subs(name, derived).subs(at or {})
         rhs = parsed.rhs.subs(name, derived).subs(at or {})
         return compare_identity(rhs, lhs, what=what, **options)
+    if isinstance(parsed, sp.Unequality):  # "not identically equal"
+        difference = (parsed.lhs - parsed.rhs).subs(name, derived).subs(at or {})
+        equal = is_zero(difference)
+        return Outcome(
+            Verdict.REFUTED if equal else Verdict.CONFIRMED,
+            "CAS: multiple-angle normal form of lhs - rhs",
+            f"{what}: the two sides are {'identically equal' if equal else 'not identically equal'}",
+            derived,
+            _meanings(derived),
+        )
     if isinstance(parsed, sp.core.relational.Relational | sp.logic.boolalg.Boolean):
         raise ClaimsError(f"{what}: expects '{name} = value' or a value, got {parsed}")
     return compare_identity(parsed.subs(at or {}), derived, what=what, **options)

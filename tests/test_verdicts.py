@@ -153,3 +153,36 @@ def test_partial_rank_sees_what_the_square_determinant_misses():
         sp.Symbol("u_bar", real=True)
     }
     assert partial_kalman_rank(linearise(car, 0), ["x", "y"]).rank == 1
+
+
+@pytest.mark.parametrize(
+    "recursions",
+    [
+        (r"B_1(t) = \dot{B}+AB", r"B_2(t) = \dot{B_1}+A B_1"),
+        (r"B_1(t) = \dot{B}-AB", r"B_2(t) = \dot{B_1}-A B"),
+        (r"B_1(t) = \dot{B}-BA", r"B_2(t) = \dot{B_1}-A B_1"),
+        (r"B_2(t) = \dot{B}-AB", r"B_2(t) = \dot{B_1}-A B_1"),
+    ],
+)
+def test_wrong_recursions_are_refuted(recursions):
+    """A wrong sign, index, factor order or left-hand side of the recursion is refuted."""
+    assert _verdict("kalman-criterion", *recursions).verdict == Verdict.REFUTED
+
+
+def test_a_reordered_recursion_is_confirmed():
+    """The recursion written with its terms in another order is still confirmed."""
+    outcome = _verdict(
+        "kalman-criterion", r"B_1(t) = -AB + \dot{B}", r"B_2(t) = -A B_1 + \dot{B_1}"
+    )
+    assert outcome.verdict == Verdict.CONFIRMED
+
+
+def test_relations_on_determinants_are_decided():
+    """Delta != 0 at rest is refuted (Delta is identically 0 there), Delta^2 = 0 too is read."""
+    assert _verdict("kalman-det-zero-at-rest", r"\Delta \neq 0").verdict == Verdict.REFUTED
+    assert (
+        _verdict(
+            "shape-parameter", "E^2=(r^2-1)/(r^2+1)", "E = e^2/(2-e^2)", r"e=\sqrt{1-1/r^2}"
+        ).verdict
+        == Verdict.REFUTED
+    )
