@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import re
 from functools import cache
 
 import sympy as sp
@@ -18,6 +17,7 @@ from kalman.claims.registry import (
     Verdict,
     check,
 )
+from kalman.export.latex import parse_printed
 from kalman.systems.canonical import canonical
 from kalman.systems.models import swimmer_in_shear
 
@@ -64,25 +64,46 @@ def hamiltonian_split(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     return out
 
 
-_BRANCH = re.compile(
-    r"([^&\\]+?|\\?u_\{\\text\{(?:min|max)\}\}|0)\s*&\s*\\text\{if\s*\}\s*H_1\s*([<>=])\s*0"
-)
+def _branches(text: str, claim: Claim) -> dict[str, sp.Expr] | str:
+    """``{'<': value, '>': value, '=': value}`` of a printed ``u = {cases in H_1}``, or what is wrong."""
+    parsed = parse_printed(text, PAPER)
+    control, h1 = PAPER.symbol("u"), PAPER.symbol("H_1")
+    if not isinstance(parsed, sp.Eq | sp.Ne) or not isinstance(parsed.rhs, sp.Piecewise):
+        raise ClaimsError(f"{claim.id}: expects 'u = <case array in H_1>'")
+    if isinstance(parsed, sp.Ne):
+        return "the printed statement says u differs from the law, but u is defined by it"
+    if parsed.lhs != control:
+        return f"the left-hand side is {parsed.lhs}, not the control u"
+    marks = {sp.StrictLessThan: "<", sp.StrictGreaterThan: ">", sp.Equality: "="}
+    flipped = {"<": ">", ">": "<", "=": "="}
+    branches: dict[str, sp.Expr] = {}
+    for value, condition in parsed.rhs.args:
+        mark = marks.get(type(condition))
+        if mark is None:
+            return f"the condition {condition} is not a comparison of H_1 with 0"
+        if (condition.lhs, condition.rhs) == (h1, 0):
+            branches[mark] = value
+        elif (condition.lhs, condition.rhs) == (0, h1):
+            branches[flipped[mark]] = value
+        else:
+            return f"the condition {condition} is not a comparison of H_1 with 0"
+    if set(branches) != {"<", ">", "="} or len(parsed.rhs.args) != 3:
+        return "the law needs exactly the three branches H_1 < 0, H_1 > 0, H_1 = 0"
+    return branches
 
 
 @check("command_law")
 def command_law(claim: Claim, printed: tuple[str, ...]) -> Outcome:
-    """Maximise H0 + u H1 over [u_min, u_max]: H(u*) - H(u) = (u* - u) H1 >= 0 decides each branch."""
+    """Maximise H0 + u H1 over [u_min, u_max]: H(u*) - H(u) = (u* - u) H1 >= 0 decides each branch.
+
+    The printed statement is read whole: its left-hand side must be ``u``, its
+    relation ``=``, and each branch's condition a comparison of ``H_1`` with 0.
+    """
     _need(printed, 1, claim)
-    u_min, u_max = sp.symbols("u_min u_max", real=True)
-    names = {r"u_{\text{min}}": u_min, r"u_{\text{max}}": u_max, "0": sp.S.Zero}
-    branches = {}
-    for value, relation in _BRANCH.findall(printed[0]):
-        key = " ".join(value.split())
-        if key not in names:
-            raise ClaimsError(f"command-law: cannot read the branch value {value!r}")
-        branches[relation] = names[key]
-    if set(branches) != {"<", ">", "="}:
-        raise ClaimsError("command-law: expected three branches H_1 < 0, H_1 > 0, H_1 = 0")
+    u_min, u_max = PAPER.symbol(r"u_{\text{min}}"), PAPER.symbol(r"u_{\text{max}}")
+    branches = _branches(printed[0], claim)
+    if isinstance(branches, str):
+        return Outcome(Verdict.REFUTED, "reading of the printed law", branches, None, {})
     h1 = sp.Symbol("H_1", real=True)
     w = sp.Symbol("w", real=True)  # any admissible control
     derived = {}

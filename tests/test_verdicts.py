@@ -186,3 +186,14 @@ def test_relations_on_determinants_are_decided():
         ).verdict
         == Verdict.REFUTED
     )
+
+
+def test_the_command_law_is_read_whole():
+    """u != law, a wrong left-hand side or a wrong branch is refuted; 0 > H_1 reads as H_1 < 0."""
+    (law,) = REGISTRY.get("command-law").printed_latex
+    assert _verdict("command-law", law.replace(r"u(t) =", r"u(t) \neq")).verdict == Verdict.REFUTED
+    assert _verdict("command-law", law.replace("u(t) =", "u u(t) =")).verdict == Verdict.REFUTED
+    assert _verdict("command-law", law.replace("H_1 < 0", "H_1 > 0", 1)).verdict == Verdict.REFUTED
+    assert (
+        _verdict("command-law", law.replace("H_1 < 0", "0 > H_1", 1)).verdict == Verdict.CONFIRMED
+    )
