@@ -286,8 +286,16 @@ def kalman_det_partial(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     if out.verdict != Verdict.REFUTED:
         return out
     conclusion = _determinant_conclusion(value, derived, None)
+    reason = out.reason
+    if is_zero(value + derived):
+        reason += (
+            "; printed = -derived, a sign the paper's definitions (B1 = dB/dt - A B, columns "
+            "(B | B1)) fix, so no convention applies; the zero set is unchanged"
+        )
     return replace(
-        out, conclusion=conclusion[0].upper() + conclusion[1:] + "." if conclusion else ""
+        out,
+        reason=reason,
+        conclusion=conclusion[0].upper() + conclusion[1:] + "." if conclusion else "",
     )
 
 
