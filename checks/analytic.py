@@ -90,7 +90,11 @@ def sphere_orientation_independent(claim: Claim, printed: tuple[str, ...]) -> Ou
     """At the printed ``r``, the Faxén velocities of every built-in flow are free of ``theta``."""
     _need(printed, 1, claim)
     value = parse_printed(printed[0], PAPER)
+    if isinstance(value, sp.Equality) and value.lhs != r:
+        raise ClaimsError(f"{claim.id}: expects 'r = value', got {value}")
     r_value = value.rhs if isinstance(value, sp.Equality) else value
+    if not (isinstance(r_value, sp.Expr) and r_value.is_number and r_value.is_positive):
+        raise ClaimsError(f"{claim.id}: expects 'r = value' with a positive number")
     eccentricity = sp.sqrt(1 - 1 / sp.sympify(r_value) ** 2)
     dependent = []
     for name, make in BUILTIN_FLOWS.items():
