@@ -99,3 +99,16 @@ def _combine(outcomes: list[Outcome], what: str, derived: object) -> Outcome:
         details=details,
         conclusion=worst.conclusion,
     )
+
+
+#: the model quantities each analytic check depends on (the model-mutation harness,
+#: ``benchmarks/model_mutation.py``, perturbs each one and expects exactly these checks to react)
+MODEL_DEPENDENCIES: dict[str, frozenset[str]] = {
+    "shape_parameter": frozenset({"shape relation"}),
+    "faxen_shear": frozenset({"Faxén coefficient"}),
+    "kalman_det_full": frozenset({"Faxén coefficient", "recursion sign"}),
+    "kalman_det_partial": frozenset({"Faxén coefficient", "recursion sign"}),
+    "hamiltonian_split": frozenset({"Faxén coefficient"}),
+    "singular_arc_brackets": frozenset({"bracket sign", "Faxén coefficient"}),
+    "ito_stratonovich": frozenset({"Faxén coefficient"}),
+}

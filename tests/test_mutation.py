@@ -51,3 +51,34 @@ def test_a_check_that_ignores_its_input_is_caught():
     claim = dataclasses.replace(REGISTRY.get("shape-parameter"), check="always_confirms_for_test")
     report = mutation_report(claim, PAPER)
     assert report.killed == 0 and len(report.survived) == report.counted > 0
+
+
+def _model_harness():
+    """The model-mutation benchmark module, loaded from its file."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / "model_mutation.py"
+    spec = importlib.util.spec_from_file_location("kalman_model_mutation", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_a_mutated_shape_relation_changes_the_dependent_verdict():
+    """Perturbing E(r) in the model refutes shape-parameter and leaves faxen-shear unchanged."""
+    from contextlib import ExitStack
+    from unittest import mock
+
+    harness = _model_harness()
+    claims = [REGISTRY.get("shape-parameter"), REGISTRY.get("faxen-shear")]
+    baseline = harness._verdicts(claims)
+    with ExitStack() as stack:
+        for target, replacement in harness.MUTATIONS["shape relation"]:
+            stack.enter_context(mock.patch(target, replacement))
+        mutated = harness._verdicts(claims)
+    harness._clear_caches()
+    assert (
+        baseline["shape-parameter"][0] == "confirmed" and mutated["shape-parameter"][0] == "refuted"
+    )
+    assert mutated["faxen-shear"] == baseline["faxen-shear"]
