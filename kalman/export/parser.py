@@ -586,8 +586,8 @@ def parse_printed(latex: str, notation: Notation | None = None) -> Parsed:
     Examples
     --------
     >>> import sympy as sp
-    >>> u, E, th = sp.symbols("u E theta", real=True)
-    >>> n = Notation({"u": u, "E": E, r"\theta": th})
+    >>> u, E, th, t = sp.symbols("u E theta t", real=True)
+    >>> n = Notation({"u": u, "E": E, r"\theta": th, "t": t})
     >>> parse_printed(r"\frac{1}{2} u(t) \left ( -1 +  E \cos 2 \theta \right )\,,", n)
     u*(E*cos(2*theta) - 1)/2
     """
