@@ -19,7 +19,7 @@ from kalman.analysis.faxen import (
 from kalman.errors import FlowError
 from kalman.systems.system import ControlSystem
 
-__all__ = ["BUILTIN_FLOWS", "swimmer_in_flow", "swimmer_in_shear"]
+__all__ = ["BUILTIN_FLOWS", "clear_cache", "swimmer_in_flow", "swimmer_in_shear"]
 
 BUILTIN_FLOWS = {
     "shear": shear_flow,
@@ -54,3 +54,8 @@ def _builtin(name: str) -> ControlSystem:
 def swimmer_in_shear() -> ControlSystem:
     """The paper's model, eq. (2) (``eq:motion``): states ``(x, y, theta)``, control ``u``, parameter ``E``."""
     return swimmer_in_flow("shear")
+
+
+def clear_cache() -> None:
+    """Forget the built-in systems derived so far (they are derived again on next use)."""
+    _builtin.cache_clear()

@@ -1,0 +1,114 @@
+"""Reading a printed statement for the analytic checks: parsing, arity and combined verdicts."""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from kalman.claims.registry import (
+    Claim,
+    ClaimsError,
+    Outcome,
+    Verdict,
+    compare_identity,
+)
+from kalman.export.latex import parse_printed
+from kalman.systems.canonical import is_zero
+
+from .notation import PAPER, SYMBOL_MEANINGS
+
+C = sp.Symbol("C", real=True)  # stands for cos(2 theta) in positivity arguments
+
+
+def _meanings(expr: object) -> dict[str, str]:
+    if not isinstance(expr, sp.Basic):
+        return {}
+    return {s.name: SYMBOL_MEANINGS.get(s.name, "") for s in expr.free_symbols}
+
+
+def _expr(text: str) -> sp.Expr:
+    """Parse a printed formula; an equation ``lhs = rhs`` gives ``rhs`` (its lhs is a name)."""
+    parsed = parse_printed(text, PAPER)
+    if isinstance(parsed, sp.Equality):
+        return parsed.rhs
+    return parsed
+
+
+def _decide(
+    text: str,
+    name: sp.Symbol,
+    derived: sp.Expr,
+    *,
+    what: str,
+    at: dict | None = None,
+    **options: object,
+) -> Outcome:
+    """Decide a printed ``name = value`` (or a bare ``value``) against ``derived``.
+
+    Both sides are read: the statement ``lhs = rhs`` holds when ``lhs`` and
+    ``rhs``, with ``name`` replaced by ``derived``, are identically equal; so
+    ``E^2 = ...`` or ``1 = ...`` are refuted, not read as ``E = ...``.  ``at``
+    substitutes further values (``e`` as a function of ``r``) on both sides.
+    """
+    parsed = parse_printed(text, PAPER)
+    if isinstance(parsed, sp.Equality):
+        lhs = parsed.lhs.subs(name, derived).subs(at or {})
+        rhs = parsed.rhs.subs(name, derived).subs(at or {})
+        return compare_identity(rhs, lhs, what=what, **options)
+    if isinstance(parsed, sp.Unequality):  # "not identically equal"
+        difference = (parsed.lhs - parsed.rhs).subs(name, derived).subs(at or {})
+        equal = is_zero(difference)
+        return Outcome(
+            Verdict.REFUTED if equal else Verdict.CONFIRMED,
+            "CAS: multiple-angle normal form of lhs - rhs",
+            f"{what}: the two sides are {'identically equal' if equal else 'not identically equal'}",
+            derived,
+            _meanings(derived),
+        )
+    if isinstance(parsed, sp.core.relational.Relational | sp.logic.boolalg.Boolean):
+        raise ClaimsError(f"{what}: expects '{name} = value' or a value, got {parsed}")
+    return compare_identity(parsed.subs(at or {}), derived, what=what, **options)
+
+
+def _need(printed: tuple[str, ...], count: int, claim: Claim) -> None:
+    if len(printed) != count:
+        raise ClaimsError(f"{claim.id}: expects {count} printed formula(s), got {len(printed)}")
+
+
+def _combine(outcomes: list[Outcome], what: str, derived: object) -> Outcome:
+    """The weakest verdict of several sub-comparisons, with their reasons."""
+    order = [
+        Verdict.REFUTED,
+        Verdict.INCONCLUSIVE,
+        Verdict.EVIDENCE,
+        Verdict.CONFIRMED_UP_TO_CONVENTION,
+        Verdict.CONFIRMED,
+    ]
+    worst = min(outcomes, key=lambda o: order.index(o.verdict))
+    details = {f"part {i + 1}": o.reason for i, o in enumerate(outcomes)}
+    for o in outcomes:
+        details.update(o.details)
+    return Outcome(
+        worst.verdict,
+        worst.method,
+        f"{what}: {worst.reason}"
+        if worst.verdict != Verdict.CONFIRMED
+        else f"{what}: all parts equal",
+        derived,
+        _meanings(derived),
+        witness=worst.witness,
+        details=details,
+        conclusion=worst.conclusion,
+    )
+
+
+#: the model quantities each analytic check depends on (the model-mutation harness,
+#: ``benchmarks/model_mutation.py``, perturbs each one and expects exactly these checks to react)
+MODEL_DEPENDENCIES: dict[str, frozenset[str]] = {
+    "shape_parameter": frozenset({"shape relation"}),
+    "faxen_shear": frozenset({"Faxén coefficient"}),
+    "kalman_det_full": frozenset({"Faxén coefficient", "recursion sign"}),
+    "kalman_det_partial": frozenset({"Faxén coefficient", "recursion sign"}),
+    "hamiltonian_split": frozenset({"Faxén coefficient"}),
+    "singular_arc_brackets": frozenset({"bracket sign", "Faxén coefficient"}),
+    "ito_stratonovich": frozenset({"Faxén coefficient"}),
+}
