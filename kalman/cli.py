@@ -439,64 +439,20 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
-def _sweep_file(name: str) -> Path:
-    """``name`` as a path, or the paper's shipped sweep of that file name."""
-    path = Path(name)
-    if path.is_file():
-        return path
-    shipped = _shipped_sweeps()
-    stem = path.name if path.suffix == ".toml" else f"{path.name}.toml"
-    if stem in shipped:
-        return shipped[stem]
-    known = ", ".join(sorted(shipped)) or "none"
-    raise UsageError(f"no such sweep file {name} (shipped sweeps: {known})")
-
-
-def _shipped_sweeps() -> dict[str, Path]:
-    """The sweep files a paper ships in its ``sweeps`` subpackage, by file name."""
-    from importlib.resources import files
-
-    paper = _paper()
-    if paper is None:
-        return {}
-    try:
-        folder = files(f"{paper.package}.sweeps")
-    except ModuleNotFoundError:
-        return {}
-    return {p.name: Path(str(p)) for p in folder.iterdir() if p.name.endswith(".toml")}
+#: said wherever an option runs a user's Python, as for any plugin
+_RUNS_CODE = "runs the file's Python code, like a plugin: use only files you trust"
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from kalman.claims.report import write_atomically
-    from kalman.numerics.sweep import load_sweep, render_csv, run_sweep, sweep_points
+    from kalman.sweep_command import run_sweep_command
 
-    if args.list:
-        for name, path in sorted(_shipped_sweeps().items()):
-            spec = load_sweep(path)
-            print(f"{name}  {len(sweep_points(spec))} points  {spec.title}")
-        return 0
-    if not args.file:
-        raise UsageError("sweep: give a sweep file FILE.toml (or --list)")
-    spec = load_sweep(_sweep_file(args.file))
-    out = _out_folder(args.out)
-    scheduler = _scheduler(args)
-    try:
-        from kalman.export.sweep_figure import write_sweep_figure
-    except ImportError:
-        raise UsageError("sweep figures need matplotlib: pip install 'kalman[plot]'") from None
-    result = run_sweep(spec, scheduler=scheduler)
-    out.mkdir(parents=True, exist_ok=True)
-    write_atomically(out / f"{spec.name}.csv", render_csv(result))
-    write_sweep_figure(result, out / f"{spec.name}.png")
-    print(f"wrote {spec.name}.csv ({len(result.rows)} points) and {spec.name}.png "
-          f"to {out.as_posix()}/")  # fmt: skip
-    if scheduler is not None:
-        _report_workers(result.workers)
-    return 0
-
-
-#: said wherever an option runs a user's Python, as for any plugin
-_RUNS_CODE = "runs the file's Python code, like a plugin: use only files you trust"
+    return run_sweep_command(
+        args,
+        paper=_paper(),
+        scheduler=_scheduler(args),
+        out_folder=_out_folder,
+        report_workers=_report_workers,
+    )
 
 
 def _add_model_options(parser: argparse.ArgumentParser, model_help: str) -> None:

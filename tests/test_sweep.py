@@ -115,9 +115,10 @@ def test_cli_writes_the_table_and_the_figure(tmp_path, capsys):
 
 def test_shipped_sweeps_are_valid():
     """The three shipped sweeps load, and each places every axis in its figure."""
-    from kalman.cli import _shipped_sweeps
+    from kalman.claims.paper import default_paper
+    from kalman.sweep_command import shipped_sweeps
 
-    shipped = _shipped_sweeps()
+    shipped = shipped_sweeps(default_paper())
     assert sorted(shipped) == ["amplification.toml", "figure3.toml", "orientation.toml"]
     sizes = {name: len(sweep_points(load_sweep(path))) for name, path in shipped.items()}
     assert sizes == {"amplification.toml": 27, "figure3.toml": 75, "orientation.toml": 24}
