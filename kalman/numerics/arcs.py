@@ -35,6 +35,7 @@ from scipy.integrate import solve_ivp
 
 from kalman.analysis.jeffery import _jeffery_arc_with_trig, jeffery_arc, jeffery_states
 from kalman.analysis.pontryagin import Hamiltonian, costate_equations, hamiltonian, singular_control
+from kalman.analysis.singular import SingularFeedback, singular_feedback
 from kalman.errors import KalmanError, ModelError, ParameterError
 from kalman.numerics.codegen import numpy_function
 from kalman.systems.models import swimmer_in_shear
@@ -220,7 +221,9 @@ class SymbolicHamiltonian:
     h10, h100, h101 : sympy expressions
         ``{H1, H0}``, ``{{H1, H0}, H0}``, ``{{H1, H0}, H1}`` (:func:`kalman.analysis.pontryagin.singular_control`).
     singular : sympy expression or None
-        The singular control when it is free of the costates (``None`` otherwise).
+        The singular control ``u_s(z)`` in state-feedback form
+        (:func:`kalman.analysis.singular.singular_feedback`), ``None`` when the
+        costate cannot be eliminated.
     singular_note : str
     costate_rhs : sympy.Matrix
         ``dp/dt = -dH/dz`` (:func:`kalman.analysis.pontryagin.costate_equations`).
@@ -234,6 +237,7 @@ class SymbolicHamiltonian:
     singular: sp.Expr | None
     singular_note: str
     costate_rhs: sp.Matrix
+    feedback: SingularFeedback | None = None
 
 
 _HAMILTONIANS: dict[tuple, Hamiltonian] = {}
@@ -260,15 +264,13 @@ def symbolic_hamiltonian(system: ControlSystem) -> SymbolicHamiltonian:
     split = system.control_affine()
     ham = cached_hamiltonian(system)
     sing = singular_control(ham)
-    if sing.control is None:
-        singular, note = None, "no singular arcs: {{H1, H0}, H1} vanishes identically"
-    else:
-        control = sp.simplify(sing.control)
-        if control.free_symbols & set(ham.costates):
-            singular = None
-            note = "no singular arcs searched: the singular control depends on the costate"
-        else:
-            singular, note = control, f"singular control u = {sp.sstr(control)}"
+    feedback = singular_feedback(ham)
+    singular = feedback.control
+    note = feedback.note
+    if feedback.order is not None and singular is None:
+        note += "; the solver does not search singular arcs in costate form"
+    elif feedback.order is not None and feedback.order > 1:
+        note += "; junctions with bang arcs chatter (Fuller), singular arcs are searched as arcs"
     out = SymbolicHamiltonian(
         drift=sp.Matrix(split.drift),
         input_field=sp.Matrix(split.inputs[0]),
@@ -278,6 +280,7 @@ def symbolic_hamiltonian(system: ControlSystem) -> SymbolicHamiltonian:
         singular=singular,
         singular_note=note,
         costate_rhs=sp.Matrix(costate_equations(ham)),
+        feedback=feedback,
     )
     _SYMBOLIC[key] = out
     return out
