@@ -56,6 +56,14 @@ PARAMETER_RANGES: dict[sp.Symbol, tuple[sp.Rational, sp.Rational]] = {
     r: (sp.Integer(1), sp.Integer(10)),
 }
 
+#: The physical values of the shape symbols: a spheroid of finite aspect ratio ``r >= 1``
+#: has ``0 <= E, e < 1`` (``E = 1`` is the infinitely thin needle).
+SHAPE_DOMAINS: dict[sp.Symbol, sp.Set] = {
+    E: sp.Interval.Ropen(0, 1),
+    e: sp.Interval.Ropen(0, 1),
+    r: sp.Interval(1, sp.oo),
+}
+
 MEANINGS = {
     "x": "centre position along e_x",
     "y": "centre position along e_y",
@@ -301,4 +309,5 @@ def swimmer_system(
         parameters=tuple(params),
         field=sp.ImmutableMatrix(rates),
         meanings={k: v for k, v in meanings.items() if k in used},
+        ranges={shape_symbol.name: SHAPE_DOMAINS[shape_symbol]},
     )

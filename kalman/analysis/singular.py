@@ -32,6 +32,7 @@ Krener 1977).
 from __future__ import annotations
 
 from dataclasses import dataclass
+
 import sympy as sp
 
 from kalman.analysis.pontryagin import Hamiltonian
@@ -201,7 +202,6 @@ def singular_feedback(ham: Hamiltonian) -> SingularFeedback:
     SingularFeedback
     """
     p = ham.costates
-    n = len(p)
     derivatives = [ham.H1]
     k = None
     for index in range(2 * MAX_ORDER):

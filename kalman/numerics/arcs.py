@@ -63,6 +63,8 @@ ARC_KINDS: tuple[str, ...] = ("min", "max", "singular")
 
 #: tolerances of the integrated arcs (those of :func:`kalman.numerics.simulate.simulate`)
 INTEGRATION_TOLERANCE = 1e-12
+#: tolerance of the integrations that only produce starting points (polished at the above)
+ROUGH_TOLERANCE = 1e-8
 
 
 @dataclass(frozen=True)
@@ -415,6 +417,12 @@ class Propagator:
         out = self.step(z0, np.zeros_like(z0), control, singular, tau)
         return out.state, out.jacobian[:, :n, :n], out.rate[:, :n]
 
+    def rough_state_step(
+        self, z0: np.ndarray, control: np.ndarray, singular: np.ndarray, tau: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`state_step` at a looser tolerance, for starting points only (default: the same)."""
+        return self.state_step(z0, control, singular, tau)
+
     def arc_controls(self, z: np.ndarray, control: np.ndarray, singular: np.ndarray) -> np.ndarray:
         """The control actually applied at states ``z`` (``(B, m, n)``) of each arc."""
         feedback = self.numerics.singular_feedback
@@ -539,8 +547,20 @@ def _augmented(system: ControlSystem) -> tuple:
             _vectorised(list(expr.jacobian(w)), w + extra + params),
         )
 
-    bang = generate(rhs, [u])
-    singular = None if sym.singular is None else generate(rhs.subs(u, sym.singular), [])
+    def generate_states(expr: sp.Matrix, extra: list) -> tuple[Callable, Callable]:
+        return (
+            _vectorised(list(expr), z + extra + params),
+            _vectorised(list(expr.jacobian(z)), z + extra + params),
+        )
+
+    field = sp.Matrix(system.field)
+    bang = (generate(rhs, [u]), generate_states(field, [u]))
+    singular = None
+    if sym.singular is not None:
+        singular = (
+            generate(rhs.subs(u, sym.singular), []),
+            generate_states(field.subs(u, sym.singular), []),
+        )
     _AUGMENTED[key] = (bang, singular)
     return bang, singular
 
@@ -552,7 +572,9 @@ class IntegratedArcs(Propagator):
     ``DF`` are generated with SymPy once per system (with ``u`` the bound, or
     the singular control ``u_s(z)`` substituted after differentiation); the
     batch ``(w, Psi)`` is integrated as one system in the normalised time
-    ``s = t/tau`` with DOP853.
+    ``s = t/tau`` with DOP853.  Where only the state is needed (reaching the
+    target, sampling) the state ``z`` and its transition matrix ``Phi`` are
+    integrated alone.
     """
 
     def __init__(
@@ -565,46 +587,60 @@ class IntegratedArcs(Propagator):
             self._singular = None
         self.n = system.dimension
 
-    def _integrate(self, w0, control, singular, tau, s_eval):
-        """Integrate ``(w, Psi)`` for every element over ``s in [0, 1]``; values at ``s_eval``."""
+    def _integrate(
+        self, w0, control, singular, tau, s_eval, part: int = 0, variational=True, tolerance=None
+    ):
+        """Integrate ``(w, Psi)`` for every element over ``s in [0, 1]``; values at ``s_eval``.
+
+        ``part`` 0 is the Hamiltonian system in ``w = (z, p)``, 1 the state
+        equation alone; without ``variational`` the transition matrix is skipped.
+        """
         B, m = w0.shape
         tau = np.asarray(tau, dtype=float)
         sing = np.asarray(singular, dtype=bool)
         u = np.asarray(control, dtype=float)
 
-        def fields(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        def fields(w: np.ndarray, jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
             cols = list(w.T)
             F = np.empty((B, m))
-            DF = np.empty((B, m, m))
+            DF = np.empty((B, m, m)) if jacobian else None
             bang = ~sing
             if np.any(bang):
-                F_fn, DF_fn = self._bang
-                F[bang] = F_fn(*(c[bang] for c in cols), u[bang], *self.values)
-                DF[bang] = DF_fn(*(c[bang] for c in cols), u[bang], *self.values).reshape(-1, m, m)
+                F_fn, DF_fn = self._bang[part]
+                args = (*(c[bang] for c in cols), u[bang], *self.values)
+                F[bang] = F_fn(*args)
+                if jacobian:
+                    DF[bang] = DF_fn(*args).reshape(-1, m, m)
             if np.any(sing):
                 if self._singular is None:
                     raise ModelError("singular: this system has no state-feedback singular control")
-                F_fn, DF_fn = self._singular
-                F[sing] = F_fn(*(c[sing] for c in cols), *self.values)
-                DF[sing] = DF_fn(*(c[sing] for c in cols), *self.values).reshape(-1, m, m)
+                F_fn, DF_fn = self._singular[part]
+                args = (*(c[sing] for c in cols), *self.values)
+                F[sing] = F_fn(*args)
+                if jacobian:
+                    DF[sing] = DF_fn(*args).reshape(-1, m, m)
             return F, DF
 
         def rhs(s: float, y: np.ndarray) -> np.ndarray:
             w = y[: B * m].reshape(B, m)
+            if not variational:
+                return (tau[:, None] * fields(w, False)[0]).ravel()
             Psi = y[B * m :].reshape(B, m, m)
             F, DF = fields(w)
             dw = tau[:, None] * F
             dPsi = tau[:, None, None] * (DF @ Psi)
             return np.concatenate([dw.ravel(), dPsi.ravel()])
 
-        y0 = np.concatenate([w0.ravel(), np.broadcast_to(np.eye(m), (B, m, m)).ravel()])
+        y0 = w0.ravel()
+        if variational:
+            y0 = np.concatenate([y0, np.broadcast_to(np.eye(m), (B, m, m)).ravel()])
         sol = solve_ivp(
             rhs,
             (0.0, 1.0),
             y0,
             method="DOP853",
-            rtol=INTEGRATION_TOLERANCE,
-            atol=INTEGRATION_TOLERANCE,
+            rtol=tolerance or INTEGRATION_TOLERANCE,
+            atol=tolerance or INTEGRATION_TOLERANCE,
             t_eval=s_eval,
         )
         if not sol.success:
@@ -613,7 +649,7 @@ class IntegratedArcs(Propagator):
             )
         ys = sol.y.T  # (len(s_eval), size)
         ws = ys[:, : B * m].reshape(-1, B, m)
-        Psis = ys[:, B * m :].reshape(-1, B, m, m)
+        Psis = ys[:, B * m :].reshape(-1, B, m, m) if variational else None
         return ws, Psis, fields
 
     def step(self, z0, p0, control, singular, tau) -> ArcStep:
@@ -635,9 +671,22 @@ class IntegratedArcs(Propagator):
         s_eval = fractions[0]
         if not np.allclose(fractions, s_eval):
             raise ParameterError("times: integrated arcs need the same relative sample grid")
-        w0 = np.concatenate([z0, np.zeros_like(z0)], axis=-1)
-        ws, _, _ = self._integrate(w0, control, singular, tau, s_eval)
-        return np.moveaxis(ws[:, :, : self.n], 0, 1)
+        ws, _, _ = self._integrate(z0, control, singular, tau, s_eval, 1, False)
+        return np.moveaxis(ws, 0, 1)
+
+    def state_step(self, z0, control, singular, tau):
+        """End states, ``Phi`` and end rates from the state equation alone (DOP853)."""
+        ws, Phis, fields = self._integrate(z0, control, singular, tau, np.array([1.0]), 1)
+        z1 = ws[-1]
+        return z1, Phis[-1], fields(z1, False)[0]
+
+    def rough_state_step(self, z0, control, singular, tau):
+        """:meth:`state_step` at ``ROUGH_TOLERANCE`` (the starting points of the shooting)."""
+        ws, Phis, fields = self._integrate(
+            z0, control, singular, tau, np.array([1.0]), 1, True, ROUGH_TOLERANCE
+        )
+        z1 = ws[-1]
+        return z1, Phis[-1], fields(z1, False)[0]
 
 
 # ---------------------------------------------------------------------------

@@ -422,13 +422,18 @@ class _Shooting:
         self.free = np.array(problem.free_indices, dtype=int)
 
     # -- terminal conditions in the durations ------------------------------------------
-    def terminal(self, batch: _Batch, tau: np.ndarray):
-        """``r = C z(T) - target`` and ``dr/dtau``, shapes ``(B, m)``, ``(B, m, N)``; ``Phi(T, 0)``."""
+    def terminal(self, batch: _Batch, tau: np.ndarray, rough: bool = False):
+        """``r = C z(T) - target`` and ``dr/dtau``, shapes ``(B, m)``, ``(B, m, N)``; ``Phi(T, 0)``.
+
+        ``rough`` integrates at the looser tolerance of starting points
+        (:meth:`kalman.numerics.arcs.Propagator.rough_state_step`).
+        """
         B, N = tau.shape
         z = np.broadcast_to(self.z0, (B, self.n)).copy()
         Phis, rates = [], []
+        step = self.prop.rough_state_step if rough else self.prop.state_step
         for j in range(N):
-            z, Phi, f = self.prop.state_step(z, batch.U[:, j], batch.S[:, j], tau[:, j])
+            z, Phi, f = step(z, batch.U[:, j], batch.S[:, j], tau[:, j])
             Phis.append(Phi)
             rates.append(f)
         r = self.problem.terminal_residual(z)
@@ -588,7 +593,7 @@ def _feasible(shooting: _Shooting, batch: _Batch) -> tuple[np.ndarray, np.ndarra
     problem = shooting.problem
 
     def terminal(x, idx):
-        r, J, _ = shooting.terminal(batch.take(idx), x)
+        r, J, _ = shooting.terminal(batch.take(idx), x, rough=True)
         return r, J
 
     N = batch.tau.shape[1]

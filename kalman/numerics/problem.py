@@ -72,8 +72,9 @@ class MinTimeProblem:
     ------
     ParameterError
         For bounds not straddling 0, unknown, missing, duplicate or
-        inconsistent names and values, a non-positive ``t_max``, or a target
-        already met at ``t = 0``.
+        inconsistent names and values, a parameter outside the range its
+        system declares (:attr:`ControlSystem.ranges`, e.g. ``E = 1``), a
+        non-positive ``t_max``, or a target already met at ``t = 0``.
     """
 
     system: ControlSystem
@@ -126,6 +127,7 @@ class MinTimeProblem:
         if not target:
             raise ParameterError("target: needs at least one terminal condition")
         values = system.parameter_values(self.parameters)
+        system.check_ranges(dict(zip((q.name for q in system.parameters), values)))
         t_max = self.t_max
         if t_max is not None:
             t_max = numeric_parameter("t_max", t_max)

@@ -37,6 +37,15 @@ def numeric_parameter(name: str, value: object) -> float:
     return out
 
 
+def _interval_text(domain: sp.Set) -> str:
+    """``[0, 1)`` for an interval, else SymPy's own text."""
+    if isinstance(domain, sp.Interval):
+        left = "(" if domain.left_open else "["
+        right = ")" if domain.right_open else "]"
+        return f"{left}{domain.start}, {domain.end}{right}"
+    return sp.sstr(domain)
+
+
 @dataclass(frozen=True)
 class ControlAffineSplit:
     """The split ``f(z, u) = f0(z) + sum_i u_i f_i(z)`` of a control-affine field.
@@ -68,6 +77,9 @@ class ControlSystem:
         The column ``f(z, u)``, of the same length as ``states``.
     meanings : Mapping[str, str]
         A short meaning for each symbol name, used in reports.
+    ranges : Mapping[str, sympy.Set]
+        The admissible values of some parameters, by name (for the swimmer
+        ``E`` in ``[0, 1)``); checked by :meth:`check_ranges`.
 
     Notes
     -----
@@ -81,6 +93,7 @@ class ControlSystem:
     field: sp.ImmutableMatrix
     meanings: Mapping[str, str] = field(default_factory=dict)
     time: sp.Symbol = TIME
+    ranges: Mapping[str, sp.Set] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for label, group in (
@@ -109,6 +122,14 @@ class ControlSystem:
             raise ModelError(f"field: depends on undeclared symbols {unknown}")
         object.__setattr__(self, "field", f)
         object.__setattr__(self, "meanings", dict(self.meanings))
+        parameter_names = {p.name for p in self.parameters}
+        ranges = dict(self.ranges)
+        for key, domain in ranges.items():
+            if key not in parameter_names:
+                raise ModelError(f"ranges: {key!r} is not a parameter")
+            if not isinstance(domain, sp.Set):
+                raise ModelError(f"ranges: the range of {key} must be a sympy Set, got {domain!r}")
+        object.__setattr__(self, "ranges", ranges)
 
     @classmethod
     def from_equations(
@@ -189,6 +210,7 @@ class ControlSystem:
             field=sp.ImmutableMatrix(self.field.subs(subs)),
             meanings=self.meanings,
             time=self.time,
+            ranges={k: v for k, v in self.ranges.items() if k not in {s.name for s in subs}},
         )
 
     def parameter_values(self, values: Mapping[str, object]) -> tuple[float, ...]:
@@ -202,6 +224,15 @@ class ControlSystem:
         if extra:
             raise ParameterError(f"parameters: unknown names {extra} for {self.name}")
         return tuple(out)
+
+    def check_ranges(self, values: Mapping[str, float]) -> None:
+        """Raise :class:`ParameterError` for a value outside its declared :attr:`ranges`."""
+        for name, domain in self.ranges.items():
+            if name in values and not bool(domain.contains(sp.Float(values[name]))):
+                raise ParameterError(
+                    f"{name}: {values[name]:g} is outside its range {_interval_text(domain)} "
+                    f"declared by {self.name}"
+                )
 
     def _repr_latex_(self) -> str:
         """The field ``f(z, u)`` as LaTeX (Jupyter)."""
