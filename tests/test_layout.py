@@ -92,7 +92,7 @@ def test_no_import_cycles():
 #: modules still being split by concept (each entry is removed when its module is split)
 SPLITTING = {
     "document.py", "arcs.py", "jeffery.py", "simulate.py", "analytic.py", "codegen.py",
-    "noise.py", "mintime.py", "latex.py",
+    "noise.py", "latex.py",
 }  # fmt: skip
 
 

@@ -1,0 +1,248 @@
+"""Minimum-time control (``eq:ocp``) by arc sequences, exact shooting and a certificate.
+
+By the maximum principle the optimal control of a single-input
+control-affine system is a concatenation of bang arcs at ``u_min``/``u_max``
+and singular arcs (``bangarc``).  :func:`solve_min_time` parameterises the
+control by an *arc sequence* (e.g. ``("max", "singular", "min")``) and the
+arc durations, and for every sequence up to a length:
+
+1. from several seeded starting durations, solves the terminal conditions
+   for the durations (damped Gauss--Newton, minimum-norm steps);
+2. estimates the multipliers from ``1 = lambda^T dz(T)/dtau`` (the first-order
+   condition of ``min sum(tau)``) and the initial costate
+   ``p(0) = Phi(T, 0)^T p(T)``;
+3. solves the Pontryagin boundary-value problem for ``(p(0), tau)`` with a
+   Levenberg--Marquardt/Newton iteration: terminal conditions,
+   transversality ``p_k(T) = 0`` for free final states, ``H(0) = 1`` (the
+   normal scaling ``p0 = -1`` of ``H = p0 + p . f = 0``), ``H1 = 0`` at every
+   switch and at the ends of singular arcs.  The Jacobian is exact: the
+   arc-end state-costate derivative with respect to a duration is the
+   Hamiltonian field at the arc end, transported along the later arcs by
+   their transition matrices (:mod:`kalman.numerics.arcs`);
+4. merges the extremals found, certifies them (:func:`kalman.numerics.certificate.certify`)
+   in increasing final time, and returns the fastest certified one, with the
+   other local extremals as runners-up and a record of the search.
+
+All starts of all sequences run as one NumPy batch (shorter sequences are
+padded with empty arcs); extremals with an arc shorter than ``1e-4 T`` are
+re-solved without it and merged with the shorter sequence when ``T`` is the
+same.  For the swimmer of eq. (2) every arc is propagated in closed form
+(:mod:`kalman.analysis.jeffery`): a Figure-3 solve (45 sequences, 270 starts,
+certificates) takes a few hundredths of a second.  :func:`solve_family`
+solves a parameter sweep with continuation (each member re-searched from the
+optima of the others).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from kalman.errors import ParameterError
+from kalman.numerics.arcs import ShearSwimmerArcs, propagator_for
+from kalman.numerics.certificate import certify
+from kalman.numerics.problem import MinTimeProblem
+from kalman.numerics.shooting import (
+    _arcs,
+    _batch_of,
+    _extremals,
+    _feasible,
+    _key,
+    _merge_short_arcs,
+    _Shooting,
+    _time_scale,
+    arc_sequences,
+)
+from kalman.numerics.solution import (
+    Candidate,
+    InfeasibleError,
+    MinTimeSolution,
+    SearchCoverage,
+    SearchOptions,
+    SequenceCoverage,
+    UncertifiedError,
+    sample_trajectory,
+)
+
+__all__ = ["solve_min_time"]
+
+
+def solve_min_time(
+    problem: MinTimeProblem, options: SearchOptions | None = None
+) -> MinTimeSolution:
+    """Solve ``eq:ocp`` over the bang/singular arc sequences (``bangarc``) up to a length.
+
+    Parameters
+    ----------
+    problem : MinTimeProblem
+    options : SearchOptions, optional
+
+    Returns
+    -------
+    MinTimeSolution
+        The fastest extremal passing its certificate.
+
+    Raises
+    ------
+    InfeasibleError
+        No sequence reaches the target (within ``t_max``).
+    UncertifiedError
+        Extremals were found but none passes the certificate.
+    """
+    if not isinstance(problem, MinTimeProblem):
+        raise ParameterError(f"problem: must be a MinTimeProblem, got {type(problem).__name__}")
+    options = (SearchOptions() if options is None else options).resolved(problem)
+    started = time.perf_counter()
+    prop = propagator_for(problem.system, problem.parameters)
+    shooting = _Shooting(problem, prop)
+    num = prop.numerics
+    allow_singular = options.singular_arcs and num.singular_feedback is not None
+    sequences = arc_sequences(options.max_arcs, allow_singular)
+    for s in options.seeds:
+        kinds = tuple(a.kind for a in s)
+        if "singular" in kinds and not allow_singular:
+            raise ParameterError(f"seeds: singular arcs are not searched for {problem.system.name}")
+        if kinds not in sequences:
+            sequences = (*sequences, kinds)
+    index_of = {s: i for i, s in enumerate(sequences)}
+    scale = _time_scale(problem, shooting, options)
+    rng = np.random.default_rng(options.seed)
+    singular_value = num.singular_value if num.singular_value is not None else math.nan
+    K = options.starts
+    totals = scale * np.geomspace(0.6, 3.0, K) if K > 1 else np.array([scale])
+    members, durations = [], []
+    for i, kinds in enumerate(sequences):
+        if len(kinds) > options.max_arcs:
+            continue  # a seed's sequence: only its seed is started
+        fractions = rng.dirichlet(np.ones(len(kinds)), size=K)
+        for j in range(K):
+            members.append(i)
+            durations.append(totals[j] * fractions[j])
+    for s in options.seeds:
+        members.append(index_of[tuple(a.kind for a in s)])
+        durations.append(np.array([a.duration for a in s]))
+    width = max(len(s) for s in sequences)
+    batch = _batch_of(problem, sequences, members, durations, width, singular_value)
+    per_sequence = {i: [0, 0, 0] for i in range(len(sequences))}
+    for i in members:
+        per_sequence[i][0] += 1
+    # stage 1: reach the target; equal feasible points are solved once
+    tau, feasible = _feasible(shooting, batch)
+    weight: dict[tuple, list[int]] = {}
+    for b in np.flatnonzero(feasible):
+        i = int(batch.sequence[b])
+        per_sequence[i][1] += 1
+        weight.setdefault(_key(i, tau[b, : batch.L[b]]), []).append(int(b))
+    entries = []
+    if weight:
+        reps = np.array([group[0] for group in weight.values()])
+        counts = [len(group) for group in weight.values()]
+        sub = batch.take(reps)
+        sub.tau = tau[reps]
+        q, tau_x, res, ok = _extremals(shooting, sub, None, 1e-13)
+        for j in np.flatnonzero(ok):
+            i = int(sub.sequence[j])
+            per_sequence[i][2] += counts[j]
+            entries.append(
+                {
+                    "sequence": i,
+                    "tau": tau_x[j, : sub.L[j]].copy(),
+                    "q": q[j].copy(),
+                    "residual": float(res[j]),
+                    "starts": counts[j],
+                }
+            )
+    entries = _merge_short_arcs(shooting, entries, sequences, index_of, width, singular_value)
+    found: dict[tuple, dict] = {}
+    for entry in entries:
+        key = _key(entry["sequence"], entry["tau"])
+        if key in found:
+            found[key]["starts"] += entry["starts"]
+            if entry["residual"] < found[key]["residual"]:
+                found[key].update({k: entry[k] for k in ("tau", "q", "residual")})
+        else:
+            found[key] = dict(entry)
+    ordered = sorted(found.values(), key=lambda e: (float(np.sum(e["tau"])), e["sequence"]))
+    candidates = []
+    best = None
+    certified = 0
+    for entry in ordered:
+        kinds = sequences[entry["sequence"]]
+        arcs = _arcs(problem, kinds, entry["tau"], singular_value)
+        T = float(sum(a.duration for a in arcs))
+        need = best is None or len(candidates) < options.runners_up
+        cert = (
+            certify(
+                problem,
+                arcs,
+                samples_per_arc=options.samples_per_arc,
+                independent=options.independent_check,
+            )
+            if need
+            else None
+        )
+        if cert is not None and cert.passed:
+            certified += 1
+        candidate = Candidate(kinds, arcs, T, entry["residual"], entry["starts"], cert)
+        if best is None and cert is not None and cert.passed:
+            best = (candidate, entry)
+        else:
+            candidates.append(candidate)
+    distinct_per = {}
+    best_per = {}
+    for entry in found.values():
+        i = entry["sequence"]
+        distinct_per[i] = distinct_per.get(i, 0) + 1
+        T = float(np.sum(entry["tau"]))
+        best_per[i] = min(best_per.get(i, math.inf), T)
+    coverage = SearchCoverage(
+        max_arcs=options.max_arcs,
+        starts_per_sequence=options.starts,
+        sequences=tuple(
+            SequenceCoverage(
+                kinds=sequences[i],
+                starts=c[0],
+                feasible=c[1],
+                extremals=c[2],
+                distinct=distinct_per.get(i, 0),
+                best_T=best_per.get(i),
+            )
+            for i, c in per_sequence.items()
+        ),
+        attempts=sum(c[0] for c in per_sequence.values()),
+        feasible=sum(c[1] for c in per_sequence.values()),
+        extremals=sum(c[2] for c in per_sequence.values()),
+        distinct=len(found),
+        certified=certified,
+        singular_arcs=num.singular_note if allow_singular else "no singular arcs searched",
+        propagation="closed form" if isinstance(prop, ShearSwimmerArcs) else "integrated",
+        time_scale=scale,
+        seeds=len(options.seeds),
+    )
+    if best is None:
+        if not found:
+            limit = "" if problem.t_max is None else f" within t_max = {problem.t_max:g}"
+            raise InfeasibleError(
+                f"target: no arc sequence of length <= {options.max_arcs} reaches it{limit}"
+            )
+        first = candidates[0]
+        failed = ", ".join(c.name for c in first.certificate.failed()) if first.certificate else ""
+        raise UncertifiedError(
+            f"target: {len(found)} extremals found, none passes the certificate "
+            f"(fastest T = {first.T:.12g} fails: {failed})"
+        )
+    winner, entry = best
+    trajectory_end = sample_trajectory(problem, winner.arcs, 2).final()
+    return MinTimeSolution(
+        problem=problem,
+        T=winner.T,
+        arcs=winner.arcs,
+        final_state=dict(zip(problem.state_names, (float(v) for v in trajectory_end))),
+        certificate=winner.certificate,
+        runners_up=tuple(candidates[: options.runners_up]),
+        coverage=coverage,
+        costate_initial=entry["q"],
+        wall_time=time.perf_counter() - started,
+    )

@@ -1,0 +1,387 @@
+"""Shooting on arc sequences: the batched Newton machinery of the minimum-time search.
+
+An arc sequence (``("max", "singular")``) with durations ``tau`` is a control;
+:class:`_Shooting` gives the terminal residual and the residual of the
+Pontryagin boundary-value problem in ``(p(0), tau)`` with exact Jacobians
+(chained transition matrices of :mod:`kalman.numerics.arcs`), and
+:func:`_levenberg_marquardt` solves a whole batch of starts at once.  Used by
+:func:`kalman.numerics.search.solve_min_time`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import product
+
+import numpy as np
+
+from kalman.numerics.arcs import ARC_KINDS, Arc, ArcKind, Propagator
+from kalman.numerics.problem import MinTimeProblem
+from kalman.numerics.solution import SearchOptions
+
+__all__ = ["arc_sequences"]
+
+
+def arc_sequences(max_arcs: int, singular: bool = True) -> tuple[tuple[ArcKind, ...], ...]:
+    """Every arc sequence of length ``1..max_arcs`` without two equal neighbours.
+
+    Equal neighbours would be one arc.  Ordered by length, then
+    lexicographically in ``("max", "min", "singular")``.
+    """
+    kinds = tuple(k for k in sorted(ARC_KINDS) if singular or k != "singular")
+    out = []
+    for length in range(1, max_arcs + 1):
+        for word in product(kinds, repeat=length):
+            if all(a != b for a, b in zip(word, word[1:])):
+                out.append(word)
+    return tuple(out)
+
+
+@dataclass
+class _Batch:
+    """Starts of arc sequences, padded to a common length with empty arcs.
+
+    A padded arc has duration 0 (fixed): its transition matrix is the identity.
+    """
+
+    sequence: np.ndarray  # (B,) index into the list of sequences
+    U: np.ndarray  # (B, N) control values
+    S: np.ndarray  # (B, N) singular flags
+    L: np.ndarray  # (B,) number of real arcs
+    tau: np.ndarray  # (B, N)
+
+    @property
+    def active(self) -> np.ndarray:
+        """``(B, N)``: which arcs are real."""
+        return np.arange(self.tau.shape[1])[None, :] < self.L[:, None]
+
+    def take(self, idx: np.ndarray) -> _Batch:
+        """The sub-batch ``idx``."""
+        return _Batch(self.sequence[idx], self.U[idx], self.S[idx], self.L[idx], self.tau[idx])
+
+
+class _Shooting:
+    """The residuals and exact Jacobians of the search, for one problem."""
+
+    def __init__(self, problem: MinTimeProblem, prop: Propagator) -> None:
+        self.problem = problem
+        self.prop = prop
+        self.num = prop.numerics
+        self.n = problem.system.dimension
+        self.z0 = problem.initial_state
+        self.constrained = np.array(problem.constrained_indices)
+        self.free = np.array(problem.free_indices, dtype=int)
+
+    # -- terminal conditions in the durations ------------------------------------------
+    def terminal(self, batch: _Batch, tau: np.ndarray, rough: bool = False):
+        """``r = C z(T) - target`` and ``dr/dtau``, shapes ``(B, m)``, ``(B, m, N)``; ``Phi(T, 0)``.
+
+        ``rough`` integrates at the looser tolerance of starting points
+        (:meth:`kalman.numerics.arcs.Propagator.rough_state_step`).
+        """
+        B, N = tau.shape
+        z = np.broadcast_to(self.z0, (B, self.n)).copy()
+        Phis, rates = [], []
+        step = self.prop.rough_state_step if rough else self.prop.state_step
+        for j in range(N):
+            z, Phi, f = step(z, batch.U[:, j], batch.S[:, j], tau[:, j])
+            Phis.append(Phi)
+            rates.append(f)
+        r = self.problem.terminal_residual(z)
+        C = self.constrained
+        M = np.broadcast_to(np.eye(self.n), (B, self.n, self.n)).copy()
+        J = np.empty((B, C.size, N))
+        active = batch.active
+        for j in range(N - 1, -1, -1):
+            J[:, :, j] = np.einsum("bij,bj->bi", M, rates[j])[:, C] * active[:, j, None]
+            M = M @ Phis[j]
+        return r, J, M
+
+    # -- the Pontryagin boundary-value problem ------------------------------------------
+    def pmp(self, batch: _Batch, q: np.ndarray, tau: np.ndarray):
+        """Residuals and Jacobian in ``(p(0), tau)``, shapes ``(B, R)``, ``(B, R, n + N)``.
+
+        Rows: ``H1`` at the arc boundaries ``0..N`` (where required), ``H(0) - 1``,
+        then per state the terminal condition or ``p_k(T)``.
+        """
+        B, N = tau.shape
+        n = self.n
+        nv = n + N
+        num = self.num
+        U, S, L = batch.U, batch.S, batch.L
+        active = batch.active
+        last_singular = S[np.arange(B), np.maximum(L - 1, 0)]
+        z = np.broadcast_to(self.z0, (B, n)).copy()
+        p = q.copy()
+        D = np.zeros((B, 2 * n, nv))
+        D[:, n:, :n] = np.eye(n)
+        R = (N + 1) + 1 + n
+        r = np.zeros((B, R))
+        J = np.zeros((B, R, nv))
+        first_u = self.prop.arc_controls(z[:, None, :], U[:, 0], S[:, 0])[:, 0]
+        r[:, N + 1] = num.hamiltonian(z, p, first_u) - 1.0
+        J[:, N + 1] = np.einsum("bi,bij->bj", num.hamiltonian_gradient(z, p, first_u), D)
+        # where H1 = 0 is required: interior switches, and the ends of singular arcs
+        j_ = np.arange(N + 1)[:, None]
+        uses = ((j_ > 0) & (j_ < L)) | ((j_ == 0) & S[:, 0]) | ((j_ == L) & last_singular)
+        any_use = uses.any(axis=1).tolist()
+        for j in range(N + 1):
+            use = uses[j]
+            if any_use[j]:
+                gradient = num.switching_gradient(z, p)  # (dH1/dz, f1(z))
+                h1 = np.einsum("bi,bi->b", p, gradient[:, n:])
+                g = np.einsum("bi,bij->bj", gradient, D)
+                r[:, j] = np.where(use, h1, 0.0)
+                J[:, j] = np.where(use[:, None], g, 0.0)
+            if j == N:
+                break
+            step = self.prop.step(z, p, U[:, j], S[:, j], tau[:, j])
+            D = step.jacobian @ D
+            D[:, :, n + j] += step.rate * active[:, j, None]
+            z, p = step.state, step.costate
+        C, F = self.constrained, self.free
+        r[:, N + 2 + C] = self.problem.terminal_residual(z)
+        J[:, N + 2 + C] = D[:, C]
+        if F.size:
+            r[:, N + 2 + F] = p[:, F]
+            J[:, N + 2 + F] = D[:, n + F]
+        return r, J
+
+
+#: an element stops when its squared residual has not halved for this many iterations
+STALL_ITERATIONS = 5
+#: iteration limits of the two stages and of the re-solve of shortened sequences
+FEASIBILITY_ITERATIONS = 20
+SHOOTING_ITERATIONS = 20
+MERGE_ITERATIONS = 12
+
+
+def _levenberg_marquardt(residual, x, lower, fixed, iterations, tolerance):
+    """Batched damped Gauss--Newton on ``x`` (``(B, k)``).
+
+    ``lower`` (``(k,)``) marks entries kept ``>= 0``; ``fixed`` (``(B, k)``)
+    entries that do not move.  An element stops once its largest residual is
+    below ``tolerance``, or when it stalls.  Returns ``x`` and the largest
+    residual of each element.
+    """
+    B, k = x.shape
+    r, J = residual(x, np.arange(B))
+    cost = (r * r).sum(axis=1)
+    mu = np.full(B, 1e-3)
+    reference = cost.copy()
+    progress = np.zeros(B, dtype=int)
+    active = np.ones(B, dtype=bool)
+    eye = np.eye(k)
+    for it in range(iterations):
+        active &= (np.abs(r).max(axis=1) > tolerance) & (mu < 1e8)
+        active &= it - progress <= STALL_ITERATIONS
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        Ja, ra = J[idx], r[idx]
+        A = np.einsum("bri,brj->bij", Ja, Ja)
+        g = np.einsum("bri,br->bi", Ja, ra)
+        diag = np.einsum("bii->bi", A)
+        damp = mu[idx, None] * diag + 1e-12 * (1 + np.max(diag, axis=1, keepdims=True))
+        step = -np.linalg.solve(A + damp[:, :, None] * eye, g[..., None])[..., 0]
+        step[fixed[idx]] = 0.0
+        trial = x[idx] + step
+        trial[:, lower] = np.maximum(trial[:, lower], 0.0)
+        r_new, J_new = residual(trial, idx)
+        cost_new = (r_new * r_new).sum(axis=1)
+        good = np.isfinite(cost_new) & (cost_new < cost[idx])
+        chosen = idx[good]
+        x[chosen] = trial[good]
+        r[chosen], J[chosen], cost[chosen] = r_new[good], J_new[good], cost_new[good]
+        mu[chosen] = np.maximum(mu[chosen] / 5, 1e-12)
+        mu[idx[~good]] *= 6
+        better = chosen[cost[chosen] < 0.5 * reference[chosen]]
+        reference[better] = cost[better]
+        progress[better] = it + 1
+    return x, np.abs(r).max(axis=1)
+
+
+def _time_scale(problem: MinTimeProblem, shooting: _Shooting, options: SearchOptions) -> float:
+    if options.time_scale is not None:
+        return float(options.time_scale)
+    if problem.t_max is not None:
+        return problem.t_max / 2
+    distance = float(np.linalg.norm(problem.terminal_residual(problem.initial_state[None, :])))
+    speed = float(np.linalg.norm(shooting.num.drift(problem.initial_state[None, :])[0]))
+    return distance / speed if speed > 1e-12 else max(distance, 1.0)
+
+
+def _controls_of(problem: MinTimeProblem, kinds, singular_value: float) -> list[float]:
+    return [singular_value if k == "singular" else problem.bound(k) for k in kinds]
+
+
+def _batch_of(
+    problem: MinTimeProblem,
+    sequences,
+    members: list[int],
+    durations: list[np.ndarray],
+    width: int,
+    singular_value: float,
+) -> _Batch:
+    """A padded batch: ``members[b]`` indexes ``sequences``, ``durations[b]`` its arcs."""
+    B = len(members)
+    U = np.full((B, width), problem.u_max)
+    S = np.zeros((B, width), dtype=bool)
+    tau = np.zeros((B, width))
+    L = np.zeros(B, dtype=int)
+    for b, (i, d) in enumerate(zip(members, durations)):
+        kinds = sequences[i]
+        N = len(kinds)
+        U[b, :N] = _controls_of(problem, kinds, singular_value)
+        S[b, :N] = [k == "singular" for k in kinds]
+        tau[b, :N] = d
+        L[b] = N
+    return _Batch(np.array(members, dtype=int), U, S, L, tau)
+
+
+def _feasible(shooting: _Shooting, batch: _Batch) -> tuple[np.ndarray, np.ndarray]:
+    """Bring the durations to the target (stage 1); returns durations and a success mask."""
+    problem = shooting.problem
+
+    def terminal(x, idx):
+        r, J, _ = shooting.terminal(batch.take(idx), x, rough=True)
+        return r, J
+
+    N = batch.tau.shape[1]
+    tau, miss = _levenberg_marquardt(
+        terminal,
+        batch.tau.copy(),
+        np.ones(N, dtype=bool),
+        ~batch.active,
+        FEASIBILITY_ITERATIONS,
+        1e-11,
+    )
+    ok = (miss < 1e-9) & np.all(np.isfinite(tau), axis=1)
+    if problem.t_max is not None:
+        ok &= np.sum(tau, axis=1) <= problem.t_max * (1 + 1e-9)
+    return tau, ok
+
+
+def _extremals(
+    shooting: _Shooting,
+    batch: _Batch,
+    q0: np.ndarray | None,
+    tolerance: float,
+    iterations: int = SHOOTING_ITERATIONS,
+):
+    """Solve the boundary-value problem from ``batch`` (stages 2 and 3).
+
+    Returns ``(q, tau, residual, converged)``.
+    """
+    n = shooting.n
+    B, N = batch.tau.shape
+    tau = batch.tau
+    if q0 is None:
+        _, J, M = shooting.terminal(batch, tau)
+        # lambda from 1 = J^T lambda on the real arcs, p(T) = C^T lambda, p(0) = Phi(T, 0)^T p(T)
+        JJt = np.einsum("bik,bjk->bij", J, J) + 1e-12 * np.eye(J.shape[1])
+        ones = batch.active.astype(float)
+        lam = np.linalg.solve(JJt, np.einsum("bik,bk->bi", J, ones)[..., None])[..., 0]
+        pT = np.zeros((B, n))
+        pT[:, shooting.constrained] = lam
+        q0 = np.einsum("bji,bj->bi", M, pT)
+    x0 = np.concatenate([q0, tau], axis=1)
+    lower = np.concatenate([np.zeros(n, dtype=bool), np.ones(N, dtype=bool)])
+    fixed = np.concatenate([np.zeros((B, n), dtype=bool), ~batch.active], axis=1)
+
+    def pmp(x, idx):
+        return shooting.pmp(batch.take(idx), x[:, :n], x[:, n:])
+
+    x, res = _levenberg_marquardt(pmp, x0, lower, fixed, iterations, tolerance)
+    q, tau = x[:, :n], x[:, n:]
+    T = np.sum(tau, axis=1, keepdims=True)
+    positive = np.all((tau > 1e-9 * T) | ~batch.active, axis=1)
+    ok = (res < 1e-9) & positive & np.all(np.isfinite(x), axis=1)
+    if shooting.problem.t_max is not None:
+        ok &= T[:, 0] <= shooting.problem.t_max * (1 + 1e-12)
+    return q, tau, res, ok
+
+
+def _key(sequence: int, tau: np.ndarray) -> tuple:
+    T = float(np.sum(tau))
+    return (sequence, *np.round(tau / T, 6))
+
+
+#: arcs shorter than this fraction of T are tested for removal
+SHORT_ARC = 1e-4
+
+
+def _arcs(problem: MinTimeProblem, kinds, tau, singular_value: float) -> tuple[Arc, ...]:
+    return tuple(
+        Arc(k, float(d), float(singular_value if k == "singular" else problem.bound(k)))
+        for k, d in zip(kinds, tau)
+    )
+
+
+def _without_short_arcs(kinds: tuple[str, ...], tau: np.ndarray, short: np.ndarray):
+    """``kinds`` without the arcs flagged ``short``, equal neighbours merged."""
+    out_k: list[str] = []
+    out_d: list[float] = []
+    for kind, dur, drop in zip(kinds, tau, short):
+        if drop:
+            continue
+        if out_k and out_k[-1] == kind:
+            out_d[-1] += dur
+        else:
+            out_k.append(kind)
+            out_d.append(float(dur))
+    return tuple(out_k), np.array(out_d)
+
+
+def _merge_short_arcs(shooting, entries, sequences, index_of, width, singular_value):
+    """Replace extremals with removable short arcs by the extremal of the shorter sequence.
+
+    Arcs shorter than ``SHORT_ARC * T`` are dropped (all of them, else only the
+    shortest; equal neighbours merged) and the shorter sequence is solved from
+    the extremal's costate and remaining durations; if it converges to the
+    same final time (to ``1e-9`` relative) the short arcs were a degenerate
+    feature of the longer parameterisation and the shorter extremal replaces it.
+    """
+    problem = shooting.problem
+    for _ in range(width):
+        todo = []
+        for e, entry in enumerate(entries):
+            tau = entry["tau"]
+            T = float(np.sum(tau))
+            short = tau < SHORT_ARC * T
+            if not np.any(short) or tau.size == 1:
+                continue
+            options = [short]
+            if np.count_nonzero(short) > 1:
+                single = np.zeros_like(short)
+                single[int(np.argmin(tau))] = True
+                options.append(single)
+            for mask in options:
+                kinds, reduced = _without_short_arcs(sequences[entry["sequence"]], tau, mask)
+                if kinds and kinds in index_of:
+                    todo.append((e, index_of[kinds], reduced))
+        if not todo:
+            return entries
+        batch = _batch_of(
+            problem, sequences, [t[1] for t in todo], [t[2] for t in todo], width, singular_value
+        )
+        q0 = np.array([entries[e]["q"] for e, _, _ in todo])
+        q, tau, res, ok = _extremals(shooting, batch, q0, 1e-13, MERGE_ITERATIONS)
+        changed = set()
+        for j, (e, i, _) in enumerate(todo):
+            if e in changed:
+                continue
+            T_old = float(np.sum(entries[e]["tau"]))
+            T_new = float(np.sum(tau[j]))
+            if ok[j] and abs(T_new - T_old) <= 1e-9 * T_old:
+                entries[e] = {
+                    "sequence": i,
+                    "tau": tau[j, : batch.L[j]].copy(),
+                    "q": q[j].copy(),
+                    "residual": float(res[j]),
+                    "starts": entries[e]["starts"],
+                }
+                changed.add(e)
+        if not changed:
+            return entries
+    return entries

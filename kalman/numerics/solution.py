@@ -1,0 +1,353 @@
+"""Results and options of the minimum-time solver: what was searched, what was found.
+
+:class:`SearchOptions` says how :func:`kalman.numerics.search.solve_min_time`
+searches, :class:`MinTimeSolution` holds its answer (the fastest certified
+Pontryagin extremal, its runners-up and the :class:`SearchCoverage` record),
+and :func:`sample_trajectory`/:func:`states_at` replay an arc sequence.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from kalman.errors import KalmanError, ModelError, ParameterError
+from kalman.numerics.arcs import Arc, ShearSwimmerArcs, propagator_for
+from kalman.numerics.certificate import Certificate
+from kalman.numerics.problem import MinTimeProblem
+from kalman.numerics.simulate import PiecewiseConstant, Trajectory
+from kalman.systems.system import numeric_parameter
+
+__all__ = [
+    "Candidate",
+    "InfeasibleError",
+    "MinTimeSolution",
+    "SearchCoverage",
+    "SearchOptions",
+    "SequenceCoverage",
+    "UncertifiedError",
+    "sample_trajectory",
+    "states_at",
+]
+
+
+class InfeasibleError(KalmanError):
+    """No arc sequence of the search reaches the target (within ``t_max``)."""
+
+
+class UncertifiedError(KalmanError):
+    """Extremals reach the target, but none passes the Pontryagin certificate."""
+
+
+@dataclass(frozen=True)
+class SearchOptions:
+    """How :func:`solve_min_time` searches.
+
+    Attributes
+    ----------
+    max_arcs : int, optional
+        Longest arc sequence enumerated; by default two more than the number
+        of terminal conditions.
+    starts : int, optional
+        Seeded starting points per sequence; by default 6 for up to two
+        terminal conditions and 30 for more (problems with several local
+        optima are better solved as a family, :func:`solve_family`).
+    seed : int
+        Seed of the starting points (the search is deterministic).
+    time_scale : float, optional
+        Typical final time used to spread the starts; by default the distance
+        to the target over the drift speed at ``z(0)`` (or ``t_max/2``).
+    singular_arcs : bool
+        Whether sequences may contain singular arcs.
+    runners_up : int
+        How many other extremals to certify and report.
+    samples_per_arc : int
+        Samples per arc in the certificate.
+    independent_check : bool
+        Certificates also re-integrate the control with DOP853.
+    seeds : tuple of tuple of Arc
+        Extra starting points (e.g. the optima of neighbouring problems, for
+        continuation); their sequences are searched even when longer than
+        ``max_arcs``.
+    """
+
+    max_arcs: int | None = None
+    starts: int | None = None
+    seed: int = 0
+    time_scale: float | None = None
+    singular_arcs: bool = True
+    runners_up: int = 6
+    samples_per_arc: int = 48
+    independent_check: bool = False
+    seeds: tuple[tuple[Arc, ...], ...] = ()
+
+    def __post_init__(self) -> None:
+        for name in ("max_arcs", "runners_up", "samples_per_arc"):
+            value = getattr(self, name)
+            if value is None and name == "max_arcs":
+                continue
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ParameterError(f"{name}: must be a positive integer, got {value!r}")
+        starts = self.starts
+        if starts is not None and (
+            isinstance(starts, bool) or not isinstance(starts, int) or starts < 0
+        ):
+            raise ParameterError(f"starts: must be a non-negative integer, got {starts!r}")
+        seeds = tuple(tuple(s) for s in self.seeds)
+        for s in seeds:
+            if not s or not all(isinstance(a, Arc) for a in s):
+                raise ParameterError("seeds: each seed must be a non-empty sequence of Arc")
+            if any(a.kind == b.kind for a, b in zip(s, s[1:])):
+                raise ParameterError("seeds: neighbouring arcs of a seed must differ in kind")
+        if starts == 0 and not seeds:
+            raise ParameterError("starts: must be positive when no seeds are given")
+        object.__setattr__(self, "seeds", seeds)
+        if self.time_scale is not None and not numeric_parameter("time_scale", self.time_scale) > 0:
+            raise ParameterError(f"time_scale: must be positive, got {self.time_scale!r}")
+
+    def resolved(self, problem: MinTimeProblem) -> SearchOptions:
+        """These options with the defaults of ``max_arcs`` and ``starts`` filled in for ``problem``."""
+        m = len(problem.target)
+        return dataclasses.replace(
+            self,
+            max_arcs=m + 2 if self.max_arcs is None else self.max_arcs,
+            starts=(6 if m <= 2 else 30) if self.starts is None else self.starts,
+        )
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """An extremal found by the search.
+
+    Attributes
+    ----------
+    kinds : tuple of str
+        The arc sequence.
+    arcs : tuple of Arc
+    T : float
+        Final time.
+    residual : float
+        Largest residual of the Pontryagin boundary-value problem at convergence.
+    starts : int
+        How many starts converged to it.
+    certificate : Certificate or None
+        ``None`` when it was not certified (beyond the reported runners-up).
+    """
+
+    kinds: tuple[str, ...]
+    arcs: tuple[Arc, ...]
+    T: float
+    residual: float
+    starts: int
+    certificate: Certificate | None = None
+
+    @property
+    def passed(self) -> bool | None:
+        """The certificate's verdict (``None`` if not certified)."""
+        return None if self.certificate is None else self.certificate.passed
+
+
+@dataclass(frozen=True)
+class SequenceCoverage:
+    """What the search did with one arc sequence.
+
+    Attributes
+    ----------
+    kinds : tuple of str
+    starts : int
+        Starting points tried.
+    feasible : int
+        Starts whose durations were brought to the target.
+    extremals : int
+        Starts that converged to a solution of the boundary-value problem with
+        positive durations.
+    distinct : int
+        Distinct extremals among them.
+    best_T : float or None
+        Shortest final time among them.
+    """
+
+    kinds: tuple[str, ...]
+    starts: int
+    feasible: int
+    extremals: int
+    distinct: int
+    best_T: float | None
+
+
+@dataclass(frozen=True)
+class SearchCoverage:
+    """The record of a search.
+
+    Attributes
+    ----------
+    max_arcs, starts_per_sequence : int
+    sequences : tuple of SequenceCoverage
+        Every sequence enumerated, in order.
+    attempts, feasible, extremals, distinct, certified : int
+        Totals: starts, starts reaching the target, converged extremals,
+        distinct extremals, distinct extremals passing the certificate
+        (among those certified).
+    singular_arcs : str
+        Whether and with which control singular arcs were searched.
+    propagation : str
+        "closed form" (eq. (2)) or "integrated".
+    time_scale : float
+        The time scale of the starts.
+    """
+
+    max_arcs: int
+    starts_per_sequence: int
+    sequences: tuple[SequenceCoverage, ...]
+    attempts: int
+    feasible: int
+    extremals: int
+    distinct: int
+    certified: int
+    singular_arcs: str
+    propagation: str
+    time_scale: float
+    seeds: int = 0
+
+    def summary(self) -> str:
+        """One line describing the search."""
+        return (
+            f"{len(self.sequences)} arc sequences of length <= {self.max_arcs}, "
+            f"{self.starts_per_sequence} starts each and {self.seeds} seeds "
+            f"({self.attempts} starts): "
+            f"{self.feasible} reached the target, {self.extremals} converged to extremals, "
+            f"{self.distinct} distinct, {self.certified} certified; {self.singular_arcs}; "
+            f"{self.propagation} arcs"
+        )
+
+
+@dataclass(frozen=True)
+class MinTimeSolution:
+    """The certified minimum-time control among the sequences searched.
+
+    Attributes
+    ----------
+    problem : MinTimeProblem
+    T : float
+        The minimal time.
+    arcs : tuple of Arc
+    final_state : dict
+        ``z(T)`` by state name.
+    certificate : Certificate
+        Passed.
+    runners_up : tuple of Candidate
+        Other extremals (slower, or failing the certificate), by final time.
+    coverage : SearchCoverage
+    costate_initial : numpy.ndarray
+        ``p(0)`` from the shooting (normal scaling ``p0 = -1``).
+    wall_time : float
+        Seconds spent (search and certificates); not deterministic.
+    """
+
+    problem: MinTimeProblem
+    T: float
+    arcs: tuple[Arc, ...]
+    final_state: dict[str, float]
+    certificate: Certificate
+    runners_up: tuple[Candidate, ...]
+    coverage: SearchCoverage
+    costate_initial: np.ndarray
+    wall_time: float = field(default=0.0, compare=False)
+
+    @property
+    def kinds(self) -> tuple[str, ...]:
+        """The arc sequence."""
+        return tuple(a.kind for a in self.arcs)
+
+    @property
+    def switching_times(self) -> tuple[float, ...]:
+        """The times where the control changes, ``0 < t_1 < ... < T``."""
+        return tuple(float(t) for t in np.cumsum([a.duration for a in self.arcs])[:-1])
+
+    @property
+    def control(self) -> PiecewiseConstant:
+        """The optimal control on ``[0, T]`` as a :class:`~kalman.numerics.simulate.PiecewiseConstant`."""
+        if any(not math.isfinite(a.control) for a in self.arcs):
+            raise ModelError("control: a singular arc has a state-dependent control")
+        breaks = (0.0, *self.switching_times, self.T)
+        return PiecewiseConstant(breaks, tuple(a.control for a in self.arcs))
+
+    def trajectory(self, samples_per_arc: int = 64) -> Trajectory:
+        """The optimal trajectory, sampled on every arc (closed form for eq. (2))."""
+        return sample_trajectory(self.problem, self.arcs, samples_per_arc)
+
+
+def sample_trajectory(
+    problem: MinTimeProblem, arcs: Sequence[Arc], samples_per_arc: int = 64
+) -> Trajectory:
+    """The trajectory of ``problem.system`` under ``arcs`` from ``problem.initial``.
+
+    Each arc is sampled at ``samples_per_arc`` times from its start (its end is
+    the next arc's start; the final time is added).  The parameters of
+    ``problem`` are used, so a policy can be applied to another swimmer by
+    building a problem with other parameters.
+    """
+    if samples_per_arc < 2:
+        raise ParameterError(f"samples_per_arc: must be >= 2, got {samples_per_arc!r}")
+    prop = propagator_for(problem.system, problem.parameters)
+    U = np.array([a.control for a in arcs], dtype=float)
+    S = np.array([a.kind == "singular" for a in arcs])
+    tau = np.array([a.duration for a in arcs])
+    z = [problem.initial_state]
+    for i in range(len(arcs)):
+        z1, _, _ = prop.state_step(z[-1][None, :], U[i : i + 1], S[i : i + 1], tau[i : i + 1])
+        z.append(z1[0])
+    fractions = np.linspace(0.0, 1.0, samples_per_arc + 1)[:-1]
+    local = tau[:, None] * fractions
+    states = prop.states(np.array(z[:-1]), U, S, local)
+    starts = np.concatenate([[0.0], np.cumsum(tau)[:-1]])
+    times = (starts[:, None] + local).reshape(-1)
+    states = states.reshape(-1, len(z[0]))
+    return Trajectory(
+        t=np.append(times, float(np.sum(tau))),
+        z=np.vstack([states, z[-1][None, :]]),
+        states=problem.state_names,
+        restarts=tuple(float(s) for s in starts[1:]),
+    )
+
+
+def states_at(problem: MinTimeProblem, arcs: Sequence[Arc], times: np.ndarray) -> np.ndarray:
+    """States of ``problem.system`` under ``arcs`` from ``problem.initial`` at ``times``.
+
+    ``times`` lie in ``[0, T]``; each is propagated from the start of its arc
+    (closed form for eq. (2), else integrated one time at a time).
+    """
+    times = np.asarray(times, dtype=float)
+    prop = propagator_for(problem.system, problem.parameters)
+    U = np.array([a.control for a in arcs], dtype=float)
+    S = np.array([a.kind == "singular" for a in arcs])
+    tau = np.array([a.duration for a in arcs])
+    ends = np.cumsum(tau)
+    if np.any(times < 0) or np.any(times > ends[-1] * (1 + 1e-12)):
+        raise ParameterError("times: must lie in [0, T]")
+    starts = ends - tau
+    z = [problem.initial_state]
+    for i in range(len(arcs)):
+        z1, _, _ = prop.state_step(z[-1][None, :], U[i : i + 1], S[i : i + 1], tau[i : i + 1])
+        z.append(z1[0])
+    arc = np.minimum(np.searchsorted(ends, times, side="right"), len(arcs) - 1)
+    local = np.clip(times - starts[arc], 0.0, tau[arc])
+    z_start = np.array(z[:-1])[arc]
+    if isinstance(prop, ShearSwimmerArcs):
+        return prop.states(z_start, U[arc], S[arc], local[:, None])[:, 0, :]
+    out = np.empty((times.size, len(z[0])))
+    for k in range(times.size):
+        if local[k] == 0.0:
+            out[k] = z_start[k]
+        else:
+            out[k] = prop.states(
+                z_start[k : k + 1],
+                U[arc[k] : arc[k] + 1],
+                S[arc[k] : arc[k] + 1],
+                local[k : k + 1, None],
+            )[0, -1]
+    return out
