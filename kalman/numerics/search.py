@@ -41,7 +41,7 @@ import time
 import numpy as np
 
 from kalman.errors import ParameterError
-from kalman.numerics.arcs import ShearSwimmerArcs, propagator_for
+from kalman.numerics.arcs import IntegratedArcs, ShearSwimmerArcs, propagator_for
 from kalman.numerics.certificate import certify
 from kalman.numerics.problem import MinTimeProblem
 from kalman.numerics.shooting import (
@@ -65,8 +65,45 @@ from kalman.numerics.solution import (
     UncertifiedError,
     sample_trajectory,
 )
+from kalman.numerics.transcription import (
+    Transcription,
+    arcs_from_transcription,
+    transcribe_min_time,
+)
 
 __all__ = ["solve_min_time"]
+
+
+#: an extremal slower than the transcription by more than ``GLOBAL_GAP / N`` (relative)
+#: is not the global optimum (the transcription's own error in ``T`` is ``O(1/N)``)
+GLOBAL_GAP = 2.0
+
+
+def _optimality(T: float, transcription: Transcription | None) -> str:
+    """What is known about the optimality of the returned extremal, from this run."""
+    if transcription is None:
+        return (
+            "Pontryagin extremal (necessary conditions checked), fastest among the arc "
+            "sequences searched; no global step was run"
+        )
+    if not transcription.success:
+        return (
+            "Pontryagin extremal (necessary conditions checked), fastest among the arc "
+            f"sequences searched; the global step found no feasible point ({transcription.summary()})"
+        )
+    gap = (T - transcription.T) / transcription.T
+    allowed = GLOBAL_GAP / transcription.N
+    if gap > allowed:
+        return (
+            f"NOT the global optimum: the direct transcription (N = {transcription.N}) reached "
+            f"T = {transcription.T:.6g}, {gap:.1%} faster than this extremal (T = {T:.6g}), "
+            f"beyond its discretisation allowance of {allowed:.1%}"
+        )
+    return (
+        "Pontryagin extremal (necessary conditions checked), and no faster control was found "
+        f"by the direct transcription (N = {transcription.N}: T = {transcription.T:.6g}, "
+        f"{-gap:+.2%} relative to this extremal, allowance {allowed:.1%})"
+    )
 
 
 def solve_min_time(
@@ -100,14 +137,23 @@ def solve_min_time(
     num = prop.numerics
     allow_singular = options.singular_arcs and num.singular_feedback is not None
     sequences = arc_sequences(options.max_arcs, allow_singular)
-    for s in options.seeds:
+    closed_form = not isinstance(prop, IntegratedArcs)
+    run_global = options.global_step == "on" or (options.global_step == "auto" and not closed_form)
+    scale = _time_scale(problem, shooting, options)
+    transcription = None
+    seeds = options.seeds
+    if run_global:
+        transcription = transcribe_min_time(problem, options.global_intervals, scale)
+        seed = arcs_from_transcription(problem, transcription, allow_singular)
+        if seed:
+            seeds = (*seeds, seed)
+    for s in seeds:
         kinds = tuple(a.kind for a in s)
         if "singular" in kinds and not allow_singular:
             raise ParameterError(f"seeds: singular arcs are not searched for {problem.system.name}")
         if kinds not in sequences:
             sequences = (*sequences, kinds)
     index_of = {s: i for i, s in enumerate(sequences)}
-    scale = _time_scale(problem, shooting, options)
     rng = np.random.default_rng(options.seed)
     singular_value = num.singular_value if num.singular_value is not None else math.nan
     K = options.starts
@@ -120,7 +166,7 @@ def solve_min_time(
         for j in range(K):
             members.append(i)
             durations.append(totals[j] * fractions[j])
-    for s in options.seeds:
+    for s in seeds:
         members.append(index_of[tuple(a.kind for a in s)])
         durations.append(np.array([a.duration for a in s]))
     width = max(len(s) for s in sequences)
@@ -219,7 +265,8 @@ def solve_min_time(
         singular_arcs=num.singular_note if allow_singular else "no singular arcs searched",
         propagation="closed form" if isinstance(prop, ShearSwimmerArcs) else "integrated",
         time_scale=scale,
-        seeds=len(options.seeds),
+        seeds=len(seeds),
+        global_step="not run" if transcription is None else transcription.summary(),
     )
     if best is None:
         if not found:
@@ -244,5 +291,7 @@ def solve_min_time(
         runners_up=tuple(candidates[: options.runners_up]),
         coverage=coverage,
         costate_initial=entry["q"],
+        optimality=_optimality(winner.T, transcription),
+        transcription=transcription,
         wall_time=time.perf_counter() - started,
     )

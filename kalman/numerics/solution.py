@@ -12,6 +12,7 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 
@@ -69,6 +70,13 @@ class SearchOptions:
         Samples per arc in the certificate.
     independent_check : bool
         Certificates also re-integrate the control with DOP853.
+    global_step : {"auto", "on", "off"}
+        Whether to run the coarse direct transcription
+        (:func:`kalman.numerics.transcription.transcribe_min_time`) that seeds
+        the search and checks its answer; "auto" runs it where the arcs are
+        integrated numerically and skips it where they have closed forms.
+    global_intervals : int
+        Control intervals of that transcription.
     seeds : tuple of tuple of Arc
         Extra starting points (e.g. the optima of neighbouring problems, for
         continuation); their sequences are searched even when longer than
@@ -84,9 +92,13 @@ class SearchOptions:
     samples_per_arc: int = 48
     independent_check: bool = False
     seeds: tuple[tuple[Arc, ...], ...] = ()
+    global_step: Literal["auto", "on", "off"] = "auto"
+    global_intervals: int = 16
 
     def __post_init__(self) -> None:
-        for name in ("max_arcs", "runners_up", "samples_per_arc"):
+        if self.global_step not in ("auto", "on", "off"):
+            raise ParameterError(f"global_step: must be auto, on or off, got {self.global_step!r}")
+        for name in ("max_arcs", "runners_up", "samples_per_arc", "global_intervals"):
             value = getattr(self, name)
             if value is None and name == "max_arcs":
                 continue
@@ -212,6 +224,7 @@ class SearchCoverage:
     propagation: str
     time_scale: float
     seeds: int = 0
+    global_step: str = "not run"
 
     def summary(self) -> str:
         """One line describing the search."""
@@ -221,7 +234,7 @@ class SearchCoverage:
             f"({self.attempts} starts): "
             f"{self.feasible} reached the target, {self.extremals} converged to extremals, "
             f"{self.distinct} distinct, {self.certified} certified; {self.singular_arcs}; "
-            f"{self.propagation} arcs"
+            f"{self.propagation} arcs; global step: {self.global_step}"
         )
 
 
@@ -244,6 +257,12 @@ class MinTimeSolution:
     coverage : SearchCoverage
     costate_initial : numpy.ndarray
         ``p(0)`` from the shooting (normal scaling ``p0 = -1``).
+    optimality : str
+        What this run established beyond the necessary conditions: whether
+        the global step (:mod:`kalman.numerics.transcription`) ran, and whether
+        it found a faster control (then the answer is said not to be optimal).
+    transcription : Transcription or None
+        The global step's best point, when it ran.
     wall_time : float
         Seconds spent (search and certificates); not deterministic.
     """
@@ -256,6 +275,8 @@ class MinTimeSolution:
     runners_up: tuple[Candidate, ...]
     coverage: SearchCoverage
     costate_initial: np.ndarray
+    optimality: str = ""
+    transcription: object = None
     wall_time: float = field(default=0.0, compare=False)
 
     @property
