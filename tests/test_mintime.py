@@ -368,10 +368,10 @@ def test_swimmer_in_extensional_flow_is_solved_and_certified() -> None:
     assert sol.coverage.propagation == "integrated"
 
 
-def test_costate_dependent_singular_control_excludes_singular_arcs() -> None:
-    """In Poiseuille flow the singular control depends on p: only bang sequences are searched."""
+def test_poiseuille_singular_control_is_state_feedback() -> None:
+    """In Poiseuille flow the costate is eliminated: singular arcs are searched with u_s(z)."""
     numerics = hamiltonian_numerics(swimmer_in_flow("poiseuille"), {"E": 0.3})
-    assert numerics.singular_feedback is None
-    assert "costate" in numerics.singular_note
+    assert numerics.singular_feedback is not None
+    assert "costate eliminated" in numerics.singular_note
     shear = hamiltonian_numerics(swimmer_in_shear(), {"E": 0.3})
     assert shear.singular_value == 0.0

@@ -75,6 +75,8 @@ class SingularFeedback:
         ``det A(z)``: abnormal singular arcs (``H0 = 0``) can only lie where it vanishes.
     note : str
         One line on what was found, built from the computation.
+    bracket_drift, bracket_input : sympy expressions or None
+        ``{D_k, H0}`` and ``{D_k, H1}``: ``d^{2q} H1/dt^{2q} = bracket_drift + u bracket_input``.
     """
 
     order: int | None
@@ -87,6 +89,13 @@ class SingularFeedback:
     kelley: sp.Expr | None
     abnormal: sp.Expr | None
     note: str
+    bracket_drift: sp.Expr | None = None
+    bracket_input: sp.Expr | None = None
+
+    @property
+    def kelley_sign(self) -> int:
+        """``(-1)^(q+1)``: the Kelley condition is ``kelley_sign * bracket_input >= 0``."""
+        return 1 if self.order is None or self.order % 2 == 1 else -1
 
     @property
     def state_feedback(self) -> bool:
@@ -262,4 +271,6 @@ def singular_feedback(ham: Hamiltonian) -> SingularFeedback:
         kelley=kelley if kelley is not None else kelley_costate,
         abnormal=abnormal,
         note=f"singular arcs of order {q}: {shown} ({how}){where}",
+        bracket_drift=drift_part,
+        bracket_input=input_part,
     )

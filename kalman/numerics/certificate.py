@@ -1,5 +1,12 @@
 """Pontryagin certificate of a candidate minimum-time control (``eq:ocp``).
 
+What it proves: that the candidate is a *Pontryagin extremal*, i.e. that it
+satisfies the necessary conditions of the maximum principle listed below, to
+the stated tolerances.  It does not prove optimality: an extremal may be a
+local optimum or not optimal at all.  What is known beyond it is stated by
+:attr:`kalman.numerics.solution.MinTimeSolution.optimality` (the comparison
+with the global step of :mod:`kalman.numerics.transcription`).
+
 Given a problem and a candidate (its arcs), the certificate rebuilds the
 trajectory and the costate independently of the solver that produced the
 candidate, fixes the free multipliers from the conditions, and checks every
@@ -81,6 +88,16 @@ class Condition:
     value: float
     tolerance: float
     passed: bool
+    measure: str = "largest violation"
+    rule: str = "<="
+
+    def __str__(self) -> str:
+        """``name: measure = value (needs rule tolerance): holds`` (or ``FAILS``)."""
+        verdict = "holds" if self.passed else "FAILS"
+        return (
+            f"{self.name}: {self.measure} = {self.value:.3g} "
+            f"(needs {self.rule} {self.tolerance:.0e}): {verdict}"
+        )
 
 
 @dataclass(frozen=True)
@@ -115,6 +132,25 @@ class Certificate:
     method: str
     samples: int = field(default=0)
 
+    @property
+    def kind(self) -> str:
+        """What the certificate establishes: ``"Pontryagin extremal"`` or ``"not an extremal"``."""
+        return "Pontryagin extremal" if self.passed else "not an extremal"
+
+    def summary(self) -> str:
+        """One line: what was established, and the failed conditions if any."""
+        if self.passed:
+            scaling = "normal, p0 = -1" if self.normal else "abnormal, p0 = 0"
+            return (
+                f"Pontryagin extremal: all {len(self.conditions)} necessary conditions hold "
+                f"({scaling}); optimality is not implied"
+            )
+        return f"not an extremal: fails {', '.join(c.name for c in self.failed())}"
+
+    def __str__(self) -> str:
+        """The summary and every condition, one per line."""
+        return "\n".join([self.summary(), *(f"  {c}" for c in self.conditions)])
+
     def failed(self) -> tuple[Condition, ...]:
         """The conditions that failed."""
         return tuple(c for c in self.conditions if not c.passed)
@@ -127,10 +163,17 @@ class Certificate:
         raise KeyError(name)
 
 
-def _condition(name: str, value: float, tolerance: float, passed: bool | None = None) -> Condition:
+def _condition(
+    name: str,
+    value: float,
+    tolerance: float,
+    passed: bool | None = None,
+    measure: str = "largest violation",
+    rule: str = "<=",
+) -> Condition:
     value = float(value)
     ok = bool(value <= tolerance) if passed is None else bool(passed)
-    return Condition(name, value, float(tolerance), ok)
+    return Condition(name, value, float(tolerance), ok, measure, rule)
 
 
 @dataclass(frozen=True)
@@ -244,17 +287,25 @@ def _basis_integrated(
 
 
 def _singular_formula(system):
-    """``H100(z, p)`` and ``H101(z, p)`` (:func:`kalman.analysis.pontryagin.singular_control`), lambdified.
+    """``d^{2q} H1/dt^{2q} = A(z, p) + u B(z, p)`` on singular arcs of order ``q``, lambdified.
 
-    The brackets are those of :func:`kalman.numerics.arcs.symbolic_hamiltonian` (derived
-    once per system, when the problem is built), not derived again.
+    ``A, B`` are ``{D_k, H0}, {D_k, H1}`` of :func:`kalman.analysis.singular.singular_feedback`
+    (for ``q = 1``: ``{{H1,H0},H0}`` and ``{{H1,H0},H1}`` of
+    :func:`kalman.analysis.pontryagin.singular_control`), derived once per system
+    when the problem is built; also the order and the Kelley sign ``(-1)^(q+1)``.
     """
     ham = cached_hamiltonian(system)
     sing = symbolic_hamiltonian(system)
+    feedback = sing.feedback
     args = [*system.states, *ham.costates, *system.parameters]
-    h100 = sp.lambdify(args, sing.h100, modules="numpy")
-    h101 = sp.lambdify(args, sing.h101, modules="numpy")
-    return h100, h101
+    if feedback is None or feedback.order is None or feedback.order == 1:
+        drift, inputs, order, sign = sing.h100, sing.h101, 1, 1
+    else:
+        drift, inputs = feedback.bracket_drift, feedback.bracket_input
+        order, sign = feedback.order, feedback.kelley_sign
+    h100 = sp.lambdify(args, drift, modules="numpy")
+    h101 = sp.lambdify(args, inputs, modules="numpy")
+    return h100, h101, order, sign
 
 
 def certify(
@@ -310,7 +361,14 @@ def certify(
     miss = float(np.max(np.abs(problem.terminal_residual(zT[None, :])[0])))
     conditions.append(_condition("terminal conditions", miss, TERMINAL_TOLERANCE))
     conditions.append(
-        _condition("durations positive", -float(np.min(tau)), 0.0, bool(np.all(tau > 0)))
+        _condition(
+            "durations positive",
+            float(np.min(tau)),
+            0.0,
+            bool(np.all(tau > 0)),
+            "shortest arc",
+            ">",
+        )
     )
     bang_offset = max(
         (abs(a.control - problem.bound(a.kind)) for a in arcs if a.kind != "singular"),
@@ -402,7 +460,7 @@ def certify(
     conditions.append(
         _condition("H1 sign on bang arcs (maximum condition)", worst_sign, CONDITION_TOLERANCE)
     )
-    h100_fn, h101_fn = _cached("singular", problem, _singular_formula)
+    h100_fn, h101_fn, order, sign = _cached("singular", problem, _singular_formula)
     if np.any(S):
         zs, ps = sampled.states[S].reshape(-1, n), p[S].reshape(-1, n)
         on_singular = float(np.max(np.abs(h1[S]))) / scale1
@@ -422,16 +480,17 @@ def certify(
             mismatch /= scale101
         else:
             mismatch = np.inf
-        kelley = float(np.max(np.maximum(-h101, 0.0))) / max(scale101, scale1)
+        kelley = float(np.max(np.maximum(-sign * h101, 0.0))) / max(scale101, scale1)
     else:
         on_singular = mismatch = kelley = 0.0
     conditions.append(_condition("H1 = 0 on singular arcs", on_singular, SINGULAR_TOLERANCE))
     conditions.append(_condition("singular control on singular arcs", mismatch, SINGULAR_TOLERANCE))
-    conditions.append(
-        _condition(
-            "Kelley condition {{H1,H0},H1} >= 0 on singular arcs", kelley, SINGULAR_TOLERANCE
-        )
+    kelley_name = (
+        "Kelley condition {{H1,H0},H1} >= 0 on singular arcs"
+        if order == 1
+        else f"Kelley condition (-1)^{order} d/du d^{2 * order}H1/dt^{2 * order} <= 0 on singular arcs"
     )
+    conditions.append(_condition(kelley_name, kelley, SINGULAR_TOLERANCE))
     H = p0 + numerics.hamiltonian(flat_z, flat_p, sampled.controls.reshape(-1))
     f_norm = np.linalg.norm(numerics.field(flat_z, sampled.controls.reshape(-1)), axis=-1)
     h_scale = max(abs(p0), float(np.max(p_norm.reshape(-1) * f_norm)), 1e-300)
@@ -447,9 +506,18 @@ def certify(
     conditions.append(
         _condition("transversality p(T) = 0 on free states", transversality, CONDITION_TOLERANCE)
     )
-    conditions.append(_condition("p0 <= 0", p0, 0.0))
+    conditions.append(_condition("p0 <= 0", p0, 0.0, measure="p0"))
     nontrivial = float(np.min(np.sqrt(np.sum(p**2, axis=-1) + p0**2)))
-    conditions.append(_condition("nontriviality (p, p0) != 0", nontrivial, 1e-9, nontrivial > 1e-9))
+    conditions.append(
+        _condition(
+            "nontriviality (p, p0) != 0",
+            nontrivial,
+            1e-9,
+            nontrivial > 1e-9,
+            "smallest |(p, p0)|",
+            ">",
+        )
+    )
     if independent:
         from kalman.numerics.simulate import PiecewiseConstant, simulate
 
