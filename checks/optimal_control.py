@@ -285,7 +285,15 @@ def orientation_min_time(claim: Claim, printed: tuple[str, ...]) -> Outcome:
 
 @check("command_law_numerics")
 def command_law_numerics(claim: Claim, printed: tuple[str, ...]) -> Outcome:
-    """Structure of ``bangarc`` and a passed certificate for every computed optimum."""
+    """A passed Pontryagin certificate for every computed optimum (``bangarc``).
+
+    The arc structure itself holds by construction: the solver only builds bang
+    arcs at the bounds and singular arcs with the singular control, so the
+    offset computed here can only expose a bookkeeping error.  The content of
+    the check is the certificate (the necessary conditions, with an independent
+    DOP853 re-integration); the structure is tested against an independent
+    direct transcription in ``tests/test_command_law_structure.py``.
+    """
     u_singular = _singular_control_value()
     cases = []
     fig3 = care_needed.care_needed_solutions()
@@ -312,17 +320,20 @@ def command_law_numerics(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     details = {
         "optima checked": str(len(cases)),
         "singular control from singular_control": _g(u_singular),
-        "largest offset of an arc control from the command law": _g(worst_offset),
+        "largest offset of an arc control from the command law (zero by construction)": _g(
+            worst_offset
+        ),
         "largest final-state gap to the DOP853 re-integration": f"{worst_gap:.3e}",
         "failures": failures,
     }
     return Outcome(
         Verdict.EVIDENCE if holds else Verdict.REFUTED,
-        "arc structure of each optimum against the command law; certificate of the maximum "
-        "principle (costate, multipliers, H1 signs, H = 0, transversality, Kelley) with an "
-        "independent DOP853 re-integration",
-        f"{len(cases) - len({f.split(':')[0] for f in failures})}/{len(cases)} optima have the "
-        "bangarc structure and pass their certificate",
+        "certificate of the maximum principle (costate, multipliers, H1 signs, H = 0, "
+        "transversality, Kelley) for each optimum, with an independent DOP853 re-integration; "
+        "the bang/singular structure holds by construction of the solver and is only "
+        "bookkept here",
+        f"{len(cases) - len({f.split(':')[0] for f in failures})}/{len(cases)} optima are "
+        "Pontryagin extremals (certificate passed); structure bang/singular by construction",
         details=details,
         conclusion="" if holds else "; ".join(failures),
     )

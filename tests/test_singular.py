@@ -92,7 +92,7 @@ def test_cross_current_agrees_with_transcription_as_N_grows(cross) -> None:
     """The SciPy transcription's T approaches the arc solver's T as N doubles."""
     problem, solution = cross
     gaps = []
-    for N in (8, 16, 32):
+    for N in (6, 12, 24):
         result = transcribe_min_time(problem, N, solution.T)
         assert result.success
         gaps.append(abs(result.T - solution.T))

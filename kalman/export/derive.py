@@ -39,6 +39,7 @@ from kalman.analysis.controllability import (
 from kalman.analysis.faxen import MEANINGS
 from kalman.analysis.linearise import linearise, reference_trajectory
 from kalman.analysis.pontryagin import hamiltonian, singular_control
+from kalman.analysis.singular import singular_feedback
 from kalman.errors import KalmanError, NotControlAffineError
 from kalman.export.latex import Notation, NotationError, latex_display, to_latex
 from kalman.systems.canonical import canonical, canonical_matrix
@@ -364,12 +365,21 @@ def _pontryagin(system: ControlSystem, label: str) -> Iterator[Entry]:
     yield Derived(
         f"{label}-H101", "{{H1, H0}, H1}", sing.H101, "kalman.analysis.pontryagin.singular_control"
     )
-    if sing.control is not None:
-        yield Derived(f"{label}-singular-control", "singular control", sing.control,
-                      "kalman.analysis.pontryagin.singular_control", ("valid where {{H1, H0}, H1} != 0",))  # fmt: skip
+    feedback = singular_feedback(ham)
+    if feedback.order is None:
+        yield Skipped(f"{label}-singular-control", "singular control", feedback.note)
     else:
-        yield Skipped(f"{label}-singular-control", "singular control",
-                      "{{H1, H0}, H1} vanishes identically, so d^2H1/dt^2 = 0 does not determine u")  # fmt: skip
+        shown = feedback.control if feedback.state_feedback else feedback.costate_form
+        form = "state feedback u_s(z)" if feedback.state_feedback else "costate form u_s(z, p)"
+        notes = [f"order {feedback.order}, {form}", f"valid where {sp.sstr(feedback.validity)}"]
+        if feedback.surface:
+            notes.append(f"on the surface {', '.join(f'{sp.sstr(g)} = 0' for g in feedback.surface)}")
+        if not feedback.state_feedback:
+            notes.append("the costate is not determined by the state: integrated jointly")
+        sign = "" if feedback.kelley_sign == 1 else "-"
+        notes.append(f"Kelley: {sign}({sp.sstr(feedback.bracket_input)}) >= 0 on the arc")
+        yield Derived(f"{label}-singular-control", "singular control", shown,
+                      "kalman.analysis.singular.singular_feedback", tuple(notes))  # fmt: skip
 
 
 # --------------------------------------------------------------------------- Jeffery, small noise
