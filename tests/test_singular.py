@@ -11,6 +11,8 @@ import sympy as sp
 from kalman.analysis.pontryagin import hamiltonian
 from kalman.analysis.singular import singular_feedback
 from kalman.errors import ParameterError
+from kalman.numerics.search import _optimality
+from kalman.numerics.solution import UncertifiedError
 from kalman.numerics.arcs import Arc, cached_hamiltonian
 from kalman.numerics.examples import EXAMPLES, cross_current, jet
 from kalman.numerics.mintime import MinTimeProblem, SearchOptions, solve_min_time
@@ -104,9 +106,18 @@ def test_cross_current_agrees_with_transcription_as_N_grows(cross) -> None:
 def test_bang_bang_only_is_not_certified(cross) -> None:
     """Without singular arcs no extremal passes, instead of a slower one being called optimal."""
     problem, _ = cross
-    with pytest.raises(Exception, match="none passes the certificate|NOT the global"):
-        solution = solve_min_time(problem, SearchOptions(max_arcs=2, starts=2, singular_arcs=False))
-        assert "NOT the global optimum" in solution.optimality
+    with pytest.raises(UncertifiedError, match="none passes the certificate"):
+        solve_min_time(problem, SearchOptions(max_arcs=3, starts=3, singular_arcs=False))
+
+
+def test_slower_than_the_global_step_is_said_not_optimal(cross) -> None:
+    """An extremal beyond the transcription's allowance is reported as NOT the global optimum."""
+    problem, solution = cross
+    coarse = transcribe_min_time(problem, 16, solution.T)
+    assert "no faster control" in _optimality(solution.T, coarse)
+    verdict = _optimality(2.6 * solution.T, coarse)
+    assert verdict.startswith("NOT the global optimum")
+    assert f"T = {coarse.T:.6g}" in verdict
 
 
 def test_singular_seed_is_accepted(cross) -> None:
