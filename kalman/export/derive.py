@@ -373,7 +373,9 @@ def _pontryagin(system: ControlSystem, label: str) -> Iterator[Entry]:
         form = "state feedback u_s(z)" if feedback.state_feedback else "costate form u_s(z, p)"
         notes = [f"order {feedback.order}, {form}", f"valid where {sp.sstr(feedback.validity)}"]
         if feedback.surface:
-            notes.append(f"on the surface {', '.join(f'{sp.sstr(g)} = 0' for g in feedback.surface)}")
+            notes.append(
+                f"on the surface {', '.join(f'{sp.sstr(g)} = 0' for g in feedback.surface)}"
+            )
         if not feedback.state_feedback:
             notes.append("the costate is not determined by the state: integrated jointly")
         sign = "" if feedback.kelley_sign == 1 else "-"

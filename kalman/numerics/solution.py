@@ -21,6 +21,7 @@ from kalman.numerics.arcs import Arc, ShearSwimmerArcs, propagator_for
 from kalman.numerics.certificate import Certificate
 from kalman.numerics.problem import MinTimeProblem
 from kalman.numerics.simulate import PiecewiseConstant, Trajectory
+from kalman.numerics.transcription import Transcription
 from kalman.systems.system import numeric_parameter
 
 __all__ = [
@@ -276,7 +277,7 @@ class MinTimeSolution:
     coverage: SearchCoverage
     costate_initial: np.ndarray
     optimality: str = ""
-    transcription: object = None
+    transcription: Transcription | None = None
     wall_time: float = field(default=0.0, compare=False)
 
     @property
