@@ -135,6 +135,18 @@ def _vanishes(expr: sp.Expr) -> bool:
     return sp.simplify(sp.expand(expr)) == 0
 
 
+#: longest formula written into a one-line note
+NOTE_CHARACTERS = 120
+
+
+def _shown(name: str, expr: sp.Expr) -> str:
+    """``name = formula``, or its size when the formula is too long for one line."""
+    text = sp.sstr(expr)
+    if len(text) <= NOTE_CHARACTERS:
+        return f"{name} = {text}"
+    return f"{name} = a formula of {sp.count_ops(expr)} operations (see the derive record)"
+
+
 def _linear_rows(exprs, p) -> sp.Matrix:
     """The coefficient rows of expressions linear and homogeneous in ``p``."""
     return sp.Matrix([[sp.expand(e).coeff(q) for q in p] for e in exprs])
@@ -256,9 +268,9 @@ def singular_feedback(ham: Hamiltonian) -> SingularFeedback:
     if control is not None and not how:
         how = "state feedback"
     if control is not None:
-        shown = f"u_s = {sp.sstr(control)}"
+        shown = _shown("u_s", control)
     else:
-        shown = f"u_s(z, p) = {sp.sstr(costate_form)}"
+        shown = _shown("u_s(z, p)", costate_form)
     where = f"; surface {[sp.sstr(g) for g in surface]}" if surface else ""
     return SingularFeedback(
         order=q,

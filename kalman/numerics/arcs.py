@@ -354,7 +354,7 @@ def hamiltonian_numerics(
             def feedback(zz: np.ndarray) -> np.ndarray:
                 return columns(sing_fn, zz)[..., 0]
 
-            note = f"singular control u_s(z) = {sp.sstr(sym.singular)}"
+            note = sym.singular_note
         else:
             value = float(sym.singular.subs(dict(zip(system.parameters, values))))
 
