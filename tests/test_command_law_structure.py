@@ -56,9 +56,11 @@ def case(request):
     """A paper problem, its certified optimum and the best CasADi solution at N = 200."""
     if request.param == "figure3":
         problem = care_needed.figure3_problem(care_needed.NOMINAL)
+        solution = solve_min_time(problem)
     else:
-        problem = orientation.orientation_problem(orientation.HEADINGS[4])
-    solution = solve_min_time(problem)
+        problem = orientation.orientation_problem(orientation.HEADINGS[0])
+        family = orientation.orientation_solutions(orientation.ASPECT_RATIO)
+        solution = family.solutions[0]
     dt = _direct()
     transcription = dt.transcribe(problem, N, "multiple_shooting")
     results = [r for r in map(transcription.solve, dt.cold_starts(problem)) if r.success]

@@ -588,12 +588,25 @@ class IntegratedArcs(Propagator):
         self.n = system.dimension
 
     def _integrate(
-        self, w0, control, singular, tau, s_eval, part: int = 0, variational=True, tolerance=None
+        self,
+        w0,
+        control,
+        singular,
+        tau,
+        s_eval,
+        part: int = 0,
+        variational=True,
+        tolerance=None,
+        quiet=False,
     ):
         """Integrate ``(w, Psi)`` for every element over ``s in [0, 1]``; values at ``s_eval``.
 
         ``part`` 0 is the Hamiltonian system in ``w = (z, p)``, 1 the state
         equation alone; without ``variational`` the transition matrix is skipped.
+        When the batch fails (an arc runs into a singularity of its field, e.g.
+        a singular control leaving its domain), its elements are integrated one
+        by one and those that fail are ``nan`` (rejected by the search); a
+        single element that fails raises :class:`KalmanError` unless ``quiet``.
         """
         B, m = w0.shape
         tau = np.asarray(tau, dtype=float)
@@ -644,10 +657,25 @@ class IntegratedArcs(Propagator):
             t_eval=s_eval,
         )
         if not sol.success:
-            raise KalmanError(
-                f"arcs: the integration of the Hamiltonian system failed: {sol.message}"
-            )
-        ys = sol.y.T  # (len(s_eval), size)
+            if B == 1 and not quiet:
+                raise KalmanError(
+                    f"arcs: the integration of the Hamiltonian system failed: {sol.message}"
+                )
+            if B == 1:
+                ys = np.full((len(s_eval), y0.size), np.nan)
+            else:  # integrate element by element; the elements that fail become nan
+                parts = [
+                    self._integrate(
+                        w0[b : b + 1], control[b : b + 1], singular[b : b + 1], tau[b : b + 1],
+                        s_eval, part, variational, tolerance, quiet=True,
+                    )
+                    for b in range(B)
+                ]  # fmt: skip
+                ws = np.concatenate([q[0] for q in parts], axis=1)
+                Psis = np.concatenate([q[1] for q in parts], axis=1) if variational else None
+                return ws, Psis, fields
+        else:
+            ys = sol.y.T  # (len(s_eval), size)
         ws = ys[:, : B * m].reshape(-1, B, m)
         Psis = ys[:, B * m :].reshape(-1, B, m, m) if variational else None
         return ws, Psis, fields
