@@ -145,3 +145,17 @@ def test_shape_outside_its_range_is_refused(E: float) -> None:
         MinTimeProblem(
             swimmer_in_shear(), -1, 1, {"x": 0, "y": 0, "theta": 0}, {"x": 1, "y": 1}, {"E": E}
         )
+
+
+def test_global_step_runs_only_where_arcs_are_integrated(cross) -> None:
+    """The "auto" global step runs for integrated arcs, not for eq. (2)'s closed forms."""
+    _, solution = cross
+    assert solution.coverage.global_step.startswith("direct transcription (N = 16")
+    swimmer = MinTimeProblem(
+        swimmer_in_shear(), -1, 1, {"x": 0, "y": 0, "theta": math.pi / 2}, {"x": 1, "y": 2},
+        {"E": 5 / 13},
+    )  # fmt: skip
+    closed = solve_min_time(swimmer)
+    assert closed.coverage.global_step == "not run"
+    assert closed.transcription is None
+    assert "no global step was run" in closed.optimality
