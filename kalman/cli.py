@@ -135,6 +135,11 @@ def _cmd_show(args: argparse.Namespace) -> int:
     rest = linearise(system, 0)
     print("Partial Kalman determinant for (x, y) at u_bar = 0:")
     print(f"  {sp.sstr(partial_kalman_determinant(rest, ['x', 'y']))}")
+    from kalman.analysis.pontryagin import hamiltonian
+    from kalman.analysis.singular import singular_feedback
+
+    print("Singular arcs of the minimum-time problem (H1 = 0 on an interval):")
+    print(f"  {singular_feedback(hamiltonian(system)).note}")
     return 0
 
 
