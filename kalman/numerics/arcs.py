@@ -565,6 +565,22 @@ def _augmented(system: ControlSystem) -> tuple:
     return bang, singular
 
 
+def _nan_safe(fields, finite: np.ndarray, B: int, m: int):
+    """The field evaluator of a batch of which only the ``finite`` elements were integrated."""
+
+    def evaluate(w: np.ndarray, jacobian: bool = True):
+        F = np.full((B, m), np.nan)
+        DF = np.full((B, m, m), np.nan) if jacobian else None
+        if fields is not None:
+            F_sub, DF_sub = fields(w[finite], jacobian)
+            F[finite] = F_sub
+            if jacobian:
+                DF[finite] = DF_sub
+        return F, DF
+
+    return evaluate
+
+
 class IntegratedArcs(Propagator):
     """Arcs of a general system, integrated numerically with their variational equation.
 
@@ -612,6 +628,20 @@ class IntegratedArcs(Propagator):
         tau = np.asarray(tau, dtype=float)
         sing = np.asarray(singular, dtype=bool)
         u = np.asarray(control, dtype=float)
+        finite = np.all(np.isfinite(w0), axis=1) & np.isfinite(tau)
+        if not finite.all():  # elements already lost (nan) stay nan; the others are integrated
+            ws = np.full((len(s_eval), B, m), np.nan)
+            Psis = np.full((len(s_eval), B, m, m), np.nan) if variational else None
+            fields = None
+            if finite.any():
+                sub = self._integrate(
+                    w0[finite], u[finite], sing[finite], tau[finite],
+                    s_eval, part, variational, tolerance, quiet=True,
+                )  # fmt: skip
+                ws[:, finite] = sub[0]
+                if variational:
+                    Psis[:, finite] = sub[1]
+            return ws, Psis, _nan_safe(sub[2] if finite.any() else None, finite, B, m)
 
         def fields(w: np.ndarray, jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
             cols = list(w.T)
