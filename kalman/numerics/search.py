@@ -2,7 +2,9 @@
 
 By the maximum principle the optimal control of a single-input
 control-affine system is a concatenation of bang arcs at ``u_min``/``u_max``
-and singular arcs (``bangarc``).  :func:`solve_min_time` parameterises the
+and singular arcs (``bangarc``), on which the control is the singular control
+in state-feedback form (:func:`kalman.analysis.singular.singular_feedback`).
+:func:`solve_min_time` parameterises the
 control by an *arc sequence* (e.g. ``("max", "singular", "min")``) and the
 arc durations, and for every sequence up to a length:
 
@@ -19,9 +21,15 @@ arc durations, and for every sequence up to a length:
    arc-end state-costate derivative with respect to a duration is the
    Hamiltonian field at the arc end, transported along the later arcs by
    their transition matrices (:mod:`kalman.numerics.arcs`);
-4. merges the extremals found, certifies them (:func:`kalman.numerics.certificate.certify`)
-   in increasing final time, and returns the fastest certified one, with the
-   other local extremals as runners-up and a record of the search.
+4. merges the extremals found, certifies them (:func:`kalman.numerics.certificate.certify`:
+   the necessary conditions, i.e. a Pontryagin extremal) in increasing final
+   time, and returns the fastest certified one, with the other local
+   extremals as runners-up and a record of the search;
+5. where the arcs are integrated numerically, a coarse direct transcription
+   (:mod:`kalman.numerics.transcription`, the global step) first seeds the
+   search with the arc structure of its control, and afterwards its ``T`` is
+   compared with the answer: :attr:`MinTimeSolution.optimality` says whether
+   a faster control was found (then the answer is *not* the global optimum).
 
 All starts of all sequences run as one NumPy batch (shorter sequences are
 padded with empty arcs); extremals with an arc shorter than ``1e-4 T`` are
@@ -29,8 +37,8 @@ re-solved without it and merged with the shorter sequence when ``T`` is the
 same.  For the swimmer of eq. (2) every arc is propagated in closed form
 (:mod:`kalman.analysis.jeffery`): a Figure-3 solve (45 sequences, 270 starts,
 certificates) takes a few hundredths of a second.  :func:`solve_family`
-solves a parameter sweep with continuation (each member re-searched from the
-optima of the others).
+(:mod:`kalman.numerics.families`) solves a parameter sweep with continuation
+(each member re-searched from the optima of the others).
 """
 
 from __future__ import annotations
