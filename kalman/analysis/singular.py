@@ -231,7 +231,11 @@ def singular_feedback(ham: Hamiltonian) -> SingularFeedback:
             break
         derivatives.append(ham.bracket(derivatives[-1], ham.H0))
     if k is None or k % 2 == 0:
-        what = "does not appear" if k is None else f"first appears in an even derivative ({k})"
+        what = (
+            "{D_k, H1} vanishes identically, so the control does not appear"
+            if k is None
+            else f"the control first appears in an even derivative (k = {k})"
+        )
         return SingularFeedback(
             order=None,
             derivatives=tuple(derivatives),
@@ -242,7 +246,7 @@ def singular_feedback(ham: Hamiltonian) -> SingularFeedback:
             validity=sp.false,
             kelley=None,
             abnormal=None,
-            note=f"no singular control: the control {what} in the derivatives of H1 "
+            note=f"no singular control: {what} in the derivatives of H1 "
             f"up to order {2 * MAX_ORDER}",
         )
     q = (k + 1) // 2
