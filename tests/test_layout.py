@@ -89,19 +89,12 @@ def test_no_import_cycles():
     assert cycle == []
 
 
-#: modules still being split by concept (each entry is removed when its module is split)
-SPLITTING = {
-    "mintime.py",
-}  # fmt: skip
-
-
 @pytest.mark.parametrize(
     "path", _library_files() + sorted(PAPER.rglob("*.py")), ids=lambda p: p.name
 )
 def test_modules_are_small(path):
     """Every module of the library and the paper stays under 600 lines."""
-    limit = 1200 if path.name in SPLITTING else 600
-    assert len(path.read_text(encoding="utf-8").splitlines()) <= limit
+    assert len(path.read_text(encoding="utf-8").splitlines()) <= 600
 
 
 def test_public_api_fits_on_a_screen():
