@@ -267,7 +267,7 @@ def test_document_lists_skipped_quantities():
 
 def test_printed_beside_derived_with_verdict(subset_claims):
     """Each claim shows its verdict, its printed formulas as printed, and its derived expression."""
-    text = build_document([], subset_claims)
+    text = build_document([], subset_claims, notation=paper_notation())
     for claim in subset_claims:
         assert rf"\item[Verdict] \textbf{{{tex_escape(claim['verdict'])}}}" in text
         for printed in claim["printed_latex"]:
