@@ -41,6 +41,11 @@ PAPER = Notation(
         "e": e,
         "r": r,
         "D": D,
+        # the axis of the spheroid in the Faxén laws (app:derivation)
+        r"\vec{x}": sp.Symbol("x_vec", real=True),
+        r"\vec{x}_c": sp.Symbol("x_c", real=True),
+        r"\vec{d}": sp.Symbol("d_vec", real=True),
+        r"\xi": sp.Symbol("xi", real=True),
         r"p^0": p0,
         r"p_x": costate(x),
         r"p_y": costate(y),

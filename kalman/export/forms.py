@@ -87,7 +87,12 @@ def si_units(macros: list[str]) -> sp.Expr:
     """
     from sympy.physics import units
 
-    base = {r"\metre": units.meter, r"\meter": units.meter, r"\second": units.second}
+    base = {
+        r"\metre": units.meter,
+        r"\meter": units.meter,
+        r"\second": units.second,
+        r"\degree": units.degree,
+    }
     factor, power = sp.Integer(1), 1
     for macro in macros:
         if macro == r"\per":

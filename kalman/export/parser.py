@@ -339,6 +339,14 @@ class _Parser:
             elif single and inner is not None and inner.kind == "num":
                 self.i += 3  # x(0): the value at that time
                 return sp.Function(tok.value.name)(sp.Rational(inner.text))
+            elif (
+                single
+                and inner is not None
+                and inner.kind == "sym"
+                and tok.text.startswith("\\vec")
+            ):
+                self.i += 3  # \vec{x}(\xi): a vector field evaluated along a parameter
+                return sp.Function(tok.value.name)(inner.value)
             elif single and inner is not None and inner.kind in ("sym", "num", "letter"):
                 raise self.error(
                     f"'{tok.text}({inner.text})' reads as an evaluation; "
