@@ -245,7 +245,7 @@ def test_figure_data_on_the_cluster_gives_the_same_files(cluster_address, tmp_pa
 
 
 def test_budget_off_the_main_thread_gives_the_interrupted_verdict():
-    """In a worker thread (no signals) a check over its budget is still 'time budget exceeded'."""
+    """In a worker thread (no signals) a check past its safety net is still reported as such."""
     import dataclasses
     import threading
 
@@ -257,7 +257,7 @@ def test_budget_off_the_main_thread_gives_the_interrupted_verdict():
     worker = threading.Thread(target=lambda: box.update(r=run_one(claim, claim.printed_latex)))
     worker.start()
     worker.join()
-    assert box["r"].outcome.method == "time budget exceeded"
+    assert box["r"].outcome.method == "wall-clock safety net"
     relaxed = dataclasses.replace(claim, budget_seconds=600.0)
     worker = threading.Thread(target=lambda: box.update(r=run_one(relaxed, relaxed.printed_latex)))
     worker.start()
