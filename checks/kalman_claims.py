@@ -336,7 +336,7 @@ def partial_controllability_exceptions(claim: Claim, printed: tuple[str, ...]) -
     vanishing = []  # the rank drops where every maximal minor vanishes identically in t
     for m in minors:
         coeffs = sp.Poly(m, t).all_coeffs()
-        vanishing.append(sp.And(*[sp.Eq(sp.factor(c), 0) for c in coeffs]))
+        vanishing.append(sp.And(*[sp.Eq(canonical(c), 0) for c in coeffs]))
     derived_set = sp.And(*vanishing)
     printed_set = sp.Or(cos_zero, sp.And(sin_zero, y_zero))
     finite = compare_zero_sets(printed_set, derived_set, theta_bar_0, y_bar_0, _proved_nonzero)

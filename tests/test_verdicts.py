@@ -197,3 +197,13 @@ def test_the_command_law_is_read_whole():
     assert (
         _verdict("command-law", law.replace("H_1 < 0", "0 > H_1", 1)).verdict == Verdict.CONFIRMED
     )
+
+
+def test_analytic_records_do_not_depend_on_the_number_of_workers():
+    """The analytic claims' report is byte-identical run serially in one process and with -j 2."""
+    from kalman.claims.registry import load_registry
+    from kalman.claims.report import render_json, run_claims
+
+    registry = load_registry()
+    analytic = registry.select([c.id for c in registry.claims if c.source == "analytic.toml"])
+    assert render_json(run_claims(analytic)) == render_json(run_claims(analytic, jobs=2))
