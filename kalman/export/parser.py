@@ -4,13 +4,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from kalman.export.forms import (
-    Approximately,
-    Increment,
-    PlusMinus,
-    PoissonBracket,
-    si_units,
-)
+from kalman.export.forms import Approximately, Increment, PlusMinus, PoissonBracket, si_units
 from kalman.export.forms import check_defined as _check_defined
 from kalman.export.forms import is_matrix as _is_matrix
 from kalman.export.notation import Notation, prepare, resolve
@@ -336,17 +330,14 @@ class _Parser:
             single = closer is not None and closer.text == ")" and closer.kind == "op"
             if single and inner is not None and inner.kind == "sym" and inner.value == self.time:
                 self.i += 3  # u(t) is u
-            elif single and inner is not None and inner.kind == "num":
-                self.i += 3  # x(0): the value at that time
-                return sp.Function(tok.value.name)(sp.Rational(inner.text))
             elif (
                 single
                 and inner is not None
-                and inner.kind == "sym"
-                and tok.text.startswith("\\vec")
+                and (inner.kind == "num" or (inner.kind == "sym" and tok.text.startswith("\\vec")))
             ):
-                self.i += 3  # \vec{x}(\xi): a vector field evaluated along a parameter
-                return sp.Function(tok.value.name)(inner.value)
+                self.i += 3  # x(0): the value at that time; \vec{x}(\xi): a field along the axis
+                arg = sp.Rational(inner.text) if inner.kind == "num" else inner.value
+                return sp.Function(tok.value.name)(arg)
             elif single and inner is not None and inner.kind in ("sym", "num", "letter"):
                 raise self.error(
                     f"'{tok.text}({inner.text})' reads as an evaluation; "
