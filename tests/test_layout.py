@@ -9,7 +9,8 @@ import pytest
 
 import kalman
 
-ROOT = Path(kalman.__file__).resolve().parent
+# the source tree next to these tests (an installed copy nests the paper in kalman/checks)
+ROOT = Path(__file__).resolve().parents[1] / "kalman"
 PAPER = ROOT.parent / "checks"
 
 

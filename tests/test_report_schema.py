@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from functools import cache
+from pathlib import Path
 
 import pytest
 
@@ -54,5 +55,6 @@ def test_schema_file_ships_in_the_package_and_is_documented():
     """The schema is package data, and docs/report-schema.md gives its path."""
     path = report_schema_path()
     assert path.is_file() and path.parent.name == "claims"
-    docs = (path.parents[2] / "docs" / "report-schema.md").read_text(encoding="utf-8")
+    docs = Path(__file__).resolve().parents[1] / "docs" / "report-schema.md"
+    docs = docs.read_text(encoding="utf-8")
     assert "kalman/claims/report.schema.json" in docs
