@@ -98,6 +98,13 @@ def cluster_address() -> Iterator[str]:
         yield address
 
 
+def _by_value() -> None:
+    """Send this module's task functions to the workers by value (they cannot import tests/)."""
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+
+
 def _draws(item: tuple[int, int]) -> tuple[int, bytes]:
     """Chunk ``k``: sleep so that later chunks finish first, then draw from its own seed."""
     k, seed = item
@@ -143,6 +150,7 @@ def test_in_process_results_come_in_item_order():
 @pytest.mark.slow
 def test_two_worker_cluster_is_byte_identical_to_in_process(cluster_address):
     """On a real scheduler with two workers (127.0.0.1) the results equal the serial ones."""
+    _by_value()
     items = [(k, s) for k, s in enumerate(chunk_seeds(20210527, 12))]
     serial = run_tasks(_draws, items)
     remote = run_tasks(_draws, items, scheduler=cluster_address)
