@@ -38,6 +38,13 @@ def dask_cluster(workers: int = 2, *, cwd: Path | None = None) -> Iterator[str]:
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
+    # the workers import the installed kalman (PYTHONSAFEPATH, see conftest) and this test
+    # module as tests.test_tasks, through a folder that holds only a link to tests/
+    import tempfile
+
+    links = Path(tempfile.mkdtemp(prefix="kalman-test-path-"))
+    (links / "tests").symlink_to(Path(__file__).resolve().parent, target_is_directory=True)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(links), env.get("PYTHONPATH", "")]))
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env, "cwd": cwd}
     dask = [sys.executable, "-m", "dask"]
     processes = [
@@ -98,13 +105,6 @@ def cluster_address() -> Iterator[str]:
         yield address
 
 
-def _by_value() -> None:
-    """Send this module's task functions to the workers by value (they cannot import tests/)."""
-    import cloudpickle
-
-    cloudpickle.register_pickle_by_value(sys.modules[__name__])
-
-
 def _draws(item: tuple[int, int]) -> tuple[int, bytes]:
     """Chunk ``k``: sleep so that later chunks finish first, then draw from its own seed."""
     k, seed = item
@@ -150,7 +150,6 @@ def test_in_process_results_come_in_item_order():
 @pytest.mark.slow
 def test_two_worker_cluster_is_byte_identical_to_in_process(cluster_address):
     """On a real scheduler with two workers (127.0.0.1) the results equal the serial ones."""
-    _by_value()
     items = [(k, s) for k, s in enumerate(chunk_seeds(20210527, 12))]
     serial = run_tasks(_draws, items)
     remote = run_tasks(_draws, items, scheduler=cluster_address)
