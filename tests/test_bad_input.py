@@ -323,9 +323,9 @@ def _kalman(*args: str, **kwargs) -> subprocess.Popen:
 @pytest.mark.parametrize("jobs", ["1", "2"])
 def test_ctrl_c_prints_one_line_and_exits_130(tmp_path, jobs):
     """SIGINT during a long check ends with 'kalman: interrupted', status 130, no traceback."""
-    process = _kalman("check", "controllability-clouds", "command-law-numerics", "-j", jobs,
-                      "--json", "r.json", cwd=tmp_path)  # fmt: skip
-    time.sleep(6)
+    # the whole report (about 15 s with -j 2 on an idle machine), so the signal lands mid-run
+    process = _kalman("check", "-j", jobs, "--json", "r.json", cwd=tmp_path)
+    time.sleep(5)
     assert process.poll() is None, process.communicate()
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=60)
