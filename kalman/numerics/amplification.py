@@ -80,11 +80,9 @@ class NoiseSetting:
     still: PiecewiseConstant
     max_step: float
 
-    def ensemble(
-        self, with_flow: bool, diffusion: float, n_paths: int, seed: int, **options: object
-    ) -> Ensemble:
-        """:func:`euler_maruyama` of this setting with noise on ``theta``."""
-        return euler_maruyama(
+    def _run(self, simulate, with_flow: bool, diffusion: float, n_paths: int, seed: int, **options):
+        """``simulate`` (:func:`euler_maruyama` or :func:`step_halving`) of this setting."""
+        return simulate(
             self.system,
             self.flow if with_flow else self.still,
             self.z0,
@@ -98,20 +96,15 @@ class NoiseSetting:
             **options,
         )
 
+    def ensemble(
+        self, with_flow: bool, diffusion: float, n_paths: int, seed: int, **options: object
+    ) -> Ensemble:
+        """:func:`euler_maruyama` of this setting with noise on ``theta``."""
+        return self._run(euler_maruyama, with_flow, diffusion, n_paths, seed, **options)
+
     def halving(self, with_flow: bool, diffusion: float, n_paths: int, seed: int) -> StepHalving:
         """:func:`step_halving` of this setting."""
-        return step_halving(
-            self.system,
-            self.flow if with_flow else self.still,
-            self.z0,
-            (0.0, self.t_end),
-            self.parameters,
-            noisy="theta",
-            diffusion=diffusion,
-            n_paths=n_paths,
-            seed=seed,
-            max_step=self.max_step,
-        )
+        return self._run(step_halving, with_flow, diffusion, n_paths, seed)
 
 
 @dataclass(frozen=True)
