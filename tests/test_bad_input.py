@@ -316,6 +316,9 @@ def _kalman(*args: str, **kwargs) -> subprocess.Popen:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # a user's terminal: Ctrl-C has its default action (an earlier in-process test may
+        # have left SIGINT ignored in this process, which a child would inherit)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
         **kwargs,
     )
 
