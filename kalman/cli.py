@@ -5,7 +5,8 @@
 ``kalman derive`` rewrites the derivations folder (also for a model file);
 ``kalman latex`` writes (and with ``--pdf`` compiles) the LaTeX document;
 ``kalman figures`` regenerates the paper's figures as PNG and PDF;
-``kalman sweep`` runs a declared parameter sweep (a CSV table and a figure).
+``kalman sweep`` runs a declared parameter sweep (a CSV table and a figure);
+``kalman mintime`` solves a minimum-time problem file and prints its certificate.
 Bad usage or input prints one line and exits with status 2; Ctrl-C prints one
 line and exits with status 130.  ``--model FILE.py`` and ``--claims DIR`` run
 the user's Python code, as a plugin would.
@@ -21,6 +22,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from kalman.errors import KalmanError
+from kalman.mintime_command import add_mintime_parser, run_mintime_command
 
 if TYPE_CHECKING:  # only for the annotations: the command line imports lazily
     from kalman.claims.registry import Claim
@@ -53,23 +55,6 @@ def _refuse_same(pairs: Sequence[tuple[str, str | None, str, str | None]]) -> No
     for name_a, a, name_b, b in pairs:
         if a and b and a != "-" and b != "-" and same_file(a, b):
             raise UsageError(f"{name_a} and {name_b}: both name {a}; give two different files")
-
-
-def _read_tex(path: str) -> str:
-    """The text of a ``--paper`` file: it must exist and be non-empty UTF-8 text."""
-    paper = Path(path)
-    if not paper.is_file():
-        raise UsageError(f"--paper: no such file {path}")
-    data = paper.read_bytes()
-    if b"\0" in data:
-        raise UsageError(f"--paper: {path} is a binary file, not LaTeX source")
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise UsageError(f"--paper: {path} is not UTF-8 text (byte {exc.start})") from None
-    if not text.strip():
-        raise UsageError(f"--paper: {path} is empty")
-    return text
 
 
 def _paper():
@@ -118,6 +103,7 @@ def _check_printed(
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
+    from kalman.claims.paper import read_paper_source
     from kalman.claims.registry import Verdict, load_registry
     from kalman.claims.report import (
         paper_transcription_problems,
@@ -146,7 +132,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
             ("--markdown", args.markdown, "--paper", args.paper),
         ]
     )
-    tex = None if not args.paper else _read_tex(args.paper)
+    tex = None if not args.paper else read_paper_source(args.paper)
     printed = {}
     if args.printed:
         if len(ids) != 1:
@@ -463,6 +449,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     )
 
 
+def _cmd_mintime(args: argparse.Namespace) -> int:
+    return run_mintime_command(args, budget=_budget(args.budget), destination=_destination)
+
+
 def _add_model_options(parser: argparse.ArgumentParser, model_help: str) -> None:
     parser.add_argument("--model", metavar="FILE.py", help=f"{model_help} ({_RUNS_CODE})")
     parser.add_argument(
@@ -559,6 +549,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--list", action="store_true", help="list the shipped sweeps and stop")
     _add_scheduler_option(sweep)
     sweep.set_defaults(run=_cmd_sweep)
+    add_mintime_parser(sub, _cmd_mintime)
     return parser
 
 

@@ -18,12 +18,13 @@ from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
 from importlib.metadata import entry_points
+from pathlib import Path
 from typing import Any
 
 from kalman.errors import KalmanError
 from kalman.export.latex import Notation
 
-__all__ = ["ENTRY_POINT_GROUP", "Paper", "default_paper", "installed_papers"]
+__all__ = ["ENTRY_POINT_GROUP", "Paper", "default_paper", "installed_papers", "read_paper_source"]
 
 #: the entry-point group under which installed papers register their :class:`Paper`
 ENTRY_POINT_GROUP = "kalman.papers"
@@ -110,3 +111,26 @@ def default_paper() -> Paper | None:
     """The installed paper the command line works on (the first by name), or ``None``."""
     papers = installed_papers()
     return papers[min(papers)] if papers else None
+
+
+def read_paper_source(path: str) -> str:
+    """The text of a paper's LaTeX source (``kalman check --paper``).
+
+    Raises
+    ------
+    KalmanError
+        If ``path`` is not a file, is binary, is not UTF-8 or is empty.
+    """
+    paper = Path(path)
+    if not paper.is_file():
+        raise KalmanError(f"--paper: no such file {path}")
+    data = paper.read_bytes()
+    if b"\0" in data:
+        raise KalmanError(f"--paper: {path} is a binary file, not LaTeX source")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise KalmanError(f"--paper: {path} is not UTF-8 text (byte {exc.start})") from None
+    if not text.strip():
+        raise KalmanError(f"--paper: {path} is empty")
+    return text
