@@ -147,15 +147,18 @@ def test_shape_outside_its_range_is_refused(E: float) -> None:
         )
 
 
-def test_global_step_runs_only_where_arcs_are_integrated(cross) -> None:
-    """The "auto" global step runs for integrated arcs, not for eq. (2)'s closed forms."""
+def test_global_step_runs_by_default_and_auto_skips_closed_forms(cross) -> None:
+    """By default the global step runs for every system; "auto" skips eq. (2)'s closed forms."""
     _, solution = cross
     assert solution.coverage.global_step.startswith("direct transcription (N = 16")
     swimmer = MinTimeProblem(
         swimmer_in_shear(), -1, 1, {"x": 0, "y": 0, "theta": math.pi / 2}, {"x": 1, "y": 2},
         {"E": 5 / 13},
     )  # fmt: skip
-    closed = solve_min_time(swimmer)
+    default = solve_min_time(swimmer)
+    assert default.transcription is not None and default.transcription.success
+    closed = solve_min_time(swimmer, SearchOptions(global_step="auto"))
     assert closed.coverage.global_step == "not run"
     assert closed.transcription is None
     assert "no global step was run" in closed.optimality
+    assert closed.T == pytest.approx(default.T, rel=1e-12)

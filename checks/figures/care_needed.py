@@ -67,7 +67,7 @@ CROSSING_LEVEL = 1.4
 #: samples of each path (uniform in time)
 PATH_SAMPLES = 401
 #: the search: arc sequences up to 4 arcs, 6 starts each, then continuation in r
-OPTIONS = SearchOptions(max_arcs=4, starts=6)
+OPTIONS = SearchOptions(max_arcs=4, starts=6, global_step="auto")
 
 
 def figure3_problem(aspect_ratio: float, theta0: float = math.pi / 2) -> MinTimeProblem:

@@ -48,7 +48,7 @@ HEADINGS: tuple[float, ...] = tuple(k * math.pi / 8 for k in range(16))
 #: the control bound (|u| <= 5)
 U_BOUND = 5.0
 #: the search of each heading
-OPTIONS = SearchOptions(max_arcs=5, starts=20)
+OPTIONS = SearchOptions(max_arcs=5, starts=20, global_step="auto")
 #: samples of each path (uniform in time)
 PATH_SAMPLES = 301
 

@@ -24,7 +24,7 @@ from kalman.numerics.noise import spread, spread_ratio, square_wave
 __all__ = ["amplification_point", "figure3_point", "orientation_point"]
 
 #: the search of Figure 3 (Section 4.1): sequences of up to 4 arcs, 6 starts each
-FIGURE3_OPTIONS = SearchOptions(max_arcs=4, starts=6)
+FIGURE3_OPTIONS = SearchOptions(max_arcs=4, starts=6, global_step="auto")
 
 
 @cache
@@ -70,7 +70,9 @@ def orientation_point(
         problem.parameters, periodic=problem.periodic,
     )  # fmt: skip
     try:
-        solution = solve_min_time(problem, SearchOptions(max_arcs=max_arcs, starts=starts))
+        solution = solve_min_time(
+            problem, SearchOptions(max_arcs=max_arcs, starts=starts, global_step="auto")
+        )
     except KalmanError as exc:
         return {"minimum_time": math.nan, "arcs": math.nan, "status": type(exc).__name__}
     return {"minimum_time": solution.T, "arcs": len(solution.arcs), "status": "certified"}

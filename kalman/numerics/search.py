@@ -43,6 +43,7 @@ certificates) takes a few hundredths of a second.  :func:`solve_family`
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -89,15 +90,13 @@ GLOBAL_GAP = 2.0
 
 def _optimality(T: float, transcription: Transcription | None) -> str:
     """What is known about the optimality of the returned extremal, from this run."""
+    extremal = "Pontryagin extremal (necessary conditions checked)"
     if transcription is None:
-        return (
-            "Pontryagin extremal (necessary conditions checked), fastest among the arc "
-            "sequences searched; no global step was run"
-        )
+        return f"{extremal}, fastest among the arc sequences searched; no global step was run"
     if not transcription.success:
         return (
-            "Pontryagin extremal (necessary conditions checked), fastest among the arc "
-            f"sequences searched; the global step found no feasible point ({transcription.summary()})"
+            f"{extremal}, fastest among the arc sequences searched; the global step found no "
+            f"feasible point ({transcription.summary()})"
         )
     gap = (T - transcription.T) / transcription.T
     allowed = GLOBAL_GAP / transcription.N
@@ -107,17 +106,36 @@ def _optimality(T: float, transcription: Transcription | None) -> str:
             f"T = {transcription.T:.6g}, {gap:.1%} faster than this extremal (T = {T:.6g}), "
             f"beyond its discretisation allowance of {allowed:.1%}"
         )
+    if gap > 0:
+        return (
+            f"{extremal}; the direct transcription (N = {transcription.N}) reached "
+            f"T = {transcription.T:.6g}, {gap:.2%} below this extremal but within its "
+            f"discretisation allowance of {allowed:.1%}: no evidence of a faster control"
+        )
     return (
-        "Pontryagin extremal (necessary conditions checked), and no faster control was found "
-        f"by the direct transcription (N = {transcription.N}: T = {transcription.T:.6g}, "
-        f"{-gap:+.2%} relative to this extremal, allowance {allowed:.1%})"
+        f"{extremal}, and no faster control was found by the direct transcription "
+        f"(N = {transcription.N}: T = {transcription.T:.6g}, {-gap:+.2%} relative to this "
+        f"extremal, allowance {allowed:.1%})"
     )
+
+
+#: factor between the time scales of successive search passes, and how many passes at most
+ESCALATION = 5.0
+PASSES = 4
 
 
 def solve_min_time(
     problem: MinTimeProblem, options: SearchOptions | None = None
 ) -> MinTimeSolution:
     """Solve ``eq:ocp`` over the bang/singular arc sequences (``bangarc``) up to a length.
+
+    The starts spread the final time over ``[0.6, 3]`` times a time scale
+    (``options.time_scale``, or the distance to the target over the drift
+    speed).  When no start ends in a certified extremal, the search is run
+    again with the time scale multiplied by :data:`ESCALATION`, up to
+    :data:`PASSES` passes (and within ``t_max``): a target that is reached
+    only by a long detour is found too, and an error says which final times
+    the starts covered.
 
     Parameters
     ----------
@@ -132,7 +150,7 @@ def solve_min_time(
     Raises
     ------
     InfeasibleError
-        No sequence reaches the target (within ``t_max``).
+        No start of any pass reaches the target (within ``t_max``).
     UncertifiedError
         Extremals were found but none passes the certificate.
     """
@@ -140,6 +158,30 @@ def solve_min_time(
         raise ParameterError(f"problem: must be a MinTimeProblem, got {type(problem).__name__}")
     options = (SearchOptions() if options is None else options).resolved(problem)
     started = time.perf_counter()
+    prop = propagator_for(problem.system, problem.parameters)
+    scale = _time_scale(problem, _Shooting(problem, prop), options)
+    first: InfeasibleError | UncertifiedError | None = None
+    for k in range(PASSES if options.time_scale is None else 1):
+        try:
+            solution = _search(problem, dataclasses.replace(options, time_scale=scale), started)
+        except (InfeasibleError, UncertifiedError) as exc:
+            if first is None or (
+                isinstance(exc, UncertifiedError) and not isinstance(first, UncertifiedError)
+            ):
+                first = exc  # extremals that fail the certificate say more than none at all
+            low = 0.6 * scale / ESCALATION**k
+            covered = f"starts spread over T in [{low:.3g}, {3 * scale:.3g}]"
+            if problem.t_max is not None and 3 * scale >= problem.t_max:
+                break  # the starts already reach t_max
+            scale *= ESCALATION
+            continue
+        return solution
+    passes = "1 pass" if k == 0 else f"{k + 1} passes"
+    raise type(first)(f"{first} ({passes}, {covered})") from None
+
+
+def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> MinTimeSolution:
+    """One pass of :func:`solve_min_time` at the time scale ``options.time_scale``."""
     prop = propagator_for(problem.system, problem.parameters)
     shooting = _Shooting(problem, prop)
     num = prop.numerics
@@ -152,9 +194,11 @@ def solve_min_time(
     seeds = options.seeds
     if run_global:
         transcription = transcribe_min_time(problem, options.global_intervals, scale)
-        seed = arcs_from_transcription(problem, transcription, allow_singular)
-        if seed:
-            seeds = (*seeds, seed)
+        readings = {
+            arcs_from_transcription(problem, transcription, allow_singular),
+            arcs_from_transcription(problem, transcription, split=True),
+        }  # a control between the bounds: a singular arc, or a switch inside the interval
+        seeds = (*seeds, *sorted((r for r in readings if r), key=lambda r: [a.kind for a in r]))
     for s in seeds:
         kinds = tuple(a.kind for a in s)
         if "singular" in kinds and not allow_singular:
@@ -280,7 +324,8 @@ def solve_min_time(
         if not found:
             limit = "" if problem.t_max is None else f" within t_max = {problem.t_max:g}"
             raise InfeasibleError(
-                f"target: no arc sequence of length <= {options.max_arcs} reaches it{limit}"
+                f"target: no start of the search reached it{limit} "
+                f"({len(sequences)} arc sequences of length <= {options.max_arcs})"
             )
         first = candidates[0]
         failed = ", ".join(c.name for c in first.certificate.failed()) if first.certificate else ""

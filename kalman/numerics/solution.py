@@ -71,11 +71,13 @@ class SearchOptions:
         Samples per arc in the certificate.
     independent_check : bool
         Certificates also re-integrate the control with DOP853.
-    global_step : {"auto", "on", "off"}
+    global_step : {"on", "auto", "off"}
         Whether to run the coarse direct transcription
         (:func:`kalman.numerics.transcription.transcribe_min_time`) that seeds
-        the search and checks its answer; "auto" runs it where the arcs are
-        integrated numerically and skips it where they have closed forms.
+        the search and checks its answer.  "on" (the default) runs it for every
+        system; "auto" skips it where the arcs have closed forms, for speed in
+        sweeps whose members are seeded by their neighbours (the answer is then
+        only the fastest extremal among the sequences searched, and says so).
     global_intervals : int
         Control intervals of that transcription.
     seeds : tuple of tuple of Arc
@@ -93,7 +95,7 @@ class SearchOptions:
     samples_per_arc: int = 48
     independent_check: bool = False
     seeds: tuple[tuple[Arc, ...], ...] = ()
-    global_step: Literal["auto", "on", "off"] = "auto"
+    global_step: Literal["auto", "on", "off"] = "on"
     global_intervals: int = 16
 
     def __post_init__(self) -> None:

@@ -40,6 +40,8 @@ ITERATIONS = 400
 TOLERANCE = 1e-10
 #: largest constraint residual of an accepted transcription optimum
 FEASIBILITY = 1e-7
+#: rungs of the ladder of starting final times (``2^k`` times the time scale)
+LADDER = 7
 #: a control within this fraction of ``u_max - u_min`` of a bound is at that bound
 BOUND_FRACTION = 1e-3
 
@@ -173,8 +175,11 @@ def transcribe_min_time(
     N : int
         Control intervals (``>= 4``).
     time_scale : float
-        Typical final time; the starts use ``T`` in ``{1, 2} * time_scale`` and
-        the constant controls ``u_min/2``, ``0`` and ``u_max/2``.
+        Typical final time.  The starts use the constant controls ``u_min/2``,
+        ``0`` and ``u_max/2`` with ``T`` on the ladder ``2^k * time_scale``,
+        ``k = 0, 1, ...`` (at most :data:`LADDER` rungs, capped by ``t_max``),
+        climbing until the rung after the first one where a start converges:
+        a target that needs a detour much longer than the time scale is found too.
 
     Returns
     -------
@@ -187,9 +192,13 @@ def transcribe_min_time(
     )
     best = None
     starts = converged = 0
-    for T in (time_scale, 2.0 * time_scale):
-        if problem.t_max is not None:
-            T = min(T, problem.t_max)
+    last_rung = LADDER - 1
+    for rung in range(LADDER):
+        if rung > last_rung:
+            break
+        T = time_scale * 2.0**rung
+        if problem.t_max is not None and T >= problem.t_max:
+            T, last_rung = problem.t_max, rung  # the last rung: longer ones are not admissible
         for u in (0.5 * problem.u_min, 0.0, 0.5 * problem.u_max):
             starts += 1
             X0 = _start(problem, numerics, N, u, T)
@@ -212,6 +221,7 @@ def transcribe_min_time(
             if violation > FEASIBILITY or X[-1] <= 0:
                 continue
             converged += 1
+            last_rung = min(last_rung, rung + 1)
             if best is None or X[-1] < best[-1]:
                 best = X
     n = problem.system.dimension
@@ -224,40 +234,51 @@ def transcribe_min_time(
 
 
 def arcs_from_transcription(
-    problem: MinTimeProblem, transcription: Transcription, singular: bool = True
+    problem: MinTimeProblem,
+    transcription: Transcription,
+    singular: bool = True,
+    split: bool = False,
 ) -> tuple[Arc, ...]:
     """The arc sequence a transcription's control profile suggests (a seed for the arc search).
 
     An interval whose control lies within ``BOUND_FRACTION (u_max - u_min)``
-    of a bound is a bang interval; any other is singular (or, without
-    ``singular``, is given to the nearer bound).  Runs of equal kinds become
-    arcs; a run of a single interval between two runs of the same kind is
-    absorbed by them.
+    of a bound is a bang interval.  Any other is singular (with ``singular``),
+    or, with ``split``, the bang-bang reading of a switch inside the interval:
+    a piece at ``u_min`` and a piece at ``u_max`` whose durations average to
+    the interval's control, the piece that continues the previous interval
+    first; otherwise it is given to the nearer bound.  Runs of equal kinds
+    become arcs; a run of a single interval between two runs of the same kind
+    is absorbed by them.
     """
     if not transcription.success:
         return ()
     width = problem.u_max - problem.u_min
-    kinds = []
+    h = transcription.T / transcription.N
+    pieces: list[list] = []  # [kind, duration]
     for u in transcription.controls:
         if u >= problem.u_max - BOUND_FRACTION * width:
-            kinds.append("max")
+            pieces.append(["max", h])
         elif u <= problem.u_min + BOUND_FRACTION * width:
-            kinds.append("min")
+            pieces.append(["min", h])
+        elif split:
+            at_max = (u - problem.u_min) / width * h
+            order = ["max", "min"] if pieces and pieces[-1][0] == "max" else ["min", "max"]
+            pieces += [[k, at_max if k == "max" else h - at_max] for k in order]
         elif singular:
-            kinds.append("singular")
+            pieces.append(["singular", h])
         else:
-            kinds.append("max" if u > 0.5 * (problem.u_min + problem.u_max) else "min")
-    for k in range(1, len(kinds) - 1):
-        if kinds[k - 1] == kinds[k + 1] != kinds[k]:
-            kinds[k] = kinds[k - 1]
-    h = transcription.T / transcription.N
+            pieces.append(["max" if u > 0.5 * (problem.u_min + problem.u_max) else "min", h])
+    if not split:
+        for k in range(1, len(pieces) - 1):
+            if pieces[k - 1][0] == pieces[k + 1][0] != pieces[k][0]:
+                pieces[k][0] = pieces[k - 1][0]
     runs: list[list] = []
-    for kind in kinds:
+    for kind, duration in pieces:
         if runs and runs[-1][0] == kind:
-            runs[-1][1] += 1
+            runs[-1][1] += duration
         else:
-            runs.append([kind, 1])
+            runs.append([kind, duration])
     return tuple(
-        Arc(kind, count * h, problem.bound(kind) if kind != "singular" else float("nan"))
-        for kind, count in runs
+        Arc(kind, duration, problem.bound(kind) if kind != "singular" else float("nan"))
+        for kind, duration in runs
     )
