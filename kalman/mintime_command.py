@@ -41,7 +41,6 @@ def run_mintime_command(args: argparse.Namespace, *, budget: float | None, desti
     from kalman.errors import KalmanError
     from kalman.numerics.problem_file import load_problem_file, solution_record
     from kalman.numerics.search import solve_min_time
-    from kalman.numerics.second_order import second_order_check
     from kalman.numerics.solution import InfeasibleError, UncertifiedError
 
     loaded = load_problem_file(args.file, budget_seconds=budget)
@@ -58,10 +57,7 @@ def run_mintime_command(args: argparse.Namespace, *, budget: float | None, desti
     except (InfeasibleError, UncertifiedError) as exc:
         print(f"kalman: no certified answer: {exc}", file=sys.stderr)
         return 1
-    certificate = solution.certificate
-    local = second_order_check(
-        problem, solution.arcs, certificate.costate_initial, normal=certificate.normal
-    )
+    local = solution.second_order
     lines = [
         f"problem {loaded.name}: system {problem.system.name} ({loaded.model})",
         f"T = {solution.T:.15g}",
@@ -69,12 +65,11 @@ def run_mintime_command(args: argparse.Namespace, *, budget: float | None, desti
         *(f"  {_arc_text(a.kind, a.duration, a.control)}" for a in solution.arcs),
         str(solution.certificate),
         f"optimality: {solution.optimality}",
-        f"local optimality: {local.summary()}",
+        f"second order: {local.summary()}",
         f"search: {solution.coverage.summary()}",
     ]
     if out is not None:
-        record = {**solution_record(solution), "local_optimality": local.summary()}
-        out.write(json.dumps(record, indent=2, sort_keys=True) + "\n")
+        out.write(json.dumps(solution_record(solution), indent=2, sort_keys=True) + "\n")
     if out is None or args.json != "-":
         print("\n".join(lines))
     return 0

@@ -66,7 +66,8 @@ def test_a_model_file_problem_gets_the_bang_singular_optimum_with_its_certificat
     assert record["certificate"]["kind"] == "Pontryagin extremal"
     assert all(c["holds"] for c in record["certificate"]["conditions"])
     assert "no faster control was found by the direct transcription" in record["optimality"]
-    assert record["local_optimality"].startswith("strict local minimum among controls with this")
+    assert record["second_order"].startswith("strict local minimum among controls with this")
+    assert record["optimality"].endswith(record["second_order"].split(";")[0])
 
 
 def test_a_built_in_flow_problem_reads_sympy_numbers(tmp_path):

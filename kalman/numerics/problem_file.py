@@ -203,6 +203,7 @@ def solution_record(solution: MinTimeSolution) -> dict[str, Any]:
             ],
         },
         "optimality": solution.optimality,
+        "second_order": None if solution.second_order is None else solution.second_order.summary(),
         "search": coverage.summary(),
         "runners_up": [
             {

@@ -53,6 +53,7 @@ from kalman.errors import ParameterError
 from kalman.numerics.arcs import IntegratedArcs, ShearSwimmerArcs, propagator_for
 from kalman.numerics.certificate import certify
 from kalman.numerics.problem import MinTimeProblem
+from kalman.numerics.second_order import second_order_check
 from kalman.numerics.shooting import (
     _arcs,
     _batch_of,
@@ -334,6 +335,9 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
             f"(fastest T = {first.T:.12g} fails: {failed})"
         )
     winner, entry = best
+    local = second_order_check(
+        problem, winner.arcs, winner.certificate.costate_initial, normal=winner.certificate.normal
+    )
     trajectory_end = sample_trajectory(problem, winner.arcs, 2).final()
     return MinTimeSolution(
         problem=problem,
@@ -344,7 +348,8 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
         runners_up=tuple(candidates[: options.runners_up]),
         coverage=coverage,
         costate_initial=entry["q"],
-        optimality=_optimality(winner.T, transcription),
+        optimality=f"{_optimality(winner.T, transcription)}; locally: {local.scope}",
         transcription=transcription,
+        second_order=local,
         wall_time=time.perf_counter() - started,
     )

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -36,6 +35,7 @@ from kalman.errors import ParameterError
 from kalman.numerics.arcs import Arc, propagator_for
 from kalman.numerics.problem import MinTimeProblem
 from kalman.numerics.shooting import _Batch, _Shooting
+from kalman.numerics.solution import SAMPLES, SecondOrderCheck
 
 __all__ = ["SecondOrderCheck", "second_order_check"]
 
@@ -43,63 +43,8 @@ __all__ = ["SecondOrderCheck", "second_order_check"]
 STEP = 1e-5
 #: largest terminal miss of a candidate the test accepts
 FEASIBLE = 1e-9
-#: samples per arc for the strict bang-bang property
-SAMPLES = 64
 #: smallest relative |H1| off the switches and |{H1, H0}| at a switch for the strict property
 REGULAR_SWITCH = 1e-6
-
-
-@dataclass(frozen=True)
-class SecondOrderCheck:
-    """What the second-order test of the switching-time problem established.
-
-    Attributes
-    ----------
-    holds : bool
-        The second-order sufficient condition of the induced problem holds (numerically).
-    scope : str
-        What that implies for this extremal, in words.
-    tangent_dimension : int
-        ``dim ker(dg/dtau)``: durations minus independent terminal conditions.
-    eigenvalues : tuple of float
-        Eigenvalues of the Hessian of ``L`` on the tangent space (relative to ``T``).
-    first_order : float
-        ``|1 + (dg/dtau)^T lambda|``, the first-order residual of the induced problem.
-    difference_error : float
-        Asymmetry of the difference Hessian, an estimate of its error.
-    strict_bang_bang : bool or None
-        The strict bang-bang property on the samples (``None`` with singular arcs).
-    switching_margin : float
-        Smallest ``sign * H1 / scale`` on the samples of bang arcs away from switches.
-    switch_slope : float
-        Smallest ``|{H1, H0}| / scale`` at the switching times (``inf`` without switches).
-    """
-
-    holds: bool
-    scope: str
-    tangent_dimension: int
-    eigenvalues: tuple[float, ...]
-    first_order: float
-    difference_error: float
-    strict_bang_bang: bool | None
-    switching_margin: float
-    switch_slope: float
-
-    def summary(self) -> str:
-        """One line: the scope, and the numbers that decided it."""
-        eig = ", ".join(f"{v:.3g}" for v in self.eigenvalues) or "none (tangent space {0})"
-        bang = (
-            "singular arcs present"
-            if self.strict_bang_bang is None
-            else f"strict bang-bang property {'holds' if self.strict_bang_bang else 'FAILS'} "
-            f"on {SAMPLES} samples per arc (margin {self.switching_margin:.3g}, "
-            f"smallest |{{H1,H0}}| at a switch {self.switch_slope:.3g})"
-        )
-        return (
-            f"{self.scope}; reduced Hessian of the switching-time problem: eigenvalues {eig} "
-            f"(tangent dimension {self.tangent_dimension}, difference error "
-            f"{self.difference_error:.1e}, first-order residual {self.first_order:.1e}); {bang}"
-        )
 
 
 def _jacobians(problem: MinTimeProblem, arcs: Sequence[Arc], tau: np.ndarray):

@@ -30,6 +30,7 @@ __all__ = [
     "MinTimeSolution",
     "SearchCoverage",
     "SearchOptions",
+    "SecondOrderCheck",
     "SequenceCoverage",
     "UncertifiedError",
     "sample_trajectory",
@@ -241,6 +242,65 @@ class SearchCoverage:
         )
 
 
+#: samples per arc for the strict bang-bang property of :class:`SecondOrderCheck`
+SAMPLES = 64
+
+
+@dataclass(frozen=True)
+class SecondOrderCheck:
+    """What the second-order test of the switching-time problem established.
+
+    Computed by :func:`kalman.numerics.second_order.second_order_check`.
+
+    Attributes
+    ----------
+    holds : bool
+        The second-order sufficient condition of the induced problem holds (numerically).
+    scope : str
+        What that implies for this extremal, in words.
+    tangent_dimension : int
+        ``dim ker(dg/dtau)``: durations minus independent terminal conditions.
+    eigenvalues : tuple of float
+        Eigenvalues of the Hessian of ``L`` on the tangent space (relative to ``T``).
+    first_order : float
+        ``|1 + (dg/dtau)^T lambda|``, the first-order residual of the induced problem.
+    difference_error : float
+        Asymmetry of the difference Hessian, an estimate of its error.
+    strict_bang_bang : bool or None
+        The strict bang-bang property on the samples (``None`` with singular arcs).
+    switching_margin : float
+        Smallest ``sign * H1 / scale`` on the samples of bang arcs away from switches.
+    switch_slope : float
+        Smallest ``|{H1, H0}| / scale`` at the switching times (``inf`` without switches).
+    """
+
+    holds: bool
+    scope: str
+    tangent_dimension: int
+    eigenvalues: tuple[float, ...]
+    first_order: float
+    difference_error: float
+    strict_bang_bang: bool | None
+    switching_margin: float
+    switch_slope: float
+
+    def summary(self) -> str:
+        """One line: the scope, and the numbers that decided it."""
+        eig = ", ".join(f"{v:.3g}" for v in self.eigenvalues) or "none (tangent space {0})"
+        bang = (
+            "singular arcs present"
+            if self.strict_bang_bang is None
+            else f"strict bang-bang property {'holds' if self.strict_bang_bang else 'FAILS'} "
+            f"on {SAMPLES} samples per arc (margin {self.switching_margin:.3g}, "
+            f"smallest |{{H1,H0}}| at a switch {self.switch_slope:.3g})"
+        )
+        return (
+            f"{self.scope}; reduced Hessian of the switching-time problem: eigenvalues {eig} "
+            f"(tangent dimension {self.tangent_dimension}, difference error "
+            f"{self.difference_error:.1e}, first-order residual {self.first_order:.1e}); {bang}"
+        )
+
+
 @dataclass(frozen=True)
 class MinTimeSolution:
     """The certified minimum-time control among the sequences searched.
@@ -266,6 +326,10 @@ class MinTimeSolution:
         it found a faster control (then the answer is said not to be optimal).
     transcription : Transcription or None
         The global step's best point, when it ran.
+    second_order : SecondOrderCheck or None
+        The second-order test of the switching-time problem
+        (:func:`kalman.numerics.second_order.second_order_check`): what it
+        establishes about local optimality is the last clause of ``optimality``.
     wall_time : float
         Seconds spent (search and certificates); not deterministic.
     """
@@ -280,6 +344,7 @@ class MinTimeSolution:
     costate_initial: np.ndarray
     optimality: str = ""
     transcription: Transcription | None = None
+    second_order: SecondOrderCheck | None = None
     wall_time: float = field(default=0.0, compare=False)
 
     @property
