@@ -163,7 +163,9 @@ def test_figure3_runners_up_are_reported_with_their_status(nominal) -> None:
         for c in failing
     )
     cov = nominal.coverage
-    assert cov.attempts == len(cov.sequences) * cov.starts_per_sequence
+    searched = [s for s in cov.sequences if len(s.kinds) <= cov.max_arcs]
+    assert cov.attempts == len(searched) * cov.starts_per_sequence + cov.seeds
+    assert cov.attempts == sum(s.starts for s in cov.sequences)
     assert cov.feasible >= cov.extremals >= cov.distinct >= 1
     assert "closed form" in cov.summary()
 

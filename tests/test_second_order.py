@@ -82,3 +82,23 @@ def test_arcs_that_miss_the_target_are_refused_as_such():
     arcs = (Arc("min", 1.0, -1.0), Arc("max", 1.1, 1.0))
     check = second_order_check(problem, arcs, np.array([1.0, 1.0]), normal=True)
     assert not check.holds and "miss the target" in check.scope
+
+
+def test_a_certified_extremal_can_be_a_saddle_of_the_switching_time_problem():
+    """Turning round in shear: a slower certified extremal has a negative reduced eigenvalue."""
+    problem = kalman.MinTimeProblem(
+        kalman.swimmer_in_shear(), -1.0, 1.0, {"x": 0, "y": 0, "theta": math.pi},
+        {"x": 1.0, "y": 2.0}, {"E": 5 / 13},
+    )  # fmt: skip
+    solution = kalman.solve_min_time(problem, kalman.SearchOptions(runners_up=10))
+    assert solution.second_order.holds
+    saddles = []
+    for runner in solution.runners_up:
+        if runner.certificate is None or not runner.certificate.passed:
+            continue
+        cert = runner.certificate
+        check = second_order_check(problem, runner.arcs, cert.costate_initial, normal=cert.normal)
+        if check.eigenvalues and min(check.eigenvalues) < 0:
+            saddles.append(check)
+    assert saddles, "expected a certified extremal that is not a local minimum"
+    assert all(not c.holds and "second-order condition not met" in c.scope for c in saddles)
