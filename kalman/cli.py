@@ -378,6 +378,7 @@ def _write_latex(args: argparse.Namespace, destination: Destination) -> int:
     if args.jobs < 1:
         raise UsageError(f"-j: must be at least 1, got {args.jobs}")
     budget = _budget(args.budget)
+    scheduler = _scheduler(args)  # refused before any work
     if args.pdf:
         from kalman.export.pdflatex import pdflatex_executable
 
@@ -390,7 +391,12 @@ def _write_latex(args: argparse.Namespace, destination: Destination) -> int:
     paper = _paper()
     groups = derivation_groups(systems, paper=paper, budget_seconds=budget)
     if claims is None:
-        claims = claim_records(jobs=args.jobs, folders=tuple(args.claims))
+        claims = claim_records(
+            jobs=args.jobs,
+            folders=tuple(args.claims),
+            scheduler=scheduler,
+            on_workers=_report_workers,
+        )
     tex_dir = out.resolve().parent
     specs = tuple if paper is None else paper.figures
     figures = find_figures(figures_dir, tex_dir, specs)
@@ -536,6 +542,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_options(latex, "derivations of FILE.py instead of the built-in flows")
     latex.add_argument("-j", "--jobs", type=int, default=1, help="worker processes for the checks")
     _add_claims_option(latex)
+    _add_scheduler_option(latex)
     latex.set_defaults(run=_cmd_latex)
     figures = sub.add_parser("figures", help="regenerate the paper's figures (PNG and PDF)")
     figures.add_argument("names", nargs="*", help="figure names or labels (default: all)")

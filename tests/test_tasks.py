@@ -178,6 +178,31 @@ def test_check_on_the_cluster_gives_the_serial_report(cluster_address, tmp_path,
     assert remote.read_bytes() == serial.read_bytes()
 
 
+@pytest.mark.slow
+def test_latex_document_claims_on_the_cluster_equal_the_serial_ones(cluster_address):
+    """``kalman latex --scheduler``'s claim records, from the cluster, equal the in-process ones."""
+    from kalman.claims.registry import Registry, load_registry
+    from kalman.export.document import claim_records
+
+    every = load_registry()
+    registry = Registry(tuple(every.get(i) for i in FAST_CLAIMS))
+    workers: list[tuple[str, ...]] = []
+    remote = claim_records(registry, scheduler=cluster_address, on_workers=workers.append)
+    assert remote == claim_records(registry)
+    assert workers and all(w.startswith("tcp://127.0.0.1:") for w in workers[0])
+
+
+def test_latex_refuses_a_bad_scheduler(tmp_path, capsys):
+    """``kalman latex --scheduler nowhere`` is one line on stderr, exit status 2, no file."""
+    from kalman.cli import main
+
+    out = tmp_path / "never.tex"
+    assert main(["latex", "--out", str(out), "--scheduler", "nowhere"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--scheduler" in err
+    assert not out.exists()
+
+
 def test_check_refuses_a_bad_scheduler(capsys):
     """``kalman check --scheduler nowhere`` is one line on stderr and exit status 2."""
     from kalman.cli import main

@@ -216,13 +216,26 @@ def read_report(path: str | Path) -> list[dict]:
     return _validate_claims(document.get("claims"), f"report: {path.name}")
 
 
-def claim_records(registry=None, *, jobs: int = 1, folders: Sequence[str] = ()) -> list[dict]:
-    """Run ``registry`` (default: every registered claim) and return the report's claim records."""
+def claim_records(
+    registry=None,
+    *,
+    jobs: int = 1,
+    folders: Sequence[str] = (),
+    scheduler: str | None = None,
+    on_workers=None,
+) -> list[dict]:
+    """Run ``registry`` (default: every registered claim) and return the report's claim records.
+
+    ``jobs``, ``scheduler`` and ``on_workers`` are those of
+    :func:`kalman.claims.report.run_claims`; the records do not depend on them.
+    """
     from kalman.claims.registry import load_registry
     from kalman.claims.report import result_record, run_claims
 
     registry = load_registry(folders) if registry is None else registry
-    results = run_claims(registry, jobs=jobs, folders=tuple(folders))
+    results = run_claims(
+        registry, jobs=jobs, folders=tuple(folders), scheduler=scheduler, on_workers=on_workers
+    )
     return [result_record(r, timings=False) for r in results]
 
 
