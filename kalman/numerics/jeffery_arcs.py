@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cache
+from typing import NamedTuple
 
 import numpy as np
 
@@ -208,7 +209,31 @@ class JefferyArc:
 
 def angular_rate(theta_value: np.ndarray, control: np.ndarray, E_value: float) -> np.ndarray:
     """``dtheta/dt = w (epsilon cos 2theta - 1)/2``, ``w`` the turning of each arc."""
-    return control * (E_value * np.cos(2 * theta_value) - 1) / 2
+    return _rate(control, E_value, np.cos(2 * theta_value))
+
+
+def _rate(control: np.ndarray, E_value: float, cos_2theta: np.ndarray) -> np.ndarray:
+    """:func:`angular_rate` from ``cos 2theta`` (the same floating-point operations)."""
+    return control * (E_value * cos_2theta - 1) / 2
+
+
+class _Trig(NamedTuple):
+    """``sin theta``, ``cos theta``, ``cos 2theta`` and ``sin 2theta`` of a batch of orientations.
+
+    The end of one arc is the start of the next, so a chain of arcs computes
+    these once per junction (:meth:`kalman.numerics.arcs.ShearSwimmerArcs.chain`).
+    """
+
+    sin: np.ndarray
+    cos: np.ndarray
+    cos2: np.ndarray
+    sin2: np.ndarray
+
+
+def _trig(theta_value: np.ndarray) -> _Trig:
+    """The :class:`_Trig` of ``theta_value``."""
+    double = 2 * theta_value
+    return _Trig(np.sin(theta_value), np.cos(theta_value), np.cos(double), np.sin(double))
 
 
 def _columns3(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -310,21 +335,31 @@ def _jeffery_arc_with_trig(
     duration: np.ndarray,
     E_value: float,
     shear: np.ndarray | None = None,
-) -> tuple[JefferyArc, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
-    """:func:`jeffery_arc` and ``(sin theta_0, cos theta_0, sin theta_1, cos theta_1)``.
+    *,
+    start: _Trig | None = None,
+    checked: bool = False,
+) -> tuple[JefferyArc, _Trig, _Trig]:
+    """:func:`jeffery_arc` and the :class:`_Trig` of ``theta`` at the start and the end.
 
     The Jeffery formulas are evaluated on the arcs with ``w != 0`` only; the
-    straight arcs take their closed form.
+    straight arcs take their closed form.  ``start`` may pass the
+    :class:`_Trig` of ``state0``'s orientations (the end of the previous arc);
+    ``checked`` skips the validation of ``E_value`` and ``shear`` (done once by
+    the caller).  Neither changes a floating-point operation of the result.
     """
-    Ev = _shape(E_value)
+    Ev = float(E_value) if checked else _shape(E_value)
     z0 = np.asarray(state0, dtype=float)
     uu = np.asarray(control, dtype=float)
-    ss = _shear_of(uu, shear)
+    if checked:
+        ss = uu if shear is None else np.asarray(shear, dtype=float)
+    else:
+        ss = _shear_of(uu, shear)
     tau = np.asarray(duration, dtype=float)
     straight = uu == 0
     any_straight = bool(straight.any())
     th_0 = z0[:, 2]
-    s0, c0 = np.sin(th_0), np.cos(th_0)
+    trig0 = _trig(th_0) if start is None else start
+    s0, c0 = trig0.sin, trig0.cos
     if any_straight:
         z1 = _columns3(z0[:, 0] + tau * c0, z0[:, 1] + tau * s0, th_0)
         bang = ~straight
@@ -333,9 +368,10 @@ def _jeffery_arc_with_trig(
     else:
         z1 = _arc_ends(z0, uu, ss, tau, Ev, (s0, c0))
     y_0, y_1, th_1 = z0[:, 1], z1[:, 1], z1[:, 2]
-    s1, c1 = np.sin(th_1), np.cos(th_1)
-    om0 = angular_rate(th_0, uu, Ev)
-    om1 = angular_rate(th_1, uu, Ev)
+    trig1 = _trig(th_1)
+    s1, c1 = trig1.sin, trig1.cos
+    om0 = _rate(uu, Ev, trig0.cos2)
+    om1 = _rate(uu, Ev, trig1.cos2)
     safe = np.where(straight, 1.0, om0) if any_straight else om0
     transition = np.zeros(z0.shape[:-1] + (3, 3))
     transition[:, 0, 0] = 1.0
@@ -352,4 +388,4 @@ def _jeffery_arc_with_trig(
     transition[:, 1, 2] = phi23
     transition[:, 2, 2] = phi33
     rate = _columns3(c1 + ss * y_1, s1, om1)
-    return JefferyArc(z1, transition, rate, om0, om1), (s0, c0, s1, c1)
+    return JefferyArc(z1, transition, rate, om0, om1), trig0, trig1
