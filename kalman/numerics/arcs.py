@@ -47,7 +47,7 @@ from kalman.numerics.hamiltonian_numerics import (
     symbolic_hamiltonian,
     system_key,
 )
-from kalman.numerics.jeffery_arcs import _jeffery_arc_with_trig, jeffery_arc, jeffery_states
+from kalman.numerics.jeffery_arcs import _jeffery_arc_with_trig, _Trig, jeffery_states
 from kalman.systems.system import ControlSystem
 
 __all__ = [
@@ -115,7 +115,7 @@ class ArcStep:
     """
 
     state: np.ndarray
-    costate: np.ndarray
+    costate: np.ndarray | None
     jacobian: np.ndarray
     rate: np.ndarray
 
@@ -165,6 +165,35 @@ class Propagator:
         """:meth:`state_step` at a looser tolerance, for starting points only (default: the same)."""
         return self.state_step(z0, control, singular, tau)
 
+    def chain(
+        self,
+        z0: np.ndarray,
+        p0: np.ndarray | None,
+        control: np.ndarray,
+        singular: np.ndarray,
+        tau: np.ndarray,
+        rough: bool = False,
+    ) -> list[ArcStep]:
+        """The steps of a sequence of arcs (``(B, N)`` controls, flags and durations), in order.
+
+        Arc ``j`` starts where arc ``j - 1`` ends.  With ``p0 = None`` only the
+        states are propagated: each step's ``costate`` is ``None``, its
+        ``jacobian`` is ``Phi`` and its ``rate`` is ``f`` (:meth:`state_step`, or
+        :meth:`rough_state_step` when ``rough``).
+        """
+        state_step = self.rough_state_step if rough else self.state_step
+        z, p, out = z0, p0, []
+        for j in range(tau.shape[1]):
+            if p is None:
+                z1, Phi, f = state_step(z, control[:, j], singular[:, j], tau[:, j])
+                step = ArcStep(z1, None, Phi, f)
+            else:
+                step = self.step(z, p, control[:, j], singular[:, j], tau[:, j])
+                p = step.costate
+            z = step.state
+            out.append(step)
+        return out
+
     def arc_controls(self, z: np.ndarray, control: np.ndarray, singular: np.ndarray) -> np.ndarray:
         """The control actually applied at states ``z`` (``(B, m, n)``) of each arc."""
         feedback = self.numerics.singular_feedback
@@ -212,14 +241,24 @@ class ShearSwimmerArcs(Propagator):
         self._shear = shear
 
     def _coefficients(self, control, singular) -> tuple[np.ndarray, np.ndarray]:
-        """``(w, s)`` of each arc; singular arcs take the constant singular control."""
+        """``(w, s)`` of each arc; singular arcs take the constant singular control.
+
+        With generated ``w`` or ``s``, ``s = 0`` wherever ``w = 0`` is checked here,
+        so the closed forms can skip that check.
+        """
         singular = np.asarray(singular, dtype=bool)
         value = self.numerics.singular_value
         if value is None and np.any(singular):
             raise ModelError("singular: this system has no constant singular control")
         u = np.where(singular, 0.0 if value is None else value, np.asarray(control, dtype=float))
+        if self._turning is None and self._shear is None:
+            return u, u
         w = u if self._turning is None else self._turning(u)
         s = u if self._shear is None else self._shear(u)
+        if np.any((w == 0) & (s != 0)):
+            raise ParameterError(
+                "shear: must vanish on straight arcs (where the turning rate is 0)"
+            )
         return w, s
 
     def states(self, z0, control, singular, times) -> np.ndarray:
@@ -229,12 +268,21 @@ class ShearSwimmerArcs(Propagator):
 
     def step(self, z0, p0, control, singular, tau) -> ArcStep:
         """Closed-form ends, costates, ``Psi`` and end rates (see the class docstring)."""
+        return self._step(z0, p0, control, singular, tau)[0]
+
+    def _step(self, z0, p0, control, singular, tau, start: _Trig | None = None):
+        """:meth:`step` and the :class:`~kalman.numerics.jeffery_arcs._Trig` of ``theta`` at the end.
+
+        ``start`` may pass that of the start (the end of the previous arc).
+        """
         E_value = self.E
         w, shear = self._coefficients(control, singular)
         tau = np.asarray(tau, dtype=float)
-        arc, (s0, c0, s1, c1) = _jeffery_arc_with_trig(z0, w, tau, E_value, shear)
+        arc, trig0, trig1 = _jeffery_arc_with_trig(
+            z0, w, tau, E_value, shear, start=start, checked=True
+        )
+        s0, c0, s1, c1 = trig0.sin, trig0.cos, trig1.sin, trig1.cos
         z1, Phi = arc.state, arc.transition
-        th0, th1 = z0[:, 2], z1[:, 2]
         px, py, pt0 = p0[:, 0], p0[:, 1], p0[:, 2]
         straight = w == 0
         any_straight = bool(straight.any())
@@ -248,8 +296,8 @@ class ShearSwimmerArcs(Propagator):
         pt1 = (om0 * pt0 - n13 * px - n23 * py1) / om1s
         ratio = om1 / om0s  # dtheta1/dtheta0
         wE = w * E_value
-        sin_2th1 = np.sin(2 * th1)
-        d_om0 = -wE * np.sin(2 * th0)
+        sin_2th1 = trig1.sin2
+        d_om0 = -wE * trig0.sin2
         d_om1 = -wE * sin_2th1
         dn13 = -s1 * ratio + s0 + shear * n23 / om0s - st * c0
         dn23 = c1 * ratio - c0
@@ -284,13 +332,34 @@ class ShearSwimmerArcs(Propagator):
         out[:, 9] = 0.0
         out[:, 10] = -shear * px
         out[:, 11] = px * s1 - py1 * c1 + wE * pt1 * sin_2th1
-        return ArcStep(z1, out[:, 3:6], Psi, out[:, 6:])
+        return ArcStep(z1, out[:, 3:6], Psi, out[:, 6:]), trig1
 
     def state_step(self, z0, control, singular, tau):
         """End states, ``Phi`` and end rates from :func:`kalman.numerics.jeffery_arcs.jeffery_arc`."""
         w, s = self._coefficients(control, singular)
-        arc = jeffery_arc(z0, w, np.asarray(tau, dtype=float), self.E, s)
+        tau = np.asarray(tau, dtype=float)
+        arc = _jeffery_arc_with_trig(z0, w, tau, self.E, s, checked=True)[0]
         return arc.state, arc.transition, arc.rate
+
+    def chain(self, z0, p0, control, singular, tau, rough=False) -> list[ArcStep]:
+        """:meth:`Propagator.chain` (``rough`` changes nothing here) with the trigonometric values of each junction computed once."""
+        z = z0
+        p = p0
+        trig = None
+        out = []
+        for j in range(tau.shape[1]):
+            if p is None:
+                w, s = self._coefficients(control[:, j], singular[:, j])
+                arc, _, trig = _jeffery_arc_with_trig(
+                    z, w, np.asarray(tau[:, j], dtype=float), self.E, s, start=trig, checked=True
+                )
+                step = ArcStep(arc.state, None, arc.transition, arc.rate)
+            else:
+                step, trig = self._step(z, p, control[:, j], singular[:, j], tau[:, j], trig)
+                p = step.costate
+            z = step.state
+            out.append(step)
+        return out
 
 
 _AUGMENTED: dict[tuple, tuple] = {}
