@@ -80,13 +80,11 @@ class _Shooting:
         (:meth:`kalman.numerics.arcs.Propagator.rough_state_step`).
         """
         B, N = tau.shape
-        z = np.broadcast_to(self.z0, (B, self.n)).copy()
-        Phis, rates = [], []
-        step = self.prop.rough_state_step if rough else self.prop.state_step
-        for j in range(N):
-            z, Phi, f = step(z, batch.U[:, j], batch.S[:, j], tau[:, j])
-            Phis.append(Phi)
-            rates.append(f)
+        z0 = np.broadcast_to(self.z0, (B, self.n)).copy()
+        steps = self.prop.chain(z0, None, batch.U, batch.S, tau, rough=rough)
+        Phis = [s.jacobian for s in steps]
+        rates = [s.rate for s in steps]
+        z = steps[-1].state if steps else z0
         r = self.problem.terminal_residual(z)
         C = self.constrained
         M = np.broadcast_to(np.eye(self.n), (B, self.n, self.n)).copy()
@@ -124,21 +122,27 @@ class _Shooting:
         # where H1 = 0 is required: interior switches, and the ends of singular arcs
         j_ = np.arange(N + 1)[:, None]
         uses = ((j_ > 0) & (j_ < L)) | ((j_ == 0) & S[:, 0]) | ((j_ == L) & last_singular)
-        any_use = uses.any(axis=1).tolist()
-        for j in range(N + 1):
-            use = uses[j]
-            if any_use[j]:
-                gradient = num.switching_gradient(z, p)  # (dH1/dz, f1(z))
-                h1 = np.einsum("bi,bi->b", p, gradient[:, n:])
-                g = np.einsum("bi,bij->bj", gradient, D)
-                r[:, j] = np.where(use, h1, 0.0)
-                J[:, j] = np.where(use[:, None], g, 0.0)
-            if j == N:
-                break
-            step = self.prop.step(z, p, U[:, j], S[:, j], tau[:, j])
+        used = np.flatnonzero(uses.any(axis=1)).tolist()
+        steps = self.prop.chain(z, p, U, S, tau)
+        Ds = [D]
+        for j, step in enumerate(steps):
             D = step.jacobian @ D
             D[:, :, n + j] += step.rate * active[:, j, None]
-            z, p = step.state, step.costate
+            Ds.append(D)
+        if used:  # (dH1/dz, f1(z)) at every boundary that needs it, in one evaluation
+            zs = [z, *(s.state for s in steps)]
+            ps = [p, *(s.costate for s in steps)]
+            gradients = num.switching_gradient(
+                np.concatenate([zs[j] for j in used]), np.concatenate([ps[j] for j in used])
+            ).reshape(len(used), B, 2 * n)
+            for gradient, j in zip(gradients, used):
+                use = uses[j]
+                h1 = np.einsum("bi,bi->b", ps[j], gradient[:, n:])
+                g = np.einsum("bi,bij->bj", gradient, Ds[j])
+                r[:, j] = np.where(use, h1, 0.0)
+                J[:, j] = np.where(use[:, None], g, 0.0)
+        if steps:
+            z, p = steps[-1].state, steps[-1].costate
         C, F = self.constrained, self.free
         r[:, N + 2 + C] = self.problem.terminal_residual(z)
         J[:, N + 2 + C] = D[:, C]
