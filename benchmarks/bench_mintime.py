@@ -10,13 +10,22 @@ Both solve the problem of eq. (``eq:ocp``) for the swimmer of eq. (``eq:motion``
   state ``r`` there, ``r = 1.5`` (the Figure 3 reference shape) is assumed.
 
 Ours is :func:`kalman.numerics.mintime.solve_min_time`, timed over the whole solve (arc
-search and certificate), best of ``--repeat`` runs.  CasADi is
+search and certificate), best of ``--repeat`` runs; the first solve of each problem is
+also printed (the first of the run includes deriving and generating the model's code,
+which is done once per model).  Its exactness is checked independently: the optimal
+control is re-integrated by :func:`kalman.numerics.simulate.simulate_mpmath` (30 digits)
+and the target miss ``delta`` converted to an error in ``T`` to first order,
+``|p(T) . delta|`` (``dT/dz_f = p(T)`` for the normal scaling ``p0 = -1``).  CasADi is
 :mod:`kalman.export.transcription` at ``N`` = 50, 100, 200, 400 intervals, RK4 multiple
 shooting (4 substeps) and Gauss-Legendre collocation (degree 3), each from six
 constant-control cold starts; IPOPT settings are
 ``kalman.export.transcription.IPOPT_OPTIONS`` (tol = constr_viol_tol = 1e-10).  Times
 are measured side by side in this one process, so their ratios do not depend
 on the machine; absolute seconds do.
+
+The ratio of issue 11 is CasADi multiple shooting at ``N = 200`` (build and one solve
+from its known-good cold start, best of ``--repeat``) over ours; collocation, faster
+here, is the second column.
 
 A cold start "succeeds" when IPOPT returns ``Solve_Succeeded`` with constraint
 residuals <= 1e-8; a successful start "lands on a worse optimum" when its ``T``
@@ -49,6 +58,8 @@ APPENDIX_D_HEADINGS = (0.0, math.pi / 2, math.pi, 3 * math.pi / 2)
 APPENDIX_D_RATIO = 1.5
 ALL_N = (50, 100, 200, 400)
 RATIO_N = 200
+#: issue 11: a Figure 3 solve at least this many times faster than multiple shooting at RATIO_N
+TARGET = 30.0
 SCHEMES = ("multiple_shooting", "collocation")
 SHORT = {"multiple_shooting": "MS", "collocation": "COL"}
 
@@ -61,6 +72,8 @@ class Ours:
     certified: bool
     arcs: int
     seconds: float
+    first_seconds: float = math.nan
+    T_error: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -112,15 +125,50 @@ def problem_for(r: float, u_bound: float, target: dict[str, float]):
     )
 
 
-def best_of(repeat: int, run: Callable[[], object]) -> tuple[object, float]:
-    """The last result of ``run`` and its smallest wall time over ``repeat`` calls."""
-    best = math.inf
+def timed(repeat: int, run: Callable[[], object]) -> tuple[object, float, float]:
+    """The last result of ``run``, its smallest wall time over ``repeat`` calls, and the first's."""
+    times = []
     out = None
     for _ in range(repeat):
         start = time.perf_counter()
         out = run()
-        best = min(best, time.perf_counter() - start)
+        times.append(time.perf_counter() - start)
+    return out, min(times), times[0]
+
+
+def best_of(repeat: int, run: Callable[[], object]) -> tuple[object, float]:
+    """The last result of ``run`` and its smallest wall time over ``repeat`` calls."""
+    out, best, _ = timed(repeat, run)
     return out, best
+
+
+def T_error(problem, solution) -> float:
+    """``|p(T) . delta|``: the error in ``T`` to first order, ``delta`` the target miss at 30 digits.
+
+    The control is re-integrated by :func:`kalman.numerics.simulate.simulate_mpmath`
+    (independent of the closed forms); periodic states are compared modulo ``2 pi``.
+    Returns ``nan`` when a singular arc has a state-dependent control.
+    """
+    from kalman.errors import ModelError
+    from kalman.numerics.simulate import simulate_mpmath
+
+    try:
+        control = solution.control
+    except ModelError:
+        return math.nan
+    final = simulate_mpmath(
+        problem.system, control, list(problem.initial_state), (0.0, solution.T),
+        problem.parameters, dps=30,
+    ).final()  # fmt: skip
+    names = problem.state_names
+    error = 0.0
+    for name, value in problem.target.items():
+        k = names.index(name)
+        gap = float(final[k] - value)
+        if name in getattr(problem, "periodic", ()):
+            gap = math.remainder(gap, 2 * math.pi)
+        error += float(solution.certificate.costate_final[k]) * gap
+    return abs(error)
 
 
 def solve_ours(problem, repeat: int) -> Ours:
@@ -129,7 +177,7 @@ def solve_ours(problem, repeat: int) -> Ours:
     from kalman.numerics.mintime import solve_min_time
 
     try:
-        solution, seconds = best_of(repeat, lambda: solve_min_time(problem))
+        solution, seconds, first = timed(max(repeat, 2), lambda: solve_min_time(problem))
     except KalmanError as error:  # no certified extremal: report it, keep benchmarking
         print(f"solve_min_time failed: {error}")
         return Ours(T=math.nan, certified=False, arcs=0, seconds=math.nan)
@@ -138,6 +186,8 @@ def solve_ours(problem, repeat: int) -> Ours:
         certified=bool(solution.certificate.passed),
         arcs=len(solution.arcs),
         seconds=seconds,
+        first_seconds=first,
+        T_error=T_error(problem, solution),
     )
 
 
@@ -193,10 +243,10 @@ def _fmt_miss(problem, best: DirectResult | None) -> str:
 
 
 def figure3(ratios: Sequence[float], sizes: Sequence[int], repeat: int) -> list[float]:
-    """Print the Figure 3 table and return the time ratios CasADi(N=RATIO_N)/ours."""
+    """Print the Figure 3 table; return the ratios CasADi multiple shooting (N = RATIO_N)/ours."""
     print("Figure 3: (0,0), theta0 = pi/2 -> (1,2), u in [-1,1]")
     header = (
-        f"{'r':>5} {'T* (certified)':>18} {'cert':>4} {'arcs':>4} {'ours[s]':>8} | "
+        f"{'r':>5} {'T* (certified)':>18} {'cert':>4} {'arcs':>4} {'T err':>7} {'ours[s]':>8} | "
         f"{'N':>4} {'sch':>3} {'best T':>18} {'|T-T*|':>8} {'miss':>7} {'ok/6':>4} {'worse':>5} "
         f"{'build[s]':>8} {'best[s]':>7} {'all6[s]':>7}"
     )
@@ -207,7 +257,10 @@ def figure3(ratios: Sequence[float], sizes: Sequence[int], repeat: int) -> list[
     for r in ratios:
         problem = problem_for(r, 1.0, {"x": 1.0, "y": 2.0})
         ours = solve_ours(problem, repeat)
-        lead = f"{r:5.2f} {ours.T:18.15g} {('yes' if ours.certified else 'NO'):>4} {ours.arcs:4d} {ours.seconds:8.4f}"
+        lead = (
+            f"{r:5.2f} {ours.T:18.15g} {('yes' if ours.certified else 'NO'):>4} {ours.arcs:4d} "
+            f"{ours.T_error:7.0e} {ours.seconds:8.4f}"
+        )
         for N in sizes:
             for scheme in SCHEMES:
                 direct = solve_direct(problem, N, scheme)
@@ -234,28 +287,37 @@ def figure3(ratios: Sequence[float], sizes: Sequence[int], repeat: int) -> list[
 def _ratio_table(
     rows: list[tuple[float, object, Ours, Direct]], repeat: int, alarms: list[str]
 ) -> list[float]:
-    """Print CasADi(N = RATIO_N, faster scheme)/ours for each r; return the one-start ratios."""
-    print(f"Wall-time ratio CasADi(N = {RATIO_N}, faster scheme) / ours, same process")
+    """Print CasADi(N = RATIO_N)/ours per scheme and r; return the multiple-shooting ratios."""
     print(
-        f"{'r':>5} {'ours[s]':>8} {'scheme':>6} {'one start[s]':>12} {'ratio':>8} "
-        f"{'six starts[s]':>13} {'ratio':>8}"
+        f"Wall-time ratio CasADi + IPOPT (N = {RATIO_N}, build + one solve from its known-good "
+        f"cold start) / ours (search + certificates), same process, best of {repeat}"
+    )
+    print(
+        f"{'r':>5} {'ours[s]':>8} {'first[s]':>8} | {'MS[s]':>7} {'MS/ours':>8} | "
+        f"{'COL[s]':>7} {'COL/ours':>8} | {'MS six starts[s]':>16}"
     )
     ratios = []
     for r in dict.fromkeys(row[0] for row in rows):
-        candidates = [(p, o, d) for rr, p, o, d in rows if rr == r and d.N == RATIO_N and d.best]
-        if not candidates:
-            print(f"{r:5.2f}  no N = {RATIO_N} transcription solved")
-            continue
-        timed = []
-        for problem, ours, direct in candidates:
+        cells = {}
+        ours = None
+        for rr, problem, o, direct in rows:
+            if rr != r or direct.N != RATIO_N:
+                continue
+            ours = o
+            if direct.best is None:
+                cells[direct.scheme] = (math.nan, math.nan, direct.total_seconds)
+                continue
             seconds = one_start_seconds(problem, RATIO_N, direct.scheme, direct.best.guess, repeat)
-            timed.append((seconds, ours, direct))
-        seconds, ours, direct = min(timed, key=lambda item: item[0])
-        ratio, ratio6 = seconds / ours.seconds, direct.total_seconds / ours.seconds
-        ratios.append(ratio)
+            cells[direct.scheme] = (seconds, seconds / o.seconds, direct.total_seconds)
+        if ours is None:
+            continue
+        ms = cells.get("multiple_shooting", (math.nan,) * 3)
+        col = cells.get("collocation", (math.nan,) * 3)
+        if math.isfinite(ms[1]):
+            ratios.append(ms[1])
         print(
-            f"{r:5.2f} {ours.seconds:8.4f} {SHORT[direct.scheme]:>6} {seconds:12.4f} {ratio:8.1f} "
-            f"{direct.total_seconds:13.4f} {ratio6:8.1f}"
+            f"{r:5.2f} {ours.seconds:8.4f} {ours.first_seconds:8.4f} | {ms[0]:7.3f} {ms[1]:8.1f} | "
+            f"{col[0]:7.3f} {col[1]:8.1f} | {ms[2]:16.3f}"
         )
     for line in alarms:
         print("ALERT:", line)
@@ -334,9 +396,11 @@ def main(argv: Sequence[str] | None = None) -> None:
     """Run both tables and print the machine-independent ratios."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="r in {1, 1.5}, N in {50, 200}")
-    parser.add_argument("--repeat", type=int, default=None, help="best-of-k timing (default 3)")
+    parser.add_argument("--repeat", type=int, default=3, help="best-of-k timing (default 3)")
     args = parser.parse_args(argv)
-    repeat = args.repeat or (1 if args.quick else 3)
+    repeat = args.repeat
+    if repeat < 1:
+        parser.error(f"--repeat: must be a positive integer, got {repeat}")
     ratios_r = (1.0, 1.5) if args.quick else FIGURE3_RATIOS
     sizes = (50, RATIO_N) if args.quick else ALL_N
     headings = APPENDIX_D_HEADINGS[:2] if args.quick else APPENDIX_D_HEADINGS
@@ -346,13 +410,15 @@ def main(argv: Sequence[str] | None = None) -> None:
     if ratios:
         print("=" * 72)
         print(
-            f"MACHINE-INDEPENDENT RATIO  CasADi(N = {RATIO_N}, faster scheme, one known-good "
+            f"MACHINE-INDEPENDENT RATIO  CasADi(N = {RATIO_N}, multiple shooting, one known-good "
             "cold start) / ours"
         )
         print(
             f"  min {min(ratios):.1f}   median {statistics.median(ratios):.1f}   "
             f"max {max(ratios):.1f}   over r = {', '.join(f'{r:g}' for r in ratios_r)}"
         )
+        met = "met" if min(ratios) >= TARGET else "NOT met"
+        print(f"  target >= {TARGET:g} at every r: {met}")
         print("=" * 72)
 
 
