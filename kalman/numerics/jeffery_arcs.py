@@ -212,8 +212,14 @@ def angular_rate(theta_value: np.ndarray, control: np.ndarray, E_value: float) -
     return _rate(control, E_value, np.cos(2 * theta_value))
 
 
-def _rate(control: np.ndarray, E_value: float, cos_2theta: np.ndarray) -> np.ndarray:
-    """:func:`angular_rate` from ``cos 2theta`` (the same floating-point operations)."""
+def _rate(control: np.ndarray, E_value: float, cos_2theta: np.ndarray | None) -> np.ndarray:
+    """:func:`angular_rate` from ``cos 2theta`` (the same floating-point operations).
+
+    ``cos_2theta`` may be ``None`` when ``E_value = 0``: ``0 cos 2theta - 1`` is then
+    exactly ``-1`` (``theta`` finite).
+    """
+    if cos_2theta is None:
+        return control * -1.0 / 2
     return control * (E_value * cos_2theta - 1) / 2
 
 
@@ -226,14 +232,22 @@ class _Trig(NamedTuple):
 
     sin: np.ndarray
     cos: np.ndarray
-    cos2: np.ndarray
+    cos2: np.ndarray | None
     sin2: np.ndarray
 
 
-def _trig(theta_value: np.ndarray) -> _Trig:
-    """The :class:`_Trig` of ``theta_value``."""
+def _trig(
+    theta_value: np.ndarray,
+    E_value: float,
+    sin_cos: tuple[np.ndarray, np.ndarray] | None = None,
+) -> _Trig:
+    """The :class:`_Trig` of ``theta_value``; ``cos2`` is ``None`` where ``E_value = 0`` (unused).
+
+    ``sin_cos`` may pass ``(sin theta, cos theta)`` when already computed.
+    """
     double = 2 * theta_value
-    return _Trig(np.sin(theta_value), np.cos(theta_value), np.cos(double), np.sin(double))
+    s, c = (np.sin(theta_value), np.cos(theta_value)) if sin_cos is None else sin_cos
+    return _Trig(s, c, np.cos(double) if E_value != 0.0 else None, np.sin(double))
 
 
 def _columns3(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -252,24 +266,23 @@ def _arc_ends(
     tau: np.ndarray,
     Ev: float,
     sin_cos: tuple[np.ndarray, np.ndarray] | None = None,
-) -> np.ndarray:
+) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray] | None]:
     """End states of a batch (``(B, 3)``, ``(B,)``, ``(B,)``, ``(B,)``) of arcs; ``w != 0`` only.
 
     ``u`` is the turning ``w`` of each arc, ``shear`` its ``s``; ``sin_cos`` may
-    pass ``(sin theta_0, cos theta_0)`` when already computed.
+    pass ``(sin theta_0, cos theta_0)`` when already computed.  Also returns
+    ``(sin theta_1, cos theta_1)`` where the formulas compute them (``epsilon = 0``),
+    else ``None``.
     """
     x_0, y_0, th_0 = z0[:, 0], z0[:, 1], z0[:, 2]
     if Ev == 0.0:
+        s0, c0 = (np.sin(th_0), np.cos(th_0)) if sin_cos is None else sin_cos
         sigma = shear / u
         th = th_0 - u * tau / 2
-        y_t = y_0 + 2 * (np.cos(th) - np.cos(th_0)) / u
-        x_t = (
-            x_0
-            + shear * y_0 * tau
-            - sigma * (2 * tau * np.cos(th_0))
-            - (2 + 4 * sigma) * (np.sin(th) - np.sin(th_0)) / u
-        )
-        return _columns3(x_t, y_t, th)
+        s1, c1 = np.sin(th), np.cos(th)
+        y_t = y_0 + 2 * (c1 - c0) / u
+        x_t = x_0 + shear * y_0 * tau - sigma * (2 * tau * c0) - (2 + 4 * sigma) * (s1 - s0) / u
+        return _columns3(x_t, y_t, th), (s1, c1)
     k_ = math.sqrt((1 - Ev) / (1 + Ev))
     a = math.sqrt(2 * Ev / (1 - Ev))
     b = math.sqrt(2 * Ev / (1 + Ev))
@@ -289,7 +302,7 @@ def _arc_ends(
     y_int = (y_0 + A_both[:B] / aOm) * tau - (G_both[B:] - G_both[:B]) / (aOm * Om)
     C_both = np.arcsin(b * s_both)
     x_t = x_0 + (C_both[B:] - C_both[:B]) / (b * Om) + shear * y_int
-    return _columns3(x_t, y_t, th)
+    return _columns3(x_t, y_t, th), None
 
 
 def jeffery_arc(
@@ -358,17 +371,25 @@ def _jeffery_arc_with_trig(
     straight = uu == 0
     any_straight = bool(straight.any())
     th_0 = z0[:, 2]
-    trig0 = _trig(th_0) if start is None else start
+    trig0 = _trig(th_0, Ev) if start is None else start
     s0, c0 = trig0.sin, trig0.cos
-    if any_straight:
+    if any_straight:  # a straight arc keeps theta, hence its sine and cosine
         z1 = _columns3(z0[:, 0] + tau * c0, z0[:, 1] + tau * s0, th_0)
         bang = ~straight
+        end = None
         if bang.any():
-            z1[bang] = _arc_ends(z0[bang], uu[bang], ss[bang], tau[bang], Ev, (s0[bang], c0[bang]))
+            z1[bang], found = _arc_ends(
+                z0[bang], uu[bang], ss[bang], tau[bang], Ev, (s0[bang], c0[bang])
+            )
+            if found is not None:
+                end = (s0.copy(), c0.copy())
+                end[0][bang], end[1][bang] = found
+        else:
+            end = (s0, c0)
     else:
-        z1 = _arc_ends(z0, uu, ss, tau, Ev, (s0, c0))
+        z1, end = _arc_ends(z0, uu, ss, tau, Ev, (s0, c0))
     y_0, y_1, th_1 = z0[:, 1], z1[:, 1], z1[:, 2]
-    trig1 = _trig(th_1)
+    trig1 = _trig(th_1, Ev, end)
     s1, c1 = trig1.sin, trig1.cos
     om0 = _rate(uu, Ev, trig0.cos2)
     om1 = _rate(uu, Ev, trig1.cos2)
