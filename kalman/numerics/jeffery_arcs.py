@@ -31,7 +31,7 @@ import numpy as np
 
 from kalman.errors import ParameterError
 
-__all__ = ["JefferyArc", "angular_rate", "jeffery_arc", "jeffery_states"]
+__all__ = ["JefferyArc", "angular_rate", "jeffery_arc", "jeffery_costate", "jeffery_states"]
 
 #: target error of the Gauss--Legendre panel for ``G(phi)`` (below float64 resolution)
 QUADRATURE_ERROR = 1e-17
@@ -410,3 +410,96 @@ def _jeffery_arc_with_trig(
     transition[:, 2, 2] = phi33
     rate = _columns3(c1 + ss * y_1, s1, om1)
     return JefferyArc(z1, transition, rate, om0, om1), trig0, trig1
+
+
+def jeffery_costate(
+    arc: JefferyArc,
+    trig0: _Trig,
+    trig1: _Trig,
+    p0: np.ndarray,
+    w: np.ndarray,
+    shear: np.ndarray,
+    tau: np.ndarray,
+    E_value: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The costate along a batch of arcs of :func:`jeffery_arc`, in closed form.
+
+    The costate is ``p_1 = Phi^{-T} p_0``: ``p_x`` is constant, ``p_y(t) = p_y(0)
+    - s t p_x`` and ``p_theta(t) = (omega_0 p_theta(0) - N_13 p_x - N_23
+    p_y(t))/omega(t)`` (``N_13``, ``N_23`` the numerators of ``Phi_13``,
+    ``Phi_23``), which keeps ``H = p . f`` constant; on a straight arc
+    ``p_theta(t) = p_theta(0) + t (p_x sin theta_0 - p_y cos theta_0)``.
+
+    Parameters
+    ----------
+    arc : JefferyArc
+        The arcs, from ``state0`` with turning ``w``, shear ``shear`` and durations ``tau``.
+    trig0, trig1 : _Trig
+        The trigonometric values of ``theta`` at the start and the end.
+    p0 : numpy.ndarray, shape ``(B, 3)``
+        The costate at the start.
+    w, shear, tau : numpy.ndarray, shape ``(B,)``
+    E_value : float
+        The shape ``epsilon``.
+
+    Returns
+    -------
+    costate : numpy.ndarray, shape ``(B, 3)``
+        ``p`` at the end.
+    Psi : numpy.ndarray, shape ``(B, 6, 6)``
+        ``d(state, costate)_end / d(state, costate)_start``.
+    rate : numpy.ndarray, shape ``(B, 6)``
+        ``(f, -dH/dz)`` at the end: the derivative of the end with respect to ``tau``.
+    """
+    s0, c0, s1, c1 = trig0.sin, trig0.cos, trig1.sin, trig1.cos
+    z1, Phi = arc.state, arc.transition
+    px, py, pt0 = p0[:, 0], p0[:, 1], p0[:, 2]
+    straight = w == 0
+    any_straight = bool(straight.any())
+    st = Phi[:, 0, 1]  # s tau
+    py1 = py - st * px
+    om0, om1 = arc.omega0, arc.omega1
+    om0s = np.where(straight, 1.0, om0) if any_straight else om0
+    om1s = np.where(straight, 1.0, om1) if any_straight else om1
+    n13 = Phi[:, 0, 2] * om0
+    n23 = Phi[:, 1, 2] * om0
+    pt1 = (om0 * pt0 - n13 * px - n23 * py1) / om1s
+    ratio = om1 / om0s  # dtheta1/dtheta0
+    wE = w * E_value
+    sin_2th1 = trig1.sin2
+    d_om0 = -wE * trig0.sin2
+    d_om1 = -wE * sin_2th1
+    dn13 = -s1 * ratio + s0 + shear * n23 / om0s - st * c0
+    dn23 = c1 * ratio - c0
+    d_theta = (d_om0 * pt0 - dn13 * px - dn23 * py1 - pt1 * d_om1 * ratio) / om1s
+    d_px = (-n13 + st * n23) / om1s
+    d_py = -n23 / om1s
+    d_pt = om0 / om1s
+    if any_straight:
+        pt1 = np.where(straight, pt0 + tau * (px * s0 - py * c0), pt1)
+        d_theta = np.where(straight, tau * (px * c0 + py * s0), d_theta)
+        d_px = np.where(straight, tau * s0, d_px)
+        d_py = np.where(straight, -tau * c0, d_py)
+        d_pt = np.where(straight, 1.0, d_pt)
+    B = z1.shape[0]
+    Psi = np.zeros((B, 6, 6))
+    Psi[:, :3, :3] = Phi
+    Psi[:, 3, 3] = 1.0
+    Psi[:, 4, 3] = -st
+    Psi[:, 4, 4] = 1.0
+    Psi[:, 5, 2] = d_theta
+    Psi[:, 5, 3] = d_px
+    Psi[:, 5, 4] = d_py
+    Psi[:, 5, 5] = d_pt
+    # (state, costate) and its rate; dp/dt = -dH/dz at the end:
+    # (0, -s p_x, p_x sin th - p_y cos th + w epsilon p_theta sin 2th)
+    out = np.empty((B, 12))
+    out[:, :3] = z1
+    out[:, 3] = px
+    out[:, 4] = py1
+    out[:, 5] = pt1
+    out[:, 6:9] = arc.rate
+    out[:, 9] = 0.0
+    out[:, 10] = -shear * px
+    out[:, 11] = px * s1 - py1 * c1 + wE * pt1 * sin_2th1
+    return out[:, 3:6], Psi, out[:, 6:]
