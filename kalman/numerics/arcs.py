@@ -47,7 +47,7 @@ from kalman.numerics.hamiltonian_numerics import (
     symbolic_hamiltonian,
     system_key,
 )
-from kalman.numerics.jeffery_arcs import _jeffery_arc_with_trig, _Trig, jeffery_states
+from kalman.numerics.jeffery_arcs import _jeffery_arc_with_trig, jeffery_costate, jeffery_states
 from kalman.systems.system import ControlSystem
 
 __all__ = [
@@ -181,18 +181,20 @@ class Propagator:
         ``jacobian`` is ``Phi`` and its ``rate`` is ``f`` (:meth:`state_step`, or
         :meth:`rough_state_step` when ``rough``).
         """
-        state_step = self.rough_state_step if rough else self.state_step
-        z, p, out = z0, p0, []
+        z, p, carry, out = z0, p0, None, []
         for j in range(tau.shape[1]):
-            if p is None:
-                z1, Phi, f = state_step(z, control[:, j], singular[:, j], tau[:, j])
-                step = ArcStep(z1, None, Phi, f)
-            else:
-                step = self.step(z, p, control[:, j], singular[:, j], tau[:, j])
-                p = step.costate
-            z = step.state
+            step, carry = self._link(z, p, control[:, j], singular[:, j], tau[:, j], rough, carry)
+            z, p = step.state, step.costate
             out.append(step)
         return out
+
+    def _link(self, z0, p0, control, singular, tau, rough: bool, carry):
+        """One arc of :meth:`chain` and what the next arc may reuse (``carry``; here nothing)."""
+        if p0 is None:
+            state_step = self.rough_state_step if rough else self.state_step
+            z1, Phi, f = state_step(z0, control, singular, tau)
+            return ArcStep(z1, None, Phi, f), None
+        return self.step(z0, p0, control, singular, tau), None
 
     def arc_controls(self, z: np.ndarray, control: np.ndarray, singular: np.ndarray) -> np.ndarray:
         """The control actually applied at states ``z`` (``(B, m, n)``) of each arc."""
@@ -211,12 +213,9 @@ class ShearSwimmerArcs(Propagator):
     (:func:`kalman.analysis.orientation.shear_arc_structure`).  Arcs with ``w
     != 0`` are Jeffery arcs (:func:`kalman.numerics.jeffery_arcs.jeffery_arc`),
     arcs with ``w = 0`` are straight.  The costate follows from the transition
-    matrix, ``p_1 = Phi^{-T} p_0``: ``p_x`` is constant, ``p_y(t) = p_y(0) - s t
-    p_x`` and ``p_theta(t) = (omega_0 p_theta(0) - N_13 p_x - N_23
-    p_y(t))/omega(t)`` (``omega = dtheta/dt``, ``N_13``, ``N_23`` the numerators
-    of ``Phi_13``, ``Phi_23``), which keeps ``H`` constant; on a straight arc
-    ``p_theta(t) = p_theta(0) + t (p_x sin theta - p_y cos theta)``.  ``Psi`` is
-    the derivative of these formulas.
+    matrix, ``p_1 = Phi^{-T} p_0`` (:func:`kalman.numerics.jeffery_arcs.jeffery_costate`),
+    and ``Psi`` is the derivative of those formulas.  Along a :meth:`chain` the
+    trigonometric values of ``theta`` at each junction are computed once.
 
     Parameters
     ----------
@@ -268,98 +267,22 @@ class ShearSwimmerArcs(Propagator):
 
     def step(self, z0, p0, control, singular, tau) -> ArcStep:
         """Closed-form ends, costates, ``Psi`` and end rates (see the class docstring)."""
-        return self._step(z0, p0, control, singular, tau)[0]
-
-    def _step(self, z0, p0, control, singular, tau, start: _Trig | None = None):
-        """:meth:`step` and the :class:`~kalman.numerics.jeffery_arcs._Trig` of ``theta`` at the end.
-
-        ``start`` may pass that of the start (the end of the previous arc).
-        """
-        E_value = self.E
-        w, shear = self._coefficients(control, singular)
-        tau = np.asarray(tau, dtype=float)
-        arc, trig0, trig1 = _jeffery_arc_with_trig(
-            z0, w, tau, E_value, shear, start=start, checked=True
-        )
-        s0, c0, s1, c1 = trig0.sin, trig0.cos, trig1.sin, trig1.cos
-        z1, Phi = arc.state, arc.transition
-        px, py, pt0 = p0[:, 0], p0[:, 1], p0[:, 2]
-        straight = w == 0
-        any_straight = bool(straight.any())
-        st = Phi[:, 0, 1]  # s tau
-        py1 = py - st * px
-        om0, om1 = arc.omega0, arc.omega1
-        om0s = np.where(straight, 1.0, om0) if any_straight else om0
-        om1s = np.where(straight, 1.0, om1) if any_straight else om1
-        n13 = Phi[:, 0, 2] * om0
-        n23 = Phi[:, 1, 2] * om0
-        pt1 = (om0 * pt0 - n13 * px - n23 * py1) / om1s
-        ratio = om1 / om0s  # dtheta1/dtheta0
-        wE = w * E_value
-        sin_2th1 = trig1.sin2
-        d_om0 = -wE * trig0.sin2
-        d_om1 = -wE * sin_2th1
-        dn13 = -s1 * ratio + s0 + shear * n23 / om0s - st * c0
-        dn23 = c1 * ratio - c0
-        d_theta = (d_om0 * pt0 - dn13 * px - dn23 * py1 - pt1 * d_om1 * ratio) / om1s
-        d_px = (-n13 + st * n23) / om1s
-        d_py = -n23 / om1s
-        d_pt = om0 / om1s
-        if any_straight:
-            pt1 = np.where(straight, pt0 + tau * (px * s0 - py * c0), pt1)
-            d_theta = np.where(straight, tau * (px * c0 + py * s0), d_theta)
-            d_px = np.where(straight, tau * s0, d_px)
-            d_py = np.where(straight, -tau * c0, d_py)
-            d_pt = np.where(straight, 1.0, d_pt)
-        B = z0.shape[0]
-        Psi = np.zeros((B, 6, 6))
-        Psi[:, :3, :3] = Phi
-        Psi[:, 3, 3] = 1.0
-        Psi[:, 4, 3] = -st
-        Psi[:, 4, 4] = 1.0
-        Psi[:, 5, 2] = d_theta
-        Psi[:, 5, 3] = d_px
-        Psi[:, 5, 4] = d_py
-        Psi[:, 5, 5] = d_pt
-        # (state, costate) and its rate; dp/dt = -dH/dz at the end:
-        # (0, -s p_x, p_x sin th - p_y cos th + w epsilon p_theta sin 2th)
-        out = np.empty((B, 12))
-        out[:, :3] = z1
-        out[:, 3] = px
-        out[:, 4] = py1
-        out[:, 5] = pt1
-        out[:, 6:9] = arc.rate
-        out[:, 9] = 0.0
-        out[:, 10] = -shear * px
-        out[:, 11] = px * s1 - py1 * c1 + wE * pt1 * sin_2th1
-        return ArcStep(z1, out[:, 3:6], Psi, out[:, 6:]), trig1
+        return self._link(z0, p0, control, singular, tau, False, None)[0]
 
     def state_step(self, z0, control, singular, tau):
         """End states, ``Phi`` and end rates from :func:`kalman.numerics.jeffery_arcs.jeffery_arc`."""
+        step = self._link(z0, None, control, singular, tau, False, None)[0]
+        return step.state, step.jacobian, step.rate
+
+    def _link(self, z0, p0, control, singular, tau, rough, carry):
+        """One closed-form arc; ``carry`` is the ``_Trig`` of ``theta`` at its start, or ``None``."""
         w, s = self._coefficients(control, singular)
         tau = np.asarray(tau, dtype=float)
-        arc = _jeffery_arc_with_trig(z0, w, tau, self.E, s, checked=True)[0]
-        return arc.state, arc.transition, arc.rate
-
-    def chain(self, z0, p0, control, singular, tau, rough=False) -> list[ArcStep]:
-        """:meth:`Propagator.chain` (``rough`` changes nothing here) with the trigonometric values of each junction computed once."""
-        z = z0
-        p = p0
-        trig = None
-        out = []
-        for j in range(tau.shape[1]):
-            if p is None:
-                w, s = self._coefficients(control[:, j], singular[:, j])
-                arc, _, trig = _jeffery_arc_with_trig(
-                    z, w, np.asarray(tau[:, j], dtype=float), self.E, s, start=trig, checked=True
-                )
-                step = ArcStep(arc.state, None, arc.transition, arc.rate)
-            else:
-                step, trig = self._step(z, p, control[:, j], singular[:, j], tau[:, j], trig)
-                p = step.costate
-            z = step.state
-            out.append(step)
-        return out
+        arc, trig0, trig1 = _jeffery_arc_with_trig(z0, w, tau, self.E, s, start=carry, checked=True)
+        if p0 is None:
+            return ArcStep(arc.state, None, arc.transition, arc.rate), trig1
+        costate, Psi, rate = jeffery_costate(arc, trig0, trig1, p0, w, s, tau, self.E)
+        return ArcStep(arc.state, costate, Psi, rate), trig1
 
 
 _AUGMENTED: dict[tuple, tuple] = {}
