@@ -373,18 +373,20 @@ def _jeffery_arc_with_trig(
     th_0 = z0[:, 2]
     trig0 = _trig(th_0, Ev) if start is None else start
     s0, c0 = trig0.sin, trig0.cos
-    if any_straight:  # a straight arc keeps theta, hence its sine and cosine
+    if any_straight and Ev == 0.0:  # elementwise formulas: evaluate all, then choose
+        z_straight = _columns3(z0[:, 0] + tau * c0, z0[:, 1] + tau * s0, th_0)
+        z_turning, (s1, c1) = _arc_ends(z0, np.where(straight, 1.0, uu), ss, tau, Ev, (s0, c0))
+        z1 = np.where(straight[:, None], z_straight, z_turning)
+        end = (np.where(straight, s0, s1), np.where(straight, c0, c1))
+    elif any_straight:  # the quadrature is not elementwise: the turning arcs alone
         z1 = _columns3(z0[:, 0] + tau * c0, z0[:, 1] + tau * s0, th_0)
         bang = ~straight
         end = None
         if bang.any():
-            z1[bang], found = _arc_ends(
-                z0[bang], uu[bang], ss[bang], tau[bang], Ev, (s0[bang], c0[bang])
-            )
-            if found is not None:
-                end = (s0.copy(), c0.copy())
-                end[0][bang], end[1][bang] = found
-        else:
+            z1[bang] = _arc_ends(z0[bang], uu[bang], ss[bang], tau[bang], Ev, (s0[bang], c0[bang]))[
+                0
+            ]
+        else:  # a straight arc keeps theta, hence its sine and cosine
             end = (s0, c0)
     else:
         z1, end = _arc_ends(z0, uu, ss, tau, Ev, (s0, c0))
