@@ -98,12 +98,12 @@ def noise_rows(quick: bool) -> list[Row]:
     return rows
 
 
-#: the target of issue 14 for CasADi(N = 200) / ours
+#: the target of issue 11 for CasADi multiple shooting (N = 200) / ours
 MINTIME_TARGET = 30.0
 
 
 def mintime_rows(quick: bool) -> list[Row]:
-    """CasADi (N = 200, faster scheme, one cold start) over the structured solver."""
+    """CasADi multiple shooting (N = 200, one known-good cold start) over the structured solver."""
     try:
         import bench_mintime
     except ImportError as error:  # CasADi is the optional "bench" extra
@@ -114,7 +114,7 @@ def mintime_rows(quick: bool) -> list[Row]:
     if not ratios:
         return []
     median = statistics.median(ratios)
-    return [Row(f"minimum time: CasADi(N = {bench_mintime.RATIO_N}) / ours, median over r",
+    return [Row(f"minimum time: CasADi MS (N = {bench_mintime.RATIO_N}) / ours, median over r",
                 median, " x", f">= {MINTIME_TARGET:g}", median >= MINTIME_TARGET)]  # fmt: skip
 
 
