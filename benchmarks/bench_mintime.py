@@ -24,8 +24,9 @@ are measured side by side in this one process, so their ratios do not depend
 on the machine; absolute seconds do.
 
 The ratio of issue 11 is CasADi multiple shooting at ``N = 200`` (build and one solve
-from its known-good cold start, best of ``--repeat``) over ours; collocation, faster
-here, is the second column.
+from its known-good cold start) over ours; collocation, faster here, is the second
+column.  For it the three runs are taken in turn ``--repeat`` times and the best time
+of each is kept, so that all three see the same load on a shared machine.
 
 A cold start "succeeds" when IPOPT returns ``Solve_Succeeded`` with constraint
 residuals <= 1e-8; a successful start "lands on a worse optimum" when its ``T``
@@ -43,6 +44,7 @@ import statistics
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 
 from kalman.export.transcription import DirectResult, Guess, cold_starts, transcribe
 from kalman.numerics.simulate import PiecewiseConstant, shape_parameters, simulate
@@ -225,9 +227,9 @@ def endpoint_miss(problem, result: DirectResult) -> float:
     return max(misses)
 
 
-def one_start_seconds(problem, N: int, scheme: str, guess: Guess, repeat: int) -> float:
-    """Best-of-``repeat`` wall time of build + one solve from ``guess``."""
-    return best_of(repeat, lambda: transcribe(problem, N, scheme).solve(guess))[1]
+def _build_and_solve(problem, N: int, scheme: str, guess: Guess) -> DirectResult:
+    """Build the transcription and solve it from ``guess`` (the work timed for CasADi)."""
+    return transcribe(problem, N, scheme).solve(guess)
 
 
 def _fmt_T(value: float | None) -> str:
@@ -284,40 +286,55 @@ def figure3(ratios: Sequence[float], sizes: Sequence[int], repeat: int) -> list[
     return _ratio_table(rows, repeat, alarms)
 
 
+def interleaved_seconds(runs: dict[str, Callable[[], object]], repeat: int) -> dict[str, float]:
+    """Best-of-``repeat`` wall time of each run, the runs taken in turn in every round.
+
+    Interleaving puts every side under the same load, so the ratios of the best
+    times hold on a shared machine better than times measured minutes apart.
+    """
+    best = dict.fromkeys(runs, math.inf)
+    for _ in range(repeat):
+        for name, run in runs.items():
+            start = time.perf_counter()
+            run()
+            best[name] = min(best[name], time.perf_counter() - start)
+    return best
+
+
 def _ratio_table(
     rows: list[tuple[float, object, Ours, Direct]], repeat: int, alarms: list[str]
 ) -> list[float]:
     """Print CasADi(N = RATIO_N)/ours per scheme and r; return the multiple-shooting ratios."""
+    from kalman.numerics.mintime import solve_min_time
+
     print(
         f"Wall-time ratio CasADi + IPOPT (N = {RATIO_N}, build + one solve from its known-good "
-        f"cold start) / ours (search + certificates), same process, best of {repeat}"
+        f"cold start) / ours (search + certificates), same process, interleaved, best of {repeat}"
     )
     print(
         f"{'r':>5} {'ours[s]':>8} {'first[s]':>8} | {'MS[s]':>7} {'MS/ours':>8} | "
-        f"{'COL[s]':>7} {'COL/ours':>8} | {'MS six starts[s]':>16}"
+        f"{'COL[s]':>7} {'COL/ours':>8}"
     )
     ratios = []
     for r in dict.fromkeys(row[0] for row in rows):
-        cells = {}
-        ours = None
-        for rr, problem, o, direct in rows:
-            if rr != r or direct.N != RATIO_N:
-                continue
-            ours = o
-            if direct.best is None:
-                cells[direct.scheme] = (math.nan, math.nan, direct.total_seconds)
-                continue
-            seconds = one_start_seconds(problem, RATIO_N, direct.scheme, direct.best.guess, repeat)
-            cells[direct.scheme] = (seconds, seconds / o.seconds, direct.total_seconds)
-        if ours is None:
+        chosen = [(p, o, d) for rr, p, o, d in rows if rr == r and d.N == RATIO_N]
+        if not chosen or math.isnan(chosen[0][1].T):
             continue
-        ms = cells.get("multiple_shooting", (math.nan,) * 3)
-        col = cells.get("collocation", (math.nan,) * 3)
-        if math.isfinite(ms[1]):
-            ratios.append(ms[1])
+        problem, ours = chosen[0][0], chosen[0][1]
+        runs: dict[str, Callable[[], object]] = {"ours": partial(solve_min_time, problem)}
+        for _, _, direct in chosen:
+            if direct.best is not None:
+                runs[direct.scheme] = partial(
+                    _build_and_solve, problem, RATIO_N, direct.scheme, direct.best.guess
+                )
+        best = interleaved_seconds(runs, repeat)
+        ms = best.get("multiple_shooting", math.nan)
+        col = best.get("collocation", math.nan)
+        if math.isfinite(ms):
+            ratios.append(ms / best["ours"])
         print(
-            f"{r:5.2f} {ours.seconds:8.4f} {ours.first_seconds:8.4f} | {ms[0]:7.3f} {ms[1]:8.1f} | "
-            f"{col[0]:7.3f} {col[1]:8.1f} | {ms[2]:16.3f}"
+            f"{r:5.2f} {best['ours']:8.4f} {ours.first_seconds:8.4f} | {ms:7.3f} "
+            f"{ms / best['ours']:8.1f} | {col:7.3f} {col / best['ours']:8.1f}"
         )
     for line in alarms:
         print("ALERT:", line)
