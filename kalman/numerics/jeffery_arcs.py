@@ -227,7 +227,7 @@ class _Trig(NamedTuple):
     """``sin theta``, ``cos theta``, ``cos 2theta`` and ``sin 2theta`` of a batch of orientations.
 
     The end of one arc is the start of the next, so a chain of arcs computes
-    these once per junction (:meth:`kalman.numerics.arcs.ShearSwimmerArcs.chain`).
+    these once per junction (:meth:`kalman.numerics.arcs.Propagator.chain`).
     """
 
     sin: np.ndarray
