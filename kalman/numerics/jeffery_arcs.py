@@ -7,7 +7,14 @@ per-arc numbers ``w = w(u)`` (turning), ``s = s(u)`` (shear) and the shape
 :func:`kalman.analysis.jeffery.jeffery_solution` (the normal form ``w = s = u``,
 ``epsilon = E``), with ``u y`` in ``dx/dt`` read as ``s y``; this module is its
 vectorised NumPy propagation, with the transition matrix of the variational
-equation in closed form.
+equation and the costate of the minimum-time problem (:func:`jeffery_costate`)
+in closed form.
+
+The minimum-time search evaluates these formulas on small batches many times,
+so the cost is mostly NumPy's per-call overhead: the trigonometric values of
+``theta`` are passed from the end of one arc to the start of the next, and
+validation is left to trusted callers.  No such saving may change a
+floating-point operation: the search's answers are compared byte for byte.
 
 ``int_0^t y ds`` needs ``G(phi) = int_0^phi asinh(a cos s) ds``, for which SymPy
 finds no closed form; it is evaluated by Gauss--Legendre quadrature of the
