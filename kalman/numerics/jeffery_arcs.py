@@ -7,7 +7,14 @@ per-arc numbers ``w = w(u)`` (turning), ``s = s(u)`` (shear) and the shape
 :func:`kalman.analysis.jeffery.jeffery_solution` (the normal form ``w = s = u``,
 ``epsilon = E``), with ``u y`` in ``dx/dt`` read as ``s y``; this module is its
 vectorised NumPy propagation, with the transition matrix of the variational
-equation in closed form.
+equation and the costate of the minimum-time problem (:func:`jeffery_costate`)
+in closed form.
+
+The minimum-time search evaluates these formulas on small batches many times,
+so the cost is mostly NumPy's per-call overhead: the trigonometric values of
+``theta`` are passed from the end of one arc to the start of the next, and
+validation is left to trusted callers.  No such saving may change a
+floating-point operation: the search's answers are compared byte for byte.
 
 ``int_0^t y ds`` needs ``G(phi) = int_0^phi asinh(a cos s) ds``, for which SymPy
 finds no closed form; it is evaluated by Gauss--Legendre quadrature of the
@@ -25,12 +32,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cache
+from typing import NamedTuple
 
 import numpy as np
 
 from kalman.errors import ParameterError
 
-__all__ = ["JefferyArc", "angular_rate", "jeffery_arc", "jeffery_states"]
+__all__ = ["JefferyArc", "angular_rate", "jeffery_arc", "jeffery_costate", "jeffery_states"]
 
 #: target error of the Gauss--Legendre panel for ``G(phi)`` (below float64 resolution)
 QUADRATURE_ERROR = 1e-17
@@ -208,7 +216,45 @@ class JefferyArc:
 
 def angular_rate(theta_value: np.ndarray, control: np.ndarray, E_value: float) -> np.ndarray:
     """``dtheta/dt = w (epsilon cos 2theta - 1)/2``, ``w`` the turning of each arc."""
-    return control * (E_value * np.cos(2 * theta_value) - 1) / 2
+    return _rate(control, E_value, np.cos(2 * theta_value))
+
+
+def _rate(control: np.ndarray, E_value: float, cos_2theta: np.ndarray | None) -> np.ndarray:
+    """:func:`angular_rate` from ``cos 2theta`` (the same floating-point operations).
+
+    ``cos_2theta`` may be ``None`` when ``E_value = 0``: ``0 cos 2theta - 1`` is then
+    exactly ``-1`` (``theta`` finite).
+    """
+    if cos_2theta is None:
+        return control * -1.0 / 2
+    return control * (E_value * cos_2theta - 1) / 2
+
+
+class _Trig(NamedTuple):
+    """``sin theta``, ``cos theta``, ``cos 2theta`` and ``sin 2theta`` of a batch of orientations.
+
+    The end of one arc is the start of the next, so a chain of arcs computes
+    these once per junction (:meth:`kalman.numerics.arcs.Propagator.chain`).
+    """
+
+    sin: np.ndarray
+    cos: np.ndarray
+    cos2: np.ndarray | None
+    sin2: np.ndarray
+
+
+def _trig(
+    theta_value: np.ndarray,
+    E_value: float,
+    sin_cos: tuple[np.ndarray, np.ndarray] | None = None,
+) -> _Trig:
+    """The :class:`_Trig` of ``theta_value``; ``cos2`` is ``None`` where ``E_value = 0`` (unused).
+
+    ``sin_cos`` may pass ``(sin theta, cos theta)`` when already computed.
+    """
+    double = 2 * theta_value
+    s, c = (np.sin(theta_value), np.cos(theta_value)) if sin_cos is None else sin_cos
+    return _Trig(s, c, np.cos(double) if E_value != 0.0 else None, np.sin(double))
 
 
 def _columns3(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -227,24 +273,23 @@ def _arc_ends(
     tau: np.ndarray,
     Ev: float,
     sin_cos: tuple[np.ndarray, np.ndarray] | None = None,
-) -> np.ndarray:
+) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray] | None]:
     """End states of a batch (``(B, 3)``, ``(B,)``, ``(B,)``, ``(B,)``) of arcs; ``w != 0`` only.
 
     ``u`` is the turning ``w`` of each arc, ``shear`` its ``s``; ``sin_cos`` may
-    pass ``(sin theta_0, cos theta_0)`` when already computed.
+    pass ``(sin theta_0, cos theta_0)`` when already computed.  Also returns
+    ``(sin theta_1, cos theta_1)`` where the formulas compute them (``epsilon = 0``),
+    else ``None``.
     """
     x_0, y_0, th_0 = z0[:, 0], z0[:, 1], z0[:, 2]
     if Ev == 0.0:
+        s0, c0 = (np.sin(th_0), np.cos(th_0)) if sin_cos is None else sin_cos
         sigma = shear / u
         th = th_0 - u * tau / 2
-        y_t = y_0 + 2 * (np.cos(th) - np.cos(th_0)) / u
-        x_t = (
-            x_0
-            + shear * y_0 * tau
-            - sigma * (2 * tau * np.cos(th_0))
-            - (2 + 4 * sigma) * (np.sin(th) - np.sin(th_0)) / u
-        )
-        return _columns3(x_t, y_t, th)
+        s1, c1 = np.sin(th), np.cos(th)
+        y_t = y_0 + 2 * (c1 - c0) / u
+        x_t = x_0 + shear * y_0 * tau - sigma * (2 * tau * c0) - (2 + 4 * sigma) * (s1 - s0) / u
+        return _columns3(x_t, y_t, th), (s1, c1)
     k_ = math.sqrt((1 - Ev) / (1 + Ev))
     a = math.sqrt(2 * Ev / (1 - Ev))
     b = math.sqrt(2 * Ev / (1 + Ev))
@@ -264,7 +309,7 @@ def _arc_ends(
     y_int = (y_0 + A_both[:B] / aOm) * tau - (G_both[B:] - G_both[:B]) / (aOm * Om)
     C_both = np.arcsin(b * s_both)
     x_t = x_0 + (C_both[B:] - C_both[:B]) / (b * Om) + shear * y_int
-    return _columns3(x_t, y_t, th)
+    return _columns3(x_t, y_t, th), None
 
 
 def jeffery_arc(
@@ -310,32 +355,53 @@ def _jeffery_arc_with_trig(
     duration: np.ndarray,
     E_value: float,
     shear: np.ndarray | None = None,
-) -> tuple[JefferyArc, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
-    """:func:`jeffery_arc` and ``(sin theta_0, cos theta_0, sin theta_1, cos theta_1)``.
+    *,
+    start: _Trig | None = None,
+    checked: bool = False,
+) -> tuple[JefferyArc, _Trig, _Trig]:
+    """:func:`jeffery_arc` and the :class:`_Trig` of ``theta`` at the start and the end.
 
     The Jeffery formulas are evaluated on the arcs with ``w != 0`` only; the
-    straight arcs take their closed form.
+    straight arcs take their closed form.  ``start`` may pass the
+    :class:`_Trig` of ``state0``'s orientations (the end of the previous arc);
+    ``checked`` skips the validation of ``E_value`` and ``shear`` (done once by
+    the caller).  Neither changes a floating-point operation of the result.
     """
-    Ev = _shape(E_value)
+    Ev = float(E_value) if checked else _shape(E_value)
     z0 = np.asarray(state0, dtype=float)
     uu = np.asarray(control, dtype=float)
-    ss = _shear_of(uu, shear)
+    if checked:
+        ss = uu if shear is None else np.asarray(shear, dtype=float)
+    else:
+        ss = _shear_of(uu, shear)
     tau = np.asarray(duration, dtype=float)
     straight = uu == 0
     any_straight = bool(straight.any())
     th_0 = z0[:, 2]
-    s0, c0 = np.sin(th_0), np.cos(th_0)
-    if any_straight:
+    trig0 = _trig(th_0, Ev) if start is None else start
+    s0, c0 = trig0.sin, trig0.cos
+    if any_straight and Ev == 0.0:  # elementwise formulas: evaluate all, then choose
+        z_straight = _columns3(z0[:, 0] + tau * c0, z0[:, 1] + tau * s0, th_0)
+        z_turning, (s1, c1) = _arc_ends(z0, np.where(straight, 1.0, uu), ss, tau, Ev, (s0, c0))
+        z1 = np.where(straight[:, None], z_straight, z_turning)
+        end = (np.where(straight, s0, s1), np.where(straight, c0, c1))
+    elif any_straight:  # the quadrature is not elementwise: the turning arcs alone
         z1 = _columns3(z0[:, 0] + tau * c0, z0[:, 1] + tau * s0, th_0)
         bang = ~straight
+        end = None
         if bang.any():
-            z1[bang] = _arc_ends(z0[bang], uu[bang], ss[bang], tau[bang], Ev, (s0[bang], c0[bang]))
+            z1[bang] = _arc_ends(z0[bang], uu[bang], ss[bang], tau[bang], Ev, (s0[bang], c0[bang]))[
+                0
+            ]
+        else:  # a straight arc keeps theta, hence its sine and cosine
+            end = (s0, c0)
     else:
-        z1 = _arc_ends(z0, uu, ss, tau, Ev, (s0, c0))
+        z1, end = _arc_ends(z0, uu, ss, tau, Ev, (s0, c0))
     y_0, y_1, th_1 = z0[:, 1], z1[:, 1], z1[:, 2]
-    s1, c1 = np.sin(th_1), np.cos(th_1)
-    om0 = angular_rate(th_0, uu, Ev)
-    om1 = angular_rate(th_1, uu, Ev)
+    trig1 = _trig(th_1, Ev, end)
+    s1, c1 = trig1.sin, trig1.cos
+    om0 = _rate(uu, Ev, trig0.cos2)
+    om1 = _rate(uu, Ev, trig1.cos2)
     safe = np.where(straight, 1.0, om0) if any_straight else om0
     transition = np.zeros(z0.shape[:-1] + (3, 3))
     transition[:, 0, 0] = 1.0
@@ -352,4 +418,97 @@ def _jeffery_arc_with_trig(
     transition[:, 1, 2] = phi23
     transition[:, 2, 2] = phi33
     rate = _columns3(c1 + ss * y_1, s1, om1)
-    return JefferyArc(z1, transition, rate, om0, om1), (s0, c0, s1, c1)
+    return JefferyArc(z1, transition, rate, om0, om1), trig0, trig1
+
+
+def jeffery_costate(
+    arc: JefferyArc,
+    trig0: _Trig,
+    trig1: _Trig,
+    p0: np.ndarray,
+    w: np.ndarray,
+    shear: np.ndarray,
+    tau: np.ndarray,
+    E_value: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The costate along a batch of arcs of :func:`jeffery_arc`, in closed form.
+
+    The costate is ``p_1 = Phi^{-T} p_0``: ``p_x`` is constant, ``p_y(t) = p_y(0)
+    - s t p_x`` and ``p_theta(t) = (omega_0 p_theta(0) - N_13 p_x - N_23
+    p_y(t))/omega(t)`` (``N_13``, ``N_23`` the numerators of ``Phi_13``,
+    ``Phi_23``), which keeps ``H = p . f`` constant; on a straight arc
+    ``p_theta(t) = p_theta(0) + t (p_x sin theta_0 - p_y cos theta_0)``.
+
+    Parameters
+    ----------
+    arc : JefferyArc
+        The arcs, from ``state0`` with turning ``w``, shear ``shear`` and durations ``tau``.
+    trig0, trig1 : _Trig
+        The trigonometric values of ``theta`` at the start and the end.
+    p0 : numpy.ndarray, shape ``(B, 3)``
+        The costate at the start.
+    w, shear, tau : numpy.ndarray, shape ``(B,)``
+    E_value : float
+        The shape ``epsilon``.
+
+    Returns
+    -------
+    costate : numpy.ndarray, shape ``(B, 3)``
+        ``p`` at the end.
+    Psi : numpy.ndarray, shape ``(B, 6, 6)``
+        ``d(state, costate)_end / d(state, costate)_start``.
+    rate : numpy.ndarray, shape ``(B, 6)``
+        ``(f, -dH/dz)`` at the end: the derivative of the end with respect to ``tau``.
+    """
+    s0, c0, s1, c1 = trig0.sin, trig0.cos, trig1.sin, trig1.cos
+    z1, Phi = arc.state, arc.transition
+    px, py, pt0 = p0[:, 0], p0[:, 1], p0[:, 2]
+    straight = w == 0
+    any_straight = bool(straight.any())
+    st = Phi[:, 0, 1]  # s tau
+    py1 = py - st * px
+    om0, om1 = arc.omega0, arc.omega1
+    om0s = np.where(straight, 1.0, om0) if any_straight else om0
+    om1s = np.where(straight, 1.0, om1) if any_straight else om1
+    n13 = Phi[:, 0, 2] * om0
+    n23 = Phi[:, 1, 2] * om0
+    pt1 = (om0 * pt0 - n13 * px - n23 * py1) / om1s
+    ratio = om1 / om0s  # dtheta1/dtheta0
+    wE = w * E_value
+    sin_2th1 = trig1.sin2
+    d_om0 = -wE * trig0.sin2
+    d_om1 = -wE * sin_2th1
+    dn13 = -s1 * ratio + s0 + shear * n23 / om0s - st * c0
+    dn23 = c1 * ratio - c0
+    d_theta = (d_om0 * pt0 - dn13 * px - dn23 * py1 - pt1 * d_om1 * ratio) / om1s
+    d_px = (-n13 + st * n23) / om1s
+    d_py = -n23 / om1s
+    d_pt = om0 / om1s
+    if any_straight:
+        pt1 = np.where(straight, pt0 + tau * (px * s0 - py * c0), pt1)
+        d_theta = np.where(straight, tau * (px * c0 + py * s0), d_theta)
+        d_px = np.where(straight, tau * s0, d_px)
+        d_py = np.where(straight, -tau * c0, d_py)
+        d_pt = np.where(straight, 1.0, d_pt)
+    B = z1.shape[0]
+    Psi = np.zeros((B, 6, 6))
+    Psi[:, :3, :3] = Phi
+    Psi[:, 3, 3] = 1.0
+    Psi[:, 4, 3] = -st
+    Psi[:, 4, 4] = 1.0
+    Psi[:, 5, 2] = d_theta
+    Psi[:, 5, 3] = d_px
+    Psi[:, 5, 4] = d_py
+    Psi[:, 5, 5] = d_pt
+    # (state, costate) and its rate; dp/dt = -dH/dz at the end:
+    # (0, -s p_x, p_x sin th - p_y cos th + w epsilon p_theta sin 2th)
+    out = np.empty((B, 12))
+    out[:, :3] = z1
+    out[:, 3] = px
+    out[:, 4] = py1
+    out[:, 5] = pt1
+    out[:, 6:9] = arc.rate
+    out[:, 9] = 0.0
+    out[:, 10] = -shear * px
+    out[:, 11] = px * s1 - py1 * c1 + wE * pt1 * sin_2th1
+    return out[:, 3:6], Psi, out[:, 6:]
