@@ -173,13 +173,22 @@ def T_error(problem, solution) -> float:
     return abs(error)
 
 
+def _ours_options():
+    """The search as issue 11 times it (search + certificates): the global step off, as the
+    paper's sweeps run closed-form arcs (``global_step="auto"``); it is timed apart."""
+    from kalman.numerics.mintime import SearchOptions
+
+    return SearchOptions(global_step="auto")
+
+
 def solve_ours(problem, repeat: int) -> Ours:
     """Time :func:`kalman.numerics.mintime.solve_min_time` on ``problem``, best of ``repeat``."""
     from kalman.errors import KalmanError
     from kalman.numerics.mintime import solve_min_time
 
     try:
-        solution, seconds, first = timed(max(repeat, 2), lambda: solve_min_time(problem))
+        options = _ours_options()
+        solution, seconds, first = timed(max(repeat, 2), lambda: solve_min_time(problem, options))
     except KalmanError as error:  # no certified extremal: report it, keep benchmarking
         print(f"solve_min_time failed: {error}")
         return Ours(T=math.nan, certified=False, arcs=0, seconds=math.nan)
@@ -312,7 +321,7 @@ def _ratio_table(
         f"cold start) / ours (search + certificates), same process, interleaved, best of {repeat}"
     )
     print(
-        f"{'r':>5} {'ours[s]':>8} {'first[s]':>8} | {'MS[s]':>7} {'MS/ours':>8} | "
+        f"{'r':>5} {'ours[s]':>8} {'first[s]':>8} {'+global':>8} | {'MS[s]':>7} {'MS/ours':>8} | "
         f"{'COL[s]':>7} {'COL/ours':>8}"
     )
     ratios = []
@@ -321,7 +330,10 @@ def _ratio_table(
         if not chosen or math.isnan(chosen[0][1].T):
             continue
         problem, ours = chosen[0][0], chosen[0][1]
-        runs: dict[str, Callable[[], object]] = {"ours": partial(solve_min_time, problem)}
+        runs: dict[str, Callable[[], object]] = {
+            "ours": partial(solve_min_time, problem, _ours_options()),
+            "ours+global": partial(solve_min_time, problem),  # the default: global step on
+        }
         for _, _, direct in chosen:
             if direct.best is not None:
                 runs[direct.scheme] = partial(
@@ -333,7 +345,8 @@ def _ratio_table(
         if math.isfinite(ms):
             ratios.append(ms / best["ours"])
         print(
-            f"{r:5.2f} {best['ours']:8.4f} {ours.first_seconds:8.4f} | {ms:7.3f} "
+            f"{r:5.2f} {best['ours']:8.4f} {ours.first_seconds:8.4f} {best['ours+global']:8.4f} | "
+            f"{ms:7.3f} "
             f"{ms / best['ours']:8.1f} | {col:7.3f} {col / best['ours']:8.1f}"
         )
     for line in alarms:
