@@ -25,6 +25,7 @@ from kalman.analysis.faxen import (
 )
 from kalman.analysis.jeffery import jeffery_period
 from kalman.analysis.linearise import linearise, reference_trajectory
+from kalman.claims.parameter_sets import decide_for_every_value, value_set
 from kalman.claims.registry import (
     Claim,
     ClaimsError,
@@ -33,7 +34,7 @@ from kalman.claims.registry import (
     check,
     compare_identity,
 )
-from kalman.export.forms import Approximately, Increment
+from kalman.export.forms import Increment
 from kalman.export.latex import parse_printed
 from kalman.systems.canonical import canonical, is_zero
 from kalman.systems.models import BUILTIN_FLOWS, swimmer_in_shear
@@ -87,14 +88,27 @@ def faxen_shear(claim: Claim, printed: tuple[str, ...]) -> Outcome:
 
 @check("sphere_orientation_independent")
 def sphere_orientation_independent(claim: Claim, printed: tuple[str, ...]) -> Outcome:
-    """At the printed ``r``, the Faxén velocities of every built-in flow are free of ``theta``."""
+    """At every printed ``r``, the Faxén velocities of every built-in flow are free of ``theta``.
+
+    The printed relation on ``r`` is read as a set of aspect ratios
+    (:func:`~kalman.claims.parameter_sets.value_set`); a value of it where some
+    velocity depends on ``theta`` refutes the statement.
+    """
     _need(printed, 1, claim)
-    value = parse_printed(printed[0], PAPER)
-    if isinstance(value, sp.Equality) and value.lhs != r:
-        raise ClaimsError(f"{claim.id}: expects 'r = value', got {value}")
-    r_value = value.rhs if isinstance(value, sp.Equality) else value
-    if not (isinstance(r_value, sp.Expr) and r_value.is_number and r_value.is_positive):
-        raise ClaimsError(f"{claim.id}: expects 'r = value' with a positive number")
+    read = value_set(_relation(printed[0], r, claim), r)
+    return decide_for_every_value(read, _sphere_at)
+
+
+def _relation(text: str, symbol: sp.Symbol, claim: Claim) -> sp.Basic:
+    """A printed relation on ``symbol`` (a bare value ``v`` reads as ``symbol = v``)."""
+    parsed = parse_printed(text, PAPER)
+    if isinstance(parsed, sp.Expr) and parsed.is_number:
+        return sp.Eq(symbol, parsed, evaluate=False)
+    return parsed
+
+
+def _sphere_at(r_value: sp.Expr) -> Outcome:
+    """Whether the Faxén velocities of the built-in flows depend on ``theta`` at ``r = r_value``."""
     eccentricity = sp.sqrt(1 - 1 / sp.sympify(r_value) ** 2)
     dependent = []
     for name, make in BUILTIN_FLOWS.items():
@@ -107,7 +121,7 @@ def sphere_orientation_independent(claim: Claim, printed: tuple[str, ...]) -> Ou
     if dependent:
         return Outcome(
             Verdict.REFUTED,
-            "CAS: d/dtheta of the Faxén velocities at the printed r",
+            "CAS (exact): d/dtheta of the Faxén velocities at the printed r",
             f"velocities depend on theta at r = {r_value}: {', '.join(dependent)}",
             canonical(rate),
             _meanings(rate),
@@ -128,15 +142,10 @@ def _second() -> sp.Expr:
     return second
 
 
-def _printed_value(text: str, symbol: sp.Symbol, claim: Claim, unit: sp.Expr = sp.S.One) -> sp.Expr:
-    """The number ``v`` of a printed ``symbol = v`` or ``symbol \\approx v`` (in ``unit``)."""
-    parsed = parse_printed(text, PAPER)
-    if not isinstance(parsed, sp.Eq | Approximately) or parsed.lhs != symbol:
-        raise ClaimsError(f"{claim.id}: expects '{symbol} = value' or '{symbol} \\approx value'")
-    value = sp.simplify(parsed.rhs / unit)
-    if not value.is_number or not value.is_positive:
-        raise ClaimsError(f"{claim.id}: {text!r} does not give a positive number in {unit}")
-    return value
+@cache
+def _rotation_rate() -> sp.Expr:
+    """Rotations per unit time ``1/T`` in ``r`` and ``u``, from the exact Jeffery period."""
+    return 1 / jeffery_period(swimmer_in_shear(), {E: shape_parameter(r)})
 
 
 @check("leishmania_rotation_rate")
@@ -144,17 +153,29 @@ def leishmania_rotation_rate(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """Rotations per second ``gamma/(2 pi (r + 1/r))`` from the exact Jeffery period.
 
     The aspect ratio and the shear rate are read from the printed statements
-    (``r \\approx 5.49``, ``u = \\SI{100}{\\per\\second}``), not from the data.
+    (``r \\approx 5.49``, ``u = \\SI{100}{\\per\\second}``), not from the data; a
+    relation other than ``=`` or ``\\approx`` is read as a set of values
+    (:func:`~kalman.claims.parameter_sets.value_set`), and the rate must be
+    within the tolerance at every pair of values.
     """
     _need(printed, 2, claim)
+    aspect = value_set(_relation(printed[0], r, claim), r)
+    shear = value_set(_relation(printed[1], u, claim), u, unit=1 / _second())
+    return decide_for_every_value(
+        aspect,
+        lambda r_value: decide_for_every_value(
+            shear, lambda u_value: _rate_at(claim, r_value, u_value)
+        ),
+    )
+
+
+def _rate_at(claim: Claim, aspect: sp.Expr, gamma: sp.Expr) -> Outcome:
+    """The rotation rate at one aspect ratio and shear rate against the stated one (40 digits)."""
     data = claim.data
-    aspect = _printed_value(printed[0], r, claim)
-    gamma = _printed_value(printed[1], u, claim, unit=1 / _second())
     stated = sp.Rational(str(data["rotations_per_second"]))
     tol = sp.Rational(str(data["relative_tolerance"]))
-    period = jeffery_period(swimmer_in_shear(), {E: shape_parameter(r)})
-    T = period.subs({r: aspect, u: gamma})
-    rate = 1 / T
+    formula = _rotation_rate()
+    rate = formula.subs({r: aspect, u: gamma})
     with mpmath.workdps(40):
         value = mpmath.mpf(sp.N(rate, 40))
         rel = abs(value - mpmath.mpf(sp.N(stated, 40))) / mpmath.mpf(sp.N(stated, 40))
@@ -162,13 +183,13 @@ def leishmania_rotation_rate(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     text = mpmath.nstr(value, 12)
     return Outcome(
         Verdict.CONFIRMED if ok else Verdict.REFUTED,
-        "exact Jeffery period 2 pi (r + 1/r)/|u| of a full turn, evaluated with mpmath",
+        "exact Jeffery period 2 pi (r + 1/r)/|u| of a full turn, evaluated with mpmath at 40 digits",
         f"{text} rotations per second (relative difference {mpmath.nstr(rel, 3)} to {stated})",
-        canonical(1 / period),
-        _meanings(period),
+        canonical(formula),
+        _meanings(formula),
         details={
             "rotations_per_second": mpmath.nstr(value, 30),
-            "period_seconds": mpmath.nstr(1 / value, 30),
+            "period_seconds": mpmath.nstr(1 / value, 30) if value != 0 else "no rotation",
             "half_turns_per_second": mpmath.nstr(2 * value, 30),
         },
         conclusion=""

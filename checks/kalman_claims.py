@@ -22,6 +22,7 @@ from kalman.analysis.faxen import (
     y,
 )
 from kalman.analysis.linearise import along_reference, linearise, reference_trajectory, u_bar
+from kalman.claims.parameter_sets import decide_for_every_value, value_set
 from kalman.claims.registry import (
     Claim,
     ClaimsError,
@@ -410,22 +411,20 @@ def full_controllability_nonzero_shear(claim: Claim, printed: tuple[str, ...]) -
     failed proof is not a refutation).
     """
     _need(printed, 1, claim)
-    hypothesis = parse_printed(printed[0], PAPER)
-    if not isinstance(hypothesis, sp.core.relational.Relational) or hypothesis.free_symbols != {
-        u_bar
-    }:
-        raise ClaimsError(
-            f"{claim.id}: expects a relation on \\bar{{u}}, such as \\bar{{u}} \\neq 0"
-        )
-    allowed = sp.solveset(hypothesis, u_bar, sp.S.Reals)
+    read = value_set(parse_printed(printed[0], PAPER), u_bar)
+    return decide_for_every_value(read, _full_rank_at, on_set=_full_rank_on)
+
+
+def _full_rank_at(value: sp.Expr) -> Outcome:
+    """Delta at one constant shear ``u_bar = value``: identically 0 at rest, else proved zero-free."""
     delta = _delta()
-    at_rest = kalman_determinant(linearise(swimmer_in_shear(), 0))
-    if sp.S.Zero in allowed:
+    if value == 0:
+        at_rest = kalman_determinant(linearise(swimmer_in_shear(), 0))
         witness_point = {s.name: "1/3" for s in sorted(delta.free_symbols - {u_bar}, key=str)}
         return Outcome(
             Verdict.REFUTED,
-            "solveset of the printed hypothesis; Delta of the linearisation at u_bar = 0",
-            f"the hypothesis allows u_bar = 0, where Delta = {sp.sstr(at_rest)} identically",
+            "exact: Delta of the linearisation at u_bar = 0",
+            f"Delta = {sp.sstr(at_rest)} identically at u_bar = 0",
             delta,
             _meanings(delta),
             witness=Witness(
@@ -434,6 +433,28 @@ def full_controllability_nonzero_shear(claim: Claim, printed: tuple[str, ...]) -
                 derived=mpmath.nstr(mpmath.mpf(sp.N(at_rest, 30)), 30),
             ),
         )
+    if _delta_never_zero(canonical(delta.subs(u_bar, value))):
+        return Outcome(
+            Verdict.CONFIRMED,
+            "exact factor analysis of Delta at the printed u_bar",
+            f"Delta has no zero at u_bar = {sp.sstr(value)}",
+            delta,
+            _meanings(delta),
+        )
+    return Outcome(
+        Verdict.INCONCLUSIVE,
+        "exact factor analysis of Delta (a proof that did not conclude)",
+        f"could not prove that Delta has no zero at u_bar = {sp.sstr(value)}; this is no refutation",
+        delta,
+        _meanings(delta),
+    )
+
+
+def _full_rank_on(allowed: sp.Set) -> Outcome | None:
+    """The proof that Delta has no zero for every ``u_bar != 0``, if ``allowed`` excludes 0."""
+    if allowed.contains(0) is not sp.false:
+        return None
+    delta = _delta()
     if not _delta_never_zero(delta):
         return Outcome(
             Verdict.INCONCLUSIVE,
