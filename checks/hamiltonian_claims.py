@@ -35,7 +35,12 @@ def hamiltonian_split(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """H0 and H1 compared exactly; H - (H0 + u H1) computed to name the p0 convention."""
     _need(printed, 2, claim)
     ham = _hamiltonian()
-    H0, H1 = (_expr(p) for p in printed)
+    # the printed values where they are given as equations; a relation such as '\\neq' states a
+    # property of the model's H0 or H1 (decided above), so the split is formed with the model's
+    H0, H1 = (
+        value if isinstance(value, sp.Expr) else derived
+        for value, derived in zip((_expr(p) for p in printed), (ham.H0, ham.H1))
+    )
     parts = [
         _decide(printed[0], PAPER.symbol("H_0"), ham.H0, what="H0"),
         _decide(printed[1], PAPER.symbol("H_1"), ham.H1, what="H1"),

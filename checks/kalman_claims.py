@@ -22,6 +22,7 @@ from kalman.analysis.faxen import (
     y,
 )
 from kalman.analysis.linearise import along_reference, linearise, reference_trajectory, u_bar
+from kalman.analysis.zero_set_witness import separating_point
 from kalman.claims.parameter_sets import decide_for_every_value, value_set
 from kalman.claims.registry import (
     Claim,
@@ -313,6 +314,46 @@ def _proved_nonzero_at_needle(factor: sp.Expr) -> bool:
     return factor.is_number and not is_zero(factor)
 
 
+#: the shape at which a witness of two different exceptional sets is sought (r = sqrt 3)
+WITNESS_SHAPE = sp.Rational(1, 2)
+
+
+def _separating_witness(printed_set, derived_set, minors, t) -> Outcome | None:
+    """A proved point of one exceptional set not in the other, at ``E = 1/2``, as a refutation.
+
+    For descriptions the exact comparison cannot take (a factor that is no
+    trigonometric polynomial, a relation ``\\neq``): the printed set does not
+    depend on the shape, so a difference at one shape refutes the claim for
+    every ``r``.  Angles are scanned over one period, positions over [-2, 2].
+    """
+    shape = {E: WITNESS_SHAPE}
+    found = separating_point(
+        printed_set.subs(shape),
+        derived_set.subs(shape),
+        (theta_bar_0, y_bar_0),
+        {theta_bar_0: (sp.S.Zero, 2 * sp.pi), y_bar_0: (-sp.Integer(2), sp.Integer(2))},
+    )
+    if found is None:
+        return None
+    point = {
+        s.name: f"in [{sp.sstr(v[0])}, {sp.sstr(v[1])}]" if isinstance(v, tuple) else sp.sstr(v)
+        for s, v in found.point.items()
+    }
+    where = "printed set only" if found.in_first else "derived set only"
+    return Outcome(
+        Verdict.REFUTED,
+        "rigorous witness of difference: mpmath interval arithmetic at 30 digits "
+        "(a sign change proves a zero; an enclosure excluding 0 proves a non-zero)",
+        f"the sets differ at E = {WITNESS_SHAPE}, {point} ({where}): {found.how}",
+        witness=Witness(
+            point={**point, "E": sp.sstr(WITNESS_SHAPE)},
+            printed="in the set" if found.in_first else "not in the set",
+            derived="not in the set" if found.in_first else "in the set",
+        ),
+        details={"minors along the reference": [sp.sstr(m) for m in minors]},
+    )
+
+
 @check("partial_controllability_exceptions")
 def partial_controllability_exceptions(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """Exceptional set of the (x, y) rank at u_bar = 0, compared exactly, for r in [1, inf) and the limit.
@@ -327,8 +368,8 @@ def partial_controllability_exceptions(claim: Claim, printed: tuple[str, ...]) -
     """
     _need(printed, 3, claim)
     cos_zero, sin_zero, y_zero = (parse_printed(p, PAPER) for p in printed)
-    if not all(isinstance(c, sp.Eq) for c in (cos_zero, sin_zero, y_zero)):
-        raise ClaimsError(f"{claim.id}: expects three equations")
+    if not all(isinstance(c, sp.Eq | sp.Ne) for c in (cos_zero, sin_zero, y_zero)):
+        raise ClaimsError(f"{claim.id}: expects three relations '=' or '\\neq'")
     rest = linearise(swimmer_in_shear(), 0)
     rank = kalman_rank(partial_kalman_matrix(rest, ["x", "y"]))
     line = reference_trajectory(rest)
@@ -350,6 +391,9 @@ def partial_controllability_exceptions(claim: Claim, printed: tuple[str, ...]) -
     )
     details = {"minors along the reference": [sp.sstr(m) for m in minors]}
     if finite is None:
+        witness = _separating_witness(printed_set, derived_set, minors, t)
+        if witness is not None:
+            return replace(witness, derived=derived_set, symbols=_meanings(derived_set))
         return Outcome(
             Verdict.INCONCLUSIVE,
             "exact zero-set comparison out of reach (a factor in both variables or an infinite solution set)",

@@ -123,6 +123,51 @@ def singular_arc_brackets(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     )
 
 
+def _unequal_link(
+    link: sp.core.relational.Relational,
+    terms: tuple[sp.Expr, sp.Expr],
+    values: tuple[sp.Expr, sp.Expr],
+    second: sp.Expr,
+) -> Outcome:
+    """A printed ``a \\neq b`` of the chain, decided from the values of its two sides.
+
+    On a singular arc d2H1/dt2 = 0; a printed ``0`` is that value, and so is a
+    term identically equal to d2H1/dt2.  Two sides that both vanish there, or
+    that are identically equal, refute the link; two computed sides not
+    identically equal confirm it (as ``=`` is decided identically); a printed 0
+    against a term not shown to vanish on singular arcs is not decided.
+    """
+    method = "CAS: the brackets of both sides computed from the model's Hamiltonian"
+    if not isinstance(link, sp.Ne):
+        return Outcome(
+            Verdict.INCONCLUSIVE, method, f"the order relation {sp.sstr(link)} is not decided"
+        )
+    on_arc_zero = [t == 0 or is_zero(v - second) for t, v in zip(terms, values)]
+    if all(on_arc_zero):
+        return Outcome(
+            Verdict.REFUTED,
+            method,
+            f"printed {sp.sstr(link)}: both sides vanish on a singular arc, where d2H1/dt2 = 0",
+            second,
+            _meanings(second),
+        )
+    if 0 in terms:
+        return Outcome(
+            Verdict.INCONCLUSIVE,
+            method,
+            f"printed {sp.sstr(link)}: whether the other side vanishes on singular arcs is not decided",
+        )
+    equal = is_zero(values[0] - values[1])
+    return Outcome(
+        Verdict.REFUTED if equal else Verdict.CONFIRMED,
+        method,
+        f"printed {sp.sstr(link)}: the two sides are "
+        f"{'identically equal' if equal else 'not identically equal'}",
+        canonical(values[0] - values[1]),
+        _meanings(values[0] - values[1]),
+    )
+
+
 @check("singular_control_zero")
 def singular_control_zero(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """The printed chain d2H1/dt2 = 0 = (brackets) decided link by link; its root in u computed.
@@ -139,8 +184,6 @@ def singular_control_zero(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     second = canonical(switching_derivatives(ham, 2)[2])
     links = relation_links(parse_printed(printed[0], PAPER), claim)
     terms = [links[0].lhs, *(link.rhs for link in links)]
-    if any(not isinstance(link, sp.Eq) for link in links):
-        raise ClaimsError(f"{claim.id}: expects a chain of equalities")
     # the value of each printed term on a singular arc: d2H1/dt2 there is 0, H1 and its rate too
     values = []
     for term in terms:
@@ -152,7 +195,7 @@ def singular_control_zero(claim: Claim, printed: tuple[str, ...]) -> Outcome:
             )
         else:
             values.append((sp.sstr(term), evaluate_brackets(term, ham)))
-    if not any(v is second for _, v in values):
+    if H1_DDOT not in terms:
         return Outcome(
             Verdict.REFUTED,
             "reading of the printed chain",
@@ -160,9 +203,14 @@ def singular_control_zero(claim: Claim, printed: tuple[str, ...]) -> Outcome:
             second,
             _meanings(second),
         )
+    # terms joined to d2H1/dt2 by '=' links each equal it; a '\\neq' link is decided on its own
+    segment = [0]
+    for link in links:
+        segment.append(segment[-1] + (0 if isinstance(link, sp.Eq) else 1))
+    home = terms.index(H1_DDOT)
     parts = []
-    for term, (name, value) in zip(terms, values):
-        if value is second:
+    for k, (term, (name, value)) in enumerate(zip(terms, values)):
+        if term == H1_DDOT or segment[k] != segment[home]:
             continue
         if term == 0:  # a printed 0 (not a term that evaluates to 0): the value on the arc
             parts.append(
@@ -176,6 +224,13 @@ def singular_control_zero(claim: Claim, printed: tuple[str, ...]) -> Outcome:
                     value, second, what=f"{name} = d2H1/dt2", symbols=_meanings(second)
                 )
             )
+    for k, link in enumerate(links):
+        pair = (terms[k], terms[k + 1]), (values[k][1], values[k + 1][1])
+        if not isinstance(link, sp.Eq):
+            parts.insert(0, _unequal_link(link, *pair, second))
+        elif segment[k] != segment[home]:
+            (_, _), (a, b) = pair
+            parts.append(compare_identity(a, b, what=sp.sstr(link), symbols=_meanings(a)))
     failed = [o for o in parts if o.verdict != Verdict.CONFIRMED]
     if failed:
         return failed[0]

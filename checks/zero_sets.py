@@ -8,8 +8,10 @@ factor in one variable is solved exactly (the angle on one period
 The set is then a finite union of products ``A x B``, and two sets are equal
 iff their slices agree at every angle that is a solution of some factor and at
 a generic angle: a finite, exact test.  Where a step is out of reach (a factor
-in both variables, a solution set that is not finite) the comparison returns
-``None`` and the caller reports evidence only.
+in both variables, a solution set that is not finite, a relation ``\\neq``) the
+comparison returns ``None``; the caller then looks for a proved witness of
+difference (:func:`kalman.analysis.zero_set_witness.separating_point`) and is
+inconclusive without one.
 """
 
 from __future__ import annotations
@@ -126,6 +128,8 @@ def compare_zero_sets(first, second, angle, position, never_zero) -> SetDifferen
     ``2 pi``-periodic in the angle is not a set of orientations: the point
     ``angle + 2 pi`` then separates the two descriptions.
     """
+    if any(c.has(sp.Ne, sp.Not) for c in (first, second)):
+        return None  # complements are not finite unions of products: out of reach here
     sets = [_products(c, angle, position, never_zero) for c in (first, second)]
     if any(p is None for p in sets):
         return None
