@@ -257,6 +257,8 @@ def _sde_terms(text: str, claim: Claim) -> tuple[sp.Symbol, sp.Expr, sp.Expr]:
     """State, drift and diffusion of a printed ``d X = a dt + b dW_t``, read term by term."""
     parsed = parse_printed(text, PAPER)
     time, wiener = PAPER.symbol("t"), PAPER.symbol("W_t")
+    if isinstance(parsed, sp.Ne):  # read as the equation it denies (the caller decides the '\\neq')
+        parsed = sp.Eq(parsed.lhs, parsed.rhs, evaluate=False)
     if not (isinstance(parsed, sp.Eq) and isinstance(parsed.lhs, Increment)):
         raise ClaimsError(f"{claim.id}: expects 'd X = a dt + b dW_t'")
     rhs = sp.expand(parsed.rhs)
@@ -286,6 +288,19 @@ def ito_stratonovich(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     drift_outcome = compare_identity(
         drift, rate, what=f"drift of d{state}", symbols=_meanings(rate)
     )
+    if isinstance(parse_printed(printed[0], PAPER), sp.Ne):
+        denied = drift_outcome.verdict == Verdict.CONFIRMED
+        return Outcome(
+            Verdict.REFUTED if denied else Verdict.INCONCLUSIVE,
+            "CAS: the drift of the printed equation against the model's rate",
+            f"the printed '\\neq' denies d{state} = a dt + b dW_t, whose drift is the model's "
+            "own rate, so the model does follow it"
+            if denied
+            else f"the printed '\\neq' denies an equation the model does not follow "
+            f"({drift_outcome.reason}); it states no Ito or Stratonovich reading",
+            rate,
+            _meanings(rate),
+        )
     if drift_outcome.verdict != Verdict.CONFIRMED:
         return drift_outcome
     correction = sp.simplify(sp.expand_trig(diffusion * sp.diff(diffusion, state) / 2))

@@ -2,15 +2,30 @@ r"""Mutation testing of checks: do they refute slightly wrong statements and acc
 
 A *mutant* is a single-point change of a printed formula (a sign, a numeric
 constant, ``\cos`` for ``\sin``, a dropped or added factor, exchanged
-subscripts, a flipped relation, swapped bounds).  A mutant that the reader
-parses to the same statement as the original, compared by canonical form, is
-*equivalent* and not counted.  A *rewrite* is the same statement printed in
-another form (expanded, factored, trigonometric identities applied), produced
-by :func:`~kalman.export.latex.to_latex` from the parsed original.
+subscripts, a flipped relation, swapped bounds).  A *rewrite* is the same
+statement printed in another form (expanded, factored, trigonometric identities
+applied, brackets by antisymmetry), produced by
+:func:`~kalman.export.latex.to_latex` from the parsed original.
 
-:func:`mutation_report` runs both through a claim's registered check: a
-mutant is *killed* when it is refuted, a rewrite *accepted* when it keeps the
-registered formula's verdict.
+:func:`mutation_report` runs both through a claim's registered check.  Each
+mutant falls in exactly one category (``docs/mutation.md``):
+
+* *unreadable*: the reader refuses it (not counted);
+* *equivalent*: proved the same statement as the original
+  (:func:`~kalman.claims.equivalence.same_statement`: canonical form, same zero
+  set, bracket antisymmetry, same law) -- not counted;
+* *true*: a different statement the harness proves true without the check --
+  for an identity claim a tautology ``a = a`` after bracket antisymmetry, or
+  the original once the brackets a caller proves zero in the model are dropped
+  (``zero_bracket``) -- not counted, reported;
+* *last digit*: for a claim of kind ``numerical`` (values read with a declared
+  tolerance), a change of the last printed digit; it may hold within the
+  tolerance, so it is reported with the check's verdict and reason (its
+  evaluation) and not counted; the leading digit is changed too, and counted;
+* *counted*: every other mutant -- *killed* when refuted, *refused* when the
+  check raises, *survived* otherwise.
+
+A rewrite is *accepted* when it keeps the registered formula's verdict.
 """
 
 from __future__ import annotations
@@ -18,13 +33,20 @@ from __future__ import annotations
 import re
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from decimal import Decimal
 
 import sympy as sp
 
-from kalman.claims.registry import Claim, Verdict, registered_check
+from kalman.claims.equivalence import (
+    bracket_normal_form,
+    same_statement,
+    tautology,
+    without_zero_terms,
+)
+from kalman.claims.registry import Claim, ClaimKind, Verdict, registered_check
 from kalman.errors import KalmanError
+from kalman.export.forms import Increment, PoissonBracket
 from kalman.export.latex import LatexParseError, Notation, parse_printed, to_latex
-from kalman.systems.canonical import canonical
 
 __all__ = ["ClaimMutations", "mutants", "mutation_report", "rewrites"]
 
@@ -33,35 +55,81 @@ _SWAPS = (
     (r"\text{min}", r"\text{max}"), (r"\text{max}", r"\text{min}"), ("<", ">"), (">", "<"),
     (r"\neq", "="), ("=", r"\neq"), (r"\dot{B}-A", r"\dot{B}+A"), ("-A", "+A"),
 )  # fmt: skip
-_NUMBER = re.compile(r"(?<![_^\\A-Za-z])\d+(?:\.\d+)?")
+_NUMBER = re.compile(r"\d+(?:\.\d+)?")
 _SIGN = re.compile(r"(?<![\\{(\[^_=])[+-]")
-_SYMBOL = re.compile(r"\\bar\{[a-z\\]+\}(?:_0)?|\b[xyEeu]\b")
+_SYMBOL = re.compile(r"\\bar\{[a-z\\]+\}(?:_0)?|\b[xyEeu]\b(?:\(t\))?")
 
 
-def mutants(latex: str) -> Iterator[tuple[str, str]]:
-    """``(kind, mutated latex)`` for every single-point mutation of ``latex``."""
+def _numbers(latex: str) -> Iterator[re.Match]:
+    """Printed numbers: not a subscript, superscript or digit of a name (``\\cos4`` counts)."""
+    for match in _NUMBER.finditer(latex):
+        start = match.start()
+        before = latex[start - 1] if start else ""
+        if before in ("_", "^", "\\", ".") or before.isdigit():
+            continue
+        if before.isalpha():
+            letters = start
+            while letters and latex[letters - 1].isalpha():
+                letters -= 1
+            if not (letters and latex[letters - 1] == "\\"):
+                continue  # a digit glued to a name, not after a command such as \approx
+        yield match
+
+
+def _bumped(value: str, digit: str) -> str:
+    """``value`` with its last (or leading) printed digit increased by one."""
+    number = Decimal(value)
+    exponent = number.adjusted() if digit == "leading" else number.as_tuple().exponent
+    return str(number + Decimal(1).scaleb(exponent))
+
+
+def mutants(latex: str, *, approximate: bool = False) -> Iterator[tuple[str, str]]:
+    """``(kind, mutated latex)`` for every distinct single-point mutation of ``latex``.
+
+    With ``approximate`` (values read with a tolerance) each number is changed
+    at its leading digit (kind ``constant``) and at its last digit (kind
+    ``last digit``); otherwise at its last digit (kind ``constant``).
+    """
+    seen = {latex}
+
+    def fresh(kind: str, text: str) -> Iterator[tuple[str, str]]:
+        if text not in seen:
+            seen.add(text)
+            yield kind, text
+
     for match in _SIGN.finditer(latex):
         flipped = "-" if match.group() == "+" else "+"
-        yield "sign", latex[: match.start()] + flipped + latex[match.end() :]
-    for match in _NUMBER.finditer(latex):
-        value = match.group()
-        bumped = str(int(value) + 1) if value.isdigit() else value + "1"
-        yield "constant", latex[: match.start()] + bumped + latex[match.end() :]
+        yield from fresh("sign", latex[: match.start()] + flipped + latex[match.end() :])
+    for match in _numbers(latex):
+        value, head, tail = match.group(), latex[: match.start()], latex[match.end() :]
+        if approximate:
+            yield from fresh("constant", head + _bumped(value, "leading") + tail)
+            yield from fresh("last digit", head + _bumped(value, "last") + tail)
+        else:
+            yield from fresh("constant", head + _bumped(value, "last") + tail)
     for old, new in _SWAPS:
         start = latex.find(old)
         if start >= 0:
             kind = "relation" if old in ("<", ">", "=", r"\neq") else "swap"
-            yield kind, latex[:start] + new + latex[start + len(old) :]
+            yield from fresh(kind, latex[:start] + new + latex[start + len(old) :])
     for match in _SYMBOL.finditer(latex):
-        yield "added factor", latex[: match.end()] + " " + match.group() + latex[match.end() :]
-        yield "dropped factor", latex[: match.start()] + "1" + latex[match.end() :]
+        added = latex[: match.end()] + " " + match.group() + latex[match.end() :]
+        yield from fresh("added factor", added)
+        before = latex[: match.start()].rstrip()
+        one = r"\cdot 1 " if before and (before[-1].isalnum() or before[-1] in "})") else "1 "
+        yield from fresh("dropped factor", latex[: match.start()] + one + latex[match.end() :])
+
+
+_FORMS = (PoissonBracket, Increment)
 
 
 def _leaves(parsed: sp.Basic, apply: Callable[[sp.Expr], sp.Expr]) -> sp.Basic:
-    if any(not isinstance(f, sp.sin | sp.cos) for f in parsed.atoms(sp.Function)):
-        raise TypeError("only trigonometric polynomials are rewritten")
+    if any(not isinstance(f, (sp.sin, sp.cos, *_FORMS)) for f in parsed.atoms(sp.Function)):
+        raise TypeError("only trigonometric polynomials, brackets and increments are rewritten")
     if isinstance(parsed, sp.core.relational.Relational):
         return parsed.func(apply(parsed.lhs), apply(parsed.rhs), evaluate=False)
+    if isinstance(parsed, sp.And):
+        return sp.And(*(_leaves(a, apply) for a in parsed.args), evaluate=False)
     if isinstance(parsed, sp.MatrixBase):
         return sp.ImmutableMatrix(parsed.applyfunc(apply))
     if isinstance(parsed, sp.Expr):
@@ -69,41 +137,58 @@ def _leaves(parsed: sp.Basic, apply: Callable[[sp.Expr], sp.Expr]) -> sp.Basic:
     raise TypeError("not rewritten")
 
 
+def _flipped_brackets(expr: sp.Expr) -> sp.Expr:
+    """Every bracket ``{F, G}`` written ``-{G, F}`` (antisymmetry)."""
+    return expr.replace(
+        lambda b: isinstance(b, PoissonBracket),
+        lambda b: -sp.Function("_Flip")(b.args[1], b.args[0]),
+    ).replace(lambda b: b.func.__name__ == "_Flip", lambda b: PoissonBracket(*b.args))
+
+
+_MARKS = {sp.Eq: "=", sp.Ne: r"\neq", sp.StrictLessThan: "<", sp.StrictGreaterThan: ">",
+          sp.LessThan: r"\leq", sp.GreaterThan: r"\geq"}  # fmt: skip
+
+
+def _printed(statement: sp.Basic, notation: Notation) -> str:
+    """:func:`to_latex`, with a chain ``a = b = c`` (a conjunction of links) printed as a chain."""
+    links = statement.args if isinstance(statement, sp.And) else ()
+    chained = (
+        links
+        and all(type(x) in _MARKS for x in links)
+        and all(x.rhs == y.lhs for x, y in zip(links, links[1:]))
+    )
+    if not chained:
+        return to_latex(statement, notation)
+    parts = [to_latex(links[0].lhs, notation)]
+    for link in links:
+        parts += [_MARKS[type(link)], to_latex(link.rhs, notation)]
+    return " ".join(parts)
+
+
 def rewrites(latex: str, notation: Notation) -> Iterator[tuple[str, str]]:
-    """``(kind, latex)`` of the same statement printed expanded, factored, with trig identities."""
+    """``(kind, latex)`` of the same statement: expanded, factored, trig identities, antisymmetry."""
     parsed = parse_printed(latex, notation)
-    for kind, apply in (
+    kinds = [
         ("expanded", sp.expand),
         ("factored", sp.factor),
         ("trigonometric identity", lambda e: sp.expand_trig(e)),
-    ):
+    ]
+    if parsed.has(PoissonBracket):
+        kinds.append(("bracket antisymmetry", _flipped_brackets))
+    seen = set()
+    for kind, apply in kinds:
         try:
-            yield kind, to_latex(_leaves(parsed, apply), notation)
+            text = _printed(_leaves(parsed, apply), notation)
         except (TypeError, KalmanError):
             continue
-
-
-def _same(a: sp.Basic, b: sp.Basic) -> bool:
-    """Proved equal by canonical form (relations side by side, matrices entrywise)."""
-    if type(a) is not type(b):
-        return False
-    if isinstance(a, sp.core.relational.Relational):
-        return _same(a.lhs, b.lhs) and _same(a.rhs, b.rhs)
-    if isinstance(a, sp.MatrixBase):
-        return a.shape == b.shape and all(_same(x, y) for x, y in zip(a, b))
-    if a == b:
-        return True
-    if isinstance(a, sp.Expr) and not a.has(sp.Piecewise):
-        try:
-            return canonical(a - b) == 0
-        except Exception:  # noqa: BLE001 -- a form canonical cannot reduce is not proved equal
-            return False
-    return False
+        if text not in seen:
+            seen.add(text)
+            yield kind, text
 
 
 @dataclass(frozen=True)
 class ClaimMutations:
-    """Counts for one claim (see the module docstring)."""
+    """Counts for one claim (categories in the module docstring)."""
 
     claim: str
     baseline: Verdict
@@ -111,55 +196,103 @@ class ClaimMutations:
     survived: tuple[str, ...]
     equivalent: int
     unreadable: int
-    refused: int
+    refused: tuple[str, ...]
     accepted: int
     rejected: tuple[str, ...]
+    true: tuple[str, ...] = ()
+    last_digit: tuple[str, ...] = ()
 
     @property
     def counted(self) -> int:
-        """Non-equivalent mutants that the reader parses."""
-        return self.killed + len(self.survived) + self.refused
+        """Mutants that count: readable, not proved equivalent or true, not a last digit."""
+        return self.killed + len(self.survived) + len(self.refused)
 
 
-def _verdict(claim: Claim, printed: tuple[str, ...]) -> Verdict | None:
+def _outcome(claim: Claim, printed: tuple[str, ...]):
     try:
-        return registered_check(claim.check)(claim, printed).verdict
+        return registered_check(claim.check)(claim, printed)
     except Exception:  # noqa: BLE001 -- a check that cannot take the input refuses it
         return None
 
 
-def mutation_report(claim: Claim, notation: Notation) -> ClaimMutations:
-    """Run every mutant and rewrite of every printed formula of ``claim`` through its check."""
-    baseline = _verdict(claim, claim.printed_latex)
-    killed = equivalent = unreadable = refused = accepted = 0
+def _proved_true(
+    claim: Claim, parsed: sp.Basic, original: sp.Basic, zero_bracket, time
+) -> str | None:
+    """Why the harness knows a mutant is true without its check, or ``None``."""
+    if claim.kind == ClaimKind.IDENTITY and tautology(parsed):
+        return "a tautology after bracket antisymmetry"
+    if zero_bracket is not None and parsed.has(PoissonBracket):
+        reduced, base = (
+            without_zero_terms(bracket_normal_form(s), zero_bracket) for s in (parsed, original)
+        )
+        if same_statement(reduced, base, time):
+            return "the registered statement once brackets the model proves zero are dropped"
+    return None
+
+
+def mutation_report(
+    claim: Claim,
+    notation: Notation,
+    *,
+    zero_bracket: Callable[[sp.Basic], bool] | None = None,
+) -> ClaimMutations:
+    """Run every mutant and rewrite of every printed formula of ``claim`` through its check.
+
+    Parameters
+    ----------
+    claim : Claim
+    notation : Notation
+        The paper's notation (its time symbol marks ``dt`` in stochastic equations).
+    zero_bracket : callable, optional
+        ``zero_bracket(bracket)`` is True only when the model's own brackets
+        prove that printed bracket identically zero (used for *true* mutants).
+    """
+    baseline = _outcome(claim, claim.printed_latex)
+    baseline = baseline.verdict if baseline is not None else None
+    time = notation.time_symbol
+    killed = equivalent = unreadable = accepted = 0
     survived: list[str] = []
+    refused: list[str] = []
     rejected: list[str] = []
+    true: list[str] = []
+    last_digit: list[str] = []
+    approximate = claim.kind == ClaimKind.NUMERICAL
     for index, latex in enumerate(claim.printed_latex):
         original = parse_printed(latex, notation)
-        for kind, text in mutants(latex):
+        for kind, text in mutants(latex, approximate=approximate):
             try:
                 parsed = parse_printed(text, notation)
             except LatexParseError:
                 unreadable += 1
                 continue
-            if _same(parsed, original):
+            if same_statement(parsed, original, time):
                 equivalent += 1
                 continue
             printed = (*claim.printed_latex[:index], text, *claim.printed_latex[index + 1 :])
-            verdict = _verdict(claim, printed)
-            if verdict is None:
-                refused += 1
-            elif verdict == Verdict.REFUTED:
+            why = _proved_true(claim, parsed, original, zero_bracket, time)
+            if why is not None:
+                true.append(f"{kind}: {text} ({why})")
+                continue
+            outcome = _outcome(claim, printed)
+            if kind == "last digit":
+                verdict = outcome.verdict.value if outcome else "refused"
+                reason = outcome.reason if outcome else ""
+                last_digit.append(f"{text}: {verdict}, {reason}")
+            elif outcome is None:
+                refused.append(f"{kind}: {text}")
+            elif outcome.verdict == Verdict.REFUTED:
                 killed += 1
             else:
-                survived.append(f"{kind}: {text}")
+                survived.append(f"{kind}: {text} ({outcome.verdict.value})")
         for kind, text in rewrites(latex, notation):
             printed = (*claim.printed_latex[:index], text, *claim.printed_latex[index + 1 :])
-            if _verdict(claim, printed) == baseline:
+            outcome = _outcome(claim, printed)
+            if outcome is not None and outcome.verdict == baseline:
                 accepted += 1
             else:
-                rejected.append(f"{kind}: {text}")
+                verdict = outcome.verdict.value if outcome else "refused"
+                rejected.append(f"{kind}: {text} ({verdict})")
     return ClaimMutations(
-        claim.id, baseline, killed, tuple(survived), equivalent, unreadable, refused, accepted,
-        tuple(rejected),
+        claim.id, baseline, killed, tuple(survived), equivalent, unreadable, tuple(refused),
+        accepted, tuple(rejected), tuple(true), tuple(last_digit),
     )  # fmt: skip

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import sympy as sp
+from sympy.physics.units.quantities import Quantity
 from sympy.printing.latex import LatexPrinter
 
 from kalman.export.forms import check_defined as _check_defined
@@ -121,6 +122,8 @@ class _RoundTripLatexPrinter(LatexPrinter):
     def _print(self, expr: object, **kwargs: object) -> str:
         if expr is sp.S.Exp1:  # its own ``_latex`` method would print ``e``
             return r"{\exp{\left(1 \right)}}"
+        if isinstance(expr, Quantity):  # its own ``_latex`` method would print ``\text{s}``
+            return self._print_Quantity(expr)
         if isinstance(expr, sp.Function):
             exponent = kwargs.pop("exp", None)
             braced = "{" + super()._print(expr, **kwargs) + "}"
@@ -129,6 +132,50 @@ class _RoundTripLatexPrinter(LatexPrinter):
 
     def _print_exp(self, expr: sp.Expr, exp: str | None = None) -> str:
         return rf"\exp{{\left({self._print(expr.args[0])} \right)}}"
+
+    # -- the printed forms of kalman.export.forms and siunitx quantities, as the reader reads them
+    def _print_PoissonBracket(self, expr: sp.Expr, exp: str | None = None) -> str:
+        first, second = (self._print(a) for a in expr.args)
+        return rf"\left\{{ {first}, {second} \right\}}"
+
+    def _print_Increment(self, expr: sp.Expr, exp: str | None = None) -> str:
+        return rf"\mathrm{{d}}{self._print(expr.args[0])}"
+
+    def _print_Approximately(self, expr: sp.Basic) -> str:
+        return rf"{self._print(expr.args[0])} \approx {self._print(expr.args[1])}"
+
+    def _print_Quantity(self, expr: sp.Expr) -> str:
+        return self._print_Mul(sp.Mul(sp.S.One, expr, evaluate=False))
+
+    def _print_Mul(self, expr: sp.Expr) -> str:
+        macros = _si_macros(expr)
+        if macros is None:
+            return super()._print_Mul(expr)
+        value, units = macros
+        return rf"\SI{{{self._print(value)}}}{{{units}}}"
+
+
+#: siunitx macros of the units the reader knows (:func:`kalman.export.forms.si_units`)
+_SI_MACROS = {"meter": r"\metre", "second": r"\second", "degree": r"\degree"}
+
+
+def _si_macros(expr: sp.Expr) -> tuple[sp.Expr, str] | None:
+    """``(value, units)`` of a product of a value and integer powers of known units, or None."""
+    if not expr.atoms(Quantity):
+        return None
+    value, macros = [], []
+    for factor in expr.args if isinstance(expr, sp.Mul) else (expr,):
+        base, power = factor.as_base_exp()
+        if isinstance(base, Quantity):
+            macro = _SI_MACROS.get(str(base.name))
+            if macro is None or not power.is_Integer:
+                return None
+            macros += [(r"\per" if power < 0 else "") + macro] * abs(int(power))
+        elif factor.atoms(Quantity):
+            return None
+        else:
+            value.append(factor)
+    return sp.Mul(*value), "".join(macros)
 
 
 def _printer(notation: Notation) -> _RoundTripLatexPrinter:
