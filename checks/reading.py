@@ -111,4 +111,6 @@ MODEL_DEPENDENCIES: dict[str, frozenset[str]] = {
     "hamiltonian_split": frozenset({"Faxén coefficient"}),
     "singular_arc_brackets": frozenset({"bracket sign", "Faxén coefficient"}),
     "ito_stratonovich": frozenset({"Faxén coefficient"}),
+    "leishmania_rotation_rate": frozenset({"Faxén coefficient", "shape relation"}),
+    "jeffery_period_monotone": frozenset({"Faxén coefficient", "shape relation"}),
 }

@@ -82,3 +82,85 @@ def test_a_mutated_shape_relation_changes_the_dependent_verdict():
         baseline["shape-parameter"][0] == "confirmed" and mutated["shape-parameter"][0] == "refuted"
     )
     assert mutated["faxen-shear"] == baseline["faxen-shear"]
+
+
+def _bench():
+    """The mutation benchmark module (its model-bracket predicate), loaded from its file."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / "mutation.py"
+    spec = importlib.util.spec_from_file_location("kalman_mutation_bench", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize(
+    "claim_id",
+    [
+        "singular-arc-brackets",
+        "full-controllability-nonzero-shear",
+        "leishmania-rotation-rate",
+        "sphere-orientation-independent",
+        "ito-stratonovich",
+    ],
+)
+def test_the_former_survivors_are_refuted_or_proved_harmless(claim_id):
+    """Every counted mutant of these claims is refuted; none is refused; every rewrite accepted."""
+    report = mutation_report(REGISTRY.get(claim_id), PAPER, zero_bracket=_bench().zero_bracket)
+    assert report.counted > 0 and report.survived == () and report.refused == ()
+    assert report.accepted > 0 and report.rejected == ()
+
+
+def test_bracket_mutants_true_by_antisymmetry_are_reported_apart():
+    """{{H1,H1},H0} = 0 is a tautology after antisymmetry: 'true', not counted, not a survivor."""
+    report = mutation_report(REGISTRY.get("singular-arc-brackets"), PAPER)
+    assert any(r"\{ \{ H_1, H_1 \}, H_0 \}" in text for text in report.true)
+
+
+def test_equivalence_is_proved_by_zero_sets_law_and_antisymmetry():
+    """Same zero set, same law and bracket antisymmetry prove equivalence; near misses do not."""
+    from kalman.claims.equivalence import same_statement, tautology
+    from kalman.export.latex import parse_printed
+
+    def same(a, b):
+        return same_statement(parse_printed(a, PAPER), parse_printed(b, PAPER), PAPER.time_symbol)
+
+    assert same(r"\bar{y}_0 \bar{y}_0 = 0", r"\bar{y}_0 = 0") == "same zero set (square-free parts)"
+    assert same(r"\bar{u} \bar{u} \neq 0", r"\bar{u} \neq 0") is not None
+    assert same(r"\bar{y}_0 (\bar{y}_0 - 1) = 0", r"\bar{y}_0 = 0") is None
+    assert same(r"\bar{u} \neq 0", r"\bar{u} = 0") is None
+    assert same("1 = 0", "0 = 0") is None
+    sde = REGISTRY.get("ito-stratonovich").printed_latex[0]
+    assert same(sde.replace(r"+ \sqrt{D}", r"- \sqrt{D}"), sde) == "same law (diffusion up to sign)"
+    assert same(sde.replace("-1 +", "1 +"), sde) is None
+    assert same(r"\{ \{ H_0, H_1 \}, H_0 \} = 0", r"\{ \{ H_1, H_0 \}, H_0 \} = 0") is not None
+    assert tautology(parse_printed(r"\{ \{ H_1, H_1 \}, H_0 \} = 0", PAPER))
+    assert not tautology(parse_printed(r"\{ \{ H_1, H_0 \}, H_0 \} = 0", PAPER))
+
+
+def test_approximate_values_are_mutated_at_their_leading_and_last_digit():
+    """'r \\approx 5.49' gives the counted 6.49 and the last-digit 5.50; exact claims only 5.50."""
+    approximate = dict((text, kind) for kind, text in mutants(r"r\approx5.49", approximate=True))
+    assert approximate[r"r\approx6.49"] == "constant"
+    assert approximate[r"r\approx5.50"] == "last digit"
+    exact = [text for kind, text in mutants(r"r\approx5.49") if kind == "constant"]
+    assert exact == [r"r\approx5.50"]
+
+
+def test_a_mutated_faxen_coefficient_changes_the_jeffery_claims():
+    """E -> 1.1 E in d theta/dt changes the rotation-rate and period-monotonicity results."""
+    from contextlib import ExitStack
+    from unittest import mock
+
+    harness = _model_harness()
+    claims = [REGISTRY.get("leishmania-rotation-rate"), REGISTRY.get("jeffery-period-monotone")]
+    baseline = harness._verdicts(claims)
+    with ExitStack() as stack:
+        for target, replacement in harness.MUTATIONS["Faxén coefficient"]:
+            stack.enter_context(mock.patch(target, replacement))
+        mutated = harness._verdicts(claims)
+    harness._clear_caches()
+    for claim in claims:
+        assert mutated[claim.id] != baseline[claim.id]

@@ -116,7 +116,12 @@ def mutants(latex: str, *, approximate: bool = False) -> Iterator[tuple[str, str
         added = latex[: match.end()] + " " + match.group() + latex[match.end() :]
         yield from fresh("added factor", added)
         before = latex[: match.start()].rstrip()
-        one = r"\cdot 1 " if before and (before[-1].isalnum() or before[-1] in "})") else "1 "
+        if re.search(r"\\[A-Za-z]+$", before):
+            one = "{1}"  # the argument of a command such as \cos
+        elif before and (before[-1].isalnum() or before[-1] in "})"):
+            one = r"\cdot 1 "
+        else:
+            one = "1 "
         yield from fresh("dropped factor", latex[: match.start()] + one + latex[match.end() :])
 
 
@@ -165,9 +170,38 @@ def _printed(statement: sp.Basic, notation: Notation) -> str:
     return " ".join(parts)
 
 
+def _disjoint(conditions: list[sp.Basic]) -> bool:
+    """Proved pairwise disjoint: each condition's solution set in its one real symbol."""
+    try:
+        sets = [c.as_set() for c in conditions]
+    except (NotImplementedError, TypeError, ValueError, AttributeError):
+        return False
+    symbols = {frozenset(c.free_symbols) for c in conditions}
+    return len(symbols) == 1 and all(
+        a.intersect(b) == sp.S.EmptySet for i, a in enumerate(sets) for b in sets[i + 1 :]
+    )
+
+
+def _case_rewrites(parsed: sp.Basic) -> Iterator[tuple[str, sp.Basic]]:
+    """A case law with its conditions mirrored, and its branches reversed where they are disjoint."""
+    if not (isinstance(parsed, sp.Eq) and isinstance(parsed.rhs, sp.Piecewise)):
+        return
+    pieces = parsed.rhs.args
+    if not all(isinstance(c, sp.core.relational.Relational) for _, c in pieces):
+        return
+    mirrored = sp.Piecewise(*[(v, c.reversed) for v, c in pieces], evaluate=False)
+    yield "conditions mirrored", sp.Eq(parsed.lhs, mirrored, evaluate=False)
+    if _disjoint([c for _, c in pieces]):
+        reordered = sp.Piecewise(*reversed(pieces), evaluate=False)
+        yield "disjoint branches reordered", sp.Eq(parsed.lhs, reordered, evaluate=False)
+
+
 def rewrites(latex: str, notation: Notation) -> Iterator[tuple[str, str]]:
-    """``(kind, latex)`` of the same statement: expanded, factored, trig identities, antisymmetry."""
+    """``(kind, latex)`` of the same statement: expanded, factored, trig identities, antisymmetry,
+    and for a case law its conditions mirrored and its disjoint branches reordered."""
     parsed = parse_printed(latex, notation)
+    for kind, statement in _case_rewrites(parsed):
+        yield kind, to_latex(statement, notation)
     kinds = [
         ("expanded", sp.expand),
         ("factored", sp.factor),

@@ -144,6 +144,17 @@ class _RoundTripLatexPrinter(LatexPrinter):
     def _print_Approximately(self, expr: sp.Basic) -> str:
         return rf"{self._print(expr.args[0])} \approx {self._print(expr.args[1])}"
 
+    def _print_Piecewise(self, expr: sp.Piecewise, exp: str | None = None) -> str:
+        rows = []
+        for value, condition in expr.args:
+            when = (
+                r"\text{otherwise}"
+                if condition is sp.true
+                else rf"\text{{if }} {self._print(condition)}"
+            )
+            rows.append(f"{self._print(value)} & {when}")
+        return r"\left\{ \begin{array}{l l} " + r" \\ ".join(rows) + r" \end{array} \right."
+
     def _print_Quantity(self, expr: sp.Expr) -> str:
         return self._print_Mul(sp.Mul(sp.S.One, expr, evaluate=False))
 
