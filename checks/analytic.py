@@ -175,16 +175,23 @@ def _rate_at(claim: Claim, aspect: sp.Expr, gamma: sp.Expr) -> Outcome:
     stated = sp.Rational(str(data["rotations_per_second"]))
     tol = sp.Rational(str(data["relative_tolerance"]))
     formula = _rotation_rate()
-    rate = formula.subs({r: aspect, u: gamma})
+    rate = sp.N(formula.subs({r: aspect, u: gamma}), 40)
+    turning = rate.is_real is not False  # 1/T is imaginary where the discriminant is negative
     with mpmath.workdps(40):
-        value = mpmath.mpf(sp.N(rate, 40))
+        value = mpmath.mpf(rate if turning else 0)
         rel = abs(value - mpmath.mpf(sp.N(stated, 40))) / mpmath.mpf(sp.N(stated, 40))
     ok = rel <= mpmath.mpf(sp.N(tol, 40))
     text = mpmath.nstr(value, 12)
     return Outcome(
         Verdict.CONFIRMED if ok else Verdict.REFUTED,
         "exact Jeffery period 2 pi (r + 1/r)/|u| of a full turn, evaluated with mpmath at 40 digits",
-        f"{text} rotations per second (relative difference {mpmath.nstr(rel, 3)} to {stated})",
+        f"{text} rotations per second (relative difference {mpmath.nstr(rel, 3)} to {stated})"
+        + (
+            ""
+            if turning
+            else ": the Jeffery discriminant is negative there, so the orientation equation "
+            "has fixed points and the cell makes no full turn"
+        ),
         canonical(formula),
         _meanings(formula),
         details={

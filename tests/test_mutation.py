@@ -164,3 +164,4 @@ def test_a_mutated_faxen_coefficient_changes_the_jeffery_claims():
     harness._clear_caches()
     for claim in claims:
         assert mutated[claim.id] != baseline[claim.id]
+    assert mutated["leishmania-rotation-rate"][0] == "refuted"  # no full turn: decided, no crash
