@@ -142,7 +142,6 @@ def _second() -> sp.Expr:
     return second
 
 
-@cache
 def _rotation_rate() -> sp.Expr:
     """Rotations per unit time ``1/T`` in ``r`` and ``u``, from the exact Jeffery period."""
     return 1 / jeffery_period(swimmer_in_shear(), {E: shape_parameter(r)})
@@ -161,20 +160,20 @@ def leishmania_rotation_rate(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     _need(printed, 2, claim)
     aspect = value_set(_relation(printed[0], r, claim), r)
     shear = value_set(_relation(printed[1], u, claim), u, unit=1 / _second())
+    formula = _rotation_rate()  # derived once per call, from the model as it is now
     return decide_for_every_value(
         aspect,
         lambda r_value: decide_for_every_value(
-            shear, lambda u_value: _rate_at(claim, r_value, u_value)
+            shear, lambda u_value: _rate_at(claim, formula, r_value, u_value)
         ),
     )
 
 
-def _rate_at(claim: Claim, aspect: sp.Expr, gamma: sp.Expr) -> Outcome:
+def _rate_at(claim: Claim, formula: sp.Expr, aspect: sp.Expr, gamma: sp.Expr) -> Outcome:
     """The rotation rate at one aspect ratio and shear rate against the stated one (40 digits)."""
     data = claim.data
     stated = sp.Rational(str(data["rotations_per_second"]))
     tol = sp.Rational(str(data["relative_tolerance"]))
-    formula = _rotation_rate()
     rate = sp.N(formula.subs({r: aspect, u: gamma}), 40)
     turning = rate.is_real is not False  # 1/T is imaginary where the discriminant is negative
     with mpmath.workdps(40):

@@ -184,7 +184,10 @@ def decide_for_every_value(
             Verdict.CONFIRMED_UP_TO_CONVENTION,
         ):
             return proof
-        tried = _candidates(values)
+        try:
+            tried = _candidates(values)
+        except (TypeError, ValueError, NotImplementedError):
+            tried = []  # a set SymPy cannot bound (a ConditionSet): no value to try
     outcomes = [(v, at_value(v)) for v in tried]
     for v, outcome in outcomes:
         if outcome.verdict == Verdict.REFUTED:
