@@ -83,9 +83,11 @@ def _shape(parsed: object) -> str:
     """What a parsed formula is, in words: a relation, an expression, an m x n matrix."""
     import sympy as sp
 
+    from kalman.export.forms import Approximately
+
     if isinstance(parsed, sp.MatrixBase):
         return f"a {parsed.rows}x{parsed.cols} matrix"
-    if isinstance(parsed, sp.core.relational.Relational):
+    if isinstance(parsed, sp.core.relational.Relational | Approximately):
         return "a relation"
     return "an expression"
 

@@ -146,3 +146,12 @@ def test_siunitx_quantities_print_as_the_reader_reads_them():
     assert text == r"u = \SI{100}{\per\second}"
     assert parse_printed(text, PAPER) == sp.Eq(u, 100 / second, evaluate=False)
     assert parse_printed(to_latex(3 * meter / second**2, PAPER), PAPER) == 3 * meter / second**2
+
+
+def test_the_command_line_takes_an_inequality_for_an_approximate_value(capsys):
+    """'kalman check --printed' accepts 'r > 5.49' where 'r \\approx 5.49' is registered."""
+    from kalman.cli import main
+
+    argv = ["check", "leishmania-rotation-rate", "--printed", "r > 5.49", "--printed"]
+    assert main([*argv, r"u = \SI{100}{\per\second}"]) == 0
+    assert "refuted" in capsys.readouterr().out
