@@ -155,3 +155,10 @@ def test_the_command_line_takes_an_inequality_for_an_approximate_value(capsys):
     argv = ["check", "leishmania-rotation-rate", "--printed", "r > 5.49", "--printed"]
     assert main([*argv, r"u = \SI{100}{\per\second}"]) == 0
     assert "refuted" in capsys.readouterr().out
+
+
+def test_a_sign_change_across_a_pole_is_no_zero():
+    """1/cos t changes sign at pi/2 without vanishing: no witness that its zero set is not empty."""
+    t = sp.Symbol("t", real=True)
+    ranges = {t: (sp.S.Zero, 2 * sp.pi)}
+    assert separating_point(sp.Eq(1 / sp.cos(t), 0), sp.Eq(t, 10), [t], ranges) is None

@@ -58,6 +58,13 @@ class SeparatingPoint:
 
 def _enclose(expr: sp.Basic, env: Mapping[sp.Symbol, object]):
     """An ``mpmath.iv`` enclosure of ``expr`` over the box ``env``; ``None`` if not supported."""
+    try:
+        return _enclosure(expr, env)
+    except (ArithmeticError, TypeError, ValueError):
+        return None
+
+
+def _enclosure(expr: sp.Basic, env: Mapping[sp.Symbol, object]):
     iv = mpmath.iv
     if isinstance(expr, sp.Symbol):
         return env.get(expr)
@@ -67,7 +74,7 @@ def _enclose(expr: sp.Basic, env: Mapping[sp.Symbol, object]):
         return iv.pi
     if expr is sp.E:
         return iv.e
-    args = [_enclose(a, env) for a in expr.args]
+    args = [_enclosure(a, env) for a in expr.args]
     if any(a is None for a in args):
         return None
     if isinstance(expr, sp.Add):
@@ -81,7 +88,7 @@ def _enclose(expr: sp.Basic, env: Mapping[sp.Symbol, object]):
         base, exponent = expr.args
         if exponent.is_Integer:
             return args[0] ** int(exponent)
-        if exponent == sp.S.Half:
+        if exponent == sp.S.Half and args[0].a >= 0:  # real and continuous on the box
             return iv.sqrt(args[0])
         return None
     functions = {sp.sin: iv.sin, sp.cos: iv.cos, sp.exp: iv.exp}
