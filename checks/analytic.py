@@ -265,6 +265,8 @@ def _sde_terms(text: str, claim: Claim) -> tuple[sp.Symbol, sp.Expr, sp.Expr]:
     time, wiener = PAPER.symbol("t"), PAPER.symbol("W_t")
     if isinstance(parsed, sp.Ne):  # read as the equation it denies (the caller decides the '\\neq')
         parsed = sp.Eq(parsed.lhs, parsed.rhs, evaluate=False)
+    if isinstance(parsed, sp.Eq) and isinstance(parsed.rhs, Increment):  # a dt + b dW = d X
+        parsed = parsed.reversed
     if not (isinstance(parsed, sp.Eq) and isinstance(parsed.lhs, Increment)):
         raise ClaimsError(f"{claim.id}: expects 'd X = a dt + b dW_t'")
     rhs = sp.expand(parsed.rhs)

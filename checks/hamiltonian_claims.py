@@ -22,7 +22,7 @@ from kalman.systems.canonical import canonical
 from kalman.systems.models import swimmer_in_shear
 
 from .notation import PAPER
-from .reading import _combine, _decide, _expr, _need
+from .reading import _combine, _decide, _expr, _need, named_first
 
 
 @cache
@@ -39,7 +39,10 @@ def hamiltonian_split(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     # property of the model's H0 or H1 (decided above), so the split is formed with the model's
     H0, H1 = (
         value if isinstance(value, sp.Expr) else derived
-        for value, derived in zip((_expr(p) for p in printed), (ham.H0, ham.H1))
+        for value, derived in zip(
+            (_expr(p, PAPER.symbol(n)) for p, n in zip(printed, ("H_0", "H_1"))),
+            (ham.H0, ham.H1),
+        )
     )
     parts = [
         _decide(printed[0], PAPER.symbol("H_0"), ham.H0, what="H0"),
@@ -71,8 +74,8 @@ def hamiltonian_split(claim: Claim, printed: tuple[str, ...]) -> Outcome:
 
 def _branches(text: str, claim: Claim) -> dict[str, sp.Expr] | str:
     """``{'<': value, '>': value, '=': value}`` of a printed ``u = {cases in H_1}``, or what is wrong."""
-    parsed = parse_printed(text, PAPER)
     control, h1 = PAPER.symbol("u"), PAPER.symbol("H_1")
+    parsed = named_first(parse_printed(text, PAPER), control)
     if not isinstance(parsed, sp.Eq | sp.Ne) or not isinstance(parsed.rhs, sp.Piecewise):
         raise ClaimsError(f"{claim.id}: expects 'u = <case array in H_1>'")
     if isinstance(parsed, sp.Ne):

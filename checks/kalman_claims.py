@@ -38,7 +38,7 @@ from kalman.systems.canonical import canonical, is_zero
 from kalman.systems.models import swimmer_in_shear
 
 from .notation import PAPER, theta_bar_0, y_bar_0
-from .reading import C, _decide, _expr, _meanings, _need
+from .reading import C, _decide, _expr, _meanings, _need, named_first
 from .zero_sets import compare_zero_sets
 
 
@@ -54,8 +54,8 @@ def _delta() -> sp.Expr:
 
 def _recursion(text: str, k: int) -> tuple[sp.Expr, sp.Expr] | str:
     """``(c1, c2)`` of a printed ``B_k = c1 dB_{k-1}/dt + c2 A B_{k-1}``, or what is wrong."""
-    parsed = parse_printed(text, PAPER)
     block = {0: "B", 1: "B_1", 2: "B_2"}
+    parsed = named_first(parse_printed(text, PAPER), PAPER.symbol(block[k]))
     rate = {0: r"\dot{B}", 1: r"\dot{B_1}"}
     if not isinstance(parsed, sp.Eq) or parsed.lhs != PAPER.symbol(block[k]):
         return f"the statement is not a definition of {block[k]}"

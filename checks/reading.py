@@ -25,9 +25,26 @@ def _meanings(expr: object) -> dict[str, str]:
     return {s.name: SYMBOL_MEANINGS.get(s.name, "") for s in expr.free_symbols}
 
 
-def _expr(text: str) -> sp.Expr:
-    """Parse a printed formula; an equation ``lhs = rhs`` gives ``rhs`` (its lhs is a name)."""
+def named_first(parsed: sp.Basic, name: sp.Basic) -> sp.Basic:
+    """A printed ``value R name`` as ``name R' value`` (sides exchanged); anything else as is."""
+    if (
+        isinstance(parsed, sp.core.relational.Relational)
+        and parsed.rhs == name
+        and parsed.lhs != name
+    ):
+        return parsed.reversed
+    return parsed
+
+
+def _expr(text: str, name: sp.Basic | None = None) -> sp.Expr:
+    """Parse a printed formula; an equation ``name = value`` gives ``value``.
+
+    Without ``name`` the left-hand side is taken as the name; with it, either
+    side may hold it (``value = name`` reads the same).
+    """
     parsed = parse_printed(text, PAPER)
+    if name is not None:
+        parsed = named_first(parsed, name)
     if isinstance(parsed, sp.Equality):
         return parsed.rhs
     return parsed

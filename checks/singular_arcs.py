@@ -12,6 +12,7 @@ from functools import cache
 import sympy as sp
 
 from kalman.analysis.pontryagin import hamiltonian, singular_control, switching_derivatives
+from kalman.claims.equivalence import chain_links
 from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check, compare_identity
 from kalman.export.forms import PoissonBracket
 from kalman.export.latex import parse_printed
@@ -50,12 +51,9 @@ def evaluate_brackets(expr: sp.Basic, ham) -> sp.Expr:
 
 def relation_links(parsed: sp.Basic, claim: Claim) -> list[sp.core.relational.Relational]:
     """The relations of a printed statement, left to right (one, or the links of a chain)."""
-    if isinstance(parsed, sp.core.relational.Relational):
-        return [parsed]
-    if isinstance(parsed, sp.And) and all(
-        isinstance(a, sp.core.relational.Relational) for a in parsed.args
-    ):
-        return list(parsed.args)
+    links = chain_links(parsed)
+    if links is not None:
+        return links
     raise ClaimsError(f"{claim.id}: expects a relation such as 'a = b', got {parsed}")
 
 

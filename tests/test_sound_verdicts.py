@@ -162,3 +162,30 @@ def test_a_sign_change_across_a_pole_is_no_zero():
     t = sp.Symbol("t", real=True)
     ranges = {t: (sp.S.Zero, 2 * sp.pi)}
     assert separating_point(sp.Eq(1 / sp.cos(t), 0), sp.Eq(t, 10), [t], ranges) is None
+
+
+def test_a_chain_read_right_to_left_is_decided_whole():
+    """'X = 0 = d2H1/dt2' with a wrong X is refuted (the sorted conjunction once hid X)."""
+    wrong = r"\{ \{ H_1, H_0 \}, H_0 \} + 7 u \{ \{ H_1, H_0 \}, H_1 \} = 0 = \ddot{H_1}"
+    right = wrong.replace("7 u", "u")
+    assert _run("singular-control-zero", 0, wrong).verdict == Verdict.REFUTED
+    assert _run("singular-control-zero", 0, right).verdict == Verdict.CONFIRMED
+
+
+@pytest.mark.parametrize(
+    ("claim_id", "index", "text"),
+    [
+        ("hamiltonian-split", 0, r"p_x \cos \theta + p_y \sin \theta = H_0"),
+        ("kalman-criterion", 0, r"\dot{B}-AB = B_1(t)"),
+        ("ito-stratonovich", 0, None),
+        ("command-law", 0, None),
+    ],
+)
+def test_a_statement_with_its_sides_exchanged_keeps_its_verdict(claim_id, index, text):
+    """'value = name' reads as 'name = value' in every check that names a quantity."""
+    claim = REGISTRY.get(claim_id)
+    if text is None:
+        lhs, rhs = claim.printed_latex[index].split("=", 1)
+        text = f"{rhs} = {lhs}"
+    before = registered_check(claim.check)(claim, claim.printed_latex).verdict
+    assert _run(claim_id, index, text).verdict == before

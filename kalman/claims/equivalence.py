@@ -36,7 +36,13 @@ from sympy.polys.polyerrors import BasePolynomialError
 from kalman.export.forms import Increment, PoissonBracket
 from kalman.systems.canonical import canonical
 
-__all__ = ["bracket_normal_form", "same_statement", "tautology", "without_zero_terms"]
+__all__ = [
+    "bracket_normal_form",
+    "chain_links",
+    "same_statement",
+    "tautology",
+    "without_zero_terms",
+]
 
 
 def _rebuild(expr: sp.Basic, args: list) -> sp.Basic:
@@ -74,12 +80,35 @@ def without_zero_terms(expr: sp.Basic, is_zero_term: Callable[[sp.Basic], bool])
     return _rebuild(expr, [without_zero_terms(a, is_zero_term) for a in expr.args])
 
 
-def _links(statement: sp.Basic) -> list[Relational] | None:
+def chain_links(statement: sp.Basic) -> list[Relational] | None:
+    """The links of a printed relation or chain ``a = b = c``, left to right; else ``None``.
+
+    The reader returns a chain as a conjunction, whose arguments SymPy sorts;
+    the printed order is recovered by following each link's right-hand side to
+    the next link's left-hand side (the first start, in SymPy's order, from
+    which every link is used).
+    """
     if isinstance(statement, Relational):
         return [statement]
-    if isinstance(statement, sp.And) and all(isinstance(a, Relational) for a in statement.args):
-        return list(statement.args)
-    return None
+    if not (
+        isinstance(statement, sp.And) and all(isinstance(a, Relational) for a in statement.args)
+    ):
+        return None
+    links = list(statement.args)
+    for start in range(len(links)):
+        order, rest = [links[start]], links[:start] + links[start + 1 :]
+        while rest:
+            following = next((x for x in rest if x.lhs == order[-1].rhs), None)
+            if following is None:
+                break
+            order.append(following)
+            rest.remove(following)
+        if not rest:
+            return order
+    return links
+
+
+_links = chain_links
 
 
 def _canonical_zero(expr: sp.Expr) -> bool:

@@ -39,13 +39,14 @@ import sympy as sp
 
 from kalman.claims.equivalence import (
     bracket_normal_form,
+    chain_links,
     same_statement,
     tautology,
     without_zero_terms,
 )
 from kalman.claims.registry import Claim, ClaimKind, Verdict, registered_check
 from kalman.errors import KalmanError
-from kalman.export.forms import Increment, PoissonBracket
+from kalman.export.forms import Approximately, Increment, PoissonBracket
 from kalman.export.latex import LatexParseError, Notation, parse_printed, to_latex
 
 __all__ = ["ClaimMutations", "mutants", "mutation_report", "rewrites"]
@@ -156,7 +157,7 @@ _MARKS = {sp.Eq: "=", sp.Ne: r"\neq", sp.StrictLessThan: "<", sp.StrictGreaterTh
 
 def _printed(statement: sp.Basic, notation: Notation) -> str:
     """:func:`to_latex`, with a chain ``a = b = c`` (a conjunction of links) printed as a chain."""
-    links = statement.args if isinstance(statement, sp.And) else ()
+    links = (chain_links(statement) or []) if isinstance(statement, sp.And) else []
     chained = (
         links
         and all(type(x) in _MARKS for x in links)
@@ -196,10 +197,25 @@ def _case_rewrites(parsed: sp.Basic) -> Iterator[tuple[str, sp.Basic]]:
         yield "disjoint branches reordered", sp.Eq(parsed.lhs, reordered, evaluate=False)
 
 
+def _exchanged(statement: sp.Basic) -> sp.Basic | None:
+    """``b R' a`` for ``a R b`` (``<`` becomes ``>``), a chain read right to left; else None."""
+    if isinstance(statement, sp.core.relational.Relational):
+        return statement.reversed
+    if isinstance(statement, Approximately):
+        return Approximately(statement.rhs, statement.lhs)
+    if isinstance(statement, sp.And) and all(type(x) in _MARKS for x in statement.args):
+        return sp.And(*(x.reversed for x in reversed(statement.args)), evaluate=False)
+    return None
+
+
 def rewrites(latex: str, notation: Notation) -> Iterator[tuple[str, str]]:
-    """``(kind, latex)`` of the same statement: expanded, factored, trig identities, antisymmetry,
-    and for a case law its conditions mirrored and its disjoint branches reordered."""
+    """``(kind, latex)`` of the same statement: sides exchanged, expanded, factored, trig
+    identities, antisymmetry, and for a case law its conditions mirrored and its disjoint
+    branches reordered."""
     parsed = parse_printed(latex, notation)
+    exchanged = _exchanged(parsed)
+    if exchanged is not None:
+        yield "sides exchanged", _printed(exchanged, notation)
     for kind, statement in _case_rewrites(parsed):
         yield kind, to_latex(statement, notation)
     kinds = [

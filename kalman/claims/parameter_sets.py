@@ -119,7 +119,7 @@ def value_set(
         )
     kind = sp.Eq if approximate else type(relation)
     solved = sp.solveset(kind(difference, 0), value, domain)
-    point = (approximate or kind is sp.Eq) and relation.lhs == symbol
+    point = (approximate or kind is sp.Eq) and symbol in (relation.lhs, relation.rhs)
     reason = "" if solved != sp.S.EmptySet else f"no value of {symbol} in {domain} satisfies it"
     return ValueSet(symbol, solved, text, point, reason)
 
