@@ -100,6 +100,7 @@ def _bench():
     "claim_id",
     [
         "singular-arc-brackets",
+        "singular-control-zero",
         "full-controllability-nonzero-shear",
         "leishmania-rotation-rate",
         "sphere-orientation-independent",
@@ -111,6 +112,15 @@ def test_the_former_survivors_are_refuted_or_proved_harmless(claim_id):
     report = mutation_report(REGISTRY.get(claim_id), PAPER, zero_bracket=_bench().zero_bracket)
     assert report.counted > 0 and report.survived == () and report.refused == ()
     assert report.accepted > 0 and report.rejected == ()
+
+
+def test_a_mutant_true_only_in_the_model_is_reported_apart():
+    """{{H1,H1},H0} + u {{H1,H0},H1}: the registered chain once the model's zero bracket is dropped."""
+    claim = REGISTRY.get("singular-control-zero")
+    without = mutation_report(claim, PAPER)
+    within = mutation_report(claim, PAPER, zero_bracket=_bench().zero_bracket)
+    assert len(within.true) == len(without.true) + 1
+    assert within.counted == without.counted - 1
 
 
 def test_bracket_mutants_true_by_antisymmetry_are_reported_apart():
