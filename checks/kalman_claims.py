@@ -22,6 +22,8 @@ from kalman.analysis.faxen import (
     y,
 )
 from kalman.analysis.linearise import along_reference, linearise, reference_trajectory, u_bar
+from kalman.analysis.zero_set_witness import separating_point
+from kalman.claims.parameter_sets import decide_for_every_value, value_set
 from kalman.claims.registry import (
     Claim,
     ClaimsError,
@@ -36,7 +38,7 @@ from kalman.systems.canonical import canonical, is_zero
 from kalman.systems.models import swimmer_in_shear
 
 from .notation import PAPER, theta_bar_0, y_bar_0
-from .reading import C, _decide, _expr, _meanings, _need
+from .reading import C, _decide, _expr, _meanings, _need, named_first
 from .zero_sets import compare_zero_sets
 
 
@@ -52,8 +54,8 @@ def _delta() -> sp.Expr:
 
 def _recursion(text: str, k: int) -> tuple[sp.Expr, sp.Expr] | str:
     """``(c1, c2)`` of a printed ``B_k = c1 dB_{k-1}/dt + c2 A B_{k-1}``, or what is wrong."""
-    parsed = parse_printed(text, PAPER)
     block = {0: "B", 1: "B_1", 2: "B_2"}
+    parsed = named_first(parse_printed(text, PAPER), PAPER.symbol(block[k]))
     rate = {0: r"\dot{B}", 1: r"\dot{B_1}"}
     if not isinstance(parsed, sp.Eq) or parsed.lhs != PAPER.symbol(block[k]):
         return f"the statement is not a definition of {block[k]}"
@@ -312,6 +314,46 @@ def _proved_nonzero_at_needle(factor: sp.Expr) -> bool:
     return factor.is_number and not is_zero(factor)
 
 
+#: the shape at which a witness of two different exceptional sets is sought (r = sqrt 3)
+WITNESS_SHAPE = sp.Rational(1, 2)
+
+
+def _separating_witness(printed_set, derived_set, minors, t) -> Outcome | None:
+    """A proved point of one exceptional set not in the other, at ``E = 1/2``, as a refutation.
+
+    For descriptions the exact comparison cannot take (a factor that is no
+    trigonometric polynomial, a relation ``\\neq``): the printed set does not
+    depend on the shape, so a difference at one shape refutes the claim for
+    every ``r``.  Angles are scanned over one period, positions over [-2, 2].
+    """
+    shape = {E: WITNESS_SHAPE}
+    found = separating_point(
+        printed_set.subs(shape),
+        derived_set.subs(shape),
+        (theta_bar_0, y_bar_0),
+        {theta_bar_0: (sp.S.Zero, 2 * sp.pi), y_bar_0: (-sp.Integer(2), sp.Integer(2))},
+    )
+    if found is None:
+        return None
+    point = {
+        s.name: f"in [{sp.sstr(v[0])}, {sp.sstr(v[1])}]" if isinstance(v, tuple) else sp.sstr(v)
+        for s, v in found.point.items()
+    }
+    where = "printed set only" if found.in_first else "derived set only"
+    return Outcome(
+        Verdict.REFUTED,
+        "rigorous witness of difference: mpmath interval arithmetic at 30 digits "
+        "(a sign change proves a zero; an enclosure excluding 0 proves a non-zero)",
+        f"the sets differ at E = {WITNESS_SHAPE}, {point} ({where}): {found.how}",
+        witness=Witness(
+            point={**point, "E": sp.sstr(WITNESS_SHAPE)},
+            printed="in the set" if found.in_first else "not in the set",
+            derived="not in the set" if found.in_first else "in the set",
+        ),
+        details={"minors along the reference": [sp.sstr(m) for m in minors]},
+    )
+
+
 @check("partial_controllability_exceptions")
 def partial_controllability_exceptions(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """Exceptional set of the (x, y) rank at u_bar = 0, compared exactly, for r in [1, inf) and the limit.
@@ -326,8 +368,8 @@ def partial_controllability_exceptions(claim: Claim, printed: tuple[str, ...]) -
     """
     _need(printed, 3, claim)
     cos_zero, sin_zero, y_zero = (parse_printed(p, PAPER) for p in printed)
-    if not all(isinstance(c, sp.Eq) for c in (cos_zero, sin_zero, y_zero)):
-        raise ClaimsError(f"{claim.id}: expects three equations")
+    if not all(isinstance(c, sp.Eq | sp.Ne) for c in (cos_zero, sin_zero, y_zero)):
+        raise ClaimsError(f"{claim.id}: expects three relations '=' or '\\neq'")
     rest = linearise(swimmer_in_shear(), 0)
     rank = kalman_rank(partial_kalman_matrix(rest, ["x", "y"]))
     line = reference_trajectory(rest)
@@ -349,6 +391,9 @@ def partial_controllability_exceptions(claim: Claim, printed: tuple[str, ...]) -
     )
     details = {"minors along the reference": [sp.sstr(m) for m in minors]}
     if finite is None:
+        witness = _separating_witness(printed_set, derived_set, minors, t)
+        if witness is not None:
+            return replace(witness, derived=derived_set, symbols=_meanings(derived_set))
         return Outcome(
             Verdict.INCONCLUSIVE,
             "exact zero-set comparison out of reach (a factor in both variables or an infinite solution set)",
@@ -410,22 +455,20 @@ def full_controllability_nonzero_shear(claim: Claim, printed: tuple[str, ...]) -
     failed proof is not a refutation).
     """
     _need(printed, 1, claim)
-    hypothesis = parse_printed(printed[0], PAPER)
-    if not isinstance(hypothesis, sp.core.relational.Relational) or hypothesis.free_symbols != {
-        u_bar
-    }:
-        raise ClaimsError(
-            f"{claim.id}: expects a relation on \\bar{{u}}, such as \\bar{{u}} \\neq 0"
-        )
-    allowed = sp.solveset(hypothesis, u_bar, sp.S.Reals)
+    read = value_set(parse_printed(printed[0], PAPER), u_bar)
+    return decide_for_every_value(read, _full_rank_at, on_set=_full_rank_on)
+
+
+def _full_rank_at(value: sp.Expr) -> Outcome:
+    """Delta at one constant shear ``u_bar = value``: identically 0 at rest, else proved zero-free."""
     delta = _delta()
-    at_rest = kalman_determinant(linearise(swimmer_in_shear(), 0))
-    if sp.S.Zero in allowed:
+    if value == 0:
+        at_rest = kalman_determinant(linearise(swimmer_in_shear(), 0))
         witness_point = {s.name: "1/3" for s in sorted(delta.free_symbols - {u_bar}, key=str)}
         return Outcome(
             Verdict.REFUTED,
-            "solveset of the printed hypothesis; Delta of the linearisation at u_bar = 0",
-            f"the hypothesis allows u_bar = 0, where Delta = {sp.sstr(at_rest)} identically",
+            "exact: Delta of the linearisation at u_bar = 0",
+            f"Delta = {sp.sstr(at_rest)} identically at u_bar = 0",
             delta,
             _meanings(delta),
             witness=Witness(
@@ -434,6 +477,28 @@ def full_controllability_nonzero_shear(claim: Claim, printed: tuple[str, ...]) -
                 derived=mpmath.nstr(mpmath.mpf(sp.N(at_rest, 30)), 30),
             ),
         )
+    if _delta_never_zero(canonical(delta.subs(u_bar, value))):
+        return Outcome(
+            Verdict.CONFIRMED,
+            "exact factor analysis of Delta at the printed u_bar",
+            f"Delta has no zero at u_bar = {sp.sstr(value)}",
+            delta,
+            _meanings(delta),
+        )
+    return Outcome(
+        Verdict.INCONCLUSIVE,
+        "exact factor analysis of Delta (a proof that did not conclude)",
+        f"could not prove that Delta has no zero at u_bar = {sp.sstr(value)}; this is no refutation",
+        delta,
+        _meanings(delta),
+    )
+
+
+def _full_rank_on(allowed: sp.Set) -> Outcome | None:
+    """The proof that Delta has no zero for every ``u_bar != 0``, if ``allowed`` excludes 0."""
+    if allowed.contains(0) is not sp.false:
+        return None
+    delta = _delta()
     if not _delta_never_zero(delta):
         return Outcome(
             Verdict.INCONCLUSIVE,
