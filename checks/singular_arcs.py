@@ -32,6 +32,17 @@ def _hamiltonian():
     return hamiltonian(swimmer_in_shear())
 
 
+_RELATION_SIGNS = {sp.Eq: "=", sp.Ne: "!=", sp.Lt: "<", sp.Le: "<=", sp.Gt: ">", sp.Ge: ">="}
+
+
+def _relation_text(link: sp.Basic) -> str:
+    """``lhs = rhs`` (or ``!=``, ``<``, ...) for a reason, instead of SymPy's ``Eq(lhs, rhs)``."""
+    sign = _RELATION_SIGNS.get(type(link))
+    if sign is None:
+        return sp.sstr(link)
+    return f"{sp.sstr(link.lhs)} {sign} {sp.sstr(link.rhs)}"
+
+
 def _meanings(expr: object) -> dict[str, str]:
     if not isinstance(expr, sp.Basic):
         return {}
@@ -86,7 +97,7 @@ def singular_arc_brackets(claim: Claim, printed: tuple[str, ...]) -> Outcome:
             link,
             evaluate_brackets(link.lhs, ham),
             evaluate_brackets(link.rhs, ham),
-            f"printed {sp.sstr(link)}",
+            f"printed {_relation_text(link)}",
         )
         for link in links
     ]
@@ -138,14 +149,16 @@ def _unequal_link(
     method = "CAS: the brackets of both sides computed from the model's Hamiltonian"
     if not isinstance(link, sp.Ne):
         return Outcome(
-            Verdict.INCONCLUSIVE, method, f"the order relation {sp.sstr(link)} is not decided"
+            Verdict.INCONCLUSIVE,
+            method,
+            f"the order relation {_relation_text(link)} is not decided",
         )
     on_arc_zero = [t == 0 or is_zero(v - second) for t, v in zip(terms, values)]
     if all(on_arc_zero):
         return Outcome(
             Verdict.REFUTED,
             method,
-            f"printed {sp.sstr(link)}: both sides vanish on a singular arc, where d2H1/dt2 = 0",
+            f"printed {_relation_text(link)}: both sides vanish on a singular arc, where d2H1/dt2 = 0",
             second,
             _meanings(second),
         )
@@ -153,13 +166,13 @@ def _unequal_link(
         return Outcome(
             Verdict.INCONCLUSIVE,
             method,
-            f"printed {sp.sstr(link)}: whether the other side vanishes on singular arcs is not decided",
+            f"printed {_relation_text(link)}: whether the other side vanishes on singular arcs is not decided",
         )
     equal = is_zero(values[0] - values[1])
     return Outcome(
         Verdict.REFUTED if equal else Verdict.CONFIRMED,
         method,
-        f"printed {sp.sstr(link)}: the two sides are "
+        f"printed {_relation_text(link)}: the two sides are "
         f"{'identically equal' if equal else 'not identically equal'}",
         canonical(values[0] - values[1]),
         _meanings(values[0] - values[1]),
@@ -228,7 +241,7 @@ def singular_control_zero(claim: Claim, printed: tuple[str, ...]) -> Outcome:
             parts.insert(0, _unequal_link(link, *pair, second))
         elif segment[k] != segment[home]:
             (_, _), (a, b) = pair
-            parts.append(compare_identity(a, b, what=sp.sstr(link), symbols=_meanings(a)))
+            parts.append(compare_identity(a, b, what=_relation_text(link), symbols=_meanings(a)))
     failed = [o for o in parts if o.verdict != Verdict.CONFIRMED]
     if failed:
         return failed[0]

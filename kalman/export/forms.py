@@ -53,6 +53,10 @@ class PoissonBracket(sp.Function):
     def eval(cls, first: sp.Basic, second: sp.Basic) -> None:
         return None
 
+    def _sympystr(self, printer) -> str:
+        """``{F, G}``, as it is printed (the text of reasons and records)."""
+        return "{" + ", ".join(printer._print(a) for a in self.args) + "}"
+
 
 class Increment(sp.Function):
     """The differential ``d X`` of a printed stochastic or differential equation (an increment)."""
