@@ -13,10 +13,10 @@ from kalman.analysis.singular import singular_feedback
 from kalman.errors import ParameterError
 from kalman.numerics.arcs import Arc, cached_hamiltonian
 from kalman.numerics.examples import EXAMPLES, cross_current, jet
+from kalman.numerics.global_step import arcs_from_transcription, transcribe_min_time
 from kalman.numerics.mintime import MinTimeProblem, SearchOptions, solve_min_time
 from kalman.numerics.search import _optimality
 from kalman.numerics.solution import UncertifiedError
-from kalman.numerics.transcription import arcs_from_transcription, transcribe_min_time
 from kalman.systems.models import swimmer_in_flow, swimmer_in_shear
 
 THETA = sp.Symbol("theta", real=True)

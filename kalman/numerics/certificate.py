@@ -5,7 +5,7 @@ satisfies the necessary conditions of the maximum principle listed below, to
 the stated tolerances.  It does not prove optimality: an extremal may be a
 local optimum or not optimal at all.  What is known beyond it is stated by
 :attr:`kalman.numerics.solution.MinTimeSolution.optimality` (the comparison
-with the global step of :mod:`kalman.numerics.transcription`).
+with the global step of :mod:`kalman.numerics.global_step`).
 
 Given a problem and a candidate (its arcs), the certificate rebuilds the
 trajectory and the costate independently of the solver that produced the

@@ -4,7 +4,7 @@ The solver is split by concept: :mod:`kalman.numerics.problem` (the problem),
 :mod:`kalman.numerics.solution` (options and results),
 :mod:`kalman.numerics.shooting` (batched shooting on arc sequences),
 :mod:`kalman.numerics.search` (:func:`solve_min_time`),
-:mod:`kalman.numerics.transcription` (the global step),
+:mod:`kalman.numerics.global_step` (the global step),
 :mod:`kalman.numerics.certificate` (the Pontryagin certificate) and
 :mod:`kalman.numerics.families` (continuation over parameter sweeps).
 """

@@ -26,7 +26,7 @@ arc durations, and for every sequence up to a length:
    time, and returns the fastest certified one, with the other local
    extremals as runners-up and a record of the search;
 5. where the arcs are integrated numerically, a coarse direct transcription
-   (:mod:`kalman.numerics.transcription`, the global step) first seeds the
+   (:mod:`kalman.numerics.global_step`, the global step) first seeds the
    search with the arc structure of its control, and afterwards its ``T`` is
    compared with the answer: :attr:`MinTimeSolution.optimality` says whether
    a faster control was found (then the answer is *not* the global optimum).
@@ -51,6 +51,11 @@ import numpy as np
 from kalman.errors import ParameterError
 from kalman.numerics.arcs import IntegratedArcs, ShearSwimmerArcs, propagator_for
 from kalman.numerics.certificate import certify
+from kalman.numerics.global_step import (
+    Transcription,
+    arcs_from_transcription,
+    transcribe_min_time,
+)
 from kalman.numerics.problem import MinTimeProblem
 from kalman.numerics.shooting import (
     _arcs,
@@ -72,11 +77,6 @@ from kalman.numerics.solution import (
     SequenceCoverage,
     UncertifiedError,
     sample_trajectory,
-)
-from kalman.numerics.transcription import (
-    Transcription,
-    arcs_from_transcription,
-    transcribe_min_time,
 )
 
 __all__ = ["solve_min_time"]

@@ -19,9 +19,9 @@ import numpy as np
 from kalman.errors import KalmanError, ModelError, ParameterError
 from kalman.numerics.arcs import Arc, ShearSwimmerArcs, propagator_for
 from kalman.numerics.certificate import Certificate
+from kalman.numerics.global_step import Transcription
 from kalman.numerics.problem import MinTimeProblem
 from kalman.numerics.simulate import PiecewiseConstant, Trajectory
-from kalman.numerics.transcription import Transcription
 from kalman.systems.system import numeric_parameter
 
 __all__ = [
@@ -73,7 +73,7 @@ class SearchOptions:
         Certificates also re-integrate the control with DOP853.
     global_step : {"auto", "on", "off"}
         Whether to run the coarse direct transcription
-        (:func:`kalman.numerics.transcription.transcribe_min_time`) that seeds
+        (:func:`kalman.numerics.global_step.transcribe_min_time`) that seeds
         the search and checks its answer; "auto" runs it where the arcs are
         integrated numerically and skips it where they have closed forms.
     global_intervals : int
@@ -260,7 +260,7 @@ class MinTimeSolution:
         ``p(0)`` from the shooting (normal scaling ``p0 = -1``).
     optimality : str
         What this run established beyond the necessary conditions: whether
-        the global step (:mod:`kalman.numerics.transcription`) ran, and whether
+        the global step (:mod:`kalman.numerics.global_step`) ran, and whether
         it found a faster control (then the answer is said not to be optimal).
     transcription : Transcription or None
         The global step's best point, when it ran.
