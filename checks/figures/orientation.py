@@ -47,8 +47,9 @@ ASPECT_RATIO = 1.5
 HEADINGS: tuple[float, ...] = tuple(k * math.pi / 8 for k in range(16))
 #: the control bound (|u| <= 5)
 U_BOUND = 5.0
-#: the search of each heading
-OPTIONS = SearchOptions(max_arcs=5, starts=20)
+#: the search of each heading (the claim reads the headings modulo 2 pi and pi itself, from
+#: the whole family: :func:`times_modulo`)
+OPTIONS = SearchOptions(max_arcs=5, starts=20, other_readings=False)
 #: samples of each path (uniform in time)
 PATH_SAMPLES = 301
 

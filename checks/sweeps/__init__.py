@@ -70,7 +70,9 @@ def orientation_point(
         problem.parameters, periodic=problem.periodic,
     )  # fmt: skip
     try:
-        solution = solve_min_time(problem, SearchOptions(max_arcs=max_arcs, starts=starts))
+        solution = solve_min_time(
+            problem, SearchOptions(max_arcs=max_arcs, starts=starts, other_readings=False)
+        )
     except KalmanError as exc:
         return {"minimum_time": math.nan, "arcs": math.nan, "status": type(exc).__name__}
     return {"minimum_time": solution.T, "arcs": len(solution.arcs), "status": "certified"}

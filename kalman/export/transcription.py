@@ -137,7 +137,7 @@ def straight_line_time(problem: MinTimeLike) -> float:
     The distance is Euclidean over the targeted, non-periodic states; ``1.0``
     when it vanishes (e.g. only a heading is prescribed).
     """
-    periodic = set(getattr(problem, "periodic", ()))
+    periodic = set(getattr(problem, "periodic", ())) | set(getattr(problem, "angle_periods", {}))
     missing = sorted(set(problem.target) - set(problem.initial))
     if missing:
         raise ModelError(f"initial: needs a value for every targeted state, missing {missing}")
@@ -181,7 +181,7 @@ class _Specification:
     u_min: float
     u_max: float
     z0: np.ndarray
-    terminal: tuple[tuple[int, float, bool], ...]  # (state index, value, periodic)
+    terminal: tuple[tuple[int, float, float], ...]  # (state index, value, period or 0)
     t_max: float | None
     field: ca.Function
 
@@ -201,8 +201,13 @@ def _specification(problem: MinTimeLike) -> _Specification:
         raise ModelError("target: must prescribe at least one state")
     target_index = system.state_indices([name for name, _ in targets])
     periodic = set(getattr(problem, "periodic", ()))
+    periods = getattr(problem, "angle_periods", {})
     terminal = tuple(
-        (i, numeric_parameter(f"target[{name!r}]", v), name in periodic)
+        (
+            i,
+            numeric_parameter(f"target[{name!r}]", v),
+            periods.get(name, 2 * math.pi * (name in periodic)),
+        )
         for i, (name, v) in zip(target_index, targets)
     )
     t_max = None if problem.t_max is None else numeric_parameter("t_max", problem.t_max)
@@ -212,10 +217,10 @@ def _specification(problem: MinTimeLike) -> _Specification:
     return _Specification(lo, hi, z0, terminal, t_max, f)
 
 
-def _terminal_gap(final: object, value: float, periodic: bool) -> object:
-    """``z_i(T) - target_i``, or ``sin((z_i(T) - target_i) / 2)`` for an angle."""
+def _terminal_gap(final: object, value: float, period: float) -> object:
+    """``z_i(T) - target_i``, or ``sin(pi (z_i(T) - target_i) / period)`` for an angle."""
     gap = final - value
-    return ca.sin(gap / 2) if periodic else gap
+    return ca.sin(math.pi * gap / period) if period else gap
 
 
 def _rk4(f: ca.Function, n: int, substeps: int, N: int) -> ca.Function:

@@ -51,6 +51,7 @@ def problem_content(problem: MinTimeProblem) -> str:
             f"parameters {sorted(problem.parameters.items())!r}",
             f"t_max {problem.t_max!r}",
             f"periodic {problem.periodic!r}",
+            f"angles {sorted(problem.angles.items())!r}",
         ]
     )
 

@@ -11,6 +11,7 @@ The solver is split by concept: :mod:`kalman.numerics.problem` (the problem),
 
 from __future__ import annotations
 
+from kalman.numerics.angle_readings import OtherReading
 from kalman.numerics.families import FamilySolution, solve_family
 from kalman.numerics.problem import MinTimeProblem
 from kalman.numerics.search import solve_min_time
@@ -33,6 +34,7 @@ __all__ = [
     "InfeasibleError",
     "MinTimeProblem",
     "MinTimeSolution",
+    "OtherReading",
     "SearchCoverage",
     "SearchOptions",
     "SequenceCoverage",

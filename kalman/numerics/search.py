@@ -43,12 +43,14 @@ certificates) takes a few hundredths of a second.  :func:`solve_family`
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
 import numpy as np
 
 from kalman.errors import ParameterError
+from kalman.numerics.angle_readings import other_readings
 from kalman.numerics.arcs import IntegratedArcs, ShearSwimmerArcs, propagator_for
 from kalman.numerics.certificate import certify
 from kalman.numerics.global_step import (
@@ -290,7 +292,7 @@ def solve_min_time(
         )
     winner, entry = best
     trajectory_end = sample_trajectory(problem, winner.arcs, 2).final()
-    return MinTimeSolution(
+    solution = MinTimeSolution(
         problem=problem,
         T=winner.T,
         arcs=winner.arcs,
@@ -303,3 +305,8 @@ def solve_min_time(
         transcription=transcription,
         wall_time=time.perf_counter() - started,
     )
+    if not (options.other_readings and problem.angles):
+        return solution
+    alone = dataclasses.replace(options, other_readings=False)
+    readings = other_readings(problem, solution, lambda other: solve_min_time(other, alone))
+    return dataclasses.replace(solution, readings=readings, wall_time=time.perf_counter() - started)

@@ -17,6 +17,7 @@ from typing import Literal
 import numpy as np
 
 from kalman.errors import KalmanError, ModelError, ParameterError
+from kalman.numerics.angle_readings import OtherReading
 from kalman.numerics.arcs import Arc, ShearSwimmerArcs, propagator_for
 from kalman.numerics.certificate import Certificate
 from kalman.numerics.global_step import Transcription
@@ -78,6 +79,10 @@ class SearchOptions:
         integrated numerically and skips it where they have closed forms.
     global_intervals : int
         Control intervals of that transcription.
+    other_readings : bool
+        Also answer the problem with each angle target read the other ways
+        the model allows (:func:`kalman.numerics.angle_readings.other_readings`;
+        a new search where the answer found does not settle it).
     seeds : tuple of tuple of Arc
         Extra starting points (e.g. the optima of neighbouring problems, for
         continuation); their sequences are searched even when longer than
@@ -95,6 +100,7 @@ class SearchOptions:
     seeds: tuple[tuple[Arc, ...], ...] = ()
     global_step: Literal["auto", "on", "off"] = "auto"
     global_intervals: int = 16
+    other_readings: bool = True
 
     def __post_init__(self) -> None:
         if self.global_step not in ("auto", "on", "off"):
@@ -264,6 +270,9 @@ class MinTimeSolution:
         it found a faster control (then the answer is said not to be optimal).
     transcription : Transcription or None
         The global step's best point, when it ran.
+    readings : tuple of OtherReading
+        The answers with the angle targets read the other ways the model
+        allows (``SearchOptions.other_readings``; empty without angle targets).
     wall_time : float
         Seconds spent (search and certificates); not deterministic.
     """
@@ -278,7 +287,18 @@ class MinTimeSolution:
     costate_initial: np.ndarray
     optimality: str = ""
     transcription: Transcription | None = None
+    readings: tuple[OtherReading, ...] = ()
     wall_time: float = field(default=0.0, compare=False)
+
+    def summary(self) -> str:
+        """What was found: ``T``, the arcs, the optimality statement and the other readings."""
+        lines = [
+            f"T = {self.T:.12g}, arcs {'-'.join(self.kinds)}",
+            f"certificate: {self.certificate.summary()}",
+            f"optimality: {self.optimality}",
+        ]
+        lines += [f"  {r}" for r in self.readings]
+        return "\n".join(lines)
 
     @property
     def kinds(self) -> tuple[str, ...]:
