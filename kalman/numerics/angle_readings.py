@@ -19,62 +19,19 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import sympy as sp
 
 from kalman.errors import KalmanError
 from kalman.numerics.problem import ANGLE_READINGS, MinTimeProblem, shift_invariant
+from kalman.numerics.solution import MinTimeSolution, OtherReading, spoken_reading
 
-if TYPE_CHECKING:
-    from kalman.numerics.solution import MinTimeSolution
-
-__all__ = ["OtherReading", "other_readings"]
+__all__ = ["admissible_readings", "other_readings"]
 
 #: a final angle within this of a target of the finer reading meets it
 MEETS = 1e-9
 #: relative difference in ``T`` below which two readings have the same minimal time
 SAME_T = 1e-9
-
-
-@dataclass(frozen=True)
-class OtherReading:
-    """The answer of the problem with one angle target read another way.
-
-    Attributes
-    ----------
-    state : str
-        The angle.
-    reading : {"literal", "2pi", "pi"}
-        The other reading.
-    T : float or None
-        Its minimal time found (``None`` when the search failed).
-    kinds : tuple of str or None
-        Its arc sequence.
-    final_angle : float or None
-        ``state(T)`` of its answer.
-    same : bool
-        Whether the answer of the chosen reading is also the answer of this one.
-    note : str
-        One line built from the computation.
-    """
-
-    state: str
-    reading: str
-    T: float | None
-    kinds: tuple[str, ...] | None
-    final_angle: float | None
-    same: bool
-    note: str
-
-    def __str__(self) -> str:
-        """``theta read modulo pi: ...``."""
-        return f"{self.state} read {_spoken(self.reading)}: {self.note}"
-
-
-def _spoken(reading: str) -> str:
-    return "literally" if reading == "literal" else f"modulo {'2 pi' if reading == '2pi' else 'pi'}"
 
 
 def _meets(angle: float, target: float, reading: str) -> bool:
@@ -132,7 +89,7 @@ def other_readings(
                         state, reading, solution.T, solution.kinds, final, True,
                         f"the same answer, T = {solution.T:.12g}: it ends at {state}(T) = "
                         f"{final:.12g}, which meets {state} = {given[state]:.12g} "
-                        f"{_spoken(reading)} as well",
+                        f"{spoken_reading(reading)} as well",
                     )
                 )  # fmt: skip
                 continue

@@ -11,7 +11,6 @@ The solver is split by concept: :mod:`kalman.numerics.problem` (the problem),
 
 from __future__ import annotations
 
-from kalman.numerics.angle_readings import OtherReading
 from kalman.numerics.families import FamilySolution, solve_family
 from kalman.numerics.problem import MinTimeProblem
 from kalman.numerics.search import solve_min_time
@@ -20,6 +19,7 @@ from kalman.numerics.solution import (
     Candidate,
     InfeasibleError,
     MinTimeSolution,
+    OtherReading,
     SearchCoverage,
     SearchOptions,
     SequenceCoverage,

@@ -17,7 +17,6 @@ from typing import Literal
 import numpy as np
 
 from kalman.errors import KalmanError, ModelError, ParameterError
-from kalman.numerics.angle_readings import OtherReading
 from kalman.numerics.arcs import Arc, ShearSwimmerArcs, propagator_for
 from kalman.numerics.certificate import Certificate
 from kalman.numerics.global_step import Transcription
@@ -29,11 +28,13 @@ __all__ = [
     "Candidate",
     "InfeasibleError",
     "MinTimeSolution",
+    "OtherReading",
     "SearchCoverage",
     "SearchOptions",
     "SequenceCoverage",
     "UncertifiedError",
     "sample_trajectory",
+    "spoken_reading",
     "states_at",
 ]
 
@@ -243,6 +244,46 @@ class SearchCoverage:
             f"{self.distinct} distinct, {self.certified} certified; {self.singular_arcs}; "
             f"{self.propagation} arcs; global step: {self.global_step}"
         )
+
+
+def spoken_reading(reading: str) -> str:
+    """``literally``, ``modulo 2 pi`` or ``modulo pi``."""
+    return "literally" if reading == "literal" else f"modulo {'2 pi' if reading == '2pi' else 'pi'}"
+
+
+@dataclass(frozen=True)
+class OtherReading:
+    """The answer of the problem with one angle target read another way.
+
+    Attributes
+    ----------
+    state : str
+        The angle.
+    reading : {"literal", "2pi", "pi"}
+        The other reading.
+    T : float or None
+        Its minimal time found (``None`` when the search failed).
+    kinds : tuple of str or None
+        Its arc sequence.
+    final_angle : float or None
+        ``state(T)`` of its answer.
+    same : bool
+        Whether the answer of the chosen reading is also the answer of this one.
+    note : str
+        One line built from the computation.
+    """
+
+    state: str
+    reading: str
+    T: float | None
+    kinds: tuple[str, ...] | None
+    final_angle: float | None
+    same: bool
+    note: str
+
+    def __str__(self) -> str:
+        """``theta read modulo pi: ...``."""
+        return f"{self.state} read {spoken_reading(self.reading)}: {self.note}"
 
 
 @dataclass(frozen=True)
