@@ -53,6 +53,7 @@ from kalman.numerics.arcs import (
     Arc,
     Propagator,
     ShearSwimmerArcs,
+    arc_costates,
     cached_hamiltonian,
     propagator_for,
     symbolic_hamiltonian,
@@ -185,24 +186,41 @@ class _Sampled:
     controls: np.ndarray  # (N, m)
     boundaries: np.ndarray  # (N + 1, n)
     durations: np.ndarray  # (N,)
+    driving: np.ndarray | None = None  # (N, m, n) the arcs' own costates (costate form)
 
 
 def _sample(
-    prop: Propagator, z0: np.ndarray, U: np.ndarray, S: np.ndarray, tau: np.ndarray, m: int
+    prop: Propagator,
+    z0: np.ndarray,
+    U: np.ndarray,
+    S: np.ndarray,
+    tau: np.ndarray,
+    m: int,
+    P: np.ndarray | None = None,
 ) -> _Sampled:
+    """Samples of the candidate; ``P`` (costates at the arc starts) drives costate-form arcs."""
     N = tau.size
     bounds = [z0]
     for i in range(N):
-        z1, _, _ = prop.state_step(bounds[-1][None, :], U[i : i + 1], S[i : i + 1], tau[i : i + 1])
+        extra = {} if P is None else {"costate": P[i : i + 1]}
+        z1, _, _ = prop.state_step(
+            bounds[-1][None, :], U[i : i + 1], S[i : i + 1], tau[i : i + 1], **extra
+        )
         bounds.append(z1[0])
     boundaries = np.array(bounds)
     fractions = np.linspace(0.0, 1.0, m)
     local = tau[:, None] * fractions[None, :]
-    states = prop.states(boundaries[:-1], U, S, local)
-    states[:, -1, :] = boundaries[1:]  # the arc ends, exactly as chained
     starts = np.concatenate([[0.0], np.cumsum(tau)[:-1]])
-    controls = prop.arc_controls(states, U, S)
-    return _Sampled(starts[:, None] + local, states, controls, boundaries, tau)
+    if P is None:
+        states = prop.states(boundaries[:-1], U, S, local)
+        driving = None
+    else:
+        joint = prop.joint_states(boundaries[:-1], P, U, S, local)
+        n = z0.size
+        states, driving = joint[..., :n].copy(), joint[..., n:]
+    states[:, -1, :] = boundaries[1:]  # the arc ends, exactly as chained
+    controls = prop.arc_controls(states, U, S, driving)
+    return _Sampled(starts[:, None] + local, states, controls, boundaries, tau, driving)
 
 
 def _basis_closed_form(prop: Propagator, sampled: _Sampled, U, S) -> np.ndarray:
@@ -254,21 +272,32 @@ def _basis_integrated(
     for i in range(N - 1, -1, -1):
         t_start, t_end = sampled.times[i, 0], sampled.times[i, -1]
 
-        def control_at(z: np.ndarray, i: int = i) -> float:
+        # a costate-form singular arc is driven by its own costate, carried along backward
+        driven = bool(S[i]) and sampled.driving is not None
+
+        def control_at(z: np.ndarray, y: np.ndarray, i: int = i) -> float:
             if S[i] and numerics.singular_feedback is not None:
                 return float(numerics.singular_feedback(z[None, :])[0])
+            if S[i] and sampled.driving is not None:
+                q = y[n + n * n :]
+                return float(numerics.singular_costate_feedback(z[None, :], q[None, :])[0])
             return float(U[i])
 
-        def rhs(t: float, y: np.ndarray) -> np.ndarray:
+        def rhs(t: float, y: np.ndarray, driven: bool = driven) -> np.ndarray:
             z = y[:n]
-            G = y[n:].reshape(n, n)
-            uu = control_at(z)
+            G = y[n : n + n * n].reshape(n, n)
+            uu = control_at(z, y)
             dz = numerics.field(z[None, :], np.array([uu]))[0]
             cols = adjoint(*z, *G, uu, *problem.parameter_tuple)
             dG = np.array([np.broadcast_to(np.asarray(c, dtype=float), (n,)) for c in cols])
-            return np.concatenate([dz, dG.ravel()])
+            if not driven:
+                return np.concatenate([dz, dG.ravel()])
+            dq = np.array(adjoint(*z, *y[n + n * n :], uu, *problem.parameter_tuple), dtype=float)
+            return np.concatenate([dz, dG.ravel(), dq])
 
         y_end = np.concatenate([sampled.boundaries[i + 1], G_end.ravel()])
+        if driven:
+            y_end = np.concatenate([y_end, sampled.driving[i, -1]])
         times = sampled.times[i][::-1]
         sol = solve_ivp(
             rhs,
@@ -281,7 +310,7 @@ def _basis_integrated(
         )
         if not sol.success:
             raise KalmanError(f"certificate: the adjoint integration failed: {sol.message}")
-        out[i] = sol.y[n:].T[::-1].reshape(m, n, n)
+        out[i] = sol.y[n : n + n * n].T[::-1].reshape(m, n, n)
         G_end = out[i, 0]
     return out
 
@@ -353,7 +382,8 @@ def certify(
     S = np.array([a.kind == "singular" for a in arcs])
     U = np.array([a.control for a in arcs], dtype=float)
     tau = np.array([a.duration for a in arcs])
-    sampled = _sample(prop, problem.initial_state, U, S, tau, samples_per_arc)
+    P = arc_costates(prop, arcs)
+    sampled = _sample(prop, problem.initial_state, U, S, tau, samples_per_arc, P)
     N, m, n = sampled.states.shape
     zT = sampled.boundaries[-1]
     conditions = []

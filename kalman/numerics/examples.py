@@ -12,6 +12,12 @@ and the optima are computed (:mod:`kalman.analysis.singular`,
   ``y e_x``, steered by its turning rate ``|u| <= 1``, to a point with free
   final heading (the control-affine Zermelo problem; Bryson & Ho 1975, §2.7);
 * ``zermelo_ramp``: the same vehicle in a current ``c x e_y`` growing along its path;
+* ``cross_current_log``: ``cross_current`` with a fourth state, the log
+  ``dw/dt = cos theta`` of the distance made along ``x`` through the water, free
+  at the end.  With ``n = 4`` the conditions ``H = 0``, ``H1 = 0``, ``{H1, H0} = 0``
+  cannot fix the costate, so the singular control stays in costate form
+  ``u_s(z, p)``; the log does not act on the motion and is free, so the optimum
+  is that of ``cross_current`` (a known answer for the costate-form solver);
 * ``poiseuille_swimmer``: the spheroidal swimmer of eq. (2) in plane Poiseuille
   flow whose amplitude is the control;
 * ``shear_rotation_swimmer``: the swimmer in a controlled shear on top of a fixed
@@ -34,6 +40,7 @@ from kalman.systems.system import ControlSystem
 __all__ = ["EXAMPLES", "example"]
 
 x, y, theta, u, w = sp.symbols("x y theta u w", real=True)
+log = sp.Symbol("log", real=True)
 c = sp.Symbol("c", real=True)
 Omega = sp.Symbol("Omega", real=True)
 
@@ -44,6 +51,18 @@ def cross_current() -> MinTimeProblem:
         "cross_current", {x: sp.cos(theta) + y, y: sp.sin(theta), theta: u}, [u]
     )
     return MinTimeProblem(system, -1.0, 1.0, {"x": 0, "y": 0, "theta": 0}, {"x": 4, "y": -1})
+
+
+def cross_current_log() -> MinTimeProblem:
+    """:func:`cross_current` with the free log ``d log/dt = cos theta`` (singular control in costate form)."""
+    system = ControlSystem.from_equations(
+        "cross_current_log",
+        {x: sp.cos(theta) + y, y: sp.sin(theta), theta: u, log: sp.cos(theta)},
+        [u],
+    )
+    return MinTimeProblem(
+        system, -1.0, 1.0, {"x": 0, "y": 0, "theta": 0, "log": 0}, {"x": 4, "y": -1}
+    )
 
 
 def zermelo_ramp() -> MinTimeProblem:
@@ -96,6 +115,7 @@ def jet() -> MinTimeProblem:
 #: the examples by name
 EXAMPLES: dict[str, Callable[[], MinTimeProblem]] = {
     "cross_current": cross_current,
+    "cross_current_log": cross_current_log,
     "zermelo_ramp": zermelo_ramp,
     "poiseuille_swimmer": poiseuille_swimmer,
     "shear_rotation_swimmer": shear_rotation_swimmer,

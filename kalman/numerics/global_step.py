@@ -33,7 +33,7 @@ from kalman.errors import ParameterError
 from kalman.numerics.arcs import Arc, hamiltonian_numerics
 from kalman.numerics.problem import MinTimeProblem
 
-__all__ = ["Transcription", "arcs_from_transcription", "transcribe_min_time"]
+__all__ = ["Transcription", "arcs_from_transcription", "interior_control", "transcribe_min_time"]
 
 #: SLSQP iterations per start, and its tolerance
 ITERATIONS = 400
@@ -261,3 +261,19 @@ def arcs_from_transcription(
         Arc(kind, count * h, problem.bound(kind) if kind != "singular" else float("nan"))
         for kind, count in runs
     )
+
+
+def interior_control(problem: MinTimeProblem, transcription: Transcription) -> float | None:
+    """The mean control of the intervals off the bounds (the singular ones), ``None`` if none.
+
+    A stand-in constant for singular arcs in costate form while the search
+    first reaches the target without a costate.
+    """
+    if not transcription.success:
+        return None
+    width = problem.u_max - problem.u_min
+    u = transcription.controls
+    inside = (u < problem.u_max - BOUND_FRACTION * width) & (
+        u > problem.u_min + BOUND_FRACTION * width
+    )
+    return float(np.mean(u[inside])) if inside.any() else None

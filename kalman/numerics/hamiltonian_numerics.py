@@ -71,6 +71,15 @@ class HamiltonianNumerics:
         ``u_s`` when it is a constant.
     singular_note : str
         Why singular arcs are or are not searched.
+    singular_costate_feedback : callable or None
+        ``u_s(z, p)`` in costate form, where the costate cannot be eliminated
+        (then ``singular_feedback`` is ``None`` and singular arcs are integrated
+        jointly with the costate equations).
+    junction : callable or None
+        ``(D_1, ..., D_k)(z, p)``, shape ``(B, k)``: with ``H1 = 0`` the conditions
+        at the entry of a singular arc in costate form (order 1: ``{H1, H0} = 0``).
+    junction_gradient : callable or None
+        Their gradients ``(d/dz, d/dp)``, shape ``(B, k, 2n)``.
     """
 
     n: int
@@ -83,6 +92,9 @@ class HamiltonianNumerics:
     singular_feedback: Callable[[np.ndarray], np.ndarray] | None
     singular_value: float | None
     singular_note: str
+    singular_costate_feedback: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+    junction: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+    junction_gradient: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
 
     def field(self, z: np.ndarray, control: np.ndarray) -> np.ndarray:
         """``f(z, u) = f0(z) + u f1(z)``."""
@@ -146,6 +158,12 @@ class SymbolicHamiltonian:
     singular_note : str
     costate_rhs : sympy.Matrix
         ``dp/dt = -dH/dz`` (:func:`kalman.analysis.pontryagin.costate_equations`).
+    feedback : SingularFeedback or None
+    singular_costate : sympy expression or None
+        ``u_s(z, p)`` where the costate cannot be eliminated (``singular`` is then ``None``).
+    junction : tuple of sympy expressions
+        ``D_1, ..., D_k`` (:attr:`SingularFeedback.derivatives`), which vanish with
+        ``H1`` at the entry of a singular arc in costate form.
     """
 
     drift: sp.Matrix
@@ -157,6 +175,8 @@ class SymbolicHamiltonian:
     singular_note: str
     costate_rhs: sp.Matrix
     feedback: SingularFeedback | None = None
+    singular_costate: sp.Expr | None = None
+    junction: tuple[sp.Expr, ...] = ()
 
 
 _HAMILTONIANS: dict[tuple, Hamiltonian] = {}
@@ -187,8 +207,16 @@ def symbolic_hamiltonian(system: ControlSystem) -> SymbolicHamiltonian:
     feedback = singular_feedback(ham)
     singular = feedback.control
     note = feedback.note
+    costate_form = None
     if feedback.order is not None and singular is None:
-        note += "; the solver does not search singular arcs in costate form"
+        costate_form = feedback.costate_form
+        entry = (
+            "{H1, H0} = 0" if feedback.order == 1 else f"D_1 = ... = D_{2 * feedback.order - 1} = 0"
+        )
+        note += (
+            "; singular arcs are integrated in costate form with the costate equations, "
+            f"entered where H1 = 0 and {entry}"
+        )
     elif feedback.order is not None and feedback.order > 1:
         note += "; junctions with bang arcs chatter (Fuller), singular arcs are searched as arcs"
     out = SymbolicHamiltonian(
@@ -201,6 +229,8 @@ def symbolic_hamiltonian(system: ControlSystem) -> SymbolicHamiltonian:
         singular_note=note,
         costate_rhs=sp.Matrix(costate_equations(ham)),
         feedback=feedback,
+        singular_costate=costate_form,
+        junction=tuple(feedback.derivatives[1:]) if costate_form is not None else (),
     )
     _SYMBOLIC[key] = out
     return out
@@ -226,6 +256,13 @@ def _generated(system: ControlSystem) -> tuple:
         _vectorised([sym.h10], z + p + params),
         _vectorised([sym.h101], z + p + params),
         None if sym.singular is None else _vectorised([sym.singular], z + params),
+        None
+        if sym.singular_costate is None
+        else _vectorised([sym.singular_costate], z + p + params),
+        None if not sym.junction else _vectorised(list(sym.junction), z + p + params),
+        None
+        if not sym.junction
+        else _vectorised(list(sp.Matrix(sym.junction).jacobian(z + p)), z + p + params),
     )
     _GENERATED[key] = out
     return out
@@ -251,7 +288,9 @@ def hamiltonian_numerics(
     if key in _NUMERICS:
         return _NUMERICS[key]
     sym = symbolic_hamiltonian(system)
-    f0_fn, f1_fn, j0_fn, j1_fn, h10_fn, h101_fn, sing_fn = _generated(system)
+    f0_fn, f1_fn, j0_fn, j1_fn, h10_fn, h101_fn, sing_fn, costate_fn, d_fn, dd_fn = _generated(
+        system
+    )
     n = system.dimension
 
     def columns(fn: Callable, *arrays: np.ndarray) -> np.ndarray:
@@ -291,6 +330,17 @@ def hamiltonian_numerics(
         singular_feedback=feedback,
         singular_value=value,
         singular_note=note,
+        singular_costate_feedback=None
+        if costate_fn is None
+        else (lambda zz, pp: columns(costate_fn, zz, pp)[..., 0]),
+        junction=None if d_fn is None else (lambda zz, pp: columns(d_fn, zz, pp)),
+        junction_gradient=None
+        if dd_fn is None
+        else (
+            lambda zz, pp: columns(dd_fn, zz, pp).reshape(
+                np.shape(zz)[:-1] + (len(sym.junction), 2 * n)
+            )
+        ),
     )
     _NUMERICS[key] = out
     return out

@@ -56,10 +56,12 @@ from kalman.numerics.certificate import certify
 from kalman.numerics.global_step import (
     Transcription,
     arcs_from_transcription,
+    interior_control,
     transcribe_min_time,
 )
 from kalman.numerics.problem import MinTimeProblem
 from kalman.numerics.shooting import (
+    _arc_start_costates,
     _arcs,
     _batch_of,
     _extremals,
@@ -145,18 +147,22 @@ def solve_min_time(
     prop = propagator_for(problem.system, problem.parameters)
     shooting = _Shooting(problem, prop)
     num = prop.numerics
-    allow_singular = options.singular_arcs and num.singular_feedback is not None
+    allow_singular = options.singular_arcs and (
+        num.singular_feedback is not None or num.singular_costate_feedback is not None
+    )
     sequences = arc_sequences(options.max_arcs, allow_singular)
     closed_form = not isinstance(prop, IntegratedArcs)
     run_global = options.global_step == "on" or (options.global_step == "auto" and not closed_form)
     scale = _time_scale(problem, shooting, options)
     transcription = None
     seeds = options.seeds
+    seed_proxy = None
     if run_global:
         transcription = transcribe_min_time(problem, options.global_intervals, scale)
         seed = arcs_from_transcription(problem, transcription, allow_singular)
         if seed:
             seeds = (*seeds, seed)
+            seed_proxy = interior_control(problem, transcription)
     for s in seeds:
         kinds = tuple(a.kind for a in s)
         if "singular" in kinds and not allow_singular:
@@ -179,8 +185,17 @@ def solve_min_time(
     for s in seeds:
         members.append(index_of[tuple(a.kind for a in s)])
         durations.append(np.array([a.duration for a in s]))
+    proxies = None
+    if num.singular_costate_feedback is not None:
+        # costate form: singular arcs reach the target under constant stand-ins
+        # spread over the bounds (the global step's seed: its mean singular control)
+        spread = problem.u_min + (np.arange(K) + 0.5) / K * (problem.u_max - problem.u_min)
+        proxies = [float(spread[j % K]) for j in range(len(members) - len(seeds))]
+        proxies += [0.0 for _ in seeds]
+        if seed_proxy is not None:
+            proxies[-1] = seed_proxy
     width = max(len(s) for s in sequences)
-    batch = _batch_of(problem, sequences, members, durations, width, singular_value)
+    batch = _batch_of(problem, sequences, members, durations, width, singular_value, proxies)
     per_sequence = {i: [0, 0, 0] for i in range(len(sequences))}
     for i in members:
         per_sequence[i][0] += 1
@@ -226,7 +241,8 @@ def solve_min_time(
     certified = 0
     for entry in ordered:
         kinds = sequences[entry["sequence"]]
-        arcs = _arcs(problem, kinds, entry["tau"], singular_value)
+        costates = _arc_start_costates(shooting, kinds, entry["tau"], entry["q"])
+        arcs = _arcs(problem, kinds, entry["tau"], singular_value, costates)
         T = float(sum(a.duration for a in arcs))
         need = best is None or len(candidates) < options.runners_up
         cert = (

@@ -102,7 +102,10 @@ class _Shooting:
         """Residuals and Jacobian in ``(p(0), tau)``, shapes ``(B, R)``, ``(B, R, n + N)``.
 
         Rows: ``H1`` at the arc boundaries ``0..N`` (where required), ``H(0) - 1``,
-        then per state the terminal condition or ``p_k(T)``.
+        then per state the terminal condition or ``p_k(T)``, then, where the
+        singular control is in costate form, the junction conditions ``D_1 = ...
+        = D_{2q-1} = 0`` at the start of every singular arc (order 1: ``{H1, H0} = 0``;
+        with ``H1 = 0`` there and ``u = u_s(z, p)`` on the arc, ``H1`` stays 0).
         """
         B, N = tau.shape
         n = self.n
@@ -115,10 +118,13 @@ class _Shooting:
         p = q.copy()
         D = np.zeros((B, 2 * n, nv))
         D[:, n:, :n] = np.eye(n)
-        R = (N + 1) + 1 + n
+        junction = num.junction if num.singular_costate_feedback is not None else None
+        k = 0 if junction is None else num.junction_gradient(z[:1], p[:1]).shape[1]
+        base = N + 2 + n
+        R = base + k * N
         r = np.zeros((B, R))
         J = np.zeros((B, R, nv))
-        first_u = self.prop.arc_controls(z[:, None, :], U[:, 0], S[:, 0])[:, 0]
+        first_u = self.prop.arc_controls(z[:, None, :], U[:, 0], S[:, 0], p[:, None, :])[:, 0]
         r[:, N + 1] = num.hamiltonian(z, p, first_u) - 1.0
         J[:, N + 1] = np.einsum("bi,bij->bj", num.hamiltonian_gradient(z, p, first_u), D)
         # where H1 = 0 is required: interior switches, and the ends of singular arcs
@@ -135,6 +141,12 @@ class _Shooting:
                 J[:, j] = np.where(use[:, None], g, 0.0)
             if j == N:
                 break
+            if k and S[:, j].any():
+                rows = slice(base + k * j, base + k * (j + 1))
+                entry = S[:, j, None]
+                r[:, rows] = np.where(entry, junction(z, p), 0.0)
+                g = np.einsum("bki,bij->bkj", num.junction_gradient(z, p), D)
+                J[:, rows] = np.where(entry[..., None], g, 0.0)
             step = self.prop.step(z, p, U[:, j], S[:, j], tau[:, j])
             D = step.jacobian @ D
             D[:, :, n + j] += step.rate * active[:, j, None]
@@ -212,7 +224,15 @@ def _time_scale(problem: MinTimeProblem, shooting: _Shooting, options: SearchOpt
 
 
 def _controls_of(problem: MinTimeProblem, kinds, singular_value: float) -> list[float]:
-    return [singular_value if k == "singular" else problem.bound(k) for k in kinds]
+    """Control values of the arcs; a state-dependent singular arc (``nan``) takes ``0``.
+
+    That ``0`` is used only where a singular arc in costate form is propagated
+    without its costate (reaching the target from the starting points); with
+    state feedback the feedback is applied, and in the boundary-value problem
+    the costate form ``u_s(z, p)``.
+    """
+    value = 0.0 if singular_value != singular_value else singular_value
+    return [value if k == "singular" else problem.bound(k) for k in kinds]
 
 
 def _batch_of(
@@ -222,8 +242,14 @@ def _batch_of(
     durations: list[np.ndarray],
     width: int,
     singular_value: float,
+    proxies: list[float] | None = None,
 ) -> _Batch:
-    """A padded batch: ``members[b]`` indexes ``sequences``, ``durations[b]`` its arcs."""
+    """A padded batch: ``members[b]`` indexes ``sequences``, ``durations[b]`` its arcs.
+
+    ``proxies[b]`` is the constant control standing in for the singular arcs
+    of member ``b`` where they are in costate form and propagated without a
+    costate (:func:`_controls_of`).
+    """
     B = len(members)
     U = np.full((B, width), problem.u_max)
     S = np.zeros((B, width), dtype=bool)
@@ -232,7 +258,8 @@ def _batch_of(
     for b, (i, d) in enumerate(zip(members, durations)):
         kinds = sequences[i]
         N = len(kinds)
-        U[b, :N] = _controls_of(problem, kinds, singular_value)
+        value = singular_value if proxies is None else proxies[b]
+        U[b, :N] = _controls_of(problem, kinds, value)
         S[b, :N] = [k == "singular" for k in kinds]
         tau[b, :N] = d
         L[b] = N
@@ -311,11 +338,35 @@ def _key(sequence: int, tau: np.ndarray) -> tuple:
 SHORT_ARC = 1e-4
 
 
-def _arcs(problem: MinTimeProblem, kinds, tau, singular_value: float) -> tuple[Arc, ...]:
+def _arcs(
+    problem: MinTimeProblem, kinds, tau, singular_value: float, costates=None
+) -> tuple[Arc, ...]:
+    """The arcs of a sequence; ``costates`` (``p`` at each arc start) go to costate-form singular arcs."""
     return tuple(
-        Arc(k, float(d), float(singular_value if k == "singular" else problem.bound(k)))
-        for k, d in zip(kinds, tau)
+        Arc(
+            k,
+            float(d),
+            float(singular_value if k == "singular" else problem.bound(k)),
+            None if costates is None or k != "singular" else tuple(costates[i]),
+        )
+        for i, (k, d) in enumerate(zip(kinds, tau))
     )
+
+
+def _arc_start_costates(shooting: _Shooting, kinds, tau: np.ndarray, q: np.ndarray):
+    """``p`` at the start of every arc of an extremal from ``p(0) = q`` (``None`` without
+    singular arcs in costate form)."""
+    if shooting.num.singular_costate_feedback is None or "singular" not in kinds:
+        return None
+    problem = shooting.problem
+    z, p = shooting.z0[None, :].copy(), np.asarray(q, dtype=float)[None, :].copy()
+    out = []
+    for kind, d in zip(kinds, tau):
+        out.append(p[0].copy())
+        u = np.array([0.0 if kind == "singular" else problem.bound(kind)])
+        step = shooting.prop.step(z, p, u, np.array([kind == "singular"]), np.array([d]))
+        z, p = step.state, step.costate
+    return out
 
 
 def _without_short_arcs(kinds: tuple[str, ...], tau: np.ndarray, short: np.ndarray):

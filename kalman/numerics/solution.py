@@ -17,7 +17,7 @@ from typing import Literal
 import numpy as np
 
 from kalman.errors import KalmanError, ModelError, ParameterError
-from kalman.numerics.arcs import Arc, ShearSwimmerArcs, propagator_for
+from kalman.numerics.arcs import Arc, ShearSwimmerArcs, arc_costates, propagator_for
 from kalman.numerics.certificate import Certificate
 from kalman.numerics.global_step import Transcription
 from kalman.numerics.problem import MinTimeProblem
@@ -380,13 +380,14 @@ def sample_trajectory(
     U = np.array([a.control for a in arcs], dtype=float)
     S = np.array([a.kind == "singular" for a in arcs])
     tau = np.array([a.duration for a in arcs])
-    z = [problem.initial_state]
-    for i in range(len(arcs)):
-        z1, _, _ = prop.state_step(z[-1][None, :], U[i : i + 1], S[i : i + 1], tau[i : i + 1])
-        z.append(z1[0])
+    P = arc_costates(prop, arcs)
+    z = _arc_starts(prop, problem.initial_state, U, S, tau, P)
     fractions = np.linspace(0.0, 1.0, samples_per_arc + 1)[:-1]
     local = tau[:, None] * fractions
-    states = prop.states(np.array(z[:-1]), U, S, local)
+    if P is None:
+        states = prop.states(np.array(z[:-1]), U, S, local)
+    else:
+        states = prop.states(np.array(z[:-1]), U, S, local, costate=P)
     starts = np.concatenate([[0.0], np.cumsum(tau)[:-1]])
     times = (starts[:, None] + local).reshape(-1)
     states = states.reshape(-1, len(z[0]))
@@ -413,10 +414,8 @@ def states_at(problem: MinTimeProblem, arcs: Sequence[Arc], times: np.ndarray) -
     if np.any(times < 0) or np.any(times > ends[-1] * (1 + 1e-12)):
         raise ParameterError("times: must lie in [0, T]")
     starts = ends - tau
-    z = [problem.initial_state]
-    for i in range(len(arcs)):
-        z1, _, _ = prop.state_step(z[-1][None, :], U[i : i + 1], S[i : i + 1], tau[i : i + 1])
-        z.append(z1[0])
+    P = arc_costates(prop, arcs)
+    z = _arc_starts(prop, problem.initial_state, U, S, tau, P)
     arc = np.minimum(np.searchsorted(ends, times, side="right"), len(arcs) - 1)
     local = np.clip(times - starts[arc], 0.0, tau[arc])
     z_start = np.array(z[:-1])[arc]
@@ -427,10 +426,24 @@ def states_at(problem: MinTimeProblem, arcs: Sequence[Arc], times: np.ndarray) -
         if local[k] == 0.0:
             out[k] = z_start[k]
         else:
+            extra = {} if P is None else {"costate": P[arc[k] : arc[k] + 1]}
             out[k] = prop.states(
                 z_start[k : k + 1],
                 U[arc[k] : arc[k] + 1],
                 S[arc[k] : arc[k] + 1],
                 local[k : k + 1, None],
+                **extra,
             )[0, -1]
     return out
+
+
+def _arc_starts(prop, z0: np.ndarray, U, S, tau, P) -> list[np.ndarray]:
+    """The states at the arc boundaries, ``z(0)`` to ``z(T)`` (``P``: costate-form arcs' costates)."""
+    z = [z0]
+    for i in range(len(tau)):
+        extra = {} if P is None else {"costate": P[i : i + 1]}
+        z1, _, _ = prop.state_step(
+            z[-1][None, :], U[i : i + 1], S[i : i + 1], tau[i : i + 1], **extra
+        )
+        z.append(z1[0])
+    return z

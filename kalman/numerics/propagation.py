@@ -1,0 +1,182 @@
+"""Arcs of a bang/singular control, and the interface of their propagators.
+
+An :class:`Arc` is one piece of a bang/singular control (``bangarc``); a
+:class:`Propagator` maps a batch of arc starts ``w_0 = (z, p)`` and durations
+to the arc ends with their exact sensitivities (:class:`ArcStep`).  The
+implementations are in :mod:`kalman.numerics.arcs` (closed form) and
+:mod:`kalman.numerics.integrated_arcs` (any system).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from kalman.errors import ModelError, ParameterError
+from kalman.numerics.hamiltonian_numerics import HamiltonianNumerics
+
+__all__ = ["ARC_KINDS", "Arc", "ArcKind", "ArcStep", "Propagator", "arc_costates"]
+
+ArcKind = Literal["min", "max", "singular"]
+ARC_KINDS: tuple[str, ...] = ("min", "max", "singular")
+
+#: tolerances of the integrated arcs (those of :func:`kalman.numerics.simulate.simulate`)
+INTEGRATION_TOLERANCE = 1e-12
+#: tolerance of the integrations that only produce starting points (polished at the above)
+ROUGH_TOLERANCE = 1e-8
+
+
+@dataclass(frozen=True)
+class Arc:
+    """One arc of a bang/singular control (``bangarc``).
+
+    Attributes
+    ----------
+    kind : {"min", "max", "singular"}
+        Bang at ``u_min`` or ``u_max``, or singular.
+    duration : float
+        Length of the arc, ``> 0``.
+    control : float
+        The control on the arc (the bound, or the singular control's value
+        where it is constant; ``nan`` for a state-dependent singular control).
+    costate : tuple of float, optional
+        ``p`` at the start of the arc: needed by a singular arc whose control
+        is known only in costate form, ``u_s(z, p)``, which is integrated
+        jointly with the costate equations from there.
+    """
+
+    kind: ArcKind
+    duration: float
+    control: float
+    costate: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in ARC_KINDS:
+            raise ParameterError(f"kind: must be one of {ARC_KINDS}, got {self.kind!r}")
+        if not (math.isfinite(self.duration) and self.duration > 0):
+            raise ParameterError(f"duration: must be positive and finite, got {self.duration!r}")
+        if self.costate is not None:
+            costate = tuple(float(c) for c in self.costate)
+            if not costate or not all(math.isfinite(c) for c in costate):
+                raise ParameterError("costate: must be a non-empty tuple of finite numbers")
+            object.__setattr__(self, "costate", costate)
+
+
+@dataclass(frozen=True)
+class ArcStep:
+    """The ends of a batch of arcs.
+
+    Attributes
+    ----------
+    state, costate : numpy.ndarray, shape ``(B, n)``
+    jacobian : numpy.ndarray, shape ``(B, 2n, 2n)``
+        ``Psi = d(state, costate)_end / d(state, costate)_start``.
+    rate : numpy.ndarray, shape ``(B, 2n)``
+        ``d(state, costate)_end / d duration``, the Hamiltonian field at the end.
+    """
+
+    state: np.ndarray
+    costate: np.ndarray
+    jacobian: np.ndarray
+    rate: np.ndarray
+
+
+# ---------------------------------------------------------------------------
+# propagators
+# ---------------------------------------------------------------------------
+
+
+class Propagator:
+    """Maps batches of arc starts and durations to arc ends (see the module docstring).
+
+    ``control`` holds the control value of each arc and ``singular`` marks
+    singular arcs (their control is then the singular control).
+    """
+
+    numerics: HamiltonianNumerics
+
+    def step(
+        self,
+        z0: np.ndarray,
+        p0: np.ndarray,
+        control: np.ndarray,
+        singular: np.ndarray,
+        tau: np.ndarray,
+    ) -> ArcStep:  # pragma: no cover - interface
+        """Ends, ``Psi`` and end rates of a batch of arcs."""
+        raise NotImplementedError
+
+    def states(
+        self, z0: np.ndarray, control: np.ndarray, singular: np.ndarray, times: np.ndarray
+    ) -> np.ndarray:  # pragma: no cover - interface
+        """States at ``times`` (shape ``(B, m)``, within each arc) along a batch of arcs."""
+        raise NotImplementedError
+
+    def state_step(
+        self, z0: np.ndarray, control: np.ndarray, singular: np.ndarray, tau: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """End state, state transition matrix ``Phi`` and end rate ``f`` of a batch of arcs."""
+        n = z0.shape[-1]
+        out = self.step(z0, np.zeros_like(z0), control, singular, tau)
+        return out.state, out.jacobian[:, :n, :n], out.rate[:, :n]
+
+    def rough_state_step(
+        self, z0: np.ndarray, control: np.ndarray, singular: np.ndarray, tau: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`state_step` at a looser tolerance, for starting points only (default: the same)."""
+        return self.state_step(z0, control, singular, tau)
+
+    def arc_controls(
+        self,
+        z: np.ndarray,
+        control: np.ndarray,
+        singular: np.ndarray,
+        p: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """The control actually applied at states ``z`` (``(B, m, n)``) of each arc.
+
+        On singular arcs: ``u_s(z)``, or ``u_s(z, p)`` in costate form (then the
+        costates ``p``, same shape as ``z``, are required).
+        """
+        feedback = self.numerics.singular_feedback
+        u = np.broadcast_to(np.asarray(control, dtype=float)[:, None], z.shape[:-1])
+        if not np.any(singular):
+            return np.array(u)
+        if feedback is not None:
+            return np.where(np.asarray(singular)[:, None], feedback(z), u)
+        costate_form = self.numerics.singular_costate_feedback
+        if costate_form is None:
+            return np.array(u)
+        if p is None:
+            raise ModelError("singular: a singular arc in costate form needs the costate")
+        with np.errstate(invalid="ignore", divide="ignore"):  # rows of bang arcs: unused
+            return np.where(np.asarray(singular)[:, None], costate_form(z, p), u)
+
+
+def arc_costates(prop: Propagator, arcs) -> np.ndarray | None:
+    """The starting costates of ``arcs`` where singular arcs are in costate form, else ``None``.
+
+    Shape ``(N, n)``, ``nan`` on arcs that do not need one.
+
+    Raises
+    ------
+    ParameterError
+        A singular arc in costate form without its costate (:attr:`Arc.costate`).
+    """
+    if not getattr(prop, "costate_form", False):
+        return None
+    n = prop.n
+    out = np.full((len(arcs), n), np.nan)
+    for i, arc in enumerate(arcs):
+        if arc.kind != "singular":
+            continue
+        if arc.costate is None or len(arc.costate) != n:
+            raise ParameterError(
+                f"arcs: singular arc {i} needs its starting costate (Arc.costate, {n} numbers): "
+                "its control is known only in costate form"
+            )
+        out[i] = arc.costate
+    return out
