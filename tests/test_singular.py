@@ -15,7 +15,7 @@ from kalman.numerics.arcs import Arc, cached_hamiltonian
 from kalman.numerics.examples import EXAMPLES, cross_current, jet
 from kalman.numerics.global_step import arcs_from_transcription, transcribe_min_time
 from kalman.numerics.mintime import MinTimeProblem, SearchOptions, solve_min_time
-from kalman.numerics.search import _optimality
+from kalman.numerics.search import _optimality, _unanswered
 from kalman.numerics.solution import UncertifiedError
 from kalman.systems.models import swimmer_in_flow, swimmer_in_shear
 
@@ -159,3 +159,26 @@ def test_global_step_runs_only_where_arcs_are_integrated(cross) -> None:
     assert closed.coverage.global_step == "not run"
     assert closed.transcription is None
     assert "no global step was run" in closed.optimality
+
+
+def test_order_two_failure_names_the_order_and_the_global_step() -> None:
+    """Without an answer, the jet's error says order 2, chattering, and the global step's T."""
+    order = singular_feedback(cached_hamiltonian(jet().system)).order
+    coarse = transcribe_min_time(jet(), 8, 3.0)
+    assert coarse.success
+    text = _unanswered(order, coarse, True)
+    assert "order 2" in text and "chatters (Fuller)" in text
+    assert f"T = {coarse.T:.6g}" in text and "not certified" in text
+    assert "chatters" not in _unanswered(1, coarse, True)
+    assert "chatters" not in _unanswered(order, None, False)
+    assert _unanswered(order, None, True).endswith("no global step was run")
+
+
+@pytest.mark.slow
+def test_jet_is_not_certified_and_the_error_says_why() -> None:
+    """The order-2 jet: no certified answer, and the error carries the order and the global T."""
+    with pytest.raises(UncertifiedError, match="order 2") as info:
+        solve_min_time(jet(), SearchOptions(max_arcs=3, starts=4, global_step="on"))
+    error = info.value
+    assert error.order == 2 and error.global_T is not None and error.global_T > 0
+    assert f"T = {error.global_T:.6g}" in str(error) and "\n" not in str(error)

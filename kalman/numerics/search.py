@@ -51,7 +51,12 @@ import numpy as np
 
 from kalman.errors import ParameterError
 from kalman.numerics.angle_readings import other_readings
-from kalman.numerics.arcs import IntegratedArcs, ShearSwimmerArcs, propagator_for
+from kalman.numerics.arcs import (
+    IntegratedArcs,
+    ShearSwimmerArcs,
+    propagator_for,
+    symbolic_hamiltonian,
+)
 from kalman.numerics.certificate import certify
 from kalman.numerics.global_step import (
     Transcription,
@@ -116,6 +121,19 @@ def _optimality(T: float, transcription: Transcription | None) -> str:
         f"by the direct transcription (N = {transcription.N}: T = {transcription.T:.6g}, "
         f"{-gap:+.2%} relative to this extremal, allowance {allowed:.1%})"
     )
+
+
+def _unanswered(order: int | None, transcription: Transcription | None, singular: bool) -> str:
+    """What a run without a certified answer still computed: the order, the global step."""
+    chatter = ""
+    if order is not None and order >= 2 and singular:
+        chatter = (
+            f"; the singular arcs are of order {order}, so an optimum that joins them to "
+            "bang arcs chatters (Fuller), which no finite bang/singular sequence represents"
+        )
+    if transcription is None:
+        return f"{chatter}; no global step was run"
+    return f"{chatter}; global step: {transcription.summary()} (approximate, not certified)"
 
 
 def solve_min_time(
@@ -295,16 +313,24 @@ def solve_min_time(
         global_step="not run" if transcription is None else transcription.summary(),
     )
     if best is None:
+        order = symbolic_hamiltonian(problem.system).feedback.order
         if not found:
             limit = "" if problem.t_max is None else f" within t_max = {problem.t_max:g}"
             raise InfeasibleError(
                 f"target: no arc sequence of length <= {options.max_arcs} reaches it{limit}"
+                + _unanswered(order, transcription, allow_singular)
             )
         first = candidates[0]
         failed = ", ".join(c.name for c in first.certificate.failed()) if first.certificate else ""
+        global_T = transcription.T if transcription is not None and transcription.success else None
         raise UncertifiedError(
             f"target: {len(found)} extremals found, none passes the certificate "
             f"(fastest T = {first.T:.12g} fails: {failed})"
+            + _unanswered(order, transcription, allow_singular),
+            order=order,
+            fastest_T=first.T,
+            global_T=global_T,
+            candidates=tuple(candidates),
         )
     winner, entry = best
     trajectory_end = sample_trajectory(problem, winner.arcs, 2).final()
