@@ -76,14 +76,14 @@ def zermelo_ramp() -> MinTimeProblem:
 
 
 def poiseuille_swimmer() -> MinTimeProblem:
-    """The swimmer (``E = 0.4``) in Poiseuille flow ``u (1 - y^2) e_x``; ``(0, 0, pi/2)`` to ``(1, 1)``."""
+    """The swimmer (``E = 0.4``) in Poiseuille flow ``u (1 - y^2) e_x``; ``(0, 0, pi/2)`` to ``(1, 2)``."""
     system = swimmer_system(Flow("poiseuille", sp.ImmutableMatrix([u * (1 - y**2), 0, 0])))
     return MinTimeProblem(
         system,
         -1.0,
         1.0,
         {"x": 0, "y": 0, "theta": math.pi / 2},
-        {"x": 1, "y": 1},
+        {"x": 1, "y": 2},
         {"E": 0.4},
     )
 

@@ -160,7 +160,9 @@ class SymbolicHamiltonian:
         ``dp/dt = -dH/dz`` (:func:`kalman.analysis.pontryagin.costate_equations`).
     feedback : SingularFeedback or None
     singular_costate : sympy expression or None
-        ``u_s(z, p)`` where the costate cannot be eliminated (``singular`` is then ``None``).
+        ``u_s(z, p)`` where singular arcs are integrated in costate form: the
+        costate cannot be eliminated (``singular`` is then ``None``), or the
+        eliminated ``u_s(z)`` is the larger formula (:func:`_larger_than_costate_form`).
     junction : tuple of sympy expressions
         ``D_1, ..., D_k`` (:attr:`SingularFeedback.derivatives`), which vanish with
         ``H1`` at the entry of a singular arc in costate form.
@@ -193,6 +195,22 @@ def cached_hamiltonian(system: ControlSystem) -> Hamiltonian:
 _SYMBOLIC: dict[tuple, SymbolicHamiltonian] = {}
 
 
+def _larger_than_costate_form(feedback: SingularFeedback) -> tuple[int, int] | None:
+    """Operation counts ``(u_s(z), u_s(z, p))`` where the eliminated state feedback is the larger.
+
+    Integrating a singular arc jointly with the costate equations under the costate
+    form gives the same arc as the state feedback on the singular surface; where the
+    eliminated formula is the larger (the elimination multiplies determinants), the
+    smaller formula is integrated, and its derivatives are generated, instead.
+    """
+    if feedback.control is None or feedback.costate_form is None:
+        return None
+    if not feedback.control.free_symbols:
+        return None  # a constant: nothing to integrate
+    eliminated, costate = sp.count_ops(feedback.control), sp.count_ops(feedback.costate_form)
+    return (int(eliminated), int(costate)) if eliminated > costate else None
+
+
 @cached_derivation("symbolic-hamiltonian")
 def symbolic_hamiltonian(system: ControlSystem) -> SymbolicHamiltonian:
     """The Hamiltonian quantities of ``system`` (cached per system)."""
@@ -208,13 +226,17 @@ def symbolic_hamiltonian(system: ControlSystem) -> SymbolicHamiltonian:
     singular = feedback.control
     note = feedback.note
     costate_form = None
-    if feedback.order is not None and singular is None:
+    larger = _larger_than_costate_form(feedback)
+    if feedback.order is not None and (singular is None or larger):
         costate_form = feedback.costate_form
         entry = (
             "{H1, H0} = 0" if feedback.order == 1 else f"D_1 = ... = D_{2 * feedback.order - 1} = 0"
         )
+        why = (
+            "" if singular is None else f" (u_s(z, p): {larger[1]} operations, u_s(z): {larger[0]})"
+        )
         note += (
-            "; singular arcs are integrated in costate form with the costate equations, "
+            f"; singular arcs are integrated in costate form{why} with the costate equations, "
             f"entered where H1 = 0 and {entry}"
         )
     elif feedback.order is not None and feedback.order > 1:
@@ -255,7 +277,9 @@ def _generated(system: ControlSystem) -> tuple:
         _vectorised(list(f1.jacobian(z)), z + params),
         _vectorised([sym.h10], z + p + params),
         _vectorised([sym.h101], z + p + params),
-        None if sym.singular is None else _vectorised([sym.singular], z + params),
+        None
+        if sym.singular is None or sym.singular_costate is not None
+        else _vectorised([sym.singular], z + params),
         None
         if sym.singular_costate is None
         else _vectorised([sym.singular_costate], z + p + params),
@@ -305,7 +329,7 @@ def hamiltonian_numerics(
 
     feedback = value = None
     note = sym.singular_note
-    if sym.singular is not None:
+    if sym.singular is not None and sym.singular_costate is None:
         if sym.singular.free_symbols & set(system.states):
 
             def feedback(zz: np.ndarray) -> np.ndarray:

@@ -70,7 +70,7 @@ def _augmented(system: ControlSystem) -> tuple:
     field = sp.Matrix(system.field)
     bang = (generate(rhs, [u]), generate_states(field, [u]))
     singular = None
-    if sym.singular is not None:
+    if sym.singular is not None and sym.singular_costate is None:
         singular = (
             generate(rhs.subs(u, sym.singular), []),
             generate_states(field.subs(u, sym.singular), []),

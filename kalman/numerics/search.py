@@ -316,9 +316,14 @@ def solve_min_time(
         order = symbolic_hamiltonian(problem.system).feedback.order
         if not found:
             limit = "" if problem.t_max is None else f" within t_max = {problem.t_max:g}"
+            what = (
+                f"no arc sequence of length <= {options.max_arcs} reaches it{limit}"
+                if coverage.feasible == 0
+                else f"no extremal of the arc sequences of length <= {options.max_arcs} converged"
+                f"{limit} ({coverage.feasible} of {coverage.attempts} starts reached the target)"
+            )
             raise InfeasibleError(
-                f"target: no arc sequence of length <= {options.max_arcs} reaches it{limit}"
-                + _unanswered(order, transcription, allow_singular)
+                f"target: {what}" + _unanswered(order, transcription, allow_singular)
             )
         first = candidates[0]
         failed = ", ".join(c.name for c in first.certificate.failed()) if first.certificate else ""
