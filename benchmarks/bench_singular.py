@@ -2,7 +2,8 @@
 
 For every problem of :mod:`kalman.numerics.examples`: the singular control
 found by :func:`kalman.analysis.singular.singular_feedback` (order, state
-feedback or not), the structured solver's answer
+feedback or costate form, and the form the solver integrates), the
+structured solver's answer
 (:func:`kalman.numerics.search.solve_min_time` with ``SEARCH``, global step
 included) and its wall time, and direct transcription with CasADi + IPOPT
 (:mod:`direct_transcription`, RK4 multiple shooting, 4 substeps) at
@@ -22,7 +23,7 @@ from direct_transcription import cold_starts, transcribe
 
 from kalman.analysis.singular import singular_feedback
 from kalman.errors import KalmanError
-from kalman.numerics.arcs import cached_hamiltonian
+from kalman.numerics.arcs import cached_hamiltonian, symbolic_hamiltonian
 from kalman.numerics.examples import EXAMPLES
 from kalman.numerics.mintime import SearchOptions, solve_min_time
 
@@ -57,6 +58,8 @@ def main(names: list[str]) -> None:
         feedback = singular_feedback(cached_hamiltonian(problem.system))
         order = "none" if feedback.order is None else f"order {feedback.order}"
         form = "state feedback" if feedback.state_feedback else "costate form"
+        if feedback.state_feedback and symbolic_hamiltonian(problem.system).singular_costate:
+            form += " (integrated in costate form, the smaller formula)"
         started = time.perf_counter()
         try:
             solution = solve_min_time(problem, SEARCH)

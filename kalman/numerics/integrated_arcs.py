@@ -41,8 +41,16 @@ _AUGMENTED: dict[tuple, tuple] = {}
 def _augmented(system: ControlSystem) -> tuple:
     """NumPy code of ``F(w)`` and ``DF(w)`` of the Hamiltonian system, generated once per system.
 
-    Arguments ``(w, u, parameters)`` on bang arcs and ``(w, parameters)`` on singular
-    arcs (``u = u_s(z)`` substituted after the costate equations are formed).
+    Returns ``(bang, singular)``.  ``bang`` holds ``(F, DF)`` of the Hamiltonian
+    system (part 0, arguments ``(w, u, parameters)``) and of the state equation
+    (part 1, ``(z, u, parameters)``).  ``singular`` is ``None`` or ``(law, gradient,
+    costate_form)``: the singular control ``u_s`` (of ``z``, or of ``w = (z, p)`` in
+    costate form) and its gradient in ``w``.  On a singular arc the field is the
+    bang field at ``u = u_s`` (the control substituted after the costate equations
+    are formed) and, the field being affine in ``u``, its Jacobian is
+    ``DF(w, u_s) + (dF/du) (du_s/dw)^T`` by the chain rule: only ``u_s`` and its
+    gradient are generated, not the Jacobian of the substituted field, which for
+    a large ``u_s`` is far larger.
     """
     key = system_key(system, ())
     if key in _AUGMENTED:
@@ -70,15 +78,16 @@ def _augmented(system: ControlSystem) -> tuple:
     field = sp.Matrix(system.field)
     bang = (generate(rhs, [u]), generate_states(field, [u]))
     singular = None
-    if sym.singular is not None and sym.singular_costate is None:
+    costate_form = sym.singular_costate is not None
+    law = sym.singular_costate if costate_form else sym.singular
+    if law is not None:
+        variables = w if costate_form else z
+        gradient = sp.Matrix([law]).jacobian(w)
         singular = (
-            generate(rhs.subs(u, sym.singular), []),
-            generate_states(field.subs(u, sym.singular), []),
+            _vectorised([law], variables + params),
+            _vectorised(list(gradient), variables + params),
+            costate_form,
         )
-    elif sym.singular_costate is not None:
-        # costate form: (z, p) jointly; the state alone only under a given constant
-        # control (the starting points of the search, never an answer)
-        singular = (generate(rhs.subs(u, sym.singular_costate), []), bang[1])
     _AUGMENTED[key] = (bang, singular)
     return bang, singular
 
@@ -175,14 +184,10 @@ class IntegratedArcs(Propagator):
                     DF[bang] = DF_fn(*args).reshape(-1, m, m)
             if np.any(sing):
                 if self._singular is None:
-                    raise ModelError("singular: this system has no state-feedback singular control")
-                F_fn, DF_fn = self._singular[part]
-                args = (*(c[sing] for c in cols), *self.values)
-                if part == 1 and self.costate_form:  # the given constant control
-                    args = (*(c[sing] for c in cols), u[sing], *self.values)
-                F[sing] = F_fn(*args)
+                    raise ModelError("singular: this system has no singular control")
+                F[sing], DF_sing = self._singular_fields([c[sing] for c in cols], u[sing], part)
                 if jacobian:
-                    DF[sing] = DF_fn(*args).reshape(-1, m, m)
+                    DF[sing] = DF_sing
             return F, DF
 
         def rhs(s: float, y: np.ndarray) -> np.ndarray:
@@ -230,6 +235,29 @@ class IntegratedArcs(Propagator):
         ws = ys[:, : B * m].reshape(-1, B, m)
         Psis = ys[:, B * m :].reshape(-1, B, m, m) if variational else None
         return ws, Psis, fields
+
+    def _singular_fields(self, cols: list, given: np.ndarray, part: int):
+        """``F`` and ``DF`` on singular arcs (see :func:`_augmented`).
+
+        ``cols`` are the columns of ``w`` (part 0) or ``z`` (part 1).  In costate
+        form the state alone (part 1) takes the ``given`` constant control: the
+        starting points of the search, never an answer.
+        """
+        law, gradient, costate_form = self._singular
+        n, values = self.n, self.values
+        F_fn, DF_fn = self._bang[part]
+        m = len(cols)
+        if part == 1 and costate_form:
+            args = (*cols, given, *values)
+            return F_fn(*args), DF_fn(*args).reshape(-1, m, m)
+        inputs = cols if costate_form else cols[:n]
+        us = law(*inputs, *values)[:, 0]
+        zero = np.zeros_like(us)
+        drift = F_fn(*cols, zero, *values)
+        rate = F_fn(*cols, zero + 1.0, *values) - drift  # dF/du (F is affine in u)
+        DF = DF_fn(*cols, us, *values).reshape(-1, m, m)
+        DF += rate[:, :, None] * gradient(*inputs, *values)[:, None, :m]
+        return drift + us[:, None] * rate, DF
 
     def step(self, z0, p0, control, singular, tau) -> ArcStep:
         """Integrate ``(w, Psi)`` over each arc (DOP853)."""
