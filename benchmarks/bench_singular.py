@@ -67,7 +67,14 @@ def main(names: list[str]) -> None:
             ours = f"{solution.T:.10g}, {'-'.join(solution.kinds)}"
             optimality = solution.optimality.split(":")[0].split(",")[0]
         except KalmanError as error:
-            ours_T, ours, optimality = None, f"{type(error).__name__}", str(error)[:60]
+            ours_T, ours = None, f"{type(error).__name__}"
+            optimality = str(error)[:60]
+            if getattr(error, "order", None) is not None:
+                known = getattr(error, "global_T", None)
+                yardstick = "not run" if known is None else f"T = {known:.6g}"
+                optimality = (
+                    f"no certified answer: singular order {error.order}, global step {yardstick}"
+                )
         ours_s = time.perf_counter() - started
         cells = []
         for N in SIZES:
