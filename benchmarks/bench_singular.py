@@ -2,7 +2,8 @@
 
 For every problem of :mod:`kalman.numerics.examples`: the singular control
 found by :func:`kalman.analysis.singular.singular_feedback` (order, state
-feedback or not), the structured solver's answer
+feedback or costate form, and the form the solver integrates), the
+structured solver's answer
 (:func:`kalman.numerics.search.solve_min_time` with ``SEARCH``, global step
 included) and its wall time, and direct transcription with CasADi + IPOPT
 (:mod:`direct_transcription`, RK4 multiple shooting, 4 substeps) at
@@ -22,7 +23,7 @@ from direct_transcription import cold_starts, transcribe
 
 from kalman.analysis.singular import singular_feedback
 from kalman.errors import KalmanError
-from kalman.numerics.arcs import cached_hamiltonian
+from kalman.numerics.arcs import cached_hamiltonian, symbolic_hamiltonian
 from kalman.numerics.examples import EXAMPLES
 from kalman.numerics.mintime import SearchOptions, solve_min_time
 
@@ -57,6 +58,8 @@ def main(names: list[str]) -> None:
         feedback = singular_feedback(cached_hamiltonian(problem.system))
         order = "none" if feedback.order is None else f"order {feedback.order}"
         form = "state feedback" if feedback.state_feedback else "costate form"
+        if feedback.state_feedback and symbolic_hamiltonian(problem.system).singular_costate:
+            form += " (integrated in costate form, the smaller formula)"
         started = time.perf_counter()
         try:
             solution = solve_min_time(problem, SEARCH)
@@ -64,7 +67,14 @@ def main(names: list[str]) -> None:
             ours = f"{solution.T:.10g}, {'-'.join(solution.kinds)}"
             optimality = solution.optimality.split(":")[0].split(",")[0]
         except KalmanError as error:
-            ours_T, ours, optimality = None, f"{type(error).__name__}", str(error)[:60]
+            ours_T, ours = None, f"{type(error).__name__}"
+            optimality = str(error)[:60]
+            if getattr(error, "order", None) is not None:
+                known = getattr(error, "global_T", None)
+                yardstick = "not run" if known is None else f"T = {known:.6g}"
+                optimality = (
+                    f"no certified answer: singular order {error.order}, global step {yardstick}"
+                )
         ours_s = time.perf_counter() - started
         cells = []
         for N in SIZES:

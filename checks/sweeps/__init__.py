@@ -71,7 +71,10 @@ def orientation_point(
     )  # fmt: skip
     try:
         solution = solve_min_time(
-            problem, SearchOptions(max_arcs=max_arcs, starts=starts, global_step="auto")
+            problem,
+            SearchOptions(
+                max_arcs=max_arcs, starts=starts, other_readings=False, global_step="auto"
+            ),
         )
     except KalmanError as exc:
         return {"minimum_time": math.nan, "arcs": math.nan, "status": type(exc).__name__}

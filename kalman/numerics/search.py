@@ -26,7 +26,7 @@ arc durations, and for every sequence up to a length:
    time, and returns the fastest certified one, with the other local
    extremals as runners-up and a record of the search;
 5. where the arcs are integrated numerically, a coarse direct transcription
-   (:mod:`kalman.numerics.transcription`, the global step) first seeds the
+   (:mod:`kalman.numerics.global_step`, the global step) first seeds the
    search with the arc structure of its control, and afterwards its ``T`` is
    compared with the answer: :attr:`MinTimeSolution.optimality` says whether
    a faster control was found (then the answer is *not* the global optimum).
@@ -50,11 +50,24 @@ import time
 import numpy as np
 
 from kalman.errors import ParameterError
-from kalman.numerics.arcs import IntegratedArcs, ShearSwimmerArcs, propagator_for
+from kalman.numerics.angle_readings import other_readings
+from kalman.numerics.arcs import (
+    IntegratedArcs,
+    ShearSwimmerArcs,
+    propagator_for,
+    symbolic_hamiltonian,
+)
 from kalman.numerics.certificate import certify
+from kalman.numerics.global_step import (
+    Transcription,
+    arcs_from_transcription,
+    interior_control,
+    transcribe_min_time,
+)
 from kalman.numerics.problem import MinTimeProblem
 from kalman.numerics.second_order import second_order_check
 from kalman.numerics.shooting import (
+    _arc_start_costates,
     _arcs,
     _batch_of,
     _extremals,
@@ -74,11 +87,6 @@ from kalman.numerics.solution import (
     SequenceCoverage,
     UncertifiedError,
     sample_trajectory,
-)
-from kalman.numerics.transcription import (
-    Transcription,
-    arcs_from_transcription,
-    transcribe_min_time,
 )
 
 __all__ = ["solve_min_time"]
@@ -125,6 +133,19 @@ ESCALATION = 5.0
 PASSES = 4
 
 
+def _unanswered(order: int | None, transcription: Transcription | None, singular: bool) -> str:
+    """What a run without a certified answer still computed: the order, the global step."""
+    chatter = ""
+    if order is not None and order >= 2 and singular:
+        chatter = (
+            f"; the singular arcs are of order {order}, so an optimum that joins them to "
+            "bang arcs chatters (Fuller), which no finite bang/singular sequence represents"
+        )
+    if transcription is None:
+        return f"{chatter}; no global step was run"
+    return f"{chatter}; global step: {transcription.summary()} (approximate, not certified)"
+
+
 def solve_min_time(
     problem: MinTimeProblem, options: SearchOptions | None = None
 ) -> MinTimeSolution:
@@ -132,8 +153,8 @@ def solve_min_time(
 
     The starts spread the final time over ``[0.6, 3]`` times a time scale
     (``options.time_scale``, or the distance to the target over the drift
-    speed).  When no start ends in a certified extremal, the search is run
-    again with the time scale multiplied by :data:`ESCALATION`, up to
+    speed).  When no start ends in an extremal, the search is run again
+    with the time scale multiplied by :data:`ESCALATION`, up to
     :data:`PASSES` passes (and within ``t_max``): a target that is reached
     only by a long detour is found too, and an error says which final times
     the starts covered.
@@ -151,7 +172,7 @@ def solve_min_time(
     Raises
     ------
     InfeasibleError
-        No start of any pass reaches the target (within ``t_max``).
+        No start of any pass ends in an extremal (within ``t_max``).
     UncertifiedError
         Extremals were found but none passes the certificate.
     """
@@ -161,24 +182,20 @@ def solve_min_time(
     started = time.perf_counter()
     prop = propagator_for(problem.system, problem.parameters)
     scale = _time_scale(problem, _Shooting(problem, prop), options)
-    first: InfeasibleError | UncertifiedError | None = None
+    first: InfeasibleError | None = None
     for k in range(PASSES if options.time_scale is None else 1):
         try:
-            solution = _search(problem, dataclasses.replace(options, time_scale=scale), started)
-        except (InfeasibleError, UncertifiedError) as exc:
-            if first is None or (
-                isinstance(exc, UncertifiedError) and not isinstance(first, UncertifiedError)
-            ):
-                first = exc  # extremals that fail the certificate say more than none at all
+            return _search(problem, dataclasses.replace(options, time_scale=scale), started)
+        except InfeasibleError as exc:  # extremals failing the certificate are not retried
+            first = first or exc
             low = 0.6 * scale / ESCALATION**k
             covered = f"starts spread over T in [{low:.3g}, {3 * scale:.3g}]"
             if problem.t_max is not None and 3 * scale >= problem.t_max:
                 break  # the starts already reach t_max
             scale *= ESCALATION
-            continue
-        return solution
     passes = "1 pass" if k == 0 else f"{k + 1} passes"
-    raise type(first)(f"{first} ({passes}, {covered})") from None
+    first.args = (f"{first} ({passes}, {covered})",)  # the same error, its attributes kept
+    raise first
 
 
 def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> MinTimeSolution:
@@ -186,20 +203,26 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
     prop = propagator_for(problem.system, problem.parameters)
     shooting = _Shooting(problem, prop)
     num = prop.numerics
-    allow_singular = options.singular_arcs and num.singular_feedback is not None
+    allow_singular = options.singular_arcs and (
+        num.singular_feedback is not None or num.singular_costate_feedback is not None
+    )
     sequences = arc_sequences(options.max_arcs, allow_singular)
     closed_form = not isinstance(prop, IntegratedArcs)
     run_global = options.global_step == "on" or (options.global_step == "auto" and not closed_form)
     scale = _time_scale(problem, shooting, options)
     transcription = None
     seeds = options.seeds
+    seed_proxy, transcribed = None, 0
     if run_global:
         transcription = transcribe_min_time(problem, options.global_intervals, scale)
         readings = {
             arcs_from_transcription(problem, transcription, allow_singular),
             arcs_from_transcription(problem, transcription, split=True),
         }  # a control between the bounds: a singular arc, or a switch inside the interval
-        seeds = (*seeds, *sorted((r for r in readings if r), key=lambda r: [a.kind for a in r]))
+        found_seeds = sorted((r for r in readings if r), key=lambda r: [a.kind for a in r])
+        if found_seeds:
+            seeds, transcribed = (*seeds, *found_seeds), len(found_seeds)
+            seed_proxy = interior_control(problem, transcription)
     for s in seeds:
         kinds = tuple(a.kind for a in s)
         if "singular" in kinds and not allow_singular:
@@ -222,8 +245,17 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
     for s in seeds:
         members.append(index_of[tuple(a.kind for a in s)])
         durations.append(np.array([a.duration for a in s]))
+    proxies = None
+    if num.singular_costate_feedback is not None:
+        # costate form: singular arcs reach the target under constant stand-ins
+        # spread over the bounds (the global step's seed: its mean singular control)
+        spread = problem.u_min + (np.arange(K) + 0.5) / K * (problem.u_max - problem.u_min)
+        proxies = [float(spread[j % K]) for j in range(len(members) - len(seeds))]
+        proxies += [0.0 for _ in seeds]
+        if seed_proxy is not None:  # the transcription's seeds are the last ones
+            proxies[len(proxies) - transcribed :] = [seed_proxy] * transcribed
     width = max(len(s) for s in sequences)
-    batch = _batch_of(problem, sequences, members, durations, width, singular_value)
+    batch = _batch_of(problem, sequences, members, durations, width, singular_value, proxies)
     per_sequence = {i: [0, 0, 0] for i in range(len(sequences))}
     for i in members:
         per_sequence[i][0] += 1
@@ -269,7 +301,8 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
     certified = 0
     for entry in ordered:
         kinds = sequences[entry["sequence"]]
-        arcs = _arcs(problem, kinds, entry["tau"], singular_value)
+        costates = _arc_start_costates(shooting, kinds, entry["tau"], entry["q"])
+        arcs = _arcs(problem, kinds, entry["tau"], singular_value, costates)
         T = float(sum(a.duration for a in arcs))
         need = best is None or len(candidates) < options.runners_up
         cert = (
@@ -322,24 +355,37 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
         global_step="not run" if transcription is None else transcription.summary(),
     )
     if best is None:
+        order = symbolic_hamiltonian(problem.system).feedback.order
         if not found:
             limit = "" if problem.t_max is None else f" within t_max = {problem.t_max:g}"
+            what = (
+                f"no start of the search reached it{limit} ({len(sequences)} arc sequences "
+                f"of length <= {options.max_arcs})"
+                if coverage.feasible == 0
+                else f"no extremal of the arc sequences of length <= {options.max_arcs} converged"
+                f"{limit} ({coverage.feasible} of {coverage.attempts} starts reached the target)"
+            )
             raise InfeasibleError(
-                f"target: no start of the search reached it{limit} "
-                f"({len(sequences)} arc sequences of length <= {options.max_arcs})"
+                f"target: {what}" + _unanswered(order, transcription, allow_singular)
             )
         first = candidates[0]
         failed = ", ".join(c.name for c in first.certificate.failed()) if first.certificate else ""
+        global_T = transcription.T if transcription is not None and transcription.success else None
         raise UncertifiedError(
             f"target: {len(found)} extremals found, none passes the certificate "
             f"(fastest T = {first.T:.12g} fails: {failed})"
+            + _unanswered(order, transcription, allow_singular),
+            order=order,
+            fastest_T=first.T,
+            global_T=global_T,
+            candidates=tuple(candidates),
         )
     winner, entry = best
     local = second_order_check(
         problem, winner.arcs, winner.certificate.costate_initial, normal=winner.certificate.normal
     )
     trajectory_end = sample_trajectory(problem, winner.arcs, 2).final()
-    return MinTimeSolution(
+    solution = MinTimeSolution(
         problem=problem,
         T=winner.T,
         arcs=winner.arcs,
@@ -353,3 +399,8 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
         second_order=local,
         wall_time=time.perf_counter() - started,
     )
+    if not (options.other_readings and problem.angles):
+        return solution
+    alone = dataclasses.replace(options, other_readings=False)
+    readings = other_readings(problem, solution, lambda other: solve_min_time(other, alone))
+    return dataclasses.replace(solution, readings=readings, wall_time=time.perf_counter() - started)

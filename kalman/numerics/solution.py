@@ -17,23 +17,25 @@ from typing import Literal
 import numpy as np
 
 from kalman.errors import KalmanError, ModelError, ParameterError
-from kalman.numerics.arcs import Arc, ShearSwimmerArcs, propagator_for
+from kalman.numerics.arcs import Arc, ShearSwimmerArcs, arc_costates, propagator_for
 from kalman.numerics.certificate import Certificate
+from kalman.numerics.global_step import Transcription
 from kalman.numerics.problem import MinTimeProblem
 from kalman.numerics.simulate import PiecewiseConstant, Trajectory
-from kalman.numerics.transcription import Transcription
 from kalman.systems.system import numeric_parameter
 
 __all__ = [
     "Candidate",
     "InfeasibleError",
     "MinTimeSolution",
+    "OtherReading",
     "SearchCoverage",
     "SearchOptions",
     "SecondOrderCheck",
     "SequenceCoverage",
     "UncertifiedError",
     "sample_trajectory",
+    "spoken_reading",
     "states_at",
 ]
 
@@ -43,7 +45,35 @@ class InfeasibleError(KalmanError):
 
 
 class UncertifiedError(KalmanError):
-    """Extremals reach the target, but none passes the Pontryagin certificate."""
+    """Extremals reach the target, but none passes the Pontryagin certificate.
+
+    Attributes
+    ----------
+    order : int or None
+        The detected order of the singular arcs (``>= 2``: chattering junctions).
+    fastest_T : float or None
+        Final time of the fastest extremal found (not an answer).
+    global_T : float or None
+        Final time of the global step's transcription, where it ran and converged
+        (an approximation of the optimum, certified by nothing).
+    candidates : tuple of Candidate
+        The extremals found, each with its failed certificate.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        order: int | None = None,
+        fastest_T: float | None = None,
+        global_T: float | None = None,
+        candidates: tuple = (),
+    ) -> None:
+        super().__init__(message)
+        self.order = order
+        self.fastest_T = fastest_T
+        self.global_T = global_T
+        self.candidates = candidates
 
 
 @dataclass(frozen=True)
@@ -74,13 +104,17 @@ class SearchOptions:
         Certificates also re-integrate the control with DOP853.
     global_step : {"on", "auto", "off"}
         Whether to run the coarse direct transcription
-        (:func:`kalman.numerics.transcription.transcribe_min_time`) that seeds
+        (:func:`kalman.numerics.global_step.transcribe_min_time`) that seeds
         the search and checks its answer.  "on" (the default) runs it for every
         system; "auto" skips it where the arcs have closed forms, for speed in
         sweeps whose members are seeded by their neighbours (the answer is then
         only the fastest extremal among the sequences searched, and says so).
     global_intervals : int
         Control intervals of that transcription.
+    other_readings : bool
+        Also answer the problem with each angle target read the other ways
+        the model allows (:func:`kalman.numerics.angle_readings.other_readings`;
+        a new search where the answer found does not settle it).
     seeds : tuple of tuple of Arc
         Extra starting points (e.g. the optima of neighbouring problems, for
         continuation); their sequences are searched even when longer than
@@ -98,6 +132,7 @@ class SearchOptions:
     seeds: tuple[tuple[Arc, ...], ...] = ()
     global_step: Literal["auto", "on", "off"] = "on"
     global_intervals: int = 16
+    other_readings: bool = True
 
     def __post_init__(self) -> None:
         if self.global_step not in ("auto", "on", "off"):
@@ -301,6 +336,46 @@ class SecondOrderCheck:
         )
 
 
+def spoken_reading(reading: str) -> str:
+    """``literally``, ``modulo 2 pi`` or ``modulo pi``."""
+    return "literally" if reading == "literal" else f"modulo {'2 pi' if reading == '2pi' else 'pi'}"
+
+
+@dataclass(frozen=True)
+class OtherReading:
+    """The answer of the problem with one angle target read another way.
+
+    Attributes
+    ----------
+    state : str
+        The angle.
+    reading : {"literal", "2pi", "pi"}
+        The other reading.
+    T : float or None
+        Its minimal time found (``None`` when the search failed).
+    kinds : tuple of str or None
+        Its arc sequence.
+    final_angle : float or None
+        ``state(T)`` of its answer.
+    same : bool
+        Whether the answer of the chosen reading is also the answer of this one.
+    note : str
+        One line built from the computation.
+    """
+
+    state: str
+    reading: str
+    T: float | None
+    kinds: tuple[str, ...] | None
+    final_angle: float | None
+    same: bool
+    note: str
+
+    def __str__(self) -> str:
+        """``theta read modulo pi: ...``."""
+        return f"{self.state} read {spoken_reading(self.reading)}: {self.note}"
+
+
 @dataclass(frozen=True)
 class MinTimeSolution:
     """The certified minimum-time control among the sequences searched.
@@ -322,7 +397,7 @@ class MinTimeSolution:
         ``p(0)`` from the shooting (normal scaling ``p0 = -1``).
     optimality : str
         What this run established beyond the necessary conditions: whether
-        the global step (:mod:`kalman.numerics.transcription`) ran, and whether
+        the global step (:mod:`kalman.numerics.global_step`) ran, and whether
         it found a faster control (then the answer is said not to be optimal).
     transcription : Transcription or None
         The global step's best point, when it ran.
@@ -330,6 +405,9 @@ class MinTimeSolution:
         The second-order test of the switching-time problem
         (:func:`kalman.numerics.second_order.second_order_check`): what it
         establishes about local optimality is the last clause of ``optimality``.
+    readings : tuple of OtherReading
+        The answers with the angle targets read the other ways the model
+        allows (``SearchOptions.other_readings``; empty without angle targets).
     wall_time : float
         Seconds spent (search and certificates); not deterministic.
     """
@@ -345,7 +423,18 @@ class MinTimeSolution:
     optimality: str = ""
     transcription: Transcription | None = None
     second_order: SecondOrderCheck | None = None
+    readings: tuple[OtherReading, ...] = ()
     wall_time: float = field(default=0.0, compare=False)
+
+    def summary(self) -> str:
+        """What was found: ``T``, the arcs, the optimality statement and the other readings."""
+        lines = [
+            f"T = {self.T:.12g}, arcs {'-'.join(self.kinds)}",
+            f"certificate: {self.certificate.summary()}",
+            f"optimality: {self.optimality}",
+        ]
+        lines += [f"  {r}" for r in self.readings]
+        return "\n".join(lines)
 
     @property
     def kinds(self) -> tuple[str, ...]:
@@ -386,13 +475,14 @@ def sample_trajectory(
     U = np.array([a.control for a in arcs], dtype=float)
     S = np.array([a.kind == "singular" for a in arcs])
     tau = np.array([a.duration for a in arcs])
-    z = [problem.initial_state]
-    for i in range(len(arcs)):
-        z1, _, _ = prop.state_step(z[-1][None, :], U[i : i + 1], S[i : i + 1], tau[i : i + 1])
-        z.append(z1[0])
+    P = arc_costates(prop, arcs)
+    z = _arc_starts(prop, problem.initial_state, U, S, tau, P)
     fractions = np.linspace(0.0, 1.0, samples_per_arc + 1)[:-1]
     local = tau[:, None] * fractions
-    states = prop.states(np.array(z[:-1]), U, S, local)
+    if P is None:
+        states = prop.states(np.array(z[:-1]), U, S, local)
+    else:
+        states = prop.states(np.array(z[:-1]), U, S, local, costate=P)
     starts = np.concatenate([[0.0], np.cumsum(tau)[:-1]])
     times = (starts[:, None] + local).reshape(-1)
     states = states.reshape(-1, len(z[0]))
@@ -419,10 +509,8 @@ def states_at(problem: MinTimeProblem, arcs: Sequence[Arc], times: np.ndarray) -
     if np.any(times < 0) or np.any(times > ends[-1] * (1 + 1e-12)):
         raise ParameterError("times: must lie in [0, T]")
     starts = ends - tau
-    z = [problem.initial_state]
-    for i in range(len(arcs)):
-        z1, _, _ = prop.state_step(z[-1][None, :], U[i : i + 1], S[i : i + 1], tau[i : i + 1])
-        z.append(z1[0])
+    P = arc_costates(prop, arcs)
+    z = _arc_starts(prop, problem.initial_state, U, S, tau, P)
     arc = np.minimum(np.searchsorted(ends, times, side="right"), len(arcs) - 1)
     local = np.clip(times - starts[arc], 0.0, tau[arc])
     z_start = np.array(z[:-1])[arc]
@@ -433,10 +521,24 @@ def states_at(problem: MinTimeProblem, arcs: Sequence[Arc], times: np.ndarray) -
         if local[k] == 0.0:
             out[k] = z_start[k]
         else:
+            extra = {} if P is None else {"costate": P[arc[k] : arc[k] + 1]}
             out[k] = prop.states(
                 z_start[k : k + 1],
                 U[arc[k] : arc[k] + 1],
                 S[arc[k] : arc[k] + 1],
                 local[k : k + 1, None],
+                **extra,
             )[0, -1]
     return out
+
+
+def _arc_starts(prop, z0: np.ndarray, U, S, tau, P) -> list[np.ndarray]:
+    """The states at the arc boundaries, ``z(0)`` to ``z(T)`` (``P``: costate-form arcs' costates)."""
+    z = [z0]
+    for i in range(len(tau)):
+        extra = {} if P is None else {"costate": P[i : i + 1]}
+        z1, _, _ = prop.state_step(
+            z[-1][None, :], U[i : i + 1], S[i : i + 1], tau[i : i + 1], **extra
+        )
+        z.append(z1[0])
+    return z
