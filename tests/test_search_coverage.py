@@ -12,7 +12,7 @@ from scipy.optimize import least_squares
 import kalman
 from kalman.numerics.search import _optimality
 from kalman.numerics.solution import InfeasibleError, SearchOptions
-from kalman.numerics.transcription import (
+from kalman.numerics.global_step import (
     Transcription,
     arcs_from_transcription,
     transcribe_min_time,
