@@ -375,10 +375,12 @@ def test_swimmer_in_extensional_flow_is_solved_and_certified() -> None:
     assert sol.coverage.propagation == "integrated"
 
 
-def test_poiseuille_singular_control_is_state_feedback() -> None:
-    """In Poiseuille flow the costate is eliminated: singular arcs are searched with u_s(z)."""
+def test_poiseuille_singular_control_is_integrated_in_its_smaller_form() -> None:
+    """Poiseuille: the costate is eliminated, but u_s(z, p) is smaller, so it is integrated."""
     numerics = hamiltonian_numerics(swimmer_in_flow("poiseuille"), {"E": 0.3})
-    assert numerics.singular_feedback is not None
+    assert numerics.singular_feedback is None
+    assert numerics.singular_costate_feedback is not None
     assert "costate eliminated" in numerics.singular_note
+    assert "integrated in costate form" in numerics.singular_note
     shear = hamiltonian_numerics(swimmer_in_shear(), {"E": 0.3})
     assert shear.singular_value == 0.0

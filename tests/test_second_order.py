@@ -102,3 +102,15 @@ def test_a_certified_extremal_can_be_a_saddle_of_the_switching_time_problem():
             saddles.append(check)
     assert saddles, "expected a certified extremal that is not a local minimum"
     assert all(not c.holds and "second-order condition not met" in c.scope for c in saddles)
+
+
+def test_singular_arcs_in_costate_form_are_not_claimed_locally_optimal():
+    """The four-state cross-current vehicle: its costate-form singular arc is outside the test."""
+    from kalman.numerics.examples import cross_current_log
+
+    problem = cross_current_log()
+    solution = kalman.solve_min_time(problem, kalman.SearchOptions(max_arcs=2, starts=4))
+    assert solution.kinds == ("max", "singular") and solution.certificate.passed
+    assert not solution.second_order.holds
+    assert "costate form" in solution.second_order.scope
+    assert solution.optimality.endswith(solution.second_order.scope)

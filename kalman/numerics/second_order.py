@@ -119,6 +119,16 @@ def second_order_check(
     if not arcs or not all(isinstance(a, Arc) for a in arcs):
         raise ParameterError("arcs: need a non-empty sequence of Arc")
     tau = np.array([a.duration for a in arcs])
+    if any(a.kind == "singular" and a.costate is not None for a in arcs):
+        # the terminal map of the durations needs the costate on these arcs: not this test
+        return SecondOrderCheck(
+            holds=False,
+            scope="no local optimality established (singular arcs in costate form are not "
+            "covered by the switching-time test)",
+            tangent_dimension=0, eigenvalues=(), first_order=math.nan,
+            difference_error=math.nan, strict_bang_bang=None,
+            switching_margin=math.nan, switch_slope=math.nan,
+        )  # fmt: skip
     T = float(np.sum(tau))
     prop, miss, J, h = _jacobians(problem, arcs, tau)
     J0 = J[0]
