@@ -25,9 +25,15 @@ def add_mintime_parser(sub, run) -> None:
     mintime.set_defaults(run=run)
 
 
-def _arc_text(kind: str, duration: float, control: float) -> str:
-    law = f"u = {control:.12g}" if math.isfinite(control) else "u = u_s(z), state feedback"
-    return f"{kind} for {duration:.12g} ({law})"
+def _arc_text(arc) -> str:
+    """``kind for duration (u = ...)``: the bound, the constant singular value, or its law."""
+    if math.isfinite(arc.control):
+        law = f"u = {arc.control:.12g}"
+    elif arc.costate is not None:
+        law = "u = u_s(z, p), costate form"
+    else:
+        law = "u = u_s(z), state feedback"
+    return f"{arc.kind} for {arc.duration:.12g} ({law})"
 
 
 def run_mintime_command(args: argparse.Namespace, *, budget: float | None, destination) -> int:
@@ -62,7 +68,7 @@ def run_mintime_command(args: argparse.Namespace, *, budget: float | None, desti
         f"problem {loaded.name}: system {problem.system.name} ({loaded.model})",
         f"T = {solution.T:.15g}",
         "arcs:",
-        *(f"  {_arc_text(a.kind, a.duration, a.control)}" for a in solution.arcs),
+        *(f"  {_arc_text(a)}" for a in solution.arcs),
         str(solution.certificate),
         f"optimality: {solution.optimality}",
         f"second order: {local.summary()}",

@@ -151,3 +151,20 @@ def test_an_unreachable_target_is_exit_1_not_a_traceback(tmp_path, capsys):
     assert main(["mintime", str(path)]) == 1
     err = capsys.readouterr().err
     assert err.startswith("kalman: no certified answer:") and "t_max = 0.1" in err
+
+
+def test_a_costate_form_singular_arc_is_not_called_state_feedback(tmp_path, capsys):
+    """The vehicle with a free log (n = 4): its singular arc is printed as u_s(z, p)."""
+    _write(
+        tmp_path,
+        "logged.py",
+        "from kalman.numerics.examples import cross_current_log\n"
+        "SYSTEM = cross_current_log().system\n",
+    )
+    problem = CROSS.replace("vehicle.py", "logged.py").replace(
+        "theta = 0 }", "theta = 0, log = 0 }"
+    )
+    path = _write(tmp_path, "logged.toml", problem.replace("max_arcs = 3", "max_arcs = 2"))
+    assert main(["mintime", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "u = u_s(z, p), costate form" in out and "state feedback" not in out

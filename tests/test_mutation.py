@@ -65,19 +65,27 @@ def _model_harness():
     return module
 
 
-def test_a_mutated_shape_relation_changes_the_dependent_verdict():
-    """Perturbing E(r) in the model refutes shape-parameter and leaves faxen-shear unchanged."""
+def _verdicts_under(mutation: str, claims):
+    """The claims' results with the model as it is, then under one named model mutation."""
     from contextlib import ExitStack
     from unittest import mock
 
     harness = _model_harness()
-    claims = [REGISTRY.get("shape-parameter"), REGISTRY.get("faxen-shear")]
     baseline = harness._verdicts(claims)
-    with ExitStack() as stack:
-        for target, replacement in harness.MUTATIONS["shape relation"]:
-            stack.enter_context(mock.patch(target, replacement))
-        mutated = harness._verdicts(claims)
-    harness._clear_caches()
+    try:
+        with ExitStack() as stack:
+            for target, replacement in harness.MUTATIONS[mutation]:
+                stack.enter_context(mock.patch(target, replacement))
+            mutated = harness._verdicts(claims)
+    finally:
+        harness._clear_caches()
+    return baseline, mutated
+
+
+def test_a_mutated_shape_relation_changes_the_dependent_verdict():
+    """Perturbing E(r) in the model refutes shape-parameter and leaves faxen-shear unchanged."""
+    claims = [REGISTRY.get("shape-parameter"), REGISTRY.get("faxen-shear")]
+    baseline, mutated = _verdicts_under("shape relation", claims)
     assert (
         baseline["shape-parameter"][0] == "confirmed" and mutated["shape-parameter"][0] == "refuted"
     )
@@ -161,17 +169,8 @@ def test_approximate_values_are_mutated_at_their_leading_and_last_digit():
 
 def test_a_mutated_faxen_coefficient_changes_the_jeffery_claims():
     """E -> 1.1 E in d theta/dt changes the rotation-rate and period-monotonicity results."""
-    from contextlib import ExitStack
-    from unittest import mock
-
-    harness = _model_harness()
     claims = [REGISTRY.get("leishmania-rotation-rate"), REGISTRY.get("jeffery-period-monotone")]
-    baseline = harness._verdicts(claims)
-    with ExitStack() as stack:
-        for target, replacement in harness.MUTATIONS["Faxén coefficient"]:
-            stack.enter_context(mock.patch(target, replacement))
-        mutated = harness._verdicts(claims)
-    harness._clear_caches()
+    baseline, mutated = _verdicts_under("Faxén coefficient", claims)
     for claim in claims:
         assert mutated[claim.id] != baseline[claim.id]
     assert mutated["leishmania-rotation-rate"][0] == "refuted"  # no full turn: decided, no crash
