@@ -206,19 +206,27 @@ def _closed_form(
 _PROPAGATORS: dict[tuple, Propagator] = {}
 
 
-def propagator_for(system: ControlSystem, parameters: Mapping[str, float]) -> Propagator:
+def propagator_for(
+    system: ControlSystem,
+    parameters: Mapping[str, float],
+    bounds: tuple[float, float] | None = None,
+) -> Propagator:
     """The closed-form propagator where the structure of the equations allows it, else the integrated one.
 
     The closed form is chosen by :func:`kalman.analysis.orientation.shear_arc_structure`
     (never by comparison with a built-in model), with coefficients derived from
-    ``system``.  Generated once per system and parameter values (cached).
+    ``system``.  Generated once per system, parameter values and ``bounds``
+    (cached).  ``bounds = (u_min, u_max)`` lets the integrated propagator
+    abandon singular arcs whose control leaves them far behind
+    (:func:`kalman.numerics.integrated_arcs.abandon_band`).
     """
-    key = system_key(system, system.parameter_values(parameters))
+    band = None if bounds is None else (float(bounds[0]), float(bounds[1]))
+    key = (system_key(system, system.parameter_values(parameters)), band)
     if key in _PROPAGATORS:
         return _PROPAGATORS[key]
     numerics = hamiltonian_numerics(system, parameters)
     out: Propagator | None = _closed_form(system, parameters, numerics)
     if out is None:
-        out = IntegratedArcs(system, parameters, numerics)
+        out = IntegratedArcs(system, parameters, numerics, band)
     _PROPAGATORS[key] = out
     return out

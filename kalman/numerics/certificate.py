@@ -28,7 +28,8 @@ necessary condition of the maximum principle for a free final time:
 * then, sampled densely along every arc: ``H1`` has the sign the arc needs
   (``u_max`` where ``H1 >= 0``, ``u_min`` where ``H1 <= 0``: the maximum
   condition of ``bangarc``), ``H1 = 0`` and ``u`` equals the singular control
-  ``-{{H1,H0},H0}/{{H1,H0},H1}`` on singular arcs, which also satisfy the
+  ``-{{H1,H0},H0}/{{H1,H0},H1}`` on singular arcs, lies within ``[u_min,
+  u_max]`` there (an admissible control), and those arcs also satisfy the
   generalised Legendre--Clebsch (Kelley) condition ``{{H1,H0},H1} >= 0``;
   ``H = p0 + p . f = 0`` everywhere (constant, free final time); ``p0 <= 0``
   (the extremal is *normal* when ``p0 < 0``, then scaled to ``p0 = -1``,
@@ -373,7 +374,7 @@ def certify(
         raise ParameterError(f"samples_per_arc: must be >= 2, got {samples_per_arc!r}")
     if method not in ("auto", "closed-form", "integrate"):
         raise ParameterError(f"method: must be auto, closed-form or integrate, got {method!r}")
-    prop = propagator_for(problem.system, problem.parameters)
+    prop = propagator_for(problem.system, problem.parameters, problem.bounds)
     numerics = prop.numerics
     closed = isinstance(prop, ShearSwimmerArcs)
     if method == "closed-form" and not closed:
@@ -511,10 +512,18 @@ def certify(
         else:
             mismatch = np.inf
         kelley = float(np.max(np.maximum(-sign * h101, 0.0))) / max(scale101, scale1)
+        beyond = np.maximum(np.maximum(u_arc - problem.u_max, problem.u_min - u_arc), 0.0)
+        outside = float(np.max(np.where(np.isfinite(u_arc), beyond, np.inf)))
+        outside /= problem.u_max - problem.u_min
     else:
-        on_singular = mismatch = kelley = 0.0
+        on_singular = mismatch = kelley = outside = 0.0
     conditions.append(_condition("H1 = 0 on singular arcs", on_singular, SINGULAR_TOLERANCE))
     conditions.append(_condition("singular control on singular arcs", mismatch, SINGULAR_TOLERANCE))
+    conditions.append(
+        _condition(
+            "singular control within [u_min, u_max] (admissible)", outside, CONDITION_TOLERANCE
+        )
+    )
     kelley_name = (
         "Kelley condition {{H1,H0},H1} >= 0 on singular arcs"
         if order == 1

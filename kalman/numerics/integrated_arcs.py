@@ -6,6 +6,19 @@ SciPy's ``DOP853`` (the integrator of :func:`kalman.numerics.simulate.simulate`)
 Singular arcs use the singular control in state-feedback form ``u_s(z)`` or,
 where the costate cannot be eliminated, in costate form ``u_s(z, p)``
 integrated jointly with the costate equations.
+
+A singular arc is admissible only while ``u_min <= u_s <= u_max``.  Where the
+propagator knows the bounds, an element of a batch whose singular control,
+at a state the integrator evaluates, is not finite or lies outside the
+*abandon band* (the bounds widened by the width of the control range on each
+side, :func:`abandon_band`) is abandoned: its field is set to zero for the
+rest of the integration and its result is ``nan`` (rejected by the search).
+Without this an arc heading for a pole of ``u_s`` (where the order-one
+denominator ``{{H1, H0}, H1}`` vanishes) forces the whole batch's step size
+towards zero.  The band is wider than the bounds so that the integrator's
+trial stages near an arc that ends on a bound do not abandon it; whether an
+answer's singular control stays within the bounds themselves is decided by
+the certificate (:func:`kalman.numerics.certificate.certify`).
 """
 
 from __future__ import annotations
@@ -32,7 +45,20 @@ from kalman.numerics.propagation import (
 )
 from kalman.systems.system import ControlSystem
 
-__all__ = ["IntegratedArcs"]
+__all__ = ["IntegratedArcs", "abandon_band"]
+
+
+def abandon_band(bounds: tuple[float, float]) -> tuple[float, float]:
+    """``(u_min - w, u_max + w)``, ``w = u_max - u_min``: where an integrated singular arc is abandoned.
+
+    Parameters
+    ----------
+    bounds : tuple of float
+        ``(u_min, u_max)``.
+    """
+    low, high = (float(b) for b in bounds)
+    width = high - low
+    return low - width, high + width
 
 
 _AUGMENTED: dict[tuple, tuple] = {}
@@ -108,6 +134,19 @@ def _nan_safe(fields, finite: np.ndarray, B: int, m: int):
     return evaluate
 
 
+def _abandoned_nan(fields, abandoned: np.ndarray):
+    """The field evaluator of a batch in which the ``abandoned`` elements are ``nan``."""
+
+    def evaluate(w: np.ndarray, jacobian: bool = True):
+        F, DF = fields(w, jacobian)
+        F[abandoned] = np.nan
+        if jacobian:
+            DF[abandoned] = np.nan
+        return F, DF
+
+    return evaluate
+
+
 class IntegratedArcs(Propagator):
     """Arcs of a general system, integrated numerically with their variational equation.
 
@@ -121,9 +160,14 @@ class IntegratedArcs(Propagator):
     """
 
     def __init__(
-        self, system: ControlSystem, parameters: Mapping[str, float], numerics: HamiltonianNumerics
+        self,
+        system: ControlSystem,
+        parameters: Mapping[str, float],
+        numerics: HamiltonianNumerics,
+        bounds: tuple[float, float] | None = None,
     ) -> None:
         self.numerics = numerics
+        self.band = None if bounds is None else abandon_band(bounds)
         self.values = system.parameter_values(parameters)
         self._bang, self._singular = _augmented(system)
         self.costate_form = numerics.singular_costate_feedback is not None
@@ -151,6 +195,8 @@ class IntegratedArcs(Propagator):
         a singular control leaving its domain), its elements are integrated one
         by one and those that fail are ``nan`` (rejected by the search); a
         single element that fails raises :class:`KalmanError` unless ``quiet``.
+        An element whose singular control leaves the abandon band is ``nan``
+        too (see the module docstring), with the same rule for a single element.
         """
         B, m = w0.shape
         tau = np.asarray(tau, dtype=float)
@@ -171,6 +217,8 @@ class IntegratedArcs(Propagator):
                     Psis[:, finite] = sub[1]
             return ws, Psis, _nan_safe(sub[2] if finite.any() else None, finite, B, m)
 
+        abandoned = np.zeros(B, dtype=bool)
+
         def fields(w: np.ndarray, jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
             cols = list(w.T)
             F = np.empty((B, m))
@@ -185,9 +233,18 @@ class IntegratedArcs(Propagator):
             if np.any(sing):
                 if self._singular is None:
                     raise ModelError("singular: this system has no singular control")
-                F[sing], DF_sing = self._singular_fields([c[sing] for c in cols], u[sing], part)
+                F[sing], DF_sing, us = self._singular_fields([c[sing] for c in cols], u[sing], part)
                 if jacobian:
                     DF[sing] = DF_sing
+                if us is not None:
+                    outside = ~np.isfinite(us)
+                    if self.band is not None:
+                        outside |= (us < self.band[0]) | (us > self.band[1])
+                    abandoned[np.flatnonzero(sing)[outside]] = True
+            if abandoned.any():
+                F[abandoned] = 0.0
+                if jacobian:
+                    DF[abandoned] = 0.0
             return F, DF
 
         def rhs(s: float, y: np.ndarray) -> np.ndarray:
@@ -234,14 +291,28 @@ class IntegratedArcs(Propagator):
             ys = sol.y.T  # (len(s_eval), size)
         ws = ys[:, : B * m].reshape(-1, B, m)
         Psis = ys[:, B * m :].reshape(-1, B, m, m) if variational else None
+        if abandoned.any():
+            if B == 1 and not quiet:
+                raise KalmanError(
+                    "arcs: the singular control left its admissible range along the arc "
+                    f"(not finite, or outside [{self.band[0]:g}, {self.band[1]:g}])"
+                    if self.band is not None
+                    else "arcs: the singular control is not finite along the arc"
+                )
+            ws = ws.copy()
+            ws[:, abandoned] = np.nan
+            if variational:
+                Psis = Psis.copy()
+                Psis[:, abandoned] = np.nan
+            return ws, Psis, _abandoned_nan(fields, abandoned)
         return ws, Psis, fields
 
     def _singular_fields(self, cols: list, given: np.ndarray, part: int):
-        """``F`` and ``DF`` on singular arcs (see :func:`_augmented`).
+        """``F``, ``DF`` and ``u_s`` on singular arcs (see :func:`_augmented`).
 
         ``cols`` are the columns of ``w`` (part 0) or ``z`` (part 1).  In costate
         form the state alone (part 1) takes the ``given`` constant control: the
-        starting points of the search, never an answer.
+        starting points of the search, never an answer; ``u_s`` is then ``None``.
         """
         law, gradient, costate_form = self._singular
         n, values = self.n, self.values
@@ -249,7 +320,7 @@ class IntegratedArcs(Propagator):
         m = len(cols)
         if part == 1 and costate_form:
             args = (*cols, given, *values)
-            return F_fn(*args), DF_fn(*args).reshape(-1, m, m)
+            return F_fn(*args), DF_fn(*args).reshape(-1, m, m), None
         inputs = cols if costate_form else cols[:n]
         us = law(*inputs, *values)[:, 0]
         zero = np.zeros_like(us)
@@ -257,7 +328,7 @@ class IntegratedArcs(Propagator):
         rate = F_fn(*cols, zero + 1.0, *values) - drift  # dF/du (F is affine in u)
         DF = DF_fn(*cols, us, *values).reshape(-1, m, m)
         DF += rate[:, :, None] * gradient(*inputs, *values)[:, None, :m]
-        return drift + us[:, None] * rate, DF
+        return drift + us[:, None] * rate, DF, us
 
     def step(self, z0, p0, control, singular, tau) -> ArcStep:
         """Integrate ``(w, Psi)`` over each arc (DOP853)."""

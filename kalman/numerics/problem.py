@@ -268,6 +268,11 @@ class MinTimeProblem:
         """The period of every angle target read modulo something (``2 pi`` or ``pi``)."""
         return {n: ANGLE_READINGS[r] for n, r in self.angles.items() if ANGLE_READINGS[r]}
 
+    @property
+    def bounds(self) -> tuple[float, float]:
+        """``(u_min, u_max)``."""
+        return (self.u_min, self.u_max)
+
     def bound(self, kind: str) -> float:
         """``u_min`` for ``"min"``, ``u_max`` for ``"max"``."""
         if kind == "min":

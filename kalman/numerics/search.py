@@ -180,7 +180,7 @@ def solve_min_time(
         raise ParameterError(f"problem: must be a MinTimeProblem, got {type(problem).__name__}")
     options = (SearchOptions() if options is None else options).resolved(problem)
     started = time.perf_counter()
-    prop = propagator_for(problem.system, problem.parameters)
+    prop = propagator_for(problem.system, problem.parameters, problem.bounds)
     scale = _time_scale(problem, _Shooting(problem, prop), options)
     first: InfeasibleError | None = None
     for k in range(PASSES if options.time_scale is None else 1):
@@ -200,11 +200,15 @@ def solve_min_time(
 
 def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> MinTimeSolution:
     """One pass of :func:`solve_min_time` at the time scale ``options.time_scale``."""
-    prop = propagator_for(problem.system, problem.parameters)
+    prop = propagator_for(problem.system, problem.parameters, problem.bounds)
     shooting = _Shooting(problem, prop)
     num = prop.numerics
-    allow_singular = options.singular_arcs and (
-        num.singular_feedback is not None or num.singular_costate_feedback is not None
+    constant = num.singular_value
+    admissible = constant is None or problem.u_min <= constant <= problem.u_max
+    allow_singular = (
+        options.singular_arcs
+        and admissible
+        and (num.singular_feedback is not None or num.singular_costate_feedback is not None)
     )
     sequences = arc_sequences(options.max_arcs, allow_singular)
     closed_form = not isinstance(prop, IntegratedArcs)
@@ -348,7 +352,17 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
         extremals=sum(c[2] for c in per_sequence.values()),
         distinct=len(found),
         certified=certified,
-        singular_arcs=num.singular_note if allow_singular else "no singular arcs searched",
+        singular_arcs=(
+            num.singular_note
+            if allow_singular
+            else "no singular arcs searched"
+            + (
+                ""
+                if admissible
+                else f": the singular control u_s = {constant:g} is outside "
+                f"[u_min, u_max] = [{problem.u_min:g}, {problem.u_max:g}]"
+            )
+        ),
         propagation="closed form" if isinstance(prop, ShearSwimmerArcs) else "integrated",
         time_scale=scale,
         seeds=len(seeds),

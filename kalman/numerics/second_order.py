@@ -49,7 +49,7 @@ REGULAR_SWITCH = 1e-6
 
 def _jacobians(problem: MinTimeProblem, arcs: Sequence[Arc], tau: np.ndarray):
     """``g(tau)``'s largest entry, ``dg/dtau`` at ``tau`` and ``tau +- h e_j`` (one batch), ``h``."""
-    prop = propagator_for(problem.system, problem.parameters)
+    prop = propagator_for(problem.system, problem.parameters, problem.bounds)
     shooting = _Shooting(problem, prop)
     N = tau.size
     h = STEP * float(np.sum(tau))

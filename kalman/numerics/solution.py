@@ -471,7 +471,7 @@ def sample_trajectory(
     """
     if samples_per_arc < 2:
         raise ParameterError(f"samples_per_arc: must be >= 2, got {samples_per_arc!r}")
-    prop = propagator_for(problem.system, problem.parameters)
+    prop = propagator_for(problem.system, problem.parameters, problem.bounds)
     U = np.array([a.control for a in arcs], dtype=float)
     S = np.array([a.kind == "singular" for a in arcs])
     tau = np.array([a.duration for a in arcs])
@@ -501,7 +501,7 @@ def states_at(problem: MinTimeProblem, arcs: Sequence[Arc], times: np.ndarray) -
     (closed form for eq. (2), else integrated one time at a time).
     """
     times = np.asarray(times, dtype=float)
-    prop = propagator_for(problem.system, problem.parameters)
+    prop = propagator_for(problem.system, problem.parameters, problem.bounds)
     U = np.array([a.control for a in arcs], dtype=float)
     S = np.array([a.kind == "singular" for a in arcs])
     tau = np.array([a.duration for a in arcs])

@@ -1,0 +1,125 @@
+"""A singular arc is admissible only while its control stays within the bounds."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from kalman.errors import KalmanError
+from kalman.numerics.arcs import propagator_for
+from kalman.numerics.certificate import certify
+from kalman.numerics.examples import cross_current
+from kalman.numerics.integrated_arcs import IntegratedArcs, abandon_band
+from kalman.numerics.mintime import SearchOptions, solve_min_time
+from kalman.numerics.solution import sample_trajectory
+
+#: the cross-current vehicle with the lower bound raised: Zermelo's u_s = -cos^2 theta
+#: reaches -1 on the unconstrained optimum's singular arc, outside [-1/2, 1]
+LOW = -0.5
+
+
+@pytest.fixture(scope="module")
+def constrained():
+    """The cross-current problem with u in [-1/2, 1], and its unconstrained optimum."""
+    free = cross_current()
+    problem = dataclasses.replace(free, u_min=LOW)
+    options = SearchOptions(max_arcs=3, starts=4)
+    return problem, solve_min_time(free, options), solve_min_time(problem, options)
+
+
+def _singular_controls(problem, solution) -> np.ndarray:
+    """``-cos^2 theta`` sampled on the solution's singular arcs."""
+    trajectory = sample_trajectory(problem, solution.arcs, 64)
+    starts = np.concatenate([[0.0], np.cumsum([a.duration for a in solution.arcs])])
+    on = np.zeros(trajectory.t.shape, dtype=bool)
+    for arc, t0, t1 in zip(solution.arcs, starts[:-1], starts[1:]):
+        if arc.kind == "singular":
+            on |= (trajectory.t >= t0) & (trajectory.t <= t1)
+    return -(np.cos(trajectory.z[on, 2]) ** 2)
+
+
+def test_the_unconstrained_optimum_is_refused_by_the_certificate(constrained) -> None:
+    """The unconstrained max-singular optimum fails "singular control within [u_min, u_max]"."""
+    problem, free, _ = constrained
+    assert free.kinds == ("max", "singular")
+    assert _singular_controls(problem, free).min() < LOW - 0.4  # its u_s reaches about -1
+    certificate = certify(problem, free.arcs)
+    assert not certificate.passed
+    failed = [c.name for c in certificate.failed()]
+    assert failed == ["singular control within [u_min, u_max] (admissible)"]
+
+
+def test_the_constrained_answer_keeps_its_singular_control_in_bounds(constrained) -> None:
+    """The answer under u >= -1/2 is slower, certified, and its u_s stays within the bounds."""
+    problem, free, solution = constrained
+    assert solution.certificate.passed
+    assert "singular" in solution.kinds
+    u_s = _singular_controls(problem, solution)
+    assert u_s.size and LOW <= u_s.min() and u_s.max() <= problem.u_max
+    assert solution.T > free.T + 1e-3
+    admissible = solution.certificate.condition(
+        "singular control within [u_min, u_max] (admissible)"
+    )
+    assert admissible.passed and admissible.value == 0.0
+
+
+def test_the_constrained_answer_agrees_with_direct_transcription(constrained) -> None:
+    """CasADi multiple shooting at N = 100, 200 approaches the certified T from above."""
+    pytest.importorskip("casadi")
+    from kalman.export.transcription import cold_starts, transcribe
+
+    problem, _, solution = constrained
+    gaps = []
+    for N in (100, 200):
+        transcription = transcribe(problem, N, "multiple_shooting")
+        results = [transcription.solve(guess) for guess in cold_starts(problem, 4)]
+        best = min(r.T for r in results if r.success)
+        gaps.append(best - solution.T)
+    assert 0 <= gaps[1] < gaps[0] < 1e-4
+
+
+def test_the_band_widens_the_bounds_by_the_control_range() -> None:
+    """``abandon_band((-1/2, 1)) = (-2, 5/2)``."""
+    assert abandon_band((LOW, 1.0)) == (-2.0, 2.5)
+
+
+def test_an_arc_leaving_the_band_is_abandoned() -> None:
+    """Integrated alone, a singular arc whose u_s leaves the band raises; in a batch it is nan."""
+    problem = dataclasses.replace(cross_current(), u_min=-0.1, u_max=0.1)
+    prop = propagator_for(problem.system, problem.parameters, problem.bounds)
+    assert isinstance(prop, IntegratedArcs)
+    # from theta = 0, u_s = -cos^2 theta = -1 lies outside the band [-0.3, 0.3]
+    z0 = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.4]])
+    p0 = np.zeros((2, 3))
+    tau = np.array([0.5, 0.5])
+    step = prop.step(z0, p0, np.full(2, np.nan), np.ones(2, dtype=bool), tau)
+    assert np.all(np.isnan(step.state[0])) and np.all(np.isfinite(step.state[1]))
+    with pytest.raises(KalmanError, match="left its admissible range"):
+        prop.step(z0[:1], p0[:1], np.full(1, np.nan), np.ones(1, dtype=bool), tau[:1])
+    unbounded = propagator_for(problem.system, problem.parameters)
+    assert np.all(
+        np.isfinite(unbounded.step(z0, p0, np.full(2, np.nan), np.ones(2, bool), tau).state)
+    )
+
+
+def test_a_constant_singular_control_outside_the_bounds_is_not_searched() -> None:
+    """A constant u_s outside the bounds: singular arcs are not searched, and the record says why."""
+    import sympy as sp
+
+    from kalman.numerics.mintime import MinTimeProblem
+    from kalman.systems.system import ControlSystem
+
+    x, y, theta, u = sp.symbols("x y theta u", real=True)
+    # a Dubins car whose straight (singular) arc needs u = 1/2, above u_max = 1/4
+    system = ControlSystem.from_equations(
+        "offset_dubins", {x: sp.cos(theta), y: sp.sin(theta), theta: u - sp.Rational(1, 2)}, [u]
+    )
+    problem = MinTimeProblem(system, -1.0, 0.25, {"x": 0, "y": 0, "theta": 0}, {"x": 1, "y": -2})
+    solution = solve_min_time(problem, SearchOptions(max_arcs=3, starts=3, global_step="off"))
+    assert "singular" not in solution.kinds
+    assert solution.coverage.singular_arcs == (
+        "no singular arcs searched: the singular control u_s = 0.5 is outside "
+        "[u_min, u_max] = [-1, 0.25]"
+    )
