@@ -69,6 +69,10 @@ def main(names: list[str]) -> None:
         except KalmanError as error:
             ours_T, ours = None, f"{type(error).__name__}"
             optimality = str(error)[:60]
+            fastest = getattr(error, "fastest_T", None)
+            if fastest is not None:  # extremals were found, none passed the certificate
+                failed = ", ".join(c.name for c in error.candidates[0].certificate.failed())
+                ours += f" (fastest extremal T = {fastest:.10g} fails: {failed})"
             if getattr(error, "order", None) is not None:
                 known = getattr(error, "global_T", None)
                 yardstick = "not run" if known is None else f"T = {known:.6g}"

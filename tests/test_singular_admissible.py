@@ -123,3 +123,22 @@ def test_a_constant_singular_control_outside_the_bounds_is_not_searched() -> Non
         "no singular arcs searched: the singular control u_s = 0.5 is outside "
         "[u_min, u_max] = [-1, 0.25]"
     )
+
+
+def test_poiseuille_search_finishes_and_names_the_inadmissible_extremal() -> None:
+    """Poiseuille: the search ends; its fastest extremal leaves the bounds and is not certified."""
+    from kalman.numerics.examples import poiseuille_swimmer
+    from kalman.numerics.solution import UncertifiedError
+
+    with pytest.raises(UncertifiedError, match="none passes the certificate") as info:
+        solve_min_time(poiseuille_swimmer(), SearchOptions(max_arcs=3, starts=4))
+    fastest = info.value.candidates[0]
+    assert fastest.kinds == ("max", "singular", "min")
+    assert [c.name for c in fastest.certificate.failed()] == [
+        "singular control within [u_min, u_max] (admissible)"
+    ]
+    # its u_s starts at about -1.13 < u_min = -1: the violation is measured, not assumed
+    assert fastest.certificate.condition(
+        "singular control within [u_min, u_max] (admissible)"
+    ).value == pytest.approx(0.127 / 2, abs=5e-3)
+    assert info.value.fastest_T == pytest.approx(2.0194975, abs=1e-6)
