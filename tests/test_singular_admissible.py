@@ -125,20 +125,41 @@ def test_a_constant_singular_control_outside_the_bounds_is_not_searched() -> Non
     )
 
 
-def test_poiseuille_search_finishes_and_names_the_inadmissible_extremal() -> None:
-    """Poiseuille: the search ends; its fastest extremal leaves the bounds and is not certified."""
+@pytest.fixture(scope="module")
+def poiseuille():
+    """The Poiseuille swimmer solved once (sequences of up to three arcs, four starts each)."""
     from kalman.numerics.examples import poiseuille_swimmer
-    from kalman.numerics.solution import UncertifiedError
 
-    with pytest.raises(UncertifiedError, match="none passes the certificate") as info:
-        solve_min_time(poiseuille_swimmer(), SearchOptions(max_arcs=3, starts=4))
-    fastest = info.value.candidates[0]
-    assert fastest.kinds == ("max", "singular", "min")
-    assert [c.name for c in fastest.certificate.failed()] == [
-        "singular control within [u_min, u_max] (admissible)"
-    ]
-    # its u_s starts at about -1.13 < u_min = -1: the violation is measured, not assumed
-    assert fastest.certificate.condition(
-        "singular control within [u_min, u_max] (admissible)"
-    ).value == pytest.approx(0.127 / 2, abs=5e-3)
-    assert info.value.fastest_T == pytest.approx(2.0194975, abs=1e-6)
+    problem = poiseuille_swimmer()
+    return problem, solve_min_time(problem, SearchOptions(max_arcs=3, starts=4))
+
+
+def test_poiseuille_entry_beyond_the_bound_is_repaired_by_a_min_arc(poiseuille) -> None:
+    """max-singular-min leaves u_min at the singular entry; max-min-singular-min is certified."""
+    problem, solution = poiseuille
+    assert solution.kinds == ("max", "min", "singular", "min")
+    assert solution.certificate.passed
+    assert solution.T == pytest.approx(2.01949748099, abs=1e-10)
+    refused = [c for c in solution.runners_up if c.kinds == ("max", "singular", "min")]
+    assert refused and refused[0].T < solution.T
+    failed = [c.name for c in refused[0].certificate.failed()]
+    assert failed == ["singular control within [u_min, u_max] (admissible)"]
+    # its u_s starts at about -1.13 < u_min = -1: the excess is measured, not assumed
+    excess = refused[0].certificate.condition("singular control within [u_min, u_max] (admissible)")
+    assert excess.value == pytest.approx(0.127 / 2, abs=5e-3)
+    record = {s.kinds: s for s in solution.coverage.sequences}
+    assert record[("max", "min", "singular", "min")].extremals >= 1
+
+
+def test_poiseuille_answer_agrees_with_direct_transcription(poiseuille) -> None:
+    """CasADi multiple shooting at N = 100, 200, bounds enforced, approaches T from above."""
+    pytest.importorskip("casadi")
+    from kalman.export.transcription import cold_starts, transcribe
+
+    problem, solution = poiseuille
+    gaps = []
+    for N in (100, 200):
+        transcription = transcribe(problem, N, "multiple_shooting")
+        results = [transcription.solve(guess) for guess in cold_starts(problem, 4)]
+        gaps.append(min(r.T for r in results if r.success) - solution.T)
+    assert 0 <= gaps[1] < gaps[0] < 1e-5

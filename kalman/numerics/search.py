@@ -21,11 +21,14 @@ arc durations, and for every sequence up to a length:
    arc-end state-costate derivative with respect to a duration is the
    Hamiltonian field at the arc end, transported along the later arcs by
    their transition matrices (:mod:`kalman.numerics.arcs`);
-4. merges the extremals found, certifies them (:func:`kalman.numerics.certificate.certify`:
+4. where a singular arc's control leaves the bounds at one of its ends, solves
+   the sequence with the violated bound's arc inserted there
+   (:mod:`kalman.numerics.saturation`);
+5. merges the extremals found, certifies them (:func:`kalman.numerics.certificate.certify`:
    the necessary conditions, i.e. a Pontryagin extremal) in increasing final
    time, and returns the fastest certified one, with the other local
    extremals as runners-up and a record of the search;
-5. where the arcs are integrated numerically, a coarse direct transcription
+6. where the arcs are integrated numerically, a coarse direct transcription
    (:mod:`kalman.numerics.global_step`, the global step) first seeds the
    search with the arc structure of its control, and afterwards its ``T`` is
    compared with the answer: :attr:`MinTimeSolution.optimality` says whether
@@ -65,6 +68,7 @@ from kalman.numerics.global_step import (
     transcribe_min_time,
 )
 from kalman.numerics.problem import MinTimeProblem
+from kalman.numerics.saturation import saturated_extremals
 from kalman.numerics.second_order import second_order_check
 from kalman.numerics.shooting import (
     _arc_start_costates,
@@ -290,6 +294,16 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
                 }
             )
     entries = _merge_short_arcs(shooting, entries, sequences, index_of, width, singular_value)
+    # a singular arc whose control leaves the bounds at an end: the bound's arc inserted there
+    sequences, inserted, attempts = saturated_extremals(
+        shooting, entries, sequences, singular_value
+    )
+    for i, count in attempts.items():
+        per_sequence.setdefault(i, [0, 0, 0])[0] += count
+    for entry in inserted:
+        per_sequence[entry["sequence"]][1] += 1
+        per_sequence[entry["sequence"]][2] += 1
+    entries += inserted
     found: dict[tuple, dict] = {}
     for entry in entries:
         key = _key(entry["sequence"], entry["tau"])
