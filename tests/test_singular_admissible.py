@@ -10,7 +10,7 @@ import pytest
 from kalman.errors import KalmanError
 from kalman.numerics.arcs import propagator_for
 from kalman.numerics.certificate import certify
-from kalman.numerics.examples import cross_current
+from kalman.numerics.examples import cross_current, cross_current_bounded
 from kalman.numerics.integrated_arcs import IntegratedArcs, abandon_band
 from kalman.numerics.mintime import SearchOptions, solve_min_time
 from kalman.numerics.solution import sample_trajectory
@@ -24,7 +24,8 @@ LOW = -0.5
 def constrained():
     """The cross-current problem with u in [-1/2, 1], and its unconstrained optimum."""
     free = cross_current()
-    problem = dataclasses.replace(free, u_min=LOW)
+    problem = cross_current_bounded()
+    assert problem.u_min == LOW
     options = SearchOptions(max_arcs=3, starts=4)
     return problem, solve_min_time(free, options), solve_min_time(problem, options)
 

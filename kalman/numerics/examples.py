@@ -11,6 +11,9 @@ and the optima are computed (:mod:`kalman.analysis.singular`,
 * ``cross_current``: a unit-speed vehicle in the linear cross-current
   ``y e_x``, steered by its turning rate ``|u| <= 1``, to a point with free
   final heading (the control-affine Zermelo problem; Bryson & Ho 1975, §2.7);
+* ``cross_current_bounded``: ``cross_current`` with ``-1/2 <= u <= 1``: Zermelo's
+  singular control ``u_s = -cos^2 theta`` leaves the bounds on the unconstrained
+  optimum's singular arc, so the bound shapes the answer;
 * ``zermelo_ramp``: the same vehicle in a current ``c x e_y`` growing along its path;
 * ``cross_current_log``: ``cross_current`` with a fourth state, the log
   ``dw/dt = cos theta`` of the distance made along ``x`` through the water, free
@@ -51,6 +54,12 @@ def cross_current() -> MinTimeProblem:
         "cross_current", {x: sp.cos(theta) + y, y: sp.sin(theta), theta: u}, [u]
     )
     return MinTimeProblem(system, -1.0, 1.0, {"x": 0, "y": 0, "theta": 0}, {"x": 4, "y": -1})
+
+
+def cross_current_bounded() -> MinTimeProblem:
+    """:func:`cross_current` with ``-1/2 <= u <= 1`` (the singular control meets the bound)."""
+    free = cross_current()
+    return MinTimeProblem(free.system, -0.5, 1.0, free.initial, free.target)
 
 
 def cross_current_log() -> MinTimeProblem:
@@ -115,6 +124,7 @@ def jet() -> MinTimeProblem:
 #: the examples by name
 EXAMPLES: dict[str, Callable[[], MinTimeProblem]] = {
     "cross_current": cross_current,
+    "cross_current_bounded": cross_current_bounded,
     "cross_current_log": cross_current_log,
     "zermelo_ramp": zermelo_ramp,
     "poiseuille_swimmer": poiseuille_swimmer,
