@@ -87,7 +87,10 @@ def test_the_band_widens_the_bounds_by_the_control_range() -> None:
 
 
 def test_an_arc_leaving_the_band_is_abandoned() -> None:
-    """Integrated alone, a singular arc whose u_s leaves the band raises; in a batch it is nan."""
+    """A singular arc whose u_s leaves the band is nan, alone or in a batch; sampling it raises."""
+    from kalman.numerics.arcs import Arc
+    from kalman.numerics.solution import sample_trajectory
+
     problem = dataclasses.replace(cross_current(), u_min=-0.1, u_max=0.1)
     prop = propagator_for(problem.system, problem.parameters, problem.bounds)
     assert isinstance(prop, IntegratedArcs)
@@ -97,12 +100,13 @@ def test_an_arc_leaving_the_band_is_abandoned() -> None:
     tau = np.array([0.5, 0.5])
     step = prop.step(z0, p0, np.full(2, np.nan), np.ones(2, dtype=bool), tau)
     assert np.all(np.isnan(step.state[0])) and np.all(np.isfinite(step.state[1]))
-    with pytest.raises(KalmanError, match="left its admissible range"):
-        prop.step(z0[:1], p0[:1], np.full(1, np.nan), np.ones(1, dtype=bool), tau[:1])
+    alone = prop.step(z0[:1], p0[:1], np.full(1, np.nan), np.ones(1, dtype=bool), tau[:1])
+    assert np.all(np.isnan(alone.state))  # a batch of one, as the search may form, is not an error
+    with pytest.raises(KalmanError, match="could not be integrated"):
+        sample_trajectory(problem, (Arc("singular", 0.5, float("nan")),), 8)
     unbounded = propagator_for(problem.system, problem.parameters)
-    assert np.all(
-        np.isfinite(unbounded.step(z0, p0, np.full(2, np.nan), np.ones(2, bool), tau).state)
-    )
+    free = unbounded.step(z0, p0, np.full(2, np.nan), np.ones(2, dtype=bool), tau)
+    assert np.all(np.isfinite(free.state))
 
 
 def test_a_constant_singular_control_outside_the_bounds_is_not_searched() -> None:
@@ -164,3 +168,22 @@ def test_poiseuille_answer_agrees_with_direct_transcription(poiseuille) -> None:
         results = [transcription.solve(guess) for guess in cold_starts(problem, 4)]
         gaps.append(min(r.T for r in results if r.success) - solution.T)
     assert 0 <= gaps[1] < gaps[0] < 1e-5
+
+
+def test_an_extremal_that_cannot_be_integrated_alone_is_skipped_and_said(monkeypatch) -> None:
+    """A candidate whose re-integration fails is not certified; the optimality text counts it."""
+    import kalman.numerics.search as search
+
+    real = search.certify
+    calls = []
+
+    def failing_first(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:  # the first runner-up, after the answer
+            raise KalmanError("arcs: the trajectory could not be integrated")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(search, "certify", failing_first)
+    solution = solve_min_time(cross_current(), SearchOptions(max_arcs=3, starts=3))
+    assert solution.certificate.passed and len(calls) >= 2
+    assert "1 extremal(s) of the search could not be integrated alone" in solution.optimality

@@ -29,7 +29,7 @@ import numpy as np
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from kalman.errors import KalmanError, ModelError, ParameterError
+from kalman.errors import ModelError, ParameterError
 from kalman.numerics.hamiltonian_numerics import (
     HamiltonianNumerics,
     _vectorised,
@@ -185,7 +185,6 @@ class IntegratedArcs(Propagator):
         part: int = 0,
         variational=True,
         tolerance=None,
-        quiet=False,
     ):
         """Integrate ``(w, Psi)`` for every element over ``s in [0, 1]``; values at ``s_eval``.
 
@@ -193,10 +192,11 @@ class IntegratedArcs(Propagator):
         equation alone; without ``variational`` the transition matrix is skipped.
         When the batch fails (an arc runs into a singularity of its field, e.g.
         a singular control leaving its domain), its elements are integrated one
-        by one and those that fail are ``nan`` (rejected by the search); a
-        single element that fails raises :class:`KalmanError` unless ``quiet``.
-        An element whose singular control leaves the abandon band is ``nan``
-        too (see the module docstring), with the same rule for a single element.
+        by one and those that fail are ``nan``; so is an element whose singular
+        control leaves the abandon band (see the module docstring).  Nothing is
+        raised: the search rejects ``nan`` members (a batch may hold one), and
+        the callers that need a trajectory (:func:`kalman.numerics.solution.sample_trajectory`,
+        the certificate) refuse or fail it.
         """
         B, m = w0.shape
         tau = np.asarray(tau, dtype=float)
@@ -210,7 +210,7 @@ class IntegratedArcs(Propagator):
             if finite.any():
                 sub = self._integrate(
                     w0[finite], u[finite], sing[finite], tau[finite],
-                    s_eval, part, variational, tolerance, quiet=True,
+                    s_eval, part, variational, tolerance,
                 )  # fmt: skip
                 ws[:, finite] = sub[0]
                 if variational:
@@ -270,17 +270,13 @@ class IntegratedArcs(Propagator):
             t_eval=s_eval,
         )
         if not sol.success:
-            if B == 1 and not quiet:
-                raise KalmanError(
-                    f"arcs: the integration of the Hamiltonian system failed: {sol.message}"
-                )
             if B == 1:
                 ys = np.full((len(s_eval), y0.size), np.nan)
             else:  # integrate element by element; the elements that fail become nan
                 parts = [
                     self._integrate(
                         w0[b : b + 1], control[b : b + 1], singular[b : b + 1], tau[b : b + 1],
-                        s_eval, part, variational, tolerance, quiet=True,
+                        s_eval, part, variational, tolerance,
                     )
                     for b in range(B)
                 ]  # fmt: skip
@@ -292,13 +288,6 @@ class IntegratedArcs(Propagator):
         ws = ys[:, : B * m].reshape(-1, B, m)
         Psis = ys[:, B * m :].reshape(-1, B, m, m) if variational else None
         if abandoned.any():
-            if B == 1 and not quiet:
-                raise KalmanError(
-                    "arcs: the singular control left its admissible range along the arc "
-                    f"(not finite, or outside [{self.band[0]:g}, {self.band[1]:g}])"
-                    if self.band is not None
-                    else "arcs: the singular control is not finite along the arc"
-                )
             ws = ws.copy()
             ws[:, abandoned] = np.nan
             if variational:

@@ -52,7 +52,7 @@ import time
 
 import numpy as np
 
-from kalman.errors import ParameterError
+from kalman.errors import KalmanError, ParameterError
 from kalman.numerics.angle_readings import other_readings
 from kalman.numerics.arcs import (
     IntegratedArcs,
@@ -317,22 +317,27 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
     candidates = []
     best = None
     certified = 0
+    unintegrable = 0
     for entry in ordered:
         kinds = sequences[entry["sequence"]]
-        costates = _arc_start_costates(shooting, kinds, entry["tau"], entry["q"])
-        arcs = _arcs(problem, kinds, entry["tau"], singular_value, costates)
-        T = float(sum(a.duration for a in arcs))
         need = best is None or len(candidates) < options.runners_up
-        cert = (
-            certify(
-                problem,
-                arcs,
-                samples_per_arc=options.samples_per_arc,
-                independent=options.independent_check,
+        try:  # alone, an arc may fail where its batch did not (other steps): not certifiable
+            costates = _arc_start_costates(shooting, kinds, entry["tau"], entry["q"])
+            arcs = _arcs(problem, kinds, entry["tau"], singular_value, costates)
+            cert = (
+                certify(
+                    problem,
+                    arcs,
+                    samples_per_arc=options.samples_per_arc,
+                    independent=options.independent_check,
+                )
+                if need
+                else None
             )
-            if need
-            else None
-        )
+        except KalmanError:
+            unintegrable += 1
+            continue
+        T = float(sum(a.duration for a in arcs))
         if cert is not None and cert.passed:
             certified += 1
         candidate = Candidate(kinds, arcs, T, entry["residual"], entry["starts"], cert)
@@ -396,6 +401,15 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
             raise InfeasibleError(
                 f"target: {what}" + _unanswered(order, transcription, allow_singular)
             )
+        if not candidates:
+            raise UncertifiedError(
+                f"target: {len(found)} extremals found, none could be integrated alone for "
+                "its certificate" + _unanswered(order, transcription, allow_singular),
+                order=order,
+                global_T=transcription.T
+                if transcription is not None and transcription.success
+                else None,
+            )
         first = candidates[0]
         failed = ", ".join(c.name for c in first.certificate.failed()) if first.certificate else ""
         global_T = transcription.T if transcription is not None and transcription.success else None
@@ -422,7 +436,13 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
         runners_up=tuple(candidates[: options.runners_up]),
         coverage=coverage,
         costate_initial=entry["q"],
-        optimality=f"{_optimality(winner.T, transcription)}; locally: {local.scope}",
+        optimality=f"{_optimality(winner.T, transcription)}; locally: {local.scope}"
+        + (
+            f"; {unintegrable} extremal(s) of the search could not be integrated alone and "
+            "were not certified"
+            if unintegrable
+            else ""
+        ),
         transcription=transcription,
         second_order=local,
         wall_time=time.perf_counter() - started,

@@ -486,12 +486,22 @@ def sample_trajectory(
     starts = np.concatenate([[0.0], np.cumsum(tau)[:-1]])
     times = (starts[:, None] + local).reshape(-1)
     states = states.reshape(-1, len(z[0]))
+    _require_finite(states)
     return Trajectory(
         t=np.append(times, float(np.sum(tau))),
         z=np.vstack([states, z[-1][None, :]]),
         states=problem.state_names,
         restarts=tuple(float(s) for s in starts[1:]),
     )
+
+
+def _require_finite(states: np.ndarray) -> None:
+    """Raise :class:`KalmanError` where an integrated arc came back ``nan``."""
+    if not np.all(np.isfinite(states)):
+        raise KalmanError(
+            "arcs: the trajectory could not be integrated (an integration failed, or a "
+            "singular control left its admissible range)"
+        )
 
 
 def states_at(problem: MinTimeProblem, arcs: Sequence[Arc], times: np.ndarray) -> np.ndarray:
@@ -529,6 +539,7 @@ def states_at(problem: MinTimeProblem, arcs: Sequence[Arc], times: np.ndarray) -
                 local[k : k + 1, None],
                 **extra,
             )[0, -1]
+    _require_finite(out)
     return out
 
 
