@@ -27,6 +27,7 @@ the later arcs by their transition matrices.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 
 import numpy as np
@@ -45,6 +46,7 @@ from kalman.numerics.hamiltonian_numerics import (
 )
 from kalman.numerics.integrated_arcs import IntegratedArcs
 from kalman.numerics.jeffery_arcs import _jeffery_arc_with_trig, jeffery_costate, jeffery_states
+from kalman.numerics.kernels import numba_available
 from kalman.numerics.propagation import (
     ARC_KINDS,
     INTEGRATION_TOLERANCE,
@@ -111,6 +113,9 @@ class ShearSwimmerArcs(Propagator):
         self.numerics = numerics
         self._turning = turning
         self._shear = shear
+        #: whether the compiled chains may be used (where numba is installed)
+        self.compiled = numba_available()
+        self._compiled: tuple | None = None
 
     def _coefficients(self, control, singular) -> tuple[np.ndarray, np.ndarray]:
         """``(w, s)`` of each arc; singular arcs take the constant singular control.
@@ -147,6 +152,61 @@ class ShearSwimmerArcs(Propagator):
         step = self._link(z0, None, control, singular, tau, False, None)[0]
         return step.state, step.jacobian, step.rate
 
+    def terminal_sensitivity(self, z0, control, singular, tau, lengths, rough=False):
+        """:meth:`Propagator.terminal_sensitivity`, compiled where numba is installed.
+
+        The compiled chain is :func:`kalman.numerics.jeffery_kernels.terminal_chain`.
+        """
+        kernel = self._kernel()
+        if kernel is None:
+            return super().terminal_sensitivity(z0, control, singular, tau, lengths, rough)
+        module, constants, series = kernel
+        n = z0.shape[1]
+        w, s = self._table(control, singular)
+        lengths = np.asarray(lengths, dtype=np.int64)
+        z, D = module.terminal_chain(
+            np.ascontiguousarray(z0, dtype=float), w, s, np.ascontiguousarray(tau, dtype=float),
+            lengths, constants, series,
+        )  # fmt: skip
+        return z, D[:, :, :n], D[:, :, n:]
+
+    def boundary_sensitivity(self, z0, p0, control, singular, tau, lengths):
+        """:meth:`Propagator.boundary_sensitivity`, compiled where numba is installed.
+
+        The compiled chain is :func:`kalman.numerics.jeffery_kernels.boundary_chain`.
+        """
+        kernel = self._kernel()
+        if kernel is None:
+            return super().boundary_sensitivity(z0, p0, control, singular, tau, lengths)
+        module, constants, series = kernel
+        w, s = self._table(control, singular)
+        return module.boundary_chain(
+            np.ascontiguousarray(z0, dtype=float), np.ascontiguousarray(p0, dtype=float), w, s,
+            np.ascontiguousarray(tau, dtype=float), np.asarray(lengths, dtype=np.int64),
+            constants, series,
+        )  # fmt: skip
+
+    def _table(self, control, singular) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_coefficients` of ``(B, N)`` arrays, as contiguous ``(B, N)`` arrays."""
+        shape = np.shape(control)
+        w, s = self._coefficients(np.ravel(control), np.ravel(singular))
+        return (
+            np.ascontiguousarray(np.reshape(w, shape), dtype=float),
+            np.ascontiguousarray(np.reshape(s, shape), dtype=float),
+        )
+
+    def _kernel(self):
+        """``(module, constants, series)`` of the compiled chains, or ``None`` (NumPy path).
+
+        ``None`` without numba, or where the Chebyshev series of ``G`` fails its
+        check (:func:`kalman.numerics.asinh_cos_series.asinh_cos_series`).
+        """
+        if not self.compiled:
+            return None
+        if self._compiled is None:
+            self._compiled = _compiled_chain(self.E)
+        return self._compiled or None
+
     def _link(self, z0, p0, control, singular, tau, rough, carry):
         """One closed-form arc; ``carry`` is the ``_Trig`` of ``theta`` at its start, or ``None``."""
         w, s = self._coefficients(control, singular)
@@ -156,6 +216,25 @@ class ShearSwimmerArcs(Propagator):
             return ArcStep(arc.state, None, arc.transition, arc.rate), trig1
         costate, Psi, rate = jeffery_costate(arc, trig0, trig1, p0, w, s, tau, self.E)
         return ArcStep(arc.state, costate, Psi, rate), trig1
+
+
+def _compiled_chain(E_value: float) -> tuple:
+    """``(module, constants, series)`` for :class:`ShearSwimmerArcs`, or ``()`` if unavailable."""
+    from kalman.numerics.asinh_cos_series import asinh_cos_series
+
+    k = math.sqrt((1 - E_value) / (1 + E_value))
+    a = math.sqrt(2 * E_value / (1 - E_value))
+    b = math.sqrt(2 * E_value / (1 + E_value))
+    series = np.zeros(1)
+    if E_value != 0.0:
+        fitted = asinh_cos_series(a)
+        if fitted is None:
+            return ()
+        series = np.ascontiguousarray(fitted.coefficients)
+    from kalman.numerics import jeffery_kernels
+
+    constants = np.array([E_value, k, a, b, math.sqrt(1 - E_value * E_value) / 2])
+    return jeffery_kernels, constants, series
 
 
 # ---------------------------------------------------------------------------

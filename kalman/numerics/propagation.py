@@ -152,6 +152,83 @@ class Propagator:
             out.append(step)
         return out
 
+    def terminal_sensitivity(
+        self,
+        z0: np.ndarray,
+        control: np.ndarray,
+        singular: np.ndarray,
+        tau: np.ndarray,
+        lengths: np.ndarray,
+        rough: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """End states of sequences of arcs and their derivatives in the start and the durations.
+
+        Parameters
+        ----------
+        z0 : numpy.ndarray, shape ``(B, n)``
+        control, singular, tau : numpy.ndarray, shape ``(B, N)``
+            As for :meth:`chain`.
+        lengths : numpy.ndarray, shape ``(B,)``
+            The number of real arcs of each member; the others are empty (duration 0).
+        rough : bool
+            As for :meth:`chain`.
+
+        Returns
+        -------
+        z_T : numpy.ndarray, shape ``(B, n)``
+        M : numpy.ndarray, shape ``(B, n, n)``
+            ``dz(T)/dz(0) = Phi(T, 0)``.
+        J : numpy.ndarray, shape ``(B, n, N)``
+            ``dz(T)/dtau``: arc ``j``'s field at its end transported to ``T``
+            (zero for the empty arcs).
+        """
+        B, N = tau.shape
+        n = z0.shape[1]
+        steps = self.chain(z0, None, control, singular, tau, rough=rough)
+        active = np.arange(N)[None, :] < lengths[:, None]
+        M = np.broadcast_to(np.eye(n), (B, n, n)).copy()
+        J = np.empty((B, n, N))
+        for j in range(N - 1, -1, -1):
+            J[:, :, j] = np.einsum("bij,bj->bi", M, steps[j].rate) * active[:, j, None]
+            M = M @ steps[j].jacobian
+        return (steps[-1].state if steps else z0), M, J
+
+    def boundary_sensitivity(
+        self,
+        z0: np.ndarray,
+        p0: np.ndarray,
+        control: np.ndarray,
+        singular: np.ndarray,
+        tau: np.ndarray,
+        lengths: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(z, p)`` at every arc boundary and its derivative in ``(p(0), tau)``.
+
+        Arguments as for :meth:`terminal_sensitivity`, with the costates ``p0``
+        (``(B, n)``) at the start.
+
+        Returns
+        -------
+        states, costates : numpy.ndarray, shape ``(B, N + 1, n)``
+            At the start and after every arc.
+        D : numpy.ndarray, shape ``(B, N + 1, 2n, n + N)``
+            ``d(z, p)/d(p(0), tau)`` at the same boundaries.
+        """
+        B, N = tau.shape
+        n = z0.shape[1]
+        active = np.arange(N)[None, :] < lengths[:, None]
+        D = np.zeros((B, 2 * n, n + N))
+        D[:, n:, :n] = np.eye(n)
+        steps = self.chain(z0, p0, control, singular, tau)
+        Ds = [D]
+        for j, step in enumerate(steps):
+            D = step.jacobian @ D
+            D[:, :, n + j] += step.rate * active[:, j, None]
+            Ds.append(D)
+        states = np.stack([z0, *(s.state for s in steps)], axis=1)
+        costates = np.stack([p0, *(s.costate for s in steps)], axis=1)
+        return states, costates, np.stack(Ds, axis=1)
+
     def _link(self, z0, p0, control, singular, tau, rough: bool, carry):
         """One arc of :meth:`chain` and what the next arc may reuse (``carry``; here nothing)."""
         if p0 is None:

@@ -81,19 +81,8 @@ class _Shooting:
         """
         B, N = tau.shape
         z0 = np.broadcast_to(self.z0, (B, self.n)).copy()
-        steps = self.prop.chain(z0, None, batch.U, batch.S, tau, rough=rough)
-        Phis = [s.jacobian for s in steps]
-        rates = [s.rate for s in steps]
-        z = steps[-1].state if steps else z0
-        r = self.problem.terminal_residual(z)
-        C = self.constrained
-        M = np.broadcast_to(np.eye(self.n), (B, self.n, self.n)).copy()
-        J = np.empty((B, C.size, N))
-        active = batch.active
-        for j in range(N - 1, -1, -1):
-            J[:, :, j] = np.einsum("bij,bj->bi", M, rates[j])[:, C] * active[:, j, None]
-            M = M @ Phis[j]
-        return r, J, M
+        z, M, J = self.prop.terminal_sensitivity(z0, batch.U, batch.S, tau, batch.L, rough)
+        return self.problem.terminal_residual(z), J[:, self.constrained], M
 
     # -- the Pontryagin boundary-value problem ------------------------------------------
     def pmp(self, batch: _Batch, q: np.ndarray, tau: np.ndarray):
@@ -110,7 +99,6 @@ class _Shooting:
         nv = n + N
         num = self.num
         U, S, L = batch.U, batch.S, batch.L
-        active = batch.active
         last_singular = S[np.arange(B), np.maximum(L - 1, 0)]
         z = np.broadcast_to(self.z0, (B, n)).copy()
         p = q.copy()
@@ -129,22 +117,15 @@ class _Shooting:
         j_ = np.arange(N + 1)[:, None]
         uses = ((j_ > 0) & (j_ < L)) | ((j_ == 0) & S[:, 0]) | ((j_ == L) & last_singular)
         used = np.flatnonzero(uses.any(axis=1)).tolist()
-        steps = self.prop.chain(z, p, U, S, tau)
-        Ds = [D]
-        for j, step in enumerate(steps):
-            D = step.jacobian @ D
-            D[:, :, n + j] += step.rate * active[:, j, None]
-            Ds.append(D)
-        zs = [z, *(s.state for s in steps)]
-        ps = [p, *(s.costate for s in steps)]
+        zs, ps, Ds = self.prop.boundary_sensitivity(z, p, U, S, tau, L)
         if used:  # (dH1/dz, f1(z)) at every boundary that needs it, in one evaluation
             gradients = num.switching_gradient(
-                np.concatenate([zs[j] for j in used]), np.concatenate([ps[j] for j in used])
+                np.concatenate([zs[:, j] for j in used]), np.concatenate([ps[:, j] for j in used])
             ).reshape(len(used), B, 2 * n)
             for gradient, j in zip(gradients, used):
                 use = uses[j]
-                h1 = np.einsum("bi,bi->b", ps[j], gradient[:, n:])
-                g = np.einsum("bi,bij->bj", gradient, Ds[j])
+                h1 = np.einsum("bi,bi->b", ps[:, j], gradient[:, n:])
+                g = np.einsum("bi,bij->bj", gradient, Ds[:, j])
                 r[:, j] = np.where(use, h1, 0.0)
                 J[:, j] = np.where(use[:, None], g, 0.0)
         if k:  # junction conditions at the start of every singular arc (costate form)
@@ -153,11 +134,10 @@ class _Shooting:
                     continue
                 rows = slice(base + k * j, base + k * (j + 1))
                 entry = S[:, j, None]
-                r[:, rows] = np.where(entry, junction(zs[j], ps[j]), 0.0)
-                g = np.einsum("bki,bij->bkj", num.junction_gradient(zs[j], ps[j]), Ds[j])
+                r[:, rows] = np.where(entry, junction(zs[:, j], ps[:, j]), 0.0)
+                g = np.einsum("bki,bij->bkj", num.junction_gradient(zs[:, j], ps[:, j]), Ds[:, j])
                 J[:, rows] = np.where(entry[..., None], g, 0.0)
-        if steps:
-            z, p = steps[-1].state, steps[-1].costate
+        z, p, D = zs[:, N], ps[:, N], Ds[:, N]
         C, F = self.constrained, self.free
         r[:, N + 2 + C] = self.problem.terminal_residual(z)
         J[:, N + 2 + C] = D[:, C]
