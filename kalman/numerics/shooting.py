@@ -16,6 +16,7 @@ from itertools import product
 import numpy as np
 
 from kalman.numerics.arcs import ARC_KINDS, Arc, ArcKind, Propagator
+from kalman.numerics.damped_steps import damped_steps
 from kalman.numerics.problem import MinTimeProblem
 from kalman.numerics.solution import SearchOptions
 
@@ -71,6 +72,9 @@ class _Shooting:
         self.z0 = problem.initial_state
         self.constrained = np.array(problem.constrained_indices)
         self.free = np.array(problem.free_indices, dtype=int)
+        start = self.z0[None, :]
+        self.f0_start = self.num.drift(start)[0]
+        self.f1_start = self.num.input_field(start)[0]
 
     # -- terminal conditions in the durations ------------------------------------------
     def terminal(self, batch: _Batch, tau: np.ndarray, rough: bool = False):
@@ -102,32 +106,32 @@ class _Shooting:
         last_singular = S[np.arange(B), np.maximum(L - 1, 0)]
         z = np.broadcast_to(self.z0, (B, n)).copy()
         p = q.copy()
-        D = np.zeros((B, 2 * n, nv))
-        D[:, n:, :n] = np.eye(n)
         junction = num.junction if num.singular_costate_feedback is not None else None
         k = 0 if junction is None else num.junction_gradient(z[:1], p[:1]).shape[1]
         base = N + 2 + n
         R = base + k * N
         r = np.zeros((B, R))
         J = np.zeros((B, R, nv))
+        # H(0) = p . f(z(0), u) with u held fixed: the fields at z(0) are shared by every
+        # member, and d(z(0), p(0))/d(p(0), tau) = (0; I, 0) leaves dH/dp(0) = f alone
         first_u = self.prop.arc_controls(z[:, None, :], U[:, 0], S[:, 0], p[:, None, :])[:, 0]
-        r[:, N + 1] = num.hamiltonian(z, p, first_u) - 1.0
-        J[:, N + 1] = np.einsum("bi,bij->bj", num.hamiltonian_gradient(z, p, first_u), D)
+        f_start = self.f0_start + first_u[:, None] * self.f1_start
+        r[:, N + 1] = np.sum(p * f_start, axis=1) - 1.0
+        J[:, N + 1, :n] = f_start
         # where H1 = 0 is required: interior switches, and the ends of singular arcs
         j_ = np.arange(N + 1)[:, None]
         uses = ((j_ > 0) & (j_ < L)) | ((j_ == 0) & S[:, 0]) | ((j_ == L) & last_singular)
-        used = np.flatnonzero(uses.any(axis=1)).tolist()
+        used = np.flatnonzero(uses.any(axis=1))
         zs, ps, Ds = self.prop.boundary_sensitivity(z, p, U, S, tau, L)
-        if used:  # (dH1/dz, f1(z)) at every boundary that needs it, in one evaluation
-            gradients = num.switching_gradient(
-                np.concatenate([zs[:, j] for j in used]), np.concatenate([ps[:, j] for j in used])
-            ).reshape(len(used), B, 2 * n)
-            for gradient, j in zip(gradients, used):
-                use = uses[j]
-                h1 = np.einsum("bi,bi->b", ps[:, j], gradient[:, n:])
-                g = np.einsum("bi,bij->bj", gradient, Ds[:, j])
-                r[:, j] = np.where(use, h1, 0.0)
-                J[:, j] = np.where(use[:, None], g, 0.0)
+        if used.size:  # (dH1/dz, f1(z)) at every boundary that needs it, in one evaluation
+            z_used, p_used = zs[:, used], ps[:, used]
+            gradient = num.switching_gradient(z_used.reshape(-1, n), p_used.reshape(-1, n))
+            gradient = gradient.reshape(B, used.size, 2 * n)
+            h1 = np.sum(p_used * gradient[..., n:], axis=-1)
+            g = (gradient[..., None, :] @ Ds[:, used])[..., 0, :]
+            use = uses[used].T
+            r[:, used] = np.where(use, h1, 0.0)
+            J[:, used] = np.where(use[..., None], g, 0.0)
         if k:  # junction conditions at the start of every singular arc (costate form)
             for j in range(N):
                 if not S[:, j].any():
@@ -170,20 +174,13 @@ def _levenberg_marquardt(residual, x, lower, fixed, iterations, tolerance):
     reference = cost.copy()
     progress = np.zeros(B, dtype=int)
     active = np.ones(B, dtype=bool)
-    eye = np.eye(k)
     for it in range(iterations):
         active &= (np.abs(r).max(axis=1) > tolerance) & (mu < 1e8)
         active &= it - progress <= STALL_ITERATIONS
         idx = np.flatnonzero(active)
         if idx.size == 0:
             break
-        Ja, ra = J[idx], r[idx]
-        A = np.einsum("bri,brj->bij", Ja, Ja)
-        g = np.einsum("bri,br->bi", Ja, ra)
-        diag = np.einsum("bii->bi", A)
-        damp = mu[idx, None] * diag + 1e-12 * (1 + np.max(diag, axis=1, keepdims=True))
-        step = -np.linalg.solve(A + damp[:, :, None] * eye, g[..., None])[..., 0]
-        step[fixed[idx]] = 0.0
+        step = damped_steps(J[idx], r[idx], mu[idx], fixed[idx])
         trial = x[idx] + step
         trial[:, lower] = np.maximum(trial[:, lower], 0.0)
         r_new, J_new = residual(trial, idx)
