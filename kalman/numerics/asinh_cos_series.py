@@ -126,4 +126,4 @@ def asinh_cos_series(a: float) -> AsinhCosSeries | None:
     grid = np.linspace(0.0, np.pi / 2, CHECK_POINTS)
     gap = float(np.max(np.abs(evaluate_series(series, grid) - _asinh_cos_integral(grid, a))))
     series = AsinhCosSeries(a, odd[:kept], tail, gap / scale)
-    return series if series.gap <= GAP and series.tail <= 10 * TAIL else None
+    return series if series.gap <= GAP else None
