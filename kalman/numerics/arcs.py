@@ -188,6 +188,9 @@ class ShearSwimmerArcs(Propagator):
 
     def _table(self, control, singular) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`_coefficients` of ``(B, N)`` arrays, as contiguous ``(B, N)`` arrays."""
+        if self._turning is None and self._shear is None:  # w = s = u: elementwise
+            w = self._coefficients(control, singular)[0]
+            return w, w
         shape = np.shape(control)
         w, s = self._coefficients(np.ravel(control), np.ravel(singular))
         return (

@@ -387,6 +387,8 @@ def certify(
     N, m, n = sampled.states.shape
     zT = sampled.boundaries[-1]
     conditions = []
+    flat_z = sampled.states.reshape(-1, n)
+    f0_flat, f1_flat = numerics.drift(flat_z), numerics.input_field(flat_z)  # evaluated once
 
     miss = float(np.max(np.abs(problem.terminal_residual(zT[None, :])[0])))
     conditions.append(_condition("terminal conditions", miss, TERMINAL_TOLERANCE))
@@ -424,15 +426,16 @@ def certify(
         row[k] = 1.0
         rows.append(row)
     boundary_G = [G[i, 0] for i in range(N)] + [G[N - 1, -1]]
-    switch_points = []
-    for j in range(N + 1):
-        interior = 0 < j < N
-        singular_end = (j < N and S[j]) or (j > 0 and S[j - 1])
-        if interior or singular_end:
-            switch_points.append(j)
-            f1 = numerics.input_field(sampled.boundaries[j][None, :])[0]
+    switch_points = [
+        j
+        for j in range(N + 1)
+        if 0 < j < N or (j < N and S[j]) or (j > 0 and S[j - 1])  # interior, or singular end
+    ]
+    if switch_points:
+        f1_switch = numerics.input_field(sampled.boundaries[switch_points])
+        for j, f1 in zip(switch_points, f1_switch):
             rows.append(np.concatenate([f1 @ boundary_G[j], [0.0]]))
-    fT = numerics.field(zT[None, :], np.array([sampled.controls[-1, -1]]))[0]
+    fT = f0_flat[-1] + sampled.controls[-1, -1] * f1_flat[-1]  # f(z(T)): the last sample
     rows.append(np.concatenate([fT, [1.0]]))
     M = np.array(rows)
     M = M / np.maximum(np.linalg.norm(M, axis=1, keepdims=True), 1e-300)
@@ -455,7 +458,7 @@ def certify(
 
     def dense(p_T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p = np.einsum("amij,j->ami", G, p_T)
-        h1 = numerics.switching(sampled.states.reshape(-1, n), p.reshape(-1, n)).reshape(N, m)
+        h1 = np.einsum("...i,...i->...", p.reshape(-1, n), f1_flat).reshape(N, m)  # p . f1
         return p, h1
 
     kind_sign = np.array(
@@ -471,8 +474,8 @@ def certify(
         ):
             p_T = -p_T
     p, h1 = dense(p_T)
-    flat_z, flat_p = sampled.states.reshape(-1, n), p.reshape(-1, n)
-    f1_norm = np.linalg.norm(numerics.input_field(flat_z), axis=-1).reshape(N, m)
+    flat_p = p.reshape(-1, n)
+    f1_norm = np.linalg.norm(f1_flat, axis=-1).reshape(N, m)
     p_norm = np.linalg.norm(p, axis=-1)
     scale1 = max(float(np.max(p_norm * f1_norm)), 1e-300)
 
@@ -521,8 +524,9 @@ def certify(
         else f"Kelley condition (-1)^{order} d/du d^{2 * order}H1/dt^{2 * order} <= 0 on singular arcs"
     )
     conditions.append(_condition(kelley_name, kelley, SINGULAR_TOLERANCE))
-    H = p0 + numerics.hamiltonian(flat_z, flat_p, sampled.controls.reshape(-1))
-    f_norm = np.linalg.norm(numerics.field(flat_z, sampled.controls.reshape(-1)), axis=-1)
+    f_flat = f0_flat + sampled.controls.reshape(-1)[:, None] * f1_flat  # f = f0 + u f1
+    H = p0 + np.einsum("...i,...i->...", flat_p, f_flat)
+    f_norm = np.linalg.norm(f_flat, axis=-1)
     h_scale = max(abs(p0), float(np.max(p_norm.reshape(-1) * f_norm)), 1e-300)
     conditions.append(
         _condition(

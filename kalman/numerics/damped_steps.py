@@ -12,8 +12,9 @@ Notes
 -----
 ``J`` is ``(B, R, k)`` (residual rows by unknowns), ``r`` ``(B, R)``, ``mu``
 ``(B,)`` the damping of each member and ``fixed`` ``(B, k)`` the unknowns that
-do not move.  The step ``s`` solves ``(A + diag(d)) s = -J^T r`` with ``A =
-J^T J`` and ``d = mu diag(A) + 1e-12 (1 + max diag(A))``.
+do not move.  With ``J`` restricted to the free columns (the fixed ones set to
+zero), the step ``s`` solves ``(A + diag(d)) s = -J^T r`` with ``A = J^T J``
+and ``d = mu diag(A) + 1e-12 (1 + max diag(A))``; its fixed entries are ``0``.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ __all__ = ["damped_steps", "damped_steps_numpy"]
 
 def damped_steps_numpy(J: np.ndarray, r: np.ndarray, mu: np.ndarray, fixed: np.ndarray):
     """The damped Gauss--Newton steps of a batch, ``(B, k)`` (see the module docstring)."""
+    J = np.where(fixed[:, None, :], 0.0, J)  # a fixed unknown takes no part in the step
     A = np.einsum("bri,brj->bij", J, J)
     g = np.einsum("bri,br->bi", J, r)
     diag = np.einsum("bii->bi", A)
@@ -48,11 +50,12 @@ def _steps_loop(J, r, mu, fixed):  # compiled by numba (see _compiled)
             total = 0.0
             for m in range(R):
                 total += J[b, m, i] * r[b, m]
-            g[i] = -total
+            g[i] = 0.0 if fixed[b, i] else -total
             for j in range(i, k):
                 total = 0.0
-                for m in range(R):
-                    total += J[b, m, i] * J[b, m, j]
+                if not (fixed[b, i] or fixed[b, j]):
+                    for m in range(R):
+                        total += J[b, m, i] * J[b, m, j]
                 A[i, j] = total
                 A[j, i] = total
         largest = A[0, 0]

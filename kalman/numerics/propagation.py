@@ -253,6 +253,8 @@ class Propagator:
         u = np.broadcast_to(np.asarray(control, dtype=float)[:, None], z.shape[:-1])
         if not np.any(singular):
             return np.array(u)
+        if self.numerics.singular_value is not None:  # a constant singular control
+            return np.where(np.asarray(singular)[:, None], self.numerics.singular_value, u)
         if feedback is not None:
             return np.where(np.asarray(singular)[:, None], feedback(z), u)
         costate_form = self.numerics.singular_costate_feedback

@@ -11,6 +11,7 @@ Pontryagin boundary-value problem in ``(p(0), tau)`` with exact Jacobians
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from itertools import product
 
 import numpy as np
@@ -56,9 +57,23 @@ class _Batch:
         """``(B, N)``: which arcs are real."""
         return np.arange(self.tau.shape[1])[None, :] < self.L[:, None]
 
+    @cached_property
+    def switch_rows(self) -> np.ndarray:
+        """``(N + 1, B)``: the boundaries where ``H1 = 0`` is required.
+
+        Interior switches, and the ends of singular arcs.
+        """
+        B, N = self.tau.shape
+        j_ = np.arange(N + 1)[:, None]
+        L, S = self.L, self.S
+        last_singular = S[np.arange(B), np.maximum(L - 1, 0)]
+        return ((j_ > 0) & (j_ < L)) | ((j_ == 0) & S[:, 0]) | ((j_ == L) & last_singular)
+
     def take(self, idx: np.ndarray) -> _Batch:
-        """The sub-batch ``idx``."""
-        return _Batch(self.sequence[idx], self.U[idx], self.S[idx], self.L[idx], self.tau[idx])
+        """The sub-batch ``idx``; its :attr:`switch_rows` are taken from this batch's."""
+        out = _Batch(self.sequence[idx], self.U[idx], self.S[idx], self.L[idx], self.tau[idx])
+        out.__dict__["switch_rows"] = self.switch_rows[:, idx]  # computed once, here
+        return out
 
 
 class _Shooting:
@@ -103,7 +118,6 @@ class _Shooting:
         nv = n + N
         num = self.num
         U, S, L = batch.U, batch.S, batch.L
-        last_singular = S[np.arange(B), np.maximum(L - 1, 0)]
         z = np.broadcast_to(self.z0, (B, n)).copy()
         p = q.copy()
         junction = num.junction if num.singular_costate_feedback is not None else None
@@ -118,9 +132,7 @@ class _Shooting:
         f_start = self.f0_start + first_u[:, None] * self.f1_start
         r[:, N + 1] = np.sum(p * f_start, axis=1) - 1.0
         J[:, N + 1, :n] = f_start
-        # where H1 = 0 is required: interior switches, and the ends of singular arcs
-        j_ = np.arange(N + 1)[:, None]
-        uses = ((j_ > 0) & (j_ < L)) | ((j_ == 0) & S[:, 0]) | ((j_ == L) & last_singular)
+        uses = batch.switch_rows
         used = np.flatnonzero(uses.any(axis=1))
         zs, ps, Ds = self.prop.boundary_sensitivity(z, p, U, S, tau, L)
         if used.size:  # (dH1/dz, f1(z)) at every boundary that needs it, in one evaluation
@@ -159,13 +171,16 @@ SHOOTING_ITERATIONS = 20
 MERGE_ITERATIONS = 12
 
 
-def _levenberg_marquardt(residual, x, lower, fixed, iterations, tolerance):
+def _levenberg_marquardt(residual, x, lower, fixed, iterations, tolerance, bound_set=False):
     """Batched damped Gauss--Newton on ``x`` (``(B, k)``).
 
     ``lower`` (``(k,)``) marks entries kept ``>= 0``; ``fixed`` (``(B, k)``)
     entries that do not move.  An element stops once its largest residual is
-    below ``tolerance``, or when it stalls.  Returns ``x`` and the largest
-    residual of each element.
+    below ``tolerance``, or when it stalls.  With ``bound_set``, the entries at
+    ``0`` whose step points below it are held at ``0`` and the step is solved
+    again on the others (an active set renewed at every iteration, so an entry
+    leaves the bound when the step points inward); otherwise the step is only
+    clipped at the bound.  Returns ``x`` and the largest residual of each element.
     """
     B, k = x.shape
     r, J = residual(x, np.arange(B))
@@ -181,6 +196,12 @@ def _levenberg_marquardt(residual, x, lower, fixed, iterations, tolerance):
         if idx.size == 0:
             break
         step = damped_steps(J[idx], r[idx], mu[idx], fixed[idx])
+        if bound_set:
+            held = lower & (x[idx] <= 0.0) & (step < 0.0) & ~fixed[idx]
+            rows = np.flatnonzero(held.any(axis=1))
+            if rows.size:
+                m = idx[rows]
+                step[rows] = damped_steps(J[m], r[m], mu[m], fixed[m] | held[rows])
         trial = x[idx] + step
         trial[:, lower] = np.maximum(trial[:, lower], 0.0)
         r_new, J_new = residual(trial, idx)
@@ -266,6 +287,7 @@ def _feasible(shooting: _Shooting, batch: _Batch) -> tuple[np.ndarray, np.ndarra
         ~batch.active,
         FEASIBILITY_ITERATIONS,
         1e-11,
+        bound_set=True,
     )
     ok = (miss < 1e-9) & np.all(np.isfinite(tau), axis=1)
     if problem.t_max is not None:
