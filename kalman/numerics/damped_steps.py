@@ -5,8 +5,9 @@ the damped normal equations of every active member and solves them.  On the
 small systems of the minimum-time search (two to a dozen unknowns) NumPy's
 batched ``einsum`` and ``solve`` cost mostly per-call overhead; the compiled
 loop forms and solves one member at a time, so a member's step depends on its
-own numbers only.  :func:`damped_steps_numpy` is the same computation in
-NumPy, used where numba is not installed (and tested against the compiled one).
+own numbers only (:mod:`kalman.numerics.damped_step_kernels`).
+:func:`damped_steps_numpy` is the same computation in NumPy, used where numba
+is not installed (and tested against the compiled one).
 
 Notes
 -----
@@ -18,8 +19,6 @@ and ``d = mu diag(A) + 1e-12 (1 + max diag(A))``; its fixed entries are ``0``.
 """
 
 from __future__ import annotations
-
-from functools import cache
 
 import numpy as np
 
@@ -40,47 +39,13 @@ def damped_steps_numpy(J: np.ndarray, r: np.ndarray, mu: np.ndarray, fixed: np.n
     return step
 
 
-def _steps_loop(J, r, mu, fixed):  # compiled by numba (see _compiled)
-    B, R, k = J.shape
-    out = np.empty((B, k))
-    A = np.empty((k, k))
-    g = np.empty(k)
-    for b in range(B):
-        for i in range(k):
-            total = 0.0
-            for m in range(R):
-                total += J[b, m, i] * r[b, m]
-            g[i] = 0.0 if fixed[b, i] else -total
-            for j in range(i, k):
-                total = 0.0
-                if not (fixed[b, i] or fixed[b, j]):
-                    for m in range(R):
-                        total += J[b, m, i] * J[b, m, j]
-                A[i, j] = total
-                A[j, i] = total
-        largest = A[0, 0]
-        for i in range(1, k):
-            largest = max(largest, A[i, i])
-        for i in range(k):
-            A[i, i] += mu[b] * A[i, i] + 1e-12 * (1 + largest)
-        step = np.linalg.solve(A, g)
-        for i in range(k):
-            out[b, i] = 0.0 if fixed[b, i] else step[i]
-    return out
-
-
-@cache
-def _compiled():
-    import numba
-
-    return numba.njit(cache=True, error_model="numpy", fastmath=False)(_steps_loop)
-
-
 def damped_steps(J: np.ndarray, r: np.ndarray, mu: np.ndarray, fixed: np.ndarray) -> np.ndarray:
     """:func:`damped_steps_numpy`, by the compiled loop where numba is installed."""
     if not numba_available():
         return damped_steps_numpy(J, r, mu, fixed)
-    return _compiled()(
+    from kalman.numerics.damped_step_kernels import damped_steps_loop
+
+    return damped_steps_loop(
         np.ascontiguousarray(J, dtype=float), np.ascontiguousarray(r, dtype=float),
         np.ascontiguousarray(mu, dtype=float), np.ascontiguousarray(fixed, dtype=np.bool_),
     )  # fmt: skip
