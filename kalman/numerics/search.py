@@ -73,6 +73,7 @@ from kalman.numerics.shooting import (
     _extremals,
     _feasible,
     _key,
+    _keys,
     _merge_short_arcs,
     _Shooting,
     _time_scale,
@@ -262,10 +263,12 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
     # stage 1: reach the target; equal feasible points are solved once
     tau, feasible = _feasible(shooting, batch)
     weight: dict[tuple, list[int]] = {}
-    for b in np.flatnonzero(feasible):
-        i = int(batch.sequence[b])
-        per_sequence[i][1] += 1
-        weight.setdefault(_key(i, tau[b, : batch.L[b]]), []).append(int(b))
+    reached = np.flatnonzero(feasible)
+    for b, key in zip(
+        reached.tolist(), _keys(batch.sequence[reached], tau[reached], batch.L[reached])
+    ):
+        per_sequence[key[0]][1] += 1
+        weight.setdefault(key, []).append(b)
     entries = []
     if weight:
         reps = np.array([group[0] for group in weight.values()])

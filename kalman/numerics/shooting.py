@@ -336,8 +336,16 @@ def _extremals(
 
 
 def _key(sequence: int, tau: np.ndarray) -> tuple:
+    """The sequence and its arc fractions ``tau / T`` to 6 digits: equal points share a key."""
     T = float(np.sum(tau))
-    return (sequence, *np.round(tau / T, 6))
+    return (sequence, *np.round(tau / T, 6).tolist())
+
+
+def _keys(sequence: np.ndarray, tau: np.ndarray, lengths: np.ndarray) -> list[tuple]:
+    """:func:`_key` of every row of a padded ``(B, N)`` batch (``lengths`` real arcs each)."""
+    T = np.sum(tau, axis=1, keepdims=True)  # the padded arcs add exact zeros
+    fractions = np.round(tau / T, 6).tolist()
+    return [(int(i), *f[:L]) for i, f, L in zip(sequence.tolist(), fractions, lengths.tolist())]
 
 
 #: arcs shorter than this fraction of T are tested for removal
