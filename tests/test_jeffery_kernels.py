@@ -1,4 +1,4 @@
-"""Tests of the compiled closed-form chains, the Chebyshev series of ``G`` and the damped steps.
+"""Tests of the compiled closed-form chains, the Chebyshev series of ``G`` and the solver loops.
 
 The compiled paths (:mod:`kalman.numerics.jeffery_kernels`,
 :mod:`kalman.numerics.damped_steps`) must agree with the NumPy paths they
@@ -15,7 +15,14 @@ import pytest
 
 from kalman.numerics.arcs import ShearSwimmerArcs, propagator_for
 from kalman.numerics.asinh_cos_series import TAIL, asinh_cos_series, evaluate_series
-from kalman.numerics.damped_steps import damped_steps, damped_steps_numpy
+from kalman.numerics.damped_steps import (
+    accept,
+    accept_numpy,
+    propose,
+    propose_numpy,
+    running,
+    running_numpy,
+)
 from kalman.numerics.jeffery_arcs import _asinh_cos_integral
 from kalman.numerics.propagation import Propagator
 from kalman.systems.models import swimmer_in_shear
@@ -136,18 +143,68 @@ def test_compiled_series_equals_the_numpy_evaluation() -> None:
     assert np.max(np.abs(compiled - reference)) <= 4.5e-16 * np.max(np.abs(reference))
 
 
-def test_compiled_damped_steps_match_numpy() -> None:
-    """The compiled Levenberg-Marquardt steps equal NumPy's to 1e-10 and leave fixed entries at 0."""
-    rng = np.random.default_rng(6)
-    J = rng.standard_normal((40, 9, 7))
-    r = rng.standard_normal((40, 9))
-    mu = 10.0 ** rng.uniform(-8, 2, 40)
-    fixed = rng.random((40, 7)) < 0.2
-    compiled = damped_steps(J, r, mu, fixed)
-    reference = damped_steps_numpy(J, r, mu, fixed)
-    assert np.all(compiled[fixed] == 0.0)
+def _iteration_state(seed: int, B: int = 40, R: int = 9, k: int = 7):
+    """A random state of the batched solver: x, r, J, cost, mu, reference, progress, fixed, lower."""
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(0.0, 1.0, (B, k))
+    x[:, 3:][rng.random((B, k - 3)) < 0.3] = 0.0  # some entries on the bound
+    r = rng.standard_normal((B, R))
+    J = rng.standard_normal((B, R, k))
+    mu = 10.0 ** rng.uniform(-8, 2, B)
+    fixed = rng.random((B, k)) < 0.15
+    lower = np.arange(k) >= 3
+    cost = (r * r).sum(axis=1)
+    progress = rng.integers(0, 3, B)
+    return x, r, J, cost, mu, cost * rng.uniform(1, 3, B), progress, fixed, lower
+
+
+@pytest.mark.parametrize("bound_set", [False, True])
+def test_compiled_proposals_match_numpy(bound_set: bool) -> None:
+    """Compiled trial points equal NumPy's to 1e-10; fixed entries do not move, bounds hold."""
+    x, r, J, _, mu, _, _, fixed, lower = _iteration_state(6)
+    idx = np.arange(0, 40, 3)
+    compiled = propose(x, J, r, mu, fixed, lower, idx, bound_set)
+    reference = propose_numpy(x, J, r, mu, fixed, lower, idx, bound_set)
     assert np.allclose(compiled, reference, rtol=1e-10, atol=1e-12)
-    assert not np.allclose(damped_steps(J, -r, mu, fixed), reference, rtol=1e-3)
+    assert np.array_equal(compiled[fixed[idx]], x[idx][fixed[idx]])
+    assert np.all(compiled[:, lower] >= 0.0)
+    assert not np.allclose(propose(x, J, -r, mu, fixed, lower, idx, bound_set), reference)
+
+
+def test_bound_set_changes_the_steps_at_the_bound() -> None:
+    """The active set re-solves exactly the members with an entry at 0 pushed below it."""
+    x, r, J, _, mu, _, _, fixed, lower = _iteration_state(7)
+    idx = np.arange(40)
+    clipped = propose(x, J, r, mu, fixed, lower, idx, False)
+    held = propose(x, J, r, mu, fixed, lower, idx, True)
+    differs = np.any(clipped != held, axis=1)
+    assert differs.any() and not differs.all()
+    at_bound = (x == 0.0) & lower & ~fixed
+    assert np.all(at_bound[differs].any(axis=1))
+
+
+def test_compiled_acceptance_and_selection_match_numpy() -> None:
+    """Compiled accept/running update x, r, J, cost, mu, reference, progress as NumPy does."""
+    state = _iteration_state(8)
+    x, r, J, cost, mu, reference, progress, fixed, lower = state
+    idx = np.arange(1, 40, 2)
+    rng = np.random.default_rng(9)
+    trial = x[idx] + 0.01
+    r_new = r[idx] * rng.uniform(0.3, 1.4, (idx.size, 1))
+    r_new[0, 0] = np.nan
+    J_new = J[idx] * 2.0
+    copies = [[a.copy() for a in (x, r, J, cost, mu, reference, progress)] for _ in range(2)]
+    accept(*copies[0], idx, trial, r_new, J_new, 4)
+    accept_numpy(*copies[1], idx, trial, r_new, J_new, 4)
+    for a, b in zip(*copies):
+        assert np.allclose(a, b, rtol=1e-14, atol=0.0)
+    assert not np.array_equal(copies[0][0], x)  # some trials were taken
+    assert copies[0][4][idx[0]] == 6 * mu[idx[0]]  # the nan trial was refused
+    flags = [np.ones(40, dtype=bool) for _ in range(2)]
+    got = running(r, mu, progress, flags[0], 7, 1.0, 5)
+    want = running_numpy(r, mu, progress, flags[1], 7, 1.0, 5)
+    assert np.array_equal(got, want) and np.array_equal(flags[0], flags[1])
+    assert 0 < got.size < 40
 
 
 def test_numpy_fallback_solves_figure3_alike(monkeypatch: pytest.MonkeyPatch) -> None:

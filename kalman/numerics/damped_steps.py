@@ -1,21 +1,29 @@
-"""Levenberg--Marquardt steps of a batch, compiled where numba is installed.
+"""The iteration of the batched Levenberg--Marquardt solver, compiled where numba is installed.
 
-Each iteration of the batched solver of :mod:`kalman.numerics.shooting` forms
-the damped normal equations of every active member and solves them.  On the
-small systems of the minimum-time search (two to a dozen unknowns) NumPy's
-batched ``einsum`` and ``solve`` cost mostly per-call overhead; the compiled
-loop forms and solves one member at a time, so a member's step depends on its
-own numbers only (:mod:`kalman.numerics.damped_step_kernels`).
-:func:`damped_steps_numpy` is the same computation in NumPy, used where numba
-is not installed (and tested against the compiled one).
+Each iteration of :func:`kalman.numerics.shooting._levenberg_marquardt`
+selects the members still running, forms and solves the damped normal
+equations of each, takes the step (clipped at the zero bound, optionally with
+an active set there), and accepts or rejects the result member by member.  On
+the small systems of the minimum-time search (two to a dozen unknowns) NumPy
+spends most of that in per-call overhead, some fifty calls an iteration; the
+compiled loops (:mod:`kalman.numerics.damped_step_kernels`) do it one member at
+a time, so a member's numbers depend on its own alone.  The NumPy functions
+here are the same computations, used where numba is not installed (and tested
+against the compiled ones).
 
 Notes
 -----
-``J`` is ``(B, R, k)`` (residual rows by unknowns), ``r`` ``(B, R)``, ``mu``
-``(B,)`` the damping of each member and ``fixed`` ``(B, k)`` the unknowns that
-do not move.  With ``J`` restricted to the free columns (the fixed ones set to
-zero), the step ``s`` solves ``(A + diag(d)) s = -J^T r`` with ``A = J^T J``
-and ``d = mu diag(A) + 1e-12 (1 + max diag(A))``; its fixed entries are ``0``.
+``x`` is ``(B, k)`` (members by unknowns), ``r`` ``(B, R)`` and ``J`` ``(B, R,
+k)`` the residuals and their Jacobian, ``mu`` ``(B,)`` the damping, ``fixed``
+``(B, k)`` the unknowns that do not move, ``lower`` ``(k,)`` those kept ``>=
+0``; ``idx`` indexes the members running.  With ``J`` restricted to the free
+columns (the fixed ones set to zero), a step ``s`` solves ``(A + diag(d)) s =
+-J^T r`` with ``A = J^T J`` and ``d = mu diag(A) + 1e-12 (1 + max diag(A))``; its
+fixed entries are ``0``.  With ``bound_set``, the entries at ``0`` whose step
+points below it are held there and the step is solved again without them.  A
+trial is accepted when its cost ``|r|^2`` is finite and lower: then ``mu``
+shrinks five-fold (to ``1e-12`` at least), else it grows six-fold; a member
+whose cost halves relative to its reference records the iteration (``progress``).
 """
 
 from __future__ import annotations
@@ -24,10 +32,10 @@ import numpy as np
 
 from kalman.numerics.kernels import numba_available
 
-__all__ = ["damped_steps", "damped_steps_numpy"]
+__all__ = ["accept", "propose", "running"]
 
 
-def damped_steps_numpy(J: np.ndarray, r: np.ndarray, mu: np.ndarray, fixed: np.ndarray):
+def _steps_numpy(J: np.ndarray, r: np.ndarray, mu: np.ndarray, fixed: np.ndarray) -> np.ndarray:
     """The damped Gauss--Newton steps of a batch, ``(B, k)`` (see the module docstring)."""
     J = np.where(fixed[:, None, :], 0.0, J)  # a fixed unknown takes no part in the step
     A = np.einsum("bri,brj->bij", J, J)
@@ -39,13 +47,73 @@ def damped_steps_numpy(J: np.ndarray, r: np.ndarray, mu: np.ndarray, fixed: np.n
     return step
 
 
-def damped_steps(J: np.ndarray, r: np.ndarray, mu: np.ndarray, fixed: np.ndarray) -> np.ndarray:
-    """:func:`damped_steps_numpy`, by the compiled loop where numba is installed."""
-    if not numba_available():
-        return damped_steps_numpy(J, r, mu, fixed)
-    from kalman.numerics.damped_step_kernels import damped_steps_loop
+def running_numpy(r, mu, progress, active, it: int, tolerance: float, stall: int) -> np.ndarray:
+    """Update ``active`` in place and return the running members (:func:`running`)."""
+    active &= (np.abs(r).max(axis=1) > tolerance) & (mu < 1e8)
+    active &= it - progress <= stall
+    return np.flatnonzero(active)
 
-    return damped_steps_loop(
-        np.ascontiguousarray(J, dtype=float), np.ascontiguousarray(r, dtype=float),
-        np.ascontiguousarray(mu, dtype=float), np.ascontiguousarray(fixed, dtype=np.bool_),
-    )  # fmt: skip
+
+def propose_numpy(x, J, r, mu, fixed, lower, idx, bound_set: bool) -> np.ndarray:
+    """The trial points of the members ``idx`` (:func:`propose`)."""
+    step = _steps_numpy(J[idx], r[idx], mu[idx], fixed[idx])
+    if bound_set:
+        held = lower & (x[idx] <= 0.0) & (step < 0.0) & ~fixed[idx]
+        rows = np.flatnonzero(held.any(axis=1))
+        if rows.size:
+            m = idx[rows]
+            step[rows] = _steps_numpy(J[m], r[m], mu[m], fixed[m] | held[rows])
+    trial = x[idx] + step
+    trial[:, lower] = np.maximum(trial[:, lower], 0.0)
+    return trial
+
+
+def accept_numpy(x, r, J, cost, mu, reference, progress, idx, trial, r_new, J_new, it: int):
+    """Accept or reject the trials of the members ``idx`` in place (:func:`accept`)."""
+    cost_new = (r_new * r_new).sum(axis=1)
+    good = np.isfinite(cost_new) & (cost_new < cost[idx])
+    chosen = idx[good]
+    x[chosen] = trial[good]
+    r[chosen], J[chosen], cost[chosen] = r_new[good], J_new[good], cost_new[good]
+    mu[chosen] = np.maximum(mu[chosen] / 5, 1e-12)
+    mu[idx[~good]] *= 6
+    better = chosen[cost[chosen] < 0.5 * reference[chosen]]
+    reference[better] = cost[better]
+    progress[better] = it + 1
+
+
+def _compiled():
+    """The compiled module, or ``None`` where numba is not installed."""
+    if not numba_available():
+        return None
+    from kalman.numerics import damped_step_kernels
+
+    return damped_step_kernels
+
+
+def running(r, mu, progress, active, it: int, tolerance: float, stall: int) -> np.ndarray:
+    """Members still running: residual above ``tolerance``, ``mu < 1e8``, progress within ``stall``.
+
+    ``active`` (``(B,)`` bool) is updated in place; returns its indices.
+    """
+    module = _compiled()
+    if module is None:
+        return running_numpy(r, mu, progress, active, it, tolerance, stall)
+    return module.running_loop(r, mu, progress, active, it, tolerance, stall)
+
+
+def propose(x, J, r, mu, fixed, lower, idx, bound_set: bool) -> np.ndarray:
+    """The trial points ``x + s`` (clipped at ``0`` where ``lower``) of the members ``idx``."""
+    module = _compiled()
+    if module is None:
+        return propose_numpy(x, J, r, mu, fixed, lower, idx, bound_set)
+    return module.propose_loop(x, J, r, mu, fixed, lower, idx, bound_set)
+
+
+def accept(x, r, J, cost, mu, reference, progress, idx, trial, r_new, J_new, it: int) -> None:
+    """Take each trial that lowers its member's cost; update ``mu`` and the progress record."""
+    module = _compiled()
+    if module is None:
+        accept_numpy(x, r, J, cost, mu, reference, progress, idx, trial, r_new, J_new, it)
+        return
+    module.accept_loop(x, r, J, cost, mu, reference, progress, idx, trial, r_new, J_new, it)

@@ -17,7 +17,7 @@ from itertools import product
 import numpy as np
 
 from kalman.numerics.arcs import ARC_KINDS, Arc, ArcKind, Propagator
-from kalman.numerics.damped_steps import damped_steps
+from kalman.numerics.damped_steps import accept, propose, running
 from kalman.numerics.problem import MinTimeProblem
 from kalman.numerics.solution import SearchOptions
 
@@ -184,37 +184,22 @@ def _levenberg_marquardt(residual, x, lower, fixed, iterations, tolerance, bound
     """
     B, k = x.shape
     r, J = residual(x, np.arange(B))
+    r, J = np.ascontiguousarray(r, dtype=float), np.ascontiguousarray(J, dtype=float)
+    x = np.ascontiguousarray(x, dtype=float)
+    fixed = np.ascontiguousarray(fixed, dtype=bool)
+    lower = np.ascontiguousarray(lower, dtype=bool)
     cost = (r * r).sum(axis=1)
     mu = np.full(B, 1e-3)
     reference = cost.copy()
-    progress = np.zeros(B, dtype=int)
+    progress = np.zeros(B, dtype=np.int64)
     active = np.ones(B, dtype=bool)
     for it in range(iterations):
-        active &= (np.abs(r).max(axis=1) > tolerance) & (mu < 1e8)
-        active &= it - progress <= STALL_ITERATIONS
-        idx = np.flatnonzero(active)
+        idx = running(r, mu, progress, active, it, tolerance, STALL_ITERATIONS)
         if idx.size == 0:
             break
-        step = damped_steps(J[idx], r[idx], mu[idx], fixed[idx])
-        if bound_set:
-            held = lower & (x[idx] <= 0.0) & (step < 0.0) & ~fixed[idx]
-            rows = np.flatnonzero(held.any(axis=1))
-            if rows.size:
-                m = idx[rows]
-                step[rows] = damped_steps(J[m], r[m], mu[m], fixed[m] | held[rows])
-        trial = x[idx] + step
-        trial[:, lower] = np.maximum(trial[:, lower], 0.0)
+        trial = propose(x, J, r, mu, fixed, lower, idx, bound_set)
         r_new, J_new = residual(trial, idx)
-        cost_new = (r_new * r_new).sum(axis=1)
-        good = np.isfinite(cost_new) & (cost_new < cost[idx])
-        chosen = idx[good]
-        x[chosen] = trial[good]
-        r[chosen], J[chosen], cost[chosen] = r_new[good], J_new[good], cost_new[good]
-        mu[chosen] = np.maximum(mu[chosen] / 5, 1e-12)
-        mu[idx[~good]] *= 6
-        better = chosen[cost[chosen] < 0.5 * reference[chosen]]
-        reference[better] = cost[better]
-        progress[better] = it + 1
+        accept(x, r, J, cost, mu, reference, progress, idx, trial, r_new, J_new, it)
     return x, np.abs(r).max(axis=1)
 
 
