@@ -226,7 +226,7 @@ def test_numpy_fallback_solves_figure3_alike(monkeypatch: pytest.MonkeyPatch) ->
     compiled = solve_min_time(problem, options)
     prop = propagator_for(problem.system, problem.parameters)
     monkeypatch.setattr(prop, "compiled", False)
-    monkeypatch.setattr(steps_module, "numba_available", lambda: False)
+    monkeypatch.setattr(steps_module, "_compiled", lambda: None)
     fallback = solve_min_time(problem, options)
     assert [a.kind for a in fallback.arcs] == [a.kind for a in compiled.arcs]
     assert abs(fallback.T - compiled.T) <= 1e-12

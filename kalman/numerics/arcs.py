@@ -234,8 +234,10 @@ def _compiled_chain(E_value: float) -> tuple:
         if fitted is None:
             return ()
         series = np.ascontiguousarray(fitted.coefficients)
-    from kalman.numerics import jeffery_kernels
-
+    try:
+        from kalman.numerics import jeffery_kernels
+    except (ImportError, RuntimeError):  # e.g. no writable cache location for numba
+        return ()
     constants = np.array([E_value, k, a, b, math.sqrt(1 - E_value * E_value) / 2])
     return jeffery_kernels, constants, series
 

@@ -28,6 +28,8 @@ whose cost halves relative to its reference records the iteration (``progress``)
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 
 from kalman.numerics.kernels import numba_available
@@ -82,12 +84,15 @@ def accept_numpy(x, r, J, cost, mu, reference, progress, idx, trial, r_new, J_ne
     progress[better] = it + 1
 
 
+@cache
 def _compiled():
-    """The compiled module, or ``None`` where numba is not installed."""
+    """The compiled module, or ``None`` where numba is not installed or cannot compile here."""
     if not numba_available():
         return None
-    from kalman.numerics import damped_step_kernels
-
+    try:
+        from kalman.numerics import damped_step_kernels
+    except (ImportError, RuntimeError):  # e.g. no writable cache location for numba
+        return None
     return damped_step_kernels
 
 
