@@ -241,18 +241,24 @@ def _batch_of(
     costate (:func:`_controls_of`).
     """
     B = len(members)
-    U = np.full((B, width), problem.u_max)
-    S = np.zeros((B, width), dtype=bool)
-    tau = np.zeros((B, width))
-    L = np.zeros(B, dtype=int)
-    for b, (i, d) in enumerate(zip(members, durations)):
+    rows = {i: None for i in members}  # each sequence's padded row, built once
+    for i in rows:
         kinds = sequences[i]
-        N = len(kinds)
-        value = singular_value if proxies is None else proxies[b]
-        U[b, :N] = _controls_of(problem, kinds, value)
-        S[b, :N] = [k == "singular" for k in kinds]
-        tau[b, :N] = d
-        L[b] = N
+        U_i = np.full(width, problem.u_max)
+        U_i[: len(kinds)] = _controls_of(problem, kinds, singular_value)
+        S_i = np.zeros(width, dtype=bool)
+        S_i[: len(kinds)] = [k == "singular" for k in kinds]
+        rows[i] = (U_i, S_i, len(kinds))
+    U = np.array([rows[i][0] for i in members]).reshape(B, width)
+    S = np.array([rows[i][1] for i in members], dtype=bool).reshape(B, width)
+    L = np.array([rows[i][2] for i in members], dtype=int)
+    tau = np.zeros((B, width))
+    for b, d in enumerate(durations):
+        tau[b, : L[b]] = d
+    if proxies is not None:  # a member's own stand-in control on its singular arcs
+        for b, i in enumerate(members):
+            N = L[b]
+            U[b, :N] = _controls_of(problem, sequences[i], proxies[b])
     return _Batch(np.array(members, dtype=int), U, S, L, tau)
 
 
