@@ -103,11 +103,13 @@ def test_cross_current_agrees_with_transcription_as_N_grows(cross) -> None:
     assert tuple(a.kind for a in seed) == solution.kinds
 
 
-def test_bang_bang_only_is_not_certified(cross) -> None:
-    """Without singular arcs no extremal passes, instead of a slower one being called optimal."""
-    problem, _ = cross
-    with pytest.raises(UncertifiedError, match="none passes the certificate"):
-        solve_min_time(problem, SearchOptions(max_arcs=3, starts=3, singular_arcs=False))
+def test_bang_bang_only_is_not_called_optimal(cross) -> None:
+    """Without singular arcs a bang-bang extremal (a detour) may pass, but is said NOT optimal."""
+    problem, solution = cross
+    bang = solve_min_time(problem, SearchOptions(max_arcs=3, starts=3, singular_arcs=False))
+    assert "singular" not in bang.kinds and bang.certificate.passed
+    assert bang.T > 2 * solution.T
+    assert bang.optimality.startswith("NOT the global optimum")
 
 
 def test_slower_than_the_global_step_is_said_not_optimal(cross) -> None:

@@ -16,6 +16,7 @@ from itertools import product
 
 import numpy as np
 
+from kalman.errors import KalmanError
 from kalman.numerics.arcs import ARC_KINDS, Arc, ArcKind, Propagator
 from kalman.numerics.damped_steps import accept, propose, running
 from kalman.numerics.problem import MinTimeProblem
@@ -198,7 +199,12 @@ def _levenberg_marquardt(residual, x, lower, fixed, iterations, tolerance, bound
         if idx.size == 0:
             break
         trial = propose(x, J, r, mu, fixed, lower, idx, bound_set)
-        r_new, J_new = residual(trial, idx)
+        try:
+            r_new, J_new = residual(trial, idx)
+        except KalmanError:  # a lone member whose arcs cannot be integrated: rejected,
+            if idx.size != 1:  # as a failing member of a larger batch is (nan)
+                raise
+            r_new, J_new = np.full((1, *r.shape[1:]), np.nan), np.full((1, *J.shape[1:]), np.nan)
         accept(x, r, J, cost, mu, reference, progress, idx, trial, r_new, J_new, it)
     return x, np.abs(r).max(axis=1)
 
