@@ -10,11 +10,13 @@ vectorised NumPy propagation, with the transition matrix of the variational
 equation and the costate of the minimum-time problem (:func:`jeffery_costate`)
 in closed form.
 
-The minimum-time search evaluates these formulas on small batches many times,
-so the cost is mostly NumPy's per-call overhead: the trigonometric values of
-``theta`` are passed from the end of one arc to the start of the next, and
-validation is left to trusted callers.  No such saving may change a
-floating-point operation: the search's answers are compared byte for byte.
+The minimum-time search evaluates these formulas on small batches many times;
+where numba is installed it runs them compiled, one arc at a time
+(:mod:`kalman.numerics.jeffery_kernels`, tested against this module), and this
+NumPy path serves the certificate (an implementation independent of the
+search's), the sampled trajectories and interpreters without numba.  Along a
+chain the trigonometric values of ``theta`` are passed from the end of one arc
+to the start of the next, and validation is left to trusted callers.
 
 ``int_0^t y ds`` needs ``G(phi) = int_0^phi asinh(a cos s) ds``, for which SymPy
 finds no closed form; it is evaluated by Gauss--Legendre quadrature of the
