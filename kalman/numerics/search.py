@@ -9,7 +9,8 @@ control by an *arc sequence* (e.g. ``("max", "singular", "min")``) and the
 arc durations, and for every sequence up to a length:
 
 1. from several seeded starting durations, solves the terminal conditions
-   for the durations (damped Gauss--Newton, minimum-norm steps);
+   for the durations (damped Gauss--Newton, minimum-norm steps, durations at
+   zero held there while the step points below it);
 2. estimates the multipliers from ``1 = lambda^T dz(T)/dtau`` (the first-order
    condition of ``min sum(tau)``) and the initial costate
    ``p(0) = Phi(T, 0)^T p(T)``;
