@@ -9,7 +9,8 @@ control by an *arc sequence* (e.g. ``("max", "singular", "min")``) and the
 arc durations, and for every sequence up to a length:
 
 1. from several seeded starting durations, solves the terminal conditions
-   for the durations (damped Gauss--Newton, minimum-norm steps);
+   for the durations (damped Gauss--Newton, minimum-norm steps, durations at
+   zero held there while the step points below it);
 2. estimates the multipliers from ``1 = lambda^T dz(T)/dtau`` (the first-order
    condition of ``min sum(tau)``) and the initial costate
    ``p(0) = Phi(T, 0)^T p(T)``;
@@ -77,6 +78,7 @@ from kalman.numerics.shooting import (
     _extremals,
     _feasible,
     _key,
+    _keys,
     _merge_short_arcs,
     _Shooting,
     _time_scale,
@@ -270,10 +272,12 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
     # stage 1: reach the target; equal feasible points are solved once
     tau, feasible = _feasible(shooting, batch)
     weight: dict[tuple, list[int]] = {}
-    for b in np.flatnonzero(feasible):
-        i = int(batch.sequence[b])
-        per_sequence[i][1] += 1
-        weight.setdefault(_key(i, tau[b, : batch.L[b]]), []).append(int(b))
+    reached = np.flatnonzero(feasible)
+    for b, key in zip(
+        reached.tolist(), _keys(batch.sequence[reached], tau[reached], batch.L[reached])
+    ):
+        per_sequence[key[0]][1] += 1
+        weight.setdefault(key, []).append(b)
     entries = []
     if weight:
         reps = np.array([group[0] for group in weight.values()])

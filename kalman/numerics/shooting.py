@@ -11,11 +11,14 @@ Pontryagin boundary-value problem in ``(p(0), tau)`` with exact Jacobians
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from itertools import product
 
 import numpy as np
 
+from kalman.errors import KalmanError
 from kalman.numerics.arcs import ARC_KINDS, Arc, ArcKind, Propagator
+from kalman.numerics.damped_steps import accept, propose, running
 from kalman.numerics.problem import MinTimeProblem
 from kalman.numerics.solution import SearchOptions
 
@@ -55,9 +58,23 @@ class _Batch:
         """``(B, N)``: which arcs are real."""
         return np.arange(self.tau.shape[1])[None, :] < self.L[:, None]
 
+    @cached_property
+    def switch_rows(self) -> np.ndarray:
+        """``(N + 1, B)``: the boundaries where ``H1 = 0`` is required.
+
+        Interior switches, and the ends of singular arcs.
+        """
+        B, N = self.tau.shape
+        j_ = np.arange(N + 1)[:, None]
+        L, S = self.L, self.S
+        last_singular = S[np.arange(B), np.maximum(L - 1, 0)]
+        return ((j_ > 0) & (j_ < L)) | ((j_ == 0) & S[:, 0]) | ((j_ == L) & last_singular)
+
     def take(self, idx: np.ndarray) -> _Batch:
-        """The sub-batch ``idx``."""
-        return _Batch(self.sequence[idx], self.U[idx], self.S[idx], self.L[idx], self.tau[idx])
+        """The sub-batch ``idx``; its :attr:`switch_rows` are taken from this batch's."""
+        out = _Batch(self.sequence[idx], self.U[idx], self.S[idx], self.L[idx], self.tau[idx])
+        out.__dict__["switch_rows"] = self.switch_rows[:, idx]  # computed once, here
+        return out
 
 
 class _Shooting:
@@ -71,6 +88,9 @@ class _Shooting:
         self.z0 = problem.initial_state
         self.constrained = np.array(problem.constrained_indices)
         self.free = np.array(problem.free_indices, dtype=int)
+        start = self.z0[None, :]
+        self.f0_start = self.num.drift(start)[0]
+        self.f1_start = self.num.input_field(start)[0]
 
     # -- terminal conditions in the durations ------------------------------------------
     def terminal(self, batch: _Batch, tau: np.ndarray, rough: bool = False):
@@ -81,19 +101,8 @@ class _Shooting:
         """
         B, N = tau.shape
         z0 = np.broadcast_to(self.z0, (B, self.n)).copy()
-        steps = self.prop.chain(z0, None, batch.U, batch.S, tau, rough=rough)
-        Phis = [s.jacobian for s in steps]
-        rates = [s.rate for s in steps]
-        z = steps[-1].state if steps else z0
-        r = self.problem.terminal_residual(z)
-        C = self.constrained
-        M = np.broadcast_to(np.eye(self.n), (B, self.n, self.n)).copy()
-        J = np.empty((B, C.size, N))
-        active = batch.active
-        for j in range(N - 1, -1, -1):
-            J[:, :, j] = np.einsum("bij,bj->bi", M, rates[j])[:, C] * active[:, j, None]
-            M = M @ Phis[j]
-        return r, J, M
+        z, M, J = self.prop.terminal_sensitivity(z0, batch.U, batch.S, tau, batch.L, rough)
+        return self.problem.terminal_residual(z), J[:, self.constrained], M
 
     # -- the Pontryagin boundary-value problem ------------------------------------------
     def pmp(self, batch: _Batch, q: np.ndarray, tau: np.ndarray):
@@ -110,54 +119,42 @@ class _Shooting:
         nv = n + N
         num = self.num
         U, S, L = batch.U, batch.S, batch.L
-        active = batch.active
-        last_singular = S[np.arange(B), np.maximum(L - 1, 0)]
         z = np.broadcast_to(self.z0, (B, n)).copy()
         p = q.copy()
-        D = np.zeros((B, 2 * n, nv))
-        D[:, n:, :n] = np.eye(n)
         junction = num.junction if num.singular_costate_feedback is not None else None
         k = 0 if junction is None else num.junction_gradient(z[:1], p[:1]).shape[1]
         base = N + 2 + n
         R = base + k * N
         r = np.zeros((B, R))
         J = np.zeros((B, R, nv))
+        # H(0) = p . f(z(0), u) with u held fixed: the fields at z(0) are shared by every
+        # member, and d(z(0), p(0))/d(p(0), tau) = (0; I, 0) leaves dH/dp(0) = f alone
         first_u = self.prop.arc_controls(z[:, None, :], U[:, 0], S[:, 0], p[:, None, :])[:, 0]
-        r[:, N + 1] = num.hamiltonian(z, p, first_u) - 1.0
-        J[:, N + 1] = np.einsum("bi,bij->bj", num.hamiltonian_gradient(z, p, first_u), D)
-        # where H1 = 0 is required: interior switches, and the ends of singular arcs
-        j_ = np.arange(N + 1)[:, None]
-        uses = ((j_ > 0) & (j_ < L)) | ((j_ == 0) & S[:, 0]) | ((j_ == L) & last_singular)
-        used = np.flatnonzero(uses.any(axis=1)).tolist()
-        steps = self.prop.chain(z, p, U, S, tau)
-        Ds = [D]
-        for j, step in enumerate(steps):
-            D = step.jacobian @ D
-            D[:, :, n + j] += step.rate * active[:, j, None]
-            Ds.append(D)
-        zs = [z, *(s.state for s in steps)]
-        ps = [p, *(s.costate for s in steps)]
-        if used:  # (dH1/dz, f1(z)) at every boundary that needs it, in one evaluation
-            gradients = num.switching_gradient(
-                np.concatenate([zs[j] for j in used]), np.concatenate([ps[j] for j in used])
-            ).reshape(len(used), B, 2 * n)
-            for gradient, j in zip(gradients, used):
-                use = uses[j]
-                h1 = np.einsum("bi,bi->b", ps[j], gradient[:, n:])
-                g = np.einsum("bi,bij->bj", gradient, Ds[j])
-                r[:, j] = np.where(use, h1, 0.0)
-                J[:, j] = np.where(use[:, None], g, 0.0)
+        f_start = self.f0_start + first_u[:, None] * self.f1_start
+        r[:, N + 1] = np.sum(p * f_start, axis=1) - 1.0
+        J[:, N + 1, :n] = f_start
+        uses = batch.switch_rows
+        used = np.flatnonzero(uses.any(axis=1))
+        zs, ps, Ds = self.prop.boundary_sensitivity(z, p, U, S, tau, L)
+        if used.size:  # (dH1/dz, f1(z)) at every boundary that needs it, in one evaluation
+            z_used, p_used = zs[:, used], ps[:, used]
+            gradient = num.switching_gradient(z_used.reshape(-1, n), p_used.reshape(-1, n))
+            gradient = gradient.reshape(B, used.size, 2 * n)
+            h1 = np.sum(p_used * gradient[..., n:], axis=-1)
+            g = (gradient[..., None, :] @ Ds[:, used])[..., 0, :]
+            use = uses[used].T
+            r[:, used] = np.where(use, h1, 0.0)
+            J[:, used] = np.where(use[..., None], g, 0.0)
         if k:  # junction conditions at the start of every singular arc (costate form)
             for j in range(N):
                 if not S[:, j].any():
                     continue
                 rows = slice(base + k * j, base + k * (j + 1))
                 entry = S[:, j, None]
-                r[:, rows] = np.where(entry, junction(zs[j], ps[j]), 0.0)
-                g = np.einsum("bki,bij->bkj", num.junction_gradient(zs[j], ps[j]), Ds[j])
+                r[:, rows] = np.where(entry, junction(zs[:, j], ps[:, j]), 0.0)
+                g = np.einsum("bki,bij->bkj", num.junction_gradient(zs[:, j], ps[:, j]), Ds[:, j])
                 J[:, rows] = np.where(entry[..., None], g, 0.0)
-        if steps:
-            z, p = steps[-1].state, steps[-1].costate
+        z, p, D = zs[:, N], ps[:, N], Ds[:, N]
         C, F = self.constrained, self.free
         r[:, N + 2 + C] = self.problem.terminal_residual(z)
         J[:, N + 2 + C] = D[:, C]
@@ -175,48 +172,40 @@ SHOOTING_ITERATIONS = 20
 MERGE_ITERATIONS = 12
 
 
-def _levenberg_marquardt(residual, x, lower, fixed, iterations, tolerance):
+def _levenberg_marquardt(residual, x, lower, fixed, iterations, tolerance, bound_set=False):
     """Batched damped Gauss--Newton on ``x`` (``(B, k)``).
 
     ``lower`` (``(k,)``) marks entries kept ``>= 0``; ``fixed`` (``(B, k)``)
     entries that do not move.  An element stops once its largest residual is
-    below ``tolerance``, or when it stalls.  Returns ``x`` and the largest
-    residual of each element.
+    below ``tolerance``, or when it stalls.  With ``bound_set``, the entries at
+    ``0`` whose step points below it are held at ``0`` and the step is solved
+    again on the others (an active set renewed at every iteration, so an entry
+    leaves the bound when the step points inward); otherwise the step is only
+    clipped at the bound.  Returns ``x`` and the largest residual of each element.
     """
     B, k = x.shape
     r, J = residual(x, np.arange(B))
+    r, J = np.ascontiguousarray(r, dtype=float), np.ascontiguousarray(J, dtype=float)
+    x = np.ascontiguousarray(x, dtype=float)
+    fixed = np.ascontiguousarray(fixed, dtype=bool)
+    lower = np.ascontiguousarray(lower, dtype=bool)
     cost = (r * r).sum(axis=1)
     mu = np.full(B, 1e-3)
     reference = cost.copy()
-    progress = np.zeros(B, dtype=int)
+    progress = np.zeros(B, dtype=np.int64)
     active = np.ones(B, dtype=bool)
-    eye = np.eye(k)
     for it in range(iterations):
-        active &= (np.abs(r).max(axis=1) > tolerance) & (mu < 1e8)
-        active &= it - progress <= STALL_ITERATIONS
-        idx = np.flatnonzero(active)
+        idx = running(r, mu, progress, active, it, tolerance, STALL_ITERATIONS)
         if idx.size == 0:
             break
-        Ja, ra = J[idx], r[idx]
-        A = np.einsum("bri,brj->bij", Ja, Ja)
-        g = np.einsum("bri,br->bi", Ja, ra)
-        diag = np.einsum("bii->bi", A)
-        damp = mu[idx, None] * diag + 1e-12 * (1 + np.max(diag, axis=1, keepdims=True))
-        step = -np.linalg.solve(A + damp[:, :, None] * eye, g[..., None])[..., 0]
-        step[fixed[idx]] = 0.0
-        trial = x[idx] + step
-        trial[:, lower] = np.maximum(trial[:, lower], 0.0)
-        r_new, J_new = residual(trial, idx)
-        cost_new = (r_new * r_new).sum(axis=1)
-        good = np.isfinite(cost_new) & (cost_new < cost[idx])
-        chosen = idx[good]
-        x[chosen] = trial[good]
-        r[chosen], J[chosen], cost[chosen] = r_new[good], J_new[good], cost_new[good]
-        mu[chosen] = np.maximum(mu[chosen] / 5, 1e-12)
-        mu[idx[~good]] *= 6
-        better = chosen[cost[chosen] < 0.5 * reference[chosen]]
-        reference[better] = cost[better]
-        progress[better] = it + 1
+        trial = propose(x, J, r, mu, fixed, lower, idx, bound_set)
+        try:
+            r_new, J_new = residual(trial, idx)
+        except KalmanError:  # a lone member whose arcs cannot be integrated: rejected,
+            if idx.size != 1:  # as a failing member of a larger batch is (nan)
+                raise
+            r_new, J_new = np.full((1, *r.shape[1:]), np.nan), np.full((1, *J.shape[1:]), np.nan)
+        accept(x, r, J, cost, mu, reference, progress, idx, trial, r_new, J_new, it)
     return x, np.abs(r).max(axis=1)
 
 
@@ -258,18 +247,24 @@ def _batch_of(
     costate (:func:`_controls_of`).
     """
     B = len(members)
-    U = np.full((B, width), problem.u_max)
-    S = np.zeros((B, width), dtype=bool)
-    tau = np.zeros((B, width))
-    L = np.zeros(B, dtype=int)
-    for b, (i, d) in enumerate(zip(members, durations)):
+    rows = {i: None for i in members}  # each sequence's padded row, built once
+    for i in rows:
         kinds = sequences[i]
-        N = len(kinds)
-        value = singular_value if proxies is None else proxies[b]
-        U[b, :N] = _controls_of(problem, kinds, value)
-        S[b, :N] = [k == "singular" for k in kinds]
-        tau[b, :N] = d
-        L[b] = N
+        U_i = np.full(width, problem.u_max)
+        U_i[: len(kinds)] = _controls_of(problem, kinds, singular_value)
+        S_i = np.zeros(width, dtype=bool)
+        S_i[: len(kinds)] = [k == "singular" for k in kinds]
+        rows[i] = (U_i, S_i, len(kinds))
+    U = np.array([rows[i][0] for i in members]).reshape(B, width)
+    S = np.array([rows[i][1] for i in members], dtype=bool).reshape(B, width)
+    L = np.array([rows[i][2] for i in members], dtype=int)
+    tau = np.zeros((B, width))
+    for b, d in enumerate(durations):
+        tau[b, : L[b]] = d
+    if proxies is not None:  # a member's own stand-in control on its singular arcs
+        for b, i in enumerate(members):
+            N = L[b]
+            U[b, :N] = _controls_of(problem, sequences[i], proxies[b])
     return _Batch(np.array(members, dtype=int), U, S, L, tau)
 
 
@@ -289,6 +284,7 @@ def _feasible(shooting: _Shooting, batch: _Batch) -> tuple[np.ndarray, np.ndarra
         ~batch.active,
         FEASIBILITY_ITERATIONS,
         1e-11,
+        bound_set=True,
     )
     ok = (miss < 1e-9) & np.all(np.isfinite(tau), axis=1)
     if problem.t_max is not None:
@@ -337,8 +333,16 @@ def _extremals(
 
 
 def _key(sequence: int, tau: np.ndarray) -> tuple:
+    """The sequence and its arc fractions ``tau / T`` to 6 digits: equal points share a key."""
     T = float(np.sum(tau))
-    return (sequence, *np.round(tau / T, 6))
+    return (sequence, *np.round(tau / T, 6).tolist())
+
+
+def _keys(sequence: np.ndarray, tau: np.ndarray, lengths: np.ndarray) -> list[tuple]:
+    """:func:`_key` of every row of a padded ``(B, N)`` batch (``lengths`` real arcs each)."""
+    T = np.sum(tau, axis=1, keepdims=True)  # the padded arcs add exact zeros
+    fractions = np.round(tau / T, 6).tolist()
+    return [(int(i), *f[:L]) for i, f, L in zip(sequence.tolist(), fractions, lengths.tolist())]
 
 
 #: arcs shorter than this fraction of T are tested for removal
