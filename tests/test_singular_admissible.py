@@ -187,3 +187,33 @@ def test_an_extremal_that_cannot_be_integrated_alone_is_skipped_and_said(monkeyp
     solution = solve_min_time(cross_current(), SearchOptions(max_arcs=3, starts=3))
     assert solution.certificate.passed and len(calls) >= 2
     assert "1 extremal(s) of the search could not be integrated alone" in solution.optimality
+
+
+def test_extremals_that_none_can_be_integrated_alone_end_in_an_uncertified_error(
+    monkeypatch,
+) -> None:
+    """When every extremal's re-integration fails, the error says so instead of certifying one."""
+    import kalman.numerics.search as search
+    from kalman.numerics.solution import UncertifiedError
+
+    def failing(*args, **kwargs):
+        raise KalmanError("arcs: the trajectory could not be integrated")
+
+    monkeypatch.setattr(search, "certify", failing)
+    with pytest.raises(UncertifiedError, match="none could be integrated alone"):
+        solve_min_time(cross_current(), SearchOptions(max_arcs=2, starts=2))
+
+
+def test_closed_form_propagators_are_shared_across_bounds() -> None:
+    """The closed form does not depend on the bounds; the integrated propagator does."""
+    from kalman.systems.models import swimmer_in_shear
+
+    shear = swimmer_in_shear()
+    assert propagator_for(shear, {"E": 0.3}, (-1.0, 1.0)) is propagator_for(
+        shear, {"E": 0.3}, (-5.0, 5.0)
+    )
+    system = cross_current().system
+    a = propagator_for(system, {}, (-1.0, 1.0))
+    assert a is propagator_for(system, {}, (-1.0, 1.0))
+    assert a is not propagator_for(system, {}, (-0.5, 1.0))
+    assert a.band == abandon_band((-1.0, 1.0))

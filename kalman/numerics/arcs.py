@@ -287,7 +287,11 @@ def _closed_form(
     return ShearSwimmerArcs(float(epsilon), numerics, generated(w), generated(s))
 
 
-_PROPAGATORS: dict[tuple, Propagator] = {}
+#: the closed form (or, where there is none, the system's numerics) per system and
+#: parameter values
+_PROPAGATORS: dict[tuple, Propagator | HamiltonianNumerics] = {}
+#: integrated propagators per system, parameter values and bounds
+_INTEGRATED: dict[tuple, IntegratedArcs] = {}
 
 
 def propagator_for(
@@ -300,17 +304,18 @@ def propagator_for(
     The closed form is chosen by :func:`kalman.analysis.orientation.shear_arc_structure`
     (never by comparison with a built-in model), with coefficients derived from
     ``system``.  Generated once per system, parameter values and ``bounds``
-    (cached).  ``bounds = (u_min, u_max)`` lets the integrated propagator
-    abandon singular arcs whose control leaves them far behind
-    (:func:`kalman.numerics.integrated_arcs.abandon_band`).
+    (cached; a closed form does not depend on the bounds).  ``bounds = (u_min,
+    u_max)`` lets the integrated propagator abandon singular arcs whose control
+    leaves them far behind (:func:`kalman.numerics.integrated_arcs.abandon_band`).
     """
     band = None if bounds is None else (float(bounds[0]), float(bounds[1]))
-    key = (system_key(system, system.parameter_values(parameters)), band)
-    if key in _PROPAGATORS:
-        return _PROPAGATORS[key]
-    numerics = hamiltonian_numerics(system, parameters)
-    out: Propagator | None = _closed_form(system, parameters, numerics)
-    if out is None:
-        out = IntegratedArcs(system, parameters, numerics, band)
-    _PROPAGATORS[key] = out
-    return out
+    key = system_key(system, system.parameter_values(parameters))
+    if key not in _PROPAGATORS:
+        numerics = hamiltonian_numerics(system, parameters)
+        _PROPAGATORS[key] = _closed_form(system, parameters, numerics) or numerics
+    found = _PROPAGATORS[key]
+    if isinstance(found, Propagator):
+        return found
+    if (key, band) not in _INTEGRATED:
+        _INTEGRATED[(key, band)] = IntegratedArcs(system, parameters, found, band)
+    return _INTEGRATED[(key, band)]

@@ -36,9 +36,11 @@ the bounds inside an arc is refused by the certificate and not repaired.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from kalman.numerics.shooting import _batch_of, _extremals, _key, _Shooting
+from kalman.numerics.shooting import _batch_of, _controls_of, _extremals, _key, _Shooting
 
 __all__ = ["INSERTED_FRACTIONS", "saturated_extremals", "saturated_sequences"]
 
@@ -54,8 +56,7 @@ def _end_controls(shooting: _Shooting, kinds, tau: np.ndarray, q: np.ndarray) ->
     problem = shooting.problem
     prop = shooting.prop
     constant = prop.numerics.singular_value
-    value = 0.0 if constant is None else constant
-    U = np.array([[value if k == "singular" else problem.bound(k) for k in kinds]])
+    U = np.array([_controls_of(problem, kinds, math.nan if constant is None else constant)])
     S = np.array([[k == "singular" for k in kinds]])
     z = shooting.z0[None, :].copy()
     p = np.asarray(q, dtype=float)[None, :].copy()
