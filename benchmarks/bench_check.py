@@ -45,7 +45,7 @@ class CheckRun:
 
 def _kalman() -> list[str]:
     found = shutil.which("kalman", path=str(Path(sys.executable).parent))
-    return [found] if found else [sys.executable, "-m", "kalman.cli"]
+    return [found] if found else [sys.executable, "-m", "kalman.cli.main"]
 
 
 def time_check(jobs: int) -> CheckRun:

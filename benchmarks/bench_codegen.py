@@ -5,7 +5,7 @@ parameter ``E``, the field ``f`` of eq. (``eq:motion``), the linearisation
 ``A = df/dz`` and ``B = df/du`` of eq. (``eq:motion-lin``) and the Kalman
 determinant ``det(B | B1 | B2)`` with ``B1 = dB/dt - A B``,
 ``B2 = dB1/dt - A B1`` along the flow at constant ``u``.  The generated code is
-printed in-process by :mod:`kalman.numerics.codegen` from the canonical forms
+printed in-process by :mod:`kalman.codegen.modules` from the canonical forms
 (:mod:`kalman.systems.canonical`) of expressions built from
 :func:`kalman.systems.models.swimmer_in_shear`; the hand-written versions below are
 typed from the formulas.  Both are checked to agree before timing.
@@ -25,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from kalman.numerics.codegen import NumericQuantity, numpy_module, system_arguments
+from kalman.codegen.modules import numpy_module
+from kalman.codegen.quantities import NumericQuantity, system_arguments
 from kalman.systems.canonical import canonical, canonical_matrix
 from kalman.systems.models import swimmer_in_shear
 

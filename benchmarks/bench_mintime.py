@@ -9,17 +9,17 @@ Both solve the problem of eq. (``eq:ocp``) for the swimmer of eq. (``eq:motion``
   prescribed final heading ``theta_f`` (met modulo ``2 pi``); the paper does not
   state ``r`` there, ``r = 1.5`` (the Figure 3 reference shape) is assumed.
 
-Ours is :func:`kalman.numerics.mintime.solve_min_time`, timed over the whole solve (arc
+Ours is :func:`kalman.mintime.search.solve_min_time`, timed over the whole solve (arc
 search and certificate), best of ``--repeat`` runs; the first solve of each problem is
 also printed (the first of the run includes deriving and generating the model's code,
 which is done once per model).  Its exactness is checked independently: the optimal
-control is re-integrated by :func:`kalman.numerics.simulate.simulate_mpmath` (30 digits)
+control is re-integrated by :func:`kalman.simulation.simulate.simulate_mpmath` (30 digits)
 and the target miss ``delta`` converted to an error in ``T`` to first order,
 ``|p(T) . delta|`` (``dT/dz_f = p(T)`` for the normal scaling ``p0 = -1``).  CasADi is
-:mod:`kalman.export.transcription` at ``N`` = 50, 100, 200, 400 intervals, RK4 multiple
+:mod:`kalman.export.opti` at ``N`` = 50, 100, 200, 400 intervals, RK4 multiple
 shooting (4 substeps) and Gauss-Legendre collocation (degree 3), each from six
 constant-control cold starts; IPOPT settings are
-``kalman.export.transcription.IPOPT_OPTIONS`` (tol = constr_viol_tol = 1e-10).  Times
+``kalman.export.opti.IPOPT_OPTIONS`` (tol = constr_viol_tol = 1e-10).  Times
 are measured side by side in this one process, so their ratios do not depend
 on the machine; absolute seconds do.
 
@@ -46,8 +46,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
 
-from kalman.export.transcription import DirectResult, Guess, cold_starts, transcribe
-from kalman.numerics.simulate import PiecewiseConstant, shape_parameters, simulate
+from kalman.export.opti import DirectResult, Guess, cold_starts, transcribe
+from kalman.simulation.controls import PiecewiseConstant
+from kalman.simulation.simulate import simulate
+from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 
 #: Relative gap in ``T`` separating distinct local optima from discretisation error: the
@@ -113,7 +115,7 @@ class Direct:
 
 def problem_for(r: float, u_bound: float, target: dict[str, float]):
     """The minimum-time problem of eq. (``eq:ocp``) for aspect ratio ``r``."""
-    from kalman.numerics.mintime import MinTimeProblem
+    from kalman.mintime.problem import MinTimeProblem
 
     return MinTimeProblem(
         swimmer_in_shear(),
@@ -147,12 +149,12 @@ def best_of(repeat: int, run: Callable[[], object]) -> tuple[object, float]:
 def T_error(problem, solution) -> float:
     """``|p(T) . delta|``: the error in ``T`` to first order, ``delta`` the target miss at 30 digits.
 
-    The control is re-integrated by :func:`kalman.numerics.simulate.simulate_mpmath`
+    The control is re-integrated by :func:`kalman.simulation.simulate.simulate_mpmath`
     (independent of the closed forms); periodic states are compared modulo ``2 pi``.
     Returns ``nan`` when a singular arc has a state-dependent control.
     """
     from kalman.errors import ModelError
-    from kalman.numerics.simulate import simulate_mpmath
+    from kalman.simulation.extrapolation import simulate_mpmath
 
     try:
         control = solution.control
@@ -176,15 +178,15 @@ def T_error(problem, solution) -> float:
 def _ours_options():
     """The search as issue 11 times it (search + certificates): the global step off, as the
     paper's sweeps run closed-form arcs (``global_step="auto"``); it is timed apart."""
-    from kalman.numerics.mintime import SearchOptions
+    from kalman.mintime.solution import SearchOptions
 
     return SearchOptions(global_step="auto")
 
 
 def solve_ours(problem, repeat: int) -> Ours:
-    """Time :func:`kalman.numerics.mintime.solve_min_time` on ``problem``, best of ``repeat``."""
+    """Time :func:`kalman.mintime.search.solve_min_time` on ``problem``, best of ``repeat``."""
     from kalman.errors import KalmanError
-    from kalman.numerics.mintime import solve_min_time
+    from kalman.mintime.search import solve_min_time
 
     try:
         options = _ours_options()
@@ -314,7 +316,7 @@ def _ratio_table(
     rows: list[tuple[float, object, Ours, Direct]], repeat: int, alarms: list[str]
 ) -> list[float]:
     """Print CasADi(N = RATIO_N)/ours per scheme and r; return the multiple-shooting ratios."""
-    from kalman.numerics.mintime import solve_min_time
+    from kalman.mintime.search import solve_min_time
 
     print(
         f"Wall-time ratio CasADi + IPOPT (N = {RATIO_N}, build + one solve from its known-good "

@@ -1,4 +1,4 @@
-"""Throughput of the Euler--Maruyama ensembles of :mod:`kalman.numerics.noise` against drawing alone.
+"""Throughput of the Euler--Maruyama ensembles of :mod:`kalman.stochastic` against drawing alone.
 
 Runs the experiment of ``fig:amplification`` (sphere, square-wave flow of
 ``eq:noisy_flow``, noise on ``theta`` as in ``eq:sde``) and prints, in
@@ -28,7 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from kalman.checks.experiments.noise_setup import paper_noise_setting
-from kalman.numerics.noise import BLOCK_VARIATES, numba_available
+from kalman.codegen.kernels import numba_available
+from kalman.stochastic.ensembles import BLOCK_VARIATES
 
 
 def best_time(run: Callable[[], object], repeat: int) -> float:

@@ -1,10 +1,10 @@
 """The minimum-time solver on textbook problems with state-dependent singular arcs, versus CasADi.
 
-For every problem of :mod:`kalman.numerics.examples`: the singular control
+For every problem of :mod:`kalman.mintime.examples`: the singular control
 found by :func:`kalman.analysis.singular.singular_feedback` (order, state
 feedback or costate form, and the form the solver integrates), the
 structured solver's answer
-(:func:`kalman.numerics.search.solve_min_time` with ``SEARCH``, global step
+(:func:`kalman.mintime.search.solve_min_time` with ``SEARCH``, global step
 included) and its wall time, and direct transcription with CasADi + IPOPT
 (:mod:`direct_transcription`, RK4 multiple shooting, 4 substeps) at
 ``N = 50, 100, 200`` from four constant-control cold starts, best successful
@@ -22,10 +22,11 @@ import time
 from direct_transcription import cold_starts, transcribe
 
 from kalman.analysis.singular import singular_feedback
+from kalman.codegen.hamiltonian import cached_hamiltonian, symbolic_hamiltonian
 from kalman.errors import KalmanError
-from kalman.numerics.arcs import cached_hamiltonian, symbolic_hamiltonian
-from kalman.numerics.examples import EXAMPLES
-from kalman.numerics.mintime import SearchOptions, solve_min_time
+from kalman.mintime.examples import EXAMPLES
+from kalman.mintime.search import solve_min_time
+from kalman.mintime.solution import SearchOptions
 
 #: the search used for every problem (sequences up to 3 arcs, 4 starts, global step on)
 SEARCH = SearchOptions(max_arcs=3, starts=4, global_step="on")

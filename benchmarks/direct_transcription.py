@@ -1,7 +1,7 @@
 """The CasADi direct-transcription baseline, now in the package.
 
 The translator and the transcription moved to :mod:`kalman.export.casadi` and
-:mod:`kalman.export.transcription`; this module re-exports them so that
+:mod:`kalman.export.opti`; this module re-exports them so that
 ``bench_mintime.py`` and older scripts keep working.  Requires the optional
 extra ``casadi``.
 """
@@ -9,7 +9,7 @@ extra ``casadi``.
 from __future__ import annotations
 
 from kalman.export.casadi import CASADI_FUNCTIONS, casadi_expression, casadi_field, to_casadi
-from kalman.export.transcription import (
+from kalman.export.opti import (
     IPOPT_OPTIONS,
     DirectResult,
     Guess,

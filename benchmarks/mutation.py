@@ -16,7 +16,7 @@ from kalman.analysis.pontryagin import hamiltonian
 from kalman.checks.notation import PAPER
 from kalman.claims.mutation import mutation_report
 from kalman.claims.registry import Verdict, load_registry
-from kalman.export.forms import PoissonBracket
+from kalman.latex.forms import PoissonBracket
 from kalman.systems.canonical import canonical
 from kalman.systems.models import swimmer_in_shear
 

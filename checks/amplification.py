@@ -2,7 +2,7 @@
 
 ``amplification-elsewhere``: the amplification is "qualitatively unchanged" away
 from the axis ``y = 0`` and under a constant shear.  The exact small-noise
-limit (:func:`kalman.numerics.small_noise.small_noise_covariance`) is derived with
+limit (:func:`kalman.stochastic.small_noise.small_noise_covariance`) is derived with
 the initial ``y0`` as a symbol, so its independence of ``y0`` is proved, not
 sampled; each declared flow is then one exact number.
 
@@ -10,8 +10,8 @@ sampled; each declared flow is then one exact number.
 diffusion coefficient" by about 65 %.  The coefficient ``kappa D`` that gives
 the swimmer without flow the spread the flow gives at ``D`` solves
 ``sigma_e^2(no flow, kappa D) = sigma_e^2(flow, D)``, with the exact no-flow
-variance :func:`kalman.numerics.small_noise.straight_swimming_variance` and the
-exact finite-``D`` sphere spread :func:`kalman.numerics.small_noise.sphere_spread`.
+variance :func:`kalman.stochastic.small_noise.straight_swimming_variance` and the
+exact finite-``D`` sphere spread :func:`kalman.stochastic.small_noise.sphere_spread`.
 """
 
 from __future__ import annotations
@@ -23,13 +23,13 @@ import numpy as np
 import sympy as sp
 from scipy.optimize import brentq
 
+from kalman.checks.experiments.amplification import square_wave
 from kalman.checks.experiments.noise_setup import paper_small_noise_amplification
 from kalman.checks.noise import printed_setting
 from kalman.checks.policy import Case, sweep_outcome
 from kalman.claims.registry import Claim, ClaimsError, Outcome, check
-from kalman.numerics.noise import square_wave
-from kalman.numerics.simulate import PiecewiseConstant
-from kalman.numerics.small_noise import (
+from kalman.simulation.controls import PiecewiseConstant
+from kalman.stochastic.small_noise import (
     D,
     T,
     small_noise_amplification,

@@ -13,16 +13,6 @@ from functools import cache
 import mpmath
 import sympy as sp
 
-from kalman.analysis.faxen import (
-    E,
-    e,
-    faxen_velocities,
-    r,
-    shape_parameter,
-    shear_flow,
-    theta,
-    u,
-)
 from kalman.analysis.jeffery import jeffery_period
 from kalman.analysis.linearise import linearise, reference_trajectory
 from kalman.claims.parameter_sets import decide_for_every_value, value_set
@@ -34,9 +24,19 @@ from kalman.claims.registry import (
     check,
     compare_identity,
 )
-from kalman.export.forms import Increment
-from kalman.export.latex import parse_printed
+from kalman.latex.forms import Increment
+from kalman.latex.parser import parse_printed
 from kalman.systems.canonical import canonical, is_zero
+from kalman.systems.faxen import (
+    E,
+    e,
+    faxen_velocities,
+    r,
+    shape_parameter,
+    shear_flow,
+    theta,
+    u,
+)
 from kalman.systems.models import BUILTIN_FLOWS, swimmer_in_shear
 
 from .notation import PAPER

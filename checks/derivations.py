@@ -14,7 +14,7 @@ def derive_paper() -> Iterator[Entry]:
     """The paper's records outside any one system: the small-noise endpoint covariance.
 
     Leading order in ``D`` of eq. ``eq:sde`` for the set-up of
-    ``fig:amplification`` (``kalman.numerics.small_noise``): ``Cov(x_e, y_e) = D C +
+    ``fig:amplification`` (``kalman.stochastic.small_noise``): ``Cov(x_e, y_e) = D C +
     O(D^2)`` with and without the flow, ``sigma_e^2 = D tr C + O(D^2)``
     (``eq:sigma_e``) and the exact limit of ``sigma_e(flow)/sigma_e(no flow)``.
     """

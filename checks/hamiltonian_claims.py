@@ -6,9 +6,6 @@ from functools import cache
 
 import sympy as sp
 
-from kalman.analysis.faxen import (
-    u,
-)
 from kalman.analysis.pontryagin import hamiltonian, p0, singular_control
 from kalman.claims.registry import (
     Claim,
@@ -17,8 +14,11 @@ from kalman.claims.registry import (
     Verdict,
     check,
 )
-from kalman.export.latex import parse_printed
+from kalman.latex.parser import parse_printed
 from kalman.systems.canonical import canonical
+from kalman.systems.faxen import (
+    u,
+)
 from kalman.systems.models import swimmer_in_shear
 
 from .notation import PAPER

@@ -22,11 +22,15 @@ import numpy as np
 import sympy as sp
 from sympy.calculus.util import maximum, minimum
 
+from kalman.checks.experiments.clouds import (
+    amplitude_exponent,
+    controllability_cloud,
+    principal_spread,
+)
 from kalman.checks.experiments.clouds_setup import APPENDIX_C_FREQUENCIES
 from kalman.checks.policy import Case, sweep_outcome
 from kalman.claims.registry import Claim, ClaimsError, Outcome, check
-from kalman.numerics.clouds import amplitude_exponent, controllability_cloud, principal_spread
-from kalman.numerics.simulate import shape_parameters
+from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 

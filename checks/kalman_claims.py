@@ -16,11 +16,6 @@ from kalman.analysis.controllability import (
     partial_kalman_matrix,
     silverman_meadows,
 )
-from kalman.analysis.faxen import (
-    E,
-    theta,
-    y,
-)
 from kalman.analysis.linearise import along_reference, linearise, reference_trajectory, u_bar
 from kalman.analysis.zero_set_witness import separating_point
 from kalman.claims.parameter_sets import decide_for_every_value, value_set
@@ -33,8 +28,13 @@ from kalman.claims.registry import (
     check,
     compare_identity,
 )
-from kalman.export.latex import parse_printed
+from kalman.latex.parser import parse_printed
 from kalman.systems.canonical import canonical, is_zero
+from kalman.systems.faxen import (
+    E,
+    theta,
+    y,
+)
 from kalman.systems.models import swimmer_in_shear
 
 from .notation import PAPER, theta_bar_0, y_bar_0

@@ -1,8 +1,8 @@
 """Checks of Section 4.3: flow amplification of rotational noise (``noise.toml``).
 
 The decision rests on the exact small-noise limit of the ratio of spreads
-(:mod:`kalman.numerics.small_noise`); the Euler--Maruyama ensembles of
-:mod:`kalman.numerics.noise` must agree with it, and their time-step effect must be
+(:mod:`kalman.stochastic.small_noise`); the Euler--Maruyama ensembles of
+:mod:`kalman.stochastic` must agree with it, and their time-step effect must be
 negligible, for the verdict to stand.  :func:`decide_noise_amplification`
 takes the control system so that the same decision can be run on a
 deliberately wrong model (the tests flip the sign of the flow).
@@ -19,7 +19,7 @@ import numpy as np
 import sympy as sp
 from scipy.stats import norm
 
-from kalman.analysis.faxen import shape_parameter
+from kalman.checks.experiments.amplification import AmplificationTable, amplification_table
 from kalman.checks.experiments.noise_setup import (
     BASE_SEED,
     DIFFUSIONS,
@@ -28,8 +28,8 @@ from kalman.checks.experiments.noise_setup import (
 )
 from kalman.checks.policy import Case, sweep_outcome
 from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check
-from kalman.numerics.noise import AmplificationTable, amplification_table
-from kalman.numerics.small_noise import sphere_spread
+from kalman.stochastic.small_noise import sphere_spread
+from kalman.systems.faxen import shape_parameter
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 

@@ -21,17 +21,17 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import sympy as sp
 
-from kalman.checks.policy import Case, digit_tolerances, sweep_outcome
-from kalman.checks.robustness import printed_horizons, printed_initial_state, printed_t_star
-from kalman.claims.registry import Claim, ClaimsError, Outcome, check
-from kalman.numerics.robustness import (
+from kalman.checks.experiments.robustness import (
     closure,
     mirror_symmetry,
     switching_policy,
     trajectory_on_grid,
     wrap_angle,
 )
-from kalman.numerics.simulate import shape_parameters
+from kalman.checks.policy import Case, digit_tolerances, sweep_outcome
+from kalman.checks.robustness import printed_horizons, printed_initial_state, printed_t_star
+from kalman.claims.registry import Claim, ClaimsError, Outcome, check
+from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 

@@ -10,10 +10,10 @@ from functools import cache
 
 import sympy as sp
 
-from kalman.analysis.faxen import E, e, r, theta, u, x, y
 from kalman.analysis.linearise import u_bar
 from kalman.analysis.pontryagin import costate, p0
-from kalman.export.latex import Notation
+from kalman.latex.notation import Notation
+from kalman.systems.faxen import E, e, r, theta, u, x, y
 from kalman.systems.system import TIME
 
 __all__ = ["PAPER", "paper_notation", "SYMBOL_MEANINGS", "x_bar_0", "y_bar_0", "theta_bar_0"]
@@ -108,7 +108,7 @@ def paper_notation() -> Notation:
     Notation
         States ``x, y, \theta``, control ``u``, shape parameter ``E``, time
         ``t``, aspect ratio ``r``, eccentricity ``e`` and ``\xi`` (those of
-        :mod:`kalman.analysis.faxen`); the reference quantities of Section 3
+        :mod:`kalman.systems.faxen`); the reference quantities of Section 3
         (``\bar{u}``, ``\bar{x}``, ``\bar{x}_0``...: ``u_bar``, ``x_bar``,
         ``x_bar_0``...); ``x_0, y_0, \theta_0``; the rates ``\dot{x}``...
         (``x_dot``...); the adjoint ``p^0, p_x, p_y, p_{\theta}`` (``p_0``,
@@ -116,7 +116,7 @@ def paper_notation() -> Notation:
         ``eq:hamiltonian``; ``\Delta``, the final time ``T`` and the
         diffusion coefficient ``D`` of eq. ``eq:sde``.
     """
-    from kalman.analysis import faxen
+    from kalman.systems import faxen
     from kalman.systems.models import swimmer_in_shear
 
     system = swimmer_in_shear()

@@ -1,6 +1,6 @@
 """Checks of the numerical claims on the minimum-time problem (``optimal_control.toml``).
 
-Each check recomputes the certified optima with :mod:`kalman.numerics.mintime` (through
+Each check recomputes the certified optima with :mod:`kalman.mintime` (through
 the data functions of the figures, cached within a process) and decides the
 claim by the rule stated in its ``[claim.data]`` and assumptions.  Verdicts
 are ``evidence`` (numerical, not a proof) or ``refuted``.
@@ -17,8 +17,9 @@ from kalman.analysis.pontryagin import hamiltonian, singular_control
 from kalman.checks.figures import cached_families, care_needed, orientation
 from kalman.checks.policy import Case, digit_tolerances, sweep_outcome
 from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check
-from kalman.numerics.certificate import certify
-from kalman.numerics.mintime import MinTimeProblem, MinTimeSolution, states_at
+from kalman.mintime.certificate import certify
+from kalman.mintime.problem import MinTimeProblem
+from kalman.mintime.solution import MinTimeSolution, states_at
 from kalman.systems.models import swimmer_in_shear
 
 #: significant digits of the minimal times in the details

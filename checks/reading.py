@@ -11,7 +11,7 @@ from kalman.claims.registry import (
     Verdict,
     compare_identity,
 )
-from kalman.export.latex import parse_printed
+from kalman.latex.parser import parse_printed
 from kalman.systems.canonical import is_zero
 
 from .notation import PAPER, SYMBOL_MEANINGS

@@ -1,7 +1,7 @@
 """Checks of the paper's numerical claims on robustness and controllability (``robustness.toml``).
 
-Each claim is decided by simulation with :mod:`kalman.numerics.simulate`, measured
-with :mod:`kalman.numerics.robustness`, :mod:`kalman.numerics.clouds` or :mod:`kalman.numerics.response`,
+Each claim is decided by simulation with :mod:`kalman.simulation.simulate`, measured
+with :mod:`kalman.checks.experiments.robustness`, :mod:`kalman.checks.experiments.clouds` or :mod:`kalman.checks.experiments.response`,
 and compared with decision thresholds stated in the claim's ``[claim.data]``
 and ``assumptions``.  A simulation is evidence, not proof: a claim that meets
 its thresholds gets ``evidence``, one that fails them ``refuted``.
@@ -22,24 +22,18 @@ import numpy as np
 import sympy as sp
 
 from kalman.analysis.controllability import kalman_determinant
-from kalman.analysis.faxen import E as E_symbol
-from kalman.analysis.faxen import r as r_symbol
-from kalman.analysis.faxen import shape_parameter
-from kalman.analysis.faxen import u as u_symbol
 from kalman.analysis.jeffery import jeffery_period
 from kalman.analysis.linearise import linearise
-from kalman.checks.experiments.clouds_setup import APPENDIX_C_FREQUENCIES
-from kalman.checks.policy import Case, sweep_outcome
-from kalman.claims.registry import Claim, ClaimsError, Outcome, check
-from kalman.numerics.clouds import (
+from kalman.checks.experiments.clouds import (
     amplitude_exponent,
     controllability_cloud,
     kalman_range,
     principal_spread,
     subspace_angle,
 )
-from kalman.numerics.response import Scales, response_time_study
-from kalman.numerics.robustness import (
+from kalman.checks.experiments.clouds_setup import APPENDIX_C_FREQUENCIES
+from kalman.checks.experiments.response import Scales, response_time_study
+from kalman.checks.experiments.robustness import (
     closure,
     extended_reference,
     mirror_symmetry,
@@ -49,7 +43,14 @@ from kalman.numerics.robustness import (
     trajectory_on_grid,
     wrap_angle,
 )
-from kalman.numerics.simulate import PiecewiseConstant, shape_parameters
+from kalman.checks.policy import Case, sweep_outcome
+from kalman.claims.registry import Claim, ClaimsError, Outcome, check
+from kalman.simulation.controls import PiecewiseConstant
+from kalman.simulation.trajectory import shape_parameters
+from kalman.systems.faxen import E as E_symbol
+from kalman.systems.faxen import r as r_symbol
+from kalman.systems.faxen import shape_parameter
+from kalman.systems.faxen import u as u_symbol
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 

@@ -14,8 +14,8 @@ import sympy as sp
 from kalman.analysis.pontryagin import hamiltonian, singular_control, switching_derivatives
 from kalman.claims.equivalence import chain_links
 from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check, compare_identity
-from kalman.export.forms import PoissonBracket
-from kalman.export.latex import parse_printed
+from kalman.latex.forms import PoissonBracket
+from kalman.latex.parser import parse_printed
 from kalman.systems.canonical import canonical, is_zero
 from kalman.systems.models import swimmer_in_shear
 

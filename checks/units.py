@@ -18,14 +18,14 @@ import re
 
 import sympy as sp
 
-from kalman.analysis.faxen import (
+from kalman.checks.figures import orientation
+from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check
+from kalman.systems.faxen import (
     Flow,
     faxen_velocities,
     poiseuille_flow,
     shear_flow,
 )
-from kalman.checks.figures import orientation
-from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check
 
 __all__ = ["faxen_translation", "printed_bound", "printed_focal_half_range"]
 

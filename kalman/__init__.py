@@ -20,16 +20,6 @@ from kalman.analysis.controllability import (
     partial_kalman_matrix,
     silverman_meadows,
 )
-from kalman.analysis.faxen import (
-    Flow,
-    extensional_flow,
-    faxen_velocities,
-    poiseuille_flow,
-    rotational_flow,
-    shape_parameter,
-    shear_flow,
-    swimmer_system,
-)
 from kalman.analysis.jeffery import jeffery_period, jeffery_solution
 from kalman.analysis.linearise import Linearisation, linearise, reference_trajectory
 from kalman.analysis.pontryagin import (
@@ -42,17 +32,33 @@ from kalman.analysis.pontryagin import (
 )
 from kalman.claims.paper import Paper
 from kalman.claims.registry import Claim, Outcome, Verdict, check, load_registry
+from kalman.codegen.modules import numpy_function
 from kalman.errors import KalmanError, ModelError, ParameterError
 from kalman.export.derive import derive_system
-from kalman.export.latex import Notation, parse_printed, to_latex
-from kalman.numerics.certificate import Certificate, certify
-from kalman.numerics.codegen import numpy_function
-from kalman.numerics.mintime import MinTimeSolution, SearchOptions, solve_min_time
-from kalman.numerics.noise import euler_maruyama, spread
-from kalman.numerics.problem import MinTimeProblem
-from kalman.numerics.simulate import PiecewiseConstant, Trajectory, simulate
-from kalman.numerics.small_noise import small_noise_covariance
+from kalman.latex.notation import Notation
+from kalman.latex.parser import parse_printed
+from kalman.latex.printer import to_latex
+from kalman.mintime.certificate import Certificate, certify
+from kalman.mintime.problem import MinTimeProblem
+from kalman.mintime.search import solve_min_time
+from kalman.mintime.solution import MinTimeSolution, SearchOptions
+from kalman.simulation.controls import PiecewiseConstant
+from kalman.simulation.simulate import simulate
+from kalman.simulation.trajectory import Trajectory
+from kalman.stochastic.ensembles import euler_maruyama
+from kalman.stochastic.small_noise import small_noise_covariance
+from kalman.stochastic.spread import spread
 from kalman.systems.canonical import canonical
+from kalman.systems.faxen import (
+    Flow,
+    extensional_flow,
+    faxen_velocities,
+    poiseuille_flow,
+    rotational_flow,
+    shape_parameter,
+    shear_flow,
+    swimmer_system,
+)
 from kalman.systems.model_file import load_model_file
 from kalman.systems.models import swimmer_in_flow, swimmer_in_shear
 from kalman.systems.system import ControlSystem

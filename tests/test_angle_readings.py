@@ -9,8 +9,10 @@ import pytest
 import sympy as sp
 
 from kalman.errors import ParameterError
-from kalman.numerics.mintime import MinTimeProblem, SearchOptions, solve_min_time
-from kalman.numerics.simulate import shape_parameters
+from kalman.mintime.problem import MinTimeProblem
+from kalman.mintime.search import solve_min_time
+from kalman.mintime.solution import SearchOptions
+from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 

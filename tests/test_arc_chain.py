@@ -1,4 +1,4 @@
-"""Tests of :meth:`kalman.numerics.arcs.Propagator.chain`: a sequence of closed-form arcs at once.
+"""Tests of :meth:`kalman.mintime.propagators.arcs.Propagator.chain`: a sequence of closed-form arcs at once.
 
 The chain reuses the trigonometric values of ``theta`` at every junction and, for
 ``epsilon = 0``, evaluates a batch with straight arcs whole; neither may change a
@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from kalman.errors import ParameterError
-from kalman.numerics.arcs import ShearSwimmerArcs, propagator_for
-from kalman.numerics.jeffery_arcs import _jeffery_arc_with_trig, _trig, jeffery_arc
+from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
+from kalman.mintime.propagators.jeffery_arcs import _jeffery_arc_with_trig, _trig, jeffery_arc
 from kalman.systems.models import swimmer_in_shear
 
 #: the shape ``E`` of a sphere (elementwise formulas) and of ``r = 1.5`` (with quadrature)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pytest
 
-from kalman.cli import main
+from kalman.cli.main import main
 
 #: a model file that defines a two-state system with one control
 OSCILLATOR = """\
@@ -281,7 +281,7 @@ def test_jobs_are_capped_by_claims_and_cpus():
 
 def test_codegen_without_out_writes_to_the_current_folder(tmp_path, monkeypatch):
     """``kalman codegen`` writes swimmer_shear.py here, not into the installed package."""
-    import kalman.numerics.numeric as numeric
+    import kalman.codegen.model_module as numeric
 
     monkeypatch.chdir(tmp_path)
     packaged = numeric.GENERATED.stat().st_mtime_ns
@@ -312,7 +312,12 @@ def test_help_says_model_and_claims_run_code(capsys):
 
 def _kalman(*args: str, **kwargs) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-c", "import sys; from kalman.cli import main; sys.exit(main())", *args],
+        [
+            sys.executable,
+            "-c",
+            "import sys; from kalman.cli.main import main; sys.exit(main())",
+            *args,
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

@@ -11,8 +11,9 @@ from pathlib import Path
 import pytest
 
 from kalman.claims.registry import Verdict, load_registry
-from kalman.claims.report import paper_transcription_problems, render_json, run_claims
-from kalman.cli import main
+from kalman.claims.report import render_json, run_claims
+from kalman.claims.source_match import paper_transcription_problems
+from kalman.cli.main import main
 
 SEED = Path(__file__).resolve().parents[2] / "shared" / "seed" / "000_887f87a3c2a62c23.txt"
 REQUIRED = [
@@ -170,7 +171,7 @@ def test_printed_override_can_confirm_a_correction(capsys):
 def test_console_script_runs_from_another_directory(tmp_path):
     """`kalman check --list` works as an installed command from any folder."""
     out = subprocess.run(
-        [sys.executable, "-m", "kalman.cli", "check", "--list"],
+        [sys.executable, "-m", "kalman.cli.main", "check", "--list"],
         cwd=tmp_path, capture_output=True, text=True, check=True,
     )  # fmt: skip
     assert "kalman-det-full" in out.stdout

@@ -1,4 +1,4 @@
-"""Tests of :mod:`kalman.numerics.clouds`, the claim ``controllability-clouds`` and ``fig:controllability``."""
+"""Tests of :mod:`kalman.checks.experiments.clouds`, the claim ``controllability-clouds`` and ``fig:controllability``."""
 
 from __future__ import annotations
 
@@ -9,10 +9,7 @@ import numpy as np
 import pytest
 
 from kalman._generated import swimmer_shear
-from kalman.checks.experiments.clouds_setup import APPENDIX_C_AMPLITUDE, APPENDIX_C_FREQUENCIES
-from kalman.claims.registry import Claim, Verdict, load_registry
-from kalman.errors import ModelError, ParameterError
-from kalman.numerics.clouds import (
+from kalman.checks.experiments.clouds import (
     Cloud,
     RandomControl,
     amplitude_exponent,
@@ -22,7 +19,10 @@ from kalman.numerics.clouds import (
     subspace_angle,
     uniform_draws,
 )
-from kalman.numerics.simulate import shape_parameters
+from kalman.checks.experiments.clouds_setup import APPENDIX_C_AMPLITUDE, APPENDIX_C_FREQUENCIES
+from kalman.claims.registry import Claim, Verdict, load_registry
+from kalman.errors import ModelError, ParameterError
+from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 
@@ -309,7 +309,7 @@ def test_figure_defaults_are_the_claim_data():
 
 def _one_by_one(system, draws, times, rtol, atol):
     """The perturbed trajectories of a cloud, each integrated alone by ``simulate``."""
-    from kalman.numerics.simulate import simulate
+    from kalman.simulation.simulate import simulate
 
     z0 = (0.0, 0.0, math.pi / 4)
     runs = [
@@ -331,8 +331,8 @@ def _one_by_one(system, draws, times, rtol, atol):
 @pytest.mark.parametrize("rtol", [1e-12, 5e-14], ids=["one stack", "stacks of five"])
 def test_batched_trajectories_agree_with_separate_integrations(rtol):
     """simulate_batch gives each trajectory to its tolerance (also when cut into stacks)."""
-    from kalman.numerics.batched import SMALLEST_RTOL, simulate_batch
-    from kalman.numerics.clouds import _appendix_c_control
+    from kalman.checks.experiments.clouds import _appendix_c_control
+    from kalman.simulation.batched import SMALLEST_RTOL, simulate_batch
 
     system = swimmer_in_shear()
     draws = uniform_draws(10, 3)
@@ -359,7 +359,7 @@ def test_batched_trajectories_agree_with_separate_integrations(rtol):
 
 def test_batched_trajectories_reject_bad_shapes():
     """simulate_batch names the argument of a wrong initial state or time grid."""
-    from kalman.numerics.batched import simulate_batch
+    from kalman.simulation.batched import simulate_batch
 
     system = swimmer_in_shear()
     zero = lambda t: np.zeros(2)

@@ -1,4 +1,4 @@
-"""Tests of :mod:`kalman.numerics.codegen`: agreement with sympy, layout, determinism, files, cache."""
+"""Tests of :mod:`kalman.codegen.modules`: agreement with sympy, layout, determinism, files, cache."""
 
 from __future__ import annotations
 
@@ -14,24 +14,21 @@ import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import kalman.numerics.codegen as codegen
-from kalman.errors import KalmanError, ModelError
-from kalman.numerics.codegen import (
+import kalman.codegen.modules as codegen
+from kalman.codegen.modules import (
     HEADER,
-    NumericQuantity,
-    PrintOptions,
     clear_cache,
     compare_module,
-    content_hash,
     generate_module,
     load_module,
     numpy_function,
     numpy_module,
     print_module,
-    share_trigonometric,
-    system_arguments,
     write_module,
 )
+from kalman.codegen.printers import share_trigonometric
+from kalman.codegen.quantities import NumericQuantity, PrintOptions, content_hash, system_arguments
+from kalman.errors import KalmanError, ModelError
 from kalman.systems.models import swimmer_in_shear
 
 SYSTEM = swimmer_in_shear()
@@ -383,7 +380,7 @@ def test_printing_is_deterministic_across_hash_seeds():
     """Subprocesses with other PYTHONHASHSEED values print byte-identical text."""
     script = (
         "import runpy, sys\n"
-        "from kalman.numerics.codegen import print_module\n"
+        "from kalman.codegen.modules import print_module\n"
         f"ns = runpy.run_path({str(Path(__file__))!r})\n"
         "sys.stdout.write(print_module(ns['demo_quantities']()))\n"
     )

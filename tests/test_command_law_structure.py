@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from kalman.checks.figures import care_needed, orientation
-from kalman.numerics.mintime import solve_min_time
+from kalman.mintime.search import solve_min_time
 
 pytest.importorskip("casadi", reason="casadi is not installed (optional extra 'bench')")
 

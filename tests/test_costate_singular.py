@@ -8,11 +8,13 @@ import numpy as np
 import pytest
 
 from kalman.analysis.singular import singular_feedback
+from kalman.codegen.hamiltonian import cached_hamiltonian
 from kalman.errors import ParameterError
-from kalman.numerics.arcs import Arc, cached_hamiltonian
-from kalman.numerics.certificate import certify
-from kalman.numerics.examples import cross_current, cross_current_log
-from kalman.numerics.mintime import SearchOptions, sample_trajectory, solve_min_time
+from kalman.mintime.certificate import certify
+from kalman.mintime.examples import cross_current, cross_current_log
+from kalman.mintime.propagators.propagation import Arc
+from kalman.mintime.search import solve_min_time
+from kalman.mintime.solution import SearchOptions, sample_trajectory
 
 #: sequences of up to two arcs, four starts each, the global step seeding them
 SEARCH = SearchOptions(max_arcs=2, starts=4, global_step="on")
@@ -81,7 +83,7 @@ def test_a_costate_form_arc_needs_its_costate(logged):
 
 def test_casadi_converges_to_the_costate_form_optimum(logged):
     """CasADi RK4 multiple shooting approaches our T from above as N doubles."""
-    transcription = pytest.importorskip("kalman.export.transcription")
+    transcription = pytest.importorskip("kalman.export.opti")
     problem, solution, _ = logged
     gaps = []
     for N in (25, 50):

@@ -12,9 +12,9 @@ import math
 import pytest
 import sympy as sp
 
-from kalman.analysis.faxen import faxen_velocities, poiseuille_flow, shear_flow
 from kalman.checks import amplification, inaccessibility, non_monotonicity, units
 from kalman.claims.registry import ClaimsError, Verdict, load_registry
+from kalman.systems.faxen import faxen_velocities, poiseuille_flow, shear_flow
 from kalman.systems.models import swimmer_in_shear
 
 
@@ -74,7 +74,7 @@ def test_amplification_as_diffusion_rows_and_a_wrong_number(registry):
 
 def test_effective_diffusion_inverts_the_straight_variance():
     """kappa solves sigma^2(no flow, kappa D) = target; a spread beyond the maximum has none."""
-    from kalman.numerics.small_noise import D, T, straight_swimming_variance
+    from kalman.stochastic.small_noise import D, T, straight_swimming_variance
 
     variance = sp.lambdify(D, straight_swimming_variance().subs(T, 5 * sp.pi), "mpmath")
     target = float(variance(2.5e-3))
@@ -203,7 +203,7 @@ def test_the_new_transcriptions_are_in_the_paper(registry):
     """Every printed formula of the new claims occurs in the paper's source (whitespace aside)."""
     from pathlib import Path
 
-    from kalman.claims.report import paper_transcription_problems
+    from kalman.claims.source_match import paper_transcription_problems
 
     seed = Path(__file__).resolve().parents[2] / "shared" / "seed" / "000_887f87a3c2a62c23.txt"
     if not seed.exists():

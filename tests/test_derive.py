@@ -11,9 +11,10 @@ import pytest
 import sympy as sp
 
 import kalman.export.derive as derive
-from kalman.cli import main
-from kalman.export.derive import Derived, Skipped, derive_system, notation_for
-from kalman.export.latex import parse_with_sympy
+from kalman.cli.main import main
+from kalman.export.derive import Derived, Skipped, derive_system
+from kalman.latex.notation import notation_for
+from kalman.latex.printer import parse_with_sympy
 from kalman.systems.canonical import is_zero
 from kalman.systems.system import ControlSystem
 
@@ -32,7 +33,7 @@ SYSTEM = ControlSystem.from_equations(
 #: a swimmer in a user-defined polynomial flow u k y^2 e_x
 QUADRATIC_FLOW = """\
 import sympy as sp
-from kalman.analysis.faxen import Flow, u, y
+from kalman.systems.faxen import Flow, u, y
 k = sp.Symbol("k", positive=True)
 FLOW = Flow("quadratic", sp.ImmutableMatrix([u * k * y**2, 0, 0]), parameters=(k,),
             meanings={"k": "curvature of the flow"})
@@ -250,8 +251,8 @@ def test_step_over_budget_is_skipped(monkeypatch):
         ("import no_such_module_anywhere", "failed to run: ModuleNotFoundError"),
         ("x = 1", "defines neither SYSTEM nor FLOW"),
         ("SYSTEM = 3", "must be a kalman ControlSystem, got int"),
-        ("FLOW = 'shear'", "must be a kalman.analysis.faxen.Flow"),
-        (OSCILLATOR + "from kalman.analysis.faxen import shear_flow\nFLOW = shear_flow()\n", "both SYSTEM and FLOW"),
+        ("FLOW = 'shear'", "must be a kalman.systems.faxen.Flow"),
+        (OSCILLATOR + "from kalman.systems.faxen import shear_flow\nFLOW = shear_flow()\n", "both SYSTEM and FLOW"),
         (OSCILLATOR + "LABEL = 'bad label!'\n", "LABEL"),
         ("import sys\nsys.exit(3)", "failed to run: SystemExit"),
     ],

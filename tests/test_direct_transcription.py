@@ -22,14 +22,14 @@ pytest.importorskip(
 )
 
 from kalman.export import casadi as kc  # noqa: E402
-from kalman.export import transcription as dt  # noqa: E402
+from kalman.export import opti as dt  # noqa: E402
 
 SCHEMES = ("multiple_shooting", "collocation")
 
 
 @dataclass(frozen=True)
 class Problem:
-    """A stand-in with the attributes of ``kalman.numerics.mintime.MinTimeProblem`` that are read."""
+    """A stand-in with the attributes of ``kalman.mintime.problem.MinTimeProblem`` that are read."""
 
     system: ControlSystem
     u_min: float

@@ -17,7 +17,7 @@ import sympy as sp
 from kalman.checks.derivations import derive_paper
 from kalman.checks.notation import paper_notation
 from kalman.claims.registry import load_registry
-from kalman.cli import main
+from kalman.cli.main import main
 from kalman.errors import KalmanError
 from kalman.export.derive import Derived, Skipped, derive_system
 from kalman.export.document import (
@@ -25,15 +25,15 @@ from kalman.export.document import (
     claim_records,
     displayed_equations,
     find_figures,
-    is_safe_math,
     iter_equations,
     read_report,
     render_equation,
-    tex_escape,
 )
-from kalman.export.latex import parse_printed, parse_with_sympy
 from kalman.export.pdflatex import LatexCompileError, compile_pdf
 from kalman.export.texlayout import LINE_WIDTH, break_lines, display_lines, estimated_width, joined
+from kalman.latex.parser import parse_printed
+from kalman.latex.printer import parse_with_sympy
+from kalman.latex.tex_text import is_safe_math, tex_escape
 from kalman.systems.models import swimmer_in_shear
 
 HAVE_PDFLATEX = shutil.which("pdflatex") is not None

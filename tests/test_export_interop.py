@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from kalman.codegen.modules import numpy_function
+from kalman.codegen.quantities import system_arguments
 from kalman.errors import ModelError, ParameterError
-from kalman.numerics.codegen import numpy_function, system_arguments
-from kalman.numerics.problem import MinTimeProblem
+from kalman.mintime.problem import MinTimeProblem
 from kalman.systems.models import BUILTIN_FLOWS, swimmer_in_flow
 from kalman.systems.system import ControlSystem
 
@@ -19,7 +20,7 @@ ct = pytest.importorskip("control", reason="python-control is not installed (ext
 
 from kalman.export.casadi import to_casadi  # noqa: E402
 from kalman.export.control import to_control, to_state_space  # noqa: E402
-from kalman.export.transcription import min_time_opti  # noqa: E402
+from kalman.export.opti import min_time_opti  # noqa: E402
 
 X, V, U = sp.symbols("x v u", real=True)
 
@@ -139,7 +140,7 @@ def test_min_time_opti_solves_the_double_integrator() -> None:
 
 def test_min_time_opti_agrees_with_the_pontryagin_solver():
     """For Section 4.1's problem (r = 1.5) IPOPT on the Opti finds the certified T to 1e-5."""
-    from kalman.numerics.mintime import solve_min_time
+    from kalman.mintime.search import solve_min_time
 
     system = swimmer_in_flow("shear")
     problem = MinTimeProblem(

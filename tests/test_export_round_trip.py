@@ -2,7 +2,7 @@
 
 The exports are the records of ``kalman derive`` (the strict ``latex`` field of
 each ``NAME.json``, parsed with SymPy's own LaTeX parser,
-``kalman.export.latex.parse_with_sympy``, Lark backend), the paper-style body
+``kalman.latex.formulas.parse_with_sympy``, Lark backend), the paper-style body
 of each ``NAME.tex`` and every equation of the LaTeX document (its lines
 joined), both parsed with the project's own ``parse_printed``.  Each is read
 in the record's notation and compared exactly with the record's expression
@@ -24,9 +24,11 @@ import sympy as sp
 from kalman.checks.client import PAPER
 from kalman.export.derive import Derived
 from kalman.export.document import record_equations
-from kalman.export.latex import LatexParseError, parse_printed, parse_with_sympy
 from kalman.export.paper_style import to_paper_latex
 from kalman.export.texlayout import joined
+from kalman.latex.parser import parse_printed
+from kalman.latex.printer import parse_with_sympy
+from kalman.latex.tokens import LatexParseError
 from kalman.systems.canonical import is_zero
 
 COMMITTED = Path(__file__).resolve().parents[1] / "derivations"

@@ -10,12 +10,14 @@ import sys
 import numpy as np
 import pytest
 
-import kalman.numerics.family_cache as family_cache
-import kalman.systems.derivation_cache as derivation_cache
-from kalman.numerics.family_cache import family_content, shared_families, shared_family
-from kalman.numerics.mintime import MinTimeProblem, SearchOptions, solve_family
-from kalman.numerics.simulate import shape_parameters
-from kalman.systems.derivation_cache import run_cache, run_cached, run_cached_all
+import kalman.mintime.family_cache as family_cache
+import kalman.runtime.derivation_cache as derivation_cache
+from kalman.mintime.families import solve_family
+from kalman.mintime.family_cache import family_content, shared_families, shared_family
+from kalman.mintime.problem import MinTimeProblem
+from kalman.mintime.solution import SearchOptions
+from kalman.runtime.derivation_cache import run_cache, run_cached, run_cached_all
+from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 
 OPTIONS = SearchOptions(max_arcs=4, starts=6)

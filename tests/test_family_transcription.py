@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from kalman.numerics.examples import EXAMPLES
-from kalman.numerics.mintime import SearchOptions, solve_min_time
+from kalman.mintime.examples import EXAMPLES
+from kalman.mintime.search import solve_min_time
+from kalman.mintime.solution import SearchOptions
 
 #: the benchmark's search (``benchmarks/bench_singular.py``)
 SEARCH = SearchOptions(max_arcs=3, starts=4)
@@ -17,7 +18,7 @@ CERTIFIED = ("cross_current", "zermelo_ramp", "shear_rotation_swimmer")
 def test_transcription_approaches_the_certified_optimum_from_above(name: str) -> None:
     """At N = 50, 100 CasADi's best T is above ours (to 1e-9) and closer at the larger N."""
     pytest.importorskip("casadi")
-    from kalman.export.transcription import cold_starts, transcribe
+    from kalman.export.opti import cold_starts, transcribe
 
     problem = EXAMPLES[name]()
     solution = solve_min_time(problem, SEARCH)

@@ -10,9 +10,9 @@ from hypothesis import strategies as st
 from scipy.integrate import quad
 
 from kalman import Flow, faxen_velocities, swimmer_in_shear
-from kalman.analysis.faxen import E, e, theta, u, x, y, z
 from kalman.errors import FlowError
 from kalman.systems.canonical import is_zero
+from kalman.systems.faxen import E, e, theta, u, x, y, z
 from kalman.systems.models import BUILTIN_FLOWS
 
 SPACE = (x, y, z)

@@ -8,9 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from kalman.checks.figures import FigureSpec, figure_specs
+from kalman.checks.figures import figure_specs
 from kalman.errors import KalmanError
-from kalman.export.figures import ProgressBar, select_figures, write_figures
+from kalman.export.figures import FigureSpec, ProgressBar, select_figures, write_figures
 
 pytest.importorskip("matplotlib", reason="the plot extra (matplotlib) is not installed")
 
@@ -105,7 +105,7 @@ def test_progress_bar_is_off_a_terminal():
 
 def test_cli_unknown_figure_exits_2(capsys):
     """``kalman figures nope`` is one line on stderr and exit status 2."""
-    from kalman.cli import main
+    from kalman.cli.main import main
 
     assert main(["figures", "nope"]) == 2
     err = capsys.readouterr().err
@@ -114,7 +114,7 @@ def test_cli_unknown_figure_exits_2(capsys):
 
 def test_cli_lists_every_figure(capsys):
     """``kalman figures --list`` names each registered figure with its label."""
-    from kalman.cli import main
+    from kalman.cli.main import main
 
     assert main(["figures", "--list"]) == 0
     out = capsys.readouterr().out
@@ -124,7 +124,7 @@ def test_cli_lists_every_figure(capsys):
 
 def test_cli_bad_out_exits_2(tmp_path, capsys):
     """An output path inside a missing folder is refused before any work."""
-    from kalman.cli import main
+    from kalman.cli.main import main
 
     assert main(["figures", "leishmania", "--out", str(tmp_path / "no" / "such")]) == 2
     assert "does not exist" in capsys.readouterr().err
@@ -132,7 +132,7 @@ def test_cli_bad_out_exits_2(tmp_path, capsys):
 
 def test_cli_writes_one_figure(tmp_path, capsys):
     """``kalman figures fig:leish --out DIR`` writes exactly its PNG and PDF."""
-    from kalman.cli import main
+    from kalman.cli.main import main
 
     assert main(["figures", "fig:leish", "--out", str(tmp_path)]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["leishmania.pdf", "leishmania.png"]

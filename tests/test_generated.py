@@ -8,9 +8,9 @@ import numpy as np
 import sympy as sp
 
 from kalman.analysis.controllability import kalman_determinant
-from kalman.analysis.faxen import E, theta, y
 from kalman.analysis.linearise import linearise, u_bar
-from kalman.numerics.numeric import fresh_text, numeric_model
+from kalman.codegen.model_module import fresh_text, numeric_model
+from kalman.systems.faxen import E, theta, y
 from kalman.systems.models import swimmer_in_shear
 
 CHECKED_IN = Path(__file__).resolve().parents[1] / "kalman" / "_generated" / "swimmer_shear.py"

@@ -1,4 +1,4 @@
-"""Tests of :mod:`kalman.analysis.jeffery` and :mod:`kalman.numerics.jeffery_arcs`: the CAS proof, the closed forms and their numeric code."""
+"""Tests of :mod:`kalman.analysis.jeffery` and :mod:`kalman.mintime.propagators.jeffery_arcs`: the CAS proof, the closed forms and their numeric code."""
 
 from __future__ import annotations
 
@@ -12,7 +12,6 @@ import sympy as sp
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from kalman.analysis.faxen import E, r, shape_parameter, u
 from kalman.analysis.jeffery import (
     jeffery_period,
     jeffery_solution,
@@ -23,8 +22,10 @@ from kalman.analysis.jeffery import (
     y0,
 )
 from kalman.errors import ParameterError
-from kalman.numerics.jeffery_arcs import _asinh_cos_integral, jeffery_arc, jeffery_states
-from kalman.numerics.simulate import PiecewiseConstant, simulate_mpmath
+from kalman.mintime.propagators.jeffery_arcs import _asinh_cos_integral, jeffery_arc, jeffery_states
+from kalman.simulation.controls import PiecewiseConstant
+from kalman.simulation.extrapolation import simulate_mpmath
+from kalman.systems.faxen import E, r, shape_parameter, u
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import TIME, ControlSystem
 

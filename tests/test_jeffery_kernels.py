@@ -1,7 +1,7 @@
 """Tests of the compiled closed-form chains, the Chebyshev series of ``G`` and the solver loops.
 
-The compiled paths (:mod:`kalman.numerics.jeffery_kernels`,
-:mod:`kalman.numerics.damped_steps`) must agree with the NumPy paths they
+The compiled paths (:mod:`kalman.mintime.propagators.jeffery_kernels`,
+:mod:`kalman.mintime.damped_steps`) must agree with the NumPy paths they
 replace to rounding, and a member's numbers must not depend on its batch.
 """
 
@@ -13,9 +13,7 @@ import mpmath
 import numpy as np
 import pytest
 
-from kalman.numerics.arcs import ShearSwimmerArcs, propagator_for
-from kalman.numerics.asinh_cos_series import TAIL, asinh_cos_series, evaluate_series
-from kalman.numerics.damped_steps import (
+from kalman.mintime.damped_steps import (
     accept,
     accept_numpy,
     propose,
@@ -23,8 +21,10 @@ from kalman.numerics.damped_steps import (
     running,
     running_numpy,
 )
-from kalman.numerics.jeffery_arcs import _asinh_cos_integral
-from kalman.numerics.propagation import Propagator
+from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
+from kalman.mintime.propagators.asinh_cos_series import TAIL, asinh_cos_series, evaluate_series
+from kalman.mintime.propagators.jeffery_arcs import _asinh_cos_integral
+from kalman.mintime.propagators.propagation import Propagator
 from kalman.systems.models import swimmer_in_shear
 
 pytest.importorskip("numba")
@@ -134,7 +134,7 @@ def test_series_of_G_against_30_digits() -> None:
 
 def test_compiled_series_equals_the_numpy_evaluation() -> None:
     """The compiled G agrees with the NumPy Clenshaw evaluation to 2 ulps of max |G|."""
-    from kalman.numerics.jeffery_kernels import series_value
+    from kalman.mintime.propagators.jeffery_kernels import series_value
 
     series = asinh_cos_series(_shape_a(2.0))
     phases = np.random.default_rng(5).uniform(-10, 10, 500)
@@ -209,9 +209,11 @@ def test_compiled_acceptance_and_selection_match_numpy() -> None:
 
 def test_numpy_fallback_solves_figure3_alike(monkeypatch: pytest.MonkeyPatch) -> None:
     """Without numba (NumPy chains and steps) a Figure 3 solve gives the same arcs and T to 1e-12."""
-    from kalman.numerics import damped_steps as steps_module
-    from kalman.numerics.mintime import MinTimeProblem, SearchOptions, solve_min_time
-    from kalman.numerics.simulate import shape_parameters
+    from kalman.mintime import damped_steps as steps_module
+    from kalman.mintime.problem import MinTimeProblem
+    from kalman.mintime.search import solve_min_time
+    from kalman.mintime.solution import SearchOptions
+    from kalman.simulation.trajectory import shape_parameters
 
     problem = MinTimeProblem(
         swimmer_in_shear(),

@@ -1,4 +1,4 @@
-"""Tests of :func:`kalman.numerics.codegen.lambdified`, the library's one drop-in for lambdify."""
+"""Tests of :func:`kalman.codegen.modules.lambdified`, the library's one drop-in for lambdify."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ import sympy as sp
 from kalman.analysis.controllability import kalman_matrix
 from kalman.analysis.linearise import linearise, u_bar
 from kalman.analysis.pontryagin import costate_equations, hamiltonian, singular_control
+from kalman.codegen.scalar_functions import lambdified
 from kalman.errors import ModelError
-from kalman.numerics.codegen import lambdified
 from kalman.systems.models import swimmer_in_shear
 
 SYSTEM = swimmer_in_shear()

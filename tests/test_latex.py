@@ -18,21 +18,20 @@ import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from kalman.analysis import faxen
+from kalman.systems import faxen
 from kalman.checks.notation import paper_notation
 from kalman.errors import KalmanError
-from kalman.export.latex import (
-    LatexParseError,
-    Notation,
-    NotationError,
+from kalman.latex.notation import Notation
+from kalman.latex.parser import parse_printed
+from kalman.latex.printer import (
     RoundTrip,
     latex_display,
-    parse_printed,
     parse_with_sympy,
     round_trip,
     round_trips,
     to_latex,
 )
+from kalman.latex.tokens import LatexParseError, NotationError
 from kalman.systems.models import swimmer_in_shear
 
 SYSTEM = swimmer_in_shear()
@@ -212,7 +211,7 @@ def test_motion_rows_match_the_model(row, lhs, index):
 
 
 def test_shape_relations_are_consistent():
-    """E(r), E(e) and e(r) as printed agree with each other and with kalman.analysis.faxen."""
+    """E(r), E(e) and e(r) as printed agree with each other and with kalman.systems.faxen."""
     n = paper_notation()
     e_of_r = parse_printed(r"e=\sqrt{1-1/r^2}", n)
     shape_of_e = parse_printed(r"E = e^2/(2-e^2)", n)
@@ -592,7 +591,7 @@ def test_to_latex_independent_of_hash_seed():
     """Two interpreters with different hash seeds print the same LaTeX."""
     code = (
         "import sympy as sp\n"
-        "from kalman.checks.notation import paper_notation\nfrom kalman.export.latex import parse_printed, to_latex\n"
+        "from kalman.checks.notation import paper_notation\nfrom kalman.latex.formulas import parse_printed, to_latex\n"
         "n = paper_notation()\n"
         f"d = parse_printed({DELTA_LATEX!r}, n)\n"
         "print(to_latex(sp.expand(d), n))\n"

@@ -13,8 +13,9 @@ from hypothesis import given, settings
 
 from kalman.checks.notation import PAPER
 from kalman.claims.registry import load_registry
-from kalman.export.forms import Approximately, Increment, PlusMinus, PoissonBracket
-from kalman.export.latex import LatexParseError, parse_printed
+from kalman.latex.forms import Approximately, Increment, PlusMinus, PoissonBracket
+from kalman.latex.parser import parse_printed
+from kalman.latex.tokens import LatexParseError
 
 
 def _strategies():

@@ -1,4 +1,4 @@
-"""Tests of :mod:`kalman.numerics.mintime`, :mod:`kalman.numerics.arcs` and :mod:`kalman.numerics.certificate`."""
+"""Tests of :mod:`kalman.mintime`, :mod:`kalman.mintime.propagators.arcs` and :mod:`kalman.mintime.certificate`."""
 
 from __future__ import annotations
 
@@ -10,24 +10,20 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from kalman.codegen.hamiltonian import hamiltonian_numerics
 from kalman.errors import KalmanError, ParameterError
-from kalman.numerics.arcs import (
-    Arc,
-    IntegratedArcs,
-    ShearSwimmerArcs,
-    hamiltonian_numerics,
-    propagator_for,
-)
-from kalman.numerics.certificate import certify
-from kalman.numerics.mintime import (
-    InfeasibleError,
-    MinTimeProblem,
-    SearchOptions,
-    arc_sequences,
-    solve_min_time,
-    states_at,
-)
-from kalman.numerics.simulate import PiecewiseConstant, shape_parameters, simulate, simulate_mpmath
+from kalman.mintime.certificate import certify
+from kalman.mintime.problem import MinTimeProblem
+from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
+from kalman.mintime.propagators.integrated_arcs import IntegratedArcs
+from kalman.mintime.propagators.propagation import Arc
+from kalman.mintime.search import solve_min_time
+from kalman.mintime.shooting import arc_sequences
+from kalman.mintime.solution import InfeasibleError, SearchOptions, states_at
+from kalman.simulation.controls import PiecewiseConstant
+from kalman.simulation.extrapolation import simulate_mpmath
+from kalman.simulation.simulate import simulate
+from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_flow, swimmer_in_shear
 from kalman.systems.system import ControlSystem
 
@@ -290,7 +286,7 @@ def test_closed_form_arc_derivatives_match_the_integrated_variational_equation()
 
 def test_shooting_jacobian_is_exact() -> None:
     """The Jacobian of the Pontryagin residual equals central differences (no FD in the solver)."""
-    from kalman.numerics.mintime import _batch_of, _Shooting
+    from kalman.mintime.shooting import _batch_of, _Shooting
 
     problem = figure3()
     prop = propagator_for(problem.system, problem.parameters)

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from kalman.cli import main
+from kalman.cli.main import main
 from kalman.errors import ParameterError
-from kalman.numerics.problem_file import load_problem_file
+from kalman.mintime.problem_file import load_problem_file
 
 VEHICLE = """
 import sympy as sp
@@ -158,7 +158,7 @@ def test_a_costate_form_singular_arc_is_not_called_state_feedback(tmp_path, caps
     _write(
         tmp_path,
         "logged.py",
-        "from kalman.numerics.examples import cross_current_log\n"
+        "from kalman.mintime.examples import cross_current_log\n"
         "SYSTEM = cross_current_log().system\n",
     )
     problem = CROSS.replace("vehicle.py", "logged.py").replace(

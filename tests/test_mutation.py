@@ -33,7 +33,7 @@ def test_mutants_cover_the_kinds():
 
 def test_rewrites_are_the_same_statement():
     """Every rewrite parses back to the same statement as the original."""
-    from kalman.export.latex import parse_printed
+    from kalman.latex.parser import parse_printed
     from kalman.systems.canonical import canonical
 
     latex = r"\frac{1}{2} u(t) \left ( -1 +  E \cos 2 \theta \right )"
@@ -140,7 +140,7 @@ def test_bracket_mutants_true_by_antisymmetry_are_reported_apart():
 def test_equivalence_is_proved_by_zero_sets_law_and_antisymmetry():
     """Same zero set, same law and bracket antisymmetry prove equivalence; near misses do not."""
     from kalman.claims.equivalence import same_statement, tautology
-    from kalman.export.latex import parse_printed
+    from kalman.latex.parser import parse_printed
 
     def same(a, b):
         return same_statement(parse_printed(a, PAPER), parse_printed(b, PAPER), PAPER.time_symbol)

@@ -1,4 +1,4 @@
-"""Tests of :mod:`kalman.numerics.noise`, the ``noise-amplification`` check and ``fig:amplification``.
+"""Tests of :mod:`kalman.stochastic`, the ``noise-amplification`` check and ``fig:amplification``.
 
 Statistical tests use fixed seeds; each states the level at which it would
 reject a correct implementation (so a failure is not bad luck at that level),
@@ -15,24 +15,21 @@ import pytest
 import sympy as sp
 from scipy.stats import binomtest, chi2, norm
 
-import kalman.numerics.ensembles as ensembles
-import kalman.numerics.kernels as kernels
+import kalman.codegen.kernels as kernels
+import kalman.stochastic.ensembles as ensembles
+from kalman.checks.experiments.amplification import square_wave
 from kalman.checks.experiments.noise_setup import BASE_SEED, paper_noise_setting
 from kalman.claims.registry import Verdict, load_registry
+from kalman.codegen.kernels import cos_sin, numba_available
 from kalman.errors import ModelError, ParameterError
-from kalman.numerics.noise import (
-    cos_sin,
-    euler_maruyama,
-    numba_available,
-    spread,
-    spread_ratio,
-    square_wave,
-    step_halving,
-)
-from kalman.numerics.simulate import PiecewiseConstant, SmoothControl, shape_parameters, simulate
-from kalman.numerics.small_noise import D as D_SYMBOL
-from kalman.numerics.small_noise import T as T_SYMBOL
-from kalman.numerics.small_noise import straight_swimming_variance
+from kalman.simulation.controls import PiecewiseConstant, SmoothControl
+from kalman.simulation.simulate import simulate
+from kalman.simulation.trajectory import shape_parameters
+from kalman.stochastic.ensembles import euler_maruyama, step_halving
+from kalman.stochastic.small_noise import D as D_SYMBOL
+from kalman.stochastic.small_noise import T as T_SYMBOL
+from kalman.stochastic.small_noise import straight_swimming_variance
+from kalman.stochastic.spread import spread, spread_ratio
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 
@@ -518,8 +515,8 @@ def test_figure_comparison_detects_wrong_data(small_figure):
 
 def test_figure_data_come_from_the_library(small_figure):
     """Panel (e) rows equal amplification_table and the asymptotes use the exact coefficients."""
+    from kalman.checks.experiments.amplification import amplification_table
     from kalman.checks.experiments.noise_setup import paper_small_noise_amplification
-    from kalman.numerics.noise import amplification_table
 
     _, data, _ = small_figure
     table = amplification_table(

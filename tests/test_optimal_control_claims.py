@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-import kalman.numerics.family_cache as family_cache
+import kalman.mintime.family_cache as family_cache
 from kalman.checks.figures import care_needed, figure_specs, orientation
 from kalman.claims.registry import ClaimsError, Verdict, load_registry, registered_check
 

@@ -10,7 +10,6 @@ import pytest
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from kalman.analysis.faxen import E, Flow, r, shape_parameter, swimmer_system, u, x, y
 from kalman.analysis.orientation import (
     _orbit_residual,
     jeffery_orbit,
@@ -19,10 +18,12 @@ from kalman.analysis.orientation import (
     phi0,
     shear_arc_structure,
 )
-from kalman.cli import main
+from kalman.cli.main import main
 from kalman.errors import ModelError
-from kalman.numerics.arcs import IntegratedArcs, ShearSwimmerArcs, propagator_for
+from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
+from kalman.mintime.propagators.integrated_arcs import IntegratedArcs
 from kalman.systems.canonical import is_zero
+from kalman.systems.faxen import E, Flow, r, shape_parameter, swimmer_system, u, x, y
 from kalman.systems.models import swimmer_in_flow
 from kalman.systems.system import TIME, ControlSystem
 
@@ -166,7 +167,7 @@ def test_shear_with_rotation_falls_back_to_integrated_arcs() -> None:
 
 MODEL = """\
 import sympy as sp
-from kalman.analysis.faxen import Flow, u, x, y
+from kalman.systems.faxen import Flow, u, x, y
 W = sp.Symbol("W", real=True)
 FLOW = Flow("{name}", sp.ImmutableMatrix([{vx}, {vy}, 0]), parameters=(W,),
             meanings={{"W": "rotation rate of the flow"}})

@@ -9,8 +9,9 @@ from hypothesis import strategies as st
 from kalman.checks.notation import paper_notation
 from kalman.export.derive import Derived, derive_system
 from kalman.export.errata import corrected_formula, errata_section
-from kalman.export.latex import parse_printed, to_latex
 from kalman.export.paper_style import math_title, paper_latex, reads_back, to_paper_latex
+from kalman.latex.parser import parse_printed
+from kalman.latex.printer import to_latex
 from kalman.systems.models import swimmer_in_shear
 
 NOTATION = paper_notation()

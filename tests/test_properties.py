@@ -26,9 +26,10 @@ from scipy.integrate import solve_ivp
 
 from kalman.analysis.controllability import kalman_matrix, kalman_rank, partial_kalman_matrix
 from kalman.analysis.linearise import linearise, reference_trajectory, u_bar
-from kalman.numerics.codegen import numpy_module
-from kalman.numerics.numeric import derived_quantities, numeric_model
-from kalman.numerics.simulate import numeric_field, shape_parameters, simulate
+from kalman.codegen.model_module import derived_quantities, numeric_model
+from kalman.codegen.modules import numpy_module
+from kalman.simulation.simulate import simulate
+from kalman.simulation.trajectory import numeric_field, shape_parameters
 from kalman.systems.models import swimmer_in_shear
 
 
@@ -388,7 +389,7 @@ def test_poisson_brackets_match_extremal_derivatives(r, z0, p0, control, t):
 @PROPERTY
 @given(r=S.aspect_ratios(), z=S.states(), control=S.controls())
 def test_generated_field_matches_numeric_field_and_sympy(r, z, control):
-    """Generated f equals kalman.numerics.simulate.numeric_field and direct SymPy evaluation."""
+    """Generated f equals kalman.simulation.simulate.numeric_field and direct SymPy evaluation."""
     E = shape(r)
     generated = MODEL.f(*np.asarray(z)[:, None], control, E)[:, 0, 0]
     lambdified = numeric_field(SYSTEM, {"E": E})(0.0, np.asarray(z), np.array([control]))

@@ -7,11 +7,12 @@ import sympy as sp
 
 from kalman.analysis.brackets import accessibility
 from kalman.analysis.controllability import kalman_matrix, kalman_rank
-from kalman.analysis.faxen import faxen_velocities, shear_flow
 from kalman.analysis.linearise import linearise
 from kalman.analysis.pontryagin import hamiltonian, singular_control
 from kalman.export.derive import Derived
-from kalman.export.latex import notation_for, parse_with_sympy
+from kalman.latex.notation import notation_for
+from kalman.latex.printer import parse_with_sympy
+from kalman.systems.faxen import faxen_velocities, shear_flow
 from kalman.systems.models import swimmer_in_shear
 
 SYSTEM = swimmer_in_shear()

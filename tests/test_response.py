@@ -1,4 +1,4 @@
-"""Tests of :mod:`kalman.numerics.response`, the claim ``response-times`` and ``fig:leish``."""
+"""Tests of :mod:`kalman.checks.experiments.response`, the claim ``response-times`` and ``fig:leish``."""
 
 from __future__ import annotations
 
@@ -17,21 +17,17 @@ from kalman.checks.experiments.leishmania import (
     POLICY_RAMPS,
     POLICY_SWITCH_TIMES,
 )
-from kalman.claims.registry import Claim, ClaimsError, Verdict, load_registry
-from kalman.errors import ModelError, ParameterError
-from kalman.numerics.response import (
+from kalman.checks.experiments.response import (
     Scales,
     dimensional_trajectory,
     ramped_switching,
     rescale_control,
     response_time_study,
 )
-from kalman.numerics.simulate import (
-    PiecewiseConstant,
-    PiecewiseLinear,
-    SmoothControl,
-    shape_parameters,
-)
+from kalman.claims.registry import Claim, ClaimsError, Verdict, load_registry
+from kalman.errors import ModelError, ParameterError
+from kalman.simulation.controls import PiecewiseConstant, PiecewiseLinear, SmoothControl
+from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 
@@ -143,7 +139,7 @@ def test_no_shear_gives_a_straight_line(model):
 
 def test_rescaling_matches_a_dimensional_model(model):
     """The rescaled dimensionless run equals eq. (2) integrated in physical units."""
-    from kalman.numerics.simulate import simulate
+    from kalman.simulation.simulate import simulate
 
     gamma = ramped_switching(POLICY_SWITCH_TIMES, POLICY_LEVELS, 0.01)
     run = dimensional_trajectory(model, gamma, (0.0, 0.0, 0.5), 1.0, Scales(10, 20), LEISH)

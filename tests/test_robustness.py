@@ -1,4 +1,4 @@
-"""Tests of :mod:`kalman.numerics.robustness`, its claims and ``fig:non-monotonicity``."""
+"""Tests of :mod:`kalman.checks.experiments.robustness`, its claims and ``fig:non-monotonicity``."""
 
 from __future__ import annotations
 
@@ -14,9 +14,7 @@ from kalman.checks.experiments.nonmonotone import (
     APPENDIX_E_T_STAR,
     nonmonotone_setup,
 )
-from kalman.claims.registry import Claim, ClaimsError, Verdict, load_registry, registered_check
-from kalman.errors import ModelError, ParameterError
-from kalman.numerics.robustness import (
+from kalman.checks.experiments.robustness import (
     closure,
     extended_reference,
     mirror_symmetry,
@@ -27,7 +25,9 @@ from kalman.numerics.robustness import (
     trajectory_on_grid,
     wrap_angle,
 )
-from kalman.numerics.simulate import Trajectory, shape_parameters
+from kalman.claims.registry import Claim, ClaimsError, Verdict, load_registry, registered_check
+from kalman.errors import ModelError, ParameterError
+from kalman.simulation.trajectory import Trajectory, shape_parameters
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 

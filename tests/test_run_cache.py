@@ -8,9 +8,9 @@ import os
 
 import sympy as sp
 
-import kalman.systems.derivation_cache as derivation_cache
+import kalman.runtime.derivation_cache as derivation_cache
 from kalman.claims.schedule import load_costs, record_costs, submission_order
-from kalman.systems.derivation_cache import CACHE_ENV, cached_derivation, model_hash, run_cache
+from kalman.runtime.derivation_cache import CACHE_ENV, cached_derivation, model_hash, run_cache
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 

@@ -10,13 +10,13 @@ import sympy as sp
 from scipy.optimize import least_squares
 
 import kalman
-from kalman.numerics.global_step import (
+from kalman.mintime.global_step import (
     Transcription,
     arcs_from_transcription,
     transcribe_min_time,
 )
-from kalman.numerics.search import _optimality
-from kalman.numerics.solution import InfeasibleError, SearchOptions
+from kalman.mintime.search import _optimality
+from kalman.mintime.solution import InfeasibleError, SearchOptions
 from kalman.systems.system import ControlSystem
 
 x, y, theta, u = sp.symbols("x y theta u", real=True)

@@ -9,8 +9,8 @@ import pytest
 import sympy as sp
 
 import kalman
-from kalman.numerics.arcs import Arc
-from kalman.numerics.second_order import second_order_check
+from kalman.mintime.propagators.propagation import Arc
+from kalman.mintime.second_order import second_order_check
 from kalman.systems.system import ControlSystem
 
 x1, x2, u = sp.symbols("x1 x2 u", real=True)
@@ -106,7 +106,7 @@ def test_a_certified_extremal_can_be_a_saddle_of_the_switching_time_problem():
 
 def test_singular_arcs_in_costate_form_are_not_claimed_locally_optimal():
     """The four-state cross-current vehicle: its costate-form singular arc is outside the test."""
-    from kalman.numerics.examples import cross_current_log
+    from kalman.mintime.examples import cross_current_log
 
     problem = cross_current_log()
     solution = kalman.solve_min_time(problem, kalman.SearchOptions(max_arcs=2, starts=4))

@@ -1,4 +1,4 @@
-"""Tests of :mod:`kalman.numerics.simulate`: controls, both integrators, exact solutions, segmentation."""
+"""Tests of :mod:`kalman.simulation.simulate`: controls, both integrators, exact solutions, segmentation."""
 
 from __future__ import annotations
 
@@ -14,17 +14,10 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from kalman.errors import ModelError, ParameterError
-from kalman.numerics.simulate import (
-    PiecewiseConstant,
-    PiecewiseLinear,
-    SmoothControl,
-    Trajectory,
-    as_control,
-    numeric_field,
-    shape_parameters,
-    simulate,
-    simulate_mpmath,
-)
+from kalman.simulation.controls import PiecewiseConstant, PiecewiseLinear, SmoothControl, as_control
+from kalman.simulation.extrapolation import simulate_mpmath
+from kalman.simulation.simulate import simulate
+from kalman.simulation.trajectory import Trajectory, numeric_field, shape_parameters
 from kalman.systems.models import BUILTIN_FLOWS, swimmer_in_flow, swimmer_in_shear
 from kalman.systems.system import ControlSystem
 
@@ -41,8 +34,8 @@ MP = SimpleNamespace(sin=mpmath.sin, cos=mpmath.cos, atan2=mpmath.atan2, sqrt=mp
 
 DPS = 22
 
-#: The module itself (``kalman.numerics.simulate`` on the package is the function of that name).
-SIMULATE_MODULE = importlib.import_module("kalman.numerics.simulate")
+#: The module itself (``kalman.simulation.simulate`` on the package is the function of that name).
+SIMULATE_MODULE = importlib.import_module("kalman.simulation.simulate")
 
 #: Accuracy expected of ``simulate`` at its default tolerances (1e-12) over horizons <= 5.
 SCIPY_ACCURACY = 1e-9
@@ -606,7 +599,7 @@ def test_boundary_times_take_the_restart_state() -> None:
 
 def test_oversized_outputs_are_refused_with_the_estimate(monkeypatch) -> None:
     """An output grid beyond the memory limit is refused up front, naming its size in GiB."""
-    import kalman.numerics.trajectory as trajectory
+    import kalman.simulation.trajectory as trajectory
 
     monkeypatch.setattr(trajectory, "MAX_OUTPUT_BYTES", 1000)
     arguments = {**good_call(), "t_eval": np.linspace(0.0, 1.0, 100)}
@@ -620,7 +613,7 @@ def test_oversized_outputs_are_refused_with_the_estimate(monkeypatch) -> None:
 
 def test_mpmath_precision_is_capped() -> None:
     """``dps`` above MAX_DPS is refused instead of running for hours."""
-    from kalman.numerics.extrapolation import MAX_DPS
+    from kalman.simulation.extrapolation import MAX_DPS
 
     with pytest.raises(ParameterError, match=rf"^dps: must be an integer from 5 to {MAX_DPS}"):
         simulate_mpmath(**good_call(), dps=MAX_DPS + 1)

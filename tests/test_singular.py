@@ -10,13 +10,14 @@ import sympy as sp
 
 from kalman.analysis.pontryagin import hamiltonian
 from kalman.analysis.singular import singular_feedback
+from kalman.codegen.hamiltonian import cached_hamiltonian
 from kalman.errors import ParameterError
-from kalman.numerics.arcs import Arc, cached_hamiltonian
-from kalman.numerics.examples import EXAMPLES, cross_current, jet
-from kalman.numerics.global_step import arcs_from_transcription, transcribe_min_time
-from kalman.numerics.mintime import MinTimeProblem, SearchOptions, solve_min_time
-from kalman.numerics.search import _optimality, _unanswered
-from kalman.numerics.solution import UncertifiedError
+from kalman.mintime.examples import EXAMPLES, cross_current, jet
+from kalman.mintime.global_step import arcs_from_transcription, transcribe_min_time
+from kalman.mintime.problem import MinTimeProblem
+from kalman.mintime.propagators.propagation import Arc
+from kalman.mintime.search import _optimality, _unanswered, solve_min_time
+from kalman.mintime.solution import SearchOptions, UncertifiedError
 from kalman.systems.models import swimmer_in_flow, swimmer_in_shear
 
 THETA = sp.Symbol("theta", real=True)

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from kalman.errors import KalmanError
-from kalman.numerics.arcs import propagator_for
-from kalman.numerics.certificate import certify
-from kalman.numerics.examples import cross_current, cross_current_bounded
-from kalman.numerics.integrated_arcs import IntegratedArcs, abandon_band
-from kalman.numerics.mintime import SearchOptions, solve_min_time
-from kalman.numerics.solution import sample_trajectory
+from kalman.mintime.certificate import certify
+from kalman.mintime.examples import cross_current, cross_current_bounded
+from kalman.mintime.propagators.arcs import propagator_for
+from kalman.mintime.propagators.integrated_arcs import IntegratedArcs, abandon_band
+from kalman.mintime.search import solve_min_time
+from kalman.mintime.solution import SearchOptions, sample_trajectory
 
 #: the cross-current vehicle with the lower bound raised: Zermelo's u_s = -cos^2 theta
 #: reaches -1 on the unconstrained optimum's singular arc, outside [-1/2, 1]
@@ -69,7 +69,7 @@ def test_the_constrained_answer_keeps_its_singular_control_in_bounds(constrained
 def test_the_constrained_answer_agrees_with_direct_transcription(constrained) -> None:
     """CasADi multiple shooting at N = 100, 200 approaches the certified T from above."""
     pytest.importorskip("casadi")
-    from kalman.export.transcription import cold_starts, transcribe
+    from kalman.export.opti import cold_starts, transcribe
 
     problem, _, solution = constrained
     gaps = []
@@ -88,8 +88,8 @@ def test_the_band_widens_the_bounds_by_the_control_range() -> None:
 
 def test_an_arc_leaving_the_band_is_abandoned() -> None:
     """A singular arc whose u_s leaves the band is nan, alone or in a batch; sampling it raises."""
-    from kalman.numerics.arcs import Arc
-    from kalman.numerics.solution import sample_trajectory
+    from kalman.mintime.propagators.propagation import Arc
+    from kalman.mintime.solution import sample_trajectory
 
     problem = dataclasses.replace(cross_current(), u_min=-0.1, u_max=0.1)
     prop = propagator_for(problem.system, problem.parameters, problem.bounds)
@@ -113,7 +113,7 @@ def test_a_constant_singular_control_outside_the_bounds_is_not_searched() -> Non
     """A constant u_s outside the bounds: singular arcs are not searched, and the record says why."""
     import sympy as sp
 
-    from kalman.numerics.mintime import MinTimeProblem
+    from kalman.mintime.problem import MinTimeProblem
     from kalman.systems.system import ControlSystem
 
     x, y, theta, u = sp.symbols("x y theta u", real=True)
@@ -133,7 +133,7 @@ def test_a_constant_singular_control_outside_the_bounds_is_not_searched() -> Non
 @pytest.fixture(scope="module")
 def poiseuille():
     """The Poiseuille swimmer solved once (sequences of up to three arcs, four starts each)."""
-    from kalman.numerics.examples import poiseuille_swimmer
+    from kalman.mintime.examples import poiseuille_swimmer
 
     problem = poiseuille_swimmer()
     return problem, solve_min_time(problem, SearchOptions(max_arcs=3, starts=4))
@@ -159,7 +159,7 @@ def test_poiseuille_entry_beyond_the_bound_is_repaired_by_a_min_arc(poiseuille) 
 def test_poiseuille_answer_agrees_with_direct_transcription(poiseuille) -> None:
     """CasADi multiple shooting at N = 100, 200, bounds enforced, approaches T from above."""
     pytest.importorskip("casadi")
-    from kalman.export.transcription import cold_starts, transcribe
+    from kalman.export.opti import cold_starts, transcribe
 
     problem, solution = poiseuille
     gaps = []
@@ -172,7 +172,7 @@ def test_poiseuille_answer_agrees_with_direct_transcription(poiseuille) -> None:
 
 def test_an_extremal_that_cannot_be_integrated_alone_is_skipped_and_said(monkeypatch) -> None:
     """A candidate whose re-integration fails is not certified; the optimality text counts it."""
-    import kalman.numerics.search as search
+    import kalman.mintime.search as search
 
     real = search.certify
     calls = []
@@ -193,8 +193,8 @@ def test_extremals_that_none_can_be_integrated_alone_end_in_an_uncertified_error
     monkeypatch,
 ) -> None:
     """When every extremal's re-integration fails, the error says so instead of certifying one."""
-    import kalman.numerics.search as search
-    from kalman.numerics.solution import UncertifiedError
+    import kalman.mintime.search as search
+    from kalman.mintime.solution import UncertifiedError
 
     def failing(*args, **kwargs):
         raise KalmanError("arcs: the trajectory could not be integrated")

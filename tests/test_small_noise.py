@@ -1,4 +1,4 @@
-"""Tests of :mod:`kalman.numerics.small_noise`: exact small-noise covariance, exact sphere spreads.
+"""Tests of :mod:`kalman.stochastic.small_noise`: exact small-noise covariance, exact sphere spreads.
 
 The closed forms are compared with independent numerics (the differential
 Lyapunov equation integrated by SciPy, Gauss--Legendre quadrature, Monte
@@ -21,9 +21,8 @@ from kalman.checks.experiments.noise_setup import (
     paper_small_noise_amplification,
 )
 from kalman.errors import ModelError, ParameterError
-from kalman.numerics.noise import spread
-from kalman.numerics.simulate import PiecewiseConstant
-from kalman.numerics.small_noise import (
+from kalman.simulation.controls import PiecewiseConstant
+from kalman.stochastic.small_noise import (
     D,
     T,
     small_noise_covariance,
@@ -31,6 +30,7 @@ from kalman.numerics.small_noise import (
     sphere_spread,
     straight_swimming_variance,
 )
+from kalman.stochastic.spread import spread
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 

@@ -139,7 +139,8 @@ def test_siunitx_quantities_print_as_the_reader_reads_them():
     """to_latex of 100/s is siunitx and parses back to the same quantity."""
     from sympy.physics.units import meter, second
 
-    from kalman.export.latex import parse_printed, to_latex
+    from kalman.latex.parser import parse_printed
+    from kalman.latex.printer import to_latex
 
     u = PAPER.symbol("u")
     text = to_latex(sp.Eq(u, 100 / second, evaluate=False), PAPER)
@@ -150,7 +151,7 @@ def test_siunitx_quantities_print_as_the_reader_reads_them():
 
 def test_the_command_line_takes_an_inequality_for_an_approximate_value(capsys):
     """'kalman check --printed' accepts 'r > 5.49' where 'r \\approx 5.49' is registered."""
-    from kalman.cli import main
+    from kalman.cli.main import main
 
     argv = ["check", "leishmania-rotation-rate", "--printed", "r > 5.49", "--printed"]
     assert main([*argv, r"u = \SI{100}{\per\second}"]) == 0

@@ -7,7 +7,7 @@ import math
 import pytest
 
 from kalman.errors import ParameterError
-from kalman.numerics.sweep import load_sweep, render_csv, run_sweep, sweep_points
+from kalman.runtime.sweep import load_sweep, render_csv, run_sweep, sweep_points
 
 SMALL_AMPLIFICATION = """
 [sweep]
@@ -90,7 +90,7 @@ def test_bad_sweep_files_are_refused(tmp_path, change, match):
 
 def test_cli_bad_sweep_file_exits_2(tmp_path, capsys):
     """A missing file or bad TOML is one line on stderr and exit status 2, nothing written."""
-    from kalman.cli import main
+    from kalman.cli.main import main
 
     assert main(["sweep", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o")]) == 2
     assert main(["sweep", str(_write(tmp_path, "[sweep\n")), "--out", str(tmp_path / "o")]) == 2
@@ -102,7 +102,7 @@ def test_cli_bad_sweep_file_exits_2(tmp_path, capsys):
 def test_cli_writes_the_table_and_the_figure(tmp_path, capsys):
     """``kalman sweep FILE --out DIR`` writes NAME.csv and NAME.png, the same on a rerun."""
     pytest.importorskip("matplotlib")
-    from kalman.cli import main
+    from kalman.cli.main import main
 
     path = _write(tmp_path, SMALL_AMPLIFICATION)
     assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 0
@@ -116,7 +116,7 @@ def test_cli_writes_the_table_and_the_figure(tmp_path, capsys):
 def test_shipped_sweeps_are_valid():
     """The three shipped sweeps load, and each places every axis in its figure."""
     from kalman.claims.paper import default_paper
-    from kalman.sweep_command import shipped_sweeps
+    from kalman.cli.sweep import shipped_sweeps
 
     shipped = shipped_sweeps(default_paper())
     assert sorted(shipped) == ["amplification.toml", "figure3.toml", "orientation.toml"]

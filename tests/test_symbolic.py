@@ -11,7 +11,6 @@ from kalman.analysis.controllability import (
     partial_kalman_determinant,
     silverman_meadows,
 )
-from kalman.analysis.faxen import E, theta, y
 from kalman.analysis.linearise import linearise, reference_trajectory, u_bar
 from kalman.analysis.pontryagin import (
     hamiltonian,
@@ -20,6 +19,7 @@ from kalman.analysis.pontryagin import (
     switching_derivatives,
 )
 from kalman.systems.canonical import canonical, is_zero
+from kalman.systems.faxen import E, theta, y
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 

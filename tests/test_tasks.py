@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from kalman.errors import ParameterError
-from kalman.numerics.tasks import chunk_seeds, parse_scheduler, progress_bar, run_tasks
+from kalman.runtime.tasks import chunk_seeds, parse_scheduler, progress_bar, run_tasks
 
 
 def _free_port() -> int:
@@ -167,7 +167,7 @@ FAST_CLAIMS = ["shape-parameter", "faxen-shear", "kalman-det-full", "hamiltonian
 @pytest.mark.slow
 def test_check_on_the_cluster_gives_the_serial_report(cluster_address, tmp_path, capsys):
     """``kalman check --scheduler tcp://...`` writes the serial JSON report byte for byte."""
-    from kalman.cli import main
+    from kalman.cli.main import main
 
     serial, remote = tmp_path / "serial.json", tmp_path / "remote.json"
     assert main(["check", *FAST_CLAIMS, "--json", str(serial)]) == 0
@@ -194,7 +194,7 @@ def test_latex_document_claims_on_the_cluster_equal_the_serial_ones(cluster_addr
 
 def test_latex_refuses_a_bad_scheduler(tmp_path, capsys):
     """``kalman latex --scheduler nowhere`` is one line on stderr, exit status 2, no file."""
-    from kalman.cli import main
+    from kalman.cli.main import main
 
     out = tmp_path / "never.tex"
     assert main(["latex", "--out", str(out), "--scheduler", "nowhere"]) == 2
@@ -205,7 +205,7 @@ def test_latex_refuses_a_bad_scheduler(tmp_path, capsys):
 
 def test_check_refuses_a_bad_scheduler(capsys):
     """``kalman check --scheduler nowhere`` is one line on stderr and exit status 2."""
-    from kalman.cli import main
+    from kalman.cli.main import main
 
     assert main(["check", "shape-parameter", "--scheduler", "nowhere"]) == 2
     err = capsys.readouterr().err
@@ -215,7 +215,7 @@ def test_check_refuses_a_bad_scheduler(capsys):
 @pytest.mark.slow
 def test_sweep_on_the_cluster_gives_the_serial_table(cluster_address, tmp_path, capsys):
     """``kalman sweep --scheduler tcp://...`` of a seeded Monte Carlo sweep writes the serial CSV."""
-    from kalman.cli import main
+    from kalman.cli.main import main
 
     shipped = Path(__file__).resolve().parents[1] / "checks" / "sweeps" / "amplification.toml"
     text = shipped.read_text(encoding="utf-8").replace("n_paths = 200", "n_paths = 24")
@@ -243,7 +243,7 @@ def _ensemble_sample():
 
 def test_chunks_partition_the_paths():
     """250 paths in chunks of 100 are 100, 100 and 50; the ensemble has all 250 endpoints."""
-    from kalman.numerics.chunks import chunk_sizes, chunked_ensemble
+    from kalman.stochastic.chunks import chunk_sizes, chunked_ensemble
 
     assert chunk_sizes(250, 100) == (100, 100, 50) and chunk_sizes(200, 100) == (100, 100)
     ensemble = chunked_ensemble(_ensemble_sample(), 250, 3, chunk_paths=100)
@@ -255,7 +255,7 @@ def test_chunks_partition_the_paths():
 @pytest.mark.slow
 def test_chunked_ensemble_on_the_cluster_is_byte_identical(cluster_address):
     """Chunks of a Monte Carlo ensemble run on two workers give the in-process endpoints."""
-    from kalman.numerics.chunks import chunked_ensemble
+    from kalman.stochastic.chunks import chunked_ensemble
 
     here = chunked_ensemble(_ensemble_sample(), 90, 11, chunk_paths=20)
     there = chunked_ensemble(_ensemble_sample(), 90, 11, chunk_paths=20, scheduler=cluster_address)

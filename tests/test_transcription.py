@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from kalman.claims.registry import load_registry
-from kalman.claims.transcription import latex_tokens, paper_transcription_problems, stands_in
+from kalman.claims.source_match import latex_tokens, paper_transcription_problems, stands_in
 
 FORMULA = r"\frac{1}{2} u(t) \left ( -1 + E \cos 2 \theta \right )"
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from kalman.numerics.response import Scales
+from kalman.checks.experiments.response import Scales
 
 #: Effective aspect ratio of Leishmania (Section 2, ``app:leish``).
 LEISHMANIA_ASPECT_RATIO = 5.49

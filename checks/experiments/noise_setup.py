@@ -7,15 +7,17 @@ import math
 import numpy as np
 import sympy as sp
 
+from kalman.checks.experiments.amplification import NoiseSetting, square_wave
 from kalman.errors import ParameterError
-from kalman.numerics.noise import NoiseSetting, _positive_int, square_wave
-from kalman.numerics.simulate import PiecewiseConstant, shape_parameters
-from kalman.numerics.small_noise import (
+from kalman.runtime.derivation_cache import content_hash, model_content, run_cached
+from kalman.simulation.controls import PiecewiseConstant
+from kalman.simulation.trajectory import shape_parameters
+from kalman.stochastic.ensembles import positive_int
+from kalman.stochastic.small_noise import (
     SmallNoiseAmplification,
     small_noise_amplification,
     small_noise_covariance,
 )
-from kalman.systems.derivation_cache import content_hash, model_content, run_cached
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem, numeric_parameter
 
@@ -35,7 +37,7 @@ def paper_noise_setting(
     ``pi / steps_per_half_period`` (so every switch of the flow is a grid point).
     """
     system = swimmer_in_shear() if system is None else system
-    steps = _positive_int("steps_per_half_period", steps_per_half_period)
+    steps = positive_int("steps_per_half_period", steps_per_half_period)
     t_end = numeric_parameter("t_end", t_end)
     flow = square_wave(t_end)
     still = PiecewiseConstant(flow.breaks, tuple(0.0 for _ in flow.values))

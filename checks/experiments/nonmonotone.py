@@ -6,8 +6,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from kalman.numerics.robustness import switching_policy
-from kalman.numerics.simulate import PiecewiseConstant
+from kalman.checks.experiments.robustness import switching_policy
+from kalman.simulation.controls import PiecewiseConstant
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem, numeric_parameter
 

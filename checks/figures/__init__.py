@@ -39,11 +39,11 @@ def cached_families(requests: Sequence[FamilyRequest], progress: Progress = no_p
 
     Figures and the claims that read their numbers share one computation this
     way, in one process and across the workers of a run, keyed by the content of
-    the problems and options (:mod:`kalman.numerics.family_cache`).  The families
+    the problems and options (:mod:`kalman.mintime.family_cache`).  The families
     no other worker is solving are solved first, so a claim needing several
     families does not wait for one while another is still to be solved.
     """
-    from kalman.numerics.family_cache import shared_families
+    from kalman.mintime.family_cache import shared_families
 
     return shared_families([(make(), options) for make, options in requests], progress=progress)
 

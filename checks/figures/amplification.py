@@ -5,7 +5,7 @@
 ``eq:noisy_flow``, at four values of ``D`` (the first is 0), endpoints marked;
 (e) ``sigma_e`` of ``eq:sigma_e`` from 1000 paths per case against ``D`` with
 95 % intervals, and the small-noise asymptotes ``sqrt(c D)`` of
-:mod:`kalman.numerics.small_noise`; (f) the ratio of the two spreads with its paired
+:mod:`kalman.stochastic.small_noise`; (f) the ratio of the two spreads with its paired
 95 % interval, the exact finite-``D`` ratio of the sphere and the exact
 small-noise factor.  Panel (f) is ours: the paper states the ratio in the text.
 """
@@ -19,15 +19,15 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
+from kalman.checks.experiments.amplification import amplification_table
 from kalman.checks.experiments.noise_setup import (
     BASE_SEED,
     DIFFUSIONS,
     paper_noise_setting,
     paper_small_noise_amplification,
 )
-from kalman.checks.figures import FigureSpec, Progress, no_progress
-from kalman.numerics.noise import amplification_table
-from kalman.numerics.small_noise import sphere_spread
+from kalman.export.figures import FigureSpec, Progress, no_progress
+from kalman.stochastic.small_noise import sphere_spread
 
 __all__ = ["FIGURE", "PANEL_DIFFUSIONS", "AmplificationData", "amplification_data"]
 

@@ -5,7 +5,7 @@ in the shear flow of eq. (2), final orientation free.  The paper does not
 print the initial orientation; ``theta_0 = pi/2`` (as in Appendix D) is
 assumed.  For every aspect ratio of a grid over ``[1, 2]`` the minimum-time
 policy is computed with a Pontryagin certificate
-(:func:`kalman.numerics.mintime.solve_family`).  Panel (a) applies the policy optimal
+(:func:`kalman.mintime.families.solve_family`).  Panel (a) applies the policy optimal
 for ``r = 1.5`` to swimmers of every ``r``; panel (b) applies the policy
 optimal for every ``r`` to the swimmer with ``r = 1.5``.  Both panels are
 quantified by the endpoint misses, the ``x`` where each path first crosses
@@ -23,23 +23,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from kalman.checks.figures import (
-    FamilyRequest,
-    FigureSpec,
-    Progress,
-    cached_families,
-    no_progress,
-)
-from kalman.numerics.family_cache import family_content
-from kalman.numerics.mintime import (
-    FamilySolution,
-    MinTimeProblem,
-    MinTimeSolution,
-    SearchOptions,
-    states_at,
-)
-from kalman.numerics.simulate import shape_parameters
-from kalman.systems.derivation_cache import run_cached
+from kalman.checks.figures import FamilyRequest, cached_families
+from kalman.export.figures import FigureSpec, Progress, no_progress
+from kalman.mintime.families import FamilySolution
+from kalman.mintime.family_cache import family_content
+from kalman.mintime.problem import MinTimeProblem
+from kalman.mintime.solution import MinTimeSolution, SearchOptions, states_at
+from kalman.runtime.derivation_cache import run_cached
+from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 
 __all__ = [

@@ -16,10 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kalman.checks.experiments.clouds import Cloud, controllability_cloud
 from kalman.checks.experiments.clouds_setup import APPENDIX_C_AMPLITUDE, APPENDIX_C_FREQUENCIES
-from kalman.checks.figures import FigureSpec, Progress, no_progress
-from kalman.numerics.clouds import Cloud, controllability_cloud
-from kalman.numerics.simulate import shape_parameters
+from kalman.export.figures import FigureSpec, Progress, no_progress
+from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 

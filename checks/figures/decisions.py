@@ -21,8 +21,9 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from kalman.checks.figures import FigureSpec, Progress, care_needed, no_progress, orientation
+from kalman.checks.figures import care_needed, orientation
 from kalman.claims.registry import load_registry
+from kalman.export.figures import FigureSpec, Progress, no_progress
 
 __all__ = ["DecisionData", "FIGURE", "decision_data"]
 
@@ -85,7 +86,7 @@ def _noise_readings() -> tuple:
         paper_noise_setting,
         paper_small_noise_amplification,
     )
-    from kalman.numerics.small_noise import sphere_spread
+    from kalman.stochastic.small_noise import sphere_spread
 
     setting = paper_noise_setting()
     ratios = np.array(

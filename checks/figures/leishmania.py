@@ -4,7 +4,7 @@
 of 1, 10 and 50 ms, with the positions at the switching times (red) and
 after 1 s (black) and a caricature of the cell at its start; (b) the three
 shear-rate controls, the switching times marked in red.  The policy is ours
-(:data:`kalman.numerics.response.POLICY_SWITCH_TIMES`, :data:`~kalman.numerics.response.POLICY_LEVELS`):
+(:data:`kalman.checks.experiments.response.POLICY_SWITCH_TIMES`, :data:`~kalman.checks.experiments.response.POLICY_LEVELS`):
 the paper does not print it.
 """
 
@@ -23,9 +23,9 @@ from kalman.checks.experiments.leishmania import (
     POLICY_RAMPS,
     POLICY_SWITCH_TIMES,
 )
-from kalman.checks.figures import FigureSpec, Progress, no_progress
-from kalman.numerics.response import Scales, ramped_switching, response_time_study
-from kalman.numerics.simulate import shape_parameters
+from kalman.checks.experiments.response import Scales, ramped_switching, response_time_study
+from kalman.export.figures import FigureSpec, Progress, no_progress
+from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 
@@ -90,7 +90,7 @@ def leishmania_data(
     aspect_ratio: float = LEISHMANIA_ASPECT_RATIO,
     progress: Progress = no_progress,
 ) -> LeishmaniaData:
-    """Paths and controls of :func:`kalman.numerics.response.response_time_study` (default: Appendix A)."""
+    """Paths and controls of :func:`kalman.checks.experiments.response.response_time_study` (default: Appendix A)."""
     system = swimmer_in_shear() if system is None else system
     progress(0, 1)
     study = response_time_study(

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from kalman.checks.experiments.nonmonotone import NonmonotoneSetup, nonmonotone_setup
-from kalman.checks.figures import FigureSpec, Progress, no_progress
-from kalman.numerics.robustness import shape_sweep
+from kalman.checks.experiments.robustness import shape_sweep
+from kalman.export.figures import FigureSpec, Progress, no_progress
 
 __all__ = ["FIGURE", "NonMonotonicityData", "non_monotonicity_data"]
 
@@ -145,7 +145,7 @@ FIGURE = FigureSpec(
     name="non_monotonicity",
     label="fig:non-monotonicity",
     caption="Paths under the Appendix E policy over [0, 3 pi + 2 t*]: the sphere (grey), "
-    "r in [1, 2], r = 1.1 (overshoot) and r = 1.7 (undershoot), simulated with kalman.numerics.simulate",
+    "r in [1, 2], r = 1.1 (overshoot) and r = 1.7 (undershoot), simulated with kalman.simulation.simulate",
     compute=_compute,
     draw=_draw,
 )

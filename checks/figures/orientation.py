@@ -7,7 +7,7 @@ is assumed (the data function takes ``r`` as an argument).  The final
 orientations are the 16 multiples of ``pi/8`` in ``[0, 2 pi)``.  Each problem
 has several local optima: every arc sequence of up to 5 arcs is started from
 20 seeded points, and the family is then re-searched from the optima of the
-other headings until no heading improves (:func:`kalman.numerics.mintime.solve_family`).
+other headings until no heading improves (:func:`kalman.mintime.families.solve_family`).
 """
 
 from __future__ import annotations
@@ -17,16 +17,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kalman.checks.figures import (
-    FamilyRequest,
-    FigureSpec,
-    Progress,
-    cached_families,
-    no_progress,
-)
+from kalman.checks.figures import FamilyRequest, cached_families
 from kalman.checks.figures.care_needed import control_steps
-from kalman.numerics.mintime import FamilySolution, MinTimeProblem, SearchOptions, states_at
-from kalman.numerics.simulate import shape_parameters
+from kalman.export.figures import FigureSpec, Progress, no_progress
+from kalman.mintime.families import FamilySolution
+from kalman.mintime.problem import MinTimeProblem
+from kalman.mintime.solution import SearchOptions, states_at
+from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 
 __all__ = [

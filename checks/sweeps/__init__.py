@@ -13,13 +13,15 @@ from functools import cache, partial
 
 import numpy as np
 
+from kalman.checks.experiments.amplification import square_wave
 from kalman.checks.experiments.noise_setup import paper_noise_setting
 from kalman.checks.figures.care_needed import figure3_problem, path_distance
 from kalman.checks.figures.orientation import orientation_problem
 from kalman.errors import KalmanError
-from kalman.numerics.chunks import chunked_ensemble
-from kalman.numerics.mintime import MinTimeSolution, SearchOptions, solve_min_time, states_at
-from kalman.numerics.noise import spread, spread_ratio, square_wave
+from kalman.mintime.search import solve_min_time
+from kalman.mintime.solution import MinTimeSolution, SearchOptions, states_at
+from kalman.stochastic.chunks import chunked_ensemble
+from kalman.stochastic.spread import spread, spread_ratio
 
 __all__ = ["amplification_point", "figure3_point", "orientation_point"]
 
@@ -93,7 +95,7 @@ def amplification_point(
 
     The sphere starts at ``(0, 0, pi/4 + offset)``; both ensembles share the
     seed (common random numbers), drawn in chunks of ``chunk_paths`` paths
-    (:func:`kalman.numerics.chunks.chunked_ensemble`).  ``ratio`` is ``sigma_e`` with flow over
+    (:func:`kalman.stochastic.chunks.chunked_ensemble`).  ``ratio`` is ``sigma_e`` with flow over
     ``sigma_e`` without (``eq:sigma_e``), with its 95 % interval.
     """
     setting = paper_noise_setting(theta0=math.pi / 4 + float(offset))

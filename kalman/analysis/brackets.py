@@ -16,7 +16,7 @@ import sympy as sp
 
 from kalman.analysis.controllability import KalmanRank, kalman_rank
 from kalman.errors import ModelError
-from kalman.export.latex import latex_display
+from kalman.latex.printer import latex_display
 from kalman.systems.canonical import canonical_matrix
 from kalman.systems.system import ControlSystem
 

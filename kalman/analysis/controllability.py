@@ -18,7 +18,7 @@ import sympy as sp
 
 from kalman.analysis.linearise import Linearisation, total_derivative
 from kalman.errors import ModelError
-from kalman.export.latex import latex_display
+from kalman.latex.printer import latex_display
 from kalman.systems.canonical import canonical, canonical_matrix
 
 __all__ = [

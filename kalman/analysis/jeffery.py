@@ -16,7 +16,7 @@ turns it into a uniform rotation of the *Jeffery phase* ``phi``,
 * ``int_0^t cos(theta) ds = (asin(b sin phi) - asin(b sin phi_0))/(b Omega)`` with
   ``b = sqrt(2E/(1 + E))``;
 * ``int_0^t y ds`` needs ``int asinh(a cos phi) dphi``, for which SymPy finds no
-  closed form (the numeric code, :mod:`kalman.numerics.jeffery_arcs`, uses
+  closed form (the numeric code, :mod:`kalman.mintime.propagators.jeffery_arcs`, uses
   Gauss--Legendre quadrature);
 * ``x(t) = x_0 + int_0^t cos(theta) ds + u int_0^t y ds``.
 
@@ -43,8 +43,8 @@ from functools import cache
 import mpmath
 import sympy as sp
 
-from kalman.analysis.faxen import E, r, shape_parameter, u
 from kalman.analysis.orientation import orientation_equation, shear_arc_structure
+from kalman.systems.faxen import E, r, shape_parameter, u
 from kalman.systems.system import TIME, ControlSystem
 
 __all__ = [

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from kalman.errors import ModelError
-from kalman.export.latex import latex_display
+from kalman.latex.printer import latex_display
 from kalman.systems.system import ControlSystem
 
 __all__ = [

@@ -21,7 +21,7 @@ alone, never by comparing it with a built-in model:
   by the CAS (written in ``k`` and ``R`` it is a rational identity).
 
 :func:`shear_arc_structure` goes one step further, for the closed-form arcs of
-:mod:`kalman.numerics.jeffery_arcs`: it recognises the fields whose constant-
+:mod:`kalman.mintime.propagators.jeffery_arcs`: it recognises the fields whose constant-
 control arcs have closed-form integrals, ``dtheta/dt = w(u) (epsilon cos 2theta
 - 1)/2`` with ``epsilon`` free of the control, ``dq/dt = sin theta`` and ``dp/dt
 = cos theta + s(u) q`` (affine in ``q``), and derives ``w``, ``epsilon`` and

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from kalman.analysis.pontryagin import Hamiltonian
-from kalman.export.latex import latex_display
+from kalman.latex.printer import latex_display
 from kalman.systems.canonical import canonical
 
 __all__ = ["SingularFeedback", "singular_feedback"]

@@ -33,7 +33,7 @@ import sympy as sp
 from sympy.core.relational import Relational
 from sympy.polys.polyerrors import BasePolynomialError
 
-from kalman.export.forms import Increment, PoissonBracket
+from kalman.latex.forms import Increment, PoissonBracket
 from kalman.systems.canonical import canonical
 
 __all__ = [

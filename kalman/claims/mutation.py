@@ -5,7 +5,7 @@ constant, ``\cos`` for ``\sin``, a dropped or added factor, exchanged
 subscripts, a flipped relation, swapped bounds).  A *rewrite* is the same
 statement printed in another form (expanded, factored, trigonometric identities
 applied, brackets by antisymmetry), produced by
-:func:`~kalman.export.latex.to_latex` from the parsed original.
+:func:`~kalman.latex.formulas.to_latex` from the parsed original.
 
 :func:`mutation_report` runs both through a claim's registered check.  Each
 mutant falls in exactly one category (``docs/mutation.md``):
@@ -46,8 +46,11 @@ from kalman.claims.equivalence import (
 )
 from kalman.claims.registry import Claim, ClaimKind, Verdict, registered_check
 from kalman.errors import KalmanError
-from kalman.export.forms import Approximately, Increment, PoissonBracket
-from kalman.export.latex import LatexParseError, Notation, parse_printed, to_latex
+from kalman.latex.forms import Approximately, Increment, PoissonBracket
+from kalman.latex.notation import Notation
+from kalman.latex.parser import parse_printed
+from kalman.latex.printer import to_latex
+from kalman.latex.tokens import LatexParseError
 
 __all__ = ["ClaimMutations", "mutants", "mutation_report", "rewrites"]
 

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from kalman.errors import KalmanError
-from kalman.export.latex import Notation
+from kalman.latex.notation import Notation
 
 __all__ = ["ENTRY_POINT_GROUP", "Paper", "default_paper", "installed_papers", "read_paper_source"]
 

@@ -76,7 +76,7 @@ def value_set(
 
     Parameters
     ----------
-    relation : sympy relational or :class:`~kalman.export.forms.Approximately`
+    relation : sympy relational or :class:`~kalman.latex.forms.Approximately`
         ``=``, ``\\approx``, ``\\neq``, ``<``, ``>``, ``\\leq`` or ``\\geq``
         between expressions in ``symbol`` (either side may hold it, or neither).
     symbol : sympy.Symbol
@@ -99,7 +99,7 @@ def value_set(
     """
     from sympy.physics.units.quantities import Quantity
 
-    from kalman.export.forms import Approximately
+    from kalman.latex.forms import Approximately
 
     domain = _domain(symbol) if domain is None else domain
     text = sp.sstr(relation)

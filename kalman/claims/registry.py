@@ -27,9 +27,9 @@ from typing import Any
 import mpmath
 import sympy as sp
 
-from kalman.analysis.faxen import PARAMETER_RANGES
 from kalman.errors import KalmanError
 from kalman.systems.canonical import canonical, is_zero
+from kalman.systems.faxen import PARAMETER_RANGES
 
 __all__ = [
     "Claim",
@@ -368,7 +368,7 @@ def find_witness(
     """A rational point where ``printed`` and ``derived`` differ, evaluated with mpmath.
 
     ``ranges`` maps symbols to the open interval their values are drawn from
-    (default: :data:`kalman.analysis.faxen.PARAMETER_RANGES`, the physical shape values).
+    (default: :data:`kalman.systems.faxen.PARAMETER_RANGES`, the physical shape values).
     """
     ranges = PARAMETER_RANGES if ranges is None else ranges
     symbols = sorted(

@@ -33,9 +33,9 @@ from kalman.claims.registry import (
     registered_check,
 )
 from kalman.claims.schedule import load_costs, record_costs, submission_order
-from kalman.claims.transcription import paper_transcription_problems
+from kalman.claims.source_match import paper_transcription_problems
 from kalman.errors import KalmanError
-from kalman.systems.derivation_cache import run_cache
+from kalman.runtime.derivation_cache import run_cache
 
 __all__ = [
     "ClaimResult",
@@ -172,9 +172,9 @@ def run_claims(
     ``jobs`` is capped by :func:`worker_count`; the results do not depend on it.
     With ``jobs > 1`` the claims are submitted longest first by the recorded
     history (:mod:`kalman.claims.schedule`) and the workers share one derivation
-    cache for the run (:func:`kalman.systems.derivation_cache.run_cache`).
+    cache for the run (:func:`kalman.runtime.derivation_cache.run_cache`).
     ``scheduler`` (``"local"`` or ``"tcp://HOST:PORT"``) runs one Dask task per
-    claim instead (:func:`kalman.numerics.tasks.run_tasks`), and ``on_workers``
+    claim instead (:func:`kalman.runtime.tasks.run_tasks`), and ``on_workers``
     receives the addresses of the workers that ran them.  The results, and so the
     reports, are gathered in registry order and are the same in any order of running.
     On Ctrl-C the workers are stopped and :class:`KeyboardInterrupt` propagates.
@@ -184,7 +184,7 @@ def run_claims(
     tasks = [(tuple(folders), c.id, printed.get(c.id)) for c in claims]
     jobs = worker_count(jobs, len(claims))
     if scheduler is not None:
-        from kalman.numerics.tasks import run_tasks
+        from kalman.runtime.tasks import run_tasks
 
         run = run_tasks(_run_in_worker, tasks, scheduler=scheduler, description="claims")
         if on_workers is not None:
@@ -224,7 +224,7 @@ def _sympy_text(obj: object) -> str | None:
 def _latex(obj: object, notation: object = None) -> str | None:
     if obj is None:
         return None
-    from kalman.export.latex import to_latex
+    from kalman.latex.printer import to_latex
 
     return to_latex(obj, notation)
 

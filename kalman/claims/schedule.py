@@ -22,7 +22,7 @@ import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from kalman.systems.derivation_cache import library_version
+from kalman.runtime.derivation_cache import library_version
 
 __all__ = ["COSTS_ENV", "cost_file", "load_costs", "record_costs", "submission_order"]
 

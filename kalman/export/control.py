@@ -1,7 +1,7 @@
 """The derived model as python-control systems, for simulation and linear analysis there.
 
 The right-hand side handed to python-control is the project's generated NumPy
-code (:func:`kalman.numerics.codegen.numpy_function`), not a second
+code (:func:`kalman.codegen.modules.numpy_function`), not a second
 transcription of the equations, and the linearisation is the exact Jacobian
 of the symbolic field, evaluated by generated code too, rather than
 python-control's finite differences.
@@ -18,8 +18,9 @@ import control as ct
 import numpy as np
 import sympy as sp
 
+from kalman.codegen.modules import numpy_function
+from kalman.codegen.quantities import system_arguments
 from kalman.errors import ParameterError
-from kalman.numerics.codegen import numpy_function, system_arguments
 from kalman.systems.system import ControlSystem, numeric_parameter
 
 __all__ = ["to_control", "to_state_space"]

@@ -36,7 +36,6 @@ from kalman.analysis.controllability import (
     partial_kalman_rank,
     silverman_meadows,
 )
-from kalman.analysis.faxen import MEANINGS, E, r, shape_parameter
 from kalman.analysis.jeffery import jeffery_solution
 from kalman.analysis.linearise import linearise, reference_trajectory
 from kalman.analysis.orientation import jeffery_orbit, orientation_equation, shear_arc_structure
@@ -44,9 +43,11 @@ from kalman.analysis.pontryagin import hamiltonian, singular_control
 from kalman.analysis.singular import singular_feedback
 from kalman.errors import KalmanError, NotControlAffineError
 from kalman.export.folders import check_out_folder, clean_stale, staging_folder, swap_in
-from kalman.export.latex import Notation, latex_display, notation_for, to_latex
 from kalman.export.paper_style import math_title, to_paper_latex
+from kalman.latex.notation import Notation, notation_for
+from kalman.latex.printer import latex_display, to_latex
 from kalman.systems.canonical import canonical_matrix, is_zero
+from kalman.systems.faxen import MEANINGS, E, r, shape_parameter
 from kalman.systems.models import BUILTIN_FLOWS, swimmer_in_flow
 from kalman.systems.system import ControlSystem
 
@@ -96,7 +97,7 @@ class Derived:
 
     @property
     def latex(self) -> str:
-        """The exported LaTeX: :func:`kalman.export.latex.to_latex` in :attr:`notation`."""
+        """The exported LaTeX: :func:`kalman.latex.formulas.to_latex` in :attr:`notation`."""
         return to_latex(self.expr, self.notation)
 
     def _repr_latex_(self) -> str:
@@ -210,7 +211,7 @@ def _steps(system: ControlSystem, label: str) -> list[_Step]:
 
     def field() -> Iterator[Entry]:
         yield Derived(name("field"), "equations of motion f(z, u)", canonical_matrix(system.field),
-                      "kalman.analysis.faxen.swimmer_system / ControlSystem.field")  # fmt: skip
+                      "kalman.systems.faxen.swimmer_system / ControlSystem.field")  # fmt: skip
 
     def jacobians() -> Iterator[Entry]:
         yield Derived(

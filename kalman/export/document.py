@@ -20,7 +20,7 @@ r"""The standalone LaTeX document of ``kalman latex``: derivations, claims, figu
 Formulas are printed in the paper's style (:mod:`kalman.export.paper_style`),
 each read back with :func:`parse_printed`; record titles are typeset as
 mathematics.  Everything taken from text fields is escaped (:func:`tex_escape`,
-:mod:`kalman.export.tex_text`).  A
+:mod:`kalman.latex.tex_text`).  A
 printed formula is typeset only if :func:`is_safe_math` accepts it (known
 commands and environments, balanced groups); otherwise its source is shown
 as text, so the document always compiles.  The text is a function of its
@@ -41,10 +41,12 @@ import sympy as sp
 from kalman.errors import KalmanError
 from kalman.export.derive import Derived, Entry, Skipped
 from kalman.export.errata import errata_section
-from kalman.export.latex import LatexParseError, Notation, parse_printed
 from kalman.export.paper_style import math_title, paper_latex, reads_back, to_paper_latex
-from kalman.export.tex_text import breakable, code, fitted, is_safe_math, tex_escape, tex_label
 from kalman.export.texlayout import LINE_WIDTH, break_lines, display_lines, estimated_width, joined
+from kalman.latex.notation import Notation
+from kalman.latex.parser import parse_printed
+from kalman.latex.tex_text import breakable, code, fitted, is_safe_math, tex_escape, tex_label
+from kalman.latex.tokens import LatexParseError
 
 __all__ = [
     "DisplayedEquation",

@@ -16,9 +16,10 @@ from collections.abc import Mapping, Sequence
 import sympy as sp
 
 from kalman.errors import KalmanError
-from kalman.export.latex import Notation, parse_printed
 from kalman.export.paper_style import to_paper_latex
-from kalman.export.tex_text import breakable, fitted, tex_escape, tex_label
+from kalman.latex.notation import Notation
+from kalman.latex.parser import parse_printed
+from kalman.latex.tex_text import breakable, fitted, tex_escape, tex_label
 
 __all__ = ["corrected_formula", "errata_section"]
 

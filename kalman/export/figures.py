@@ -81,7 +81,7 @@ class ProgressBar:
         self._done = 0
 
     def __call__(self, done: int, total: int) -> None:
-        from kalman.numerics.tasks import progress_bar
+        from kalman.runtime.tasks import progress_bar
 
         total = max(int(total), 1)
         done = min(max(int(done), 0), total)
@@ -137,7 +137,7 @@ def write_figures(
         for the figure ``name`` (default: a :class:`ProgressBar` on stderr).
     scheduler : str, optional
         ``"local"`` or ``"tcp://HOST:PORT"``: compute each figure's data as one
-        Dask task (:func:`kalman.numerics.tasks.run_tasks`) and draw here; the
+        Dask task (:func:`kalman.runtime.tasks.run_tasks`) and draw here; the
         data, and so the files, are those of an in-process run.
 
     Returns
@@ -162,7 +162,7 @@ def write_figures(
         if scheduler is None:
             computed = None
         else:
-            from kalman.numerics.tasks import run_tasks
+            from kalman.runtime.tasks import run_tasks
 
             computed = run_tasks(_compute, specs, scheduler=scheduler, description="figures")
         for k, spec in enumerate(specs):

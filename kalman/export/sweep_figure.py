@@ -1,6 +1,6 @@
 """Drawing a sweep's table: heat maps or lines, one panel per facet value and output.
 
-The figure plots exactly the numbers of the table (:class:`kalman.numerics.sweep.SweepResult`);
+The figure plots exactly the numbers of the table (:class:`kalman.runtime.sweep.SweepResult`);
 text cells (a status) and ``NaN`` are left blank.  Writing is atomic and the
 PNG carries no date or version, so two runs give the same file.
 """
@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from kalman.numerics.sweep import SweepResult
+from kalman.runtime.sweep import SweepResult
 
 __all__ = ["draw_sweep", "write_sweep_figure"]
 

@@ -7,8 +7,8 @@ it defines exactly one of
 
 * ``SYSTEM``: a :class:`kalman.systems.system.ControlSystem` (any number of states,
   controls and parameters), or
-* ``FLOW``: a :class:`kalman.analysis.faxen.Flow`, turned into the spheroidal swimmer
-  in that flow by :func:`kalman.analysis.faxen.swimmer_system` (states ``x, y,
+* ``FLOW``: a :class:`kalman.systems.faxen.Flow`, turned into the spheroidal swimmer
+  in that flow by :func:`kalman.systems.faxen.swimmer_system` (states ``x, y,
   theta``, shape parameter ``E``).
 
 and, optionally, ``LABEL``: the prefix of every record name (letters, digits
@@ -37,8 +37,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from kalman.analysis.faxen import Flow, swimmer_system
 from kalman.errors import KalmanError, ModelError
+from kalman.systems.faxen import Flow, swimmer_system
 from kalman.systems.system import ControlSystem
 
 __all__ = ["RUN_SECONDS", "ModelFile", "load_model_file"]
@@ -176,7 +176,7 @@ def load_model_file(path: str | Path, *, budget_seconds: float | None = None) ->
     else:
         if not isinstance(value, Flow):
             raise ModelError(
-                f"model: FLOW in {path.name} must be a kalman.analysis.faxen.Flow, got {type(value).__name__}"
+                f"model: FLOW in {path.name} must be a kalman.systems.faxen.Flow, got {type(value).__name__}"
             )
         try:
             system = swimmer_system(value)

@@ -1,6 +1,6 @@
 """Canonical models, shared by tests, documentation and the claims registry.
 
-Every model here is built by the general machinery (:mod:`kalman.analysis.faxen`),
+Every model here is built by the general machinery (:mod:`kalman.systems.faxen`),
 never typed in by hand.
 """
 
@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from functools import cache
 
-from kalman.analysis.faxen import (
+from kalman.errors import FlowError
+from kalman.systems.faxen import (
     Flow,
     extensional_flow,
     poiseuille_flow,
@@ -16,7 +17,6 @@ from kalman.analysis.faxen import (
     shear_flow,
     swimmer_system,
 )
-from kalman.errors import FlowError
 from kalman.systems.system import ControlSystem
 
 __all__ = ["BUILTIN_FLOWS", "clear_cache", "swimmer_in_flow", "swimmer_in_shear"]
@@ -35,7 +35,7 @@ def swimmer_in_flow(flow: Flow | str) -> ControlSystem:
     Parameters
     ----------
     flow : Flow or str
-        A :class:`~kalman.analysis.faxen.Flow`, or the name of a built-in
+        A :class:`~kalman.systems.faxen.Flow`, or the name of a built-in
         flow (one of :data:`BUILTIN_FLOWS`: ``shear``, ``poiseuille``,
         ``extension``, ``rotation``).
     """

@@ -2,7 +2,7 @@
 
 A :class:`ControlSystem` is the one representation every other module works
 with: the paper's swimmer (eq. (2), ``eq:motion``) is one instance, built by
-:func:`kalman.analysis.faxen.swimmer_system`; a user's own system is another.
+:func:`kalman.systems.faxen.swimmer_system`; a user's own system is another.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from numbers import Real
 import sympy as sp
 
 from kalman.errors import ModelError, NotControlAffineError, ParameterError
-from kalman.export.latex import latex_display
+from kalman.latex.printer import latex_display
 
 __all__ = ["ControlAffineSplit", "ControlSystem", "numeric_parameter"]
 

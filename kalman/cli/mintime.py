@@ -1,0 +1,81 @@
+"""The ``kalman mintime`` command: a minimum-time problem from a TOML file, solved and certified."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+__all__ = ["add_mintime_parser", "run_mintime_command"]
+
+
+def add_mintime_parser(sub, run) -> None:
+    """Register ``kalman mintime`` on the subparsers ``sub``, calling ``run(args)``."""
+    mintime = sub.add_parser(
+        "mintime", help="solve a minimum-time problem file, with its certificate"
+    )
+    mintime.add_argument("file", help="PROBLEM.toml (format in kalman/mintime/problem_file.py)")
+    mintime.add_argument(
+        "--json", metavar="FILE", help="also write the answer as JSON (- for stdout)"
+    )
+    mintime.add_argument(
+        "--budget", type=float, metavar="SECONDS", help="time allowed for running the model file"
+    )
+    mintime.set_defaults(run=run)
+
+
+def _arc_text(arc) -> str:
+    """``kind for duration (u = ...)``: the bound, the constant singular value, or its law."""
+    if math.isfinite(arc.control):
+        law = f"u = {arc.control:.12g}"
+    elif arc.costate is not None:
+        law = "u = u_s(z, p), costate form"
+    else:
+        law = "u = u_s(z), state feedback"
+    return f"{arc.kind} for {arc.duration:.12g} ({law})"
+
+
+def run_mintime_command(args: argparse.Namespace, *, budget: float | None, destination) -> int:
+    """``kalman mintime``: solve ``args.file``; print the answer, optionally write ``--json``.
+
+    Exit status 0 with a certified Pontryagin extremal, 1 when the search ends
+    without one (no arc sequence reaches the target, or none passes the
+    certificate: the message says which), 2 for bad input.
+    """
+    from kalman.claims.report import same_file
+    from kalman.errors import KalmanError
+    from kalman.mintime.problem_file import load_problem_file, solution_record
+    from kalman.mintime.search import solve_min_time
+    from kalman.mintime.solution import InfeasibleError, UncertifiedError
+
+    loaded = load_problem_file(args.file, budget_seconds=budget)
+    if args.json and args.json != "-":
+        for read in loaded.inputs:
+            if same_file(args.json, read):
+                raise KalmanError(
+                    f"--json: {args.json} is an input ({read.name}); give another file"
+                )
+    out = destination(args.json, "--json") if args.json else None
+    problem = loaded.problem
+    try:
+        solution = solve_min_time(problem, loaded.options)
+    except (InfeasibleError, UncertifiedError) as exc:
+        print(f"kalman: no certified answer: {exc}", file=sys.stderr)
+        return 1
+    local = solution.second_order
+    lines = [
+        f"problem {loaded.name}: system {problem.system.name} ({loaded.model})",
+        f"T = {solution.T:.15g}",
+        "arcs:",
+        *(f"  {_arc_text(a)}" for a in solution.arcs),
+        str(solution.certificate),
+        f"optimality: {solution.optimality}",
+        f"second order: {local.summary()}",
+        f"search: {solution.coverage.summary()}",
+    ]
+    if out is not None:
+        out.write(json.dumps(solution_record(solution), indent=2, sort_keys=True) + "\n")
+    if out is None or args.json != "-":
+        print("\n".join(lines))
+    return 0

@@ -1,0 +1,77 @@
+"""The ``kalman sweep`` command: a declared sweep from a TOML file to a CSV table and a figure."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+from pathlib import Path
+
+from kalman.errors import KalmanError
+
+__all__ = ["run_sweep_command", "shipped_sweeps"]
+
+
+class UsageError(KalmanError):
+    """Bad usage of ``kalman sweep`` (one line, exit 2)."""
+
+
+def _sweep_file(name: str, paper) -> Path:
+    """``name`` as a path, or the paper's shipped sweep of that file name."""
+    path = Path(name)
+    if path.is_file():
+        return path
+    shipped = shipped_sweeps(paper)
+    stem = path.name if path.suffix == ".toml" else f"{path.name}.toml"
+    if stem in shipped:
+        return shipped[stem]
+    known = ", ".join(sorted(shipped)) or "none"
+    raise UsageError(f"no such sweep file {name} (shipped sweeps: {known})")
+
+
+def shipped_sweeps(paper) -> dict[str, Path]:
+    """The sweep files a paper ships in its ``sweeps`` subpackage, by file name."""
+    from importlib.resources import files
+
+    if paper is None:
+        return {}
+    try:
+        folder = files(f"{paper.package}.sweeps")
+    except ModuleNotFoundError:
+        return {}
+    return {p.name: Path(str(p)) for p in folder.iterdir() if p.name.endswith(".toml")}
+
+
+def run_sweep_command(
+    args: argparse.Namespace,
+    *,
+    paper: object,
+    scheduler: str | None,
+    out_folder: Callable[[str], Path],
+    report_workers: Callable[[tuple[str, ...]], None],
+) -> int:
+    """``kalman sweep``: run the sweep ``args.file`` and write its CSV and figure into ``args.out``."""
+    from kalman.claims.report import write_atomically
+    from kalman.runtime.sweep import load_sweep, render_csv, run_sweep, sweep_points
+
+    if args.list:
+        for name, path in sorted(shipped_sweeps().items()):
+            spec = load_sweep(path)
+            print(f"{name}  {len(sweep_points(spec))} points  {spec.title}")
+        return 0
+    if not args.file:
+        raise UsageError("sweep: give a sweep file FILE.toml (or --list)")
+    spec = load_sweep(_sweep_file(args.file, paper))
+    out = out_folder(args.out)
+    try:
+        from kalman.export.sweep_figure import write_sweep_figure
+    except ImportError:
+        raise UsageError("sweep figures need matplotlib: pip install 'kalman[plot]'") from None
+    result = run_sweep(spec, scheduler=scheduler)
+    out.mkdir(parents=True, exist_ok=True)
+    write_atomically(out / f"{spec.name}.csv", render_csv(result))
+    write_sweep_figure(result, out / f"{spec.name}.png")
+    print(f"wrote {spec.name}.csv ({len(result.rows)} points) and {spec.name}.png "
+          f"to {out.as_posix()}/")  # fmt: skip
+    if scheduler is not None:
+        report_workers(result.workers)
+    return 0

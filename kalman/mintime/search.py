@@ -1,0 +1,455 @@
+"""Minimum-time control (``eq:ocp``) by arc sequences, exact shooting and a certificate.
+
+By the maximum principle the optimal control of a single-input
+control-affine system is a concatenation of bang arcs at ``u_min``/``u_max``
+and singular arcs (``bangarc``), on which the control is the singular control
+in state-feedback form (:func:`kalman.analysis.singular.singular_feedback`).
+:func:`solve_min_time` parameterises the
+control by an *arc sequence* (e.g. ``("max", "singular", "min")``) and the
+arc durations, and for every sequence up to a length:
+
+1. from several seeded starting durations, solves the terminal conditions
+   for the durations (damped Gauss--Newton, minimum-norm steps, durations at
+   zero held there while the step points below it);
+2. estimates the multipliers from ``1 = lambda^T dz(T)/dtau`` (the first-order
+   condition of ``min sum(tau)``) and the initial costate
+   ``p(0) = Phi(T, 0)^T p(T)``;
+3. solves the Pontryagin boundary-value problem for ``(p(0), tau)`` with a
+   Levenberg--Marquardt/Newton iteration: terminal conditions,
+   transversality ``p_k(T) = 0`` for free final states, ``H(0) = 1`` (the
+   normal scaling ``p0 = -1`` of ``H = p0 + p . f = 0``), ``H1 = 0`` at every
+   switch and at the ends of singular arcs.  The Jacobian is exact: the
+   arc-end state-costate derivative with respect to a duration is the
+   Hamiltonian field at the arc end, transported along the later arcs by
+   their transition matrices (:mod:`kalman.mintime.propagators.arcs`);
+4. where a singular arc's control leaves the bounds at one of its ends, solves
+   the sequence with the violated bound's arc inserted there
+   (:mod:`kalman.mintime.saturation`);
+5. merges the extremals found, certifies them (:func:`kalman.mintime.certificate.certify`:
+   the necessary conditions, i.e. a Pontryagin extremal) in increasing final
+   time, and returns the fastest certified one, with the other local
+   extremals as runners-up and a record of the search;
+6. where the arcs are integrated numerically, a coarse direct transcription
+   (:mod:`kalman.mintime.global_step`, the global step) first seeds the
+   search with the arc structure of its control, and afterwards its ``T`` is
+   compared with the answer: :attr:`MinTimeSolution.optimality` says whether
+   a faster control was found (then the answer is *not* the global optimum).
+
+All starts of all sequences run as one NumPy batch (shorter sequences are
+padded with empty arcs); extremals with an arc shorter than ``1e-4 T`` are
+re-solved without it and merged with the shorter sequence when ``T`` is the
+same.  For the swimmer of eq. (2) every arc is propagated in closed form
+(:mod:`kalman.analysis.jeffery`): a Figure-3 solve (45 sequences, 270 starts,
+certificates) takes a few hundredths of a second.  :func:`solve_family`
+(:mod:`kalman.mintime.families`) solves a parameter sweep with continuation
+(each member re-searched from the optima of the others).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+from kalman.codegen.hamiltonian import symbolic_hamiltonian
+from kalman.errors import KalmanError, ParameterError
+from kalman.mintime.angle_readings import other_readings
+from kalman.mintime.certificate import certify
+from kalman.mintime.global_step import (
+    Transcription,
+    arcs_from_transcription,
+    interior_control,
+    transcribe_min_time,
+)
+from kalman.mintime.problem import MinTimeProblem
+from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
+from kalman.mintime.propagators.integrated_arcs import IntegratedArcs
+from kalman.mintime.saturation import saturated_extremals
+from kalman.mintime.second_order import second_order_check
+from kalman.mintime.shooting import (
+    _arc_start_costates,
+    _arcs,
+    _batch_of,
+    _extremals,
+    _feasible,
+    _key,
+    _keys,
+    _merge_short_arcs,
+    _Shooting,
+    _time_scale,
+    arc_sequences,
+)
+from kalman.mintime.solution import (
+    Candidate,
+    InfeasibleError,
+    MinTimeSolution,
+    SearchCoverage,
+    SearchOptions,
+    SequenceCoverage,
+    UncertifiedError,
+    sample_trajectory,
+)
+
+__all__ = ["solve_min_time"]
+
+
+#: an extremal slower than the transcription by more than ``GLOBAL_GAP / N`` (relative)
+#: is not the global optimum (the transcription's own error in ``T`` is ``O(1/N)``)
+GLOBAL_GAP = 2.0
+
+
+def _optimality(T: float, transcription: Transcription | None) -> str:
+    """What is known about the optimality of the returned extremal, from this run."""
+    extremal = "Pontryagin extremal (necessary conditions checked)"
+    if transcription is None:
+        return f"{extremal}, fastest among the arc sequences searched; no global step was run"
+    if not transcription.success:
+        return (
+            f"{extremal}, fastest among the arc sequences searched; the global step found no "
+            f"feasible point ({transcription.summary()})"
+        )
+    gap = (T - transcription.T) / transcription.T
+    allowed = GLOBAL_GAP / transcription.N
+    if gap > allowed:
+        return (
+            f"NOT the global optimum: the direct transcription (N = {transcription.N}) reached "
+            f"T = {transcription.T:.6g}, {gap:.1%} faster than this extremal (T = {T:.6g}), "
+            f"beyond its discretisation allowance of {allowed:.1%}"
+        )
+    if gap > 0:
+        return (
+            f"{extremal}; the direct transcription (N = {transcription.N}) reached "
+            f"T = {transcription.T:.6g}, {gap:.2%} below this extremal but within its "
+            f"discretisation allowance of {allowed:.1%}: no evidence of a faster control"
+        )
+    return (
+        f"{extremal}, and no faster control was found by the direct transcription "
+        f"(N = {transcription.N}: T = {transcription.T:.6g}, {-gap:+.2%} relative to this "
+        f"extremal, allowance {allowed:.1%})"
+    )
+
+
+#: factor between the time scales of successive search passes, and how many passes at most
+ESCALATION = 5.0
+PASSES = 4
+
+
+def _unanswered(order: int | None, transcription: Transcription | None, singular: bool) -> str:
+    """What a run without a certified answer still computed: the order, the global step."""
+    chatter = ""
+    if order is not None and order >= 2 and singular:
+        chatter = (
+            f"; the singular arcs are of order {order}, so an optimum that joins them to "
+            "bang arcs chatters (Fuller), which no finite bang/singular sequence represents"
+        )
+    if transcription is None:
+        return f"{chatter}; no global step was run"
+    return f"{chatter}; global step: {transcription.summary()} (approximate, not certified)"
+
+
+def solve_min_time(
+    problem: MinTimeProblem, options: SearchOptions | None = None
+) -> MinTimeSolution:
+    """Solve ``eq:ocp`` over the bang/singular arc sequences (``bangarc``) up to a length.
+
+    The starts spread the final time over ``[0.6, 3]`` times a time scale
+    (``options.time_scale``, or the distance to the target over the drift
+    speed).  When no start ends in an extremal, the search is run again
+    with the time scale multiplied by :data:`ESCALATION`, up to
+    :data:`PASSES` passes (and within ``t_max``): a target that is reached
+    only by a long detour is found too, and an error says which final times
+    the starts covered.
+
+    Parameters
+    ----------
+    problem : MinTimeProblem
+    options : SearchOptions, optional
+
+    Returns
+    -------
+    MinTimeSolution
+        The fastest extremal passing its certificate.
+
+    Raises
+    ------
+    InfeasibleError
+        No start of any pass ends in an extremal (within ``t_max``).
+    UncertifiedError
+        Extremals were found but none passes the certificate.
+    """
+    if not isinstance(problem, MinTimeProblem):
+        raise ParameterError(f"problem: must be a MinTimeProblem, got {type(problem).__name__}")
+    options = (SearchOptions() if options is None else options).resolved(problem)
+    started = time.perf_counter()
+    prop = propagator_for(problem.system, problem.parameters, problem.bounds)
+    scale = _time_scale(problem, _Shooting(problem, prop), options)
+    first: InfeasibleError | None = None
+    for k in range(PASSES if options.time_scale is None else 1):
+        try:
+            return _search(problem, dataclasses.replace(options, time_scale=scale), started)
+        except InfeasibleError as exc:  # extremals failing the certificate are not retried
+            first = first or exc
+            low = 0.6 * scale / ESCALATION**k
+            covered = f"starts spread over T in [{low:.3g}, {3 * scale:.3g}]"
+            if problem.t_max is not None and 3 * scale >= problem.t_max:
+                break  # the starts already reach t_max
+            scale *= ESCALATION
+    passes = "1 pass" if k == 0 else f"{k + 1} passes"
+    first.args = (f"{first} ({passes}, {covered})",)  # the same error, its attributes kept
+    raise first
+
+
+def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> MinTimeSolution:
+    """One pass of :func:`solve_min_time` at the time scale ``options.time_scale``."""
+    prop = propagator_for(problem.system, problem.parameters, problem.bounds)
+    shooting = _Shooting(problem, prop)
+    num = prop.numerics
+    constant = num.singular_value
+    admissible = constant is None or problem.u_min <= constant <= problem.u_max
+    allow_singular = (
+        options.singular_arcs
+        and admissible
+        and (num.singular_feedback is not None or num.singular_costate_feedback is not None)
+    )
+    sequences = arc_sequences(options.max_arcs, allow_singular)
+    closed_form = not isinstance(prop, IntegratedArcs)
+    run_global = options.global_step == "on" or (options.global_step == "auto" and not closed_form)
+    scale = _time_scale(problem, shooting, options)
+    transcription = None
+    seeds = options.seeds
+    seed_proxy, transcribed = None, 0
+    if run_global:
+        transcription = transcribe_min_time(problem, options.global_intervals, scale)
+        readings = {
+            arcs_from_transcription(problem, transcription, allow_singular),
+            arcs_from_transcription(problem, transcription, split=True),
+        }  # a control between the bounds: a singular arc, or a switch inside the interval
+        found_seeds = sorted((r for r in readings if r), key=lambda r: [a.kind for a in r])
+        if found_seeds:
+            seeds, transcribed = (*seeds, *found_seeds), len(found_seeds)
+            seed_proxy = interior_control(problem, transcription)
+    for s in seeds:
+        kinds = tuple(a.kind for a in s)
+        if "singular" in kinds and not allow_singular:
+            raise ParameterError(f"seeds: singular arcs are not searched for {problem.system.name}")
+        if kinds not in sequences:
+            sequences = (*sequences, kinds)
+    index_of = {s: i for i, s in enumerate(sequences)}
+    rng = np.random.default_rng(options.seed)
+    singular_value = num.singular_value if num.singular_value is not None else math.nan
+    K = options.starts
+    totals = scale * np.geomspace(0.6, 3.0, K) if K > 1 else np.array([scale])
+    members, durations = [], []
+    for i, kinds in enumerate(sequences):
+        if len(kinds) > options.max_arcs:
+            continue  # a seed's sequence: only its seed is started
+        fractions = rng.dirichlet(np.ones(len(kinds)), size=K)
+        for j in range(K):
+            members.append(i)
+            durations.append(totals[j] * fractions[j])
+    for s in seeds:
+        members.append(index_of[tuple(a.kind for a in s)])
+        durations.append(np.array([a.duration for a in s]))
+    proxies = None
+    if num.singular_costate_feedback is not None:
+        # costate form: singular arcs reach the target under constant stand-ins
+        # spread over the bounds (the global step's seed: its mean singular control)
+        spread = problem.u_min + (np.arange(K) + 0.5) / K * (problem.u_max - problem.u_min)
+        proxies = [float(spread[j % K]) for j in range(len(members) - len(seeds))]
+        proxies += [0.0 for _ in seeds]
+        if seed_proxy is not None:  # the transcription's seeds are the last ones
+            proxies[len(proxies) - transcribed :] = [seed_proxy] * transcribed
+    width = max(len(s) for s in sequences)
+    batch = _batch_of(problem, sequences, members, durations, width, singular_value, proxies)
+    per_sequence = {i: [0, 0, 0] for i in range(len(sequences))}
+    for i in members:
+        per_sequence[i][0] += 1
+    # stage 1: reach the target; equal feasible points are solved once
+    tau, feasible = _feasible(shooting, batch)
+    weight: dict[tuple, list[int]] = {}
+    reached = np.flatnonzero(feasible)
+    for b, key in zip(
+        reached.tolist(), _keys(batch.sequence[reached], tau[reached], batch.L[reached])
+    ):
+        per_sequence[key[0]][1] += 1
+        weight.setdefault(key, []).append(b)
+    entries = []
+    if weight:
+        reps = np.array([group[0] for group in weight.values()])
+        counts = [len(group) for group in weight.values()]
+        sub = batch.take(reps)
+        sub.tau = tau[reps]
+        q, tau_x, res, ok = _extremals(shooting, sub, None, 1e-13)
+        for j in np.flatnonzero(ok):
+            i = int(sub.sequence[j])
+            per_sequence[i][2] += counts[j]
+            entries.append(
+                {
+                    "sequence": i,
+                    "tau": tau_x[j, : sub.L[j]].copy(),
+                    "q": q[j].copy(),
+                    "residual": float(res[j]),
+                    "starts": counts[j],
+                }
+            )
+    entries = _merge_short_arcs(shooting, entries, sequences, index_of, width, singular_value)
+    # a singular arc whose control leaves the bounds at an end: the bound's arc inserted there
+    sequences, inserted, attempts = saturated_extremals(
+        shooting, entries, sequences, singular_value
+    )
+    for i, count in attempts.items():
+        per_sequence.setdefault(i, [0, 0, 0])[0] += count
+    for entry in inserted:
+        per_sequence[entry["sequence"]][1] += 1
+        per_sequence[entry["sequence"]][2] += 1
+    entries += inserted
+    found: dict[tuple, dict] = {}
+    for entry in entries:
+        key = _key(entry["sequence"], entry["tau"])
+        if key in found:
+            found[key]["starts"] += entry["starts"]
+            if entry["residual"] < found[key]["residual"]:
+                found[key].update({k: entry[k] for k in ("tau", "q", "residual")})
+        else:
+            found[key] = dict(entry)
+    ordered = sorted(found.values(), key=lambda e: (float(np.sum(e["tau"])), e["sequence"]))
+    candidates = []
+    best = None
+    certified = 0
+    unintegrable = 0
+    for entry in ordered:
+        kinds = sequences[entry["sequence"]]
+        need = best is None or len(candidates) < options.runners_up
+        try:  # alone, an arc may fail where its batch did not (other steps): not certifiable
+            costates = _arc_start_costates(shooting, kinds, entry["tau"], entry["q"])
+            arcs = _arcs(problem, kinds, entry["tau"], singular_value, costates)
+            cert = (
+                certify(
+                    problem,
+                    arcs,
+                    samples_per_arc=options.samples_per_arc,
+                    independent=options.independent_check,
+                )
+                if need
+                else None
+            )
+        except KalmanError:
+            unintegrable += 1
+            continue
+        T = float(sum(a.duration for a in arcs))
+        if cert is not None and cert.passed:
+            certified += 1
+        candidate = Candidate(kinds, arcs, T, entry["residual"], entry["starts"], cert)
+        if best is None and cert is not None and cert.passed:
+            best = (candidate, entry)
+        else:
+            candidates.append(candidate)
+    distinct_per = {}
+    best_per = {}
+    for entry in found.values():
+        i = entry["sequence"]
+        distinct_per[i] = distinct_per.get(i, 0) + 1
+        T = float(np.sum(entry["tau"]))
+        best_per[i] = min(best_per.get(i, math.inf), T)
+    coverage = SearchCoverage(
+        max_arcs=options.max_arcs,
+        starts_per_sequence=options.starts,
+        sequences=tuple(
+            SequenceCoverage(
+                kinds=sequences[i],
+                starts=c[0],
+                feasible=c[1],
+                extremals=c[2],
+                distinct=distinct_per.get(i, 0),
+                best_T=best_per.get(i),
+            )
+            for i, c in per_sequence.items()
+        ),
+        attempts=sum(c[0] for c in per_sequence.values()),
+        feasible=sum(c[1] for c in per_sequence.values()),
+        extremals=sum(c[2] for c in per_sequence.values()),
+        distinct=len(found),
+        certified=certified,
+        singular_arcs=(
+            num.singular_note
+            if allow_singular
+            else "no singular arcs searched"
+            + (
+                ""
+                if admissible
+                else f": the singular control u_s = {constant:g} is outside "
+                f"[u_min, u_max] = [{problem.u_min:g}, {problem.u_max:g}]"
+            )
+        ),
+        propagation="closed form" if isinstance(prop, ShearSwimmerArcs) else "integrated",
+        time_scale=scale,
+        seeds=len(seeds),
+        global_step="not run" if transcription is None else transcription.summary(),
+    )
+    if best is None:
+        order = symbolic_hamiltonian(problem.system).feedback.order
+        if not found:
+            limit = "" if problem.t_max is None else f" within t_max = {problem.t_max:g}"
+            what = (
+                f"no start of the search reached it{limit} ({len(sequences)} arc sequences "
+                f"of length <= {options.max_arcs})"
+                if coverage.feasible == 0
+                else f"no extremal of the arc sequences of length <= {options.max_arcs} converged"
+                f"{limit} ({coverage.feasible} of {coverage.attempts} starts reached the target)"
+            )
+            raise InfeasibleError(
+                f"target: {what}" + _unanswered(order, transcription, allow_singular)
+            )
+        if not candidates:
+            raise UncertifiedError(
+                f"target: {len(found)} extremals found, none could be integrated alone for "
+                "its certificate" + _unanswered(order, transcription, allow_singular),
+                order=order,
+                global_T=transcription.T
+                if transcription is not None and transcription.success
+                else None,
+            )
+        first = candidates[0]
+        failed = ", ".join(c.name for c in first.certificate.failed()) if first.certificate else ""
+        global_T = transcription.T if transcription is not None and transcription.success else None
+        raise UncertifiedError(
+            f"target: {len(found)} extremals found, none passes the certificate "
+            f"(fastest T = {first.T:.12g} fails: {failed})"
+            + _unanswered(order, transcription, allow_singular),
+            order=order,
+            fastest_T=first.T,
+            global_T=global_T,
+            candidates=tuple(candidates),
+        )
+    winner, entry = best
+    local = second_order_check(
+        problem, winner.arcs, winner.certificate.costate_initial, normal=winner.certificate.normal
+    )
+    trajectory_end = sample_trajectory(problem, winner.arcs, 2).final()
+    solution = MinTimeSolution(
+        problem=problem,
+        T=winner.T,
+        arcs=winner.arcs,
+        final_state=dict(zip(problem.state_names, (float(v) for v in trajectory_end))),
+        certificate=winner.certificate,
+        runners_up=tuple(candidates[: options.runners_up]),
+        coverage=coverage,
+        costate_initial=entry["q"],
+        optimality=f"{_optimality(winner.T, transcription)}; locally: {local.scope}"
+        + (
+            f"; {unintegrable} extremal(s) of the search could not be integrated alone and "
+            "were not certified"
+            if unintegrable
+            else ""
+        ),
+        transcription=transcription,
+        second_order=local,
+        wall_time=time.perf_counter() - started,
+    )
+    if not (options.other_readings and problem.angles):
+        return solution
+    alone = dataclasses.replace(options, other_readings=False)
+    readings = other_readings(problem, solution, lambda other: solve_min_time(other, alone))
+    return dataclasses.replace(solution, readings=readings, wall_time=time.perf_counter() - started)

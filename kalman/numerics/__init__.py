@@ -1,1 +1,0 @@
-"""Numerics: generated code, simulation, noise, arcs, minimum time and its certificate."""

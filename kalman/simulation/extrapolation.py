@@ -1,0 +1,217 @@
+"""A Gragg--Bulirsch--Stoer extrapolation integrator written on mpmath: :func:`simulate_mpmath`.
+
+It is the independent, high-precision reference for
+:func:`kalman.simulation.simulate.simulate` (SciPy): the two share nothing
+beyond the symbolic field and the input checks of
+:mod:`kalman.simulation.trajectory`.  Like SciPy's, it integrates segment by
+segment between control discontinuities.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from itertools import pairwise
+
+import mpmath
+import numpy as np
+
+from kalman.errors import KalmanError, ModelError, ParameterError
+from kalman.simulation.controls import Control, controls_for
+from kalman.simulation.trajectory import (
+    Trajectory,
+    check_output_size,
+    checked_system,
+    initial_state,
+    lambdified_field,
+    output_times,
+    segment_ends,
+    split_outputs,
+    time_span,
+)
+from kalman.systems.system import ControlSystem
+
+__all__ = ["GUARD_DIGITS", "MAX_COLUMNS", "MAX_DPS", "simulate_mpmath"]
+
+#: Largest number of columns of the extrapolation table in :func:`simulate_mpmath`.
+MAX_COLUMNS = 12
+
+#: Extra decimal digits carried internally by :func:`simulate_mpmath`.
+GUARD_DIGITS = 10
+
+#: Largest ``dps`` accepted by :func:`simulate_mpmath` (the cost grows faster than ``dps**2``).
+MAX_DPS = 1000
+
+
+def _extrapolated_step(
+    rate: Callable[[mpmath.mpf, list], list],
+    t: mpmath.mpf,
+    z: list,
+    f0: list,
+    H: mpmath.mpf,
+    tol: mpmath.mpf,
+) -> tuple[list | None, int]:
+    """One Gragg--Bulirsch--Stoer step of length ``H`` from ``(t, z)``.
+
+    The modified midpoint rule with ``n_j = 2 j`` substeps and Gragg's
+    smoothing has an error expansion in even powers of ``H / n_j``; the
+    Aitken--Neville table extrapolates it to ``h -> 0``.  Returns the most
+    extrapolated value and its column once two successive diagonal entries
+    agree to ``tol`` (relative to ``1 + |z|``), else ``(None, MAX_COLUMNS)``.
+    """
+    rows: list[list[list]] = []
+    for j in range(1, MAX_COLUMNS + 1):
+        n = 2 * j
+        h = H / n
+        previous = z
+        current = [a + h * b for a, b in zip(z, f0, strict=True)]
+        for m in range(1, n):
+            slope = rate(t + m * h, current)
+            advanced = [a + 2 * h * b for a, b in zip(previous, slope, strict=True)]
+            previous, current = current, advanced
+        slope = rate(t + H, current)
+        row = [[(a + b + h * c) / 2 for a, b, c in zip(current, previous, slope, strict=True)]]
+        for k in range(1, j):
+            factor = (mpmath.mpf(n) / (n - 2 * k)) ** 2 - 1
+            pairs = zip(row[k - 1], rows[-1][k - 1], strict=True)
+            row.append([a + (a - b) / factor for a, b in pairs])
+        rows.append(row)
+        if j >= 2:
+            error = max(abs(a - b) / (1 + abs(a)) for a, b in zip(row[-1], row[-2], strict=True))
+            if error <= tol:
+                return row[-1], j
+    return None, MAX_COLUMNS
+
+
+def _integrate_segment_mp(
+    rate: Callable[[mpmath.mpf, list], list],
+    a: mpmath.mpf,
+    z: list,
+    stops: list,
+    tol: mpmath.mpf,
+    step: mpmath.mpf,
+) -> tuple[list[list], mpmath.mpf]:
+    """States at each of ``stops`` (increasing, the last is the segment end); also the next step."""
+    t, out = a, []
+    smallest = (stops[-1] - a) * mpmath.mpf(2) ** (-mpmath.mp.prec // 2)
+    for stop in stops:
+        while t < stop:
+            h = min(step, stop - t)
+            new, column = _extrapolated_step(rate, t, z, rate(t, z), h, tol)
+            if new is None:
+                step = h / 2
+                if step < smallest:
+                    raise KalmanError(f"simulate_mpmath: step size underflow at t = {t}")
+                continue
+            t = stop if h == stop - t else t + h
+            z = new
+            if column <= MAX_COLUMNS // 2:
+                step = max(step, 2 * h)
+            elif column >= MAX_COLUMNS - 2:
+                step = h * mpmath.mpf("0.6")
+        out.append(z)
+    return out, step
+
+
+def _segment_rate(
+    raw: Callable,
+    controls: tuple[Control, ...],
+    p: list,
+    a: mpmath.mpf,
+    b: mpmath.mpf,
+) -> Callable[[mpmath.mpf, list], list]:
+    """``z -> f(t, z, u(t))`` with ``u`` taken from the interior of ``[a, b]``."""
+    scale = max(abs(a), abs(b), b - a)
+    nudge = min((b - a) / 4, scale * mpmath.mpf(2) ** (8 - mpmath.mp.prec))
+    lo, hi = a + nudge, b - nudge
+    midpoint = (a + b) / 2
+    for c in controls:
+        try:
+            mpmath.mpf(c(midpoint))
+        except (TypeError, AttributeError, ValueError):
+            raise ModelError(
+                "control: must accept an mpmath.mpf time for simulate_mpmath "
+                "(use mpmath functions in SmoothControl)"
+            ) from None
+
+    def rate(t: mpmath.mpf, z: list) -> list:
+        inside = min(max(t, lo), hi)
+        return raw(t, z, [mpmath.mpf(c(inside)) for c in controls], p)
+
+    return rate
+
+
+def simulate_mpmath(
+    system: ControlSystem,
+    control: object,
+    z0: Sequence[float],
+    t_span: tuple[float, float],
+    parameters: Mapping[str, float],
+    *,
+    dps: int = 30,
+    t_eval: Sequence[float] | np.ndarray | None = None,
+) -> Trajectory:
+    """Integrate ``dz/dt = f(z, u(t))`` in ``dps``-digit arithmetic with mpmath.
+
+    An adaptive Gragg--Bulirsch--Stoer extrapolation (modified midpoint rule,
+    step sequence ``2, 4, 6, ...``, up to :data:`MAX_COLUMNS` columns) is run
+    with :data:`GUARD_DIGITS` extra digits; a step is accepted when the last two
+    extrapolants agree to ``10**-(dps + 3)`` and halved otherwise.  The scheme
+    shares nothing with :func:`simulate` beyond the symbolic field.
+
+    Parameters
+    ----------
+    system, control, z0, t_span, parameters
+        As for :func:`simulate`; entries of ``z0`` that are ``mpmath.mpf`` are
+        used at full precision, other numbers through ``float``.
+    dps : int
+        Decimal digits of the result (from 5 to :data:`MAX_DPS`).
+    t_eval : array_like, optional
+        Output times (strictly increasing, inside ``t_span``); by default the
+        segment ends only, to keep the cost low.
+
+    Returns
+    -------
+    Trajectory
+        With ``z`` an object array of ``mpmath.mpf`` at ``dps`` digits and
+        float times (which are exact binary fractions).
+    """
+    system = checked_system(system)
+    controls = controls_for(system, control)
+    entries = initial_state(system, z0)
+    t0, tf = time_span(t_span)
+    if isinstance(dps, bool) or not isinstance(dps, int) or not 5 <= dps <= MAX_DPS:
+        raise ParameterError(f"dps: must be an integer from 5 to {MAX_DPS}, got {dps!r}")
+    values = system.parameter_values(parameters)
+    ends = segment_ends(controls, t0, tf)
+    times = np.asarray(ends) if t_eval is None else output_times(t_eval, t0, tf)
+    # an mpf holds a Python integer mantissa of about dps / 2.4 bytes plus ~200 bytes of objects
+    check_output_size(len(times), system.dimension, 200 + dps // 2, "an mpmath trajectory")
+    raw = lambdified_field(system, "mpmath")
+    samples = []
+    with mpmath.workdps(dps + GUARD_DIGITS):
+        z = [v if isinstance(v, mpmath.mpf) else mpmath.mpf(float(v)) for v in entries]
+        z = [+v for v in z]
+        p = [mpmath.mpf(v) for v in values]
+        tol = mpmath.mpf(10) ** (-(dps + 3))
+        step = mpmath.mpf(min(tf - t0, 1.0))
+        for (a, b), out_times in zip(pairwise(ends), split_outputs(times, ends), strict=True):
+            a_mp, b_mp = mpmath.mpf(a), mpmath.mpf(b)
+            rate = _segment_rate(raw, controls, p, a_mp, b_mp)
+            stops = [mpmath.mpf(s) for s in out_times if s > a] + [b_mp]
+            stops = sorted(set(stops))
+            states, step = _integrate_segment_mp(rate, a_mp, z, stops, tol, step)
+            at = dict(zip(stops, states, strict=True))
+            for s in out_times:
+                samples.append(z if s == a else at[mpmath.mpf(s)])
+            z = states[-1]
+    with mpmath.workdps(dps):
+        rounded = [[+v for v in row] for row in samples]
+    z_out = np.empty((len(rounded), system.dimension), dtype=object)
+    for i, row in enumerate(rounded):
+        z_out[i, :] = row
+    return Trajectory(
+        t=np.asarray(times, dtype=float),
+        z=z_out,
+        states=tuple(s.name for s in system.states),
+        restarts=ends[1:-1],
+    )
