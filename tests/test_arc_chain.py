@@ -13,7 +13,7 @@ import pytest
 
 from kalman.errors import ParameterError
 from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
-from kalman.mintime.propagators.jeffery_arcs import _jeffery_arc_with_trig, _trig, jeffery_arc
+from kalman.mintime.propagators.jeffery_arcs import _trig, jeffery_arc, jeffery_arc_with_trig
 from kalman.systems.models import swimmer_in_shear
 
 #: the shape ``E`` of a sphere (elementwise formulas) and of ``r = 1.5`` (with quadrature)
@@ -68,8 +68,8 @@ def test_state_chain_equals_state_steps_bit_for_bit(E_value: float) -> None:
 def test_carried_trigonometric_values_change_nothing(E_value: float) -> None:
     """Passing the start's sin, cos, cos 2theta, sin 2theta gives the same arcs as recomputing them."""
     z0, U, _, tau, _ = _batch(3)
-    fresh, _, _ = _jeffery_arc_with_trig(z0, U[:, 0], tau[:, 0], E_value)
-    carried, _, _ = _jeffery_arc_with_trig(
+    fresh, _, _ = jeffery_arc_with_trig(z0, U[:, 0], tau[:, 0], E_value)
+    carried, _, _ = jeffery_arc_with_trig(
         z0, U[:, 0], tau[:, 0], E_value, start=_trig(z0[:, 2], E_value), checked=True
     )
     public = jeffery_arc(z0, U[:, 0], tau[:, 0], E_value)
@@ -81,9 +81,9 @@ def test_carried_trigonometric_values_change_nothing(E_value: float) -> None:
 def test_wrong_carried_values_are_seen() -> None:
     """Carrying the trigonometric values of another orientation changes the arc (the test can fail)."""
     z0, U, _, tau, _ = _batch(4)
-    fresh, _, _ = _jeffery_arc_with_trig(z0, U[:, 0], tau[:, 0], 0.0)
+    fresh, _, _ = jeffery_arc_with_trig(z0, U[:, 0], tau[:, 0], 0.0)
     wrong = _trig(z0[:, 2] + 1e-3, 0.0)
-    moved, _, _ = _jeffery_arc_with_trig(z0, U[:, 0], tau[:, 0], 0.0, start=wrong, checked=True)
+    moved, _, _ = jeffery_arc_with_trig(z0, U[:, 0], tau[:, 0], 0.0, start=wrong, checked=True)
     assert not np.array_equal(fresh.state, moved.state)
 
 

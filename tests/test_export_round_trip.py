@@ -2,7 +2,7 @@
 
 The exports are the records of ``kalman derive`` (the strict ``latex`` field of
 each ``NAME.json``, parsed with SymPy's own LaTeX parser,
-``kalman.latex.formulas.parse_with_sympy``, Lark backend), the paper-style body
+``kalman.latex.parse_with_sympy``, Lark backend), the paper-style body
 of each ``NAME.tex`` and every equation of the LaTeX document (its lines
 joined), both parsed with the project's own ``parse_printed``.  Each is read
 in the record's notation and compared exactly with the record's expression
@@ -22,7 +22,7 @@ import pytest
 import sympy as sp
 
 from kalman.checks.client import PAPER
-from kalman.export.derive import Derived
+from kalman.export.derive import Derived, paper_derivations
 from kalman.export.document import record_equations
 from kalman.export.paper_style import to_paper_latex
 from kalman.export.texlayout import joined
@@ -53,7 +53,7 @@ BY_NAME = _by_name()
 @pytest.fixture(scope="module")
 def records() -> dict[str, Derived]:
     """Every record of a fresh derivation (the same set as the committed folder)."""
-    return {e.name: e for e, _ in PAPER.derivations() if isinstance(e, Derived)}
+    return {e.name: e for e, _ in paper_derivations(PAPER) if isinstance(e, Derived)}
 
 
 def _equal(parsed: object, expected: object) -> bool:

@@ -22,7 +22,7 @@ from kalman.analysis.jeffery import (
     y0,
 )
 from kalman.errors import ParameterError
-from kalman.mintime.propagators.jeffery_arcs import _asinh_cos_integral, jeffery_arc, jeffery_states
+from kalman.mintime.propagators.jeffery_arcs import asinh_cos_integral, jeffery_arc, jeffery_states
 from kalman.simulation.controls import PiecewiseConstant
 from kalman.simulation.extrapolation import simulate_mpmath
 from kalman.systems.faxen import E, r, shape_parameter, u
@@ -175,12 +175,12 @@ def test_sphere_is_the_limit_of_small_shape_parameter() -> None:
 def test_quadrature_of_the_x_integral_is_at_machine_precision(a) -> None:
     """G(phi) = int_0^phi asinh(a cos s) ds to 1e-15 for phases beyond the reduced range."""
     phases = np.array([-7.3, -math.pi / 2, -0.4, 0.0, 0.9, math.pi / 2, 2.5, math.pi, 11.0])
-    got = _asinh_cos_integral(phases, a)
+    got = asinh_cos_integral(phases, a)
     with mpmath.workdps(30):
         for p, g in zip(phases, got):
             ref = mpmath.quad(lambda s: mpmath.asinh(a * mpmath.cos(s)), mpmath.linspace(0, p, 12))
             assert abs(g - float(ref)) < 1e-15 * (1 + abs(float(ref)))
-    assert abs(_asinh_cos_integral(np.array([0.9]), a * 1.001)[0] - got[4]) > 1e-5 * abs(got[4])
+    assert abs(asinh_cos_integral(np.array([0.9]), a * 1.001)[0] - got[4]) > 1e-5 * abs(got[4])
 
 
 def test_transition_matrix_matches_finite_differences() -> None:

@@ -23,7 +23,7 @@ from kalman.mintime.damped_steps import (
 )
 from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
 from kalman.mintime.propagators.asinh_cos_series import TAIL, asinh_cos_series, evaluate_series
-from kalman.mintime.propagators.jeffery_arcs import _asinh_cos_integral
+from kalman.mintime.propagators.jeffery_arcs import asinh_cos_integral
 from kalman.mintime.propagators.propagation import Propagator
 from kalman.systems.models import swimmer_in_shear
 
@@ -112,8 +112,8 @@ def test_series_of_G_is_within_its_bound(r: float) -> None:
     assert series is not None
     assert series.tail <= TAIL < 1e-16
     phases = np.random.default_rng(4).uniform(-4 * np.pi, 4 * np.pi, 4001)
-    scale = float(_asinh_cos_integral(np.array([np.pi / 2]), a)[0])
-    gap = np.max(np.abs(evaluate_series(series, phases) - _asinh_cos_integral(phases, a)))
+    scale = float(asinh_cos_integral(np.array([np.pi / 2]), a)[0])
+    gap = np.max(np.abs(evaluate_series(series, phases) - asinh_cos_integral(phases, a)))
     assert gap <= 1e-14 * scale
 
 
@@ -126,7 +126,7 @@ def test_series_of_G_against_30_digits() -> None:
         exact = [
             float(mpmath.quad(lambda s: mpmath.asinh(a * mpmath.cos(s)), [0, p])) for p in phases
         ]
-    scale = float(_asinh_cos_integral(np.array([np.pi / 2]), a)[0])
+    scale = float(asinh_cos_integral(np.array([np.pi / 2]), a)[0])
     assert np.max(np.abs(evaluate_series(series, phases) - exact)) <= 1e-15 * scale
     wrong = type(series)(series.a, series.coefficients * (1 + 1e-9), series.tail, series.gap)
     assert np.max(np.abs(evaluate_series(wrong, phases) - exact)) > 1e-12 * scale

@@ -18,7 +18,6 @@ import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from kalman.systems import faxen
 from kalman.checks.notation import paper_notation
 from kalman.errors import KalmanError
 from kalman.latex.notation import Notation
@@ -32,6 +31,7 @@ from kalman.latex.printer import (
     to_latex,
 )
 from kalman.latex.tokens import LatexParseError, NotationError
+from kalman.systems import faxen
 from kalman.systems.models import swimmer_in_shear
 
 SYSTEM = swimmer_in_shear()
@@ -591,7 +591,7 @@ def test_to_latex_independent_of_hash_seed():
     """Two interpreters with different hash seeds print the same LaTeX."""
     code = (
         "import sympy as sp\n"
-        "from kalman.checks.notation import paper_notation\nfrom kalman.latex.formulas import parse_printed, to_latex\n"
+        "from kalman.checks.notation import paper_notation\nfrom kalman.latex import parse_printed, to_latex\n"
         "n = paper_notation()\n"
         f"d = parse_printed({DELTA_LATEX!r}, n)\n"
         "print(to_latex(sp.expand(d), n))\n"

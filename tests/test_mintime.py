@@ -286,13 +286,13 @@ def test_closed_form_arc_derivatives_match_the_integrated_variational_equation()
 
 def test_shooting_jacobian_is_exact() -> None:
     """The Jacobian of the Pontryagin residual equals central differences (no FD in the solver)."""
-    from kalman.mintime.shooting import _batch_of, _Shooting
+    from kalman.mintime.shooting import Shooting, batch_of
 
     problem = figure3()
     prop = propagator_for(problem.system, problem.parameters)
-    shooting = _Shooting(problem, prop)
+    shooting = Shooting(problem, prop)
     sequences = (("min", "singular", "max"), ("max", "min"))
-    batch = _batch_of(
+    batch = batch_of(
         problem, sequences, [0, 1], [np.array([0.1, 1.2, 0.6]), np.array([0.4, 1.9])], 3, 0.0
     )
     rng = np.random.default_rng(2)

@@ -22,11 +22,8 @@ from kalman.export.figures import FigureSpec, Progress, no_progress
 
 __all__ = [
     "FamilyRequest",
-    "FigureSpec",
-    "Progress",
     "cached_families",
     "figure_specs",
-    "no_progress",
 ]
 
 

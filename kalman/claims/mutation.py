@@ -5,7 +5,7 @@ constant, ``\cos`` for ``\sin``, a dropped or added factor, exchanged
 subscripts, a flipped relation, swapped bounds).  A *rewrite* is the same
 statement printed in another form (expanded, factored, trigonometric identities
 applied, brackets by antisymmetry), produced by
-:func:`~kalman.latex.formulas.to_latex` from the parsed original.
+:func:`~kalman.latex.printer.to_latex` from the parsed original.
 
 :func:`mutation_report` runs both through a claim's registered check.  Each
 mutant falls in exactly one category (``docs/mutation.md``):

@@ -14,7 +14,7 @@ derivations (``kalman derive``), figures and document.  See
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
 from importlib.metadata import entry_points
@@ -74,20 +74,6 @@ class Paper:
     records: Callable[[], Iterable[Any]] = _nothing
     records_title: str = "records outside any one system"
     figures: Callable[[], Sequence[Any]] = _nothing
-
-    def derivations(self, budget_seconds: float | None = None) -> Iterator[tuple[Any, Any]]:
-        """Every derivation entry of the paper, as :func:`kalman.export.derive.derive_all` gives.
-
-        The paper's systems, then its records, printed in its notation.
-        """
-        from kalman.export.derive import derive_all
-
-        return derive_all(
-            self.systems(),
-            records=self.records(),
-            notation=self.notation,
-            budget_seconds=budget_seconds,
-        )
 
     @property
     def reading_notation(self) -> Notation:

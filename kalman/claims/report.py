@@ -33,7 +33,6 @@ from kalman.claims.registry import (
     registered_check,
 )
 from kalman.claims.schedule import load_costs, record_costs, submission_order
-from kalman.claims.source_match import paper_transcription_problems
 from kalman.errors import KalmanError
 from kalman.runtime.derivation_cache import run_cache
 
@@ -41,7 +40,6 @@ __all__ = [
     "ClaimResult",
     "Destination",
     "open_destination",
-    "paper_transcription_problems",
     "render_json",
     "render_markdown",
     "render_table",

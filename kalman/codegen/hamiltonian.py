@@ -34,7 +34,7 @@ __all__ = [
 ]
 
 
-def _vectorised(exprs: list[sp.Expr], args: list[sp.Symbol]) -> Callable[..., np.ndarray]:
+def vectorised(exprs: list[sp.Expr], args: list[sp.Symbol]) -> Callable[..., np.ndarray]:
     """Generated NumPy code (:func:`kalman.codegen.modules.numpy_function`) for a list of expressions.
 
     ``call(*values)`` takes 1-d arrays (or scalars) and returns shape ``(B, len(exprs))``.
@@ -271,22 +271,22 @@ def _generated(system: ControlSystem) -> tuple:
     p = list(cached_hamiltonian(system).costates)
     f0, f1 = sym.drift, sym.input_field
     out = (
-        _vectorised(list(f0), z + params),
-        _vectorised(list(f1), z + params),
-        _vectorised(list(f0.jacobian(z)), z + params),
-        _vectorised(list(f1.jacobian(z)), z + params),
-        _vectorised([sym.h10], z + p + params),
-        _vectorised([sym.h101], z + p + params),
+        vectorised(list(f0), z + params),
+        vectorised(list(f1), z + params),
+        vectorised(list(f0.jacobian(z)), z + params),
+        vectorised(list(f1.jacobian(z)), z + params),
+        vectorised([sym.h10], z + p + params),
+        vectorised([sym.h101], z + p + params),
         None
         if sym.singular is None or sym.singular_costate is not None
-        else _vectorised([sym.singular], z + params),
+        else vectorised([sym.singular], z + params),
         None
         if sym.singular_costate is None
-        else _vectorised([sym.singular_costate], z + p + params),
-        None if not sym.junction else _vectorised(list(sym.junction), z + p + params),
+        else vectorised([sym.singular_costate], z + p + params),
+        None if not sym.junction else vectorised(list(sym.junction), z + p + params),
         None
         if not sym.junction
-        else _vectorised(list(sp.Matrix(sym.junction).jacobian(z + p)), z + p + params),
+        else vectorised(list(sp.Matrix(sym.junction).jacobian(z + p)), z + p + params),
     )
     _GENERATED[key] = out
     return out

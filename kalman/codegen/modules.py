@@ -69,7 +69,6 @@ from types import ModuleType
 
 import sympy as sp
 
-from kalman.codegen.kernels import cos_sin, numba_available, step_kernel
 from kalman.codegen.printers import (
     BroadcastingNumPyPrinter,
     share_trigonometric,
@@ -82,32 +81,20 @@ from kalman.codegen.quantities import (
     PrintOptions,
     content_hash,
     sorted_quantities,
-    system_arguments,
 )
-from kalman.codegen.scalar_functions import clear_functions, lambdified
+from kalman.codegen.scalar_functions import clear_functions
 from kalman.errors import KalmanError, ModelError
 
 __all__ = [
-    "FORMAT_VERSION",
     "HEADER",
-    "BroadcastingNumPyPrinter",
     "ModuleComparison",
-    "NumericQuantity",
-    "PrintOptions",
     "clear_cache",
     "compare_module",
-    "content_hash",
-    "cos_sin",
     "generate_module",
-    "lambdified",
     "load_module",
     "numpy_function",
-    "numba_available",
     "numpy_module",
     "print_module",
-    "share_trigonometric",
-    "step_kernel",
-    "system_arguments",
     "write_module",
 ]
 

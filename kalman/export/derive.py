@@ -57,7 +57,7 @@ __all__ = [
     "builtin_systems",
     "derive_all",
     "derive_system",
-    "notation_for",
+    "paper_derivations",
     "write_derivations",
 ]
 
@@ -97,7 +97,7 @@ class Derived:
 
     @property
     def latex(self) -> str:
-        """The exported LaTeX: :func:`kalman.latex.formulas.to_latex` in :attr:`notation`."""
+        """The exported LaTeX: :func:`kalman.latex.printer.to_latex` in :attr:`notation`."""
         return to_latex(self.expr, self.notation)
 
     def _repr_latex_(self) -> str:
@@ -563,3 +563,23 @@ def write_derivations(
         if staging.exists():
             shutil.rmtree(staging, ignore_errors=True)
     return names
+
+
+def paper_derivations(paper, budget_seconds: float | None = None):
+    """Every derivation entry of a client paper, as :func:`derive_all` gives.
+
+    The paper's systems, then its records outside any one system, printed in its notation.
+
+    Parameters
+    ----------
+    paper : kalman.Paper
+        An installed client paper.
+    budget_seconds : float, optional
+        As in :func:`derive_all`.
+    """
+    return derive_all(
+        paper.systems(),
+        records=paper.records(),
+        notation=paper.notation,
+        budget_seconds=budget_seconds,
+    )

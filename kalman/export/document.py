@@ -57,13 +57,11 @@ __all__ = [
     "displayed_equations",
     "equation_lines",
     "find_figures",
-    "is_safe_math",
     "iter_equations",
     "read_report",
     "record_title",
     "record_equations",
     "render_equation",
-    "tex_escape",
 ]
 
 # --------------------------------------------------------------------------- equations

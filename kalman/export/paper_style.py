@@ -1,6 +1,6 @@
 r"""LaTeX as a paper prints it: ``u y + \cos\theta``, ``\frac{u}{2}\left(E\cos 2\theta - 1\right)``.
 
-Why a second style: :func:`kalman.latex.formulas.to_latex` prints the strict
+Why a second style: :func:`kalman.latex.printer.to_latex` prints the strict
 form SymPy's Lark parser also reads (``u \cdot y + {\cos{\left(\theta
 \right)}}``), which machines exchange (the JSON report and records) but no
 author would paste.  The paper style juxtaposes factors, writes a function of
@@ -11,7 +11,7 @@ tokens, and picks the shortest of a few equal forms (as derived, factored,
 trigonometrically simplified and factored).
 
 Every output is read back with the project's own parser
-(:func:`kalman.latex.formulas.parse_printed`, which follows these very
+(:func:`kalman.latex.parser.parse_printed`, which follows these very
 conventions) and compared with the expression; a form that does not read back
 to an equal expression is never printed, and when none does the strict form
 is returned (:attr:`PaperLatex.style` says which).
@@ -169,7 +169,7 @@ class PaperLatex:
         The formula.
     style : str
         ``"paper"``, or ``"strict"`` when no paper-style form read back equal
-        (then :attr:`latex` is :func:`kalman.latex.formulas.to_latex`'s).
+        (then :attr:`latex` is :func:`kalman.latex.printer.to_latex`'s).
     """
 
     latex: str

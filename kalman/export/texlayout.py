@@ -1,10 +1,10 @@
 r"""Displayed equations that fit the page: long expressions broken over lines.
 
-:func:`kalman.latex.formulas.to_latex` prints an expression on one line.  For a
+:func:`kalman.latex.printer.to_latex` prints an expression on one line.  For a
 document, :func:`display_lines` cuts it into lines no wider than a budget
 (an estimate in character widths, :func:`estimated_width`), in two steps.
 
-1. :func:`layout` prints the expression as :func:`~kalman.latex.formulas.to_latex`
+1. :func:`layout` prints the expression as :func:`~kalman.latex.printer.to_latex`
    does, except that a product or quotient too wide for a line is written
    with its long factors in parentheses and a long denominator as a factor
    ``\frac{1}{D} \cdot (...)`` or ``\left(D\right)^{-1}``, since nothing
@@ -14,7 +14,7 @@ document, :func:`display_lines` cuts it into lines no wider than a budget
    a parenthesis ``\left( .. \right)`` open across a cut is closed with
    ``\right.`` and reopened with ``\left.``.
 
-Both LaTeX parsers of :mod:`kalman.latex.formulas` drop ``\left.`` and ``\right.``,
+Both LaTeX parsers of :mod:`kalman.latex` drop ``\left.`` and ``\right.``,
 so the lines joined by a space parse back to the expression
 (:func:`joined`); the tests check this for every exported record.  A
 function argument (``\cos{\left(..\right)}``) is never cut.
@@ -114,7 +114,7 @@ def _factor(expr: sp.Basic, notation: Notation, width: float) -> str:
 def layout(expr: sp.Basic, notation: Notation, width: float = LINE_WIDTH) -> str:
     r"""LaTeX of ``expr`` that :func:`break_lines` can cut into lines of ``width``.
 
-    The same text as :func:`~kalman.latex.formulas.to_latex` when it fits on a line;
+    The same text as :func:`~kalman.latex.printer.to_latex` when it fits on a line;
     otherwise sums, products and quotients are written term by term and
     factor by factor (long factors in ``\left( .. \right)``), recursively.
     """

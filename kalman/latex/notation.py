@@ -15,8 +15,8 @@ from types import MappingProxyType
 import sympy as sp
 
 from kalman.latex.tokens import (
-    _RESERVED,
-    _SCRIPTS,
+    RESERVED,
+    SCRIPTS,
     LatexParseError,
     NotationError,
     Token,
@@ -24,7 +24,7 @@ from kalman.latex.tokens import (
     tokenise,
 )
 
-__all__ = ["Notation", "NotationError", "prepare", "resolve"]
+__all__ = ["Notation", "prepare", "resolve"]
 
 
 def _key_tokens(key: str) -> tuple[str, ...]:
@@ -39,9 +39,9 @@ def _key_tokens(key: str) -> tuple[str, ...]:
         raise NotationError(f"symbols: key '{key}' must be a non-empty LaTeX string")
     depth = 0
     for i, tok in enumerate(tokens):
-        if tok.text in _SCRIPTS and (i + 1 == len(tokens) or tokens[i + 1].text != "{"):
+        if tok.text in SCRIPTS and (i + 1 == len(tokens) or tokens[i + 1].text != "{"):
             raise NotationError(f"symbols: key '{key}' has a script without an argument")
-        allowed = tok.kind in ("letter", "num") or (tok.kind == "cmd" and tok.text not in _RESERVED)
+        allowed = tok.kind in ("letter", "num") or (tok.kind == "cmd" and tok.text not in RESERVED)
         allowed = allowed or (tok.kind == "op" and tok.text in {"_", "^", "{", "}"})
         if not allowed:
             raise NotationError(f"symbols: key '{key}' must be one symbol, found '{tok.text}'")

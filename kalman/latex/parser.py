@@ -1,4 +1,4 @@
-"""The recursive-descent reader of printed formulas (conventions in :mod:`kalman.latex.formulas`)."""
+"""The recursive-descent reader of printed formulas (conventions in :mod:`kalman.latex`)."""
 
 from __future__ import annotations
 
@@ -9,20 +9,20 @@ from kalman.latex.forms import check_defined as _check_defined
 from kalman.latex.forms import is_matrix as _is_matrix
 from kalman.latex.notation import Notation, prepare, resolve
 from kalman.latex.tokens import (
-    _ACCENTS,
-    _CONSTANTS,
-    _DIVIDE,
-    _FRACTIONS,
-    _FUNCTIONS,
-    _MATRIX_ENVIRONMENTS,
-    _MULTIPLY,
-    _OPENERS,
-    _TRANSPOSE_MARKS,
+    ACCENTS,
+    CONSTANTS,
+    DIVIDE,
+    FRACTIONS,
+    FUNCTIONS,
+    MATRIX_ENVIRONMENTS,
+    MULTIPLY,
+    OPENERS,
+    TRANSPOSE_MARKS,
     LatexParseError,
     Token,
     fail,
 )
-from kalman.latex.tokens import _RELATIONS as _ORDER_RELATIONS
+from kalman.latex.tokens import RELATIONS as _ORDER_RELATIONS
 
 __all__ = ["Parsed", "parse_printed"]
 
@@ -34,7 +34,7 @@ MAX_NESTING = 60
 MAX_POWER_BITS = 100_000
 #: largest integer exponent of a non-numeric base (expanding more would not end in time)
 MAX_SYMBOLIC_EXPONENT = 1_000
-_RELATIONS = {**_ORDER_RELATIONS, r"\approx": Approximately}
+RELATIONS = {**_ORDER_RELATIONS, r"\approx": Approximately}
 
 
 class _Parser:
@@ -84,7 +84,7 @@ class _Parser:
 
     def at_relation(self) -> bool:
         tok = self.peek()
-        return tok is not None and tok.kind in ("op", "cmd") and tok.text in (*_RELATIONS, r"\in")
+        return tok is not None and tok.kind in ("op", "cmd") and tok.text in (*RELATIONS, r"\in")
 
     def relation(self) -> Parsed:
         """``a``, ``a R b`` or a chain ``a R b S c`` (the conjunction of its links)."""
@@ -109,7 +109,7 @@ class _Parser:
                 if tok.text == r"\in":
                     relations.append(sp.Contains(lhs, rhs, evaluate=False))
                 else:
-                    relations.append(_RELATIONS[tok.text](lhs, rhs, evaluate=False))
+                    relations.append(RELATIONS[tok.text](lhs, rhs, evaluate=False))
             except (TypeError, ValueError) as exc:
                 raise self.error(f"cannot form the relation ({exc})", tok) from None
         return relations[0] if len(relations) == 1 else sp.And(*relations, evaluate=False)
@@ -158,16 +158,16 @@ class _Parser:
         return value
 
     def combine(self, op: Token, a: sp.Basic, b: sp.Basic) -> sp.Basic:
-        if op.text in _DIVIDE and _is_matrix(b):
+        if op.text in DIVIDE and _is_matrix(b):
             raise self.error("cannot divide by a matrix", op)
-        if op.text in _DIVIDE and b.is_zero is True:
+        if op.text in DIVIDE and b.is_zero is True:
             raise self.error("division by zero", op)
         try:
             if op.text == "+":
                 return a + b
             if op.text == "-":
                 return a - b
-            return a / b if op.text in _DIVIDE else a * b
+            return a / b if op.text in DIVIDE else a * b
         except (TypeError, ValueError, sp.ShapeError) as exc:
             raise self.error(f"incompatible operands ({exc})", op) from None
 
@@ -182,13 +182,13 @@ class _Parser:
             return not (self.integral_depth and tok.text == "d")
         if tok.kind == "cmd":
             return (
-                tok.text in _FUNCTIONS
-                or tok.text in _FRACTIONS
-                or tok.text in _ACCENTS
-                or (tok.text in (r"\sqrt", r"\int", r"\SI", *_CONSTANTS))
+                tok.text in FUNCTIONS
+                or tok.text in FRACTIONS
+                or tok.text in ACCENTS
+                or (tok.text in (r"\sqrt", r"\int", r"\SI", *CONSTANTS))
             )
         if tok.kind == "op":
-            return tok.text in _OPENERS or (tok.text == "|" and not self.abs_depth)
+            return tok.text in OPENERS or (tok.text == "|" and not self.abs_depth)
         return False
 
     def term(self) -> sp.Basic:
@@ -196,10 +196,10 @@ class _Parser:
         after_divide = False
         while True:
             tok = self.peek()
-            if tok is not None and tok.kind in ("op", "cmd") and tok.text in _MULTIPLY | _DIVIDE:
+            if tok is not None and tok.kind in ("op", "cmd") and tok.text in MULTIPLY | DIVIDE:
                 self.take()
                 value = self.combine(tok, value, self.factor())
-                after_divide = tok.text in _DIVIDE
+                after_divide = tok.text in DIVIDE
             elif self.starts_factor(tok):
                 if after_divide:
                     raise self.error("'a / b c' is ambiguous; write \\frac{a}{b c} or (a / b) c")
@@ -231,7 +231,7 @@ class _Parser:
             depth += {"{": 1, "}": -1}.get(self.tokens[j].text, 0)
             j += 1
         inner = "".join(t.text for t in self.tokens[self.i : j - 1])
-        if _is_matrix(base) and inner in _TRANSPOSE_MARKS:
+        if _is_matrix(base) and inner in TRANSPOSE_MARKS:
             self.i = j
             return base.T
         if inner in (r"\top", r"\intercal"):
@@ -309,7 +309,7 @@ class _Parser:
                 return self.cases()
         if tok.kind == "letter":
             raise self.error(f"unknown symbol '{tok.text}'; add it to the Notation")
-        if tok.kind == "op" and tok.text in _OPENERS:
+        if tok.kind == "op" and tok.text in OPENERS:
             return self.group()
         if tok.kind == "op" and tok.text == "|" and not self.abs_depth:
             self.take()
@@ -348,7 +348,7 @@ class _Parser:
 
     def group(self) -> sp.Basic:
         opener = self.take()
-        closer = _OPENERS[opener.text]
+        closer = OPENERS[opener.text]
         items = [self.expression()]
         while self.at(","):
             self.take()
@@ -403,7 +403,7 @@ class _Parser:
 
     def matrix(self) -> sp.ImmutableMatrix:
         begin = self.take()
-        if begin.value not in _MATRIX_ENVIRONMENTS:
+        if begin.value not in MATRIX_ENVIRONMENTS:
             raise self.error(f"unsupported environment '{begin.value}'", begin)
         rows: list[list[sp.Basic]] = [[]]
         while True:
@@ -432,7 +432,7 @@ class _Parser:
     def command(self) -> sp.Basic:
         tok = self.take()
         name = tok.text
-        if name in _FRACTIONS:
+        if name in FRACTIONS:
             numerator = self.argument()
             denominator = self.argument()
             return self.combine(Token("op", "/", tok.pos), numerator, denominator)
@@ -444,15 +444,15 @@ class _Parser:
                 self.expect("]")
             radicand = self.argument()
             return sp.sqrt(radicand) if degree is None else sp.root(radicand, degree)
-        if name in _FUNCTIONS:
+        if name in FUNCTIONS:
             return self.function(tok)
         if name == r"\SI":
             return self.quantity(tok)
         if name == r"\int":
             return self.integral(tok)
-        if name in _CONSTANTS:
-            return _CONSTANTS[name]
-        if name in _ACCENTS:
+        if name in CONSTANTS:
+            return CONSTANTS[name]
+        if name in ACCENTS:
             self.i -= 1
             raise self.error(f"unknown symbol '{self.spelling()}'; add it to the Notation", tok)
         raise self.error(f"unsupported command '{name}'", tok)
@@ -490,27 +490,27 @@ class _Parser:
                     f"{name.text}^{{{exponent}}} is ambiguous; write an inverse or a quotient", name
                 )
         tok = self.peek()
-        if tok is not None and tok.kind == "op" and tok.text in _OPENERS:
+        if tok is not None and tok.kind == "op" and tok.text in OPENERS:
             arg = self.group()
         else:
             arg = self.bare_argument(name)
             nxt = self.peek()
             if nxt is not None and (
                 nxt.kind in ("sym", "num", "letter")
-                or nxt.text in _FRACTIONS
-                or nxt.text in _CONSTANTS
+                or nxt.text in FRACTIONS
+                or nxt.text in CONSTANTS
                 or nxt.text == r"\sqrt"
             ):
                 raise self.error(f"where the argument of {name.text} ends is ambiguous; brace it")
         if _is_matrix(arg):
             raise self.error(f"{name.text} of a matrix", name)
-        value = _FUNCTIONS[name.text](arg)
+        value = FUNCTIONS[name.text](arg)
         return value if exponent is None else value**exponent
 
     def bare_argument(self, name: Token) -> sp.Basic:
         """An unbraced argument: ``\\frac{..}{..}``, or ``[number] [symbol[^script]]``."""
         tok = self.peek()
-        if tok is not None and tok.kind == "cmd" and tok.text in _FRACTIONS:
+        if tok is not None and tok.kind == "cmd" and tok.text in FRACTIONS:
             return self.command()
         coefficient: sp.Basic = sp.Integer(1)
         if tok is not None and tok.kind == "num":
@@ -518,14 +518,12 @@ class _Parser:
             coefficient = sp.Rational(tok.text)
             tok = self.peek()
             follows = tok is not None and tok.kind in ("op", "cmd")
-            if follows and (tok.text in _OPENERS or tok.text in _MULTIPLY | _DIVIDE):
+            if follows and (tok.text in OPENERS or tok.text in MULTIPLY | DIVIDE):
                 raise self.error(f"ambiguous argument of {name.text}; brace it", tok)
-            if tok is None or not (tok.kind == "sym" or tok.text in _CONSTANTS):
+            if tok is None or not (tok.kind == "sym" or tok.text in CONSTANTS):
                 return coefficient
-        if tok is not None and (
-            tok.kind == "sym" or (tok.kind == "cmd" and tok.text in _CONSTANTS)
-        ):
-            atom = self.symbol() if tok.kind == "sym" else _CONSTANTS[self.take().text]
+        if tok is not None and (tok.kind == "sym" or (tok.kind == "cmd" and tok.text in CONSTANTS)):
+            atom = self.symbol() if tok.kind == "sym" else CONSTANTS[self.take().text]
             if self.at("^"):
                 atom = self.power(atom)
             return coefficient * atom

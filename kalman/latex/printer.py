@@ -12,7 +12,7 @@ from kalman.latex.forms import check_defined as _check_defined
 from kalman.latex.forms import is_matrix as _is_matrix
 from kalman.latex.notation import Notation, notation_for, prepare, resolve
 from kalman.latex.parser import Parsed, parse_printed
-from kalman.latex.tokens import _CONSTANTS, LatexParseError, fail
+from kalman.latex.tokens import CONSTANTS, LatexParseError, fail
 
 __all__ = [
     "RoundTrip",
@@ -48,8 +48,8 @@ def _lark_text(latex: str, notation: Notation) -> tuple[str, dict[str, sp.Basic]
     for tok in tokens:
         if tok.kind == "letter":
             raise fail(f"unknown symbol '{tok.text}'; add it to the Notation", latex, tok.pos)
-        if tok.kind == "sym" or (tok.kind == "cmd" and tok.text in _CONSTANTS):
-            value = tok.value if tok.kind == "sym" else _CONSTANTS[tok.text]
+        if tok.kind == "sym" or (tok.kind == "cmd" and tok.text in CONSTANTS):
+            value = tok.value if tok.kind == "sym" else CONSTANTS[tok.text]
             parts.append(names.setdefault(value, _placeholder(len(names))))
         else:
             parts.append(tok.text)

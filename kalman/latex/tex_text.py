@@ -53,7 +53,7 @@ def _greek(char: str) -> str | None:
     return rf"\ensuremath{{\{letter.capitalize() if match.group(1) == 'CAPITAL' else letter}}}"
 
 
-_ACCENTS = {
+ACCENTS = {
     "\u0300": "`", "\u0301": "'", "\u0302": "^", "\u0303": "~", "\u0308": '"', "\u030a": "r",
     "\u0327": "c", "\u030c": "v", "\u0304": "=", "\u0306": "u", "\u0307": ".", "\u030b": "H",
 }  # fmt: skip
@@ -65,12 +65,12 @@ _LETTERS = {"\u00df": r"\ss{}", "\u00e6": r"\ae{}", "\u00c6": r"\AE{}", "\u00f8"
 def _accented(char: str) -> str | None:
     """``é`` as ``\\'{e}``: an ASCII letter with accents LaTeX's default fonts have."""
     base, *marks = unicodedata.normalize("NFD", char)
-    if not ("a" <= base.lower() <= "z") or not marks or any(m not in _ACCENTS for m in marks):
+    if not ("a" <= base.lower() <= "z") or not marks or any(m not in ACCENTS for m in marks):
         return None
     out = "i" if base == "i" and marks else base
     out = r"\i{}" if out == "i" else out
     for mark in marks:
-        out = f"\\{_ACCENTS[mark]}{{{out}}}"
+        out = f"\\{ACCENTS[mark]}{{{out}}}"
     return out
 
 

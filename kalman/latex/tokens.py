@@ -1,7 +1,7 @@
 """The lexer of the LaTeX reader: tokens, the pre-pass normalisations and the errors.
 
 :func:`tokenise` cuts a formula into tokens and applies the normalisations that
-:mod:`kalman.latex.formulas` describes (spacing and sizing prefixes dropped,
+:mod:`kalman.latex` describes (spacing and sizing prefixes dropped,
 differentials and braces recognised, digits after scripts split as TeX does);
 :func:`brace_arguments` braces single-token arguments of scripts and accents.
 """
@@ -62,8 +62,8 @@ _TOKEN_RE = re.compile(
 )
 _ARRAY_COLUMNS_RE = re.compile(r"\s*\{[^{}]*\}")
 
-_SCRIPTS = frozenset({"_", "^"})
-_ACCENTS = frozenset(
+SCRIPTS = frozenset({"_", "^"})
+ACCENTS = frozenset(
     {
         r"\bar", r"\vec", r"\dot", r"\ddot", r"\hat", r"\tilde", r"\check", r"\breve",
         r"\acute", r"\grave", r"\widehat", r"\widetilde", r"\overline", r"\underline",
@@ -71,7 +71,7 @@ _ACCENTS = frozenset(
         r"\boldsymbol", r"\text", r"\operatorname",
     }
 )  # fmt: skip
-_FUNCTIONS: Mapping[str, Callable[[sp.Expr], sp.Expr]] = MappingProxyType(
+FUNCTIONS: Mapping[str, Callable[[sp.Expr], sp.Expr]] = MappingProxyType(
     {
         r"\sin": sp.sin, r"\cos": sp.cos, r"\tan": sp.tan, r"\cot": sp.cot,
         r"\sec": sp.sec, r"\csc": sp.csc, r"\arcsin": sp.asin, r"\arccos": sp.acos,
@@ -79,23 +79,21 @@ _FUNCTIONS: Mapping[str, Callable[[sp.Expr], sp.Expr]] = MappingProxyType(
         r"\exp": sp.exp, r"\ln": sp.log, r"\log": sp.log,
     }
 )  # fmt: skip
-_FRACTIONS = frozenset({r"\frac", r"\dfrac", r"\tfrac"})
-_MULTIPLY = frozenset({r"\cdot", r"\times", "*"})
-_DIVIDE = frozenset({"/", r"\div"})
-_RELATIONS: Mapping[str, type] = MappingProxyType(
+FRACTIONS = frozenset({r"\frac", r"\dfrac", r"\tfrac"})
+MULTIPLY = frozenset({r"\cdot", r"\times", "*"})
+DIVIDE = frozenset({"/", r"\div"})
+RELATIONS: Mapping[str, type] = MappingProxyType(
     {
         "=": sp.Eq, r"\neq": sp.Ne, r"\ne": sp.Ne, "<": sp.Lt, ">": sp.Gt,
         r"\leq": sp.Le, r"\le": sp.Le, r"\leqslant": sp.Le,
         r"\geq": sp.Ge, r"\ge": sp.Ge, r"\geqslant": sp.Ge,
     }
 )  # fmt: skip
-_CONSTANTS: Mapping[str, sp.Expr] = MappingProxyType({r"\pi": sp.pi})
-_MATRIX_ENVIRONMENTS = frozenset({"matrix", "pmatrix", "bmatrix", "Bmatrix", "array"})
-_TRANSPOSE_MARKS = frozenset({"T", r"\top", r"\intercal", r"\mathsf{T}", r"\mathrm{T}"})
-_OPENERS: Mapping[str, str] = MappingProxyType({"(": ")", "[": "]", r"\{": r"\}", "{": "}"})
-_RESERVED = frozenset(
-    {*_FUNCTIONS, *_FRACTIONS, *_MULTIPLY, *_DIVIDE, *_RELATIONS, r"\sqrt", r"\int"}
-)
+CONSTANTS: Mapping[str, sp.Expr] = MappingProxyType({r"\pi": sp.pi})
+MATRIX_ENVIRONMENTS = frozenset({"matrix", "pmatrix", "bmatrix", "Bmatrix", "array"})
+TRANSPOSE_MARKS = frozenset({"T", r"\top", r"\intercal", r"\mathsf{T}", r"\mathrm{T}"})
+OPENERS: Mapping[str, str] = MappingProxyType({"(": ")", "[": "]", r"\{": r"\}", "{": "}"})
+RESERVED = frozenset({*FUNCTIONS, *FRACTIONS, *MULTIPLY, *DIVIDE, *RELATIONS, r"\sqrt", r"\int"})
 _TRAILING = frozenset({",", ".", ";", "\\\\"})
 
 
@@ -120,7 +118,7 @@ def tokenise(source: str) -> list[Token]:
             pos = end
             continue
         text = m.group()
-        if kind == "num" and tokens and tokens[-1].text in _SCRIPTS:
+        if kind == "num" and tokens and tokens[-1].text in SCRIPTS:
             text, end = text[0], pos + 1  # TeX: a script takes one character
         if kind == "begin":
             env = m.group("benv")
@@ -159,7 +157,7 @@ def brace_arguments(tokens: list[Token]) -> list[Token]:
         tok = tokens[i]
         out.append(tok)
         i += 1
-        takes_argument = tok.text in _SCRIPTS or (tok.kind == "cmd" and tok.text in _ACCENTS)
+        takes_argument = tok.text in SCRIPTS or (tok.kind == "cmd" and tok.text in ACCENTS)
         if takes_argument and i < len(tokens) and tokens[i].text != "{":
             arg = tokens[i]
             out.extend((Token("op", "{", arg.pos), arg, Token("op", "}", arg.pos)))

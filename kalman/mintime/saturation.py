@@ -17,7 +17,7 @@ the entry).  No extra condition is imposed at the junction.
 bang arc at the violated bound inserted there (``max, singular, min`` with
 ``u_s < u_min`` at the singular arc's start gives ``max, min, singular,
 min``), and solves its boundary-value problem
-(:func:`kalman.mintime.shooting._extremals`) from the extremal's own costate
+(:func:`kalman.mintime.shooting.extremals`) from the extremal's own costate
 and durations, the inserted arc taking a fraction of the singular arc from
 the ladder :data:`INSERTED_FRACTIONS`.  The ladder is needed: on the
 Poiseuille swimmer of :mod:`kalman.mintime.examples` (``max, singular, min``
@@ -40,7 +40,7 @@ import math
 
 import numpy as np
 
-from kalman.mintime.shooting import _batch_of, _controls_of, _extremals, _key, _Shooting
+from kalman.mintime.shooting import Shooting, arc_controls, batch_of, extremal_key, extremals
 
 __all__ = ["INSERTED_FRACTIONS", "saturated_extremals", "saturated_sequences"]
 
@@ -51,12 +51,12 @@ INSERTED_FRACTIONS = tuple(float(f) for f in np.geomspace(1e-3, 0.25, 13))
 SATURATION_ITERATIONS = 40
 
 
-def _end_controls(shooting: _Shooting, kinds, tau: np.ndarray, q: np.ndarray) -> list:
+def _end_controls(shooting: Shooting, kinds, tau: np.ndarray, q: np.ndarray) -> list:
     """``(u at the start, u at the end)`` of every arc of an extremal from ``p(0) = q``."""
     problem = shooting.problem
     prop = shooting.prop
     constant = prop.numerics.singular_value
-    U = np.array([_controls_of(problem, kinds, math.nan if constant is None else constant)])
+    U = np.array([arc_controls(problem, kinds, math.nan if constant is None else constant)])
     S = np.array([[k == "singular" for k in kinds]])
     z = shooting.z0[None, :].copy()
     p = np.asarray(q, dtype=float)[None, :].copy()
@@ -73,13 +73,13 @@ def _end_controls(shooting: _Shooting, kinds, tau: np.ndarray, q: np.ndarray) ->
 
 
 def saturated_sequences(
-    shooting: _Shooting, kinds: tuple[str, ...], tau: np.ndarray, q: np.ndarray
+    shooting: Shooting, kinds: tuple[str, ...], tau: np.ndarray, q: np.ndarray
 ) -> list[tuple[tuple[str, ...], np.ndarray]]:
     """The starts with a bang arc inserted where a singular arc's control leaves the bounds.
 
     Parameters
     ----------
-    shooting : _Shooting
+    shooting : Shooting
     kinds : tuple of str
         The arc sequence of the extremal.
     tau : numpy.ndarray
@@ -122,7 +122,7 @@ def saturated_sequences(
 
 
 def saturated_extremals(
-    shooting: _Shooting,
+    shooting: Shooting,
     entries: list[dict],
     sequences: tuple[tuple[str, ...], ...],
     singular_value: float,
@@ -131,7 +131,7 @@ def saturated_extremals(
 
     Parameters
     ----------
-    shooting : _Shooting
+    shooting : Shooting
     entries : list of dict
         The extremals of the search (``sequence``, ``tau``, ``q``, ``residual``, ``starts``).
     sequences : tuple of tuple of str
@@ -150,7 +150,7 @@ def saturated_extremals(
     """
     todo, seen = [], set()
     for entry in entries:
-        key = _key(entry["sequence"], entry["tau"])
+        key = extremal_key(entry["sequence"], entry["tau"])
         if key in seen:
             continue  # the same extremal, found from another start
         seen.add(key)
@@ -166,11 +166,11 @@ def saturated_extremals(
             sequences = (*sequences, new_kinds)
     members = [index_of[k] for k, _, _ in todo]
     width = max(len(k) for k, _, _ in todo)
-    batch = _batch_of(
+    batch = batch_of(
         shooting.problem, sequences, members, [t for _, t, _ in todo], width, singular_value
     )
     q0 = np.array([q for _, _, q in todo])
-    q, tau, res, ok = _extremals(shooting, batch, q0, 1e-13, SATURATION_ITERATIONS)
+    q, tau, res, ok = extremals(shooting, batch, q0, 1e-13, SATURATION_ITERATIONS)
     attempts: dict[int, int] = {}
     found = []
     for j, i in enumerate(members):

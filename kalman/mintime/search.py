@@ -69,17 +69,17 @@ from kalman.mintime.propagators.integrated_arcs import IntegratedArcs
 from kalman.mintime.saturation import saturated_extremals
 from kalman.mintime.second_order import second_order_check
 from kalman.mintime.shooting import (
-    _arc_start_costates,
-    _arcs,
-    _batch_of,
-    _extremals,
-    _feasible,
-    _key,
-    _keys,
-    _merge_short_arcs,
-    _Shooting,
-    _time_scale,
+    Shooting,
     arc_sequences,
+    arc_start_costates,
+    batch_of,
+    extremal_key,
+    extremal_keys,
+    extremals,
+    feasible_durations,
+    merge_short_arcs,
+    sequence_arcs,
+    time_scale,
 )
 from kalman.mintime.solution import (
     Candidate,
@@ -184,7 +184,7 @@ def solve_min_time(
     options = (SearchOptions() if options is None else options).resolved(problem)
     started = time.perf_counter()
     prop = propagator_for(problem.system, problem.parameters, problem.bounds)
-    scale = _time_scale(problem, _Shooting(problem, prop), options)
+    scale = time_scale(problem, Shooting(problem, prop), options)
     first: InfeasibleError | None = None
     for k in range(PASSES if options.time_scale is None else 1):
         try:
@@ -204,7 +204,7 @@ def solve_min_time(
 def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> MinTimeSolution:
     """One pass of :func:`solve_min_time` at the time scale ``options.time_scale``."""
     prop = propagator_for(problem.system, problem.parameters, problem.bounds)
-    shooting = _Shooting(problem, prop)
+    shooting = Shooting(problem, prop)
     num = prop.numerics
     constant = num.singular_value
     admissible = constant is None or problem.u_min <= constant <= problem.u_max
@@ -216,7 +216,7 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
     sequences = arc_sequences(options.max_arcs, allow_singular)
     closed_form = not isinstance(prop, IntegratedArcs)
     run_global = options.global_step == "on" or (options.global_step == "auto" and not closed_form)
-    scale = _time_scale(problem, shooting, options)
+    scale = time_scale(problem, shooting, options)
     transcription = None
     seeds = options.seeds
     seed_proxy, transcribed = None, 0
@@ -262,16 +262,16 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
         if seed_proxy is not None:  # the transcription's seeds are the last ones
             proxies[len(proxies) - transcribed :] = [seed_proxy] * transcribed
     width = max(len(s) for s in sequences)
-    batch = _batch_of(problem, sequences, members, durations, width, singular_value, proxies)
+    batch = batch_of(problem, sequences, members, durations, width, singular_value, proxies)
     per_sequence = {i: [0, 0, 0] for i in range(len(sequences))}
     for i in members:
         per_sequence[i][0] += 1
     # stage 1: reach the target; equal feasible points are solved once
-    tau, feasible = _feasible(shooting, batch)
+    tau, feasible = feasible_durations(shooting, batch)
     weight: dict[tuple, list[int]] = {}
     reached = np.flatnonzero(feasible)
     for b, key in zip(
-        reached.tolist(), _keys(batch.sequence[reached], tau[reached], batch.L[reached])
+        reached.tolist(), extremal_keys(batch.sequence[reached], tau[reached], batch.L[reached])
     ):
         per_sequence[key[0]][1] += 1
         weight.setdefault(key, []).append(b)
@@ -281,7 +281,7 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
         counts = [len(group) for group in weight.values()]
         sub = batch.take(reps)
         sub.tau = tau[reps]
-        q, tau_x, res, ok = _extremals(shooting, sub, None, 1e-13)
+        q, tau_x, res, ok = extremals(shooting, sub, None, 1e-13)
         for j in np.flatnonzero(ok):
             i = int(sub.sequence[j])
             per_sequence[i][2] += counts[j]
@@ -294,7 +294,7 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
                     "starts": counts[j],
                 }
             )
-    entries = _merge_short_arcs(shooting, entries, sequences, index_of, width, singular_value)
+    entries = merge_short_arcs(shooting, entries, sequences, index_of, width, singular_value)
     # a singular arc whose control leaves the bounds at an end: the bound's arc inserted there
     sequences, inserted, attempts = saturated_extremals(
         shooting, entries, sequences, singular_value
@@ -307,7 +307,7 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
     entries += inserted
     found: dict[tuple, dict] = {}
     for entry in entries:
-        key = _key(entry["sequence"], entry["tau"])
+        key = extremal_key(entry["sequence"], entry["tau"])
         if key in found:
             found[key]["starts"] += entry["starts"]
             if entry["residual"] < found[key]["residual"]:
@@ -323,8 +323,8 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
         kinds = sequences[entry["sequence"]]
         need = best is None or len(candidates) < options.runners_up
         try:  # alone, an arc may fail where its batch did not (other steps): not certifiable
-            costates = _arc_start_costates(shooting, kinds, entry["tau"], entry["q"])
-            arcs = _arcs(problem, kinds, entry["tau"], singular_value, costates)
+            costates = arc_start_costates(shooting, kinds, entry["tau"], entry["q"])
+            arcs = sequence_arcs(problem, kinds, entry["tau"], singular_value, costates)
             cert = (
                 certify(
                     problem,

@@ -35,10 +35,10 @@ from kalman.errors import ParameterError
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.propagators.arcs import propagator_for
 from kalman.mintime.propagators.propagation import Arc
-from kalman.mintime.shooting import _Batch, _Shooting
+from kalman.mintime.shooting import Batch, Shooting
 from kalman.mintime.solution import SAMPLES, SecondOrderCheck
 
-__all__ = ["SecondOrderCheck", "second_order_check"]
+__all__ = ["second_order_check"]
 
 #: relative step of the central difference of dg/dtau
 STEP = 1e-5
@@ -51,7 +51,7 @@ REGULAR_SWITCH = 1e-6
 def _jacobians(problem: MinTimeProblem, arcs: Sequence[Arc], tau: np.ndarray):
     """``g(tau)``'s largest entry, ``dg/dtau`` at ``tau`` and ``tau +- h e_j`` (one batch), ``h``."""
     prop = propagator_for(problem.system, problem.parameters, problem.bounds)
-    shooting = _Shooting(problem, prop)
+    shooting = Shooting(problem, prop)
     N = tau.size
     h = STEP * float(np.sum(tau))
     h = min(h, 0.5 * float(np.min(tau)))
@@ -62,7 +62,7 @@ def _jacobians(problem: MinTimeProblem, arcs: Sequence[Arc], tau: np.ndarray):
     B = taus.shape[0]
     U = np.tile([a.control for a in arcs], (B, 1)).astype(float)
     S = np.tile([a.kind == "singular" for a in arcs], (B, 1))
-    batch = _Batch(np.zeros(B, dtype=int), U, S, np.full(B, N), taus)
+    batch = Batch(np.zeros(B, dtype=int), U, S, np.full(B, N), taus)
     r, J, _ = shooting.terminal(batch, taus)
     return prop, float(np.max(np.abs(r[0]))), J, h
 

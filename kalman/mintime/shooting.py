@@ -1,7 +1,7 @@
 """Shooting on arc sequences: the batched Newton machinery of the minimum-time search.
 
 An arc sequence (``("max", "singular")``) with durations ``tau`` is a control;
-:class:`_Shooting` gives the terminal residual and the residual of the
+:class:`Shooting` gives the terminal residual and the residual of the
 Pontryagin boundary-value problem in ``(p(0), tau)`` with exact Jacobians
 (chained transition matrices of :mod:`kalman.mintime.propagators.arcs`), and
 :func:`_levenberg_marquardt` solves a whole batch of starts at once.  Used by
@@ -41,7 +41,7 @@ def arc_sequences(max_arcs: int, singular: bool = True) -> tuple[tuple[ArcKind, 
 
 
 @dataclass
-class _Batch:
+class Batch:
     """Starts of arc sequences, padded to a common length with empty arcs.
 
     A padded arc has duration 0 (fixed): its transition matrix is the identity.
@@ -70,14 +70,14 @@ class _Batch:
         last_singular = S[np.arange(B), np.maximum(L - 1, 0)]
         return ((j_ > 0) & (j_ < L)) | ((j_ == 0) & S[:, 0]) | ((j_ == L) & last_singular)
 
-    def take(self, idx: np.ndarray) -> _Batch:
+    def take(self, idx: np.ndarray) -> Batch:
         """The sub-batch ``idx``; its :attr:`switch_rows` are taken from this batch's."""
-        out = _Batch(self.sequence[idx], self.U[idx], self.S[idx], self.L[idx], self.tau[idx])
+        out = Batch(self.sequence[idx], self.U[idx], self.S[idx], self.L[idx], self.tau[idx])
         out.__dict__["switch_rows"] = self.switch_rows[:, idx]  # computed once, here
         return out
 
 
-class _Shooting:
+class Shooting:
     """The residuals and exact Jacobians of the search, for one problem."""
 
     def __init__(self, problem: MinTimeProblem, prop: Propagator) -> None:
@@ -93,7 +93,7 @@ class _Shooting:
         self.f1_start = self.num.input_field(start)[0]
 
     # -- terminal conditions in the durations ------------------------------------------
-    def terminal(self, batch: _Batch, tau: np.ndarray, rough: bool = False):
+    def terminal(self, batch: Batch, tau: np.ndarray, rough: bool = False):
         """``r = C z(T) - target`` and ``dr/dtau``, shapes ``(B, m)``, ``(B, m, N)``; ``Phi(T, 0)``.
 
         ``rough`` integrates at the looser tolerance of starting points
@@ -105,7 +105,7 @@ class _Shooting:
         return self.problem.terminal_residual(z), J[:, self.constrained], M
 
     # -- the Pontryagin boundary-value problem ------------------------------------------
-    def pmp(self, batch: _Batch, q: np.ndarray, tau: np.ndarray):
+    def pmp(self, batch: Batch, q: np.ndarray, tau: np.ndarray):
         """Residuals and Jacobian in ``(p(0), tau)``, shapes ``(B, R)``, ``(B, R, n + N)``.
 
         Rows: ``H1`` at the arc boundaries ``0..N`` (where required), ``H(0) - 1``,
@@ -209,7 +209,7 @@ def _levenberg_marquardt(residual, x, lower, fixed, iterations, tolerance, bound
     return x, np.abs(r).max(axis=1)
 
 
-def _time_scale(problem: MinTimeProblem, shooting: _Shooting, options: SearchOptions) -> float:
+def time_scale(problem: MinTimeProblem, shooting: Shooting, options: SearchOptions) -> float:
     if options.time_scale is not None:
         return float(options.time_scale)
     if problem.t_max is not None:
@@ -219,7 +219,7 @@ def _time_scale(problem: MinTimeProblem, shooting: _Shooting, options: SearchOpt
     return distance / speed if speed > 1e-12 else max(distance, 1.0)
 
 
-def _controls_of(problem: MinTimeProblem, kinds, singular_value: float) -> list[float]:
+def arc_controls(problem: MinTimeProblem, kinds, singular_value: float) -> list[float]:
     """Control values of the arcs; a state-dependent singular arc (``nan``) takes ``0``.
 
     That ``0`` is used only where a singular arc in costate form is propagated
@@ -231,7 +231,7 @@ def _controls_of(problem: MinTimeProblem, kinds, singular_value: float) -> list[
     return [value if k == "singular" else problem.bound(k) for k in kinds]
 
 
-def _batch_of(
+def batch_of(
     problem: MinTimeProblem,
     sequences,
     members: list[int],
@@ -239,19 +239,19 @@ def _batch_of(
     width: int,
     singular_value: float,
     proxies: list[float] | None = None,
-) -> _Batch:
+) -> Batch:
     """A padded batch: ``members[b]`` indexes ``sequences``, ``durations[b]`` its arcs.
 
     ``proxies[b]`` is the constant control standing in for the singular arcs
     of member ``b`` where they are in costate form and propagated without a
-    costate (:func:`_controls_of`).
+    costate (:func:`arc_controls`).
     """
     B = len(members)
     rows = {i: None for i in members}  # each sequence's padded row, built once
     for i in rows:
         kinds = sequences[i]
         U_i = np.full(width, problem.u_max)
-        U_i[: len(kinds)] = _controls_of(problem, kinds, singular_value)
+        U_i[: len(kinds)] = arc_controls(problem, kinds, singular_value)
         S_i = np.zeros(width, dtype=bool)
         S_i[: len(kinds)] = [k == "singular" for k in kinds]
         rows[i] = (U_i, S_i, len(kinds))
@@ -264,11 +264,11 @@ def _batch_of(
     if proxies is not None:  # a member's own stand-in control on its singular arcs
         for b, i in enumerate(members):
             N = L[b]
-            U[b, :N] = _controls_of(problem, sequences[i], proxies[b])
-    return _Batch(np.array(members, dtype=int), U, S, L, tau)
+            U[b, :N] = arc_controls(problem, sequences[i], proxies[b])
+    return Batch(np.array(members, dtype=int), U, S, L, tau)
 
 
-def _feasible(shooting: _Shooting, batch: _Batch) -> tuple[np.ndarray, np.ndarray]:
+def feasible_durations(shooting: Shooting, batch: Batch) -> tuple[np.ndarray, np.ndarray]:
     """Bring the durations to the target (stage 1); returns durations and a success mask."""
     problem = shooting.problem
 
@@ -292,9 +292,9 @@ def _feasible(shooting: _Shooting, batch: _Batch) -> tuple[np.ndarray, np.ndarra
     return tau, ok
 
 
-def _extremals(
-    shooting: _Shooting,
-    batch: _Batch,
+def extremals(
+    shooting: Shooting,
+    batch: Batch,
     q0: np.ndarray | None,
     tolerance: float,
     iterations: int = SHOOTING_ITERATIONS,
@@ -332,14 +332,14 @@ def _extremals(
     return q, tau, res, ok
 
 
-def _key(sequence: int, tau: np.ndarray) -> tuple:
+def extremal_key(sequence: int, tau: np.ndarray) -> tuple:
     """The sequence and its arc fractions ``tau / T`` to 6 digits: equal points share a key."""
     T = float(np.sum(tau))
     return (sequence, *np.round(tau / T, 6).tolist())
 
 
-def _keys(sequence: np.ndarray, tau: np.ndarray, lengths: np.ndarray) -> list[tuple]:
-    """:func:`_key` of every row of a padded ``(B, N)`` batch (``lengths`` real arcs each)."""
+def extremal_keys(sequence: np.ndarray, tau: np.ndarray, lengths: np.ndarray) -> list[tuple]:
+    """:func:`extremal_key` of every row of a padded ``(B, N)`` batch (``lengths`` real arcs each)."""
     T = np.sum(tau, axis=1, keepdims=True)  # the padded arcs add exact zeros
     fractions = np.round(tau / T, 6).tolist()
     return [(int(i), *f[:L]) for i, f, L in zip(sequence.tolist(), fractions, lengths.tolist())]
@@ -349,7 +349,7 @@ def _keys(sequence: np.ndarray, tau: np.ndarray, lengths: np.ndarray) -> list[tu
 SHORT_ARC = 1e-4
 
 
-def _arcs(
+def sequence_arcs(
     problem: MinTimeProblem, kinds, tau, singular_value: float, costates=None
 ) -> tuple[Arc, ...]:
     """The arcs of a sequence; ``costates`` (``p`` at each arc start) go to costate-form singular arcs."""
@@ -364,7 +364,7 @@ def _arcs(
     )
 
 
-def _arc_start_costates(shooting: _Shooting, kinds, tau: np.ndarray, q: np.ndarray):
+def arc_start_costates(shooting: Shooting, kinds, tau: np.ndarray, q: np.ndarray):
     """``p`` at the start of every arc of an extremal from ``p(0) = q`` (``None`` without
     singular arcs in costate form)."""
     if shooting.num.singular_costate_feedback is None or "singular" not in kinds:
@@ -395,7 +395,7 @@ def _without_short_arcs(kinds: tuple[str, ...], tau: np.ndarray, short: np.ndarr
     return tuple(out_k), np.array(out_d)
 
 
-def _merge_short_arcs(shooting, entries, sequences, index_of, width, singular_value):
+def merge_short_arcs(shooting, entries, sequences, index_of, width, singular_value):
     """Replace extremals with removable short arcs by the extremal of the shorter sequence.
 
     Arcs shorter than ``SHORT_ARC * T`` are dropped (all of them, else only the
@@ -424,11 +424,11 @@ def _merge_short_arcs(shooting, entries, sequences, index_of, width, singular_va
                     todo.append((e, index_of[kinds], reduced))
         if not todo:
             return entries
-        batch = _batch_of(
+        batch = batch_of(
             problem, sequences, [t[1] for t in todo], [t[2] for t in todo], width, singular_value
         )
         q0 = np.array([entries[e]["q"] for e, _, _ in todo])
-        q, tau, res, ok = _extremals(shooting, batch, q0, 1e-13, MERGE_ITERATIONS)
+        q, tau, res, ok = extremals(shooting, batch, q0, 1e-13, MERGE_ITERATIONS)
         changed = set()
         for j, (e, i, _) in enumerate(todo):
             if e in changed:

@@ -29,14 +29,8 @@ from scipy.integrate import solve_ivp
 
 from kalman.errors import KalmanError, ParameterError
 from kalman.simulation.controls import (
-    Control,
-    PiecewiseConstant,
-    PiecewiseLinear,
-    SmoothControl,
-    as_control,
     controls_for,
 )
-from kalman.simulation.extrapolation import GUARD_DIGITS, MAX_COLUMNS, simulate_mpmath
 from kalman.simulation.trajectory import (
     Trajectory,
     check_output_size,
@@ -46,7 +40,6 @@ from kalman.simulation.trajectory import (
     output_times,
     positive_parameter,
     segment_ends,
-    shape_parameters,
     split_outputs,
     time_span,
 )
@@ -54,19 +47,8 @@ from kalman.systems.system import ControlSystem
 
 __all__ = [
     "DEFAULT_GRID_POINTS",
-    "GUARD_DIGITS",
-    "MAX_COLUMNS",
     "SCIPY_METHODS",
-    "Control",
-    "PiecewiseConstant",
-    "PiecewiseLinear",
-    "SmoothControl",
-    "Trajectory",
-    "as_control",
-    "numeric_field",
-    "shape_parameters",
     "simulate",
-    "simulate_mpmath",
 ]
 
 #: Number of points of the default output grid of :func:`simulate` (segment ends are added).

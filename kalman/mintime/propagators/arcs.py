@@ -36,51 +36,27 @@ import sympy as sp
 from kalman.analysis.orientation import shear_arc_structure
 from kalman.codegen.hamiltonian import (
     HamiltonianNumerics,
-    SymbolicHamiltonian,
-    _vectorised,
-    cached_hamiltonian,
     hamiltonian_numerics,
-    symbolic_hamiltonian,
     system_key,
+    vectorised,
 )
 from kalman.codegen.kernels import numba_available
 from kalman.errors import ModelError, ParameterError
 from kalman.mintime.propagators.integrated_arcs import IntegratedArcs
 from kalman.mintime.propagators.jeffery_arcs import (
-    _jeffery_arc_with_trig,
+    jeffery_arc_with_trig,
     jeffery_costate,
     jeffery_states,
 )
 from kalman.mintime.propagators.propagation import (
-    ARC_KINDS,
-    INTEGRATION_TOLERANCE,
-    ROUGH_TOLERANCE,
-    Arc,
-    ArcKind,
     ArcStep,
     Propagator,
-    arc_costates,
 )
 from kalman.systems.system import ControlSystem
 
 __all__ = [
-    "ARC_KINDS",
-    "INTEGRATION_TOLERANCE",
-    "ROUGH_TOLERANCE",
-    "Arc",
-    "ArcKind",
-    "ArcStep",
-    "HamiltonianNumerics",
-    "IntegratedArcs",
-    "Propagator",
     "ShearSwimmerArcs",
-    "SymbolicHamiltonian",
-    "arc_costates",
-    "cached_hamiltonian",
-    "hamiltonian_numerics",
     "propagator_for",
-    "symbolic_hamiltonian",
-    "system_key",
 ]
 
 
@@ -218,7 +194,7 @@ class ShearSwimmerArcs(Propagator):
         """One closed-form arc; ``carry`` is the ``_Trig`` of ``theta`` at its start, or ``None``."""
         w, s = self._coefficients(control, singular)
         tau = np.asarray(tau, dtype=float)
-        arc, trig0, trig1 = _jeffery_arc_with_trig(z0, w, tau, self.E, s, start=carry, checked=True)
+        arc, trig0, trig1 = jeffery_arc_with_trig(z0, w, tau, self.E, s, start=carry, checked=True)
         if p0 is None:
             return ArcStep(arc.state, None, arc.transition, arc.rate), trig1
         costate, Psi, rate = jeffery_costate(arc, trig0, trig1, p0, w, s, tau, self.E)
@@ -285,7 +261,7 @@ def _closed_form(
     def generated(expr: sp.Expr) -> Callable[[np.ndarray], np.ndarray] | None:
         if expr == u:
             return None  # the identity: the control array itself
-        fn = _vectorised([expr], [u])
+        fn = vectorised([expr], [u])
         return lambda control: np.broadcast_to(fn(control)[:, 0], np.shape(control)).astype(float)
 
     return ShearSwimmerArcs(float(epsilon), numerics, generated(w), generated(s))

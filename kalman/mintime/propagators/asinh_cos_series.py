@@ -33,7 +33,7 @@ from functools import cache
 import numpy as np
 from numpy.polynomial import chebyshev
 
-from kalman.mintime.propagators.jeffery_arcs import _asinh_cos_integral
+from kalman.mintime.propagators.jeffery_arcs import asinh_cos_integral
 
 __all__ = ["AsinhCosSeries", "asinh_cos_series", "evaluate_series"]
 
@@ -112,7 +112,7 @@ def asinh_cos_series(a: float) -> AsinhCosSeries | None:
     integrand = chebyshev.chebinterpolate(lambda x: np.arcsinh(a * np.cos(x * np.pi / 2)), n)
     full = chebyshev.chebint(integrand, lbnd=0) * (np.pi / 2)  # G in x = phi/(pi/2)
     odd = full[1::2].copy()
-    scale = float(_asinh_cos_integral(np.array([np.pi / 2]), a)[0])
+    scale = float(asinh_cos_integral(np.array([np.pi / 2]), a)[0])
     decay = rho ** -(2.0 * np.arange(odd.size) + 1)  # the envelope's shape, rho^-(2k+1)
     resolved = np.abs(odd) > 1e-13 * scale  # well above the rounding floor
     envelope = float(np.max(np.abs(odd[resolved]) / decay[resolved]))
@@ -124,6 +124,6 @@ def asinh_cos_series(a: float) -> AsinhCosSeries | None:
     tail = float(tails[kept])
     series = AsinhCosSeries(a, odd[:kept], tail, 0.0)
     grid = np.linspace(0.0, np.pi / 2, CHECK_POINTS)
-    gap = float(np.max(np.abs(evaluate_series(series, grid) - _asinh_cos_integral(grid, a))))
+    gap = float(np.max(np.abs(evaluate_series(series, grid) - asinh_cos_integral(grid, a))))
     series = AsinhCosSeries(a, odd[:kept], tail, gap / scale)
     return series if series.gap <= GAP else None

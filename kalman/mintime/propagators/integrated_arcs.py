@@ -31,10 +31,10 @@ from scipy.integrate import solve_ivp
 
 from kalman.codegen.hamiltonian import (
     HamiltonianNumerics,
-    _vectorised,
     cached_hamiltonian,
     symbolic_hamiltonian,
     system_key,
+    vectorised,
 )
 from kalman.errors import ModelError, ParameterError
 from kalman.mintime.propagators.propagation import (
@@ -91,14 +91,14 @@ def _augmented(system: ControlSystem) -> tuple:
 
     def generate(expr: sp.Matrix, extra: list) -> tuple[Callable, Callable]:
         return (
-            _vectorised(list(expr), w + extra + params),
-            _vectorised(list(expr.jacobian(w)), w + extra + params),
+            vectorised(list(expr), w + extra + params),
+            vectorised(list(expr.jacobian(w)), w + extra + params),
         )
 
     def generate_states(expr: sp.Matrix, extra: list) -> tuple[Callable, Callable]:
         return (
-            _vectorised(list(expr), z + extra + params),
-            _vectorised(list(expr.jacobian(z)), z + extra + params),
+            vectorised(list(expr), z + extra + params),
+            vectorised(list(expr.jacobian(z)), z + extra + params),
         )
 
     field = sp.Matrix(system.field)
@@ -110,8 +110,8 @@ def _augmented(system: ControlSystem) -> tuple:
         variables = w if costate_form else z
         gradient = sp.Matrix([law]).jacobian(w)
         singular = (
-            _vectorised([law], variables + params),
-            _vectorised(list(gradient), variables + params),
+            vectorised([law], variables + params),
+            vectorised(list(gradient), variables + params),
             costate_form,
         )
     _AUGMENTED[key] = (bang, singular)

@@ -75,7 +75,7 @@ def _gauss_legendre(a: float) -> tuple[np.ndarray, np.ndarray]:
     return (nodes + 1) / 2, weights / 2
 
 
-def _asinh_cos_integral(phase: np.ndarray, a: float) -> np.ndarray:
+def asinh_cos_integral(phase: np.ndarray, a: float) -> np.ndarray:
     """``G(phi) = int_0^phi asinh(a cos s) ds`` by one Gauss--Legendre panel after reduction.
 
     ``G`` is odd with ``G(phi + pi) = -G(phi)``, so ``G(phi_r + j pi) = (-1)^j G(phi_r)``
@@ -178,7 +178,7 @@ def jeffery_states(
         Y = lambda p: -np.arcsinh(a * np.cos(p)) / (a * Om)
         C = lambda p: np.arcsin(b * np.sin(p)) / (b * Om)
         y_t = y_0 + Y(ph) - Y(ph0)
-        G = _asinh_cos_integral(ph, a) - _asinh_cos_integral(ph0 + 0 * ph, a)
+        G = asinh_cos_integral(ph, a) - asinh_cos_integral(ph0 + 0 * ph, a)
         y_int = (y_0 - Y(ph0)) * tt - G / (a * Om * Om)
         x_t = x_0 + C(ph) - C(ph0) + sw * y_int
     x_s = x_0 + tt * np.cos(th_0)
@@ -305,7 +305,7 @@ def _arc_ends(
         (k_ - 1) * s_both[B:] * c_both[B:] / (c_both[B:] ** 2 + k_ * s_both[B:] ** 2)
     )
     A_both = np.arcsinh(a * c_both)
-    G_both = _asinh_cos_integral(both, a)
+    G_both = asinh_cos_integral(both, a)
     aOm = a * Om
     y_t = y_0 - (A_both[B:] - A_both[:B]) / aOm
     y_int = (y_0 + A_both[:B] / aOm) * tau - (G_both[B:] - G_both[:B]) / (aOm * Om)
@@ -348,10 +348,10 @@ def jeffery_arc(
     -------
     JefferyArc
     """
-    return _jeffery_arc_with_trig(state0, control, duration, E_value, shear)[0]
+    return jeffery_arc_with_trig(state0, control, duration, E_value, shear)[0]
 
 
-def _jeffery_arc_with_trig(
+def jeffery_arc_with_trig(
     state0: np.ndarray,
     control: np.ndarray,
     duration: np.ndarray,
