@@ -17,7 +17,8 @@ from unittest import mock
 
 import sympy as sp
 
-from kalman.analysis import controllability, linearise, pontryagin
+from kalman.analysis import controllability, pontryagin
+from kalman.analysis.linearise import linearise
 from kalman.checks.reading import MODEL_DEPENDENCIES
 from kalman.claims.registry import load_registry, registered_check
 from kalman.systems.models import clear_cache as clear_model_cache

@@ -13,7 +13,7 @@ from functools import cache
 import sympy as sp
 
 from kalman.analysis.pontryagin import hamiltonian
-from kalman.checks.notation import PAPER
+from kalman.checks.notation import NOTATION
 from kalman.claims.mutation import mutation_report
 from kalman.claims.registry import Verdict, load_registry
 from kalman.latex.forms import PoissonBracket
@@ -29,9 +29,9 @@ def _model_hamiltonian():
 def _model_value(expr: sp.Basic) -> sp.Expr:
     """A printed bracket expression in ``H_0, H_1`` with every bracket computed from the model."""
     ham = _model_hamiltonian()
-    if expr == PAPER.symbol("H_0"):
+    if expr == NOTATION.symbol("H_0"):
         return ham.H0
-    if expr == PAPER.symbol("H_1"):
+    if expr == NOTATION.symbol("H_1"):
         return ham.H1
     if isinstance(expr, PoissonBracket):
         return ham.bracket(*(_model_value(a) for a in expr.args))
@@ -42,7 +42,7 @@ def _model_value(expr: sp.Basic) -> sp.Expr:
 
 def zero_bracket(bracket: sp.Basic) -> bool:
     """Whether the model's own brackets make a printed bracket identically zero."""
-    if bracket.free_symbols - {PAPER.symbol("H_0"), PAPER.symbol("H_1")}:
+    if bracket.free_symbols - {NOTATION.symbol("H_0"), NOTATION.symbol("H_1")}:
         return False
     return canonical(_model_value(bracket)) == 0
 
@@ -58,7 +58,7 @@ def main() -> None:
         f"{'unread':>6} {'rewrites':>9}"
     )
     for claim in claims:
-        m = mutation_report(claim, PAPER, zero_bracket=zero_bracket)
+        m = mutation_report(claim, NOTATION, zero_bracket=zero_bracket)
         total_rewrites = m.accepted + len(m.rejected)
         print(
             f"{m.claim:38} {m.baseline.value if m.baseline else 'error':28} "

@@ -27,7 +27,8 @@ from kalman.checks.experiments.amplification import square_wave
 from kalman.checks.experiments.noise_setup import paper_small_noise_amplification
 from kalman.checks.noise import printed_setting
 from kalman.checks.policy import Case, sweep_outcome
-from kalman.claims.registry import Claim, ClaimsError, Outcome, check
+from kalman.claims.registry import Claim, Outcome, check
+from kalman.errors import ClaimsError
 from kalman.simulation.controls import PiecewiseConstant
 from kalman.stochastic.small_noise import (
     D,

@@ -16,14 +16,8 @@ import sympy as sp
 from kalman.analysis.jeffery import jeffery_period
 from kalman.analysis.linearise import linearise, reference_trajectory
 from kalman.claims.parameter_sets import decide_for_every_value, value_set
-from kalman.claims.registry import (
-    Claim,
-    ClaimsError,
-    Outcome,
-    Verdict,
-    check,
-    compare_identity,
-)
+from kalman.claims.registry import Claim, Outcome, Verdict, check, compare_identity
+from kalman.errors import ClaimsError
 from kalman.latex.forms import Increment
 from kalman.latex.parser import parse_printed
 from kalman.systems.canonical import canonical, is_zero
@@ -39,7 +33,7 @@ from kalman.systems.faxen import (
 )
 from kalman.systems.models import BUILTIN_FLOWS, swimmer_in_shear
 
-from .notation import PAPER
+from .notation import NOTATION
 from .reading import _combine, _decide, _expr, _meanings, _need
 
 
@@ -101,7 +95,7 @@ def sphere_orientation_independent(claim: Claim, printed: tuple[str, ...]) -> Ou
 
 def _relation(text: str, symbol: sp.Symbol, claim: Claim) -> sp.Basic:
     """A printed relation on ``symbol`` (a bare value ``v`` reads as ``symbol = v``)."""
-    parsed = parse_printed(text, PAPER)
+    parsed = parse_printed(text, NOTATION)
     if isinstance(parsed, sp.Expr) and parsed.is_number:
         return sp.Eq(symbol, parsed, evaluate=False)
     return parsed
@@ -261,8 +255,8 @@ def jeffery_period_monotone(claim: Claim, printed: tuple[str, ...]) -> Outcome:
 
 def _sde_terms(text: str, claim: Claim) -> tuple[sp.Symbol, sp.Expr, sp.Expr]:
     """State, drift and diffusion of a printed ``d X = a dt + b dW_t``, read term by term."""
-    parsed = parse_printed(text, PAPER)
-    time, wiener = PAPER.symbol("t"), PAPER.symbol("W_t")
+    parsed = parse_printed(text, NOTATION)
+    time, wiener = NOTATION.symbol("t"), NOTATION.symbol("W_t")
     if isinstance(parsed, sp.Ne):  # read as the equation it denies (the caller decides the '\\neq')
         parsed = sp.Eq(parsed.lhs, parsed.rhs, evaluate=False)
     if isinstance(parsed, sp.Eq) and isinstance(parsed.rhs, Increment):  # a dt + b dW = d X
@@ -296,7 +290,7 @@ def ito_stratonovich(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     drift_outcome = compare_identity(
         drift, rate, what=f"drift of d{state}", symbols=_meanings(rate)
     )
-    if isinstance(parse_printed(printed[0], PAPER), sp.Ne):
+    if isinstance(parse_printed(printed[0], NOTATION), sp.Ne):
         denied = drift_outcome.verdict == Verdict.CONFIRMED
         return Outcome(
             Verdict.REFUTED if denied else Verdict.INCONCLUSIVE,

@@ -7,7 +7,7 @@
 from __future__ import annotations
 
 from kalman.checks.derivations import derive_paper
-from kalman.checks.notation import PAPER as READING
+from kalman.checks.notation import NOTATION as READING
 from kalman.checks.notation import paper_notation
 from kalman.claims.paper import Paper
 from kalman.export.derive import builtin_systems

@@ -7,13 +7,8 @@ from functools import cache
 import sympy as sp
 
 from kalman.analysis.pontryagin import hamiltonian, p0, singular_control
-from kalman.claims.registry import (
-    Claim,
-    ClaimsError,
-    Outcome,
-    Verdict,
-    check,
-)
+from kalman.claims.registry import Claim, Outcome, Verdict, check
+from kalman.errors import ClaimsError
 from kalman.latex.parser import parse_printed
 from kalman.systems.canonical import canonical
 from kalman.systems.faxen import (
@@ -21,7 +16,7 @@ from kalman.systems.faxen import (
 )
 from kalman.systems.models import swimmer_in_shear
 
-from .notation import PAPER
+from .notation import NOTATION
 from .reading import _combine, _decide, _expr, _need, named_first
 
 
@@ -40,13 +35,13 @@ def hamiltonian_split(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     H0, H1 = (
         value if isinstance(value, sp.Expr) else derived
         for value, derived in zip(
-            (_expr(p, PAPER.symbol(n)) for p, n in zip(printed, ("H_0", "H_1"))),
+            (_expr(p, NOTATION.symbol(n)) for p, n in zip(printed, ("H_0", "H_1"))),
             (ham.H0, ham.H1),
         )
     )
     parts = [
-        _decide(printed[0], PAPER.symbol("H_0"), ham.H0, what="H0"),
-        _decide(printed[1], PAPER.symbol("H_1"), ham.H1, what="H1"),
+        _decide(printed[0], NOTATION.symbol("H_0"), ham.H0, what="H0"),
+        _decide(printed[1], NOTATION.symbol("H_1"), ham.H1, what="H1"),
     ]
     rest = canonical(ham.H - (H0 + u * H1))
     out = _combine(parts, "Hamiltonian split", sp.ImmutableMatrix([ham.H0, ham.H1]))
@@ -74,8 +69,8 @@ def hamiltonian_split(claim: Claim, printed: tuple[str, ...]) -> Outcome:
 
 def _branches(text: str, claim: Claim) -> dict[str, sp.Expr] | str:
     """``{'<': value, '>': value, '=': value}`` of a printed ``u = {cases in H_1}``, or what is wrong."""
-    control, h1 = PAPER.symbol("u"), PAPER.symbol("H_1")
-    parsed = named_first(parse_printed(text, PAPER), control)
+    control, h1 = NOTATION.symbol("u"), NOTATION.symbol("H_1")
+    parsed = named_first(parse_printed(text, NOTATION), control)
     if not isinstance(parsed, sp.Eq | sp.Ne) or not isinstance(parsed.rhs, sp.Piecewise):
         raise ClaimsError(f"{claim.id}: expects 'u = <case array in H_1>'")
     if isinstance(parsed, sp.Ne):
@@ -108,7 +103,7 @@ def command_law(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     relation ``=``, and each branch's condition a comparison of ``H_1`` with 0.
     """
     _need(printed, 1, claim)
-    u_min, u_max = PAPER.symbol(r"u_{\text{min}}"), PAPER.symbol(r"u_{\text{max}}")
+    u_min, u_max = NOTATION.symbol(r"u_{\text{min}}"), NOTATION.symbol(r"u_{\text{max}}")
     branches = _branches(printed[0], claim)
     if isinstance(branches, str):
         return Outcome(Verdict.REFUTED, "reading of the printed law", branches, None, {})

@@ -29,7 +29,8 @@ from kalman.checks.experiments.clouds import (
 )
 from kalman.checks.experiments.clouds_setup import APPENDIX_C_FREQUENCIES
 from kalman.checks.policy import Case, sweep_outcome
-from kalman.claims.registry import Claim, ClaimsError, Outcome, check
+from kalman.claims.registry import Claim, Outcome, check
+from kalman.errors import ClaimsError
 from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem

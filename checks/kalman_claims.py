@@ -19,15 +19,8 @@ from kalman.analysis.controllability import (
 from kalman.analysis.linearise import along_reference, linearise, reference_trajectory, u_bar
 from kalman.analysis.zero_set_witness import separating_point
 from kalman.claims.parameter_sets import decide_for_every_value, value_set
-from kalman.claims.registry import (
-    Claim,
-    ClaimsError,
-    Outcome,
-    Verdict,
-    Witness,
-    check,
-    compare_identity,
-)
+from kalman.claims.registry import Claim, Outcome, Verdict, Witness, check, compare_identity
+from kalman.errors import ClaimsError
 from kalman.latex.parser import parse_printed
 from kalman.systems.canonical import canonical, is_zero
 from kalman.systems.faxen import (
@@ -37,7 +30,7 @@ from kalman.systems.faxen import (
 )
 from kalman.systems.models import swimmer_in_shear
 
-from .notation import PAPER, theta_bar_0, y_bar_0
+from .notation import NOTATION, theta_bar_0, y_bar_0
 from .reading import C, _decide, _expr, _meanings, _need, named_first
 from .zero_sets import compare_zero_sets
 
@@ -55,13 +48,13 @@ def _delta() -> sp.Expr:
 def _recursion(text: str, k: int) -> tuple[sp.Expr, sp.Expr] | str:
     """``(c1, c2)`` of a printed ``B_k = c1 dB_{k-1}/dt + c2 A B_{k-1}``, or what is wrong."""
     block = {0: "B", 1: "B_1", 2: "B_2"}
-    parsed = named_first(parse_printed(text, PAPER), PAPER.symbol(block[k]))
+    parsed = named_first(parse_printed(text, NOTATION), NOTATION.symbol(block[k]))
     rate = {0: r"\dot{B}", 1: r"\dot{B_1}"}
-    if not isinstance(parsed, sp.Eq) or parsed.lhs != PAPER.symbol(block[k]):
+    if not isinstance(parsed, sp.Eq) or parsed.lhs != NOTATION.symbol(block[k]):
         return f"the statement is not a definition of {block[k]}"
     d, q = sp.symbols("d q")
-    A, previous = PAPER.symbol("A"), PAPER.symbol(block[k - 1])
-    rhs = sp.expand(parsed.rhs).subs(A * previous, q).subs(PAPER.symbol(rate[k - 1]), d)
+    A, previous = NOTATION.symbol("A"), NOTATION.symbol(block[k - 1])
+    rhs = sp.expand(parsed.rhs).subs(A * previous, q).subs(NOTATION.symbol(rate[k - 1]), d)
     if not rhs.free_symbols <= {d, q} or not sp.Poly(rhs, d, q).is_linear:
         return f"{block[k]} is not built from d{block[k - 1]}/dt and A {block[k - 1]} alone"
     poly = sp.Poly(rhs, d, q)
@@ -271,7 +264,7 @@ def kalman_det_zero_at_rest(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """Delta with u_bar = 0, from the linearisation at rest (not by substituting in a formula)."""
     _need(printed, 1, claim)
     derived = kalman_determinant(linearise(swimmer_in_shear(), 0))
-    return _decide(printed[0], PAPER.symbol(r"\Delta"), derived, what="Delta at u_bar = 0")
+    return _decide(printed[0], NOTATION.symbol(r"\Delta"), derived, what="Delta at u_bar = 0")
 
 
 @check("kalman_det_partial")
@@ -367,7 +360,7 @@ def partial_controllability_exceptions(claim: Claim, printed: tuple[str, ...]) -
     factors in ``E`` proved non-zero) and at the needle limit ``E = 1``.
     """
     _need(printed, 3, claim)
-    cos_zero, sin_zero, y_zero = (parse_printed(p, PAPER) for p in printed)
+    cos_zero, sin_zero, y_zero = (parse_printed(p, NOTATION) for p in printed)
     if not all(isinstance(c, sp.Eq | sp.Ne) for c in (cos_zero, sin_zero, y_zero)):
         raise ClaimsError(f"{claim.id}: expects three relations '=' or '\\neq'")
     rest = linearise(swimmer_in_shear(), 0)
@@ -455,7 +448,7 @@ def full_controllability_nonzero_shear(claim: Claim, printed: tuple[str, ...]) -
     failed proof is not a refutation).
     """
     _need(printed, 1, claim)
-    read = value_set(parse_printed(printed[0], PAPER), u_bar)
+    read = value_set(parse_printed(printed[0], NOTATION), u_bar)
     return decide_for_every_value(read, _full_rank_at, on_set=_full_rank_on)
 
 

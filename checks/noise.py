@@ -27,7 +27,8 @@ from kalman.checks.experiments.noise_setup import (
     paper_small_noise_amplification,
 )
 from kalman.checks.policy import Case, sweep_outcome
-from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check
+from kalman.claims.registry import Claim, Outcome, Verdict, check
+from kalman.errors import ClaimsError
 from kalman.stochastic.small_noise import sphere_spread
 from kalman.systems.faxen import shape_parameter
 from kalman.systems.models import swimmer_in_shear

@@ -30,7 +30,8 @@ from kalman.checks.experiments.robustness import (
 )
 from kalman.checks.policy import Case, digit_tolerances, sweep_outcome
 from kalman.checks.robustness import printed_horizons, printed_initial_state, printed_t_star
-from kalman.claims.registry import Claim, ClaimsError, Outcome, check
+from kalman.claims.registry import Claim, Outcome, check
+from kalman.errors import ClaimsError
 from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem

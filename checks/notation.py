@@ -16,14 +16,14 @@ from kalman.latex.notation import Notation
 from kalman.systems.faxen import E, e, r, theta, u, x, y
 from kalman.systems.system import TIME
 
-__all__ = ["PAPER", "paper_notation", "SYMBOL_MEANINGS", "x_bar_0", "y_bar_0", "theta_bar_0"]
+__all__ = ["NOTATION", "paper_notation", "SYMBOL_MEANINGS", "x_bar_0", "y_bar_0", "theta_bar_0"]
 
 x_bar_0 = sp.Symbol("x_bar_0", real=True)
 y_bar_0 = sp.Symbol("y_bar_0", real=True)
 theta_bar_0 = sp.Symbol("theta_bar_0", real=True)
 D = sp.Symbol("D", positive=True)
 
-PAPER = Notation(
+NOTATION = Notation(
     symbols={
         r"\bar{x}_0": x_bar_0,
         r"\bar{y}_0": y_bar_0,

@@ -26,7 +26,8 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
-from kalman.claims.registry import ClaimsError, Outcome, Verdict, Witness
+from kalman.claims.registry import Outcome, Verdict, Witness
+from kalman.errors import ClaimsError
 
 __all__ = ["Case", "SweepDecision", "decide_sweep", "digit_tolerances", "sweep_outcome"]
 

@@ -4,17 +4,12 @@ from __future__ import annotations
 
 import sympy as sp
 
-from kalman.claims.registry import (
-    Claim,
-    ClaimsError,
-    Outcome,
-    Verdict,
-    compare_identity,
-)
+from kalman.claims.registry import Claim, Outcome, Verdict, compare_identity
+from kalman.errors import ClaimsError
 from kalman.latex.parser import parse_printed
 from kalman.systems.canonical import is_zero
 
-from .notation import PAPER, SYMBOL_MEANINGS
+from .notation import NOTATION, SYMBOL_MEANINGS
 
 C = sp.Symbol("C", real=True)  # stands for cos(2 theta) in positivity arguments
 
@@ -42,7 +37,7 @@ def _expr(text: str, name: sp.Basic | None = None) -> sp.Expr:
     Without ``name`` the left-hand side is taken as the name; with it, either
     side may hold it (``value = name`` reads the same).
     """
-    parsed = parse_printed(text, PAPER)
+    parsed = parse_printed(text, NOTATION)
     if name is not None:
         parsed = named_first(parsed, name)
     if isinstance(parsed, sp.Equality):
@@ -66,7 +61,7 @@ def _decide(
     ``E^2 = ...`` or ``1 = ...`` are refuted, not read as ``E = ...``.  ``at``
     substitutes further values (``e`` as a function of ``r``) on both sides.
     """
-    parsed = parse_printed(text, PAPER)
+    parsed = parse_printed(text, NOTATION)
     if isinstance(parsed, sp.Equality):
         lhs = parsed.lhs.subs(name, derived).subs(at or {})
         rhs = parsed.rhs.subs(name, derived).subs(at or {})

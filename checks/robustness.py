@@ -44,7 +44,8 @@ from kalman.checks.experiments.robustness import (
     wrap_angle,
 )
 from kalman.checks.policy import Case, sweep_outcome
-from kalman.claims.registry import Claim, ClaimsError, Outcome, check
+from kalman.claims.registry import Claim, Outcome, check
+from kalman.errors import ClaimsError
 from kalman.simulation.controls import PiecewiseConstant
 from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.faxen import E as E_symbol

@@ -13,18 +13,19 @@ import sympy as sp
 
 from kalman.analysis.pontryagin import hamiltonian, singular_control, switching_derivatives
 from kalman.claims.equivalence import chain_links
-from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check, compare_identity
+from kalman.claims.registry import Claim, Outcome, Verdict, check, compare_identity
+from kalman.errors import ClaimsError
 from kalman.latex.forms import PoissonBracket
 from kalman.latex.parser import parse_printed
 from kalman.systems.canonical import canonical, is_zero
 from kalman.systems.models import swimmer_in_shear
 
-from .notation import PAPER, SYMBOL_MEANINGS
+from .notation import NOTATION, SYMBOL_MEANINGS
 
 __all__ = ["evaluate_brackets", "relation_links"]
 
-H0_SYMBOL, H1_SYMBOL = PAPER.symbol("H_0"), PAPER.symbol("H_1")
-H1_DDOT = PAPER.symbol(r"\ddot{H_1}")
+H0_SYMBOL, H1_SYMBOL = NOTATION.symbol("H_0"), NOTATION.symbol("H_1")
+H1_DDOT = NOTATION.symbol(r"\ddot{H_1}")
 
 
 @cache
@@ -91,7 +92,7 @@ def singular_arc_brackets(claim: Claim, printed: tuple[str, ...]) -> Outcome:
         raise ClaimsError(f"{claim.id}: expects 1 printed formula(s), got {len(printed)}")
     ham = _hamiltonian()
     sing = singular_control(ham)
-    links = relation_links(parse_printed(printed[0], PAPER), claim)
+    links = relation_links(parse_printed(printed[0], NOTATION), claim)
     parts = [
         _decide(
             link,
@@ -193,7 +194,7 @@ def singular_control_zero(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     ham = _hamiltonian()
     u = ham.system.controls[0]
     second = canonical(switching_derivatives(ham, 2)[2])
-    links = relation_links(parse_printed(printed[0], PAPER), claim)
+    links = relation_links(parse_printed(printed[0], NOTATION), claim)
     terms = [links[0].lhs, *(link.rhs for link in links)]
     # the value of each printed term on a singular arc: d2H1/dt2 there is 0, H1 and its rate too
     values = []

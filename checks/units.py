@@ -19,7 +19,8 @@ import re
 import sympy as sp
 
 from kalman.checks.figures import orientation
-from kalman.claims.registry import Claim, ClaimsError, Outcome, Verdict, check
+from kalman.claims.registry import Claim, Outcome, Verdict, check
+from kalman.errors import ClaimsError
 from kalman.systems.faxen import (
     Flow,
     faxen_velocities,

@@ -33,7 +33,15 @@ from kalman.analysis.pontryagin import (
 from kalman.claims.paper import Paper
 from kalman.claims.registry import Claim, Outcome, Verdict, check, load_registry
 from kalman.codegen.modules import numpy_function
-from kalman.errors import KalmanError, ModelError, ParameterError
+from kalman.errors import (
+    InfeasibleError,
+    InputError,
+    KalmanError,
+    ModelError,
+    ParameterError,
+    SolverError,
+    UncertifiedError,
+)
 from kalman.export.derive import derive_system
 from kalman.latex.notation import Notation
 from kalman.latex.parser import parse_printed
@@ -95,6 +103,8 @@ __all__ = [
     "ControlSystem",
     "Flow",
     "Hamiltonian",
+    "InfeasibleError",
+    "InputError",
     "KalmanError",
     "Linearisation",
     "MinTimeProblem",
@@ -106,7 +116,9 @@ __all__ = [
     "ParameterError",
     "PiecewiseConstant",
     "SearchOptions",
+    "SolverError",
     "Trajectory",
+    "UncertifiedError",
     "Verdict",
     "accessibility",
     "canonical",

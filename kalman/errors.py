@@ -1,30 +1,56 @@
-"""Exceptions raised by :mod:`kalman`.
+"""Every exception raised by :mod:`kalman`, in one place.
 
-Every error is a :class:`ValueError` subclass, so callers that only care about
-"bad input" can catch ``ValueError``; the message names the offending argument
-and the rule it broke, in one line.
+Two families, so that a caller can tell bad input from a computation that did not
+succeed:
+
+* :class:`InputError` (a :class:`ValueError`): the input is malformed or out of range.
+  The message names the offending argument and the rule it broke, in one line.
+* :class:`SolverError` (a :class:`RuntimeError`): the input is valid but a computation
+  did not reach a result (:class:`InfeasibleError`, :class:`UncertifiedError`), or an
+  external tool failed (:class:`LatexCompileError`).
+
+Both derive from :class:`KalmanError`, so ``except kalman.KalmanError`` catches everything
+the library raises on purpose.
 """
 
 from __future__ import annotations
 
 __all__ = [
+    "ClaimsError",
     "FlowError",
+    "InfeasibleError",
+    "InputError",
     "KalmanError",
+    "LatexCompileError",
+    "LatexParseError",
     "ModelError",
     "NotControlAffineError",
+    "NotationError",
     "ParameterError",
+    "ReportSchemaError",
+    "SolverError",
+    "UncertifiedError",
+    "UsageError",
 ]
 
 
-class KalmanError(ValueError):
+class KalmanError(Exception):
     """Base class of every error raised by the library."""
 
 
-class ParameterError(KalmanError):
+class InputError(KalmanError, ValueError):
+    """Bad input: a value, model, file or formula the library cannot accept."""
+
+
+class SolverError(KalmanError, RuntimeError):
+    """Valid input, but a computation did not reach a result."""
+
+
+class ParameterError(InputError):
     """A numeric parameter is missing, non-numeric, non-finite or out of range."""
 
 
-class ModelError(KalmanError):
+class ModelError(InputError):
     """A control system is malformed (unknown state names, wrong shapes...)."""
 
 
@@ -32,5 +58,65 @@ class NotControlAffineError(ModelError):
     """The vector field is not affine in the control."""
 
 
-class FlowError(KalmanError):
+class FlowError(InputError):
     """A background flow cannot be used with the Faxén laws (non-polynomial, non-planar...)."""
+
+
+class LatexParseError(InputError):
+    """A LaTeX formula cannot be read exactly (syntax, unknown symbol, ambiguity)."""
+
+
+class NotationError(InputError):
+    """A :class:`Notation` is malformed (a key is not one symbol token, a value not a Symbol)."""
+
+
+class ClaimsError(InputError):
+    """A claims file or check is malformed, or an id is unknown."""
+
+
+class ReportSchemaError(InputError):
+    """A report does not follow the schema."""
+
+
+class UsageError(InputError):
+    """Bad usage of the command line: one line to stderr, exit status 2."""
+
+
+class InfeasibleError(SolverError):
+    """No arc sequence of the search reaches the target (within ``t_max``)."""
+
+
+class UncertifiedError(SolverError):
+    """Extremals reach the target, but none passes the Pontryagin certificate.
+
+    Attributes
+    ----------
+    order : int or None
+        The detected order of the singular arcs (``>= 2``: chattering junctions).
+    fastest_T : float or None
+        Final time of the fastest extremal found (not an answer).
+    global_T : float or None
+        Final time of the global step's transcription, where it ran and converged
+        (an approximation of the optimum, certified by nothing).
+    candidates : tuple of Candidate
+        The extremals found, each with its failed certificate.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        order: int | None = None,
+        fastest_T: float | None = None,
+        global_T: float | None = None,
+        candidates: tuple = (),
+    ) -> None:
+        super().__init__(message)
+        self.order = order
+        self.fastest_T = fastest_T
+        self.global_T = global_T
+        self.candidates = candidates
+
+
+class LatexCompileError(SolverError):
+    """pdflatex is missing, fails, or stops with a LaTeX error."""

@@ -27,7 +27,12 @@ from kalman.codegen.modules import (
     write_module,
 )
 from kalman.codegen.printers import share_trigonometric
-from kalman.codegen.quantities import NumericQuantity, PrintOptions, content_hash, system_arguments
+from kalman.codegen.quantities import (
+    NumericQuantity,
+    PrintOptions,
+    quantities_hash,
+    system_arguments,
+)
 from kalman.errors import KalmanError, ModelError
 from kalman.systems.models import swimmer_in_shear
 
@@ -396,11 +401,11 @@ def test_printing_is_deterministic_across_hash_seeds():
 def test_content_hash_is_order_free_and_option_sensitive():
     """The hash ignores the order of quantities and changes with options or expressions."""
     quantities = demo_quantities()[:3]
-    digest = content_hash(quantities)
-    assert digest == content_hash(list(reversed(quantities)))
-    assert digest != content_hash(quantities, PrintOptions(share_trig=False))
+    digest = quantities_hash(quantities)
+    assert digest == quantities_hash(list(reversed(quantities)))
+    assert digest != quantities_hash(quantities, PrintOptions(share_trig=False))
     flipped = [NumericQuantity(q.name, -q.expr, q.arguments, q.doc) for q in quantities]
-    assert digest != content_hash(flipped)
+    assert digest != quantities_hash(flipped)
     assert f'SOURCE_SHA256 = "{digest}"' in print_module(quantities)
 
 

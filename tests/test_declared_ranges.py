@@ -13,7 +13,8 @@ import pytest
 import sympy as sp
 
 from kalman.checks import amplification, inaccessibility, non_monotonicity, units
-from kalman.claims.registry import ClaimsError, Verdict, load_registry
+from kalman.claims.registry import Verdict, load_registry
+from kalman.errors import ClaimsError
 from kalman.systems.faxen import faxen_velocities, poiseuille_flow, shear_flow
 from kalman.systems.models import swimmer_in_shear
 

@@ -18,7 +18,7 @@ from kalman.checks.derivations import derive_paper
 from kalman.checks.notation import paper_notation
 from kalman.claims.registry import load_registry
 from kalman.cli.main import main
-from kalman.errors import KalmanError
+from kalman.errors import KalmanError, LatexCompileError
 from kalman.export.derive import Derived, Skipped, derive_system
 from kalman.export.document import (
     build_document,
@@ -29,7 +29,7 @@ from kalman.export.document import (
     read_report,
     render_equation,
 )
-from kalman.export.pdflatex import LatexCompileError, compile_pdf
+from kalman.export.pdflatex import compile_pdf
 from kalman.export.texlayout import LINE_WIDTH, break_lines, display_lines, estimated_width, joined
 from kalman.latex.parser import parse_printed
 from kalman.latex.printer import parse_with_sympy

@@ -22,13 +22,13 @@ import pytest
 import sympy as sp
 
 from kalman.checks.client import PAPER
+from kalman.errors import LatexParseError
 from kalman.export.derive import Derived, paper_derivations
 from kalman.export.document import record_equations
 from kalman.export.paper_style import to_paper_latex
 from kalman.export.texlayout import joined
 from kalman.latex.parser import parse_printed
 from kalman.latex.printer import parse_with_sympy
-from kalman.latex.tokens import LatexParseError
 from kalman.systems.canonical import is_zero
 
 COMMITTED = Path(__file__).resolve().parents[1] / "derivations"

@@ -19,7 +19,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from kalman.checks.notation import paper_notation
-from kalman.errors import KalmanError
+from kalman.errors import KalmanError, LatexParseError, NotationError
 from kalman.latex.notation import Notation
 from kalman.latex.parser import parse_printed
 from kalman.latex.printer import (
@@ -30,7 +30,6 @@ from kalman.latex.printer import (
     round_trips,
     to_latex,
 )
-from kalman.latex.tokens import LatexParseError, NotationError
 from kalman.systems import faxen
 from kalman.systems.models import swimmer_in_shear
 

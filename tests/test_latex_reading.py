@@ -11,11 +11,11 @@ import pytest
 import sympy as sp
 from hypothesis import given, settings
 
-from kalman.checks.notation import PAPER
+from kalman.checks.notation import NOTATION
 from kalman.claims.registry import load_registry
+from kalman.errors import LatexParseError
 from kalman.latex.forms import Approximately, Increment, PlusMinus, PoissonBracket
 from kalman.latex.parser import parse_printed
-from kalman.latex.tokens import LatexParseError
 
 
 def _strategies():
@@ -44,13 +44,13 @@ READING_BOUND = 10.0
 )
 def test_every_registered_formula_parses(claim_id, printed):
     """Each printed formula of every registered claim parses under the paper's reading notation."""
-    parsed = parse_printed(printed, PAPER)
+    parsed = parse_printed(printed, NOTATION)
     assert isinstance(parsed, sp.Basic | sp.MatrixBase)
 
 
 def test_chains_are_conjunctions():
     """A chain a = 0 = b reads as (a = 0) and (0 = b), in order."""
-    parsed = parse_printed(r"\ddot{H_1} = 0 = \{ \{ H_1, H_0 \}, H_0 \}", PAPER)
+    parsed = parse_printed(r"\ddot{H_1} = 0 = \{ \{ H_1, H_0 \}, H_0 \}", NOTATION)
     first, second = parsed.args if parsed.args[0].lhs != 0 else parsed.args[::-1]
     assert first.lhs == sp.Symbol("H_1_ddot", real=True) and first.rhs == 0
     assert isinstance(second.rhs, PoissonBracket)
@@ -58,32 +58,32 @@ def test_chains_are_conjunctions():
 
 def test_brackets_and_matrices_keep_their_order():
     """Poisson brackets are unevaluated and ordered; matrix symbols do not commute."""
-    H0, H1 = PAPER.symbol("H_0"), PAPER.symbol("H_1")
-    assert parse_printed(r"\{H_1, H_0\}", PAPER) == PoissonBracket(H1, H0)
-    assert parse_printed(r"\{H_1, H_0\}", PAPER) != parse_printed(r"\{H_0, H_1\}", PAPER)
-    assert parse_printed("AB", PAPER) != parse_printed("BA", PAPER)
+    H0, H1 = NOTATION.symbol("H_0"), NOTATION.symbol("H_1")
+    assert parse_printed(r"\{H_1, H_0\}", NOTATION) == PoissonBracket(H1, H0)
+    assert parse_printed(r"\{H_1, H_0\}", NOTATION) != parse_printed(r"\{H_0, H_1\}", NOTATION)
+    assert parse_printed("AB", NOTATION) != parse_printed("BA", NOTATION)
 
 
 def test_approx_units_differentials_and_pm():
     """approx, siunitx quantities, SDE differentials and the plus-minus sign are read exactly."""
     from sympy.physics.units import meter, second
 
-    assert parse_printed(r"r\approx5.49", PAPER) == Approximately(
-        PAPER.symbol("r"), sp.Rational(549, 100)
+    assert parse_printed(r"r\approx5.49", NOTATION) == Approximately(
+        NOTATION.symbol("r"), sp.Rational(549, 100)
     )
-    assert parse_printed(r"\SI{20}{\micro\metre\per\second}", PAPER) == meter / second / 50000
-    sde = parse_printed(r"\mathrm{d}\theta_t = \sqrt{D}\,\mathrm{d}W_t", PAPER)
-    assert sde.lhs == Increment(PAPER.symbol(r"\theta"))
-    assert parse_printed(r"\pm 5", PAPER) == PlusMinus(5)
+    assert parse_printed(r"\SI{20}{\micro\metre\per\second}", NOTATION) == meter / second / 50000
+    sde = parse_printed(r"\mathrm{d}\theta_t = \sqrt{D}\,\mathrm{d}W_t", NOTATION)
+    assert sde.lhs == Increment(NOTATION.symbol(r"\theta"))
+    assert parse_printed(r"\pm 5", NOTATION) == PlusMinus(5)
 
 
 def test_case_arrays_are_piecewise():
     """A printed case split reads as a Piecewise whose branches keep their conditions."""
     law = parse_printed(
         r"u = \left \{ \begin{array}{l l} 1 & \text{if } H_1 > 0, \\ 0 & \text{if } H_1 < 0. \end{array} \right.",
-        PAPER,
+        NOTATION,
     )
-    H1 = PAPER.symbol("H_1")
+    H1 = NOTATION.symbol("H_1")
     assert isinstance(law.rhs, sp.Piecewise)
     assert law.rhs.subs(H1, 2) == 1 and law.rhs.subs(H1, -2) == 0
 
@@ -96,14 +96,14 @@ def test_huge_powers_are_refused_fast(latex):
     """Powers too large to evaluate are refused in one line before any evaluation."""
     start = time.perf_counter()
     with pytest.raises(LatexParseError, match=r"^latex: [^\n]*(bits|exponent)[^\n]*$"):
-        parse_printed(latex, PAPER)
+        parse_printed(latex, NOTATION)
     assert time.perf_counter() - start < READING_BOUND
 
 
 def test_moderate_powers_are_still_exact():
     """A power of reasonable size is still evaluated exactly."""
-    assert parse_printed(r"2^{100}", PAPER) == 2**100
-    assert parse_printed(r"x^{12}", PAPER) == PAPER.symbol("x") ** 12
+    assert parse_printed(r"2^{100}", NOTATION) == 2**100
+    assert parse_printed(r"x^{12}", NOTATION) == NOTATION.symbol("x") ** 12
 
 
 @pytest.mark.parametrize(
@@ -117,7 +117,7 @@ def test_moderate_powers_are_still_exact():
 def test_deep_nesting_is_one_line(latex):
     """500 nested fractions or 2000 parentheses give a one-line LatexParseError, no RecursionError."""
     with pytest.raises(LatexParseError, match=r"^latex: nesting deeper than \d+ levels[^\n]*$"):
-        parse_printed(latex, PAPER)
+        parse_printed(latex, NOTATION)
 
 
 @settings(max_examples=300, deadline=None, derandomize=True)
@@ -126,7 +126,7 @@ def test_random_token_streams_parse_or_refuse(latex):
     """Any stream of LaTeX tokens either parses or raises LatexParseError, within a time bound."""
     start = time.perf_counter()
     try:
-        parse_printed(latex, PAPER)
+        parse_printed(latex, NOTATION)
     except LatexParseError as exc:
         assert "\n" not in str(exc)
     assert time.perf_counter() - start < READING_BOUND

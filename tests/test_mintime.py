@@ -11,7 +11,7 @@ import pytest
 import sympy as sp
 
 from kalman.codegen.hamiltonian import hamiltonian_numerics
-from kalman.errors import KalmanError, ParameterError
+from kalman.errors import InfeasibleError, KalmanError, ParameterError
 from kalman.mintime.certificate import certify
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
@@ -19,7 +19,7 @@ from kalman.mintime.propagators.integrated_arcs import IntegratedArcs
 from kalman.mintime.propagators.propagation import Arc
 from kalman.mintime.search import solve_min_time
 from kalman.mintime.shooting import arc_sequences
-from kalman.mintime.solution import InfeasibleError, SearchOptions, states_at
+from kalman.mintime.solution import SearchOptions, states_at
 from kalman.simulation.controls import PiecewiseConstant
 from kalman.simulation.extrapolation import simulate_mpmath
 from kalman.simulation.simulate import simulate

@@ -6,7 +6,7 @@ import dataclasses
 
 import pytest
 
-from kalman.checks.notation import PAPER
+from kalman.checks.notation import NOTATION
 from kalman.claims.mutation import mutants, mutation_report, rewrites
 from kalman.claims.registry import Outcome, Verdict, check, load_registry
 
@@ -18,7 +18,7 @@ REGISTRY = load_registry()
 )
 def test_every_mutant_is_refuted_and_every_rewrite_accepted(claim_id):
     """For these claims every parsed non-equivalent mutant is refuted and every rewrite accepted."""
-    report = mutation_report(REGISTRY.get(claim_id), PAPER)
+    report = mutation_report(REGISTRY.get(claim_id), NOTATION)
     assert report.counted > 0 and report.survived == ()
     assert report.accepted > 0 and report.rejected == ()
 
@@ -37,8 +37,8 @@ def test_rewrites_are_the_same_statement():
     from kalman.systems.canonical import canonical
 
     latex = r"\frac{1}{2} u(t) \left ( -1 +  E \cos 2 \theta \right )"
-    for _, text in rewrites(latex, PAPER):
-        assert canonical(parse_printed(text, PAPER) - parse_printed(latex, PAPER)) == 0
+    for _, text in rewrites(latex, NOTATION):
+        assert canonical(parse_printed(text, NOTATION) - parse_printed(latex, NOTATION)) == 0
 
 
 @check("always_confirms_for_test")
@@ -49,7 +49,7 @@ def _always_confirms(claim, printed):
 def test_a_check_that_ignores_its_input_is_caught():
     """A check that confirms whatever it is given has no killed mutant: the harness can fail."""
     claim = dataclasses.replace(REGISTRY.get("shape-parameter"), check="always_confirms_for_test")
-    report = mutation_report(claim, PAPER)
+    report = mutation_report(claim, NOTATION)
     assert report.killed == 0 and len(report.survived) == report.counted > 0
 
 
@@ -117,7 +117,7 @@ def _bench():
 )
 def test_the_former_survivors_are_refuted_or_proved_harmless(claim_id):
     """Every counted mutant of these claims is refuted; none is refused; every rewrite accepted."""
-    report = mutation_report(REGISTRY.get(claim_id), PAPER, zero_bracket=_bench().zero_bracket)
+    report = mutation_report(REGISTRY.get(claim_id), NOTATION, zero_bracket=_bench().zero_bracket)
     assert report.counted > 0 and report.survived == () and report.refused == ()
     assert report.accepted > 0 and report.rejected == ()
 
@@ -125,15 +125,15 @@ def test_the_former_survivors_are_refuted_or_proved_harmless(claim_id):
 def test_a_mutant_true_only_in_the_model_is_reported_apart():
     """{{H1,H1},H0} + u {{H1,H0},H1}: the registered chain once the model's zero bracket is dropped."""
     claim = REGISTRY.get("singular-control-zero")
-    without = mutation_report(claim, PAPER)
-    within = mutation_report(claim, PAPER, zero_bracket=_bench().zero_bracket)
+    without = mutation_report(claim, NOTATION)
+    within = mutation_report(claim, NOTATION, zero_bracket=_bench().zero_bracket)
     assert len(within.true) == len(without.true) + 1
     assert within.counted == without.counted - 1
 
 
 def test_bracket_mutants_true_by_antisymmetry_are_reported_apart():
     """{{H1,H1},H0} = 0 is a tautology after antisymmetry: 'true', not counted, not a survivor."""
-    report = mutation_report(REGISTRY.get("singular-arc-brackets"), PAPER)
+    report = mutation_report(REGISTRY.get("singular-arc-brackets"), NOTATION)
     assert any(r"\{ \{ H_1, H_1 \}, H_0 \}" in text for text in report.true)
 
 
@@ -143,7 +143,9 @@ def test_equivalence_is_proved_by_zero_sets_law_and_antisymmetry():
     from kalman.latex.parser import parse_printed
 
     def same(a, b):
-        return same_statement(parse_printed(a, PAPER), parse_printed(b, PAPER), PAPER.time_symbol)
+        return same_statement(
+            parse_printed(a, NOTATION), parse_printed(b, NOTATION), NOTATION.time_symbol
+        )
 
     assert same(r"\bar{y}_0 \bar{y}_0 = 0", r"\bar{y}_0 = 0") == "same zero set (square-free parts)"
     assert same(r"\bar{u} \bar{u} \neq 0", r"\bar{u} \neq 0") is not None
@@ -154,8 +156,8 @@ def test_equivalence_is_proved_by_zero_sets_law_and_antisymmetry():
     assert same(sde.replace(r"+ \sqrt{D}", r"- \sqrt{D}"), sde) == "same law (diffusion up to sign)"
     assert same(sde.replace("-1 +", "1 +"), sde) is None
     assert same(r"\{ \{ H_0, H_1 \}, H_0 \} = 0", r"\{ \{ H_1, H_0 \}, H_0 \} = 0") is not None
-    assert tautology(parse_printed(r"\{ \{ H_1, H_1 \}, H_0 \} = 0", PAPER))
-    assert not tautology(parse_printed(r"\{ \{ H_1, H_0 \}, H_0 \} = 0", PAPER))
+    assert tautology(parse_printed(r"\{ \{ H_1, H_1 \}, H_0 \} = 0", NOTATION))
+    assert not tautology(parse_printed(r"\{ \{ H_1, H_0 \}, H_0 \} = 0", NOTATION))
 
 
 def test_approximate_values_are_mutated_at_their_leading_and_last_digit():

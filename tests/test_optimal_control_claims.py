@@ -10,7 +10,8 @@ import pytest
 
 import kalman.mintime.family_cache as family_cache
 from kalman.checks.figures import care_needed, figure_specs, orientation
-from kalman.claims.registry import ClaimsError, Verdict, load_registry, registered_check
+from kalman.claims.registry import Verdict, load_registry, registered_check
+from kalman.errors import ClaimsError
 
 IDS = ("robustness-asymmetry", "orientation-min-time", "command-law-numerics")
 

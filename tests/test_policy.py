@@ -9,7 +9,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from kalman.checks.policy import Case, decide_sweep, sweep_outcome
-from kalman.claims.registry import ClaimsError, Verdict
+from kalman.claims.registry import Verdict
+from kalman.errors import ClaimsError
 
 
 def _cases(values: dict[tuple[str, str], float], threshold: float = 1.0) -> list[Case]:

@@ -10,7 +10,8 @@ import pytest
 
 from kalman.claims.registry import load_registry
 from kalman.claims.report import render_json, run_claims
-from kalman.claims.schema import ReportSchemaError, report_schema_path, validate_report
+from kalman.claims.schema import report_schema_path, validate_report
+from kalman.errors import ReportSchemaError
 
 pytest.importorskip("jsonschema", reason="jsonschema is not installed (extra 'test')")
 

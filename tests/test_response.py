@@ -24,8 +24,8 @@ from kalman.checks.experiments.response import (
     rescale_control,
     response_time_study,
 )
-from kalman.claims.registry import Claim, ClaimsError, Verdict, load_registry
-from kalman.errors import ModelError, ParameterError
+from kalman.claims.registry import Claim, Verdict, load_registry
+from kalman.errors import ClaimsError, ModelError, ParameterError
 from kalman.simulation.controls import PiecewiseConstant, PiecewiseLinear, SmoothControl
 from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear

@@ -25,8 +25,8 @@ from kalman.checks.experiments.robustness import (
     trajectory_on_grid,
     wrap_angle,
 )
-from kalman.claims.registry import Claim, ClaimsError, Verdict, load_registry, registered_check
-from kalman.errors import ModelError, ParameterError
+from kalman.claims.registry import Claim, Verdict, load_registry, registered_check
+from kalman.errors import ClaimsError, ModelError, ParameterError
 from kalman.simulation.trajectory import Trajectory, shape_parameters
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem

@@ -10,13 +10,14 @@ import sympy as sp
 from scipy.optimize import least_squares
 
 import kalman
+from kalman.errors import InfeasibleError
 from kalman.mintime.global_step import (
     Transcription,
     arcs_from_transcription,
     transcribe_min_time,
 )
 from kalman.mintime.search import _optimality
-from kalman.mintime.solution import InfeasibleError, SearchOptions
+from kalman.mintime.solution import SearchOptions
 from kalman.systems.system import ControlSystem
 
 x, y, theta, u = sp.symbols("x y theta u", real=True)

@@ -11,13 +11,13 @@ import sympy as sp
 from kalman.analysis.pontryagin import hamiltonian
 from kalman.analysis.singular import singular_feedback
 from kalman.codegen.hamiltonian import cached_hamiltonian
-from kalman.errors import ParameterError
+from kalman.errors import ParameterError, UncertifiedError
 from kalman.mintime.examples import EXAMPLES, cross_current, jet
 from kalman.mintime.global_step import arcs_from_transcription, transcribe_min_time
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.propagators.propagation import Arc
 from kalman.mintime.search import _optimality, _unanswered, solve_min_time
-from kalman.mintime.solution import SearchOptions, UncertifiedError
+from kalman.mintime.solution import SearchOptions
 from kalman.systems.models import swimmer_in_flow, swimmer_in_shear
 
 THETA = sp.Symbol("theta", real=True)

@@ -194,7 +194,7 @@ def test_extremals_that_none_can_be_integrated_alone_end_in_an_uncertified_error
 ) -> None:
     """When every extremal's re-integration fails, the error says so instead of certifying one."""
     import kalman.mintime.search as search
-    from kalman.mintime.solution import UncertifiedError
+    from kalman.errors import UncertifiedError
 
     def failing(*args, **kwargs):
         raise KalmanError("arcs: the trajectory could not be integrated")

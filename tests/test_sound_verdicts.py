@@ -7,7 +7,7 @@ import pytest
 import sympy as sp
 
 from kalman.analysis.zero_set_witness import separating_point
-from kalman.checks.notation import PAPER
+from kalman.checks.notation import NOTATION
 from kalman.claims.parameter_sets import decide_for_every_value, value_set
 from kalman.claims.registry import Outcome, Verdict, load_registry, registered_check
 
@@ -142,11 +142,13 @@ def test_siunitx_quantities_print_as_the_reader_reads_them():
     from kalman.latex.parser import parse_printed
     from kalman.latex.printer import to_latex
 
-    u = PAPER.symbol("u")
-    text = to_latex(sp.Eq(u, 100 / second, evaluate=False), PAPER)
+    u = NOTATION.symbol("u")
+    text = to_latex(sp.Eq(u, 100 / second, evaluate=False), NOTATION)
     assert text == r"u = \SI{100}{\per\second}"
-    assert parse_printed(text, PAPER) == sp.Eq(u, 100 / second, evaluate=False)
-    assert parse_printed(to_latex(3 * meter / second**2, PAPER), PAPER) == 3 * meter / second**2
+    assert parse_printed(text, NOTATION) == sp.Eq(u, 100 / second, evaluate=False)
+    assert (
+        parse_printed(to_latex(3 * meter / second**2, NOTATION), NOTATION) == 3 * meter / second**2
+    )
 
 
 def test_the_command_line_takes_an_inequality_for_an_approximate_value(capsys):

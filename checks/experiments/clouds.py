@@ -37,7 +37,7 @@ __all__ = [
     "Cloud",
     "KalmanRange",
     "RandomControl",
-    "Spread",
+    "PrincipalSpread",
     "amplitude_exponent",
     "uniform_draws",
     "controllability_cloud",
@@ -216,7 +216,7 @@ def controllability_cloud(
 
 
 @dataclass(frozen=True)
-class Spread:
+class PrincipalSpread:
     """Principal standard deviations and axes of a cloud of points.
 
     Attributes
@@ -251,7 +251,7 @@ class Spread:
         return self.axes[0]
 
 
-def principal_spread(cloud: Cloud, names: Sequence[str]) -> Spread:
+def principal_spread(cloud: Cloud, names: Sequence[str]) -> PrincipalSpread:
     """The principal spread of ``cloud.deviations`` in the named coordinates (e.g. ``("x", "y")``).
 
     Coordinates are used as they are (lengths and radians, unscaled).  Axes
@@ -267,14 +267,16 @@ def principal_spread(cloud: Cloud, names: Sequence[str]) -> Spread:
     full = np.zeros(len(cols))
     full[: singular.size] = singular
     signs = np.sign(vt[np.arange(vt.shape[0]), np.argmax(np.abs(vt), axis=1)])
-    return Spread(
+    return PrincipalSpread(
         deviations=full / math.sqrt(points.shape[0] - 1),
         axes=vt * signs[:, None],
         names=tuple(names),
     )
 
 
-def amplitude_exponent(larger: Spread, smaller: Spread, factor: float) -> np.ndarray:
+def amplitude_exponent(
+    larger: PrincipalSpread, smaller: PrincipalSpread, factor: float
+) -> np.ndarray:
     """``log(larger / smaller) / log(factor)`` for each principal standard deviation.
 
     ``larger`` and ``smaller`` are spreads of clouds with the same draws and

@@ -45,12 +45,11 @@ from kalman.claims.equivalence import (
     without_zero_terms,
 )
 from kalman.claims.registry import Claim, ClaimKind, Verdict, registered_check
-from kalman.errors import KalmanError
+from kalman.errors import KalmanError, LatexParseError
 from kalman.latex.forms import Approximately, Increment, PoissonBracket
 from kalman.latex.notation import Notation
 from kalman.latex.parser import parse_printed
 from kalman.latex.printer import to_latex
-from kalman.latex.tokens import LatexParseError
 
 __all__ = ["ClaimMutations", "mutants", "mutation_report", "rewrites"]
 

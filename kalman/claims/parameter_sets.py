@@ -27,7 +27,8 @@ from dataclasses import dataclass, replace
 
 import sympy as sp
 
-from kalman.claims.registry import ClaimsError, Outcome, Verdict, Witness
+from kalman.claims.registry import Outcome, Verdict, Witness
+from kalman.errors import ClaimsError
 
 __all__ = ["ValueSet", "decide_for_every_value", "value_set"]
 

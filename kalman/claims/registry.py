@@ -27,14 +27,13 @@ from typing import Any
 import mpmath
 import sympy as sp
 
-from kalman.errors import KalmanError
+from kalman.errors import ClaimsError
 from kalman.systems.canonical import canonical, is_zero
 from kalman.systems.faxen import PARAMETER_RANGES
 
 __all__ = [
     "Claim",
     "ClaimKind",
-    "ClaimsError",
     "Outcome",
     "Registry",
     "Verdict",
@@ -47,10 +46,6 @@ __all__ = [
 
 #: significant digits of every witness value
 WITNESS_DIGITS = 32
-
-
-class ClaimsError(KalmanError):
-    """A claims file or check is malformed, or an id is unknown."""
 
 
 class Verdict(StrEnum):

@@ -13,16 +13,12 @@ from functools import cache
 from importlib.resources import files
 from pathlib import Path
 
-from kalman.errors import KalmanError
+from kalman.errors import ReportSchemaError
 
-__all__ = ["ReportSchemaError", "report_schema", "report_schema_path", "validate_report"]
+__all__ = ["report_schema", "report_schema_path", "validate_report"]
 
 #: the file name of the schema inside the package ``kalman.claims``
 SCHEMA_FILE = "report.schema.json"
-
-
-class ReportSchemaError(KalmanError):
-    """A report does not follow the schema."""
 
 
 def report_schema_path() -> Path:

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from kalman.cli.mintime import add_mintime_parser, run_mintime_command
-from kalman.errors import KalmanError
+from kalman.errors import KalmanError, UsageError
 
 if TYPE_CHECKING:  # only for the annotations: the command line imports lazily
     from kalman.claims.registry import Claim
@@ -30,10 +30,6 @@ if TYPE_CHECKING:  # only for the annotations: the command line imports lazily
     from kalman.latex.notation import Notation
 
 __all__ = ["main"]
-
-
-class UsageError(Exception):
-    """Bad usage: one line to stderr, exit status 2."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -81,8 +77,8 @@ def _check_printed(
     claim: Claim, texts: Sequence[str], notation: Notation | None
 ) -> tuple[str, ...]:
     """``--printed`` formulas that have the number and kinds of the claim's registered ones."""
+    from kalman.errors import LatexParseError
     from kalman.latex.parser import parse_printed
-    from kalman.latex.tokens import LatexParseError
 
     expected = claim.printed_latex
     if not expected:

@@ -44,10 +44,9 @@ def run_mintime_command(args: argparse.Namespace, *, budget: float | None, desti
     certificate: the message says which), 2 for bad input.
     """
     from kalman.claims.report import same_file
-    from kalman.errors import KalmanError
+    from kalman.errors import InfeasibleError, KalmanError, UncertifiedError
     from kalman.mintime.problem_file import load_problem_file, solution_record
     from kalman.mintime.search import solve_min_time
-    from kalman.mintime.solution import InfeasibleError, UncertifiedError
 
     loaded = load_problem_file(args.file, budget_seconds=budget)
     if args.json and args.json != "-":

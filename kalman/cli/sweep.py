@@ -6,13 +6,9 @@ import argparse
 from collections.abc import Callable
 from pathlib import Path
 
-from kalman.errors import KalmanError
+from kalman.errors import UsageError
 
 __all__ = ["run_sweep_command", "shipped_sweeps"]
-
-
-class UsageError(KalmanError):
-    """Bad usage of ``kalman sweep`` (one line, exit 2)."""
 
 
 def _sweep_file(name: str, paper) -> Path:

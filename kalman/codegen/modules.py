@@ -11,7 +11,7 @@ in three separate steps, as PyDy does:
 3. :func:`load_module` -- a file or a text to a module object.
 
 :func:`numpy_function` chains steps 1 and 3 in memory, with a cache keyed by
-:func:`content_hash`, for systems that have no checked-in module.
+:func:`quantities_hash`, for systems that have no checked-in module.
 
 Array layout
 ------------
@@ -79,7 +79,7 @@ from kalman.codegen.quantities import (
     ArgumentGroups,
     NumericQuantity,
     PrintOptions,
-    content_hash,
+    quantities_hash,
     sorted_quantities,
 )
 from kalman.codegen.scalar_functions import clear_functions
@@ -281,7 +281,7 @@ def print_module(quantities: Iterable[NumericQuantity], options: PrintOptions | 
         "",
         f"__all__ = [{exported}]",
         "",
-        f'SOURCE_SHA256 = "{content_hash(ordered, options)}"',
+        f'SOURCE_SHA256 = "{quantities_hash(ordered, options)}"',
         "",
     ]
     return "\n".join(head) + "".join(f"\n\n{f}\n" for f in functions)
@@ -421,10 +421,10 @@ def compare_module(
 def numpy_module(
     quantities: Iterable[NumericQuantity], options: PrintOptions | None = None
 ) -> ModuleType:
-    """Print and load the quantities in memory, cached by :func:`content_hash`."""
+    """Print and load the quantities in memory, cached by :func:`quantities_hash`."""
     options = PrintOptions() if options is None else options
     ordered = sorted_quantities(quantities)
-    key = content_hash(ordered, options)
+    key = quantities_hash(ordered, options)
     module = _MODULE_CACHE.get(key)
     if module is None:
         module = load_module(print_module(ordered, options), name=f"kalman_generated_{key[:16]}")

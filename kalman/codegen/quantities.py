@@ -2,7 +2,7 @@
 
 A :class:`NumericQuantity` names one expression and the ordered groups of its
 arguments; :class:`PrintOptions` holds every option of the printer.  Both enter
-:func:`content_hash`, the key under which :mod:`kalman.codegen.modules` caches
+:func:`quantities_hash`, the key under which :mod:`kalman.codegen.modules` caches
 loaded modules and records the source of checked-in ones.
 """
 
@@ -25,7 +25,7 @@ __all__ = [
     "ArgumentGroups",
     "NumericQuantity",
     "PrintOptions",
-    "content_hash",
+    "quantities_hash",
     "sorted_quantities",
     "system_arguments",
 ]
@@ -202,7 +202,7 @@ def system_arguments(
 
 @dataclass(frozen=True)
 class PrintOptions:
-    """Options of :func:`print_module`; all of them enter :func:`content_hash`.
+    """Options of :func:`print_module`; all of them enter :func:`quantities_hash`.
 
     Attributes
     ----------
@@ -242,7 +242,9 @@ def sorted_quantities(quantities: Iterable[NumericQuantity]) -> list[NumericQuan
     return sorted(items, key=lambda q: q.name)
 
 
-def content_hash(quantities: Iterable[NumericQuantity], options: PrintOptions | None = None) -> str:
+def quantities_hash(
+    quantities: Iterable[NumericQuantity], options: PrintOptions | None = None
+) -> str:
     """SHA-256 of the quantities (``srepr``) and options: the cache key of :func:`numpy_module`.
 
     The digest is independent of the order of ``quantities`` and of the hash seed.

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import sympy as sp
 
-from kalman.errors import KalmanError
+from kalman.errors import KalmanError, LatexParseError
 from kalman.export.derive import Derived, Entry, Skipped
 from kalman.export.errata import errata_section
 from kalman.export.paper_style import math_title, paper_latex, reads_back, to_paper_latex
@@ -46,7 +46,6 @@ from kalman.export.texlayout import LINE_WIDTH, break_lines, display_lines, esti
 from kalman.latex.notation import Notation
 from kalman.latex.parser import parse_printed
 from kalman.latex.tex_text import breakable, code, fitted, is_safe_math, tex_escape, tex_label
-from kalman.latex.tokens import LatexParseError
 
 __all__ = [
     "DisplayedEquation",

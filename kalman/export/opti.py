@@ -41,7 +41,7 @@ __all__ = [
     "Guess",
     "MinTimeOpti",
     "Scheme",
-    "Transcription",
+    "OptiTranscription",
     "cold_starts",
     "direct_min_time",
     "min_time_opti",
@@ -106,7 +106,7 @@ class DirectResult:
         IPOPT iterations.
     build_seconds : float
         Wall time spent building the NLP and the solver (shared by every
-        solve of one :class:`Transcription`).
+        solve of one :class:`OptiTranscription`).
     constraint_violation : float
         Largest absolute constraint residual at the returned point.
     scheme : str
@@ -261,7 +261,7 @@ def _collocation_interval(
 
 
 @dataclass
-class Transcription:
+class OptiTranscription:
     """A built NLP for one problem, ``N`` and scheme; :meth:`solve` it from any :class:`Guess`.
 
     Notes
@@ -351,7 +351,7 @@ def transcribe(
     degree: int = 3,
     points: Literal["legendre", "radau"] = "legendre",
     ipopt: Mapping[str, object] | None = None,
-) -> Transcription:
+) -> OptiTranscription:
     """Build the free-final-time NLP of eq. ``eq:ocp`` for ``problem``.
 
     Parameters
@@ -368,7 +368,7 @@ def transcribe(
 
     Returns
     -------
-    Transcription
+    OptiTranscription
         The built solver; see its Notes for the layout of ``w``.
     """
     start = time.perf_counter()
@@ -419,7 +419,7 @@ def transcribe(
         {"x": w, "f": T, "g": g},
         {"ipopt": options, "print_time": False, "error_on_fail": False},
     )
-    return Transcription(
+    return OptiTranscription(
         problem=problem,
         N=N,
         scheme=scheme,

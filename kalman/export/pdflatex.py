@@ -15,13 +15,9 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-from kalman.errors import KalmanError
+from kalman.errors import LatexCompileError
 
-__all__ = ["LatexCompileError", "compile_pdf", "pdflatex_executable"]
-
-
-class LatexCompileError(KalmanError):
-    """pdflatex is missing, fails, or stops with a LaTeX error."""
+__all__ = ["compile_pdf", "pdflatex_executable"]
 
 
 def pdflatex_executable() -> str:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import sympy as sp
 from sympy.logic.boolalg import BooleanFunction
 
-from kalman.latex.tokens import LatexParseError
+from kalman.errors import LatexParseError
 
 __all__ = [
     "Approximately",

@@ -14,15 +14,8 @@ from types import MappingProxyType
 
 import sympy as sp
 
-from kalman.latex.tokens import (
-    RESERVED,
-    SCRIPTS,
-    LatexParseError,
-    NotationError,
-    Token,
-    brace_arguments,
-    tokenise,
-)
+from kalman.errors import LatexParseError, NotationError
+from kalman.latex.tokens import RESERVED, SCRIPTS, Token, brace_arguments, tokenise
 
 __all__ = ["Notation", "prepare", "resolve"]
 

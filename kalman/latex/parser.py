@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sympy as sp
 
+from kalman.errors import LatexParseError
 from kalman.latex.forms import Approximately, Increment, PlusMinus, PoissonBracket, si_units
 from kalman.latex.forms import check_defined as _check_defined
 from kalman.latex.forms import is_matrix as _is_matrix
@@ -18,7 +19,6 @@ from kalman.latex.tokens import (
     MULTIPLY,
     OPENERS,
     TRANSPOSE_MARKS,
-    LatexParseError,
     Token,
     fail,
 )

@@ -8,11 +8,12 @@ import sympy as sp
 from sympy.physics.units.quantities import Quantity
 from sympy.printing.latex import LatexPrinter
 
+from kalman.errors import LatexParseError
 from kalman.latex.forms import check_defined as _check_defined
 from kalman.latex.forms import is_matrix as _is_matrix
 from kalman.latex.notation import Notation, notation_for, prepare, resolve
 from kalman.latex.parser import Parsed, parse_printed
-from kalman.latex.tokens import CONSTANTS, LatexParseError, fail
+from kalman.latex.tokens import CONSTANTS, fail
 
 __all__ = [
     "RoundTrip",

@@ -15,20 +15,12 @@ from typing import NamedTuple
 
 import sympy as sp
 
-from kalman.errors import KalmanError
+from kalman.errors import LatexParseError
 
-__all__ = ["LatexParseError", "NotationError", "Token", "brace_arguments", "fail", "tokenise"]
+__all__ = ["Token", "brace_arguments", "fail", "tokenise"]
 
 #: what :func:`parse_printed` can return
 Parsed = sp.Expr | sp.core.relational.Relational | sp.ImmutableMatrix
-
-
-class LatexParseError(KalmanError):
-    """A LaTeX formula cannot be read exactly (syntax, unknown symbol, ambiguity)."""
-
-
-class NotationError(KalmanError):
-    """A :class:`Notation` is malformed (a key is not one symbol token, a value not a Symbol)."""
 
 
 class Token(NamedTuple):
