@@ -7,11 +7,14 @@ import json
 import math
 import sys
 
-__all__ = ["add_mintime_parser", "run_mintime_command"]
+from kalman.cli.options import budget_seconds as budget_of
+from kalman.cli.options import destination_for
+
+__all__ = ["add_parser", "run"]
 
 
-def add_mintime_parser(sub, run) -> None:
-    """Register ``kalman mintime`` on the subparsers ``sub``, calling ``run(args)``."""
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``kalman mintime`` to the subcommands ``sub``."""
     mintime = sub.add_parser(
         "mintime", help="solve a minimum-time problem file, with its certificate"
     )
@@ -36,7 +39,7 @@ def _arc_text(arc) -> str:
     return f"{arc.kind} for {arc.duration:.12g} ({law})"
 
 
-def run_mintime_command(args: argparse.Namespace, *, budget: float | None, destination) -> int:
+def run(args: argparse.Namespace) -> int:
     """``kalman mintime``: solve ``args.file``; print the answer, optionally write ``--json``.
 
     Exit status 0 with a certified Pontryagin extremal, 1 when the search ends
@@ -48,14 +51,14 @@ def run_mintime_command(args: argparse.Namespace, *, budget: float | None, desti
     from kalman.mintime.problem_file import load_problem_file, solution_record
     from kalman.mintime.search import solve_min_time
 
-    loaded = load_problem_file(args.file, budget_seconds=budget)
+    loaded = load_problem_file(args.file, budget_seconds=budget_of(args.budget))
     if args.json and args.json != "-":
         for read in loaded.inputs:
             if same_file(args.json, read):
                 raise KalmanError(
                     f"--json: {args.json} is an input ({read.name}); give another file"
                 )
-    out = destination(args.json, "--json") if args.json else None
+    out = destination_for(args.json, "--json") if args.json else None
     problem = loaded.problem
     try:
         solution = solve_min_time(problem, loaded.options)

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable
 from pathlib import Path
 
+from kalman.cli.options import add_scheduler_option, out_folder, report_workers
+from kalman.cli.options import installed_paper as find_paper
+from kalman.cli.options import scheduler_address as scheduler_of
 from kalman.errors import UsageError
 
-__all__ = ["run_sweep_command", "shipped_sweeps"]
+__all__ = ["add_parser", "run", "shipped_sweeps"]
 
 
 def _sweep_file(name: str, paper) -> Path:
@@ -37,20 +39,15 @@ def shipped_sweeps(paper) -> dict[str, Path]:
     return {p.name: Path(str(p)) for p in folder.iterdir() if p.name.endswith(".toml")}
 
 
-def run_sweep_command(
-    args: argparse.Namespace,
-    *,
-    paper: object,
-    scheduler: str | None,
-    out_folder: Callable[[str], Path],
-    report_workers: Callable[[tuple[str, ...]], None],
-) -> int:
+def run(args: argparse.Namespace) -> int:
     """``kalman sweep``: run the sweep ``args.file`` and write its CSV and figure into ``args.out``."""
     from kalman.claims.report import write_atomically
     from kalman.runtime.sweep import load_sweep, render_csv, run_sweep, sweep_points
 
+    paper = find_paper()
+    scheduler = scheduler_of(args)
     if args.list:
-        for name, path in sorted(shipped_sweeps().items()):
+        for name, path in sorted(shipped_sweeps(paper).items()):
             spec = load_sweep(path)
             print(f"{name}  {len(sweep_points(spec))} points  {spec.title}")
         return 0
@@ -71,3 +68,15 @@ def run_sweep_command(
     if scheduler is not None:
         report_workers(result.workers)
     return 0
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``kalman sweep`` to the subcommands ``sub``."""
+    parser = sub.add_parser(
+        "sweep", help="run a declared parameter sweep: a CSV table and a figure"
+    )
+    parser.add_argument("file", nargs="?", help="FILE.toml, or the name of a shipped sweep")
+    parser.add_argument("--out", default="sweeps", metavar="DIR", help="default: sweeps")
+    parser.add_argument("--list", action="store_true", help="list the shipped sweeps and stop")
+    add_scheduler_option(parser)
+    parser.set_defaults(run=run)

@@ -31,7 +31,7 @@ from kalman.latex.parser import parse_printed
 from kalman.latex.printer import parse_with_sympy
 from kalman.systems.canonical import is_zero
 
-COMMITTED = Path(__file__).resolve().parents[1] / "derivations"
+COMMITTED = Path(__file__).resolve().parents[2] / "derivations"
 NAMES = json.loads((COMMITTED / "index.json").read_text(encoding="utf-8"))["records"]
 #: exports longer than this take SymPy's Earley parser several seconds: run them in CI (slow)
 LONG = 1000

@@ -20,7 +20,7 @@ from kalman.mintime.search import solve_min_time
 
 pytest.importorskip("casadi", reason="casadi is not installed (optional extra 'bench')")
 
-_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "direct_transcription.py"
+_PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "direct_transcription.py"
 N = 200
 
 

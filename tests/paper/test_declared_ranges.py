@@ -206,7 +206,7 @@ def test_the_new_transcriptions_are_in_the_paper(registry):
 
     from kalman.claims.source_match import paper_transcription_problems
 
-    seed = Path(__file__).resolve().parents[2] / "shared" / "seed" / "000_887f87a3c2a62c23.txt"
+    seed = Path(__file__).resolve().parents[3] / "shared" / "seed" / "000_887f87a3c2a62c23.txt"
     if not seed.exists():
         pytest.skip("the paper's source is not next to the project")
     problems = paper_transcription_problems(registry, seed.read_text(encoding="utf-8"))

@@ -38,7 +38,7 @@ def _load_strategies() -> ModuleType:
     name = "kalman_property_strategies"
     if name not in sys.modules:
         spec = importlib.util.spec_from_file_location(
-            name, Path(__file__).with_name("strategies.py")
+            name, Path(__file__).resolve().parents[1] / "strategies.py"
         )
         module = importlib.util.module_from_spec(spec)
         sys.modules[name] = module

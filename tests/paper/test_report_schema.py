@@ -56,6 +56,6 @@ def test_schema_file_ships_in_the_package_and_is_documented():
     """The schema is package data, and docs/report-schema.md gives its path."""
     path = report_schema_path()
     assert path.is_file() and path.parent.name == "claims"
-    docs = Path(__file__).resolve().parents[1] / "docs" / "report-schema.md"
+    docs = Path(__file__).resolve().parents[2] / "docs" / "report-schema.md"
     docs = docs.read_text(encoding="utf-8")
     assert "kalman/claims/report.schema.json" in docs

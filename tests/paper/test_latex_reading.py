@@ -23,7 +23,7 @@ def _strategies():
     name = "kalman_property_strategies"
     if name not in sys.modules:
         spec = importlib.util.spec_from_file_location(
-            name, Path(__file__).with_name("strategies.py")
+            name, Path(__file__).resolve().parents[1] / "strategies.py"
         )
         module = importlib.util.module_from_spec(spec)
         sys.modules[name] = module

@@ -44,7 +44,7 @@ def dask_cluster(workers: int = 2, *, cwd: Path | None = None) -> Iterator[str]:
     import tempfile
 
     links = Path(tempfile.mkdtemp(prefix="kalman-test-path-"))
-    (links / "tests").symlink_to(Path(__file__).resolve().parent, target_is_directory=True)
+    (links / "tests").symlink_to(Path(__file__).resolve().parents[1], target_is_directory=True)
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(links), env.get("PYTHONPATH", "")]))
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env, "cwd": cwd}
     dask = [sys.executable, "-m", "dask"]
@@ -217,7 +217,7 @@ def test_sweep_on_the_cluster_gives_the_serial_table(cluster_address, tmp_path, 
     """``kalman sweep --scheduler tcp://...`` of a seeded Monte Carlo sweep writes the serial CSV."""
     from kalman.cli.main import main
 
-    shipped = Path(__file__).resolve().parents[1] / "checks" / "sweeps" / "amplification.toml"
+    shipped = Path(__file__).resolve().parents[2] / "checks" / "sweeps" / "amplification.toml"
     text = shipped.read_text(encoding="utf-8").replace("n_paths = 200", "n_paths = 24")
     small = tmp_path / "small.toml"
     small.write_text(text.replace("values = [0.5, 1.0, 2.0]", "values = [1.0]"), encoding="utf-8")

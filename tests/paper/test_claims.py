@@ -15,7 +15,7 @@ from kalman.claims.report import render_json, run_claims
 from kalman.claims.source_match import paper_transcription_problems
 from kalman.cli.main import main
 
-SEED = Path(__file__).resolve().parents[2] / "shared" / "seed" / "000_887f87a3c2a62c23.txt"
+SEED = Path(__file__).resolve().parents[3] / "shared" / "seed" / "000_887f87a3c2a62c23.txt"
 REQUIRED = [
     "shape-parameter", "faxen-shear", "sphere-orientation-independent",
     "leishmania-rotation-rate", "straight-reference", "kalman-criterion", "kalman-det-full",

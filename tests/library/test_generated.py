@@ -13,7 +13,7 @@ from kalman.codegen.model_module import fresh_text, numeric_model
 from kalman.systems.faxen import E, theta, y
 from kalman.systems.models import swimmer_in_shear
 
-CHECKED_IN = Path(__file__).resolve().parents[1] / "kalman" / "_generated" / "swimmer_shear.py"
+CHECKED_IN = Path(__file__).resolve().parents[2] / "kalman" / "_generated" / "swimmer_shear.py"
 
 
 def test_checked_in_module_matches_a_fresh_regeneration():

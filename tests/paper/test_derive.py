@@ -18,7 +18,7 @@ from kalman.latex.printer import parse_with_sympy
 from kalman.systems.canonical import is_zero
 from kalman.systems.system import ControlSystem
 
-COMMITTED = Path(__file__).resolve().parents[1] / "derivations"
+COMMITTED = Path(__file__).resolve().parents[2] / "derivations"
 
 #: a hand-written 2-state system: a forced oscillator with a control a
 OSCILLATOR = """\

@@ -58,7 +58,7 @@ def _model_harness():
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parent.parent / "benchmarks" / "model_mutation.py"
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "model_mutation.py"
     spec = importlib.util.spec_from_file_location("kalman_model_mutation", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -97,7 +97,7 @@ def _bench():
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parent.parent / "benchmarks" / "mutation.py"
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "mutation.py"
     spec = importlib.util.spec_from_file_location("kalman_mutation_bench", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)

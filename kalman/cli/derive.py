@@ -1,0 +1,60 @@
+"""``kalman derive``: rewrite a derivations folder (also for a model file)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # only for the annotations: the command line imports lazily
+    pass
+from kalman.cli.options import (
+    add_model_options,
+    budget_seconds,
+    installed_paper,
+    model_systems,
+    out_folder,
+)
+
+__all__ = ["add_parser", "run"]
+
+
+def run(args: argparse.Namespace) -> int:
+    from kalman.export.derive import write_derivations
+    from kalman.export.folders import check_out_folder
+
+    budget = budget_seconds(args.budget)
+    # a bad file stops here, before anything is written
+    systems = model_systems(args.model, budget)
+    label = next(iter(systems)) if systems else None
+    out = out_folder(args.out or (f"derivations-{label}" if label else "derivations"))
+    check_out_folder(out, force=args.force)  # before the work, not after it
+    paper = installed_paper()
+    notation = None if paper is None else paper.notation
+    records = () if systems is not None or paper is None else paper.records()
+    if systems is None and paper is not None:
+        systems = paper.systems()
+    names = write_derivations(
+        out, systems, records=records, notation=notation, budget_seconds=budget, force=args.force
+    )
+    index = json.loads((out / "index.json").read_text(encoding="utf-8"))
+    skipped = len(index["skipped"])
+    print(
+        f"wrote {len(names)} derived quantities to {out.name}/ ({skipped} not applicable, see README.md)"
+    )
+    return 0
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``kalman derive`` to the subcommands ``sub``."""
+    parser = sub.add_parser("derive", help="rewrite the derivations folder from scratch")
+    parser.add_argument(
+        "--out", metavar="DIR", help="default: derivations (derivations-LABEL with --model)"
+    )
+    add_model_options(parser, "derive for the SYSTEM or FLOW defined in FILE.py")
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="replace a non-empty --out folder that is not an earlier kalman parser output",
+    )
+    parser.set_defaults(run=run)
