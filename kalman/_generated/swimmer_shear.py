@@ -11,7 +11,7 @@ import numpy as np
 
 __all__ = ["A", "B", "B1", "B2", "H", "H1", "H10", "H100", "H101", "costate_rhs", "f", "kalman_det"]
 
-SOURCE_SHA256 = "f8dd2f2ef6b8d9a3edcbb0194c7cd0ed6add5db99f36d55431c9966187c7a417"
+SOURCE_SHA256 = "13515e2d84931b2cb0ed6c224aff5a46b6a3afef32e95b16a16f84b3309adbbd"
 
 
 def A(x, y, theta, u_bar, E):

@@ -29,7 +29,6 @@ import sympy as sp
 
 from kalman.errors import ClaimsError
 from kalman.systems.canonical import canonical, is_zero
-from kalman.systems.faxen import PARAMETER_RANGES
 
 __all__ = [
     "Claim",
@@ -41,6 +40,7 @@ __all__ = [
     "check",
     "compare_identity",
     "find_witness",
+    "register_sampling",
     "load_registry",
 ]
 
@@ -353,19 +353,41 @@ def _digits(value: object) -> str:
     return mpmath.nstr(mpmath.mpmathify(value), WITNESS_DIGITS, min_fixed=-1, max_fixed=-1)
 
 
+#: what witness searches sample, as registered by client packages (:func:`register_sampling`)
+_SAMPLING: dict[str, object] = {"ranges": {}, "seed": 0}
+
+
+def register_sampling(
+    ranges: Mapping[sp.Symbol, tuple[sp.Expr, sp.Expr]], seed: int | None = None
+) -> None:
+    """Declare the open intervals that witness searches draw ``symbols`` from, and their seed.
+
+    A client package calls this when it loads, for the symbols of its models whose physical
+    values are restricted (a shape parameter in ``(0, 1)``, say); symbols not declared are
+    drawn by their sign assumptions only.
+    """
+    merged = dict(_SAMPLING["ranges"])
+    merged.update(ranges)
+    _SAMPLING["ranges"] = merged
+    if seed is not None:
+        _SAMPLING["seed"] = int(seed)
+
+
 def find_witness(
     printed: sp.Expr,
     derived: sp.Expr,
     tries: int = 64,
-    seed: int = 20210601,
+    seed: int | None = None,
     ranges: Mapping[sp.Symbol, tuple[sp.Expr, sp.Expr]] | None = None,
 ) -> Witness | None:
     """A rational point where ``printed`` and ``derived`` differ, evaluated with mpmath.
 
-    ``ranges`` maps symbols to the open interval their values are drawn from
-    (default: :data:`kalman.systems.faxen.PARAMETER_RANGES`, the physical shape values).
+    ``ranges`` maps symbols to the open interval their values are drawn from, and
+    ``seed`` seeds the draws; both default to what the client packages registered with
+    :func:`register_sampling` (no ranges and seed 0 when none did).
     """
-    ranges = PARAMETER_RANGES if ranges is None else ranges
+    ranges = dict(_SAMPLING["ranges"]) if ranges is None else ranges
+    seed = int(_SAMPLING["seed"]) if seed is None else seed
     symbols = sorted(
         sp.sympify(printed - derived).free_symbols | sp.sympify(derived).free_symbols,
         key=lambda s: s.name,

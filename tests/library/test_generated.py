@@ -30,7 +30,7 @@ def test_generated_determinant_equals_symbolic():
         rng.uniform(-3, 3, 50),
         rng.uniform(0, 0.95, 50),
     )
-    numeric = numeric_model().kalman_det(0.0, yy, th, ub, ee)
+    numeric = numeric_model(swimmer_in_shear()).kalman_det(0.0, yy, th, ub, ee)
     symbolic = sp.lambdify((y, theta, u_bar, E), kalman_determinant(linearise(swimmer_in_shear())))
     np.testing.assert_allclose(numeric, symbolic(yy, th, ub, ee), rtol=1e-12, atol=1e-14)
     assert not np.allclose(numeric, -symbolic(yy, th, ub, ee))

@@ -51,7 +51,7 @@ S = _load_strategies()
 PROPERTY = settings(max_examples=10, deadline=None, derandomize=True)
 
 SYSTEM = swimmer_in_shear()
-MODEL = numeric_model()
+MODEL = numeric_model(swimmer_in_shear())
 X, Y, THETA = SYSTEM.states
 (E_SYMBOL,) = SYSTEM.parameters
 
