@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 import sympy as sp
-from sympy.physics.units.quantities import Quantity
 from sympy.printing.latex import LatexPrinter
 
 from kalman.errors import LatexParseError
@@ -123,7 +123,10 @@ class _RoundTripLatexPrinter(LatexPrinter):
     def _print(self, expr: object, **kwargs: object) -> str:
         if expr is sp.S.Exp1:  # its own ``_latex`` method would print ``e``
             return r"{\exp{\left(1 \right)}}"
-        if isinstance(expr, Quantity):  # its own ``_latex`` method would print ``\text{s}``
+        quantity = _quantity_type()
+        if quantity is not None and isinstance(
+            expr, quantity
+        ):  # its own ``_latex`` method would print ``\text{s}``
             return self._print_Quantity(expr)
         if isinstance(expr, sp.Function):
             exponent = kwargs.pop("exp", None)
@@ -167,13 +170,24 @@ class _RoundTripLatexPrinter(LatexPrinter):
         return rf"\SI{{{self._print(value)}}}{{{units}}}"
 
 
+def _quantity_type() -> type | None:
+    """SymPy's unit ``Quantity`` class, or ``None`` while no unit module is loaded.
+
+    No expression can hold a unit before :mod:`sympy.physics.units` is imported (the
+    reader imports it for ``\\SI``), so ``import kalman`` need not load it.
+    """
+    module = sys.modules.get("sympy.physics.units.quantities")
+    return None if module is None else module.Quantity
+
+
 #: siunitx macros of the units the reader knows (:func:`kalman.latex.forms.si_units`)
 _SI_MACROS = {"meter": r"\metre", "second": r"\second", "degree": r"\degree"}
 
 
 def _si_macros(expr: sp.Expr) -> tuple[sp.Expr, str] | None:
     """``(value, units)`` of a product of a value and integer powers of known units, or None."""
-    if not expr.atoms(Quantity):
+    Quantity = _quantity_type()
+    if Quantity is None or not expr.atoms(Quantity):
         return None
     value, macros = [], []
     for factor in expr.args if isinstance(expr, sp.Mul) else (expr,):

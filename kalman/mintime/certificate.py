@@ -45,7 +45,6 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from kalman.analysis.pontryagin import costate_equations
 from kalman.codegen.hamiltonian import cached_hamiltonian, symbolic_hamiltonian, system_key
@@ -262,6 +261,8 @@ def _basis_integrated(
     problem: MinTimeProblem, prop: Propagator, sampled: _Sampled, U, S
 ) -> np.ndarray:
     """``G(t)`` by integrating the adjoint equation backward along each arc (DOP853)."""
+    from scipy.integrate import solve_ivp
+
     N, m, n = sampled.states.shape
     adjoint = _cached("adjoint", problem, _adjoint_function)
     numerics = prop.numerics

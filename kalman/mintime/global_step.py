@@ -27,7 +27,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
 
 from kalman.codegen.hamiltonian import hamiltonian_numerics
 from kalman.errors import ParameterError
@@ -186,6 +185,8 @@ def transcribe_min_time(
     -------
     Transcription
     """
+    from scipy.optimize import minimize
+
     if isinstance(N, bool) or not isinstance(N, int) or N < 4:
         raise ParameterError(f"N: must be an integer >= 4, got {N!r}")
     objective, gradient, bounds, constraints, defects, terminal, split, numerics = _pieces(

@@ -28,7 +28,6 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from kalman.codegen.modules import numpy_function
 from kalman.errors import KalmanError, ModelError, ParameterError
@@ -150,6 +149,8 @@ def _integrate(
     largest: int,
 ) -> np.ndarray:
     """The trajectories ``first .. first + largest - 1`` of :func:`simulate_batch`, stacked."""
+    from scipy.integrate import solve_ivp
+
     total = start.shape[0]
     chosen = slice(first, min(first + largest, total))
     z0 = start[chosen]

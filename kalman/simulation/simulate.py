@@ -25,7 +25,6 @@ from collections.abc import Mapping, Sequence
 from itertools import pairwise
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from kalman.errors import KalmanError, ParameterError
 from kalman.simulation.controls import (
@@ -101,6 +100,8 @@ def simulate(
         on a segment boundary receives the state at the end of the earlier
         segment, which is also the initial state of the next.
     """
+    from scipy.integrate import solve_ivp
+
     system = checked_system(system)
     controls = controls_for(system, control)
     z_start = np.array([float(v) for v in initial_state(system, z0)])

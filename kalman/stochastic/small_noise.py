@@ -33,7 +33,6 @@ from itertools import pairwise
 
 import numpy as np
 import sympy as sp
-from scipy.integrate import solve_ivp
 
 from kalman.analysis.linearise import linearise, u_bar
 from kalman.codegen.scalar_functions import lambdified
@@ -439,6 +438,8 @@ def small_noise_covariance_numeric(
     ``A = df/dz`` is lambdified from :func:`kalman.analysis.linearise.linearise`.
     Works for any shape parameter and any control.
     """
+    from scipy.integrate import solve_ivp
+
     control = as_control(control)
     f = numeric_field(system, parameters)
     values = dict(zip((p.name for p in system.parameters), system.parameter_values(parameters)))

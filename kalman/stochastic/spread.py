@@ -10,7 +10,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import norm
 
 from kalman.errors import ParameterError
 from kalman.systems.system import numeric_parameter
@@ -66,6 +65,8 @@ def _squared_deviations(positions: object) -> np.ndarray:
 
 
 def _quantile(confidence: float) -> float:
+    from scipy.stats import norm
+
     level = numeric_parameter("confidence", confidence)
     if not 0 < level < 1:
         raise ParameterError(f"confidence: must lie in (0, 1), got {level!r}")

@@ -553,7 +553,9 @@ def test_agreement_check_detects_a_small_model_change() -> None:
 def test_integration_restarts_at_every_discontinuity(control, t0, tf) -> None:
     """``solve_ivp`` runs once per segment; the segments chain the breaks inside the span."""
     spans = []
-    real = SIMULATE_MODULE.solve_ivp
+    import scipy.integrate
+
+    real = scipy.integrate.solve_ivp
 
     def spy(fun, t_span, *args, **kwargs):
         """Record the span, then integrate as usual."""
@@ -561,7 +563,7 @@ def test_integration_restarts_at_every_discontinuity(control, t0, tf) -> None:
         return real(fun, t_span, *args, **kwargs)
 
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(SIMULATE_MODULE, "solve_ivp", spy)
+        patch.setattr(scipy.integrate, "solve_ivp", spy)  # imported where it is used
         trajectory = simulate(swimmer_in_shear(), control, [0.0, 0.0, 0.5], (t0, tf), {"E": 0.4})
     inside = sorted({d for d in control.discontinuities() if t0 < d < tf})
     assert trajectory.restarts == tuple(inside)

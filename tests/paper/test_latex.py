@@ -590,7 +590,7 @@ def test_to_latex_independent_of_hash_seed():
     """Two interpreters with different hash seeds print the same LaTeX."""
     code = (
         "import sympy as sp\n"
-        "from kalman.checks.notation import paper_notation\nfrom kalman.latex import parse_printed, to_latex\n"
+        "from kalman.checks.notation import paper_notation\nfrom kalman.latex.parser import parse_printed\nfrom kalman.latex.printer import to_latex\n"
         "n = paper_notation()\n"
         f"d = parse_printed({DELTA_LATEX!r}, n)\n"
         "print(to_latex(sp.expand(d), n))\n"

@@ -27,7 +27,6 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 import sympy as sp
-from scipy.integrate import solve_ivp
 
 from kalman.codegen.hamiltonian import (
     HamiltonianNumerics,
@@ -198,6 +197,8 @@ class IntegratedArcs(Propagator):
         the callers that need a trajectory (:func:`kalman.mintime.solution.sample_trajectory`,
         the certificate) refuse or fail it.
         """
+        from scipy.integrate import solve_ivp
+
         B, m = w0.shape
         tau = np.asarray(tau, dtype=float)
         sing = np.asarray(singular, dtype=bool)
