@@ -1,9 +1,9 @@
 """kalman: symbolic re-derivation and checking of control results for swimmers in flow.
 
 The general toolkit: systems and flows, symbolic analysis (Faxén laws,
-linearisation, Kalman tests, brackets, the maximum principle, Jeffery
-orbits), numerics (generated code, simulation, noise, minimum time) and
-claims.  A paper is a client package (see :class:`Paper`); the first one
+linearisation, Kalman tests, brackets, small-time local controllability,
+the maximum principle, Jeffery orbits), numerics (generated code,
+simulation, noise, minimum time) and claims.  A paper is a client package (see :class:`Paper`); the first one
 ships as :mod:`kalman.checks`.  Everything else is in the subpackages
 :mod:`kalman.systems`, :mod:`kalman.analysis`, :mod:`kalman.numerics`,
 :mod:`kalman.claims` and :mod:`kalman.export`.  ``kalman.to_casadi`` and
@@ -40,6 +40,7 @@ from kalman.analysis.pontryagin import (
     poisson_bracket,
     singular_control,
 )
+from kalman.analysis.stlc import stlc
 from kalman.claims.paper import Paper
 from kalman.claims.registry import Claim, Outcome, Verdict, check, load_registry
 from kalman.errors import KalmanError, ModelError, ParameterError
@@ -139,6 +140,7 @@ __all__ = [
     "small_noise_covariance",
     "solve_min_time",
     "spread",
+    "stlc",
     "swimmer_in_flow",
     "swimmer_in_shear",
     "swimmer_system",
