@@ -14,6 +14,7 @@ derivations (``kalman derive``), figures and document.  See
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
@@ -24,10 +25,21 @@ from typing import Any
 from kalman.errors import KalmanError
 from kalman.export.latex import Notation
 
-__all__ = ["ENTRY_POINT_GROUP", "Paper", "default_paper", "installed_papers", "read_paper_source"]
+__all__ = [
+    "ENTRY_POINT_GROUP",
+    "PAPER_VARIABLE",
+    "Paper",
+    "default_paper",
+    "installed_papers",
+    "read_paper_source",
+    "select_paper",
+]
 
 #: the entry-point group under which installed papers register their :class:`Paper`
 ENTRY_POINT_GROUP = "kalman.papers"
+#: the environment variable holding the entry-point name of the selected paper
+#: (an environment variable, so that worker processes and Dask workers see the choice)
+PAPER_VARIABLE = "KALMAN_PAPER"
 
 
 def _nothing() -> tuple[()]:
@@ -107,8 +119,40 @@ def installed_papers() -> dict[str, Paper]:
     return out
 
 
+def _paper_named(name: str, option: str) -> Paper:
+    papers = installed_papers()
+    if name not in papers:
+        known = ", ".join(papers) if papers else "none"
+        raise KalmanError(f"{option}: no installed paper {name!r} (installed: {known})")
+    return papers[name]
+
+
+def select_paper(name: str) -> Paper:
+    """Make the installed paper registered as ``name`` the one :func:`default_paper` gives.
+
+    The choice is kept in the environment variable :data:`PAPER_VARIABLE`, so
+    the processes this one starts (``-j``, ``--scheduler local``) work on the
+    same paper.
+
+    Raises
+    ------
+    KalmanError
+        If no installed paper has that entry-point name (the message lists them).
+    """
+    paper = _paper_named(name, "--paper-package")
+    os.environ[PAPER_VARIABLE] = name
+    return paper
+
+
 def default_paper() -> Paper | None:
-    """The installed paper the command line works on (the first by name), or ``None``."""
+    """The installed paper the command line works on, or ``None``.
+
+    The one named by :data:`PAPER_VARIABLE` (see :func:`select_paper`), else
+    the first installed paper by name.
+    """
+    chosen = os.environ.get(PAPER_VARIABLE)
+    if chosen:
+        return _paper_named(chosen, PAPER_VARIABLE)
     papers = installed_papers()
     return papers[min(papers)] if papers else None
 
