@@ -19,12 +19,12 @@ import sympy as sp
 
 from kalman.analysis.pontryagin import hamiltonian, switching_derivatives
 from kalman.analysis.singular import singular_feedback
-from kalman.claims.registry import Claim, Outcome, Verdict, check, compare_identity
+from kalman.claims.registry import Claim, Outcome, Verdict, check
 from kalman.systems.canonical import is_zero
 from kalman.textbook.flows import polynomial_flow
 from kalman.textbook.min_time import cross_check, linear_normal, solve_to_origin
 from kalman.textbook.notation import ANSWER_SYMBOLS
-from kalman.textbook.reading import PrintedError, combine, printed_side
+from kalman.textbook.reading import combine, decide
 from kalman.textbook.systems import double_integrator, u, v, x
 
 __all__ = ["minimum_time_formula", "switching_branches"]
@@ -112,23 +112,20 @@ def _region_value(point: tuple[sp.Expr, sp.Expr]) -> tuple[sp.Expr, str]:
 def double_integrator_switching_curve(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """The switching curve ``x = -v|v|/2``: the two last arcs, compared branch by branch."""
     method = "maximum principle (at most one switch) and the exact last arcs ending at the origin"
-    try:
-        curve = printed_side(printed[0], "x")
-    except PrintedError as exc:
-        return Outcome(Verdict.INCONCLUSIVE, method, str(exc))
     one_switch, note = at_most_one_switch()
     parts = []
     for c, (xs, vs) in switching_branches().items():
         parts.append(
-            compare_identity(
-                curve.subs(v, vs),
-                xs,
-                what=f"the branch u = {c:+d} (x, v) = ({sp.sstr(xs)}, {sp.sstr(vs)}), s > 0",
+            decide(
+                printed[0],
+                {x: xs, v: vs},
+                what=f"the branch u = {c:+d}, (x, v) = ({sp.sstr(xs)}, {sp.sstr(vs)}), s > 0",
                 symbols={"s": "time before reaching the origin"},
             )
         )
     if not one_switch:
         parts.append(Outcome(Verdict.INCONCLUSIVE, method, f"not shown: {note}"))
+    curve = sp.Piecewise((switching_branches()[1][0].subs(s, -v), v < 0), (-(v**2) / 2, True))
     return combine(parts, method, "switching curve", curve, structure=note)
 
 
@@ -142,35 +139,30 @@ def double_integrator_min_time(claim: Claim, printed: tuple[str, ...]) -> Outcom
     points = [tuple(sp.nsimplify(c) for c in p) for p in claim.data.get("points", [])]
     if len(points) != len(printed) - 1:
         return Outcome(Verdict.INCONCLUSIVE, method, "one point per printed value is needed")
-    try:
-        formula = printed_side(printed[0], r"T^{\star}")
-        values = [printed_side(text, r"T^{\star}") for text in printed[1:]]
-    except PrintedError as exc:
-        return Outcome(Verdict.INCONCLUSIVE, method, str(exc))
     T_formula, how_formula = minimum_time_formula()
     if T_formula is sp.nan:
         return Outcome(Verdict.INCONCLUSIVE, method, f"no unique extremal: {how_formula}")
-    in_region = formula.subs({x0: r**2 - (m - r) ** 2 / 2, v0: m - r})
+    T = ANSWER_SYMBOLS["T"]
+    region = {x0: r**2 - (m - r) ** 2 / 2, v0: m - r, T: T_formula}
     parts = [
-        compare_identity(
-            in_region,
-            T_formula,
+        decide(
+            printed[0],
+            region,
             what="T* right of the switching curve (v0 = m - r, x0 = r^2 - v0^2/2, m, r > 0)",
             symbols={"r": "sqrt(x0 + v0^2/2)", "m": "v0 + r"},
         )
     ]
     solver = []
     tolerance = float(claim.data.get("solver_tolerance", 1e-9))
-    for point, value in zip(points, values):
+    for point, text in zip(points, printed[1:]):
         derived, side = _region_value(point)
-        parts.append(compare_identity(value, derived, what=f"T*{point} ({side} of the curve)"))
-        if derived is sp.nan:
-            continue
-        T, how = solve_to_origin(double_integrator(), point)
-        part, note = cross_check(T, how, point, float(derived), tolerance)
+        parts.append(decide(text, {T: derived}, what=f"T*{point} ({side} of the curve)"))
+        if derived is sp.nan or parts[-1].verdict == Verdict.REFUTED:
+            continue  # a cross-check cannot rescue a refuted value
+        found, how = solve_to_origin(double_integrator(), point)
+        part, note = cross_check(found, how, point, float(derived), tolerance)
         solver.append(note)
-        if part is not None:
-            parts.append(part)
+        parts += [part] if part is not None else []
     linear = linear_normal(double_integrator())
     return combine(
         parts, method, "T*", T_formula, extremal=how_formula, solver=solver, linear_normal=linear

@@ -43,8 +43,22 @@ def linear_normal(system: ControlSystem) -> str | None:
     return f"linear z' = A z + b u with rank(b | A b | ...) = {rank} = n: normal"
 
 
+#: solver answers already computed in this process, by system name and point (deterministic)
+_SOLVED: dict[tuple[str, tuple[str, ...]], tuple[float | None, str]] = {}
+
+
 def solve_to_origin(system: ControlSystem, point) -> tuple[float | None, str]:
-    """``T`` of :func:`kalman.solve_min_time` (default options) from ``point`` to the origin."""
+    """``T`` of :func:`kalman.solve_min_time` (default options) from ``point`` to the origin.
+
+    Computed once per system and point in a process (the solver is deterministic).
+    """
+    key = (system.name, tuple(str(c) for c in point))
+    if key not in _SOLVED:
+        _SOLVED[key] = _solve(system, point)
+    return _SOLVED[key]
+
+
+def _solve(system: ControlSystem, point) -> tuple[float | None, str]:
     names = [s.name for s in system.states]
     problem = MinTimeProblem(
         system, -1.0, 1.0, dict(zip(names, map(float, point))), dict.fromkeys(names, 0.0)

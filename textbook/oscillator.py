@@ -12,10 +12,18 @@ import sympy as sp
 
 from kalman.analysis.pontryagin import hamiltonian
 from kalman.analysis.singular import singular_feedback
-from kalman.claims.registry import Claim, Outcome, Verdict, check, compare_identity
+from kalman.claims.registry import Claim, Outcome, Verdict, check
 from kalman.systems.canonical import is_zero
 from kalman.textbook.min_time import cross_check, linear_normal, printed_minimum, solve_to_origin
-from kalman.textbook.reading import PrintedError, combine, printed_side, printed_tolerance
+from kalman.textbook.notation import ANSWER_SYMBOLS
+from kalman.textbook.reading import (
+    PrintedError,
+    combine,
+    decide,
+    negate,
+    printed_tolerance,
+    printed_value,
+)
 from kalman.textbook.systems import harmonic_oscillator
 
 __all__ = ["final_arc_time", "switching_interval"]
@@ -67,14 +75,10 @@ def final_arc_time(point) -> tuple[sp.Expr | None, str]:
 def oscillator_switching_interval(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """The time between two switches of an extremal control, against the printed one."""
     method = "maximum principle: Poisson brackets of the switching function H1"
-    try:
-        printed_value = printed_side(printed[0], "t_s")
-    except PrintedError as exc:
-        return Outcome(Verdict.INCONCLUSIVE, method, str(exc))
     derived, how = switching_interval()
     if derived is sp.nan:
         return Outcome(Verdict.INCONCLUSIVE, method, how)
-    outcome = compare_identity(printed_value, derived, what="time between switches")
+    outcome = decide(printed[0], {ANSWER_SYMBOLS["t_s"]: derived}, what="time between switches")
     return combine([outcome], method, "switching interval", derived, derivation=how)
 
 
@@ -95,13 +99,9 @@ def oscillator_min_time(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     parts, records = [], []
     exact = float(claim.data.get("solver_tolerance", 1e-9))
     for point, text in zip(points, printed):
-        try:
-            value = printed_side(text, r"T^{\star}")
-        except PrintedError as exc:
-            return Outcome(Verdict.INCONCLUSIVE, method, str(exc))
         derived, where = final_arc_time(point)
         if derived is not None:
-            exact_part = compare_identity(value, derived, what=f"T*{point} ({where})")
+            exact_part = decide(text, {ANSWER_SYMBOLS["T"]: derived}, what=f"T*{point} ({where})")
             parts.append(exact_part)
             note = "not run: the exact value refutes the printed one"
             if exact_part.verdict != Verdict.REFUTED:  # a cross-check cannot rescue it
@@ -109,10 +109,14 @@ def oscillator_min_time(claim: Claim, printed: tuple[str, ...]) -> Outcome:
                 part, note = cross_check(T, how, point, float(derived), exact)
                 parts += [part] if part is not None else []
         else:
+            try:
+                value, equal = printed_value(text, r"T^{\star}")
+            except PrintedError as exc:
+                return Outcome(Verdict.INCONCLUSIVE, method, str(exc))
             T, how = solve_to_origin(harmonic_oscillator(), point)
             tolerance = printed_tolerance(text, exact)
             part = printed_minimum(T, how, point, float(value), tolerance, linear)
-            parts.append(part)
+            parts.append(part if equal else negate(part))
             note = part.reason
         records.append({"point": [str(c) for c in point], "printed": text, "solver": note})
     return combine(parts, method, "minimum times", solver=records, linear_normal=linear)

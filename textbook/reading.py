@@ -9,16 +9,23 @@ is kept), confirmed if every part is, inconclusive otherwise.
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from decimal import Decimal
 
 import sympy as sp
 
-from kalman.claims.registry import Outcome, Verdict
+from kalman.claims.registry import Outcome, Verdict, compare_identity
 from kalman.export.latex import parse_printed
 from kalman.textbook.notation import textbook_notation
 
-__all__ = ["PrintedError", "combine", "printed_side", "printed_tolerance"]
+__all__ = [
+    "PrintedError",
+    "combine",
+    "decide",
+    "negate",
+    "printed_tolerance",
+    "printed_value",
+]
 
 _DECIMAL = re.compile(r"\d+\.\d+")
 
@@ -27,19 +34,64 @@ class PrintedError(ValueError):
     """The printed formula is not of the form the claim states."""
 
 
-def printed_side(text: str, lhs: str) -> sp.Expr:
-    """The right-hand side of the printed equation ``lhs = ...`` (read with the textbook notation).
+def _relation(text: str) -> sp.Rel:
+    parsed = parse_printed(text, textbook_notation())
+    if not isinstance(parsed, sp.Equality | sp.Unequality):
+        raise PrintedError(f"the printed formula {text!r} is not an equation")
+    return parsed
+
+
+def negate(outcome: Outcome) -> Outcome:
+    """The outcome for ``a != b`` given the one for ``a = b``: confirmed and refuted exchanged."""
+    swap = {Verdict.CONFIRMED: Verdict.REFUTED, Verdict.REFUTED: Verdict.CONFIRMED}
+    if outcome.verdict not in swap:
+        return outcome
+    return Outcome(
+        swap[outcome.verdict],
+        outcome.method,
+        f"printed as an inequation; the equation: {outcome.reason}",
+        outcome.derived,
+        outcome.symbols,
+        details=outcome.details,
+    )
+
+
+def decide(
+    text: str,
+    substitution: Mapping[sp.Symbol, sp.Expr],
+    what: str,
+    symbols: Mapping[str, str] | None = None,
+) -> Outcome:
+    """Decide the printed relation once its symbols are replaced by what the library derived.
+
+    ``lhs = rhs`` is :func:`~kalman.claims.registry.compare_identity` of the two
+    sides after ``substitution``; ``lhs != rhs`` is its negation.
+    """
+    try:
+        relation = _relation(text)
+    except PrintedError as exc:
+        return Outcome(Verdict.INCONCLUSIVE, "reading the printed formula", str(exc))
+    lhs, rhs = (side.subs(substitution, simultaneous=True) for side in relation.args)
+    outcome = compare_identity(lhs, rhs, what=what, symbols=symbols)
+    return outcome if isinstance(relation, sp.Equality) else negate(outcome)
+
+
+def printed_value(text: str, symbol: str) -> tuple[sp.Expr, bool]:
+    """``(value, equal)`` of a printed ``symbol = value`` (either side), ``equal`` false for ``!=``.
 
     Raises
     ------
     PrintedError
-        If the formula is not an equation whose left side is the symbol ``lhs``.
+        If neither side is ``symbol`` alone or the other side is not a number.
     """
-    parsed = parse_printed(text, textbook_notation())
-    symbol = parse_printed(lhs, textbook_notation())
-    if not isinstance(parsed, sp.Equality) or parsed.lhs != symbol:
-        raise PrintedError(f"the printed formula {text!r} is not an equation {lhs} = ...")
-    return parsed.rhs
+    relation = _relation(text)
+    name = parse_printed(symbol, textbook_notation())
+    lhs, rhs = relation.args
+    if rhs == name:
+        lhs, rhs = rhs, lhs
+    if lhs != name or not rhs.is_number:
+        raise PrintedError(f"the printed formula {text!r} is not {symbol} = a number")
+    return rhs, isinstance(relation, sp.Equality)
 
 
 def printed_tolerance(text: str, exact: float) -> float:

@@ -13,26 +13,28 @@ import sympy as sp
 
 from kalman.analysis.pontryagin import hamiltonian
 from kalman.analysis.singular import singular_feedback
-from kalman.claims.registry import Claim, Outcome, Verdict, check, compare_identity
-from kalman.textbook.reading import PrintedError, combine, printed_side
+from kalman.claims.registry import Claim, Outcome, Verdict, check
+from kalman.textbook.notation import ANSWER_SYMBOLS
+from kalman.textbook.reading import combine, decide
 from kalman.textbook.systems import fuller, zermelo_shear
 
 __all__: list[str] = []
+
+U_S = ANSWER_SYMBOLS["u_s"]
 
 
 @check("textbook_zermelo_singular_control")
 def zermelo_singular_control(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """``u_s = sin^2 theta``: the library's singular feedback against the printed one."""
     method = "kalman.analysis.singular.singular_feedback (costate eliminated, state feedback)"
-    try:
-        printed_control = printed_side(printed[0], "u_s")
-    except PrintedError as exc:
-        return Outcome(Verdict.INCONCLUSIVE, method, str(exc))
     feedback = singular_feedback(hamiltonian(zermelo_shear()))
     if feedback.order != 1 or feedback.control is None:
         return Outcome(Verdict.INCONCLUSIVE, method, feedback.note)
-    outcome = compare_identity(
-        printed_control, feedback.control, what="singular control", symbols={"theta": "heading"}
+    outcome = decide(
+        printed[0],
+        {U_S: feedback.control},
+        what="singular control",
+        symbols={"theta": "heading"},
     )
     return combine(
         [outcome],
@@ -48,17 +50,12 @@ def zermelo_singular_control(claim: Claim, printed: tuple[str, ...]) -> Outcome:
 def fuller_order(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """The order ``q`` of Fuller's singular arc, its control, and Kelley's condition."""
     method = "kalman.analysis.singular.singular_feedback on Fuller's Hamiltonian"
-    try:
-        order = printed_side(printed[0], "q")
-        control = printed_side(printed[1], "u_s")
-    except PrintedError as exc:
-        return Outcome(Verdict.INCONCLUSIVE, method, str(exc))
     feedback = singular_feedback(hamiltonian(fuller()))
     if feedback.order is None:
         return Outcome(Verdict.INCONCLUSIVE, method, feedback.note)
     parts = [
-        compare_identity(order, sp.Integer(feedback.order), what="order of the singular arc"),
-        compare_identity(control, feedback.control, what="singular control"),
+        decide(printed[0], {ANSWER_SYMBOLS["q"]: feedback.order}, what="order of the singular arc"),
+        decide(printed[1], {U_S: feedback.control}, what="singular control"),
     ]
     # Kelley's condition (-1)^(q+1) {D_k, H1} >= 0 for the normal multiplier p_c = -1; at a
     # junction of a singular arc of even order with a bang arc the control cannot be
