@@ -63,7 +63,11 @@ def main() -> None:
         _, wall2 = timed(solve_min_time, p)
         direct, wall_c = timed(casadi_solve, p)
         T = f"{first.T:.12g}" if hasattr(first, "T") else type(first).__name__
-        Tc = f"{direct.T:.10g}" if hasattr(direct, "T") else type(direct).__name__
+        Tc = (
+            f"{direct.T:.10g} ({'converged' if direct.success else direct.status})"
+            if hasattr(direct, "T")
+            else type(direct).__name__
+        )
         exact = "" if known is None else f"{known:.12g}"
         print(f"{label} | {T} | {wall1:.2f} | {wall2:.2f} | {Tc} | {wall_c:.2f} | {exact}")
 
