@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 
 from kalman.errors import KalmanError
 from kalman.mintime_command import add_mintime_parser, run_mintime_command
+from kalman.paper_option import add_paper_option, apply_paper_option
 
 if TYPE_CHECKING:  # only for the annotations: the command line imports lazily
     from kalman.claims.registry import Claim
@@ -481,14 +482,6 @@ def _add_claims_option(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _add_paper_package_option(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--paper-package",
-        metavar="NAME",
-        help="work on the installed paper registered as NAME (default: the first by name)",
-    )
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``kalman`` command."""
     parser = _Parser(prog="kalman", description=__doc__.splitlines()[0])
@@ -513,7 +506,6 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("--timings", action="store_true", help="include wall times in the reports")
     _add_claims_option(check)
     _add_scheduler_option(check)
-    _add_paper_package_option(check)
     check.set_defaults(run=_cmd_check)
     show = sub.add_parser("show", help="print the derived model and Kalman determinants")
     show.add_argument("--flow", help="built-in flow (default: shear)")
@@ -538,7 +530,6 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="replace a non-empty --out folder that is not an earlier kalman derive output",
     )
-    _add_paper_package_option(derive)
     derive.set_defaults(run=_cmd_derive)
     latex = sub.add_parser("latex", help="write a LaTeX document of derivations, claims, figures")
     latex.add_argument(
@@ -555,14 +546,12 @@ def build_parser() -> argparse.ArgumentParser:
     latex.add_argument("-j", "--jobs", type=int, default=1, help="worker processes for the checks")
     _add_claims_option(latex)
     _add_scheduler_option(latex)
-    _add_paper_package_option(latex)
     latex.set_defaults(run=_cmd_latex)
     figures = sub.add_parser("figures", help="regenerate the paper's figures (PNG and PDF)")
     figures.add_argument("names", nargs="*", help="figure names or labels (default: all)")
     figures.add_argument("--out", default="figures", metavar="DIR", help="default: figures")
     figures.add_argument("--list", action="store_true", help="list the figures and stop")
     _add_scheduler_option(figures)
-    _add_paper_package_option(figures)
     figures.set_defaults(run=_cmd_figures)
     sweep = sub.add_parser("sweep", help="run a declared parameter sweep: a CSV table and a figure")
     sweep.add_argument("file", nargs="?", help="FILE.toml, or the name of a shipped sweep")
@@ -571,6 +560,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scheduler_option(sweep)
     sweep.set_defaults(run=_cmd_sweep)
     add_mintime_parser(sub, _cmd_mintime)
+    add_paper_option(check, derive, latex, figures)
     return parser
 
 
@@ -582,10 +572,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command is None:
             parser.print_help()
             return 0
-        if getattr(args, "paper_package", None):
-            from kalman.claims.paper import select_paper
-
-            select_paper(args.paper_package)
+        apply_paper_option(args)
         return args.run(args)
     except UsageError as exc:
         print(f"kalman: error: {exc}", file=sys.stderr)
