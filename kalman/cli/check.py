@@ -15,6 +15,7 @@ if TYPE_CHECKING:  # only for the annotations: the command line imports lazily
     from kalman.latex.notation import Notation
 from kalman.cli.options import (
     add_claims_option,
+    add_paper_option,
     add_scheduler_option,
     destination_for,
     installed_paper,
@@ -172,4 +173,5 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--timings", action="store_true", help="include wall times in the reports")
     add_claims_option(parser)
     add_scheduler_option(parser)
+    add_paper_option(parser)
     parser.set_defaults(run=run)

@@ -14,6 +14,8 @@ if TYPE_CHECKING:  # only for the annotations: the command line imports lazily
     from kalman.claims.report import Destination
 
 __all__ = [
+    "add_paper_option",
+    "apply_paper_option",
     "MAX_BUDGET",
     "Parser",
     "RUNS_CODE",
@@ -151,3 +153,22 @@ def add_claims_option(parser: argparse.ArgumentParser) -> None:
         metavar="DIR",
         help="also load claims from DIR (imports its *.py check modules: use only folders you trust)",
     )
+
+
+def add_paper_option(*parsers: argparse.ArgumentParser) -> None:
+    """Give each of ``parsers`` the option ``--paper-package NAME``."""
+    for parser in parsers:
+        parser.add_argument(
+            "--paper-package",
+            metavar="NAME",
+            help="work on the installed paper registered as NAME (default: the first by name)",
+        )
+
+
+def apply_paper_option(args: argparse.Namespace) -> None:
+    """Select the paper named by ``--paper-package``, if the command has the option and it is given."""
+    name = getattr(args, "paper_package", None)
+    if name:
+        from kalman.claims.paper import select_paper
+
+        select_paper(name)
