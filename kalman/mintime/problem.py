@@ -12,7 +12,7 @@ import numpy as np
 import sympy as sp
 
 from kalman.codegen.hamiltonian import symbolic_hamiltonian
-from kalman.errors import ParameterError
+from kalman.errors import ModelError, ParameterError
 from kalman.systems.canonical import is_zero
 from kalman.systems.system import ControlSystem, numeric_parameter
 
@@ -115,6 +115,29 @@ def _readings(system: ControlSystem, names, target, periodic, angles) -> dict[st
     return out
 
 
+#: the systems solve_min_time takes, said wherever one is refused
+SOLVER_CLASS = (
+    "the minimum-time solver takes autonomous single-input control-affine systems "
+    "z' = f0(z) + u f1(z) with u_min <= u <= u_max"
+)
+
+
+def _refuse_outside_the_class(system: ControlSystem) -> None:
+    """Raise a one-line :class:`ModelError` naming the class when ``system`` is outside it."""
+    if len(system.controls) != 1:
+        raise ModelError(
+            f"system: {system.name} has {len(system.controls)} controls; {SOLVER_CLASS}"
+        )
+    if system.time in system.field.free_symbols:
+        raise ModelError(
+            f"system: the field of {system.name} depends on the time {system.time}; {SOLVER_CLASS}"
+        )
+    try:
+        system.control_affine()
+    except ModelError as exc:
+        raise ModelError(f"system: {exc}; {SOLVER_CLASS}") from None
+
+
 @dataclass(frozen=True)
 class MinTimeProblem:
     """The minimum-time problem ``eq:ocp`` for a single-input control-affine system.
@@ -171,10 +194,7 @@ class MinTimeProblem:
         system = self.system
         if not isinstance(system, ControlSystem):
             raise ParameterError(f"system: must be a ControlSystem, got {type(system).__name__}")
-        if len(system.controls) != 1:
-            raise ParameterError(
-                f"system: needs exactly one control, {system.name} has {len(system.controls)}"
-            )
+        _refuse_outside_the_class(system)
         symbolic_hamiltonian(system)  # control-affine, single input (cached per system)
         u_min = numeric_parameter("u_min", self.u_min)
         u_max = numeric_parameter("u_max", self.u_max)
