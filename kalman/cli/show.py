@@ -54,6 +54,13 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {singular_feedback(hamiltonian(system)).note}")
     except KalmanError as exc:  # several controls, or not control-affine
         print(f"  not applicable: {exc}")
+    from kalman.analysis.stlc import stlc
+
+    print("Small-time local controllability at the origin (an equilibrium of the drift):")
+    try:
+        print(f"  {stlc(system).reason}")
+    except KalmanError as exc:  # not an equilibrium, parameters without values, time-dependent
+        print(f"  not applicable: {exc}")
     return 0
 
 
