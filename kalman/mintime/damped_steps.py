@@ -5,11 +5,15 @@ selects the members still running, forms and solves the damped normal
 equations of each, takes the step (clipped at the zero bound, optionally with
 an active set there), and accepts or rejects the result member by member.  On
 the small systems of the minimum-time search (two to a dozen unknowns) NumPy
-spends most of that in per-call overhead, some fifty calls an iteration; the
-compiled loops (:mod:`kalman.mintime.damped_step_kernels`) do it one member at
-a time, so a member's numbers depend on its own alone.  The NumPy functions
-here are the same computations, used where numba is not installed (and tested
-against the compiled ones).
+would spend most of that in per-call overhead, some fifty calls an iteration;
+three loops over the members do it one member at a time instead, so a member's
+numbers depend on its own alone.
+
+The loops are written once, in the subset of Python that numba compiles: where
+numba is installed they run compiled (``error_model="numpy"``, no ``fastmath``,
+cached on disk next to this file or in numba's user cache directory), elsewhere
+the same functions run as plain Python, with the same operations in the same
+order (the tests compare the two bit for bit).
 
 Notes
 -----
@@ -28,72 +32,171 @@ whose cost halves relative to its reference records the iteration (``progress``)
 
 from __future__ import annotations
 
-from functools import cache
+import functools
+from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
-from kalman.codegen.kernels import numba_available
-
 __all__ = ["accept", "propose", "running"]
 
-
-def _steps_numpy(J: np.ndarray, r: np.ndarray, mu: np.ndarray, fixed: np.ndarray) -> np.ndarray:
-    """The damped Gauss--Newton steps of a batch, ``(B, k)`` (see the module docstring)."""
-    J = np.where(fixed[:, None, :], 0.0, J)  # a fixed unknown takes no part in the step
-    A = np.einsum("bri,brj->bij", J, J)
-    g = np.einsum("bri,br->bi", J, r)
-    diag = np.einsum("bii->bi", A)
-    damp = mu[:, None] * diag + 1e-12 * (1 + np.max(diag, axis=1, keepdims=True))
-    step = -np.linalg.solve(A + damp[:, :, None] * np.eye(J.shape[2]), g[..., None])[..., 0]
-    step[fixed] = 0.0
-    return step
+#: numba's options for every loop of this module (the roundings of the plain text)
+JIT_OPTIONS = {"error_model": "numpy", "fastmath": False}
 
 
-def running_numpy(r, mu, progress, active, it: int, tolerance: float, stall: int) -> np.ndarray:
-    """Update ``active`` in place and return the running members (:func:`running`)."""
-    active &= (np.abs(r).max(axis=1) > tolerance) & (mu < 1e8)
-    active &= it - progress <= stall
-    return np.flatnonzero(active)
+def running_loop(r, mu, progress, active, it, tolerance, stall):
+    """:func:`running`, one member at a time."""
+    B, R = r.shape
+    count = 0
+    out = np.empty(B, dtype=np.int64)
+    for b in range(B):
+        if not active[b]:
+            continue
+        largest = 0.0
+        for m in range(R):
+            value = abs(r[b, m])
+            if not (value <= largest):  # larger, or nan (which then stops the member)
+                largest = value
+            if largest != largest:
+                break
+        if not (largest > tolerance and mu[b] < 1e8 and it - progress[b] <= stall):
+            active[b] = False
+            continue
+        out[count] = b
+        count += 1
+    return out[:count]
 
 
-def propose_numpy(x, J, r, mu, fixed, lower, idx, bound_set: bool) -> np.ndarray:
-    """The trial points of the members ``idx`` (:func:`propose`)."""
-    step = _steps_numpy(J[idx], r[idx], mu[idx], fixed[idx])
-    if bound_set:
-        held = lower & (x[idx] <= 0.0) & (step < 0.0) & ~fixed[idx]
-        rows = np.flatnonzero(held.any(axis=1))
-        if rows.size:
-            m = idx[rows]
-            step[rows] = _steps_numpy(J[m], r[m], mu[m], fixed[m] | held[rows])
-    trial = x[idx] + step
-    trial[:, lower] = np.maximum(trial[:, lower], 0.0)
+def _solve_in_place(A, g):
+    """``g <- A^-1 g`` by Gaussian elimination with partial pivoting (``A`` is overwritten).
+
+    A zero pivot (a singular matrix) gives ``nan``, which the solver rejects as a step.
+    """
+    k = g.size
+    for c in range(k):
+        pivot = c
+        for i in range(c + 1, k):
+            if abs(A[i, c]) > abs(A[pivot, c]):
+                pivot = i
+        if A[pivot, c] == 0.0:
+            g[:] = np.nan
+            return
+        if pivot != c:
+            for j in range(k):
+                A[c, j], A[pivot, j] = A[pivot, j], A[c, j]
+            g[c], g[pivot] = g[pivot], g[c]
+        for i in range(c + 1, k):
+            factor = A[i, c] / A[c, c]
+            for j in range(c, k):
+                A[i, j] -= factor * A[c, j]
+            g[i] -= factor * g[c]
+    for i in range(k - 1, -1, -1):
+        total = g[i]
+        for j in range(i + 1, k):
+            total -= A[i, j] * g[j]
+        g[i] = total / A[i, i]
+
+
+def _step(Jb, rb, mu, fixed, A, g):
+    """The damped step of one member into ``g`` (``fixed`` entries ``0``; see the module docstring)."""
+    R, k = Jb.shape
+    for i in range(k):
+        total = 0.0
+        for m in range(R):
+            total += Jb[m, i] * rb[m]
+        g[i] = 0.0 if fixed[i] else -total
+        for j in range(i, k):
+            total = 0.0
+            if not (fixed[i] or fixed[j]):
+                for m in range(R):
+                    total += Jb[m, i] * Jb[m, j]
+            A[i, j] = total
+            A[j, i] = total
+    largest = A[0, 0]
+    for i in range(1, k):
+        largest = max(largest, A[i, i])
+    for i in range(k):
+        A[i, i] += mu * A[i, i] + 1e-12 * (1 + largest)
+    _solve_in_place(A, g)
+    for i in range(k):
+        if fixed[i]:
+            g[i] = 0.0
+
+
+def propose_loop(x, J, r, mu, fixed, lower, idx, bound_set):
+    """:func:`propose`, one member at a time."""
+    k = x.shape[1]
+    trial = np.empty((idx.size, k))
+    A = np.empty((k, k))
+    g = np.empty(k)
+    held = np.empty(k, dtype=np.bool_)
+    for t in range(idx.size):
+        b = idx[t]
+        _step(J[b], r[b], mu[b], fixed[b], A, g)
+        if bound_set:
+            again = False
+            for i in range(k):
+                held[i] = fixed[b, i] or (lower[i] and x[b, i] <= 0.0 and g[i] < 0.0)
+                again = again or (held[i] and not fixed[b, i])
+            if again:
+                _step(J[b], r[b], mu[b], held, A, g)
+        for i in range(k):
+            value = x[b, i] + g[i]
+            trial[t, i] = max(value, 0.0) if lower[i] else value
     return trial
 
 
-def accept_numpy(x, r, J, cost, mu, reference, progress, idx, trial, r_new, J_new, it: int):
-    """Accept or reject the trials of the members ``idx`` in place (:func:`accept`)."""
-    cost_new = (r_new * r_new).sum(axis=1)
-    good = np.isfinite(cost_new) & (cost_new < cost[idx])
-    chosen = idx[good]
-    x[chosen] = trial[good]
-    r[chosen], J[chosen], cost[chosen] = r_new[good], J_new[good], cost_new[good]
-    mu[chosen] = np.maximum(mu[chosen] / 5, 1e-12)
-    mu[idx[~good]] *= 6
-    better = chosen[cost[chosen] < 0.5 * reference[chosen]]
-    reference[better] = cost[better]
-    progress[better] = it + 1
+def accept_loop(x, r, J, cost, mu, reference, progress, idx, trial, r_new, J_new, it):
+    """:func:`accept`, one member at a time."""
+    for t in range(idx.size):
+        b = idx[t]
+        total = 0.0
+        for m in range(r_new.shape[1]):
+            total += r_new[t, m] * r_new[t, m]
+        if np.isfinite(total) and total < cost[b]:
+            x[b] = trial[t]
+            r[b] = r_new[t]
+            J[b] = J_new[t]
+            cost[b] = total
+            mu[b] = max(mu[b] / 5, 1e-12)
+            if total < 0.5 * reference[b]:
+                reference[b] = total
+                progress[b] = it + 1
+        else:
+            mu[b] *= 6
 
 
-@cache
-def _compiled():
-    """The compiled module, or ``None`` where numba is not installed or cannot compile here."""
-    if not numba_available():
+class _Loops(NamedTuple):
+    """The three loops, compiled or as plain Python."""
+
+    running: Callable
+    propose: Callable
+    accept: Callable
+
+
+#: the loops as written, run where numba is missing
+PLAIN = _Loops(running_loop, propose_loop, accept_loop)
+
+
+@functools.cache
+def _compiled() -> _Loops | None:
+    """The loops compiled by numba (cached on disk), or ``None`` where numba is missing or cannot cache."""
+    try:
+        import numba
+        from numba.extending import register_jitable
+    except ImportError:
         return None
     try:
-        from kalman.mintime import damped_step_kernels
-    except (ImportError, RuntimeError):  # e.g. no writable cache location for numba
+        for function in (_solve_in_place, _step):
+            register_jitable(**JIT_OPTIONS)(function)
+        jit = numba.njit(cache=True, **JIT_OPTIONS)
+        return _Loops(jit(running_loop), jit(propose_loop), jit(accept_loop))
+    except RuntimeError:  # e.g. no writable cache location for numba
         return None
-    return damped_step_kernels
+
+
+def _loops() -> _Loops:
+    return _compiled() or PLAIN
 
 
 def running(r, mu, progress, active, it: int, tolerance: float, stall: int) -> np.ndarray:
@@ -101,24 +204,14 @@ def running(r, mu, progress, active, it: int, tolerance: float, stall: int) -> n
 
     ``active`` (``(B,)`` bool) is updated in place; returns its indices.
     """
-    module = _compiled()
-    if module is None:
-        return running_numpy(r, mu, progress, active, it, tolerance, stall)
-    return module.running_loop(r, mu, progress, active, it, tolerance, stall)
+    return _loops().running(r, mu, progress, active, it, tolerance, stall)
 
 
 def propose(x, J, r, mu, fixed, lower, idx, bound_set: bool) -> np.ndarray:
     """The trial points ``x + s`` (clipped at ``0`` where ``lower``) of the members ``idx``."""
-    module = _compiled()
-    if module is None:
-        return propose_numpy(x, J, r, mu, fixed, lower, idx, bound_set)
-    return module.propose_loop(x, J, r, mu, fixed, lower, idx, bound_set)
+    return _loops().propose(x, J, r, mu, fixed, lower, idx, bound_set)
 
 
 def accept(x, r, J, cost, mu, reference, progress, idx, trial, r_new, J_new, it: int) -> None:
     """Take each trial that lowers its member's cost; update ``mu`` and the progress record."""
-    module = _compiled()
-    if module is None:
-        accept_numpy(x, r, J, cost, mu, reference, progress, idx, trial, r_new, J_new, it)
-        return
-    module.accept_loop(x, r, J, cost, mu, reference, progress, idx, trial, r_new, J_new, it)
+    _loops().accept(x, r, J, cost, mu, reference, progress, idx, trial, r_new, J_new, it)

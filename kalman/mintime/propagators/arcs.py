@@ -1,9 +1,10 @@
 """Arcs of a bang/singular control and their exact sensitivities.
 
-An extremal of the minimum-time problem ``eq:ocp`` is a concatenation of
-arcs (``bangarc``): bang arcs at ``u_min`` or ``u_max`` and singular arcs, on
-which ``u`` is the singular control of :func:`kalman.analysis.pontryagin.singular_control`
-(``u = 0`` for the swimmer of eq. (2)).  Along an arc the state and costate
+An extremal of the minimum-time problem (Pontryagin's maximum principle,
+Pontryagin et al. 1962) is a concatenation of arcs: bang arcs at ``u_min`` or
+``u_max`` and singular arcs, on which ``u`` is the singular control of
+:func:`kalman.analysis.pontryagin.singular_control` (``u = 0`` for
+the swimmer in shear of Moreau et al. (2021)).  Along an arc the state and costate
 ``w = (z, p)`` follow the Hamiltonian system ``dz/dt = f``, ``dp/dt = -dH/dz``.
 
 A :class:`Propagator` maps a batch of arc starts ``w_0`` and durations
@@ -27,7 +28,6 @@ the later arcs by their transition matrices.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping
 
 import numpy as np
@@ -48,6 +48,7 @@ from kalman.mintime.propagators.jeffery_arcs import (
     jeffery_costate,
     jeffery_states,
 )
+from kalman.mintime.propagators.jeffery_kernels import compiled_chains, jeffery_constants
 from kalman.mintime.propagators.propagation import (
     ArcStep,
     Propagator,
@@ -140,11 +141,11 @@ class ShearSwimmerArcs(Propagator):
         kernel = self._kernel()
         if kernel is None:
             return super().terminal_sensitivity(z0, control, singular, tau, lengths, rough)
-        module, constants, series = kernel
+        chains, constants, series = kernel
         n = z0.shape[1]
         w, s = self._table(control, singular)
         lengths = np.asarray(lengths, dtype=np.int64)
-        z, D = module.terminal_chain(
+        z, D = chains.terminal_chain(
             np.ascontiguousarray(z0, dtype=float), w, s, np.ascontiguousarray(tau, dtype=float),
             lengths, constants, series,
         )  # fmt: skip
@@ -158,9 +159,9 @@ class ShearSwimmerArcs(Propagator):
         kernel = self._kernel()
         if kernel is None:
             return super().boundary_sensitivity(z0, p0, control, singular, tau, lengths)
-        module, constants, series = kernel
+        chains, constants, series = kernel
         w, s = self._table(control, singular)
-        return module.boundary_chain(
+        return chains.boundary_chain(
             np.ascontiguousarray(z0, dtype=float), np.ascontiguousarray(p0, dtype=float), w, s,
             np.ascontiguousarray(tau, dtype=float), np.asarray(lengths, dtype=np.int64),
             constants, series,
@@ -179,7 +180,7 @@ class ShearSwimmerArcs(Propagator):
         )
 
     def _kernel(self):
-        """``(module, constants, series)`` of the compiled chains, or ``None`` (NumPy path).
+        """``(chains, constants, series)`` of the compiled chains, or ``None`` (NumPy path).
 
         ``None`` without numba, or where the Chebyshev series of ``G`` fails its
         check (:func:`kalman.mintime.propagators.asinh_cos_series.asinh_cos_series`).
@@ -202,24 +203,23 @@ class ShearSwimmerArcs(Propagator):
 
 
 def _compiled_chain(E_value: float) -> tuple:
-    """``(module, constants, series)`` for :class:`ShearSwimmerArcs`, or ``()`` if unavailable."""
+    """``(chains, constants, series)`` for :class:`ShearSwimmerArcs`, or ``()`` if unavailable.
+
+    ``chains`` are :func:`kalman.mintime.propagators.jeffery_kernels.compiled_chains`.
+    """
     from kalman.mintime.propagators.asinh_cos_series import asinh_cos_series
 
-    k = math.sqrt((1 - E_value) / (1 + E_value))
-    a = math.sqrt(2 * E_value / (1 - E_value))
-    b = math.sqrt(2 * E_value / (1 + E_value))
+    k, a, b, half_root = jeffery_constants(E_value)
     series = np.zeros(1)
     if E_value != 0.0:
         fitted = asinh_cos_series(a)
         if fitted is None:
             return ()
         series = np.ascontiguousarray(fitted.coefficients)
-    try:
-        from kalman.mintime.propagators import jeffery_kernels
-    except (ImportError, RuntimeError):  # e.g. no writable cache location for numba
+    chains = compiled_chains()
+    if chains is None:
         return ()
-    constants = np.array([E_value, k, a, b, math.sqrt(1 - E_value * E_value) / 2])
-    return jeffery_kernels, constants, series
+    return chains, np.array([E_value, k, a, b, half_root]), series
 
 
 # ---------------------------------------------------------------------------

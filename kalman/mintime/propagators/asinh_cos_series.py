@@ -4,7 +4,9 @@ The closed-form Jeffery arcs (:mod:`kalman.mintime.propagators.jeffery_arcs`) ne
 both ends of every arc.  Their NumPy path evaluates it by a Gauss--Legendre
 panel, some twenty ``cos`` and ``asinh`` per value; the compiled chain of
 :mod:`kalman.mintime.propagators.jeffery_kernels` evaluates instead a Chebyshev series
-of the same function, a few dozen multiply-adds by Clenshaw's recurrence.
+of the same function, a few dozen multiply-adds by Clenshaw's recurrence
+(:func:`~kalman.mintime.propagators.jeffery_kernels.asinh_cos_series_value`, on
+arrays here and on scalars there).
 
 ``G`` is odd with ``G(phi + pi) = -G(phi)``, so one panel ``|phi| <= pi/2``
 suffices, where ``G`` has only odd Chebyshev terms in ``x = phi/(pi/2)``:
@@ -34,6 +36,7 @@ import numpy as np
 from numpy.polynomial import chebyshev
 
 from kalman.mintime.propagators.jeffery_arcs import asinh_cos_integral
+from kalman.mintime.propagators.jeffery_kernels import asinh_cos_series_value
 
 __all__ = ["AsinhCosSeries", "asinh_cos_series", "evaluate_series"]
 
@@ -84,19 +87,12 @@ def _degree(rho: float) -> int:
 
 
 def evaluate_series(series: AsinhCosSeries, phase: np.ndarray) -> np.ndarray:
-    """``G(phase)`` from the series (NumPy reference of the compiled evaluation)."""
-    phase = np.asarray(phase, dtype=float)
-    j = np.floor(phase / np.pi + 0.5)
-    reduced = phase - j * np.pi
-    sign = np.where(np.mod(j, 2) == 0, 1.0, -1.0)
-    x = reduced / (np.pi / 2)
-    t2 = 2 * (2 * x * x - 1)
-    b1 = np.zeros_like(x)
-    b2 = np.zeros_like(x)
-    g = series.coefficients
-    for k in range(g.size - 1, 0, -1):
-        b1, b2 = g[k] + t2 * b1 - b2, b1
-    return sign * x * (g[0] + b1 * (t2 - 1) - b2)
+    """``G(phase)`` from the series, on arrays.
+
+    The evaluation is :func:`kalman.mintime.propagators.jeffery_kernels.asinh_cos_series_value`,
+    the text the compiled chains run on scalars.
+    """
+    return asinh_cos_series_value(np.asarray(phase, dtype=float), series.coefficients)
 
 
 @cache

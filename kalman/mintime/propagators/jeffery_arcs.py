@@ -1,4 +1,4 @@
-"""Closed-form arcs of the fields recognised by :func:`kalman.analysis.orientation.shear_arc_structure`.
+"""Closed-form arcs of the fields recognised by :func:`kalman.analysis.orientation.shear_arc_structure`, on NumPy arrays.
 
 On an arc of constant control such a field reads ``dtheta/dt = w (epsilon cos
 2theta - 1)/2``, ``dy/dt = sin theta``, ``dx/dt = cos theta + s y`` with the
@@ -6,17 +6,18 @@ per-arc numbers ``w = w(u)`` (turning), ``s = s(u)`` (shear) and the shape
 ``epsilon`` derived from the model.  The symbolic solution is that of
 :func:`kalman.analysis.jeffery.jeffery_solution` (the normal form ``w = s = u``,
 ``epsilon = E``), with ``u y`` in ``dx/dt`` read as ``s y``; this module is its
-vectorised NumPy propagation, with the transition matrix of the variational
-equation and the costate of the minimum-time problem (:func:`jeffery_costate`)
-in closed form.
+vectorised propagation, with the transition matrix of the variational equation
+and the costate of the minimum-time problem (:func:`jeffery_costate`) in closed
+form.
 
-The minimum-time search evaluates these formulas on small batches many times;
-where numba is installed it runs them compiled, one arc at a time
-(:mod:`kalman.mintime.propagators.jeffery_kernels`, tested against this module), and this
-NumPy path serves the certificate (an implementation independent of the
-search's), the sampled trajectories and interpreters without numba.  Along a
-chain the trigonometric values of ``theta`` are passed from the end of one arc
-to the start of the next, and validation is left to trusted callers.
+The formulas themselves are written once, elementwise, in
+:mod:`kalman.mintime.propagators.jeffery_kernels`, which also compiles them with
+numba into the chains the minimum-time search runs on small batches; this module
+calls them on arrays.  It serves the certificate (with an evaluation of ``G``
+independent of the search's), the sampled trajectories and interpreters without
+numba.  Along a chain the trigonometric values of ``theta`` are passed from the
+end of one arc to the start of the next, and validation is left to trusted
+callers.
 
 ``int_0^t y ds`` needs ``G(phi) = int_0^phi asinh(a cos s) ds``, for which SymPy
 finds no closed form; it is evaluated by Gauss--Legendre quadrature of the
@@ -39,6 +40,20 @@ from typing import NamedTuple
 import numpy as np
 
 from kalman.errors import ParameterError
+from kalman.mintime.propagators.jeffery_kernels import (
+    costate_rate,
+    costate_y_end,
+    jeffery_arc_end,
+    jeffery_constants,
+    jeffery_costate_end,
+    jeffery_phase,
+    sphere_arc_end,
+    straight_arc_end,
+    straight_costate_end,
+    straight_transition_column,
+    transition_column,
+    turning_rate,
+)
 
 __all__ = ["JefferyArc", "angular_rate", "jeffery_arc", "jeffery_costate", "jeffery_states"]
 
@@ -89,25 +104,6 @@ def asinh_cos_integral(phase: np.ndarray, a: float) -> np.ndarray:
     return sign * reduced * (values @ weights)
 
 
-def _phase_of(
-    theta_value: np.ndarray,
-    ratio: float,
-    sin_cos: tuple[np.ndarray, np.ndarray] | None = None,
-) -> np.ndarray:
-    """The continuous inverse lift: ``tan(phi) = tan(theta)/k``, ``phi = theta`` at multiples of pi/2.
-
-    ``sin_cos`` may pass ``(sin theta, cos theta)`` when already computed.
-    """
-    s, c = (np.sin(theta_value), np.cos(theta_value)) if sin_cos is None else sin_cos
-    return theta_value + np.arctan((1 / ratio - 1) * s * c / (c * c + s * s / ratio))
-
-
-def _theta_of(phase: np.ndarray, ratio: float) -> np.ndarray:
-    """The continuous lift of ``tan(theta) = k tan(phi)``."""
-    s, c = np.sin(phase), np.cos(phase)
-    return phase + np.arctan((ratio - 1) * s * c / (c * c + ratio * s * s))
-
-
 def _shear_of(turning: np.ndarray, shear: np.ndarray | None) -> np.ndarray:
     """The per-arc shear ``s`` (``turning`` itself by default); ``s = 0`` wherever ``w = 0``."""
     if shear is None:
@@ -154,35 +150,22 @@ def jeffery_states(
     ss = _shear_of(turning, shear)[..., None]
     tt = np.asarray(times, dtype=float)
     x_0, y_0, th_0 = (z0[..., i, None] for i in range(3))
+    s_0, c_0 = np.sin(th_0), np.cos(th_0)
     straight = uu == 0
     w = np.where(straight, 1.0, uu)
     sw = np.where(straight, 1.0, ss)
-    sigma = sw / w
     if Ev == 0.0:
-        th = th_0 - w * tt / 2
-        y_t = y_0 + 2 * (np.cos(th) - np.cos(th_0)) / w
-        x_t = (
-            x_0
-            + sw * y_0 * tt
-            - sigma * (2 * tt * np.cos(th_0))
-            - (2 + 4 * sigma) * (np.sin(th) - np.sin(th_0)) / w
-        )
+        x_t, y_t, th = sphere_arc_end(x_0, y_0, th_0, s_0, c_0, w, sw, tt)[:3]
     else:
-        k_ = math.sqrt((1 - Ev) / (1 + Ev))
-        a = math.sqrt(2 * Ev / (1 - Ev))
-        b = math.sqrt(2 * Ev / (1 + Ev))
-        Om = -w * math.sqrt(1 - Ev * Ev) / 2
-        ph0 = _phase_of(th_0, k_)
-        ph = ph0 + Om * tt
-        th = _theta_of(ph, k_)
-        Y = lambda p: -np.arcsinh(a * np.cos(p)) / (a * Om)
-        C = lambda p: np.arcsin(b * np.sin(p)) / (b * Om)
-        y_t = y_0 + Y(ph) - Y(ph0)
-        G = asinh_cos_integral(ph, a) - asinh_cos_integral(ph0 + 0 * ph, a)
-        y_int = (y_0 - Y(ph0)) * tt - G / (a * Om * Om)
-        x_t = x_0 + C(ph) - C(ph0) + sw * y_int
-    x_s = x_0 + tt * np.cos(th_0)
-    y_s = y_0 + tt * np.sin(th_0)
+        k_, a, b, half_root = jeffery_constants(Ev)
+        rate = -w * half_root
+        ph0 = jeffery_phase(th_0, s_0, c_0, k_)
+        ph = ph0 + rate * tt
+        G0 = asinh_cos_integral(ph0 + 0 * ph, a)
+        x_t, y_t, th = jeffery_arc_end(
+            x_0, y_0, ph0, ph, sw, tt, k_, a, b, rate, G0, asinh_cos_integral(ph, a)
+        )
+    x_s, y_s = straight_arc_end(x_0, y_0, s_0, c_0, tt)
     out = np.stack(
         np.broadcast_arrays(
             np.where(straight, x_s, x_t), np.where(straight, y_s, y_t), np.where(straight, th_0, th)
@@ -218,18 +201,7 @@ class JefferyArc:
 
 def angular_rate(theta_value: np.ndarray, control: np.ndarray, E_value: float) -> np.ndarray:
     """``dtheta/dt = w (epsilon cos 2theta - 1)/2``, ``w`` the turning of each arc."""
-    return _rate(control, E_value, np.cos(2 * theta_value))
-
-
-def _rate(control: np.ndarray, E_value: float, cos_2theta: np.ndarray | None) -> np.ndarray:
-    """:func:`angular_rate` from ``cos 2theta`` (the same floating-point operations).
-
-    ``cos_2theta`` may be ``None`` when ``E_value = 0``: ``0 cos 2theta - 1`` is then
-    exactly ``-1`` (``theta`` finite).
-    """
-    if cos_2theta is None:
-        return control * -1.0 / 2
-    return control * (E_value * cos_2theta - 1) / 2
+    return turning_rate(control, E_value, np.cos(2 * theta_value))
 
 
 class _Trig(NamedTuple):
@@ -284,33 +256,19 @@ def _arc_ends(
     else ``None``.
     """
     x_0, y_0, th_0 = z0[:, 0], z0[:, 1], z0[:, 2]
+    s0, c0 = (np.sin(th_0), np.cos(th_0)) if sin_cos is None else sin_cos
     if Ev == 0.0:
-        s0, c0 = (np.sin(th_0), np.cos(th_0)) if sin_cos is None else sin_cos
-        sigma = shear / u
-        th = th_0 - u * tau / 2
-        s1, c1 = np.sin(th), np.cos(th)
-        y_t = y_0 + 2 * (c1 - c0) / u
-        x_t = x_0 + shear * y_0 * tau - sigma * (2 * tau * c0) - (2 + 4 * sigma) * (s1 - s0) / u
+        x_t, y_t, th, s1, c1 = sphere_arc_end(x_0, y_0, th_0, s0, c0, u, shear, tau)
         return _columns3(x_t, y_t, th), (s1, c1)
-    k_ = math.sqrt((1 - Ev) / (1 + Ev))
-    a = math.sqrt(2 * Ev / (1 - Ev))
-    b = math.sqrt(2 * Ev / (1 + Ev))
-    Om = -u * (math.sqrt(1 - Ev * Ev) / 2)
-    ph0 = _phase_of(th_0, k_, sin_cos)
-    ph = ph0 + Om * tau
-    both = np.concatenate([ph0, ph])
-    c_both, s_both = np.cos(both), np.sin(both)
+    k_, a, b, half_root = jeffery_constants(Ev)
+    rate = -u * half_root
+    ph0 = jeffery_phase(th_0, s0, c0, k_)
+    ph = ph0 + rate * tau
     B = th_0.size
-    th = ph + np.arctan(
-        (k_ - 1) * s_both[B:] * c_both[B:] / (c_both[B:] ** 2 + k_ * s_both[B:] ** 2)
+    G_both = asinh_cos_integral(np.concatenate([ph0, ph]), a)
+    x_t, y_t, th = jeffery_arc_end(
+        x_0, y_0, ph0, ph, shear, tau, k_, a, b, rate, G_both[:B], G_both[B:]
     )
-    A_both = np.arcsinh(a * c_both)
-    G_both = asinh_cos_integral(both, a)
-    aOm = a * Om
-    y_t = y_0 - (A_both[B:] - A_both[:B]) / aOm
-    y_int = (y_0 + A_both[:B] / aOm) * tau - (G_both[B:] - G_both[:B]) / (aOm * Om)
-    C_both = np.arcsin(b * s_both)
-    x_t = x_0 + (C_both[B:] - C_both[:B]) / (b * Om) + shear * y_int
     return _columns3(x_t, y_t, th), None
 
 
@@ -402,20 +360,19 @@ def jeffery_arc_with_trig(
     y_0, y_1, th_1 = z0[:, 1], z1[:, 1], z1[:, 2]
     trig1 = _trig(th_1, Ev, end)
     s1, c1 = trig1.sin, trig1.cos
-    om0 = _rate(uu, Ev, trig0.cos2)
-    om1 = _rate(uu, Ev, trig1.cos2)
+    om0 = turning_rate(uu, Ev, 0.0 if trig0.cos2 is None else trig0.cos2)
+    om1 = turning_rate(uu, Ev, 0.0 if trig1.cos2 is None else trig1.cos2)
     safe = np.where(straight, 1.0, om0) if any_straight else om0
     transition = np.zeros(z0.shape[:-1] + (3, 3))
     transition[:, 0, 0] = 1.0
     transition[:, 1, 1] = 1.0
     transition[:, 0, 1] = ss * tau
-    phi13 = (c1 - c0 + ss * (y_1 - y_0) - ss * tau * s0) / safe
-    phi23 = (s1 - s0) / safe
-    phi33 = om1 / safe
+    phi13, phi23, phi33 = transition_column(y_0, y_1, s0, c0, s1, c1, ss, tau, safe, om1)
     if any_straight:
-        phi13 = np.where(straight, -tau * s0, phi13)
-        phi23 = np.where(straight, tau * c0, phi23)
-        phi33 = np.where(straight, 1.0, phi33)
+        column = straight_transition_column(s0, c0, tau)
+        phi13, phi23, phi33 = (
+            np.where(straight, a, b) for a, b in zip(column, (phi13, phi23, phi33))
+        )
     transition[:, 0, 2] = phi13
     transition[:, 1, 2] = phi23
     transition[:, 2, 2] = phi33
@@ -468,30 +425,20 @@ def jeffery_costate(
     straight = w == 0
     any_straight = bool(straight.any())
     st = Phi[:, 0, 1]  # s tau
-    py1 = py - st * px
+    py1 = costate_y_end(px, py, shear, tau)
     om0, om1 = arc.omega0, arc.omega1
     om0s = np.where(straight, 1.0, om0) if any_straight else om0
     om1s = np.where(straight, 1.0, om1) if any_straight else om1
-    n13 = Phi[:, 0, 2] * om0
-    n23 = Phi[:, 1, 2] * om0
-    pt1 = (om0 * pt0 - n13 * px - n23 * py1) / om1s
-    ratio = om1 / om0s  # dtheta1/dtheta0
-    wE = w * E_value
     sin_2th1 = trig1.sin2
-    d_om0 = -wE * trig0.sin2
-    d_om1 = -wE * sin_2th1
-    dn13 = -s1 * ratio + s0 + shear * n23 / om0s - st * c0
-    dn23 = c1 * ratio - c0
-    d_theta = (d_om0 * pt0 - dn13 * px - dn23 * py1 - pt1 * d_om1 * ratio) / om1s
-    d_px = (-n13 + st * n23) / om1s
-    d_py = -n23 / om1s
-    d_pt = om0 / om1s
+    pt1, d_theta, d_px, d_py, d_pt = jeffery_costate_end(
+        px, py1, pt0, s0, c0, s1, c1, trig0.sin2, sin_2th1, w, shear, tau, E_value, om0s, om1s,
+        Phi[:, 0, 2], Phi[:, 1, 2], Phi[:, 2, 2],
+    )  # fmt: skip
     if any_straight:
-        pt1 = np.where(straight, pt0 + tau * (px * s0 - py * c0), pt1)
-        d_theta = np.where(straight, tau * (px * c0 + py * s0), d_theta)
-        d_px = np.where(straight, tau * s0, d_px)
-        d_py = np.where(straight, -tau * c0, d_py)
-        d_pt = np.where(straight, 1.0, d_pt)
+        ends = straight_costate_end(px, py, pt0, s0, c0, tau)
+        pt1, d_theta, d_px, d_py, d_pt = (
+            np.where(straight, a, b) for a, b in zip(ends, (pt1, d_theta, d_px, d_py, d_pt))
+        )
     B = z1.shape[0]
     Psi = np.zeros((B, 6, 6))
     Psi[:, :3, :3] = Phi
@@ -511,6 +458,5 @@ def jeffery_costate(
     out[:, 5] = pt1
     out[:, 6:9] = arc.rate
     out[:, 9] = 0.0
-    out[:, 10] = -shear * px
-    out[:, 11] = px * s1 - py1 * c1 + wE * pt1 * sin_2th1
+    out[:, 10], out[:, 11] = costate_rate(px, py1, pt1, s1, c1, sin_2th1, w, shear, E_value)
     return out[:, 3:6], Psi, out[:, 6:]

@@ -1,64 +1,280 @@
-"""Compiled chains of closed-form Jeffery arcs, with their sensitivities (numba).
+"""The closed forms of the Jeffery arcs, written once for NumPy and for numba.
 
-The minimum-time search evaluates whole arc sequences of a field with the
-structure of the swimmer in shear (:class:`kalman.mintime.propagators.arcs.ShearSwimmerArcs`)
-many times on small batches.  NumPy spends most of that time in per-call
-overhead (an arc is some 120 array operations); these kernels run the same
-closed forms as one compiled loop per batch member, so each member's numbers
-depend on that member alone, never on the batch it sits in.
+A field with the structure of the swimmer in shear
+(:func:`kalman.analysis.orientation.shear_arc_structure`) reads, on an arc of
+constant control, ``dtheta/dt = w (epsilon cos 2theta - 1)/2``, ``dy/dt = sin
+theta``, ``dx/dt = cos theta + s y``.  Its end state, the transition matrix of
+its variational equation and the costate of the minimum-time problem are the
+closed forms of :func:`kalman.analysis.jeffery.jeffery_solution` and of
+:mod:`kalman.mintime.propagators.jeffery_arcs`; this module is the one text of
+those formulas.  Every formula is elementwise, in a subset of Python that numba
+compiles (arithmetic and the NumPy functions imported below), so the same
+function runs
 
-The formulas are those of :mod:`kalman.mintime.propagators.jeffery_arcs` (the end state
-of ``_arc_ends``, the transition matrix of :func:`~kalman.mintime.propagators.jeffery_arcs.jeffery_arc`,
-the costate and ``Psi`` of :func:`~kalman.mintime.propagators.jeffery_arcs.jeffery_costate`),
-written for one arc at a time; the NumPy path stays for interpreters without
-numba and is tested against this one.  Two differences, both below rounding:
+* on arrays, as plain NumPy: :mod:`kalman.mintime.propagators.jeffery_arcs`
+  (the certificate, the sampled trajectories, interpreters without numba), and
+* on scalars, compiled by numba inside the chains :func:`terminal_chain` and
+  :func:`boundary_chain`, which propagate a whole arc sequence per batch member
+  in one loop (:func:`compiled_chains`), so that each member's numbers depend on
+  that member alone, never on the batch it sits in.
+
+The chains are written here too and run as plain Python where numba is missing
+(the same operations in the same order), which the tests compare bit for bit
+with their compiled form.  Keeping formulas and chains in one file is also what
+keeps numba's disk cache honest: a cached function is invalidated when the file
+that defines it changes, not when a function it calls changes elsewhere.
+
+Two inputs differ between the paths, not the formulas:
 ``G(phi) = int_0^phi asinh(a cos s) ds`` is summed from its Chebyshev series
-(:mod:`kalman.mintime.propagators.asinh_cos_series`) instead of a Gauss--Legendre panel,
-and the padded empty arcs of a shorter sequence are skipped, not propagated
-with zero duration.
+(:func:`asinh_cos_series_value`, coefficients from
+:mod:`kalman.mintime.propagators.asinh_cos_series`) in the chains and by a
+Gauss--Legendre panel on the NumPy path, so that the certificate checks the
+search with an independent evaluation; and the NumPy path computes ``sin
+2theta`` also for a sphere, where the chains pass ``0`` (multiplied by ``w
+epsilon = 0`` either way).
 
-Compiled with ``error_model="numpy"``, without ``fastmath`` and cached on
-disk; imported only where numba is installed.
+Compiled with ``error_model="numpy"`` and without ``fastmath`` (so the roundings
+are those of the plain-Python text), and cached on disk by numba next to this
+file (``__pycache__``), or in numba's user cache directory where that is not
+writable; every process of an install shares that cache.
 
 Notes
 -----
-Arrays, ``B`` members of ``N`` arcs each: ``z0`` ``(B, 3)`` with columns
-``(x, y, theta)``; ``W``, ``Sh``, ``tau`` ``(B, N)`` the turning ``w``, the
-shear ``s`` and the duration of each arc; ``lengths`` ``(B,)`` the number of
-real arcs (the others are empty).  ``constants`` is ``(epsilon, k, a, b,
-sqrt(1 - epsilon^2)/2)`` and ``series`` the coefficients ``g_k`` of ``G``
-(unused for ``epsilon = 0``).  The sensitivities are with respect to the
-stacked variables ``(v, tau_1, ..., tau_N)``, ``v = z(0)`` for
-:func:`terminal_chain` and ``v = p(0)`` for :func:`boundary_chain`.
+Arrays of the chains, ``B`` members of ``N`` arcs each: ``z0`` ``(B, 3)`` with
+columns ``(x, y, theta)``; ``W``, ``Sh``, ``tau`` ``(B, N)`` the turning ``w``,
+the shear ``s`` and the duration of each arc; ``lengths`` ``(B,)`` the number of
+real arcs (the others are empty and skipped).  ``constants`` is ``(epsilon, k,
+a, b, sqrt(1 - epsilon^2)/2)`` (:func:`jeffery_constants`) and ``g`` the
+coefficients of the series of ``G`` (unused for ``epsilon = 0``).  The
+sensitivities are with respect to the stacked variables ``(v, tau_1, ...,
+tau_N)``, ``v = z(0)`` for :func:`terminal_chain` and ``v = p(0)`` for
+:func:`boundary_chain`.
 """
 
 from __future__ import annotations
 
-import math
+import functools
+from collections.abc import Callable
+from math import pi
+from typing import NamedTuple
 
-import numba
 import numpy as np
+from numpy import arcsin, arcsinh, arctan, cos, floor, sin, sqrt
 
-__all__ = ["boundary_chain", "series_value", "terminal_chain"]
+__all__ = [
+    "CompiledChains",
+    "asinh_cos_series_value",
+    "boundary_chain",
+    "compiled_chains",
+    "costate_rate",
+    "costate_y_end",
+    "jeffery_arc_end",
+    "jeffery_constants",
+    "jeffery_costate_end",
+    "jeffery_orientation",
+    "jeffery_phase",
+    "sphere_arc_end",
+    "straight_arc_end",
+    "straight_costate_end",
+    "straight_transition_column",
+    "terminal_chain",
+    "transition_column",
+    "turning_rate",
+]
 
-_jit = numba.njit(cache=True, error_model="numpy", fastmath=False)
+#: numba's options for every function of this module (the roundings of the plain text)
+JIT_OPTIONS = {"error_model": "numpy", "fastmath": False}
 
 
-@_jit
-def series_value(phase: float, g: np.ndarray) -> float:
-    """``G(phase)`` from the odd Chebyshev series ``g`` on ``|phi| <= pi/2`` after reduction."""
-    j = math.floor(phase / math.pi + 0.5)
-    x = (phase - j * math.pi) / (math.pi / 2)
+def jeffery_constants(E_value: float) -> tuple[float, float, float, float]:
+    """``(k, a, b, sqrt(1 - epsilon^2)/2)`` of the shape ``epsilon`` (``0 <= epsilon < 1``).
+
+    ``tan theta = k tan phi`` with ``k = sqrt((1 - epsilon)/(1 + epsilon))``;
+    ``a = sqrt(2 epsilon/(1 - epsilon))`` and ``b = sqrt(2 epsilon/(1 +
+    epsilon))`` scale ``asinh(a cos phi)`` and ``asin(b sin phi)``; the Jeffery
+    phase turns at ``Omega = -w sqrt(1 - epsilon^2)/2``.
+    """
+    k = sqrt((1 - E_value) / (1 + E_value))
+    a = sqrt(2 * E_value / (1 - E_value))
+    b = sqrt(2 * E_value / (1 + E_value))
+    return k, a, b, sqrt(1 - E_value * E_value) / 2
+
+
+# --------------------------------------------------------------------------- formulas
+
+
+def turning_rate(w, E_value, cos_2theta):
+    """``dtheta/dt = w (epsilon cos 2theta - 1)/2``; ``cos_2theta`` may be ``0`` for a sphere."""
+    return w * (E_value * cos_2theta - 1) / 2
+
+
+def jeffery_phase(theta, sin_theta, cos_theta, k):
+    """The Jeffery phase ``phi``, ``tan theta = k tan phi``, continuous in ``theta``.
+
+    Equal to ``theta`` at every multiple of ``pi/2`` (the inverse lift).
+    """
+    return theta + arctan(
+        (1 / k - 1) * sin_theta * cos_theta / (cos_theta * cos_theta + sin_theta * sin_theta / k)
+    )
+
+
+def jeffery_orientation(phase, sin_phase, cos_phase, k):
+    """``theta`` of the Jeffery phase, ``tan theta = k tan phi``, continuous in ``phi``.
+
+    The denominator ``cos^2 phi + k sin^2 phi`` never vanishes (the lift).
+    """
+    return phase + arctan(
+        (k - 1) * sin_phase * cos_phase / (cos_phase * cos_phase + k * sin_phase * sin_phase)
+    )
+
+
+def straight_arc_end(x0, y0, sin0, cos0, tau):
+    """``(x, y)`` after ``tau`` on a straight arc (``w = 0``, where ``s = 0``)."""
+    return x0 + tau * cos0, y0 + tau * sin0
+
+
+def sphere_arc_end(x0, y0, theta0, sin0, cos0, w, s, tau):
+    """``(x, y, theta, sin theta, cos theta)`` after ``tau`` for a sphere (``epsilon = 0``, ``w != 0``).
+
+    ``theta = theta_0 - w t/2``, ``y = y_0 + 2 (cos theta - cos theta_0)/w`` and
+    ``x = x_0 + s y_0 t - 2 s t cos theta_0/w - (2 + 4 s/w)(sin theta - sin
+    theta_0)/w``.
+    """
+    sigma = s / w
+    theta1 = theta0 - w * tau / 2
+    sin1 = sin(theta1)
+    cos1 = cos(theta1)
+    y1 = y0 + 2 * (cos1 - cos0) / w
+    x1 = x0 + s * y0 * tau - sigma * (2 * tau * cos0) - (2 + 4 * sigma) * (sin1 - sin0) / w
+    return x1, y1, theta1, sin1, cos1
+
+
+def jeffery_arc_end(x0, y0, phase0, phase1, s, tau, k, a, b, rate, G0, G1):
+    """``(x, y, theta)`` at the end of a Jeffery arc (``0 < epsilon < 1``, ``w != 0``).
+
+    The phase runs uniformly, ``phi_1 = phi_0 + Omega tau`` (``rate`` is
+    ``Omega``); with ``A = asinh(a cos phi)``:
+
+    * ``y_1 = y_0 - (A_1 - A_0)/(a Omega)``;
+    * ``int_0^tau cos theta = (asin(b sin phi_1) - asin(b sin phi_0))/(b Omega)``;
+    * ``int_0^tau y = (y_0 + A_0/(a Omega)) tau - (G_1 - G_0)/(a Omega^2)``,
+      ``G_i = G(phi_i)``;
+    * ``x_1 = x_0 + int cos theta + s int y``.
+    """
+    cp0 = cos(phase0)
+    sp0 = sin(phase0)
+    cp1 = cos(phase1)
+    sp1 = sin(phase1)
+    theta1 = jeffery_orientation(phase1, sp1, cp1, k)
+    A0 = arcsinh(a * cp0)
+    A1 = arcsinh(a * cp1)
+    aOm = a * rate
+    y1 = y0 - (A1 - A0) / aOm
+    y_integral = (y0 + A0 / aOm) * tau - (G1 - G0) / (aOm * rate)
+    x1 = x0 + (arcsin(b * sp1) - arcsin(b * sp0)) / (b * rate) + s * y_integral
+    return x1, y1, theta1
+
+
+def transition_column(y0, y1, sin0, cos0, sin1, cos1, s, tau, rate0, rate1):
+    """``(Phi_13, Phi_23, Phi_33)``, the column of ``d state_1/d theta_0`` of a turning arc.
+
+    A change of ``theta_0`` moves the orbit along itself, ``d theta(t) =
+    (omega(t)/omega_0) d theta_0`` (``omega = dtheta/dt``, ``rate0`` and
+    ``rate1`` at the ends); integrating ``dy = cos theta d theta`` and ``dx =
+    -sin theta d theta + s dy`` gives ``Phi_13 = (cos theta_1 - cos theta_0 + s
+    (y_1 - y_0) - s tau sin theta_0)/omega_0``, ``Phi_23 = (sin theta_1 - sin
+    theta_0)/omega_0`` and ``Phi_33 = omega_1/omega_0``.  The rest of ``Phi`` is
+    that of a shear: ``Phi_11 = Phi_22 = 1``, ``Phi_12 = s tau``.
+    """
+    phi13 = (cos1 - cos0 + s * (y1 - y0) - s * tau * sin0) / rate0
+    phi23 = (sin1 - sin0) / rate0
+    return phi13, phi23, rate1 / rate0
+
+
+def straight_transition_column(sin0, cos0, tau):
+    """``(Phi_13, Phi_23, Phi_33)`` of a straight arc: ``(-tau sin theta_0, tau cos theta_0, 1)``."""
+    return -tau * sin0, tau * cos0, 1.0
+
+
+def costate_y_end(px, py, s, tau):
+    """``p_y(tau) = p_y(0) - s tau p_x`` (``p_x`` is constant on every arc)."""
+    return py - s * tau * px
+
+
+def jeffery_costate_end(
+    px, py1, pt, sin0, cos0, sin1, cos1, sin2_0, sin2_1, w, s, tau, E_value, rate0, rate1,
+    phi13, phi23, phi33,
+):  # fmt: skip
+    """``p_theta`` at the end of a turning arc and its row of ``Psi`` (``w != 0``).
+
+    The costate is ``p_1 = Phi^{-T} p_0``: with ``N_13 = omega_0 Phi_13`` and
+    ``N_23 = omega_0 Phi_23`` (the numerators of :func:`transition_column`),
+    ``p_theta(tau) = (omega_0 p_theta(0) - N_13 p_x - N_23 p_y(tau))/omega_1``,
+    which keeps ``H = p . f`` constant.  ``py1`` is ``p_y(tau)``
+    (:func:`costate_y_end`) and ``sin2_*`` are ``sin 2theta`` at the ends.
+
+    Returns
+    -------
+    tuple
+        ``(p_theta(tau), d/d theta_0, d/d p_x, d/d p_y, d/d p_theta)``: ``p_theta(tau)``
+        and its derivatives in the start ``(theta_0, p_x(0), p_y(0), p_theta(0))``.
+    """
+    st = s * tau
+    n13 = phi13 * rate0
+    n23 = phi23 * rate0
+    pt1 = (rate0 * pt - n13 * px - n23 * py1) / rate1
+    wE = w * E_value
+    d_rate0 = -wE * sin2_0
+    d_rate1 = -wE * sin2_1
+    dn13 = -sin1 * phi33 + sin0 + s * n23 / rate0 - st * cos0
+    dn23 = cos1 * phi33 - cos0
+    d_theta = (d_rate0 * pt - dn13 * px - dn23 * py1 - pt1 * d_rate1 * phi33) / rate1
+    d_px = (-n13 + st * n23) / rate1
+    d_py = -n23 / rate1
+    d_pt = rate0 / rate1
+    return pt1, d_theta, d_px, d_py, d_pt
+
+
+def straight_costate_end(px, py, pt, sin0, cos0, tau):
+    """:func:`jeffery_costate_end` on a straight arc: ``p_theta + tau (p_x sin theta_0 - p_y cos theta_0)``."""
+    return (
+        pt + tau * (px * sin0 - py * cos0),
+        tau * (px * cos0 + py * sin0),
+        tau * sin0,
+        -tau * cos0,
+        1.0,
+    )
+
+
+def costate_rate(px, py1, pt1, sin1, cos1, sin2_1, w, s, E_value):
+    """``(-dH/dy, -dH/dtheta)`` at the end of an arc (``-dH/dx = 0``).
+
+    ``-dH/dy = -s p_x`` and ``-dH/dtheta = p_x sin theta - p_y cos theta + w
+    epsilon p_theta sin 2theta``.
+    """
+    return -s * px, px * sin1 - py1 * cos1 + w * E_value * pt1 * sin2_1
+
+
+def asinh_cos_series_value(phase, g):
+    """``G(phase)`` from the odd Chebyshev series ``g`` of ``|phi| <= pi/2``, after reduction.
+
+    ``G`` is odd with ``G(phi + pi) = -G(phi)``; with ``x = phi_r/(pi/2)`` the
+    series ``x sum_k g_k V_k(2 x^2 - 1)`` is summed by Clenshaw's recurrence
+    (:mod:`kalman.mintime.propagators.asinh_cos_series`).
+    """
+    j = floor(phase / pi + 0.5)
+    x = (phase - j * pi) / (pi / 2)
     t2 = 2.0 * (2.0 * x * x - 1.0)
-    b1 = 0.0
-    b2 = 0.0
+    b1 = 0.0 * x
+    b2 = 0.0 * x
     for k in range(g.size - 1, 0, -1):
         b1, b2 = g[k] + t2 * b1 - b2, b1
-    value = x * (g[0] + b1 * (t2 - 1.0) - b2)
-    return value if j % 2 == 0 else -value
+    return x * (g[0] + b1 * (t2 - 1.0) - b2) * (1.0 - 2.0 * (j % 2))
 
 
-@_jit
+# --------------------------------------------------------------------------- chains
+
+
 def _arc(x0, y0, th0, s0, c0, cos2_0, w, sh, tau, constants, g):
     """One arc: ``(x1, y1, th1, s1, c1, cos2_1, om0, om1, phi13, phi23, phi33)``.
 
@@ -66,54 +282,37 @@ def _arc(x0, y0, th0, s0, c0, cos2_0, w, sh, tau, constants, g):
     ``om*`` are ``dtheta/dt`` at the ends and ``phi*`` the third column of ``Phi``.
     """
     if w == 0.0:  # straight (s = 0 here)
-        x1, y1 = x0 + tau * c0, y0 + tau * s0
-        return (x1, y1, th0, s0, c0, cos2_0, 0.0, 0.0, -tau * s0, tau * c0, 1.0)
+        x1, y1 = straight_arc_end(x0, y0, s0, c0, tau)
+        phi13, phi23, phi33 = straight_transition_column(s0, c0, tau)
+        return (x1, y1, th0, s0, c0, cos2_0, 0.0, 0.0, phi13, phi23, phi33)
     Ev = constants[0]
     if Ev == 0.0:
-        sigma = sh / w
-        th1 = th0 - w * tau / 2
-        s1 = math.sin(th1)
-        c1 = math.cos(th1)
-        y1 = y0 + 2 * (c1 - c0) / w
-        x1 = x0 + sh * y0 * tau - sigma * (2 * tau * c0) - (2 + 4 * sigma) * (s1 - s0) / w
-        om0 = w * -1.0 / 2
-        om1 = om0
+        x1, y1, th1, s1, c1 = sphere_arc_end(x0, y0, th0, s0, c0, w, sh, tau)
         cos2_1 = 0.0
     else:
         k = constants[1]
-        a = constants[2]
-        b = constants[3]
-        Om = -w * constants[4]
-        ph0 = th0 + math.atan((1 / k - 1) * s0 * c0 / (c0 * c0 + s0 * s0 / k))
-        ph1 = ph0 + Om * tau
-        cp0 = math.cos(ph0)
-        sp0 = math.sin(ph0)
-        cp1 = math.cos(ph1)
-        sp1 = math.sin(ph1)
-        th1 = ph1 + math.atan((k - 1) * sp1 * cp1 / (cp1 * cp1 + k * sp1 * sp1))
-        A0 = math.asinh(a * cp0)
-        A1 = math.asinh(a * cp1)
-        aOm = a * Om
-        y1 = y0 - (A1 - A0) / aOm
-        y_int = (y0 + A0 / aOm) * tau - (series_value(ph1, g) - series_value(ph0, g)) / (aOm * Om)
-        x1 = x0 + (math.asin(b * sp1) - math.asin(b * sp0)) / (b * Om) + sh * y_int
-        s1 = math.sin(th1)
-        c1 = math.cos(th1)
-        cos2_1 = math.cos(2 * th1)
-        om0 = w * (Ev * cos2_0 - 1) / 2
-        om1 = w * (Ev * cos2_1 - 1) / 2
-    n13 = c1 - c0 + sh * (y1 - y0) - sh * tau * s0
-    n23 = s1 - s0
-    return (x1, y1, th1, s1, c1, cos2_1, om0, om1, n13 / om0, n23 / om0, om1 / om0)
+        rate = -w * constants[4]
+        ph0 = jeffery_phase(th0, s0, c0, k)
+        ph1 = ph0 + rate * tau
+        G0 = asinh_cos_series_value(ph0, g)
+        G1 = asinh_cos_series_value(ph1, g)
+        x1, y1, th1 = jeffery_arc_end(
+            x0, y0, ph0, ph1, sh, tau, k, constants[2], constants[3], rate, G0, G1
+        )
+        s1 = sin(th1)
+        c1 = cos(th1)
+        cos2_1 = cos(2 * th1)
+    om0 = turning_rate(w, Ev, cos2_0)
+    om1 = turning_rate(w, Ev, cos2_1)
+    phi13, phi23, phi33 = transition_column(y0, y1, s0, c0, s1, c1, sh, tau, om0, om1)
+    return (x1, y1, th1, s1, c1, cos2_1, om0, om1, phi13, phi23, phi33)
 
 
-@_jit
 def _start(theta, Ev):
     """``(sin, cos, cos 2theta)`` of a start (``cos 2theta = 0`` where ``epsilon = 0``)."""
-    return math.sin(theta), math.cos(theta), (math.cos(2 * theta) if Ev != 0.0 else 0.0)
+    return sin(theta), cos(theta), (cos(2 * theta) if Ev != 0.0 else 0.0)
 
 
-@_jit
 def terminal_chain(z0, W, Sh, tau, lengths, constants, g):
     """End states and ``d z(T)/d(z(0), tau)`` of a batch: shapes ``(B, 3)``, ``(B, 3, 3 + N)``."""
     B, N = tau.shape
@@ -143,7 +342,6 @@ def terminal_chain(z0, W, Sh, tau, lengths, constants, g):
     return zT, D
 
 
-@_jit
 def boundary_chain(z0, q, W, Sh, tau, lengths, constants, g):
     """``(z, p)`` at the arc boundaries and ``d(z, p)/d(p(0), tau)`` there.
 
@@ -160,7 +358,7 @@ def boundary_chain(z0, q, W, Sh, tau, lengths, constants, g):
         x, y, th = z0[m, 0], z0[m, 1], z0[m, 2]
         px, py, pt = q[m, 0], q[m, 1], q[m, 2]
         s0, c0, cos2 = _start(th, Ev)
-        sin2 = math.sin(2 * th) if Ev != 0.0 else 0.0
+        sin2 = sin(2 * th) if Ev != 0.0 else 0.0
         D[:, :] = 0.0
         for i in range(3):
             D[3 + i, i] = 1.0
@@ -175,29 +373,16 @@ def boundary_chain(z0, q, W, Sh, tau, lengths, constants, g):
                 x, y, th, s0, c0, cos2, w, sh, t, constants, g
             )
             st = sh * t
-            py1 = py - st * px
+            py1 = costate_y_end(px, py, sh, t)
             if w == 0.0:
                 sin2 = sin2_0
-                pt1 = pt + t * (px * s_0 - py * c_0)
-                d_theta = t * (px * c_0 + py * s_0)
-                d_px = t * s_0
-                d_py = -t * c_0
-                d_pt = 1.0
-                wE = 0.0
+                pt1, d_theta, d_px, d_py, d_pt = straight_costate_end(px, py, pt, s_0, c_0, t)
             else:
-                sin2 = math.sin(2 * th) if Ev != 0.0 else 0.0
-                n13 = phi13 * om0
-                n23 = phi23 * om0
-                pt1 = (om0 * pt - n13 * px - n23 * py1) / om1
-                wE = w * Ev
-                d_om0 = -wE * sin2_0
-                d_om1 = -wE * sin2
-                dn13 = -s0 * phi33 + s_0 + sh * n23 / om0 - st * c_0
-                dn23 = c0 * phi33 - c_0
-                d_theta = (d_om0 * pt - dn13 * px - dn23 * py1 - pt1 * d_om1 * phi33) / om1
-                d_px = (-n13 + st * n23) / om1
-                d_py = -n23 / om1
-                d_pt = om0 / om1
+                sin2 = sin(2 * th) if Ev != 0.0 else 0.0
+                pt1, d_theta, d_px, d_py, d_pt = jeffery_costate_end(
+                    px, py1, pt, s_0, c_0, s0, c0, sin2_0, sin2, w, sh, t, Ev, om0, om1,
+                    phi13, phi23, phi33,
+                )  # fmt: skip
             for c in range(3 + j):
                 d0, d1, d2, d3, d4, d5 = D[0, c], D[1, c], D[2, c], D[3, c], D[4, c], D[5, c]
                 D[0, c] = d0 + st * d1 + phi13 * d2
@@ -209,8 +394,7 @@ def boundary_chain(z0, q, W, Sh, tau, lengths, constants, g):
             D[1, 3 + j] = s0
             D[2, 3 + j] = om1
             D[3, 3 + j] = 0.0
-            D[4, 3 + j] = -sh * px
-            D[5, 3 + j] = px * s0 - py1 * c0 + wE * pt1 * sin2
+            D[4, 3 + j], D[5, 3 + j] = costate_rate(px, py1, pt1, s0, c0, sin2, w, sh, Ev)
             py, pt = py1, pt1
             zs[m, j + 1, 0], zs[m, j + 1, 1], zs[m, j + 1, 2] = x, y, th
             ps[m, j + 1, 0], ps[m, j + 1, 1], ps[m, j + 1, 2] = px, py, pt
@@ -220,3 +404,42 @@ def boundary_chain(z0, q, W, Sh, tau, lengths, constants, g):
             ps[m, j + 1] = ps[m, L]
             Ds[m, j + 1] = D
     return zs, ps, Ds
+
+
+# --------------------------------------------------------------------------- compiling
+
+#: every function the chains call, compiled inline into them by numba
+_CALLED = (
+    turning_rate, jeffery_phase, jeffery_orientation, straight_arc_end, sphere_arc_end,
+    jeffery_arc_end, transition_column, straight_transition_column, costate_y_end,
+    jeffery_costate_end, straight_costate_end, costate_rate, asinh_cos_series_value, _arc, _start,
+)  # fmt: skip
+
+
+class CompiledChains(NamedTuple):
+    """The numba-compiled :func:`terminal_chain`, :func:`boundary_chain` and :func:`asinh_cos_series_value`."""
+
+    terminal_chain: Callable
+    boundary_chain: Callable
+    series_value: Callable
+
+
+@functools.cache
+def compiled_chains() -> CompiledChains | None:
+    """The chains compiled by numba (cached on disk), or ``None`` where numba is missing or cannot cache.
+
+    The functions they call are registered with numba (``register_jitable``),
+    so they stay plain Python functions for the NumPy path.
+    """
+    try:
+        import numba
+        from numba.extending import register_jitable
+    except ImportError:
+        return None
+    try:
+        for function in _CALLED:
+            register_jitable(**JIT_OPTIONS)(function)
+        jit = numba.njit(cache=True, **JIT_OPTIONS)
+        return CompiledChains(jit(terminal_chain), jit(boundary_chain), jit(asinh_cos_series_value))
+    except RuntimeError:  # e.g. no writable cache location for numba
+        return None
