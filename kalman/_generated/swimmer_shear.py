@@ -11,11 +11,11 @@ import numpy as np
 
 __all__ = ["A", "B", "B1", "B2", "H", "H1", "H10", "H100", "H101", "costate_rhs", "f", "kalman_det"]
 
-SOURCE_SHA256 = "f8dd2f2ef6b8d9a3edcbb0194c7cd0ed6add5db99f36d55431c9966187c7a417"
+SOURCE_SHA256 = "545b4d0819259f4db6ebe202c54bfe47fb6824cf416ba7dc6af362b7c878b544"
 
 
 def A(x, y, theta, u_bar, E):
-    """A = df/dz on the reference (eq:motion-lin).
+    """A = df/dz on the reference (the linearisation).
 
     Parameters
     ----------
@@ -54,7 +54,7 @@ def A(x, y, theta, u_bar, E):
 
 
 def B(x, y, theta, u_bar, E):
-    """B = df/du on the reference (eq:motion-lin).
+    """B = df/du on the reference (the linearisation).
 
     Parameters
     ----------
@@ -89,7 +89,7 @@ def B(x, y, theta, u_bar, E):
 
 
 def B1(x, y, theta, u_bar, E):
-    """B_1 = dB/dt - A B along the reference (Section 3).
+    """B_1 = dB/dt - A B along the reference (Silverman-Meadows).
 
     Parameters
     ----------
@@ -126,7 +126,7 @@ def B1(x, y, theta, u_bar, E):
 
 
 def B2(x, y, theta, u_bar, E):
-    """B_2 = dB_1/dt - A B_1 along the reference (Section 3).
+    """B_2 = dB_1/dt - A B_1 along the reference (Silverman-Meadows).
 
     Parameters
     ----------
@@ -208,7 +208,7 @@ def H(x, y, theta, p_x, p_y, p_theta, u, E):
 
 
 def H1(x, y, theta, p_x, p_y, p_theta, E):
-    """The switching function H1 = p . f1 (eq:hamiltonian).
+    """The switching function H1 = p . f1 of the Hamiltonian.
 
     Parameters
     ----------
@@ -396,7 +396,7 @@ def costate_rhs(x, y, theta, p_x, p_y, p_theta, u, E):
 
 
 def f(x, y, theta, u, E):
-    """The vector field f(z, u) (eq:motion).
+    """The vector field f(z, u).
 
     Parameters
     ----------
@@ -433,7 +433,7 @@ def f(x, y, theta, u, E):
 
 
 def kalman_det(x, y, theta, u_bar, E):
-    """det(B | B1 | B2) (Section 3).
+    """det(B | B1 | B2), the Kalman determinant.
 
     Parameters
     ----------

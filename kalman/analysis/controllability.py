@@ -1,4 +1,4 @@
-"""Kalman-type rank tests for time-varying linear systems (Section 3).
+"""Kalman-type rank tests for time-varying linear systems (Silverman & Meadows 1967).
 
 The Silverman–Meadows sequence is ``B_0 = B`` and
 ``B_{k+1} = dB_k/dt - A B_k`` with ``d/dt`` the total derivative along the
@@ -34,7 +34,7 @@ __all__ = [
 
 
 def silverman_meadows(lin: Linearisation, order: int) -> tuple[sp.ImmutableMatrix, ...]:
-    """``(B_0, ..., B_order)`` with ``B_{k+1} = dB_k/dt - A B_k`` (Section 3).
+    """``(B_0, ..., B_order)`` with ``B_{k+1} = dB_k/dt - A B_k`` (Silverman & Meadows 1967).
 
     Each ``B_k`` is returned in :func:`~kalman.systems.canonical.canonical` form.
     """

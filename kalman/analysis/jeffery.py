@@ -4,7 +4,7 @@ The fields with these arcs are recognised from their equations by
 :func:`kalman.analysis.orientation.shear_arc_structure`; each is the normal form
 :func:`normal_form`, ``dtheta/dt = u (E cos 2theta - 1)/2``, ``dy/dt = sin theta``,
 ``dx/dt = cos theta + u y``, under a substitution of its derived coefficients
-(the swimmer of eq. (2), ``eq:motion``, is the normal form itself).
+(the swimmer in shear of Moreau et al. (2021) is the normal form itself).
 
 On an arc of constant ``u != 0`` the orientation follows a Jeffery orbit.  The
 substitution ``tan(theta) = k tan(phi)`` with ``k = sqrt((1 - E)/(1 + E))``
@@ -223,7 +223,7 @@ def jeffery_solution(system: ControlSystem | None = None) -> JefferySolution:
     The normal form (:func:`normal_form`) is solved once with SymPy; for a
     ``system`` of the structure :func:`kalman.analysis.orientation.shear_arc_structure`
     recognises, its derived turning ``w(u)``, shape ``epsilon`` and shear
-    ``s(u)`` are substituted (for the swimmer of eq. (2), ``eq:motion``, these
+    ``s(u)`` are substituted (for the swimmer in shear of Moreau et al. (2021) these
     are ``u``, ``E`` and ``u``).  The period is written in the aspect ratio
     ``r`` when the system has the spheroid's shape parameter ``E``.
 

@@ -1,6 +1,6 @@
-"""Linearisation about a reference pair and closed-form reference trajectories (Section 3).
+"""Linearisation about a reference pair and closed-form reference trajectories.
 
-The linearised system of eq. ``eq:motion-lin`` is ``dz/dt = A(t) z + B(t) u``
+The linearised system is ``dz/dt = A(t) z + B(t) u``
 with ``A = df/dz`` and ``B = df/du`` evaluated on the reference pair
 ``(zbar, ubar)``.  Throughout, the state symbols of the system stand for the
 reference state ``zbar(t)``, so ``A`` and ``B`` are expressions in the
@@ -26,13 +26,13 @@ __all__ = [
     "total_derivative",
 ]
 
-#: the reference control of Section 3
+#: the reference control ``u_bar`` of a linearisation
 u_bar = sp.Symbol("u_bar", real=True)
 
 
 @dataclass(frozen=True)
 class Linearisation:
-    """The linearisation ``(A, B)`` of a system about ``(zbar, ubar)`` (``eq:motion-lin``).
+    """The linearisation ``(A, B)`` of a system about ``(zbar, ubar)``: ``dz/dt = A z + B u``.
 
     Attributes
     ----------
@@ -107,7 +107,7 @@ def reference_trajectory(
     The solution of ``dz/dt = f(z, ubar)`` is ``z(t) = sum_k t^k/k! (L_f^k z)(z0)``
     for an autonomous analytic field; when ``L_f^k z`` vanishes identically
     for some ``k <= max_order`` the sum is finite and exact.  For the swimmer
-    with ``ubar = 0`` this gives the straight line of Section 3.
+    with ``ubar = 0`` this gives its straight swimming line.
 
     Parameters
     ----------

@@ -1,6 +1,6 @@
-"""Pontryagin's maximum principle for minimum-time problems (``eq:ocp``).
+"""Pontryagin's maximum principle for minimum-time problems (Pontryagin et al. 1962).
 
-For ``dz/dt = f0(z) + u f1(z)`` the Hamiltonian (``eq:hamiltonian``) is
+For ``dz/dt = f0(z) + u f1(z)`` the Hamiltonian is
 ``H = p0 + p . f = p0 + H0 + u H1`` with ``H0 = p . f0`` and ``H1 = p . f1``
 (the paper folds the constant ``p0`` out of ``H0``).  Poisson brackets use
 the convention ``{F, G} = sum_i dF/dz_i dG/dp_i - dF/dp_i dG/dz_i``, so that
@@ -41,7 +41,7 @@ def costate(state: sp.Symbol) -> sp.Symbol:
 
 @dataclass(frozen=True)
 class Hamiltonian:
-    """The minimum-time Hamiltonian ``H = p0 + H0 + u H1`` (``eq:hamiltonian``).
+    """The minimum-time Hamiltonian ``H = p0 + H0 + u H1``.
 
     Attributes
     ----------
@@ -72,7 +72,7 @@ class Hamiltonian:
 
 
 def hamiltonian(system: ControlSystem) -> Hamiltonian:
-    """Hamiltonian of the minimum-time problem ``eq:ocp`` for a single-input affine system."""
+    """Hamiltonian of the minimum-time problem for a single-input affine system."""
     if len(system.controls) != 1:
         raise ModelError("system: the minimum-time Hamiltonian here needs exactly one control")
     split = system.control_affine()
@@ -144,7 +144,7 @@ class SingularControl:
 
 
 def singular_control(ham: Hamiltonian) -> SingularControl:
-    """Solve ``{{H1, H0}, H0} + u {{H1, H0}, H1} = 0`` for ``u`` (Section 3)."""
+    """Solve ``{{H1, H0}, H0} + u {{H1, H0}, H1} = 0`` for ``u``: the singular control."""
     H10 = ham.bracket(ham.H1, ham.H0)
     H100 = ham.bracket(H10, ham.H0)
     H101 = ham.bracket(H10, ham.H1)
@@ -153,7 +153,7 @@ def singular_control(ham: Hamiltonian) -> SingularControl:
 
 
 def command_law(ham: Hamiltonian, u_min: sp.Expr, u_max: sp.Expr) -> sp.Piecewise:
-    """The control maximising ``H`` over ``[u_min, u_max]`` (``bangarc``).
+    """The control maximising ``H`` over ``[u_min, u_max]``: bang where ``H1 != 0``.
 
     Bang arcs where ``H1 != 0``; where ``H1`` vanishes on an interval the
     singular control of :func:`singular_control` applies.

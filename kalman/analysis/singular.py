@@ -1,4 +1,4 @@
-"""Singular arcs of minimum-time problems in state-feedback form (``bangarc``).
+"""Singular arcs of minimum-time problems in state-feedback form.
 
 On a singular arc of a single-input control-affine system the switching
 function ``H1 = p . f1`` vanishes on an interval, so do its time derivatives
@@ -16,7 +16,7 @@ for an abnormal one), are linear equations ``A(z) p = b`` for the costate.
 Where ``n`` of them are independent they fix the costate as a function of
 the state (Cramer's rule), the remaining equations become the *singular
 surface* in the state space, and substituting ``p(z)`` gives the singular
-control as a state feedback ``u_s(z)``.  For the swimmer of eq. (2) the
+control as a state feedback ``u_s(z)``.  For the swimmer in shear of Moreau et al. (2021) the
 costate cancels already (``u_s = 0``); for a vehicle in a linear cross-current
 the elimination gives the navigation law of Zermelo.  Where fewer than ``n``
 equations are independent the costate is not determined by the state and the
@@ -211,7 +211,7 @@ def _eliminate(ham: Hamiltonian, derivatives, drift_part, input_part, sign: int)
 
 
 def singular_feedback(ham: Hamiltonian) -> SingularFeedback:
-    """Order, state-feedback singular control, surface and Kelley condition (``bangarc``).
+    """Order, state-feedback singular control, surface and Kelley condition (Kelley 1964).
 
     Parameters
     ----------

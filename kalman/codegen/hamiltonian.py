@@ -59,7 +59,7 @@ class HamiltonianNumerics:
     n : int
         Number of states.
     drift, input_field : callable
-        ``f0(z)`` and ``f1(z)``, shape ``(B, n)`` (``eq:hamiltonian``: ``f = f0 + u f1``).
+        ``f0(z)`` and ``f1(z)``, shape ``(B, n)`` (the field is ``f = f0 + u f1``).
     drift_jacobian, input_jacobian : callable
         ``df0/dz`` and ``df1/dz``, shape ``(B, n, n)``.
     h10, h101 : callable
@@ -101,7 +101,7 @@ class HamiltonianNumerics:
         return self.drift(z) + np.asarray(control)[..., None] * self.input_field(z)
 
     def switching(self, z: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """The switching function ``H1 = p . f1(z)`` (``eq:hamiltonian``)."""
+        """The switching function ``H1 = p . f1(z)`` of the Hamiltonian ``p0 + p . f``."""
         return np.einsum("...i,...i->...", p, self.input_field(z))
 
     def switching_gradient(self, z: np.ndarray, p: np.ndarray) -> np.ndarray:

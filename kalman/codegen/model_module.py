@@ -53,14 +53,24 @@ def derived_quantities(system: ControlSystem) -> tuple[NumericQuantity, ...]:
     bracket_args = (("states", z), ("costates", p), ("parameters", params))
     p0 = sp.Symbol("p_0", real=True)
     items = [
-        ("f", canonical_matrix(system.field), state_args, "The vector field f(z, u) (eq:motion)."),
-        ("A", canonical_matrix(lin.A), ref_args, "A = df/dz on the reference (eq:motion-lin)."),
-        ("B", canonical_matrix(lin.B), ref_args, "B = df/du on the reference (eq:motion-lin)."),
-        ("B1", blocks[1], ref_args, "B_1 = dB/dt - A B along the reference (Section 3)."),
-        ("B2", blocks[2], ref_args, "B_2 = dB_1/dt - A B_1 along the reference (Section 3)."),
-        ("kalman_det", kalman_determinant(lin), ref_args, "det(B | B1 | B2) (Section 3)."),
+        ("f", canonical_matrix(system.field), state_args, "The vector field f(z, u)."),
+        ("A", canonical_matrix(lin.A), ref_args, "A = df/dz on the reference (the linearisation)."),
+        ("B", canonical_matrix(lin.B), ref_args, "B = df/du on the reference (the linearisation)."),
+        ("B1", blocks[1], ref_args, "B_1 = dB/dt - A B along the reference (Silverman-Meadows)."),
+        (
+            "B2",
+            blocks[2],
+            ref_args,
+            "B_2 = dB_1/dt - A B_1 along the reference (Silverman-Meadows).",
+        ),
+        (
+            "kalman_det",
+            kalman_determinant(lin),
+            ref_args,
+            "det(B | B1 | B2), the Kalman determinant.",
+        ),
         ("H", ham.H.subs(p0, 0), ham_args, "p . f(z, u), the Hamiltonian without p0."),
-        ("H1", ham.H1, bracket_args, "The switching function H1 = p . f1 (eq:hamiltonian)."),
+        ("H1", ham.H1, bracket_args, "The switching function H1 = p . f1 of the Hamiltonian."),
         ("H10", sing.H10, bracket_args, "{H1, H0}, the first derivative of H1 along extremals."),
         ("H100", sing.H100, bracket_args, "{{H1, H0}, H0}."),
         ("H101", sing.H101, bracket_args, "{{H1, H0}, H1}."),

@@ -1,8 +1,8 @@
 """NumPy code generated from symbolic quantities, vectorised over arrays of points.
 
 Every derived quantity (a vector field, the linearisation ``A``, ``B`` of
-eq. (``eq:motion-lin``), the Silverman-Meadows columns ``B_k``, a Kalman
-determinant, a Lie or Poisson bracket, a Hamiltonian of eq. (``eq:hamiltonian``))
+``dz/dt = A z + B u``, the Silverman-Meadows columns ``B_k``, a Kalman
+determinant, a Lie or Poisson bracket, a Hamiltonian ``H = p0 + p . f``)
 is described by a :class:`NumericQuantity` and turned into readable NumPy source
 in three separate steps, as PyDy does:
 

@@ -180,7 +180,7 @@ def system_arguments(
     system : kalman.systems.system.ControlSystem
         The system whose symbols are used.
     costates : sequence of sympy.Symbol
-        Adjoint variables (e.g. ``p_x, p_y, p_theta`` of eq. (``eq:hamiltonian``)).
+        Adjoint variables (e.g. ``p_x, p_y, p_theta`` of a Hamiltonian ``p0 + p . f``).
     include_time : bool
         Whether to end with the group ``("time", (t,))``.
 

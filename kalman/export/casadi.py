@@ -117,7 +117,7 @@ def to_casadi(system: ControlSystem, *, time: bool = False) -> ca.Function:
     Parameters
     ----------
     system : ControlSystem
-        The system ``dz/dt = f(z, u)`` (eq. (2), ``eq:motion``, for the swimmer).
+        The system ``dz/dt = f(z, u)`` (e.g. the swimmer in shear of Moreau et al. (2021)).
     time : bool
         Add the time as a fourth argument, ``f(z, u, p, t)``; required when
         the field depends on ``t`` explicitly.

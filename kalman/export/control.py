@@ -62,7 +62,7 @@ def to_control(
     Parameters
     ----------
     system : ControlSystem
-        The system ``dz/dt = f(z, u)`` (eq. (2), ``eq:motion``, for the swimmer).
+        The system ``dz/dt = f(z, u)`` (e.g. the swimmer in shear of Moreau et al. (2021)).
     parameters : Mapping[str, float]
         A value for every parameter of ``system`` (``{"E": 5/13}``); these are
         the system's default ``params`` and can be overridden by name in

@@ -162,16 +162,16 @@ def derive_system(
 ) -> Iterator[Entry]:
     """Every derived quantity of ``system`` that applies to it, under the names ``label-*``.
 
-    Linearisation about ``(zbar, u_bar)`` (``eq:motion-lin``), the
-    Silverman-Meadows blocks ``B_1 .. B_{n-1}`` and, for one control, the
-    Kalman determinant (Section 3); the partial Kalman determinant for
+    Linearisation about ``(zbar, u_bar)`` (``dz/dt = A z + B u``), the
+    Silverman-Meadows blocks ``B_1 .. B_{n-1}`` (Silverman & Meadows 1967) and,
+    for one control, the Kalman determinant; the partial Kalman determinant for
     ``(x, y)`` at ``u_bar = 0`` and the reference trajectory at rest; the
     maximal minors of the accessibility matrix (brackets up to depth 3); the
-    Hamiltonian's switching function and brackets and the singular control
-    (``eq:hamiltonian``); Jeffery's orbit where the orientation obeys
-    eq. ``eq:motion``'s third row.  A quantity that does not apply (several
-    controls, no ``x, y`` states, a field that is not control-affine, a Lie
-    series that does not terminate...) is yielded as :class:`Skipped` with
+    minimum-time Hamiltonian's (``H = p0 + p . f``) switching function and
+    brackets and the singular control; Jeffery's orbit (Jeffery 1922) where the
+    orientation obeys ``dtheta/dt = u (E cos 2theta - 1)/2``.  A quantity
+    that does not apply (several controls, no ``x, y`` states, a field that is
+    not control-affine, a Lie series that does not terminate...) is yielded as :class:`Skipped` with
     the reason.
 
     Parameters

@@ -40,7 +40,7 @@ class FigureSpec:
     name : str
         File stem of the output (``care_needed`` gives ``care_needed.png`` and ``.pdf``).
     label : str
-        The paper's LaTeX label (``fig:care_needed``).
+        The figure's LaTeX label, as the paper that shows it names it.
     caption : str
         One line in our words: what is plotted and from which computation.
     compute : callable

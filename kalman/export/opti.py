@@ -1,4 +1,4 @@
-"""Direct transcription of the minimum-time problem (eq. ``eq:ocp``) with CasADi + IPOPT.
+"""Direct transcription of the minimum-time problem with CasADi + IPOPT.
 
 This is the baseline the paper itself used (CasADi, Andersson et al. 2019): the
 free final time ``T`` becomes a decision variable, time is scaled to
@@ -352,7 +352,7 @@ def transcribe(
     points: Literal["legendre", "radau"] = "legendre",
     ipopt: Mapping[str, object] | None = None,
 ) -> OptiTranscription:
-    """Build the free-final-time NLP of eq. ``eq:ocp`` for ``problem``.
+    """Build the free-final-time NLP of the minimum-time ``problem``.
 
     Parameters
     ----------
@@ -442,7 +442,7 @@ def direct_min_time(
     guess: Guess | None = None,
     **options: object,
 ) -> DirectResult:
-    """Solve eq. ``eq:ocp`` by direct transcription from one cold start.
+    """Solve the minimum-time problem by direct transcription from one cold start.
 
     Parameters
     ----------
@@ -503,7 +503,7 @@ def min_time_opti(
     guess: Guess | None = None,
     ipopt: Mapping[str, object] | None = None,
 ) -> MinTimeOpti:
-    """Eq. ``eq:ocp`` as a :class:`casadi.Opti` a user can modify and solve with IPOPT.
+    """The minimum-time problem as a :class:`casadi.Opti` a user can modify and solve with IPOPT.
 
     Parameters
     ----------

@@ -2,10 +2,10 @@ r"""LaTeX in and out: the paper's printed formulas as SymPy, and SymPy as LaTeX.
 
 Two directions, both exact.
 
-* :func:`parse_printed` reads a formula as the paper prints it (Sections 2, 3
-  and Appendix B), e.g. the determinant ``\Delta`` of Section 3 or ``H_1`` of
-  eq. ``eq:hamiltonian``, and returns a SymPy expression over the library's
-  own symbols (assumptions included), chosen by a :class:`Notation`.
+* :func:`parse_printed` reads a formula as a paper prints it, e.g. a Kalman
+  determinant ``\Delta`` or a switching function ``H_1 = p . f_1``, and
+  returns a SymPy expression over the library's own symbols (assumptions
+  included), chosen by a :class:`Notation`.
 * :func:`to_latex` prints a derived expression so that it parses back, with
   :func:`parse_printed` and with SymPy's own parser
   (``sympy.parsing.latex.parse_latex(..., backend="lark")``, see

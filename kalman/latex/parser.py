@@ -561,9 +561,8 @@ def parse_printed(latex: str, notation: Notation | None = None) -> Parsed:
     Parameters
     ----------
     latex : str
-        The formula as the paper prints it (without ``$``), e.g. the
-        determinant ``\Delta`` of Section 3 or ``H_1`` of eq.
-        ``eq:hamiltonian``.
+        The formula as the paper prints it (without ``$``), e.g. a Kalman
+        determinant ``\Delta`` or a switching function ``H_1 = p . f_1``.
     notation : Notation, optional
         Token -> Symbol table (default: none, so every symbol prints by SymPy's rules).
 

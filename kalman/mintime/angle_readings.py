@@ -5,9 +5,10 @@ literally, modulo ``2 pi`` (the same heading) or, where the field is
 unchanged by ``theta -> theta + pi``, modulo ``pi``
 (:class:`kalman.mintime.problem.MinTimeProblem`, ``angles``).  The target
 sets are nested: literal within modulo ``2 pi`` within modulo ``pi``, so the
-minimal times can only decrease from one to the next.  Appendix D
-(``app:orientation``) is an example: modulo ``2 pi`` the headings ``0`` and
-``pi`` are different targets, read as the axis of the body they are one.
+minimal times can only decrease from one to the next.  A prescribed final
+heading of the swimmer in shear (Moreau et al. 2021) is an example: modulo ``2
+pi`` the headings ``0`` and ``pi`` are different targets, read as the axis of
+the body they are one.
 
 :func:`other_readings` answers each other reading of each angle target of a
 solved problem.  A finer reading (a smaller target set) is settled without a

@@ -1,4 +1,4 @@
-"""Pontryagin certificate of a candidate minimum-time control (``eq:ocp``).
+"""Pontryagin certificate of a candidate minimum-time control.
 
 What it proves: that the candidate is a *Pontryagin extremal*, i.e. that it
 satisfies the necessary conditions of the maximum principle listed below, to
@@ -27,7 +27,7 @@ necessary condition of the maximum principle for a free final time:
   smallest singular value measures their consistency;
 * then, sampled densely along every arc: ``H1`` has the sign the arc needs
   (``u_max`` where ``H1 >= 0``, ``u_min`` where ``H1 <= 0``: the maximum
-  condition of ``bangarc``), ``H1 = 0`` and ``u`` equals the singular control
+  condition of Pontryagin's principle), ``H1 = 0`` and ``u`` equals the singular control
   ``-{{H1,H0},H0}/{{H1,H0},H1}`` on singular arcs, lies within ``[u_min,
   u_max]`` there (an admissible control), and those arcs also satisfy the
   generalised Legendre--Clebsch (Kelley) condition ``{{H1,H0},H1} >= 0``;
@@ -354,7 +354,7 @@ def certify(
         Samples of each arc (ends included) for the sign and ``H`` checks.
     method : {"auto", "closed-form", "integrate"}
         How the costate is rebuilt: from the closed-form transition matrices
-        (the swimmer of eq. (2)) or by integrating the adjoint equation; "auto"
+        (the fields of Jeffery arcs) or by integrating the adjoint equation; "auto"
         uses the closed form when available.
     independent : bool
         Also integrate the candidate control with :func:`kalman.simulation.simulate.simulate`

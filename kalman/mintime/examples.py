@@ -21,7 +21,7 @@ and the optima are computed (:mod:`kalman.analysis.singular`,
   cannot fix the costate, so the singular control stays in costate form
   ``u_s(z, p)``; the log does not act on the motion and is free, so the optimum
   is that of ``cross_current`` (a known answer for the costate-form solver);
-* ``poiseuille_swimmer``: the spheroidal swimmer of eq. (2) in plane Poiseuille
+* ``poiseuille_swimmer``: the spheroidal swimmer of Moreau et al. (2021) in plane Poiseuille
   flow whose amplitude is the control;
 * ``shear_rotation_swimmer``: the swimmer in a controlled shear on top of a fixed
   solid-body rotation ``Omega``;

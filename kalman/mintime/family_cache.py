@@ -1,8 +1,8 @@
 """Minimum-time families solved once, shared by the claims and the worker processes of a run.
 
-Several claims (and figures) read the same certified minimum-time families: the
-Figure 3 sweep over shapes from one initial heading, the Appendix D sweep over
-final headings.  A family is costly, so it is solved once and reused:
+Several claims (and figures) read the same certified minimum-time families: a
+sweep over shapes from one initial heading, or one over prescribed final
+headings.  A family is costly, so it is solved once and reused:
 
 * in one process, by the content of its problems and search options (a
   changed problem is another family);

@@ -1,4 +1,4 @@
-"""A coarse direct transcription of the minimum-time problem (``eq:ocp``): the global step.
+"""A coarse direct transcription of the minimum-time problem: the global step.
 
 The arc search of :mod:`kalman.mintime.search` is local: it finds the
 extremals of the arc sequences it enumerates, from the starts it draws.  This

@@ -1,4 +1,4 @@
-"""The minimum-time problem (``eq:ocp``): a single-input control-affine system, bounds, ends."""
+"""The minimum-time problem: a single-input control-affine system, bounds, ends."""
 
 from __future__ import annotations
 
@@ -117,19 +117,22 @@ def _readings(system: ControlSystem, names, target, periodic, angles) -> dict[st
 
 @dataclass(frozen=True)
 class MinTimeProblem:
-    """The minimum-time problem ``eq:ocp`` for a single-input control-affine system.
+    """The minimum-time problem for a single-input control-affine system.
+
+    Minimise ``T`` subject to ``dz/dt = f0(z) + u f1(z)``, ``u_min <= u <=
+    u_max``, the initial state and the terminal conditions.
 
     Parameters
     ----------
     system : ControlSystem
-        ``dz/dt = f0(z) + u f1(z)`` (eq. (2), ``eq:motion``, for the swimmer).
+        ``dz/dt = f0(z) + u f1(z)`` (e.g. the swimmer in shear of Moreau et al. (2021)).
     u_min, u_max : float
         Bounds of the control, ``u_min < 0 < u_max`` (the control can be switched off).
     initial : Mapping[str, float]
         ``z(0)``: a value for every state.
     target : Mapping[str, float]
         Terminal conditions ``z_k(T) = value`` on any non-empty subset of the
-        states (``x(T) = x_f, y(T) = y_f`` in ``eq:ocp``); the other final
+        states (e.g. ``x(T) = x_f, y(T) = y_f``); the other final
         states are free.
     parameters : Mapping[str, float]
         A value for every parameter of ``system`` (``{"E": 5/13}``).

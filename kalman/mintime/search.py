@@ -1,8 +1,8 @@
-"""Minimum-time control (``eq:ocp``) by arc sequences, exact shooting and a certificate.
+"""Minimum-time control by arc sequences, exact shooting and a certificate.
 
 By the maximum principle the optimal control of a single-input
 control-affine system is a concatenation of bang arcs at ``u_min``/``u_max``
-and singular arcs (``bangarc``), on which the control is the singular control
+and singular arcs, on which the control is the singular control
 in state-feedback form (:func:`kalman.analysis.singular.singular_feedback`).
 :func:`solve_min_time` parameterises the
 control by an *arc sequence* (e.g. ``("max", "singular", "min")``) and the
@@ -38,8 +38,9 @@ arc durations, and for every sequence up to a length:
 All starts of all sequences run as one NumPy batch (shorter sequences are
 padded with empty arcs); extremals with an arc shorter than ``1e-4 T`` are
 re-solved without it and merged with the shorter sequence when ``T`` is the
-same.  For the swimmer of eq. (2) every arc is propagated in closed form
-(:mod:`kalman.analysis.jeffery`): a Figure-3 solve (45 sequences, 270 starts,
+same.  For the swimmer in shear of Moreau et al. (2021) every arc is
+propagated in closed form (:mod:`kalman.analysis.jeffery`): a solve from ``(0,
+0, pi/2)`` to ``(x, y) = (1, 2)`` at ``r = 1.5`` (45 sequences, 270 starts,
 certificates) takes a few hundredths of a second.  :func:`solve_family`
 (:mod:`kalman.mintime.families`) solves a parameter sweep with continuation
 (each member re-searched from the optima of the others).
@@ -150,7 +151,7 @@ def _unanswered(order: int | None, transcription: Transcription | None, singular
 def solve_min_time(
     problem: MinTimeProblem, options: SearchOptions | None = None
 ) -> MinTimeSolution:
-    """Solve ``eq:ocp`` over the bang/singular arc sequences (``bangarc``) up to a length.
+    """Solve the minimum-time problem over the bang/singular arc sequences up to a length.
 
     The starts spread the final time over ``[0.6, 3]`` times a time scale
     (``options.time_scale``, or the distance to the target over the drift

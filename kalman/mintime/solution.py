@@ -210,7 +210,7 @@ class SearchCoverage:
     singular_arcs : str
         Whether and with which control singular arcs were searched.
     propagation : str
-        "closed form" (eq. (2)) or "integrated".
+        "closed form" (the fields of Jeffery arcs) or "integrated".
     time_scale : float
         The time scale of the starts.
     """
@@ -419,7 +419,7 @@ class MinTimeSolution:
         return PiecewiseConstant(breaks, tuple(a.control for a in self.arcs))
 
     def trajectory(self, samples_per_arc: int = 64) -> Trajectory:
-        """The optimal trajectory, sampled on every arc (closed form for eq. (2))."""
+        """The optimal trajectory, sampled on every arc (in closed form for Jeffery arcs)."""
         return sample_trajectory(self.problem, self.arcs, samples_per_arc)
 
 
@@ -472,7 +472,7 @@ def states_at(problem: MinTimeProblem, arcs: Sequence[Arc], times: np.ndarray) -
     """States of ``problem.system`` under ``arcs`` from ``problem.initial`` at ``times``.
 
     ``times`` lie in ``[0, T]``; each is propagated from the start of its arc
-    (closed form for eq. (2), else integrated one time at a time).
+    (in closed form for Jeffery arcs, else integrated one time at a time).
     """
     times = np.asarray(times, dtype=float)
     prop = propagator_for(problem.system, problem.parameters, problem.bounds)

@@ -68,7 +68,7 @@ def simulate_batch(
     Parameters
     ----------
     system : ControlSystem
-        A system with ``m`` controls (for the swimmer, eq. (2), ``eq:motion``).
+        A system with ``m`` controls (e.g. :func:`kalman.systems.models.swimmer_in_shear`).
     controls : callable
         ``controls(t)`` gives every trajectory's controls at time ``t``, shape
         ``(m, K)`` (or ``(K,)`` for one control); smooth in ``t`` (no
@@ -97,7 +97,7 @@ def simulate_batch(
 
     Examples
     --------
-    Two headings of the swimmer of eq. (2) with the flow off swim straight:
+    Two headings of the swimmer in shear with the flow off swim straight:
 
     >>> import numpy as np
     >>> from kalman.systems.models import swimmer_in_shear

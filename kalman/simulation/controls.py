@@ -2,8 +2,8 @@
 
 They are small frozen value objects that validate their data and report
 where they are not smooth (:meth:`discontinuities`), so that the integrators
-of :mod:`kalman.simulation.simulate` restart there; for the paper's swimmer
-(eq. (2), ``eq:motion``) the single control is the shear rate ``u(t)``.
+of :mod:`kalman.simulation.simulate` restart there; for the swimmer
+in shear (Moreau et al. 2021) the single control is the shear rate ``u(t)``.
 """
 
 from __future__ import annotations

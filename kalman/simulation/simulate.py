@@ -75,7 +75,7 @@ def simulate(
     Parameters
     ----------
     system : ControlSystem
-        The control system, e.g. :func:`kalman.systems.models.swimmer_in_shear` (eq. (2)).
+        The control system, e.g. :func:`kalman.systems.models.swimmer_in_shear`.
     control : control, number, callable, or sequence of them
         One control per input of ``system`` (a bare one for a single input);
         coerced with :func:`as_control`.

@@ -115,7 +115,7 @@ def numeric_field(
     Parameters
     ----------
     system : ControlSystem
-        The control system (for the swimmer, eq. (2), ``eq:motion``).
+        The control system (e.g. :func:`kalman.systems.models.swimmer_in_shear`).
     parameters : Mapping[str, float]
         A value for every parameter, by name (e.g. ``{"E": 0.3}``); validated
         by :meth:`ControlSystem.parameter_values`.
@@ -152,7 +152,7 @@ def numeric_field(
 
 
 def shape_parameters(aspect_ratio: float) -> dict[str, float]:
-    """Parameter dictionary ``{"E": (r^2 - 1)/(r^2 + 1)}`` of eq. (2) (``eq:motion``).
+    """Parameter dictionary ``{"E": (r^2 - 1)/(r^2 + 1)}`` of a spheroid of aspect ratio ``r``.
 
     Raises
     ------

@@ -59,7 +59,7 @@ def chunked_ensemble(
     sample : callable
         ``sample(n_paths=n, seed=s) -> Ensemble``, e.g.
         ``functools.partial(kalman.euler_maruyama, system, control, ...)`` or
-        ``functools.partial(setting.ensemble, True, D)`` (eq. ``eq:sde``).
+        ``functools.partial(setting.ensemble, True, D)`` (noise of intensity ``D``).
     n_paths : int
         Total number of paths.
     seed : int

@@ -1,8 +1,8 @@
 """Euler--Maruyama ensembles of a control system with additive noise on some states.
 
-Section 4.3 of the paper replaces the orientation equation of eq. (2)
-(``eq:motion``) by the stochastic differential equation ``eq:sde``,
-``d theta = f_theta dt + sqrt(D) dW``.  :func:`euler_maruyama` integrates any
+Rotational noise replaces the orientation equation of a swimmer (as in Moreau
+et al. 2021) by the stochastic differential equation ``d theta = f_theta dt +
+sqrt(D) dW``.  :func:`euler_maruyama` integrates any
 :class:`~kalman.systems.system.ControlSystem` with independent Wiener noise of
 intensity ``D_i`` added to the named states, for many paths at once:
 
@@ -402,8 +402,8 @@ def euler_maruyama(
 ) -> Ensemble:
     """Euler--Maruyama paths of ``dz = f(t, z, u(t)) dt + sum_i sqrt(D_i) e_i dW_i``.
 
-    For the swimmer this is eq. ``eq:sde`` (noise on ``theta`` only, with
-    ``f`` from eq. (2), ``eq:motion``).  The noise is additive, so the Ito and
+    For the swimmer in shear this is ``d theta = f_theta dt + sqrt(D) dW``
+    (noise on ``theta`` only).  The noise is additive, so the Ito and
     Stratonovich readings coincide and Euler--Maruyama converges to both.
 
     Parameters

@@ -1,6 +1,6 @@
-"""Small-noise asymptotics of the endpoint spread ``sigma_e`` (Section 4.3, ``eq:sigma_e``).
+"""Small-noise asymptotics of the endpoint spread ``sigma_e = sqrt(Var x_e + Var y_e)``.
 
-With noise ``sqrt(D) dW`` on some states (``eq:sde``) the endpoint covariance is,
+With noise ``sqrt(D) dW`` on some states the endpoint covariance is,
 to leading order in ``D``,
 
     Cov z(T) = D * integral_0^T Phi(T, s) b b^T Phi(T, s)^T ds + O(D^2),
@@ -18,7 +18,7 @@ by successive quadratures.
   equation ``C' = A C + C A^T + b b^T`` with SciPy, for any control and shape;
 * :func:`small_noise_amplification` is the exact limit ``D -> 0`` of
   ``sigma_e(flow) / sigma_e(no flow)``; :func:`paper_small_noise_amplification`
-  evaluates it for the set-up of ``fig:amplification``;
+  evaluates it for the noise-amplification set-up of Moreau et al. (2021);
 * :func:`straight_swimming_variance` and :func:`sphere_spread` are exact at any
   ``D`` for the sphere (Gaussian orientation): the former in closed form for
   ``u = 0``, the latter by Gauss--Legendre quadrature for a piecewise-constant flow.
@@ -67,7 +67,8 @@ class SmallNoiseCovariance:
     """Leading small-noise coefficient of the endpoint covariance.
 
     ``Cov(observed at T) = D * covariance + O(D^2)`` and
-    ``sigma_e^2 = D * spread_coefficient + O(D^2)`` (``eq:sigma_e``).
+    ``sigma_e^2 = D * spread_coefficient + O(D^2)`` (``sigma_e^2`` the trace of
+    the observed covariance).
 
     Attributes
     ----------
@@ -288,7 +289,7 @@ def small_noise_covariance(
     Parameters
     ----------
     system : ControlSystem
-        A single-input system, e.g. :func:`kalman.systems.models.swimmer_in_shear` (eq. (2)).
+        A single-input system, e.g. :func:`kalman.systems.models.swimmer_in_shear`.
     breaks, values : sequences of exact numbers
         ``values[i]`` is the control on ``[breaks[i], breaks[i+1])``; the
         horizon is ``[breaks[0], breaks[-1]]``.
@@ -299,7 +300,7 @@ def small_noise_covariance(
     noisy : str or sequence of str
         States with independent unit-intensity noise ``sqrt(D) dW``.
     observed : sequence of str
-        States of the endpoint covariance (``eq:sigma_e`` uses ``x, y``).
+        States of the endpoint covariance (the spread of a swimmer's endpoint uses ``x, y``).
     max_order : int
         Highest Lie derivative tried for the reference on each segment.
 
@@ -505,8 +506,8 @@ def sphere_spread(
 ) -> float:
     """Exact ``sigma_e`` of the sphere (``E = 0``) in a piecewise-constant shear, any ``D``.
 
-    With ``E = 0`` eq. ``eq:sde`` gives ``theta = phi(t) + sqrt(D) W(t)`` with
-    ``phi' = -u/2``, and eq. (2) gives ``y_e = int sin theta`` and
+    With ``E = 0`` the noisy orientation is ``theta = phi(t) + sqrt(D) W(t)`` with
+    ``phi' = -u/2``, and the equations of motion give ``y_e = int sin theta`` and
     ``x_e = int (cos theta + U sin theta)`` with ``U(s) = int_s^T u`` (after
     exchanging the order in ``int u y``).  The covariances of ``cos theta`` and
     ``sin theta`` at two times are Gaussian characteristic functions, so

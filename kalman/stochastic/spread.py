@@ -1,4 +1,4 @@
-"""The spread ``sigma_e`` of ``eq:sigma_e`` of a cloud of endpoints, and ratios of spreads.
+"""The spread ``sigma_e = sqrt(sum_j Var z_j)`` of a cloud of endpoints, and ratios of spreads.
 
 Both come with distribution-free confidence intervals by the delta method, so
 a Monte Carlo estimate is reported as evidence with its uncertainty.
@@ -26,7 +26,7 @@ SPREAD_METHOD = (
 
 @dataclass(frozen=True)
 class Spread:
-    """``sigma_e = sqrt(sum_j Var z_j)`` of ``eq:sigma_e`` with a confidence interval.
+    """The endpoint spread ``sigma_e = sqrt(sum_j Var z_j)`` with a confidence interval.
 
     Attributes
     ----------
@@ -73,7 +73,7 @@ def _quantile(confidence: float) -> float:
 
 
 def spread(positions: object, confidence: float = 0.95) -> Spread:
-    """``sigma_e`` of ``eq:sigma_e`` for endpoints ``positions`` (shape ``(n, k)``).
+    """The spread ``sigma_e = sqrt(sum_j Var z_j)`` of endpoints ``positions`` (shape ``(n, k)``).
 
     ``sigma_e^2 = sum_j Var z_j`` uses the unbiased sample variances.  The
     interval is ``exp(log sigma_e +- z s / (2 sigma_e^2))`` with ``s`` the

@@ -1,4 +1,4 @@
-"""Faxén laws for a force- and torque-free prolate spheroid (Appendix B).
+"""Faxén laws for a force- and torque-free prolate spheroid (Faxén 1922; as used by Moreau et al. 2021).
 
 The spheroid has unit semi-major axis, eccentricity ``e = sqrt(1 - 1/r^2)``
 and axis direction ``d = (cos(theta), sin(theta), 0)``; its centre is
@@ -39,7 +39,7 @@ theta = sp.Symbol("theta", real=True)
 xi = sp.Symbol("xi", real=True)
 #: eccentricity of the spheroid
 e = sp.Symbol("e", nonnegative=True)
-#: shape parameter E = (r^2 - 1)/(r^2 + 1) of eq. (2)
+#: shape parameter E = (r^2 - 1)/(r^2 + 1) of a spheroid of aspect ratio r (Bretherton 1962)
 E = sp.Symbol("E", nonnegative=True)
 #: aspect ratio r >= 1
 r = sp.Symbol("r", positive=True)
@@ -87,7 +87,7 @@ def _same_named(symbols: Iterable[sp.Symbol], library: Iterable[sp.Symbol]) -> d
 
 
 def shape_parameter(aspect_ratio: sp.Expr) -> sp.Expr:
-    """Shape parameter ``E = (r^2 - 1)/(r^2 + 1)`` of eq. (2) (``eq:motion``)."""
+    """Shape parameter ``E = (r^2 - 1)/(r^2 + 1)`` of a spheroid of aspect ratio ``r`` (Bretherton 1962)."""
     return (aspect_ratio**2 - 1) / (aspect_ratio**2 + 1)
 
 
@@ -158,7 +158,7 @@ class Flow:
 
 
 def shear_flow() -> Flow:
-    """The paper's shear flow ``u(t) y e_x`` (eq. (1), ``eq:flow``)."""
+    """The shear flow ``u(t) y e_x`` with the shear rate ``u(t)`` as control (Moreau et al. 2021)."""
     return Flow("shear", sp.ImmutableMatrix([u * y, 0, 0]))
 
 
@@ -224,7 +224,7 @@ class FaxenVelocities:
 
 
 def faxen_velocities(flow: Flow) -> FaxenVelocities:
-    r"""Evaluate both Faxén integrals of Appendix B exactly.
+    r"""Evaluate both Faxén integrals over the spheroid exactly.
 
     .. math::
         U = \frac{1}{2e}\int_{-e}^{e}\Big[1 + (e^2-\xi^2)\frac{1-e^2}{4e^2}\nabla^2\Big]u^\infty d\xi,
@@ -281,9 +281,9 @@ def swimmer_system(
 ) -> ControlSystem:
     """Planar equations of motion of a self-propelled spheroid in ``flow``.
 
-    Implements Appendix B: the Faxén velocities plus self-propulsion at
-    ``speed`` along ``d``; for :func:`shear_flow` this is eq. (2)
-    (``eq:motion``).  States are ``(x, y, theta)``.
+    The Faxén velocities plus self-propulsion at ``speed`` along ``d``; for
+    :func:`shear_flow` this is the swimmer in shear of Moreau et al. (2021).
+    States are ``(x, y, theta)``.
 
     Parameters
     ----------

@@ -52,7 +52,7 @@ def _builtin(name: str) -> ControlSystem:
 
 
 def swimmer_in_shear() -> ControlSystem:
-    """The paper's model, eq. (2) (``eq:motion``): states ``(x, y, theta)``, control ``u``, parameter ``E``."""
+    """The spheroidal swimmer in shear (Moreau et al. 2021): states ``(x, y, theta)``, control ``u``, parameter ``E``."""
     return swimmer_in_flow("shear")
 
 

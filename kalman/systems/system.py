@@ -1,7 +1,7 @@
 """Control systems ``dz/dt = f(z, u)`` held symbolically.
 
 A :class:`ControlSystem` is the one representation every other module works
-with: the paper's swimmer (eq. (2), ``eq:motion``) is one instance, built by
+with: the swimmer in shear of Moreau et al. (2021) is one instance, built by
 :func:`kalman.systems.faxen.swimmer_system`; a user's own system is another.
 """
 

@@ -1,6 +1,7 @@
 """Arcs of a bang/singular control, and the interface of their propagators.
 
-An :class:`Arc` is one piece of a bang/singular control (``bangarc``); a
+An :class:`Arc` is one piece of a bang/singular control (a bang arc at a
+bound of the control, or a singular arc where the switching function vanishes); a
 :class:`Propagator` maps a batch of arc starts ``w_0 = (z, p)`` and durations
 to the arc ends with their exact sensitivities (:class:`ArcStep`).  The
 implementations are in :mod:`kalman.mintime.propagators.arcs` (closed form) and
@@ -31,7 +32,7 @@ ROUGH_TOLERANCE = 1e-8
 
 @dataclass(frozen=True)
 class Arc:
-    """One arc of a bang/singular control (``bangarc``).
+    """One arc of a bang/singular control: bang at a bound of ``u``, or singular.
 
     Attributes
     ----------
