@@ -33,8 +33,17 @@ from kalman.systems.faxen import (
 )
 from kalman.systems.models import BUILTIN_FLOWS, swimmer_in_shear
 
-from .notation import NOTATION
-from .reading import _combine, _decide, _expr, _meanings, _need
+from .notation import NOTATION, PLAIN_STATES
+from .reading import (
+    _combine,
+    _decide,
+    _meanings,
+    _need,
+    point_of,
+    read_formula,
+    reference_control,
+    with_derived,
+)
 
 
 @check("shape_parameter")
@@ -43,10 +52,11 @@ def shape_parameter_check(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     _need(printed, 3, claim)
     derived_E = shape_parameter(r)
     ecc = sp.sqrt(1 - 1 / r**2)
+    read = [read_formula(claim, printed, k).statement for k in range(3)]
     parts = [
-        _decide(printed[0], E, derived_E, what="E(r)"),
-        _decide(printed[1], E, derived_E, what="e^2/(2-e^2) at e(r)", at={e: ecc}),
-        _decide(printed[2], e, ecc, what="e(r)"),
+        _decide(read[0], E, derived_E, what="E(r)"),
+        _decide(read[1], E, derived_E, what="e^2/(2-e^2) at e(r)", at={e: ecc}),
+        _decide(read[2], e, ecc, what="e(r)"),
     ]
     return _combine(parts, "shape parameter", derived_E)
 
@@ -55,16 +65,21 @@ def shape_parameter_check(claim: Claim, printed: tuple[str, ...]) -> Outcome:
 def faxen_shear(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """Faxén integrals evaluated exactly for ``u y e_x``, then eq. (2) in terms of ``E``."""
     _need(printed, 5, claim)
-    U_x, omega_z, *motion = (_expr(p) for p in printed)
+    U_x, omega_z, *motion = (read_formula(claim, printed, k).value for k in range(5))
     vel = faxen_velocities(shear_flow())
     system = swimmer_in_shear()
+
+    def part(value, derived, what, name):
+        out = compare_identity(value, derived, what=what)
+        return with_derived(out, canonical(derived), name, PLAIN_STATES)
+
     parts = [
-        compare_identity(U_x, vel.U[0], what="U_x"),
+        part(U_x, vel.U[0], "U_x", "U_x"),
         compare_identity(sp.S.Zero, vel.U[1], what="U_y = 0"),
-        compare_identity(omega_z, vel.omega[2], what="omega_z"),
+        part(omega_z, vel.omega[2], "omega_z", r"\omega_z"),
     ]
     parts += [
-        compare_identity(p, d, what=f"d{s.name}/dt")
+        part(p, d, f"d{s.name}/dt", rf"\dot{{{PLAIN_STATES.token(s)}}}")
         for p, d, s in zip(motion, system.field, system.states)
     ]
     out = _combine(parts, "Faxén shear", sp.ImmutableMatrix(system.field.applyfunc(canonical)))
@@ -89,16 +104,16 @@ def sphere_orientation_independent(claim: Claim, printed: tuple[str, ...]) -> Ou
     velocity depends on ``theta`` refutes the statement.
     """
     _need(printed, 1, claim)
-    read = value_set(_relation(printed[0], r, claim), r)
+    read = value_set(_relation(claim, printed, 0, r), r)
     return decide_for_every_value(read, _sphere_at)
 
 
-def _relation(text: str, symbol: sp.Symbol, claim: Claim) -> sp.Basic:
+def _relation(claim: Claim, printed: tuple[str, ...], index: int, symbol: sp.Symbol) -> sp.Basic:
     """A printed relation on ``symbol`` (a bare value ``v`` reads as ``symbol = v``)."""
-    parsed = parse_printed(text, NOTATION)
+    parsed = parse_printed(printed[index], NOTATION)
     if isinstance(parsed, sp.Expr) and parsed.is_number:
         return sp.Eq(symbol, parsed, evaluate=False)
-    return parsed
+    return read_formula(claim, printed, index).statement
 
 
 def _sphere_at(r_value: sp.Expr) -> Outcome:
@@ -152,8 +167,8 @@ def leishmania_rotation_rate(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     within the tolerance at every pair of values.
     """
     _need(printed, 2, claim)
-    aspect = value_set(_relation(printed[0], r, claim), r)
-    shear = value_set(_relation(printed[1], u, claim), u, unit=1 / _second())
+    aspect = value_set(_relation(claim, printed, 0, r), r)
+    shear = value_set(_relation(claim, printed, 1, u), u, unit=1 / _second())
     formula = _rotation_rate()  # derived once per call, from the model as it is now
     return decide_for_every_value(
         aspect,
@@ -202,8 +217,8 @@ def _rate_at(claim: Claim, formula: sp.Expr, aspect: sp.Expr, gamma: sp.Expr) ->
 def straight_reference(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """The terminating Lie series at ``u_bar = 0`` against the printed line, componentwise."""
     _need(printed, 1, claim)
-    line = sp.Matrix(_expr(printed[0]))
-    rest = linearise(swimmer_in_shear(), 0)
+    line = sp.Matrix(read_formula(claim, printed, 0).value).subs(point_of(claim))
+    rest = linearise(swimmer_in_shear(), reference_control(claim))
     derived = reference_trajectory(rest)
     if line.shape != derived.shape:
         return Outcome(
@@ -218,7 +233,7 @@ def straight_reference(claim: Claim, printed: tuple[str, ...]) -> Outcome:
         for p, d, s in zip(line, derived, rest.system.states)
     ]
     out = _combine(parts, "reference trajectory", derived)
-    return Outcome(
+    out = Outcome(
         out.verdict,
         "exact: the Lie series of each state terminates (closed form); " + out.method,
         out.reason,
@@ -227,6 +242,7 @@ def straight_reference(claim: Claim, printed: tuple[str, ...]) -> Outcome:
         out.witness,
         details=out.details,
     )
+    return with_derived(out, derived, r"\bar{\vec{z}}(t)")
 
 
 @cache
@@ -282,6 +298,7 @@ def ito_stratonovich(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     diffusion (coefficient of ``dW_t``) must vanish exactly.
     """
     _need(printed, 1, claim)
+    read_formula(claim, printed, 0)  # refused if it says nothing about the orientation
     state, drift, diffusion = _sde_terms(printed[0], claim)
     system = swimmer_in_shear()
     if state not in system.states:
@@ -290,6 +307,7 @@ def ito_stratonovich(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     drift_outcome = compare_identity(
         drift, rate, what=f"drift of d{state}", symbols=_meanings(rate)
     )
+    drift_outcome = with_derived(drift_outcome, canonical(rate), "drift", PLAIN_STATES)
     if isinstance(parse_printed(printed[0], NOTATION), sp.Ne):
         denied = drift_outcome.verdict == Verdict.CONFIRMED
         return Outcome(

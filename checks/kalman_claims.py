@@ -21,7 +21,7 @@ from kalman.analysis.zero_set_witness import separating_point
 from kalman.claims.parameter_sets import decide_for_every_value, value_set
 from kalman.claims.registry import Claim, Outcome, Verdict, Witness, check, compare_identity
 from kalman.errors import ClaimsError
-from kalman.latex.parser import parse_printed
+from kalman.latex.printer import to_latex
 from kalman.systems.canonical import canonical, is_zero
 from kalman.systems.faxen import (
     E,
@@ -30,8 +30,18 @@ from kalman.systems.faxen import (
 )
 from kalman.systems.models import swimmer_in_shear
 
-from .notation import NOTATION, theta_bar_0, y_bar_0
-from .reading import C, _decide, _expr, _meanings, _need, named_first
+from .notation import NOTATION, theta_0, theta_bar_0, x_0, x_bar_0, y_0, y_bar_0
+from .reading import (
+    C,
+    _decide,
+    _meanings,
+    _need,
+    named_first,
+    point_of,
+    read_formula,
+    reference_control,
+    with_derived,
+)
 from .zero_sets import compare_zero_sets
 
 
@@ -45,22 +55,43 @@ def _delta() -> sp.Expr:
     return kalman_determinant(_shear_linearisation())
 
 
-def _recursion(text: str, k: int) -> tuple[sp.Expr, sp.Expr] | str:
-    """``(c1, c2)`` of a printed ``B_k = c1 dB_{k-1}/dt + c2 A B_{k-1}``, or what is wrong."""
-    block = {0: "B", 1: "B_1", 2: "B_2"}
-    parsed = named_first(parse_printed(text, NOTATION), NOTATION.symbol(block[k]))
-    rate = {0: r"\dot{B}", 1: r"\dot{B_1}"}
-    if not isinstance(parsed, sp.Eq) or parsed.lhs != NOTATION.symbol(block[k]):
-        return f"the statement is not a definition of {block[k]}"
+def _definition(statement: sp.Basic, block: str) -> sp.Expr | str:
+    """The right-hand side of a printed ``block = ...`` (either side may hold it), or what is wrong."""
+    parsed = named_first(statement, NOTATION.symbol(block))
+    if not isinstance(parsed, sp.Eq) or parsed.lhs != NOTATION.symbol(block):
+        return f"the statement is not a definition of {block}"
+    return parsed.rhs
+
+
+def _first_recursion(rhs: sp.Expr) -> tuple[sp.Expr, sp.Expr] | str:
+    """``(c1, c2)`` of a printed ``B_1 = c1 dB/dt + c2 A B``, or what is wrong."""
     d, q = sp.symbols("d q")
-    A, previous = NOTATION.symbol("A"), NOTATION.symbol(block[k - 1])
-    rhs = sp.expand(parsed.rhs).subs(A * previous, q).subs(NOTATION.symbol(rate[k - 1]), d)
-    if not rhs.free_symbols <= {d, q} or not sp.Poly(rhs, d, q).is_linear:
-        return f"{block[k]} is not built from d{block[k - 1]}/dt and A {block[k - 1]} alone"
-    poly = sp.Poly(rhs, d, q)
+    A, B = NOTATION.symbol("A"), NOTATION.symbol("B")
+    expanded = sp.expand(rhs).subs(A * B, q).subs(NOTATION.symbol(r"\dot{B}"), d)
+    if not expanded.free_symbols <= {d, q} or not sp.Poly(expanded, d, q).is_linear:
+        return "B_1 is not built from dB/dt and A B alone"
+    poly = sp.Poly(expanded, d, q)
     if poly.coeff_monomial(1) != 0:
-        return f"{block[k]} has a term besides d{block[k - 1]}/dt and A {block[k - 1]}"
+        return "B_1 has a term besides dB/dt and A B"
     return poly.coeff_monomial(d), poly.coeff_monomial(q)
+
+
+def _second_recursion(rhs: sp.Expr, c1: sp.Expr, c2: sp.Expr) -> sp.Expr:
+    """Printed ``B_2`` minus ``c1 dB_1/dt + c2 A B_1``, both in ``A, dA/dt, B, dB/dt, d2B/dt2``.
+
+    ``B_1`` is the first printed definition ``c1 dB/dt + c2 A B``, so
+    ``dB_1/dt = c1 d2B/dt2 + c2 (dA/dt B + A dB/dt)`` by the product rule;
+    the printed ``B_2`` follows the same recursion iff the difference is 0 as
+    a polynomial in non-commuting matrices (so ``d2B/dt2 - A B_1`` is read for
+    what it is, and refuted).
+    """
+    s = NOTATION.symbol
+    A, B, B_1 = s("A"), s("B"), s("B_1")
+    B_dot, B_ddot, A_dot, B_1_dot = s(r"\dot{B}"), s(r"\ddot{B}"), s(r"\dot{A}"), s(r"\dot{B_1}")
+    first = c1 * B_dot + c2 * A * B
+    first_rate = c1 * B_ddot + c2 * (A_dot * B + A * B_dot)
+    printed = rhs.subs(B_1_dot, first_rate).subs(B_1, first)
+    return sp.expand(printed - (c1 * first_rate + c2 * A * first))
 
 
 @check("kalman_criterion")
@@ -75,8 +106,12 @@ def kalman_criterion(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     vanishes (see ``full-controllability-nonzero-shear``).
     """
     _need(printed, 2, claim)
-    read = [_recursion(p, k) for k, p in enumerate(printed, start=1)]
-    wrong = [r for r in read if isinstance(r, str)]
+    definitions = [
+        _definition(read_formula(claim, printed, k).statement, block)
+        for k, block in enumerate(("B_1", "B_2"))
+    ]
+    first = definitions[0] if isinstance(definitions[0], str) else _first_recursion(definitions[0])
+    wrong = [r for r in (first, definitions[1]) if isinstance(r, str)]
     if wrong:
         return Outcome(
             Verdict.REFUTED,
@@ -86,15 +121,21 @@ def kalman_criterion(claim: Claim, printed: tuple[str, ...]) -> Outcome:
             {},
             conclusion="the recursion is B_{k+1} = dB_k/dt - A B_k",
         )
-    if len(set(read)) != 1:
+    c1, c2 = first
+    rest = _second_recursion(definitions[1], c1, c2)
+    if rest != 0:
+        s = NOTATION.symbol
+        stated = c1 * s(r"\dot{B_1}") + c2 * s("A") * s("B_1")
+        first_text = to_latex(c1 * s(r"\dot{B}") + c2 * s("A") * s("B"), NOTATION)
         return Outcome(
             Verdict.REFUTED,
-            "reading of the printed recursion",
-            f"the two printed recursions differ: coefficients {read[0]} and {read[1]}",
+            "reading of the printed recursion: both definitions in A, dA/dt, B, dB/dt, d2B/dt2 "
+            "(non-commuting), B_1 and its rate from the first",
+            f"the two printed recursions differ: with B_1 = {first_text}, B_2 - "
+            f"({to_latex(stated, NOTATION)}) = {to_latex(rest, NOTATION)}, not 0",
             None,
             {},
         )
-    c1, c2 = read[0]
     t = sp.Symbol("t", real=True)
     A = sp.Matrix([[0, 1], [0, 0]])
     B = sp.Matrix([t, 1])
@@ -251,30 +292,39 @@ def kalman_det_full(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """Delta = det(B | B1 | B2) derived and compared exactly (the column order is the paper's)."""
     _need(printed, 1, claim)
     delta = _delta()
-    value = _expr(printed[0])
+    value = read_formula(claim, printed, 0).value
     out = compare_identity(value, delta, what="Delta", symbols=_meanings(delta))
     if out.verdict != Verdict.REFUTED:
         return out
     conclusion = _determinant_conclusion(value, delta, _delta_never_zero(delta))
+    out = with_derived(out, delta, r"\Delta")
     return replace(out, conclusion=conclusion[0].upper() + conclusion[1:] + ".")
 
 
 @check("kalman_det_zero_at_rest")
 def kalman_det_zero_at_rest(claim: Claim, printed: tuple[str, ...]) -> Outcome:
-    """Delta with u_bar = 0, from the linearisation at rest (not by substituting in a formula)."""
+    """Delta at the claim's point u_bar = 0, from the linearisation there (not by substituting
+    in a formula); the printed statement is read at the same point."""
     _need(printed, 1, claim)
-    derived = kalman_determinant(linearise(swimmer_in_shear(), 0))
-    return _decide(printed[0], NOTATION.symbol(r"\Delta"), derived, what="Delta at u_bar = 0")
+    statement = read_formula(claim, printed, 0).statement
+    derived = kalman_determinant(linearise(swimmer_in_shear(), reference_control(claim)))
+    return _decide(
+        statement,
+        NOTATION.symbol(r"\Delta"),
+        derived,
+        what="Delta at u_bar = 0",
+        at=point_of(claim),
+    )
 
 
 @check("kalman_det_partial")
 def kalman_det_partial(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """det of the (x, y) rows of (B | B1) at u_bar = 0, along the straight reference."""
     _need(printed, 1, claim)
-    rest = linearise(swimmer_in_shear(), 0)
+    value = read_formula(claim, printed, 0).value.subs(point_of(claim))
+    rest = linearise(swimmer_in_shear(), reference_control(claim))
     det = partial_kalman_determinant(rest, ["x", "y"])
     derived = canonical(along_reference(det, reference_trajectory(rest), rest))
-    value = _expr(printed[0])
     out = compare_identity(
         value, derived, what="partial Kalman determinant", symbols=_meanings(derived)
     )
@@ -287,10 +337,13 @@ def kalman_det_partial(claim: Claim, printed: tuple[str, ...]) -> Outcome:
             "; printed = -derived, a sign the paper's definitions (B1 = dB/dt - A B, columns "
             "(B | B1)) fix, so no convention applies; the zero set is unchanged"
         )
-    return replace(
-        out,
-        reason=reason,
-        conclusion=conclusion[0].upper() + conclusion[1:] + "." if conclusion else "",
+    return with_derived(
+        replace(
+            out,
+            reason=reason,
+            conclusion=conclusion[0].upper() + conclusion[1:] + "." if conclusion else "",
+        ),
+        derived,
     )
 
 
@@ -360,10 +413,30 @@ def partial_controllability_exceptions(claim: Claim, printed: tuple[str, ...]) -
     factors in ``E`` proved non-zero) and at the needle limit ``E = 1``.
     """
     _need(printed, 3, claim)
-    cos_zero, sin_zero, y_zero = (parse_printed(p, NOTATION) for p in printed)
+    point = point_of(claim)
+    read = [read_formula(claim, printed, k).statement.subs(point) for k in range(3)]
+    # Section 3 also prints the cases in the initial state z_0 of the controlled trajectories,
+    # which start at the reference's (Fig. 2: z(0) = zbar(0)); read so, and say so
+    start = {x_0: x_bar_0, y_0: y_bar_0, theta_0: theta_bar_0}
+    at_start = [c.xreplace(start) for c in read]
+    outcome = _exceptional_sets(claim, *at_start)
+    if at_start == read:
+        return outcome
+    return replace(outcome, assumptions=(*outcome.assumptions, START_AS_REFERENCE))
+
+
+#: the assumption under which conditions printed in x_0, y_0, theta_0 are read
+START_AS_REFERENCE = (
+    "the conditions in the initial state z_0 = [x_0, y_0, theta_0] are read at the reference's "
+    "initial state z_0 = zbar_0, where the paper's controlled trajectories start (Fig. 2)"
+)
+
+
+def _exceptional_sets(claim: Claim, cos_zero, sin_zero, y_zero) -> Outcome:
+    """The printed exceptional set ``cos_zero or (sin_zero and y_zero)`` against the derived one."""
     if not all(isinstance(c, sp.Eq | sp.Ne) for c in (cos_zero, sin_zero, y_zero)):
         raise ClaimsError(f"{claim.id}: expects three relations '=' or '\\neq'")
-    rest = linearise(swimmer_in_shear(), 0)
+    rest = linearise(swimmer_in_shear(), reference_control(claim))
     rank = kalman_rank(partial_kalman_matrix(rest, ["x", "y"]))
     line = reference_trajectory(rest)
     t = rest.system.time
@@ -448,7 +521,7 @@ def full_controllability_nonzero_shear(claim: Claim, printed: tuple[str, ...]) -
     failed proof is not a refutation).
     """
     _need(printed, 1, claim)
-    read = value_set(parse_printed(printed[0], NOTATION), u_bar)
+    read = value_set(read_formula(claim, printed, 0).statement, u_bar)
     return decide_for_every_value(read, _full_rank_at, on_set=_full_rank_on)
 
 

@@ -16,11 +16,26 @@ from kalman.latex.notation import Notation
 from kalman.systems.faxen import E, e, r, theta, u, x, y
 from kalman.systems.system import TIME
 
-__all__ = ["NOTATION", "paper_notation", "SYMBOL_MEANINGS", "x_bar_0", "y_bar_0", "theta_bar_0"]
+__all__ = [
+    "NOTATION",
+    "paper_notation",
+    "SYMBOL_MEANINGS",
+    "x_bar_0",
+    "y_bar_0",
+    "theta_bar_0",
+    "x_0",
+    "y_0",
+    "theta_0",
+    "PLAIN_STATES",
+]
 
 x_bar_0 = sp.Symbol("x_bar_0", real=True)
 y_bar_0 = sp.Symbol("y_bar_0", real=True)
 theta_bar_0 = sp.Symbol("theta_bar_0", real=True)
+# the initial state z_0 = [x_0, y_0, theta_0] of a controlled trajectory (sec:controllability)
+x_0 = sp.Symbol("x_0", real=True)
+y_0 = sp.Symbol("y_0", real=True)
+theta_0 = sp.Symbol("theta_0", real=True)
 D = sp.Symbol("D", positive=True)
 
 NOTATION = Notation(
@@ -51,15 +66,25 @@ NOTATION = Notation(
         r"p_y": costate(y),
         r"p_{\theta}": costate(theta),
         r"\Delta": sp.Symbol("Delta", real=True),
+        # "a dot denotes a derivative with respect to time" (after eq:motion)
+        r"\dot{x}": sp.Symbol("x_dot", real=True),
+        r"\dot{y}": sp.Symbol("y_dot", real=True),
+        r"\dot{\theta}": sp.Symbol("theta_dot", real=True),
+        "x_0": x_0,
+        "y_0": y_0,
+        r"\theta_0": theta_0,
         "H_0": sp.Symbol("H_0", real=True),
         "H_1": sp.Symbol("H_1", real=True),
+        r"\dot{H_1}": sp.Symbol("H_1_dot", real=True),
         r"\ddot{H_1}": sp.Symbol("H_1_ddot", real=True),
         # matrices of the linearisation (eq:motion-lin): products do not commute
         "A": sp.Symbol("A", commutative=False),
         "B": sp.Symbol("B", commutative=False),
         "B_1": sp.Symbol("B_1", commutative=False),
         "B_2": sp.Symbol("B_2", commutative=False),
+        r"\dot{A}": sp.Symbol("A_dot", commutative=False),
         r"\dot{B}": sp.Symbol("B_dot", commutative=False),
+        r"\ddot{B}": sp.Symbol("B_ddot", commutative=False),
         r"\dot{B_1}": sp.Symbol("B_1_dot", commutative=False),
         r"u_{\text{min}}": sp.Symbol("u_min", real=True),
         r"u_{\text{max}}": sp.Symbol("u_max", real=True),
@@ -68,6 +93,8 @@ NOTATION = Notation(
         "W_t": sp.Symbol("W_t", real=True),
         # the numerical experiments (Section 4, Appendices C and E)
         r"\vec{z}": sp.Symbol("z", commutative=False),
+        # the reference trajectory [x_bar, y_bar, theta_bar]^T of sec:controllability
+        r"\bar{\vec{z}}": sp.Symbol("z_bar", commutative=False),
         r"\theta_{\mathrm{f}}": sp.Symbol("theta_f", real=True),
         r"t^{\star}": sp.Symbol("t_star", positive=True),
         **{
@@ -77,6 +104,11 @@ NOTATION = Notation(
         },
     }
 )
+
+#: the reading notation with the plain state tokens first, so a derived formula of the model
+#: (the Hamiltonian, the Faxén velocities) prints ``\theta``, ``x``, ``y`` rather than the
+#: barred reference tokens that print the determinants of Section 3
+PLAIN_STATES = Notation({r"\theta": theta, "x": x, "y": y, **NOTATION.symbols})
 
 SYMBOL_MEANINGS = {
     "x": "reference (or current) position x",

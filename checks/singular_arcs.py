@@ -14,18 +14,22 @@ import sympy as sp
 from kalman.analysis.pontryagin import hamiltonian, singular_control, switching_derivatives
 from kalman.claims.equivalence import chain_links
 from kalman.claims.registry import Claim, Outcome, Verdict, check, compare_identity
+from kalman.claims.statements import read_printed
 from kalman.errors import ClaimsError
 from kalman.latex.forms import PoissonBracket
-from kalman.latex.parser import parse_printed
 from kalman.systems.canonical import canonical, is_zero
 from kalman.systems.models import swimmer_in_shear
 
-from .notation import NOTATION, SYMBOL_MEANINGS
+from .notation import NOTATION, PLAIN_STATES, SYMBOL_MEANINGS
+from .reading import with_derived
 
 __all__ = ["evaluate_brackets", "relation_links"]
 
 H0_SYMBOL, H1_SYMBOL = NOTATION.symbol("H_0"), NOTATION.symbol("H_1")
 H1_DDOT = NOTATION.symbol(r"\ddot{H_1}")
+#: the time derivatives of H_1 the paper's dots print, by order ("a dot denotes a derivative
+#: with respect to time"), each computed along extremals
+H1_RATES = {NOTATION.symbol(r"\dot{H_1}"): 1, H1_DDOT: 2}
 
 
 @cache
@@ -92,13 +96,18 @@ def singular_arc_brackets(claim: Claim, printed: tuple[str, ...]) -> Outcome:
         raise ClaimsError(f"{claim.id}: expects 1 printed formula(s), got {len(printed)}")
     ham = _hamiltonian()
     sing = singular_control(ham)
-    links = relation_links(parse_printed(printed[0], NOTATION), claim)
+    links = relation_links(read_printed(claim, 0, printed[0], NOTATION).statement, claim)
     parts = [
-        _decide(
-            link,
+        with_derived(
+            _decide(
+                link,
+                evaluate_brackets(link.lhs, ham),
+                evaluate_brackets(link.rhs, ham),
+                f"printed {_relation_text(link)}",
+            ),
             evaluate_brackets(link.lhs, ham),
-            evaluate_brackets(link.rhs, ham),
-            f"printed {_relation_text(link)}",
+            sp.sstr(link.lhs),
+            PLAIN_STATES,
         )
         for link in links
     ]
@@ -184,77 +193,94 @@ def _unequal_link(
 def singular_control_zero(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """The printed chain d2H1/dt2 = 0 = (brackets) decided link by link; its root in u computed.
 
-    The left end must be the second time derivative of ``H_1`` (computed along
-    extremals); a middle ``0`` holds on a singular arc, where ``H_1`` vanishes
-    on an interval; the right end, with its brackets computed, must equal
-    d2H1/dt2.  The singular control is the root in ``u`` of the right end.
+    One end must be a time derivative of ``H_1`` (``\\ddot{H_1}``, or
+    ``\\dot{H_1}``: each computed along extremals as ``{H1, H}`` repeated); a
+    middle ``0`` holds on a singular arc, where ``H_1`` vanishes on an
+    interval, and so does every derivative; every other term joined to it by
+    ``=``, with its brackets computed, must equal that derivative.  The
+    singular control is the root in ``u`` of the derivative.
     """
     if len(printed) != 1:
         raise ClaimsError(f"{claim.id}: expects 1 printed formula(s), got {len(printed)}")
     ham = _hamiltonian()
     u = ham.system.controls[0]
-    second = canonical(switching_derivatives(ham, 2)[2])
-    links = relation_links(parse_printed(printed[0], NOTATION), claim)
+    links = relation_links(read_printed(claim, 0, printed[0], NOTATION).statement, claim)
     terms = [links[0].lhs, *(link.rhs for link in links)]
-    # the value of each printed term on a singular arc: d2H1/dt2 there is 0, H1 and its rate too
-    values = []
-    for term in terms:
-        if term == H1_DDOT:
-            values.append(("d2H1/dt2 (computed along extremals)", second))
-        elif term.has(H1_DDOT):
-            raise ClaimsError(
-                f"{claim.id}: d2H1/dt2 may appear only alone, as one end of the chain"
-            )
-        else:
-            values.append((sp.sstr(term), evaluate_brackets(term, ham)))
-    if H1_DDOT not in terms:
+    orders = [H1_RATES[t] for t in terms if t in H1_RATES]
+    if not orders:
+        rate = canonical(switching_derivatives(ham, 2)[2])
         return Outcome(
             Verdict.REFUTED,
             "reading of the printed chain",
-            "the chain does not contain d2H1/dt2",
-            second,
-            _meanings(second),
+            "the chain contains no time derivative of H_1 (d2H1/dt2 = {{H1, H}, H})",
+            rate,
+            _meanings(rate),
         )
-    # terms joined to d2H1/dt2 by '=' links each equal it; a '\\neq' link is decided on its own
+    order = orders[0]
+    rate_symbol = next(t for t in terms if t in H1_RATES)
+    rate = canonical(switching_derivatives(ham, order)[order])
+    what_rate = "dH1/dt" if order == 1 else f"d{order}H1/dt{order}"
+    # the value of each printed term on a singular arc: H1 and its rates vanish there
+    values = []
+    for term in terms:
+        if term in H1_RATES:
+            k = H1_RATES[term]
+            values.append(
+                (f"d{k}H1/dt{k} (computed along extremals)", switching_derivatives(ham, k)[k])
+            )
+        elif any(term.has(s) for s in H1_RATES):
+            raise ClaimsError(
+                f"{claim.id}: a time derivative of H_1 may appear only alone, as a term of the chain"
+            )
+        else:
+            values.append((sp.sstr(term), evaluate_brackets(term, ham)))
+    # terms joined to the rate by '=' links each equal it; a '\\neq' link is decided on its own
     segment = [0]
     for link in links:
         segment.append(segment[-1] + (0 if isinstance(link, sp.Eq) else 1))
-    home = terms.index(H1_DDOT)
+    home = terms.index(rate_symbol)
     parts = []
     for k, (term, (name, value)) in enumerate(zip(terms, values)):
-        if term == H1_DDOT or segment[k] != segment[home]:
+        if term == rate_symbol or segment[k] != segment[home]:
             continue
         if term == 0:  # a printed 0 (not a term that evaluates to 0): the value on the arc
             parts.append(
                 Outcome(
-                    Verdict.CONFIRMED, "H1 = 0 on an interval", "d2H1/dt2 = 0 on a singular arc"
+                    Verdict.CONFIRMED,
+                    "H1 = 0 on an interval",
+                    f"{what_rate} = 0 on a singular arc",
                 )
             )
         else:
             parts.append(
-                compare_identity(
-                    value, second, what=f"{name} = d2H1/dt2", symbols=_meanings(second)
+                with_derived(
+                    compare_identity(
+                        value, rate, what=f"{name} = {what_rate}", symbols=_meanings(rate)
+                    ),
+                    rate,
+                    NOTATION.token(rate_symbol),
+                    PLAIN_STATES,
                 )
             )
     for k, link in enumerate(links):
         pair = (terms[k], terms[k + 1]), (values[k][1], values[k + 1][1])
         if not isinstance(link, sp.Eq):
-            parts.insert(0, _unequal_link(link, *pair, second))
+            parts.insert(0, _unequal_link(link, *pair, rate))
         elif segment[k] != segment[home]:
             (_, _), (a, b) = pair
             parts.append(compare_identity(a, b, what=_relation_text(link), symbols=_meanings(a)))
     failed = [o for o in parts if o.verdict != Verdict.CONFIRMED]
     if failed:
         return failed[0]
-    roots = sp.solve(second, u)
+    roots = sp.solve(rate, u)
     control = roots[0] if len(roots) == 1 else None
     if control is None:
         return Outcome(
             Verdict.INCONCLUSIVE,
-            "CAS: solve d2H1/dt2 = 0 for u",
-            f"d2H1/dt2 = 0 has {len(roots)} roots in u",
-            second,
-            _meanings(second),
+            f"CAS: solve {what_rate} = 0 for u",
+            f"{what_rate} = 0 has {len(roots)} roots in u",
+            rate,
+            _meanings(rate),
         )
     control = canonical(control)
     return Outcome(
@@ -263,5 +289,5 @@ def singular_control_zero(claim: Claim, printed: tuple[str, ...]) -> Outcome:
         "; ".join(o.reason for o in parts) + f"; singular control u = {control}",
         control,
         _meanings(control),
-        details={"d2H1/dt2": sp.sstr(second), "validity": "order-one singular arcs"},
+        details={what_rate: sp.sstr(rate), "validity": "order-one singular arcs"},
     )

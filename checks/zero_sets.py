@@ -40,7 +40,11 @@ class SetDifference:
 def _atoms(condition: sp.Basic) -> sp.Basic:
     """Replace each ``Eq(f, g)`` by the disjunction of ``h = 0`` over irreducible factors ``h``."""
     if isinstance(condition, sp.Eq):
-        _, factors = sp.factor_list(sp.expand_trig(sp.together(condition.lhs - condition.rhs)))
+        constant, factors = sp.factor_list(
+            sp.expand_trig(sp.together(condition.lhs - condition.rhs))
+        )
+        if constant == 0:  # 0 = 0 holds everywhere
+            return sp.true
         return sp.Or(*[sp.Eq(f, 0) for f, _ in factors]) if factors else sp.false
     if isinstance(condition, sp.And | sp.Or):
         return type(condition)(*[_atoms(a) for a in condition.args])

@@ -25,7 +25,9 @@ mutant falls in exactly one category (``docs/mutation.md``):
 * *counted*: every other mutant -- *killed* when refuted, *refused* when the
   check raises, *survived* otherwise.
 
-A rewrite is *accepted* when it keeps the registered formula's verdict.
+A rewrite is *accepted* when it keeps the registered formula's verdict.  A formula
+registered as a value of a named quantity (``Claim.quantities``) is also rewritten
+as the paper would display it, ``Q = value`` and ``value = Q``.
 """
 
 from __future__ import annotations
@@ -238,6 +240,17 @@ def rewrites(latex: str, notation: Notation) -> Iterator[tuple[str, str]]:
             yield kind, text
 
 
+def _named(claim: Claim, index: int, original: sp.Basic) -> Iterator[tuple[str, str]]:
+    """A value printed as the paper displays it, ``Q = value`` and ``value = Q``, where the
+    claim names its quantity ``Q`` (:mod:`kalman.claims.statements`)."""
+    names = claim.quantities[index] if index < len(claim.quantities) else ()
+    if not names or isinstance(original, sp.core.relational.Relational | sp.logic.boolalg.Boolean):
+        return
+    latex = claim.printed_latex[index]
+    yield "named", f"{names[0]} = {latex}"
+    yield "named, sides exchanged", f"{latex} = {names[0]}"
+
+
 @dataclass(frozen=True)
 class ClaimMutations:
     """Counts for one claim (categories in the module docstring)."""
@@ -336,7 +349,7 @@ def mutation_report(
                 killed += 1
             else:
                 survived.append(f"{kind}: {text} ({outcome.verdict.value})")
-        for kind, text in rewrites(latex, notation):
+        for kind, text in (*rewrites(latex, notation), *_named(claim, index, original)):
             printed = (*claim.printed_latex[:index], text, *claim.printed_latex[index + 1 :])
             outcome = _outcome(claim, printed)
             if outcome is not None and outcome.verdict == baseline:

@@ -96,6 +96,16 @@ class Claim:
         formula in the report).
     data : Mapping[str, object]
         Numbers the paper states (values, tolerances, parameters) for the check.
+    quantities : tuple of tuple of str
+        For each printed formula, the notation tokens of the quantities it is
+        about (``("\\Delta",)``); empty where the paper names none.  A formula
+        registered as a value may be given as ``Q = value`` with the first
+        token as ``Q``; a relation must depend on one of them
+        (:mod:`kalman.claims.statements`).
+    at : tuple of str
+        The claim's point, as printed equations ``symbol = value``
+        (``\\bar{u}=0``): where its formulas are evaluated, so where they must
+        be defined.
     """
 
     id: str
@@ -109,6 +119,8 @@ class Claim:
     source: str = ""
     data: Mapping[str, object] = field(default_factory=dict)
     notation: Any = field(default=None, compare=False, repr=False)
+    quantities: tuple[tuple[str, ...], ...] = ()
+    at: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -200,6 +212,11 @@ def _claim_from_record(record: Mapping[str, object], source: str) -> Claim:
     printed = record.get("printed_latex", ())
     if isinstance(printed, str):
         printed = (printed,)
+    quantities = _quantities(record, len(printed), source)
+    at = record.get("at", ())
+    at = (at,) if isinstance(at, str) else at
+    if not all(isinstance(a, str) for a in at):
+        raise ClaimsError(f"{source}: claim {record['id']!r}: at must be printed equations")
     return Claim(
         id=str(record["id"]),
         location=str(record["location"]),
@@ -211,7 +228,32 @@ def _claim_from_record(record: Mapping[str, object], source: str) -> Claim:
         budget_seconds=float(record.get("budget_seconds", 60.0)),
         source=source,
         data=dict(record.get("data", {})),
+        quantities=quantities,
+        at=tuple(" ".join(a.split()) for a in at),
     )
+
+
+def _quantities(
+    record: Mapping[str, object], count: int, source: str
+) -> tuple[tuple[str, ...], ...]:
+    """The ``quantities`` of a record: one token, or a list of them, per printed formula."""
+    given = record.get("quantities", ())
+    if not given:
+        return ()
+    if not isinstance(given, list) or len(given) != count:
+        raise ClaimsError(
+            f"{source}: claim {record['id']!r}: quantities needs one entry per printed formula "
+            f"({count})"
+        )
+    entries = []
+    for entry in given:
+        tokens = [entry] if isinstance(entry, str) else entry
+        if not (isinstance(tokens, list) and all(isinstance(t, str) for t in tokens)):
+            raise ClaimsError(
+                f"{source}: claim {record['id']!r}: a quantities entry is a token or a list of them"
+            )
+        entries.append(tuple(t for t in tokens if t.strip()))
+    return tuple(entries)
 
 
 @dataclass(frozen=True)

@@ -26,25 +26,18 @@ from kalman.cli.options import (
 __all__ = ["add_parser", "run"]
 
 
-def _shape(parsed: object) -> str:
-    """What a parsed formula is, in words: a relation, an expression, an m x n matrix."""
-    import sympy as sp
-
-    from kalman.latex.forms import Approximately
-
-    if isinstance(parsed, sp.MatrixBase):
-        return f"a {parsed.rows}x{parsed.cols} matrix"
-    if isinstance(parsed, sp.core.relational.Relational | Approximately):
-        return "a relation"
-    return "an expression"
-
-
 def _check_printed(
     claim: Claim, texts: Sequence[str], notation: Notation | None
 ) -> tuple[str, ...]:
-    """``--printed`` formulas that have the number and kinds of the claim's registered ones."""
-    from kalman.errors import LatexParseError
-    from kalman.latex.parser import parse_printed
+    """``--printed`` formulas the claim can decide, or a one-line error before any work.
+
+    Each must have the kind of its registered formula, name the claim's own
+    quantity where it is given as ``Q = value``, depend on that quantity where
+    it is a relation, and be defined at the claim's point
+    (:func:`kalman.claims.statements.read_printed`).
+    """
+    from kalman.claims.statements import read_printed
+    from kalman.errors import ClaimsError
 
     expected = claim.printed_latex
     if not expected:
@@ -54,16 +47,11 @@ def _check_printed(
             f"--printed: claim {claim.id} expects {len(expected)} formula(s) "
             f"(one --printed each, in registry order), got {len(texts)}"
         )
-    for k, (text, registered) in enumerate(zip(texts, expected, strict=True), start=1):
-        given = _shape(parse_printed(text, notation))  # a one-line error if unparsable
+    for k, text in enumerate(texts):
         try:
-            wanted = _shape(parse_printed(registered, notation))
-        except LatexParseError:
-            continue  # the registered formula is not one the parser reads: nothing to compare
-        if given != wanted:
-            raise UsageError(
-                f"--printed: formula {k} of claim {claim.id} must be {wanted}, got {given}"
-            )
+            read_printed(claim, k, text, notation)  # a one-line error if unparsable
+        except ClaimsError as exc:
+            raise UsageError(f"--printed: {exc}") from None
     return tuple(" ".join(t.split()) for t in texts)
 
 

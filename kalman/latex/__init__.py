@@ -75,7 +75,11 @@ Conventions of the parser
   increment of ``X`` (stochastic equations), ``\pm a`` a plus-minus form
   (all in :mod:`kalman.latex.forms`); a case array
   ``\left\{\begin{array} v & \text{if } c \\ ... \end{array}\right.`` is a
-  Piecewise; ``\SI{v}{units}`` is ``v`` times exact SI base units.
+  Piecewise; ``\SI{v}{units}`` is ``v`` times exact SI base units (siunitx's
+  ``\minute`` and ``\hour`` as 60 and 3600 seconds).
+* SymPy cancels as the formula is built (``\frac{u}{u}`` is 1);
+  :func:`~kalman.latex.parser.parse_with_denominators` also returns every
+  divisor the formula prints, so a caller can tell where it is undefined.
 * Hostile input is refused in one line before any work: nesting deeper than
   :data:`~kalman.latex.parser.MAX_NESTING` levels, powers of numbers of more
   than :data:`~kalman.latex.parser.MAX_POWER_BITS` bits (``10^{10^{10}}``).

@@ -95,6 +95,9 @@ def si_units(macros: list[str]) -> sp.Expr:
         r"\metre": units.meter,
         r"\meter": units.meter,
         r"\second": units.second,
+        # siunitx's units accepted alongside the SI: minute and hour as exact seconds
+        r"\minute": 60 * units.second,
+        r"\hour": 3600 * units.second,
         r"\degree": units.degree,
     }
     factor, power = sp.Integer(1), 1

@@ -5,6 +5,7 @@ from __future__ import annotations
 import sympy as sp
 
 from kalman.errors import LatexParseError
+from kalman.latex.environments import EnvironmentReader
 from kalman.latex.forms import Approximately, Increment, PlusMinus, PoissonBracket, si_units
 from kalman.latex.forms import check_defined as _check_defined
 from kalman.latex.forms import is_matrix as _is_matrix
@@ -15,7 +16,6 @@ from kalman.latex.tokens import (
     DIVIDE,
     FRACTIONS,
     FUNCTIONS,
-    MATRIX_ENVIRONMENTS,
     MULTIPLY,
     OPENERS,
     TRANSPOSE_MARKS,
@@ -24,7 +24,7 @@ from kalman.latex.tokens import (
 )
 from kalman.latex.tokens import RELATIONS as _ORDER_RELATIONS
 
-__all__ = ["Parsed", "parse_printed"]
+__all__ = ["Parsed", "parse_printed", "parse_with_denominators"]
 
 Parsed = sp.Expr | sp.core.relational.Relational | sp.ImmutableMatrix | sp.logic.boolalg.Boolean
 
@@ -35,9 +35,14 @@ MAX_POWER_BITS = 100_000
 #: largest integer exponent of a non-numeric base (expanding more would not end in time)
 MAX_SYMBOLIC_EXPONENT = 1_000
 RELATIONS = {**_ORDER_RELATIONS, r"\approx": Approximately}
+#: what must not vanish where a function is defined (the divisor of its quotient form)
+_POLES = {
+    r"\tan": (sp.cos,), r"\sec": (sp.cos,), r"\cot": (sp.sin,), r"\csc": (sp.sin,),
+    r"\ln": (lambda a: a,), r"\log": (lambda a: a,),
+}  # fmt: skip
 
 
-class _Parser:
+class _Parser(EnvironmentReader):
     """Recursive descent over the prepared tokens (grammar in the module docstring)."""
 
     def __init__(self, tokens: list[Token], source: str, notation: Notation) -> None:
@@ -48,6 +53,13 @@ class _Parser:
         self.abs_depth = 0
         self.integral_depth = 0
         self.nesting = 0
+        #: every divisor the formula prints, before SymPy cancels it (``\frac{u}{u}`` is 1)
+        self.denominators: list[sp.Expr] = []
+
+    def divisor(self, value: sp.Basic) -> None:
+        """Record a printed divisor (a number other than 0 needs no record)."""
+        if isinstance(value, sp.Expr) and not value.is_number and value not in self.denominators:
+            self.denominators.append(value)
 
     # -- helpers
     def peek(self, k: int = 0) -> Token | None:
@@ -162,6 +174,8 @@ class _Parser:
             raise self.error("cannot divide by a matrix", op)
         if op.text in DIVIDE and b.is_zero is True:
             raise self.error("division by zero", op)
+        if op.text in DIVIDE:
+            self.divisor(b)
         try:
             if op.text == "+":
                 return a + b
@@ -239,6 +253,8 @@ class _Parser:
         self.i = start
         exponent = self.braced()
         self.bound_power(base, exponent, caret)
+        if isinstance(exponent, sp.Expr) and exponent.is_negative:
+            self.divisor(base)
         try:
             return base**exponent
         except (TypeError, ValueError, sp.NonSquareMatrixError) as exc:
@@ -370,65 +386,6 @@ class _Parser:
             )
         return sp.ImmutableMatrix([items])
 
-    def cases(self) -> sp.Piecewise:
-        """``\\begin{array} value & \\text{if } condition \\\\ ... \\end{array}`` as a Piecewise."""
-        begin = self.take()
-        pieces = []
-        while self.peek() is not None and self.peek().kind != "end":
-            value = self.expression()
-            self.expect("&")
-            word = self.peek()
-            if word is not None and word.kind == "word":
-                self.take()
-            condition = (
-                sp.true if word is not None and word.text == "otherwise" else self.relation()
-            )
-            pieces.append((value, condition))
-            while self.at(",", "."):
-                self.take()
-            if self.peek() is not None and self.peek().kind == "rowsep":
-                self.take()
-            elif self.peek() is None or self.peek().kind != "end":
-                raise self.error("expected '\\\\' or the end of the cases")
-        end = self.peek()
-        if end is None or end.value != begin.value:
-            raise self.error(f"expected \\end{{{begin.value}}}")
-        self.take()
-        if not pieces:
-            raise self.error("cases need at least one branch", begin)
-        try:
-            return sp.Piecewise(*pieces, evaluate=False)
-        except (TypeError, ValueError) as exc:
-            raise self.error(f"cannot form the cases ({exc})", begin) from None
-
-    def matrix(self) -> sp.ImmutableMatrix:
-        begin = self.take()
-        if begin.value not in MATRIX_ENVIRONMENTS:
-            raise self.error(f"unsupported environment '{begin.value}'", begin)
-        rows: list[list[sp.Basic]] = [[]]
-        while True:
-            if self.peek() is not None and self.peek().kind == "end":
-                break
-            rows[-1].append(self.expression())
-            if self.at("&"):
-                self.take()
-            elif self.peek() is not None and self.peek().kind == "rowsep":
-                self.take()
-                rows.append([])
-            else:
-                break
-        end = self.peek()
-        if end is None or end.kind != "end" or end.value != begin.value:
-            raise self.error(f"expected \\end{{{begin.value}}}")
-        self.take()
-        if not rows[-1]:
-            rows.pop()
-        if not rows or len({len(row) for row in rows}) != 1:
-            raise self.error("matrix rows must be non-empty and of equal length", begin)
-        if any(_is_matrix(entry) for row in rows for entry in row):
-            raise self.error("matrix entries must be scalars", begin)
-        return sp.ImmutableMatrix(rows)
-
     def command(self) -> sp.Basic:
         tok = self.take()
         name = tok.text
@@ -505,6 +462,8 @@ class _Parser:
         if _is_matrix(arg):
             raise self.error(f"{name.text} of a matrix", name)
         value = FUNCTIONS[name.text](arg)
+        for divisor in _POLES.get(name.text, ()):
+            self.divisor(divisor(arg))
         return value if exponent is None else value**exponent
 
     def bare_argument(self, name: Token) -> sp.Basic:
@@ -555,6 +514,40 @@ class _Parser:
         return sp.Integral(integrand, limits)
 
 
+def parse_with_denominators(
+    latex: str, notation: Notation | None = None
+) -> tuple[Parsed, tuple[sp.Expr, ...]]:
+    r""":func:`parse_printed`, with every divisor the formula prints.
+
+    SymPy cancels as it builds (``\frac{\bar{u}}{\bar{u}}`` is 1), so a formula
+    that is undefined where a divisor vanishes (0/0 at ``\bar{u} = 0``) reads
+    like one that is defined there.  The divisors are those of ``/``,
+    ``\frac``, negative powers, ``\tan`` and ``\sec`` (``\cos`` of the
+    argument), ``\cot`` and ``\csc`` (``\sin``), and the argument of a
+    logarithm; numbers are left out.
+
+    Returns
+    -------
+    tuple
+        The parsed formula and its divisors, in printed order, each once.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> u = sp.Symbol("u", real=True)
+    >>> parse_with_denominators(r"\frac{u}{u} - 1", Notation({"u": u}))
+    (0, (u,))
+    """
+    notation = resolve(notation)
+    tokens = prepare(latex, notation)
+    if not tokens:
+        raise LatexParseError("latex: the formula is empty")
+    parser = _Parser(tokens, latex, notation)
+    parsed = parser.statement()
+    _check_defined(parsed)
+    return parsed, tuple(parser.denominators)
+
+
 def parse_printed(latex: str, notation: Notation | None = None) -> Parsed:
     r"""Parse a formula printed in the paper into SymPy, exactly.
 
@@ -588,10 +581,4 @@ def parse_printed(latex: str, notation: Notation | None = None) -> Parsed:
     >>> parse_printed(r"\frac{1}{2} u(t) \left ( -1 +  E \cos 2 \theta \right )\,,", n)
     u*(E*cos(2*theta) - 1)/2
     """
-    notation = resolve(notation)
-    tokens = prepare(latex, notation)
-    if not tokens:
-        raise LatexParseError("latex: the formula is empty")
-    parsed = _Parser(tokens, latex, notation).statement()
-    _check_defined(parsed)
-    return parsed
+    return parse_with_denominators(latex, notation)[0]
