@@ -51,7 +51,7 @@ def main() -> None:
     """Print the kill rate per analytic claim and the rewrite acceptance rate."""
     registry = load_registry()
     claims = [c for c in registry.claims if c.source == "analytic.toml" and c.printed_latex]
-    killed = counted = accepted = rewrites = equivalent = true = last = 0
+    killed = counted = accepted = rewrites = equivalent = true = last = off = 0
     start = time.perf_counter()
     print(
         f"{'claim':38} {'baseline':28} {'killed':>10} {'equiv':>5} {'true':>4} {'last':>4} "
@@ -70,21 +70,24 @@ def main() -> None:
             ("refused", m.refused),
             ("true", m.true),
             ("last digit", m.last_digit),
+            ("off subj.", m.off_subject),
             ("rejected", m.rejected),
         ):
             for text in texts:
                 print(f"    {label:10} {text}")
         if m.baseline in (Verdict.CONFIRMED, Verdict.CONFIRMED_UP_TO_CONVENTION):
             killed, counted = killed + m.killed, counted + m.counted
-            equivalent, true, last = (
+            equivalent, true, last, off = (
                 equivalent + m.equivalent,
                 true + len(m.true),
                 last + len(m.last_digit),
+                off + len(m.off_subject),
             )
         accepted, rewrites = accepted + m.accepted, rewrites + total_rewrites
     print(
         f"\nkill rate (claims whose registered formula is confirmed): {killed}/{counted}"
-        f" (not counted: {equivalent} equivalent, {true} true, {last} last digit)"
+        f" (not counted: {equivalent} equivalent, {true} true, {last} last digit, "
+        f"{off} off subject and refused)"
         f"; rewrites accepted: {accepted}/{rewrites}; {time.perf_counter() - start:.0f} s"
     )
 

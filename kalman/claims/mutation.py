@@ -22,6 +22,12 @@ mutant falls in exactly one category (``docs/mutation.md``):
   tolerance), a change of the last printed digit; it may hold within the
   tolerance, so it is reported with the check's verdict and reason (its
   evaluation) and not counted; the leading digit is changed too, and counted;
+* *off subject*: for a claim that names the quantities a formula is about
+  (``Claim.quantities``), a relation whose truth no longer depends on any of
+  them (``E = ...`` with ``E`` dropped: ``1 = ...``), which states nothing
+  about the claim and which the check must refuse to decide
+  (:func:`~kalman.claims.statements.read_printed`); refused, it is listed and
+  not counted; decided, it is counted;
 * *counted*: every other mutant -- *killed* when refuted, *refused* when the
   check raises, *survived* otherwise.
 
@@ -47,13 +53,14 @@ from kalman.claims.equivalence import (
     without_zero_terms,
 )
 from kalman.claims.registry import Claim, ClaimKind, Verdict, registered_check
+from kalman.claims.statements import depends_on, quantity_symbols
 from kalman.errors import KalmanError, LatexParseError
 from kalman.latex.forms import Approximately, Increment, PoissonBracket
 from kalman.latex.notation import Notation
 from kalman.latex.parser import parse_printed
 from kalman.latex.printer import to_latex
 
-__all__ = ["ClaimMutations", "mutants", "mutation_report", "rewrites"]
+__all__ = ["ClaimMutations", "mutants", "mutation_report", "named_rewrites", "rewrites"]
 
 _SWAPS = (
     (r"\cos", r"\sin"), (r"\sin", r"\cos"), ("H_1", "H_0"), ("H_0", "H_1"), ("_0", "_1"),
@@ -240,11 +247,14 @@ def rewrites(latex: str, notation: Notation) -> Iterator[tuple[str, str]]:
             yield kind, text
 
 
-def _named(claim: Claim, index: int, original: sp.Basic) -> Iterator[tuple[str, str]]:
-    """A value printed as the paper displays it, ``Q = value`` and ``value = Q``, where the
-    claim names its quantity ``Q`` (:mod:`kalman.claims.statements`)."""
+def named_rewrites(claim: Claim, index: int, notation: Notation) -> Iterator[tuple[str, str]]:
+    """Formula ``index`` as the paper would display it, ``Q = value`` and ``value = Q``, where
+    it is a value and the claim names its quantity ``Q`` (:mod:`kalman.claims.statements`)."""
     names = claim.quantities[index] if index < len(claim.quantities) else ()
-    if not names or isinstance(original, sp.core.relational.Relational | sp.logic.boolalg.Boolean):
+    original = parse_printed(claim.printed_latex[index], notation)
+    if not names or isinstance(
+        original, sp.core.relational.Relational | sp.logic.boolalg.BooleanFunction
+    ):
         return
     latex = claim.printed_latex[index]
     yield "named", f"{names[0]} = {latex}"
@@ -266,6 +276,7 @@ class ClaimMutations:
     rejected: tuple[str, ...]
     true: tuple[str, ...] = ()
     last_digit: tuple[str, ...] = ()
+    off_subject: tuple[str, ...] = ()
 
     @property
     def counted(self) -> int:
@@ -321,6 +332,7 @@ def mutation_report(
     rejected: list[str] = []
     true: list[str] = []
     last_digit: list[str] = []
+    off_subject: list[str] = []
     approximate = claim.kind == ClaimKind.NUMERICAL
     for index, latex in enumerate(claim.printed_latex):
         original = parse_printed(latex, notation)
@@ -339,7 +351,10 @@ def mutation_report(
                 true.append(f"{kind}: {text} ({why})")
                 continue
             outcome = _outcome(claim, printed)
-            if kind == "last digit":
+            symbols = quantity_symbols(claim, index, notation)
+            if outcome is None and symbols and not depends_on(parsed, symbols):
+                off_subject.append(f"{kind}: {text}")
+            elif kind == "last digit":
                 verdict = outcome.verdict.value if outcome else "refused"
                 reason = outcome.reason if outcome else ""
                 last_digit.append(f"{text}: {verdict}, {reason}")
@@ -349,7 +364,7 @@ def mutation_report(
                 killed += 1
             else:
                 survived.append(f"{kind}: {text} ({outcome.verdict.value})")
-        for kind, text in (*rewrites(latex, notation), *_named(claim, index, original)):
+        for kind, text in (*rewrites(latex, notation), *named_rewrites(claim, index, notation)):
             printed = (*claim.printed_latex[:index], text, *claim.printed_latex[index + 1 :])
             outcome = _outcome(claim, printed)
             if outcome is not None and outcome.verdict == baseline:
@@ -359,5 +374,5 @@ def mutation_report(
                 rejected.append(f"{kind}: {text} ({verdict})")
     return ClaimMutations(
         claim.id, baseline, killed, tuple(survived), equivalent, unreadable, tuple(refused),
-        accepted, tuple(rejected), tuple(true), tuple(last_digit),
+        accepted, tuple(rejected), tuple(true), tuple(last_digit), tuple(off_subject),
     )  # fmt: skip

@@ -39,7 +39,14 @@ from kalman.latex.parser import Parsed, parse_printed, parse_with_denominators
 from kalman.latex.printer import to_latex
 from kalman.systems.canonical import canonical
 
-__all__ = ["PrintedFormula", "claim_point", "describe", "read_printed"]
+__all__ = [
+    "PrintedFormula",
+    "claim_point",
+    "depends_on",
+    "describe",
+    "quantity_symbols",
+    "read_printed",
+]
 
 
 @dataclass(frozen=True)
@@ -83,7 +90,8 @@ def _registered_kind(text: str, notation: Notation | None) -> str | None:
         return None
 
 
-def _quantity_symbols(claim: Claim, index: int, notation: Notation | None) -> list[sp.Symbol]:
+def quantity_symbols(claim: Claim, index: int, notation: Notation | None) -> list[sp.Symbol]:
+    """The symbols of the quantities formula ``index`` of ``claim`` is about (may be empty)."""
     tokens = claim.quantities[index] if index < len(claim.quantities) else ()
     if notation is None:
         return []
@@ -158,7 +166,7 @@ def _link_sides(statement: sp.Basic) -> list[tuple[sp.Basic, sp.Basic]] | None:
     return [(link.lhs, link.rhs) for link in links]
 
 
-def _depends_on(statement: sp.Basic, symbols: list[sp.Symbol]) -> bool:
+def depends_on(statement: sp.Basic, symbols: list[sp.Symbol]) -> bool:
     """Whether the truth of ``statement`` can depend on one of ``symbols`` (module docstring)."""
     wanted = set(symbols)
     sides = _link_sides(statement)
@@ -210,13 +218,23 @@ def read_printed(claim: Claim, index: int, text: str, notation: Notation | None)
     k = index + 1
     where = f"formula {k} of claim {claim.id}"
     parsed, denominators = parse_with_denominators(text, notation)
+    point = claim_point(claim, notation)
+    for divisor in denominators:
+        if _vanishes(divisor, point):
+            shown = _latex(divisor, notation)
+            if point:
+                raise ClaimsError(
+                    f"{where} is undefined at {', '.join(claim.at)}: its divisor {shown} "
+                    "vanishes there"
+                )
+            raise ClaimsError(f"{where} is undefined: its divisor {shown} is identically zero")
     given = describe(parsed)
     registered = (
         _registered_kind(claim.printed_latex[index], notation)
         if index < len(claim.printed_latex)
         else None
     )
-    symbols = _quantity_symbols(claim, index, notation)
+    symbols = quantity_symbols(claim, index, notation)
     names = [notation.token(s) for s in symbols] if symbols else []
     value, quantity = None, None
     if registered is not None and registered != "a relation":
@@ -249,20 +267,10 @@ def read_printed(claim: Claim, index: int, text: str, notation: Notation | None)
     elif registered == "a relation":
         if given != "a relation":
             raise ClaimsError(f"{where} must be {registered}, got {given}")
-        if symbols and not _depends_on(parsed, symbols):
+        if symbols and not depends_on(parsed, symbols):
             listed = " or ".join(names)
             raise ClaimsError(
                 f"{where} says nothing about {listed}: its truth does not depend on "
                 f"{'it' if len(names) == 1 else 'them'}"
             )
-    point = claim_point(claim, notation)
-    for divisor in denominators:
-        if _vanishes(divisor, point):
-            shown = _latex(divisor, notation)
-            if point:
-                raise ClaimsError(
-                    f"{where} is undefined at {', '.join(claim.at)}: its divisor {shown} "
-                    "vanishes there"
-                )
-            raise ClaimsError(f"{where} is undefined: its divisor {shown} is identically zero")
     return PrintedFormula(parsed, value, quantity, denominators)

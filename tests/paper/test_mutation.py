@@ -7,7 +7,7 @@ import dataclasses
 import pytest
 
 from kalman.checks.notation import NOTATION
-from kalman.claims.mutation import mutants, mutation_report, rewrites
+from kalman.claims.mutation import mutants, mutation_report, named_rewrites, rewrites
 from kalman.claims.registry import Outcome, Verdict, check, load_registry
 
 REGISTRY = load_registry()
@@ -176,3 +176,27 @@ def test_a_mutated_faxen_coefficient_changes_the_jeffery_claims():
     for claim in claims:
         assert mutated[claim.id] != baseline[claim.id]
     assert mutated["leishmania-rotation-rate"][0] == "refuted"  # no full turn: decided, no crash
+
+
+@pytest.mark.parametrize("claim_id", ["kalman-det-partial", "straight-reference"])
+def test_a_value_is_rewritten_with_its_name_where_the_claim_gives_one(claim_id):
+    """``\\bar{\\vec{z}} = [...]^T`` (a named value) is a rewrite, and accepted; an unnamed
+    value (the partial determinant) gets no such rewrite."""
+    from kalman.claims.report import run_one
+
+    claim = REGISTRY.get(claim_id)
+    named = list(named_rewrites(claim, 0, NOTATION))
+    if not claim.quantities:
+        assert named == []
+        return
+    assert [kind for kind, _ in named] == ["named", "named, sides exchanged"]
+    registered = run_one(claim, claim.printed_latex).outcome.verdict
+    for _, text in named:
+        assert run_one(claim, (text,)).outcome.verdict == registered
+
+
+def test_a_mutant_that_drops_the_quantity_is_refused_and_reported_apart():
+    """``1 = (r^2-1)/(r^2+1)`` says nothing about E: refused, listed off subject, not counted."""
+    report = mutation_report(REGISTRY.get("shape-parameter"), NOTATION)
+    assert "dropped factor: 1 =(r^2-1)/(r^2+1)" in report.off_subject
+    assert report.refused == () and report.killed == report.counted > 0
