@@ -235,7 +235,7 @@ def read_printed(claim: Claim, index: int, text: str, notation: Notation | None)
         else None
     )
     symbols = quantity_symbols(claim, index, notation)
-    names = [notation.token(s) for s in symbols] if symbols else []
+    names = list(claim.quantities[index]) if symbols else []
     value, quantity = None, None
     if registered is not None and registered != "a relation":
         value = parsed
@@ -249,18 +249,22 @@ def read_printed(claim: Claim, index: int, text: str, notation: Notation | None)
             if isinstance(parsed, sp.Eq):
                 named = next((s for s in symbols if s in (parsed.lhs, parsed.rhs)), None)
             if named is None:
-                side = _left_side(text)
+                got = (
+                    f"a relation with left-hand side {_left_side(text)}"
+                    if isinstance(parsed, sp.Eq)
+                    else "a chain of relations"
+                    if isinstance(parsed, sp.And)
+                    else "a relation other than '='"
+                )
                 raise ClaimsError(
                     f"{where} is a value of {names[0]}: give it alone or as '{names[0]} = value', "
-                    f"got a relation with left-hand side {side}"
+                    f"got {got}"
                 )
             quantity = named
             value = parsed.rhs if parsed.lhs == named else parsed.lhs
+            name = names[symbols.index(named)]
             if isinstance(value, sp.Basic) and value.has(named):
-                raise ClaimsError(
-                    f"{where}: the value of {notation.token(named)} must not hold "
-                    f"{notation.token(named)} itself"
-                )
+                raise ClaimsError(f"{where}: the value of {name} must not hold {name} itself")
             given = describe(value)
         if given != registered:
             raise ClaimsError(f"{where} must be {registered}, got {given}")
