@@ -72,20 +72,6 @@ def with_derived(
     return replace(outcome, reason=f"{outcome.reason}; {derived_formula(derived, name, notation)}")
 
 
-def _expr(text: str, name: sp.Basic | None = None) -> sp.Expr:
-    """Parse a printed formula; an equation ``name = value`` gives ``value``.
-
-    Without ``name`` the left-hand side is taken as the name; with it, either
-    side may hold it (``value = name`` reads the same).
-    """
-    parsed = parse_printed(text, NOTATION)
-    if name is not None:
-        parsed = named_first(parsed, name)
-    if isinstance(parsed, sp.Equality):
-        return parsed.rhs
-    return parsed
-
-
 def _decide(
     text: str | sp.Basic,
     name: sp.Symbol,
