@@ -15,7 +15,6 @@ number for.
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -26,11 +25,18 @@ from kalman.checks.experiments.robustness import (
     mirror_symmetry,
     switching_policy,
     trajectory_on_grid,
-    wrap_angle,
 )
-from kalman.checks.policy import Case, digit_tolerances, sweep_outcome
-from kalman.checks.robustness import printed_horizons, printed_initial_state, printed_t_star
+from kalman.checks.policy import Case, approximately, other_reading, sweep_outcome
+from kalman.checks.printed import APPENDIX_E, read
+from kalman.checks.robustness import (
+    AppendixE,
+    appendix_e_setup,
+    heading_offsets,
+    latter_portions,
+    printed_setup,
+)
 from kalman.claims.registry import Claim, Outcome, check
+from kalman.claims.settings import decimal_step, rounding_grid
 from kalman.errors import ClaimsError
 from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
@@ -48,16 +54,21 @@ def _numbers(data: Mapping[str, object], key: str, claim_id: str) -> tuple[float
         raise ClaimsError(f"{claim_id}: [claim.data] {key} is not a list of numbers") from None
 
 
+def _reader(claim: Claim, printed: tuple[str, ...]) -> AppendixE:
+    return appendix_e_setup(read(claim, printed, APPENDIX_E), claim.id)
+
+
 def decide_symmetry_broken(
     system: ControlSystem, data: Mapping[str, object], printed: Sequence[str], claim_id: str = ""
 ) -> Outcome:
     """Mirror error of each shape against the sphere's, and its spread over the shapes."""
-    z0, t_star = printed_initial_state(printed, claim_id), printed_t_star(printed, claim_id)
+    setup = printed_setup(printed, claim_id)
+    z0, t_star = setup.initial_state, setup.t_star
     reference = _numbers(data, "reference_ratio", claim_id)[0]
     shapes = _numbers(data, "shapes", claim_id)
     policy = switching_policy(t_star)
     cases, details = [], {}
-    for text, t_final in printed_horizons(printed, t_star, claim_id).items():
+    for text, t_final in setup.horizon_ends().items():
         errors = {}
         for r in (reference, *shapes):
             run = trajectory_on_grid(system, policy, z0, t_final, shape_parameters(r))
@@ -73,6 +84,7 @@ def decide_symmetry_broken(
                     "broken: mirror error above the sphere's",
                     errors[r],
                     floor,
+                    part="broken",
                 )
             )
         spread = max(errors[r] for r in shapes) - min(errors[r] for r in shapes)
@@ -82,6 +94,7 @@ def decide_symmetry_broken(
                 "to varying degrees: range over r above the sphere's error",
                 spread,
                 floor,
+                part="to varying degrees",
             )
         )
     floors = [c.threshold for c in cases if c.setting.endswith("all r")]
@@ -101,26 +114,28 @@ def decide_symmetry_broken(
     )
 
 
-@check("symmetry_broken_elongated")
+@check("symmetry_broken_elongated", reader=_reader)
 def symmetry_broken_elongated(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """The sphere's mirror symmetry broken to varying degrees for r > 1."""
+    _reader(claim, printed)
     return decide_symmetry_broken(swimmer_in_shear(), claim.data, printed, claim.id)
 
 
-def printed_degrees(printed: Sequence[str], claim_id: str = "") -> tuple[float, tuple[float, ...]]:
-    """A printed ``\\SI{30}{\\degree}`` and the tolerances its digits allow.
+def printed_degrees(
+    printed: Sequence[str], claim_id: str = ""
+) -> tuple[float, tuple[float, float]]:
+    """A printed ``\\SI{30}{\\degree}`` and its tolerances ``(deciding, narrow)``.
 
-    Half a unit in the last digit (``0.5`` for ``30``) and, when that digit is a
-    trailing zero (``30`` may have one significant digit), half a unit in the last
-    nonzero digit (``5``).
+    "Approximately 30 degrees" was rounded to a multiple of 10: the deciding tolerance
+    is half that grid (5 degrees), the narrow one half a unit in the last digit (0.5);
+    see :func:`kalman.checks.policy.approximately`.
     """
-    found = [re.fullmatch(r"\\SI\{([0-9.]+)\}\{\\degree\}", p.replace(" ", "")) for p in printed]
-    found = [m for m in found if m]
-    if len(found) != 1:
+    setup = printed_setup(printed, claim_id)
+    if len(setup.angles) != 1:
         raise ClaimsError(f"{claim_id}: needs one printed angle \\SI{{...}}{{\\degree}}")
-    text = found[0].group(1)
-    value, tolerances = float(text), digit_tolerances(text)
-    return value, tuple(tolerances)
+    value, numeral = setup.angles[0]
+    exact = sp.nsimplify(value)
+    return value, approximately(rounding_grid(exact, numeral), decimal_step(exact, numeral))
 
 
 def _rotation(run, until: float) -> float:
@@ -133,16 +148,29 @@ def _rotation(run, until: float) -> float:
 def decide_initial_rotation(
     system: ControlSystem, data: Mapping[str, object], printed: Sequence[str], claim_id: str = ""
 ) -> Outcome:
-    """The three sub-statements on r = 1.1 and r = 1.7, each under its declared readings."""
-    z0, t_star = printed_initial_state(printed, claim_id), printed_t_star(printed, claim_id)
-    reference, over, under = (
-        _numbers(data, k, claim_id)[0]
-        for k in ("reference_ratio", "overshoot_ratio", "undershoot_ratio")
-    )
-    angle, tolerances = printed_degrees(printed, claim_id)
+    """The three sub-statements on r = 1.1 and r = 1.7, each under its declared readings.
+
+    S3, "in the latter portion of the motion [the swimmer] is oriented approximately
+    30 degrees away from the spherical body", is decided on the sustained reading: the
+    mean ``|heading offset|`` over each reading of the latter portion, because the
+    sentence states how the swimmer is oriented during a portion of the motion and
+    gives it as the cause of the difference in final position, which the heading
+    makes over time.  The peak reading (the largest offset over the same portion) is
+    computed from the same offsets and reported with its verdict.
+    """
+    setup = printed_setup(printed, claim_id)
+    z0, t_star = setup.initial_state, setup.t_star
+    reference = _numbers(data, "reference_ratio", claim_id)[0]
+    if len(setup.shapes) != 2:
+        raise ClaimsError(
+            f"{claim_id}: needs two printed shapes (the overshooting one, then the "
+            f"undershooting one), got {len(setup.shapes)}"
+        )
+    over, under = setup.shapes
+    angle, (tolerance, narrow) = printed_degrees(printed, claim_id)
     policy = switching_policy(t_star)
-    cases, details = [], {}
-    for text, t_final in printed_horizons(printed, t_star, claim_id).items():
+    cases, peaks, narrows, details = [], [], [], {}
+    for text, t_final in setup.horizon_ends().items():
         runs = {
             r: trajectory_on_grid(system, policy, z0, t_final, shape_parameters(r))
             for r in (reference, over, under)
@@ -160,6 +188,7 @@ def decide_initial_rotation(
                     f"S1: r = {over:g} turns more than the sphere, {name}",
                     turned[0],
                     turned[1],
+                    part="S1",
                 )
             )
             details[
@@ -174,7 +203,13 @@ def decide_initial_rotation(
             f"{share[reference]:.4g}",
         ]
         cases.append(
-            Case(text, f"S2: r = {under:g} enters y > 0 in the first half", share[under], 0.0)
+            Case(
+                text,
+                f"S2: r = {under:g} enters y > 0 in the first half",
+                share[under],
+                0.0,
+                part="S2 enters",
+            )
         )
         cases.append(
             Case(
@@ -183,48 +218,81 @@ def decide_initial_rotation(
                 share[under],
                 share[reference],
                 "<",
+                part="S2 briefly",
             )
         )
-        offset = np.degrees(
-            np.abs(wrap_angle(runs[under].component("theta") - runs[reference].component("theta")))
-        )
-        latter = {
-            "the last u = +1 arc": runs[reference].t >= t_star + 2 * math.pi,
-            "the second half": runs[reference].t >= t_final / 2,
-        }
-        values = {f"mean over {k}": float(np.mean(offset[m])) for k, m in latter.items() if m.any()}
-        values["at the end, t = T"] = float(offset[-1])
-        for name, mean in values.items():
-            details[f"{text}: |heading offset| r = {under:g} vs {reference:g}, {name} (deg)"] = (
-                f"{mean:.4g}"
-            )
-            for tol in tolerances:
-                cases.append(
-                    Case(
-                        text,
-                        f"S3: offset {name}, |offset - {angle:g} deg| < {tol:g} deg",
-                        abs(mean - angle),
-                        tol,
-                        "<",
-                    )
+        t, offset = heading_offsets(system, setup, t_final, reference, under)
+        for name, mask in latter_portions(t, t_star, t_final).items():
+            if not mask.any():
+                continue
+            mean, peak = float(np.mean(offset[mask])), float(np.max(offset[mask]))
+            details[
+                f"{text}: |heading offset| r = {under:g} vs {reference:g} over {name}, "
+                "mean and max (deg)"
+            ] = [f"{mean:.4g}", f"{peak:.4g}"]
+            cases.append(
+                Case(
+                    text,
+                    f"S3: mean |offset| over {name}, |mean - {angle:g} deg| < {tolerance:g} deg",
+                    abs(mean - angle),
+                    tolerance,
+                    "<",
+                    part="S3",
                 )
-    measured = [float(v) for k, v in details.items() if "|heading offset|" in k]
+            )
+            peaks.append(
+                Case(
+                    text,
+                    f"S3 peak: max |offset| over {name}, |max - {angle:g} deg| < {tolerance:g} deg",
+                    abs(peak - angle),
+                    tolerance,
+                    "<",
+                    part="S3",
+                )
+            )
+            narrows.append(
+                Case(
+                    text,
+                    f"S3: mean |offset| over {name}, |mean - {angle:g} deg| < {narrow:g} deg",
+                    abs(mean - angle),
+                    narrow,
+                    "<",
+                    part="S3",
+                )
+            )
+        details[f"{text}: |heading offset| r = {under:g} vs {reference:g} at t = T (deg)"] = (
+            f"{offset[-1]:.4g}"
+        )
+    details["S3, other reading (the peak offset over the latter portion)"] = other_reading(
+        "peak", peaks
+    )
+    details["S3, narrow tolerance (half a unit in the last printed digit)"] = other_reading(
+        "narrow", narrows
+    )
+    mean_values = [
+        float(v[0]) for k, v in details.items() if "|heading offset|" in k and "mean and max" in k
+    ]
+    peak_values = [
+        float(v[1]) for k, v in details.items() if "|heading offset|" in k and "mean and max" in k
+    ]
     conclusion = (
-        f"the printed offset is {angle:g} deg; the computed |heading offset| of r = {under:g} from "
-        f"the sphere is {min(measured):.3g} to {max(measured):.3g} deg over the readings of "
-        "'latter portion' and the horizons"
+        f"the printed offset is {angle:g} deg (rounded to a multiple of {2 * tolerance:g}: "
+        f"+-{tolerance:g} deg); the computed |heading offset| of r = {under:g} from the sphere "
+        f"averages {min(mean_values):.3g} to {max(mean_values):.3g} deg over the readings of "
+        f"'latter portion' and the horizons, and peaks at {max(peak_values):.3g} deg"
     )
     return sweep_outcome(
         cases,
         conclusion=conclusion,
         method="simulate (DOP853) the three shapes under the Appendix E policy; heading turned in each "
-        "reading of 'initial', time share with y > 0, |heading offset| (mean, or at t = T) in each reading of "
-        "'latter portion'",
+        "reading of 'initial', time share with y > 0, mean |heading offset| in each reading of "
+        "'latter portion' (sustained reading; the peak reading is reported beside it)",
         details=details,
     )
 
 
-@check("overshoot_initial_rotation")
+@check("overshoot_initial_rotation", reader=_reader)
 def overshoot_initial_rotation(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """Initial rotation of r = 1.1, brief y > 0 and 30 degree offset of r = 1.7."""
+    _reader(claim, printed)
     return decide_initial_rotation(swimmer_in_shear(), claim.data, printed, claim.id)

@@ -15,6 +15,10 @@ into a verdict:
   the case closest to holding;
 - ``evidence``: some cases hold and some fail; the reason names which.
 
+A claim that asserts several things at once (an overshoot *and* an undershoot)
+has *parts*: the readings of one part are alternatives, the parts a conjunction,
+so a part that fails at every setting refutes the claim.
+
 A threshold comes from the paper's own numbers where it prints one, otherwise
 from a scale-free comparison (one panel against the other, a noise floor); the
 margin of every case is reported.
@@ -29,7 +33,15 @@ from typing import Literal
 from kalman.claims.registry import Outcome, Verdict, Witness
 from kalman.errors import ClaimsError
 
-__all__ = ["Case", "SweepDecision", "decide_sweep", "digit_tolerances", "sweep_outcome"]
+__all__ = [
+    "Case",
+    "SweepDecision",
+    "approximately",
+    "decide_sweep",
+    "digit_tolerances",
+    "other_reading",
+    "sweep_outcome",
+]
 
 #: significant digits of the numbers in a sweep table
 DIGITS = 4
@@ -64,6 +76,26 @@ def digit_tolerances(text: str) -> tuple[float, ...]:
     return (0.5,)
 
 
+def approximately(grid: float | None, step: float | None) -> tuple[float, float]:
+    """The tolerances of a number printed as "approximately": ``(deciding, narrow)``.
+
+    The deciding one is half the grid the number was rounded to
+    (:func:`kalman.claims.settings.rounding_grid`: "approximately 65 %" was rounded to
+    5 %, so +-2.5 %; "30 degrees" to 10, so +-5); the narrow one half a unit in its
+    last printed digit (+-0.5), reported beside it.  A number printed exactly (no
+    finite decimal form) has neither, and is refused.
+    """
+    if grid is None or step is None:
+        raise ClaimsError("approximately: the number has no printed digits to give a tolerance")
+    return 0.5 * grid, 0.5 * step
+
+
+def other_reading(name: str, cases: Sequence[Case]) -> str:
+    """The verdict and one-line reason of a reading reported beside the deciding one."""
+    decision = decide_sweep(cases)
+    return f"{name}: {decision.verdict.value} ({decision.reason})"
+
+
 @dataclass(frozen=True)
 class Case:
     """One reading of a claim evaluated at one declared setting.
@@ -80,6 +112,11 @@ class Case:
         The value the reading compares it with.
     sense : {">", "<"}
         ``">"``: holds if ``value > threshold``; ``"<"``: holds if ``value < threshold``.
+    part : str
+        The part of the statement the case tests, where a claim asserts several things
+        at once (``"overshoot"`` and ``"undershoot"``); the readings of one part are
+        alternatives, the parts a conjunction (:func:`decide_sweep`).  Empty: the claim
+        is one statement.
     """
 
     setting: str
@@ -87,6 +124,7 @@ class Case:
     value: float
     threshold: float
     sense: Literal[">", "<"] = ">"
+    part: str = ""
 
     def __post_init__(self) -> None:
         if self.sense not in (">", "<"):
@@ -154,15 +192,10 @@ def _describe(cases: Sequence[Case]) -> str:
     return "; ".join(parts)
 
 
-def decide_sweep(cases: Sequence[Case]) -> SweepDecision:
-    """The verdict of ``docs/claims.md`` for a table of cases (all hold, none hold, or some)."""
-    if not cases:
-        raise ClaimsError("decide_sweep: needs at least one case")
-    held = tuple(c for c in cases if c.holds)
-    failed = tuple(c for c in cases if not c.holds)
-    table = ("setting | reading | value vs threshold | margin | outcome",) + tuple(
-        c.row() for c in cases
-    )
+def _decide_one(cases: Sequence[Case]) -> tuple[Verdict, str, Witness | None]:
+    """The verdict of one statement over its readings and settings."""
+    held = [c for c in cases if c.holds]
+    failed = [c for c in cases if not c.holds]
     settings, readings = _names(cases, "setting"), _names(cases, "reading")
     size = f"{len(readings)} reading(s) x {len(settings)} setting(s)"
     witness = None
@@ -189,6 +222,44 @@ def decide_sweep(cases: Sequence[Case]) -> SweepDecision:
     else:
         verdict = Verdict.EVIDENCE
         reason = f"holds in {len(held)} of {len(cases)} cases ({size}); {_describe(cases)}"
+    return verdict, reason, witness
+
+
+def decide_sweep(cases: Sequence[Case]) -> SweepDecision:
+    """The verdict of ``docs/claims.md`` for a table of cases (all hold, none hold, or some).
+
+    Where the cases test several parts of a statement (:attr:`Case.part`), each part
+    is decided on its own and the statement is their conjunction: ``refuted`` if a part
+    fails at every setting under every reading (that part's closest case is the
+    witness), ``confirmed`` if every part is, ``evidence`` otherwise.
+    """
+    if not cases:
+        raise ClaimsError("decide_sweep: needs at least one case")
+    held = tuple(c for c in cases if c.holds)
+    failed = tuple(c for c in cases if not c.holds)
+    table = ("setting | reading | value vs threshold | margin | outcome",) + tuple(
+        c.row() for c in cases
+    )
+    parts = _names(cases, "part")
+    if len(parts) == 1:
+        verdict, reason, witness = _decide_one(cases)
+        return SweepDecision(verdict, reason, table, witness, held, failed)
+    decided = {p: _decide_one([c for c in cases if c.part == p]) for p in parts}
+    refuted = [p for p in parts if decided[p][0] == Verdict.REFUTED]
+    if refuted:
+        first = refuted[0]
+        verdict, witness = Verdict.REFUTED, decided[first][2]
+        others = [p for p in parts if p != first]
+        reason = (
+            f"part '{first}' {decided[first][1]}; the statement asserts it together with "
+            + ", ".join(f"'{p}' ({decided[p][0].value})" for p in others)
+        )
+    elif all(decided[p][0] == Verdict.CONFIRMED for p in parts):
+        verdict, witness = Verdict.CONFIRMED, None
+        reason = f"every part ({len(parts)}) " + "; ".join(f"'{p}' {decided[p][1]}" for p in parts)
+    else:
+        verdict, witness = Verdict.EVIDENCE, None
+        reason = "; ".join(f"part '{p}' ({decided[p][0].value}): {decided[p][1]}" for p in parts)
     return SweepDecision(verdict, reason, table, witness, held, failed)
 
 

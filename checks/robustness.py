@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import sympy as sp
@@ -44,9 +44,10 @@ from kalman.checks.experiments.robustness import (
     wrap_angle,
 )
 from kalman.checks.policy import Case, sweep_outcome
+from kalman.checks.printed import APPENDIX_E, read, read_given
 from kalman.claims.registry import Claim, Outcome, check
+from kalman.claims.settings import PrintedSettings
 from kalman.errors import ClaimsError
-from kalman.simulation.controls import PiecewiseConstant
 from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.faxen import E as E_symbol
 from kalman.systems.faxen import r as r_symbol
@@ -56,17 +57,17 @@ from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 
 __all__ = [
+    "AppendixE",
+    "appendix_e_setup",
     "decide_closed_orbit",
     "decide_clouds",
     "decide_overshoot_undershoot",
     "decide_response_times",
-    "printed_horizons",
-    "printed_initial_state",
-    "printed_interval_end",
-    "printed_t_star",
+    "heading_offsets",
+    "latter_portions",
+    "printed_setup",
+    "rounding_floor",
 ]
-
-_NUMBER = r"[-+]?\d+(?:\.\d+)?"
 
 
 def _fmt(value: float) -> str:
@@ -95,40 +96,106 @@ def _values(data: Mapping[str, object], key: str, claim_id: str = "") -> tuple[f
     return tuple(_value({key: p}, key, claim_id) for p in parts)
 
 
-def _printed(printed: Sequence[str], needle: str, claim_id: str) -> str:
-    matches = [p for p in printed if needle in p]
-    if len(matches) != 1:
-        raise ClaimsError(f"{claim_id}: needs one printed formula containing {needle!r}")
-    return matches[0]
+def _at_t_star(expr: sp.Expr, t_star: float) -> float:
+    """A printed horizon end with ``t^{\\star}`` (the symbol named ``t_star``) at ``t_star``."""
+    return float(expr.subs({s: t_star for s in expr.free_symbols if s.name == "t_star"}))
 
 
-def printed_initial_state(printed: Sequence[str], claim_id: str = "") -> tuple[float, ...]:
-    """``(x(0), y(0), theta(0))`` read from the printed ``(x(0),y(0),\\theta(0)) = (...)``."""
-    text = _printed(printed, r"(x(0),y(0),\theta(0))", claim_id)
-    numbers = re.findall(_NUMBER, text.split("=", 1)[1])
-    if len(numbers) != 3:
-        raise ClaimsError(f"{claim_id}: the printed initial state needs three numbers")
-    return tuple(float(n) for n in numbers)
+@dataclass(frozen=True)
+class AppendixE:
+    """The printed set-up of Appendix E and Section 4.2, read from the claim's formulas.
+
+    Attributes
+    ----------
+    initial_state : (float, float, float)
+        ``(x(0), y(0), theta(0))``.
+    t_star : float
+    horizons : tuple of str
+        The printed horizons ``t\\in[0, T]``, in order (their texts name the settings).
+    ends : tuple of sympy expressions
+        Their right ends, exact, in ``t_star``.
+    roundings : (float, float, float, float)
+        Half a unit in the last printed digit of ``t*``, ``x(0)``, ``y(0)``, ``theta(0)``
+        (0 for a number printed exactly, such as ``\\pi/4``).
+    shapes : tuple of float
+        The printed aspect ratios ``r = ...``, in order.
+    angles : tuple of (float, str)
+        The printed angles ``\\SI{...}{\\degree}`` (value, numeral), in order.
+    """
+
+    initial_state: tuple[float, float, float]
+    t_star: float
+    horizons: tuple[str, ...]
+    ends: tuple[sp.Expr, ...]
+    roundings: tuple[float, float, float, float]
+    shapes: tuple[float, ...] = ()
+    angles: tuple[tuple[float, str | None], ...] = ()
+
+    def horizon(self, text: str, t_star: float | None = None) -> float:
+        """The end ``T`` of the printed horizon ``text``, at ``t_star`` (default: the printed one)."""
+        end = self.ends[self.horizons.index(text)]
+        return _at_t_star(end, self.t_star if t_star is None else t_star)
+
+    def horizon_ends(self) -> dict[str, float]:
+        """Every printed horizon's end ``T``, by its text."""
+        return {text: self.horizon(text) for text in self.horizons}
 
 
-def printed_t_star(printed: Sequence[str], claim_id: str = "") -> float:
-    """``t*`` read from the printed ``t^{\\star}=...``."""
-    text = _printed(printed, r"t^{\star}=", claim_id)
-    return float(re.findall(_NUMBER, text.split("=", 1)[1])[0])
+def _half(step: float | None) -> float:
+    return 0.0 if step is None else 0.5 * step
 
 
-def printed_interval_end(text: str, t_star: float) -> float:
-    """The right end of a printed ``t\\in[0, ...]``, with ``\\pi`` and ``t^{\\star}`` evaluated."""
-    found = re.fullmatch(r"t\\in\[0,(.+)\]", text.replace(" ", ""))
-    if found is None:
-        raise ClaimsError(f"interval: cannot read {text!r}")
-    body = found.group(1).replace(r"\pi", "*pi").replace(r"t^{\star}", "*t_star")
-    body = re.sub(r"(^|[+\-(])\*", r"\1", body)
-    try:
-        value = sp.sympify(body).subs(sp.Symbol("t_star"), sp.Float(t_star))
-        return float(value)
-    except (sp.SympifyError, TypeError, ValueError):
-        raise ClaimsError(f"interval: cannot evaluate {text!r}") from None
+def appendix_e_setup(settings: PrintedSettings, claim_id: str = "") -> AppendixE:
+    """The set-up a claim of Section 4.2 prints (its initial state, t*, horizons, shapes, angles).
+
+    Raises
+    ------
+    ClaimsError
+        If the initial state, ``t*`` or a horizon is missing or printed twice, a
+        horizon does not start at 0 or does not end after it, or a shape is not positive.
+    """
+    for key in ("initial state", "t*"):
+        if len(settings.all(key)) != 1:
+            raise ClaimsError(f"{claim_id}: needs one printed {key}, got {len(settings.all(key))}")
+    horizons = settings.all("horizon")
+    if not horizons:
+        raise ClaimsError(f"{claim_id}: needs a printed time interval t\\in[0, ...]")
+    state, t_star = settings["initial state"], settings["t*"]
+    t_value = float(t_star.value)
+    ends = []
+    for h in horizons:
+        start, end = h.value
+        if start != 0:
+            raise ClaimsError(
+                f"{claim_id}: the horizon {h.text} must start at t = 0, where the printed "
+                "initial state is given"
+            )
+        if not _at_t_star(sp.sympify(end), t_value) > 0:
+            raise ClaimsError(f"{claim_id}: the horizon {h.text} must end after t = 0")
+        ends.append(sp.sympify(end))
+    shapes = tuple(float(s.value) for s in settings.all("shape"))
+    if any(r <= 0 for r in shapes):
+        raise ClaimsError(f"{claim_id}: an aspect ratio must be positive, got {shapes}")
+    if t_value + math.pi <= 0:
+        raise ClaimsError(f"{claim_id}: the first switch t* + pi must be after t = 0")
+    angles = tuple(
+        (float(a.value), a.numerals[0] if a.numerals else None)
+        for a in settings.all("heading offset")
+    )
+    return AppendixE(
+        initial_state=state.floats(),
+        t_star=t_value,
+        horizons=tuple(h.text for h in horizons),
+        ends=tuple(ends),
+        roundings=(_half(t_star.steps()[0]),) + tuple(_half(s) for s in state.steps()),
+        shapes=shapes,
+        angles=angles,
+    )
+
+
+def printed_setup(printed: Sequence[str], claim_id: str = "") -> AppendixE:
+    """:func:`appendix_e_setup` of formulas given in any order and number (each read by its form)."""
+    return appendix_e_setup(read_given(claim_id, printed, APPENDIX_E), claim_id)
 
 
 def _paper_model() -> ControlSystem:
@@ -140,33 +207,28 @@ def _paper_model() -> ControlSystem:
 # ---------------------------------------------------------------------------
 
 
-def printed_horizons(printed: Sequence[str], t_star: float, claim_id: str) -> dict[str, float]:
-    """The printed horizons ``t\\in[0, ...]`` (the declared range of ``T``), by their text."""
-    texts = [p for p in printed if p.replace(" ", "").startswith(r"t\in[0,")]
-    if not texts:
-        raise ClaimsError(f"{claim_id}: needs a printed time interval t\\in[0, ...]")
-    return {t: printed_interval_end(t, t_star) for t in texts}
-
-
 def rounding_floor(
     system: ControlSystem,
-    z0: Sequence[float],
-    t_star: float,
+    setup: AppendixE,
     interval: str,
-    rounding: float,
     parameters: Mapping[str, float],
 ) -> float:
-    """How far the endpoint moves when ``t*`` or one entry of ``z0`` moves by ``+-rounding``.
+    """How far the endpoint moves when ``t*`` or one entry of ``z0`` moves by its printed rounding.
 
-    The printed digits leave the endpoint this uncertain (planar distance, largest
-    over the eight perturbations, the horizon re-evaluated with the perturbed ``t*``);
-    it is the scale of 'approximately closed' and of a miss that matters.
+    Each of ``t*``, ``x(0)``, ``y(0)``, ``theta(0)`` moves by ``+-`` half a unit in its
+    last printed digit (:attr:`AppendixE.roundings`; an exactly printed number does not
+    move); the printed digits leave the endpoint this uncertain (planar distance,
+    largest over the perturbations, the horizon re-evaluated with the perturbed
+    ``t*``).  It is the scale of 'approximately closed' and of a miss that matters.
     """
+    z0, t_star = setup.initial_state, setup.t_star
     base = trajectory_on_grid(
-        system, switching_policy(t_star), z0, printed_interval_end(interval, t_star), parameters, 2
+        system, switching_policy(t_star), z0, setup.horizon(interval), parameters, 2
     )
-    shifts = []
-    for k in range(4):
+    shifts = [0.0]
+    for k, rounding in enumerate(setup.roundings):
+        if rounding == 0:
+            continue
         for sign in (-1.0, 1.0):
             ts, start = t_star, list(z0)
             if k == 0:
@@ -174,33 +236,34 @@ def rounding_floor(
             else:
                 start[k - 1] += sign * rounding
             run = trajectory_on_grid(
-                system,
-                switching_policy(ts),
-                start,
-                printed_interval_end(interval, ts),
-                parameters,
-                2,
+                system, switching_policy(ts), start, setup.horizon(interval, ts), parameters, 2
             )
             shifts.append(float(np.hypot(*(run.z[-1, :2] - base.z[-1, :2]))))
     return max(shifts)
 
 
+def _one_shape(setup: AppendixE, claim_id: str) -> float:
+    if len(setup.shapes) != 1:
+        raise ClaimsError(f"{claim_id}: needs one printed shape r = ..., got {len(setup.shapes)}")
+    return setup.shapes[0]
+
+
 def decide_closed_orbit(
     system: ControlSystem, data: Mapping[str, object], printed: Sequence[str], claim_id: str = ""
 ) -> Outcome:
-    """Closure and mirror symmetry of the sphere over both printed horizons, against the rounding floor."""
-    z0 = printed_initial_state(printed, claim_id)
-    t_star = printed_t_star(printed, claim_id)
-    r = _value(data, "aspect_ratio", claim_id)
-    rounding = _value(data, "printed_rounding", claim_id)
+    """Closure and mirror symmetry of the printed shape over the printed horizons, against the rounding floor."""
+    setup = printed_setup(printed, claim_id)
+    z0, t_star = setup.initial_state, setup.t_star
+    r = _one_shape(setup, claim_id)
     policy = switching_policy(t_star)
     parameters = shape_parameters(r)
     details: dict[str, object] = {"initial state": [_fmt(v) for v in z0], "t_star": _fmt(t_star)}
+    details["printed rounding of t*, x(0), y(0), theta(0)"] = [_fmt(v) for v in setup.roundings]
     cases = []
-    for text, t_final in printed_horizons(printed, t_star, claim_id).items():
+    for text, t_final in setup.horizon_ends().items():
         run = trajectory_on_grid(system, policy, z0, t_final, parameters)
         c, m = closure(run), mirror_symmetry(run)
-        floor = rounding_floor(system, z0, t_star, text, rounding, parameters)
+        floor = rounding_floor(system, setup, text, parameters)
         cases.append(
             Case(
                 text,
@@ -208,6 +271,7 @@ def decide_closed_orbit(
                 c.planar,
                 floor,
                 "<",
+                part="closed",
             )
         )
         cases.append(
@@ -217,6 +281,7 @@ def decide_closed_orbit(
                 m.planar,
                 floor,
                 "<",
+                part="mirror symmetric",
             )
         )
         details[f"{text}: T"] = _fmt(t_final)
@@ -240,23 +305,34 @@ def decide_closed_orbit(
             else "the orbit closes over no printed horizon"
         ]
         + [
-            f"over {c.setting} the ends are {_fmt(c.value)} apart, {_fmt(c.value / c.threshold)} times the rounding floor"
+            f"over {c.setting} the ends are {_fmt(c.value)} apart, "
+            + (
+                f"{_fmt(c.value / c.threshold)} times the rounding floor"
+                if c.threshold > 0
+                else "and the printed numbers are exact (no rounding floor)"
+            )
             for c in open_
         ]
     )
     return sweep_outcome(
         cases,
-        "simulate (DOP853, rtol = atol = 1e-12) on a time-symmetric grid; closure and the mirror "
-        "map (x, y, theta)(t) -> (x(0) + x(T) - x, y, -theta)(T - t), each against the endpoint "
-        "shift that half a unit in the last printed digit of t* and z(0) causes",
+        f"simulate (DOP853, rtol = atol = 1e-12) r = {_fmt(r)} on a time-symmetric grid; closure "
+        "and the mirror map (x, y, theta)(t) -> (x(0) + x(T) - x, y, -theta)(T - t), each against "
+        "the endpoint shift that half a unit in the last printed digit of t* and z(0) causes",
         details=details,
         conclusion=conclusion,
     )
 
 
-@check("nonmonotone_closed_orbit")
+def _appendix_e_reader(claim: Claim, printed: tuple[str, ...]) -> AppendixE:
+    """The reader of the Section 4.2 claims: their settings at the registered positions."""
+    return appendix_e_setup(read(claim, printed, APPENDIX_E), claim.id)
+
+
+@check("nonmonotone_closed_orbit", reader=_appendix_e_reader)
 def nonmonotone_closed_orbit(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """The sphere's trajectory under the Appendix E policy closes and is mirror symmetric."""
+    _appendix_e_reader(claim, printed)
     return decide_closed_orbit(_paper_model(), claim.data, printed, claim.id)
 
 
@@ -279,30 +355,59 @@ def _jeffery_slope(system: ControlSystem) -> tuple[sp.Expr, bool]:
     return slope, bool(positive)
 
 
+def heading_offsets(
+    system: ControlSystem,
+    setup: AppendixE,
+    t_final: float,
+    reference_r: float,
+    other_r: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Sample times and ``|theta_other - theta_reference|`` in degrees (wrapped to ``[0, 180]``)."""
+    policy = switching_policy(setup.t_star)
+    z0 = setup.initial_state
+    base = trajectory_on_grid(system, policy, z0, t_final, shape_parameters(reference_r))
+    other = trajectory_on_grid(system, policy, z0, t_final, shape_parameters(other_r))
+    offset = np.degrees(np.abs(wrap_angle(other.component("theta") - base.component("theta"))))
+    return base.t, offset
+
+
+def latter_portions(t: np.ndarray, t_star: float, t_final: float) -> dict[str, np.ndarray]:
+    """The readings of 'the latter portion of the motion', as masks of the sample times."""
+    return {
+        "the last u = +1 arc": t >= t_star + 2 * math.pi,
+        "the second half": t >= t_final / 2,
+    }
+
+
 def _orientation_details(
     system: ControlSystem,
-    policy: PiecewiseConstant,
-    z0: Sequence[float],
+    setup: AppendixE,
     t_final: float,
-    t_star: float,
     reference_r: float,
     other_r: float,
     details: dict[str, object],
 ) -> None:
-    """The paper's two side remarks on ``r = 1.7``: heading offset late on, ``y > 0`` early on."""
-    base = trajectory_on_grid(system, policy, z0, t_final, shape_parameters(reference_r))
-    other = trajectory_on_grid(system, policy, z0, t_final, shape_parameters(other_r))
-    offset = np.degrees(wrap_angle(other.component("theta") - base.component("theta")))
-    late = base.t >= t_star + 2 * math.pi
-    early = base.t <= t_final / 2
+    """The paper's two side remarks on ``r = 1.7``: heading offset late on, ``y > 0`` early on.
+
+    The offset is the same quantity ``overshoot-initial-rotation`` decides on
+    (:func:`heading_offsets`, :func:`latter_portions`).
+    """
+    t, offset = heading_offsets(system, setup, t_final, reference_r, other_r)
     tag = f"r = {_fmt(other_r)} vs r = {_fmt(reference_r)}"
-    details[f"{tag}: heading offset over the last +1 phase, mean and max (deg)"] = [
-        _fmt(np.mean(offset[late])),
-        _fmt(np.max(np.abs(offset[late]))),
+    for name, mask in latter_portions(t, setup.t_star, t_final).items():
+        if mask.any():
+            details[f"{tag}: |heading offset| over {name}, mean and max (deg)"] = [
+                _fmt(np.mean(offset[mask])),
+                _fmt(np.max(offset[mask])),
+            ]
+    policy = switching_policy(setup.t_star)
+    early = t <= t_final / 2
+    ys = [
+        trajectory_on_grid(system, policy, setup.initial_state, t_final, shape_parameters(q))
+        for q in (other_r, reference_r)
     ]
     details[f"{tag}: fraction of the first half with y > 0"] = [
-        _fmt(np.mean(other.component("y")[early] > 0)),
-        _fmt(np.mean(base.component("y")[early] > 0)),
+        _fmt(np.mean(run.component("y")[early] > 0)) for run in ys
     ]
 
 
@@ -310,13 +415,14 @@ def decide_overshoot_undershoot(
     system: ControlSystem, data: Mapping[str, object], printed: Sequence[str], claim_id: str = ""
 ) -> Outcome:
     """Signed along-path miss against the sphere's path at the two printed shapes, and the sweep."""
-    z0 = printed_initial_state(printed, claim_id)
-    t_star = printed_t_star(printed, claim_id)
-    over, under = (
-        _value(data, "overshoot_ratio", claim_id),
-        _value(data, "undershoot_ratio", claim_id),
-    )
-    rounding = _value(data, "printed_rounding", claim_id)
+    setup = printed_setup(printed, claim_id)
+    z0, t_star = setup.initial_state, setup.t_star
+    if len(setup.shapes) != 2:
+        raise ClaimsError(
+            f"{claim_id}: needs two printed shapes (the overshooting one, then the "
+            f"undershooting one), got {len(setup.shapes)}"
+        )
+    over, under = setup.shapes
     window = _value(data, "window", claim_id)
     lo, hi, count = _values(data, "sweep", claim_id)
     reference_r = _value(data, "reference_ratio", claim_id)
@@ -325,7 +431,7 @@ def decide_overshoot_undershoot(
     ratios = np.unique(np.round(grid, 12))
     details: dict[str, object] = {}
     cases = []
-    for text, t_final in printed_horizons(printed, t_star, claim_id).items():
+    for text, t_final in setup.horizon_ends().items():
         reference = extended_reference(
             system, policy, z0, t_final, window, shape_parameters(reference_r)
         )
@@ -335,7 +441,7 @@ def decide_overshoot_undershoot(
         at = {
             float(q): value[int(np.argmin(np.abs(ratios - q)))] for q in (reference_r, over, under)
         }
-        floor = rounding_floor(system, z0, t_star, text, rounding, shape_parameters(reference_r))
+        floor = rounding_floor(system, setup, text, shape_parameters(reference_r))
         details[f"{text}: r"] = [_fmt(q) for q in ratios]
         details[f"{text}: signed miss"] = [_fmt(v) for v in value]
         details[f"{text}: reference path length"] = _fmt(misses[0].reference_length)
@@ -345,7 +451,13 @@ def decide_overshoot_undershoot(
             np.sum(signs[1:] != signs[:-1])
         )
         cases.append(
-            Case(text, f"overshoot at r = {_fmt(over)}: miss above the floor", at[over], floor)
+            Case(
+                text,
+                f"overshoot at r = {_fmt(over)}: miss above the floor",
+                at[over],
+                floor,
+                part="overshoot",
+            )
         )
         cases.append(
             Case(
@@ -354,10 +466,11 @@ def decide_overshoot_undershoot(
                 at[under],
                 -floor,
                 "<",
+                part="undershoot",
             )
         )
         if "t^{\\star}" in text:
-            _orientation_details(system, policy, z0, t_final, t_star, reference_r, under, details)
+            _orientation_details(system, setup, t_final, reference_r, under, details)
     slope, positive = _jeffery_slope(system)
     details["Jeffery period T(r)"] = sp.sstr(_jeffery_period(system))
     details["dT/dr"] = sp.sstr(slope)
@@ -381,9 +494,10 @@ def decide_overshoot_undershoot(
     )
 
 
-@check("nonmonotone_overshoot_undershoot")
+@check("nonmonotone_overshoot_undershoot", reader=_appendix_e_reader)
 def nonmonotone_overshoot_undershoot(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """Overshoot at r = 1.1 and undershoot at r = 1.7 of the sphere's endpoint."""
+    _appendix_e_reader(claim, printed)
     return decide_overshoot_undershoot(_paper_model(), claim.data, printed, claim.id)
 
 

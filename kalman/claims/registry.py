@@ -42,6 +42,7 @@ __all__ = [
     "compare_identity",
     "find_witness",
     "load_registry",
+    "read_printed",
 ]
 
 #: significant digits of every witness value
@@ -157,12 +158,26 @@ class Outcome:
 
 
 CheckFunction = Callable[[Claim, tuple[str, ...]], Outcome]
+#: reads a claim's printed formulas before any work, raising a one-line error if it cannot
+PrintedReader = Callable[[Claim, tuple[str, ...]], object]
 
 _CHECKS: dict[str, CheckFunction] = {}
+_READERS: dict[str, PrintedReader] = {}
 
 
-def check(name: str) -> Callable[[CheckFunction], CheckFunction]:
-    """Register ``function(claim, printed_latex) -> Outcome`` under ``name``."""
+def check(
+    name: str, *, reader: PrintedReader | None = None
+) -> Callable[[CheckFunction], CheckFunction]:
+    """Register ``function(claim, printed_latex) -> Outcome`` under ``name``.
+
+    ``reader(claim, printed_latex)``, if given, reads the printed formulas the way
+    the check will (its settings, their form) and raises a
+    :class:`~kalman.errors.ClaimsError` for formulas the check cannot use;
+    :func:`read_printed` runs it, so that ``kalman check --printed`` refuses them
+    in one line before any work.
+    """
+    if reader is not None:
+        _READERS[name] = reader
 
     def register(function: CheckFunction) -> CheckFunction:
         if name in _CHECKS and _CHECKS[name] is not function:
@@ -176,6 +191,19 @@ def check(name: str) -> Callable[[CheckFunction], CheckFunction]:
         return function
 
     return register
+
+
+def read_printed(claim: Claim, printed: tuple[str, ...]) -> None:
+    """Run the reader registered with ``claim``'s check on ``printed`` (nothing without one).
+
+    Raises
+    ------
+    ClaimsError
+        The reader's one-line reason why the check cannot use ``printed``.
+    """
+    reader = _READERS.get(claim.check)
+    if reader is not None:
+        reader(claim, tuple(printed))
 
 
 def registered_check(name: str) -> CheckFunction:

@@ -43,7 +43,8 @@ def _check_printed(
     claim: Claim, texts: Sequence[str], notation: Notation | None
 ) -> tuple[str, ...]:
     """``--printed`` formulas that have the number and kinds of the claim's registered ones."""
-    from kalman.errors import LatexParseError
+    from kalman.claims.registry import read_printed
+    from kalman.errors import ClaimsError, LatexParseError
     from kalman.latex.parser import parse_printed
 
     expected = claim.printed_latex
@@ -64,7 +65,12 @@ def _check_printed(
             raise UsageError(
                 f"--printed: formula {k} of claim {claim.id} must be {wanted}, got {given}"
             )
-    return tuple(" ".join(t.split()) for t in texts)
+    normalised = tuple(" ".join(t.split()) for t in texts)
+    try:
+        read_printed(claim, normalised)  # the check's own reading: its settings and their form
+    except ClaimsError as exc:
+        raise UsageError(f"--printed: {str(exc).splitlines()[0]}") from None
+    return normalised
 
 
 def run(args: argparse.Namespace) -> int:

@@ -65,7 +65,8 @@ Conventions of the parser
 * ``[a, b, c]`` is a row matrix and ``[a, b, c]^T`` a column; ``^T``,
   ``^\top`` and ``^\intercal`` transpose a matrix; ``\begin{matrix}``,
   ``pmatrix``, ``bmatrix`` and ``array`` give matrices.
-* Decimal numbers are read as exact rationals (``0.5`` is ``1/2``).
+* Decimal numbers are read as exact rationals (``0.5`` is ``1/2``); ``\%`` is the
+  factor ``1/100`` (``65\%`` is ``13/20``).
 * ``=``, ``\neq``, ``<``, ``>``, ``\leq``, ``\geq`` (and ``\le``,
   ``\leqslant``...) and ``\approx`` give an unevaluated relation; a chain
   ``a = 0 = b`` is the conjunction of its links, ``t \in [a, b]`` a

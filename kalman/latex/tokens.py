@@ -45,7 +45,7 @@ _TOKEN_RE = re.compile(
     |(?P<lbrace>\\\{|\\lbrace(?![A-Za-z]))
     |(?P<rbrace>\\\}|\\rbrace(?![A-Za-z]))
     |(?P<vert>\\[lr]?vert(?![A-Za-z]))
-    |(?P<cmd>\\[A-Za-z]+)
+    |(?P<cmd>\\[A-Za-z]+|\\%)
     |(?P<num>\d+(?:\.\d+)?)
     |(?P<letter>[A-Za-z])
     |(?P<op>[-+*/=<>()\[\]{}^_,&.;|'!:])
@@ -81,7 +81,8 @@ RELATIONS: Mapping[str, type] = MappingProxyType(
         r"\geq": sp.Ge, r"\ge": sp.Ge, r"\geqslant": sp.Ge,
     }
 )  # fmt: skip
-CONSTANTS: Mapping[str, sp.Expr] = MappingProxyType({r"\pi": sp.pi})
+#: named constants; ``\%`` is the factor 1/100 (``65\%`` reads as 13/20)
+CONSTANTS: Mapping[str, sp.Expr] = MappingProxyType({r"\pi": sp.pi, r"\%": sp.Rational(1, 100)})
 MATRIX_ENVIRONMENTS = frozenset({"matrix", "pmatrix", "bmatrix", "Bmatrix", "array"})
 TRANSPOSE_MARKS = frozenset({"T", r"\top", r"\intercal", r"\mathsf{T}", r"\mathrm{T}"})
 OPENERS: Mapping[str, str] = MappingProxyType({"(": ")", "[": "]", r"\{": r"\}", "{": "}"})
