@@ -24,6 +24,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from kalman.checks.figures import FamilyRequest, cached_families
+from kalman.errors import ParameterError
 from kalman.export.figures import FigureSpec, Progress, no_progress
 from kalman.mintime.families import FamilySolution
 from kalman.mintime.family_cache import family_content
@@ -37,7 +38,9 @@ __all__ = [
     "ASPECT_RATIOS",
     "AsymmetryProfile",
     "CareNeededData",
+    "DEFAULT_SETUP",
     "FIGURE",
+    "Figure3Setup",
     "asymmetry_profile",
     "care_needed_data",
     "care_needed_families",
@@ -61,54 +64,118 @@ PATH_SAMPLES = 401
 OPTIONS = SearchOptions(max_arcs=4, starts=6, global_step="auto")
 
 
-def figure3_problem(aspect_ratio: float, theta0: float = math.pi / 2) -> MinTimeProblem:
-    """The problem of Section 4.1 (``eq:ocp``): ``(0, 0)`` to ``(1, 2)``, ``|u| <= 1``."""
+@dataclass(frozen=True)
+class Figure3Setup:
+    """The settings Section 4.1 prints for Figure 3 (each an input of the computation).
+
+    Attributes
+    ----------
+    nominal : float
+        The shape the policy of panel (a) is tailored to, and the swimmer of panel (b).
+    aspect_ratios : tuple of float
+        The grid of shapes (it contains ``nominal``).
+    target : (float, float)
+        ``(x, y)`` to reach from ``(0, 0)``.
+    u_min, u_max : float
+        The bounds of the control.
+    crossing_level : float
+        The level ``y`` at which the paper compares the paths.
+    """
+
+    nominal: float = NOMINAL
+    aspect_ratios: tuple[float, ...] = ASPECT_RATIOS
+    target: tuple[float, float] = (1.0, 2.0)
+    u_min: float = -1.0
+    u_max: float = 1.0
+    crossing_level: float = CROSSING_LEVEL
+
+    def __post_init__(self) -> None:
+        if self.nominal not in self.aspect_ratios:
+            raise ParameterError(f"aspect_ratios: must contain the nominal shape {self.nominal}")
+
+    @classmethod
+    def printed(
+        cls,
+        nominal: float,
+        shapes: tuple[float, float],
+        target: tuple[float, float],
+        u_min: float,
+        u_max: float,
+        crossing_level: float,
+        points: int = len(ASPECT_RATIOS),
+    ) -> Figure3Setup:
+        """The set-up of printed values: ``points`` shapes uniform over ``shapes``, and ``nominal``."""
+        lo, hi = (float(v) for v in shapes)
+        grid = {lo + k * (hi - lo) / (points - 1) for k in range(points)} | {float(nominal)}
+        return cls(
+            nominal=float(nominal),
+            aspect_ratios=tuple(sorted(grid)),
+            target=(float(target[0]), float(target[1])),
+            u_min=float(u_min),
+            u_max=float(u_max),
+            crossing_level=float(crossing_level),
+        )
+
+
+#: the set-up the paper prints (r = 1.5, r in [1, 2], (1, 2), u in [-1, 1], y = 1.4)
+DEFAULT_SETUP = Figure3Setup()
+
+
+def figure3_problem(
+    aspect_ratio: float, theta0: float = math.pi / 2, setup: Figure3Setup = DEFAULT_SETUP
+) -> MinTimeProblem:
+    """The problem of Section 4.1 (``eq:ocp``): ``(0, 0)`` to ``(1, 2)``, ``|u| <= 1`` by default."""
     return MinTimeProblem(
         swimmer_in_shear(),
-        u_min=-1.0,
-        u_max=1.0,
+        u_min=setup.u_min,
+        u_max=setup.u_max,
         initial={"x": 0.0, "y": 0.0, "theta": theta0},
-        target={"x": 1.0, "y": 2.0},
+        target={"x": setup.target[0], "y": setup.target[1]},
         parameters=shape_parameters(aspect_ratio),
         periodic=("theta",),
     )
 
 
-_DATA: dict[tuple[tuple[float, ...], float], CareNeededData] = {}
+_DATA: dict[tuple[Figure3Setup, float], CareNeededData] = {}
 
 
 def care_needed_solutions(
     aspect_ratios: tuple[float, ...] | None = None,
     progress: Progress = no_progress,
     theta0: float = math.pi / 2,
+    setup: Figure3Setup = DEFAULT_SETUP,
 ) -> FamilySolution:
     """The certified minimum-time solutions for every aspect ratio (computed once, cached).
 
-    By default the grid :data:`ASPECT_RATIOS`, from the initial heading ``theta0``.
+    By default the grid of ``setup``, from the initial heading ``theta0``.
     """
-    return care_needed_families((theta0,), aspect_ratios, progress)[0]
+    return care_needed_families((theta0,), aspect_ratios, progress, setup)[0]
 
 
 def care_needed_families(
     headings: Sequence[float],
     aspect_ratios: tuple[float, ...] | None = None,
     progress: Progress = no_progress,
+    setup: Figure3Setup = DEFAULT_SETUP,
 ) -> list[FamilySolution]:
     """:func:`care_needed_solutions` from every initial heading of ``headings``, in order.
 
     Solved once per run and shared out with the other workers that need them
     (:func:`kalman.checks.figures.cached_families`).
     """
-    return cached_families([family_request(h, aspect_ratios) for h in headings], progress)
+    return cached_families([family_request(h, aspect_ratios, setup) for h in headings], progress)
 
 
 def family_request(
-    theta0: float = math.pi / 2, aspect_ratios: tuple[float, ...] | None = None
+    theta0: float = math.pi / 2,
+    aspect_ratios: tuple[float, ...] | None = None,
+    setup: Figure3Setup = DEFAULT_SETUP,
 ) -> FamilyRequest:
     """The Figure 3 family from ``theta0`` as a request for :func:`~kalman.checks.figures.cached_families`."""
-    ratios = tuple(float(r) for r in (ASPECT_RATIOS if aspect_ratios is None else aspect_ratios))
+    grid = setup.aspect_ratios if aspect_ratios is None else aspect_ratios
+    ratios = tuple(float(r) for r in grid)
     theta0 = float(theta0)
-    return (lambda: [figure3_problem(r, theta0) for r in ratios]), OPTIONS
+    return (lambda: [figure3_problem(r, theta0, setup) for r in ratios]), OPTIONS
 
 
 @dataclass(frozen=True)
@@ -235,49 +302,54 @@ def _crossing(problem: MinTimeProblem, solution: MinTimeSolution, times, ys, lev
 
 
 def care_needed_data(
-    progress: Progress = no_progress, theta0: float = math.pi / 2
+    progress: Progress = no_progress,
+    theta0: float = math.pi / 2,
+    setup: Figure3Setup = DEFAULT_SETUP,
 ) -> CareNeededData:
     """Compute Figure 3: the optimal policies of every shape and their cross-applications (cached).
 
-    ``theta0`` is the initial heading, which the paper does not print (default pi/2).
+    ``theta0`` is the initial heading, which the paper does not print (default pi/2);
+    ``setup`` the printed settings (by default those of the paper).
     """
-    key = (tuple(float(r) for r in ASPECT_RATIOS), float(theta0))
+    key = (setup, float(theta0))
     if key in _DATA:
         progress(1, 1)
         return _DATA[key]
-    family = care_needed_solutions(ASPECT_RATIOS, progress, theta0)
-    make_problems, options = family_request(theta0)
+    family = care_needed_solutions(None, progress, theta0, setup)
+    make_problems, options = family_request(theta0, None, setup)
     content = "\n".join(
         [
             family_content(make_problems(), options),
-            f"nominal {NOMINAL!r}, level {CROSSING_LEVEL!r}, samples {PATH_SAMPLES!r}",
+            f"nominal {setup.nominal!r}, level {setup.crossing_level!r}, samples {PATH_SAMPLES!r}",
         ]
-    )  # what the data depend on: the family and this module's constants
-    data = run_cached("figure3-data", content, lambda: _cross_applications(family, theta0))
+    )  # what the data depend on: the family, the set-up and this module's constants
+    data = run_cached("figure3-data", content, lambda: _cross_applications(family, theta0, setup))
     _DATA[key] = data
     return data
 
 
-def _cross_applications(family: FamilySolution, theta0: float) -> CareNeededData:
+def _cross_applications(
+    family: FamilySolution, theta0: float, setup: Figure3Setup
+) -> CareNeededData:
     """The data of Figure 3 from its solved family (see :func:`care_needed_data`)."""
     solutions = family.solutions
-    ratios = np.array(ASPECT_RATIOS)
-    nominal = int(np.argmin(np.abs(ratios - NOMINAL)))
+    ratios = np.array(setup.aspect_ratios)
+    nominal = setup.aspect_ratios.index(setup.nominal)
     policy = solutions[nominal]
     control_t, control_u = control_steps(solutions)
-    target = np.array([1.0, 2.0])
+    target = np.array(setup.target)
     panels = {}
     for name in ("a", "b"):
         paths, misses, crossings = [], [], []
         for i, r in enumerate(ratios):
             shape = float(r) if name == "a" else float(ratios[nominal])
-            problem = figure3_problem(shape, theta0)
+            problem = figure3_problem(shape, theta0, setup)
             chosen = policy if name == "a" else solutions[i]
             times = np.linspace(0.0, chosen.T, PATH_SAMPLES)
             z = states_at(problem, chosen.arcs, times)
             paths.append(z[:, :2])
             misses.append(float(np.linalg.norm(z[-1, :2] - target)))
-            crossings.append(_crossing(problem, chosen, times, z[:, 1], CROSSING_LEVEL))
+            crossings.append(_crossing(problem, chosen, times, z[:, 1], setup.crossing_level))
         panels[name] = (np.array(paths), np.array(misses), np.array(crossings))
     reference = panels["a"][0][nominal]
     distances = {
@@ -338,11 +410,14 @@ class AsymmetryProfile:
 
 
 def asymmetry_profile(
-    theta0: float, levels: np.ndarray, progress: Progress = no_progress
+    theta0: float,
+    levels: np.ndarray,
+    progress: Progress = no_progress,
+    setup: Figure3Setup = DEFAULT_SETUP,
 ) -> AsymmetryProfile:
     """Spreads along ``y`` and largest deviations of both panels, from the initial heading ``theta0``."""
-    data = care_needed_data(progress, theta0=theta0)
-    family = care_needed_solutions(ASPECT_RATIOS, progress, theta0)
+    data = care_needed_data(progress, theta0=theta0, setup=setup)
+    family = care_needed_solutions(None, progress, theta0, setup)
     levels = np.asarray(levels, dtype=float)
     reference = data.path_a[data.nominal]
     worst = {k: int(np.argmax(getattr(data, f"distance_{k}"))) for k in "ab"}

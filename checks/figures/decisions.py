@@ -30,7 +30,7 @@ __all__ = ["DecisionData", "FIGURE", "decision_data"]
 
 def _declared(claim_id: str, key: str) -> list[tuple[str, float]]:
     text = str(load_registry().get(claim_id).data[key])
-    return [(p.strip(), float(sp.sympify(p))) for p in text.split(",")]
+    return [(p.strip(), float(sp.sympify(p))) for p in text.split(",") if p.strip() != "literal"]
 
 
 @dataclass(frozen=True)
@@ -113,7 +113,8 @@ def _noise_readings() -> tuple:
 def decision_data(progress: Progress = no_progress) -> DecisionData:
     """The sweeps of the two claims over their declared ranges."""
     lo, hi, count = (v for _, v in _declared("robustness-asymmetry", "levels"))
-    levels = np.linspace(lo, hi, int(count))
+    height = care_needed.DEFAULT_SETUP.target[1]  # the levels are fractions of the target's y
+    levels = np.linspace(lo * height, hi * height, int(count))
     headings = _declared("robustness-asymmetry", "initial_headings")
     ratios = []
     for _, heading in headings:
@@ -122,7 +123,7 @@ def decision_data(progress: Progress = no_progress) -> DecisionData:
     (r_text, r), *_ = _declared("orientation-min-time", "aspect_ratios")
     family = orientation.orientation_solutions(r, progress=progress)
     times = np.array([s.T for s in family.solutions])
-    periods = _declared("orientation-min-time", "heading_periods")
+    periods = _declared("orientation-min-time", "heading_readings")  # the modulo readings
     chosen = [
         orientation.times_modulo(np.array(orientation.HEADINGS), times, p) for _, p in periods
     ]

@@ -12,6 +12,7 @@ other headings until no heading improves (:func:`kalman.mintime.families.solve_f
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -19,19 +20,25 @@ import numpy as np
 
 from kalman.checks.figures import FamilyRequest, cached_families
 from kalman.checks.figures.care_needed import control_steps
+from kalman.errors import SolverError
 from kalman.export.figures import FigureSpec, Progress, no_progress
 from kalman.mintime.families import FamilySolution
 from kalman.mintime.problem import MinTimeProblem
-from kalman.mintime.solution import SearchOptions, states_at
+from kalman.mintime.search import solve_min_time
+from kalman.mintime.solution import MinTimeSolution, SearchOptions, states_at
 from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 
 __all__ = [
     "ASPECT_RATIO",
+    "DEFAULT_SETUP",
     "FIGURE",
     "HEADINGS",
+    "LiteralOptimum",
     "OrientationData",
+    "OrientationSetup",
     "family_request",
+    "literal_solutions",
     "orientation_data",
     "orientation_problem",
     "orientation_solutions",
@@ -51,16 +58,50 @@ OPTIONS = SearchOptions(max_arcs=5, starts=20, other_readings=False, global_step
 PATH_SAMPLES = 301
 
 
-def orientation_problem(theta_f: float, aspect_ratio: float = ASPECT_RATIO) -> MinTimeProblem:
-    """The problem of Appendix D: ``(0, 0, pi/2)`` to ``(1, 2, theta_f)``, ``|u| <= 5``."""
+@dataclass(frozen=True)
+class OrientationSetup:
+    """The settings Appendix D prints (each an input of the computation).
+
+    Attributes
+    ----------
+    target : (float, float)
+        ``(x, y)`` to reach from ``(0, 0)``.
+    initial_heading : float
+        ``theta(0)``.
+    bound : float
+        ``|u| <= bound`` (the printed +-5 per second, applied to the dimensionless control).
+    """
+
+    target: tuple[float, float] = (1.0, 2.0)
+    initial_heading: float = math.pi / 2
+    bound: float = U_BOUND
+
+
+#: the set-up the paper prints ((1, 2), pi/2, +-5)
+DEFAULT_SETUP = OrientationSetup()
+
+
+def orientation_problem(
+    theta_f: float,
+    aspect_ratio: float = ASPECT_RATIO,
+    setup: OrientationSetup = DEFAULT_SETUP,
+    *,
+    literal: bool = False,
+) -> MinTimeProblem:
+    """The problem of Appendix D: ``(0, 0, pi/2)`` to ``(1, 2, theta_f)``, ``|u| <= 5`` by default.
+
+    ``theta(T) = theta_f`` modulo ``2 pi`` (the heading), or literally with ``literal``
+    (the number ``theta(T)``, as a direct transcription imposes it).
+    """
+    reading = {"angles": {"theta": "literal"}} if literal else {"periodic": ("theta",)}
     return MinTimeProblem(
         swimmer_in_shear(),
-        u_min=-U_BOUND,
-        u_max=U_BOUND,
-        initial={"x": 0.0, "y": 0.0, "theta": math.pi / 2},
-        target={"x": 1.0, "y": 2.0, "theta": theta_f},
+        u_min=-setup.bound,
+        u_max=setup.bound,
+        initial={"x": 0.0, "y": 0.0, "theta": setup.initial_heading},
+        target={"x": setup.target[0], "y": setup.target[1], "theta": theta_f},
         parameters=shape_parameters(aspect_ratio),
-        periodic=("theta",),
+        **reading,
     )
 
 
@@ -71,20 +112,99 @@ def orientation_solutions(
     aspect_ratio: float = ASPECT_RATIO,
     headings: tuple[float, ...] | None = None,
     progress: Progress = no_progress,
+    setup: OrientationSetup = DEFAULT_SETUP,
 ) -> FamilySolution:
     """The certified minimum-time solutions for every heading (computed once, cached).
 
     By default the headings :data:`HEADINGS`.
     """
-    return cached_families([family_request(aspect_ratio, headings)], progress)[0]
+    return cached_families([family_request(aspect_ratio, headings, setup)], progress)[0]
 
 
 def family_request(
-    aspect_ratio: float = ASPECT_RATIO, headings: tuple[float, ...] | None = None
+    aspect_ratio: float = ASPECT_RATIO,
+    headings: tuple[float, ...] | None = None,
+    setup: OrientationSetup = DEFAULT_SETUP,
 ) -> FamilyRequest:
     """The Appendix D family as a request for :func:`~kalman.checks.figures.cached_families`."""
     chosen = tuple(float(h) for h in (HEADINGS if headings is None else headings))
-    return (lambda: [orientation_problem(h, aspect_ratio) for h in chosen]), OPTIONS
+    return (lambda: [orientation_problem(h, aspect_ratio, setup) for h in chosen]), OPTIONS
+
+
+@dataclass(frozen=True)
+class LiteralOptimum:
+    """The minimum-time answer of Appendix D with ``theta(T) = theta_f`` read literally.
+
+    Attributes
+    ----------
+    theta_f : float
+    solution : MinTimeSolution or None
+        The fastest certified extremal found (``None``: none passed its certificate).
+    reused : bool
+        Whether it is the modulo-``2 pi`` optimum, which already ends at ``theta_f``
+        literally (the literal targets are a subset of the modulo ones, so it is
+        then the literal optimum too).
+    failure : str
+        Why no certified extremal was found (empty otherwise).
+    """
+
+    theta_f: float
+    solution: MinTimeSolution | None
+    reused: bool
+    failure: str = ""
+
+
+_LITERAL: dict[tuple, tuple[LiteralOptimum, ...]] = {}
+
+
+def literal_solutions(
+    aspect_ratio: float = ASPECT_RATIO,
+    setup: OrientationSetup = DEFAULT_SETUP,
+    progress: Progress = no_progress,
+) -> tuple[LiteralOptimum, ...]:
+    """The Appendix D optima under the literal reading ``theta(T) = theta_f``, per heading.
+
+    Where the modulo-``2 pi`` optimum ends at ``theta_f`` itself it is kept; the other
+    headings are searched as in the figure, seeded by the modulo optima, then once
+    more by the literal optima of the other headings (continuation).  Cached per
+    shape and set-up within a process.
+    """
+    key = (float(aspect_ratio), setup)
+    if key in _LITERAL:
+        return _LITERAL[key]
+    family = orientation_solutions(aspect_ratio, HEADINGS, progress, setup)
+    seeds = tuple(s.arcs for s in family.solutions)
+    found: list[LiteralOptimum] = []
+    for heading, modular in zip(HEADINGS, family.solutions, strict=True):
+        problem = orientation_problem(heading, aspect_ratio, setup, literal=True)
+        end = states_at(problem, modular.arcs, np.array([modular.T]))[0]
+        if abs(end[2] - heading) < 1e-9:
+            found.append(LiteralOptimum(heading, modular, True))
+            continue
+        try:
+            options = dataclasses.replace(OPTIONS, seeds=seeds)
+            found.append(LiteralOptimum(heading, solve_min_time(problem, options), False))
+        except SolverError as exc:
+            found.append(LiteralOptimum(heading, None, False, str(exc).splitlines()[0]))
+    others = tuple(f.solution.arcs for f in found if f.solution is not None)
+    improved = []
+    for f in found:
+        if f.reused:
+            improved.append(f)
+            continue
+        problem = orientation_problem(f.theta_f, aspect_ratio, setup, literal=True)
+        options = dataclasses.replace(OPTIONS, starts=0, seeds=others)
+        try:
+            candidate = solve_min_time(problem, options)
+        except SolverError:
+            candidate = None
+        if candidate is not None and (
+            f.solution is None or candidate.T < f.solution.T * (1 - 1e-12)
+        ):
+            f = LiteralOptimum(f.theta_f, candidate, False)
+        improved.append(f)
+    _LITERAL[key] = tuple(improved)
+    return _LITERAL[key]
 
 
 @dataclass(frozen=True)

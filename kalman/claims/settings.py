@@ -252,6 +252,18 @@ def _is_number(value: object, allowed: set[str]) -> bool:
     )
 
 
+def _not_a_value(what: str, value: object, allowed: set[str], kind: str) -> ClaimsError:
+    """The one-line refusal of a value that is not what the formula must state."""
+    if isinstance(value, sp.Basic):
+        unknown = sorted(s.name for s in value.free_symbols if s.name not in allowed)
+        if unknown:
+            may = f" (it may contain {', '.join(sorted(allowed))})" if allowed else ""
+            return ClaimsError(
+                f"{what}: {sp.sstr(value)} has the unknown symbol(s) {', '.join(unknown)}{may}"
+            )
+    return ClaimsError(f"{what}: {kind} must be a real number, got {sp.sstr(value)}")
+
+
 def _same(a: object, b: object) -> bool:
     if isinstance(a, tuple) or isinstance(b, tuple):
         return (
@@ -291,7 +303,9 @@ def _value_of(registered: sp.Basic, given: sp.Basic, what: str) -> tuple[object,
         raise ClaimsError(f"{what}: must state {name}, got {_name(given.lhs)}")
     if isinstance(registered, sp.Contains):
         if not isinstance(given, sp.Contains):
-            raise ClaimsError(f"{what}: must be a membership '{_name(registered.args[0])} in [a, b]'")
+            raise ClaimsError(
+                f"{what}: must be a membership '{_name(registered.args[0])} in [a, b]'"
+            )
         if _name(given.args[0]) != _name(registered.args[0]):
             raise ClaimsError(
                 f"{what}: must state {_name(registered.args[0])}, got {_name(given.args[0])}"
@@ -391,7 +405,7 @@ def read_like(
             raise ClaimsError(f"{what}: must be an interval of the form {sp.sstr(reg)}")
         for end in ends:
             if not _is_number(end, allowed):
-                raise ClaimsError(f"{what}: the interval's ends must be numbers, got {sp.sstr(end)}")
+                raise _not_a_value(what, end, allowed, "an end of the interval")
         return _interval_ends(reg), ends, _entry_numerals(given_text, 2)
     if isinstance(reg, sp.Symbol):
         return reg, giv, ()
@@ -404,10 +418,12 @@ def read_like(
         if isinstance(reg, sp.MatrixBase) and (
             not isinstance(giv, sp.MatrixBase) or giv.shape != reg.shape
         ):
-            raise ClaimsError(f"{what}: must be a {reg.rows}x{reg.cols} vector like the printed one")
+            raise ClaimsError(
+                f"{what}: must be a {reg.rows}x{reg.cols} vector like the printed one"
+            )
         for entry in giv_entries:
             if not _is_number(entry, allowed):
-                raise ClaimsError(f"{what}: every entry must be a real number, got {sp.sstr(entry)}")
+                raise _not_a_value(what, entry, allowed, "every entry")
         numerals = _entry_numerals(given_text, len(giv_entries))
         return tuple(reg_entries), tuple(giv_entries), numerals
     if giv_entries is not None:
@@ -419,7 +435,7 @@ def read_like(
     else:
         numerals = _entry_numerals(given_text, 1)
     if not _is_number(giv, allowed):
-        raise ClaimsError(f"{what}: must be a real number, got {sp.sstr(giv)}")
+        raise _not_a_value(what, giv, allowed, "the value")
     return reg, giv, numerals
 
 
@@ -428,7 +444,6 @@ Form = tuple[str, str]
 
 
 def _classified(
-    claim_id: str,
     text: str,
     forms: Sequence[Form],
     notation: Notation | None,
@@ -436,14 +451,12 @@ def _classified(
     what: str,
 ) -> tuple[str, str, object, tuple[str | None, ...]]:
     """The first form ``text`` reads as: ``(key, template, value, numerals)``."""
-    errors = []
     for key, template in forms:
         try:
             _, value, numerals = read_like(
                 template, text, notation, what=what, symbols=symbols.get(key, ())
             )
-        except ClaimsError as exc:
-            errors.append(str(exc))
+        except ClaimsError:
             continue
         return key, template, value, numerals
     kinds = ", ".join(dict.fromkeys(key for key, _ in forms))
@@ -468,7 +481,7 @@ def read_by_form(
     read = []
     for k, text in enumerate(printed, 1):
         key, _, value, numerals = _classified(
-            claim_id, text, forms, notation, symbols, f"{claim_id}: formula {k}"
+            text, forms, notation, symbols, f"{claim_id}: formula {k}"
         )
         read.append(Setting(key, text, value, tuple(numerals)))
     return PrintedSettings(claim_id, tuple(read))
@@ -517,7 +530,7 @@ def read_settings(
     read = []
     for k, (reg_text, text) in enumerate(zip(registered, printed, strict=True), 1):
         key, _, _, _ = _classified(
-            claim_id, reg_text, forms, notation, symbols, f"{claim_id}: registered formula {k}"
+            reg_text, forms, notation, symbols, f"{claim_id}: registered formula {k}"
         )
         what = f"{claim_id}: formula {k} ({key})"
         reg, value, numerals = read_like(
