@@ -14,8 +14,7 @@ axis shrinks with the square of the amplitude (second order only).
 
 from __future__ import annotations
 
-import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,13 +28,14 @@ from kalman.checks.experiments.clouds import (
 )
 from kalman.checks.experiments.clouds_setup import APPENDIX_C_FREQUENCIES
 from kalman.checks.policy import Case, sweep_outcome
+from kalman.checks.printed import INACCESSIBILITY, read, read_given
 from kalman.claims.registry import Claim, Outcome, check
 from kalman.errors import ClaimsError
 from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 
-__all__ = ["HeadingBound", "decide_inaccessibility", "heading_bounds", "printed_heading"]
+__all__ = ["HeadingBound", "decide_inaccessibility", "heading_bounds", "printed_starts"]
 
 
 @dataclass(frozen=True)
@@ -82,27 +82,23 @@ def _number(data: Mapping[str, object], key: str, claim_id: str) -> float:
     return float(sp.sympify(str(data[key])))
 
 
-def printed_heading(text: str, claim_id: str = "") -> sp.Expr:
-    """``theta0``, the third entry of a printed ``[x0, y0, theta0]^T``, exactly."""
-    found = re.search(r"\[([^\]]*)\]", text)
-    entries = found.group(1).split(",") if found else []
-    if len(entries) != 3:
-        raise ClaimsError(f"{claim_id}: cannot read an initial state [x, y, theta] in {text!r}")
-    body = entries[2].replace(r"\pi", "pi").replace(" ", "")
-    body = re.sub(r"(\d)pi", r"\1*pi", body)
-    try:
-        return sp.sympify(body, locals={"pi": sp.pi})
-    except (sp.SympifyError, TypeError):
-        raise ClaimsError(f"{claim_id}: cannot read the heading {entries[2]!r}") from None
+def printed_starts(printed: Sequence[str], claim_id: str = "") -> list[tuple[str, tuple]]:
+    """The printed initial states ``[x0, y0, theta0]^T``, exactly, each with its formula."""
+    states = read_given(claim_id, printed, INACCESSIBILITY).all("initial state")
+    if not states:
+        raise ClaimsError(f"{claim_id}: needs the printed initial states of panels (d), (e)")
+    return [(s.text, tuple(s.numbers())) for s in states]
+
+
+def _reader(claim: Claim, printed: tuple[str, ...]) -> object:
+    return read(claim, printed, INACCESSIBILITY)
 
 
 def decide_inaccessibility(
     system: ControlSystem, data: Mapping[str, object], printed: tuple[str, ...], claim_id: str = ""
 ) -> Outcome:
     """Panels (d) and (e): a proved half-space bound where one exists, else the cloud's exponent."""
-    panels = {text: printed_heading(text, claim_id) for text in printed}
-    if not panels:
-        raise ClaimsError(f"{claim_id}: needs the printed initial states of panels (d), (e)")
+    panels = printed_starts(printed, claim_id)
     amplitude = _number(data, "amplitude", claim_id)
     factor = _number(data, "amplitude_factor", claim_id)
     exponent_limit = _number(data, "exponent", claim_id)
@@ -117,13 +113,20 @@ def decide_inaccessibility(
     )
     cases, details = [], {}
     proved = []
-    for panel, theta0 in panels.items():
-        setting = f"z(0) = {panel.split('[')[-1].split(']')[0]}, ubar = 0"
+    for _, start in panels:
+        theta0 = start[2]
+        setting = f"z(0) = {', '.join(sp.sstr(v) for v in start)}, ubar = 0"
         bounds = heading_bounds(system, "theta", theta0)
         cases.append(
-            Case(setting, "a coordinate bounded by the reference (proved)", len(bounds), 0.5)
+            Case(
+                setting,
+                "a coordinate bounded by the reference (proved)",
+                len(bounds),
+                0.5,
+                part=f"not partially controllable from {setting}",
+            )
         )
-        z0 = (0.0, 0.0, float(theta0))
+        z0 = tuple(float(v) for v in start)
         clouds = [
             controllability_cloud(system, z0, 0.0, shape_parameters(r), amplitude=a, **common)
             for a in (amplitude, amplitude / factor)
@@ -136,6 +139,7 @@ def decide_inaccessibility(
                 "cloud's thin axis is second order: amplitude exponent",
                 thin,
                 exponent_limit,
+                part=f"not partially controllable from {setting}",
             )
         )
         details[f"{setting}: principal std devs of (x, y)(T) - (xbar, ybar)(T)"] = [
@@ -180,7 +184,8 @@ def decide_inaccessibility(
     )
 
 
-@check("nonlinear_partial_inaccessibility")
+@check("nonlinear_partial_inaccessibility", reader=_reader)
 def nonlinear_partial_inaccessibility(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """Panels (d), (e) of fig:controllability for the nonlinear system."""
+    _reader(claim, printed)
     return decide_inaccessibility(swimmer_in_shear(), claim.data, printed, claim.id)
