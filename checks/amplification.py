@@ -27,6 +27,7 @@ from kalman.checks.experiments.amplification import square_wave
 from kalman.checks.experiments.noise_setup import paper_small_noise_amplification
 from kalman.checks.noise import printed_setting
 from kalman.checks.policy import Case, sweep_outcome
+from kalman.checks.printed import NOISE, read
 from kalman.claims.registry import Claim, Outcome, check
 from kalman.errors import ClaimsError
 from kalman.simulation.controls import PiecewiseConstant
@@ -58,7 +59,10 @@ def _list(data: Mapping[str, object], key: str, claim_id: str) -> tuple[tuple[st
 def _half_periods(t_end: sp.Expr, claim_id: str) -> int:
     n = t_end / sp.pi
     if not n.is_Integer or n < 1:
-        raise ClaimsError(f"{claim_id}: t_end must be a whole number of half periods pi")
+        raise ClaimsError(
+            f"{claim_id}: the horizon must be a whole number of half periods pi of the flow "
+            f"(the exact spreads are derived there), got t_end = {sp.sstr(t_end)}"
+        )
     return int(n)
 
 
@@ -75,11 +79,28 @@ def _flows(n: int, shears: Sequence[str]) -> dict[str, tuple[sp.Expr, ...]]:
     return flows
 
 
+def _sphere_setting(printed: Sequence[str], claim_id: str) -> dict[str, sp.Expr]:
+    """The printed set-up, refused unless it is the sphere over whole half periods."""
+    setup = printed_setting(printed, claim_id)
+    if setup["r"] != 1:
+        raise ClaimsError(
+            f"{claim_id}: r = {sp.sstr(setup['r'])} cannot be set here: the claim is decided "
+            "exactly, and the exact spreads are derived for the sphere (r = 1) only"
+        )
+    _half_periods(setup["t_end"], claim_id)
+    return setup
+
+
+def _reader(claim: Claim, printed: tuple[str, ...]) -> dict[str, sp.Expr]:
+    read(claim, printed, NOISE)
+    return _sphere_setting(printed, claim.id)
+
+
 def decide_amplification_elsewhere(
     system: ControlSystem, data: Mapping[str, object], printed: tuple[str, ...], claim_id: str = ""
 ) -> Outcome:
     """The small-noise amplification for every ``y0`` (a symbol) under each declared flow."""
-    setup = printed_setting(printed, claim_id)
+    setup = _sphere_setting(printed, claim_id)
     n = _half_periods(setup["t_end"], claim_id)
     y0 = sp.Symbol("y_0", real=True)
     breaks = tuple(k * sp.pi for k in range(n + 1))
@@ -113,9 +134,10 @@ def decide_amplification_elsewhere(
     )
 
 
-@check("amplification_elsewhere")
+@check("amplification_elsewhere", reader=_reader)
 def amplification_elsewhere(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """Amplification away from ``y = 0`` and under a constant shear, in the small-noise limit."""
+    _reader(claim, printed)
     return decide_amplification_elsewhere(swimmer_in_shear(), claim.data, printed, claim.id)
 
 
@@ -145,13 +167,11 @@ def decide_as_diffusion(
     data: Mapping[str, object], printed: tuple[str, ...], claim_id: str = ""
 ) -> Outcome:
     """Whether the flow acts as ``D -> kappa D`` with ``kappa - 1`` about 65 %, at each declared ``D``."""
-    setup = printed_setting(printed, claim_id)
-    if setup["r"] != 1:
-        raise ClaimsError(
-            f"{claim_id}: the exact finite-D spread is derived for the sphere (r = 1)"
-        )
-    stated = float(sp.sympify(str(data.get("amplification", ""))))
-    tolerance = float(sp.sympify(str(data.get("tolerance", ""))))
+    setup = _sphere_setting(printed, claim_id)
+    if "amplification" not in setup:
+        raise ClaimsError(f"{claim_id}: needs the printed amplification (65\\%)")
+    stated = float(setup["amplification"])
+    tolerance = setup["tolerances"][0]
     t_end, theta0 = float(setup["t_end"]), float(setup["theta0"])
     flow = square_wave(t_end)
     still = PiecewiseConstant(flow.breaks, tuple(0.0 for _ in flow.values))
@@ -174,6 +194,7 @@ def decide_as_diffusion(
                 abs(kappa - 1 - stated),
                 tolerance,
                 "<",
+                part=f"by approximately {100 * stated:g} %",
             )
         )
         if setting == rows[0][0]:
@@ -186,6 +207,7 @@ def decide_as_diffusion(
                 abs(kappa / kappa0 - 1),
                 tolerance,
                 "<",
+                part="tantamount to increasing the diffusion coefficient",
             )
         )
         details[f"{setting}: kappa, sigma_e ratio"] = [f"{kappa:.6f}", f"{ratio:.6f}"]
@@ -222,7 +244,8 @@ def decide_as_diffusion(
     )
 
 
-@check("amplification_as_diffusion")
+@check("amplification_as_diffusion", reader=_reader)
 def amplification_as_diffusion(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """The flow read as an increase of the diffusion coefficient, against the printed 65 %."""
+    _reader(claim, printed)
     return decide_as_diffusion(claim.data, printed, claim.id)

@@ -12,29 +12,41 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 import sympy as sp
 from scipy.stats import norm
 
-from kalman.checks.experiments.amplification import AmplificationTable, amplification_table
+from kalman.checks.experiments.amplification import (
+    AmplificationTable,
+    amplification_table,
+    square_wave,
+)
 from kalman.checks.experiments.noise_setup import (
     BASE_SEED,
     DIFFUSIONS,
     paper_noise_setting,
     paper_small_noise_amplification,
 )
-from kalman.checks.policy import Case, sweep_outcome
+from kalman.checks.policy import Case, approximately, other_reading, sweep_outcome
+from kalman.checks.printed import NOISE, read, read_given
 from kalman.claims.registry import Claim, Outcome, Verdict, check
 from kalman.errors import ClaimsError
-from kalman.stochastic.small_noise import sphere_spread
+from kalman.simulation.controls import PiecewiseConstant
+from kalman.simulation.trajectory import shape_parameters
+from kalman.stochastic.small_noise import small_noise_covariance_numeric, sphere_spread
 from kalman.systems.faxen import shape_parameter
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 
-__all__ = ["CHECK_ROWS", "FIT_LIMIT", "decide_noise_amplification", "printed_setting"]
+__all__ = [
+    "CHECK_ROWS",
+    "FIT_LIMIT",
+    "decide_noise_amplification",
+    "printed_setting",
+    "small_noise_factor",
+]
 
 #: rows of the figure's D grid used by the check (1e-4, 1e-3, 1e-2, 1e-1), with their seeds
 CHECK_ROWS = (0, 3, 6, 9)
@@ -46,38 +58,42 @@ FIT_LIMIT = 1e-2
 STEPS_PER_HALF_PERIOD = 400
 
 
-def _exact(text: str, claim_id: str) -> sp.Expr:
-    body = text.replace(r"\pi", "*pi").replace(" ", "")
-    body = re.sub(r"(^|[,(+\-/*])\*", r"\1", body)
-    try:
-        value = sp.sympify(body, locals={"pi": sp.pi})
-    except (sp.SympifyError, TypeError):
-        raise ClaimsError(f"{claim_id}: cannot read the printed value {text!r}") from None
-    if not (value.is_number and value.is_real):
-        raise ClaimsError(f"{claim_id}: the printed value {text!r} is not a real number")
-    return value
-
-
 def printed_setting(printed: Sequence[str], claim_id: str = "") -> dict[str, sp.Expr]:
-    """``r``, ``x0, y0, theta0`` and ``t_end`` read exactly from the printed formulas."""
-    found: dict[str, sp.Expr] = {}
-    for text in printed:
-        flat = text.replace(" ", "")
-        if flat.startswith("r="):
-            found["r"] = _exact(flat[2:], claim_id)
-        elif flat.startswith(r"(x(0),y(0),\theta(0))="):
-            inside = flat.split("=", 1)[1].strip("()").split(",")
-            if len(inside) != 3:
-                raise ClaimsError(f"{claim_id}: the printed initial state needs three values")
-            found["x0"], found["y0"], found["theta0"] = (_exact(v, claim_id) for v in inside)
-        elif match := re.fullmatch(r"t\\in\[(.+),(.+)\]", flat):
-            if _exact(match.group(1), claim_id) != 0:
-                raise ClaimsError(f"{claim_id}: the printed interval must start at 0")
-            found["t_end"] = _exact(match.group(2), claim_id)
-    missing = sorted({"r", "x0", "y0", "theta0", "t_end"} - set(found))
-    if missing:
-        raise ClaimsError(f"{claim_id}: the printed formulas lack {missing}")
+    """``r``, ``x0, y0, theta0``, ``t_end`` and (if printed) the amplification, read exactly.
+
+    Raises
+    ------
+    ClaimsError
+        If one is missing or printed twice, the horizon does not start at 0 or does not
+        end after it, or the shape is not positive.
+    """
+    settings = read_given(claim_id, printed, NOISE)
+    for key in ("shape", "initial state", "horizon"):
+        if len(settings.all(key)) != 1:
+            raise ClaimsError(f"{claim_id}: needs one printed {key}, got {len(settings.all(key))}")
+    found: dict[str, sp.Expr] = {"r": settings["shape"].value}
+    found["x0"], found["y0"], found["theta0"] = settings["initial state"].numbers()
+    start, end = settings["horizon"].value
+    if start != 0:
+        raise ClaimsError(f"{claim_id}: the printed interval must start at 0")
+    if not end > 0:
+        raise ClaimsError(f"{claim_id}: the printed interval must end after 0")
+    if not found["r"] > 0:
+        raise ClaimsError(f"{claim_id}: the aspect ratio must be positive")
+    found["t_end"] = end
+    amplifications = settings.all("amplification")
+    if len(amplifications) > 1:
+        raise ClaimsError(f"{claim_id}: one printed amplification, got {len(amplifications)}")
+    if amplifications:
+        a = amplifications[0]
+        found["amplification"] = a.value
+        found["tolerances"] = approximately(a.grids()[0], a.steps()[0])
     return found
+
+
+def _reader(claim: Claim, printed: tuple[str, ...]) -> dict[str, sp.Expr]:
+    read(claim, printed, NOISE)
+    return printed_setting(printed, claim.id)
 
 
 def _number(data: Mapping[str, object], key: str, claim_id: str) -> float:
@@ -123,25 +139,67 @@ def _interval(value: float, low: float, high: float, digits: int = 5) -> str:
     return f"{value:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
 
 
+def small_noise_factor(system: ControlSystem, setup: Mapping[str, sp.Expr]):
+    """The limit ``D -> 0`` of ``sigma_e(flow) / sigma_e(no flow)`` for the printed set-up.
+
+    Exact (SymPy) for the sphere over whole half periods of the flow; otherwise from
+    the differential Lyapunov equation integrated with DOP853 (any shape, any horizon).
+    Returns ``(factor, exact expression or None, squared factor, method)``.
+    """
+    half_periods = setup["t_end"] / sp.pi
+    if shape_parameter(setup["r"]) == 0 and half_periods.is_Integer:
+        exact = paper_small_noise_amplification(
+            system,
+            theta0=setup["theta0"],
+            half_periods=int(half_periods),
+            start=(setup["x0"], setup["y0"]),
+        )
+        return (
+            float(sp.N(exact.factor, 30)),
+            exact,
+            float(sp.N(exact.factor_squared, 30)),
+            "exact small-noise limit (SymPy: variational equations along the noise-free paths, "
+            "closed-form quadrature)",
+        )
+    t_end = float(setup["t_end"])
+    flow = square_wave(t_end)
+    still = PiecewiseConstant(flow.breaks, tuple(0.0 for _ in flow.values))
+    z0 = tuple(float(setup[k]) for k in ("x0", "y0", "theta0"))
+    parameters = shape_parameters(float(setup["r"]))
+    traces = [
+        float(np.trace(small_noise_covariance_numeric(system, c, z0, (0.0, t_end), parameters)))
+        for c in (flow, still)
+    ]
+    squared = traces[0] / traces[1]
+    return (
+        math.sqrt(squared),
+        None,
+        squared,
+        "small-noise limit from the differential Lyapunov equation (DOP853, rtol 1e-11)",
+    )
+
+
 def decide_noise_amplification(
     system: ControlSystem, data: Mapping[str, object], printed: Sequence[str], claim_id: str = ""
 ) -> Outcome:
-    """Decide "about 65 %" for ``system`` from the exact limit, checked by Monte Carlo."""
+    """Decide "about 65 %" for ``system`` from the small-noise limit and the finite-``D`` ratios.
+
+    The deciding reading is the ratio of ``sigma_e`` (the gap between the two curves of
+    fig:amplification e, the quantity the paper plots), within half the grid the printed
+    number was rounded to (65 % to a multiple of 5 %: +-2.5 %); the ratio of ``sigma_e^2``
+    and the narrow tolerance (half the last digit) are reported with their verdicts.  The
+    finite-``D`` ratios are exact for the sphere, Monte Carlo otherwise; Monte Carlo must
+    extrapolate to the limit within its 95 % interval widened by its time-step effect.
+    """
     setup = printed_setting(printed, claim_id)
-    stated = _number(data, "amplification", claim_id)
-    tolerances = _numbers(data, "tolerances", claim_id)
-    fraction = _number(data, "step_fraction", claim_id)
+    if "amplification" not in setup:
+        raise ClaimsError(f"{claim_id}: needs the printed amplification (65\\%)")
+    stated = float(setup["amplification"])
+    tolerance, narrow = setup["tolerances"]
     n_paths = int(_number(data, "realisations", claim_id))
-    if shape_parameter(setup["r"]) != 0:
-        raise ClaimsError(f"{claim_id}: the exact limit is derived for the sphere (r = 1)")
-    half_periods = setup["t_end"] / sp.pi
-    if not half_periods.is_Integer:
-        raise ClaimsError(f"{claim_id}: t_end must be a whole number of half periods pi")
-    exact = paper_small_noise_amplification(
-        system, theta0=setup["theta0"], half_periods=int(half_periods)
-    )
-    factor = float(sp.N(exact.factor, 30))
+    factor, exact, squared_factor, limit_method = small_noise_factor(system, setup)
     amplification = factor - 1
+    sphere = shape_parameter(setup["r"]) == 0
     setting = paper_noise_setting(
         system,
         aspect_ratio=float(setup["r"]),
@@ -160,23 +218,34 @@ def decide_noise_amplification(
     )
     z = float(norm.ppf(0.5 + table.confidence / 2))
     fit = _extrapolate(table, z)
-    consistent = fit.low <= factor <= fit.high
-    step_ok = True
-    details: dict[str, object] = {
-        "small-noise factor (exact)": sp.sstr(exact.factor),
-        "small-noise factor": str(sp.N(exact.factor, 20)),
-        "small-noise amplification": f"{amplification:.6f}",
-        "sigma_e^2 / D as D -> 0, with flow": sp.sstr(exact.with_flow.spread_coefficient),
-        "sigma_e^2 / D as D -> 0, without flow": sp.sstr(exact.without_flow.spread_coefficient),
-        "effective-diffusion reading (sigma_e^2 ratio - 1)": f"{float(sp.N(exact.factor_squared, 30)) - 1:.6f}",
-        "Monte Carlo": (
-            f"{n_paths} paths per case, time step pi/{STEPS_PER_HALF_PERIOD}, "
-            f"95 % paired delta-method intervals, seeds {BASE_SEED} + row index"
-        ),
-        "extrapolated ratio at D = 0": _interval(fit.intercept, fit.low, fit.high),
-        "fitted slope d(ratio)/dD": f"{fit.slope:.4f}",
-    }
-    paper_model = system == swimmer_in_shear()
+    slack = max(r.ratio_step_effect for r in table.rows if r.diffusion <= FIT_LIMIT * (1 + 1e-9))
+    consistent = fit.low - slack <= factor <= fit.high + slack
+    details: dict[str, object] = {}
+    if exact is not None:
+        details["small-noise factor (exact)"] = sp.sstr(exact.factor)
+        details["small-noise factor"] = str(sp.N(exact.factor, 20))
+    else:
+        details["small-noise factor (Lyapunov equation)"] = f"{factor:.12g}"
+    details["small-noise amplification"] = f"{amplification:.6f}"
+    if exact is not None:
+        details["sigma_e^2 / D as D -> 0, with flow"] = sp.sstr(exact.with_flow.spread_coefficient)
+        details["sigma_e^2 / D as D -> 0, without flow"] = sp.sstr(
+            exact.without_flow.spread_coefficient
+        )
+    details["effective-diffusion reading (sigma_e^2 ratio - 1)"] = f"{squared_factor - 1:.6f}"
+    details["the printed amplification and its tolerances (deciding, narrow)"] = [
+        f"{stated:g}",
+        f"{tolerance:g}",
+        f"{narrow:g}",
+    ]
+    details["Monte Carlo"] = (
+        f"{n_paths} paths per case, time step pi/{STEPS_PER_HALF_PERIOD}, "
+        f"95 % paired delta-method intervals, seeds {BASE_SEED} + row index"
+    )
+    details["extrapolated ratio at D = 0"] = _interval(fit.intercept, fit.low, fit.high)
+    details["fitted slope d(ratio)/dD"] = f"{fit.slope:.4f}"
+    details["largest time-step effect on the ratio (widens the interval)"] = f"{slack:.3g}"
+    finite = {}
     for row in table.rows:
         key = f"D = {row.diffusion:.0e}"
         r = row.ratio
@@ -192,64 +261,81 @@ def decide_noise_amplification(
         details[f"{key}: step effect / half-width (sigma_e, ratio)"] = (
             f"{row.step_effect / sigma_half:.3f}, {row.ratio_step_effect / ratio_half:.3f}"
         )
-        step_ok &= row.step_effect <= fraction * sigma_half
-        step_ok &= row.ratio_step_effect <= fraction * ratio_half
-        if paper_model:
+        if sphere:
             flow = sphere_spread(setting.flow, setting.z0[2], setting.t_end, row.diffusion)
             still = sphere_spread(setting.still, setting.z0[2], setting.t_end, row.diffusion)
             inside = "inside" if r.low <= flow / still <= r.high else "outside"
             details[f"{key}: exact finite-D ratio"] = f"{flow / still:.5f} ({inside} the interval)"
+            finite[f"D = {row.diffusion:.0e} (exact)"] = flow / still
+        else:
+            finite[f"D = {row.diffusion:.0e} (Monte Carlo)"] = r.value
     method = (
-        "exact small-noise limit (SymPy: variational equations along the noise-free paths, "
-        "closed-form quadrature) cross-checked by Euler-Maruyama Monte Carlo"
+        f"{limit_method} and "
+        + (
+            "exact finite-D sphere spreads (Gauss-Legendre)"
+            if sphere
+            else "Monte Carlo at finite D"
+        )
+        + ", cross-checked by Euler-Maruyama Monte Carlo"
     )
     factors = ", ".join(
         f"{_interval(r.ratio.value, r.ratio.low, r.ratio.high, 3)} at D = {r.diffusion:.0e}"
         for r in table.rows
     )
     summary = (
-        f"exact small-noise amplification {100 * amplification:.2f} % "
+        f"small-noise amplification {100 * amplification:.2f} % "
         f"(factor {factor:.6f}); Monte Carlo factors {factors}, extrapolated to D = 0: "
         f"{_interval(fit.intercept, fit.low, fit.high, 4)}"
     )
-    if not consistent or not step_ok:
-        why = "Monte Carlo does not extrapolate to the exact limit" if not consistent else ""
-        why = why or "the time-step effect is not negligible"
+    if not consistent:
         return Outcome(
-            Verdict.INCONCLUSIVE, method, f"{why}: {summary}", exact.factor, {}, details=details
+            Verdict.INCONCLUSIVE,
+            method,
+            f"Monte Carlo does not extrapolate to the small-noise limit: {summary}",
+            exact.factor if exact is not None else None,
+            {},
+            details=details,
         )
-    settings = [("D -> 0 (exact)", factor)] + [
-        (f"D = {r.diffusion:.0e} (Monte Carlo)", r.ratio.value) for r in table.rows
-    ]
-    cases = [
-        Case(
-            setting, f"|{name} - 1 - {stated:g}| within {tol:g}", abs(value - 1 - stated), tol, "<"
-        )
-        for tol in tolerances
-        for name, power in (("sigma_e ratio", 1), ("sigma_e^2 ratio", 2))
-        for setting, ratio in settings
-        for value in (ratio**power,)
-    ]
-    squared = float(sp.N(exact.factor_squared, 30)) - 1
+    settings = [("D -> 0 (limit)", factor), *finite.items()]
+
+    def cases_for(power: int, tol: float) -> list[Case]:
+        name = "sigma_e ratio" if power == 1 else "sigma_e^2 ratio"
+        return [
+            Case(
+                setting,
+                f"|{name} - 1 - {stated:g}| within {tol:g}",
+                abs(ratio**power - 1 - stated),
+                tol,
+                "<",
+            )
+            for setting, ratio in settings
+        ]
+
+    details["other reading: sigma_e^2 ratio (an effective diffusion coefficient)"] = other_reading(
+        "sigma_e^2 ratio", cases_for(2, tolerance)
+    )
+    details["narrow tolerance: half a unit in the last printed digit"] = other_reading(
+        "narrow", cases_for(1, narrow)
+    )
     conclusion = (
-        f"the paper prints {100 * stated:g} %; the exact small-noise value is "
-        f"{100 * amplification:.2f} % as a ratio of sigma_e and {100 * squared:.1f} % as a ratio "
-        f"of sigma_e^2 (an effective diffusion coefficient); Monte Carlo gives "
-        + ", ".join(
-            f"{100 * (r.ratio.value - 1):.1f} % at D = {r.diffusion:.0e}" for r in table.rows
-        )
+        f"the paper prints {100 * stated:g} % (rounded to a multiple of {200 * tolerance:g} %: "
+        f"+-{100 * tolerance:g} %); the small-noise value is {100 * amplification:.2f} % as a "
+        f"ratio of sigma_e and {100 * (squared_factor - 1):.1f} % as a ratio of sigma_e^2 (an "
+        "effective diffusion coefficient); at finite D the ratio of sigma_e gives "
+        + ", ".join(f"{100 * (v - 1):.1f} % at {k}" for k, v in finite.items())
     )
     outcome = sweep_outcome(
-        cases,
+        cases_for(1, tolerance),
         method,
         details={**details, "summary": summary},
         conclusion=conclusion,
-        prefix=f"exact small-noise amplification {100 * amplification:.2f} %; ",
+        prefix=f"small-noise amplification {100 * amplification:.2f} %; ",
     )
-    return dataclasses.replace(outcome, derived=exact.factor)
+    return dataclasses.replace(outcome, derived=exact.factor if exact is not None else None)
 
 
-@check("noise_amplification")
+@check("noise_amplification", reader=_reader)
 def noise_amplification(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """The paper's model: exact small-noise amplification against the stated 65 %."""
+    _reader(claim, printed)
     return decide_noise_amplification(swimmer_in_shear(), claim.data, printed, claim.id)

@@ -31,7 +31,7 @@ from kalman.checks.experiments.clouds import (
     principal_spread,
     subspace_angle,
 )
-from kalman.checks.experiments.response import Scales, response_time_study
+from kalman.checks.experiments.response import Scales, ramped_switching, response_time_study
 from kalman.checks.experiments.robustness import (
     closure,
     extended_reference,
@@ -43,10 +43,10 @@ from kalman.checks.experiments.robustness import (
     wrap_angle,
 )
 from kalman.checks.policy import Case, sweep_outcome
-from kalman.checks.printed import APPENDIX_E, CLOUDS, read, read_given
+from kalman.checks.printed import APPENDIX_E, CLOUDS, RESPONSE, read, read_given
 from kalman.claims.registry import Claim, Outcome, check
 from kalman.claims.settings import PrintedSettings
-from kalman.errors import ClaimsError
+from kalman.errors import ClaimsError, ParameterError
 from kalman.mintime.problem import shift_invariant
 from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.faxen import E as E_symbol
@@ -807,8 +807,10 @@ def controllability_clouds(claim: Claim, printed: tuple[str, ...]) -> Outcome:
 # ---------------------------------------------------------------------------
 
 
-def _protocols(data: Mapping[str, object], claim_id: str) -> list[tuple[str, tuple, tuple, float]]:
-    """The declared switching protocols: ``switch times; levels; initial angle`` each."""
+def _protocols(
+    data: Mapping[str, object], claim_id: str, bound: float
+) -> list[tuple[str, tuple, tuple, float]]:
+    """The declared switching protocols: ``switch times; levels (in units of the bound); angle``."""
     if "protocols" not in data:
         raise ClaimsError(f"{claim_id}: [claim.data] lacks 'protocols'")
     protocols = []
@@ -817,21 +819,69 @@ def _protocols(data: Mapping[str, object], claim_id: str) -> list[tuple[str, tup
         if len(parts) != 3:
             raise ClaimsError(f"{claim_id}: protocol {text!r} needs 'switch times; levels; angle'")
         times, levels = (_values({"p": p}, "p", claim_id) for p in parts[:2])
+        levels = tuple(level * bound for level in levels)
         protocols.append((str(text), times, levels, _value({"p": parts[2]}, "p", claim_id)))
     return protocols
 
 
+@dataclass(frozen=True)
+class ResponseSetup:
+    """The settings Appendix A prints: shape, length and speed scales, shear bound, response times."""
+
+    aspect_ratio: float
+    body_length: float
+    speed: float
+    shear_bound: float
+    ramps: tuple[float, ...]
+
+
+def response_setup(settings: PrintedSettings, claim_id: str = "") -> ResponseSetup:
+    """The printed Appendix A set-up (micrometres, seconds); every value must be positive."""
+    ramps = tuple(float(s.value) / 1000 for s in settings.all("response time"))  # ms -> s
+    values = {
+        key: float(settings[key].value) for key in ("shape", "body length", "speed", "shear bound")
+    }
+    bad = [k for k, v in values.items() if not v > 0] + (
+        ["response time"] if min(ramps) <= 0 else []
+    )
+    if bad:
+        raise ClaimsError(f"{claim_id}: the printed {', '.join(bad)} must be positive")
+    return ResponseSetup(
+        values["shape"], values["body length"], values["speed"], values["shear bound"], ramps
+    )
+
+
+def _response_reader(claim: Claim, printed: tuple[str, ...]) -> ResponseSetup:
+    setup = response_setup(read(claim, printed, RESPONSE), claim.id)
+    for _, times, levels, _ in _protocols(claim.data, claim.id, setup.shear_bound):
+        for ramp in setup.ramps:
+            try:
+                ramped_switching(times, levels, ramp)
+            except ParameterError as exc:
+                raise ClaimsError(
+                    f"{claim.id}: a response time of {1000 * ramp:g} ms does not fit the "
+                    f"declared protocols ({str(exc).splitlines()[0]})"
+                ) from None
+    return setup
+
+
 def decide_response_times(
-    system: ControlSystem, data: Mapping[str, object], claim_id: str = ""
+    system: ControlSystem,
+    data: Mapping[str, object],
+    printed: Sequence[str],
+    claim_id: str = "",
 ) -> Outcome:
     """Endpoint gaps between the response times, for every declared protocol, on two scales."""
-    scales = Scales(_value(data, "body_length", claim_id), _value(data, "speed", claim_id))
-    ramps = _values(data, "ramps", claim_id)
+    setup = response_setup(read_given(claim_id, printed, RESPONSE), claim_id)
+    scales = Scales(setup.body_length, setup.speed)
+    ramps = setup.ramps
     duration = _value(data, "duration", claim_id)
-    parameters = shape_parameters(_value(data, "aspect_ratio", claim_id))
-    max_shear = _value(data, "max_shear", claim_id)
+    parameters = shape_parameters(setup.aspect_ratio)
+    max_shear = setup.shear_bound
     cases, details = [], {"ramps (s)": [_fmt(v) for v in ramps]}
-    for k, (text, switch_times, levels, angle) in enumerate(_protocols(data, claim_id), 1):
+    for k, (text, switch_times, levels, angle) in enumerate(
+        _protocols(data, claim_id, max_shear), 1
+    ):
         args = (system, switch_times, levels, ramps, (0.0, 0.0, angle), duration)
         study = response_time_study(*args, scales, parameters, max_shear=max_shear)
         half = response_time_study(
@@ -868,7 +918,8 @@ def decide_response_times(
     )
 
 
-@check("response_times")
+@check("response_times", reader=_response_reader)
 def response_times(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """Approximately the same endpoint for response times of 1, 10 and 50 ms."""
-    return decide_response_times(_paper_model(), claim.data, claim.id)
+    _response_reader(claim, printed)
+    return decide_response_times(_paper_model(), claim.data, printed, claim.id)

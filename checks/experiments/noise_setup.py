@@ -60,23 +60,27 @@ def paper_small_noise_amplification(
     *,
     theta0: object = sp.pi / 4,
     half_periods: int = 5,
+    start: tuple[object, object] = (0, 0),
 ) -> SmallNoiseAmplification:
     """The limit for ``fig:amplification``: sphere, ``eq:noisy_flow``, ``z0 = (0, 0, theta0)``.
 
     The horizon is ``[0, half_periods * pi]`` (``5 pi`` in the paper) and
     ``theta0`` may be a number or a real symbol.  ``system`` defaults to
     :func:`kalman.systems.models.swimmer_in_shear` with ``E = 0``; another system must
-    have the states ``x, y, theta`` and the parameter ``E``.
+    have the states ``x, y, theta`` and the parameter ``E``.  ``start`` is ``(x0, y0)``.
     """
     system = swimmer_in_shear() if system is None else system
     if isinstance(half_periods, bool) or not isinstance(half_periods, int) or half_periods < 1:
         raise ParameterError(f"half_periods: must be a positive integer, got {half_periods!r}")
     theta0 = sp.sympify(theta0)
+    x0, y0 = (sp.sympify(v) for v in start)
     content = f"{model_content(system)}\ntheta0 {sp.srepr(theta0)}\nhalf_periods {half_periods}"
+    if (x0, y0) != (0, 0):
+        content += f"\nstart {sp.srepr(x0)} {sp.srepr(y0)}"
     key = content_hash(_KIND, content)
     if key not in _PAPER_CACHE:  # and across the workers of a run, through its cache
         _PAPER_CACHE[key] = run_cached(
-            _KIND, content, lambda: _paper_amplification(system, theta0, half_periods)
+            _KIND, content, lambda: _paper_amplification(system, theta0, half_periods, x0, y0)
         )
     return _PAPER_CACHE[key]
 
@@ -88,11 +92,15 @@ _PAPER_CACHE: dict[str, SmallNoiseAmplification] = {}
 
 
 def _paper_amplification(
-    system: ControlSystem, theta0: sp.Expr, half_periods: int
+    system: ControlSystem,
+    theta0: sp.Expr,
+    half_periods: int,
+    x0: sp.Expr = sp.S.Zero,
+    y0: sp.Expr = sp.S.Zero,
 ) -> SmallNoiseAmplification:
     breaks = tuple(k * sp.pi for k in range(half_periods + 1))
     flow = tuple(sp.Integer(1 if k % 2 == 0 else -1) for k in range(half_periods))
-    start = (sp.Integer(0), sp.Integer(0), theta0)
+    start = (x0, y0, theta0)
     cases = [
         small_noise_covariance(system, breaks, v, start, {"E": 0})
         for v in (flow, (sp.Integer(0),) * half_periods)

@@ -60,7 +60,8 @@ class DecisionData:
     limits : tuple of float
         The same two readings in the exact limit ``D -> 0``.
     printed, tolerances : float, tuple of float
-        The printed 65 % and the declared tolerances of 'approximately'.
+        The printed 65 % and its tolerances (half the grid it was rounded to, half its
+        last digit).
     """
 
     headings: tuple[str, ...]
@@ -98,15 +99,17 @@ def _noise_readings() -> tuple:
     )
     exact = paper_small_noise_amplification()
     limit = float(sp.N(exact.factor, 30))
-    data = load_registry().get("noise-amplification").data
-    tolerances = tuple(float(t) for t in str(data["tolerances"]).split(","))
+    from kalman.checks.noise import printed_setting
+
+    claim = load_registry().get("noise-amplification")
+    printed = printed_setting(claim.printed_latex, claim.id)
     return (
         np.array(DIFFUSIONS),
         ratios - 1,
         ratios**2 - 1,
         (limit - 1, limit**2 - 1),
-        float(data["amplification"]),
-        tolerances,
+        float(printed["amplification"]),
+        tuple(float(t) for t in printed["tolerances"]),
     )
 
 
