@@ -27,7 +27,7 @@ from kalman.checks.experiments.robustness import (
     trajectory_on_grid,
 )
 from kalman.checks.policy import Case, approximately, other_reading, sweep_outcome
-from kalman.checks.printed import APPENDIX_E, read
+from kalman.checks.printed import APPENDIX_E, read, read_given
 from kalman.checks.robustness import (
     AppendixE,
     appendix_e_setup,
@@ -36,7 +36,6 @@ from kalman.checks.robustness import (
     printed_setup,
 )
 from kalman.claims.registry import Claim, Outcome, check
-from kalman.claims.settings import decimal_step, rounding_grid
 from kalman.errors import ClaimsError
 from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
@@ -130,12 +129,11 @@ def printed_degrees(
     is half that grid (5 degrees), the narrow one half a unit in the last digit (0.5);
     see :func:`kalman.checks.policy.approximately`.
     """
-    setup = printed_setup(printed, claim_id)
-    if len(setup.angles) != 1:
+    angles = read_given(claim_id, printed, APPENDIX_E).all("heading offset")
+    if len(angles) != 1:
         raise ClaimsError(f"{claim_id}: needs one printed angle \\SI{{...}}{{\\degree}}")
-    value, numeral = setup.angles[0]
-    exact = sp.nsimplify(value)
-    return value, approximately(rounding_grid(exact, numeral), decimal_step(exact, numeral))
+    angle = angles[0]
+    return float(angle.value), approximately(angle.grids()[0], angle.steps()[0])
 
 
 def _rotation(run, until: float) -> float:

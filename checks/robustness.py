@@ -119,8 +119,6 @@ class AppendixE:
         (0 for a number printed exactly, such as ``\\pi/4``).
     shapes : tuple of float
         The printed aspect ratios ``r = ...``, in order.
-    angles : tuple of (float, str)
-        The printed angles ``\\SI{...}{\\degree}`` (value, numeral), in order.
     """
 
     initial_state: tuple[float, float, float]
@@ -129,7 +127,6 @@ class AppendixE:
     ends: tuple[sp.Expr, ...]
     roundings: tuple[float, float, float, float]
     shapes: tuple[float, ...] = ()
-    angles: tuple[tuple[float, str | None], ...] = ()
 
     def horizon(self, text: str, t_star: float | None = None) -> float:
         """The end ``T`` of the printed horizon ``text``, at ``t_star`` (default: the printed one)."""
@@ -146,7 +143,7 @@ def _half(step: float | None) -> float:
 
 
 def appendix_e_setup(settings: PrintedSettings, claim_id: str = "") -> AppendixE:
-    """The set-up a claim of Section 4.2 prints (its initial state, t*, horizons, shapes, angles).
+    """The set-up a claim of Section 4.2 prints (its initial state, t*, horizons and shapes).
 
     Raises
     ------
@@ -178,10 +175,6 @@ def appendix_e_setup(settings: PrintedSettings, claim_id: str = "") -> AppendixE
         raise ClaimsError(f"{claim_id}: an aspect ratio must be positive, got {shapes}")
     if t_value + math.pi <= 0:
         raise ClaimsError(f"{claim_id}: the first switch t* + pi must be after t = 0")
-    angles = tuple(
-        (float(a.value), a.numerals[0] if a.numerals else None)
-        for a in settings.all("heading offset")
-    )
     return AppendixE(
         initial_state=state.floats(),
         t_star=t_value,
@@ -189,7 +182,6 @@ def appendix_e_setup(settings: PrintedSettings, claim_id: str = "") -> AppendixE
         ends=tuple(ends),
         roundings=(_half(t_star.steps()[0]),) + tuple(_half(s) for s in state.steps()),
         shapes=shapes,
-        angles=angles,
     )
 
 

@@ -20,6 +20,7 @@ from kalman.checks.experiments.clouds import (
     uniform_draws,
 )
 from kalman.checks.experiments.clouds_setup import APPENDIX_C_AMPLITUDE, APPENDIX_C_FREQUENCIES
+from kalman.checks.printed import CLOUDS
 from kalman.claims.registry import Claim, Verdict, load_registry
 from kalman.errors import ModelError, ParameterError
 from kalman.simulation.trajectory import shape_parameters
@@ -208,6 +209,9 @@ def test_thin_direction_is_second_order_and_normal_to_the_kalman_range(model):
     assert planar[-1] == pytest.approx(1.0, abs=0.05)  # (x, y) is covered at first order
 
 
+PRINTED = registered("controllability-clouds").printed_latex
+
+
 @pytest.fixture(scope="module")
 def small_claim_data():
     data = dict(registered("controllability-clouds").data)
@@ -221,7 +225,7 @@ def _rows(outcome, text):
 
 def test_clouds_claim_with_few_controls(model, small_claim_data):
     """With 12 controls the order reading holds at every panel and horizon, the shape reading not."""
-    outcome = checks.decide_clouds(model, small_claim_data)
+    outcome = checks.decide_clouds(model, small_claim_data, PRINTED)
     assert outcome.verdict == Verdict.EVIDENCE, outcome.reason
     assert all(r.endswith("holds") for r in _rows(outcome, "exponent"))
     assert any(r.endswith("fails") for r in _rows(outcome, "smallest/largest"))
@@ -233,22 +237,22 @@ def test_clouds_claim_with_few_controls(model, small_claim_data):
 def test_clouds_one_horizon_cannot_be_refuted(model, small_claim_data):
     """Each declared horizon alone is decided without a refutation (the full sweep is evidence)."""
     for t in ("0.5", "1"):
-        outcome = checks.decide_clouds(model, {**small_claim_data, "t_finals": t})
+        outcome = checks.decide_clouds(model, {**small_claim_data, "t_finals": t}, PRINTED)
         assert outcome.verdict != Verdict.REFUTED
 
 
 def test_clouds_claim_fails_for_a_wrong_initial_angle(model, small_claim_data):
     """Panel (d) from pi/4 instead of pi/2 is covered in (x, y): its thin rows fail."""
-    data = {**small_claim_data, "theta_d": "pi/4"}
-    outcome = checks.decide_clouds(model, data)
+    printed = tuple(p.replace(r"\pi/2", r"\pi/4") for p in PRINTED)
+    outcome = checks.decide_clouds(model, small_claim_data, printed)
     assert outcome.verdict != Verdict.CONFIRMED
     assert all(r.endswith("fails") for r in _rows(outcome, "(d) x/y | thin"))
 
 
 def test_clouds_claim_numbers_change_for_a_flipped_flow(model, small_claim_data):
     """u -> -u changes the ubar = 20 cloud (a different reference orbit); the verdict is sign-blind."""
-    right = checks.decide_clouds(model, small_claim_data)
-    wrong = checks.decide_clouds(flipped(model), small_claim_data)
+    right = checks.decide_clouds(model, small_claim_data, PRINTED)
+    wrong = checks.decide_clouds(flipped(model), small_claim_data, PRINTED)
     key = "T = 1 (f) ubar=20, theta0=0.785398, x/y/theta: principal std devs"
     assert right.details[key] != wrong.details[key]
     assert wrong.verdict == right.verdict
@@ -302,9 +306,10 @@ def test_figure_defaults_are_the_claim_data():
     assert defaults["t_final"].default in checks._values(data, "t_finals")
     assert defaults["count"].default == int(checks._value(data, "count"))
     assert defaults["seed"].default == int(checks._value(data, "seed"))
-    assert defaults["amplitude"].default == pytest.approx(checks._value(data, "amplitude"))
-    assert CASES["rest_half"] == (checks._value(data, "ubar_rest"), checks._value(data, "theta_d"))
-    assert CASES["shear_quarter"][0] == checks._value(data, "ubar_shear")
+    setup = checks.cloud_setup(checks.read_given("clouds", PRINTED, CLOUDS))
+    assert defaults["amplitude"].default == pytest.approx(setup.amplitude)
+    assert CASES["rest_half"] == (checks._value(data, "ubar_rest"), setup.starts[1][2])
+    assert CASES["shear_quarter"][0] == setup.shear
 
 
 def _one_by_one(system, draws, times, rtol, atol):

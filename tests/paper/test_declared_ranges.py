@@ -57,19 +57,17 @@ def test_amplification_elsewhere_is_proved_for_every_y0(registry):
 
 
 def test_amplification_as_diffusion_rows_and_a_wrong_number(registry):
-    """kappa - 1 is 180 %, not 65 %: that reading fails everywhere, and a printed 180 % holds."""
+    """kappa - 1 is 180 %, not 65 %: that part fails everywhere (refuted), a printed 180 % holds."""
     claim = registry.get("amplification-as-diffusion")
     full = amplification.decide_as_diffusion(claim.data, claim.printed_latex)
-    assert full.verdict == Verdict.EVIDENCE
+    assert full.verdict == Verdict.REFUTED
     assert not any(r.endswith("holds") for r in _rows(full) if "kappa - 1 -" in r)
     assert "179.9 %" in full.conclusion
     part = amplification.decide_as_diffusion(
         {**claim.data, "diffusions": "1e-4"}, claim.printed_latex
     )
     _sub_sweep(full, part)
-    other = amplification.decide_as_diffusion(
-        {**claim.data, "amplification": "1.8"}, claim.printed_latex
-    )
+    other = amplification.decide_as_diffusion(claim.data, claim.printed_latex[:3] + ("180\\%",))
     assert any(r.endswith("holds") for r in _rows(other) if r.startswith("D -> 0"))
 
 
@@ -134,17 +132,20 @@ def test_symmetry_broken_one_shape(registry):
 
 
 def test_initial_rotation_one_horizon_and_the_printed_angle(registry):
-    """Either horizon alone gives rows of the full table; 30 deg allows 0.5 and 5 deg."""
+    """Either horizon alone gives rows of the full table; 30 deg is rounded to 10 (+-5 deg)."""
     claim = registry.get("overshoot-initial-rotation")
     model = swimmer_in_shear()
     full = non_monotonicity.decide_initial_rotation(model, claim.data, claim.printed_latex)
-    assert full.verdict == Verdict.EVIDENCE
+    assert full.verdict == Verdict.REFUTED  # the sustained offset is 14 to 16 deg, not 30
+    assert full.details["S3, other reading (the peak offset over the latter portion)"].startswith(
+        "peak: confirmed"
+    )
     part = non_monotonicity.decide_initial_rotation(
         model, claim.data, _one_horizon(claim.printed_latex, "5\\pi")
     )
     _sub_sweep(full, part)
-    assert non_monotonicity.printed_degrees([r"\SI{30}{\degree}"]) == (30.0, (0.5, 5.0))
-    assert non_monotonicity.printed_degrees([r"\SI{15}{\degree}"]) == (15.0, (0.5,))
+    assert non_monotonicity.printed_degrees([r"\SI{30}{\degree}"]) == (30.0, (5.0, 0.5))
+    assert non_monotonicity.printed_degrees([r"\SI{15}{\degree}"]) == (15.0, (2.5, 0.5))
     printed = tuple(p.replace("30", "15") if "degree" in p else p for p in claim.printed_latex)
     other = non_monotonicity.decide_initial_rotation(model, claim.data, printed)
     assert any(r.endswith("holds") for r in _rows(other) if r.split(" | ")[1].startswith("S3"))
@@ -166,7 +167,7 @@ def test_faxen_translation_matches_the_library_at_unit_semi_axis():
 
 
 def test_units_claim_reads_the_printed_range_and_bound(registry):
-    """The check reads [-e, e] and 5 from the printed text; a range [-2e, 2e] is refused."""
+    """The check reads [-e, e] and 5 from the printed text; a range [-2e, 2e] is refuted."""
     claim = registry.get("appendix-b-units")
     assert units.printed_bound(claim.printed_latex) == 5.0
     from kalman.claims.registry import registered_check
@@ -175,8 +176,9 @@ def test_units_claim_reads_the_printed_range_and_bound(registry):
     assert outcome.verdict == Verdict.CONFIRMED_UP_TO_CONVENTION
     assert "2.5" in outcome.reason
     wide = tuple(p.replace("[-e,e]", "[-2*e,2*e]") for p in claim.printed_latex)
-    with pytest.raises(ClaimsError, match="focal range"):
-        registered_check(claim.check)(claim, wide)
+    refuted = registered_check(claim.check)(claim, wide)
+    assert refuted.verdict == Verdict.REFUTED
+    assert "semi-major axis 2" in refuted.reason
 
 
 NEW = (

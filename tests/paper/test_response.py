@@ -24,6 +24,7 @@ from kalman.checks.experiments.response import (
     rescale_control,
     response_time_study,
 )
+from kalman.checks.printed import RESPONSE
 from kalman.claims.registry import Claim, Verdict, load_registry
 from kalman.errors import ClaimsError, ModelError, ParameterError
 from kalman.simulation.controls import PiecewiseConstant, PiecewiseLinear, SmoothControl
@@ -224,24 +225,26 @@ def test_study_refuses_levels_above_the_bound(model):
 def test_claim_data_is_the_module_policy(claim):
     """The first declared protocol is the one the figure draws."""
     data = claim.data
-    text, times, levels, angle = checks._protocols(data, claim.id)[0]
+    setup = checks.response_setup(checks.read_given(claim.id, claim.printed_latex, RESPONSE))
+    text, times, levels, angle = checks._protocols(data, claim.id, setup.shear_bound)[0]
     assert times == POLICY_SWITCH_TIMES
     assert levels == POLICY_LEVELS
-    assert checks._values(data, "ramps") == POLICY_RAMPS
+    assert setup.ramps == POLICY_RAMPS
     assert angle == pytest.approx(POLICY_INITIAL_ANGLE)
-    assert checks._value(data, "aspect_ratio") == LEISHMANIA_ASPECT_RATIO
+    assert setup.aspect_ratio == LEISHMANIA_ASPECT_RATIO
 
 
 def test_response_claim_both_sides(model, claim):
     """Confirmed over the declared protocols; a 700 ms ramp against 1 ms is refuted."""
-    outcome = checks.decide_response_times(model, claim.data)
+    outcome = checks.decide_response_times(model, claim.data, claim.printed_latex)
     assert outcome.verdict == Verdict.CONFIRMED
     assert (
         float(outcome.details["protocol 1: largest endpoint shift with L = body length / 2 (um)"])
         < 1e-9
     )
-    slow = {**claim.data, "ramps": "0.001, 0.7", "protocols": ["0.1; 0, -10; 0"]}
-    refuted = checks.decide_response_times(model, slow)
+    slow = {**claim.data, "protocols": ["0.1; 0, -1; 0"]}
+    ramps = (r"\SI{1}{\milli\second}", r"\SI{700}{\milli\second}")
+    refuted = checks.decide_response_times(model, slow, claim.printed_latex[:4] + ramps)
     assert refuted.verdict == Verdict.REFUTED
     assert refuted.witness is not None
 
@@ -249,14 +252,15 @@ def test_response_claim_both_sides(model, claim):
 def test_response_one_protocol_stays_confirmed(model, claim):
     """Each declared protocol alone is still confirmed (a sub-range cannot flip to refuted)."""
     for protocol in claim.data["protocols"]:
-        outcome = checks.decide_response_times(model, {**claim.data, "protocols": [protocol]})
+        one = {**claim.data, "protocols": [protocol]}
+        outcome = checks.decide_response_times(model, one, claim.printed_latex)
         assert outcome.verdict == Verdict.CONFIRMED
 
 
 def test_response_claim_numbers_change_for_a_flipped_flow(model, claim):
     """u -> -u moves every endpoint (the verdict, a statement about gaps, may stay)."""
-    right = checks.decide_response_times(model, claim.data)
-    wrong = checks.decide_response_times(flipped(model), claim.data)
+    right = checks.decide_response_times(model, claim.data, claim.printed_latex)
+    wrong = checks.decide_response_times(flipped(model), claim.data, claim.printed_latex)
     assert (
         right.details["protocol 1: endpoints (um)"] != wrong.details["protocol 1: endpoints (um)"]
     )
@@ -265,7 +269,8 @@ def test_response_claim_numbers_change_for_a_flipped_flow(model, claim):
 def test_a_bad_protocol_is_a_clear_error(model, claim):
     """A protocol without its three parts is refused with a message naming it."""
     with pytest.raises(ClaimsError, match="protocol"):
-        checks.decide_response_times(model, {**claim.data, "protocols": ["0.2; 0, 10"]})
+        bad = {**claim.data, "protocols": ["0.2; 0, 10"]}
+        checks.decide_response_times(model, bad, claim.printed_latex)
 
 
 # -- the figure ----------------------------------------------------------------------------------

@@ -232,12 +232,17 @@ def test_closed_orbit_one_horizon_cannot_be_refuted(registry):
 
 
 def test_closed_orbit_claim_fails_for_a_finer_rounding(registry):
-    """With printed digits good to 5e-9 the floor falls below the computed closure: refuted."""
+    """Printed to eight decimals (the same values) the floor falls below the closure: refuted."""
     claim = registry.get("nonmonotone-closed-orbit")
-    data = {**claim.data, "printed_rounding": "5e-9"}
-    outcome = checks.decide_closed_orbit(swimmer_in_shear(), data, claim.printed_latex)
+    finer = (
+        r"(x(0),y(0),\theta(0)) = (6.06350000, -3.09890000, 2.57250000)",
+        r"t^{\star}=3.57420000",
+    ) + claim.printed_latex[2:]
+    outcome = checks.decide_closed_orbit(swimmer_in_shear(), claim.data, finer)
     assert outcome.verdict == Verdict.REFUTED
     assert outcome.witness is not None
+    rounding = outcome.details["printed rounding of t*, x(0), y(0), theta(0)"]
+    assert [float(v) for v in rounding] == [5e-9] * 4
 
 
 def test_closed_orbit_claim_fails_for_a_flipped_flow(registry):
@@ -260,8 +265,8 @@ def test_overshoot_claim_both_sides(registry):
     r = [float(v) for v in outcome.details["t\\in[0,3\\pi+2t^{\\star}]: r"]]
     assert len(r) == len(set(r)) == 21
     assert float(miss[r.index(1.1)]) > 1.0 > -1.0 > float(miss[r.index(1.7)])
-    swapped = {**claim.data, "overshoot_ratio": "1.7", "undershoot_ratio": "1.1"}
-    refuted = checks.decide_overshoot_undershoot(model, swapped, claim.printed_latex)
+    swapped = claim.printed_latex[:4] + ("r=1.7", "r=1.1")
+    refuted = checks.decide_overshoot_undershoot(model, claim.data, swapped)
     assert refuted.verdict == Verdict.REFUTED
 
 
@@ -284,15 +289,20 @@ def test_overshoot_claim_fails_for_a_flipped_flow(registry):
 
 
 def test_printed_numbers_are_read_from_the_latex(registry):
-    """z(0), t* and both interval ends come from the printed formulas."""
+    """z(0), t*, both interval ends and the shape come from the printed formulas."""
     printed = registry.get("nonmonotone-closed-orbit").printed_latex
-    assert checks.printed_initial_state(printed) == APPENDIX_E_INITIAL_STATE
-    assert checks.printed_t_star(printed) == APPENDIX_E_T_STAR
-    assert checks.printed_interval_end(r"t\in[0,5\pi]", 1.0) == pytest.approx(5 * math.pi)
-    end = checks.printed_interval_end(r"t\in[0,3\pi+2t^{\star}]", 1.5)
+    setup = checks.printed_setup(printed)
+    assert setup.initial_state == APPENDIX_E_INITIAL_STATE
+    assert setup.t_star == APPENDIX_E_T_STAR
+    assert setup.horizon(r"t\in[0,5\pi]") == pytest.approx(5 * math.pi)
+    end = setup.horizon(r"t\in[0,3\pi+2t^{\star}]", 1.5)
     assert end == pytest.approx(3 * math.pi + 3.0)
-    with pytest.raises(ClaimsError):
-        checks.printed_interval_end(r"t\in(0,1)", 1.0)
+    assert setup.shapes == (1.0,)
+    assert setup.roundings == (5e-5,) * 4
+    with pytest.raises(ClaimsError, match="start at t = 0"):
+        checks.printed_setup(printed[:2] + (r"t\in[1,2]",))
+    with pytest.raises(ClaimsError, match="none of the claim's settings"):
+        checks.printed_setup(printed[:2] + (r"t\in(0,1)",))
 
 
 def test_printed_horizons_are_the_settings(registry):
