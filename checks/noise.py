@@ -199,7 +199,8 @@ def decide_noise_amplification(
     n_paths = int(_number(data, "realisations", claim_id))
     factor, exact, squared_factor, limit_method = small_noise_factor(system, setup)
     amplification = factor - 1
-    sphere = shape_parameter(setup["r"]) == 0
+    # the exact finite-D spread is the closed form of the paper's sphere (not of another model)
+    sphere = shape_parameter(setup["r"]) == 0 and system == swimmer_in_shear()
     setting = paper_noise_setting(
         system,
         aspect_ratio=float(setup["r"]),

@@ -92,8 +92,13 @@ def _unsolved(setup: care_needed.Figure3Setup, exc: Exception) -> Outcome:
     )
 
 
-def figure3_setup(settings: PrintedSettings, claim_id: str) -> care_needed.Figure3Setup:
+def figure3_setup(
+    settings: PrintedSettings, claim_id: str, points: int | None = None
+) -> care_needed.Figure3Setup:
     """The Figure 3 set-up the printed settings give (defaults for those not printed).
+
+    ``points`` shapes are spread uniformly over the printed range (default: as many as
+    the default grid has), and the tailored shape is added to them.
 
     Raises
     ------
@@ -119,13 +124,17 @@ def figure3_setup(settings: PrintedSettings, claim_id: str) -> care_needed.Figur
         u_min=float(printed["lower bound"].value) if "lower bound" in printed else default.u_min,
         u_max=float(printed["upper bound"].value) if "upper bound" in printed else default.u_max,
         crossing_level=float(level.value) if level is not None else default.crossing_level,
+        points=len(default.aspect_ratios) if points is None else points,
     )
     _refused(claim_id, lambda: care_needed.figure3_problem(setup.nominal, math.pi / 2, setup))
     return setup
 
 
 def _figure3_reader(claim: Claim, printed: tuple[str, ...]) -> care_needed.Figure3Setup:
-    return figure3_setup(read(claim, printed, FIGURE3), claim.id)
+    points = int(_number(claim, "grid_points"))
+    if points < 2:
+        raise ClaimsError(f"{claim.id}: [claim.data] grid_points must be at least 2")
+    return figure3_setup(read(claim, printed, FIGURE3), claim.id, points)
 
 
 def _list(claim: Claim, key: str) -> tuple[tuple[str, float], ...]:
@@ -688,7 +697,7 @@ def command_law_numerics(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     cases = []
     cached_families([care_needed.family_request(), orientation.family_request()])  # shared out
     fig3 = care_needed.care_needed_solutions()
-    for r, s in zip(care_needed.ASPECT_RATIOS, fig3.solutions):
+    for r, s in zip(care_needed.DEFAULT_SETUP.aspect_ratios, fig3.solutions):
         cases.append((f"Figure 3, r = {r:g}", care_needed.figure3_problem(r), s))
     appd = orientation.orientation_solutions(orientation.ASPECT_RATIO)
     for h, s in zip(orientation.HEADINGS, appd.solutions):

@@ -122,9 +122,13 @@ DEFAULT_SETUP = Figure3Setup()
 
 
 def figure3_problem(
-    aspect_ratio: float, theta0: float = math.pi / 2, setup: Figure3Setup = DEFAULT_SETUP
+    aspect_ratio: float, theta0: float = math.pi / 2, setup: Figure3Setup | None = None
 ) -> MinTimeProblem:
-    """The problem of Section 4.1 (``eq:ocp``): ``(0, 0)`` to ``(1, 2)``, ``|u| <= 1`` by default."""
+    """The problem of Section 4.1 (``eq:ocp``): ``(0, 0)`` to ``(1, 2)``, ``|u| <= 1`` by default.
+
+    ``setup`` defaults to :data:`DEFAULT_SETUP` (read when called).
+    """
+    setup = DEFAULT_SETUP if setup is None else setup
     return MinTimeProblem(
         swimmer_in_shear(),
         u_min=setup.u_min,
@@ -143,12 +147,13 @@ def care_needed_solutions(
     aspect_ratios: tuple[float, ...] | None = None,
     progress: Progress = no_progress,
     theta0: float = math.pi / 2,
-    setup: Figure3Setup = DEFAULT_SETUP,
+    setup: Figure3Setup | None = None,
 ) -> FamilySolution:
     """The certified minimum-time solutions for every aspect ratio (computed once, cached).
 
     By default the grid of ``setup``, from the initial heading ``theta0``.
     """
+    setup = DEFAULT_SETUP if setup is None else setup
     return care_needed_families((theta0,), aspect_ratios, progress, setup)[0]
 
 
@@ -156,22 +161,24 @@ def care_needed_families(
     headings: Sequence[float],
     aspect_ratios: tuple[float, ...] | None = None,
     progress: Progress = no_progress,
-    setup: Figure3Setup = DEFAULT_SETUP,
+    setup: Figure3Setup | None = None,
 ) -> list[FamilySolution]:
     """:func:`care_needed_solutions` from every initial heading of ``headings``, in order.
 
     Solved once per run and shared out with the other workers that need them
     (:func:`kalman.checks.figures.cached_families`).
     """
+    setup = DEFAULT_SETUP if setup is None else setup
     return cached_families([family_request(h, aspect_ratios, setup) for h in headings], progress)
 
 
 def family_request(
     theta0: float = math.pi / 2,
     aspect_ratios: tuple[float, ...] | None = None,
-    setup: Figure3Setup = DEFAULT_SETUP,
+    setup: Figure3Setup | None = None,
 ) -> FamilyRequest:
     """The Figure 3 family from ``theta0`` as a request for :func:`~kalman.checks.figures.cached_families`."""
+    setup = DEFAULT_SETUP if setup is None else setup
     grid = setup.aspect_ratios if aspect_ratios is None else aspect_ratios
     ratios = tuple(float(r) for r in grid)
     theta0 = float(theta0)
@@ -304,13 +311,14 @@ def _crossing(problem: MinTimeProblem, solution: MinTimeSolution, times, ys, lev
 def care_needed_data(
     progress: Progress = no_progress,
     theta0: float = math.pi / 2,
-    setup: Figure3Setup = DEFAULT_SETUP,
+    setup: Figure3Setup | None = None,
 ) -> CareNeededData:
     """Compute Figure 3: the optimal policies of every shape and their cross-applications (cached).
 
     ``theta0`` is the initial heading, which the paper does not print (default pi/2);
     ``setup`` the printed settings (by default those of the paper).
     """
+    setup = DEFAULT_SETUP if setup is None else setup
     key = (setup, float(theta0))
     if key in _DATA:
         progress(1, 1)
@@ -413,9 +421,10 @@ def asymmetry_profile(
     theta0: float,
     levels: np.ndarray,
     progress: Progress = no_progress,
-    setup: Figure3Setup = DEFAULT_SETUP,
+    setup: Figure3Setup | None = None,
 ) -> AsymmetryProfile:
     """Spreads along ``y`` and largest deviations of both panels, from the initial heading ``theta0``."""
+    setup = DEFAULT_SETUP if setup is None else setup
     data = care_needed_data(progress, theta0=theta0, setup=setup)
     family = care_needed_solutions(None, progress, theta0, setup)
     levels = np.asarray(levels, dtype=float)

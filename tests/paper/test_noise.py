@@ -396,31 +396,46 @@ def paper_outcome(claim):
 
 
 def test_noise_amplification_under_its_readings(paper_outcome):
-    """Evidence: the sigma reading holds within 2.5 and 5 points at D -> 0, sigma^2 never."""
+    """Evidence: 65 % is rounded to 5 % (+-2.5): the sigma_e ratio holds up to D = 1e-2, not at
+    1e-1 (58.6 %); the sigma_e^2 reading and the narrow tolerance are refuted, beside it."""
     outcome = paper_outcome
     assert outcome.verdict == Verdict.EVIDENCE
     value = float(outcome.details["small-noise amplification"])
     assert 0.67 < value < 0.675
     rows = outcome.details["sweep table"][1:]
-    exact = [r for r in rows if r.startswith("D -> 0")]
-    assert [r.endswith("holds") for r in exact if "sigma_e ratio" in r] == [False, True, True]
-    assert not any(r.endswith("holds") for r in rows if "sigma_e^2" in r)
+    assert all("within 0.025" in r for r in rows)
+    assert [r.endswith("holds") for r in rows] == [True, True, True, True, False]
+    assert outcome.details["other reading: sigma_e^2 ratio (an effective diffusion coefficient)"]
+    assert "refuted" in outcome.details["narrow tolerance: half a unit in the last printed digit"]
     assert "67.29 %" in outcome.conclusion and "65 %" in outcome.conclusion
     for key, text in outcome.details.items():
-        if key.endswith("exact finite-D ratio"):
+        if key.endswith("exact finite-D ratio") and not key.startswith("D = 1e-02"):
             assert "inside" in text
 
 
-def test_noise_amplification_one_reading_cannot_flip(claim, paper_outcome):
-    """Restricted to the widest reading of 'approximately' no row that held turns to refuted."""
+def test_noise_amplification_refutes_the_short_horizon(claim):
+    """Over [0, pi] the small-noise value is 58.6 %, outside every case of 65 +- 2.5 %: refuted."""
     from kalman.checks.noise import decide_noise_amplification
 
-    narrow = decide_noise_amplification(
-        swimmer_in_shear(), {**claim.data, "tolerances": "0.05"}, claim.printed_latex
+    printed = claim.printed_latex[:2] + (r"t\in[0,\pi]",) + claim.printed_latex[3:]
+    outcome = decide_noise_amplification(swimmer_in_shear(), claim.data, printed)
+    assert outcome.verdict == Verdict.REFUTED
+    assert "58.59 %" in outcome.reason
+
+
+def test_noise_amplification_printed_value_is_read(claim, paper_outcome):
+    """A printed 70 % (rounded to 10 %: +-5 %) holds wherever 65 % did: no row turns to refuted."""
+    from kalman.checks.noise import decide_noise_amplification
+
+    seventy = decide_noise_amplification(
+        swimmer_in_shear(), claim.data, claim.printed_latex[:3] + ("70\\%",)
     )
-    assert narrow.verdict != Verdict.REFUTED
-    kept = [r for r in paper_outcome.details["sweep table"] if "within 0.05" in r]
-    assert kept == narrow.details["sweep table"][1:]
+    assert seventy.verdict != Verdict.REFUTED
+    held = [
+        r.split(" | ")[0] for r in paper_outcome.details["sweep table"][1:] if r.endswith("holds")
+    ]
+    kept = [r.split(" | ")[0] for r in seventy.details["sweep table"][1:] if r.endswith("holds")]
+    assert set(held) <= set(kept)
 
 
 def test_a_flipped_flow_sign_changes_the_verdict(claim):

@@ -26,11 +26,14 @@ def registry():
 def small_grids(monkeypatch):
     """Figure 3 on r in {1, 1.5, 2} and Appendix D on four headings, with empty caches."""
     monkeypatch.setattr(care_needed, "ASPECT_RATIOS", (1.0, 1.5, 2.0))
+    small = care_needed.Figure3Setup(aspect_ratios=(1.0, 1.5, 2.0))
+    monkeypatch.setattr(care_needed, "DEFAULT_SETUP", small)
     monkeypatch.setattr(care_needed, "_DATA", {})
     monkeypatch.setattr(family_cache, "_SOLVED", {})
     headings = (0.0, 3 * math.pi / 8, math.pi, 3 * math.pi / 2)
     monkeypatch.setattr(orientation, "HEADINGS", headings)
     monkeypatch.setattr(orientation, "_DATA", {})
+    monkeypatch.setattr(orientation, "_LITERAL", {})
     return headings
 
 
@@ -69,22 +72,27 @@ def test_robustness_sweep_decomposes_by_heading(registry, small_grids) -> None:
 
 
 def test_robustness_reads_the_printed_level(registry, small_grids) -> None:
-    """The level comes from the printed y\\approx1.4; its tolerance from the printed digit."""
+    """The level comes from the printed y\\approx1.4; its tolerance from the grid it was rounded to."""
     from kalman.checks.optimal_control import printed_level
 
     claim = _with_data(registry.get("robustness-asymmetry"), grid_points="3")
     assert printed_level(claim.printed_latex, claim.id) == (1.4, pytest.approx(0.05))
     moved = tuple(p.replace("1.4", "0.40") for p in claim.printed_latex)
-    assert printed_level(moved, claim.id) == (0.4, pytest.approx(0.005))
+    assert printed_level(moved, claim.id) == (0.4, pytest.approx(0.025))  # 0.40: a multiple of 0.05
     out = registered_check(claim.check)(claim, moved)
     assert any("y = 0.4" in r for r in out.details["sweep table"])
 
 
-def test_robustness_setup_mismatch_is_an_error(registry, small_grids) -> None:
-    """A stated target other than the computed one is refused, not silently used."""
-    claim = _with_data(registry.get("robustness-asymmetry"), grid_points="3", target="1, 3")
-    with pytest.raises(ClaimsError, match="target"):
-        _run(claim)
+def test_robustness_printed_target_is_the_target(registry, small_grids) -> None:
+    """A printed target (1, 3) is the one the policies are computed for; junk is refused."""
+    claim = _with_data(registry.get("robustness-asymmetry"), grid_points="3")
+    printed = tuple(p.replace("(1,2)", "(1,3)") for p in claim.printed_latex)
+    moved = registered_check(claim.check)(claim, printed)
+    assert "target (1, 3)" in moved.details["printed settings changed"]
+    assert moved.details != _run(claim).details
+    junk = tuple(p.replace("(1,2)", "(x^2+7,2)") for p in claim.printed_latex)
+    with pytest.raises(ClaimsError, match="unknown symbol"):
+        registered_check(claim.check)(claim, junk)
 
 
 def test_orientation_sweep_by_heading_reading(registry, small_grids, monkeypatch) -> None:
@@ -94,8 +102,8 @@ def test_orientation_sweep_by_heading_reading(registry, small_grids, monkeypatch
     claim = _with_data(registry.get("orientation-min-time"), headings=str(len(small_grids)))
     out = _run(claim)
     assert out.verdict == Verdict.CONFIRMED
-    for period in ("2*pi", "pi"):
-        alone = _run(_with_data(claim, heading_periods=period))
+    for reading in ("literal", "2*pi", "pi"):
+        alone = _run(_with_data(claim, heading_readings=reading))
         assert alone.verdict == Verdict.CONFIRMED
     times = out.details["r = 1.5, theta_f modulo 2*pi: minimal times"]
     assert len(times) == len(small_grids)
