@@ -29,6 +29,7 @@ from kalman.checks.experiments.robustness import (
 from kalman.checks.policy import Case, approximately, other_reading, sweep_outcome
 from kalman.checks.printed import APPENDIX_E, read, read_given
 from kalman.checks.robustness import (
+    FIXED_SET_UP,
     AppendixE,
     appendix_e_setup,
     heading_offsets,
@@ -54,7 +55,7 @@ def _numbers(data: Mapping[str, object], key: str, claim_id: str) -> tuple[float
 
 
 def _reader(claim: Claim, printed: tuple[str, ...]) -> AppendixE:
-    return appendix_e_setup(read(claim, printed, APPENDIX_E), claim.id)
+    return appendix_e_setup(read(claim, printed, APPENDIX_E, FIXED_SET_UP), claim.id)
 
 
 def decide_symmetry_broken(

@@ -57,6 +57,7 @@ from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 
 __all__ = [
+    "FIXED_SET_UP",
     "AppendixE",
     "appendix_e_setup",
     "decide_closed_orbit",
@@ -316,9 +317,21 @@ def decide_closed_orbit(
     )
 
 
+#: the settings Section 4.2 keeps "fixed throughout" (its words): the claims that compare other
+#: shapes with the sphere's closed symmetric orbit presuppose them; nonmonotone-closed-orbit,
+#: the claim that they give that orbit, reads them
+FIXED_SET_UP = {
+    key: "Section 4.2 keeps the Appendix E initial state and policy fixed throughout (they give "
+    "the sphere's closed, symmetric target path this claim compares with); change them in "
+    "nonmonotone-closed-orbit"
+    for key in ("initial state", "t*")
+}
+
+
 def _appendix_e_reader(claim: Claim, printed: tuple[str, ...]) -> AppendixE:
     """The reader of the Section 4.2 claims: their settings at the registered positions."""
-    return appendix_e_setup(read(claim, printed, APPENDIX_E), claim.id)
+    fixed = {} if claim.check == "nonmonotone_closed_orbit" else FIXED_SET_UP
+    return appendix_e_setup(read(claim, printed, APPENDIX_E, fixed), claim.id)
 
 
 @check("nonmonotone_closed_orbit", reader=_appendix_e_reader)

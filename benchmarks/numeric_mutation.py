@@ -1,0 +1,397 @@
+r"""Mutation harness over every numerical claim: do printed settings decide the verdict?
+
+For each claim decided by an experiment (every claim outside ``analytic.toml``),
+each printed formula is mutated one setting at a time and rewritten in another
+form, and every variant is run through ``kalman check CLAIM --printed ...`` in
+this process (the user's path: the command line's reading, the check's reader,
+the check, the report):
+
+* *setting mutants* (:func:`setting_mutants`): a number changed at its leading
+  digit, a sign flipped, the ends of an interval or the entries of a point
+  swapped, ``min``/``max``, ``<``/``>``, ``\sin``/``\cos`` exchanged, a unit prefix
+  changed;
+* *rewrites* (:func:`rewrites`): the same value in another form (a decimal as a
+  fraction, ``\pi/2`` as ``\frac{\pi}{2}``, the sides of an equation exchanged, a
+  quantity in another unit, a percentage as a decimal);
+* *junk*: the formula replaced by ``x^2+7`` (and, in a point or vector, its first
+  entry).
+
+A mutant is *killed* when the run is ``refuted``, or ``inconclusive`` with a
+reason from the computation (not a raised error); *refused* when the command
+exits 2 with one line (a setting of another form, or one the claim cannot
+change); it *survives* otherwise (``confirmed``, ``evidence``), and survivors are
+listed with their reason, so that a reader can tell a true mutant (a setting at
+which the claim holds too) from a check that ignores its input.  A rewrite is
+*accepted* when it keeps the registered formulas' verdict.  Junk must be refused
+or refuted.
+
+Run ``python benchmarks/numeric_mutation.py [CLAIM ...]``; prints one line per
+claim, the survivors and the totals.  Single-threaded, deterministic.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import re
+import sys
+import tempfile
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from fractions import Fraction
+from pathlib import Path
+
+__all__ = [
+    "JUNK",
+    "ClaimReport",
+    "Run",
+    "junk",
+    "main",
+    "numeric_claims",
+    "report",
+    "rewrites",
+    "run_printed",
+    "setting_mutants",
+]
+
+#: the junk formula of the issue
+JUNK = "x^2+7"
+
+#: a printed number (see :func:`_numbers` for the ones that are not settings)
+_NUMERAL = re.compile(r"\d+(?:\.\d+)?")
+#: exchanges that change a setting's meaning
+_SWAPS = (
+    (r"u_{\text{min}} &", r"u_{\text{max}} &"),
+    (r"H_1 < 0", r"H_1 > 0"),
+    (r"\sin(10", r"\cos(10"),
+    (r"\micro\metre", r"\milli\metre"),
+    (r"{\milli\second}", r"{\second}"),
+    (r"\pi/4", r"\pi/3"),
+    (r"\pi/2", r"\pi/3"),
+    (r"+ \xi", r"+ 2\xi"),
+    (r"[-e,e]", r"[-2e,2e]"),
+)
+
+
+def _is_setting(text: str, match: re.Match) -> bool:
+    """Whether a printed number is a value: not a subscript or superscript (``u_1``,
+    ``H_{1}``), not a digit of a name, not the time of ``x(0)``, not a divisor after ``/``."""
+    start, end = match.start(), match.end()
+    before = text[:start].rstrip()
+    if before.endswith(("_", "^", "_{", "^{", "/", ".")) or (before and before[-1].isdigit()):
+        return False
+    if before and before[-1].isalpha():
+        letters = len(before)
+        while letters and before[letters - 1].isalpha():
+            letters -= 1
+        if not (letters and before[letters - 1] == "\\"):
+            return False  # a digit glued to a name, not after a command such as \approx
+    argument = (
+        before.endswith("(") and len(before) > 1 and (before[-2].isalpha() or before[-2] == "}")
+    )
+    return not (argument and text[end : end + 1] == ")")
+
+
+def _numbers(text: str) -> Iterator[re.Match]:
+    for match in _NUMERAL.finditer(text):
+        if _is_setting(text, match):
+            yield match
+
+
+def _leading_bumped(numeral: str) -> str:
+    """``numeral`` with its first nonzero digit raised by one (9 lowered to 8); 0 becomes 1."""
+    for k, char in enumerate(numeral):
+        if char in "123456789":
+            digit = str(int(char) + 1) if char != "9" else "8"
+            return numeral[:k] + digit + numeral[k + 1 :]
+    return "1"
+
+
+def setting_mutants(text: str) -> list[tuple[str, str]]:
+    """``(kind, mutated formula)`` for every single change of a printed setting of ``text``."""
+    seen, found = {text}, []
+
+    def add(kind: str, mutated: str) -> None:
+        if mutated not in seen:
+            seen.add(mutated)
+            found.append((kind, mutated))
+
+    for match in _numbers(text):
+        add("number", text[: match.start()] + _leading_bumped(match.group()) + text[match.end() :])
+        if text[: match.start()].rstrip().endswith("-"):
+            minus = text[: match.start()].rstrip()
+            add("sign", minus[:-1] + text[match.start() :])
+    plus = re.search(r"(?<![_^{(\[=])\+", text)
+    if plus and r"\begin" not in text:
+        add("sign", text[: plus.start()] + "-" + text[plus.end() :])
+    for pair in re.finditer(r"\[([^\[\],]+),([^\[\],]+)\]", text):
+        a, b = pair.group(1), pair.group(2)
+        add("swapped bounds", text[: pair.start()] + f"[{b},{a}]" + text[pair.end() :])
+    for pair in re.finditer(r"=\s*\(([^(),]+),([^(),]+)\)$", text):
+        a, b = pair.group(1), pair.group(2)
+        add("moved target", text[: pair.start()] + f"=({b},{a})")
+    for old, new in _SWAPS:
+        if old in text:
+            add("swap", text.replace(old, "\0").replace(new, old).replace("\0", new))
+        elif new in text and old not in text and old.startswith(("u_", "H_")):
+            add("swap", text.replace(new, old))
+    return found
+
+
+def _fraction(numeral: str) -> str:
+    value = Fraction(numeral)
+    return (
+        rf"\frac{{{value.numerator}}}{{{value.denominator}}}"
+        if value.denominator != 1
+        else rf"\frac{{{2 * value.numerator}}}{{2}}"
+    )
+
+
+_UNITS = (
+    (r"\micro\metre}", r"\milli\metre}", Fraction(1, 1000)),
+    (r"\milli\second}", r"\micro\second}", Fraction(1000)),
+    (r"\per\second}", r"\per\milli\second}", Fraction(1, 1000)),
+    (r"\degree}", r"\degree}", Fraction(1)),
+)
+
+
+def _decimal(value: Fraction) -> str:
+    text = f"{float(value):.12g}"
+    return text if Fraction(text) == value else str(value)
+
+
+def rewrites(text: str) -> list[tuple[str, str]]:
+    """``(kind, formula)``: ``text`` with the same values in another form."""
+    seen, found = {text}, []
+
+    def add(kind: str, rewritten: str) -> None:
+        if rewritten not in seen:
+            seen.add(rewritten)
+            found.append((kind, rewritten))
+
+    si = re.search(r"\\SI\{([0-9.]+)\}\{([^{}]*\})", text)
+    if si:
+        for old, new, factor in _UNITS:
+            if si.group(2).endswith(old) and old != new:
+                value = Fraction(si.group(1)) * factor
+                unit = si.group(2)[: -len(old)] + new
+                add(
+                    "unit",
+                    text[: si.start()] + rf"\SI{{{_decimal(value)}}}{{{unit}" + text[si.end() :],
+                )
+                break
+    else:
+        for match in _numbers(text):
+            numeral = match.group()
+            if "\\frac" in text[max(0, match.start() - 6) : match.start()]:
+                continue
+            add("fraction", text[: match.start()] + _fraction(numeral) + text[match.end() :])
+            break
+    if r"\pi/" in text:
+        add("fraction", re.sub(r"\\pi/(\d+)", r"\\frac{\\pi}{\1}", text, count=1))
+    percent = re.fullmatch(r"(\d+(?:\.\d+)?)\\%", text.strip())
+    if percent:
+        add("decimal", _decimal(Fraction(percent.group(1)) / 100))
+    sides = text.split("=")
+    if len(sides) == 2 and r"\begin" not in text and "(" not in sides[0].replace("(0)", ""):
+        add("sides", f"{sides[1].strip()}={sides[0].strip()}")
+    return found
+
+
+def junk(text: str) -> list[tuple[str, str]]:
+    """``x^2+7`` in place of ``text``, and in place of the first entry of a point or vector."""
+    found = [("junk", JUNK)]
+    entry = re.search(r"([(\[])\s*([^,()\[\]]+),", text.split("=")[-1])
+    if entry:
+        start = text.rfind(entry.group(0))
+        open_ = entry.group(1)
+        found.append(
+            ("junk entry", text[:start] + f"{open_}{JUNK}," + text[start + len(entry.group(0)) :])
+        )
+    return found
+
+
+@dataclass(frozen=True)
+class Run:
+    """One ``kalman check CLAIM --printed ...`` run."""
+
+    kind: str
+    formula: int
+    texts: tuple[str, ...]
+    exit_code: int
+    verdict: str
+    reason: str
+    values: tuple[str, ...] = ()
+
+    @property
+    def refused(self) -> bool:
+        """Exit status 2 with one line (the formula's form, or a setting the claim cannot change)."""
+        return self.exit_code == 2 and "\n" not in self.reason.strip()
+
+    @property
+    def killed(self) -> bool:
+        """Refuted, or inconclusive for a reason of the computation (not a raised error)."""
+        if self.verdict == "refuted":
+            return True
+        return self.verdict == "inconclusive" and not self.reason.startswith("check raised")
+
+
+def _values(record: dict) -> tuple[str, ...]:
+    """The computed numbers of a report's sweep table (the 'value vs threshold' column)."""
+    rows = record.get("details", {}).get("sweep table", [])[1:]
+    return tuple(row.split(" | ")[2] for row in rows if row.count(" | ") >= 4)
+
+
+def run_printed(claim_id: str, texts: Sequence[str]) -> tuple[int, str, str, tuple[str, ...]]:
+    """``(exit code, verdict, reason, table values)`` of ``kalman check claim_id --printed ...``,
+    run in this process."""
+    from kalman.cli.main import main
+
+    with tempfile.TemporaryDirectory() as folder:
+        target = Path(folder) / "report.json"
+        argv = ["check", claim_id, "--json", str(target)]
+        for text in texts:
+            argv += ["--printed", text]
+        out, err = io.StringIO(), io.StringIO()
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            code = main(argv)
+        if code != 0 or not target.exists():
+            return code, "", err.getvalue().strip(), ()
+        record = json.loads(target.read_text(encoding="utf-8"))["claims"][0]
+        return code, record["verdict"], record["reason"], _values(record)
+
+
+@dataclass
+class ClaimReport:
+    """The runs of one claim: its registered verdict, mutants, rewrites and junk."""
+
+    claim: str
+    baseline: str
+    values: tuple[str, ...] = ()
+    mutants: list[Run] = field(default_factory=list)
+    rewrites: list[Run] = field(default_factory=list)
+    junk: list[Run] = field(default_factory=list)
+    seconds: float = 0.0
+
+    @property
+    def killed(self) -> int:
+        return sum(r.killed for r in self.mutants)
+
+    @property
+    def refused(self) -> int:
+        return sum(r.refused for r in self.mutants)
+
+    @property
+    def survivors(self) -> list[Run]:
+        return [r for r in self.mutants if not (r.killed or r.refused)]
+
+    def unchanged(self, run: Run) -> bool:
+        """Whether a survivor's computed numbers are those of the registered run (its setting
+        changed nothing the check computes: an invariance of the model, or an unread setting)."""
+        return bool(run.values) and run.values == self.values
+
+    @property
+    def accepted(self) -> int:
+        return sum(r.verdict == self.baseline for r in self.rewrites)
+
+    @property
+    def junk_ok(self) -> int:
+        return sum(r.refused or r.verdict == "refuted" for r in self.junk)
+
+
+def numeric_claims() -> list:
+    """Every claim decided by an experiment (the claims outside ``analytic.toml``)."""
+    from kalman.claims.registry import load_registry
+
+    return [c for c in load_registry().claims if c.source != "analytic.toml" and c.printed_latex]
+
+
+def _variants(printed: tuple[str, ...], make) -> Iterator[tuple[str, int, tuple[str, ...]]]:
+    for k, text in enumerate(printed):
+        for kind, new in make(text):
+            yield kind, k + 1, printed[:k] + (new,) + printed[k + 1 :]
+
+
+def report(
+    claim, *, mutants: bool = True, rewritten: bool = True, junked: bool = True
+) -> ClaimReport:
+    """Run every variant of ``claim``'s printed formulas; the registered ones first."""
+    start = time.perf_counter()
+    code, verdict, reason, values = run_printed(claim.id, claim.printed_latex)
+    out = ClaimReport(claim.id, verdict if code == 0 else f"exit {code}: {reason}", values)
+    printed = claim.printed_latex
+    for flag, make, bucket in (
+        (mutants, setting_mutants, out.mutants),
+        (rewritten, rewrites, out.rewrites),
+        (junked, junk, out.junk),
+    ):
+        if not flag:
+            continue
+        for kind, k, texts in _variants(printed, make):
+            bucket.append(Run(kind, k, texts, *run_printed(claim.id, texts)))
+    out.seconds = time.perf_counter() - start
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """Print the kill rate per numerical claim, the survivors, rewrites and junk, and the totals."""
+    ids = list(argv if argv is not None else sys.argv[1:])
+    claims = [c for c in numeric_claims() if not ids or c.id in ids]
+    print(
+        f"{'claim':36} {'registered':28} {'killed':>7} {'refused':>7} {'survived':>8} "
+        f"{'rewrites':>8} {'junk':>6} {'s':>5}"
+    )
+    totals = dict(
+        mutants=0, killed=0, refused=0, unchanged=0, rewrites=0, accepted=0, junk=0, junk_ok=0
+    )
+    started = time.perf_counter()
+    for claim in claims:
+        m = report(claim)
+        print(
+            f"{m.claim:36} {m.baseline[:28]:28} {m.killed:>3}/{len(m.mutants):<3} {m.refused:>7} "
+            f"{len(m.survivors):>8} {m.accepted:>3}/{len(m.rewrites):<4} "
+            f"{m.junk_ok:>2}/{len(m.junk):<3} {m.seconds:>5.0f}"
+        )
+        for run in m.survivors:
+            same = " (numbers unchanged)" if m.unchanged(run) else ""
+            print(
+                f"    survived  [{run.kind}, formula {run.formula}] "
+                f"{run.texts[run.formula - 1]}{same}"
+            )
+            print(f"              {run.verdict}: {run.reason[:300]}")
+        for run in m.rewrites:
+            if run.verdict != m.baseline:
+                print(
+                    f"    rejected  [{run.kind}, formula {run.formula}] {run.texts[run.formula - 1]}"
+                )
+                print(
+                    f"              {run.verdict or 'exit ' + str(run.exit_code)}: {run.reason[:300]}"
+                )
+        for run in m.junk:
+            if not (run.refused or run.verdict == "refuted"):
+                print(
+                    f"    junk kept [{run.kind}, formula {run.formula}] {run.verdict}: {run.reason[:200]}"
+                )
+        totals["mutants"] += len(m.mutants)
+        totals["killed"] += m.killed
+        totals["refused"] += m.refused
+        totals["unchanged"] += sum(m.unchanged(r) for r in m.survivors)
+        totals["rewrites"] += len(m.rewrites)
+        totals["accepted"] += m.accepted
+        totals["junk"] += len(m.junk)
+        totals["junk_ok"] += m.junk_ok
+    t = totals
+    print(
+        f"\nmutants: {t['killed']}/{t['mutants']} killed (refuted or inconclusive from the "
+        f"computation), {t['refused']} refused in one line, "
+        f"{t['mutants'] - t['killed'] - t['refused']} survived ({t['unchanged']} with the "
+        f"registered run's numbers); killed or refused: {t['killed'] + t['refused']}/{t['mutants']}"
+        f"\nrewrites accepted: {t['accepted']}/{t['rewrites']}; junk refused or refuted: "
+        f"{t['junk_ok']}/{t['junk']}; {time.perf_counter() - started:.0f} s"
+    )
+
+
+if __name__ == "__main__":
+    main()
