@@ -54,6 +54,7 @@ __all__ = [
     "rewrites",
     "run_printed",
     "setting_mutants",
+    "variants",
 ]
 
 #: the junk formula of the issue
@@ -308,7 +309,8 @@ def numeric_claims() -> list:
     return [c for c in load_registry().claims if c.source != "analytic.toml" and c.printed_latex]
 
 
-def _variants(printed: tuple[str, ...], make) -> Iterator[tuple[str, int, tuple[str, ...]]]:
+def variants(printed: tuple[str, ...], make) -> Iterator[tuple[str, int, tuple[str, ...]]]:
+    """``(kind, formula number, printed formulas)`` with one formula replaced by each ``make(text)``."""
     for k, text in enumerate(printed):
         for kind, new in make(text):
             yield kind, k + 1, printed[:k] + (new,) + printed[k + 1 :]
@@ -329,7 +331,7 @@ def report(
     ):
         if not flag:
             continue
-        for kind, k, texts in _variants(printed, make):
+        for kind, k, texts in variants(printed, make):
             bucket.append(Run(kind, k, texts, *run_printed(claim.id, texts)))
     out.seconds = time.perf_counter() - start
     return out

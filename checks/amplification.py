@@ -176,9 +176,12 @@ def decide_as_diffusion(
     flow = square_wave(t_end)
     still = PiecewiseConstant(flow.breaks, tuple(0.0 for _ in flow.values))
     n = _half_periods(setup["t_end"], claim_id)
-    if setup["x0"] != 0 or setup["y0"] != 0:
-        raise ClaimsError(f"{claim_id}: the set-up of fig:amplification starts at (0, 0)")
-    exact = paper_small_noise_amplification(theta0=setup["theta0"], half_periods=n)
+    # the sphere's spreads do not depend on (x0, y0) (the finite-D spread is translation
+    # invariant; amplification-elsewhere proves the limit independent of y0), but the limit
+    # is derived from the printed start all the same
+    exact = paper_small_noise_amplification(
+        theta0=setup["theta0"], half_periods=n, start=(setup["x0"], setup["y0"])
+    )
     kappa0 = float(sp.N(exact.factor_squared, 30))
     rows = [("D -> 0 (exact)", kappa0, float(sp.N(exact.factor, 30)))]
     for text, d in _list(data, "diffusions", claim_id):
