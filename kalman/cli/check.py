@@ -35,8 +35,10 @@ def _check_printed(
     Each must have the kind of its registered formula, name the claim's own
     quantity where it is given as ``Q = value``, depend on that quantity where
     it is a relation, and be defined at the claim's point
-    (:func:`kalman.claims.statements.read_printed`).
+    (:func:`kalman.claims.statements.read_printed`); the claim's check then reads
+    the settings it prints (:func:`kalman.claims.registry.read_printed`).
     """
+    from kalman.claims.registry import read_printed as read_settings
     from kalman.claims.statements import read_printed
     from kalman.errors import ClaimsError
 
@@ -53,7 +55,12 @@ def _check_printed(
             read_printed(claim, k, text, notation)  # a one-line error if unparsable
         except ClaimsError as exc:
             raise UsageError(f"--printed: {exc}") from None
-    return tuple(" ".join(t.split()) for t in texts)
+    normalised = tuple(" ".join(t.split()) for t in texts)
+    try:
+        read_settings(claim, normalised)  # the check's own reading: its settings and their form
+    except ClaimsError as exc:
+        raise UsageError(f"--printed: {str(exc).splitlines()[0]}") from None
+    return normalised
 
 
 def run(args: argparse.Namespace) -> int:
