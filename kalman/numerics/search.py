@@ -94,6 +94,7 @@ from kalman.numerics.solution import (
     UncertifiedError,
     sample_trajectory,
 )
+from kalman.numerics.threads import single_threaded
 
 __all__ = ["solve_min_time"]
 
@@ -185,6 +186,12 @@ def solve_min_time(
     if not isinstance(problem, MinTimeProblem):
         raise ParameterError(f"problem: must be a MinTimeProblem, got {type(problem).__name__}")
     options = (SearchOptions() if options is None else options).resolved(problem)
+    with single_threaded():  # small matrices: one BLAS thread (kalman.numerics.threads)
+        return _passes(problem, options)
+
+
+def _passes(problem: MinTimeProblem, options: SearchOptions) -> MinTimeSolution:
+    """The passes of :func:`solve_min_time`, the time scale escalated until a start succeeds."""
     started = time.perf_counter()
     prop = propagator_for(problem.system, problem.parameters, problem.bounds)
     scale = _time_scale(problem, _Shooting(problem, prop), options)
