@@ -9,10 +9,12 @@ Both solve the problem of eq. (``eq:ocp``) for the swimmer of eq. (``eq:motion``
   prescribed final heading ``theta_f`` (met modulo ``2 pi``); the paper does not
   state ``r`` there, ``r = 1.5`` (the Figure 3 reference shape) is assumed.
 
-Ours is :func:`kalman.numerics.mintime.solve_min_time`, timed over the whole solve (arc
-search and certificate), best of ``--repeat`` runs; the first solve of each problem is
-also printed (the first of the run includes deriving and generating the model's code,
-which is done once per model).  Its exactness is checked independently: the optimal
+Ours is :func:`kalman.numerics.mintime.solve_min_time` called as a user calls it, with its
+default options (the global step on), timed over the whole solve (arc search, global step,
+certificates), best of ``--repeat`` runs; the first solve of each problem is also printed
+(the first of the run includes deriving and generating the model's code, which is done
+once per model).  A column with ``SearchOptions(global_step="auto")`` (the global step
+skipped on closed-form arcs, as the paper's sweeps run) is labelled so.  Its exactness is checked independently: the optimal
 control is re-integrated by :func:`kalman.numerics.simulate.simulate_mpmath` (30 digits)
 and the target miss ``delta`` converted to an error in ``T`` to first order,
 ``|p(T) . delta|`` (``dT/dz_f = p(T)`` for the normal scaling ``p0 = -1``).  CasADi is
@@ -23,10 +25,14 @@ constant-control cold starts; IPOPT settings are
 are measured side by side in this one process, so their ratios do not depend
 on the machine; absolute seconds do.
 
-The ratio of issue 11 is CasADi multiple shooting at ``N = 200`` (build and one solve
-from its known-good cold start) over ours; collocation, faster here, is the second
-column.  For it the three runs are taken in turn ``--repeat`` times and the best time
-of each is kept, so that all three see the same load on a shared machine.
+The headline ratio (issue 22) is the baseline a CasADi user writes, over ours: a
+``casadi.Opti`` with RK4 multiple shooting at ``N = 200``
+(:func:`kalman.export.transcription.min_time_opti`), IPOPT with its default options and
+``expand=True``, built and solved from its default guess (:func:`opti_solve`).  The
+ratio of issue 11, CasADi multiple shooting and collocation at ``N = 200`` with
+``IPOPT_OPTIONS`` from the known-good cold start over ``global_step="auto"``, is printed
+too.  The runs are taken in turn ``--repeat`` times and the best time of each is kept,
+so that all see the same load.
 
 A cold start "succeeds" when IPOPT returns ``Solve_Succeeded`` with constraint
 residuals <= 1e-8; a successful start "lands on a worse optimum" when its ``T``
@@ -60,8 +66,15 @@ APPENDIX_D_HEADINGS = (0.0, math.pi / 2, math.pi, 3 * math.pi / 2)
 APPENDIX_D_RATIO = 1.5
 ALL_N = (50, 100, 200, 400)
 RATIO_N = 200
-#: issue 11: a Figure 3 solve at least this many times faster than multiple shooting at RATIO_N
+#: issue 11: a Figure 3 solve with ``global_step="auto"`` at least this many times faster than
+#: multiple shooting at RATIO_N (IPOPT_OPTIONS, known-good cold start)
 TARGET = 30.0
+#: issue 22: the default Figure 3 solve at least this many times faster than the CasADi Opti
+#: baseline (multiple shooting, N = RATIO_N, IPOPT defaults, expand=True), error in T <= T_ERROR
+DEFAULT_TARGET = 10.0
+T_ERROR = 1e-12
+#: the Figure 3 shapes of the issue 22 target
+TARGET_RATIOS = (1.0, 1.5, 2.0)
 SCHEMES = ("multiple_shooting", "collocation")
 SHORT = {"multiple_shooting": "MS", "collocation": "COL"}
 
@@ -173,22 +186,51 @@ def T_error(problem, solution) -> float:
     return abs(error)
 
 
-def _ours_options():
-    """The search as issue 11 times it (search + certificates): the global step off, as the
-    paper's sweeps run closed-form arcs (``global_step="auto"``); it is timed apart."""
+def _auto_options():
+    """The search as issue 11 timed it: ``global_step="auto"``, which skips the global step on
+    closed-form arcs (as the paper's sweeps run them); a labelled, non-default column."""
     from kalman.numerics.mintime import SearchOptions
 
     return SearchOptions(global_step="auto")
 
 
+def opti_problem(problem, N: int = RATIO_N):
+    """The CasADi baseline a user writes: ``min_time_opti`` with IPOPT's defaults, ``expand=True``.
+
+    :func:`kalman.export.transcription.min_time_opti` builds the ``casadi.Opti`` (RK4
+    multiple shooting, 4 substeps, its default guess); its solver is then set to IPOPT with
+    no option but silence, and the expression graph expanded to ``SX``.
+    """
+    from kalman.export.transcription import min_time_opti
+
+    built = min_time_opti(problem, N)
+    built.opti.solver(
+        "ipopt",
+        {"expand": True, "print_time": False, "error_on_fail": False},
+        {"print_level": 0, "sb": "yes"},
+    )
+    return built
+
+
+def opti_solve(problem, N: int = RATIO_N) -> tuple[float, str]:
+    """Build and solve :func:`opti_problem`: ``(T, IPOPT status)``, ``T = nan`` on failure."""
+    built = opti_problem(problem, N)
+    try:
+        solved = built.opti.solve()
+        T = float(solved.value(built.T))
+    except RuntimeError:  # a failed solve raises in some CasADi versions
+        T = math.nan
+    status = str(built.opti.stats().get("return_status", "unknown"))
+    return (T if status == "Solve_Succeeded" else math.nan), status
+
+
 def solve_ours(problem, repeat: int) -> Ours:
-    """Time :func:`kalman.numerics.mintime.solve_min_time` on ``problem``, best of ``repeat``."""
+    """Time the default :func:`kalman.numerics.mintime.solve_min_time` on ``problem``, best of ``repeat``."""
     from kalman.errors import KalmanError
     from kalman.numerics.mintime import solve_min_time
 
     try:
-        options = _ours_options()
-        solution, seconds, first = timed(max(repeat, 2), lambda: solve_min_time(problem, options))
+        solution, seconds, first = timed(max(repeat, 2), lambda: solve_min_time(problem))
     except KalmanError as error:  # no certified extremal: report it, keep benchmarking
         print(f"solve_min_time failed: {error}")
         return Ours(T=math.nan, certified=False, arcs=0, seconds=math.nan)
@@ -253,8 +295,8 @@ def _fmt_miss(problem, best: DirectResult | None) -> str:
     return f"{endpoint_miss(problem, best):.0e}" if best is not None else "-"
 
 
-def figure3(ratios: Sequence[float], sizes: Sequence[int], repeat: int) -> list[float]:
-    """Print the Figure 3 table; return the ratios CasADi multiple shooting (N = RATIO_N)/ours."""
+def figure3(ratios: Sequence[float], sizes: Sequence[int], repeat: int) -> list[Ratio]:
+    """Print the Figure 3 table and the side-by-side ratios; return the ratios."""
     print("Figure 3: (0,0), theta0 = pi/2 -> (1,2), u in [-1,1]")
     header = (
         f"{'r':>5} {'T* (certified)':>18} {'cert':>4} {'arcs':>4} {'T err':>7} {'ours[s]':>8} | "
@@ -310,19 +352,46 @@ def interleaved_seconds(runs: dict[str, Callable[[], object]], repeat: int) -> d
     return best
 
 
+@dataclass(frozen=True)
+class Ratio:
+    """Side-by-side wall times of one Figure 3 shape (best of the interleaved rounds)."""
+
+    r: float
+    ours: float
+    auto: float
+    opti: float
+    ms: float
+    col: float
+    T_error: float
+    opti_T: float
+
+    @property
+    def default_ratio(self) -> float:
+        """The CasADi Opti baseline over the default solve (issue 22)."""
+        return self.opti / self.ours
+
+    @property
+    def auto_ratio(self) -> float:
+        """Multiple shooting (``IPOPT_OPTIONS``, known-good start) over ``global_step="auto"``."""
+        return self.ms / self.auto
+
+
 def _ratio_table(
     rows: list[tuple[float, object, Ours, Direct]], repeat: int, alarms: list[str]
-) -> list[float]:
-    """Print CasADi(N = RATIO_N)/ours per scheme and r; return the multiple-shooting ratios."""
+) -> list[Ratio]:
+    """Print the CasADi / ours wall-time ratios per r; return them."""
     from kalman.numerics.mintime import solve_min_time
 
     print(
-        f"Wall-time ratio CasADi + IPOPT (N = {RATIO_N}, build + one solve from its known-good "
-        f"cold start) / ours (search + certificates), same process, interleaved, best of {repeat}"
+        f"Wall time, same process, interleaved, best of {repeat}: ours = solve_min_time(problem) "
+        f"with its default options; auto = the same with global_step='auto'; Opti = "
+        f"casadi.Opti multiple shooting N = {RATIO_N}, IPOPT defaults, expand=True (build + "
+        f"solve from its default guess); MS, COL = N = {RATIO_N} with IPOPT_OPTIONS from the "
+        "known-good cold start (build + solve)"
     )
     print(
-        f"{'r':>5} {'ours[s]':>8} {'first[s]':>8} {'+global':>8} | {'MS[s]':>7} {'MS/ours':>8} | "
-        f"{'COL[s]':>7} {'COL/ours':>8}"
+        f"{'r':>5} {'ours[s]':>8} {'first[s]':>8} {'T err':>7} {'auto[s]':>8} | {'Opti[s]':>7} "
+        f"{'Opti/ours':>9} | {'MS[s]':>7} {'MS/auto':>8} | {'COL[s]':>7} {'COL/ours':>8}"
     )
     ratios = []
     for r in dict.fromkeys(row[0] for row in rows):
@@ -331,8 +400,9 @@ def _ratio_table(
             continue
         problem, ours = chosen[0][0], chosen[0][1]
         runs: dict[str, Callable[[], object]] = {
-            "ours": partial(solve_min_time, problem, _ours_options()),
-            "ours+global": partial(solve_min_time, problem),  # the default: global step on
+            "ours": partial(solve_min_time, problem),  # the default call
+            "auto": partial(solve_min_time, problem, _auto_options()),
+            "opti": partial(opti_solve, problem, RATIO_N),
         }
         for _, _, direct in chosen:
             if direct.best is not None:
@@ -340,14 +410,18 @@ def _ratio_table(
                     _build_and_solve, problem, RATIO_N, direct.scheme, direct.best.guess
                 )
         best = interleaved_seconds(runs, repeat)
-        ms = best.get("multiple_shooting", math.nan)
-        col = best.get("collocation", math.nan)
-        if math.isfinite(ms):
-            ratios.append(ms / best["ours"])
+        opti_T, status = opti_solve(problem, RATIO_N)
+        if math.isnan(opti_T):
+            alarms.append(f"r = {r}: the CasADi Opti baseline failed ({status})")
+        ratio = Ratio(
+            r, best["ours"], best["auto"], best["opti"], best.get("multiple_shooting", math.nan),
+            best.get("collocation", math.nan), ours.T_error, opti_T,
+        )  # fmt: skip
+        ratios.append(ratio)
         print(
-            f"{r:5.2f} {best['ours']:8.4f} {ours.first_seconds:8.4f} {best['ours+global']:8.4f} | "
-            f"{ms:7.3f} "
-            f"{ms / best['ours']:8.1f} | {col:7.3f} {col / best['ours']:8.1f}"
+            f"{r:5.2f} {ratio.ours:8.4f} {ours.first_seconds:8.4f} {ours.T_error:7.0e} "
+            f"{ratio.auto:8.4f} | {ratio.opti:7.3f} {ratio.default_ratio:9.1f} | {ratio.ms:7.3f} "
+            f"{ratio.auto_ratio:8.1f} | {ratio.col:7.3f} {ratio.col / ratio.ours:8.1f}"
         )
     for line in alarms:
         print("ALERT:", line)
@@ -438,17 +512,27 @@ def main(argv: Sequence[str] | None = None) -> None:
     ratios = figure3(ratios_r, sizes, repeat)
     appendix_d(headings, (100, RATIO_N) if not args.quick else (RATIO_N,), repeat)
     if ratios:
+        default = [q.default_ratio for q in ratios]
+        auto = [q.auto_ratio for q in ratios]
+        worst = max(q.T_error for q in ratios)
+        shapes = ", ".join(f"{q.r:g}" for q in ratios)
         print("=" * 72)
         print(
-            f"MACHINE-INDEPENDENT RATIO  CasADi(N = {RATIO_N}, multiple shooting, one known-good "
-            "cold start) / ours"
+            f"MACHINE-INDEPENDENT RATIOS over r = {shapes}\n"
+            f"  CasADi Opti (MS, N = {RATIO_N}, IPOPT defaults, expand=True) / "
+            f"solve_min_time(problem) with default options:\n"
+            f"    min {min(default):.1f}   median {statistics.median(default):.1f}   "
+            f"max {max(default):.1f}; largest error in T {worst:.1e}"
         )
+        met = "met" if min(default) >= DEFAULT_TARGET and worst <= T_ERROR else "NOT met"
+        print(f"  target >= {DEFAULT_TARGET:g} at every r, error in T <= {T_ERROR:g}: {met}")
         print(
-            f"  min {min(ratios):.1f}   median {statistics.median(ratios):.1f}   "
-            f"max {max(ratios):.1f}   over r = {', '.join(f'{r:g}' for r in ratios_r)}"
+            f"  CasADi MS (N = {RATIO_N}, IPOPT_OPTIONS, known-good start) / "
+            f'SearchOptions(global_step="auto"):\n'
+            f"    min {min(auto):.1f}   median {statistics.median(auto):.1f}   "
+            f"max {max(auto):.1f}; target >= {TARGET:g}: "
+            f"{'met' if min(auto) >= TARGET else 'NOT met'}"
         )
-        met = "met" if min(ratios) >= TARGET else "NOT met"
-        print(f"  target >= {TARGET:g} at every r: {met}")
         print("=" * 72)
 
 

@@ -1,36 +1,159 @@
-"""The minimum-time solver on textbook problems with state-dependent singular arcs, versus CasADi.
+"""The minimum-time solver on textbook problems, versus the CasADi baseline, side by side.
 
-For every problem of :mod:`kalman.numerics.examples`: the singular control
-found by :func:`kalman.analysis.singular.singular_feedback` (order, state
-feedback or costate form, and the form the solver integrates), the
-structured solver's answer
-(:func:`kalman.numerics.search.solve_min_time` with ``SEARCH``, global step
-included) and its wall time, and direct transcription with CasADi + IPOPT
-(:mod:`direct_transcription`, RK4 multiple shooting, 4 substeps) at
-``N = 50, 100, 200`` from four constant-control cold starts, best successful
-``T`` and the wall time of all starts.  Times are measured side by side in
-this one process.
+The problems: every one of :mod:`kalman.numerics.examples` (state-dependent
+singular arcs: the cross-current, the growing current, the swimmers in Poiseuille
+flow and in a rotating shear, the jet, ...) and the double integrator
+``x' = v, v' = a, |a| <= 1`` to the origin from ``(1, 0)`` and from ``(2, 1)``,
+whose minimal times ``2`` and ``1 + 2 sqrt(2.5)`` follow from the switching
+curve ``x = -v |v| / 2`` (Pontryagin et al. 1962): :func:`double_integrator_T`.
 
-Run ``python benchmarks/bench_singular.py [NAME ...]``; prints a Markdown table.
+For each, measured side by side in this one process, in turn ``--repeat`` times
+(best of each kept, so both see the same load):
+
+* ours: :func:`kalman.numerics.search.solve_min_time` called as a user calls
+  it, ``solve_min_time(problem)``, with its default options (global step on);
+* CasADi: the ``casadi.Opti`` baseline of ``bench_mintime.opti_solve`` (RK4
+  multiple shooting, ``N = 200``, IPOPT's defaults, ``expand=True``, its
+  default guess), built and solved.
+
+The targets (issue 22): ours no slower than CasADi, and the same ``T`` to
+``1e-6``.  Both are printed with the ratio CasADi / ours and ``|T - T_CasADi|``;
+``--check`` exits 1 if one is missed.  ``--detail`` also prints the older table:
+the search with ``SearchOptions(max_arcs=3, starts=4)`` against CasADi at
+``N = 50, 100, 200`` from four constant-control cold starts.
+
+Run ``python benchmarks/bench_singular.py [--repeat K] [--check] [--detail] [NAME ...]``.
 """
 
 from __future__ import annotations
 
+import argparse
+import math
 import sys
 import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from functools import partial
 
+import sympy as sp
+from bench_mintime import interleaved_seconds, opti_solve
 from direct_transcription import cold_starts, transcribe
 
 from kalman.analysis.singular import singular_feedback
 from kalman.errors import KalmanError
 from kalman.numerics.arcs import cached_hamiltonian, symbolic_hamiltonian
 from kalman.numerics.examples import EXAMPLES
-from kalman.numerics.mintime import SearchOptions, solve_min_time
+from kalman.numerics.mintime import MinTimeProblem, SearchOptions, solve_min_time
+from kalman.systems.system import ControlSystem
 
-#: the search used for every problem (sequences up to 3 arcs, 4 starts, global step on)
+#: the search of the ``--detail`` table (sequences up to 3 arcs, 4 starts, global step on)
 SEARCH = SearchOptions(max_arcs=3, starts=4, global_step="on")
 SIZES = (50, 100, 200)
 COLD_STARTS = 4
+#: issue 22: ours no slower than CasADi (ratio CasADi / ours at least this) ...
+SPEED_TARGET = 1.0
+#: ... and the same T to this
+T_TARGET = 1e-6
+
+_x, _v, _a = sp.symbols("x v a", real=True)
+
+
+def double_integrator(x0: float, v0: float) -> MinTimeProblem:
+    """``x' = v, v' = a``, ``|a| <= 1``, from ``(x0, v0)`` to the origin."""
+    system = ControlSystem.from_equations("double_integrator", {_x: _v, _v: _a}, [_a])
+    return MinTimeProblem(system, -1.0, 1.0, {"x": x0, "v": v0}, {"x": 0.0, "v": 0.0})
+
+
+def double_integrator_T(x0: float, v0: float) -> float:
+    """The minimal time to the origin: one switch on the curve ``x = -v |v| / 2``."""
+    s = x0 + v0 * abs(v0) / 2
+    if s == 0:
+        return abs(v0)
+    return v0 + 2 * math.sqrt(x0 + v0**2 / 2) if s > 0 else -v0 + 2 * math.sqrt(v0**2 / 2 - x0)
+
+
+#: every problem, with its known minimal time where there is a closed form
+PROBLEMS: dict[str, tuple[Callable[[], MinTimeProblem], float | None]] = {
+    **{name: (make, None) for name, make in EXAMPLES.items()},
+    "double_integrator (1, 0)": (partial(double_integrator, 1.0, 0.0), double_integrator_T(1, 0)),
+    "double_integrator (2, 1)": (partial(double_integrator, 2.0, 1.0), double_integrator_T(2, 1)),
+}
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One problem, side by side."""
+
+    name: str
+    ours_T: float
+    ours_seconds: float
+    status: str
+    casadi_T: float
+    casadi_status: str
+    casadi_seconds: float
+    known_T: float | None
+
+    @property
+    def ratio(self) -> float:
+        """CasADi seconds over ours (``>= 1``: ours no slower)."""
+        return self.casadi_seconds / self.ours_seconds
+
+    @property
+    def gap(self) -> float:
+        """``|T - T_CasADi|`` (``nan`` if either failed)."""
+        return abs(self.ours_T - self.casadi_T)
+
+    @property
+    def met(self) -> bool:
+        """Both targets met."""
+        return self.ratio >= SPEED_TARGET and self.gap <= T_TARGET
+
+
+def _ours(problem: MinTimeProblem) -> tuple[float, str]:
+    """``(T, what the global step established)`` of the default solve, ``nan`` on failure."""
+    try:
+        solution = solve_min_time(problem)
+    except KalmanError as error:
+        return math.nan, type(error).__name__
+    return solution.T, solution.global_step.status
+
+
+def compare(name: str, repeat: int) -> Comparison:
+    """Time the default solve and the CasADi Opti baseline on problem ``name``, in turn."""
+    make, known = PROBLEMS[name]
+    problem = make()
+    ours_T, status = _ours(problem)  # also the first solve: derivation and code generation
+    casadi_T, casadi_status = opti_solve(problem)
+    best = interleaved_seconds(
+        {"ours": partial(_ours, problem), "casadi": partial(opti_solve, problem)}, repeat
+    )
+    return Comparison(
+        name, ours_T, best["ours"], status, casadi_T, casadi_status, best["casadi"], known
+    )
+
+
+def measure(names: Sequence[str], repeat: int) -> list[Comparison]:
+    """:func:`compare` every problem of ``names``, printing a table row as each finishes."""
+    print(
+        "| problem | ours: T (default solve_min_time) | global step | ours s | "
+        "CasADi Opti N=200: T | CasADi s | CasADi / ours | abs(T - T_CasADi) | known T | met |"
+    )
+    print("|" + "---|" * 10)
+    out = []
+    for name in names:
+        c = compare(name, repeat)
+        known = "-" if c.known_T is None else f"{c.known_T:.12g} ({abs(c.ours_T - c.known_T):.1e})"
+        casadi = (
+            f"{c.casadi_T:.10g}" if math.isfinite(c.casadi_T) else f"failed ({c.casadi_status})"
+        )
+        print(
+            f"| {name} | {c.ours_T:.12g} | {c.status} | {c.ours_seconds:.3g} | {casadi} | "
+            f"{c.casadi_seconds:.3g} | {c.ratio:.2f} | {c.gap:.1e} | {known} | "
+            f"{'yes' if c.met else 'no'} |",
+            flush=True,
+        )
+        out.append(c)
+    return out
 
 
 def casadi_best(problem, N: int) -> tuple[float | None, float]:
@@ -45,16 +168,17 @@ def casadi_best(problem, N: int) -> tuple[float | None, float]:
     return best, time.perf_counter() - started
 
 
-def main(names: list[str]) -> None:
-    """Print one table row per problem."""
+def detail(names: Sequence[str]) -> None:
+    """The older table: ``SEARCH`` (labelled) against CasADi at ``SIZES`` from cold starts."""
     print(
-        "| problem | singular arcs | ours: T, sequence | optimality | ours s | "
+        "| problem | singular arcs | ours (SearchOptions(max_arcs=3, starts=4)): T, sequence "
+        "| optimality | ours s | "
         + " | ".join(f"CasADi N={N}: T (ours - CasADi), s" for N in SIZES)
         + " |"
     )
     print("|" + "---|" * (5 + len(SIZES)))
-    for name in names or list(EXAMPLES):
-        problem = EXAMPLES[name]()
+    for name in names:
+        problem = PROBLEMS[name][0]()
         feedback = singular_feedback(cached_hamiltonian(problem.system))
         order = "none" if feedback.order is None else f"order {feedback.order}"
         form = "state feedback" if feedback.state_feedback else "costate form"
@@ -65,7 +189,7 @@ def main(names: list[str]) -> None:
             solution = solve_min_time(problem, SEARCH)
             ours_T = solution.T
             ours = f"{solution.T:.10g}, {'-'.join(solution.kinds)}"
-            optimality = solution.optimality.split(":")[0].split(",")[0]
+            optimality = solution.global_step.status
         except KalmanError as error:
             ours_T, ours = None, f"{type(error).__name__}"
             optimality = str(error)[:60]
@@ -96,5 +220,29 @@ def main(names: list[str]) -> None:
         )
 
 
+def main(argv: Sequence[str] | None = None) -> int:
+    """Print the side-by-side table (and ``--detail``); with ``--check``, 1 if a target is missed."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("names", nargs="*", metavar="NAME", help=f"of {sorted(PROBLEMS)}")
+    parser.add_argument("--repeat", type=int, default=1, help="best-of-k timing (default 1)")
+    parser.add_argument("--check", action="store_true", help="exit 1 if a target is missed")
+    parser.add_argument("--detail", action="store_true", help="also the older detailed table")
+    args = parser.parse_args(argv)
+    unknown = sorted(set(args.names) - set(PROBLEMS))
+    if unknown:
+        parser.error(f"unknown problem(s) {unknown}; known: {sorted(PROBLEMS)}")
+    if args.repeat < 1:
+        parser.error(f"--repeat: must be a positive integer, got {args.repeat}")
+    names = args.names or list(PROBLEMS)
+    rows = measure(names, args.repeat)
+    missed = [c.name for c in rows if not c.met]
+    print(f"targets (CasADi / ours >= {SPEED_TARGET:g}, |T - T_CasADi| <= {T_TARGET:g}): " + (
+        "met by every problem" if not missed else "missed by " + ", ".join(missed)
+    ))  # fmt: skip
+    if args.detail:
+        detail(names)
+    return 1 if args.check and missed else 0
+
+
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    sys.exit(main())

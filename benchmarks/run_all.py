@@ -5,8 +5,12 @@ Runs, in this one process (the ``kalman check`` runs as timed child processes):
 * :mod:`bench_codegen` -- generated NumPy code against hand-written NumPy (CPU time);
 * :mod:`bench_noise` -- Euler--Maruyama ensembles against drawing their normals alone
   (CPU time), on the default backend and on the NumPy fallback;
-* :mod:`bench_mintime` -- the structured minimum-time solver against CasADi + IPOPT
-  at ``N = 200`` (wall time, side by side);
+* :mod:`bench_mintime` -- the default ``solve_min_time(problem)`` on Figure 3 against the
+  CasADi Opti baseline (multiple shooting, ``N = 200``, IPOPT defaults, ``expand=True``),
+  with the error in ``T``; and ``global_step="auto"`` (labelled) against multiple shooting
+  with ``IPOPT_OPTIONS`` (wall time, side by side);
+* :mod:`bench_singular` -- the default solve on the textbook problems and the double
+  integrator against the same CasADi baseline (wall time, side by side; same ``T``);
 * :mod:`bench_claims` -- every claim alone in a forked child (CPU time): the
   costliest one and the sum;
 * :mod:`bench_check` -- the whole ``kalman check``, serial and ``-j 2`` (wall time).
@@ -45,7 +49,7 @@ DOC = HERE.parent / "docs" / "performance.md"
 
 #: the line of ``docs/performance.md`` after which this script writes; the text above is prose
 MARKER = "<!-- measured: everything below is written by benchmarks/run_all.py -->"
-NAMES = ("codegen", "noise", "mintime", "claims", "check")
+NAMES = ("codegen", "noise", "mintime", "singular", "claims", "check")
 
 
 @dataclass(frozen=True)
@@ -98,24 +102,58 @@ def noise_rows(quick: bool) -> list[Row]:
     return rows
 
 
-#: the target of issue 11 for CasADi multiple shooting (N = 200) / ours
-MINTIME_TARGET = 30.0
-
-
 def mintime_rows(quick: bool) -> list[Row]:
-    """CasADi multiple shooting (N = 200, one known-good cold start) over the structured solver."""
+    """Figure 3: the default solve against the CasADi Opti baseline, and the error in ``T``."""
     try:
         import bench_mintime
     except ImportError as error:  # CasADi is the optional "bench" extra
         print(f"minimum time skipped: {error}")
         return []
-    ratios = bench_mintime.figure3((1.0, 1.5) if quick else bench_mintime.FIGURE3_RATIOS,
-                                   (bench_mintime.RATIO_N,), 1 if quick else 3)  # fmt: skip
+    ratios = bench_mintime.figure3(bench_mintime.TARGET_RATIOS, (bench_mintime.RATIO_N,),
+                                   2 if quick else 3)  # fmt: skip
     if not ratios:
         return []
-    median = statistics.median(ratios)
-    return [Row(f"minimum time: CasADi MS (N = {bench_mintime.RATIO_N}) / ours, median over r",
-                median, " x", f">= {MINTIME_TARGET:g}", median >= MINTIME_TARGET)]  # fmt: skip
+    N, target = bench_mintime.RATIO_N, bench_mintime.DEFAULT_TARGET
+    rows = []
+    for q in ratios:
+        rows.append(Row(
+            f"Figure 3, r = {q.r:g}: CasADi Opti (MS, N = {N}, IPOPT defaults, expand=True) / "
+            "solve_min_time(problem), default options", q.default_ratio, " x", f">= {target:g}",
+            q.default_ratio >= target,
+        ))  # fmt: skip
+    worst = max(q.T_error for q in ratios)
+    limit = bench_mintime.T_ERROR
+    rows.append(Row("Figure 3: largest error in T of the default solve (30-digit re-integration)",
+                    worst, "", f"<= {limit:g}", worst <= limit))  # fmt: skip
+    auto = statistics.median(q.auto_ratio for q in ratios)
+    rows.append(Row(
+        f'Figure 3 with SearchOptions(global_step="auto"): CasADi MS (N = {N}, IPOPT_OPTIONS, '
+        "known-good start) / ours, median over r", auto, " x", f">= {bench_mintime.TARGET:g}",
+        auto >= bench_mintime.TARGET,
+    ))  # fmt: skip
+    return rows
+
+
+def singular_rows(quick: bool) -> list[Row]:
+    """Textbook problems and the double integrator: the default solve against CasADi Opti."""
+    try:
+        import bench_singular
+    except ImportError as error:  # CasADi is the optional "bench" extra
+        print(f"textbook problems skipped: {error}")
+        return []
+    names = list(bench_singular.PROBLEMS)
+    if quick:
+        names = [n for n in names if n.startswith("double_integrator")]
+    rows = []
+    for c in bench_singular.measure(names, 1):
+        rows.append(Row(f"{c.name}: CasADi Opti (MS, N = 200, IPOPT defaults) / "
+                        "solve_min_time(problem), default options", c.ratio, " x",
+                        f">= {bench_singular.SPEED_TARGET:g}",
+                        c.ratio >= bench_singular.SPEED_TARGET))  # fmt: skip
+        rows.append(Row(f"{c.name}: abs(T - T_CasADi)", c.gap, "",
+                        f"<= {bench_singular.T_TARGET:g}",
+                        bool(c.gap <= bench_singular.T_TARGET)))  # fmt: skip
+    return rows
 
 
 def claims_rows(quick: bool) -> list[Row]:
@@ -164,6 +202,7 @@ RUNNERS: dict[str, Callable[[bool], list[Row]]] = {
     "codegen": codegen_rows,
     "noise": noise_rows,
     "mintime": mintime_rows,
+    "singular": singular_rows,
     "claims": claims_rows,
     "check": check_rows,
 }

@@ -24,6 +24,7 @@ the order of ``system.states``: ``n (N + 1) + N + 1`` numbers.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,11 +34,23 @@ from kalman.errors import ParameterError
 from kalman.numerics.arcs import Arc, hamiltonian_numerics
 from kalman.numerics.problem import MinTimeProblem
 
-__all__ = ["Transcription", "arcs_from_transcription", "interior_control", "transcribe_min_time"]
+__all__ = [
+    "Transcription",
+    "arcs_from_transcription",
+    "interior_control",
+    "interval_controls",
+    "refine_transcription",
+    "transcribe_min_time",
+]
 
 #: SLSQP iterations per start, and its tolerance
 ITERATIONS = 400
 TOLERANCE = 1e-10
+#: the tolerance of the cold starts run by the search: they seed it with their arc structure
+#: and show where the transcription's optima lie, which needs no more (SLSQP creeps towards
+#: an optimum with singular arcs: at ``1e-10`` a Figure 3 start takes about 60 iterations, at
+#: this one about 20, and its ``T`` is then within ``2e-5`` relative of the converged one)
+COLD_TOLERANCE = 1e-6
 #: largest constraint residual of an accepted transcription optimum
 FEASIBILITY = 1e-7
 #: rungs of the ladder of starting final times (``2^k`` times the time scale)
@@ -63,7 +76,17 @@ class Transcription:
     success : bool
         Some start converged to a feasible point (constraints within ``FEASIBILITY``).
     starts, converged : int
-        Starts tried and starts that converged.
+        Starts tried and starts that converged (cold and warm).
+    cold : int
+        Cold starts tried (constant controls, :func:`transcribe_min_time`).
+    cold_T : float
+        Best ``T`` of the converged cold starts (``nan`` if none).
+    warm : bool
+        Whether a warm start from an extremal ran (:func:`refine_transcription`).
+    warm_T : float
+        ``T`` reached from it (``nan`` if it did not run or did not converge).
+    reference_T : float
+        ``T`` of the extremal it started from.
     """
 
     N: int
@@ -73,82 +96,153 @@ class Transcription:
     success: bool
     starts: int
     converged: int
+    cold_T: float = float("nan")
+    cold: int = 0
+    warm: bool = False
+    warm_T: float = float("nan")
+    reference_T: float = float("nan")
 
     def summary(self) -> str:
         """One line on the global step."""
-        if not self.success:
-            return f"direct transcription (N = {self.N}, trapezoidal, SLSQP): no start converged"
-        return (
-            f"direct transcription (N = {self.N}, trapezoidal, SLSQP): T = {self.T:.6g}, "
-            f"{self.converged}/{self.starts} starts converged"
+        head = f"direct transcription (N = {self.N}, trapezoidal, SLSQP)"
+        if not self.warm:
+            if not self.success:
+                return f"{head}: no start converged"
+            return f"{head}: T = {self.T:.6g}, {self.converged}/{self.starts} starts converged"
+        cold = (
+            "no cold start"
+            if self.cold == 0
+            else f"{self.cold} cold start{'s' if self.cold > 1 else ''}, best T = {self.cold_T:.6g}"
+            if self.cold_T == self.cold_T
+            else f"{self.cold} cold start{'s' if self.cold > 1 else ''}, none converged"
         )
+        warm = (
+            f"from the answer's control T = {self.warm_T:.6g}"
+            if self.warm_T == self.warm_T
+            else "the start from the answer's control did not converge"
+        )
+        return f"{head}: {cold}; {warm}"
 
 
-def _pieces(problem: MinTimeProblem, N: int):
-    """Objective, constraints and their Jacobians of the trapezoidal transcription."""
-    numerics = hamiltonian_numerics(problem.system, problem.parameters)
-    n = problem.system.dimension
-    size = n * (N + 1) + N + 1
-    z0 = problem.initial_state
-    C = np.array(problem.constrained_indices)
+class _Pieces:
+    """Objective, constraints and exact Jacobians of the trapezoidal transcription with ``N`` intervals.
 
-    def split(X):
-        return X[: n * (N + 1)].reshape(N + 1, n), X[n * (N + 1) : -1], X[-1]
+    The fields ``f0``, ``f1`` and their Jacobians are evaluated once per point
+    at all ``N + 1`` nodes (SLSQP asks for the constraints and then their
+    Jacobians at the same point), and the Jacobian of the defects is written
+    into its fixed band of a preallocated matrix by index arrays.
+    """
 
-    def defects(X):
-        Z, U, T = split(X)
-        h = T / N
-        fa = numerics.field(Z[:-1], U)
-        fb = numerics.field(Z[1:], U)
-        return (Z[1:] - Z[:-1] - 0.5 * h * (fa + fb)).ravel()
+    def __init__(self, problem: MinTimeProblem, N: int) -> None:
+        self.problem, self.N = problem, N
+        self.numerics = hamiltonian_numerics(problem.system, problem.parameters)
+        self.n = n = problem.system.dimension
+        self.nz = nz = n * (N + 1)
+        self.size = size = nz + N + 1
+        C = np.array(problem.constrained_indices)
+        k = np.arange(N)[:, None, None]
+        i = np.arange(n)[None, :, None]
+        j = np.arange(n)[None, None, :]
+        self._rows = np.broadcast_to(k * n + i, (N, n, n))
+        self._left = np.broadcast_to(k * n + j, (N, n, n))
+        self._right = self._left + n
+        self._rows_u = np.arange(N)[:, None] * n + np.arange(n)[None, :]
+        self._cols_u = np.broadcast_to(nz + np.arange(N)[:, None], (N, n))
+        self._eye = np.eye(n)
+        self._at: np.ndarray | None = None
+        self._fields: tuple[np.ndarray, np.ndarray] = ()
+        self._jacobians: tuple[np.ndarray, np.ndarray] | None = None
+        self._terminal_jacobian = np.zeros((C.size, size))
+        self._terminal_jacobian[np.arange(C.size), n * N + C] = 1.0
+        self._gradient = np.zeros(size)
+        self._gradient[-1] = 1.0
+        self.bounds = (
+            [(float(v), float(v)) for v in problem.initial_state]
+            + [(None, None)] * (n * N)
+            + [(problem.u_min, problem.u_max)] * N
+            + [(1e-6, problem.t_max)]
+        )
+        self.constraints = [
+            {"type": "eq", "fun": self.defects, "jac": self.defects_jacobian},
+            {"type": "eq", "fun": self.terminal, "jac": lambda X: self._terminal_jacobian},
+        ]
 
-    def defects_jacobian(X):
-        Z, U, T = split(X)
-        h = T / N
-        eye = np.eye(n)
-        Ja = numerics.drift_jacobian(Z[:-1]) + U[:, None, None] * numerics.input_jacobian(Z[:-1])
-        Jb = numerics.drift_jacobian(Z[1:]) + U[:, None, None] * numerics.input_jacobian(Z[1:])
-        ga = numerics.input_field(Z[:-1])
-        gb = numerics.input_field(Z[1:])
-        fa = numerics.field(Z[:-1], U)
-        fb = numerics.field(Z[1:], U)
-        D = np.zeros((N * n, size))
-        for k in range(N):
-            rows = slice(k * n, (k + 1) * n)
-            D[rows, k * n : (k + 1) * n] = -eye - 0.5 * h * Ja[k]
-            D[rows, (k + 1) * n : (k + 2) * n] = eye - 0.5 * h * Jb[k]
-            D[rows, n * (N + 1) + k] = -0.5 * h * (ga[k] + gb[k])
-            D[rows, -1] = -0.5 / N * (fa[k] + fb[k])
-        return D
+    def split(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """``(Z, U, T)``: the node states ``(N + 1, n)``, the controls ``(N,)`` and ``T``."""
+        return X[: self.nz].reshape(self.N + 1, self.n), X[self.nz : -1], X[-1]
 
-    def terminal(X):
-        Z, _, _ = split(X)
-        return problem.terminal_residual(Z[-1][None, :])[0]
+    def _evaluate(self, X: np.ndarray) -> None:
+        if self._at is None or not np.array_equal(self._at, X):
+            Z = X[: self.nz].reshape(self.N + 1, self.n)
+            self._at = X.copy()
+            self._fields = (self.numerics.drift(Z), self.numerics.input_field(Z))
+            self._jacobians = None
 
-    def terminal_jacobian(X):
-        D = np.zeros((C.size, size))
-        D[np.arange(C.size), n * N + C] = 1.0
-        return D
+    def _rates(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``f(z_k, u_k)``, ``f(z_{k+1}, u_k)`` and ``f1(z_k) + f1(z_{k+1})`` per interval."""
+        self._evaluate(X)
+        f0, f1 = self._fields
+        U = X[self.nz : -1, None]
+        return f0[:-1] + U * f1[:-1], f0[1:] + U * f1[1:], f1[:-1] + f1[1:]
 
-    def objective(X):
+    def objective(self, X: np.ndarray) -> float:
+        """``T``."""
         return X[-1]
 
-    def gradient(X):
-        g = np.zeros(size)
-        g[-1] = 1.0
-        return g
+    def gradient(self, X: np.ndarray) -> np.ndarray:
+        """``dT/dX``."""
+        return self._gradient
 
-    bounds = (
-        [(float(v), float(v)) for v in z0]
-        + [(None, None)] * (n * N)
-        + [(problem.u_min, problem.u_max)] * N
-        + [(1e-6, problem.t_max)]
-    )
-    constraints = [
-        {"type": "eq", "fun": defects, "jac": defects_jacobian},
-        {"type": "eq", "fun": terminal, "jac": terminal_jacobian},
-    ]
-    return objective, gradient, bounds, constraints, defects, terminal, split, numerics
+    def defects(self, X: np.ndarray) -> np.ndarray:
+        """``z_{k+1} - z_k - h/2 (f(z_k, u_k) + f(z_{k+1}, u_k))``, ``h = T/N``, flattened."""
+        Z, _, T = self.split(X)
+        fa, fb, _ = self._rates(X)
+        return (Z[1:] - Z[:-1] - 0.5 * T / self.N * (fa + fb)).ravel()
+
+    def defects_jacobian(self, X: np.ndarray) -> np.ndarray:
+        """The exact Jacobian of :meth:`defects`, shape ``(N n, size)``."""
+        fa, fb, g = self._rates(X)
+        if self._jacobians is None:
+            Z = X[: self.nz].reshape(self.N + 1, self.n)
+            self._jacobians = (self.numerics.drift_jacobian(Z), self.numerics.input_jacobian(Z))
+        J0, J1 = self._jacobians
+        U, h = X[self.nz : -1, None, None], X[-1] / self.N
+        D = np.zeros((self.N * self.n, self.size))
+        D[self._rows, self._left] = -self._eye - 0.5 * h * (J0[:-1] + U * J1[:-1])
+        D[self._rows, self._right] = self._eye - 0.5 * h * (J0[1:] + U * J1[1:])
+        D[self._rows_u, self._cols_u] = -0.5 * h * g
+        D[:, -1] = (-0.5 / self.N * (fa + fb)).ravel()
+        return D
+
+    def terminal(self, X: np.ndarray) -> np.ndarray:
+        """The terminal residual at ``z_N``."""
+        return self.problem.terminal_residual(X[self.n * self.N : self.nz][None, :])[0]
+
+    def violation(self, X: np.ndarray) -> float:
+        """Largest constraint residual at ``X``."""
+        return max(np.max(np.abs(self.defects(X))), np.max(np.abs(self.terminal(X))))
+
+    def solve(self, X0: np.ndarray, tolerance: float = TOLERANCE) -> np.ndarray | None:
+        """SLSQP from ``X0``; the point reached if it is feasible (:data:`FEASIBILITY`), else ``None``."""
+        if not np.all(np.isfinite(X0)):
+            return None
+        with np.errstate(all="ignore"):
+            result = minimize(
+                self.objective,
+                X0,
+                jac=self.gradient,
+                bounds=self.bounds,
+                constraints=self.constraints,
+                method="SLSQP",
+                options={"maxiter": ITERATIONS, "ftol": tolerance},
+            )
+        X = result.x
+        if not np.all(np.isfinite(X)) or X[-1] <= 0:
+            return None
+        if self.violation(X) > FEASIBILITY:
+            # stopped by the loose tolerance before it was feasible: carry on at the tight one
+            return self.solve(X, TOLERANCE) if tolerance > TOLERANCE else None
+        return X
 
 
 def _start(problem: MinTimeProblem, numerics, N: int, u: float, T: float) -> np.ndarray:
@@ -165,9 +259,9 @@ def _start(problem: MinTimeProblem, numerics, N: int, u: float, T: float) -> np.
 
 
 def transcribe_min_time(
-    problem: MinTimeProblem, N: int = 40, time_scale: float = 1.0
+    problem: MinTimeProblem, N: int = 40, time_scale: float = 1.0, tolerance: float = TOLERANCE
 ) -> Transcription:
-    """Minimise ``T`` over the trapezoidal transcription with ``N`` intervals (the global step).
+    """Minimise ``T`` over the trapezoidal transcription with ``N`` intervals from cold starts.
 
     Parameters
     ----------
@@ -178,8 +272,10 @@ def transcribe_min_time(
         Typical final time.  The starts use the constant controls ``u_min/2``,
         ``0`` and ``u_max/2`` with ``T`` on the ladder ``2^k * time_scale``,
         ``k = 0, 1, ...`` (at most :data:`LADDER` rungs, capped by ``t_max``),
-        climbing until the rung after the first one where a start converges:
-        a target that needs a detour much longer than the time scale is found too.
+        climbing until a rung where a start converges: a target that needs a
+        detour much longer than the time scale is found too.
+    tolerance : float
+        SLSQP's ``ftol`` (:data:`TOLERANCE`; the search uses :data:`COLD_TOLERANCE`).
 
     Returns
     -------
@@ -187,50 +283,101 @@ def transcribe_min_time(
     """
     if isinstance(N, bool) or not isinstance(N, int) or N < 4:
         raise ParameterError(f"N: must be an integer >= 4, got {N!r}")
-    objective, gradient, bounds, constraints, defects, terminal, split, numerics = _pieces(
-        problem, N
-    )
+    controls = (0.5 * problem.u_min, 0.0, 0.5 * problem.u_max)
+    pieces = _Pieces(problem, N)
     best = None
     starts = converged = 0
-    last_rung = LADDER - 1
     for rung in range(LADDER):
-        if rung > last_rung:
-            break
         T = time_scale * 2.0**rung
-        if problem.t_max is not None and T >= problem.t_max:
-            T, last_rung = problem.t_max, rung  # the last rung: longer ones are not admissible
-        for u in (0.5 * problem.u_min, 0.0, 0.5 * problem.u_max):
+        last = problem.t_max is not None and T >= problem.t_max
+        if last:
+            T = problem.t_max  # the last rung: longer ones are not admissible
+        for u in controls:
             starts += 1
-            X0 = _start(problem, numerics, N, u, T)
-            if not np.all(np.isfinite(X0)):
-                continue
-            with np.errstate(all="ignore"):
-                result = minimize(
-                    objective,
-                    X0,
-                    jac=gradient,
-                    bounds=bounds,
-                    constraints=constraints,
-                    method="SLSQP",
-                    options={"maxiter": ITERATIONS, "ftol": TOLERANCE},
-                )
-            X = result.x
-            if not np.all(np.isfinite(X)):
-                continue
-            violation = max(np.max(np.abs(defects(X))), np.max(np.abs(terminal(X))))
-            if violation > FEASIBILITY or X[-1] <= 0:
+            X = pieces.solve(_start(problem, pieces.numerics, N, u, T), tolerance)
+            if X is None:
                 continue
             converged += 1
-            last_rung = min(last_rung, rung + 1)
             if best is None or X[-1] < best[-1]:
                 best = X
-    n = problem.system.dimension
+        if converged or last:
+            break
     if best is None:
+        n = problem.system.dimension
         return Transcription(
             N, float("nan"), np.full(N, np.nan), np.full((N + 1, n), np.nan), False, starts, 0
         )
-    Z, U, T = split(best)
-    return Transcription(N, float(T), U.copy(), Z.copy(), True, starts, converged)
+    Z, U, T = pieces.split(best)
+    return Transcription(
+        N, float(T), U.copy(), Z.copy(), True, starts, converged, cold_T=float(T), cold=starts
+    )
+
+
+def interval_controls(problem: MinTimeProblem, states: np.ndarray, T: float) -> np.ndarray:
+    """The control on each interval that best fits the trapezoidal rule to ``states`` at the nodes.
+
+    For ``f = f0 + u f1`` the defect of interval ``k`` is affine in ``u_k``;
+    its least-squares root, clipped to ``[u_min, u_max]``, is the control.
+    On a bang interval of an exact trajectory it is the bound (up to the
+    rule's error), and on a singular or switching interval the mean control.
+    """
+    numerics = hamiltonian_numerics(problem.system, problem.parameters)
+    h = T / (len(states) - 1)
+    f0, f1 = numerics.drift(states), numerics.input_field(states)
+    rest = states[1:] - states[:-1] - 0.5 * h * (f0[:-1] + f0[1:])
+    g = 0.5 * h * (f1[:-1] + f1[1:])
+    weight = np.einsum("ki,ki->k", g, g)
+    u = np.einsum("ki,ki->k", rest, g) / np.where(weight > 0, weight, 1.0)
+    middle = 0.5 * (problem.u_min + problem.u_max)
+    return np.clip(np.where(weight > 0, u, middle), problem.u_min, problem.u_max)
+
+
+def refine_transcription(
+    problem: MinTimeProblem,
+    cold: Transcription | None,
+    N: int,
+    states: np.ndarray,
+    reference_T: float,
+) -> Transcription:
+    """The transcription warm-started from an extremal's states at the ``N + 1`` nodes.
+
+    ``states`` are the extremal's states at ``k T/N`` (``T = reference_T``);
+    the controls are :func:`interval_controls`.  SLSQP from that point stays
+    in the extremal's basin, so its ``T`` (:attr:`Transcription.warm_T`)
+    measures the transcription's own error at this extremal, against which
+    the cold starts of ``cold`` are read (:mod:`kalman.numerics.global_verdict`).
+
+    Returns
+    -------
+    Transcription
+        ``cold`` with the warm start added (the best point of either).
+    """
+    pieces = _Pieces(problem, N)
+    X0 = np.concatenate(
+        [states.ravel(), interval_controls(problem, states, reference_T), [reference_T]]
+    )
+    X = pieces.solve(X0)
+    n = problem.system.dimension
+    base = cold or Transcription(
+        N, float("nan"), np.full(N, np.nan), np.full((N + 1, n), np.nan), False, 0, 0
+    )
+    extra = {"warm": True, "warm_T": float("nan") if X is None else float(X[-1])}
+    extra["reference_T"] = float(reference_T)
+    if X is None or (base.success and base.T <= X[-1]):
+        return dataclasses.replace(
+            base, starts=base.starts + 1, converged=base.converged + (X is not None), **extra
+        )
+    Z, U, T = pieces.split(X)
+    return dataclasses.replace(
+        base,
+        T=float(T),
+        controls=U.copy(),
+        states=Z.copy(),
+        success=True,
+        starts=base.starts + 1,
+        converged=base.converged + 1,
+        **extra,
+    )
 
 
 def arcs_from_transcription(

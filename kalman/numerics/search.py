@@ -56,18 +56,23 @@ import numpy as np
 from kalman.errors import KalmanError, ParameterError
 from kalman.numerics.angle_readings import other_readings
 from kalman.numerics.arcs import (
+    Arc,
     IntegratedArcs,
     ShearSwimmerArcs,
+    arc_costates,
     propagator_for,
     symbolic_hamiltonian,
 )
 from kalman.numerics.certificate import certify
 from kalman.numerics.global_step import (
+    COLD_TOLERANCE,
     Transcription,
     arcs_from_transcription,
     interior_control,
+    refine_transcription,
     transcribe_min_time,
 )
+from kalman.numerics.global_verdict import GLOBAL_GAP, global_verdict
 from kalman.numerics.problem import MinTimeProblem
 from kalman.numerics.saturation import saturated_extremals
 from kalman.numerics.second_order import second_order_check
@@ -92,47 +97,45 @@ from kalman.numerics.solution import (
     SearchOptions,
     SequenceCoverage,
     UncertifiedError,
+    _arc_starts,
+    _require_finite,
     sample_trajectory,
 )
 from kalman.numerics.threads import single_threaded
 
-__all__ = ["solve_min_time"]
-
-
-#: an extremal slower than the transcription by more than ``GLOBAL_GAP / N`` (relative)
-#: is not the global optimum (the transcription's own error in ``T`` is ``O(1/N)``)
-GLOBAL_GAP = 2.0
+__all__ = ["GLOBAL_GAP", "solve_min_time"]
 
 
 def _optimality(T: float, transcription: Transcription | None) -> str:
-    """What is known about the optimality of the returned extremal, from this run."""
-    extremal = "Pontryagin extremal (necessary conditions checked)"
-    if transcription is None:
-        return f"{extremal}, fastest among the arc sequences searched; no global step was run"
-    if not transcription.success:
-        return (
-            f"{extremal}, fastest among the arc sequences searched; the global step found no "
-            f"feasible point ({transcription.summary()})"
-        )
-    gap = (T - transcription.T) / transcription.T
-    allowed = GLOBAL_GAP / transcription.N
-    if gap > allowed:
-        return (
-            f"NOT the global optimum: the direct transcription (N = {transcription.N}) reached "
-            f"T = {transcription.T:.6g}, {gap:.1%} faster than this extremal (T = {T:.6g}), "
-            f"beyond its discretisation allowance of {allowed:.1%}"
-        )
-    if gap > 0:
-        return (
-            f"{extremal}; the direct transcription (N = {transcription.N}) reached "
-            f"T = {transcription.T:.6g}, {gap:.2%} below this extremal but within its "
-            f"discretisation allowance of {allowed:.1%}: no evidence of a faster control"
-        )
-    return (
-        f"{extremal}, and no faster control was found by the direct transcription "
-        f"(N = {transcription.N}: T = {transcription.T:.6g}, {-gap:+.2%} relative to this "
-        f"extremal, allowance {allowed:.1%})"
-    )
+    """What the global step establishes about the extremal of final time ``T`` (one sentence)."""
+    return global_verdict(T, transcription).text
+
+
+def _node_states(problem: MinTimeProblem, arcs: tuple[Arc, ...], N: int) -> np.ndarray:
+    """The states of ``arcs`` at the ``N + 1`` times ``k T / N`` (one propagation per arc)."""
+    prop = propagator_for(problem.system, problem.parameters, problem.bounds)
+    U = np.array([a.control for a in arcs], dtype=float)
+    S = np.array([a.kind == "singular" for a in arcs])
+    tau = np.array([a.duration for a in arcs])
+    P = arc_costates(prop, arcs)
+    z = _arc_starts(prop, problem.initial_state, U, S, tau, P)
+    ends = np.cumsum(tau)
+    times = ends[-1] * np.arange(N + 1) / N
+    arc = np.minimum(np.searchsorted(ends, times, side="right"), len(arcs) - 1)
+    out = np.empty((N + 1, problem.system.dimension))
+    for i in range(len(arcs)):
+        at = np.flatnonzero(arc == i)
+        if at.size == 0:
+            continue
+        local = np.clip(times[at] - (ends[i] - tau[i]), 0.0, tau[i])
+        if local[-1] <= 0.0:
+            out[at] = z[i]
+            continue
+        extra = {} if P is None else {"costate": P[i : i + 1]}
+        out[at] = prop.states(z[i][None, :], U[i : i + 1], S[i : i + 1], local[None, :], **extra)[0]
+    out[-1] = z[-1]
+    _require_finite(out)
+    return out
 
 
 #: factor between the time scales of successive search passes, and how many passes at most
@@ -211,8 +214,19 @@ def _passes(problem: MinTimeProblem, options: SearchOptions) -> MinTimeSolution:
     raise first
 
 
-def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> MinTimeSolution:
-    """One pass of :func:`solve_min_time` at the time scale ``options.time_scale``."""
+def _search(
+    problem: MinTimeProblem,
+    options: SearchOptions,
+    started: float,
+    cold: Transcription | None = None,
+    first: float | None = None,
+) -> MinTimeSolution:
+    """One pass of :func:`solve_min_time` at the time scale ``options.time_scale``.
+
+    ``cold`` is the global step's cold transcription when it was already
+    computed, and ``first`` the first answer's ``T`` when this is the second
+    search, seeded by a faster point of the global step.
+    """
     prop = propagator_for(problem.system, problem.parameters, problem.bounds)
     shooting = _Shooting(problem, prop)
     num = prop.numerics
@@ -227,11 +241,14 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
     closed_form = not isinstance(prop, IntegratedArcs)
     run_global = options.global_step == "on" or (options.global_step == "auto" and not closed_form)
     scale = _time_scale(problem, shooting, options)
-    transcription = None
+    transcription = cold
     seeds = options.seeds
     seed_proxy, transcribed = None, 0
     if run_global:
-        transcription = transcribe_min_time(problem, options.global_intervals, scale)
+        if transcription is None:
+            transcription = transcribe_min_time(
+                problem, options.global_intervals, scale, COLD_TOLERANCE
+            )
         readings = {
             arcs_from_transcription(problem, transcription, allow_singular),
             arcs_from_transcription(problem, transcription, split=True),
@@ -276,6 +293,7 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
     per_sequence = {i: [0, 0, 0] for i in range(len(sequences))}
     for i in members:
         per_sequence[i][0] += 1
+    own = len(members) - transcribed  # members from here on are the global step's seeds
     # stage 1: reach the target; equal feasible points are solved once
     tau, feasible = _feasible(shooting, batch)
     weight: dict[tuple, list[int]] = {}
@@ -289,6 +307,7 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
     if weight:
         reps = np.array([group[0] for group in weight.values()])
         counts = [len(group) for group in weight.values()]
+        reached_own = [min(group) < own for group in weight.values()]
         sub = batch.take(reps)
         sub.tau = tau[reps]
         q, tau_x, res, ok = _extremals(shooting, sub, None, 1e-13)
@@ -302,6 +321,7 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
                     "q": q[j].copy(),
                     "residual": float(res[j]),
                     "starts": counts[j],
+                    "own": reached_own[j],
                 }
             )
     entries = _merge_short_arcs(shooting, entries, sequences, index_of, width, singular_value)
@@ -320,6 +340,7 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
         key = _key(entry["sequence"], entry["tau"])
         if key in found:
             found[key]["starts"] += entry["starts"]
+            found[key]["own"] = found[key].get("own", True) or entry.get("own", True)
             if entry["residual"] < found[key]["residual"]:
                 found[key].update({k: entry[k] for k in ("tau", "q", "residual")})
         else:
@@ -434,6 +455,28 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
             candidates=tuple(candidates),
         )
     winner, entry = best
+    checked = transcription
+    if run_global:
+        try:
+            nodes = _node_states(problem, winner.arcs, options.global_intervals)
+        except KalmanError:  # not integrable at the nodes: no warm start
+            nodes = None
+        if nodes is not None:
+            checked = refine_transcription(
+                problem, transcription, options.global_intervals, nodes, winner.T
+            )
+        coverage = dataclasses.replace(coverage, global_step=checked.summary())
+    improved = first is not None and winner.T < first * (1 - 1e-9)
+    verdict = global_verdict(
+        winner.T,
+        checked,
+        seeded_only=not entry.get("own", True),
+        first_T=first if improved else None,
+    )
+    if verdict.status == "faster control found" and first is None and checked.T == checked.warm_T:
+        again = _second_search(problem, options, started, transcription, checked, seeds, winner.T)
+        if again is not None:
+            return again
     local = second_order_check(
         problem, winner.arcs, winner.certificate.costate_initial, normal=winner.certificate.normal
     )
@@ -447,14 +490,15 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
         runners_up=tuple(candidates[: options.runners_up]),
         coverage=coverage,
         costate_initial=entry["q"],
-        optimality=f"{_optimality(winner.T, transcription)}; locally: {local.scope}"
+        optimality=f"{verdict.text}; locally: {local.scope}"
         + (
             f"; {unintegrable} extremal(s) of the search could not be integrated alone and "
             "were not certified"
             if unintegrable
             else ""
         ),
-        transcription=transcription,
+        transcription=checked,
+        global_step=verdict,
         second_order=local,
         wall_time=time.perf_counter() - started,
     )
@@ -463,3 +507,38 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
     alone = dataclasses.replace(options, other_readings=False)
     readings = other_readings(problem, solution, lambda other: solve_min_time(other, alone))
     return dataclasses.replace(solution, readings=readings, wall_time=time.perf_counter() - started)
+
+
+def _second_search(
+    problem: MinTimeProblem,
+    options: SearchOptions,
+    started: float,
+    cold: Transcription | None,
+    faster: Transcription,
+    seeds: tuple,
+    first: float,
+) -> MinTimeSolution | None:
+    """The search again, seeded by the arc readings of a transcription point faster than ``first``.
+
+    Returns its answer when it is faster than ``first``, else ``None`` (the
+    first answer stands, said not to be the global optimum).
+    """
+    readings = {
+        arcs_from_transcription(problem, faster, options.singular_arcs),
+        arcs_from_transcription(problem, faster, split=True),
+    }
+    known = {tuple((a.kind, a.duration) for a in s) for s in seeds}
+    extra = sorted(
+        (r for r in readings if r and tuple((a.kind, a.duration) for a in r) not in known),
+        key=lambda r: [a.kind for a in r],
+    )
+    if not extra:
+        return None
+    if not options.singular_arcs:
+        extra = [r for r in extra if all(a.kind != "singular" for a in r)]
+    seeded = dataclasses.replace(options, seeds=(*options.seeds, *extra))
+    try:
+        again = _search(problem, seeded, started, cold=cold, first=first)
+    except KalmanError:
+        return None
+    return again if again.T < first * (1 - 1e-9) else None

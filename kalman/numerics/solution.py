@@ -20,6 +20,7 @@ from kalman.errors import KalmanError, ModelError, ParameterError
 from kalman.numerics.arcs import Arc, ShearSwimmerArcs, arc_costates, propagator_for
 from kalman.numerics.certificate import Certificate
 from kalman.numerics.global_step import Transcription
+from kalman.numerics.global_verdict import GlobalStepVerdict
 from kalman.numerics.problem import MinTimeProblem
 from kalman.numerics.simulate import PiecewiseConstant, Trajectory
 from kalman.systems.system import numeric_parameter
@@ -277,6 +278,9 @@ class SearchCoverage:
         )
 
 
+#: the verdict of a solution built without a global step
+NOT_RUN = GlobalStepVerdict("not run", "no global step was run", None)
+
 #: samples per arc for the strict bang-bang property of :class:`SecondOrderCheck`
 SAMPLES = 64
 
@@ -401,6 +405,11 @@ class MinTimeSolution:
         it found a faster control (then the answer is said not to be optimal).
     transcription : Transcription or None
         The global step's best point, when it ran.
+    global_step : GlobalStepVerdict
+        What the global step established (``"agrees"``, ``"found a better
+        extremal"``, ``"not run"``, ...), computed from its numbers by
+        :func:`kalman.numerics.global_verdict.global_verdict`; its sentence
+        opens :attr:`optimality`.
     second_order : SecondOrderCheck or None
         The second-order test of the switching-time problem
         (:func:`kalman.numerics.second_order.second_order_check`): what it
@@ -422,6 +431,7 @@ class MinTimeSolution:
     costate_initial: np.ndarray
     optimality: str = ""
     transcription: Transcription | None = None
+    global_step: GlobalStepVerdict = NOT_RUN
     second_order: SecondOrderCheck | None = None
     readings: tuple[OtherReading, ...] = ()
     wall_time: float = field(default=0.0, compare=False)
