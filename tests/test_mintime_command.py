@@ -66,6 +66,8 @@ def test_a_model_file_problem_gets_the_bang_singular_optimum_with_its_certificat
     assert record["certificate"]["kind"] == "Pontryagin extremal"
     assert all(c["holds"] for c in record["certificate"]["conditions"])
     assert "no faster control was found by the direct transcription" in record["optimality"]
+    assert record["global_step"]["status"] in ("agrees", "found a better extremal")
+    assert record["global_step"]["cold_T"] > 0 and record["global_step"]["warm_T"] > 0
     assert record["second_order"].startswith("strict local minimum among controls with this")
     assert record["optimality"].endswith(record["second_order"].split(";")[0])
 

@@ -5,16 +5,27 @@ extremals of the arc sequences it enumerates, from the starts it draws.  This
 module gives an independent, global view of the same problem, cheap and
 coarse: the control is constant on ``N`` equal intervals of ``[0, T]``, the
 states at the ``N + 1`` nodes are unknowns, the dynamics are imposed by the
-trapezoidal rule, and ``T`` is minimised with SciPy's SLSQP from a few
-constant-control starts, with exact constraint Jacobians from the generated
-code of :func:`kalman.numerics.arcs.hamiltonian_numerics`.
+trapezoidal rule, and ``T`` is minimised with SciPy's SLSQP, with exact
+constraint Jacobians from the generated code of
+:func:`kalman.numerics.arcs.hamiltonian_numerics` (the fields and their
+Jacobians are evaluated at all nodes at once, and written into the band of the
+Jacobian by index arrays).
+
+It is run twice by the search:
+
+* from cold starts (:func:`transcribe_min_time`: constant controls, on a ladder
+  of final times), before the search: their control profiles show the arc
+  structure (bang arcs at the bounds, singular arcs in between), which seeds it;
+* from the certified extremal's own control (:func:`refine_transcription`),
+  after it: that start stays in the extremal's basin, so its ``T`` measures the
+  transcription's own error there, and the cold starts are read against it.
 
 Its optimum is not an extremal of the continuous problem (its error in ``T``
-is of the order of the interval length), but its control profile shows the
-arc structure (bang arcs at the bounds, singular arcs in between), which
-seeds the arc search, and its ``T`` is a yardstick: an arc-search optimum
-clearly slower than the transcription is not the global minimum, and the
-solver says so (:attr:`kalman.numerics.search.MinTimeSolution.optimality`).
+is of the order of the interval length), but its ``T`` is a yardstick: an
+arc-search optimum clearly slower than the transcription is not the global
+minimum, and a transcription that reaches the extremal's basin from cold starts
+found no faster control at its resolution.  What a run established is decided
+by :func:`kalman.numerics.global_verdict.global_verdict`.
 
 Notes
 -----

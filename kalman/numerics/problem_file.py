@@ -203,6 +203,12 @@ def solution_record(solution: MinTimeSolution) -> dict[str, Any]:
             ],
         },
         "optimality": solution.optimality,
+        "global_step": {
+            "status": solution.global_step.status,
+            "transcription_T": solution.global_step.transcription_T,
+            "cold_T": solution.global_step.cold_T,
+            "warm_T": solution.global_step.warm_T,
+        },
         "second_order": None if solution.second_order is None else solution.second_order.summary(),
         "search": coverage.summary(),
         "runners_up": [

@@ -29,11 +29,17 @@ arc durations, and for every sequence up to a length:
    the necessary conditions, i.e. a Pontryagin extremal) in increasing final
    time, and returns the fastest certified one, with the other local
    extremals as runners-up and a record of the search;
-6. where the arcs are integrated numerically, a coarse direct transcription
-   (:mod:`kalman.numerics.global_step`, the global step) first seeds the
-   search with the arc structure of its control, and afterwards its ``T`` is
-   compared with the answer: :attr:`MinTimeSolution.optimality` says whether
-   a faster control was found (then the answer is *not* the global optimum).
+6. unless ``SearchOptions.global_step`` says otherwise, a coarse direct
+   transcription (:mod:`kalman.numerics.global_step`, the global step) first
+   seeds the search with the arc structure of its control from cold starts,
+   and afterwards is started from the answer's own control; what the two
+   establish (:attr:`MinTimeSolution.global_step`: the transcription agrees,
+   found a better extremal, found a faster control so that the answer is *not*
+   the global optimum, or is no evidence either way) opens
+   :attr:`MinTimeSolution.optimality`.  When the start from the answer
+   reaches a faster control, the search is run once more from its arc
+   structure.  The whole solve runs with one BLAS thread
+   (:mod:`kalman.numerics.threads`).
 
 All starts of all sequences run as one NumPy batch (shorter sequences are
 padded with empty arcs); extremals with an arc shorter than ``1e-4 T`` are

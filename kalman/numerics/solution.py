@@ -105,11 +105,13 @@ class SearchOptions:
         Certificates also re-integrate the control with DOP853.
     global_step : {"on", "auto", "off"}
         Whether to run the coarse direct transcription
-        (:func:`kalman.numerics.global_step.transcribe_min_time`) that seeds
-        the search and checks its answer.  "on" (the default) runs it for every
-        system; "auto" skips it where the arcs have closed forms, for speed in
-        sweeps whose members are seeded by their neighbours (the answer is then
-        only the fastest extremal among the sequences searched, and says so).
+        (:mod:`kalman.numerics.global_step`) that seeds the search from cold
+        starts and checks its answer from a warm start at the answer's control
+        (:attr:`MinTimeSolution.global_step` says what it established).  "on"
+        (the default) runs it for every system; "auto" skips it where the arcs
+        have closed forms, for speed in sweeps whose members are seeded by their
+        neighbours (the answer is then only the fastest extremal among the
+        sequences searched, and says so).
     global_intervals : int
         Control intervals of that transcription.
     other_readings : bool
