@@ -86,8 +86,8 @@ from kalman.numerics.shooting import (
     _arc_start_costates,
     _arcs,
     _batch_of,
-    _extremals,
-    _feasible,
+    _extremals_by_length,
+    _feasible_by_length,
     _key,
     _keys,
     _merge_short_arcs,
@@ -301,7 +301,7 @@ def _search(
         per_sequence[i][0] += 1
     own = len(members) - transcribed  # members from here on are the global step's seeds
     # stage 1: reach the target; equal feasible points are solved once
-    tau, feasible = _feasible(shooting, batch)
+    tau, feasible = _feasible_by_length(shooting, batch, options.max_arcs)
     weight: dict[tuple, list[int]] = {}
     reached = np.flatnonzero(feasible)
     for b, key in zip(
@@ -316,7 +316,7 @@ def _search(
         reached_own = [min(group) < own for group in weight.values()]
         sub = batch.take(reps)
         sub.tau = tau[reps]
-        q, tau_x, res, ok = _extremals(shooting, sub, None, 1e-13)
+        q, tau_x, res, ok = _extremals_by_length(shooting, sub, options.max_arcs, 1e-13)
         for j in np.flatnonzero(ok):
             i = int(sub.sequence[j])
             per_sequence[i][2] += counts[j]

@@ -332,6 +332,50 @@ def _extremals(
     return q, tau, res, ok
 
 
+def _length_groups(batch: _Batch, short: int) -> list[np.ndarray]:
+    """Member indices of ``batch``: those of at most ``short`` arcs, then each longer length apart.
+
+    A seed of many arcs (the bang-bang reading of a transcription's singular
+    arc) would otherwise pad every member of the batch to its length.
+    """
+    groups = [np.flatnonzero(batch.L <= short)]
+    groups += [np.flatnonzero(batch.L == L) for L in sorted(set(batch.L[batch.L > short].tolist()))]
+    return [g for g in groups if g.size]
+
+
+def _narrowed(batch: _Batch, idx: np.ndarray) -> _Batch:
+    """The members ``idx``, padded only to the longest of them."""
+    w = int(batch.L[idx].max())
+    return _Batch(
+        batch.sequence[idx], batch.U[idx, :w], batch.S[idx, :w], batch.L[idx], batch.tau[idx, :w]
+    )
+
+
+def _feasible_by_length(
+    shooting: _Shooting, batch: _Batch, short: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_feasible` on each group of :func:`_length_groups`, in the order of ``batch``."""
+    tau = np.zeros_like(batch.tau)
+    ok = np.zeros(batch.tau.shape[0], dtype=bool)
+    for idx in _length_groups(batch, short):
+        t, o = _feasible(shooting, _narrowed(batch, idx))
+        tau[idx, : t.shape[1]], ok[idx] = t, o
+    return tau, ok
+
+
+def _extremals_by_length(shooting: _Shooting, batch: _Batch, short: int, tolerance: float):
+    """:func:`_extremals` (from no costate) on each group of :func:`_length_groups`."""
+    B, N = batch.tau.shape
+    q = np.zeros((B, shooting.n))
+    tau = np.zeros((B, N))
+    res = np.zeros(B)
+    ok = np.zeros(B, dtype=bool)
+    for idx in _length_groups(batch, short):
+        qq, t, r, o = _extremals(shooting, _narrowed(batch, idx), None, tolerance)
+        q[idx], tau[idx, : t.shape[1]], res[idx], ok[idx] = qq, t, r, o
+    return q, tau, res, ok
+
+
 def _key(sequence: int, tau: np.ndarray) -> tuple:
     """The sequence and its arc fractions ``tau / T`` to 6 digits: equal points share a key."""
     T = float(np.sum(tau))
