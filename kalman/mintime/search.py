@@ -60,7 +60,7 @@ import time
 import numpy as np
 
 from kalman.codegen.hamiltonian import symbolic_hamiltonian
-from kalman.errors import KalmanError, ParameterError
+from kalman.errors import InfeasibleError, KalmanError, ParameterError, UncertifiedError
 from kalman.mintime.angle_readings import other_readings
 from kalman.mintime.certificate import certify
 from kalman.mintime.global_step import (
@@ -93,12 +93,10 @@ from kalman.mintime.shooting import (
 )
 from kalman.mintime.solution import (
     Candidate,
-    InfeasibleError,
     MinTimeSolution,
     SearchCoverage,
     SearchOptions,
     SequenceCoverage,
-    UncertifiedError,
     arc_starts,
     require_finite,
     sample_trajectory,

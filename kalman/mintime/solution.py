@@ -29,54 +29,16 @@ from kalman.systems.system import numeric_parameter
 
 __all__ = [
     "Candidate",
-    "InfeasibleError",
     "MinTimeSolution",
     "OtherReading",
     "SearchCoverage",
     "SearchOptions",
     "SecondOrderCheck",
     "SequenceCoverage",
-    "UncertifiedError",
     "sample_trajectory",
     "spoken_reading",
     "states_at",
 ]
-
-
-class InfeasibleError(KalmanError):
-    """No arc sequence of the search reaches the target (within ``t_max``)."""
-
-
-class UncertifiedError(KalmanError):
-    """Extremals reach the target, but none passes the Pontryagin certificate.
-
-    Attributes
-    ----------
-    order : int or None
-        The detected order of the singular arcs (``>= 2``: chattering junctions).
-    fastest_T : float or None
-        Final time of the fastest extremal found (not an answer).
-    global_T : float or None
-        Final time of the global step's transcription, where it ran and converged
-        (an approximation of the optimum, certified by nothing).
-    candidates : tuple of Candidate
-        The extremals found, each with its failed certificate.
-    """
-
-    def __init__(
-        self,
-        message: str,
-        *,
-        order: int | None = None,
-        fastest_T: float | None = None,
-        global_T: float | None = None,
-        candidates: tuple = (),
-    ) -> None:
-        super().__init__(message)
-        self.order = order
-        self.fastest_T = fastest_T
-        self.global_T = global_T
-        self.candidates = candidates
 
 
 @dataclass(frozen=True)
