@@ -15,7 +15,8 @@ derivations (``kalman derive``), figures and document.  See
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import cache
 from importlib.metadata import entry_points
@@ -32,7 +33,7 @@ __all__ = [
     "default_paper",
     "installed_papers",
     "read_paper_source",
-    "select_paper",
+    "selected_paper",
 ]
 
 #: the entry-point group under which installed papers register their :class:`Paper`
@@ -113,27 +114,40 @@ def _paper_named(name: str, option: str) -> Paper:
     return papers[name]
 
 
-def select_paper(name: str) -> Paper:
-    """Make the installed paper registered as ``name`` the one :func:`default_paper` gives.
+@contextmanager
+def selected_paper(name: str | None) -> Iterator[Paper | None]:
+    """Within the block, make the installed paper ``name`` the one :func:`default_paper` gives.
 
     The choice is kept in the environment variable :data:`PAPER_VARIABLE`, so
-    the processes this one starts (``-j``, ``--scheduler local``) work on the
-    same paper.
+    the processes started inside the block (``-j``, ``--scheduler local``)
+    work on the same paper; the variable's former value is restored on exit,
+    so a command run in-process (``kalman.cli.main.main``) leaves no choice
+    behind.  ``None`` selects nothing and yields ``None``.
 
     Raises
     ------
     KalmanError
         If no installed paper has that entry-point name (the message lists them).
     """
+    if not name:
+        yield None
+        return
     paper = _paper_named(name, "--paper-package")
+    before = os.environ.get(PAPER_VARIABLE)
     os.environ[PAPER_VARIABLE] = name
-    return paper
+    try:
+        yield paper
+    finally:
+        if before is None:
+            os.environ.pop(PAPER_VARIABLE, None)
+        else:
+            os.environ[PAPER_VARIABLE] = before
 
 
 def default_paper() -> Paper | None:
     """The installed paper the command line works on, or ``None``.
 
-    The one named by :data:`PAPER_VARIABLE` (see :func:`select_paper`), else
+    The one named by :data:`PAPER_VARIABLE` (see :func:`selected_paper`), else
     the first installed paper by name.
     """
     chosen = os.environ.get(PAPER_VARIABLE)

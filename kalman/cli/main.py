@@ -25,7 +25,7 @@ if TYPE_CHECKING:  # only for the annotations: the command line imports lazily
 from kalman.cli import check, codegen, derive, figures, latex, mintime, show, sweep
 from kalman.cli.options import (
     Parser,
-    apply_paper_option,
+    paper_option,
 )
 
 __all__ = ["build_parser", "main"]
@@ -48,8 +48,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command is None:
             parser.print_help()
             return 0
-        apply_paper_option(args)
-        return args.run(args)
+        with paper_option(args):
+            return args.run(args)
     except UsageError as exc:
         print(f"kalman: error: {exc}", file=sys.stderr)
         return 2

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from contextlib import AbstractContextManager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -15,7 +16,7 @@ if TYPE_CHECKING:  # only for the annotations: the command line imports lazily
 
 __all__ = [
     "add_paper_option",
-    "apply_paper_option",
+    "paper_option",
     "MAX_BUDGET",
     "Parser",
     "RUNS_CODE",
@@ -165,10 +166,8 @@ def add_paper_option(*parsers: argparse.ArgumentParser) -> None:
         )
 
 
-def apply_paper_option(args: argparse.Namespace) -> None:
-    """Select the paper named by ``--paper-package``, if the command has the option and it is given."""
-    name = getattr(args, "paper_package", None)
-    if name:
-        from kalman.claims.paper import select_paper
+def paper_option(args: argparse.Namespace) -> AbstractContextManager[object]:
+    """The paper named by ``--paper-package`` selected for the command's run (restored after)."""
+    from kalman.claims.paper import selected_paper
 
-        select_paper(name)
+    return selected_paper(getattr(args, "paper_package", None))

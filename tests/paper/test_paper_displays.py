@@ -2,7 +2,8 @@ r"""Each registered formula, as it stands in the paper's LaTeX source, is read a
 
 A claim registers each printed formula as a transcription (``printed_latex``); the paper
 prints it inside a statement: an inline formula, a display (``\Delta = ...``), a row of a
-system (``\dot{x} & = \cos \theta + u(t) y\,,``) or one of several equations on a line.
+system (``\dot{x} & = \cos \theta + u(t) y\,,``), one of several equations on a line,
+or a percentage in running text (``65\%``).
 For every registered formula this test finds the statements of the source that hold it
 whole, either exactly or as the last member of an equation (``lhs = formula``), and runs
 the claim with each of them, pasted as printed, in place of the transcription: the
@@ -37,7 +38,8 @@ _MATH = re.compile(
     r"\\\[(?P<display>.*?)\\\]"
     r"|\\begin\{(?P<env>equation\*?|align\*?)\}(?P<body>.*?)\\end\{(?P=env)\}"
     r"|(?<!\\)\$(?P<inline>.+?)(?<!\\)\$"
-    r"|(?P<quantity>\\SI\{[^{}]*\}\{[^{}]*\})",
+    r"|(?P<quantity>\\SI\{[^{}]*\}\{[^{}]*\})"
+    r"|(?<![\w.$])(?P<percent>\d+(?:\.\d+)?\\%)",
     re.S,
 )
 _ARRAY = re.compile(r"\\begin\{array\}\{[^{}]*\}(?P<rows>.*?)\\end\{array\}", re.S)
@@ -76,7 +78,7 @@ def _statements() -> tuple[str, ...]:
     source = re.sub(r"(?<!\\)%.*", "", SEED.read_text(encoding="utf-8"))
     found: list[str] = []
     for match in _MATH.finditer(source):
-        body = next(g for g in match.group("display", "body", "inline", "quantity") if g)
+        body = next(g for g in match.group("display", "body", "inline", "quantity", "percent") if g)
         body = " ".join(re.sub(r"\\label\{[^{}]*\}", "", body).split())
         found += [body, *_top_level_split(body, (r"\qquad", r"\quad"))]
         for array in _ARRAY.finditer(body):

@@ -7,6 +7,7 @@ from unittest import mock
 import pytest
 
 from kalman.claims.registry import Verdict, load_registry, registered_check
+from kalman.errors import ClaimsError
 
 REGISTRY = load_registry()
 
@@ -161,12 +162,17 @@ def test_partial_rank_sees_what_the_square_determinant_misses():
         (r"B_1(t) = \dot{B}+AB", r"B_2(t) = \dot{B_1}+A B_1"),
         (r"B_1(t) = \dot{B}-AB", r"B_2(t) = \dot{B_1}-A B"),
         (r"B_1(t) = \dot{B}-BA", r"B_2(t) = \dot{B_1}-A B_1"),
-        (r"B_2(t) = \dot{B}-AB", r"B_2(t) = \dot{B_1}-A B_1"),
     ],
 )
 def test_wrong_recursions_are_refuted(recursions):
-    """A wrong sign, index, factor order or left-hand side of the recursion is refuted."""
+    """A wrong sign, index or factor order of the recursion is refuted."""
     assert _verdict("kalman-criterion", *recursions).verdict == Verdict.REFUTED
+
+
+def test_a_recursion_defining_another_matrix_is_refused_naming_the_expected_one():
+    """Formula 1 must define B_1: ``B_2(t) = ...`` in its place is a one-line refusal naming B_1."""
+    with pytest.raises(ClaimsError, match="B_1"):
+        _verdict("kalman-criterion", r"B_2(t) = \dot{B}-AB", r"B_2(t) = \dot{B_1}-A B_1")
 
 
 def test_a_reordered_recursion_is_confirmed():

@@ -77,6 +77,16 @@ def test_list_shows_the_textbook_claims(monkeypatch, capsys):
     assert "double-integrator-min-time" in out and "kalman-det-full" not in out
 
 
+def test_a_command_run_in_process_leaves_no_paper_chosen(monkeypatch, capsys):
+    """``main(["...", "--paper-package", X])`` selects X for its run only: the environment is restored."""
+    monkeypatch.delenv(PAPER_VARIABLE, raising=False)
+    assert main(["check", "--paper-package", "textbook", "--list"]) == 0
+    import os
+
+    assert PAPER_VARIABLE not in os.environ
+    assert default_paper().name == "moreau2021"
+
+
 @pytest.mark.slow
 def test_kalman_check_decides_every_textbook_claim(monkeypatch, tmp_path, capsys):
     """The whole client, from the command line: every claim confirmed, with --strict."""
