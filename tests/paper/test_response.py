@@ -32,7 +32,7 @@ from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 
-checks = importlib.import_module("kalman.checks.response_claims")
+checks = importlib.import_module("kalman.checks.robustness")
 
 
 def registered(claim_id: str) -> Claim:
