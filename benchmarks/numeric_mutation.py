@@ -253,8 +253,7 @@ def run_printed(claim_id: str, texts: Sequence[str]) -> tuple[int, str, str, tup
     with tempfile.TemporaryDirectory() as folder:
         target = Path(folder) / "report.json"
         argv = ["check", claim_id, "--json", str(target)]
-        for text in texts:
-            argv += ["--printed", text]
+        argv += [f"--printed={text}" for text in texts]  # a formula may start with "-"
         out, err = io.StringIO(), io.StringIO()
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             code = main(argv)

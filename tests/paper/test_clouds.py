@@ -27,7 +27,8 @@ from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 
-checks = importlib.import_module("kalman.checks.robustness")
+checks = importlib.import_module("kalman.checks.controllability_clouds")
+claim_data = importlib.import_module("kalman.checks.claim_data")
 
 
 def registered(claim_id: str) -> Claim:
@@ -302,13 +303,13 @@ def test_figure_defaults_are_the_claim_data():
 
     data = registered("controllability-clouds").data
     defaults = inspect.signature(controllability_data).parameters
-    assert defaults["aspect_ratio"].default == checks._value(data, "aspect_ratio")
-    assert defaults["t_final"].default in checks._values(data, "t_finals")
-    assert defaults["count"].default == int(checks._value(data, "count"))
-    assert defaults["seed"].default == int(checks._value(data, "seed"))
+    assert defaults["aspect_ratio"].default == claim_data.data_value(data, "aspect_ratio")
+    assert defaults["t_final"].default in claim_data.data_values(data, "t_finals")
+    assert defaults["count"].default == int(claim_data.data_value(data, "count"))
+    assert defaults["seed"].default == int(claim_data.data_value(data, "seed"))
     setup = checks.cloud_setup(checks.read_given("clouds", PRINTED, CLOUDS))
     assert defaults["amplitude"].default == pytest.approx(setup.amplitude)
-    assert CASES["rest_half"] == (checks._value(data, "ubar_rest"), setup.starts[1][2])
+    assert CASES["rest_half"] == (claim_data.data_value(data, "ubar_rest"), setup.starts[1][2])
     assert CASES["shear_quarter"][0] == setup.shear
 
 

@@ -9,6 +9,7 @@ refused before any work.
 from __future__ import annotations
 
 import importlib.util
+import sys
 from pathlib import Path
 
 import pytest
@@ -18,6 +19,7 @@ def _harness():
     path = Path(__file__).resolve().parents[2] / "benchmarks" / "numeric_mutation.py"
     spec = importlib.util.spec_from_file_location("kalman_numeric_mutation", path)
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up
     spec.loader.exec_module(module)
     return module
 

@@ -97,7 +97,7 @@ def test_robustness_printed_target_is_the_target(registry, small_grids) -> None:
 
 def test_orientation_sweep_by_heading_reading(registry, small_grids, monkeypatch) -> None:
     """Confirmed on four headings; each heading reading alone too; a wrong singular u is caught."""
-    import kalman.checks.optimal_control as module
+    import kalman.checks.appendix_d as module
 
     claim = _with_data(registry.get("orientation-min-time"), headings=str(len(small_grids)))
     out = _run(claim)
@@ -108,7 +108,7 @@ def test_orientation_sweep_by_heading_reading(registry, small_grids, monkeypatch
     times = out.details["r = 1.5, theta_f modulo 2*pi: minimal times"]
     assert len(times) == len(small_grids)
     assert all(len(t.split(": ")[1].replace(".", "").lstrip("0")) >= 12 for t in times)
-    monkeypatch.setattr(module, "_singular_control_value", lambda: 1.0)
+    monkeypatch.setattr(module, "singular_control_value", lambda: 1.0)
     assert _run(claim).verdict != Verdict.CONFIRMED
 
 
@@ -162,10 +162,10 @@ def test_decisions_figure_plots_the_swept_data(small_grids) -> None:
 def test_command_law_check_fails_for_a_wrong_singular_control(registry, small_grids, monkeypatch):
     """With u = 0 from singular_control the optima pass; a pretended u_s = 1 refutes."""
     claim = registry.get("command-law-numerics")
-    import kalman.checks.optimal_control as module
+    import kalman.checks.command_law_numerics as module
 
     assert _run(claim).verdict == Verdict.EVIDENCE
-    monkeypatch.setattr(module, "_singular_control_value", lambda: 1.0)
+    monkeypatch.setattr(module, "singular_control_value", lambda: 1.0)
     assert _run(claim).verdict == Verdict.REFUTED
 
 

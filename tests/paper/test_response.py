@@ -32,7 +32,8 @@ from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 
-checks = importlib.import_module("kalman.checks.robustness")
+checks = importlib.import_module("kalman.checks.response_times")
+claim_data = importlib.import_module("kalman.checks.claim_data")
 
 
 def registered(claim_id: str) -> Claim:
