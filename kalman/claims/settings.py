@@ -289,7 +289,9 @@ def _entries(value: sp.Basic) -> tuple | None:
     return None
 
 
-def _value_of(registered: sp.Basic, given: sp.Basic, what: str) -> tuple[object, object]:
+def _value_of(
+    registered: sp.Basic, given: sp.Basic, what: str, given_text: str
+) -> tuple[object, object]:
     """The values of two parsed formulas of the same form, registered first."""
     if isinstance(registered, sp.Equality | Approximately):
         mark = r"\approx" if isinstance(registered, Approximately) else "="
@@ -312,7 +314,7 @@ def _value_of(registered: sp.Basic, given: sp.Basic, what: str) -> tuple[object,
             )
         interval = given.args[1]
         if not isinstance(interval, sp.Interval):
-            raise ClaimsError(f"{what}: the interval {sp.sstr(interval)} is empty or a point")
+            raise ClaimsError(f"{what}: the interval of {given_text} is empty or a single point")
         return registered.args[1], interval
     if isinstance(registered, PlusMinus):
         if not isinstance(given, PlusMinus):
@@ -354,8 +356,7 @@ def _in_units(
     ratio = sp.simplify(given / registered)
     if ratio.atoms(units.Quantity) or not given.atoms(units.Quantity):
         raise ClaimsError(
-            f"{what}: must be a quantity of the dimension of {sp.sstr(registered)} "
-            f"(got {sp.sstr(given)})"
+            f"{what}: must be a quantity of the dimension of {registered_text} (got {given_text})"
         )
     reg_si = _SI.search(registered_text.replace(" ", ""))
     if reg_si is None:
@@ -397,7 +398,7 @@ def read_like(
         given = parse_printed(given_text, notation)
     except LatexParseError as exc:
         raise ClaimsError(f"{what}: {str(exc).splitlines()[0]}") from None
-    reg, giv = _value_of(registered, given, what)
+    reg, giv = _value_of(registered, given, what, given_text)
     allowed = set(symbols)
     if isinstance(reg, sp.Interval):
         ends = _interval_ends(giv)
@@ -413,7 +414,7 @@ def read_like(
     if reg_entries is not None:
         if giv_entries is None or len(giv_entries) != len(reg_entries):
             raise ClaimsError(
-                f"{what}: must have {len(reg_entries)} entries like {registered_text!r}"
+                f"{what}: must have {len(reg_entries)} entries like {registered_text}"
             )
         if isinstance(reg, sp.MatrixBase) and (
             not isinstance(giv, sp.MatrixBase) or giv.shape != reg.shape
@@ -460,7 +461,7 @@ def _classified(
             continue
         return key, template, value, numerals
     kinds = ", ".join(dict.fromkeys(key for key, _ in forms))
-    raise ClaimsError(f"{what}: {text!r} states none of the claim's settings ({kinds})")
+    raise ClaimsError(f"{what}: {text} states none of the claim's settings ({kinds})")
 
 
 def read_by_form(
