@@ -148,6 +148,7 @@ def orientation_min_time(claim: Claim, printed: tuple[str, ...]) -> Outcome:
             f"{setup.initial_heading:.6g}; |u| <= {setup.bound:g}"
         )
     label = lambda h: f"theta_f = {h / math.pi:g} pi"
+    symmetry_note = ""  # the reason's note on equal times at theta_f and pi - theta_f
     for r_text, r in shapes:
         family = orientation.orientation_solutions(r, setup=setup)
         certified = [s.certificate.passed for s in family.solutions]
@@ -228,6 +229,24 @@ def orientation_min_time(claim: Claim, printed: tuple[str, ...]) -> Outcome:
         if pairs:
             reflection, affine = reflection_symmetry()
             mirrored = [p for p in pairs if p[2]]
+            literal_t = {
+                round(f.theta_f, 9): f.solution.T for f in literal if f.solution is not None
+            }
+            literally = [
+                f"{label(a)}: {time_text(literal_t[round(a, 9)])}, {label(b)}: "
+                f"{time_text(literal_t[round(b, 9)])}"
+                for a, b, _ in pairs
+                if round(a, 9) in literal_t and round(b, 9) in literal_t
+            ]
+            explained = reflection and affine and len(mirrored) == len(pairs)
+            symmetry_note = (
+                f"T(theta_f) = T(pi - theta_f) modulo 2 pi at {len(pairs)} pair(s), "
+                + (
+                    "a proved reflection symmetry of eq:motion with mirror optima, not a bug; "
+                    if explained
+                    else "NOT explained by the reflection symmetry (see the details); "
+                )
+            )
             details[
                 f"r = {r_text}: equal minimal times modulo 2 pi at theta_f and pi - theta_f"
             ] = [
@@ -251,9 +270,9 @@ def orientation_min_time(claim: Claim, printed: tuple[str, ...]) -> Outcome:
                 "min <-> max of equal durations, the same total time on straight u = 0 arcs, "
                 "computed to 1e-9): the reflection maps the last turn to theta_f onto the "
                 "last turn to pi - theta_f and the straight arcs are only shared out "
-                "differently, so the equal times are a symmetry of the problem, not a bug; "
-                "read literally the headings differ by a turn and so do the times"
+                "differently, so the equal times are a symmetry of the problem, not a bug"
             )
+            details[f"r = {r_text}: the same pairs read literally"] = literally
     best_case = max((c for c in cases if "range" in c.reading), key=lambda c: c.value)
     low_case = min((c for c in cases if "range" in c.reading), key=lambda c: c.value)
     conclusion = (
@@ -268,6 +287,7 @@ def orientation_min_time(claim: Claim, printed: tuple[str, ...]) -> Outcome:
         "where the modulo-2 pi optimum ends elsewhere",
         details=details,
         conclusion=conclusion,
+        prefix=symmetry_note,
     )
 
 
