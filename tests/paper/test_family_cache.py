@@ -192,8 +192,8 @@ def test_two_workers_sharing_families_report_as_one(monkeypatch, tmp_path):
     monkeypatch.setattr(care_needed, "_DATA", {})
     registry = load_registry()
     ids = ["robustness-asymmetry", "early-switch-off-shorter-paths"]
-    claims = [
-        dataclasses.replace(c, data={**c.data, "grid_points": "3"}) if c.id == ids[0] else c
+    claims = [  # both claims read the printed range r in [1, 2] on a grid of 3
+        dataclasses.replace(c, data={**c.data, "grid_points": "3"})
         for c in registry.select(ids).claims
     ]
     selected = dataclasses.replace(registry.select(ids), claims=tuple(claims))
