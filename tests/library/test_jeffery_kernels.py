@@ -207,8 +207,9 @@ def test_the_kernel_text_is_the_derived_jeffery_arc() -> None:
     assert sp.expand(phase0 - sol.initial_phase) == 0
     phase1 = phase0 + rate * tau
     G = lambda angle: sp.Integral(sp.asinh(a * sp.cos(var)), (var, 0, angle))
+    terms = [ns["jeffery_phase_terms"](phase, a, b) for phase in (phase0, phase1)]
     end = lambda shear, G0, G1: ns["jeffery_arc_end"](
-        x0, y0, phase0, phase1, shear, tau, k, a, b, rate, G0, G1
+        x0, y0, phase1, *terms, shear, tau, k, a, b, rate, G0, G1
     )
     x1, y1, th1 = end(s, G(phase0), G(phase1))
     at_tau = {TIME: tau}
@@ -252,7 +253,8 @@ def test_the_kernel_transition_and_costate_are_derivatives_of_its_end() -> None:
         def end(th0, t):
             ph0 = ns["jeffery_phase"](th0, mpmath.sin(th0), mpmath.cos(th0), k)
             ph1 = ph0 + rate * t
-            return ns["jeffery_arc_end"](x0, y0, ph0, ph1, s, t, k, a, b, rate, G(ph0), G(ph1))
+            terms = [ns["jeffery_phase_terms"](phase, a, b) for phase in (ph0, ph1)]
+            return ns["jeffery_arc_end"](x0, y0, ph1, *terms, s, t, k, a, b, rate, G(ph0), G(ph1))
 
         def omega(theta):
             return ns["turning_rate"](w, Ev, mpmath.cos(2 * theta))
@@ -263,10 +265,10 @@ def test_the_kernel_transition_and_costate_are_derivatives_of_its_end() -> None:
                 y0, y1, mpmath.sin(th0), mpmath.cos(th0), mpmath.sin(th1), mpmath.cos(th1),
                 s, tau, omega(th0), omega(th1),
             )  # fmt: skip
-            py1 = ns["costate_y_end"](px, py, s, tau)
+            py1 = ns["costate_y_end"](px, py, s * tau)
             return ns["jeffery_costate_end"](
                 px, py1, pt, mpmath.sin(th0), mpmath.cos(th0), mpmath.sin(th1),
-                mpmath.cos(th1), mpmath.sin(2 * th0), mpmath.sin(2 * th1), w, s, tau, Ev,
+                mpmath.cos(th1), mpmath.sin(2 * th0), mpmath.sin(2 * th1), w * Ev, s, s * tau,
                 omega(th0), omega(th1), *column,
             ), column  # fmt: skip
 
@@ -281,7 +283,7 @@ def test_the_kernel_transition_and_costate_are_derivatives_of_its_end() -> None:
         assert abs(mpmath.diff(lambda v: p_theta(v)[0][0], th0) - d_theta) < 1e-18
         # H = p . f is constant along the arc
         H0 = px * (mpmath.cos(th0) + s * y0) + py * mpmath.sin(th0) + pt * omega(th0)
-        py1 = ns["costate_y_end"](px, py, s, tau)
+        py1 = ns["costate_y_end"](px, py, s * tau)
         H1 = px * rates[0] + py1 * rates[1] + pt1 * rates[2]
         assert abs(H1 - H0) < 1e-25
         assert abs(d_pt - omega(th0) / omega(th1)) < 1e-25

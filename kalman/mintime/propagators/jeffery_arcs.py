@@ -47,6 +47,7 @@ from kalman.mintime.propagators.jeffery_kernels import (
     jeffery_constants,
     jeffery_costate_end,
     jeffery_phase,
+    jeffery_phase_terms,
     sphere_arc_end,
     straight_arc_end,
     straight_costate_end,
@@ -161,10 +162,10 @@ def jeffery_states(
         rate = -w * half_root
         ph0 = jeffery_phase(th_0, s_0, c_0, k_)
         ph = ph0 + rate * tt
+        start, end = jeffery_phase_terms(ph0, a, b), jeffery_phase_terms(ph, a, b)
         G0 = asinh_cos_integral(ph0 + 0 * ph, a)
-        x_t, y_t, th = jeffery_arc_end(
-            x_0, y_0, ph0, ph, sw, tt, k_, a, b, rate, G0, asinh_cos_integral(ph, a)
-        )
+        G1 = asinh_cos_integral(ph, a)
+        x_t, y_t, th = jeffery_arc_end(x_0, y_0, ph, start, end, sw, tt, k_, a, b, rate, G0, G1)
     x_s, y_s = straight_arc_end(x_0, y_0, s_0, c_0, tt)
     out = np.stack(
         np.broadcast_arrays(
@@ -265,10 +266,13 @@ def _arc_ends(
     ph0 = jeffery_phase(th_0, s0, c0, k_)
     ph = ph0 + rate * tau
     B = th_0.size
-    G_both = asinh_cos_integral(np.concatenate([ph0, ph]), a)
+    both = np.concatenate([ph0, ph])  # one call per function for both ends
+    c, s, A, C = jeffery_phase_terms(both, a, b)
+    G = asinh_cos_integral(both, a)
     x_t, y_t, th = jeffery_arc_end(
-        x_0, y_0, ph0, ph, shear, tau, k_, a, b, rate, G_both[:B], G_both[B:]
-    )
+        x_0, y_0, ph, (c[:B], s[:B], A[:B], C[:B]), (c[B:], s[B:], A[B:], C[B:]), shear, tau,
+        k_, a, b, rate, G[:B], G[B:],
+    )  # fmt: skip
     return _columns3(x_t, y_t, th), None
 
 
@@ -369,10 +373,10 @@ def jeffery_arc_with_trig(
     transition[:, 0, 1] = ss * tau
     phi13, phi23, phi33 = transition_column(y_0, y_1, s0, c0, s1, c1, ss, tau, safe, om1)
     if any_straight:
-        column = straight_transition_column(s0, c0, tau)
-        phi13, phi23, phi33 = (
-            np.where(straight, a, b) for a, b in zip(column, (phi13, phi23, phi33))
-        )
+        s13, s23, s33 = straight_transition_column(s0, c0, tau)
+        phi13 = np.where(straight, s13, phi13)
+        phi23 = np.where(straight, s23, phi23)
+        phi33 = np.where(straight, s33, phi33)
     transition[:, 0, 2] = phi13
     transition[:, 1, 2] = phi23
     transition[:, 2, 2] = phi33
@@ -425,20 +429,23 @@ def jeffery_costate(
     straight = w == 0
     any_straight = bool(straight.any())
     st = Phi[:, 0, 1]  # s tau
-    py1 = costate_y_end(px, py, shear, tau)
+    py1 = costate_y_end(px, py, st)
+    wE = w * E_value
     om0, om1 = arc.omega0, arc.omega1
     om0s = np.where(straight, 1.0, om0) if any_straight else om0
     om1s = np.where(straight, 1.0, om1) if any_straight else om1
     sin_2th1 = trig1.sin2
     pt1, d_theta, d_px, d_py, d_pt = jeffery_costate_end(
-        px, py1, pt0, s0, c0, s1, c1, trig0.sin2, sin_2th1, w, shear, tau, E_value, om0s, om1s,
+        px, py1, pt0, s0, c0, s1, c1, trig0.sin2, sin_2th1, wE, shear, st, om0s, om1s,
         Phi[:, 0, 2], Phi[:, 1, 2], Phi[:, 2, 2],
     )  # fmt: skip
     if any_straight:
-        ends = straight_costate_end(px, py, pt0, s0, c0, tau)
-        pt1, d_theta, d_px, d_py, d_pt = (
-            np.where(straight, a, b) for a, b in zip(ends, (pt1, d_theta, d_px, d_py, d_pt))
-        )
+        e_pt, e_theta, e_px, e_py, e_pt0 = straight_costate_end(px, py, pt0, s0, c0, tau)
+        pt1 = np.where(straight, e_pt, pt1)
+        d_theta = np.where(straight, e_theta, d_theta)
+        d_px = np.where(straight, e_px, d_px)
+        d_py = np.where(straight, e_py, d_py)
+        d_pt = np.where(straight, e_pt0, d_pt)
     B = z1.shape[0]
     Psi = np.zeros((B, 6, 6))
     Psi[:, :3, :3] = Phi
@@ -458,5 +465,5 @@ def jeffery_costate(
     out[:, 5] = pt1
     out[:, 6:9] = arc.rate
     out[:, 9] = 0.0
-    out[:, 10], out[:, 11] = costate_rate(px, py1, pt1, s1, c1, sin_2th1, w, shear, E_value)
+    out[:, 10], out[:, 11] = costate_rate(px, py1, pt1, s1, c1, sin_2th1, wE, shear)
     return out[:, 3:6], Psi, out[:, 6:]

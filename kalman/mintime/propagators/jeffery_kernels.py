@@ -55,11 +55,11 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable
-from math import pi
+from math import pi, sqrt
 from typing import NamedTuple
 
 import numpy as np
-from numpy import arcsin, arcsinh, arctan, cos, floor, sin, sqrt
+from numpy import arcsin, arcsinh, arctan, cos, floor, sin
 
 __all__ = [
     "CompiledChains",
@@ -73,6 +73,7 @@ __all__ = [
     "jeffery_costate_end",
     "jeffery_orientation",
     "jeffery_phase",
+    "jeffery_phase_terms",
     "sphere_arc_end",
     "straight_arc_end",
     "straight_costate_end",
@@ -149,29 +150,35 @@ def sphere_arc_end(x0, y0, theta0, sin0, cos0, w, s, tau):
     return x1, y1, theta1, sin1, cos1
 
 
-def jeffery_arc_end(x0, y0, phase0, phase1, s, tau, k, a, b, rate, G0, G1):
+def jeffery_phase_terms(phase, a, b):
+    """``(cos phi, sin phi, asinh(a cos phi), asin(b sin phi))`` at a Jeffery phase.
+
+    The terms of :func:`jeffery_arc_end` at one end of an arc.
+    """
+    cos_phase = cos(phase)
+    sin_phase = sin(phase)
+    return cos_phase, sin_phase, arcsinh(a * cos_phase), arcsin(b * sin_phase)
+
+
+def jeffery_arc_end(x0, y0, phase1, start, end, s, tau, k, a, b, rate, G0, G1):
     """``(x, y, theta)`` at the end of a Jeffery arc (``0 < epsilon < 1``, ``w != 0``).
 
     The phase runs uniformly, ``phi_1 = phi_0 + Omega tau`` (``rate`` is
-    ``Omega``); with ``A = asinh(a cos phi)``:
+    ``Omega``); ``start`` and ``end`` are the :func:`jeffery_phase_terms` of
+    ``phi_0`` and ``phi_1``, ``G_i = G(phi_i)``.  With ``A = asinh(a cos phi)``:
 
     * ``y_1 = y_0 - (A_1 - A_0)/(a Omega)``;
     * ``int_0^tau cos theta = (asin(b sin phi_1) - asin(b sin phi_0))/(b Omega)``;
-    * ``int_0^tau y = (y_0 + A_0/(a Omega)) tau - (G_1 - G_0)/(a Omega^2)``,
-      ``G_i = G(phi_i)``;
+    * ``int_0^tau y = (y_0 + A_0/(a Omega)) tau - (G_1 - G_0)/(a Omega^2)``;
     * ``x_1 = x_0 + int cos theta + s int y``.
     """
-    cp0 = cos(phase0)
-    sp0 = sin(phase0)
-    cp1 = cos(phase1)
-    sp1 = sin(phase1)
+    A0, C0 = start[2], start[3]
+    cp1, sp1, A1, C1 = end
     theta1 = jeffery_orientation(phase1, sp1, cp1, k)
-    A0 = arcsinh(a * cp0)
-    A1 = arcsinh(a * cp1)
     aOm = a * rate
     y1 = y0 - (A1 - A0) / aOm
     y_integral = (y0 + A0 / aOm) * tau - (G1 - G0) / (aOm * rate)
-    x1 = x0 + (arcsin(b * sp1) - arcsin(b * sp0)) / (b * rate) + s * y_integral
+    x1 = x0 + (C1 - C0) / (b * rate) + s * y_integral
     return x1, y1, theta1
 
 
@@ -196,13 +203,13 @@ def straight_transition_column(sin0, cos0, tau):
     return -tau * sin0, tau * cos0, 1.0
 
 
-def costate_y_end(px, py, s, tau):
-    """``p_y(tau) = p_y(0) - s tau p_x`` (``p_x`` is constant on every arc)."""
-    return py - s * tau * px
+def costate_y_end(px, py, st):
+    """``p_y(tau) = p_y(0) - s tau p_x`` (``st = s tau``; ``p_x`` is constant on every arc)."""
+    return py - st * px
 
 
 def jeffery_costate_end(
-    px, py1, pt, sin0, cos0, sin1, cos1, sin2_0, sin2_1, w, s, tau, E_value, rate0, rate1,
+    px, py1, pt, sin0, cos0, sin1, cos1, sin2_0, sin2_1, wE, s, st, rate0, rate1,
     phi13, phi23, phi33,
 ):  # fmt: skip
     """``p_theta`` at the end of a turning arc and its row of ``Psi`` (``w != 0``).
@@ -211,7 +218,8 @@ def jeffery_costate_end(
     ``N_23 = omega_0 Phi_23`` (the numerators of :func:`transition_column`),
     ``p_theta(tau) = (omega_0 p_theta(0) - N_13 p_x - N_23 p_y(tau))/omega_1``,
     which keeps ``H = p . f`` constant.  ``py1`` is ``p_y(tau)``
-    (:func:`costate_y_end`) and ``sin2_*`` are ``sin 2theta`` at the ends.
+    (:func:`costate_y_end`), ``sin2_*`` are ``sin 2theta`` at the ends, ``wE``
+    is ``w epsilon`` and ``st`` is ``s tau``.
 
     Returns
     -------
@@ -219,11 +227,9 @@ def jeffery_costate_end(
         ``(p_theta(tau), d/d theta_0, d/d p_x, d/d p_y, d/d p_theta)``: ``p_theta(tau)``
         and its derivatives in the start ``(theta_0, p_x(0), p_y(0), p_theta(0))``.
     """
-    st = s * tau
     n13 = phi13 * rate0
     n23 = phi23 * rate0
     pt1 = (rate0 * pt - n13 * px - n23 * py1) / rate1
-    wE = w * E_value
     d_rate0 = -wE * sin2_0
     d_rate1 = -wE * sin2_1
     dn13 = -sin1 * phi33 + sin0 + s * n23 / rate0 - st * cos0
@@ -246,13 +252,13 @@ def straight_costate_end(px, py, pt, sin0, cos0, tau):
     )
 
 
-def costate_rate(px, py1, pt1, sin1, cos1, sin2_1, w, s, E_value):
+def costate_rate(px, py1, pt1, sin1, cos1, sin2_1, wE, s):
     """``(-dH/dy, -dH/dtheta)`` at the end of an arc (``-dH/dx = 0``).
 
     ``-dH/dy = -s p_x`` and ``-dH/dtheta = p_x sin theta - p_y cos theta + w
-    epsilon p_theta sin 2theta``.
+    epsilon p_theta sin 2theta`` (``wE = w epsilon``).
     """
-    return -s * px, px * sin1 - py1 * cos1 + w * E_value * pt1 * sin2_1
+    return -s * px, px * sin1 - py1 * cos1 + wE * pt1 * sin2_1
 
 
 def asinh_cos_series_value(phase, g):
@@ -269,7 +275,8 @@ def asinh_cos_series_value(phase, g):
     b2 = 0.0 * x
     for k in range(g.size - 1, 0, -1):
         b1, b2 = g[k] + t2 * b1 - b2, b1
-    return x * (g[0] + b1 * (t2 - 1.0) - b2) * (1.0 - 2.0 * (j % 2))
+    odd = j - 2.0 * floor(0.5 * j)  # 0 or 1: the parity of the reduction
+    return x * (g[0] + b1 * (t2 - 1.0) - b2) * (1.0 - 2.0 * odd)
 
 
 # --------------------------------------------------------------------------- chains
@@ -292,13 +299,15 @@ def _arc(x0, y0, th0, s0, c0, cos2_0, w, sh, tau, constants, g):
     else:
         k = constants[1]
         rate = -w * constants[4]
+        a = constants[2]
+        b = constants[3]
         ph0 = jeffery_phase(th0, s0, c0, k)
         ph1 = ph0 + rate * tau
+        start = jeffery_phase_terms(ph0, a, b)
+        end = jeffery_phase_terms(ph1, a, b)
         G0 = asinh_cos_series_value(ph0, g)
         G1 = asinh_cos_series_value(ph1, g)
-        x1, y1, th1 = jeffery_arc_end(
-            x0, y0, ph0, ph1, sh, tau, k, constants[2], constants[3], rate, G0, G1
-        )
+        x1, y1, th1 = jeffery_arc_end(x0, y0, ph1, start, end, sh, tau, k, a, b, rate, G0, G1)
         s1 = sin(th1)
         c1 = cos(th1)
         cos2_1 = cos(2 * th1)
@@ -373,14 +382,16 @@ def boundary_chain(z0, q, W, Sh, tau, lengths, constants, g):
                 x, y, th, s0, c0, cos2, w, sh, t, constants, g
             )
             st = sh * t
-            py1 = costate_y_end(px, py, sh, t)
+            py1 = costate_y_end(px, py, st)
             if w == 0.0:
                 sin2 = sin2_0
+                wE = 0.0
                 pt1, d_theta, d_px, d_py, d_pt = straight_costate_end(px, py, pt, s_0, c_0, t)
             else:
                 sin2 = sin(2 * th) if Ev != 0.0 else 0.0
+                wE = w * Ev
                 pt1, d_theta, d_px, d_py, d_pt = jeffery_costate_end(
-                    px, py1, pt, s_0, c_0, s0, c0, sin2_0, sin2, w, sh, t, Ev, om0, om1,
+                    px, py1, pt, s_0, c_0, s0, c0, sin2_0, sin2, wE, sh, st, om0, om1,
                     phi13, phi23, phi33,
                 )  # fmt: skip
             for c in range(3 + j):
@@ -394,7 +405,7 @@ def boundary_chain(z0, q, W, Sh, tau, lengths, constants, g):
             D[1, 3 + j] = s0
             D[2, 3 + j] = om1
             D[3, 3 + j] = 0.0
-            D[4, 3 + j], D[5, 3 + j] = costate_rate(px, py1, pt1, s0, c0, sin2, w, sh, Ev)
+            D[4, 3 + j], D[5, 3 + j] = costate_rate(px, py1, pt1, s0, c0, sin2, wE, sh)
             py, pt = py1, pt1
             zs[m, j + 1, 0], zs[m, j + 1, 1], zs[m, j + 1, 2] = x, y, th
             ps[m, j + 1, 0], ps[m, j + 1, 1], ps[m, j + 1, 2] = px, py, pt
@@ -408,12 +419,14 @@ def boundary_chain(z0, q, W, Sh, tau, lengths, constants, g):
 
 # --------------------------------------------------------------------------- compiling
 
-#: every function the chains call, compiled inline into them by numba
-_CALLED = (
-    turning_rate, jeffery_phase, jeffery_orientation, straight_arc_end, sphere_arc_end,
-    jeffery_arc_end, transition_column, straight_transition_column, costate_y_end,
-    jeffery_costate_end, straight_costate_end, costate_rate, asinh_cos_series_value, _arc, _start,
+#: the straight-line formulas, inlined by numba into the functions that call them
+_INLINED = (
+    turning_rate, jeffery_phase, jeffery_orientation, jeffery_phase_terms, straight_arc_end,
+    sphere_arc_end, jeffery_arc_end, transition_column, straight_transition_column, costate_y_end,
+    jeffery_costate_end, straight_costate_end, costate_rate,
 )  # fmt: skip
+#: the other functions the chains call (compiled with them, not inlined)
+_CALLED = (asinh_cos_series_value, _arc, _start)
 
 
 class CompiledChains(NamedTuple):
@@ -428,8 +441,9 @@ class CompiledChains(NamedTuple):
 def compiled_chains() -> CompiledChains | None:
     """The chains compiled by numba (cached on disk), or ``None`` where numba is missing or cannot cache.
 
-    The functions they call are registered with numba (``register_jitable``),
-    so they stay plain Python functions for the NumPy path.
+    The functions they call are registered with numba (``register_jitable``;
+    the straight-line formulas are inlined), so they stay plain Python
+    functions for the NumPy path.
     """
     try:
         import numba
@@ -437,6 +451,8 @@ def compiled_chains() -> CompiledChains | None:
     except ImportError:
         return None
     try:
+        for function in _INLINED:
+            register_jitable(inline="always", **JIT_OPTIONS)(function)
         for function in _CALLED:
             register_jitable(**JIT_OPTIONS)(function)
         jit = numba.njit(cache=True, **JIT_OPTIONS)
