@@ -62,6 +62,9 @@ TOLERANCE = 1e-10
 #: an optimum with singular arcs: at ``1e-10`` a Figure 3 start takes about 60 iterations, at
 #: this one about 20, and its ``T`` is then within ``2e-5`` relative of the converged one)
 COLD_TOLERANCE = 1e-6
+#: SLSQP iterations of a cold start at that tolerance (the converged ones took at most 60 on the
+#: problems of ``benchmarks/bench_singular.py``, Figure 3 and the detour and Dubins tests)
+COLD_ITERATIONS = 200
 #: largest constraint residual of an accepted transcription optimum
 FEASIBILITY = 1e-7
 #: rungs of the ladder of starting final times (``2^k`` times the time scale)
@@ -233,8 +236,14 @@ class _Pieces:
         """Largest constraint residual at ``X``."""
         return max(np.max(np.abs(self.defects(X))), np.max(np.abs(self.terminal(X))))
 
-    def solve(self, X0: np.ndarray, tolerance: float = TOLERANCE) -> np.ndarray | None:
-        """SLSQP from ``X0``; the point reached if it is feasible (:data:`FEASIBILITY`), else ``None``."""
+    def solve(
+        self, X0: np.ndarray, tolerance: float = TOLERANCE, iterations: int = ITERATIONS
+    ) -> np.ndarray | None:
+        """SLSQP from ``X0``; the point reached if it is feasible (:data:`FEASIBILITY`), else ``None``.
+
+        A start that SLSQP ends as converged at a tolerance looser than
+        :data:`TOLERANCE` but not yet feasible is carried on at :data:`TOLERANCE`.
+        """
         from scipy.optimize import minimize
 
         if not np.all(np.isfinite(X0)):
@@ -247,14 +256,16 @@ class _Pieces:
                 bounds=self.bounds,
                 constraints=self.constraints,
                 method="SLSQP",
-                options={"maxiter": ITERATIONS, "ftol": tolerance},
+                options={"maxiter": iterations, "ftol": tolerance},
             )
         X = result.x
         if not np.all(np.isfinite(X)) or X[-1] <= 0:
             return None
         if self.violation(X) > FEASIBILITY:
             # stopped by the loose tolerance before it was feasible: carry on at the tight one
-            return self.solve(X, TOLERANCE) if tolerance > TOLERANCE else None
+            # (not after a failed line search or the iteration limit: those do not recover)
+            converged = result.status == 0 and tolerance > TOLERANCE
+            return self.solve(X, TOLERANCE) if converged else None
         return X
 
 
@@ -272,7 +283,11 @@ def _start(problem: MinTimeProblem, numerics, N: int, u: float, T: float) -> np.
 
 
 def transcribe_min_time(
-    problem: MinTimeProblem, N: int = 40, time_scale: float = 1.0, tolerance: float = TOLERANCE
+    problem: MinTimeProblem,
+    N: int = 40,
+    time_scale: float = 1.0,
+    tolerance: float = TOLERANCE,
+    iterations: int = ITERATIONS,
 ) -> Transcription:
     """Minimise ``T`` over the trapezoidal transcription with ``N`` intervals from cold starts.
 
@@ -287,8 +302,10 @@ def transcribe_min_time(
         ``k = 0, 1, ...`` (at most :data:`LADDER` rungs, capped by ``t_max``),
         climbing until a rung where a start converges: a target that needs a
         detour much longer than the time scale is found too.
-    tolerance : float
-        SLSQP's ``ftol`` (:data:`TOLERANCE`; the search uses :data:`COLD_TOLERANCE`).
+    tolerance, iterations : float, int
+        SLSQP's ``ftol`` and iteration limit per start (:data:`TOLERANCE`,
+        :data:`ITERATIONS`; the search uses :data:`COLD_TOLERANCE` and
+        :data:`COLD_ITERATIONS`).
 
     Returns
     -------
@@ -307,7 +324,7 @@ def transcribe_min_time(
             T = problem.t_max  # the last rung: longer ones are not admissible
         for u in controls:
             starts += 1
-            X = pieces.solve(_start(problem, pieces.numerics, N, u, T), tolerance)
+            X = pieces.solve(_start(problem, pieces.numerics, N, u, T), tolerance, iterations)
             if X is None:
                 continue
             converged += 1

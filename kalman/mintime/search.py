@@ -64,6 +64,7 @@ from kalman.errors import InfeasibleError, KalmanError, ParameterError, Uncertif
 from kalman.mintime.angle_readings import other_readings
 from kalman.mintime.certificate import certify
 from kalman.mintime.global_step import (
+    COLD_ITERATIONS,
     COLD_TOLERANCE,
     Transcription,
     arcs_from_transcription,
@@ -247,7 +248,7 @@ def _search(
     if run_global:
         if transcription is None:
             transcription = transcribe_min_time(
-                problem, options.global_intervals, scale, COLD_TOLERANCE
+                problem, options.global_intervals, scale, COLD_TOLERANCE, COLD_ITERATIONS
             )
         readings = {
             arcs_from_transcription(problem, transcription, allow_singular),
