@@ -5,7 +5,9 @@ singular arcs: the cross-current, the growing current, the swimmers in Poiseuill
 flow and in a rotating shear, the jet, ...) and the double integrator
 ``x' = v, v' = a, |a| <= 1`` to the origin from ``(1, 0)`` and from ``(2, 1)``,
 whose minimal times ``2`` and ``1 + 2 sqrt(2.5)`` follow from the switching
-curve ``x = -v |v| / 2`` (Pontryagin et al. 1962): :func:`double_integrator_T`.
+curve ``x = -v |v| / 2`` (Pontryagin et al. 1962): :func:`double_integrator_T`;
+and the textbook client's harmonic oscillator (from ``(3, 1)``) and Dubins' car
+(to ``(2, 2)`` and ``(-1, 3)``, heading free, known from the exact CS/CC paths).
 
 For each, measured side by side in this one process, in turn ``--repeat`` times
 (best of each kept, so both see the same load):
@@ -47,6 +49,8 @@ from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.search import solve_min_time
 from kalman.mintime.solution import SearchOptions
 from kalman.systems.system import ControlSystem
+from kalman.textbook.dubins import shortest_paths
+from kalman.textbook.systems import dubins_car, harmonic_oscillator
 
 #: the search of the ``--detail`` table (sequences up to 3 arcs, 4 starts, global step on)
 SEARCH = SearchOptions(max_arcs=3, starts=4, global_step="on")
@@ -74,11 +78,31 @@ def double_integrator_T(x0: float, v0: float) -> float:
     return v0 + 2 * math.sqrt(x0 + v0**2 / 2) if s > 0 else -v0 + 2 * math.sqrt(v0**2 / 2 - x0)
 
 
+def oscillator(x0: float, v0: float) -> MinTimeProblem:
+    """``x' = v, v' = -x + u``, ``|u| <= 1``, from ``(x0, v0)`` to the origin (the textbook client)."""
+    system = harmonic_oscillator()
+    return MinTimeProblem(system, -1.0, 1.0, {"x": x0, "v": v0}, {"x": 0.0, "v": 0.0})
+
+
+def dubins(x: float, y: float) -> MinTimeProblem:
+    """Dubins' car from ``(0, 0, 0)`` to ``(x, y)``, heading free (the textbook client)."""
+    start = {"x": 0.0, "y": 0.0, "theta": 0.0}
+    return MinTimeProblem(dubins_car(), -1.0, 1.0, start, {"x": x, "y": y})
+
+
+def dubins_T(x: float, y: float) -> float:
+    """The least CS or CC path (:func:`kalman.textbook.dubins.shortest_paths`, exact)."""
+    return float(shortest_paths(dubins_car(), (0, 0, 0), (x, y))[0].time)
+
+
 #: every problem, with its known minimal time where there is a closed form
 PROBLEMS: dict[str, tuple[Callable[[], MinTimeProblem], float | None]] = {
     **{name: (make, None) for name, make in EXAMPLES.items()},
     "double_integrator (1, 0)": (partial(double_integrator, 1.0, 0.0), double_integrator_T(1, 0)),
     "double_integrator (2, 1)": (partial(double_integrator, 2.0, 1.0), double_integrator_T(2, 1)),
+    "oscillator (3, 1)": (partial(oscillator, 3.0, 1.0), None),
+    "dubins (2, 2)": (partial(dubins, 2.0, 2.0), dubins_T(2, 2)),
+    "dubins (-1, 3)": (partial(dubins, -1.0, 3.0), dubins_T(-1, 3)),
 }
 
 

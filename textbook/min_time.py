@@ -22,7 +22,13 @@ from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.search import solve_min_time
 from kalman.systems.system import ControlSystem
 
-__all__ = ["cross_check", "linear_normal", "printed_minimum", "solve_to_origin"]
+__all__ = [
+    "cross_check",
+    "linear_normal",
+    "printed_minimum",
+    "solve_between",
+    "solve_to_origin",
+]
 
 METHOD = "kalman.solve_min_time, default options"
 
@@ -44,31 +50,43 @@ def linear_normal(system: ControlSystem) -> str | None:
     return f"linear z' = A z + b u with rank(b | A b | ...) = {rank} = n: normal"
 
 
-#: solver answers already computed in this process, by system name and point (deterministic)
-_SOLVED: dict[tuple[str, tuple[str, ...]], tuple[float | None, str]] = {}
+#: solver answers already computed in this process, by system, start and target (deterministic)
+_SOLVED: dict[tuple, tuple[float | None, str, tuple | None]] = {}
 
 
-def solve_to_origin(system: ControlSystem, point) -> tuple[float | None, str]:
-    """``T`` of :func:`kalman.solve_min_time` (default options) from ``point`` to the origin.
+def solve_between(
+    system: ControlSystem, start: dict[str, float], target: dict[str, float]
+) -> tuple[float | None, str, tuple | None]:
+    """``(T, how, arcs)`` of :func:`kalman.solve_min_time` (default options), ``|u| <= 1``.
 
-    Computed once per system and point in a process (the solver is deterministic).
+    ``target`` names the states it fixes (the others are free); ``T`` and
+    ``arcs`` are ``None`` when there is no certified answer (``how`` says why).
+    Computed once per system, start and target in a process (the solver is
+    deterministic).
     """
-    key = (system.name, tuple(str(c) for c in point))
+    key = (system.name, tuple(sorted(start.items())), tuple(sorted(target.items())))
     if key not in _SOLVED:
-        _SOLVED[key] = _solve(system, point)
+        problem = MinTimeProblem(
+            system,
+            -1.0,
+            1.0,
+            {k: float(c) for k, c in start.items()},
+            {k: float(c) for k, c in target.items()},
+        )
+        try:
+            solution = solve_min_time(problem)
+        except KalmanError as exc:
+            _SOLVED[key] = (None, f"no certified answer: {str(exc).splitlines()[0][:160]}", None)
+        else:
+            _SOLVED[key] = (solution.T, solution.optimality.split(";")[0], tuple(solution.arcs))
     return _SOLVED[key]
 
 
-def _solve(system: ControlSystem, point) -> tuple[float | None, str]:
+def solve_to_origin(system: ControlSystem, point) -> tuple[float | None, str]:
+    """``(T, how)`` of :func:`solve_between` from ``point`` to the origin."""
     names = [s.name for s in system.states]
-    problem = MinTimeProblem(
-        system, -1.0, 1.0, dict(zip(names, map(float, point))), dict.fromkeys(names, 0.0)
-    )
-    try:
-        solution = solve_min_time(problem)
-    except KalmanError as exc:
-        return None, f"no certified answer: {str(exc).splitlines()[0][:160]}"
-    return solution.T, solution.optimality.split(";")[0]
+    T, how, _ = solve_between(system, dict(zip(names, point)), dict.fromkeys(names, 0))
+    return T, how
 
 
 def _where(T: float, point, value: float) -> str:

@@ -17,6 +17,7 @@ __all__ = [
     "brockett_integrator",
     "cubic_drift",
     "double_integrator",
+    "dubins_car",
     "fuller",
     "harmonic_oscillator",
     "square_drift",
@@ -54,6 +55,17 @@ def zermelo_shear() -> ControlSystem:
     return ControlSystem.from_equations(
         "zermelo_shear",
         {x: sp.cos(theta), y: sp.sin(theta) + x, theta: u},
+        [u],
+        meanings={"theta": "heading", "u": "turning rate"},
+    )
+
+
+@cache
+def dubins_car() -> ControlSystem:
+    """``x' = cos theta, y' = sin theta, theta' = u``: Dubins' car, at unit speed."""
+    return ControlSystem.from_equations(
+        "dubins_car",
+        {x: sp.cos(theta), y: sp.sin(theta), theta: u},
         [u],
         meanings={"theta": "heading", "u": "turning rate"},
     )
@@ -110,6 +122,7 @@ def systems() -> dict[str, ControlSystem]:
             double_integrator(),
             harmonic_oscillator(),
             zermelo_shear(),
+            dubins_car(),
             fuller(),
             square_drift(),
             cubic_drift(),

@@ -119,7 +119,8 @@ def is_zero(expr: sp.Expr) -> bool:
     for trigonometric polynomials whose angles are rational multiples of
     independent symbols this is a normal form.  If it is not 0 (radicals, for
     instance, are not normalised by it), ``sympy.simplify`` after
-    ``radsimp`` is tried.  ``True`` is a proof that the expression vanishes
+    ``radsimp`` is tried, and for a constant made of inverse trigonometric
+    values the exact test of :func:`_angle_constant_is_zero`.  ``True`` is a proof that the expression vanishes
     identically (both steps preserve equality); ``False`` is not by itself a
     proof of the contrary, and the claims checks back it with a numeric
     witness.
@@ -127,4 +128,28 @@ def is_zero(expr: sp.Expr) -> bool:
     expr = sp.sympify(expr)
     if multiple_angles(sp.cancel(sp.together(expr))) == 0:
         return True
-    return sp.simplify(sp.radsimp(expr)) == 0
+    if sp.simplify(sp.radsimp(expr)) == 0:
+        return True
+    return _angle_constant_is_zero(expr)
+
+
+#: inverse trigonometric functions whose constant combinations :func:`_angle_constant_is_zero` decides
+_INVERSE_TRIG = (sp.atan, sp.atan2, sp.asin, sp.acos, sp.acot)
+
+
+def _angle_constant_is_zero(expr: sp.Expr) -> bool:
+    """Whether a constant built of angles (``atan(4/3) - 2 atan(1/2)``, ``pi``) is exactly 0.
+
+    A real constant ``e`` is an integer multiple of ``pi`` exactly when
+    ``sin(e) = 0``; ``sin`` of a sum of inverse trigonometric values expands
+    (``expand_trig``) into algebraic numbers (``sin(atan a) = a / sqrt(1 + a^2)``),
+    whose zero test is exact.  With ``|e| < 1`` at 30 digits, far inside
+    ``pi``, the multiple is 0.
+    """
+    if expr.free_symbols or not expr.has(*_INVERSE_TRIG):
+        return False
+    value = expr.evalf(30)
+    if not value.is_real or not abs(value) < 1:
+        return False
+    sine = sp.expand_trig(sp.sin(expr))
+    return sp.simplify(sp.radsimp(sine)) == 0
