@@ -204,6 +204,12 @@ def _eliminate(ham: Hamiltonian, derivatives, drift_part, input_part, sign: int)
             if not _vanishes(g):
                 surface.append(g)
     denominator = _compact(input_part.subs(at))
+    if _vanishes(denominator):
+        how = (
+            "the control's coefficient {D_k, H1} vanishes once the costate is eliminated "
+            f"from {len(rows)} linear conditions: no state feedback; costate form"
+        )
+        return None, None, None, (), None, sp.Ne(input_part, 0), how
     control = _compact(-drift_part.subs(at) / denominator)
     validity = sp.And(sp.Ne(det, 0), sp.Ne(denominator, 0))
     how = f"costate eliminated from {len(rows)} linear conditions"

@@ -50,7 +50,7 @@ from kalman.analysis.pontryagin import costate_equations
 from kalman.codegen.hamiltonian import cached_hamiltonian, symbolic_hamiltonian, system_key
 from kalman.codegen.scalar_functions import lambdified
 from kalman.errors import KalmanError, ParameterError
-from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
+from kalman.mintime.propagators.arcs import propagator_for
 from kalman.mintime.propagators.propagation import (
     INTEGRATION_TOLERANCE,
     Arc,
@@ -374,7 +374,7 @@ def certify(
         raise ParameterError(f"method: must be auto, closed-form or integrate, got {method!r}")
     prop = propagator_for(problem.system, problem.parameters, problem.bounds)
     numerics = prop.numerics
-    closed = isinstance(prop, ShearSwimmerArcs)
+    closed = prop.closed_form
     if method == "closed-form" and not closed:
         raise ParameterError("method: no closed-form costate for this system (use 'integrate')")
     use_closed = closed and method != "integrate"

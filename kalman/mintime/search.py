@@ -74,8 +74,7 @@ from kalman.mintime.global_step import (
 )
 from kalman.mintime.global_verdict import global_verdict
 from kalman.mintime.problem import MinTimeProblem
-from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
-from kalman.mintime.propagators.integrated_arcs import IntegratedArcs
+from kalman.mintime.propagators.arcs import propagator_for
 from kalman.mintime.propagators.propagation import Arc, arc_costates
 from kalman.mintime.saturation import saturated_extremals
 from kalman.mintime.second_order import second_order_check
@@ -239,7 +238,7 @@ def _search(
         and (num.singular_feedback is not None or num.singular_costate_feedback is not None)
     )
     sequences = arc_sequences(options.max_arcs, allow_singular)
-    closed_form = not isinstance(prop, IntegratedArcs)
+    closed_form = prop.closed_form
     run_global = options.global_step == "on" or (options.global_step == "auto" and not closed_form)
     scale = time_scale(problem, shooting, options)
     transcription = cold
@@ -415,7 +414,7 @@ def _search(
                 f"[u_min, u_max] = [{problem.u_min:g}, {problem.u_max:g}]"
             )
         ),
-        propagation="closed form" if isinstance(prop, ShearSwimmerArcs) else "integrated",
+        propagation="closed form" if prop.closed_form else "integrated",
         time_scale=scale,
         seeds=len(seeds),
         global_step="not run" if transcription is None else transcription.summary(),

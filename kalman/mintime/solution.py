@@ -21,7 +21,7 @@ from kalman.mintime.certificate import Certificate
 from kalman.mintime.global_step import Transcription
 from kalman.mintime.global_verdict import GlobalStepVerdict
 from kalman.mintime.problem import MinTimeProblem
-from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
+from kalman.mintime.propagators.arcs import propagator_for
 from kalman.mintime.propagators.propagation import Arc, arc_costates
 from kalman.simulation.controls import PiecewiseConstant
 from kalman.simulation.trajectory import Trajectory
@@ -500,7 +500,7 @@ def states_at(problem: MinTimeProblem, arcs: Sequence[Arc], times: np.ndarray) -
     arc = np.minimum(np.searchsorted(ends, times, side="right"), len(arcs) - 1)
     local = np.clip(times - starts[arc], 0.0, tau[arc])
     z_start = np.array(z[:-1])[arc]
-    if isinstance(prop, ShearSwimmerArcs):
+    if prop.closed_form:
         return prop.states(z_start, U[arc], S[arc], local[:, None])[:, 0, :]
     out = np.empty((times.size, len(z[0])))
     for k in range(times.size):

@@ -16,6 +16,7 @@ from kalman.mintime.certificate import certify
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
 from kalman.mintime.propagators.integrated_arcs import IntegratedArcs
+from kalman.mintime.propagators.linear_arcs import LinearArcs
 from kalman.mintime.propagators.propagation import Arc
 from kalman.mintime.search import solve_min_time
 from kalman.mintime.shooting import arc_sequences
@@ -336,9 +337,18 @@ def test_dubins_car_to_a_point_matches_the_analytic_time() -> None:
     assert isinstance(propagator_for(dubins(), {}), ShearSwimmerArcs)
 
 
-def test_double_integrator_has_no_closed_form_arcs() -> None:
-    """A system without an orientation state falls back to the integrated arcs."""
-    assert isinstance(propagator_for(double_integrator(), {}), IntegratedArcs)
+def test_double_integrator_has_exact_linear_arcs() -> None:
+    """A linear time-invariant system gets the exact (matrix exponential) arcs."""
+    assert isinstance(propagator_for(double_integrator(), {}), LinearArcs)
+    assert propagator_for(double_integrator(), {}).closed_form
+
+
+def test_a_nonlinear_system_without_orientation_is_integrated() -> None:
+    """Neither the swimmer's structure nor a linear field: the integrated arcs."""
+    x, v, a = sp.symbols("x v a", real=True)
+    cubic = ControlSystem.from_equations("cubic_spring", {x: v, v: -(x**3) + a}, [a])
+    prop = propagator_for(cubic, {})
+    assert isinstance(prop, IntegratedArcs) and not prop.closed_form
 
 
 def test_double_integrator_is_bang_bang_with_the_classical_time() -> None:

@@ -49,6 +49,7 @@ from kalman.mintime.propagators.jeffery_arcs import (
     jeffery_states,
 )
 from kalman.mintime.propagators.jeffery_kernels import compiled_chains, jeffery_constants
+from kalman.mintime.propagators.linear_arcs import LinearArcs, linear_coefficients
 from kalman.mintime.propagators.propagation import (
     ArcStep,
     Propagator,
@@ -82,6 +83,8 @@ class ShearSwimmerArcs(Propagator):
         ``w`` and ``s`` as functions of the control array; ``None`` is the
         identity (as in the normal form :func:`kalman.analysis.jeffery.normal_form`).
     """
+
+    closed_form = True
 
     def __init__(
         self,
@@ -267,6 +270,23 @@ def _closed_form(
     return ShearSwimmerArcs(float(epsilon), numerics, generated(w), generated(s))
 
 
+def _linear(
+    system: ControlSystem, parameters: Mapping[str, float], numerics: HamiltonianNumerics
+) -> LinearArcs | None:
+    """The exact propagator of a linear time-invariant system, else ``None``.
+
+    Chosen when the field is ``A z + b u + d`` with constant coefficients
+    (:func:`~kalman.mintime.propagators.linear_arcs.linear_coefficients`) and
+    the singular control, if any, is a constant.
+    """
+    if numerics.singular_costate_feedback is not None:
+        return None
+    if numerics.singular_feedback is not None and numerics.singular_value is None:
+        return None
+    coefficients = linear_coefficients(system, parameters)
+    return None if coefficients is None else LinearArcs(*coefficients, numerics)
+
+
 #: the closed form (or, where there is none, the system's numerics) per system and
 #: parameter values
 _PROPAGATORS: dict[tuple, Propagator | HamiltonianNumerics] = {}
@@ -281,9 +301,11 @@ def propagator_for(
 ) -> Propagator:
     """The closed-form propagator where the structure of the equations allows it, else the integrated one.
 
-    The closed form is chosen by :func:`kalman.analysis.orientation.shear_arc_structure`
-    (never by comparison with a built-in model), with coefficients derived from
-    ``system``.  Generated once per system, parameter values and ``bounds``
+    The closed forms are chosen by the structure of the field (never by
+    comparison with a built-in model), with coefficients derived from
+    ``system``: the swimmer's structure
+    (:func:`kalman.analysis.orientation.shear_arc_structure`), then a linear
+    time-invariant field (:class:`~kalman.mintime.propagators.linear_arcs.LinearArcs`).  Generated once per system, parameter values and ``bounds``
     (cached; a closed form does not depend on the bounds).  ``bounds = (u_min,
     u_max)`` lets the integrated propagator abandon singular arcs whose control
     leaves them far behind (:func:`kalman.mintime.propagators.integrated_arcs.abandon_band`).
@@ -292,7 +314,11 @@ def propagator_for(
     key = system_key(system, system.parameter_values(parameters))
     if key not in _PROPAGATORS:
         numerics = hamiltonian_numerics(system, parameters)
-        _PROPAGATORS[key] = _closed_form(system, parameters, numerics) or numerics
+        _PROPAGATORS[key] = (
+            _closed_form(system, parameters, numerics)
+            or _linear(system, parameters, numerics)
+            or numerics
+        )
     found = _PROPAGATORS[key]
     if isinstance(found, Propagator):
         return found

@@ -4,8 +4,10 @@ An :class:`Arc` is one piece of a bang/singular control (a bang arc at a
 bound of the control, or a singular arc where the switching function vanishes); a
 :class:`Propagator` maps a batch of arc starts ``w_0 = (z, p)`` and durations
 to the arc ends with their exact sensitivities (:class:`ArcStep`).  The
-implementations are in :mod:`kalman.mintime.propagators.arcs` (closed form) and
-:mod:`kalman.mintime.propagators.integrated_arcs` (any system).
+implementations are in :mod:`kalman.mintime.propagators.arcs` (closed form for the
+swimmer's structure), :mod:`kalman.mintime.propagators.linear_arcs` (closed form for
+linear time-invariant systems) and :mod:`kalman.mintime.propagators.integrated_arcs`
+(any system).
 """
 
 from __future__ import annotations
@@ -98,6 +100,8 @@ class Propagator:
     """
 
     numerics: HamiltonianNumerics
+    #: whether the arcs are exact formulas (closed form), not a numerical integration
+    closed_form: bool = False
 
     def step(
         self,
