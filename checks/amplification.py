@@ -29,6 +29,7 @@ from kalman.checks.noise import printed_setting
 from kalman.checks.policy import Case, sweep_outcome
 from kalman.claims.registry import Claim, Outcome, check
 from kalman.errors import ClaimsError
+from kalman.latex.plain_text import read_number
 from kalman.simulation.controls import PiecewiseConstant
 from kalman.stochastic.small_noise import (
     D,
@@ -49,9 +50,11 @@ def _list(data: Mapping[str, object], key: str, claim_id: str) -> tuple[tuple[st
         raise ClaimsError(f"{claim_id}: [claim.data] lacks {key!r}")
     try:
         return tuple(
-            (p.strip(), float(sp.sympify(p))) for p in str(data[key]).split(",") if p.strip()
+            (p.strip(), float(read_number(p, key, error=ClaimsError)))
+            for p in str(data[key]).split(",")
+            if p.strip()
         )
-    except (sp.SympifyError, TypeError, ValueError):
+    except ClaimsError:
         raise ClaimsError(f"{claim_id}: [claim.data] {key} is not a list of numbers") from None
 
 
@@ -71,7 +74,7 @@ def _flows(n: int, shears: Sequence[str]) -> dict[str, tuple[sp.Expr, ...]]:
     """The declared flows on ``n`` half periods: eq:noisy_flow and each constant shear."""
     flows = {"square wave eq:noisy_flow": _square_wave(n)}
     for text in shears:
-        flows[f"constant shear u = {text}"] = (sp.Rational(sp.sympify(text)),) * n
+        flows[f"constant shear u = {text}"] = (sp.Rational(read_number(text, "shear")),) * n
     return flows
 
 
@@ -150,8 +153,10 @@ def decide_as_diffusion(
         raise ClaimsError(
             f"{claim_id}: the exact finite-D spread is derived for the sphere (r = 1)"
         )
-    stated = float(sp.sympify(str(data.get("amplification", ""))))
-    tolerance = float(sp.sympify(str(data.get("tolerance", ""))))
+    stated, tolerance = (
+        float(read_number(str(data.get(k, "")), f"{claim_id}: {k}", error=ClaimsError))
+        for k in ("amplification", "tolerance")
+    )
     t_end, theta0 = float(setup["t_end"]), float(setup["theta0"])
     flow = square_wave(t_end)
     still = PiecewiseConstant(flow.breaks, tuple(0.0 for _ in flow.values))

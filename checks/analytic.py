@@ -103,7 +103,8 @@ def _relation(text: str, symbol: sp.Symbol, claim: Claim) -> sp.Basic:
 
 def _sphere_at(r_value: sp.Expr) -> Outcome:
     """Whether the Faxén velocities of the built-in flows depend on ``theta`` at ``r = r_value``."""
-    eccentricity = sp.sqrt(1 - 1 / sp.sympify(r_value) ** 2)
+    r_value = sp.sympify(r_value, strict=True)  # a SymPy value, never text
+    eccentricity = sp.sqrt(1 - 1 / r_value**2)
     dependent = []
     for name, make in BUILTIN_FLOWS.items():
         vel = faxen_velocities(make())
@@ -111,7 +112,7 @@ def _sphere_at(r_value: sp.Expr) -> Outcome:
             for i, comp in enumerate(vec):
                 if not is_zero(sp.diff(comp.subs(e, eccentricity), theta)):
                     dependent.append(f"{name}: {label}_{'xyz'[i]}")
-    rate = swimmer_in_shear().field[2].subs(E, shape_parameter(sp.sympify(r_value)))
+    rate = swimmer_in_shear().field[2].subs(E, shape_parameter(r_value))
     if dependent:
         return Outcome(
             Verdict.REFUTED,

@@ -31,6 +31,7 @@ from kalman.checks.experiments.clouds_setup import APPENDIX_C_FREQUENCIES
 from kalman.checks.policy import Case, sweep_outcome
 from kalman.claims.registry import Claim, Outcome, check
 from kalman.errors import ClaimsError
+from kalman.latex.plain_text import read_number
 from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
@@ -79,7 +80,7 @@ def heading_bounds(system: ControlSystem, heading: str, theta0: sp.Expr) -> list
 def _number(data: Mapping[str, object], key: str, claim_id: str) -> float:
     if key not in data:
         raise ClaimsError(f"{claim_id}: [claim.data] lacks {key!r}")
-    return float(sp.sympify(str(data[key])))
+    return float(read_number(str(data[key]), f"{claim_id}: [claim.data] {key}", error=ClaimsError))
 
 
 def printed_heading(text: str, claim_id: str = "") -> sp.Expr:
@@ -91,8 +92,8 @@ def printed_heading(text: str, claim_id: str = "") -> sp.Expr:
     body = entries[2].replace(r"\pi", "pi").replace(" ", "")
     body = re.sub(r"(\d)pi", r"\1*pi", body)
     try:
-        return sp.sympify(body, locals={"pi": sp.pi})
-    except (sp.SympifyError, TypeError):
+        return read_number(body, f"{claim_id}: heading", error=ClaimsError)
+    except ClaimsError:
         raise ClaimsError(f"{claim_id}: cannot read the heading {entries[2]!r}") from None
 
 

@@ -28,7 +28,8 @@ from kalman.checks.experiments.noise_setup import (
 )
 from kalman.checks.policy import Case, sweep_outcome
 from kalman.claims.registry import Claim, Outcome, Verdict, check
-from kalman.errors import ClaimsError
+from kalman.errors import ClaimsError, InputError
+from kalman.latex.plain_text import read_formula
 from kalman.stochastic.small_noise import sphere_spread
 from kalman.systems.faxen import shape_parameter
 from kalman.systems.models import swimmer_in_shear
@@ -50,8 +51,8 @@ def _exact(text: str, claim_id: str) -> sp.Expr:
     body = text.replace(r"\pi", "*pi").replace(" ", "")
     body = re.sub(r"(^|[,(+\-/*])\*", r"\1", body)
     try:
-        value = sp.sympify(body, locals={"pi": sp.pi})
-    except (sp.SympifyError, TypeError):
+        value = read_formula(body, claim_id)
+    except InputError:
         raise ClaimsError(f"{claim_id}: cannot read the printed value {text!r}") from None
     if not (value.is_number and value.is_real):
         raise ClaimsError(f"{claim_id}: the printed value {text!r} is not a real number")

@@ -19,7 +19,6 @@ import re
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-import sympy as sp
 
 from kalman.checks.experiments.robustness import (
     closure,
@@ -32,6 +31,7 @@ from kalman.checks.policy import Case, digit_tolerances, sweep_outcome
 from kalman.checks.robustness import printed_horizons, printed_initial_state, printed_t_star
 from kalman.claims.registry import Claim, Outcome, check
 from kalman.errors import ClaimsError
+from kalman.latex.plain_text import read_number
 from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
@@ -43,8 +43,12 @@ def _numbers(data: Mapping[str, object], key: str, claim_id: str) -> tuple[float
     if key not in data:
         raise ClaimsError(f"{claim_id}: [claim.data] lacks {key!r}")
     try:
-        return tuple(float(sp.sympify(p)) for p in str(data[key]).split(",") if p.strip())
-    except (sp.SympifyError, TypeError, ValueError):
+        return tuple(
+            float(read_number(p, key, error=ClaimsError))
+            for p in str(data[key]).split(",")
+            if p.strip()
+        )
+    except ClaimsError:
         raise ClaimsError(f"{claim_id}: [claim.data] {key} is not a list of numbers") from None
 
 

@@ -11,13 +11,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import sympy as sp
 
 from kalman.analysis.pontryagin import hamiltonian, singular_control
 from kalman.checks.figures import cached_families, care_needed, orientation
 from kalman.checks.policy import Case, digit_tolerances, sweep_outcome
 from kalman.claims.registry import Claim, Outcome, Verdict, check
 from kalman.errors import ClaimsError
+from kalman.latex.plain_text import read_number
 from kalman.mintime.certificate import certify
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.solution import MinTimeSolution, states_at
@@ -32,14 +32,15 @@ DIGITS = 6
 def _number(claim: Claim, key: str) -> float:
     if key not in claim.data:
         raise ClaimsError(f"{claim.id}: [claim.data] needs {key!r}")
-    return float(sp.sympify(str(claim.data[key])))
+    return float(read_number(str(claim.data[key]), f"{claim.id}: {key}", error=ClaimsError))
 
 
 def _pair(claim: Claim, key: str) -> tuple[float, float]:
     parts = [p.strip() for p in str(claim.data.get(key, "")).split(",")]
     if len(parts) != 2:
         raise ClaimsError(f"{claim.id}: [claim.data] {key!r} must be two numbers 'a, b'")
-    return float(sp.sympify(parts[0])), float(sp.sympify(parts[1]))
+    a, b = (float(read_number(p, f"{claim.id}: {key}", error=ClaimsError)) for p in parts)
+    return a, b
 
 
 def _same(claim: Claim, key: str, stated: float, used: float) -> None:
@@ -91,8 +92,11 @@ def _list(claim: Claim, key: str) -> tuple[tuple[str, float], ...]:
     if not text:
         raise ClaimsError(f"{claim.id}: [claim.data] needs {key!r}")
     try:
-        return tuple((h.strip(), float(sp.sympify(h))) for h in text.split(","))
-    except (sp.SympifyError, TypeError, ValueError):
+        return tuple(
+            (h.strip(), float(read_number(h, f"{claim.id}: {key}", error=ClaimsError)))
+            for h in text.split(",")
+        )
+    except ClaimsError:
         raise ClaimsError(
             f"{claim.id}: [claim.data] {key} = {text!r} is not a list of numbers"
         ) from None

@@ -45,7 +45,8 @@ from kalman.checks.experiments.robustness import (
 )
 from kalman.checks.policy import Case, sweep_outcome
 from kalman.claims.registry import Claim, Outcome, check
-from kalman.errors import ClaimsError
+from kalman.errors import ClaimsError, InputError
+from kalman.latex.plain_text import read_formula, read_number
 from kalman.simulation.controls import PiecewiseConstant
 from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.faxen import E as E_symbol
@@ -75,12 +76,12 @@ def _fmt(value: float) -> str:
 
 
 def _value(data: Mapping[str, object], key: str, claim_id: str = "") -> float:
-    """A number of ``[claim.data]`` (a string SymPy can read, e.g. ``"1/30"`` or ``"pi/6"``)."""
+    """A number of ``[claim.data]`` (a formula of numbers, e.g. ``"1/30"`` or ``"pi/6"``)."""
     if key not in data:
         raise ClaimsError(f"{claim_id}: [claim.data] lacks {key!r}")
     try:
-        value = float(sp.sympify(str(data[key]), rational=True))
-    except (sp.SympifyError, TypeError, ValueError):
+        value = float(read_number(str(data[key]), key, rational=True, error=ClaimsError))
+    except ClaimsError:
         raise ClaimsError(
             f"{claim_id}: [claim.data] {key} = {data[key]!r} is not a number"
         ) from None
@@ -125,9 +126,9 @@ def printed_interval_end(text: str, t_star: float) -> float:
     body = found.group(1).replace(r"\pi", "*pi").replace(r"t^{\star}", "*t_star")
     body = re.sub(r"(^|[+\-(])\*", r"\1", body)
     try:
-        value = sp.sympify(body).subs(sp.Symbol("t_star"), sp.Float(t_star))
+        value = read_formula(body, "interval", symbols={"t_star": sp.Float(t_star)})
         return float(value)
-    except (sp.SympifyError, TypeError, ValueError):
+    except (InputError, TypeError, ValueError):
         raise ClaimsError(f"interval: cannot evaluate {text!r}") from None
 
 

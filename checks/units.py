@@ -20,7 +20,8 @@ import sympy as sp
 
 from kalman.checks.figures import orientation
 from kalman.claims.registry import Claim, Outcome, Verdict, check
-from kalman.errors import ClaimsError
+from kalman.errors import ClaimsError, InputError
+from kalman.latex.plain_text import read_formula, read_number
 from kalman.systems.faxen import (
     Flow,
     faxen_velocities,
@@ -73,8 +74,8 @@ def printed_focal_half_range(printed: tuple[str, ...], claim_id: str = "") -> sp
         found = re.search(r"\\xi\\in\[-([^,\]]+),([^\]]+)\]", text.replace(" ", ""))
         if found and found.group(1) == found.group(2):
             try:
-                return sp.sympify(found.group(1), locals={"e": _e})
-            except sp.SympifyError:
+                return read_formula(found.group(1), claim_id or "printed", symbols={"e": _e})
+            except InputError:
                 break
     raise ClaimsError(f"{claim_id}: needs a printed symmetric range \\xi \\in[-c,c]")
 
@@ -105,7 +106,10 @@ def appendix_b_units(claim: Claim, printed: tuple[str, ...]) -> Outcome:
         )
     if not library_is_semi_axis:
         raise ClaimsError(f"{claim.id}: the library's Faxen law is not the a = 1 law")
-    length, speed = (float(sp.sympify(str(claim.data[k]))) for k in ("body_length", "speed"))
+    length, speed = (
+        float(read_number(str(claim.data[k]), f"{claim.id}: [claim.data] {k}", error=ClaimsError))
+        for k in ("body_length", "speed")
+    )
     bound = printed_bound(printed, claim.id)
     half_range = printed_focal_half_range(printed, claim.id)
     details["printed focal half-range, in units of the semi-major axis"] = sp.sstr(half_range / _e)

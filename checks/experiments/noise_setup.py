@@ -9,6 +9,7 @@ import sympy as sp
 
 from kalman.checks.experiments.amplification import NoiseSetting, square_wave
 from kalman.errors import ParameterError
+from kalman.latex.plain_text import read_number
 from kalman.runtime.derivation_cache import content_hash, model_content, run_cached
 from kalman.simulation.controls import PiecewiseConstant
 from kalman.simulation.trajectory import shape_parameters
@@ -71,7 +72,11 @@ def paper_small_noise_amplification(
     system = swimmer_in_shear() if system is None else system
     if isinstance(half_periods, bool) or not isinstance(half_periods, int) or half_periods < 1:
         raise ParameterError(f"half_periods: must be a positive integer, got {half_periods!r}")
-    theta0 = sp.sympify(theta0)
+    theta0 = (
+        read_number(theta0, "theta0")
+        if isinstance(theta0, str)
+        else sp.sympify(theta0, strict=True)
+    )
     content = f"{model_content(system)}\ntheta0 {sp.srepr(theta0)}\nhalf_periods {half_periods}"
     key = content_hash(_KIND, content)
     if key not in _PAPER_CACHE:  # and across the workers of a run, through its cache

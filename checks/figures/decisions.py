@@ -23,14 +23,17 @@ import sympy as sp
 
 from kalman.checks.figures import care_needed, orientation
 from kalman.claims.registry import load_registry
+from kalman.errors import ClaimsError
 from kalman.export.figures import FigureSpec, Progress, no_progress
+from kalman.latex.plain_text import read_number
 
 __all__ = ["DecisionData", "FIGURE", "decision_data"]
 
 
 def _declared(claim_id: str, key: str) -> list[tuple[str, float]]:
     text = str(load_registry().get(claim_id).data[key])
-    return [(p.strip(), float(sp.sympify(p))) for p in text.split(",")]
+    where = f"{claim_id}: [claim.data] {key}"
+    return [(p.strip(), float(read_number(p, where, error=ClaimsError))) for p in text.split(",")]
 
 
 @dataclass(frozen=True)

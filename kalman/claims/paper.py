@@ -18,11 +18,11 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
 from importlib.metadata import entry_points
-from pathlib import Path
 from typing import Any
 
 from kalman.errors import KalmanError
 from kalman.latex.notation import Notation
+from kalman.runtime.files import read_bytes_file
 
 __all__ = ["ENTRY_POINT_GROUP", "Paper", "default_paper", "installed_papers", "read_paper_source"]
 
@@ -107,10 +107,7 @@ def read_paper_source(path: str) -> str:
     KalmanError
         If ``path`` is not a file, is binary, is not UTF-8 or is empty.
     """
-    paper = Path(path)
-    if not paper.is_file():
-        raise KalmanError(f"--paper: no such file {path}")
-    data = paper.read_bytes()
+    data = read_bytes_file(path, "--paper")  # a FIFO or a device is refused at once
     if b"\0" in data:
         raise KalmanError(f"--paper: {path} is a binary file, not LaTeX source")
     try:

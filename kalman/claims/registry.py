@@ -28,6 +28,7 @@ import mpmath
 import sympy as sp
 
 from kalman.errors import ClaimsError
+from kalman.runtime.files import read_text_file
 from kalman.systems.canonical import canonical, is_zero
 from kalman.systems.faxen import PARAMETER_RANGES
 
@@ -200,17 +201,29 @@ def _claim_from_record(record: Mapping[str, object], source: str) -> Claim:
     printed = record.get("printed_latex", ())
     if isinstance(printed, str):
         printed = (printed,)
+    where = f"{source}: claim {record['id']!r}"
+    if not isinstance(printed, list | tuple) or not all(isinstance(p, str) for p in printed):
+        raise ClaimsError(f"{where}: printed_latex must be a string or a list of strings")
+    assumptions = record.get("assumptions", ())
+    if not isinstance(assumptions, list | tuple):
+        raise ClaimsError(f"{where}: assumptions must be a list of strings")
+    data = record.get("data", {})
+    if not isinstance(data, dict):
+        raise ClaimsError(f"{where}: data must be a table")
+    budget = record.get("budget_seconds", 60.0)
+    if isinstance(budget, bool) or not isinstance(budget, int | float) or not 0 < budget <= 1e6:
+        raise ClaimsError(f"{where}: budget_seconds must be a number of seconds in (0, 1e6]")
     return Claim(
         id=str(record["id"]),
         location=str(record["location"]),
         kind=kind,
         statement=str(record["statement"]),
         printed_latex=tuple(" ".join(str(p).split()) for p in printed),
-        assumptions=tuple(str(a) for a in record.get("assumptions", ())),
+        assumptions=tuple(str(a) for a in assumptions),
         check=str(record["check"]),
-        budget_seconds=float(record.get("budget_seconds", 60.0)),
+        budget_seconds=float(budget),
         source=source,
-        data=dict(record.get("data", {})),
+        data=dict(data),
     )
 
 
@@ -239,14 +252,19 @@ class Registry:
 def _parse_toml(text: str, source: str) -> list[Claim]:
     try:
         data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ClaimsError(f"{source}: not valid TOML ({exc})") from None
-    return [_claim_from_record(r, source) for r in data.get("claim", [])]
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
+        raise ClaimsError(f"{source}: not valid TOML ({str(exc) or type(exc).__name__})") from None
+    records = data.get("claim", [])
+    if not isinstance(records, list) or not all(isinstance(r, dict) for r in records):
+        raise ClaimsError(f"{source}: 'claim' must be an array of tables ([[claim]])")
+    return [_claim_from_record(r, source) for r in records]
 
 
 def _import_folder(folder: Path) -> list[Claim]:
     claims = []
     for path in sorted(folder.glob("*.py")):
+        if not path.is_file():  # a FIFO or a device would block the import
+            raise ClaimsError(f"claims: {path.name} is not a regular file; refused")
         digest = hashlib.sha256(str(path.resolve()).encode()).hexdigest()[:12]
         name = f"kalman_user_claims_{digest}_{path.stem}"
         spec = importlib.util.spec_from_file_location(name, path)
@@ -256,10 +274,16 @@ def _import_folder(folder: Path) -> list[Claim]:
         sys.modules[name] = module
         try:
             spec.loader.exec_module(module)
-        except Exception as exc:  # a user's module: report, never a traceback
-            raise ClaimsError(f"claims: importing {path.name} failed: {exc}") from None
+        except KeyboardInterrupt:
+            raise
+        except BaseException as exc:  # a user's module may raise anything: one line
+            text = str(exc).strip().splitlines()
+            reason = f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+            if isinstance(exc, Exception) and text:
+                reason = text[0]
+            raise ClaimsError(f"claims: importing {path.name} failed: {reason[:300]}") from None
     for path in sorted(folder.glob("*.toml")):
-        claims += _parse_toml(path.read_text(encoding="utf-8"), path.name)
+        claims += _parse_toml(read_text_file(path, "claims", error=ClaimsError), path.name)
     return claims
 
 

@@ -35,6 +35,7 @@ from kalman.claims.registry import (
 from kalman.claims.schedule import load_costs, record_costs, submission_order
 from kalman.errors import KalmanError
 from kalman.runtime.derivation_cache import run_cache
+from kalman.runtime.files import replace_file
 
 __all__ = [
     "ClaimResult",
@@ -360,7 +361,9 @@ class Destination:
 
     A missing path or a regular file (also behind a symbolic link, which is
     kept) is written atomically: a temporary file beside it, then
-    :func:`os.replace`, so a failed run never leaves half a file.  A character
+    :func:`os.replace`, so a failed run never leaves half a file; a replaced
+    file keeps its permission bits, a new one gets the umask's
+    (:func:`kalman.runtime.files.replace_file`).  A character
     device (``/dev/null``, a terminal) or a FIFO with a reader is written
     straight through the descriptor opened by :func:`open_destination`, never
     renamed over.  Everything else is refused.
@@ -387,15 +390,10 @@ class Destination:
             except OSError as exc:
                 raise KalmanError(f"{self.given}: cannot write ({exc.strerror})") from None
             return
-        tmp = self.target.with_name(f".{self.target.name}.tmp{os.getpid()}")
         try:
-            tmp.write_bytes(data)
-            os.replace(tmp, self.target)
+            replace_file(self.target, data)
         except OSError as exc:
             raise KalmanError(f"{self.given}: cannot write ({exc.strerror})") from None
-        finally:
-            if tmp.exists():
-                tmp.unlink()
 
     def close(self) -> None:
         """Release a descriptor that was never written to."""
@@ -425,11 +423,14 @@ def open_destination(path: str | Path, what: str = "output") -> Destination:
     try:
         mode = os.stat(target).st_mode
     except FileNotFoundError:
+        # through a symbolic link, the folder that matters is that of the link's target
+        folder = target.parent if given.is_symlink() else given.parent
+        link = f" (a symbolic link to {os.readlink(given)})" if given.is_symlink() else ""
         if not target.parent.is_dir():
-            raise KalmanError(f"{what}: {path}: the folder {given.parent} does not exist") from None
+            raise KalmanError(f"{what}: {path}{link}: the folder {folder} does not exist") from None
         if not os.access(target.parent, os.W_OK):
             raise KalmanError(
-                f"{what}: {path}: the folder {given.parent} is not writable"
+                f"{what}: {path}{link}: the folder {folder} is not writable"
             ) from None
         return Destination(path, target, None)
     except OSError as exc:

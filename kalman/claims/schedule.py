@@ -11,23 +11,31 @@ reported in registry order, so the report does not depend on the history.
 The history is a JSON file ``costs-<version>.json`` in the user's cache
 directory (``$KALMAN_CACHE_DIR``, else ``$XDG_CACHE_HOME/kalman``, else
 ``~/.cache/kalman``); ``KALMAN_CACHE_DIR=""`` turns it off.  A history that
-cannot be read or written is ignored.
+cannot be read or written is ignored: a missing file, a FIFO or other
+non-regular file (never opened for a blocking read), one over a megabyte,
+text that is not JSON, and any entry that is not a finite non-negative
+number (a 400-digit integer, ``Infinity``).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
-import tempfile
+import stat
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from kalman.errors import InputError
 from kalman.runtime.derivation_cache import library_version
+from kalman.runtime.files import read_text_file, replace_file
 
 __all__ = ["COSTS_ENV", "cost_file", "load_costs", "record_costs", "submission_order"]
 
 #: environment variable naming the cache directory ("" disables the history)
 COSTS_ENV = "KALMAN_CACHE_DIR"
+#: a larger history is not read (it holds one number per claim)
+MAX_HISTORY_BYTES = 2**20
 
 
 def cost_file() -> Path | None:
@@ -48,16 +56,23 @@ def load_costs(path: Path | None = None) -> dict[str, float]:
     if path is None:
         return {}
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        data = json.loads(read_text_file(path, "cost history", max_bytes=MAX_HISTORY_BYTES))
+    except (InputError, ValueError, RecursionError):  # unreadable, not JSON, nested too deep
         return {}
     if not isinstance(data, dict):
         return {}
-    return {
-        str(k): float(v)
-        for k, v in data.items()
-        if isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0
-    }
+    return {str(k): s for k, v in data.items() if (s := _seconds(v)) is not None}
+
+
+def _seconds(value: object) -> float | None:
+    """A recorded wall time as a finite non-negative float, or ``None`` (ignored)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    try:
+        seconds = float(value)  # a 400-digit integer overflows: ignored like any bad entry
+    except OverflowError:
+        return None
+    return seconds if math.isfinite(seconds) and seconds >= 0 else None
 
 
 def record_costs(seconds: Mapping[str, float], path: Path | None = None) -> None:
@@ -65,18 +80,18 @@ def record_costs(seconds: Mapping[str, float], path: Path | None = None) -> None
     path = cost_file() if path is None else path
     if path is None or not seconds:
         return
+    try:
+        if not stat.S_ISREG(os.lstat(path).st_mode):
+            return  # a FIFO, a link or a folder where the history goes: not ours to replace
+    except FileNotFoundError:
+        pass
+    except OSError:
+        return
     merged = {**load_costs(path), **{k: round(float(v), 3) for k, v in seconds.items()}}
     text = json.dumps(dict(sorted(merged.items())), indent=1) + "\n"
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=".costs.", suffix=".tmp")
-        try:
-            with os.fdopen(handle, "w", encoding="utf-8") as stream:
-                stream.write(text)
-            os.replace(temporary, path)
-        except BaseException:
-            Path(temporary).unlink(missing_ok=True)
-            raise
+        replace_file(path, text.encode("utf-8"))
     except OSError:
         pass
 

@@ -73,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
     from kalman.claims.report import render_json, render_markdown, render_table, run_claims
     from kalman.claims.source_match import paper_transcription_problems
 
+    scheduler = scheduler_address(args)  # refused in seconds, before any work
     registry = load_registry(args.claims)
     if args.list:
         width = max(len(i) for i in registry.ids())
@@ -114,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
             printed=printed,
             jobs=args.jobs,
             folders=tuple(args.claims),
-            scheduler=scheduler_address(args),
+            scheduler=scheduler,
             on_workers=report_workers,
         )
         table_stream.write(render_table(results, timings=args.timings))

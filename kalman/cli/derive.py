@@ -40,7 +40,8 @@ def run(args: argparse.Namespace) -> int:
     index = json.loads((out / "index.json").read_text(encoding="utf-8"))
     skipped = len(index["skipped"])
     print(
-        f"wrote {len(names)} derived quantities to {out.name}/ ({skipped} not applicable, see README.md)"
+        f"wrote {len(names)} derived quantities to {out.as_posix()}/ "
+        f"({skipped} not applicable, see README.md)"
     )
     return 0
 
@@ -55,6 +56,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--force",
         action="store_true",
-        help="replace a non-empty --out folder that is not an earlier kalman parser output",
+        help="also replace files of an earlier run that were edited since (files kalman did "
+        "not write are never replaced)",
     )
     parser.set_defaults(run=run)

@@ -22,6 +22,7 @@ __all__ = ["add_parser", "run"]
 def run(args: argparse.Namespace) -> int:
     from kalman.export.figures import select_figures, write_figures
 
+    scheduler = scheduler_address(args)  # refused in seconds, before any work
     paper = installed_paper()
     specs = select_figures(() if paper is None else paper.figures(), args.names)
     if args.list:
@@ -34,16 +35,16 @@ def run(args: argparse.Namespace) -> int:
     except ImportError:
         raise UsageError("figures need matplotlib: pip install 'kalman[plot]'") from None
     out = out_folder(args.out)
-    written = write_figures(out, specs, scheduler=scheduler_address(args))
+    written = write_figures(out, specs, scheduler=scheduler)
     print(f"wrote {len(written)} files ({len(specs)} figures) to {out.as_posix()}/")
     return 0
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add ``kalman figures`` to the subcommands ``sub``."""
-    parser = sub.add_parser("figures", help="regenerate the paper's parser (PNG and PDF)")
+    parser = sub.add_parser("figures", help="regenerate the paper's figures (PNG and PDF)")
     parser.add_argument("names", nargs="*", help="figure names or labels (default: all)")
     parser.add_argument("--out", default="figures", metavar="DIR", help="default: figures")
-    parser.add_argument("--list", action="store_true", help="list the parser and stop")
+    parser.add_argument("--list", action="store_true", help="list the figures and stop")
     add_scheduler_option(parser)
     parser.set_defaults(run=run)

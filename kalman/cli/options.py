@@ -77,10 +77,17 @@ def system_for(args: argparse.Namespace):
 
 
 def scheduler_address(args: argparse.Namespace) -> str | None:
-    """The validated ``--scheduler`` address, or ``None`` for an in-process run."""
-    from kalman.runtime.tasks import parse_scheduler
+    """The validated ``--scheduler`` address, or ``None`` for an in-process run.
 
-    return parse_scheduler(getattr(args, "scheduler", None)).address
+    A ``tcp://`` address is probed here, before any work: one where no Dask
+    scheduler answers fails within seconds (:func:`kalman.runtime.tasks.check_scheduler`).
+    """
+    from kalman.runtime.tasks import check_scheduler, parse_scheduler
+
+    address = parse_scheduler(getattr(args, "scheduler", None)).address
+    if address is not None and address != "local":
+        check_scheduler(address)
+    return address
 
 
 def report_workers(workers: tuple[str, ...]) -> None:

@@ -16,7 +16,7 @@ __all__ = ["add_parser", "run", "shipped_sweeps"]
 def _sweep_file(name: str, paper) -> Path:
     """``name`` as a path, or the paper's shipped sweep of that file name."""
     path = Path(name)
-    if path.is_file():
+    if path.exists():  # a FIFO or a folder is refused by the reader, with what it is
         return path
     shipped = shipped_sweeps(paper)
     stem = path.name if path.suffix == ".toml" else f"{path.name}.toml"
@@ -42,7 +42,14 @@ def shipped_sweeps(paper) -> dict[str, Path]:
 def run(args: argparse.Namespace) -> int:
     """``kalman sweep``: run the sweep ``args.file`` and write its CSV and figure into ``args.out``."""
     from kalman.claims.report import write_atomically
-    from kalman.runtime.sweep import load_sweep, render_csv, run_sweep, sweep_points
+    from kalman.export.folders import claim_files, record_files
+    from kalman.runtime.sweep import (
+        load_sweep,
+        registered_experiments,
+        render_csv,
+        run_sweep,
+        sweep_points,
+    )
 
     paper = find_paper()
     scheduler = scheduler_of(args)
@@ -50,6 +57,10 @@ def run(args: argparse.Namespace) -> int:
         for name, path in sorted(shipped_sweeps(paper).items()):
             spec = load_sweep(path)
             print(f"{name}  {len(sweep_points(spec))} points  {spec.title}")
+        return 0
+    if args.experiments:
+        for name, where in registered_experiments().items():
+            print(f"{name}  {where}")
         return 0
     if not args.file:
         raise UsageError("sweep: give a sweep file FILE.toml (or --list)")
@@ -59,10 +70,13 @@ def run(args: argparse.Namespace) -> int:
         from kalman.export.sweep_figure import write_sweep_figure
     except ImportError:
         raise UsageError("sweep figures need matplotlib: pip install 'kalman[plot]'") from None
+    names = [f"{spec.name}.csv", f"{spec.name}.png"]
+    claim_files(out, names)  # a user's file of the same name is never replaced
     result = run_sweep(spec, scheduler=scheduler)
     out.mkdir(parents=True, exist_ok=True)
-    write_atomically(out / f"{spec.name}.csv", render_csv(result))
-    write_sweep_figure(result, out / f"{spec.name}.png")
+    write_atomically(out / names[0], render_csv(result))
+    write_sweep_figure(result, out / names[1])
+    record_files(out, names)
     print(f"wrote {spec.name}.csv ({len(result.rows)} points) and {spec.name}.png "
           f"to {out.as_posix()}/")  # fmt: skip
     if scheduler is not None:
@@ -78,5 +92,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("file", nargs="?", help="FILE.toml, or the name of a shipped sweep")
     parser.add_argument("--out", default="sweeps", metavar="DIR", help="default: sweeps")
     parser.add_argument("--list", action="store_true", help="list the shipped sweeps and stop")
+    parser.add_argument(
+        "--experiments",
+        action="store_true",
+        help="list the registered experiments a sweep file may name, and stop",
+    )
     add_scheduler_option(parser)
     parser.set_defaults(run=run)

@@ -46,6 +46,7 @@ from kalman.export.texlayout import LINE_WIDTH, break_lines, display_lines, esti
 from kalman.latex.notation import Notation
 from kalman.latex.parser import parse_printed
 from kalman.latex.tex_text import breakable, code, fitted, is_safe_math, tex_escape, tex_label
+from kalman.runtime.files import read_text_file
 
 __all__ = [
     "DisplayedEquation",
@@ -204,11 +205,10 @@ def _validate_claims(claims: object, source: str) -> list[dict]:
 def read_report(path: str | Path) -> list[dict]:
     """The claims of a ``kalman check --json`` report (schema 1), validated."""
     path = Path(path)
-    if not path.is_file():
-        raise KalmanError(f"report: no such file {path}")
+    text = read_text_file(path, "report")  # a FIFO or a device is refused at once
     try:
-        document = json.loads(path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        document = json.loads(text)
+    except (json.JSONDecodeError, RecursionError) as exc:
         raise KalmanError(f"report: {path.name} is not valid JSON ({exc})") from None
     if not isinstance(document, dict) or document.get("schema") != 1:
         raise KalmanError(f"report: {path.name} is not a kalman check report of schema 1")

@@ -12,6 +12,8 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from kalman.errors import KalmanError
+from kalman.export.folders import claim_files, record_files
+from kalman.runtime.files import file_mode
 
 __all__ = [
     "FORMATS",
@@ -124,7 +126,10 @@ def write_figures(
 
     All files are first written to a staging folder next to ``out``; they are
     moved into place only once every figure has been drawn, so a failing run
-    leaves what was in ``out`` untouched.
+    leaves what was in ``out`` untouched.  A file of the same name that
+    kalman did not write is never replaced: the run refuses before any work
+    (:func:`kalman.export.folders.claim_files`), and the folder's manifest
+    records the files written.
 
     Parameters
     ----------
@@ -153,6 +158,7 @@ def write_figures(
     out = Path(out)
     specs = tuple(specs)
     make_progress = progress if progress is not None else ProgressBar
+    claim_files(out, [f"{s.name}.{fmt}" for s in specs for fmt in FORMATS])  # before the work
     out.mkdir(parents=True, exist_ok=True)
     if not os.access(out, os.W_OK):
         raise KalmanError(f"cannot write figures to {out}: folder is not writable")
@@ -179,9 +185,11 @@ def write_figures(
             finally:
                 plt.close(figure)
         written = []
-        for name in names:
+        for name in names:  # a replaced file keeps its mode, a new one gets the umask's
+            os.chmod(staging / name, file_mode(out / name))
             os.replace(staging / name, out / name)
             written.append(out / name)
+        record_files(out, names)
         return tuple(written)
     finally:
         shutil.rmtree(staging, ignore_errors=True)

@@ -78,22 +78,22 @@ def draw_sweep(result: SweepResult):
 
 
 def write_sweep_figure(result: SweepResult, path: str | Path) -> Path:
-    """Draw ``result`` and write it as a PNG (metadata blanked) via a temporary file."""
-    import os
+    """Draw ``result`` and write it as a PNG (metadata blanked) via a temporary file.
 
+    A replaced file keeps its permission bits (:func:`kalman.runtime.files.temporary_beside`).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from kalman.runtime.files import temporary_beside
+
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     figure = draw_sweep(result)
     try:
-        figure.savefig(tmp, format="png", dpi=120, metadata={"Software": None})
-        os.replace(tmp, path)
+        with temporary_beside(path) as temporary:
+            figure.savefig(temporary, format="png", dpi=120, metadata={"Software": None})
     finally:
         plt.close(figure)
-        if tmp.exists():
-            tmp.unlink()
     return path

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import sympy as sp
 
 from kalman.errors import LatexParseError
@@ -24,7 +26,7 @@ from kalman.latex.tokens import (
 )
 from kalman.latex.tokens import RELATIONS as _ORDER_RELATIONS
 
-__all__ = ["Parsed", "parse_printed"]
+__all__ = ["MAX_EXPANDED_TERMS", "Parsed", "expanded_terms", "parse_printed"]
 
 Parsed = sp.Expr | sp.core.relational.Relational | sp.ImmutableMatrix | sp.logic.boolalg.Boolean
 
@@ -34,6 +36,8 @@ MAX_NESTING = 60
 MAX_POWER_BITS = 100_000
 #: largest integer exponent of a non-numeric base (expanding more would not end in time)
 MAX_SYMBOLIC_EXPONENT = 1_000
+#: most terms a formula may have once expanded (a check compares expanded forms)
+MAX_EXPANDED_TERMS = 20_000
 RELATIONS = {**_ORDER_RELATIONS, r"\approx": Approximately}
 
 
@@ -555,6 +559,53 @@ class _Parser:
         return sp.Integral(integrand, limits)
 
 
+def expanded_terms(expr: sp.Basic, cap: int = MAX_EXPANDED_TERMS) -> int:
+    """An upper bound on the number of terms of ``expr`` and of any part of it, once expanded.
+
+    Computed from the tree without expanding anything: a sum adds the terms of
+    its parts, a product multiplies them, and an integer power ``s^n`` of a
+    sum of ``k`` terms has at most ``C(k + |n| - 1, |n|)`` (the monomials of
+    degree ``|n|`` in ``k`` variables); a function counts as one term, its
+    arguments being bounded on their own.  Counts stop growing past ``cap``
+    (the result is then ``cap + 1``), so the bound itself stays cheap.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> a, b, c = sp.symbols("a b c")
+    >>> expanded_terms((a + b + c) ** 2)
+    6
+    >>> expanded_terms((a + b + c + 1) ** 1000) > MAX_EXPANDED_TERMS
+    True
+    """
+    worst = 0
+
+    def terms(e: sp.Basic) -> int:
+        nonlocal worst
+        if isinstance(e, sp.MatrixBase):
+            found = sum(terms(entry) for entry in e)
+        elif isinstance(e, sp.Add):
+            found = sum(terms(a) for a in e.args)
+        elif isinstance(e, sp.Mul):
+            found = 1
+            for a in e.args:
+                found = min(found * terms(a), cap + 1)
+        elif isinstance(e, sp.Pow) and e.exp.is_Integer:
+            k, n = terms(e.base), abs(int(e.exp))
+            found = 1 if k == 1 else (cap + 1 if n > cap else min(math.comb(k + n - 1, n), cap + 1))
+        else:
+            found = 1
+            for a in e.args:
+                if isinstance(a, sp.Basic):
+                    terms(a)  # bounded on its own
+        found = min(found, cap + 1)
+        worst = max(worst, found)
+        return found
+
+    terms(expr)
+    return worst
+
+
 def parse_printed(latex: str, notation: Notation | None = None) -> Parsed:
     r"""Parse a formula printed in the paper into SymPy, exactly.
 
@@ -577,8 +628,11 @@ def parse_printed(latex: str, notation: Notation | None = None) -> Parsed:
     Raises
     ------
     LatexParseError
-        On a syntax error, an unknown symbol or command, or an ambiguous form
-        (the conventions are in the module docstring).
+        On a syntax error, an unknown symbol or command, an ambiguous form
+        (the conventions are in the module docstring), or a formula that would
+        expand to more than :data:`MAX_EXPANDED_TERMS` terms
+        (:func:`expanded_terms`: decided from the tree, before anything is
+        expanded).
 
     Examples
     --------
@@ -594,4 +648,9 @@ def parse_printed(latex: str, notation: Notation | None = None) -> Parsed:
         raise LatexParseError("latex: the formula is empty")
     parsed = _Parser(tokens, latex, notation).statement()
     _check_defined(parsed)
+    if expanded_terms(parsed) > MAX_EXPANDED_TERMS:
+        raise LatexParseError(
+            f"latex: the formula would expand to more than {MAX_EXPANDED_TERMS} terms "
+            "(a power of a long sum?); write it in a smaller form"
+        )
     return parsed

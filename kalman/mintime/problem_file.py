@@ -12,7 +12,7 @@ shared like a sweep (:mod:`kalman.runtime.sweep`).  A problem file looks like::
     [problem]                  # the fields of kalman.MinTimeProblem
     u_min = -1
     u_max = 1
-    initial = { x = 0, y = 0, theta = "pi/2" }   # numbers, or text SymPy reads as one
+    initial = { x = 0, y = 0, theta = "pi/2" }   # numbers, or formulas of numbers
     target = { x = 1, y = 2 }
     parameters = { E = "5/13" }
     # t_max, periodic, ... : any other field of MinTimeProblem
@@ -20,6 +20,13 @@ shared like a sweep (:mod:`kalman.runtime.sweep`).  A problem file looks like::
     [search]                   # optional: fields of kalman.SearchOptions (not seeds)
     max_arcs = 3
     global_step = "on"
+
+The file is data: a text value is read by
+:func:`kalman.latex.plain_text.read_number` (numbers, ``pi``, ``E``, ``+ - * /
+**`` and a few elementary functions), never by ``eval``, so a shared problem
+file is as safe to open as a CSV; only the model file it names runs code, in
+a process of its own (:mod:`kalman.systems.model_file`).  A problem file that
+is not a regular file (a FIFO) is refused at once.
 
 Every key is checked against the fields of :class:`MinTimeProblem` and
 :class:`SearchOptions`, so an option those classes gain is available here
@@ -40,6 +47,7 @@ from typing import Any
 from kalman.errors import ParameterError
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.solution import MinTimeSolution, SearchOptions
+from kalman.runtime.files import read_text_file
 
 __all__ = ["ProblemFile", "load_problem_file", "solution_record"]
 
@@ -99,7 +107,7 @@ def _system(model: Mapping[str, Any], path: Path, budget_seconds: float | None):
         )
     if "flow" in model:
         flow = model["flow"]
-        if flow not in BUILTIN_FLOWS:
+        if not isinstance(flow, str) or flow not in BUILTIN_FLOWS:
             raise ParameterError(
                 f"{path.name}: [model] flow: unknown flow {flow!r} "
                 f"(one of {', '.join(BUILTIN_FLOWS)})"
@@ -130,14 +138,12 @@ def load_problem_file(path: str | Path, *, budget_seconds: float | None = None) 
         For a model file that cannot be run.
     """
     path = Path(path)
+    text = read_text_file(path, "problem file", error=ParameterError)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ParameterError(f"{path}: no such problem file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ParameterError(f"{path}: cannot read it ({type(exc).__name__})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{path.name}: not valid TOML: {exc}") from None
+        data = tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
+        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ParameterError(f"{path.name}: not valid TOML: {reason}") from None
     unknown = sorted(set(data) - {"model", "problem", "search"})
     if unknown:
         raise ParameterError(f"{path.name}: unknown tables {unknown} (model, problem, search)")
@@ -150,7 +156,10 @@ def load_problem_file(path: str | Path, *, budget_seconds: float | None = None) 
         if needed not in given:
             raise ParameterError(f"{path.name}: [problem] needs {needed}")
     tuples = {k: tuple(v) for k, v in given.items() if isinstance(v, list)}
-    problem = MinTimeProblem(system=system, **{**given, **tuples})
+    try:
+        problem = MinTimeProblem(system=system, **{**given, **tuples})
+    except TypeError as exc:  # a value of a type the dataclass cannot take
+        raise ParameterError(f"{path.name}: [problem]: {exc}") from None
     search = _table(data, "search", path, required=False)
     _fields(SearchOptions, search, path, "search", exclude=("seeds",))
     try:

@@ -7,7 +7,7 @@ laptop or a cluster unchanged.  A sweep file looks like::
     [sweep]
     name = "figure3-shapes"                  # file stem of the outputs
     title = "Endpoint miss of a policy tailored to another shape"
-    experiment = "mypackage.sweeps:point"    # module:function, called once per point
+    experiment = "figure3-point"             # a registered experiment, called once per point
     outputs = ["endpoint_miss", "path_deviation"]
     seed = 20210527                          # optional: one derived seed per point
 
@@ -16,7 +16,7 @@ laptop or a cluster unchanged.  A sweep file looks like::
 
     [[axis]]                                 # the grid is the product of the axes, in order
     name = "theta0"
-    values = ["pi/4", "pi/2"]                # numbers, or text SymPy reads as a number
+    values = ["pi/4", "pi/2"]                # numbers, or formulas of numbers (pi/4, 5/13)
 
     [[axis]]
     name = "aspect_ratio"
@@ -31,17 +31,34 @@ laptop or a cluster unchanged.  A sweep file looks like::
     values = ["endpoint_miss"]               # one row of panels per output
     log_x = false
 
+A sweep file is data, as safe to open as a CSV: values are read by
+:func:`kalman.latex.plain_text.read_number` (never by ``eval``), and the
+experiment is a *name* looked up in a registry, never an import path, so a
+file cannot call an arbitrary function.  An experiment is registered by the
+library (:func:`register_experiment`) or by an installed client package under
+the entry-point group :data:`EXPERIMENT_GROUP` in its ``pyproject.toml``::
+
+    [project.entry-points."kalman.experiments"]
+    figure3-point = "mypaper.sweeps:figure3_point"
+
+(a file may also name the experiment by that entry point's value,
+``"mypaper.sweeps:figure3_point"``, which must then be registered).
+``kalman sweep --experiments`` lists them.
+
 The experiment function receives the point's parameters (and constants, and
 ``seed`` when the sweep declares one) as keyword arguments and returns a
 mapping with every declared output (numbers, or short text such as a
 status).  Points run through :func:`kalman.runtime.tasks.run_tasks`, so the
 table is the same for every scheduler; the seed of point ``k`` is
-``chunk_seeds(seed, points)[k]``.
+``chunk_seeds(seed, points)[k]``.  The arguments are checked against the
+function's signature before the first point runs, and an exception raised by
+the experiment becomes one :class:`~kalman.errors.SolverError` naming the
+point.
 """
 
 from __future__ import annotations
 
-import importlib
+import inspect
 import itertools
 import math
 import tomllib
@@ -52,22 +69,99 @@ from typing import Any, Literal
 
 import numpy as np
 
-from kalman.errors import ParameterError
+from kalman.errors import KalmanError, ParameterError, SolverError
+from kalman.runtime.files import read_text_file
 from kalman.runtime.tasks import Scheduler, chunk_seeds, run_tasks
 from kalman.systems.system import numeric_parameter
 
 __all__ = [
+    "EXPERIMENT_GROUP",
     "Axis",
     "FigurePlan",
     "SweepResult",
     "SweepSpec",
+    "find_experiment",
     "load_sweep",
+    "register_experiment",
+    "registered_experiments",
     "render_csv",
     "run_sweep",
     "sweep_points",
 ]
 
 FigureKind = Literal["heatmap", "line"]
+
+#: the entry-point group under which installed packages register their sweep experiments
+EXPERIMENT_GROUP = "kalman.experiments"
+
+#: experiments registered in code by :func:`register_experiment`, by name
+_REGISTERED: dict[str, Callable[..., Mapping[str, Any]]] = {}
+
+_NAME_CHARACTERS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_.")
+
+
+def register_experiment(name: str) -> Callable[[Callable], Callable]:
+    """Register the decorated function as the sweep experiment ``name`` (code, not data).
+
+    Examples
+    --------
+    >>> @register_experiment("doc-square")
+    ... def square(x: float) -> dict[str, float]:
+    ...     return {"square": x * x}
+    >>> find_experiment("doc-square")(x=3.0)
+    {'square': 9.0}
+    """
+    if not isinstance(name, str) or not name or not set(name) <= _NAME_CHARACTERS:
+        raise ParameterError(f"experiment name: letters, digits, '-', '_' and '.', got {name!r}")
+
+    def register(function: Callable) -> Callable:
+        _REGISTERED[name] = function
+        return function
+
+    return register
+
+
+def _entry_points() -> dict[str, Any]:
+    from importlib.metadata import entry_points
+
+    return {ep.name: ep for ep in entry_points(group=EXPERIMENT_GROUP)}
+
+
+def registered_experiments() -> dict[str, str]:
+    """Every registered experiment's name and where it comes from, sorted by name."""
+    found = {name: f"{f.__module__}:{f.__qualname__}" for name, f in _REGISTERED.items()}
+    found |= {name: ep.value for name, ep in _entry_points().items()}
+    return dict(sorted(found.items()))
+
+
+def find_experiment(name: str) -> Callable[..., Mapping[str, Any]]:
+    """The registered experiment ``name`` (or the entry point whose value is ``name``).
+
+    Raises
+    ------
+    ParameterError
+        For a name nobody registered, naming the registered ones; an import
+        path that is not registered is refused like any other unknown name.
+    """
+    if name in _REGISTERED:
+        return _REGISTERED[name]
+    points = _entry_points()
+    chosen = points.get(name) or next((ep for ep in points.values() if ep.value == name), None)
+    if chosen is None:
+        known = ", ".join(registered_experiments()) or "none"
+        raise ParameterError(
+            f"experiment: {name!r} is not a registered experiment (registered: {known}); "
+            f"an experiment is registered by an installed package, never named by import path"
+        )
+    try:
+        target = chosen.load()
+    except Exception as exc:  # an installed package that fails to import
+        raise ParameterError(
+            f"experiment {chosen.name!r}: cannot load {chosen.value} ({exc})"
+        ) from None
+    if not callable(target):
+        raise ParameterError(f"experiment {chosen.name!r}: {chosen.value} is not callable")
+    return target
 
 
 @dataclass(frozen=True)
@@ -99,7 +193,7 @@ class SweepSpec:
     ----------
     name, title : str
     experiment : str
-        ``module:function``.
+        The name of a registered experiment (:func:`find_experiment`).
     axes : tuple of Axis
         The grid is their product, the last axis varying fastest.
     outputs : tuple of str
@@ -121,6 +215,11 @@ class SweepSpec:
     def columns(self) -> tuple[str, ...]:
         """The table's columns: the axes, then the outputs."""
         return (*(a.name for a in self.axes), *self.outputs)
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return text[0] if text else type(exc).__name__
 
 
 def _table(data: Mapping[str, Any], key: str, where: str) -> Mapping[str, Any]:
@@ -207,19 +306,16 @@ def load_sweep(path: str | Path) -> SweepSpec:
     """
     path = Path(path)
     where = path.name
+    text = read_text_file(path, "sweep file", error=ParameterError)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ParameterError(f"{path}: cannot read the sweep file ({exc.strerror})") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ParameterError(f"{where}: not valid TOML ({exc})") from None
+        data = tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
+        raise ParameterError(f"{where}: not valid TOML ({_first_line(exc)})") from None
     sweep = _table(data, "sweep", where)
     name = _text(sweep, "name", where)
     if not all(c.isalnum() or c in "-_" for c in name):
         raise ParameterError(f"{where}: 'name' may hold letters, digits, '-' and '_' only")
     experiment = _text(sweep, "experiment", where)
-    if experiment.count(":") != 1:
-        raise ParameterError(f"{where}: 'experiment' must be 'module:function'")
     outputs = _names(sweep, "outputs", where)
     seed = sweep.get("seed")
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
@@ -244,17 +340,6 @@ def sweep_points(spec: SweepSpec) -> list[dict[str, float]]:
     return [dict(zip(names, combo)) for combo in itertools.product(*(a.values for a in spec.axes))]
 
 
-def _experiment(path: str) -> Callable[..., Mapping[str, Any]]:
-    module, _, function = path.partition(":")
-    try:
-        target = getattr(importlib.import_module(module), function)
-    except (ImportError, AttributeError) as exc:
-        raise ParameterError(f"experiment: cannot import {path!r} ({exc})") from None
-    if not callable(target):
-        raise ParameterError(f"experiment: {path!r} is not callable")
-    return target
-
-
 def _cell(output: str, value: object) -> float | int | str:
     if isinstance(value, str):
         return value
@@ -268,16 +353,44 @@ def _cell(output: str, value: object) -> float | int | str:
         raise ParameterError(f"output {output!r}: not a number or text, got {value!r}") from None
 
 
-def _run_point(task: tuple[str, tuple[str, ...], dict[str, Any]]) -> tuple[float | str, ...]:
+def _point_text(arguments: Mapping[str, Any], axes: tuple[str, ...]) -> str:
+    return ", ".join(f"{k} = {arguments[k]!r}" for k in axes)
+
+
+def _run_point(task) -> tuple[float | str, ...]:
     """One point: call the experiment and return its outputs in declared order."""
-    experiment, outputs, arguments = task
-    result = _experiment(experiment)(**arguments)
+    name, function, outputs, axes, arguments = task
+    try:
+        result = function(**arguments)
+    except KalmanError:
+        raise  # already one line naming what is wrong
+    except Exception as exc:  # the experiment's own failure: one line, naming the point
+        first = str(exc).strip().splitlines()
+        reason = f"{type(exc).__name__}: {first[0]}" if first else type(exc).__name__
+        raise SolverError(
+            f"experiment {name!r} failed at {_point_text(arguments, axes)}: {reason[:200]}"
+        ) from None
     if not isinstance(result, Mapping):
-        raise ParameterError(f"experiment {experiment!r}: must return a mapping of outputs")
+        raise ParameterError(f"experiment {name!r}: must return a mapping of outputs")
     missing = [o for o in outputs if o not in result]
     if missing:
-        raise ParameterError(f"experiment {experiment!r}: did not return the outputs {missing}")
+        raise ParameterError(f"experiment {name!r}: did not return the outputs {missing}")
     return tuple(_cell(o, result[o]) for o in outputs)
+
+
+def _check_arguments(name: str, function: Callable, arguments: Mapping[str, Any]) -> None:
+    """Refuse, before any point runs, arguments the experiment does not take."""
+    try:
+        signature = inspect.signature(function)
+    except (TypeError, ValueError):  # a builtin without a signature: let the call decide
+        return
+    try:
+        signature.bind(**arguments)
+    except TypeError as exc:
+        raise ParameterError(
+            f"experiment {name!r}: the sweep's axes and constants do not fit its arguments "
+            f"({exc}; it takes {', '.join(signature.parameters) or 'none'})"
+        ) from None
 
 
 @dataclass(frozen=True)
@@ -295,7 +408,8 @@ class SweepResult:
 
 def run_sweep(spec: SweepSpec, *, scheduler: str | Scheduler | None = None) -> SweepResult:
     """Run every point of ``spec`` as an independent task; rows come in grid order."""
-    _experiment(spec.experiment)  # fail before any work if it cannot be imported
+    function = find_experiment(spec.experiment)  # fail before any work if unknown
+    axes = tuple(a.name for a in spec.axes)
     points = sweep_points(spec)
     seeds = chunk_seeds(spec.seed, len(points)) if spec.seed is not None else None
     tasks = []
@@ -303,7 +417,8 @@ def run_sweep(spec: SweepSpec, *, scheduler: str | Scheduler | None = None) -> S
         arguments = {**spec.constants, **point}
         if seeds is not None:
             arguments["seed"] = seeds[k]
-        tasks.append((spec.experiment, spec.outputs, arguments))
+        tasks.append((spec.experiment, function, spec.outputs, axes, arguments))
+    _check_arguments(spec.experiment, function, tasks[0][-1])
     run = run_tasks(_run_point, tasks, scheduler=scheduler, description=spec.name)
     rows = tuple(
         (*point.values(), *outputs) for point, outputs in zip(points, run.results, strict=True)

@@ -16,6 +16,10 @@ Schedulers (:func:`parse_scheduler`):
 - ``"local"``: a ``distributed.LocalCluster`` of one single-threaded worker
   process per core, started for the run and closed after it.
 - ``"tcp://HOST:PORT"``: an existing ``dask scheduler``, with its workers.
+  It is probed before any work (:func:`check_scheduler`): an address where
+  nothing listens fails at once, one that sends no Dask handshake within
+  :data:`CONNECT_SECONDS` fails then, and a peer that answers in another
+  protocol is named as not a Dask scheduler.
 
 The distributed schedulers need the optional extra ``dask``.  Progress is
 shown with tqdm on standard error when it is a terminal, never otherwise.
@@ -27,6 +31,8 @@ import contextlib
 import functools
 import os
 import re
+import socket
+import struct
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -39,11 +45,15 @@ from kalman.errors import ParameterError
 __all__ = [
     "Scheduler",
     "TaskRun",
+    "check_scheduler",
     "chunk_seeds",
     "parse_scheduler",
     "progress_bar",
     "run_tasks",
 ]
+
+#: how long a scheduler address may take to accept a connection, and then to answer as Dask
+CONNECT_SECONDS = 4.0
 
 _ADDRESS = re.compile(r"^tcp://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9.-]+):(\d{1,5})$")
 
@@ -183,12 +193,84 @@ def _client(scheduler: Scheduler) -> Iterator[Any]:
         with cluster, Client(cluster) as client:
             yield client
         return
+    check_scheduler(scheduler.address)
     try:
-        client = Client(scheduler.address, timeout=30)
-    except OSError as exc:
-        raise ParameterError(f"--scheduler: cannot reach {scheduler.address}: {exc}") from None
+        client = Client(scheduler.address, timeout=CONNECT_SECONDS)
+    except TimeoutError:  # it listens, but no Dask handshake came back in time
+        raise ParameterError(
+            f"--scheduler: {scheduler.address} accepts connections but did not answer as a Dask "
+            f"scheduler within {CONNECT_SECONDS:g} s"
+        ) from None
+    except Exception as exc:  # another protocol: garbage frames, huge lengths, a closed line
+        raise ParameterError(
+            f"--scheduler: {scheduler.address} is not a Dask scheduler "
+            f"(its answer is not the Dask protocol: {type(exc).__name__})"
+        ) from None
     with client:
         yield client
+
+
+#: the largest first message of a Dask scheduler's handshake (it is a few hundred bytes)
+_LARGEST_HANDSHAKE = 2**20
+
+
+def check_scheduler(address: str) -> None:
+    """Refuse, within :data:`CONNECT_SECONDS`, an address that is not a Dask scheduler.
+
+    Dask's own client waits for a scheduler's handshake without a time limit,
+    so the address is probed first: nothing listening (connection refused,
+    unknown host, no answer) fails at once; a peer that accepts but sends no
+    handshake fails after :data:`CONNECT_SECONDS`; a peer whose first bytes
+    are not a Dask message (an HTTP server, say) is named as not a Dask
+    scheduler.  A scheduler on the address logs the probe as a connection
+    closed before its handshake completed.
+
+    Raises
+    ------
+    ParameterError
+        Saying which of these it is, naming the address.
+    """
+    match = _ADDRESS.match(address)
+    if match is None:
+        raise ParameterError(f"--scheduler: expected tcp://HOST:PORT, got {address!r}")
+    host, port = match.group(1).strip("[]"), int(match.group(2))
+    try:
+        connection = socket.create_connection((host, port), timeout=CONNECT_SECONDS)
+    except socket.gaierror:
+        raise ParameterError(f"--scheduler: {address}: unknown host {host!r}") from None
+    except ConnectionRefusedError:
+        raise ParameterError(
+            f"--scheduler: nothing listens at {address} (connection refused); "
+            "is the Dask scheduler running?"
+        ) from None
+    except OSError as exc:
+        raise ParameterError(
+            f"--scheduler: no answer from {address} within {CONNECT_SECONDS:g} s "
+            f"({exc.strerror or type(exc).__name__})"
+        ) from None
+    with connection:
+        first = b""
+        try:
+            while len(first) < 8 and (chunk := connection.recv(8 - len(first))):
+                first += chunk
+        except TimeoutError:
+            raise ParameterError(
+                f"--scheduler: {address} accepts connections but sent no Dask handshake within "
+                f"{CONNECT_SECONDS:g} s; is it a Dask scheduler?"
+            ) from None
+        except OSError as exc:
+            raise ParameterError(f"--scheduler: {address}: {exc.strerror or exc}") from None
+    if len(first) < 8:
+        raise ParameterError(
+            f"--scheduler: {address} is not a Dask scheduler (it closed the connection "
+            "without a Dask handshake)"
+        )
+    (size,) = struct.unpack("<Q", first)
+    if not 0 < size <= _LARGEST_HANDSHAKE:
+        raise ParameterError(
+            f"--scheduler: {address} is not a Dask scheduler (it answered {first!r}, "
+            "which does not start a Dask message)"
+        )
 
 
 def run_tasks(

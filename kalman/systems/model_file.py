@@ -2,8 +2,7 @@
 
 The contract
 ------------
-The file is ordinary Python, run once with :mod:`importlib`.  At module level
-it defines exactly one of
+The file is ordinary Python.  At module level it defines exactly one of
 
 * ``SYSTEM``: a :class:`kalman.systems.system.ControlSystem` (any number of states,
   controls and parameters), or
@@ -13,38 +12,59 @@ it defines exactly one of
 
 and, optionally, ``LABEL``: the prefix of every record name (letters, digits
 and ``-``; default: the file name without ``.py``, with ``_`` written ``-``).
+Every number in the field must be real: a field holding the imaginary unit, a
+complex number or an infinity is refused.
 
 Anything that goes wrong (no such file, an exception while it runs, neither
 or both of ``SYSTEM`` and ``FLOW``, a value of the wrong type) raises
 :class:`kalman.errors.ModelError` with a one-line message naming the file.
 
+Running apart
+-------------
 Running the file runs its Python code with the user's rights, as any plugin
-does: load only files you trust.  The run is bounded by a wall-clock limit
-(``budget_seconds``, default :data:`RUN_SECONDS`; Unix, main thread), so a
-file that never returns ends in a :class:`ModelError` instead of a hang.
+(or a ``conftest.py``) does: load only files you trust.  But it cannot derail
+the run that loads it.  The file runs in a child process of its own (forked
+where the platform allows, so the library is already imported there), with
+its standard output and error captured (what it prints never reaches the
+tool's output, so ``kalman mintime ... --json -`` stays valid JSON), in a
+process group of its own.  The budget (``budget_seconds``, default
+:data:`RUN_SECONDS`) is enforced from outside: when it runs out the parent
+kills the whole group, so a file that loops, ignores signals, starts
+threads that never end or subprocesses cannot outlive it, and one that calls
+``os._exit`` or is killed only ends its own process.  The system crosses back
+as data: the child pickles the validated :class:`ControlSystem` and the
+parent unpickles it allowing only SymPy's classes and ``ControlSystem``, so
+nothing else of the child's objects enters the parent.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
+import io
 import math
+import multiprocessing
+import os
+import pickle
 import re
 import signal
 import sys
-import threading
-from collections.abc import Iterator
-from contextlib import contextmanager
+import traceback
 from dataclasses import dataclass
 from pathlib import Path
+
+import sympy as sp
 
 from kalman.errors import KalmanError, ModelError
 from kalman.systems.faxen import Flow, swimmer_system
 from kalman.systems.system import ControlSystem
 
-__all__ = ["RUN_SECONDS", "ModelFile", "load_model_file"]
+__all__ = ["MAX_OUTPUT_CHARACTERS", "RUN_SECONDS", "ModelFile", "load_model_file"]
 
 #: wall-clock limit on running a model file when no budget is given
 RUN_SECONDS = 60.0
+#: the most characters of a model file's own printed output kept (:attr:`ModelFile.output`)
+MAX_OUTPUT_CHARACTERS = 65_536
 
 _LABEL_RE = re.compile(r"[A-Za-z0-9]+(?:-[A-Za-z0-9]+)*")
 
@@ -61,11 +81,16 @@ class ModelFile:
         ``SYSTEM``, or the swimmer in ``FLOW``.
     source : str
         Which variable defined it: ``"SYSTEM"`` or ``"FLOW"``.
+    output : str
+        What the file printed while it ran (Python-level ``print`` and
+        ``sys.stdout``/``sys.stderr``; at most :data:`MAX_OUTPUT_CHARACTERS`),
+        kept out of the tool's own output.
     """
 
     label: str
     system: ControlSystem
     source: str
+    output: str = ""
 
 
 def _first_line(exc: BaseException) -> str:
@@ -73,93 +98,16 @@ def _first_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text.splitlines()[0]}" if text else type(exc).__name__
 
 
-#: longer timers overflow the platform's time_t; this one is over three years
-_LONGEST_TIMER = 1e8
-
-
-class _TooLong(BaseException):  # not caught by a broad except in the file
-    pass
-
-
-@contextmanager
-def _limit(seconds: float) -> Iterator[None]:
-    """Raise :class:`_TooLong` inside the block after ``seconds`` (Unix main thread only)."""
-    usable = hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
-    if not usable:
-        yield
-        return
-
-    def _alarm(signum, frame):  # pragma: no cover - signal handler
-        raise _TooLong
-
-    previous = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, min(seconds, _LONGEST_TIMER))
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
-
-
-def _run(path: Path, seconds: float) -> dict[str, object]:
-    """Execute the file as a fresh module within ``seconds`` and return its namespace."""
-    name = f"_kalman_model_{re.sub(r'[^A-Za-z0-9_]', '_', path.stem)}"
-    spec = importlib.util.spec_from_file_location(name, path)
-    if spec is None or spec.loader is None:
-        raise ModelError(f"model: cannot load {path.name} as a Python module")
-    module = importlib.util.module_from_spec(spec)
-    previous = sys.modules.get(name)
-    sys.modules[name] = module  # dataclasses in the file look themselves up here
-    try:
-        with _limit(seconds):
-            spec.loader.exec_module(module)
-    except _TooLong:
-        raise ModelError(
-            f"model: {path.name} was still running after {seconds:g} s; "
-            "a model file should only define SYSTEM or FLOW (see --budget)"
-        ) from None
-    except (Exception, SystemExit) as exc:  # the user's code may raise anything
-        raise ModelError(f"model: {path.name} failed to run: {_first_line(exc)}") from None
-    finally:
-        if previous is None:
-            sys.modules.pop(name, None)
-        else:
-            sys.modules[name] = previous
-    return vars(module)
-
-
 def _default_label(path: Path) -> str:
     label = re.sub(r"[^A-Za-z0-9]+", "-", path.stem).strip("-")
     return label or "model"
 
 
-def load_model_file(path: str | Path, *, budget_seconds: float | None = None) -> ModelFile:
-    """Run a model file and return the system it defines (contract in the module docstring).
+# --------------------------------------------------------------------------- the child
 
-    Parameters
-    ----------
-    path : str or pathlib.Path
-        A ``.py`` file defining ``SYSTEM`` or ``FLOW`` (and optionally ``LABEL``).
-    budget_seconds : float, optional
-        Wall-clock limit on running the file (default :data:`RUN_SECONDS`).
 
-    Raises
-    ------
-    ModelError
-        If the file does not exist, is not a ``.py`` file, fails to run,
-        defines neither or both of ``SYSTEM`` and ``FLOW``, or defines one of
-        the wrong type, or runs longer than ``budget_seconds``; also if
-        ``FLOW`` does not give a planar swimmer.
-    """
-    seconds = RUN_SECONDS if budget_seconds is None else budget_seconds
-    if not (isinstance(seconds, int | float) and 0 < seconds < math.inf):
-        raise ModelError(f"budget_seconds: must be a positive number, got {budget_seconds!r}")
-    path = Path(path)
-    if not path.is_file():
-        raise ModelError(f"model: no such file {path}")
-    if path.suffix != ".py":
-        raise ModelError(f"model: {path.name} must be a Python file ending in .py")
-    namespace = _run(path, seconds)
+def _define(path: Path, namespace: dict[str, object]) -> tuple[str, str, ControlSystem]:
+    """``(label, source, system)`` of a file's namespace, checked (runs in the child)."""
     found = [key for key in ("SYSTEM", "FLOW") if key in namespace]
     if len(found) != 1:
         what = "neither SYSTEM nor FLOW" if not found else "both SYSTEM and FLOW"
@@ -176,7 +124,8 @@ def load_model_file(path: str | Path, *, budget_seconds: float | None = None) ->
     else:
         if not isinstance(value, Flow):
             raise ModelError(
-                f"model: FLOW in {path.name} must be a kalman.systems.faxen.Flow, got {type(value).__name__}"
+                f"model: FLOW in {path.name} must be a kalman.systems.faxen.Flow, "
+                f"got {type(value).__name__}"
             )
         try:
             system = swimmer_system(value)
@@ -185,6 +134,175 @@ def load_model_file(path: str | Path, *, budget_seconds: float | None = None) ->
     label = namespace.get("LABEL", _default_label(path))
     if not isinstance(label, str) or not _LABEL_RE.fullmatch(label):
         raise ModelError(
-            f"model: LABEL in {path.name} must be letters and digits joined by '-', got {label!r}"
+            f"model: LABEL in {path.name} must be letters and digits joined by '-', got {label!r}"[
+                :300
+            ]
         )
-    return ModelFile(label, system, source)
+    return label, source, system
+
+
+def _execute(path: Path) -> dict[str, object]:  # pragma: no cover - runs in the child
+    """Run the file as a fresh module (the user's code, as documented); its namespace."""
+    name = f"_kalman_model_{re.sub(r'[^A-Za-z0-9_]', '_', path.stem)}"
+    spec = importlib.util.spec_from_file_location(name, path)
+    if spec is None or spec.loader is None:
+        raise ModelError(f"model: cannot load {path.name} as a Python module")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # dataclasses in the file look themselves up here
+    spec.loader.exec_module(module)
+    return vars(module)
+
+
+def _child(path: Path, sender) -> None:  # pragma: no cover - runs in the child process
+    """Run the file, send ``("ok", label, source, system, output)`` or ``("error", line)``."""
+    os.setpgid(0, 0)  # a group of its own: the parent kills it whole
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    devnull = os.open(os.devnull, os.O_RDWR)
+    for fd in (0, 1, 2):  # what the file writes to the descriptors goes nowhere
+        os.dup2(devnull, fd)
+    captured = io.StringIO()
+    sys.stdin, sys.stdout, sys.stderr = io.StringIO(), captured, captured
+    try:
+        label, source, system = _define(path, _execute(path))
+        message = ("ok", label, source, system, captured.getvalue()[-MAX_OUTPUT_CHARACTERS:])
+        payload = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+    except ModelError as exc:
+        payload = pickle.dumps(("error", str(exc)))
+    except BaseException as exc:  # the user's code may raise anything, SystemExit too
+        where = ""
+        frames = [f for f in traceback.extract_tb(exc.__traceback__) if f.filename == str(path)]
+        if frames:
+            where = f" (line {frames[-1].lineno})"
+        payload = pickle.dumps(
+            ("error", f"model: {path.name} failed to run: {_first_line(exc)}"[:300] + where)
+        )
+    try:
+        sender.send_bytes(payload)
+    finally:
+        os._exit(0)  # now: threads the file started, atexit handlers and buffers end here
+
+
+# --------------------------------------------------------------------------- the parent
+
+
+#: modules whose classes a model's system may be built from (SymPy's expression types)
+_ALLOWED_MODULES = re.compile(r"sympy\.(core|functions|matrices|sets|logic|polys|tensor)(\.|$)")
+_ALLOWED_BUILTINS = {"frozenset", "set", "tuple", "list", "dict", "complex", "slice"}
+
+
+class _SystemUnpickler(pickle.Unpickler):
+    """Unpickles a model's message allowing only SymPy classes and :class:`ControlSystem`."""
+
+    def find_class(self, module: str, name: str) -> object:
+        if (module, name) == ("kalman.systems.system", "ControlSystem"):
+            return ControlSystem
+        if module == "builtins" and name in _ALLOWED_BUILTINS:
+            return super().find_class(module, name)
+        if _ALLOWED_MODULES.match(module):
+            found = super().find_class(module, name)
+            if isinstance(found, type):  # classes only: no function is called while loading
+                return found
+        raise pickle.UnpicklingError(f"{module}.{name}")
+
+
+def _not_real(system: ControlSystem) -> str | None:
+    """Where the field is not real (the imaginary unit, a complex number, an infinity), or ``None``."""
+    for state, rate in zip(system.states, system.field):
+        bad = [a for a in sp.preorder_traversal(rate) if a is sp.I or a in (sp.zoo, sp.nan)]
+        bad += [a for a in rate.atoms(sp.Number) if a.is_real is False or a.is_finite is False]
+        if bad or rate.has(sp.oo, -sp.oo):
+            return f"d{state.name}/dt holds {sp.sstr(bad[0]) if bad else 'oo'}"
+    return None
+
+
+def _context():
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context(
+        "fork" if sys.platform == "linux" and "fork" in methods else "spawn"
+    )
+
+
+def _kill(process) -> None:
+    """End the child and everything it started (its process group), then reap it."""
+    if process.pid is not None:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(process.pid, signal.SIGKILL)
+        with contextlib.suppress(ProcessLookupError):
+            process.kill()
+    process.join(5)
+
+
+def _run_apart(path: Path, seconds: float) -> tuple:
+    """The message of a child that ran ``path`` within ``seconds``."""
+    context = _context()
+    receiver, sender = context.Pipe(duplex=False)
+    process = context.Process(target=_child, args=(path, sender), daemon=True)
+    try:
+        process.start()
+        sender.close()
+        if not receiver.poll(seconds):
+            raise ModelError(
+                f"model: {path.name} was still running after {seconds:g} s; "
+                "a model file should only define SYSTEM or FLOW (see --budget)"
+            )
+        try:
+            payload = receiver.recv_bytes()
+        except (EOFError, OSError):
+            process.join(1)
+            code = process.exitcode
+            how = "was killed by a signal" if code is not None and code < 0 else "exited"
+            raise ModelError(
+                f"model: {path.name} {how} before defining SYSTEM or FLOW"
+                + (f" (status {code})" if code is not None else "")
+            ) from None
+    finally:
+        receiver.close()
+        _kill(process)
+    try:
+        return _SystemUnpickler(io.BytesIO(payload)).load()
+    except (pickle.UnpicklingError, AttributeError, ImportError, EOFError, TypeError) as exc:
+        raise ModelError(
+            f"model: {path.name}: its system holds objects that are not SymPy's ({exc}); "
+            "build it from SymPy expressions and kalman's ControlSystem or Flow"
+        ) from None
+
+
+def load_model_file(path: str | Path, *, budget_seconds: float | None = None) -> ModelFile:
+    """Run a model file apart and return the system it defines (contract in the module docstring).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A ``.py`` file defining ``SYSTEM`` or ``FLOW`` (and optionally ``LABEL``).
+    budget_seconds : float, optional
+        Wall-clock limit on running the file (default :data:`RUN_SECONDS`),
+        enforced from outside the child process that runs it.
+
+    Raises
+    ------
+    ModelError
+        If the file does not exist or is not a regular ``.py`` file, fails to
+        run (any exception, ``SystemExit`` or ``os._exit`` included), defines
+        neither or both of ``SYSTEM`` and ``FLOW``, or one of the wrong type,
+        has a field that is not real, or runs longer than ``budget_seconds``;
+        also if ``FLOW`` does not give a planar swimmer.
+    """
+    seconds = RUN_SECONDS if budget_seconds is None else budget_seconds
+    if not (isinstance(seconds, int | float) and 0 < seconds < math.inf):
+        raise ModelError(f"budget_seconds: must be a positive number, got {budget_seconds!r}")
+    path = Path(path)
+    if not path.is_file():
+        what = "not a regular file" if path.exists() else "no such file"
+        raise ModelError(f"model: {what} {path}")
+    if path.suffix != ".py":
+        raise ModelError(f"model: {path.name} must be a Python file ending in .py")
+    message = _run_apart(path.resolve(), seconds)
+    if message[0] == "error":
+        raise ModelError(str(message[1]))
+    _, label, source, system, output = message
+    if not isinstance(system, ControlSystem):
+        raise ModelError(f"model: {path.name}: the child process sent no ControlSystem")
+    where = _not_real(system)
+    if where is not None:
+        raise ModelError(f"model: the field of {source} in {path.name} is not real: {where}")
+    return ModelFile(label, system, source, output)

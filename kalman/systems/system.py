@@ -15,6 +15,7 @@ from numbers import Real
 import sympy as sp
 
 from kalman.errors import ModelError, NotControlAffineError, ParameterError
+from kalman.latex.plain_text import read_number
 from kalman.latex.printer import latex_display
 
 __all__ = ["ControlAffineSplit", "ControlSystem", "numeric_parameter"]
@@ -23,18 +24,38 @@ TIME = sp.Symbol("t", real=True)
 
 
 def numeric_parameter(name: str, value: object) -> float:
-    """Return ``value`` as a finite float, or raise :class:`ParameterError` naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, (Real, sp.Number)):
-        try:
-            value = sp.sympify(value)
-        except (sp.SympifyError, TypeError):
-            raise ParameterError(f"{name}: must be a real number, got {value!r}") from None
-        if not (isinstance(value, sp.Basic) and value.is_number and value.is_real):
-            raise ParameterError(f"{name}: must be a real number, got {value!r}")
-    out = float(value)
+    """Return ``value`` as a finite float, or raise :class:`ParameterError` naming ``name``.
+
+    ``value`` is a real number, a SymPy number, or text read by
+    :func:`kalman.latex.plain_text.read_number` (``"pi/2"``, ``"5/13"``), never
+    by :func:`sympy.sympify`: text from a data file is not run as Python.
+    """
+    if isinstance(value, str):
+        value = read_number(value, name, error=ParameterError)
+    if isinstance(value, bool):
+        raise ParameterError(f"{name}: must be a real number, got {_shown(value)}")
+    if not isinstance(value, (Real, sp.Basic)):
+        try:  # a NumPy 0-d array, an mpmath number: strict, so text is never parsed here
+            value = sp.sympify(value, strict=True)
+        except (sp.SympifyError, TypeError, ValueError):
+            raise ParameterError(f"{name}: must be a real number, got {_shown(value)}") from None
+        if not isinstance(value, sp.Basic):
+            raise ParameterError(f"{name}: must be a real number, got {_shown(value)}")
+    if isinstance(value, sp.Basic) and not (value.is_number and value.is_real):
+        raise ParameterError(f"{name}: must be a real number, got {_shown(value)}")
+    try:
+        out = float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise ParameterError(f"{name}: must be a finite real number, got {_shown(value)}") from None
     if not math.isfinite(out):
         raise ParameterError(f"{name}: must be finite, got {value!r}")
     return out
+
+
+def _shown(value: object) -> str:
+    """``repr(value)``, cut to one short line for a message."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 def _interval_text(domain: sp.Set) -> str:

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+import os
+import stat
 import subprocess
 import sys
 
@@ -28,26 +31,117 @@ def _hidden(root):
     return sorted(p.name for p in root.iterdir() if p.name.startswith("."))
 
 
-def test_a_users_folder_is_refused_unless_forced(tmp_path):
-    """A non-empty folder without index.json is left alone; --force replaces it."""
+def test_a_users_folder_is_refused_even_when_forced(tmp_path):
+    """A non-empty folder without kalman's manifest is left alone, with or without --force."""
     out = tmp_path / "mine"
     out.mkdir()
     (out / "thesis.tex").write_text("years of work", encoding="utf-8")
-    with pytest.raises(KalmanError, match="give --force"):
+    for force in (False, True):
+        with pytest.raises(KalmanError, match=r"did not write \(thesis.tex; it has no kalman"):
+            write_derivations(out, OSCILLATOR, force=force)
+        assert (out / "thesis.tex").read_text(encoding="utf-8") == "years of work"
+        assert _hidden(tmp_path) == []
+
+
+def test_an_index_json_does_not_make_a_folder_ours(tmp_path):
+    """A folder that merely holds an index.json (and a user's site) is not kalman's."""
+    out = tmp_path / "site"
+    (out / "img").mkdir(parents=True)
+    (out / "index.json").write_text("{}", encoding="utf-8")
+    (out / "about.html").write_text("<p>mine</p>", encoding="utf-8")
+    (out / "img" / "logo.svg").write_text("<svg/>", encoding="utf-8")
+    with pytest.raises(KalmanError, match="about.html, index.json, img/logo.svg"):
+        write_derivations(out, OSCILLATOR, force=True)
+    assert sorted(p.name for p in out.rglob("*")) == ["about.html", "img", "index.json", "logo.svg"]
+
+
+def test_a_forged_or_stale_manifest_protects_nothing_it_does_not_hash(tmp_path):
+    """A manifest naming a file with another hash, or not naming it, does not let it go."""
+    out = tmp_path / "d"
+    write_derivations(out, OSCILLATOR)
+    (out / "notes.txt").write_text("mine", encoding="utf-8")
+    with pytest.raises(KalmanError, match="notes.txt; its manifest does not name them"):
+        write_derivations(out, OSCILLATOR, force=True)
+    manifest = json.loads((out / folders.MANIFEST).read_text(encoding="utf-8"))
+    manifest["files"]["notes.txt"] = "0" * 64
+    (out / folders.MANIFEST).write_text(json.dumps(manifest), encoding="utf-8")
+    with pytest.raises(KalmanError, match="changed since"):
         write_derivations(out, OSCILLATOR)
-    assert (out / "thesis.tex").read_text(encoding="utf-8") == "years of work"
-    assert _hidden(tmp_path) == []
+    assert (out / "notes.txt").read_text(encoding="utf-8") == "mine"
+
+
+def test_an_edited_output_needs_force(tmp_path):
+    """A file kalman wrote and someone edited is replaced only with force."""
+    out = tmp_path / "d"
+    write_derivations(out, OSCILLATOR)
+    (out / "osc-A.tex").write_text("edited", encoding="utf-8")
+    with pytest.raises(KalmanError, match=r"changed since \(osc-A.tex\); give --force"):
+        write_derivations(out, OSCILLATOR)
     write_derivations(out, OSCILLATOR, force=True)
-    assert (out / "index.json").is_file() and not (out / "thesis.tex").exists()
+    assert (out / "osc-A.tex").read_text(encoding="utf-8") != "edited"
+    assert folders.ownership(out).ours
+
+
+def test_the_manifest_names_every_file_with_its_hash(tmp_path):
+    """After a run the folder is provably kalman's: every file named, every hash right."""
+    out = tmp_path / "d"
+    write_derivations(out, OSCILLATOR)
+    manifest = json.loads((out / folders.MANIFEST).read_text(encoding="utf-8"))
+    names = sorted(p.name for p in out.iterdir() if p.name != folders.MANIFEST)
+    assert sorted(manifest["files"]) == names
+    assert all(folders.file_digest(out / n) == manifest["files"][n] for n in names)
+
+
+def test_the_folder_keeps_its_mode_and_a_new_one_follows_the_umask(tmp_path):
+    """A replaced folder keeps 751; a new one gets 777 & ~umask (not mkdtemp's 700)."""
+    out = tmp_path / "d"
+    old = os.umask(0o022)
+    try:
+        write_derivations(out, OSCILLATOR)
+        assert stat.S_IMODE(out.stat().st_mode) == 0o755
+        assert stat.S_IMODE((out / "index.json").stat().st_mode) == 0o644
+        out.chmod(0o751)
+        write_derivations(out, OSCILLATOR)
+        assert stat.S_IMODE(out.stat().st_mode) == 0o751
+    finally:
+        os.umask(old)
+
+
+def test_the_working_folder_is_updated_in_place(tmp_path, monkeypatch):
+    """``--out .`` never swaps out the current folder: the files are replaced where they are."""
+    out = tmp_path / "here"
+    out.mkdir()
+    monkeypatch.chdir(out)
+    write_derivations(".", OSCILLATOR)
+    inode = out.stat().st_ino
+    write_derivations(".", OSCILLATOR)
+    assert out.stat().st_ino == inode and os.getcwd() == str(out)
+    assert (out / "index.json").is_file() and folders.ownership(out).ours
+    assert _hidden(tmp_path) == []
+
+
+def test_figures_and_sweeps_never_replace_a_users_file(tmp_path):
+    """claim_files refuses a name held by a file kalman did not write; record_files adds ours."""
+    (tmp_path / "mine.png").write_bytes(b"mine")
+    with pytest.raises(KalmanError, match="already holds mine.png"):
+        folders.claim_files(tmp_path, ["mine.png", "new.png"])
+    (tmp_path / "new.png").write_bytes(b"ours")
+    folders.record_files(tmp_path, ["new.png"])
+    folders.claim_files(tmp_path, ["new.png"])  # ours now: may be replaced
+    (tmp_path / "new.png").write_bytes(b"edited")
+    with pytest.raises(KalmanError, match="already holds new.png"):
+        folders.claim_files(tmp_path, ["new.png"])
 
 
 def test_an_earlier_output_is_replaced_and_nothing_hidden_remains(tmp_path):
-    """A folder with index.json is rewritten from scratch, with no staging or backup left."""
+    """A folder kalman wrote is rewritten from scratch (records it no longer makes go), with
+    no staging or backup left."""
     out = tmp_path / "d"
+    two = {**OSCILLATOR, "other": OSCILLATOR["osc"]}
+    write_derivations(out, two)
+    assert (out / "other-field.json").is_file()
     write_derivations(out, OSCILLATOR)
-    (out / "stale.json").write_text("{}", encoding="utf-8")
-    write_derivations(out, OSCILLATOR)
-    assert not (out / "stale.json").exists() and (out / "osc-field.json").is_file()
+    assert not (out / "other-field.json").exists() and (out / "osc-field.json").is_file()
     assert _hidden(tmp_path) == []
 
 

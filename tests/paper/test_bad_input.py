@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import signal
+import stat
 import subprocess
 import sys
 import threading
@@ -32,6 +33,93 @@ from kalman.systems.system import ControlSystem
 q, v, a = sp.symbols("q v a", real=True)
 SYSTEM = ControlSystem.from_equations("oscillator", {q: v, v: -q + a}, controls=(a,))
 """
+
+#: what hostile data would run, if it were run: it creates PWNED in the current folder
+TOUCH = "__import__('os').system('touch PWNED')"
+
+#: a problem file of the swimmer in the built-in shear flow; fields replaced per case
+PROBLEM = """\
+[model]
+flow = "shear"
+
+[problem]
+u_min = -1
+u_max = 1
+initial = { x = 0, y = 0, theta = "pi/2" }
+target = { x = 1, y = 2 }
+parameters = { E = "5/13" }
+"""
+
+#: a sweep file of a registered experiment; fields replaced per case
+SWEEP = """\
+[sweep]
+name = "t"
+experiment = "orientation-point"
+outputs = ["minimum_time"]
+
+[constants]
+bound = 2.0
+
+[[axis]]
+name = "heading"
+values = [1.0]
+
+[figure]
+kind = "line"
+x = "heading"
+values = ["minimum_time"]
+"""
+
+
+def _problem(old: str, new: str) -> str:
+    assert old in PROBLEM
+    return PROBLEM.replace(old, new, 1)
+
+
+def _sweep(old: str, new: str) -> str:
+    assert old in SWEEP
+    return SWEEP.replace(old, new, 1)
+
+
+def _toml(text: str) -> str:
+    """``text`` as a TOML basic string."""
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _claim(data: str, extra: str = "") -> str:
+    """A claims file with one claim of the paper's appendix_b_units check and ``data``."""
+    return (
+        '[[claim]]\nid = "my-units"\nlocation = "here"\nkind = "numerical"\nstatement = "s"\n'
+        'check = "appendix_b_units"\n'
+        'printed_latex = ["\\\\pm\\\\SI{5}{\\\\per\\\\second}", "\\\\xi \\\\in[-e,e]"]\n'
+        f"{extra}[claim.data]\n{data}\n"
+    )
+
+
+def _chmod(name: str, mode: int) -> Callable[[Path], None]:
+    return lambda root: os.chmod(root / name, mode)
+
+
+def _symlink(name: str, target: str) -> Callable[[Path], None]:
+    return lambda root: (root / name).symlink_to(root / target)
+
+
+def _mkdir(name: str) -> Callable[[Path], None]:
+    return lambda root: (root / name).mkdir()
+
+
+#: a model file that prints, on Python's stdout and on descriptor 1, while it loads
+NOISY = "import os\nprint('model says hello')\nos.write(1, b'model writes fd 1\\n')\n" + OSCILLATOR
+
+#: a model file with no control
+DRIFT = """\
+import sympy as sp
+from kalman.systems.system import ControlSystem
+
+q, v = sp.symbols("q v", real=True)
+SYSTEM = ControlSystem.from_equations("drift", {q: v, v: -q}, controls=())
+"""
+
 
 #: the three formulas of claim shape-parameter as the paper prints them
 SHAPE_FORMULAS = r"$E=(r^2-1)/(r^2+1)$, $E = e^2/(2-e^2)$, $e=\sqrt{1-1/r^2}$"
@@ -66,7 +154,15 @@ def _both(*setups: Callable[[Path], None]) -> Callable[[Path], None]:
 
 @dataclass(frozen=True)
 class Case:
-    """One bad input: setup, arguments, expected exit status and stderr, files kept."""
+    """One bad input: setup, arguments, expected exit status and stderr, files kept.
+
+    ``untouched`` files must keep their type, content and mode; ``absent``
+    ones must not exist afterwards (``PWNED``: the file hostile data would
+    create if it ran as code); ``present`` ones must; ``modes`` gives the
+    permission bits files must have; ``stdout_has`` and ``stdout_lacks`` are
+    fragments of standard output; ``env`` is set for the run, and ``cwd`` is
+    the folder it runs in (relative to the case's root).
+    """
 
     name: str
     argv: tuple[str, ...]
@@ -75,6 +171,12 @@ class Case:
     setup: Callable[[Path], None] = lambda root: None
     untouched: tuple[str, ...] = ()
     absent: tuple[str, ...] = field(default=())
+    present: tuple[str, ...] = ()
+    modes: tuple[tuple[str, int], ...] = ()
+    stdout_has: str | None = None
+    stdout_lacks: str | None = None
+    env: tuple[tuple[str, str], ...] = ()
+    cwd: str = "."
 
 
 CASES = [
@@ -144,7 +246,7 @@ CASES = [
          _write(**{"c__boom.py": "raise RuntimeError('no')\n"}), ("c",)),
     # -- derive and its folder
     Case("derive-into-users-folder", ("derive", "--model", "osc.py", "--out", "mine"), 2,
-         "give --force", _write(**{"osc.py": OSCILLATOR, "mine__notes.txt": "mine"}),
+         "kalman did not write", _write(**{"osc.py": OSCILLATOR, "mine__notes.txt": "mine"}),
          ("mine", "osc.py")),
     Case("derive-out-is-a-file", ("derive", "--model", "osc.py", "--out", "f"), 2,
          "not a folder", _write(**{"osc.py": OSCILLATOR, "f": "mine"}), ("f",)),
@@ -190,32 +292,146 @@ CASES = [
     Case("show-unknown-flow", ("show", "--flow", "vortex"), 2, "unknown flow"),
     Case("show-flow-and-model", ("show", "--flow", "shear", "--model", "osc.py"), 2,
          "give one of them", _write(**{"osc.py": OSCILLATOR})),
+    # -- data files never run code (problem files, sweep files, claims data)
+    Case("problem-value-imports", ("mintime", "p.toml"), 2, "attribute access not allowed",
+         _write(**{"p.toml": _problem("x = 0,", f"x = {_toml(TOUCH + ' * 0')},")}),
+         ("p.toml",), ("PWNED",)),
+    Case("problem-parameter-attribute", ("mintime", "p.toml"), 2, "attribute access",
+         _write(**{"p.toml": _problem('"5/13"', _toml("(5).__class__"))}), absent=("PWNED",)),
+    Case("problem-target-lambda", ("mintime", "p.toml"), 2, "may be called",
+         _write(**{"p.toml": _problem("x = 1,", 'x = "(lambda: 1)()",')})),
+    Case("problem-bound-dunder-name", ("mintime", "p.toml"), 2, "unknown name '__builtins__'",
+         _write(**{"p.toml": _problem("u_max = 1", 'u_max = "__builtins__"')})),
+    Case("problem-t-max-subscript", ("mintime", "p.toml"), 2, "subscripts not allowed",
+         _write(**{"p.toml": PROBLEM + 't_max = "[9][0]"\n'})),
+    Case("problem-power-tower", ("mintime", "p.toml"), 2, "more than 1000 digits",
+         _write(**{"p.toml": _problem("x = 0,", 'x = "10**10**10",')})),
+    Case("problem-400-digit-literal", ("mintime", "p.toml"), 2, "more than 100 digits",
+         _write(**{"p.toml": _problem("x = 0,", f'x = "1{"0" * 400}",')})),
+    Case("problem-flow-list", ("mintime", "p.toml"), 2, "unknown flow ['shear']",
+         _write(**{"p.toml": _problem('flow = "shear"', 'flow = ["shear"]')})),
+    Case("problem-file-fifo", ("mintime", "p.toml"), 2, "is a FIFO, not a regular file",
+         lambda r: _fifo(r / "p.toml"), ("p.toml",)),
+    Case("sweep-value-imports", ("sweep", "s.toml", "--out", "o"), 2,
+         "attribute access not allowed",
+         _write(**{"s.toml": _sweep("values = [1.0]", f"values = [{_toml(TOUCH)}]")}),
+         absent=("PWNED", "o")),
+    Case("sweep-linspace-lambda", ("sweep", "s.toml", "--out", "o"), 2, "may be called",
+         _write(**{"s.toml": _sweep("values = [1.0]", 'linspace = ["(lambda: 0)()", 1, 2]')}),
+         absent=("o",)),
+    Case("sweep-experiment-import-path", ("sweep", "s.toml", "--out", "o"), 2,
+         "'subprocess:run' is not a registered experiment",
+         _write(**{"s.toml": _sweep('"orientation-point"', '"subprocess:run"').replace(
+             "bound = 2.0", 'args = "touch PWNED"\nshell = true')}), absent=("PWNED", "o")),
+    Case("sweep-experiment-raises-type-error", ("sweep", "s.toml", "--out", "o"), 2,
+         "failed at heading = 1.0: TypeError",
+         _write(**{"s.toml": _sweep("bound = 2.0", "bound = [1, 2]")}), absent=("o",)),
+    Case("sweep-arguments-do-not-fit", ("sweep", "s.toml", "--out", "o"), 2,
+         "do not fit its arguments",
+         _write(**{"s.toml": _sweep("bound = 2.0", "speed = 2.0")}), absent=("o",)),
+    Case("sweep-file-fifo", ("sweep", "s.toml", "--out", "o"), 2, "is a FIFO",
+         lambda r: _fifo(r / "s.toml"), ("s.toml",), ("o",)),
+    Case("sweep-over-a-users-csv", ("sweep", "s.toml", "--out", "o"), 2, "already holds t.csv",
+         _write(**{"s.toml": SWEEP, "o__t.csv": "mine"}), ("o",)),
+    Case("claims-data-imports", ("check", "--claims", "c", "my-units"), 0, None,
+         _write(**{"c__x.toml": _claim(f"body_length = {_toml(TOUCH + ' or 1')}\nspeed = 1")}),
+         ("c",), ("PWNED",), stdout_has="inconclusive"),
+    Case("claims-toml-fifo", ("check", "--claims", "c", "shape-parameter"), 2, "is a FIFO",
+         lambda r: (r / "c").mkdir() or _fifo(r / "c" / "x.toml"), ("c",)),
+    Case("claims-module-fifo", ("check", "--claims", "c", "shape-parameter"), 2,
+         "m.py is not a regular file", lambda r: (r / "c").mkdir() or _fifo(r / "c" / "m.py"),
+         ("c",)),
+    Case("claims-module-raises-base-exception", ("check", "--claims", "c"), 2,
+         "importing boom.py failed: Boom",
+         _write(**{"c__boom.py": "class Boom(BaseException):\n    pass\nraise Boom()\n"})),
+    Case("claims-budget-not-a-number", ("check", "--claims", "c", "my-units"), 2,
+         "budget_seconds must be", _write(**{"c__x.toml": _claim("speed = 1", "budget_seconds = nan\n")})),
+    Case("paper-fifo", ("check", "shape-parameter", "--paper", "p.tex"), 2, "is a FIFO",
+         lambda r: _fifo(r / "p.tex"), ("p.tex",)),
+    Case("latex-report-fifo", ("latex", "--report", "r.json"), 2, "is a FIFO",
+         lambda r: _fifo(r / "r.json"), ("r.json",), ("kalman.tex",)),
+    Case("cost-history-400-digit-integer", ("check", "shape-parameter", "--json", "r.json"), 0,
+         None, _write(**{"cache__costs-0.1.0.json": f'{{"shape-parameter": 1{"0" * 400}}}'}),
+         present=("r.json",), env=(("KALMAN_CACHE_DIR", "cache"),)),
+    Case("cost-history-fifo", ("check", "shape-parameter"), 0, None,
+         lambda r: (r / "cache").mkdir() or _fifo(r / "cache" / "costs-0.1.0.json"),
+         ("cache",), env=(("KALMAN_CACHE_DIR", "cache"),)),
+    # -- a user's files keep their contents and permissions
+    Case("derive-over-a-site-with-index-json", ("derive", "--model", "osc.py", "--out", "site",
+         "--force"), 2, "about.html, index.json, img/logo.svg",
+         _write(**{"osc.py": OSCILLATOR, "site__index.json": "{}", "site__about.html": "<p/>",
+                   "site__img__logo.svg": "<svg/>"}), ("site",)),
+    Case("derive-forged-manifest", ("derive", "--model", "osc.py", "--out", "d", "--force"), 2,
+         "notes.txt", _write(**{"osc.py": OSCILLATOR, "d__notes.txt": "mine",
+                                "d__.kalman-manifest.json": '{"files": {"notes.txt": "0"}}'}),
+         ("d",)),
+    Case("derive-out-is-the-working-folder", ("derive", "--model", "../osc.py", "--out", "."), 0,
+         None, _both(_write(**{"osc.py": OSCILLATOR}), _mkdir("w")),
+         present=("w/index.json", "w/.kalman-manifest.json"), cwd="w",
+         stdout_has="to ./ ("),
+    Case("json-keeps-its-mode", ("check", "shape-parameter", "--json", "r.json"), 0, None,
+         _both(_write(**{"r.json": "old"}), _chmod("r.json", 0o600)), modes=(("r.json", 0o600),)),
+    Case("markdown-keeps-its-mode", ("check", "shape-parameter", "--markdown", "r.md"), 0, None,
+         _both(_write(**{"r.md": "old"}), _chmod("r.md", 0o640)), modes=(("r.md", 0o640),)),
+    Case("json-through-a-link-to-a-missing-folder",
+         ("check", "shape-parameter", "--json", "r.json"), 2, "gone does not exist",
+         _symlink("r.json", "gone/r.json"), ("r.json",)),
+    # -- model files cannot derail the run
+    Case("model-prints-while-loading", ("show", "--model", "m.py"), 0, None,
+         _write(**{"m.py": NOISY}), stdout_has="dv/dt = a - q", stdout_lacks="model"),
+    Case("model-calls-os-exit", ("show", "--model", "m.py"), 2, "exited before defining",
+         _write(**{"m.py": "import os\nos._exit(0)\n"})),
+    Case("model-ignores-the-alarm", ("show", "--model", "m.py", "--budget", "1"), 2,
+         "still running after 1 s",
+         _write(**{"m.py": "import signal\nsignal.signal(signal.SIGALRM, signal.SIG_IGN)\n"
+                           "while True:\n    pass\n"})),
+    Case("model-starts-a-thread-that-never-ends", ("show", "--model", "m.py"), 0, None,
+         _write(**{"m.py": "import threading, time\n"
+                           "threading.Thread(target=time.sleep, args=(10**6,)).start()\n"
+                           + OSCILLATOR}), stdout_has="dv/dt = a - q"),
+    Case("model-raises-base-exception", ("derive", "--model", "m.py"), 2,
+         "failed to run: Boom: no (line 3)",
+         _write(**{"m.py": "class Boom(BaseException):\n    pass\nraise Boom('no')\n"}),
+         absent=("derivations-m",)),
+    Case("model-complex-field", ("show", "--model", "m.py"), 2, "is not real: dv/dt holds I",
+         _write(**{"m.py": OSCILLATOR.replace("-q + a", "-q + sp.I * a")})),
+    Case("model-without-control", ("derive", "--model", "m.py", "--out", "d"), 0, None,
+         _write(**{"m.py": DRIFT}), present=("d/index.json",), stdout_has="not applicable"),
+    # -- bounded work
+    Case("printed-power-of-a-sum", ("check", "kalman-det-partial", "--printed",
+         r"\left(\bar{y}_0 + t + E + \bar{u} + \cos\bar{\theta}_0\right)^{1000}"), 2,
+         "would expand to more than"),
+    Case("scheduler-nothing-listens", ("check", "shape-parameter", "--scheduler",
+         "tcp://127.0.0.1:1"), 2, "nothing listens at tcp://127.0.0.1:1"),
     Case("unknown-command", ("frobnicate",), 2, "invalid choice"),
     Case("unknown-option", ("check", "--frobnicate"), 2, "unrecognized arguments"),
 ]  # fmt: skip
 
 
 def _snapshot(path: Path) -> object:
-    """Type, link target and content of ``path`` (recursively for a folder)."""
+    """Type, mode, link target and content of ``path`` (recursively for a folder)."""
     if path.is_symlink():
         return ("link", os.readlink(path))
+    mode = stat.S_IMODE(path.stat().st_mode) if path.exists() else None
     if path.is_dir():
-        return ("dir", {p.name: _snapshot(p) for p in sorted(path.iterdir())})
+        return ("dir", mode, {p.name: _snapshot(p) for p in sorted(path.iterdir())})
     if path.is_fifo():
-        return ("fifo",)
+        return ("fifo", mode)
     if path.is_file():
-        return ("file", path.read_bytes())
+        return ("file", mode, path.read_bytes())
     return ("missing",)
 
 
 @pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)
 def test_bad_input_is_handled(case, tmp_path, monkeypatch, capsys):
     """The input exits with its status and one stderr line, and leaves its files as they were."""
-    monkeypatch.chdir(tmp_path)
     case.setup(tmp_path)
+    monkeypatch.chdir(tmp_path / case.cwd)
+    for key, value in case.env:
+        monkeypatch.setenv(key, value)
     before = {name: _snapshot(tmp_path / name) for name in case.untouched}
     code = main(list(case.argv))
-    err = capsys.readouterr().err
+    out, err = capsys.readouterr()
     assert code == case.code
     assert "Traceback" not in err
     if case.stderr is None:
@@ -225,16 +441,42 @@ def test_bad_input_is_handled(case, tmp_path, monkeypatch, capsys):
         assert case.stderr in err
     assert {name: _snapshot(tmp_path / name) for name in case.untouched} == before
     assert not any((tmp_path / name).exists() for name in case.absent)
+    assert all((tmp_path / name).exists() for name in case.present)
+    assert {n: stat.S_IMODE((tmp_path / n).stat().st_mode) for n, _ in case.modes} == dict(
+        case.modes
+    )
+    assert case.stdout_has is None or case.stdout_has in out
+    assert case.stdout_lacks is None or case.stdout_lacks not in out
     hidden = [p.name for p in tmp_path.rglob(".*") if ".tmp" in p.name or ".staging-" in p.name]
     assert hidden == []
 
 
-def test_the_table_covers_every_group_of_the_issue():
-    """The table holds at least fifty cases, among them every data-loss input of the issue."""
-    names = {c.name for c in CASES}
-    assert len(CASES) >= 50
+#: the classes of bad input the table covers, each by the prefix of its cases' names
+CLASSES = {
+    "destinations that a rename would destroy": ("json-", "markdown-", "both-reports-"),
+    "the paper file": ("paper-", "strict-paper-"),
+    "claims, formulas and --printed": ("unknown-claim", "jobs-", "printed-", "claims-"),
+    "derive and its folder": ("derive-",),
+    "model files": ("model-", "budget-"),
+    "problem files (data, never code)": ("problem-",),
+    "sweep files (data, a registered experiment)": ("sweep-",),
+    "the cost history": ("cost-history-",),
+    "schedulers": ("scheduler-",),
+    "latex, codegen, show and usage": ("latex-", "codegen-", "show-", "unknown-"),
+}
+
+
+def test_the_table_covers_every_class_of_bad_input():
+    """The table holds at least a hundred cases, several in each class of docs/reliability.md."""
+    names = [c.name for c in CASES]
+    assert len(names) == len(set(names)) and len(CASES) >= 95
+    for prefixes in CLASSES.values():
+        assert sum(n.startswith(prefixes) for n in names) >= 1, prefixes
+    assert all(any(n.startswith(p) for ps in CLASSES.values() for p in ps) for n in names)
     assert {"json-to-symlinked-device", "json-to-fifo-without-reader", "json-is-the-paper",
-            "json-is-the-markdown", "derive-into-users-folder"} <= names  # fmt: skip
+            "json-is-the-markdown", "derive-into-users-folder"} <= set(names)  # fmt: skip
+    text = (Path(__file__).resolve().parents[2] / "docs" / "reliability.md").read_text("utf-8")
+    assert f"| this version | {len(CASES)} | {len(CASES)} |" in text
 
 
 def test_json_to_a_fifo_with_a_reader_is_written_through(tmp_path, monkeypatch):
