@@ -369,7 +369,7 @@ def _sample_points(
 
 def _evaluate(expr: sp.Expr, point: Mapping[sp.Symbol, sp.Expr]) -> mpmath.mpf:
     with mpmath.workdps(WITNESS_DIGITS + 10):
-        value = sp.N(sp.sympify(expr).subs(point), WITNESS_DIGITS + 10)
+        value = sp.N(sp.sympify(expr, strict=True).subs(point), WITNESS_DIGITS + 10)
         return mpmath.mpmathify(complex(value) if not value.is_real else value)
 
 
@@ -391,7 +391,8 @@ def find_witness(
     """
     ranges = PARAMETER_RANGES if ranges is None else ranges
     symbols = sorted(
-        sp.sympify(printed - derived).free_symbols | sp.sympify(derived).free_symbols,
+        sp.sympify(printed - derived, strict=True).free_symbols
+        | sp.sympify(derived, strict=True).free_symbols,
         key=lambda s: s.name,
     )
     for point in _sample_points(symbols, tries, seed, ranges):

@@ -243,7 +243,7 @@ def _derived_block(claim: Mapping[str, object], width: float, notation: Notation
     if not latex:
         return "\\noindent\\emph{No derived expression (the check is numerical or qualitative).}\n"
     try:
-        expr = parse_printed(latex, notation)
+        expr = parse_printed(latex, notation, max_terms=None)  # the library's own output
     except LatexParseError:
         expr = None
     if isinstance(expr, sp.Expr | sp.MatrixBase):

@@ -36,7 +36,7 @@ def corrected_formula(claim: Mapping[str, object], notation: Notation) -> str | 
     if not isinstance(derived, str) or not derived:
         return None
     try:
-        expr = parse_printed(derived, notation)
+        expr = parse_printed(derived, notation, max_terms=None)  # the library's own output
     except KalmanError:
         return derived
     if not isinstance(expr, sp.Expr | sp.MatrixBase):

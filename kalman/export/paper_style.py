@@ -154,7 +154,7 @@ def _equal(parsed: object, original: sp.Basic) -> bool:
 def reads_back(text: str, original: sp.Basic, notation: Notation | None) -> bool:
     """Whether :func:`parse_printed` reads ``text`` as an expression equal to ``original``."""
     try:
-        return _equal(parse_printed(text, notation), original)
+        return _equal(parse_printed(text, notation, max_terms=None), original)
     except KalmanError:
         return False
 

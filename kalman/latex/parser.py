@@ -606,7 +606,9 @@ def expanded_terms(expr: sp.Basic, cap: int = MAX_EXPANDED_TERMS) -> int:
     return worst
 
 
-def parse_printed(latex: str, notation: Notation | None = None) -> Parsed:
+def parse_printed(
+    latex: str, notation: Notation | None = None, *, max_terms: int | None = MAX_EXPANDED_TERMS
+) -> Parsed:
     r"""Parse a formula printed in the paper into SymPy, exactly.
 
     Parameters
@@ -617,6 +619,11 @@ def parse_printed(latex: str, notation: Notation | None = None) -> Parsed:
         ``eq:hamiltonian``.
     notation : Notation, optional
         Token -> Symbol table (default: none, so every symbol prints by SymPy's rules).
+    max_terms : int or None
+        Refuse a formula that could expand to more terms (:func:`expanded_terms`),
+        before anything is expanded: a printed formula is checked by comparing
+        expanded forms.  ``None`` turns the guard off, for reading back the
+        library's own output.
 
     Returns
     -------
@@ -630,9 +637,8 @@ def parse_printed(latex: str, notation: Notation | None = None) -> Parsed:
     LatexParseError
         On a syntax error, an unknown symbol or command, an ambiguous form
         (the conventions are in the module docstring), or a formula that would
-        expand to more than :data:`MAX_EXPANDED_TERMS` terms
-        (:func:`expanded_terms`: decided from the tree, before anything is
-        expanded).
+        expand to more than ``max_terms`` terms (:func:`expanded_terms`:
+        decided from the tree, before anything is expanded).
 
     Examples
     --------
@@ -648,9 +654,9 @@ def parse_printed(latex: str, notation: Notation | None = None) -> Parsed:
         raise LatexParseError("latex: the formula is empty")
     parsed = _Parser(tokens, latex, notation).statement()
     _check_defined(parsed)
-    if expanded_terms(parsed) > MAX_EXPANDED_TERMS:
+    if max_terms is not None and expanded_terms(parsed, max_terms) > max_terms:
         raise LatexParseError(
-            f"latex: the formula would expand to more than {MAX_EXPANDED_TERMS} terms "
+            f"latex: the formula would expand to more than {max_terms} terms "
             "(a power of a long sum?); write it in a smaller form"
         )
     return parsed

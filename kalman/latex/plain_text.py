@@ -219,6 +219,30 @@ def _describe(node: ast.AST) -> str:
     return f"{what or type(node).__name__} not allowed in a formula"
 
 
+def _read(
+    text: str,
+    what: str,
+    expected: str,
+    symbols: Mapping[str, sp.Expr],
+    rational: bool,
+    error: type[InputError],
+) -> sp.Expr:
+    """The formula ``text``; refused as ``{what}: must be {expected}, got ...: {reason}``."""
+    if not isinstance(text, str):
+        raise error(f"{what}: must be {expected} as text, got {type(text).__name__}")
+    shown = text if len(text) <= 60 else text[:57] + "..."
+    if len(text) > MAX_LENGTH:
+        raise error(f"{what}: must be {expected} of at most {MAX_LENGTH} characters")
+    try:
+        tree = ast.parse(text.strip(), mode="eval")
+        return _Reader(text.strip(), symbols, rational).read(tree.body)
+    except _Refused as exc:
+        reason = str(exc)
+    except (SyntaxError, ValueError, RecursionError, MemoryError) as exc:
+        reason = "not a formula" if isinstance(exc, SyntaxError) else type(exc).__name__
+    raise error(f"{what}: must be {expected}, got {shown!r}: {reason}")
+
+
 def read_formula(
     text: str,
     what: str = "value",
@@ -252,24 +276,12 @@ def read_formula(
     --------
     >>> read_formula("3*pi/4")
     3*pi/4
-    >>> read_formula("__import__('os')")
+    >>> read_formula("().__class__")
     Traceback (most recent call last):
     ...
-    kalman.errors.InputError: value: cannot read '__import__('os')': '__import__' is not a function a formula may call (one of sqrt, exp, log, sin, cos, tan, asin, acos, atan, atan2, sinh, cosh, tanh, abs)
+    kalman.errors.InputError: value: must be a formula, got '().__class__': attribute access not allowed in a formula
     """
-    if not isinstance(text, str):
-        raise error(f"{what}: must be text, got {type(text).__name__}")
-    shown = text if len(text) <= 60 else text[:57] + "..."
-    if len(text) > MAX_LENGTH:
-        raise error(f"{what}: a formula of more than {MAX_LENGTH} characters is refused")
-    try:
-        tree = ast.parse(text.strip(), mode="eval")
-        return _Reader(text.strip(), symbols or {}, rational).read(tree.body)
-    except _Refused as exc:
-        raise error(f"{what}: cannot read {shown!r}: {exc}") from None
-    except (SyntaxError, ValueError, RecursionError, MemoryError) as exc:
-        reason = type(exc).__name__ if not isinstance(exc, SyntaxError) else "not a formula"
-        raise error(f"{what}: cannot read {shown!r}: {reason}") from None
+    return _read(text, what, "a formula", symbols or {}, rational, error)
 
 
 def read_number(
@@ -284,10 +296,12 @@ def read_number(
     --------
     >>> read_number("5/13")
     5/13
+    >>> read_number("10**10**10")
+    Traceback (most recent call last):
+    ...
+    kalman.errors.InputError: value: must be a real number, got '10**10**10': a power in it has more than 1000 digits
     """
-    value = read_formula(text, what, rational=rational, error=error)
-    if not value.is_number:
-        raise error(f"{what}: {text!r} is not a number")
+    value = _read(text, what, "a real number", {}, rational, error)
     if value.is_real is False or value.is_finite is False or value.has(sp.nan, sp.zoo):
-        raise error(f"{what}: {text!r} is not a finite real number")
+        raise error(f"{what}: must be a finite real number, got {text!r}")
     return value

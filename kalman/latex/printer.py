@@ -299,7 +299,8 @@ def round_trip(expr: object, notation: Notation | None = None) -> RoundTrip:
     original = sp.ImmutableMatrix(expr) if _is_matrix(expr) else sp.sympify(expr)
     latex = to_latex(original, notation)
     verdicts = []
-    for parse in (parse_printed, parse_with_sympy):
+    own = lambda text, n: parse_printed(text, n, max_terms=None)  # noqa: E731 - our output
+    for parse in (own, parse_with_sympy):
         try:
             verdicts.append(_same(parse(latex, notation), original))
         except LatexParseError:

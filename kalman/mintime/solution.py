@@ -121,8 +121,11 @@ class SearchOptions:
         if starts == 0 and not seeds:
             raise ParameterError("starts: must be positive when no seeds are given")
         object.__setattr__(self, "seeds", seeds)
-        if self.time_scale is not None and not numeric_parameter("time_scale", self.time_scale) > 0:
-            raise ParameterError(f"time_scale: must be positive, got {self.time_scale!r}")
+        if self.time_scale is not None:
+            time_scale = numeric_parameter("time_scale", self.time_scale)  # "pi/2" read as data
+            if not time_scale > 0:
+                raise ParameterError(f"time_scale: must be positive, got {self.time_scale!r}")
+            object.__setattr__(self, "time_scale", time_scale)
 
     def resolved(self, problem: MinTimeProblem) -> SearchOptions:
         """These options with the defaults of ``max_arcs`` and ``starts`` filled in for ``problem``."""

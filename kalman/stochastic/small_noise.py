@@ -320,7 +320,7 @@ def small_noise_covariance(
         raise ModelError(
             f"system: needs a single control, {system.name} has {len(system.controls)}"
         )
-    exact = system.substitute({k: sp.sympify(v) for k, v in parameters.items()})
+    exact = system.substitute(dict(parameters))  # text is read as data there
     if exact.parameters:
         missing = [p.name for p in exact.parameters]
         raise ParameterError(f"parameters: a value is required for {missing}")

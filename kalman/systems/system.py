@@ -168,7 +168,7 @@ class ControlSystem:
             states=states,
             controls=tuple(controls),
             parameters=tuple(parameters),
-            field=sp.ImmutableMatrix([sp.sympify(equations[s]) for s in states]),
+            field=sp.ImmutableMatrix([sp.sympify(equations[s], strict=True) for s in states]),
             meanings=dict(meanings or {}),
         )
 
@@ -222,7 +222,11 @@ class ControlSystem:
             name = key if isinstance(key, str) else key.name
             if name not in by_name:
                 raise ModelError(f"parameters: {name!r} is not a parameter of {self.name}")
-            subs[by_name[name]] = sp.sympify(value)
+            subs[by_name[name]] = (  # text is data: read, never evaluated
+                read_number(value, name)
+                if isinstance(value, str)
+                else sp.sympify(value, strict=True)
+            )
         return ControlSystem(
             name=self.name,
             states=self.states,

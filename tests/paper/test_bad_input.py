@@ -10,8 +10,11 @@ or a second process (a FIFO with a reader) have their own tests below.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import re
 import signal
+import socket
 import stat
 import subprocess
 import sys
@@ -22,8 +25,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from kalman.cli.main import main
+from kalman.errors import KalmanError
 
 #: a model file that defines a two-state system with one control
 OSCILLATOR = """\
@@ -582,3 +588,206 @@ def test_ctrl_c_prints_one_line_and_exits_130(tmp_path, jobs):
     assert process.returncode == 130
     assert err.strip() == "kalman: interrupted"
     assert not (tmp_path / "r.json").exists()
+
+
+def _listener(reply: bytes | None):
+    """A TCP peer on a free local port: sends ``reply`` to each connection and keeps it open,
+    sends nothing (``None``), or hangs up at once (``b""``)."""
+    server = socket.socket()
+    server.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    server.bind(("127.0.0.1", 0))
+    server.listen(8)
+    held = []
+
+    def serve() -> None:
+        while True:
+            try:
+                connection, _ = server.accept()
+            except OSError:
+                return
+            if reply == b"":
+                connection.close()
+                continue
+            held.append(connection)
+            if reply is not None:
+                with contextlib.suppress(OSError):
+                    connection.sendall(reply)
+
+    threading.Thread(target=serve, daemon=True).start()
+    return server, f"tcp://127.0.0.1:{server.getsockname()[1]}"
+
+
+@pytest.mark.parametrize(
+    ("reply", "message"),
+    [
+        (None, "sent no Dask handshake within"),
+        (b"HTTP/1.0 200 OK\r\nContent-Length: 2\r\n\r\nhi" * 100, "is not a Dask scheduler"),
+        (b"", "is not a Dask scheduler (it closed the connection"),
+    ],
+    ids=["silent", "http", "hangs-up"],
+)
+def test_a_scheduler_that_is_not_dask_fails_within_ten_seconds(reply, message, capsys):
+    """A silent peer, an HTTP server or one that hangs up: one line naming it, within 10 s."""
+    from kalman.runtime.tasks import check_scheduler
+
+    server, address = _listener(reply)
+    try:
+        start = time.perf_counter()
+        with pytest.raises(KalmanError, match=re.escape(message)):
+            check_scheduler(address)
+        assert time.perf_counter() - start < 10
+        assert main(["check", "shape-parameter", "--scheduler", address]) == 2
+        err = capsys.readouterr().err
+        assert len(err.splitlines()) == 1 and message in err and "out of memory" not in err
+    finally:
+        server.close()
+
+
+# --------------------------------------------------------------------------- fuzz
+
+#: text that would run code if it were evaluated, and text that is merely wrong
+_HOSTILE = st.sampled_from(
+    [
+        TOUCH,
+        "().__class__.__bases__[0].__subclasses__()",
+        "(lambda: 0)()",
+        "__builtins__",
+        "open('PWNED', 'w')",
+        "[1][0]",
+        "10**10**10",
+        "9**9**9**9",
+        "exp(10**6)",
+        "1" * 500,
+        "(" * 500,
+        "pi/2",
+        "5/13",
+        "-1",
+        "sqrt(-1)",
+        "1e999",
+        "",
+        "nan",
+    ]
+)
+_TEXT = st.one_of(_HOSTILE, st.text(max_size=30))
+_SCALAR = st.one_of(
+    _TEXT,
+    st.integers(-(2**63), 2**63 - 1),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.booleans(),
+)
+_VALUE = st.one_of(
+    _SCALAR, st.lists(_SCALAR, max_size=3), st.dictionaries(_TEXT, _SCALAR, max_size=3)
+)
+
+
+def _toml_value(value: object) -> str:
+    """``value`` written as TOML (strings escaped, floats as TOML spells them)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return (
+            "nan"
+            if value != value
+            else ("inf" if value > 0 else "-inf")
+            if abs(value) == float("inf")
+            else repr(value)
+        )
+    if isinstance(value, str):
+        return (
+            '"'
+            + "".join(
+                c if c.isprintable() and c not in '"\\' else f"\\u{ord(c):04x}" for c in value
+            )
+            + '"'
+        )
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    return "{ " + ", ".join(f"{_toml_value(k)} = {_toml_value(v)}" for k, v in value.items()) + " }"
+
+
+_PROBLEM_FIELDS = ("u_min", "u_max", "t_max", "initial.x", "initial.theta", "target.y",
+                   "parameters.E", "search.time_scale", "search.max_arcs", "model.flow")  # fmt: skip
+
+
+def _problem_file(changes: dict[str, object]) -> str:
+    tables = {
+        "model": {"flow": "shear"},
+        "problem": {"u_min": -1, "u_max": 1, "initial": {"x": 0, "y": 0, "theta": "pi/2"},
+                    "target": {"x": 1, "y": 2}, "parameters": {"E": "5/13"}},
+        "search": {"max_arcs": 3},
+    }  # fmt: skip
+    for key, value in changes.items():
+        parts = key.split(".")
+        table = tables["problem"] if parts[0] not in tables else tables[parts.pop(0)]
+        if len(parts) == 2:
+            table = table[parts[0]]
+        table[parts[-1]] = value
+    lines = []
+    for name, table in tables.items():
+        lines.append(f"[{name}]")
+        lines += [f"{k} = {_toml_value(v)}" for k, v in table.items()]
+    return "\n".join(lines) + "\n"
+
+
+@settings(max_examples=60)
+@given(st.dictionaries(st.sampled_from(_PROBLEM_FIELDS), _VALUE, min_size=1, max_size=4))
+def test_fuzzed_problem_files_are_read_or_refused_and_never_run(tmp_path_factory, changes):
+    """A problem file of the right shape with hostile values: read, or one InputError; nothing
+    runs (no PWNED), no other exception, within seconds."""
+    from kalman.errors import InputError
+    from kalman.mintime.problem_file import load_problem_file
+
+    folder = tmp_path_factory.mktemp("fuzz")
+    path = folder / "p.toml"
+    path.write_text(_problem_file(changes), encoding="utf-8")
+    start = time.perf_counter()
+    try:
+        load_problem_file(path)
+    except InputError as exc:
+        assert "\n" not in str(exc)
+    assert time.perf_counter() - start < 20
+    assert not (folder / "PWNED").exists() and not Path("PWNED").exists()
+
+
+_EXPERIMENTS = st.one_of(
+    st.sampled_from(["orientation-point", "subprocess:run", "os:system", "builtins:exec",
+                     "kalman.checks.sweeps:figure3_point", "", "../x"]),
+    _TEXT,
+)  # fmt: skip
+
+
+@settings(max_examples=60)
+@given(
+    _EXPERIMENTS,
+    st.lists(_VALUE, min_size=1, max_size=3),
+    st.dictionaries(_TEXT, _VALUE, max_size=3),
+    st.lists(_VALUE, max_size=4),
+)
+def test_fuzzed_sweep_files_are_read_or_refused_and_never_run(
+    tmp_path_factory, experiment, values, constants, linspace
+):
+    """A sweep file with hostile values, constants and experiment names: read (and the
+    experiment found or refused by name), or one InputError; nothing runs."""
+    from kalman.errors import InputError
+    from kalman.runtime.sweep import find_experiment, load_sweep
+
+    folder = tmp_path_factory.mktemp("fuzz")
+    axis = f"linspace = {_toml_value(linspace)}" if linspace else f"values = {_toml_value(values)}"
+    constant_lines = "\n".join(f"{_toml_value(k)} = {_toml_value(v)}" for k, v in constants.items())
+    path = folder / "s.toml"
+    path.write_text(
+        f'[sweep]\nname = "f"\nexperiment = {_toml_value(experiment)}\noutputs = ["y"]\n'
+        f'[constants]\n{constant_lines}\n[[axis]]\nname = "x"\n{axis}\n'
+        '[figure]\nkind = "line"\nx = "x"\nvalues = ["y"]\n',
+        encoding="utf-8",
+    )
+    start = time.perf_counter()
+    try:
+        spec = load_sweep(path)
+        find_experiment(spec.experiment)
+    except InputError as exc:
+        assert "\n" not in str(exc)
+    assert time.perf_counter() - start < 20
+    assert not (folder / "PWNED").exists() and not Path("PWNED").exists()

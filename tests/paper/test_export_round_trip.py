@@ -99,7 +99,7 @@ def _reads_as(latex: str, expected: object, notation) -> bool:
 def _reads_as_printed(latex: str, expected: object, notation) -> bool:
     """The project's own parser (the paper style's reader) gives back ``expected``."""
     try:
-        parsed = parse_printed(latex, notation)
+        parsed = parse_printed(latex, notation, max_terms=None)  # the library's own output
     except LatexParseError:
         return False
     return _equal(parsed, expected)
