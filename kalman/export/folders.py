@@ -68,6 +68,7 @@ __all__ = [
     "clean_stale",
     "file_digest",
     "holds_working_folder",
+    "install_folder",
     "ownership",
     "record_files",
     "replace_in_place",
@@ -412,3 +413,19 @@ def replace_in_place(staging: str | Path, out: str | Path, *, force: bool = Fals
     os.chmod(staging / MANIFEST, file_mode(out / MANIFEST))
     os.replace(staging / MANIFEST, out / MANIFEST)
     shutil.rmtree(staging, ignore_errors=True)
+
+
+def install_folder(staging: str | Path, out: str | Path, *, force: bool = False) -> None:
+    """Seal the finished ``staging`` folder with its manifest and make it ``out``.
+
+    The manifest names every file of ``staging`` with its SHA-256; then the
+    folder is swapped in (:func:`swap_in`), or, when ``out`` holds the current
+    working folder, its files are moved in one by one (:func:`replace_in_place`).
+    """
+    staging = Path(staging)
+    files = {p.name: file_digest(p) for p in sorted(staging.iterdir()) if p.name != MANIFEST}
+    write_manifest(staging, files)
+    if Path(out).exists() and holds_working_folder(out):  # never swap out the working folder
+        replace_in_place(staging, out, force=force)
+    else:
+        swap_in(staging, out, force=force)

@@ -78,7 +78,9 @@ Conventions of the parser
   Piecewise; ``\SI{v}{units}`` is ``v`` times exact SI base units.
 * Hostile input is refused in one line before any work: nesting deeper than
   :data:`~kalman.latex.parser.MAX_NESTING` levels, powers of numbers of more
-  than :data:`~kalman.latex.parser.MAX_POWER_BITS` bits (``10^{10^{10}}``).
+  than :data:`~kalman.latex.expansion.MAX_POWER_BITS` bits (``10^{10^{10}}``), and a
+  formula that may expand to more than :data:`~kalman.latex.expansion.MAX_EXPANDED_TERMS`
+  terms (``(a + b + c + d + e)^{1000}``), decided from its tree before anything is expanded.
 * ``\int_{a}^{b} f \intd\xi`` is an unevaluated :class:`sympy.Integral`.
 
 SymPy's parser, for checking exports

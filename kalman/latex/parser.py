@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import math
-
 import sympy as sp
 
 from kalman.errors import LatexParseError
+from kalman.latex import expansion
 from kalman.latex.forms import Approximately, Increment, PlusMinus, PoissonBracket, si_units
 from kalman.latex.forms import check_defined as _check_defined
 from kalman.latex.forms import is_matrix as _is_matrix
@@ -26,18 +25,12 @@ from kalman.latex.tokens import (
 )
 from kalman.latex.tokens import RELATIONS as _ORDER_RELATIONS
 
-__all__ = ["MAX_EXPANDED_TERMS", "Parsed", "expanded_terms", "parse_printed"]
+__all__ = ["Parsed", "parse_printed"]
 
 Parsed = sp.Expr | sp.core.relational.Relational | sp.ImmutableMatrix | sp.logic.boolalg.Boolean
 
 #: deepest nesting of groups, fractions and scripts the reader follows (it recurses)
 MAX_NESTING = 60
-#: largest number of bits of an exact power of numbers the reader evaluates
-MAX_POWER_BITS = 100_000
-#: largest integer exponent of a non-numeric base (expanding more would not end in time)
-MAX_SYMBOLIC_EXPONENT = 1_000
-#: most terms a formula may have once expanded (a check compares expanded forms)
-MAX_EXPANDED_TERMS = 20_000
 RELATIONS = {**_ORDER_RELATIONS, r"\approx": Approximately}
 
 
@@ -250,18 +243,9 @@ class _Parser:
 
     def bound_power(self, base: sp.Basic, exponent: sp.Basic, caret: Token) -> None:
         """Refuse a power too large to evaluate exactly (``10^{10^{10}}``) before SymPy tries."""
-        if not (isinstance(exponent, sp.Rational) and not _is_matrix(base)):
-            return
-        if isinstance(base, sp.Rational):
-            size = max(abs(base.p), abs(base.q)).bit_length()
-            if size > 1 and abs(exponent) * size > MAX_POWER_BITS:
-                raise self.error(
-                    f"the power has more than {MAX_POWER_BITS} bits; write a smaller one", caret
-                )
-        elif abs(exponent) > MAX_SYMBOLIC_EXPONENT:
-            raise self.error(
-                f"exponent larger than {MAX_SYMBOLIC_EXPONENT} in absolute value", caret
-            )
+        problem = expansion.power_problem(base, exponent)
+        if problem is not None:
+            raise self.error(problem, caret)
 
     def braced(self) -> sp.Basic:
         self.expect("{")
@@ -559,55 +543,11 @@ class _Parser:
         return sp.Integral(integrand, limits)
 
 
-def expanded_terms(expr: sp.Basic, cap: int = MAX_EXPANDED_TERMS) -> int:
-    """An upper bound on the number of terms of ``expr`` and of any part of it, once expanded.
-
-    Computed from the tree without expanding anything: a sum adds the terms of
-    its parts, a product multiplies them, and an integer power ``s^n`` of a
-    sum of ``k`` terms has at most ``C(k + |n| - 1, |n|)`` (the monomials of
-    degree ``|n|`` in ``k`` variables); a function counts as one term, its
-    arguments being bounded on their own.  Counts stop growing past ``cap``
-    (the result is then ``cap + 1``), so the bound itself stays cheap.
-
-    Examples
-    --------
-    >>> import sympy as sp
-    >>> a, b, c = sp.symbols("a b c")
-    >>> expanded_terms((a + b + c) ** 2)
-    6
-    >>> expanded_terms((a + b + c + 1) ** 1000) > MAX_EXPANDED_TERMS
-    True
-    """
-    worst = 0
-
-    def terms(e: sp.Basic) -> int:
-        nonlocal worst
-        if isinstance(e, sp.MatrixBase):
-            found = sum(terms(entry) for entry in e)
-        elif isinstance(e, sp.Add):
-            found = sum(terms(a) for a in e.args)
-        elif isinstance(e, sp.Mul):
-            found = 1
-            for a in e.args:
-                found = min(found * terms(a), cap + 1)
-        elif isinstance(e, sp.Pow) and e.exp.is_Integer:
-            k, n = terms(e.base), abs(int(e.exp))
-            found = 1 if k == 1 else (cap + 1 if n > cap else min(math.comb(k + n - 1, n), cap + 1))
-        else:
-            found = 1
-            for a in e.args:
-                if isinstance(a, sp.Basic):
-                    terms(a)  # bounded on its own
-        found = min(found, cap + 1)
-        worst = max(worst, found)
-        return found
-
-    terms(expr)
-    return worst
-
-
 def parse_printed(
-    latex: str, notation: Notation | None = None, *, max_terms: int | None = MAX_EXPANDED_TERMS
+    latex: str,
+    notation: Notation | None = None,
+    *,
+    max_terms: int | None = expansion.MAX_EXPANDED_TERMS,
 ) -> Parsed:
     r"""Parse a formula printed in the paper into SymPy, exactly.
 
@@ -620,10 +560,7 @@ def parse_printed(
     notation : Notation, optional
         Token -> Symbol table (default: none, so every symbol prints by SymPy's rules).
     max_terms : int or None
-        Refuse a formula that could expand to more terms (:func:`expanded_terms`),
-        before anything is expanded: a printed formula is checked by comparing
-        expanded forms.  ``None`` turns the guard off, for reading back the
-        library's own output.
+        Most terms it may expand to (:mod:`kalman.latex.expansion`); ``None``: any (our output).
 
     Returns
     -------
@@ -636,9 +573,7 @@ def parse_printed(
     ------
     LatexParseError
         On a syntax error, an unknown symbol or command, an ambiguous form
-        (the conventions are in the module docstring), or a formula that would
-        expand to more than ``max_terms`` terms (:func:`expanded_terms`:
-        decided from the tree, before anything is expanded).
+        (conventions in the module docstring), or more than ``max_terms`` terms.
 
     Examples
     --------
@@ -654,9 +589,5 @@ def parse_printed(
         raise LatexParseError("latex: the formula is empty")
     parsed = _Parser(tokens, latex, notation).statement()
     _check_defined(parsed)
-    if max_terms is not None and expanded_terms(parsed, max_terms) > max_terms:
-        raise LatexParseError(
-            f"latex: the formula would expand to more than {max_terms} terms "
-            "(a power of a long sum?); write it in a smaller form"
-        )
+    expansion.bound_expansion(parsed, max_terms)
     return parsed

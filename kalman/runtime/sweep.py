@@ -76,6 +76,7 @@ from kalman.systems.system import numeric_parameter
 
 __all__ = [
     "EXPERIMENT_GROUP",
+    "MAX_POINTS",
     "Axis",
     "FigurePlan",
     "SweepResult",
@@ -90,6 +91,9 @@ __all__ = [
 ]
 
 FigureKind = Literal["heatmap", "line"]
+
+#: the most points a sweep may have (checked before any array is made)
+MAX_POINTS = 100_000
 
 #: the entry-point group under which installed packages register their sweep experiments
 EXPERIMENT_GROUP = "kalman.experiments"
@@ -260,8 +264,10 @@ def _axis(entry: object, where: str) -> Axis:
         if not isinstance(raw, list) or len(raw) != 3 or isinstance(raw[2], bool):
             raise ParameterError(f"{label}: 'linspace' must be [start, stop, count]")
         start, stop = (numeric_parameter(f"{label} linspace", v) for v in raw[:2])
-        if not isinstance(raw[2], int) or raw[2] < 1:
-            raise ParameterError(f"{label}: the count of 'linspace' must be a positive integer")
+        if not isinstance(raw[2], int) or not 1 <= raw[2] <= MAX_POINTS:
+            raise ParameterError(
+                f"{label}: the count of 'linspace' must be an integer from 1 to {MAX_POINTS}"
+            )
         values = tuple(float(v) for v in np.linspace(start, stop, raw[2]))
     if len(set(values)) != len(values):
         raise ParameterError(f"{label}: values must be distinct")
@@ -324,6 +330,8 @@ def load_sweep(path: str | Path) -> SweepSpec:
     if not isinstance(entries, list) or not entries:
         raise ParameterError(f"{where}: needs at least one [[axis]]")
     axes = tuple(_axis(e, where) for e in entries)
+    if math.prod(len(a.values) for a in axes) > MAX_POINTS:
+        raise ParameterError(f"{where}: the grid has more than {MAX_POINTS} points; sweep less")
     axis_names = tuple(a.name for a in axes)
     constants = dict(_table(data, "constants", where))
     clash = sorted(set(axis_names) & set(constants) | ({"seed"} & set(constants)))

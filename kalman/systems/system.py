@@ -34,13 +34,13 @@ def numeric_parameter(name: str, value: object) -> float:
         value = read_number(value, name, error=ParameterError)
     if isinstance(value, bool):
         raise ParameterError(f"{name}: must be a real number, got {_shown(value)}")
+    if getattr(value, "shape", None) == () and hasattr(value, "item"):
+        value = value.item()  # a NumPy 0-d array
+    if hasattr(value, "_mpf_") and not isinstance(value, sp.Basic):
+        value = sp.Float(value)  # an mpmath number
     if not isinstance(value, (Real, sp.Basic)):
-        try:  # a NumPy 0-d array, an mpmath number: strict, so text is never parsed here
-            value = sp.sympify(value, strict=True)
-        except (sp.SympifyError, TypeError, ValueError):
-            raise ParameterError(f"{name}: must be a real number, got {_shown(value)}") from None
-        if not isinstance(value, sp.Basic):
-            raise ParameterError(f"{name}: must be a real number, got {_shown(value)}")
+        # never sympify a container: SymPy would convert its items, text included, with eval
+        raise ParameterError(f"{name}: must be a real number, got {_shown(value)}")
     if isinstance(value, sp.Basic) and not (value.is_number and value.is_real):
         raise ParameterError(f"{name}: must be a real number, got {_shown(value)}")
     try:
@@ -222,11 +222,13 @@ class ControlSystem:
             name = key if isinstance(key, str) else key.name
             if name not in by_name:
                 raise ModelError(f"parameters: {name!r} is not a parameter of {self.name}")
-            subs[by_name[name]] = (  # text is data: read, never evaluated
-                read_number(value, name)
-                if isinstance(value, str)
-                else sp.sympify(value, strict=True)
-            )
+            if isinstance(value, str):  # text is data: read, never evaluated
+                value = read_number(value, name, error=ModelError)
+            elif isinstance(value, bool) or not isinstance(value, Real | sp.Basic):
+                raise ModelError(
+                    f"parameters: {name} must be a number or expression, got {value!r}"
+                )
+            subs[by_name[name]] = sp.sympify(value, strict=True)
         return ControlSystem(
             name=self.name,
             states=self.states,

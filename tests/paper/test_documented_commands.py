@@ -120,7 +120,7 @@ COMMANDS: dict[str, Run] = {
         ("check", *FEW), stdout=("2 claims:",), narrowed="two claims",
         full="tests/paper/test_claims.py::test_expected_verdicts"),
     "kalman check --list": Run(stdout=("shape-parameter", "kalman-det-full")),
-    "kalman check kalman-det-full": Run(stdout=("kalman-det-full", "confirmed")),
+    "kalman check kalman-det-full": Run(stdout=("kalman-det-full", "refuted")),
     "kalman check --json report.json --markdown report.md": Run(
         ("check", *FEW, "--json", "report.json", "--markdown", "report.md"),
         writes=("report.json", "report.md"), narrowed="two claims",

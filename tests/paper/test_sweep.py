@@ -12,7 +12,7 @@ from kalman.runtime.sweep import load_sweep, render_csv, run_sweep, sweep_points
 SMALL_AMPLIFICATION = """
 [sweep]
 name = "tiny"
-experiment = "kalman.checks.sweeps:amplification_point"
+experiment = "amplification-point"
 outputs = ["ratio", "sigma_flow"]
 seed = 7
 
@@ -77,7 +77,12 @@ def test_csv_has_one_row_per_point_and_repeats_exactly(tmp_path):
         (('facet = "offset"\n', ""), r"does not place the axes \['offset'\]"),
         (('values = ["ratio"]', 'values = ["speed"]'), r"values \['speed'\] are not outputs"),
         (("linspace = [0.01, 0.02, 2]", "linspace = [0.01, 0.02]"), r"\[start, stop, count\]"),
-        (("amplification_point", "amplification"), "'experiment' must be|cannot import"),
+        (
+            ('"amplification-point"', '"kalman.checks.sweeps:amplification"'),
+            "is not a registered experiment",
+        ),
+        (('"amplification-point"', '"subprocess:run"'), "never named by import path"),
+        (("n_paths = 20", "paths = 20"), "do not fit its arguments"),
     ],
 )
 def test_bad_sweep_files_are_refused(tmp_path, change, match):
@@ -106,7 +111,8 @@ def test_cli_writes_the_table_and_the_figure(tmp_path, capsys):
 
     path = _write(tmp_path, SMALL_AMPLIFICATION)
     assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 0
-    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["tiny.csv", "tiny.png"]
+    names = sorted(p.name for p in (tmp_path / "out").iterdir())
+    assert names == [".kalman-manifest.json", "tiny.csv", "tiny.png"]
     assert (tmp_path / "out" / "tiny.png").read_bytes()[:4] == b"\x89PNG"
     assert main(["sweep", str(path), "--out", str(tmp_path / "again")]) == 0
     for name in ("tiny.csv", "tiny.png"):  # byte-identical files from a second run
