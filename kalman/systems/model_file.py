@@ -24,7 +24,7 @@ Running apart
 Running the file runs its Python code with the user's rights, as any plugin
 (or a ``conftest.py``) does: load only files you trust.  But it cannot derail
 the run that loads it.  The file runs in a child process of its own (forked
-where the platform allows, so the library is already imported there), with
+where that is safe, so the library is already imported there), with
 its standard output and error captured (what it prints never reaches the
 tool's output, so ``kalman mintime ... --json -`` stays valid JSON), in a
 process group of its own.  The budget (``budget_seconds``, default
@@ -49,6 +49,7 @@ import pickle
 import re
 import signal
 import sys
+import threading
 import traceback
 from dataclasses import dataclass
 from pathlib import Path
@@ -216,9 +217,11 @@ def _not_real(system: ControlSystem) -> str | None:
 
 
 def _context():
-    methods = multiprocessing.get_all_start_methods()
+    """Fork where it is safe (Linux, this process single-threaded: no lock held elsewhere), so
+    the library is already imported in the child; otherwise a fresh interpreter."""
+    forkable = sys.platform == "linux" and "fork" in multiprocessing.get_all_start_methods()
     return multiprocessing.get_context(
-        "fork" if sys.platform == "linux" and "fork" in methods else "spawn"
+        "fork" if forkable and threading.active_count() == 1 else "spawn"
     )
 
 

@@ -11,6 +11,7 @@ import pytest
 from kalman.checks.figures import figure_specs
 from kalman.errors import KalmanError
 from kalman.export.figures import FigureSpec, ProgressBar, select_figures, write_figures
+from kalman.export.folders import MANIFEST, ownership
 
 pytest.importorskip("matplotlib", reason="the plot extra (matplotlib) is not installed")
 
@@ -48,10 +49,12 @@ BROKEN = FigureSpec("broken", "fig:broken", "fails", _compute, _broken_draw)
 
 
 def test_writes_png_and_pdf(tmp_path):
-    """Each figure gives NAME.png and NAME.pdf, and nothing else is left behind."""
+    """Each figure gives NAME.png and NAME.pdf, and nothing else is left behind but the
+    folder's manifest, which names them with their hashes."""
     written = write_figures(tmp_path, [SPEC], progress=lambda name: lambda d, t: None)
     assert [p.name for p in written] == ["toy.png", "toy.pdf"]
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["toy.pdf", "toy.png"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [MANIFEST, "toy.pdf", "toy.png"]
+    assert ownership(tmp_path).owned == ("toy.pdf", "toy.png") and ownership(tmp_path).ours
     assert (tmp_path / "toy.png").read_bytes()[:4] == b"\x89PNG"
     assert (tmp_path / "toy.pdf").read_bytes()[:4] == b"%PDF"
 
@@ -130,9 +133,28 @@ def test_cli_bad_out_exits_2(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
 
 
+def test_a_users_file_of_the_same_name_is_never_replaced(tmp_path):
+    """A toy.png kalman did not write stops the run before any work, and is kept."""
+    (tmp_path / "toy.png").write_bytes(b"my own picture")
+    with pytest.raises(KalmanError, match="already holds toy.png"):
+        write_figures(tmp_path, [SPEC], progress=lambda name: lambda d, t: None)
+    assert (tmp_path / "toy.png").read_bytes() == b"my own picture"
+    assert not (tmp_path / "toy.pdf").exists()
+
+
+def test_a_replaced_figure_keeps_its_mode(tmp_path):
+    """A figure written again keeps the permission bits its file had."""
+    quiet = lambda name: lambda d, t: None
+    write_figures(tmp_path, [SPEC], progress=quiet)
+    (tmp_path / "toy.png").chmod(0o600)
+    write_figures(tmp_path, [SPEC], progress=quiet)
+    assert (tmp_path / "toy.png").stat().st_mode & 0o777 == 0o600
+
+
 def test_cli_writes_one_figure(tmp_path, capsys):
     """``kalman figures fig:leish --out DIR`` writes exactly its PNG and PDF."""
     from kalman.cli.main import main
 
     assert main(["figures", "fig:leish", "--out", str(tmp_path)]) == 0
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["leishmania.pdf", "leishmania.png"]
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == [MANIFEST, "leishmania.pdf", "leishmania.png"]
