@@ -33,7 +33,11 @@ __all__ = ["DecisionData", "FIGURE", "decision_data"]
 def _declared(claim_id: str, key: str) -> list[tuple[str, float]]:
     text = str(load_registry().get(claim_id).data[key])
     where = f"{claim_id}: [claim.data] {key}"
-    return [(p.strip(), float(read_number(p, where, error=ClaimsError))) for p in text.split(",")]
+    return [
+        (p.strip(), float(read_number(p, where, error=ClaimsError)))
+        for p in text.split(",")
+        if p.strip() != "literal"
+    ]
 
 
 @dataclass(frozen=True)
@@ -63,7 +67,8 @@ class DecisionData:
     limits : tuple of float
         The same two readings in the exact limit ``D -> 0``.
     printed, tolerances : float, tuple of float
-        The printed 65 % and the declared tolerances of 'approximately'.
+        The printed 65 % and its tolerances (half the grid it was rounded to, half its
+        last digit).
     """
 
     headings: tuple[str, ...]
@@ -101,22 +106,25 @@ def _noise_readings() -> tuple:
     )
     exact = paper_small_noise_amplification()
     limit = float(sp.N(exact.factor, 30))
-    data = load_registry().get("noise-amplification").data
-    tolerances = tuple(float(t) for t in str(data["tolerances"]).split(","))
+    from kalman.checks.noise import printed_setting
+
+    claim = load_registry().get("noise-amplification")
+    printed = printed_setting(claim.printed_latex, claim.id)
     return (
         np.array(DIFFUSIONS),
         ratios - 1,
         ratios**2 - 1,
         (limit - 1, limit**2 - 1),
-        float(data["amplification"]),
-        tolerances,
+        float(printed["amplification"]),
+        tuple(float(t) for t in printed["tolerances"]),
     )
 
 
 def decision_data(progress: Progress = no_progress) -> DecisionData:
     """The sweeps of the two claims over their declared ranges."""
     lo, hi, count = (v for _, v in _declared("robustness-asymmetry", "levels"))
-    levels = np.linspace(lo, hi, int(count))
+    height = care_needed.DEFAULT_SETUP.target[1]  # the levels are fractions of the target's y
+    levels = np.linspace(lo * height, hi * height, int(count))
     headings = _declared("robustness-asymmetry", "initial_headings")
     ratios = []
     for _, heading in headings:
@@ -125,7 +133,7 @@ def decision_data(progress: Progress = no_progress) -> DecisionData:
     (r_text, r), *_ = _declared("orientation-min-time", "aspect_ratios")
     family = orientation.orientation_solutions(r, progress=progress)
     times = np.array([s.T for s in family.solutions])
-    periods = _declared("orientation-min-time", "heading_periods")
+    periods = _declared("orientation-min-time", "heading_readings")  # the modulo readings
     chosen = [
         orientation.times_modulo(np.array(orientation.HEADINGS), times, p) for _, p in periods
     ]

@@ -1,6 +1,6 @@
-"""Linearisation about a reference pair and closed-form reference trajectories (Section 3).
+"""Linearisation about a reference pair and closed-form reference trajectories.
 
-The linearised system of eq. ``eq:motion-lin`` is ``dz/dt = A(t) z + B(t) u``
+The linearised system is ``dz/dt = A(t) z + B(t) u``
 with ``A = df/dz`` and ``B = df/du`` evaluated on the reference pair
 ``(zbar, ubar)``.  Throughout, the state symbols of the system stand for the
 reference state ``zbar(t)``, so ``A`` and ``B`` are expressions in the
@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from kalman.errors import ModelError
+from kalman.latex.plain_text import sympy_value
 from kalman.latex.printer import latex_display
 from kalman.systems.system import ControlSystem
 
@@ -26,13 +27,13 @@ __all__ = [
     "total_derivative",
 ]
 
-#: the reference control of Section 3
+#: the reference control ``u_bar`` of a linearisation
 u_bar = sp.Symbol("u_bar", real=True)
 
 
 @dataclass(frozen=True)
 class Linearisation:
-    """The linearisation ``(A, B)`` of a system about ``(zbar, ubar)`` (``eq:motion-lin``).
+    """The linearisation ``(A, B)`` of a system about ``(zbar, ubar)``: ``dz/dt = A z + B u``.
 
     Attributes
     ----------
@@ -73,7 +74,7 @@ def linearise(system: ControlSystem, reference_control: object = u_bar) -> Linea
     values = reference_control
     if not isinstance(values, (list, tuple)):
         values = (values,)
-    values = tuple(sp.sympify(v) for v in values)
+    values = tuple(sympy_value(v) for v in values)
     if len(values) != len(system.controls):
         raise ModelError(
             f"reference_control: needs {len(system.controls)} value(s), got {len(values)}"
@@ -107,7 +108,7 @@ def reference_trajectory(
     The solution of ``dz/dt = f(z, ubar)`` is ``z(t) = sum_k t^k/k! (L_f^k z)(z0)``
     for an autonomous analytic field; when ``L_f^k z`` vanishes identically
     for some ``k <= max_order`` the sum is finite and exact.  For the swimmer
-    with ``ubar = 0`` this gives the straight line of Section 3.
+    with ``ubar = 0`` this gives its straight swimming line.
 
     Parameters
     ----------
@@ -131,7 +132,7 @@ def reference_trajectory(
     t = system.time
     columns = []
     for s in system.states:
-        term = sp.sympify(s)
+        term = sympy_value(s)
         total = sp.S.Zero
         for k in range(max_order + 1):
             if term == 0:
@@ -149,4 +150,4 @@ def reference_trajectory(
 
 def along_reference(expr: sp.Expr | sp.MatrixBase, trajectory: sp.MatrixBase, lin: Linearisation):
     """Substitute a reference trajectory ``zbar(t)`` for the state symbols."""
-    return sp.sympify(expr).subs(dict(zip(lin.system.states, trajectory)), simultaneous=True)
+    return sympy_value(expr).subs(dict(zip(lin.system.states, trajectory)), simultaneous=True)

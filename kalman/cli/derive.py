@@ -10,6 +10,7 @@ if TYPE_CHECKING:  # only for the annotations: the command line imports lazily
     pass
 from kalman.cli.options import (
     add_model_options,
+    add_paper_option,
     budget_seconds,
     installed_paper,
     model_systems,
@@ -59,4 +60,5 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="also replace files of an earlier run that were edited since (files kalman did "
         "not write are never replaced)",
     )
+    add_paper_option(parser)
     parser.set_defaults(run=run)

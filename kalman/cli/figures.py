@@ -10,6 +10,7 @@ from kalman.errors import UsageError
 if TYPE_CHECKING:  # only for the annotations: the command line imports lazily
     pass
 from kalman.cli.options import (
+    add_paper_option,
     add_scheduler_option,
     installed_paper,
     out_folder,
@@ -47,4 +48,5 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", default="figures", metavar="DIR", help="default: figures")
     parser.add_argument("--list", action="store_true", help="list the figures and stop")
     add_scheduler_option(parser)
+    add_paper_option(parser)
     parser.set_defaults(run=run)

@@ -25,6 +25,7 @@ if TYPE_CHECKING:  # only for the annotations: the command line imports lazily
 from kalman.cli import check, codegen, derive, figures, latex, mintime, show, sweep
 from kalman.cli.options import (
     Parser,
+    paper_option,
 )
 
 __all__ = ["build_parser", "main"]
@@ -47,7 +48,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command is None:
             parser.print_help()
             return 0
-        return args.run(args)
+        with paper_option(args):
+            return args.run(args)
     except UsageError as exc:
         print(f"kalman: error: {exc}", file=sys.stderr)
         return 2

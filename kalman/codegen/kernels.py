@@ -26,6 +26,7 @@ import sympy as sp
 
 from kalman.codegen.printers import KernelPrinter
 from kalman.errors import ModelError
+from kalman.latex.plain_text import sympy_value
 from kalman.systems.system import ControlSystem
 
 __all__ = [
@@ -123,7 +124,7 @@ def kernel_program(system: ControlSystem, values: tuple[float, ...]) -> KernelPr
         else:
             names[p] = sp.Symbol(f"p{len(kept)}")
             kept.append(float(v))
-    exprs = [sp.sympify(e).xreplace(names) for e in system.field]
+    exprs = [sympy_value(e).xreplace(names) for e in system.field]
     unknown = {
         type(f).__name__
         for e in exprs

@@ -18,6 +18,8 @@ from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.precedence import PRECEDENCE
 from sympy.printing.pycode import MpmathPrinter, PythonCodePrinter
 
+from kalman.latex.plain_text import sympy_value
+
 __all__ = [
     "BroadcastingNumPyPrinter",
     "KernelPrinter",
@@ -171,7 +173,7 @@ class BroadcastingNumPyPrinter(NumPyPrinter):
         saves a temporary and a copy; otherwise the value is assigned, which
         broadcasts constants to the shape of ``target``.
         """
-        expr = sp.sympify(expr)
+        expr = sympy_value(expr)
         if isinstance(expr, sp.Add):
             terms = self._as_ordered_terms(expr, order=None)
             rest, last = sp.Add(*terms[:-1]), terms[-1]

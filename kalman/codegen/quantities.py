@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from kalman.errors import ModelError
+from kalman.latex.plain_text import sympy_value
 from kalman.systems.system import ControlSystem
 
 __all__ = [
@@ -49,7 +50,7 @@ def _as_array_expression(name: str, expr: object) -> sp.Basic:
         out = sp.ImmutableDenseNDimArray(expr)
     else:
         try:
-            out = sp.sympify(expr, strict=True)
+            out = sympy_value(expr)
         except sp.SympifyError:
             raise ModelError(f"{name}: expr must be a sympy expression, got {expr!r}") from None
     entries = _flat_entries(out)
@@ -180,7 +181,7 @@ def system_arguments(
     system : kalman.systems.system.ControlSystem
         The system whose symbols are used.
     costates : sequence of sympy.Symbol
-        Adjoint variables (e.g. ``p_x, p_y, p_theta`` of eq. (``eq:hamiltonian``)).
+        Adjoint variables (e.g. ``p_x, p_y, p_theta`` of a Hamiltonian ``p0 + p . f``).
     include_time : bool
         Whether to end with the group ``("time", (t,))``.
 

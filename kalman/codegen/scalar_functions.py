@@ -23,6 +23,7 @@ import sympy as sp
 from kalman.codegen.kernels import load_function
 from kalman.codegen.printers import lambdify_printer
 from kalman.errors import ModelError
+from kalman.latex.plain_text import sympy_value
 
 __all__ = ["clear_functions", "lambdified"]
 
@@ -179,7 +180,7 @@ def _print_and_load(
         signature.append(group)
         members = [names.setdefault(s, _safe_name(s, taken)) for s in argument]
         unpack.append(f"    [{', '.join(members)}] = {group}")
-    value = expr if isinstance(expr, (list, tuple)) else sp.sympify(expr)
+    value = expr if isinstance(expr, (list, tuple)) else sympy_value(expr)
     shared, value = sp.cse(value, list=False) if cse else ((), value)
     printer = lambdify_printer(backend, names)
     body = [*unpack]

@@ -13,6 +13,11 @@ has at most :data:`MAX_DIGITS` digits, the text at most :data:`MAX_LENGTH`
 characters, and a power or exponential of numbers whose result would have
 more than :data:`MAX_MAGNITUDE` decimal digits (``10**10**10``) is refused
 before SymPy computes it.
+
+:func:`sympy_value` is the one door to :func:`sympy.sympify` in the project:
+it takes SymPy objects and Python or NumPy numbers, and refuses text (also
+inside a tuple, whose items SymPy would sympify with ``eval``), so a value
+built by the library is converted and a string from a file never is.
 """
 
 from __future__ import annotations
@@ -32,6 +37,7 @@ __all__ = [
     "MAX_MAGNITUDE",
     "read_formula",
     "read_number",
+    "sympy_value",
 ]
 
 #: the longest text read
@@ -305,3 +311,46 @@ def read_number(
     if value.is_real is False or value.is_finite is False or value.has(sp.nan, sp.zoo):
         raise error(f"{what}: must be a finite real number, got {text!r}")
     return value
+
+
+def _holds_text(value: object) -> bool:
+    if isinstance(value, str | bytes):
+        return True
+    if isinstance(value, tuple | list | set | frozenset):
+        return any(_holds_text(v) for v in value)
+    if isinstance(value, dict):
+        return any(_holds_text(k) or _holds_text(v) for k, v in value.items())
+    return False
+
+
+def sympy_value(value: object, what: str = "value") -> sp.Basic:
+    """``value`` as a SymPy object: a SymPy object as it is, a number or a tuple of them converted.
+
+    Unlike :func:`sympy.sympify`, text is never read (so never evaluated):
+    a string, or a tuple holding one, is refused; use :func:`read_formula` for
+    a formula written as text.
+
+    Raises
+    ------
+    InputError
+        For text, or a value SymPy has no conversion for (a list, ``None``).
+
+    Examples
+    --------
+    >>> sympy_value(3)
+    3
+    >>> sympy_value("3")
+    Traceback (most recent call last):
+    ...
+    kalman.errors.InputError: value: must be a number or a SymPy object, got text '3'
+    """
+    if isinstance(value, sp.Basic):
+        return value
+    if _holds_text(value):
+        raise InputError(f"{what}: must be a number or a SymPy object, got text {value!r:.60}")
+    try:
+        return sp.sympify(value, strict=True)
+    except sp.SympifyError:
+        raise InputError(
+            f"{what}: must be a number or a SymPy object, got {type(value).__name__}"
+        ) from None

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 import sympy as sp
-from sympy.physics.units.quantities import Quantity
 from sympy.printing.latex import LatexPrinter
 
 from kalman.errors import LatexParseError
@@ -13,6 +13,7 @@ from kalman.latex.forms import check_defined as _check_defined
 from kalman.latex.forms import is_matrix as _is_matrix
 from kalman.latex.notation import Notation, notation_for, prepare, resolve
 from kalman.latex.parser import Parsed, parse_printed
+from kalman.latex.plain_text import sympy_value
 from kalman.latex.tokens import CONSTANTS, fail
 
 __all__ = [
@@ -123,7 +124,10 @@ class _RoundTripLatexPrinter(LatexPrinter):
     def _print(self, expr: object, **kwargs: object) -> str:
         if expr is sp.S.Exp1:  # its own ``_latex`` method would print ``e``
             return r"{\exp{\left(1 \right)}}"
-        if isinstance(expr, Quantity):  # its own ``_latex`` method would print ``\text{s}``
+        quantity = _quantity_type()
+        if quantity is not None and isinstance(
+            expr, quantity
+        ):  # its own ``_latex`` method would print ``\text{s}``
             return self._print_Quantity(expr)
         if isinstance(expr, sp.Function):
             exponent = kwargs.pop("exp", None)
@@ -167,13 +171,24 @@ class _RoundTripLatexPrinter(LatexPrinter):
         return rf"\SI{{{self._print(value)}}}{{{units}}}"
 
 
+def _quantity_type() -> type | None:
+    """SymPy's unit ``Quantity`` class, or ``None`` while no unit module is loaded.
+
+    No expression can hold a unit before :mod:`sympy.physics.units` is imported (the
+    reader imports it for ``\\SI``), so ``import kalman`` need not load it.
+    """
+    module = sys.modules.get("sympy.physics.units.quantities")
+    return None if module is None else module.Quantity
+
+
 #: siunitx macros of the units the reader knows (:func:`kalman.latex.forms.si_units`)
 _SI_MACROS = {"meter": r"\metre", "second": r"\second", "degree": r"\degree"}
 
 
 def _si_macros(expr: sp.Expr) -> tuple[sp.Expr, str] | None:
     """``(value, units)`` of a product of a value and integer powers of known units, or None."""
-    if not expr.atoms(Quantity):
+    Quantity = _quantity_type()
+    if Quantity is None or not expr.atoms(Quantity):
         return None
     value, macros = [], []
     for factor in expr.args if isinstance(expr, sp.Mul) else (expr,):
@@ -234,7 +249,7 @@ def to_latex(expr: object, notation: Notation | None = None) -> str:
         expr = sp.ImmutableMatrix(expr)
     else:
         try:
-            expr = sp.sympify(expr, strict=True)
+            expr = sympy_value(expr)
         except sp.SympifyError:
             raise LatexParseError(f"expr: cannot print {type(expr).__name__} as LaTeX") from None
     return _printer(notation).doprint(expr)
@@ -289,14 +304,14 @@ def _same(parsed: object, original: object) -> bool:
         if type(parsed) is not type(original):
             return False
         return _same(parsed.lhs, original.lhs) and _same(parsed.rhs, original.rhs)
-    difference = sp.sympify(parsed - original)
+    difference = sympy_value(parsed - original)
     return difference == 0 or sp.simplify(difference) == 0
 
 
 def round_trip(expr: object, notation: Notation | None = None) -> RoundTrip:
     """Print ``expr`` with :func:`to_latex` and parse it back with both parsers."""
     notation = resolve(notation)
-    original = sp.ImmutableMatrix(expr) if _is_matrix(expr) else sp.sympify(expr)
+    original = sp.ImmutableMatrix(expr) if _is_matrix(expr) else sympy_value(expr)
     latex = to_latex(original, notation)
     verdicts = []
     own = lambda text, n: parse_printed(text, n, max_terms=None)  # noqa: E731 - our output

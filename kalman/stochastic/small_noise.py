@@ -1,6 +1,6 @@
-"""Small-noise asymptotics of the endpoint spread ``sigma_e`` (Section 4.3, ``eq:sigma_e``).
+"""Small-noise asymptotics of the endpoint spread ``sigma_e = sqrt(Var x_e + Var y_e)``.
 
-With noise ``sqrt(D) dW`` on some states (``eq:sde``) the endpoint covariance is,
+With noise ``sqrt(D) dW`` on some states the endpoint covariance is,
 to leading order in ``D``,
 
     Cov z(T) = D * integral_0^T Phi(T, s) b b^T Phi(T, s)^T ds + O(D^2),
@@ -18,7 +18,7 @@ by successive quadratures.
   equation ``C' = A C + C A^T + b b^T`` with SciPy, for any control and shape;
 * :func:`small_noise_amplification` is the exact limit ``D -> 0`` of
   ``sigma_e(flow) / sigma_e(no flow)``; :func:`paper_small_noise_amplification`
-  evaluates it for the set-up of ``fig:amplification``;
+  evaluates it for the noise-amplification set-up of Moreau et al. (2021);
 * :func:`straight_swimming_variance` and :func:`sphere_spread` are exact at any
   ``D`` for the sphere (Gaussian orientation): the former in closed form for
   ``u = 0``, the latter by Gauss--Legendre quadrature for a piecewise-constant flow.
@@ -33,11 +33,11 @@ from itertools import pairwise
 
 import numpy as np
 import sympy as sp
-from scipy.integrate import solve_ivp
 
 from kalman.analysis.linearise import linearise, u_bar
 from kalman.codegen.scalar_functions import lambdified
 from kalman.errors import KalmanError, ModelError, ParameterError
+from kalman.latex.plain_text import sympy_value
 from kalman.simulation.controls import PiecewiseConstant, as_control
 from kalman.simulation.trajectory import numeric_field
 from kalman.systems.system import ControlSystem, numeric_parameter
@@ -67,7 +67,8 @@ class SmallNoiseCovariance:
     """Leading small-noise coefficient of the endpoint covariance.
 
     ``Cov(observed at T) = D * covariance + O(D^2)`` and
-    ``sigma_e^2 = D * spread_coefficient + O(D^2)`` (``eq:sigma_e``).
+    ``sigma_e^2 = D * spread_coefficient + O(D^2)`` (``sigma_e^2`` the trace of
+    the observed covariance).
 
     Attributes
     ----------
@@ -106,7 +107,7 @@ def _exact_tuple(name: str, values: object, symbols: bool = False) -> tuple[sp.E
     if isinstance(values, (str, bytes)) or not isinstance(values, Sequence):
         raise ParameterError(f"{name}: must be a sequence of exact numbers, got {values!r}")
     try:
-        out = tuple(sp.sympify(v, strict=True) for v in values)
+        out = tuple(sympy_value(v) for v in values)
     except sp.SympifyError:
         raise ParameterError(f"{name}: entries must be exact numbers, got {values!r}") from None
     for v in out:
@@ -127,7 +128,7 @@ def _lie_reference(
         i = pending.pop()
         if i in series:
             continue
-        terms, term = [], sp.sympify(states[i])
+        terms, term = [], sympy_value(states[i])
         for _ in range(max_order + 1):
             if term == 0:
                 break
@@ -184,7 +185,7 @@ def _exp_monomial(term: sp.Expr, var: sp.Symbol) -> tuple[sp.Expr, int, sp.Expr]
 def _exp_basis(expr: sp.Expr, var: sp.Symbol) -> dict[tuple[int, sp.Expr], sp.Expr] | None:
     """``expr = sum c_(k, lam) var^k exp(lam var)`` (``sin``, ``cos`` rewritten), or ``None``."""
     out: dict[tuple[int, sp.Expr], list[sp.Expr]] = {}
-    for term in sp.Add.make_args(sp.expand(sp.sympify(expr).rewrite(sp.exp))):
+    for term in sp.Add.make_args(sp.expand(sympy_value(expr).rewrite(sp.exp))):
         parsed = _exp_monomial(term, var)
         if parsed is None:
             return None
@@ -267,7 +268,7 @@ def _propagate(A: sp.Matrix, order: list[int], start: sp.Expr, v: sp.Matrix, t: 
     out: list[sp.Expr | None] = [None] * A.shape[0]
     for i in order:
         rate = sum((A[i, j] * out[j] for j in range(A.shape[0]) if A[i, j] != 0), sp.S.Zero)
-        rate = sp.expand(sp.sympify(rate).subs(t, sigma))
+        rate = sp.expand(sympy_value(rate).subs(t, sigma))
         out[i] = v[i] + _definite(rate, sigma, start, t)
     return sp.Matrix(out)
 
@@ -288,7 +289,7 @@ def small_noise_covariance(
     Parameters
     ----------
     system : ControlSystem
-        A single-input system, e.g. :func:`kalman.systems.models.swimmer_in_shear` (eq. (2)).
+        A single-input system, e.g. :func:`kalman.systems.models.swimmer_in_shear`.
     breaks, values : sequences of exact numbers
         ``values[i]`` is the control on ``[breaks[i], breaks[i+1])``; the
         horizon is ``[breaks[0], breaks[-1]]``.
@@ -299,7 +300,7 @@ def small_noise_covariance(
     noisy : str or sequence of str
         States with independent unit-intensity noise ``sqrt(D) dW``.
     observed : sequence of str
-        States of the endpoint covariance (``eq:sigma_e`` uses ``x, y``).
+        States of the endpoint covariance (the spread of a swimmer's endpoint uses ``x, y``).
     max_order : int
         Highest Lie derivative tried for the reference on each segment.
 
@@ -439,6 +440,8 @@ def small_noise_covariance_numeric(
     ``A = df/dz`` is lambdified from :func:`kalman.analysis.linearise.linearise`.
     Works for any shape parameter and any control.
     """
+    from scipy.integrate import solve_ivp
+
     control = as_control(control)
     f = numeric_field(system, parameters)
     values = dict(zip((p.name for p in system.parameters), system.parameter_values(parameters)))
@@ -505,8 +508,8 @@ def sphere_spread(
 ) -> float:
     """Exact ``sigma_e`` of the sphere (``E = 0``) in a piecewise-constant shear, any ``D``.
 
-    With ``E = 0`` eq. ``eq:sde`` gives ``theta = phi(t) + sqrt(D) W(t)`` with
-    ``phi' = -u/2``, and eq. (2) gives ``y_e = int sin theta`` and
+    With ``E = 0`` the noisy orientation is ``theta = phi(t) + sqrt(D) W(t)`` with
+    ``phi' = -u/2``, and the equations of motion give ``y_e = int sin theta`` and
     ``x_e = int (cos theta + U sin theta)`` with ``U(s) = int_s^T u`` (after
     exchanging the order in ``int u y``).  The covariances of ``cos theta`` and
     ``sin theta`` at two times are Gaussian characteristic functions, so

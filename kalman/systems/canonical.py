@@ -18,6 +18,8 @@ from functools import reduce
 import sympy as sp
 from sympy.simplify.fu import TR8
 
+from kalman.latex.plain_text import sympy_value
+
 __all__ = ["canonical", "canonical_matrix", "is_zero", "multiple_angles"]
 
 
@@ -92,7 +94,7 @@ def canonical(expr: sp.Expr, collect: tuple[sp.Symbol, ...] = ()) -> sp.Expr:
     >>> canonical(E * sp.sin(t)**2 * sp.cos(t) - sp.cos(t))
     -(E*cos(2*theta) - E + 2)*cos(theta)/2
     """
-    expr = sp.sympify(expr)
+    expr = sympy_value(expr)
     if collect:
         poly = sp.Poly(sp.expand(expr), *collect)
         terms = [
@@ -124,7 +126,7 @@ def is_zero(expr: sp.Expr) -> bool:
     proof of the contrary, and the claims checks back it with a numeric
     witness.
     """
-    expr = sp.sympify(expr)
+    expr = sympy_value(expr)
     if multiple_angles(sp.cancel(sp.together(expr))) == 0:
         return True
     return sp.simplify(sp.radsimp(expr)) == 0

@@ -1,4 +1,4 @@
-"""Faxén laws for a force- and torque-free prolate spheroid (Appendix B).
+"""Faxén laws for a force- and torque-free prolate spheroid (Faxén 1922; as used by Moreau et al. 2021).
 
 The spheroid has unit semi-major axis, eccentricity ``e = sqrt(1 - 1/r^2)``
 and axis direction ``d = (cos(theta), sin(theta), 0)``; its centre is
@@ -17,6 +17,7 @@ from typing import Literal
 import sympy as sp
 
 from kalman.errors import FlowError
+from kalman.latex.plain_text import sympy_value
 from kalman.latex.printer import latex_display
 from kalman.systems.system import TIME, ControlSystem
 
@@ -39,7 +40,7 @@ theta = sp.Symbol("theta", real=True)
 xi = sp.Symbol("xi", real=True)
 #: eccentricity of the spheroid
 e = sp.Symbol("e", nonnegative=True)
-#: shape parameter E = (r^2 - 1)/(r^2 + 1) of eq. (2)
+#: shape parameter E = (r^2 - 1)/(r^2 + 1) of a spheroid of aspect ratio r (Bretherton 1962)
 E = sp.Symbol("E", nonnegative=True)
 #: aspect ratio r >= 1
 r = sp.Symbol("r", positive=True)
@@ -87,7 +88,7 @@ def _same_named(symbols: Iterable[sp.Symbol], library: Iterable[sp.Symbol]) -> d
 
 
 def shape_parameter(aspect_ratio: sp.Expr) -> sp.Expr:
-    """Shape parameter ``E = (r^2 - 1)/(r^2 + 1)`` of eq. (2) (``eq:motion``)."""
+    """Shape parameter ``E = (r^2 - 1)/(r^2 + 1)`` of a spheroid of aspect ratio ``r`` (Bretherton 1962)."""
     return (aspect_ratio**2 - 1) / (aspect_ratio**2 + 1)
 
 
@@ -141,7 +142,7 @@ class Flow:
                 f"velocity: undeclared symbols {unknown}; declare them as controls or parameters"
             )
         for i, comp in enumerate(v):
-            if not sp.sympify(comp).is_polynomial(*SPACE):
+            if not sympy_value(comp).is_polynomial(*SPACE):
                 raise FlowError(
                     f"velocity: component {'xyz'[i]} is not polynomial in x, y, z: {comp}"
                 )
@@ -158,7 +159,7 @@ class Flow:
 
 
 def shear_flow() -> Flow:
-    """The paper's shear flow ``u(t) y e_x`` (eq. (1), ``eq:flow``)."""
+    """The shear flow ``u(t) y e_x`` with the shear rate ``u(t)`` as control (Moreau et al. 2021)."""
     return Flow("shear", sp.ImmutableMatrix([u * y, 0, 0]))
 
 
@@ -224,7 +225,7 @@ class FaxenVelocities:
 
 
 def faxen_velocities(flow: Flow) -> FaxenVelocities:
-    r"""Evaluate both Faxén integrals of Appendix B exactly.
+    r"""Evaluate both Faxén integrals over the spheroid exactly.
 
     .. math::
         U = \frac{1}{2e}\int_{-e}^{e}\Big[1 + (e^2-\xi^2)\frac{1-e^2}{4e^2}\nabla^2\Big]u^\infty d\xi,
@@ -281,9 +282,9 @@ def swimmer_system(
 ) -> ControlSystem:
     """Planar equations of motion of a self-propelled spheroid in ``flow``.
 
-    Implements Appendix B: the Faxén velocities plus self-propulsion at
-    ``speed`` along ``d``; for :func:`shear_flow` this is eq. (2)
-    (``eq:motion``).  States are ``(x, y, theta)``.
+    The Faxén velocities plus self-propulsion at ``speed`` along ``d``; for
+    :func:`shear_flow` this is the swimmer in shear of Moreau et al. (2021).
+    States are ``(x, y, theta)``.
 
     Parameters
     ----------
@@ -301,7 +302,7 @@ def swimmer_system(
     vel = faxen_velocities(flow)
     if vel.omega[0] != 0 or vel.omega[1] != 0:
         raise FlowError("flow: the angular velocity leaves the plane; planar motion is not closed")
-    speed = sp.sympify(speed)
+    speed = sympy_value(speed)
     rates = [
         vel.U[0] + speed * sp.cos(theta),
         vel.U[1] + speed * sp.sin(theta),

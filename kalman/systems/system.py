@@ -1,7 +1,7 @@
 """Control systems ``dz/dt = f(z, u)`` held symbolically.
 
 A :class:`ControlSystem` is the one representation every other module works
-with: the paper's swimmer (eq. (2), ``eq:motion``) is one instance, built by
+with: the swimmer in shear of Moreau et al. (2021) is one instance, built by
 :func:`kalman.systems.faxen.swimmer_system`; a user's own system is another.
 """
 
@@ -15,7 +15,7 @@ from numbers import Real
 import sympy as sp
 
 from kalman.errors import ModelError, NotControlAffineError, ParameterError
-from kalman.latex.plain_text import read_number
+from kalman.latex.plain_text import read_number, sympy_value
 from kalman.latex.printer import latex_display
 
 __all__ = ["ControlAffineSplit", "ControlSystem", "numeric_parameter"]
@@ -168,7 +168,7 @@ class ControlSystem:
             states=states,
             controls=tuple(controls),
             parameters=tuple(parameters),
-            field=sp.ImmutableMatrix([sp.sympify(equations[s], strict=True) for s in states]),
+            field=sp.ImmutableMatrix([sympy_value(equations[s]) for s in states]),
             meanings=dict(meanings or {}),
         )
 
@@ -228,7 +228,7 @@ class ControlSystem:
                 raise ModelError(
                     f"parameters: {name} must be a number or expression, got {value!r}"
                 )
-            subs[by_name[name]] = sp.sympify(value, strict=True)
+            subs[by_name[name]] = sympy_value(value)
         return ControlSystem(
             name=self.name,
             states=self.states,
