@@ -575,14 +575,25 @@ def test_help_says_model_and_claims_run_code(capsys):
     assert "runs the file's Python code" in out and "imports its *.py check modules" in out
 
 
-def _kalman(*args: str, **kwargs) -> subprocess.Popen:
+#: ``kalman`` run as its console script does
+_MAIN = "import sys; from kalman.cli.main import main; sys.exit(main())"
+#: the same, touching the file ``started`` when the claims start to run (inside ``main``)
+_MAIN_SIGNALLING_START = """\
+import pathlib, sys
+import kalman.claims.report as report
+from kalman.cli.main import main
+run_claims = report.run_claims
+def signalled(*args, **kwargs):
+    pathlib.Path("started").touch()
+    return run_claims(*args, **kwargs)
+report.run_claims = signalled
+sys.exit(main())
+"""
+
+
+def _kalman(*args: str, script: str = _MAIN, **kwargs) -> subprocess.Popen:
     return subprocess.Popen(
-        [
-            sys.executable,
-            "-c",
-            "import sys; from kalman.cli.main import main; sys.exit(main())",
-            *args,
-        ],
+        [sys.executable, "-c", script, *args],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -593,12 +604,24 @@ def _kalman(*args: str, **kwargs) -> subprocess.Popen:
     )
 
 
+def _wait_for(path: Path, process: subprocess.Popen, timeout: float = 120.0) -> None:
+    """Until ``path`` exists (the process's signal that it is ready), while it runs."""
+    deadline = time.monotonic() + timeout
+    while not path.exists():
+        assert process.poll() is None, process.communicate()
+        assert time.monotonic() < deadline, f"{path.name} never appeared"
+        time.sleep(0.05)
+
+
 @pytest.mark.parametrize("jobs", ["1", "2"])
 def test_ctrl_c_prints_one_line_and_exits_130(tmp_path, jobs):
     """SIGINT during a long check ends with 'kalman: interrupted', status 130, no traceback."""
-    # the whole report (about 15 s with -j 2 on an idle machine), so the signal lands mid-run
-    process = _kalman("check", "-j", jobs, "--json", "r.json", cwd=tmp_path)
-    time.sleep(5)
+    # the whole report (about 15 s with -j 2 on an idle machine), interrupted once its
+    # claims have started to run (the child says so by touching a file), so mid-run
+    script = _MAIN_SIGNALLING_START
+    process = _kalman("check", "-j", jobs, "--json", "r.json", script=script, cwd=tmp_path)
+    _wait_for(tmp_path / "started", process)
+    time.sleep(0.5)  # into the claims, not a readiness wait
     assert process.poll() is None, process.communicate()
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=60)
