@@ -35,11 +35,15 @@ from kalman.claims.registry import (
 from kalman.claims.schedule import load_costs, record_costs, submission_order
 from kalman.errors import KalmanError
 from kalman.runtime.derivation_cache import run_cache
-from kalman.runtime.files import replace_file
+from kalman.runtime.files import refuse_foreign, replace_file
 
 __all__ = [
+    "JSON_MARK",
+    "MARKDOWN_MARK",
     "ClaimResult",
     "Destination",
+    "is_json_report",
+    "is_markdown_report",
     "open_destination",
     "render_json",
     "render_markdown",
@@ -297,6 +301,21 @@ def render_json(results: Sequence[ClaimResult], timings: bool = False) -> str:
     return json.dumps(document, indent=2, ensure_ascii=False, sort_keys=False) + "\n"
 
 
+#: how :func:`render_json` and :func:`render_markdown` begin (what shows a report is kalman's)
+JSON_MARK = b'"tool": "kalman check"'
+MARKDOWN_MARK = b"# kalman check report\n"
+
+
+def is_json_report(data: bytes) -> bool:
+    """Whether ``data`` is a JSON report of ``kalman check`` (its tool named at the top)."""
+    return data.lstrip().startswith(b"{") and JSON_MARK in data[:200]
+
+
+def is_markdown_report(data: bytes) -> bool:
+    """Whether ``data`` is a Markdown report of ``kalman check`` (by its first line)."""
+    return data.startswith(MARKDOWN_MARK)
+
+
 def render_table(results: Sequence[ClaimResult], timings: bool = False) -> str:
     """The terminal table: id, location, verdict, one-line reason; then the summary."""
     rows = [("id", "location", "verdict", "reason")]
@@ -402,7 +421,9 @@ class Destination:
             self._fd = None
 
 
-def open_destination(path: str | Path, what: str = "output") -> Destination:
+def open_destination(
+    path: str | Path, what: str = "output", ours: Callable[[bytes], bool] | None = None
+) -> Destination:
     """Check that ``path`` can take a file written by ``kalman`` and return its :class:`Destination`.
 
     Parameters
@@ -411,12 +432,17 @@ def open_destination(path: str | Path, what: str = "output") -> Destination:
         The destination the user gave.
     what : str
         The option it came from, for the messages (``--json``).
+    ours : callable, optional
+        Whether the bytes of an existing regular file show that kalman wrote it
+        (:func:`is_json_report`, :func:`is_markdown_report`...); a file that is
+        not empty and not kalman's is refused, never replaced.  ``None``: any file.
 
     Raises
     ------
     KalmanError
         A folder, a block device, a socket, a FIFO nobody reads, a missing
-        parent folder or an unwritable place; the message names ``path``.
+        parent folder, an unwritable place, or a file kalman did not write;
+        the message names ``path``.
     """
     given = Path(path)
     target = Path(os.path.realpath(given))  # follow symbolic links: the link itself stays
@@ -438,6 +464,8 @@ def open_destination(path: str | Path, what: str = "output") -> Destination:
     if stat.S_ISREG(mode):
         if not os.access(target, os.W_OK) or not os.access(target.parent, os.W_OK):
             raise KalmanError(f"{what}: {path}: not writable")
+        if ours is not None:
+            refuse_foreign(target, ours, what, name=str(path))
         return Destination(path, target, None)
     if stat.S_ISDIR(mode):
         raise KalmanError(f"{what}: {path}: is a folder, not a file")

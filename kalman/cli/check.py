@@ -66,7 +66,14 @@ def _check_printed(
 def run(args: argparse.Namespace) -> int:
     from kalman.claims.paper import read_paper_source
     from kalman.claims.registry import Verdict, load_registry
-    from kalman.claims.report import render_json, render_markdown, render_table, run_claims
+    from kalman.claims.report import (
+        is_json_report,
+        is_markdown_report,
+        render_json,
+        render_markdown,
+        render_table,
+        run_claims,
+    )
     from kalman.claims.source_match import paper_transcription_problems
 
     scheduler = scheduler_address(args)  # refused in seconds, before any work
@@ -98,9 +105,13 @@ def run(args: argparse.Namespace) -> int:
         notation = None if paper is None else paper.reading_notation
         printed[ids[0]] = _check_printed(selected.claims[0], args.printed, notation)
     # refuse bad destinations before any work; devices and FIFOs are opened now
+    # and a file there that is not a report of kalman check is refused, never replaced
     destinations = {
-        option: destination_for(path, option)
-        for option, path in (("--json", args.json), ("--markdown", args.markdown))
+        option: destination_for(path, option, ours)
+        for option, path, ours in (
+            ("--json", args.json, is_json_report),
+            ("--markdown", args.markdown, is_markdown_report),
+        )
         if path and path != "-"
     }
     try:

@@ -31,7 +31,18 @@ def run(args: argparse.Namespace) -> int:
     if not args.out.endswith(".tex"):
         raise UsageError(f"--out: {args.out} must end in .tex")
     refuse_same([("--out", args.out, "--report", args.report)])
-    destination = destination_for(args.out, "--out")
+    from kalman.export.document import is_document
+    from kalman.export.pdflatex import is_compiled_document
+    from kalman.runtime.files import refuse_foreign
+
+    # a file there that kalman latex did not write is refused, never replaced
+    destination = destination_for(args.out, "--out", is_document)
+    if args.pdf:
+        try:
+            refuse_foreign(Path(args.out).with_suffix(".pdf"), is_compiled_document, "--pdf")
+        except BaseException:
+            destination.close()
+            raise
     try:
         return _write_latex(args, destination)
     finally:

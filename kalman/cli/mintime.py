@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     """
     from kalman.claims.report import same_file
     from kalman.errors import InfeasibleError, KalmanError, UncertifiedError
-    from kalman.mintime.problem_file import load_problem_file, solution_record
+    from kalman.mintime.problem_file import is_solution_record, load_problem_file, solution_record
     from kalman.mintime.search import solve_min_time
 
     loaded = load_problem_file(args.file, budget_seconds=budget_of(args.budget))
@@ -58,7 +58,8 @@ def run(args: argparse.Namespace) -> int:
                 raise KalmanError(
                     f"--json: {args.json} is an input ({read.name}); give another file"
                 )
-    out = destination_for(args.json, "--json") if args.json else None
+    # a file there that kalman mintime did not write is refused, never replaced
+    out = destination_for(args.json, "--json", is_solution_record) if args.json else None
     problem = loaded.problem
     try:
         solution = solve_min_time(problem, loaded.options)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from contextlib import AbstractContextManager
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -40,11 +40,17 @@ class Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-def destination_for(path: str, what: str) -> Destination:
-    """A checked :class:`kalman.claims.report.Destination` for ``path`` (refused: exit 2)."""
+def destination_for(
+    path: str, what: str, ours: Callable[[bytes], bool] | None = None
+) -> Destination:
+    """A checked :class:`kalman.claims.report.Destination` for ``path`` (refused: exit 2).
+
+    ``ours`` recognises a file kalman wrote (:func:`kalman.claims.report.open_destination`):
+    any other file there is refused, never replaced.
+    """
     from kalman.claims.report import open_destination
 
-    return open_destination(path, what)
+    return open_destination(path, what, ours)
 
 
 def refuse_same(pairs: Sequence[tuple[str, str | None, str, str | None]]) -> None:

@@ -49,6 +49,7 @@ from kalman.latex.tex_text import breakable, code, fitted, is_safe_math, tex_esc
 from kalman.runtime.files import read_text_file
 
 __all__ = [
+    "FIRST_LINE",
     "DisplayedEquation",
     "FigureFile",
     "build_document",
@@ -57,6 +58,7 @@ __all__ = [
     "displayed_equations",
     "equation_lines",
     "find_figures",
+    "is_document",
     "iter_equations",
     "read_report",
     "record_title",
@@ -378,7 +380,17 @@ def _figure_block(figure: FigureFile) -> str:
 
 # --------------------------------------------------------------------------- the document
 
+#: the first line of every document :func:`build_document` writes
+FIRST_LINE = "% Written by `kalman latex`; do not edit.\n"
+
+
+def is_document(data: bytes) -> bool:
+    """Whether ``data`` is a document of ``kalman latex`` (by its first line)."""
+    return data.startswith(FIRST_LINE.encode("utf-8"))
+
+
 _PREAMBLE = r"""% Written by `kalman latex`; do not edit.
+\ifdefined\pdfinfo\pdfinfo{/Creator (kalman latex)}\fi
 \documentclass[a4paper,10pt]{article}
 \usepackage[margin=2cm]{geometry}
 \usepackage{amsmath,amssymb}

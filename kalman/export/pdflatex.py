@@ -3,7 +3,9 @@
 The document is compiled twice (for cross-references) in a temporary
 folder, with ``-interaction=nonstopmode -halt-on-error``, from the folder of
 the ``.tex`` file so that relative figure paths resolve; only the PDF is
-copied back, atomically.  ``SOURCE_DATE_EPOCH`` is fixed so that the PDF
+copied back, atomically, keeping the mode of the PDF it replaces, and only
+over a PDF that kalman compiled (its Creator, set by the document's preamble,
+says so) or a new one.  ``SOURCE_DATE_EPOCH`` is fixed so that the PDF
 carries no date of the run.
 """
 
@@ -16,8 +18,17 @@ import tempfile
 from pathlib import Path
 
 from kalman.errors import LatexCompileError
+from kalman.runtime.files import refuse_foreign, temporary_beside
 
-__all__ = ["compile_pdf", "pdflatex_executable"]
+__all__ = ["CREATOR", "compile_pdf", "is_compiled_document", "pdflatex_executable"]
+
+#: the PDF Creator the document's preamble sets (what shows that kalman compiled a PDF)
+CREATOR = b"/Creator (kalman latex)"
+
+
+def is_compiled_document(data: bytes) -> bool:
+    """Whether ``data`` is a PDF compiled from a ``kalman latex`` document (its Creator)."""
+    return data.startswith(b"%PDF") and CREATOR in data
 
 
 def pdflatex_executable() -> str:
@@ -52,11 +63,14 @@ def compile_pdf(tex: str | Path, pdf: str | Path | None = None, timeout: float =
     LatexCompileError
         If pdflatex is not installed, takes longer than ``timeout`` seconds, or
         reports an error (the message is the log's first ``!`` line).
+    InputError
+        If ``pdf`` is a file that kalman did not compile (it is never replaced).
     """
     tex = Path(tex).resolve()
     if not tex.is_file():
         raise LatexCompileError(f"tex: no such file {tex.name}")
     target = tex.with_suffix(".pdf") if pdf is None else Path(pdf)
+    refuse_foreign(target, is_compiled_document, "pdf")  # never over a PDF kalman did not make
     executable = pdflatex_executable()
     env = {**os.environ, "SOURCE_DATE_EPOCH": "0", "FORCE_SOURCE_DATE": "1"}
     with tempfile.TemporaryDirectory(prefix="kalman-latex-") as tmp:
@@ -88,11 +102,6 @@ def compile_pdf(tex: str | Path, pdf: str | Path | None = None, timeout: float =
         built = Path(tmp) / f"{tex.stem}.pdf"
         if not built.is_file():
             raise LatexCompileError(f"pdflatex: {tex.name}: no PDF was written")
-        partial = target.with_name(f".{target.name}.tmp{os.getpid()}")
-        try:
+        with temporary_beside(target) as partial:
             shutil.copyfile(built, partial)
-            os.replace(partial, target)
-        finally:
-            if partial.exists():
-                partial.unlink()
     return target

@@ -37,6 +37,7 @@ the wrong type raises :class:`~kalman.errors.ParameterError` with one line.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import tomllib
 from collections.abc import Mapping
@@ -49,7 +50,7 @@ from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.solution import MinTimeSolution, SearchOptions
 from kalman.runtime.files import read_text_file
 
-__all__ = ["ProblemFile", "load_problem_file", "solution_record"]
+__all__ = ["ProblemFile", "is_solution_record", "load_problem_file", "solution_record"]
 
 
 @dataclass(frozen=True)
@@ -178,7 +179,9 @@ def _number(value: float) -> float | str:
 def solution_record(solution: MinTimeSolution) -> dict[str, Any]:
     """The solution as plain data (numbers, text, lists) for a JSON file.
 
-    It holds the final time, the arcs, the switching times, ``z(T)``, ``p(0)``,
+    It names its tool (``"tool": "kalman mintime"``, what shows that kalman wrote
+    the file: :func:`is_solution_record`) and holds the final time, the arcs, the
+    switching times, ``z(T)``, ``p(0)``,
     the certificate (its kind and every condition with its measured value),
     the optimality statement, the search record and the runners-up.
     """
@@ -186,6 +189,7 @@ def solution_record(solution: MinTimeSolution) -> dict[str, Any]:
     coverage = solution.coverage
     problem = solution.problem
     return {
+        "tool": "kalman mintime",
         "system": problem.system.name,
         "T": float(solution.T),
         "arcs": [
@@ -229,3 +233,12 @@ def solution_record(solution: MinTimeSolution) -> dict[str, Any]:
             for c in solution.runners_up
         ],
     }
+
+
+def is_solution_record(data: bytes) -> bool:
+    """Whether ``data`` is a JSON file of :func:`solution_record` (``kalman mintime --json``)."""
+    try:
+        record = json.loads(data)
+    except (ValueError, RecursionError):
+        return False
+    return isinstance(record, dict) and record.get("tool") == "kalman mintime"

@@ -12,6 +12,9 @@ Two rules, shared by every reader and writer of the library:
   written to a temporary file beside it and renamed over it, so a failed run
   never leaves half a file.  A replaced file keeps its permission bits; a new
   file gets those of the user's umask, as ``open()`` would give it.
+* **Replacing** (:func:`refuse_foreign`): a file is replaced only if kalman
+  wrote it, which its bytes show (each kind of output starts with a marker of
+  its own), or if it is empty; any other file is refused before any work.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import errno
 import os
 import secrets
 import stat
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from kalman.errors import InputError
@@ -31,6 +34,7 @@ __all__ = [
     "file_mode",
     "read_bytes_file",
     "read_text_file",
+    "refuse_foreign",
     "replace_file",
     "temporary_beside",
 ]
@@ -182,3 +186,44 @@ def replace_file(path: str | os.PathLike[str], data: bytes, *, sync: bool = Fals
             if sync:
                 stream.flush()
                 os.fsync(stream.fileno())
+
+
+def refuse_foreign(
+    path: str | os.PathLike[str],
+    ours: Callable[[bytes], bool],
+    what: str,
+    *,
+    name: str | None = None,
+    max_bytes: int = MAX_DATA_BYTES,
+) -> None:
+    """Refuse ``path`` as a destination if it is a regular file that kalman did not write.
+
+    ``ours`` decides from the file's bytes (at most ``max_bytes`` of them) whether
+    it is an output of this kind (a report, a document...); ``name`` is the path
+    the messages show (default: ``path``).  A missing path, an
+    empty file, or something other than a regular file (a device, a FIFO: handled
+    by the caller) passes.
+
+    Raises
+    ------
+    InputError
+        If the file holds bytes that ``ours`` does not recognise; one line naming it.
+    """
+    try:
+        info = os.stat(path)
+    except OSError:
+        return
+    if not stat.S_ISREG(info.st_mode) or info.st_size == 0:
+        return
+    try:
+        with open(path, "rb") as stream:
+            head = stream.read(max_bytes)
+    except OSError as exc:
+        raise InputError(
+            f"{what}: cannot read {name or os.fspath(path)} ({exc.strerror})"
+        ) from None
+    if not ours(head):
+        raise InputError(
+            f"{what}: {name or os.fspath(path)} exists and was not written by kalman; refused "
+            "(it would be replaced): remove it or give another name"
+        )

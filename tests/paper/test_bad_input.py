@@ -77,6 +77,11 @@ values = ["minimum_time"]
 """
 
 
+#: reports that kalman check wrote (what --json and --markdown may replace)
+OLD_JSON = '{\n  "schema": 1,\n  "tool": "kalman check",\n  "claims": []\n}\n'
+OLD_MARKDOWN = "# kalman check report\n\nold\n"
+
+
 def _problem(old: str, new: str) -> str:
     assert old in PROBLEM
     return PROBLEM.replace(old, new, 1)
@@ -393,9 +398,33 @@ CASES = [
          present=("w/index.json", "w/.kalman-manifest.json"), cwd="w",
          stdout_has="to ./ ("),
     Case("json-keeps-its-mode", ("check", "shape-parameter", "--json", "r.json"), 0, None,
-         _both(_write(**{"r.json": "old"}), _chmod("r.json", 0o600)), modes=(("r.json", 0o600),)),
+         _both(_write(**{"r.json": OLD_JSON}), _chmod("r.json", 0o600)),
+         modes=(("r.json", 0o600),)),
     Case("markdown-keeps-its-mode", ("check", "shape-parameter", "--markdown", "r.md"), 0, None,
-         _both(_write(**{"r.md": "old"}), _chmod("r.md", 0o640)), modes=(("r.md", 0o640),)),
+         _both(_write(**{"r.md": OLD_MARKDOWN}), _chmod("r.md", 0o640)),
+         modes=(("r.md", 0o640),)),
+    # -- a file of the destination's name that kalman did not write: refused, never replaced
+    Case("json-over-a-users-file", ("check", "shape-parameter", "--json", "notes.json"), 2,
+         "notes.json exists and was not written by kalman", _write(**{"notes.json": '{"a": 1}'}),
+         ("notes.json",)),
+    Case("json-over-a-markdown-report", ("check", "shape-parameter", "--json", "r.md"), 2,
+         "was not written by kalman", _write(**{"r.md": OLD_MARKDOWN}), ("r.md",)),
+    Case("json-over-an-empty-file", ("check", "shape-parameter", "--json", "r.json"), 0, None,
+         _write(**{"r.json": ""}), present=("r.json",)),
+    Case("markdown-over-a-users-file", ("check", "shape-parameter", "--markdown", "notes.md"),
+         2, "notes.md exists and was not written by kalman",
+         _write(**{"notes.md": "# my notes\n"}), ("notes.md",)),
+    Case("latex-over-a-users-document", ("latex", "--out", "paper.tex"), 2,
+         "paper.tex exists and was not written by kalman", _write(**{"paper.tex": SHAPE_FORMULAS}),
+         ("paper.tex",)),
+    Case("latex-pdf-over-a-users-pdf", ("latex", "--out", "k.tex", "--pdf"), 2,
+         "k.pdf exists and was not written by kalman", _write(**{"k.pdf": "%PDF-1.5 mine"}),
+         ("k.pdf",), ("k.tex",)),
+    Case("figures-over-a-users-picture", ("figures", "fig:leish", "--out", "o"), 2,
+         "already holds leishmania.png", _write(**{"o__leishmania.png": "mine"}), ("o",)),
+    Case("problem-json-over-a-users-file", ("mintime", "p.toml", "--json", "mine.json"), 2,
+         "mine.json exists and was not written by kalman",
+         _write(**{"p.toml": PROBLEM, "mine.json": '{"T": 1}'}), ("mine.json",)),
     Case("json-through-a-link-to-a-missing-folder",
          ("check", "shape-parameter", "--json", "r.json"), 2, "gone does not exist",
          _symlink("r.json", "gone/r.json"), ("r.json",)),
@@ -485,7 +514,13 @@ CLASSES = {
     "sweep files (data, a registered experiment)": ("sweep-",),
     "the cost history": ("cost-history-",),
     "schedulers": ("scheduler-",),
-    "latex, codegen, show and usage": ("latex-", "codegen-", "show-", "unknown-"),
+    "latex, figures, codegen, show and usage": (
+        "latex-",
+        "figures-",
+        "codegen-",
+        "show-",
+        "unknown-",
+    ),
 }
 
 

@@ -13,6 +13,7 @@ import sympy as sp
 import kalman.export.derive as derive
 from kalman.cli.main import main
 from kalman.export.derive import Derived, Skipped, derive_system
+from kalman.export.folders import MANIFEST
 from kalman.latex.notation import notation_for
 from kalman.latex.printer import parse_with_sympy
 from kalman.systems.canonical import is_zero
@@ -111,7 +112,8 @@ def test_committed_index_records_what_does_not_apply():
     assert {"paper-small-noise-amplification", "paper-small-noise-covariance-flow"} <= set(
         index["records"]
     )
-    assert set(index["records"]) == {p.stem for p in COMMITTED.glob("*.json")} - {"index"}
+    records = {p.stem for p in COMMITTED.glob("*.json") if p.name != MANIFEST}
+    assert set(index["records"]) == records - {"index"}
     readme = (COMMITTED / "README.md").read_text(encoding="utf-8")
     assert "## Not derived" in readme and r"det(B \| B1 \| B2)" in readme
 
