@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from kalman.errors import ModelError
+from kalman.errors import InputError, ModelError
 from kalman.latex.plain_text import sympy_value
 from kalman.systems.system import ControlSystem
 
@@ -51,7 +51,7 @@ def _as_array_expression(name: str, expr: object) -> sp.Basic:
     else:
         try:
             out = sympy_value(expr)
-        except sp.SympifyError:
+        except InputError:
             raise ModelError(f"{name}: expr must be a sympy expression, got {expr!r}") from None
     entries = _flat_entries(out)
     bad = [e for e in entries if not isinstance(e, sp.Expr)]

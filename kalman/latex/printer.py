@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import sympy as sp
 from sympy.printing.latex import LatexPrinter
 
-from kalman.errors import LatexParseError
+from kalman.errors import InputError, LatexParseError
 from kalman.latex.forms import check_defined as _check_defined
 from kalman.latex.forms import is_matrix as _is_matrix
 from kalman.latex.notation import Notation, notation_for, prepare, resolve
@@ -250,7 +250,7 @@ def to_latex(expr: object, notation: Notation | None = None) -> str:
     else:
         try:
             expr = sympy_value(expr)
-        except sp.SympifyError:
+        except InputError:
             raise LatexParseError(f"expr: cannot print {type(expr).__name__} as LaTeX") from None
     return _printer(notation).doprint(expr)
 

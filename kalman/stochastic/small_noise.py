@@ -36,7 +36,7 @@ import sympy as sp
 
 from kalman.analysis.linearise import linearise, u_bar
 from kalman.codegen.scalar_functions import lambdified
-from kalman.errors import KalmanError, ModelError, ParameterError
+from kalman.errors import InputError, KalmanError, ModelError, ParameterError
 from kalman.latex.plain_text import sympy_value
 from kalman.simulation.controls import PiecewiseConstant, as_control
 from kalman.simulation.trajectory import numeric_field
@@ -108,7 +108,7 @@ def _exact_tuple(name: str, values: object, symbols: bool = False) -> tuple[sp.E
         raise ParameterError(f"{name}: must be a sequence of exact numbers, got {values!r}")
     try:
         out = tuple(sympy_value(v) for v in values)
-    except sp.SympifyError:
+    except InputError:
         raise ParameterError(f"{name}: entries must be exact numbers, got {values!r}") from None
     for v in out:
         real = v.is_real if v.is_number else symbols and all(s.is_real for s in v.free_symbols)

@@ -555,7 +555,7 @@ def test_json_to_a_fifo_with_a_reader_is_written_through(tmp_path, monkeypatch):
 def test_a_symlink_to_a_report_keeps_the_link(tmp_path, monkeypatch):
     """A report written through a symbolic link replaces the target's text, not the link."""
     monkeypatch.chdir(tmp_path)
-    (tmp_path / "real.json").write_text("old", encoding="utf-8")
+    (tmp_path / "real.json").write_text(OLD_JSON, encoding="utf-8")  # an earlier report
     (tmp_path / "link.json").symlink_to("real.json")
     assert main(["check", "shape-parameter", "--json", "link.json"]) == 0
     assert (tmp_path / "link.json").is_symlink()
@@ -782,6 +782,9 @@ def _toml_value(value: object) -> str:
     return "{ " + ", ".join(f"{_toml_value(k)} = {_toml_value(v)}" for k, v in value.items()) + " }"
 
 
+#: the fuzz is bounded (a few seconds per test) and the same on every run
+FUZZ = settings(max_examples=30, deadline=None, derandomize=True)
+
 _PROBLEM_FIELDS = ("u_min", "u_max", "t_max", "initial.x", "initial.theta", "target.y",
                    "parameters.E", "search.time_scale", "search.max_arcs", "model.flow")  # fmt: skip
 
@@ -806,7 +809,7 @@ def _problem_file(changes: dict[str, object]) -> str:
     return "\n".join(lines) + "\n"
 
 
-@settings(max_examples=60)
+@FUZZ
 @given(st.dictionaries(st.sampled_from(_PROBLEM_FIELDS), _VALUE, min_size=1, max_size=4))
 def test_fuzzed_problem_files_are_read_or_refused_and_never_run(tmp_path_factory, changes):
     """A problem file of the right shape with hostile values: read, or one InputError; nothing
@@ -833,7 +836,7 @@ _EXPERIMENTS = st.one_of(
 )  # fmt: skip
 
 
-@settings(max_examples=60)
+@FUZZ
 @given(
     _EXPERIMENTS,
     st.lists(_VALUE, min_size=1, max_size=3),

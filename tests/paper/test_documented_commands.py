@@ -127,6 +127,8 @@ COMMANDS: dict[str, Run] = {
         full="tests/paper/test_claims.py::test_expected_verdicts"),
     "kalman check kalman-det-partial --printed '\\frac{1}{2} (\\bar{y}_0 + t \\sin "
     "\\bar{\\theta}_0) \\cos \\bar{\\theta}_0'": Run(stdout=("kalman-det-partial", "1 claims:")),
+    "kalman check kalman-det-zero-at-rest --printed '\\Delta = 0'": Run(
+        stdout=("kalman-det-zero-at-rest", "1 claims: 1 confirmed")),
     "kalman check --paper paper.tex": Run(
         ("check", *FEW, "--paper", "paper.tex"), files={"paper.tex": "FEW"},
         stdout=("printed formulas found in paper.tex",), narrowed="two claims and their formulas",
