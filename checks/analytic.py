@@ -20,6 +20,7 @@ from kalman.claims.registry import Claim, Outcome, Verdict, check, compare_ident
 from kalman.errors import ClaimsError
 from kalman.latex.forms import Increment
 from kalman.latex.parser import parse_printed
+from kalman.latex.plain_text import sympy_value
 from kalman.systems.canonical import canonical, is_zero
 from kalman.systems.faxen import (
     E,
@@ -118,7 +119,8 @@ def _relation(claim: Claim, printed: tuple[str, ...], index: int, symbol: sp.Sym
 
 def _sphere_at(r_value: sp.Expr) -> Outcome:
     """Whether the Faxén velocities of the built-in flows depend on ``theta`` at ``r = r_value``."""
-    eccentricity = sp.sqrt(1 - 1 / sp.sympify(r_value) ** 2)
+    r_value = sympy_value(r_value)  # a SymPy value, never text
+    eccentricity = sp.sqrt(1 - 1 / r_value**2)
     dependent = []
     for name, make in BUILTIN_FLOWS.items():
         vel = faxen_velocities(make())
@@ -126,7 +128,7 @@ def _sphere_at(r_value: sp.Expr) -> Outcome:
             for i, comp in enumerate(vec):
                 if not is_zero(sp.diff(comp.subs(e, eccentricity), theta)):
                     dependent.append(f"{name}: {label}_{'xyz'[i]}")
-    rate = swimmer_in_shear().field[2].subs(E, shape_parameter(sp.sympify(r_value)))
+    rate = swimmer_in_shear().field[2].subs(E, shape_parameter(r_value))
     if dependent:
         return Outcome(
             Verdict.REFUTED,

@@ -1,12 +1,11 @@
-"""Numbers of a claim's ``[claim.data]`` (read by SymPy, never evaluated) and report text."""
+"""Numbers of a claim's ``[claim.data]`` (read as formulas, never evaluated) and report text."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 
-import sympy as sp
-
 from kalman.errors import ClaimsError
+from kalman.latex.plain_text import read_number
 
 __all__ = ["data_value", "data_values", "fmt"]
 
@@ -17,12 +16,12 @@ def fmt(value: float) -> str:
 
 
 def data_value(data: Mapping[str, object], key: str, claim_id: str = "") -> float:
-    """A number of ``[claim.data]`` (a string SymPy can read, e.g. ``"1/30"`` or ``"pi/6"``)."""
+    """A number of ``[claim.data]`` (a formula of numbers, e.g. ``"1/30"`` or ``"pi/6"``)."""
     if key not in data:
         raise ClaimsError(f"{claim_id}: [claim.data] lacks {key!r}")
     try:
-        value = float(sp.sympify(str(data[key]), rational=True))
-    except (sp.SympifyError, TypeError, ValueError):
+        value = float(read_number(str(data[key]), key, rational=True, error=ClaimsError))
+    except ClaimsError:
         raise ClaimsError(
             f"{claim_id}: [claim.data] {key} = {data[key]!r} is not a number"
         ) from None

@@ -20,6 +20,7 @@ from kalman.checks.optima import (
 from kalman.checks.printed import COMMAND_LAW, read
 from kalman.claims.registry import Claim, Outcome, Verdict, check
 from kalman.errors import ClaimsError
+from kalman.latex.plain_text import sympy_value
 from kalman.mintime.certificate import certify
 from kalman.mintime.problem import MinTimeProblem
 
@@ -44,7 +45,7 @@ def printed_command_law(printed: tuple[str, ...], claim: Claim):
         If the formula is not ``u = ...`` in ``H_1``, ``u_min`` and ``u_max`` only.
     """
     law = read(claim, printed, COMMAND_LAW)["command law"].value
-    symbols = {s.name: s for s in sp.sympify(law).free_symbols}
+    symbols = {s.name: s for s in sympy_value(law).free_symbols}
     if "H_1" not in symbols:
         raise ClaimsError(f"{claim.id}: the printed law does not depend on H_1")
     return law, symbols
@@ -56,7 +57,7 @@ def _law_control(law, symbols, kind: str, problem: MinTimeProblem) -> float | No
     for name, bound in (("u_min", problem.u_min), ("u_max", problem.u_max)):
         if name in symbols:
             values[symbols[name]] = sp.nsimplify(bound)
-    value = sp.sympify(law).subs(values)
+    value = sympy_value(law).subs(values)
     return float(value) if value.is_number and value.is_real else None
 
 

@@ -31,6 +31,7 @@ from kalman.checks.printed import CLOUDS, read, read_given
 from kalman.claims.registry import Claim, Outcome, check
 from kalman.claims.settings import PrintedSettings
 from kalman.errors import ClaimsError
+from kalman.latex.plain_text import sympy_value
 from kalman.mintime.problem import shift_invariant
 from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
@@ -162,7 +163,7 @@ def cloud_setup(settings: PrintedSettings, claim_id: str = "") -> CloudSetup:
             f"{claim_id}: needs the printed control, the three initial states of panels "
             "(a, b, c, f), (d), (e) and the reference shear"
         )
-    amplitude, frequencies = appendix_c_control(sp.sympify(controls[0].value), claim_id)
+    amplitude, frequencies = appendix_c_control(sympy_value(controls[0].value), claim_id)
     return CloudSetup(
         amplitude=amplitude,
         frequencies=frequencies,

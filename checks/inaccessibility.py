@@ -31,6 +31,7 @@ from kalman.checks.policy import Case, sweep_outcome
 from kalman.checks.printed import INACCESSIBILITY, read, read_given
 from kalman.claims.registry import Claim, Outcome, check
 from kalman.errors import ClaimsError
+from kalman.latex.plain_text import read_number
 from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
@@ -79,7 +80,7 @@ def heading_bounds(system: ControlSystem, heading: str, theta0: sp.Expr) -> list
 def _number(data: Mapping[str, object], key: str, claim_id: str) -> float:
     if key not in data:
         raise ClaimsError(f"{claim_id}: [claim.data] lacks {key!r}")
-    return float(sp.sympify(str(data[key])))
+    return float(read_number(str(data[key]), f"{claim_id}: [claim.data] {key}", error=ClaimsError))
 
 
 def printed_starts(printed: Sequence[str], claim_id: str = "") -> list[tuple[str, tuple]]:

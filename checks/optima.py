@@ -11,11 +11,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import sympy as sp
 
 from kalman.analysis.pontryagin import hamiltonian, singular_control
 from kalman.claims.registry import Claim
 from kalman.errors import ClaimsError, ModelError, ParameterError
+from kalman.latex.plain_text import read_number
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.solution import MinTimeSolution
 from kalman.systems.models import swimmer_in_shear
@@ -47,7 +47,7 @@ DIGITS = 6
 def claim_number(claim: Claim, key: str) -> float:
     if key not in claim.data:
         raise ClaimsError(f"{claim.id}: [claim.data] needs {key!r}")
-    return float(sp.sympify(str(claim.data[key])))
+    return float(read_number(str(claim.data[key]), f"{claim.id}: {key}", error=ClaimsError))
 
 
 def same_setting(claim: Claim, key: str, stated: float, used: float) -> None:
@@ -86,10 +86,15 @@ def claim_list(claim: Claim, key: str) -> tuple[tuple[str, float], ...]:
         raise ClaimsError(f"{claim.id}: [claim.data] needs {key!r}")
     try:
         return tuple(
-            (h.strip(), math.nan if h.strip() == "literal" else float(sp.sympify(h)))
+            (
+                h.strip(),
+                math.nan
+                if h.strip() == "literal"
+                else float(read_number(h, f"{claim.id}: {key}", error=ClaimsError)),
+            )
             for h in text.split(",")
         )
-    except (sp.SympifyError, TypeError, ValueError):
+    except ClaimsError:
         raise ClaimsError(
             f"{claim.id}: [claim.data] {key} = {text!r} is not a list of numbers"
         ) from None

@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import sympy as sp
 
 from kalman.checks.figures import care_needed
 from kalman.checks.optima import (
@@ -29,13 +28,6 @@ from kalman.claims.registry import Claim, Outcome, Verdict, check
 from kalman.claims.settings import PrintedSettings
 from kalman.errors import ClaimsError, SolverError
 from kalman.mintime.solution import MinTimeSolution, states_at
-
-
-def _pair(claim: Claim, key: str) -> tuple[float, float]:
-    parts = [p.strip() for p in str(claim.data.get(key, "")).split(",")]
-    if len(parts) != 2:
-        raise ClaimsError(f"{claim.id}: [claim.data] {key!r} must be two numbers 'a, b'")
-    return float(sp.sympify(parts[0])), float(sp.sympify(parts[1]))
 
 
 def _setup_text(setup: care_needed.Figure3Setup) -> str:

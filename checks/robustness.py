@@ -34,6 +34,7 @@ from kalman.checks.printed import APPENDIX_E, read, read_given
 from kalman.claims.registry import Claim, Outcome, check
 from kalman.claims.settings import PrintedSettings
 from kalman.errors import ClaimsError
+from kalman.latex.plain_text import sympy_value
 from kalman.simulation.trajectory import shape_parameters
 from kalman.systems.faxen import E as E_symbol
 from kalman.systems.faxen import r as r_symbol
@@ -126,9 +127,9 @@ def appendix_e_setup(settings: PrintedSettings, claim_id: str = "") -> AppendixE
                 f"{claim_id}: the horizon {h.text} must start at t = 0, where the printed "
                 "initial state is given"
             )
-        if not _at_t_star(sp.sympify(end), t_value) > 0:
+        if not _at_t_star(sympy_value(end), t_value) > 0:
             raise ClaimsError(f"{claim_id}: the horizon {h.text} must end after t = 0")
-        ends.append(sp.sympify(end))
+        ends.append(sympy_value(end))
     shapes = tuple(float(s.value) for s in settings.all("shape"))
     if any(r <= 0 for r in shapes):
         raise ClaimsError(f"{claim_id}: an aspect ratio must be positive, got {shapes}")

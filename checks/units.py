@@ -23,6 +23,7 @@ from kalman.checks.figures import orientation
 from kalman.checks.printed import UNITS, read, read_given
 from kalman.claims.registry import Claim, Outcome, Verdict, check
 from kalman.errors import ClaimsError
+from kalman.latex.plain_text import read_number, sympy_value
 from kalman.systems.faxen import (
     Flow,
     faxen_velocities,
@@ -96,7 +97,7 @@ def printed_axis(printed: Sequence[str], claim_id: str = "") -> tuple[PrintedAxi
     for key in ("major axis", "focal range", "bound"):
         if len(settings.all(key)) != 1:
             raise ClaimsError(f"{claim_id}: needs one printed {key}, got {len(settings.all(key))}")
-    axis = sp.sympify(settings["major axis"].value)
+    axis = sympy_value(settings["major axis"].value)
     names = {s.name: s for s in axis.free_symbols}
     if set(names) != {"x_c", "xi", "d_vec"}:
         raise ClaimsError(f"{claim_id}: the printed axis must be x_c + k xi d, got {sp.sstr(axis)}")
@@ -108,7 +109,7 @@ def printed_axis(printed: Sequence[str], claim_id: str = "") -> tuple[PrintedAxi
             f"{claim_id}: the printed axis must be x_c + k xi d with a number k != 0, "
             f"got {sp.sstr(axis)}"
         )
-    lower, upper = (_to_e(sp.sympify(v)) for v in settings["focal range"].value)
+    lower, upper = (_to_e(sympy_value(v)) for v in settings["focal range"].value)
     for end in (lower, upper):
         if not sp.simplify(end / _e).is_number:
             raise ClaimsError(f"{claim_id}: the ends of the range must be multiples of e")
@@ -194,7 +195,10 @@ def appendix_b_units(claim: Claim, printed: tuple[str, ...]) -> Outcome:
         )
     if not library_is_semi_axis:
         raise ClaimsError(f"{claim.id}: the library's Faxen law is not the a = 1 law")
-    length, speed = (float(sp.sympify(str(claim.data[k]))) for k in ("body_length", "speed"))
+    length, speed = (
+        float(read_number(str(claim.data[k]), f"{claim.id}: [claim.data] {k}", error=ClaimsError))
+        for k in ("body_length", "speed")
+    )
     segment = (sp.simplify(axis.scale * axis.lower), sp.simplify(axis.scale * axis.upper))
     centred = sp.simplify(segment[0] + segment[1]) == 0
     details["printed focal segment k [lo, hi], in units of e"] = sp.sstr(

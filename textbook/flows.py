@@ -14,6 +14,7 @@ from collections.abc import Mapping, Sequence
 import sympy as sp
 
 from kalman.errors import ModelError
+from kalman.latex.plain_text import sympy_value
 
 __all__ = ["polynomial_flow"]
 
@@ -34,7 +35,7 @@ def polynomial_flow(
     ModelError
         If the series does not terminate within :data:`MAX_TERMS` terms.
     """
-    field = [sp.sympify(f) for f in field]
+    field = [sympy_value(f) for f in field]
     out = {}
     for s in states:
         term, total = s, sp.Integer(0)

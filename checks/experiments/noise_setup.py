@@ -9,6 +9,7 @@ import sympy as sp
 
 from kalman.checks.experiments.amplification import NoiseSetting, square_wave
 from kalman.errors import ParameterError
+from kalman.latex.plain_text import read_number, sympy_value
 from kalman.runtime.derivation_cache import content_hash, model_content, run_cached
 from kalman.simulation.controls import PiecewiseConstant
 from kalman.simulation.trajectory import shape_parameters
@@ -72,8 +73,8 @@ def paper_small_noise_amplification(
     system = swimmer_in_shear() if system is None else system
     if isinstance(half_periods, bool) or not isinstance(half_periods, int) or half_periods < 1:
         raise ParameterError(f"half_periods: must be a positive integer, got {half_periods!r}")
-    theta0 = sp.sympify(theta0)
-    x0, y0 = (sp.sympify(v) for v in start)
+    theta0 = _exact(theta0, "theta0")
+    x0, y0 = (_exact(v, w) for v, w in zip(start, ("x0", "y0"), strict=True))
     content = f"{model_content(system)}\ntheta0 {sp.srepr(theta0)}\nhalf_periods {half_periods}"
     if (x0, y0) != (0, 0):
         content += f"\nstart {sp.srepr(x0)} {sp.srepr(y0)}"
@@ -86,6 +87,12 @@ def paper_small_noise_amplification(
 
 
 _KIND = "paper-small-noise-amplification"
+
+
+def _exact(value: object, what: str) -> sp.Expr:
+    """A SymPy value as given, or a text read as a formula (never evaluated)."""
+    return read_number(value, what) if isinstance(value, str) else sympy_value(value)
+
 
 #: results of :func:`paper_small_noise_amplification` in this process, by content hash
 _PAPER_CACHE: dict[str, SmallNoiseAmplification] = {}

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from kalman.errors import ModelError
+from kalman.latex.plain_text import sympy_value
 from kalman.latex.printer import latex_display
 from kalman.systems.system import ControlSystem
 
@@ -73,7 +74,7 @@ def linearise(system: ControlSystem, reference_control: object = u_bar) -> Linea
     values = reference_control
     if not isinstance(values, (list, tuple)):
         values = (values,)
-    values = tuple(sp.sympify(v) for v in values)
+    values = tuple(sympy_value(v) for v in values)
     if len(values) != len(system.controls):
         raise ModelError(
             f"reference_control: needs {len(system.controls)} value(s), got {len(values)}"
@@ -131,7 +132,7 @@ def reference_trajectory(
     t = system.time
     columns = []
     for s in system.states:
-        term = sp.sympify(s)
+        term = sympy_value(s)
         total = sp.S.Zero
         for k in range(max_order + 1):
             if term == 0:
@@ -149,4 +150,4 @@ def reference_trajectory(
 
 def along_reference(expr: sp.Expr | sp.MatrixBase, trajectory: sp.MatrixBase, lin: Linearisation):
     """Substitute a reference trajectory ``zbar(t)`` for the state symbols."""
-    return sp.sympify(expr).subs(dict(zip(lin.system.states, trajectory)), simultaneous=True)
+    return sympy_value(expr).subs(dict(zip(lin.system.states, trajectory)), simultaneous=True)

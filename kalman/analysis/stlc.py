@@ -84,6 +84,7 @@ from kalman.analysis.stlc_conditions import (
     sussmann_condition,
 )
 from kalman.errors import ModelError
+from kalman.latex.plain_text import sympy_value
 from kalman.systems.canonical import is_zero
 from kalman.systems.system import ControlSystem
 
@@ -242,7 +243,7 @@ def _prepare(system: ControlSystem, point, parameters):
     z0 = {}
     for s in system.states:
         raw = given.get(s.name, 0)
-        value = sp.nsimplify(raw) if isinstance(raw, float) else sp.sympify(raw)
+        value = sp.nsimplify(raw) if isinstance(raw, float) else sympy_value(raw)
         if not value.is_number or value.is_real is not True:
             raise ModelError(f"point: {s.name} must be a real number, got {raw!r}")
         z0[s] = value

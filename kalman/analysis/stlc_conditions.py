@@ -26,6 +26,7 @@ from kalman.analysis.brackets import (
     lyndon_words,
     standard_factorisation,
 )
+from kalman.latex.plain_text import sympy_value
 from kalman.systems.canonical import is_zero
 
 __all__ = [
@@ -48,7 +49,7 @@ Tree = int | tuple
 
 def exact(value: sp.Expr) -> sp.Expr:
     """An exact number in simplified form (rationals are kept as they are)."""
-    value = sp.sympify(value)
+    value = sympy_value(value)
     return value if value.is_Rational else sp.radsimp(sp.simplify(value))
 
 
@@ -323,7 +324,7 @@ def kalman_columns(drift, inputs, point, states) -> list[sp.Matrix]:
 def _nonnegative(expr: sp.Expr, states) -> bool:
     """Whether ``expr >= 0`` for every real state, proved by SymPy's sign assumptions."""
     real = {s: sp.Dummy(s.name, real=True) for s in states}
-    e = sp.sympify(expr).subs(real)
+    e = sympy_value(expr).subs(real)
     return e.is_nonnegative is True or sp.factor(e).is_nonnegative is True
 
 

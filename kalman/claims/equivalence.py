@@ -34,6 +34,7 @@ from sympy.core.relational import Relational
 from sympy.polys.polyerrors import BasePolynomialError
 
 from kalman.latex.forms import Increment, PoissonBracket
+from kalman.latex.plain_text import sympy_value
 from kalman.systems.canonical import canonical
 
 __all__ = [
@@ -62,7 +63,7 @@ def bracket_normal_form(expr: sp.Basic) -> sp.Basic:
     args = [bracket_normal_form(a) for a in expr.args]
     if not isinstance(expr, PoissonBracket):
         return _rebuild(expr, args)
-    (c_first, first), (c_second, second) = (sp.sympify(a).as_coeff_Mul() for a in args)
+    (c_first, first), (c_second, second) = (sympy_value(a).as_coeff_Mul() for a in args)
     if c_first == 0 or c_second == 0 or first == second:
         return sp.S.Zero
     sign = 1

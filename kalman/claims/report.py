@@ -35,10 +35,15 @@ from kalman.claims.registry import (
 from kalman.claims.schedule import load_costs, record_costs, submission_order
 from kalman.errors import KalmanError
 from kalman.runtime.derivation_cache import run_cache
+from kalman.runtime.files import refuse_foreign, replace_file
 
 __all__ = [
+    "JSON_MARK",
+    "MARKDOWN_MARK",
     "ClaimResult",
     "Destination",
+    "is_json_report",
+    "is_markdown_report",
     "open_destination",
     "render_json",
     "render_markdown",
@@ -296,6 +301,21 @@ def render_json(results: Sequence[ClaimResult], timings: bool = False) -> str:
     return json.dumps(document, indent=2, ensure_ascii=False, sort_keys=False) + "\n"
 
 
+#: how :func:`render_json` and :func:`render_markdown` begin (what shows a report is kalman's)
+JSON_MARK = b'"tool": "kalman check"'
+MARKDOWN_MARK = b"# kalman check report\n"
+
+
+def is_json_report(data: bytes) -> bool:
+    """Whether ``data`` is a JSON report of ``kalman check`` (its tool named at the top)."""
+    return data.lstrip().startswith(b"{") and JSON_MARK in data[:200]
+
+
+def is_markdown_report(data: bytes) -> bool:
+    """Whether ``data`` is a Markdown report of ``kalman check`` (by its first line)."""
+    return data.startswith(MARKDOWN_MARK)
+
+
 def render_table(results: Sequence[ClaimResult], timings: bool = False) -> str:
     """The terminal table: id, location, verdict, one-line reason; then the summary."""
     rows = [("id", "location", "verdict", "reason")]
@@ -360,7 +380,9 @@ class Destination:
 
     A missing path or a regular file (also behind a symbolic link, which is
     kept) is written atomically: a temporary file beside it, then
-    :func:`os.replace`, so a failed run never leaves half a file.  A character
+    :func:`os.replace`, so a failed run never leaves half a file; a replaced
+    file keeps its permission bits, a new one gets the umask's
+    (:func:`kalman.runtime.files.replace_file`).  A character
     device (``/dev/null``, a terminal) or a FIFO with a reader is written
     straight through the descriptor opened by :func:`open_destination`, never
     renamed over.  Everything else is refused.
@@ -387,15 +409,10 @@ class Destination:
             except OSError as exc:
                 raise KalmanError(f"{self.given}: cannot write ({exc.strerror})") from None
             return
-        tmp = self.target.with_name(f".{self.target.name}.tmp{os.getpid()}")
         try:
-            tmp.write_bytes(data)
-            os.replace(tmp, self.target)
+            replace_file(self.target, data)
         except OSError as exc:
             raise KalmanError(f"{self.given}: cannot write ({exc.strerror})") from None
-        finally:
-            if tmp.exists():
-                tmp.unlink()
 
     def close(self) -> None:
         """Release a descriptor that was never written to."""
@@ -404,7 +421,9 @@ class Destination:
             self._fd = None
 
 
-def open_destination(path: str | Path, what: str = "output") -> Destination:
+def open_destination(
+    path: str | Path, what: str = "output", ours: Callable[[bytes], bool] | None = None
+) -> Destination:
     """Check that ``path`` can take a file written by ``kalman`` and return its :class:`Destination`.
 
     Parameters
@@ -413,23 +432,31 @@ def open_destination(path: str | Path, what: str = "output") -> Destination:
         The destination the user gave.
     what : str
         The option it came from, for the messages (``--json``).
+    ours : callable, optional
+        Whether the bytes of an existing regular file show that kalman wrote it
+        (:func:`is_json_report`, :func:`is_markdown_report`...); a file that is
+        not empty and not kalman's is refused, never replaced.  ``None``: any file.
 
     Raises
     ------
     KalmanError
         A folder, a block device, a socket, a FIFO nobody reads, a missing
-        parent folder or an unwritable place; the message names ``path``.
+        parent folder, an unwritable place, or a file kalman did not write;
+        the message names ``path``.
     """
     given = Path(path)
     target = Path(os.path.realpath(given))  # follow symbolic links: the link itself stays
     try:
         mode = os.stat(target).st_mode
     except FileNotFoundError:
+        # through a symbolic link, the folder that matters is that of the link's target
+        folder = target.parent if given.is_symlink() else given.parent
+        link = f" (a symbolic link to {os.readlink(given)})" if given.is_symlink() else ""
         if not target.parent.is_dir():
-            raise KalmanError(f"{what}: {path}: the folder {given.parent} does not exist") from None
+            raise KalmanError(f"{what}: {path}{link}: the folder {folder} does not exist") from None
         if not os.access(target.parent, os.W_OK):
             raise KalmanError(
-                f"{what}: {path}: the folder {given.parent} is not writable"
+                f"{what}: {path}{link}: the folder {folder} is not writable"
             ) from None
         return Destination(path, target, None)
     except OSError as exc:
@@ -437,6 +464,8 @@ def open_destination(path: str | Path, what: str = "output") -> Destination:
     if stat.S_ISREG(mode):
         if not os.access(target, os.W_OK) or not os.access(target.parent, os.W_OK):
             raise KalmanError(f"{what}: {path}: not writable")
+        if ours is not None:
+            refuse_foreign(target, ours, what, name=str(path))
         return Destination(path, target, None)
     if stat.S_ISDIR(mode):
         raise KalmanError(f"{what}: {path}: is a folder, not a file")

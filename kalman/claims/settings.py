@@ -33,6 +33,7 @@ from kalman.errors import ClaimsError, LatexParseError
 from kalman.latex.forms import Approximately, PlusMinus
 from kalman.latex.notation import Notation
 from kalman.latex.parser import parse_printed
+from kalman.latex.plain_text import sympy_value
 
 __all__ = [
     "PrintedSettings",
@@ -274,7 +275,7 @@ def _same(a: object, b: object) -> bool:
         )
     if isinstance(a, sp.Symbol) or isinstance(b, sp.Symbol):
         return a == b
-    return sp.simplify(sp.sympify(a) - sp.sympify(b)) == 0
+    return sp.simplify(sympy_value(a) - sympy_value(b)) == 0
 
 
 def _name(expr: sp.Basic) -> str:
@@ -429,7 +430,7 @@ def read_like(
         return tuple(reg_entries), tuple(giv_entries), numerals
     if giv_entries is not None:
         raise ClaimsError(f"{what}: must be a single value, got {len(giv_entries)} entries")
-    quantity = _in_units(sp.sympify(reg), sp.sympify(giv), registered_text, given_text, what)
+    quantity = _in_units(sympy_value(reg), sympy_value(giv), registered_text, given_text, what)
     if quantity is not None:
         reg, giv, numeral = quantity
         numerals: tuple[str | None, ...] = (numeral,)

@@ -16,7 +16,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from kalman.errors import ModelError
+from kalman.errors import InputError, ModelError
+from kalman.latex.plain_text import sympy_value
 from kalman.systems.system import ControlSystem
 
 __all__ = [
@@ -49,8 +50,8 @@ def _as_array_expression(name: str, expr: object) -> sp.Basic:
         out = sp.ImmutableDenseNDimArray(expr)
     else:
         try:
-            out = sp.sympify(expr, strict=True)
-        except sp.SympifyError:
+            out = sympy_value(expr)
+        except InputError:
             raise ModelError(f"{name}: expr must be a sympy expression, got {expr!r}") from None
     entries = _flat_entries(out)
     bad = [e for e in entries if not isinstance(e, sp.Expr)]

@@ -20,6 +20,7 @@ import casadi as ca
 import sympy as sp
 
 from kalman.errors import ModelError
+from kalman.latex.plain_text import sympy_value
 from kalman.systems.system import ControlSystem
 
 __all__ = ["CASADI_FUNCTIONS", "casadi_expression", "casadi_field", "to_casadi"]
@@ -66,7 +67,7 @@ def casadi_expression(expr: sp.Expr, symbols: Mapping[sp.Symbol, object]) -> obj
         If ``expr`` holds a symbol missing from ``symbols`` or a function
         without a CasADi counterpart here.
     """
-    expr = sp.sympify(expr)
+    expr = sympy_value(expr)
     unknown = sorted({type(a).__name__ for a in expr.atoms(sp.Function)} - set(CASADI_FUNCTIONS))
     if unknown:
         raise ModelError(f"field: functions {unknown} have no CasADi counterpart here")

@@ -42,7 +42,7 @@ from kalman.analysis.orientation import jeffery_orbit, orientation_equation, she
 from kalman.analysis.pontryagin import hamiltonian, singular_control
 from kalman.analysis.singular import singular_feedback
 from kalman.errors import KalmanError, NotControlAffineError
-from kalman.export.folders import check_out_folder, clean_stale, staging_folder, swap_in
+from kalman.export.folders import check_out_folder, clean_stale, install_folder, staging_folder
 from kalman.export.paper_style import math_title, to_paper_latex
 from kalman.latex.notation import Notation, notation_for
 from kalman.latex.printer import latex_display, to_latex
@@ -278,9 +278,7 @@ def _steps(system: ControlSystem, label: str) -> list[_Step]:
                       "kalman.analysis.brackets.accessibility, depth 3")  # fmt: skip
 
     field_step: _Step = ((("field", "equations of motion f(z, u)"),), field)
-    if m == 0:
-        return [field_step]
-    return [
+    steps: list[_Step] = [
         field_step,
         ((("A", "A = df/dz at (zbar, u_bar)"), ("B", "B = df/du at (zbar, u_bar)")), jacobians),
         (tuple((f"B{k}", f"Silverman-Meadows B_{k}") for k in range(1, n)), blocks),
@@ -297,6 +295,13 @@ def _steps(system: ControlSystem, label: str) -> list[_Step]:
         (_PONTRYAGIN, lambda: _pontryagin(system, label)),
         ((("jeffery", _JEFFERY_GROUP),), lambda: _jeffery(system, label)),
     ]
+    if m == 0:  # every other quantity needs a control: each is listed as not applicable
+        reason = "the system has no control"
+        return [field_step] + [
+            (names, lambda names=names: (Skipped(name(sx), title, reason) for sx, title in names))
+            for names, _ in steps[1:]
+        ]
+    return steps
 
 
 _PARTIAL_RANK_TITLE = "maximal minors of the x, y rows of (B | B1 | ... | B_{n-1})"
@@ -509,20 +514,20 @@ def write_derivations(
     budget_seconds : float, optional
         Time allowed for each derivation step (see :func:`derive_system`).
     force : bool
-        Replace ``out`` even when it is a non-empty folder without the
-        ``index.json`` of an earlier run (a user's own folder is refused
-        otherwise, before any work).
+        Also replace files of an earlier run edited since.  A file kalman did
+        not write is never deleted, even with ``force`` (the ownership rule of
+        :mod:`kalman.export.folders`, which also keeps the folder's mode).
 
     Raises
     ------
     KalmanError
-        If the parent of ``out`` is missing, ``out`` is a file, or ``out`` is
-        a user's non-empty folder and ``force`` is false.
+        If the parent of ``out`` is missing, ``out`` is a file, or ``out``
+        holds files kalman did not write (or, without ``force``, edited ones).
     """
     given, out = out, Path(os.path.realpath(out))  # a symbolic link to the folder is kept
     if not out.parent.is_dir():
         raise KalmanError(f"out: the folder {out.parent.name} does not exist")
-    check_out_folder(out, marker="index.json", force=force)
+    check_out_folder(out, force=force)
     clean_stale(out)
     staging = staging_folder(out)
     names, skipped = [], []
@@ -556,7 +561,7 @@ def write_derivations(
             "skipped": [{"name": s.name, "title": s.title, "reason": s.reason} for s in skipped],
         }
         (staging / "index.json").write_text(json.dumps(machine, indent=2) + "\n", encoding="utf-8")
-        swap_in(staging, out)
+        install_folder(staging, out, force=force)  # sealed with its manifest, then swapped in
     except OSError as exc:  # name the user's folder, not the hidden staging one
         raise KalmanError(f"out: cannot write {given} ({exc.strerror or exc})") from None
     finally:

@@ -46,8 +46,10 @@ from kalman.export.texlayout import LINE_WIDTH, break_lines, display_lines, esti
 from kalman.latex.notation import Notation
 from kalman.latex.parser import parse_printed
 from kalman.latex.tex_text import breakable, code, fitted, is_safe_math, tex_escape, tex_label
+from kalman.runtime.files import read_text_file
 
 __all__ = [
+    "FIRST_LINE",
     "DisplayedEquation",
     "FigureFile",
     "build_document",
@@ -56,6 +58,7 @@ __all__ = [
     "displayed_equations",
     "equation_lines",
     "find_figures",
+    "is_document",
     "iter_equations",
     "read_report",
     "record_title",
@@ -204,11 +207,10 @@ def _validate_claims(claims: object, source: str) -> list[dict]:
 def read_report(path: str | Path) -> list[dict]:
     """The claims of a ``kalman check --json`` report (schema 1), validated."""
     path = Path(path)
-    if not path.is_file():
-        raise KalmanError(f"report: no such file {path}")
+    text = read_text_file(path, "report")  # a FIFO or a device is refused at once
     try:
-        document = json.loads(path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        document = json.loads(text)
+    except (json.JSONDecodeError, RecursionError) as exc:
         raise KalmanError(f"report: {path.name} is not valid JSON ({exc})") from None
     if not isinstance(document, dict) or document.get("schema") != 1:
         raise KalmanError(f"report: {path.name} is not a kalman check report of schema 1")
@@ -243,7 +245,7 @@ def _derived_block(claim: Mapping[str, object], width: float, notation: Notation
     if not latex:
         return "\\noindent\\emph{No derived expression (the check is numerical or qualitative).}\n"
     try:
-        expr = parse_printed(latex, notation)
+        expr = parse_printed(latex, notation, max_terms=None)  # the library's own output
     except LatexParseError:
         expr = None
     if isinstance(expr, sp.Expr | sp.MatrixBase):
@@ -378,7 +380,17 @@ def _figure_block(figure: FigureFile) -> str:
 
 # --------------------------------------------------------------------------- the document
 
+#: the first line of every document :func:`build_document` writes
+FIRST_LINE = "% Written by `kalman latex`; do not edit.\n"
+
+
+def is_document(data: bytes) -> bool:
+    """Whether ``data`` is a document of ``kalman latex`` (by its first line)."""
+    return data.startswith(FIRST_LINE.encode("utf-8"))
+
+
 _PREAMBLE = r"""% Written by `kalman latex`; do not edit.
+\ifdefined\pdfinfo\pdfinfo{/Creator (kalman latex)}\fi
 \documentclass[a4paper,10pt]{article}
 \usepackage[margin=2cm]{geometry}
 \usepackage{amsmath,amssymb}

@@ -31,6 +31,7 @@ from sympy.simplify.fu import TR8
 from kalman.errors import KalmanError
 from kalman.latex.notation import Notation
 from kalman.latex.parser import parse_printed
+from kalman.latex.plain_text import sympy_value
 from kalman.latex.printer import to_latex
 
 __all__ = ["PaperLatex", "math_title", "paper_latex", "reads_back", "to_paper_latex"]
@@ -154,7 +155,7 @@ def _equal(parsed: object, original: sp.Basic) -> bool:
 def reads_back(text: str, original: sp.Basic, notation: Notation | None) -> bool:
     """Whether :func:`parse_printed` reads ``text`` as an expression equal to ``original``."""
     try:
-        return _equal(parse_printed(text, notation), original)
+        return _equal(parse_printed(text, notation, max_terms=None), original)
     except KalmanError:
         return False
 
@@ -214,7 +215,7 @@ def paper_latex(expr: object, notation: Notation | None = None) -> PaperLatex:
     if isinstance(expr, sp.MatrixBase):
         original: sp.Basic = sp.ImmutableMatrix(expr)
     else:
-        original = sp.sympify(expr)
+        original = sympy_value(expr)
     printer = _printer(_symbol_names(original, notation))
     if isinstance(original, sp.MatrixBase):
         entries = []

@@ -5,6 +5,7 @@ from __future__ import annotations
 import sympy as sp
 
 from kalman.errors import LatexParseError
+from kalman.latex import expansion
 from kalman.latex.environments import EnvironmentReader
 from kalman.latex.forms import Approximately, Increment, PlusMinus, PoissonBracket, si_units
 from kalman.latex.forms import check_defined as _check_defined
@@ -30,10 +31,6 @@ Parsed = sp.Expr | sp.core.relational.Relational | sp.ImmutableMatrix | sp.logic
 
 #: deepest nesting of groups, fractions and scripts the reader follows (it recurses)
 MAX_NESTING = 60
-#: largest number of bits of an exact power of numbers the reader evaluates
-MAX_POWER_BITS = 100_000
-#: largest integer exponent of a non-numeric base (expanding more would not end in time)
-MAX_SYMBOLIC_EXPONENT = 1_000
 RELATIONS = {**_ORDER_RELATIONS, r"\approx": Approximately}
 #: what must not vanish where a function is defined (the divisor of its quotient form)
 _POLES = {
@@ -262,18 +259,9 @@ class _Parser(EnvironmentReader):
 
     def bound_power(self, base: sp.Basic, exponent: sp.Basic, caret: Token) -> None:
         """Refuse a power too large to evaluate exactly (``10^{10^{10}}``) before SymPy tries."""
-        if not (isinstance(exponent, sp.Rational) and not _is_matrix(base)):
-            return
-        if isinstance(base, sp.Rational):
-            size = max(abs(base.p), abs(base.q)).bit_length()
-            if size > 1 and abs(exponent) * size > MAX_POWER_BITS:
-                raise self.error(
-                    f"the power has more than {MAX_POWER_BITS} bits; write a smaller one", caret
-                )
-        elif abs(exponent) > MAX_SYMBOLIC_EXPONENT:
-            raise self.error(
-                f"exponent larger than {MAX_SYMBOLIC_EXPONENT} in absolute value", caret
-            )
+        problem = expansion.power_problem(base, exponent)
+        if problem is not None:
+            raise self.error(problem, caret)
 
     def braced(self) -> sp.Basic:
         self.expect("{")
@@ -515,7 +503,10 @@ class _Parser(EnvironmentReader):
 
 
 def parse_with_denominators(
-    latex: str, notation: Notation | None = None
+    latex: str,
+    notation: Notation | None = None,
+    *,
+    max_terms: int | None = expansion.MAX_EXPANDED_TERMS,
 ) -> tuple[Parsed, tuple[sp.Expr, ...]]:
     r""":func:`parse_printed`, with every divisor the formula prints.
 
@@ -545,10 +536,16 @@ def parse_with_denominators(
     parser = _Parser(tokens, latex, notation)
     parsed = parser.statement()
     _check_defined(parsed)
+    expansion.bound_expansion(parsed, max_terms)
     return parsed, tuple(parser.denominators)
 
 
-def parse_printed(latex: str, notation: Notation | None = None) -> Parsed:
+def parse_printed(
+    latex: str,
+    notation: Notation | None = None,
+    *,
+    max_terms: int | None = expansion.MAX_EXPANDED_TERMS,
+) -> Parsed:
     r"""Parse a formula printed in the paper into SymPy, exactly.
 
     Parameters
@@ -558,6 +555,8 @@ def parse_printed(latex: str, notation: Notation | None = None) -> Parsed:
         determinant ``\Delta`` or a switching function ``H_1 = p . f_1``.
     notation : Notation, optional
         Token -> Symbol table (default: none, so every symbol prints by SymPy's rules).
+    max_terms : int or None
+        Most terms it may expand to (:mod:`kalman.latex.expansion`); ``None``: any (our output).
 
     Returns
     -------
@@ -569,8 +568,8 @@ def parse_printed(latex: str, notation: Notation | None = None) -> Parsed:
     Raises
     ------
     LatexParseError
-        On a syntax error, an unknown symbol or command, or an ambiguous form
-        (the conventions are in the module docstring).
+        On a syntax error, an unknown symbol or command, an ambiguous form
+        (conventions in the module docstring), or more than ``max_terms`` terms.
 
     Examples
     --------
@@ -580,4 +579,4 @@ def parse_printed(latex: str, notation: Notation | None = None) -> Parsed:
     >>> parse_printed(r"\frac{1}{2} u(t) \left ( -1 +  E \cos 2 \theta \right )\,,", n)
     u*(E*cos(2*theta) - 1)/2
     """
-    return parse_with_denominators(latex, notation)[0]
+    return parse_with_denominators(latex, notation, max_terms=max_terms)[0]

@@ -8,11 +8,12 @@ from dataclasses import dataclass
 import sympy as sp
 from sympy.printing.latex import LatexPrinter
 
-from kalman.errors import LatexParseError
+from kalman.errors import InputError, LatexParseError
 from kalman.latex.forms import check_defined as _check_defined
 from kalman.latex.forms import is_matrix as _is_matrix
 from kalman.latex.notation import Notation, notation_for, prepare, resolve
 from kalman.latex.parser import Parsed, parse_printed
+from kalman.latex.plain_text import sympy_value
 from kalman.latex.tokens import CONSTANTS, fail
 
 __all__ = [
@@ -248,8 +249,8 @@ def to_latex(expr: object, notation: Notation | None = None) -> str:
         expr = sp.ImmutableMatrix(expr)
     else:
         try:
-            expr = sp.sympify(expr, strict=True)
-        except sp.SympifyError:
+            expr = sympy_value(expr)
+        except InputError:
             raise LatexParseError(f"expr: cannot print {type(expr).__name__} as LaTeX") from None
     return _printer(notation).doprint(expr)
 
@@ -303,17 +304,18 @@ def _same(parsed: object, original: object) -> bool:
         if type(parsed) is not type(original):
             return False
         return _same(parsed.lhs, original.lhs) and _same(parsed.rhs, original.rhs)
-    difference = sp.sympify(parsed - original)
+    difference = sympy_value(parsed - original)
     return difference == 0 or sp.simplify(difference) == 0
 
 
 def round_trip(expr: object, notation: Notation | None = None) -> RoundTrip:
     """Print ``expr`` with :func:`to_latex` and parse it back with both parsers."""
     notation = resolve(notation)
-    original = sp.ImmutableMatrix(expr) if _is_matrix(expr) else sp.sympify(expr)
+    original = sp.ImmutableMatrix(expr) if _is_matrix(expr) else sympy_value(expr)
     latex = to_latex(original, notation)
     verdicts = []
-    for parse in (parse_printed, parse_with_sympy):
+    own = lambda text, n: parse_printed(text, n, max_terms=None)  # noqa: E731 - our output
+    for parse in (own, parse_with_sympy):
         try:
             verdicts.append(_same(parse(latex, notation), original))
         except LatexParseError:

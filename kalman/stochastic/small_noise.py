@@ -36,7 +36,8 @@ import sympy as sp
 
 from kalman.analysis.linearise import linearise, u_bar
 from kalman.codegen.scalar_functions import lambdified
-from kalman.errors import KalmanError, ModelError, ParameterError
+from kalman.errors import InputError, KalmanError, ModelError, ParameterError
+from kalman.latex.plain_text import sympy_value
 from kalman.simulation.controls import PiecewiseConstant, as_control
 from kalman.simulation.trajectory import numeric_field
 from kalman.systems.system import ControlSystem, numeric_parameter
@@ -106,8 +107,8 @@ def _exact_tuple(name: str, values: object, symbols: bool = False) -> tuple[sp.E
     if isinstance(values, (str, bytes)) or not isinstance(values, Sequence):
         raise ParameterError(f"{name}: must be a sequence of exact numbers, got {values!r}")
     try:
-        out = tuple(sp.sympify(v, strict=True) for v in values)
-    except sp.SympifyError:
+        out = tuple(sympy_value(v) for v in values)
+    except InputError:
         raise ParameterError(f"{name}: entries must be exact numbers, got {values!r}") from None
     for v in out:
         real = v.is_real if v.is_number else symbols and all(s.is_real for s in v.free_symbols)
@@ -127,7 +128,7 @@ def _lie_reference(
         i = pending.pop()
         if i in series:
             continue
-        terms, term = [], sp.sympify(states[i])
+        terms, term = [], sympy_value(states[i])
         for _ in range(max_order + 1):
             if term == 0:
                 break
@@ -184,7 +185,7 @@ def _exp_monomial(term: sp.Expr, var: sp.Symbol) -> tuple[sp.Expr, int, sp.Expr]
 def _exp_basis(expr: sp.Expr, var: sp.Symbol) -> dict[tuple[int, sp.Expr], sp.Expr] | None:
     """``expr = sum c_(k, lam) var^k exp(lam var)`` (``sin``, ``cos`` rewritten), or ``None``."""
     out: dict[tuple[int, sp.Expr], list[sp.Expr]] = {}
-    for term in sp.Add.make_args(sp.expand(sp.sympify(expr).rewrite(sp.exp))):
+    for term in sp.Add.make_args(sp.expand(sympy_value(expr).rewrite(sp.exp))):
         parsed = _exp_monomial(term, var)
         if parsed is None:
             return None
@@ -267,7 +268,7 @@ def _propagate(A: sp.Matrix, order: list[int], start: sp.Expr, v: sp.Matrix, t: 
     out: list[sp.Expr | None] = [None] * A.shape[0]
     for i in order:
         rate = sum((A[i, j] * out[j] for j in range(A.shape[0]) if A[i, j] != 0), sp.S.Zero)
-        rate = sp.expand(sp.sympify(rate).subs(t, sigma))
+        rate = sp.expand(sympy_value(rate).subs(t, sigma))
         out[i] = v[i] + _definite(rate, sigma, start, t)
     return sp.Matrix(out)
 
@@ -320,7 +321,7 @@ def small_noise_covariance(
         raise ModelError(
             f"system: needs a single control, {system.name} has {len(system.controls)}"
         )
-    exact = system.substitute({k: sp.sympify(v) for k, v in parameters.items()})
+    exact = system.substitute(dict(parameters))  # text is read as data there
     if exact.parameters:
         missing = [p.name for p in exact.parameters]
         raise ParameterError(f"parameters: a value is required for {missing}")

@@ -17,6 +17,7 @@ from typing import Literal
 import sympy as sp
 
 from kalman.errors import FlowError
+from kalman.latex.plain_text import sympy_value
 from kalman.latex.printer import latex_display
 from kalman.systems.system import TIME, ControlSystem
 
@@ -141,7 +142,7 @@ class Flow:
                 f"velocity: undeclared symbols {unknown}; declare them as controls or parameters"
             )
         for i, comp in enumerate(v):
-            if not sp.sympify(comp).is_polynomial(*SPACE):
+            if not sympy_value(comp).is_polynomial(*SPACE):
                 raise FlowError(
                     f"velocity: component {'xyz'[i]} is not polynomial in x, y, z: {comp}"
                 )
@@ -301,7 +302,7 @@ def swimmer_system(
     vel = faxen_velocities(flow)
     if vel.omega[0] != 0 or vel.omega[1] != 0:
         raise FlowError("flow: the angular velocity leaves the plane; planar motion is not closed")
-    speed = sp.sympify(speed)
+    speed = sympy_value(speed)
     rates = [
         vel.U[0] + speed * sp.cos(theta),
         vel.U[1] + speed * sp.sin(theta),

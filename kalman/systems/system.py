@@ -15,6 +15,7 @@ from numbers import Real
 import sympy as sp
 
 from kalman.errors import ModelError, NotControlAffineError, ParameterError
+from kalman.latex.plain_text import read_number, sympy_value
 from kalman.latex.printer import latex_display
 
 __all__ = ["ControlAffineSplit", "ControlSystem", "numeric_parameter"]
@@ -23,18 +24,38 @@ TIME = sp.Symbol("t", real=True)
 
 
 def numeric_parameter(name: str, value: object) -> float:
-    """Return ``value`` as a finite float, or raise :class:`ParameterError` naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, (Real, sp.Number)):
-        try:
-            value = sp.sympify(value)
-        except (sp.SympifyError, TypeError):
-            raise ParameterError(f"{name}: must be a real number, got {value!r}") from None
-        if not (isinstance(value, sp.Basic) and value.is_number and value.is_real):
-            raise ParameterError(f"{name}: must be a real number, got {value!r}")
-    out = float(value)
+    """Return ``value`` as a finite float, or raise :class:`ParameterError` naming ``name``.
+
+    ``value`` is a real number, a SymPy number, or text read by
+    :func:`kalman.latex.plain_text.read_number` (``"pi/2"``, ``"5/13"``), never
+    by :func:`sympy.sympify`: text from a data file is not run as Python.
+    """
+    if isinstance(value, str):
+        value = read_number(value, name, error=ParameterError)
+    if isinstance(value, bool):
+        raise ParameterError(f"{name}: must be a real number, got {_shown(value)}")
+    if getattr(value, "shape", None) == () and hasattr(value, "item"):
+        value = value.item()  # a NumPy 0-d array
+    if hasattr(value, "_mpf_") and not isinstance(value, sp.Basic):
+        value = sp.Float(value)  # an mpmath number
+    if not isinstance(value, (Real, sp.Basic)):
+        # never sympify a container: SymPy would convert its items, text included, with eval
+        raise ParameterError(f"{name}: must be a real number, got {_shown(value)}")
+    if isinstance(value, sp.Basic) and not (value.is_number and value.is_real):
+        raise ParameterError(f"{name}: must be a real number, got {_shown(value)}")
+    try:
+        out = float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise ParameterError(f"{name}: must be a finite real number, got {_shown(value)}") from None
     if not math.isfinite(out):
         raise ParameterError(f"{name}: must be finite, got {value!r}")
     return out
+
+
+def _shown(value: object) -> str:
+    """``repr(value)``, cut to one short line for a message."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 def _interval_text(domain: sp.Set) -> str:
@@ -147,7 +168,7 @@ class ControlSystem:
             states=states,
             controls=tuple(controls),
             parameters=tuple(parameters),
-            field=sp.ImmutableMatrix([sp.sympify(equations[s]) for s in states]),
+            field=sp.ImmutableMatrix([sympy_value(equations[s]) for s in states]),
             meanings=dict(meanings or {}),
         )
 
@@ -201,7 +222,13 @@ class ControlSystem:
             name = key if isinstance(key, str) else key.name
             if name not in by_name:
                 raise ModelError(f"parameters: {name!r} is not a parameter of {self.name}")
-            subs[by_name[name]] = sp.sympify(value)
+            if isinstance(value, str):  # text is data: read, never evaluated
+                value = read_number(value, name, error=ModelError)
+            elif isinstance(value, bool) or not isinstance(value, Real | sp.Basic):
+                raise ModelError(
+                    f"parameters: {name} must be a number or expression, got {value!r}"
+                )
+            subs[by_name[name]] = sympy_value(value)
         return ControlSystem(
             name=self.name,
             states=self.states,
