@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from kalman.claims.registry import Claim, Outcome, Verdict, check
+from kalman.latex.plain_text import sympy_value
 from kalman.systems.canonical import is_zero
 from kalman.systems.system import ControlSystem
 from kalman.textbook.min_time import cross_check, solve_between
@@ -128,7 +129,7 @@ def shortest_paths(
     if geometry is None:
         raise ValueError(f"{system.name} is not a car (s cos theta, s sin theta, k u)")
     speed, gain = geometry
-    rho = speed / (gain * sp.sympify(u_max))
+    rho = speed / (gain * sympy_value(u_max, "u_max"))
     x0, y0, th0 = (sp.nsimplify(c, rational=True) for c in start)
     dx, dy = (
         sp.nsimplify(target[0], rational=True) - x0,
