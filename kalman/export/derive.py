@@ -42,6 +42,7 @@ from kalman.analysis.orientation import jeffery_orbit, orientation_equation, she
 from kalman.analysis.pontryagin import hamiltonian, singular_control
 from kalman.analysis.singular import singular_feedback
 from kalman.errors import KalmanError, NotControlAffineError
+from kalman.export.assumptions import Assumption, nonzero
 from kalman.export.folders import check_out_folder, clean_stale, staging_folder, swap_in
 from kalman.export.paper_style import math_title, to_paper_latex
 from kalman.latex.notation import Notation, notation_for
@@ -58,19 +59,29 @@ __all__ = [
     "derive_all",
     "derive_system",
     "paper_derivations",
+    "record_meanings",
     "write_derivations",
 ]
 
-_MEANINGS = {
-    **MEANINGS,
-    "u_bar": "constant reference control",
-    "p_x": "costate of x",
-    "p_y": "costate of y",
-    "p_theta": "costate of theta",
-    "x_bar_0": "initial reference x",
-    "y_bar_0": "initial reference y",
-    "theta_bar_0": "initial reference theta",
-}
+
+def record_meanings(system: ControlSystem) -> dict[str, str]:
+    """The meanings of the symbols a system's records use: the system's own, and the derived.
+
+    The system's :attr:`~kalman.systems.system.ControlSystem.meanings` (the
+    user's words, from the model file), and for the symbols the derivations
+    introduce: the reference control ``<u>_bar``, the costates ``p_<z>``, the
+    initial reference states ``<z>_bar_0`` and, where the period is written in
+    the spheroid's aspect ratio ``r`` (a system with the shape parameter
+    ``E``), ``r``.  A symbol the user gave no meaning has none: no meaning of
+    another model is ever lent.
+    """
+    derived = {f"{c.name}_bar": "constant reference control" for c in system.controls}
+    for s in system.states:
+        derived[f"p_{s.name}"] = f"costate of {s.name}"
+        derived[f"{s.name}_bar_0"] = f"initial reference {s.name}"
+    if E in system.parameters:
+        derived[r.name] = MEANINGS[r.name]
+    return {**derived, **system.meanings}
 
 
 # --------------------------------------------------------------------------- notation
@@ -87,7 +98,7 @@ class Derived:
     title: str
     expr: sp.Basic
     derivation: str
-    assumptions: tuple[str, ...] = ()
+    assumptions: tuple[str | Assumption, ...] = ()
     base: Notation | None = field(default=None, compare=False, repr=False)
 
     @property
@@ -211,7 +222,7 @@ def _steps(system: ControlSystem, label: str) -> list[_Step]:
 
     def field() -> Iterator[Entry]:
         yield Derived(name("field"), "equations of motion f(z, u)", canonical_matrix(system.field),
-                      "kalman.systems.faxen.swimmer_system / ControlSystem.field")  # fmt: skip
+                      "ControlSystem.field, the model's own equations")  # fmt: skip
 
     def jacobians() -> Iterator[Entry]:
         yield Derived(
@@ -336,15 +347,19 @@ def _pontryagin(system: ControlSystem, label: str) -> Iterator[Entry]:
     else:
         shown = feedback.control if feedback.state_feedback else feedback.costate_form
         form = "state feedback u_s(z)" if feedback.state_feedback else "costate form u_s(z, p)"
-        notes = [f"order {feedback.order}, {form}", f"valid where {sp.sstr(feedback.validity)}"]
+        notes: list[str | Assumption] = [
+            f"order {feedback.order}, {form}",
+            Assumption(("valid where ", feedback.validity)),
+        ]
         if feedback.surface:
-            notes.append(
-                f"on the surface {', '.join(f'{sp.sstr(g)} = 0' for g in feedback.surface)}"
-            )
+            on: list[str | sp.Basic] = ["on the surface "]
+            for k, g in enumerate(feedback.surface):
+                on += [", "] * (k > 0) + [sp.Eq(g, 0, evaluate=False)]
+            notes.append(Assumption(tuple(on)))
         if not feedback.state_feedback:
             notes.append("the costate is not determined by the state: integrated jointly")
-        sign = "" if feedback.kelley_sign == 1 else "-"
-        notes.append(f"Kelley: {sign}({sp.sstr(feedback.bracket_input)}) >= 0 on the arc")
+        kelley = feedback.kelley_sign * feedback.bracket_input
+        notes.append(Assumption(("Kelley: ", sp.Ge(kelley, 0, evaluate=False), " on the arc")))
         yield Derived(f"{label}-singular-control", "singular control", shown,
                       "kalman.analysis.singular.singular_feedback", tuple(notes))  # fmt: skip
 
@@ -401,14 +416,22 @@ def _jeffery(system: ControlSystem, label: str) -> Iterator[Entry]:
         moved = {"E": st.shape, u.name: st.turning, f"{u.name}*y": st.shear * st.states[1]}
         under = ", ".join(f"{k} -> {sp.sstr(v)}" for k, v in moved.items() if sp.sstr(v) != k)
         under = f" under {under}" if under else ""
-        nonzero = (f"{u.name} constant and non-zero" if st.turning == u
-                   else f"{u.name} constant, {sp.sstr(st.turning)} != 0")  # fmt: skip
+        turning: str | Assumption = (
+            f"{u.name} constant and non-zero"
+            if st.turning == u
+            else Assumption((f"{u.name} constant, ", nonzero(st.turning)))
+        )
         for (suffix, title), attribute in zip(_JEFFERY, _JEFFERY_FIELDS, strict=True):
             expr = getattr(solution, attribute)
             how = f"kalman.analysis.jeffery.jeffery_solution().{attribute}{under}"
+            if _undefined(expr):
+                reason = (f"the closed form {attribute} of the normal form is undefined here "
+                          f"(it evaluates to {sp.sstr(expr)}{under})")  # fmt: skip
+                yield Skipped(f"{label}-{suffix}", title, reason)
+                continue
             if expr.has(sp.asinh):  # printed as log, which both LaTeX parsers read
                 expr, how = expr.rewrite(sp.log), f"{how}, asinh(z) = log(z + sqrt(z^2 + 1))"
-            yield Derived(f"{label}-{suffix}", title, expr, how, (nonzero,))
+            yield Derived(f"{label}-{suffix}", title, expr, how, (turning,))
         return
     rotating = f"{controls} constant, a^2 - b^2 - c^2 > 0"
     if not delta.is_nonpositive:
@@ -428,6 +451,11 @@ def _jeffery(system: ControlSystem, label: str) -> Iterator[Entry]:
                       f"fixed orientations mod pi of {form}",
                       sp.ImmutableMatrix(eq.fixed_points), f"{here}.fixed_points",
                       (f"{controls} constant, a^2 - b^2 - c^2 <= 0",))  # fmt: skip
+
+
+def _undefined(expr: sp.Basic) -> bool:
+    """Whether ``expr`` is, or contains, NaN or a complex or real infinity."""
+    return bool(expr.has(sp.nan, sp.zoo, sp.oo, -sp.oo))
 
 
 # --------------------------------------------------------------------------- the folder
@@ -454,7 +482,7 @@ def derive_all(
     for label, system in (builtin_systems() if systems is None else systems).items():
         entries = derive_system(system, label, budget_seconds=budget_seconds, notation=notation)
         for entry in entries:
-            yield entry, system.meanings
+            yield entry, record_meanings(system)
     for entry in records:
         yield (replace(entry, base=notation) if isinstance(entry, Derived) else entry), {}
 
@@ -467,11 +495,8 @@ def _record(d: Derived, meanings: Mapping[str, str]) -> dict:
         "title": d.title,
         "sympy": text,
         "latex": d.latex,
-        "symbols": [
-            {"name": s.name, "meaning": meanings.get(s.name, _MEANINGS.get(s.name, ""))}
-            for s in symbols
-        ],
-        "assumptions": list(d.assumptions),
+        "symbols": [{"name": s.name, "meaning": meanings.get(s.name, "")} for s in symbols],
+        "assumptions": [str(a) for a in d.assumptions],
         "derivation": d.derivation,
     }
 

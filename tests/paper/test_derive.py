@@ -200,6 +200,42 @@ def test_swimmer_in_a_user_flow(tmp_path):
     assert any(s["name"] == "quad-jeffery" for s in index["skipped"])
 
 
+#: a car with drift: it always moves forward at unit speed, the control turns it
+CAR = """\
+import sympy as sp
+from kalman import ControlSystem
+x, y, theta, u = sp.symbols("x y theta u", real=True)
+SYSTEM = ControlSystem.from_equations(
+    "car", {x: sp.cos(theta), y: sp.sin(theta), theta: u}, controls=[u],
+    meanings={"theta": "heading of the car"},
+)
+"""
+
+
+def test_a_car_is_not_a_swimmer(tmp_path):
+    """The car: no NaN record, the undefined Jeffery closed forms skipped with the reason in
+    index.json, its own meanings or none (never the swimmer's), assumptions as typed."""
+    model = _write(tmp_path, "car.py", CAR)
+    out = tmp_path / "car"
+    assert main(["derive", "--model", str(model), "--out", str(out)]) == 0
+    index = json.loads((out / "index.json").read_text(encoding="utf-8"))
+    records = [_record(out, name) for name in index["records"]]
+    assert all("nan" not in r["sympy"].lower() and "NaN" not in r["latex"] for r in records)
+    skipped = {s["name"]: s["reason"] for s in index["skipped"]}
+    assert {"car-jeffery-y", "car-jeffery-cos-integral"} <= set(skipped)
+    assert "undefined" in skipped["car-jeffery-y"]
+    assert "car-jeffery-orbit" in index["records"]  # theta(phi) = phi is defined
+    meanings = {s["name"]: s["meaning"] for r in records for s in r["symbols"]}
+    assert meanings["theta"] == "heading of the car" and meanings["u"] == ""
+    assert meanings["p_theta"] == "costate of theta" and meanings["u_bar"] == (
+        "constant reference control"
+    )
+    assumptions = [a for r in records for a in r["assumptions"]]
+    assert "u constant, u != 0" in assumptions
+    assert not any("-2*u" in a or "Ne(" in a for a in assumptions)
+    assert "valid where p_x*cos(theta) + p_y*sin(theta) != 0" in assumptions
+
+
 def test_multi_control_system_skips_single_input_quantities():
     """Two controls: Kalman determinant and Hamiltonian skipped with a reason, no crash."""
     x, y, th, v, w = sp.symbols("x y theta v w", real=True)
