@@ -29,6 +29,6 @@ PAPER = Paper(
     reading=READING,
     systems=builtin_systems,
     records=derive_paper,
-    records_title="paper: small-noise asymptotics (eq:sde, eq:sigma_e)",
+    records_title="the small-noise asymptotics of the paper",
     figures=_figures,
 )

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
-from kalman.export.derive import Derived, Entry
+from kalman.export.records import Derived, Entry
 
 #: the set-up of fig:amplification: sphere, eq:noisy_flow on [0, 5 pi], z(0) = (0, 0, pi/4)
 _NOISE_SETUP = "sphere E = 0, control eq:noisy_flow on [0, 5 pi], z(0) = (0, 0, pi/4)"
@@ -28,10 +28,18 @@ def derive_paper() -> Iterator[Entry]:
         ("no-flow", amplification.without_flow),
     ):
         words = case.replace("-", " ")
+        said = (f"To leading order in $D$, {'with' if case == 'flow' else 'without'} the flow, the"
+                " endpoint $(x_e, y_e)$ under rotational diffusion has the covariance"
+                " $D\\,C + O(D^2)$ with $C =$",)  # fmt: skip
         yield Derived(f"paper-small-noise-covariance-{case}",
                       f"small-noise endpoint covariance of (x_e, y_e) / D, {words}",
-                      result.covariance, f"{how} (covariance)", assumptions)  # fmt: skip
+                      result.covariance, f"{how} (covariance)", assumptions, sentence=said)  # fmt: skip
+        said = (r"and the spread $\sigma_e^2 = D \operatorname{tr} C + O(D^2)$, so that"
+                r" $\sigma_e^2/D \to$",)  # fmt: skip
         yield Derived(f"paper-small-noise-spread-{case}", f"sigma_e^2 / D as D -> 0, {words}",
-                      result.spread_coefficient, f"{how} (spread_coefficient)", assumptions)  # fmt: skip
+                      result.spread_coefficient, f"{how} (spread_coefficient)", assumptions,
+                      sentence=said)  # fmt: skip
+    said = (r"As $D \to 0$ the flow multiplies the spread by"
+            r" $\sigma_e(\text{flow})/\sigma_e(\text{no flow}) \to$",)  # fmt: skip
     yield Derived("paper-small-noise-amplification", "lim sigma_e(flow) / sigma_e(no flow) as D -> 0",
-                  amplification.factor, f"{how} (factor)", assumptions)  # fmt: skip
+                  amplification.factor, f"{how} (factor)", assumptions, sentence=said)  # fmt: skip

@@ -14,6 +14,7 @@ import multiprocessing
 import os
 import signal
 import stat
+import textwrap
 import threading
 import time
 import traceback
@@ -37,6 +38,9 @@ from kalman.errors import KalmanError
 from kalman.runtime.derivation_cache import run_cache
 
 __all__ = [
+    "claim_records",
+    "read_report",
+    "validate_claim_records",
     "ClaimResult",
     "Destination",
     "open_destination",
@@ -296,8 +300,20 @@ def render_json(results: Sequence[ClaimResult], timings: bool = False) -> str:
     return json.dumps(document, indent=2, ensure_ascii=False, sort_keys=False) + "\n"
 
 
-def render_table(results: Sequence[ClaimResult], timings: bool = False) -> str:
-    """The terminal table: id, location, verdict, one-line reason; then the summary."""
+#: the narrowest reason column a wrapped table keeps, and the widest location column
+_REASON_MIN, _LOCATION_MAX = 24, 28
+
+
+def render_table(
+    results: Sequence[ClaimResult], timings: bool = False, width: int | None = None
+) -> str:
+    """The terminal table: id, location, verdict, one-line reason; then the summary.
+
+    With ``width`` (the terminal's columns) the location and reason cells are
+    wrapped so that no line is wider, as far as the id and verdict columns
+    allow; the full text is in the JSON and Markdown reports.  Without it each
+    row is one line.
+    """
     rows = [("id", "location", "verdict", "reason")]
     for r in results:
         reason = r.outcome.reason
@@ -305,15 +321,56 @@ def render_table(results: Sequence[ClaimResult], timings: bool = False) -> str:
             reason += f" [{r.seconds:.2f} s]"
         rows.append((r.claim.id, r.claim.location, r.outcome.verdict.value, reason))
     widths = [max(len(row[i]) for row in rows) for i in range(3)]
+    reason_width = None
+    if width is not None:
+        widths[1] = min(widths[1], _LOCATION_MAX)
+        reason_width = width - sum(widths) - 6
+        if reason_width < _REASON_MIN:  # too narrow for columns: one block per claim
+            return _blocks(rows[1:], results, width)
     lines = []
     for i, row in enumerate(rows):
-        lines.append("  ".join(cell.ljust(w) for cell, w in zip(row[:3], widths)) + "  " + row[3])
+        location = _wrapped(row[1], widths[1] if width is not None else None)
+        reason = _wrapped(row[3], reason_width)
+        for k in range(max(len(location), len(reason))):
+            cells = (row[0] if k == 0 else "", location[k] if k < len(location) else "",
+                     row[2] if k == 0 else "")  # fmt: skip
+            text = "  ".join(c.ljust(w) for c, w in zip(cells, widths))
+            lines.append((text + "  " + (reason[k] if k < len(reason) else "")).rstrip())
         if i == 0:
             lines.append("  ".join("-" * w for w in widths) + "  " + "-" * 6)
     counts = verdict_counts(results)
     lines.append("")
-    lines.append(f"{len(results)} claims: " + ", ".join(f"{n} {v}" for v, n in counts.items() if n))
+    summary = f"{len(results)} claims: " + ", ".join(f"{n} {v}" for v, n in counts.items() if n)
+    lines += _wrapped(summary, width)
     return "\n".join(lines) + "\n"
+
+
+def _blocks(rows, results: Sequence[ClaimResult], width: int) -> str:
+    """The table of a narrow terminal: ``id  verdict``, then location and reason indented."""
+    lines = []
+    for claim_id, location, verdict, reason in rows:
+        lines += _wrapped(f"{claim_id}  {verdict}", width)
+        lines += ["    " + line for line in _wrapped(location, width - 4)]
+        lines += ["    " + line for line in _wrapped(reason, width - 4)]
+    counts = verdict_counts(results)
+    summary = f"{len(results)} claims: " + ", ".join(f"{n} {v}" for v, n in counts.items() if n)
+    return "\n".join([*lines, "", *_wrapped(summary, width)]) + "\n"
+
+
+def _wrapped(text: str, width: int | None) -> list[str]:
+    """``text`` as lines of at most ``width`` characters (one line for ``None``)."""
+    if width is None or len(text) <= width:
+        return [text]
+    return textwrap.wrap(text, width, break_long_words=True, break_on_hyphens=False) or [""]
+
+
+#: the longest reason shown in a cell of the Markdown summary (the full one is in its section)
+MARKDOWN_CELL = 120
+
+
+def _cell(text: str) -> str:
+    short = text if len(text) <= MARKDOWN_CELL else text[: MARKDOWN_CELL - 1].rstrip() + "…"
+    return short.replace("|", chr(92) + "|")
 
 
 def render_markdown(results: Sequence[ClaimResult], timings: bool = False) -> str:
@@ -321,8 +378,8 @@ def render_markdown(results: Sequence[ClaimResult], timings: bool = False) -> st
     out = ["# kalman check report", "", "| id | location | verdict | reason |", "|---|---|---|---|"]
     for r in results:
         out.append(
-            f"| `{r.claim.id}` | {r.claim.location.replace('|', chr(92) + '|')} "
-            f"| **{r.outcome.verdict.value}** | {r.outcome.reason.replace('|', chr(92) + '|')} |"
+            f"| `{r.claim.id}` | {_cell(r.claim.location)} "
+            f"| **{r.outcome.verdict.value}** | {_cell(r.outcome.reason)} |"
         )
     counts = verdict_counts(results)
     out += ["", "Summary: " + ", ".join(f"{n} {v}" for v, n in counts.items()), ""]
@@ -464,3 +521,63 @@ def same_file(a: str | Path, b: str | Path) -> bool:
 def write_atomically(path: str | Path, text: str) -> None:
     """Write ``text`` to ``path`` by the rules of :class:`Destination`."""
     open_destination(path).write(text)
+
+
+# --------------------------------------------------------------------------- reading a report
+
+_REQUIRED = {
+    "id": str, "location": str, "kind": str, "statement": str, "verdict": str, "method": str,
+    "reason": str, "printed_latex": list, "assumptions": list, "conclusion": str, "details": dict,
+}  # fmt: skip
+
+
+def validate_claim_records(claims: object, source: str) -> list[dict]:
+    """``claims`` checked to be a list of claim records of a report (schema 1); else one line."""
+    if not isinstance(claims, list):
+        raise KalmanError(f"{source}: 'claims' must be a list")
+    for k, claim in enumerate(claims, start=1):
+        if not isinstance(claim, dict):
+            raise KalmanError(f"{source}: claim {k} is not an object")
+        for key, kind in _REQUIRED.items():
+            if not isinstance(claim.get(key), kind):
+                raise KalmanError(f"{source}: claim {k} needs '{key}' of type {kind.__name__}")
+        if not all(isinstance(p, str) for p in claim["printed_latex"]):
+            raise KalmanError(f"{source}: claim {k}: 'printed_latex' must be a list of strings")
+        derived = claim.get("derived_latex")
+        if derived is not None and not isinstance(derived, str):
+            raise KalmanError(f"{source}: claim {k}: 'derived_latex' must be a string or null")
+    return claims
+
+
+def read_report(path: str | Path) -> list[dict]:
+    """The claims of a ``kalman check --json`` report (schema 1), validated."""
+    path = Path(path)
+    if not path.is_file():
+        raise KalmanError(f"report: no such file {path}")
+    try:
+        document = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise KalmanError(f"report: {path.name} is not valid JSON ({exc})") from None
+    if not isinstance(document, dict) or document.get("schema") != 1:
+        raise KalmanError(f"report: {path.name} is not a kalman check report of schema 1")
+    return validate_claim_records(document.get("claims"), f"report: {path.name}")
+
+
+def claim_records(
+    registry=None,
+    *,
+    jobs: int = 1,
+    folders: Sequence[str] = (),
+    scheduler: str | None = None,
+    on_workers=None,
+) -> list[dict]:
+    """Run ``registry`` (default: every registered claim) and return the report's claim records.
+
+    ``jobs``, ``scheduler`` and ``on_workers`` are those of
+    :func:`run_claims`; the records do not depend on them.
+    """
+    registry = load_registry(folders) if registry is None else registry
+    results = run_claims(
+        registry, jobs=jobs, folders=tuple(folders), scheduler=scheduler, on_workers=on_workers
+    )
+    return [result_record(r, timings=False) for r in results]

@@ -39,13 +39,9 @@ def run(args: argparse.Namespace) -> int:
 
 def _write_latex(args: argparse.Namespace, destination: Destination) -> int:
     """The work of ``kalman latex`` once its destination is known to be writable."""
-    from kalman.export.document import (
-        build_document,
-        claim_records,
-        derivation_groups,
-        find_figures,
-        read_report,
-    )
+    from kalman.claims.report import claim_records, read_report
+    from kalman.export.document import build_document, derivation_groups
+    from kalman.export.figures import find_figures
 
     out = Path(args.out)
     if args.pdf and destination.through:
@@ -83,6 +79,7 @@ def _write_latex(args: argparse.Namespace, destination: Destination) -> int:
             figures,
             figures_note=note,
             notation=None if paper is None else paper.notation,
+            reading=None if paper is None else paper.reading_notation,
         ),
     )
     print(f"wrote {out.name}: {sum(len(e) for _, e in groups)} derivation entries, "

@@ -23,7 +23,7 @@ import signal
 import threading
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from contextlib import contextmanager
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from functools import cache
 from pathlib import Path
 
@@ -36,25 +36,21 @@ from kalman.analysis.controllability import (
     partial_kalman_rank,
     silverman_meadows,
 )
-from kalman.analysis.jeffery import jeffery_solution
 from kalman.analysis.linearise import linearise, reference_trajectory
-from kalman.analysis.orientation import jeffery_orbit, orientation_equation, shear_arc_structure
 from kalman.analysis.pontryagin import hamiltonian, singular_control
 from kalman.analysis.singular import singular_feedback
 from kalman.errors import KalmanError, NotControlAffineError
-from kalman.export.assumptions import Assumption, nonzero
 from kalman.export.folders import check_out_folder, clean_stale, staging_folder, swap_in
+from kalman.export.jeffery_records import JEFFERY_GROUP, jeffery_records
 from kalman.export.paper_style import math_title, to_paper_latex
-from kalman.latex.notation import Notation, notation_for
-from kalman.latex.printer import latex_display, to_latex
-from kalman.systems.canonical import canonical_matrix, is_zero
-from kalman.systems.faxen import MEANINGS, E, r, shape_parameter
+from kalman.export.records import Assumption, Derived, Entry, Skipped
+from kalman.latex.notation import Notation
+from kalman.systems.canonical import canonical_matrix
+from kalman.systems.faxen import MEANINGS, E, r
 from kalman.systems.models import BUILTIN_FLOWS, swimmer_in_flow
 from kalman.systems.system import ControlSystem
 
 __all__ = [
-    "Derived",
-    "Skipped",
     "builtin_systems",
     "derive_all",
     "derive_system",
@@ -90,46 +86,14 @@ def record_meanings(system: ControlSystem) -> dict[str, str]:
 # --------------------------------------------------------------------------- records
 
 
-@dataclass(frozen=True)
-class Derived:
-    """One derived quantity: a name, the expression and where it came from."""
-
-    name: str
-    title: str
-    expr: sp.Basic
-    derivation: str
-    assumptions: tuple[str | Assumption, ...] = ()
-    base: Notation | None = field(default=None, compare=False, repr=False)
-
-    @property
-    def notation(self) -> Notation:
-        """The notation the record is printed in: :func:`notation_for` over :attr:`base`."""
-        return notation_for(self.expr.free_symbols, self.base)
-
-    @property
-    def latex(self) -> str:
-        """The exported LaTeX: :func:`kalman.latex.printer.to_latex` in :attr:`notation`."""
-        return to_latex(self.expr, self.notation)
-
-    def _repr_latex_(self) -> str:
-        return latex_display(self.expr, self.notation)
-
-
-@dataclass(frozen=True)
-class Skipped:
-    """A quantity that does not apply to a system, and why (listed in the index)."""
-
-    name: str
-    title: str
-    reason: str
-
-
-Entry = Derived | Skipped
-
-
 def _reference_controls(system: ControlSystem) -> tuple[sp.Symbol, ...]:
     """``u_bar`` for a control ``u`` (``<name>_bar`` in general)."""
     return tuple(sp.Symbol(f"{c.name}_bar", real=True) for c in system.controls)
+
+
+def _kalman_tex(n: int) -> str:
+    """``\\det(B \\mid B_1 \\mid B_2)`` for ``n = 3``."""
+    return r"\det(" + r" \mid ".join(["B", *(f"B_{{{k}}}" for k in range(1, n))]) + ")"
 
 
 def _kalman_title(n: int) -> str:
@@ -219,33 +183,46 @@ def _steps(system: ControlSystem, label: str) -> list[_Step]:
     lin = cache(lambda: linearise(system, _reference_controls(system)))
     rest = cache(lambda: linearise(system, (0,) * m))
     name = lambda suffix: f"{label}-{suffix}"  # noqa: E731
+    states, controls = system.states, system.controls
+    bar = _reference_controls(system)
+    one = lambda group: group[0] if len(group) == 1 else group  # noqa: E731
 
     def field() -> Iterator[Entry]:
+        said = (r"With the state $z = ", states, "$", *((" and the control $", one(controls), "$")
+                if m else ()), r", the model's equations of motion are $\dot{z} =$")  # fmt: skip
         yield Derived(name("field"), "equations of motion f(z, u)", canonical_matrix(system.field),
-                      "ControlSystem.field, the model's own equations")  # fmt: skip
+                      "ControlSystem.field, the model's own equations", sentence=said)  # fmt: skip
 
     def jacobians() -> Iterator[Entry]:
+        along = (r"Along a reference trajectory $\bar{z}(t)$ of the constant control $", one(bar))
         yield Derived(
             name("A"), "A = df/dz at (zbar, u_bar)", canonical_matrix(lin().A),
             "kalman.analysis.linearise.linearise",
+            sentence=(*along, r"$, the linearisation $\dot{\zeta} = A \zeta + B v$ has"
+                      r" the Jacobian $A = \partial f/\partial z =$"),
         )  # fmt: skip
         yield Derived(
             name("B"), "B = df/du at (zbar, u_bar)", canonical_matrix(lin().B),
             "kalman.analysis.linearise.linearise",
+            sentence=(r"and the input matrix $B = \partial f/\partial u =$",),
         )  # fmt: skip
 
     def blocks() -> Iterator[Entry]:
         for k, block in enumerate(silverman_meadows(lin(), n - 1)[1:], start=1):
+            said = (("Then" if k > 1 else "The Silverman--Meadows sequence starts from $B_0 = B$:")
+                    + f" $B_{{{k}}} = \\dot{{B}}_{{{k - 1}}} - A B_{{{k - 1}}} =$",)  # fmt: skip
             yield Derived(name(f"B{k}"), f"Silverman-Meadows B_{k}", block,
-                          "kalman.analysis.controllability.silverman_meadows")  # fmt: skip
+                          "kalman.analysis.controllability.silverman_meadows", sentence=said)  # fmt: skip
 
     def kalman_det() -> Iterator[Entry]:
         if m != 1:
             yield Skipped(name("kalman-det"), _kalman_title(n),
                           f"needs exactly one control, the system has {m}; see the accessibility minors")  # fmt: skip
             return
+        said = ("Where the Kalman determinant does not vanish at some time, the linearisation is"
+                f" controllable, and the system locally so: ${_kalman_tex(n)} =$",)  # fmt: skip
         yield Derived(name("kalman-det"), _kalman_title(n), kalman_determinant(lin()),
-                      "kalman.analysis.controllability.kalman_determinant")  # fmt: skip
+                      "kalman.analysis.controllability.kalman_determinant", sentence=said)  # fmt: skip
 
     def partial() -> Iterator[Entry]:
         title = "partial Kalman determinant for x, y at u_bar = 0"
@@ -258,14 +235,20 @@ def _steps(system: ControlSystem, label: str) -> list[_Step]:
             yield Skipped(name("partial-kalman-det"), title, reason)
             yield Skipped(name("partial-kalman-rank"), _PARTIAL_RANK_TITLE, reason)
         else:
+            xy = tuple(system.state(q) for q in ("x", "y"))
+            said = ("At $", bar[0], " = 0$ the rows of $", xy, r"$ in $(B \mid B_1)$ make the partial"
+                    " Kalman matrix of the position, of determinant")  # fmt: skip
             yield Derived(name("partial-kalman-det"), title,
                           partial_kalman_determinant(rest(), ["x", "y"]),
-                          "kalman.analysis.controllability.partial_kalman_determinant")  # fmt: skip
+                          "kalman.analysis.controllability.partial_kalman_determinant",
+                          sentence=said)  # fmt: skip
             position = partial_kalman_rank(lin(), ["x", "y"])
+            said = ("The rows of $", xy, f"$ in ${_kalman_tex(n)[4:]}$ have rank {position.rank};"
+                    " the rank is lower exactly where all the maximal minors vanish:")  # fmt: skip
             yield Derived(name("partial-kalman-rank"), f"{_PARTIAL_RANK_TITLE} (rank {position.rank})",
                           sp.ImmutableMatrix(list(position.minors) or [0]),
                           "kalman.analysis.controllability.partial_kalman_rank: the rank is lower "
-                          "exactly where every listed minor vanishes")  # fmt: skip
+                          "exactly where every listed minor vanishes", sentence=said)  # fmt: skip
 
     def at_rest() -> Iterator[Entry]:
         title = "reference trajectory at u_bar = 0"
@@ -274,8 +257,14 @@ def _steps(system: ControlSystem, label: str) -> list[_Step]:
         except KalmanError as exc:
             yield Skipped(name("reference-at-rest"), title, str(exc))
             return
+        said = (
+            "At $",
+            one(bar),
+            r" = 0$ the reference trajectory from $\bar{z}_0$ is $\bar{z}(t) =$",
+        )
         yield Derived(name("reference-at-rest"), title, line,
-                      "kalman.analysis.linearise.reference_trajectory (terminating Lie series)")  # fmt: skip
+                      "kalman.analysis.linearise.reference_trajectory (terminating Lie series)",
+                      sentence=said)  # fmt: skip
 
     def minors() -> Iterator[Entry]:
         title = "maximal minors of the accessibility matrix"
@@ -284,9 +273,11 @@ def _steps(system: ControlSystem, label: str) -> list[_Step]:
         except NotControlAffineError as exc:
             yield Skipped(name("accessibility-minors"), title, str(exc))
             return
+        said = (f"The fields of the model and their Lie brackets up to depth 3 span rank {acc.rank.rank};"
+                " the accessibility rank is lower exactly where all the maximal minors vanish:",)  # fmt: skip
         yield Derived(name("accessibility-minors"), f"{title} (rank {acc.rank.rank})",
                       sp.ImmutableMatrix(list(acc.rank.minors)),
-                      "kalman.analysis.brackets.accessibility, depth 3")  # fmt: skip
+                      "kalman.analysis.brackets.accessibility, depth 3", sentence=said)  # fmt: skip
 
     field_step: _Step = ((("field", "equations of motion f(z, u)"),), field)
     if m == 0:
@@ -306,7 +297,7 @@ def _steps(system: ControlSystem, label: str) -> list[_Step]:
         ((("reference-at-rest", "reference trajectory at u_bar = 0"),), at_rest),
         ((("accessibility-minors", "maximal minors of the accessibility matrix"),), minors),
         (_PONTRYAGIN, lambda: _pontryagin(system, label)),
-        ((("jeffery", _JEFFERY_GROUP),), lambda: _jeffery(system, label)),
+        ((("jeffery", JEFFERY_GROUP),), lambda: jeffery_records(system, label)),
     ]
 
 
@@ -329,17 +320,22 @@ def _pontryagin(system: ControlSystem, label: str) -> Iterator[Entry]:
             yield Skipped(f"{label}-{suffix}", title, str(exc))
         return
     sing = singular_control(ham)
+    here = "kalman.analysis.pontryagin.singular_control"
+    said = (r"The minimum-time Hamiltonian is $H = p^0 + p \cdot f_0(z) + u\, p \cdot f_1(z)"
+            r" = H_0 + u H_1$, with the switching function $H_1 = p \cdot f_1 =$",)  # fmt: skip
+    yield Derived(f"{label}-H1", "switching function H1", ham.H1,
+                  "kalman.analysis.pontryagin.hamiltonian", sentence=said)  # fmt: skip
+    said = (r"Along an extremal, $\dot{H}_1 = \{H_1, H_0\} =$",)
+    yield Derived(f"{label}-H10", "{H1, H0}", sing.H10, here, sentence=said)
+    said = (r"and $\ddot{H}_1 = \{\{H_1, H_0\}, H_0\} + u \{\{H_1, H_0\}, H_1\}$ with"
+            r" $\{\{H_1, H_0\}, H_0\} =$",)  # fmt: skip
+    yield Derived(f"{label}-H100", "{{H1, H0}, H0}", sing.H100, here, sentence=said)
     yield Derived(
-        f"{label}-H1", "switching function H1", ham.H1, "kalman.analysis.pontryagin.hamiltonian"
-    )
-    yield Derived(
-        f"{label}-H10", "{H1, H0}", sing.H10, "kalman.analysis.pontryagin.singular_control"
-    )
-    yield Derived(
-        f"{label}-H100", "{{H1, H0}, H0}", sing.H100, "kalman.analysis.pontryagin.singular_control"
-    )
-    yield Derived(
-        f"{label}-H101", "{{H1, H0}, H1}", sing.H101, "kalman.analysis.pontryagin.singular_control"
+        f"{label}-H101",
+        "{{H1, H0}, H1}",
+        sing.H101,
+        here,
+        sentence=(r"and $\{\{H_1, H_0\}, H_1\} =$",),
     )
     feedback = singular_feedback(ham)
     if feedback.order is None:
@@ -360,102 +356,14 @@ def _pontryagin(system: ControlSystem, label: str) -> Iterator[Entry]:
             notes.append("the costate is not determined by the state: integrated jointly")
         kelley = feedback.kelley_sign * feedback.bracket_input
         notes.append(Assumption(("Kelley: ", sp.Ge(kelley, 0, evaluate=False), " on the arc")))
+        q = feedback.order
+        law = (r"$\{\{H_1, H_0\}, H_1\}\, u = -\{\{H_1, H_0\}, H_0\}$" if q == 1 else
+               f"$\\{{D_{{{2 * q - 1}}}, H_1\\}}\\, u = -\\{{D_{{{2 * q - 1}}}, H_0\\}}$ with"
+               r" $D_0 = H_1$, $D_{k+1} = \{D_k, H_0\}$")  # fmt: skip
+        said = (f"On a singular arc $H_1$ vanishes on an interval; the singular control, from {law},"
+                " is " + ("$u_s(z) =$" if feedback.state_feedback else "$u_s(z, p) =$"),)  # fmt: skip
         yield Derived(f"{label}-singular-control", "singular control", shown,
-                      "kalman.analysis.singular.singular_feedback", tuple(notes))  # fmt: skip
-
-
-# --------------------------------------------------------------------------- Jeffery, small noise
-
-
-_JEFFERY = (
-    ("jeffery-ratio", "Jeffery ratio k of tan(theta) = k tan(phi)"),
-    ("jeffery-phase-rate", "Jeffery phase rate Omega = dphi/dt at constant u"),
-    ("jeffery-initial-phase", "Jeffery phase phi_0 at t = 0, from theta_0"),
-    ("jeffery-orbit", "Jeffery orbit theta(phi), phi = phi_0 + Omega t"),
-    ("jeffery-y", "Jeffery orbit: Y(phi), y(t) = y_0 + Y(phi(t)) - Y(phi_0)"),
-    ("jeffery-cos-integral", "Jeffery orbit: C(phi), int_0^t cos(theta) = C(phi(t)) - C(phi_0)"),
-    ("jeffery-period", "Jeffery period of a full turn of theta"),
-)
-_JEFFERY_GROUP = "Jeffery orbit and period (records jeffery-*)"
-#: the field of kalman.analysis.jeffery.JefferySolution behind each record of _JEFFERY
-_JEFFERY_FIELDS = (
-    "ratio", "phase_rate", "initial_phase", "theta_of_phase", "y_of_phase", "cos_of_phase",
-    "period",
-)  # fmt: skip
-
-
-def _jeffery(system: ControlSystem, label: str) -> Iterator[Entry]:
-    """Jeffery records wherever the orientation equation has Jeffery's form (chosen by structure).
-
-    Every such system gets the coefficients ``(a, b, c)`` and the discriminant;
-    a field of the closed-form arc structure gets the closed-form arc of
-    :func:`kalman.analysis.jeffery.jeffery_solution`, any other the orbit of
-    :func:`kalman.analysis.orientation.jeffery_orbit` where it can rotate and
-    the fixed points where it can stop.
-    """
-    try:
-        eq = orientation_equation(system)
-    except KalmanError as exc:
-        yield Skipped(f"{label}-jeffery", _JEFFERY_GROUP, f"no Jeffery orbit: {exc}")
-        return
-    here = "kalman.analysis.orientation.orientation_equation"
-    form = f"d{eq.angle}/dt = a + b cos 2{eq.angle} + c sin 2{eq.angle}"
-    yield Derived(f"{label}-jeffery-coefficients", f"Jeffery coefficients (a, b, c) of {form}",
-                  sp.ImmutableMatrix([eq.a, eq.b, eq.c]), f"{here}, proved by the CAS")  # fmt: skip
-    delta = eq.discriminant
-    yield Derived(f"{label}-jeffery-discriminant", "Jeffery discriminant a^2 - b^2 - c^2",
-                  delta, f"{here}: rotation where > 0, fixed points where <= 0")  # fmt: skip
-    controls = ", ".join(c.name for c in system.controls)
-    try:
-        solution = jeffery_solution(system)
-    except KalmanError:
-        solution = None
-    if solution is not None:
-        st = shear_arc_structure(system)
-        (u,) = system.controls
-        moved = {"E": st.shape, u.name: st.turning, f"{u.name}*y": st.shear * st.states[1]}
-        under = ", ".join(f"{k} -> {sp.sstr(v)}" for k, v in moved.items() if sp.sstr(v) != k)
-        under = f" under {under}" if under else ""
-        turning: str | Assumption = (
-            f"{u.name} constant and non-zero"
-            if st.turning == u
-            else Assumption((f"{u.name} constant, ", nonzero(st.turning)))
-        )
-        for (suffix, title), attribute in zip(_JEFFERY, _JEFFERY_FIELDS, strict=True):
-            expr = getattr(solution, attribute)
-            how = f"kalman.analysis.jeffery.jeffery_solution().{attribute}{under}"
-            if _undefined(expr):
-                reason = (f"the closed form {attribute} of the normal form is undefined here "
-                          f"(it evaluates to {sp.sstr(expr)}{under})")  # fmt: skip
-                yield Skipped(f"{label}-{suffix}", title, reason)
-                continue
-            if expr.has(sp.asinh):  # printed as log, which both LaTeX parsers read
-                expr, how = expr.rewrite(sp.log), f"{how}, asinh(z) = log(z + sqrt(z^2 + 1))"
-            yield Derived(f"{label}-{suffix}", title, expr, how, (turning,))
-        return
-    rotating = f"{controls} constant, a^2 - b^2 - c^2 > 0"
-    if not delta.is_nonpositive:
-        orbit = jeffery_orbit(eq)
-        how = f"kalman.analysis.orientation.jeffery_orbit ({orbit.proof})"
-        for (suffix, title), expr in zip(
-            _JEFFERY[:2] + _JEFFERY[3:4],
-            (orbit.ratio, orbit.phase_rate, orbit.theta_of_phase),
-            strict=True,
-        ):
-            yield Derived(f"{label}-{suffix}", title, expr, how, (rotating,))
-        aspect = {E: shape_parameter(r)} if E in system.parameters else {}
-        yield Derived(f"{label}-jeffery-period", _JEFFERY[6][1], eq.period_in(aspect),
-                      f"{here}: 2 pi/sqrt(a^2 - b^2 - c^2)", (rotating,))  # fmt: skip
-    if not delta.is_positive and not is_zero(eq.b**2 + eq.c**2):
-        yield Derived(f"{label}-jeffery-fixed-points",
-                      f"fixed orientations mod pi of {form}",
-                      sp.ImmutableMatrix(eq.fixed_points), f"{here}.fixed_points",
-                      (f"{controls} constant, a^2 - b^2 - c^2 <= 0",))  # fmt: skip
-
-
-def _undefined(expr: sp.Basic) -> bool:
-    """Whether ``expr`` is, or contains, NaN or a complex or real infinity."""
-    return bool(expr.has(sp.nan, sp.zoo, sp.oo, -sp.oo))
+                      "kalman.analysis.singular.singular_feedback", tuple(notes), sentence=said)  # fmt: skip
 
 
 # --------------------------------------------------------------------------- the folder

@@ -1,63 +1,70 @@
 r"""The standalone LaTeX document of ``kalman latex``: derivations, claims, figures.
 
-* **Derivations**: every :class:`kalman.export.derive.Derived` record, from the
-  same :func:`kalman.export.derive.derive_system` and
-  :func:`kalman.export.derive.derive_paper` as ``kalman derive``, as numbered
-  equations broken over lines by :mod:`kalman.export.texlayout` (a matrix too wide
-  for the page is shown entry by entry); quantities that do not apply are
-  listed with the reason.
+* **Derivations**: every :class:`kalman.export.records.Derived` record, from the
+  same :func:`kalman.export.derive.derive_system` and paper records as
+  ``kalman derive``, each introduced by its sentence of mathematics
+  (:attr:`~kalman.export.records.Derived.sentence`) and followed by its
+  assumptions, typeset; numbered equations broken over lines at their
+  outermost operators by :mod:`kalman.export.texlayout` (a wide quotient as
+  ``\frac{1}{D}`` times its broken numerator, a matrix too wide for the page
+  entry by entry); quantities that do not apply are listed with the reason,
+  and an appendix table gives each equation's record and the function that
+  derived it.
 * **Claims**: for each claim of a ``kalman check`` report (schema in
-  ``docs/report-schema.md``) the paper's printed formulas, typeset as
-  printed, beside the derived expression, with the verdict, method, reason,
-  assumptions and details.
-* **Errata**: every refuted claim, the printed formula beside the corrected
-  one, with the witness and whether the conclusion survives
+  ``docs/report-schema.md``) the paper's printed formulas, displayed as
+  printed at full size, beside the derived expression, with the verdict,
+  method, reason, assumptions and details.
+* **Errata**: every refuted claim, the printed formula and the corrected one
+  in the same notation, with the witness and whether the conclusion survives
   (:mod:`kalman.export.errata`).
 * **Figures**: every ``NAME.pdf`` (or ``.png``/``.jpg``) of a figures
   folder, captioned from :func:`kalman.checks.figures.figure_specs` where a figure
   of that name is defined.
 
 Formulas are printed in the paper's style (:mod:`kalman.export.paper_style`),
-each read back with :func:`parse_printed`; record titles are typeset as
-mathematics.  Everything taken from text fields is escaped (:func:`tex_escape`,
-:mod:`kalman.latex.tex_text`).  A
-printed formula is typeset only if :func:`is_safe_math` accepts it (known
-commands and environments, balanced groups); otherwise its source is shown
-as text, so the document always compiles.  The text is a function of its
-inputs alone (no date).
+each read back with :func:`parse_printed`; titles, prose and captions have
+their ASCII mathematics typeset (:func:`kalman.export.prose.prose_latex`).
+Everything taken from text fields is escaped (:mod:`kalman.latex.tex_text`).
+A printed formula is typeset only if :func:`is_safe_math` accepts it (known
+commands and environments, balanced groups); otherwise its source is shown as
+text, so the document always compiles.  The text is a function of its inputs
+alone (no date).
 """
 
 from __future__ import annotations
 
 import json
-import os
-import re
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
-from pathlib import Path
 
 import sympy as sp
 
-from kalman.errors import KalmanError, LatexParseError
-from kalman.export.derive import Derived, Entry, Skipped
-from kalman.export.errata import errata_section
-from kalman.export.paper_style import math_title, paper_latex, reads_back, to_paper_latex
-from kalman.export.texlayout import LINE_WIDTH, break_lines, display_lines, estimated_width, joined
+from kalman.claims.report import validate_claim_records
+from kalman.errors import LatexParseError
+from kalman.export.errata import errata_section, witness_sentence
+from kalman.export.figures import FigureFile
+from kalman.export.paper_style import paper_latex, reads_back, to_paper_latex
+from kalman.export.prose import prose_latex
+from kalman.export.records import Assumption, Derived, Entry, Skipped, relation_operator
+from kalman.export.texlayout import (
+    LINE_WIDTH,
+    break_lines,
+    display_lines,
+    display_printed,
+    estimated_width,
+    joined,
+)
 from kalman.latex.notation import Notation
 from kalman.latex.parser import parse_printed
-from kalman.latex.tex_text import breakable, code, fitted, is_safe_math, tex_escape, tex_label
+from kalman.latex.tex_text import breakable, code, tex_escape, tex_label
 
 __all__ = [
     "DisplayedEquation",
-    "FigureFile",
     "build_document",
-    "claim_records",
     "derivation_groups",
     "displayed_equations",
     "equation_lines",
-    "find_figures",
     "iter_equations",
-    "read_report",
     "record_title",
     "record_equations",
     "render_equation",
@@ -99,20 +106,48 @@ def _matrix_width(matrix: sp.MatrixBase, notation: Notation) -> float:
     return sum(max(col) + 2.0 for col in zip(*widths)) + 2.0 if widths else 0.0
 
 
+def _quotient_lines(expr: sp.Basic, notation: Notation, width: float) -> tuple[str, ...] | None:
+    r"""A wide quotient ``N/D`` as ``\frac{1}{D} N`` cut at the operators of ``N``, or ``None``.
+
+    A denominator too wide for half a line is written ``N \left(D\right)^{-1}`` and cut too.
+    """
+    if not isinstance(expr, sp.Expr):
+        return None
+    numer, denom = sp.fraction(expr)
+    if denom == 1 or not numer.free_symbols:
+        return None
+    sign = ""
+    if numer.could_extract_minus_sign():
+        sign, numer = "- ", -numer
+    body = to_paper_latex(numer, notation)
+    if isinstance(numer, sp.Add):
+        body = rf"\left({body}\right)"
+    bottom = to_paper_latex(denom, notation)
+    if estimated_width(bottom) > width / 2:  # a wide denominator is cut too, as (D)^{-1}
+        return break_lines(rf"{sign}{body} \left({bottom}\right)^{{-1}}", width)
+    return break_lines(rf"{sign}\frac{{1}}{{{bottom}}} {body}", width)
+
+
 def equation_lines(
     expr: sp.Basic, notation: Notation, width: float = LINE_WIDTH
 ) -> tuple[str, ...]:
     """The lines of one displayed equation, in the paper style when they read back.
 
     The paper-style text (:func:`kalman.export.paper_style.paper_latex`) is cut
-    by :func:`kalman.export.texlayout.break_lines`; if the joined lines do not
-    read back to ``expr`` with :func:`parse_printed`, the strict layout
+    by :func:`kalman.export.texlayout.break_lines`; a quotient too wide for a
+    line, whose fraction bar cannot be cut, is written ``\\frac{1}{D} N`` and
+    cut inside ``N``.  If the joined lines do not read back to ``expr`` with
+    :func:`parse_printed`, or still do not fit, the strict layout
     (:func:`kalman.export.texlayout.display_lines`) is used instead.
     """
     paper = paper_latex(expr, notation)
     if paper.style == "paper":
         lines = break_lines(paper.latex, width)
-        if len(lines) == 1 or reads_back(joined(lines), expr, notation):
+        if len(lines) == 1 and estimated_width(lines[0]) <= width:
+            return lines
+        if len(lines) == 1:
+            lines = _quotient_lines(expr, notation, width) or lines
+        if len(lines) > 1 and reads_back(joined(lines), expr, notation):
             return lines
     return display_lines(expr, notation, width)
 
@@ -178,65 +213,6 @@ def record_equations(record: Derived, width: float = LINE_WIDTH) -> tuple[Displa
 
 # --------------------------------------------------------------------------- claims
 
-_REQUIRED = {
-    "id": str, "location": str, "kind": str, "statement": str, "verdict": str, "method": str,
-    "reason": str, "printed_latex": list, "assumptions": list, "conclusion": str, "details": dict,
-}  # fmt: skip
-
-
-def _validate_claims(claims: object, source: str) -> list[dict]:
-    if not isinstance(claims, list):
-        raise KalmanError(f"{source}: 'claims' must be a list")
-    for k, claim in enumerate(claims, start=1):
-        if not isinstance(claim, dict):
-            raise KalmanError(f"{source}: claim {k} is not an object")
-        for key, kind in _REQUIRED.items():
-            if not isinstance(claim.get(key), kind):
-                raise KalmanError(f"{source}: claim {k} needs '{key}' of type {kind.__name__}")
-        if not all(isinstance(p, str) for p in claim["printed_latex"]):
-            raise KalmanError(f"{source}: claim {k}: 'printed_latex' must be a list of strings")
-        derived = claim.get("derived_latex")
-        if derived is not None and not isinstance(derived, str):
-            raise KalmanError(f"{source}: claim {k}: 'derived_latex' must be a string or null")
-    return claims
-
-
-def read_report(path: str | Path) -> list[dict]:
-    """The claims of a ``kalman check --json`` report (schema 1), validated."""
-    path = Path(path)
-    if not path.is_file():
-        raise KalmanError(f"report: no such file {path}")
-    try:
-        document = json.loads(path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise KalmanError(f"report: {path.name} is not valid JSON ({exc})") from None
-    if not isinstance(document, dict) or document.get("schema") != 1:
-        raise KalmanError(f"report: {path.name} is not a kalman check report of schema 1")
-    return _validate_claims(document.get("claims"), f"report: {path.name}")
-
-
-def claim_records(
-    registry=None,
-    *,
-    jobs: int = 1,
-    folders: Sequence[str] = (),
-    scheduler: str | None = None,
-    on_workers=None,
-) -> list[dict]:
-    """Run ``registry`` (default: every registered claim) and return the report's claim records.
-
-    ``jobs``, ``scheduler`` and ``on_workers`` are those of
-    :func:`kalman.claims.report.run_claims`; the records do not depend on them.
-    """
-    from kalman.claims.registry import load_registry
-    from kalman.claims.report import result_record, run_claims
-
-    registry = load_registry(folders) if registry is None else registry
-    results = run_claims(
-        registry, jobs=jobs, folders=tuple(folders), scheduler=scheduler, on_workers=on_workers
-    )
-    return [result_record(r, timings=False) for r in results]
-
 
 def _derived_block(claim: Mapping[str, object], width: float, notation: Notation) -> str:
     latex = claim.get("derived_latex")
@@ -248,44 +224,70 @@ def _derived_block(claim: Mapping[str, object], width: float, notation: Notation
         expr = None
     if isinstance(expr, sp.Expr | sp.MatrixBase):
         return _equations_block(expr, notation, f"eq:claim:{claim['id']}", width)
-    return fitted(latex) + "\n"
+    return display_printed(latex, width)
+
+
+def _detail(value: object, notation: Notation) -> str:
+    """A detail of a claim: prose typeset, a table of ``a | b | c`` rows as a table."""
+    if isinstance(value, str):
+        return prose_latex(value, notation)
+    texts = value if isinstance(value, list) and all(isinstance(v, str) for v in value) else None
+    if texts and len({v.count(" | ") for v in texts}) == 1 and " | " in texts[0]:
+        rows = [[prose_latex(c.strip(), notation) for c in v.split(" | ")] for v in texts]
+        columns = len(rows[0])
+        cell = f"p{{\\dimexpr(\\linewidth-{2 * (columns - 1)}\\tabcolsep)/{columns}\\relax}}"
+        spec = cell * columns
+        body = [" & ".join(f"\\textbf{{{c}}}" for c in rows[0]) + " \\\\ \\hline \\endhead"]
+        body += [" & ".join(r) + " \\\\" for r in rows[1:]]
+        table = "\n".join(body)
+        return (
+            f"\n{{\\small\\begin{{longtable}}{{@{{}}{spec}@{{}}}}\n{table}\n\\end{{longtable}}}}\n"
+        )
+    if texts is not None:
+        return "; ".join(prose_latex(v, notation) for v in texts)
+    return breakable(json.dumps(value, ensure_ascii=False))
 
 
 def _claim_section(claim: Mapping[str, object], width: float, notation: Notation) -> str:
+    prose = lambda key: prose_latex(claim[key], notation)  # noqa: E731
     out = [
         f"\\subsection{{{tex_escape(claim['id'])}}}\\label{{{tex_label('claim:' + str(claim['id']))}}}"
     ]
     out += [
         "\\begin{description}",
         f"\\item[Verdict] \\textbf{{{tex_escape(claim['verdict'])}}}",
-        f"\\item[Location] {tex_escape(claim['location'])}",
+        f"\\item[Location] {prose('location')}",
         f"\\item[Kind] {tex_escape(claim['kind'])}",
-        f"\\item[Statement] {tex_escape(claim['statement'])}",
+        f"\\item[Statement] {prose('statement')}",
         "\\end{description}",
         "\\kalmanpart{Printed in the paper.}",
     ]
     printed = claim["printed_latex"]
-    out += [fitted(p) for p in printed] if printed else ["\\emph{No formula is printed.}"]
+    out += (
+        [display_printed(p, width) for p in printed]
+        if printed
+        else ["\\emph{No formula is printed.}"]
+    )
     out += ["\\kalmanpart{Derived.}", _derived_block(claim, width, notation).rstrip()]
-    out += ["\\kalmanpart{How.}", f"Method: {breakable(claim['method'])}.", "",
-            f"Reason: {breakable(claim['reason'])}."]  # fmt: skip
+    out += ["\\kalmanpart{How.}", f"Method: {prose('method')}.", "", f"Reason: {prose('reason')}."]
     if claim.get("conclusion"):
-        out += ["", f"Conclusion: {breakable(claim['conclusion'])}"]
-    witness = claim.get("witness")
-    if isinstance(witness, dict):
-        point = ", ".join(f"{k} = {v}" for k, v in dict(witness.get("point", {})).items())
-        out += ["", f"Witness at {breakable(point)}: printed = {breakable(witness.get('printed'))}, "
-                f"derived = {breakable(witness.get('derived'))}."]  # fmt: skip
+        out += ["", f"Conclusion: {prose('conclusion')}"]
+    if isinstance(claim.get("witness"), dict):
+        out += ["", f"Witness. {witness_sentence(claim, notation)}"]
     if claim["assumptions"]:
         out += ["\\kalmanpart{Assumptions.}", "\\begin{itemize}"]
-        out += [f"\\item {breakable(a)}" for a in claim["assumptions"]]
+        out += [f"\\item {prose_latex(a, notation)}" for a in claim["assumptions"]]
         out.append("\\end{itemize}")
     if claim["details"]:
-        out += ["\\kalmanpart{Details.}", "\\begin{itemize}"]
-        for key, value in claim["details"].items():
-            text = value if isinstance(value, str) else json.dumps(value, ensure_ascii=False)
-            out.append(f"\\item {tex_escape(key)}: {breakable(text)}")
-        out.append("\\end{itemize}")
+        shown = {
+            prose_latex(k, notation): _detail(v, notation) for k, v in claim["details"].items()
+        }
+        items = {k: v for k, v in shown.items() if "longtable" not in v}
+        out.append("\\kalmanpart{Details.}")
+        if items:
+            out += ["\\begin{itemize}", *(f"\\item {k}: {v}" for k, v in items.items())]
+            out.append("\\end{itemize}")
+        out += [f"\\noindent {k}:{v}" for k, v in shown.items() if k not in items]
     return "\n".join(out) + "\n"
 
 
@@ -310,68 +312,11 @@ def _claims_summary(claims: Sequence[Mapping[str, object]]) -> str:
 # --------------------------------------------------------------------------- figures
 
 
-@dataclass(frozen=True)
-class FigureFile:
-    """A figure file to include: its name, path as written in the document, caption, label."""
-
-    name: str
-    path: str
-    caption: str
-    label: str
-
-
-_FIGURE_SUFFIXES = (".pdf", ".png", ".jpg", ".jpeg")
-
-
-def _figure_captions(specs: Callable[[], Sequence[object]]) -> dict[str, tuple[str, str]]:
-    try:
-        return {s.name: (s.caption, s.label) for s in specs()}
-    except Exception:  # a figure module being written must not stop the document
-        return {}
-
-
-def find_figures(
-    folder: str | Path,
-    relative_to: str | Path,
-    specs: Callable[[], Sequence[object]] = tuple,
-) -> tuple[FigureFile, ...]:
-    """The figure files of ``folder`` (one per name, PDF preferred), by name.
-
-    Paths are written relative to ``relative_to`` (the folder of the ``.tex``
-    file); names other than letters, digits, ``_`` and ``-`` are left out.
-    ``specs()`` gives the figure specifications (a paper's ``figures``) whose
-    captions and labels name the files.
-    """
-    folder = Path(folder)
-    if not folder.is_dir():
-        return ()
-    by_name: dict[str, Path] = {}
-    for path in sorted(folder.iterdir()):
-        if path.suffix.lower() not in _FIGURE_SUFFIXES or not path.is_file():
-            continue
-        if not re.fullmatch(r"[A-Za-z0-9_-]+", path.stem):
-            continue
-        best = by_name.get(path.stem)
-        rank = _FIGURE_SUFFIXES.index(path.suffix.lower())
-        if best is None or rank < _FIGURE_SUFFIXES.index(best.suffix.lower()):
-            by_name[path.stem] = path
-    captions = _figure_captions(specs) if by_name else {}
-    out = []
-    for name, path in sorted(by_name.items()):
-        try:
-            where = Path(os.path.relpath(path.resolve(), Path(relative_to).resolve())).as_posix()
-        except ValueError:  # another drive
-            where = path.resolve().as_posix()
-        caption, label = captions.get(name, (name.replace("_", " "), f"fig:{name}"))
-        out.append(FigureFile(name, where, caption, label))
-    return tuple(out)
-
-
-def _figure_block(figure: FigureFile) -> str:
+def _figure_block(figure: FigureFile, notation: Notation) -> str:
     return (
         "\\begin{figure}[htbp]\n\\centering\n"
         f"\\includegraphics[width=\\linewidth,height=0.4\\textheight,keepaspectratio]{{{figure.path}}}\n"
-        f"\\caption{{{tex_escape(figure.caption)} (\\texttt{{{tex_escape(figure.name)}}})}}"
+        f"\\caption{{{prose_latex(figure.caption, notation)}}}"
         f"\\label{{{tex_label(figure.label)}}}\n\\end{{figure}}\n"
     )
 
@@ -415,42 +360,100 @@ _PREAMBLE = r"""% Written by `kalman latex`; do not edit.
 """
 
 
-def record_title(title: str) -> str:
-    """A record's title with its mathematics typeset, or escaped text if that is not safe."""
-    typeset = math_title(title)
-    pieces = typeset.split("$")
-    if len(pieces) % 2 == 1 and all(is_safe_math(m) for m in pieces[1::2]):
-        return typeset
-    return tex_escape(title)
+def record_title(title: str, notation: Notation | None = None) -> str:
+    """A record's title with its mathematics typeset (:func:`kalman.export.prose.prose_latex`)."""
+    return prose_latex(title, notation)
 
 
-def _derivations(groups: Sequence[tuple[str, Sequence[Entry]]], width: float) -> str:
+#: an assumption's formula wider than this (in character widths) is displayed, not inline
+_INLINE_WIDTH = 40.0
+
+
+def _math_part(expr: sp.Basic, notation: Notation, width: float) -> str:
+    """A formula of an assumption: inline if short, else displayed and broken like an equation."""
+    op = relation_operator(expr)
+    lhs, rhs = (expr.lhs, expr.rhs) if op else (expr, None)
+    tail = f" {op} {to_paper_latex(rhs, notation)}" if op else ""
+    inline = to_paper_latex(lhs, notation) + tail
+    if estimated_width(inline) <= _INLINE_WIDTH:
+        return f"${inline}$"
+    lines = list(equation_lines(lhs, notation, width - 6))
+    lines[-1] += tail
+    if len(lines) == 1:
+        return f"\\begin{{equation*}}\n{lines[0]}\n\\end{{equation*}}\n"
+    return "\\begin{multline*}\n" + " \\\\\n".join(lines) + "\n\\end{multline*}\n"
+
+
+def _assumption(item: str | Assumption, notation: Notation, width: float) -> str:
+    """One assumption typeset: prose as text, long formulas displayed and broken at operators."""
+    if isinstance(item, str):
+        return prose_latex(item, notation)
+    return "".join(
+        prose_latex(p, notation) if isinstance(p, str) else _math_part(p, notation, width)
+        for p in item.pieces()
+    )
+
+
+def _record_block(record: Derived, width: float) -> str:
+    """A record: its title, the sentence of mathematics, the equation(s) and the assumptions."""
+    notation = record.notation
+    said = record.sentence_latex if record.sentence else f"{record_title(record.title, notation)}:"
+    shown = record_equations(record, width)
     out = [
-        "\\section{Derived results}",
-        "Every quantity recorded by \\texttt{kalman derive}, from the same records; "
-        "the record names are those of the files of the derivations folder.",
+        f"\\subsubsection*{{{record_title(record.title, notation)}}}",
+        f"\\noindent {said}",
+        (_zero_entries(record.expr, shown) + "".join(map(render_equation, shown))).rstrip(),
+    ]
+    items = [_assumption(a, notation, width) for a in record.assumptions]
+    if len(items) == 1 and "\\begin" not in items[0]:
+        out.append(f"\\noindent Assumption: {items[0]}.")
+    elif items:
+        out += ["\\noindent Assumptions:", "\\begin{itemize}\\setlength{\\itemsep}{0pt}"]
+        out += [f"\\item {item}" for item in items]
+        out.append("\\end{itemize}")
+    return "\n".join(out)
+
+
+def _derivations(
+    groups: Sequence[tuple[str, Sequence[Entry]]], width: float, notation: Notation
+) -> str:
+    out = [
+        "\\section{Derived results}\\label{sec:derived}",
+        "Every quantity recorded by \\texttt{kalman derive}, in the words of the mathematics;"
+        " Appendix~\\ref{sec:provenance} names the record and the function that derived each"
+        " equation.",
     ]
     for heading, entries in groups:
-        out.append(f"\\subsection{{{tex_escape(heading)}}}")
+        out.append(f"\\subsection{{{prose_latex(heading, notation)}}}")
         skipped = [e for e in entries if isinstance(e, Skipped)]
-        for record in (e for e in entries if isinstance(e, Derived)):
-            out.append(f"\\subsubsection*{{{record_title(record.title)}}}")
-            line = f"\\noindent Record {code(record.name)}, from {code(record.derivation)}."
-            if record.assumptions:
-                line += (
-                    " Assumptions: " + "; ".join(tex_escape(a) for a in record.assumptions) + "."
-                )
-            out.append(line)
-            shown = record_equations(record, width)
-            out.append(
-                (_zero_entries(record.expr, shown) + "".join(map(render_equation, shown))).rstrip()
-            )
+        out += [_record_block(e, width) for e in entries if isinstance(e, Derived)]
         if skipped:
             out += ["\\kalmanpart{Not derived.}", "\\begin{itemize}"]
-            out += [f"\\item {code(s.name)} ({tex_escape(s.title)}): {tex_escape(s.reason)}"
-                    for s in skipped]  # fmt: skip
+            out += [f"\\item {record_title(s.title, notation)} ({code(s.name)}):"
+                    f" {prose_latex(s.reason, notation)}" for s in skipped]  # fmt: skip
             out.append("\\end{itemize}")
     return "\n".join(out) + "\n"
+
+
+def _provenance(groups: Sequence[tuple[str, Sequence[Entry]]], width: float) -> str:
+    """The appendix table: each derived equation, its record and the function that derived it."""
+    rows = []
+    for _, entries in groups:
+        for record in (e for e in entries if isinstance(e, Derived)):
+            shown = record_equations(record, width)
+            refs = ", ".join(f"\\eqref{{{tex_label(eq.label)}}}" for eq in shown[:1])
+            more = f"--\\eqref{{{tex_label(shown[-1].label)}}}" if len(shown) > 1 else ""
+            rows.append(f"{refs}{more} & {code(record.name)} & {code(record.derivation)} \\\\")
+    return (
+        "\\section{Provenance of the derived results}\\label{sec:provenance}\n"
+        "Each equation of Section~\\ref{sec:derived}, the record of \\texttt{kalman derive} that holds it"
+        " (\\texttt{NAME.json} and \\texttt{NAME.tex} in the derivations folder) and the function"
+        " that derived it.\n\n"
+        "\\begin{longtable}{@{}p{0.14\\linewidth}p{0.34\\linewidth}p{0.48\\linewidth}@{}}\n"
+        "\\textbf{equation} & \\textbf{record} & \\textbf{derived by} \\\\ \\hline\n\\endhead\n"
+        + "\n".join(rows)
+        + "\n\\end{longtable}\n"
+    )
 
 
 def build_document(
@@ -462,6 +465,7 @@ def build_document(
     figures_note: str = "",
     width: float = LINE_WIDTH,
     notation: Notation | None = None,
+    reading: Notation | None = None,
 ) -> str:
     """The whole document as a string (deterministic, no date).
 
@@ -484,27 +488,33 @@ def build_document(
         Line width for the equations, in character widths.
     notation : Notation, optional
         The paper's notation, in which the claims' derived formulas are read.
+    reading : Notation, optional
+        How the paper's printed tokens read as symbols (``\\bar{\\theta}`` as ``theta``):
+        the errata print the corrected formulas in the printed tokens.  Default ``notation``.
     """
     notation = Notation({}) if notation is None else notation
-    claims = _validate_claims(list(claims), "claims")
+    claims = validate_claim_records(list(claims), "claims")
     parts = [
         _PREAMBLE,
         f"\\title{{{tex_escape(title)}}}\n\\author{{Written by \\texttt{{kalman latex}}}}\n\\date{{}}\n",
         "\\begin{document}\n\\maketitle\n\\tableofcontents\n",
-        _derivations(derivations, width),
+        _derivations(derivations, width, notation),
         "\\section{Claims of the paper}\n",
     ]
     if claims:
         parts.append(_claims_summary(claims))
         parts += [_claim_section(c, width, notation) for c in claims]
-        parts.append(errata_section(claims, notation))
+        parts.append(errata_section(claims, notation, reading))
     else:
         parts.append("No claims were checked.\n")
     parts.append("\\section{Figures}\n")
     if figures:
-        parts += [_figure_block(f) for f in figures]
+        parts += [_figure_block(f, notation) for f in figures]
+        parts.append("\\clearpage\n")  # every figure placed before the appendix
     else:
         parts.append(tex_escape(figures_note or "No figure files were found.") + "\n")
+    if any(isinstance(e, Derived) for _, entries in derivations for e in entries):
+        parts += ["\\appendix\n", _provenance(derivations, width)]
     parts.append("\\end{document}\n")
     return "\n".join(parts)
 

@@ -1,36 +1,120 @@
-r"""The errata of ``kalman latex``: each refuted claim, printed beside corrected.
+r"""The errata of ``kalman latex``: each refuted claim, as printed and corrected, in one notation.
 
 For every claim a ``kalman check`` report refutes, the section shows the
-formula as the paper prints it beside the corrected one (the derived
-expression, in the paper style of :mod:`kalman.export.paper_style`, with the
-printed left-hand side when the printed formula is an equation), the
-witness the check found (a point where the two differ, and both values
-there) and what the check computed about the paper's conclusion.  Every
-piece comes from the report; nothing is typed in here.
+formula as the paper prints it, at full size and broken at its operators
+(:func:`kalman.export.texlayout.display_printed`), then the corrected one *in
+the paper's own tokens*: where the paper writes the reference state
+``\bar{\theta}`` for the library's ``theta``, so does the correction
+(:func:`claim_notation`).  When the derived expression is a constant multiple
+of the printed one (a sign, a factor 2), the correction is the printed formula
+with that factor, not an expanded form of it.  Then the witness the check
+found (a point where the two differ, both values to 6 significant digits; the
+exact values stay in the JSON report) and what the check computed about the
+paper's conclusion.  Every piece comes from the report; nothing is typed in.
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping, Sequence
 
 import sympy as sp
 
 from kalman.errors import KalmanError
-from kalman.export.paper_style import to_paper_latex
+from kalman.export.paper_style import reads_back, to_paper_latex
+from kalman.export.prose import prose_latex, significant
+from kalman.export.texlayout import LINE_WIDTH, display_printed
 from kalman.latex.notation import Notation
 from kalman.latex.parser import parse_printed
-from kalman.latex.tex_text import breakable, fitted, tex_escape, tex_label
 
-__all__ = ["corrected_formula", "errata_section"]
+__all__ = ["claim_notation", "corrected_formula", "errata_section", "witness_sentence"]
 
 
-def corrected_formula(claim: Mapping[str, object], notation: Notation) -> str | None:
-    """The corrected formula of a claim in the paper style, or ``None`` if it has none.
+def claim_notation(
+    claim: Mapping[str, object], notation: Notation, reading: Notation | None = None
+) -> Notation:
+    r"""``notation`` with each symbol printed by the token the claim's printed formulas use.
 
-    The derived expression (``derived_latex``, read with :func:`parse_printed`)
-    is printed in the paper style; when the first printed formula is an
-    equation ``lhs = rhs``, the corrected one keeps its ``lhs``.  A derived
-    expression that cannot be read is returned as it is in the report.
+    ``reading`` maps the paper's tokens to symbols (``\bar{\theta}`` to ``theta``);
+    every token of it written in the printed LaTeX (a token with a command or a
+    brace, found verbatim) becomes the token of its symbol, the first one found
+    (longest first) winning.  Symbols the printed formulas do not show keep
+    their token in ``notation``.
+    """
+    if reading is None:
+        return notation
+    printed = " ".join(str(p) for p in claim.get("printed_latex") or [])
+    chosen: dict[str, sp.Symbol] = {}
+    for token in sorted(reading.symbols, key=len, reverse=True):
+        symbol = reading.symbols[token]
+        if not re.search(r"[\\{]", token) or symbol in chosen.values():
+            continue
+        if re.search(re.escape(token) + r"(?![A-Za-z])", printed):
+            chosen[token] = symbol
+    if not chosen:
+        return notation
+    rest = {
+        t: s for t, s in notation.symbols.items() if s not in chosen.values() and t not in chosen
+    }
+    try:
+        return Notation({**chosen, **rest}, time=notation.time)
+    except KalmanError:
+        return notation
+
+
+def _top_level_equals(latex: str) -> int | None:
+    """The index of the first ``=`` outside braces, or ``None``."""
+    depth = 0
+    for i, char in enumerate(latex):
+        depth += char == "{"
+        depth -= char == "}"
+        if char == "=" and depth == 0 and latex[i - 1 : i] not in ("<", ">", "!", "\\"):
+            return i
+    return None
+
+
+def _rational_factor(expr: sp.Expr, printed: sp.Expr) -> sp.Rational | None:
+    """The rational ``c`` with ``expr = c printed`` identically, or ``None``.
+
+    ``c`` is guessed from the values at a fixed rational point and then proved:
+    ``expr - c printed`` must expand (trigonometric functions of sums and
+    multiples expanded) to 0.
+    """
+    symbols = sorted(expr.free_symbols | printed.free_symbols, key=lambda s: s.name)
+    point = {s: sp.Rational(3 + 2 * k, 7 + 3 * k) for k, s in enumerate(symbols)}
+    at = sp.N(printed.subs(point), 30)
+    if not at.is_number or abs(at) < 1e-12:
+        return None
+    guess = sp.nsimplify(sp.N(expr.subs(point), 30) / at, rational=True, tolerance=1e-20)
+    if not isinstance(guess, sp.Rational) or guess.q > 1000:
+        return None
+    difference = sp.expand(sp.expand_trig(expr - guess * printed))
+    return guess if difference == 0 or sp.simplify(difference) == 0 else None
+
+
+def _scaled(factor: sp.Expr, printed: sp.Expr, text: str, notation: Notation) -> str:
+    """``text`` (a printed formula of ``printed``) multiplied by the rational ``factor``."""
+    body = text.strip()
+    if isinstance(printed, sp.Add):
+        body = rf"\left({body}\right)"
+    if factor == -1:
+        return f"-{body}"
+    return f"{to_paper_latex(factor, notation)} {body}"
+
+
+def corrected_formula(
+    claim: Mapping[str, object], notation: Notation, reading: Notation | None = None
+) -> str | None:
+    r"""The corrected formula of a claim, in the paper's tokens, or ``None`` if it has none.
+
+    The derived expression (``derived_latex``, read with :func:`parse_printed`
+    in ``notation``) is printed in the tokens of :func:`claim_notation`; when it
+    is a rational multiple of the first printed formula, it is that formula with
+    the factor in front (``-\frac{1}{2} ...`` for a sign); when the printed
+    formula is an equation ``lhs = rhs``, the corrected one keeps the printed
+    ``lhs``.  Every form is read back and compared with the derived expression;
+    one that is not equal is never returned.  A derived expression that cannot
+    be read is returned as it is in the report.
     """
     derived = claim.get("derived_latex")
     if not isinstance(derived, str) or not derived:
@@ -41,57 +125,82 @@ def corrected_formula(claim: Mapping[str, object], notation: Notation) -> str | 
         return derived
     if not isinstance(expr, sp.Expr | sp.MatrixBase):
         return derived
-    text = to_paper_latex(expr, notation)
-    printed = claim.get("printed_latex") or []
+    tokens = claim_notation(claim, notation, reading)
+    reader = reading or notation
+    text = to_paper_latex(expr, tokens)
+    printed = [str(p) for p in claim.get("printed_latex") or []]
+    lhs = ""
     if printed:
         try:
-            first = parse_printed(str(printed[0]), notation)
+            first = parse_printed(printed[0], reader)
         except KalmanError:
             first = None
+        rhs_text = printed[0]
         if isinstance(first, sp.Equality) and not isinstance(first.lhs, sp.MatrixBase):
-            return f"{to_paper_latex(first.lhs, notation)} = {text}"
-    return text
+            cut = _top_level_equals(printed[0])
+            if cut is not None:
+                lhs, rhs_text = printed[0][:cut].strip() + " = ", printed[0][cut + 1 :]
+            first = first.rhs
+        if isinstance(first, sp.Expr) and isinstance(expr, sp.Expr) and first != 0:
+            factor = _rational_factor(expr, first)
+            if factor is not None and factor not in (0, 1):
+                scaled = _scaled(factor, first, rhs_text, tokens)
+                if reads_back(scaled, expr, reader):
+                    text = scaled
+    return lhs + text
 
 
-def _witness(claim: Mapping[str, object]) -> str:
+def witness_sentence(claim: Mapping[str, object], notation: Notation | None = None) -> str:
+    """The witness of a report, typeset: the point, and both values to 6 significant digits."""
     witness = claim.get("witness")
     if not isinstance(witness, Mapping):
         return "The report gives no witness point."
-    point = ", ".join(f"{k} = {v}" for k, v in dict(witness.get("point", {})).items())
+    point = dict(witness.get("point", {}))
+    where = ", ".join(prose_latex(f"{k} = {v}", notation) for k, v in point.items())
+    printed, derived = (significant(witness.get(k)) for k in ("printed", "derived"))
     return (
-        f"At {breakable(point)} the printed formula gives {breakable(witness.get('printed'))} "
-        f"and the derived one {breakable(witness.get('derived'))}."
+        f"At {where} the printed formula gives {printed} and the corrected one {derived}"
+        " (to 6 significant digits; the exact values are in the JSON report)."
     )
 
 
-def _erratum(claim: Mapping[str, object], notation: Notation) -> str:
+def _erratum(
+    claim: Mapping[str, object], notation: Notation, reading: Notation | None, width: float
+) -> str:
     printed = [str(p) for p in claim.get("printed_latex") or []]
-    corrected = corrected_formula(claim, notation)
-    left = "\n".join(fitted(p) for p in printed) if printed else "\\emph{No formula is printed.}"
-    right = fitted(corrected) if corrected else "\\emph{No derived formula (numerical check).}"
+    corrected = corrected_formula(claim, notation, reading)
+    tokens = claim_notation(claim, notation, reading)
     conclusion = claim.get("conclusion") or ""
     out = [
-        f"\\subsection*{{Erratum: {tex_escape(claim['id'])}}}"
-        f"\\label{{{tex_label('erratum:' + str(claim['id']))}}}",
-        f"\\noindent {tex_escape(claim['location'])}: {tex_escape(claim['statement'])}.",
+        f"\\subsection*{{Erratum: {prose_latex(claim['id'])}}}"
+        f"\\label{{erratum:{re.sub(r'[^A-Za-z0-9:.-]', '-', str(claim['id']))}}}",
+        f"\\noindent {prose_latex(claim['location'], tokens)}: "
+        f"{prose_latex(claim['statement'], tokens)}.",
         "",
-        "\\noindent\\begin{tabular}{@{}p{0.48\\linewidth}@{\\hspace{0.04\\linewidth}}"
-        "p{0.48\\linewidth}@{}}",
-        "\\textbf{As printed} & \\textbf{Corrected} \\\\ \\hline",
-        f"{left} & {right} \\\\",
-        "\\end{tabular}",
-        "",
-        f"\\noindent\\textbf{{Witness.}} {_witness(claim)}",
+        "\\noindent\\textbf{As printed:}",
+        *(display_printed(p, width) for p in printed),
+        *([] if printed else ["\\emph{No formula is printed.}", ""]),
+        "\\noindent\\textbf{Corrected:}",
+        display_printed(corrected, width) if corrected else "\\emph{No derived formula.}\n",
+        f"\\noindent\\textbf{{Witness.}} {witness_sentence(claim, tokens)}",
         "",
         "\\noindent\\textbf{Does the conclusion survive?} "
-        + (breakable(conclusion) if conclusion else "The check does not say."),
-        f" (Verdict reason: {breakable(claim['reason'])}.)",
+        + (prose_latex(conclusion, tokens) if conclusion else "The check does not say.")
+        + f" (Verdict reason: {prose_latex(claim['reason'], tokens)}.)",
     ]
     return "\n".join(out) + "\n"
 
 
-def errata_section(claims: Sequence[Mapping[str, object]], notation: Notation) -> str:
-    """The ``Errata`` section: one erratum per refuted claim, in report order."""
+def errata_section(
+    claims: Sequence[Mapping[str, object]],
+    notation: Notation,
+    reading: Notation | None = None,
+    width: float = LINE_WIDTH,
+) -> str:
+    """The ``Errata`` section: one erratum per refuted claim, in report order.
+
+    ``reading`` is the paper's reading notation (see :func:`claim_notation`).
+    """
     refuted = [c for c in claims if c.get("verdict") == "refuted"]
     out = ["\\section{Errata}\\label{sec:errata}"]
     if not refuted:
@@ -100,7 +209,7 @@ def errata_section(claims: Sequence[Mapping[str, object]], notation: Notation) -
         return "\n".join(out)
     out.append(
         f"{len(refuted)} of the {len(claims)} checked claims are refuted. For each, the formula "
-        "as printed is set beside the corrected one, with the point where they differ."
+        "as printed, then the corrected one in the same notation, and a point where they differ."
     )
-    out += [_erratum(c, notation) for c in refuted]
+    out += [_erratum(c, notation, reading, width) for c in refuted]
     return "\n".join(out) + "\n"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import sys
 import tempfile
@@ -15,7 +16,9 @@ from kalman.errors import KalmanError
 
 __all__ = [
     "FORMATS",
+    "FigureFile",
     "FigureSpec",
+    "find_figures",
     "Progress",
     "ProgressBar",
     "no_progress",
@@ -90,7 +93,13 @@ class ProgressBar:
         self._bar.update(done - self._done)
         self._done = done
         if done == total:
+            self.close()
+
+    def close(self) -> None:
+        """End the bar (also when the computation stopped short of its total)."""
+        if self._bar is not None:
             self._bar.close()
+            self._bar = None
 
 
 def _compute(spec: FigureSpec) -> Any:
@@ -167,7 +176,9 @@ def write_figures(
             computed = run_tasks(_compute, specs, scheduler=scheduler, description="figures")
         for k, spec in enumerate(specs):
             if computed is None:
-                data = spec.compute(make_progress(spec.name))
+                callback = make_progress(spec.name)
+                data = spec.compute(callback)
+                getattr(callback, "close", lambda: None)()
             else:
                 data = computed.results[k]
             figure = spec.draw(data)
@@ -185,3 +196,63 @@ def write_figures(
         return tuple(written)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+
+
+# --------------------------------------------------------------------------- figure files
+
+
+@dataclass(frozen=True)
+class FigureFile:
+    """A figure file to include: its name, path as written in the document, caption, label."""
+
+    name: str
+    path: str
+    caption: str
+    label: str
+
+
+_FIGURE_SUFFIXES = (".pdf", ".png", ".jpg", ".jpeg")
+
+
+def _figure_captions(specs: Callable[[], Sequence[object]]) -> dict[str, tuple[str, str]]:
+    try:
+        return {s.name: (s.caption, s.label) for s in specs()}
+    except Exception:  # a figure module being written must not stop the document
+        return {}
+
+
+def find_figures(
+    folder: str | Path,
+    relative_to: str | Path,
+    specs: Callable[[], Sequence[object]] = tuple,
+) -> tuple[FigureFile, ...]:
+    """The figure files of ``folder`` (one per name, PDF preferred), by name.
+
+    Paths are written relative to ``relative_to`` (the folder of the ``.tex``
+    file); names other than letters, digits, ``_`` and ``-`` are left out.
+    ``specs()`` gives the figure specifications (a paper's ``figures``) whose
+    captions and labels name the files.
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        return ()
+    by_name: dict[str, Path] = {}
+    for path in sorted(folder.iterdir()):
+        if path.suffix.lower() not in _FIGURE_SUFFIXES or not path.is_file():
+            continue
+        if not re.fullmatch(r"[A-Za-z0-9_-]+", path.stem):
+            continue
+        best = by_name.get(path.stem)
+        rank = _FIGURE_SUFFIXES.index(path.suffix.lower())
+        if best is None or rank < _FIGURE_SUFFIXES.index(best.suffix.lower()):
+            by_name[path.stem] = path
+    captions = _figure_captions(specs) if by_name else {}
+    out = []
+    for name, path in sorted(by_name.items()):
+        try:
+            where = Path(os.path.relpath(path.resolve(), Path(relative_to).resolve())).as_posix()
+        except ValueError:  # another drive
+            where = path.resolve().as_posix()
+        caption, label = captions.get(name, (name.replace("_", " "), f"fig:{name}"))
+        out.append(FigureFile(name, where, caption, label))
+    return tuple(out)

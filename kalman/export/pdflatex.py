@@ -1,10 +1,13 @@
 """Compiling a LaTeX document with ``pdflatex`` (``kalman latex --pdf``).
 
-The document is compiled twice (for cross-references) in a temporary
-folder, with ``-interaction=nonstopmode -halt-on-error``, from the folder of
-the ``.tex`` file so that relative figure paths resolve; only the PDF is
-copied back, atomically.  ``SOURCE_DATE_EPOCH`` is fixed so that the PDF
-carries no date of the run.
+The document is compiled in a temporary folder, with
+``-interaction=nonstopmode -halt-on-error``, from the folder of the ``.tex``
+file so that relative figure paths resolve, until its cross-references settle:
+pdflatex is run again as long as a run changes the ``.aux`` file (the labels,
+and the contents' page numbers, which move once the contents page itself is
+typeset), at most :data:`MAX_RUNS` times.  Only the PDF is copied back,
+atomically.  ``SOURCE_DATE_EPOCH`` is fixed so that the PDF carries no date of
+the run.
 """
 
 from __future__ import annotations
@@ -17,7 +20,10 @@ from pathlib import Path
 
 from kalman.errors import LatexCompileError
 
-__all__ = ["compile_pdf", "pdflatex_executable"]
+__all__ = ["MAX_RUNS", "compile_pdf", "pdflatex_executable", "run_until_stable"]
+
+#: the most pdflatex runs a document gets before its references are declared unsettled
+MAX_RUNS = 5
 
 
 def pdflatex_executable() -> str:
@@ -44,47 +50,77 @@ def _first_error(log: Path) -> str:
     return "no '!' line in the log"
 
 
+def _aux_state(folder: Path, stem: str) -> bytes:
+    """The files a run rereads (``.aux``, ``.toc``), as one byte string."""
+    return b"\0".join(
+        (folder / f"{stem}{suffix}").read_bytes() if (folder / f"{stem}{suffix}").is_file() else b""
+        for suffix in (".aux", ".toc")
+    )
+
+
+def run_until_stable(tex: Path, folder: Path, timeout: float = 300.0) -> int:
+    """Run pdflatex on ``tex`` into ``folder`` until a run leaves the ``.aux`` unchanged.
+
+    Returns the number of runs.  Raises :class:`LatexCompileError` on an
+    error, a timeout, or references still moving after :data:`MAX_RUNS` runs.
+    """
+    executable = pdflatex_executable()
+    env = {**os.environ, "SOURCE_DATE_EPOCH": "0", "FORCE_SOURCE_DATE": "1"}
+    command = [
+        executable,
+        "-interaction=nonstopmode",
+        "-halt-on-error",
+        "-no-shell-escape",
+        f"-output-directory={folder}",
+        tex.name,
+    ]
+    before = _aux_state(folder, tex.stem)
+    for runs in range(1, MAX_RUNS + 1):
+        try:
+            run = subprocess.run(
+                command,
+                cwd=tex.parent,
+                env=env,
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                timeout=timeout,
+                check=False,
+            )
+        except subprocess.TimeoutExpired:
+            raise LatexCompileError(f"pdflatex: took longer than {timeout:g} s") from None
+        if run.returncode != 0:
+            message = _first_error(folder / f"{tex.stem}.log")
+            raise LatexCompileError(f"pdflatex: {tex.name}: {message}")
+        after = _aux_state(folder, tex.stem)
+        if runs > 1 and after == before:
+            return runs
+        before = after
+    raise LatexCompileError(
+        f"pdflatex: {tex.name}: the cross-references still changed after {MAX_RUNS} runs"
+    )
+
+
 def compile_pdf(tex: str | Path, pdf: str | Path | None = None, timeout: float = 300.0) -> Path:
-    """Compile ``tex`` twice with pdflatex and copy the PDF to ``pdf`` (default: next to it).
+    """Compile ``tex`` with pdflatex until its references settle; copy the PDF to ``pdf``.
+
+    ``pdf`` defaults to the ``.tex`` file's name with ``.pdf``, next to it;
+    :func:`run_until_stable` runs pdflatex in a temporary folder.
 
     Raises
     ------
     LatexCompileError
-        If pdflatex is not installed, takes longer than ``timeout`` seconds, or
-        reports an error (the message is the log's first ``!`` line).
+        If pdflatex is not installed, takes longer than ``timeout`` seconds per
+        run, reports an error (the message is the log's first ``!`` line), or
+        the references do not settle in :data:`MAX_RUNS` runs.
     """
     tex = Path(tex).resolve()
     if not tex.is_file():
         raise LatexCompileError(f"tex: no such file {tex.name}")
     target = tex.with_suffix(".pdf") if pdf is None else Path(pdf)
-    executable = pdflatex_executable()
-    env = {**os.environ, "SOURCE_DATE_EPOCH": "0", "FORCE_SOURCE_DATE": "1"}
+    pdflatex_executable()
     with tempfile.TemporaryDirectory(prefix="kalman-latex-") as tmp:
-        command = [
-            executable,
-            "-interaction=nonstopmode",
-            "-halt-on-error",
-            "-no-shell-escape",
-            f"-output-directory={tmp}",
-            tex.name,
-        ]
-        for _ in range(2):
-            try:
-                run = subprocess.run(
-                    command,
-                    cwd=tex.parent,
-                    env=env,
-                    stdin=subprocess.DEVNULL,
-                    stdout=subprocess.PIPE,
-                    stderr=subprocess.STDOUT,
-                    timeout=timeout,
-                    check=False,
-                )
-            except subprocess.TimeoutExpired:
-                raise LatexCompileError(f"pdflatex: took longer than {timeout:g} s") from None
-            if run.returncode != 0:
-                message = _first_error(Path(tmp) / f"{tex.stem}.log")
-                raise LatexCompileError(f"pdflatex: {tex.name}: {message}")
+        run_until_stable(tex, Path(tmp), timeout)
         built = Path(tmp) / f"{tex.stem}.pdf"
         if not built.is_file():
             raise LatexCompileError(f"pdflatex: {tex.name}: no PDF was written")

@@ -10,9 +10,11 @@ document, :func:`display_lines` cuts it into lines no wider than a budget
    ``\frac{1}{D} \cdot (...)`` or ``\left(D\right)^{-1}``, since nothing
    inside ``\frac{..}{..}`` can be broken.
 2. :func:`break_lines` cuts the text before a ``+`` or ``-`` (or, inside
-   a term still too wide, a ``\cdot``) outside every brace and environment;
-   a parenthesis ``\left( .. \right)`` open across a cut is closed with
-   ``\right.`` and reopened with ``\left.``.
+   a term still too wide, a ``\cdot``) outside every brace and environment,
+   preferring the outermost level: a cut inside a parenthesis ``\left( ..
+   \right)`` is made only where the bracketed term alone is too wide for a
+   line, and then the parenthesis is closed with ``\right.`` and reopened
+   with ``\left.``.
 
 Both LaTeX parsers of :mod:`kalman.latex` drop ``\left.`` and ``\right.``,
 so the lines joined by a space parse back to the expression
@@ -28,8 +30,17 @@ import sympy as sp
 
 from kalman.latex.notation import Notation
 from kalman.latex.printer import to_latex
+from kalman.latex.tex_text import fitted, is_safe_math
 
-__all__ = ["LINE_WIDTH", "break_lines", "display_lines", "estimated_width", "joined", "layout"]
+__all__ = [
+    "LINE_WIDTH",
+    "break_lines",
+    "display_lines",
+    "display_printed",
+    "estimated_width",
+    "joined",
+    "layout",
+]
 
 #: the default width of a line, in character widths (an A4 page with 2 cm margins at 10 pt)
 LINE_WIDTH = 64
@@ -150,10 +161,14 @@ def layout(expr: sp.Basic, notation: Notation, width: float = LINE_WIDTH) -> str
 # --------------------------------------------------------------------------- breaking
 
 
-def _cuts(text: str) -> list[tuple[int, str]]:
-    """Positions of ``" + "``, ``" - "`` and ``" \\cdot "`` outside braces and environments."""
+def _cuts(text: str) -> list[tuple[int, str, int]]:
+    """``(position, kind, level)`` of each ``" + "``, ``" - "`` and ``" \\cdot "``.
+
+    Only cuts outside braces and environments are listed; ``level`` is the
+    number of ``\\left`` parentheses open there.
+    """
     out = []
-    depth = env = 0
+    depth = env = level = 0
     i = 0
     while i < len(text):
         if text.startswith(r"\begin{", i):
@@ -164,7 +179,11 @@ def _cuts(text: str) -> list[tuple[int, str]]:
         if char == "\\" and i + 1 < len(text):
             at_cdot = i > 0 and text[i - 1] == " " and text.startswith(r"\cdot ", i)
             if depth == 0 and env == 0 and at_cdot:
-                out.append((i - 1, "cdot"))
+                out.append((i - 1, "cdot", level))
+            if re.match(r"\\left(?![A-Za-z])", text[i:]):
+                level += 1
+            elif re.match(r"\\right(?![A-Za-z])", text[i:]):
+                level -= 1
             i += 2 if not text[i + 1].isalpha() else 1
             continue
         if char == "{":
@@ -172,9 +191,73 @@ def _cuts(text: str) -> list[tuple[int, str]]:
         elif char == "}":
             depth -= 1
         elif depth == 0 and env == 0 and text.startswith((" + ", " - "), i):
-            out.append((i, "sum"))
+            out.append((i, "sum", level))
         i += 1
     return out
+
+
+def _groups(text: str) -> list[tuple[int, int, int]]:
+    """``(start, end, level)`` of each ``\\left .. \\right`` outside braces, with its exponent.
+
+    ``level`` is the number of parentheses open inside it (1 for an outermost one).
+    """
+    out, stack = [], []
+    depth = 0
+    i = 0
+    while i < len(text):
+        char = text[i]
+        if char == "\\" and i + 1 < len(text):
+            if depth == 0 and re.match(r"\\left(?![A-Za-z])", text[i:]):
+                stack.append(i)
+            elif depth == 0 and stack and re.match(r"\\right(?![A-Za-z])", text[i:]):
+                start = stack.pop()
+                end = i + len(r"\right")
+                end += 2 if text[end : end + 1] == "\\" else 1  # the delimiter: ")" or "\}"
+                power = re.match(r"\^(\{[^{}]*\}|\w)", text[end:])
+                end += power.end() if power else 0
+                out.append((start, end, len(stack) + 1))
+                i = end
+                continue
+            i += 2 if not text[i + 1].isalpha() else 1
+            continue
+        depth += (char == "{") - (char == "}")
+        i += 1
+    return out
+
+
+def _atoms(text: str, cuts, a: int, b: int, level: int, width: float) -> list[tuple[int, int]]:
+    """``text[a:b]`` as pieces never cut, cut at the outermost level where it is too wide.
+
+    Where ``text[a:b]`` has no operator to cut at its own level, only the
+    parentheses one level in that are themselves too wide are opened; a
+    bracketed factor that fits a line is never cut.
+    """
+    if estimated_width(text[a:b]) <= width:
+        return [(a, b)]
+    for kind in ("sum", "cdot"):
+        at = [p for p, k, lv in cuts if k == kind and lv == level and a < p < b]
+        if at:
+            edges = [a, *at, b]
+            return [
+                atom
+                for x, y in zip(edges, edges[1:])
+                for atom in _atoms(text, cuts, x, y, level, width)
+            ]
+    inner = [(g0, g1) for g0, g1, lv in _groups(text) if lv == level + 1 and a <= g0 and g1 <= b]
+    if inner and any(estimated_width(text[g0:g1]) > width for g0, g1 in inner):
+        out, start = [], a  # the factors one by one: a wide one opened, the others whole
+        for g0, g1 in inner:
+            if g0 > start:
+                out.append((start, g0))
+            if estimated_width(text[g0:g1]) > width:
+                out += _atoms(text, cuts, g0, g1, level + 1, width)
+            else:
+                out.append((g0, g1))
+            start = g1
+        return out + ([(start, b)] if start < b else [])
+    if any(lv > level and a < p < b for p, _, lv in cuts):
+        return _atoms(text, cuts, a, b, level + 1, width)
+    return [(a, b)]
 
 
 def _open_parentheses(prefix: str) -> int:
@@ -193,16 +276,8 @@ def break_lines(text: str, width: float = LINE_WIDTH) -> tuple[str, ...]:
     if estimated_width(text) <= width:
         return (text,)
     cuts = _cuts(text)
-    sums = [p for p, kind in cuts if kind == "sum"]
-    bounds = [0, *sums, len(text)]
-    atoms: list[tuple[int, int]] = []  # (start, end) of pieces that are never cut
-    for a, b in zip(bounds, bounds[1:]):
-        if estimated_width(text[a:b]) <= width:
-            atoms.append((a, b))
-            continue
-        inner = [p for p, kind in cuts if kind == "cdot" and a < p < b]
-        edges = [a, *inner, b]
-        atoms.extend(zip(edges, edges[1:]))
+    low = min((lv for _, _, lv in cuts), default=0)
+    atoms = _atoms(text, cuts, 0, len(text), low, width)  # (start, end) of pieces never cut
     lines: list[tuple[int, int]] = []
     start = end = 0
     for a, b in atoms:
@@ -227,3 +302,29 @@ def display_lines(expr: sp.Basic, notation: Notation, width: float = LINE_WIDTH)
 def joined(lines: tuple[str, ...] | list[str]) -> str:
     r"""The lines as one formula (the ``\left.``/``\right.`` the parsers drop stay)."""
     return " ".join(lines)
+
+
+def display_printed(latex: str, width: float = LINE_WIDTH) -> str:
+    r"""A formula (a paper's printed LaTeX) displayed at full size, broken at its operators.
+
+    One line in ``equation*``, several in ``multline*`` (:func:`break_lines`);
+    a formula with its own alignment (``&``, ``\\``) keeps its rows in
+    ``align*``.  Only a formula that cannot be broken to fit (a line still a
+    quarter wider than the page) is shrunk to the line
+    (:func:`kalman.latex.tex_text.fitted`), which also shows the source of a
+    formula the document cannot typeset.
+    """
+    if not is_safe_math(latex):
+        return fitted(latex) + "\n"
+    body = re.sub(r"(\\\\\s*)+$", "", latex.strip())
+    if re.search(r"(?<!\\)&|\\\\", body):
+        rows = re.split(r"\\\\", body)
+        if max(estimated_width(r) for r in rows) > 1.25 * width:
+            return fitted(latex) + "\n"
+        return f"\\begin{{align*}}\n{body}\n\\end{{align*}}\n"
+    lines = break_lines(body, width)
+    if max(estimated_width(line) for line in lines) > 1.25 * width:
+        return fitted(latex) + "\n"
+    if len(lines) == 1:
+        return f"\\begin{{equation*}}\n{body}\n\\end{{equation*}}\n"
+    return "\\begin{multline*}\n" + " \\\\\n".join(lines) + "\n\\end{multline*}\n"

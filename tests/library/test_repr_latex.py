@@ -9,7 +9,7 @@ from kalman.analysis.brackets import accessibility
 from kalman.analysis.controllability import kalman_matrix, kalman_rank
 from kalman.analysis.linearise import linearise
 from kalman.analysis.pontryagin import hamiltonian, singular_control
-from kalman.export.derive import Derived
+from kalman.export.records import Derived
 from kalman.latex.notation import notation_for
 from kalman.latex.printer import parse_with_sympy
 from kalman.systems.faxen import faxen_velocities, shear_flow
@@ -28,7 +28,6 @@ def _objects() -> list[tuple[str, object, sp.Basic]]:
     rank = kalman_rank(kalman_matrix(lin))
     record = Derived("demo", "demo", ham.H1, "test")
     return [
-        ("ControlSystem", SYSTEM, SYSTEM.field),
         ("Flow", shear_flow(), shear_flow().velocity),
         ("FaxenVelocities", velocities, sp.ImmutableMatrix.hstack(velocities.U, velocities.omega)),
         ("Linearisation", lin, sp.ImmutableMatrix.hstack(lin.A, lin.B)),
@@ -68,3 +67,19 @@ def test_singular_control_without_a_formula_shows_the_brackets():
         notation_for(sing.H10.free_symbols | sing.H100.free_symbols | sing.H101.free_symbols),
     )
     assert parsed == sp.ImmutableMatrix([sing.H10, sing.H100, sing.H101])
+
+
+def test_control_system_shows_its_equation_in_sympys_style():
+    """A system displays d/dt z = f0(z) + u f1(z) in SymPy's own LaTeX (u y, not u \\cdot y),
+    each matrix of which SymPy's printer wrote; a field that is not affine is shown whole."""
+    text = SYSTEM._repr_latex_()
+    assert text.startswith(r"$$\frac{d}{d t} \left[\begin{matrix}x\\y\\\theta")
+    split = SYSTEM.control_affine()
+    (u,) = SYSTEM.controls
+    assert f"= {sp.latex(split.drift)} + u {sp.latex(split.inputs[0])}$$" in text
+    assert r"\cdot" not in text
+    x, v = sp.symbols("x v", real=True)
+    from kalman.systems.system import ControlSystem
+
+    bent = ControlSystem.from_equations("bent", {x: sp.sin(v)}, controls=[v])
+    assert bent._repr_latex_().endswith(f"= {sp.latex(bent.field)}$$")

@@ -12,7 +12,8 @@ import sympy as sp
 
 import kalman.export.derive as derive
 from kalman.cli.main import main
-from kalman.export.derive import Derived, Skipped, derive_system
+from kalman.export.derive import derive_system
+from kalman.export.records import Derived, Skipped
 from kalman.latex.notation import notation_for
 from kalman.latex.printer import parse_with_sympy
 from kalman.systems.canonical import is_zero

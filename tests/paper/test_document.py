@@ -17,20 +17,29 @@ import sympy as sp
 from kalman.checks.derivations import derive_paper
 from kalman.checks.notation import paper_notation
 from kalman.claims.registry import load_registry
+from kalman.claims.report import claim_records, read_report
 from kalman.cli.main import main
 from kalman.errors import KalmanError, LatexCompileError
-from kalman.export.derive import Derived, Skipped, derive_system
+from kalman.export.derive import derive_system
 from kalman.export.document import (
     build_document,
-    claim_records,
     displayed_equations,
-    find_figures,
+    equation_lines,
     iter_equations,
-    read_report,
     render_equation,
 )
+from kalman.export.errata import errata_section
+from kalman.export.figures import find_figures
 from kalman.export.pdflatex import compile_pdf
-from kalman.export.texlayout import LINE_WIDTH, break_lines, display_lines, estimated_width, joined
+from kalman.export.records import Derived, Skipped
+from kalman.export.texlayout import (
+    LINE_WIDTH,
+    break_lines,
+    display_lines,
+    display_printed,
+    estimated_width,
+    joined,
+)
 from kalman.latex.parser import parse_printed
 from kalman.latex.printer import parse_with_sympy
 from kalman.latex.tex_text import is_safe_math, tex_escape
@@ -271,7 +280,7 @@ def test_printed_beside_derived_with_verdict(subset_claims):
     for claim in subset_claims:
         assert rf"\item[Verdict] \textbf{{{tex_escape(claim['verdict'])}}}" in text
         for printed in claim["printed_latex"]:
-            assert printed.strip() in text
+            assert display_printed(printed) in text  # as printed, at full size
     delta = next(c for c in subset_claims if c["id"] == "kalman-det-full")
     assert r"\label{eq:claim:kalman-det-full}" in text and delta["verdict"] == "refuted"
 
@@ -400,3 +409,100 @@ def test_records_of_the_document_are_the_derived_ones(shear_groups):
     names = {record.name for record, _ in equations}
     expected = {e.name for _, es in shear_groups for e in es if isinstance(e, Derived)}
     assert names == expected
+
+
+# --------------------------------------------------------------------------- a referee's document
+
+
+def test_wide_quotient_is_broken_inside_its_numerator():
+    """A quotient too wide for a line is written \\frac{1}{D} N, cut at N's operators, and every
+    line fits (the fraction bar itself cannot be cut)."""
+    expr = _long_sum(14) / (12 * (E + 1))
+    lines = equation_lines(expr, paper_notation())
+    assert len(lines) > 1 and lines[0].startswith(r"\frac{1}{")
+    assert all(estimated_width(line) <= LINE_WIDTH for line in lines)
+    assert sp.cancel(parse_printed(joined(lines), paper_notation()) - expr) == 0
+
+
+def test_a_cut_prefers_the_outer_level():
+    """Two bracketed terms that each fit are cut at the + between them, never inside a bracket."""
+    a, b = _long_sum(3), _long_sum(3).subs(Y, U)
+    expr = sp.Mul(E + 1, a, evaluate=False) + sp.Mul(E - 1, b, evaluate=False)
+    lines = break_lines(display_lines(expr, paper_notation(), 10_000)[0], 50)
+    assert len(lines) == 2 and not any(r"\right." in line for line in lines)
+
+
+def test_each_record_is_introduced_by_a_sentence_with_its_provenance_in_the_appendix(
+    shear_groups,
+):
+    """A sentence of mathematics before each equation (no 'Record X, from Y'), the record and
+    derivation in the appendix table, assumptions typeset (no Ne(...), no u_bar)."""
+    text = build_document(shear_groups, [], notation=paper_notation())
+    assert "Record spheroid" not in text
+    singular = next(e for e in shear_groups[0][1] if e.name.endswith("singular-control"))
+    assert r"the singular control, from $\{\{H_1, H_0\}, H_1\}\, u" in singular.sentence_latex
+    assert singular.sentence_latex in text
+    appendix = text[text.index(r"\section{Provenance") :]
+    assert r"\eqref{eq:spheroid-shear-singular-control}" in appendix
+    assert r"kalman.\kb{}analysis.\kb{}singular.\kb{}singular\_\kb{}feedback" in appendix
+    body = text[: text.index(r"\section{Provenance")]
+    assert "Ne(" not in body and r"\neq 0" in body and "u\\_bar" not in body
+    assert r"B_{n-1}" in body  # subscripts survive in titles
+
+
+def test_errata_print_the_correction_in_the_printed_tokens():
+    """The corrected formula uses the paper's \\bar{\\theta} where the paper prints it."""
+    from kalman.checks.notation import NOTATION as READING
+    from kalman.export.errata import corrected_formula
+
+    claim = {
+        "printed_latex": [r"\Delta = \frac{1}{2} \bar{u} \cos 2 \bar{\theta}"],
+        "derived_latex": r"\frac{\bar{u} \cdot {\cos{\left(2 \cdot \theta \right)}}}{4}",
+    }
+    corrected = corrected_formula(claim, paper_notation(), READING)
+    assert corrected.startswith(r"\Delta = ") and r"\bar{\theta}" in corrected
+    assert r"\frac{1}{2}" in corrected and corrected.count("=") == 1  # scaled: (1/2) printed
+
+
+def test_errata_change_the_sign_of_the_printed_formula():
+    """A derived expression equal to minus the printed one is shown as the printed one negated."""
+    from kalman.checks.notation import NOTATION as READING
+    from kalman.export.errata import corrected_formula
+
+    printed = r"\frac{1}{2} (\bar{y}_0 + t \sin \bar{\theta}_0) \cos \bar{\theta}_0"
+    claim = {
+        "printed_latex": [printed],
+        "derived_latex": r"- \frac{t \cdot {\sin{\left(2 \cdot \bar{\theta}_0 \right)}}}{4}"
+        r" - \frac{\bar{y}_0 \cdot {\cos{\left(\bar{\theta}_0 \right)}}}{2}",
+    }
+    assert corrected_formula(claim, paper_notation(), READING) == f"-{printed}"
+    claim["derived_latex"] = r"\bar{y}_0"  # not a multiple: printed in full
+    assert corrected_formula(claim, paper_notation(), READING) == r"\bar{y}_0"
+
+
+def test_witness_has_six_significant_digits(subset_claims):
+    """The document's witnesses are typeset with 6 significant digits (exact ones in the JSON)."""
+    text = errata_section(subset_claims, paper_notation())
+    assert "$-2.24023$" in text and "0.457238" in text
+    assert "2.2402262771414765931117681429027" not in text
+
+
+@needs_pdflatex
+def test_contents_page_numbers_are_final(tmp_path, shear_groups, subset_claims):
+    """pdflatex runs until the .aux settles (the contents page itself moves the page numbers
+    once, so two runs were not enough): one more run changes nothing."""
+    from kalman.export.pdflatex import pdflatex_executable, run_until_stable
+
+    tex = tmp_path / "doc.tex"
+    tex.write_text(build_document(shear_groups, subset_claims), encoding="utf-8")
+    out = tmp_path / "build"
+    out.mkdir()
+    runs = run_until_stable(tex, out)
+    assert 2 <= runs <= 5  # a run that changes nothing in the .aux ends the loop
+    aux = (out / "doc.aux").read_bytes()
+    subprocess = pytest.importorskip("subprocess")
+    subprocess.run(
+        [pdflatex_executable(), "-interaction=nonstopmode", f"-output-directory={out}", tex.name],
+        cwd=tmp_path, stdout=subprocess.DEVNULL, check=True,
+    )  # fmt: skip
+    assert (out / "doc.aux").read_bytes() == aux

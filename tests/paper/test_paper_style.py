@@ -7,9 +7,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from kalman.checks.notation import paper_notation
-from kalman.export.derive import Derived, derive_system
+from kalman.export.derive import derive_system
 from kalman.export.errata import corrected_formula, errata_section
 from kalman.export.paper_style import math_title, paper_latex, reads_back, to_paper_latex
+from kalman.export.records import Derived
 from kalman.latex.parser import parse_printed
 from kalman.latex.printer import to_latex
 from kalman.systems.models import swimmer_in_shear
@@ -108,7 +109,7 @@ def test_errata_show_printed_beside_corrected():
     assert corrected_formula(REFUTED, NOTATION) == r"\Delta = \frac{\bar{u}}{2} \left(E - 1\right)"
     assert r"\frac{\bar{u}}{2} \left(E - 1\right)" in text and r"\Delta = \frac{\bar{u}}{2}" in text
     assert "1 of the 2 checked claims are refuted" in text
-    assert "gives 7 and the derived one 11" in text and "conclusion survives" in text
+    assert "gives $7$ and the corrected one $11$" in text and "conclusion survives" in text
     assert "fine" not in text
     assert "None of the 1 checked claims" in errata_section(
         [{**REFUTED, "verdict": "confirmed"}], NOTATION

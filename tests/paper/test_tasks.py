@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import logging
 import os
 import shutil
 import socket
@@ -143,6 +144,24 @@ def test_progress_bar_is_silent_off_a_terminal():
     assert stream.getvalue() == ""
 
 
+def _square(k: int) -> int:
+    return k * k
+
+
+@pytest.mark.slow
+def test_local_cluster_closes_cleanly(caplog):
+    """--scheduler local: results in order, and the workers exit on their own (no process is
+    killed with a 'still alive' warning when the run ends)."""
+    pytest.importorskip("distributed", reason="dask.distributed is not installed (extra 'dask')")
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    with caplog.at_level(logging.WARNING, logger="distributed"):
+        run = run_tasks(_square, range(6), scheduler="local")
+    assert run.results == (0, 1, 4, 9, 16, 25) and run.workers
+    assert not [r for r in caplog.records if "still alive" in r.getMessage()]
+
+
 def test_in_process_results_come_in_item_order():
     """Without a scheduler the items run here, in order, and no worker is named."""
     run = run_tasks(_draws, [(k, s) for k, s in enumerate(chunk_seeds(7, 6))])
@@ -182,7 +201,7 @@ def test_check_on_the_cluster_gives_the_serial_report(cluster_address, tmp_path,
 def test_latex_document_claims_on_the_cluster_equal_the_serial_ones(cluster_address):
     """``kalman latex --scheduler``'s claim records, from the cluster, equal the in-process ones."""
     from kalman.claims.registry import Registry, load_registry
-    from kalman.export.document import claim_records
+    from kalman.claims.report import claim_records
 
     every = load_registry()
     registry = Registry(tuple(every.get(i) for i in FAST_CLAIMS))
