@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -67,6 +68,29 @@ def _check_printed(
     return tuple(" ".join(t.split()) for t in texts)
 
 
+def _derived_lines(results) -> str:
+    """The derived formula each ``--printed`` formula was checked against, and the witness."""
+    from kalman.claims.report import result_record
+    from kalman.export.paper_style import to_paper_latex
+
+    lines = []
+    for result in results:
+        record = result_record(result, timings=False)
+        if record["derived_sympy"]:
+            latex = to_paper_latex(result.outcome.derived, result.claim.notation)
+            lines += [
+                "",
+                f"derived ({record['id']}): {latex}",
+                f"  SymPy: {record['derived_sympy']}",
+            ]
+        witness = record["witness"]
+        if witness:
+            point = ", ".join(f"{k} = {v}" for k, v in witness["point"].items())
+            values = (f"{float(witness[k]):.6g}" for k in ("printed", "derived"))
+            lines.append(f"  at {point}: printed = {next(values)}, derived = {next(values)}")
+    return "\n".join(lines) + "\n" if lines else ""
+
+
 def run(args: argparse.Namespace) -> int:
     from kalman.claims.paper import read_paper_source
     from kalman.claims.registry import Verdict, load_registry
@@ -117,7 +141,10 @@ def run(args: argparse.Namespace) -> int:
             scheduler=scheduler_address(args),
             on_workers=report_workers,
         )
-        table_stream.write(render_table(results, timings=args.timings))
+        columns = shutil.get_terminal_size().columns  # COLUMNS, the terminal, else 80
+        table_stream.write(render_table(results, timings=args.timings, width=columns))
+        if printed:  # what the given formula was compared with
+            table_stream.write(_derived_lines(results))
         problems = []
         if tex is not None:
             name = Path(args.paper).name

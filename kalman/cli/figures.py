@@ -25,9 +25,14 @@ def run(args: argparse.Namespace) -> int:
     paper = installed_paper()
     specs = select_figures(() if paper is None else paper.figures(), args.names)
     if args.list:
+        import shutil
+        import textwrap
+
         width = max((len(s.name) for s in specs), default=0)
+        columns = shutil.get_terminal_size().columns  # COLUMNS, the terminal, else 80
         for spec in specs:
-            print(f"{spec.name.ljust(width)}  {spec.label}  {spec.caption}")
+            line = f"{spec.name.ljust(width)}  {spec.label}  {spec.caption}"
+            print(textwrap.fill(line, columns, subsequent_indent=" " * (width + 2)))
         return 0
     try:
         import matplotlib  # noqa: F401
@@ -41,9 +46,9 @@ def run(args: argparse.Namespace) -> int:
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add ``kalman figures`` to the subcommands ``sub``."""
-    parser = sub.add_parser("figures", help="regenerate the paper's parser (PNG and PDF)")
+    parser = sub.add_parser("figures", help="regenerate the paper's figures (PNG and PDF)")
     parser.add_argument("names", nargs="*", help="figure names or labels (default: all)")
     parser.add_argument("--out", default="figures", metavar="DIR", help="default: figures")
-    parser.add_argument("--list", action="store_true", help="list the parser and stop")
+    parser.add_argument("--list", action="store_true", help="list the figures and stop")
     add_scheduler_option(parser)
     parser.set_defaults(run=run)

@@ -9,7 +9,9 @@
 ``kalman mintime`` solves a minimum-time problem file and prints its certificate.
 Bad usage or input prints one line and exits with status 2; Ctrl-C prints one
 line and exits with status 130.  ``--model FILE.py`` and ``--claims DIR`` run
-the user's Python code, as a plugin would."""
+the user's Python code, as a plugin would.  The help the command prints
+(:data:`DESCRIPTION`, :data:`EPILOG`) is plain text, without this docstring's
+markup."""
 
 from __future__ import annotations
 
@@ -27,12 +29,32 @@ from kalman.cli.options import (
     Parser,
 )
 
-__all__ = ["build_parser", "main"]
+__all__ = ["DESCRIPTION", "EPILOG", "build_parser", "main"]
+
+#: the first line of ``kalman --help``
+DESCRIPTION = (
+    "kalman: re-derive a paper's control results with SymPy, check each claim it\n"
+    "prints, and export the derivations (LaTeX, NumPy, CasADi, python-control)."
+)
+#: the end of ``kalman --help``: what is slow, what runs the user's code, the exit statuses
+EPILOG = """\
+Run 'kalman COMMAND --help' for a command's options. The slow commands show a
+progress line on standard error after 10 s when it is not a terminal.
+
+exit status: 0 done; 1 a claim refuted or inconclusive (check --strict), or no
+certified answer (mintime); 2 bad usage or input (one line on standard error);
+130 interrupted. --model FILE.py and --claims DIR run that Python code, as a
+plugin would: use only files you trust."""
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``kalman`` command."""
-    parser = Parser(prog="kalman", description=__doc__.splitlines()[0])
+    parser = Parser(
+        prog="kalman",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     sub = parser.add_subparsers(dest="command", parser_class=Parser)
     for command in (check, show, codegen, derive, latex, figures, sweep, mintime):
         command.add_parser(sub)

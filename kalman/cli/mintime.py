@@ -6,6 +6,7 @@ import argparse
 import json
 import math
 import sys
+from pathlib import Path
 
 from kalman.cli.options import budget_seconds as budget_of
 from kalman.cli.options import destination_for
@@ -67,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
         return 1
     local = solution.second_order
     lines = [
-        f"problem {loaded.name}: system {problem.system.name} ({loaded.model})",
+        f"{Path(args.file).name}: system {problem.system.name} ({loaded.model})",
         f"T = {solution.T:.15g}",
         "arcs:",
         *(f"  {_arc_text(a)}" for a in solution.arcs),

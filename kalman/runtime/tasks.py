@@ -17,8 +17,11 @@ Schedulers (:func:`parse_scheduler`):
   process per core, started for the run and closed after it.
 - ``"tcp://HOST:PORT"``: an existing ``dask scheduler``, with its workers.
 
-The distributed schedulers need the optional extra ``dask``.  Progress is
-shown with tqdm on standard error when it is a terminal, never otherwise.
+The distributed schedulers need the optional extra ``dask``.  Progress goes to
+standard error: a tqdm bar redrawn in place on a terminal; anywhere else (a
+log, a pipe, a CI job) a plain line such as ``kalman: claims 12/32 after 40 s``
+every :data:`PROGRESS_SECONDS`, once a run has lasted that long, so a short run
+prints nothing (:class:`ProgressLine`).
 """
 
 from __future__ import annotations
@@ -28,6 +31,8 @@ import functools
 import os
 import re
 import sys
+import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, TextIO
@@ -37,6 +42,9 @@ import numpy as np
 from kalman.errors import ParameterError
 
 __all__ = [
+    "PROGRESS_SECONDS",
+    "WORKER_EXIT_SECONDS",
+    "ProgressLine",
     "Scheduler",
     "TaskRun",
     "chunk_seeds",
@@ -135,27 +143,95 @@ class TaskRun:
     scheduler: Scheduler
 
 
-def progress_bar(total: int, description: str, stream: TextIO | None = None):
-    """A tqdm bar of ``total`` steps on ``stream`` (stderr), disabled off a terminal.
+#: seconds a worker of ``--scheduler local`` is given to exit when the run ends
+WORKER_EXIT_SECONDS = 60.0
 
-    Returns an object with ``update(n)`` and ``close()``; without tqdm
-    installed, one that does nothing.
+#: seconds a run lasts before a plain progress line is printed, and between two lines
+PROGRESS_SECONDS = 10.0
+
+
+class ProgressLine:
+    """Progress as plain lines on a stream that is not a terminal (a log, a pipe).
+
+    Nothing is printed during the first ``every`` seconds; after that, one line
+    every ``every`` seconds, ``kalman: claims 12/32 after 40 s`` (from a
+    background thread, so a run of a few long steps is reported too), and one
+    line when the run ends, ``kalman: claims 32/32 done in 95 s``.  A run
+    shorter than ``every`` prints nothing.
+
+    Parameters
+    ----------
+    total : int
+        The number of steps.
+    description : str
+        What is counted (``claims``, ``figures``, the name of a sweep).
+    stream : text stream
+        Where the lines go (standard error).
+    every : float
+        Seconds before the first line and between two lines (default
+        :data:`PROGRESS_SECONDS`).
+    """
+
+    def __init__(
+        self, total: int, description: str, stream: TextIO, every: float = PROGRESS_SECONDS
+    ) -> None:
+        self.total, self.description, self.stream, self.every = (
+            int(total),
+            description,
+            stream,
+            every,
+        )
+        self._start = time.monotonic()
+        self._done = 0
+        self._spoke = False
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._beat, name="kalman-progress", daemon=True)
+        self._thread.start()
+
+    def _say(self, text: str) -> None:
+        with self._lock:
+            print(f"kalman: {self.description} {self._done}/{self.total} {text}", file=self.stream)
+            with contextlib.suppress(OSError, ValueError):
+                self.stream.flush()
+            self._spoke = True
+
+    def _beat(self) -> None:
+        while not self._stop.wait(self.every):
+            self._say(f"after {time.monotonic() - self._start:.0f} s")
+
+    def update(self, n: int = 1) -> None:
+        """Count ``n`` more steps done."""
+        with self._lock:
+            self._done += n
+
+    def close(self) -> None:
+        """Stop the lines; say how long a run that printed any took."""
+        if self._stop.is_set():
+            return
+        self._stop.set()
+        self._thread.join()
+        if self._spoke:
+            self._say(f"done in {time.monotonic() - self._start:.0f} s")
+
+
+def progress_bar(total: int, description: str, stream: TextIO | None = None):
+    """Progress of ``total`` steps on ``stream`` (standard error).
+
+    A tqdm bar on a terminal (when tqdm is installed); otherwise a
+    :class:`ProgressLine`, which prints a plain line now and then once the run
+    has lasted :data:`PROGRESS_SECONDS`.  Either has ``update(n)`` and ``close()``.
     """
     stream = sys.stderr if stream is None else stream
     live = bool(getattr(stream, "isatty", lambda: False)())
-    try:
-        from tqdm import tqdm
-    except ImportError:  # the bar is cosmetic; tqdm is an optional extra
-        return _Silent()
-    return tqdm(total=total, desc=description, file=stream, disable=not live, leave=False)
-
-
-class _Silent:
-    def update(self, n: int = 1) -> None:
-        """Nothing to show."""
-
-    def close(self) -> None:
-        """Nothing to close."""
+    if live:
+        try:
+            from tqdm import tqdm
+        except ImportError:  # the bar is cosmetic; tqdm is an optional extra
+            pass
+        else:
+            return tqdm(total=total, desc=description, file=stream, leave=False)
+    return ProgressLine(total, description, stream)
 
 
 def _on_worker(function: Callable[[Any], Any], item: Any) -> tuple[Any, str]:
@@ -178,10 +254,19 @@ def _client(scheduler: Scheduler) -> Iterator[Any]:
             n_workers=os.cpu_count() or 1,
             threads_per_worker=1,
             processes=True,
+            host="127.0.0.1",  # this machine only
             dashboard_address=None,
         )
-        with cluster, Client(cluster) as client:
-            yield client
+        try:
+            with Client(cluster) as client:
+                yield client
+        finally:
+            # each worker process is given time to exit on its own: the cluster's own close
+            # allows 4 s, after which it kills the process with a warning on a loaded machine
+            for nanny in list(cluster.workers.values()):
+                with contextlib.suppress(Exception):
+                    cluster.sync(nanny.close, timeout=WORKER_EXIT_SECONDS)
+            cluster.close()
         return
     try:
         client = Client(scheduler.address, timeout=30)
