@@ -5,10 +5,12 @@ linearisation, Kalman tests, brackets, the maximum principle, Jeffery
 orbits), numerics (generated code, simulation, noise, minimum time) and
 claims.  A paper is a client package (see :class:`Paper`); the first one
 ships as :mod:`kalman.checks`.  Everything else is in the subpackages
-:mod:`kalman.systems`, :mod:`kalman.analysis`, :mod:`kalman.numerics`,
+:mod:`kalman.systems`, :mod:`kalman.analysis`, :mod:`kalman.mintime`,
 :mod:`kalman.claims` and :mod:`kalman.export`.  ``kalman.to_casadi`` and
-``kalman.to_control`` export a system to CasADi and python-control; they need
-the optional extras ``casadi`` and ``control`` and are imported on first use.
+``kalman.to_control`` export a system to CasADi and python-control,
+``kalman.to_state_space`` its linearisation to a ``control.StateSpace`` and
+``kalman.min_time_opti`` a minimum-time problem to a ``casadi.Opti``; they
+need the optional extras ``casadi`` and ``control`` and are imported on first use.
 """
 
 from kalman.analysis.brackets import accessibility, lie_bracket
@@ -77,13 +79,19 @@ linearize = linearise
 #: exports that need an optional extra, imported on first use (not in ``__all__``, so
 #: ``import kalman`` and ``from kalman import *`` never need CasADi or python-control)
 _OPTIONAL = {
+    "min_time_opti": ("kalman.export.opti", "casadi"),
     "to_casadi": ("kalman.export.casadi", "casadi"),
     "to_control": ("kalman.export.control", "control"),
+    "to_state_space": ("kalman.export.control", "control"),
 }
 
 
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_OPTIONAL])
+
+
 def __getattr__(name: str) -> object:
-    """``kalman.to_casadi`` and ``kalman.to_control``, imported when first asked for."""
+    """``kalman.to_casadi``, ``to_control``, ``to_state_space`` and ``min_time_opti``, on first use."""
     if name not in _OPTIONAL:
         raise AttributeError(f"module 'kalman' has no attribute {name!r}")
     import importlib

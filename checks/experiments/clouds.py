@@ -210,7 +210,7 @@ def controllability_cloud(
         t=reference.t,
         reference=np.asarray(reference.z, dtype=float),
         perturbed=perturbed,
-        states=reference.states,
+        states=reference.names,
         reference_control=ubar,
     )
 

@@ -256,7 +256,7 @@ def shape_sweep(
         aspect_ratios=ratios,
         t=runs[0].t,
         z=np.stack([run.z for run in runs]),
-        states=runs[0].states,
+        states=runs[0].names,
     )
 
 

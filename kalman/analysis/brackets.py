@@ -30,10 +30,17 @@ __all__ = [
 ]
 
 
-def lie_bracket(f: sp.MatrixBase, g: sp.MatrixBase, states: Sequence[sp.Symbol]) -> sp.Matrix:
-    """The Lie bracket ``[f, g] = (Dg) f - (Df) g`` of two vector fields."""
-    z = sp.Matrix(states)
+def lie_bracket(f: sp.MatrixBase, g: sp.MatrixBase, states: Sequence[sp.Symbol | str]) -> sp.Matrix:
+    """The Lie bracket ``[f, g] = (Dg) f - (Df) g`` of two vector fields.
+
+    ``states`` are Symbols or their names; a name is the symbol of that name in
+    ``f`` or ``g`` (a real Symbol if neither has one).
+    """
     f, g = sp.Matrix(f), sp.Matrix(g)
+    present = {s.name: s for s in f.free_symbols | g.free_symbols if isinstance(s, sp.Symbol)}
+    z = sp.Matrix(
+        [present.get(s, sp.Symbol(s, real=True)) if isinstance(s, str) else s for s in states]
+    )
     if f.shape != (len(z), 1) or g.shape != (len(z), 1):
         raise ModelError(f"vector fields: must be columns of length {len(z)}")
     return sp.expand(g.jacobian(z) * f - f.jacobian(z) * g)

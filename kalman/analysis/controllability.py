@@ -62,7 +62,7 @@ def kalman_determinant(lin: Linearisation) -> sp.Expr:
 
 
 def partial_kalman_matrix(
-    lin: Linearisation, states: Sequence[str], order: int | None = None
+    lin: Linearisation, states: Sequence[str | sp.Symbol], order: int | None = None
 ) -> sp.ImmutableMatrix:
     """Rows of the Kalman matrix for the chosen states (partial controllability).
 
@@ -75,7 +75,7 @@ def partial_kalman_matrix(
     return sp.ImmutableMatrix(K.extract(list(rows), list(range(K.cols))))
 
 
-def partial_kalman_determinant(lin: Linearisation, states: Sequence[str]) -> sp.Expr:
+def partial_kalman_determinant(lin: Linearisation, states: Sequence[str | sp.Symbol]) -> sp.Expr:
     """``det P(B | B_1 | ... | B_{p-1})`` for ``p`` chosen states, single input.
 
     ``P`` keeps the rows of the chosen states, so the matrix is ``p x p``.
@@ -136,7 +136,7 @@ def kalman_rank(matrix: Linearisation | sp.MatrixBase) -> KalmanRank:
     return KalmanRank(0, M.rows == 0, ())
 
 
-def partial_kalman_rank(lin: Linearisation, states: Sequence[str]) -> KalmanRank:
+def partial_kalman_rank(lin: Linearisation, states: Sequence[str | sp.Symbol]) -> KalmanRank:
     """Rank of the full partial matrix ``P(B | B_1 | ... | B_{n-1})`` for the chosen states.
 
     Unlike :func:`partial_kalman_determinant`, which keeps only ``(B | ... |

@@ -114,7 +114,7 @@ def to_control(
 
 def to_state_space(
     system: ControlSystem,
-    z: Sequence[float],
+    z: Sequence[float] | Mapping[object, float],
     u: Sequence[float],
     parameters: Mapping[str, object] | None = None,
     *,
@@ -126,8 +126,11 @@ def to_state_space(
     ----------
     system : ControlSystem
         The system ``dz/dt = f(z, u)``.
-    z, u : sequence of float
-        The point, in the order of ``system.states`` and ``system.controls``.
+    z : sequence or mapping
+        The state, in the order of ``system.states`` or by state name (as
+        :func:`kalman.simulate` and :class:`kalman.MinTimeProblem` take it).
+    u : sequence of float
+        The control, in the order of ``system.controls``.
     parameters : Mapping[str, float]
         A value for every parameter.
     t : float
@@ -146,6 +149,8 @@ def to_state_space(
     cannot hold; it is dropped, as in python-control's own ``linearize``.
     """
     n, m = len(system.states), len(system.controls)
+    if isinstance(z, Mapping):
+        z = system.state_values(z, "z")
     zv, uv = _vector("z", z, n), _vector("u", u, m)
     p = system.parameter_values(parameters or {})
     A_of, B_of = _jacobian_functions(system)

@@ -35,13 +35,24 @@ def _name_of(key: object, argument: str) -> str:
     raise ParameterError(f"{argument}: keys must be state names or symbols, got {key!r}")
 
 
-def _pairs(argument: str, values: object) -> list[tuple[str, float]]:
+def _pairs(argument: str, values: object, names: tuple[str, ...]) -> list[tuple[str, float]]:
+    """``(name, value)`` of a state given as a mapping, pairs, or a sequence in state order.
+
+    In a sequence of ``len(names)`` values, ``None`` leaves that state free (a target).
+    """
     if isinstance(values, Mapping):
         items = list(values.items())
     elif isinstance(values, Iterable) and not isinstance(values, (str, bytes)):
         items = list(values)
-        if not all(isinstance(i, tuple) and len(i) == 2 for i in items):
-            raise ParameterError(f"{argument}: must be a mapping or (name, value) pairs")
+        if items and all(isinstance(i, tuple) and len(i) == 2 for i in items):
+            pass  # (name, value) pairs
+        elif len(items) == len(names) and not any(isinstance(i, tuple) for i in items):
+            items = [(n, v) for n, v in zip(names, items, strict=True) if v is not None]
+        else:
+            raise ParameterError(
+                f"{argument}: must be a mapping by state name, (name, value) pairs, or "
+                f"{len(names)} values in the order {list(names)}"
+            )
     else:
         raise ParameterError(f"{argument}: must be a mapping of state names to numbers")
     return [(_name_of(k, argument), numeric_parameter(f"{argument}[{k}]", v)) for k, v in items]
@@ -125,14 +136,16 @@ class MinTimeProblem:
         ``dz/dt = f0(z) + u f1(z)`` (eq. (2), ``eq:motion``, for the swimmer).
     u_min, u_max : float
         Bounds of the control, ``u_min < 0 < u_max`` (the control can be switched off).
-    initial : Mapping[str, float]
-        ``z(0)``: a value for every state.
-    target : Mapping[str, float]
+    initial : mapping or sequence
+        ``z(0)``: a value for every state, by name (a string or a Symbol), or
+        a sequence in the order of ``system.states``, as :func:`kalman.simulate` takes it.
+    target : mapping or sequence
         Terminal conditions ``z_k(T) = value`` on any non-empty subset of the
-        states (``x(T) = x_f, y(T) = y_f`` in ``eq:ocp``); the other final
-        states are free.
+        states (``x(T) = x_f, y(T) = y_f`` in ``eq:ocp``), by name; or a
+        sequence in state order with ``None`` for a state left free.  The
+        other final states are free.
     parameters : Mapping[str, float]
-        A value for every parameter of ``system`` (``{"E": 5/13}``).
+        A value for every parameter of ``system`` (``{"E": 5/13}``; names or Symbols).
     t_max : float, optional
         Largest admissible final time.
     periodic : tuple of str
@@ -185,8 +198,8 @@ class MinTimeProblem:
         for p in periodic:
             if p not in names:
                 raise ParameterError(f"periodic: {p!r} is not a state of {system.name}")
-        initial = dict(_pairs("initial", self.initial))
-        if len(initial) != len(_pairs("initial", self.initial)):
+        initial = dict(_pairs("initial", self.initial, names))
+        if len(initial) != len(_pairs("initial", self.initial, names)):
             raise ParameterError("initial: a state is given twice")
         unknown = sorted(set(initial) - set(names))
         if unknown:
@@ -195,7 +208,7 @@ class MinTimeProblem:
         if missing:
             raise ParameterError(f"initial: a value is required for every state, missing {missing}")
         target: dict[str, float] = {}
-        for name, value in _pairs("target", self.target):
+        for name, value in _pairs("target", self.target, names):
             if name not in names:
                 raise ParameterError(f"target: {name!r} is not a state (states are {list(names)})")
             if name in target:

@@ -400,6 +400,29 @@ class MinTimeSolution:
         lines += [f"  {r}" for r in self.readings]
         return "\n".join(lines)
 
+    def __repr__(self) -> str:
+        status = "certified" if self.certificate.passed else "not certified"
+        return (
+            f"MinTimeSolution(T={self.T:.6g}, arcs={'-'.join(self.kinds)}, {status}, "
+            f"system={self.problem.system.name!r})"
+        )
+
+    def _repr_latex_(self) -> str:
+        """The minimal time and the control arc by arc, ``u(t)`` as cases (Jupyter)."""
+        ends = (0.0, *self.switching_times, self.T)
+        rows = []
+        for k, arc in enumerate(self.arcs):
+            if math.isfinite(arc.control):
+                law = f"{arc.control:.6g}"
+            else:
+                law = r"u_s(z, p)" if arc.costate is not None else r"u_s(z)"
+            kind = "singular" if arc.kind == "singular" else "bang at $u_{\\" + arc.kind + "}$"
+            up_to = r"\le" if k == len(self.arcs) - 1 else "<"
+            where = rf"{ends[k]:.6g} \le t {up_to} {ends[k + 1]:.6g}"
+            rows.append(rf"{law} & \text{{{kind}, }} {where}")
+        body = r" \\ ".join(rows)
+        return rf"$$T = {self.T:.6g}, \quad u(t) = \begin{{cases}} {body} \end{{cases}}$$"
+
     @property
     def kinds(self) -> tuple[str, ...]:
         """The arc sequence."""
@@ -454,7 +477,7 @@ def sample_trajectory(
     return Trajectory(
         t=np.append(times, float(np.sum(tau))),
         z=np.vstack([states, z[-1][None, :]]),
-        states=problem.state_names,
+        names=problem.state_names,
         restarts=tuple(float(s) for s in starts[1:]),
     )
 

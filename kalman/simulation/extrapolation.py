@@ -212,6 +212,6 @@ def simulate_mpmath(
     return Trajectory(
         t=np.asarray(times, dtype=float),
         z=z_out,
-        states=tuple(s.name for s in system.states),
+        names=tuple(s.name for s in system.states),
         restarts=ends[1:-1],
     )

@@ -61,7 +61,7 @@ SCIPY_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 def simulate(
     system: ControlSystem,
     control: object,
-    z0: Sequence[float],
+    z0: Sequence[float] | Mapping[object, float],
     t_span: tuple[float, float],
     parameters: Mapping[str, float],
     *,
@@ -79,8 +79,10 @@ def simulate(
     control : control, number, callable, or sequence of them
         One control per input of ``system`` (a bare one for a single input);
         coerced with :func:`as_control`.
-    z0 : sequence of float
-        Initial state, in ``system.states`` order.
+    z0 : sequence or mapping
+        Initial state: a sequence in ``system.states`` order, or a mapping
+        from state names (strings or Symbols) to values, as
+        :class:`kalman.MinTimeProblem` takes it.
     t_span : (float, float)
         ``(t0, tf)`` with ``t0 < tf``.
     parameters : Mapping[str, float]
@@ -96,7 +98,8 @@ def simulate(
     Returns
     -------
     Trajectory
-        The states at the output times.  Each segment ``[a, b]`` between
+        The states at the output times: ``.t`` of shape ``(n_times,)`` and
+        ``.states`` of shape ``(n_states, n_times)``, like ``solve_ivp``'s ``y``.  Each segment ``[a, b]`` between
         consecutive control discontinuities is integrated separately; a time
         on a segment boundary receives the state at the end of the earlier
         segment, which is also the initial state of the next.
@@ -135,6 +138,6 @@ def simulate(
     return Trajectory(
         t=times,
         z=np.array(samples, dtype=float).reshape(times.size, system.dimension),
-        states=tuple(s.name for s in system.states),
+        names=tuple(s.name for s in system.states),
         restarts=ends[1:-1],
     )

@@ -45,52 +45,69 @@ MAX_OUTPUT_BYTES = 2 * 1024**3
 
 @dataclass(frozen=True)
 class Trajectory:
-    """A sampled solution ``z(t)``.
+    """A sampled solution ``z(t)``, in the layout of python-control and SciPy.
 
     Attributes
     ----------
     t : numpy.ndarray
-        Times, shape ``(m,)``, strictly increasing.
+        Times, shape ``(n_times,)``, strictly increasing.
     z : numpy.ndarray
-        States, shape ``(m, n)``, columns in the order of ``states``
-        (float, or ``object`` holding ``mpmath.mpf`` for :func:`simulate_mpmath`).
-    states : tuple of str
-        Names of the states.
+        States by time, shape ``(n_times, n_states)``: the transpose of
+        :attr:`states`, one row per time (float, or ``object`` holding
+        ``mpmath.mpf`` for :func:`simulate_mpmath`).
+    names : tuple of str
+        Names of the states, in the order of the system's states.
     restarts : tuple of float
         Times inside the span where the integrator was restarted (control
         discontinuities and kinks).
+
+    Notes
+    -----
+    :attr:`states` is shaped ``(n_states, n_times)`` like
+    ``control.TimeResponseData.states`` and the ``y`` of
+    ``scipy.integrate.solve_ivp``; :meth:`component` gives one state's series
+    by name, :meth:`final` the state at the last time.
     """
 
     t: np.ndarray
     z: np.ndarray
-    states: tuple[str, ...]
+    names: tuple[str, ...]
     restarts: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         t = np.array(self.t, dtype=float)
         z = np.array(self.z, dtype=object if np.asarray(self.z).dtype == object else float)
-        states = tuple(self.states)
-        if t.ndim != 1 or z.shape != (t.size, len(states)):
+        names = tuple(str(n) for n in self.names)
+        if t.ndim != 1 or z.shape != (t.size, len(names)):
             raise ModelError(
-                f"z: must have shape (len(t), len(states)) = ({t.size}, {len(states)}), "
-                f"got {z.shape}"
+                f"z: must have shape (len(t), len(names)) = ({t.size}, {len(names)}), got {z.shape}"
             )
         t.setflags(write=False)
         z.setflags(write=False)
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "z", z)
-        object.__setattr__(self, "states", states)
+        object.__setattr__(self, "names", names)
         object.__setattr__(self, "restarts", tuple(float(s) for s in self.restarts))
 
+    @property
+    def states(self) -> np.ndarray:
+        """The states, shape ``(n_states, n_times)`` (read-only; :attr:`z` transposed)."""
+        return self.z.T
+
     def final(self) -> np.ndarray:
-        """The state at the last time."""
+        """The state at the last time, in the order of :attr:`names`."""
         return self.z[-1]
 
-    def component(self, name: str) -> np.ndarray:
-        """The time series of the state called ``name``."""
-        if name not in self.states:
-            raise ModelError(f"name: unknown state {name!r} (states are {', '.join(self.states)})")
-        return self.z[:, self.states.index(name)]
+    def component(self, name: object) -> np.ndarray:
+        """The time series of one state, named by a string or a SymPy Symbol."""
+        key = getattr(name, "name", name)
+        if key not in self.names:
+            raise ModelError(f"name: unknown state {key!r} (states are {', '.join(self.names)})")
+        return self.z[:, self.names.index(key)]
+
+    def __repr__(self) -> str:
+        span = f"t in [{self.t[0]:g}, {self.t[-1]:g}]" if self.t.size else "no times"
+        return f"Trajectory({', '.join(self.names)}; {self.t.size} times, {span})"
 
 
 def checked_system(system: object) -> ControlSystem:
@@ -166,7 +183,14 @@ def shape_parameters(aspect_ratio: float) -> dict[str, float]:
 
 
 def initial_state(system: ControlSystem, z0: object) -> tuple[object, ...]:
-    """``z0`` validated: length ``n`` and finite entries (returned unconverted)."""
+    """``z0`` validated: finite entries in ``system.states`` order (returned unconverted).
+
+    ``z0`` is a sequence of ``n`` values in the order of the states, or a
+    mapping from state names (strings or Symbols) to values
+    (:meth:`~kalman.systems.system.ControlSystem.state_values`).
+    """
+    if isinstance(z0, Mapping):
+        z0 = system.state_values(z0, "z0")
     if isinstance(z0, (str, bytes)) or not isinstance(z0, (Sequence, np.ndarray)):
         raise ModelError(f"z0: must be a sequence of {system.dimension} numbers, got {z0!r}")
     try:

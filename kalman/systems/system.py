@@ -15,7 +15,6 @@ from numbers import Real
 import sympy as sp
 
 from kalman.errors import ModelError, NotControlAffineError, ParameterError
-from kalman.latex.printer import latex_display
 
 __all__ = ["ControlAffineSplit", "ControlSystem", "numeric_parameter"]
 
@@ -156,17 +155,74 @@ class ControlSystem:
         """The number of states ``n``."""
         return len(self.states)
 
-    def state(self, name: str) -> sp.Symbol:
-        """Return the state symbol called ``name`` (a :class:`ModelError` if unknown)."""
+    def state(self, name: str | sp.Symbol) -> sp.Symbol:
+        """The state symbol called ``name``, given as a string or a Symbol (a :class:`ModelError` if unknown)."""
+        key = name.name if isinstance(name, sp.Symbol) else name
         for s in self.states:
-            if s.name == name:
+            if s.name == key:
                 return s
         known = ", ".join(s.name for s in self.states)
-        raise ModelError(f"state: unknown state name {name!r} (states are {known})")
+        raise ModelError(f"state: unknown state name {key!r} (states are {known})")
 
-    def state_indices(self, names: Iterable[str]) -> tuple[int, ...]:
-        """Positions of the named states in :attr:`states`."""
+    def state_indices(self, names: Iterable[str | sp.Symbol]) -> tuple[int, ...]:
+        """Positions of the named states (strings or Symbols) in :attr:`states`."""
         return tuple(self.states.index(self.state(n)) for n in names)
+
+    def state_values(self, value: object, what: str = "state") -> tuple[object, ...]:
+        """A state given either way, as its values in the order of :attr:`states`.
+
+        Parameters
+        ----------
+        value : mapping or sequence
+            A mapping from state names (strings or Symbols) to values, every
+            state given; or a sequence of :attr:`dimension` values in the
+            order of :attr:`states` (as ``scipy.integrate.solve_ivp`` and
+            python-control take one).
+        what : str
+            The argument's name, for the messages.
+
+        Returns
+        -------
+        tuple
+            The values, unconverted, in the order of :attr:`states`.
+
+        Raises
+        ------
+        ParameterError
+            For an unknown or missing state, or a sequence of the wrong length.
+        """
+        names = [s.name for s in self.states]
+        if isinstance(value, Mapping):
+            given: dict[str, object] = {}
+            for key, v in value.items():
+                if not isinstance(key, str | sp.Symbol):
+                    raise ParameterError(
+                        f"{what}: keys must be state names or Symbols, got {key!r}"
+                    )
+                name = key.name if isinstance(key, sp.Symbol) else key
+                if name not in names:
+                    raise ParameterError(f"{what}: {name!r} is not a state (states are {names})")
+                if name in given:
+                    raise ParameterError(f"{what}: the state {name} is given twice")
+                given[name] = v
+            missing = [n for n in names if n not in given]
+            if missing:
+                raise ParameterError(
+                    f"{what}: a value is required for every state, missing {missing}"
+                )
+            return tuple(given[n] for n in names)
+        if isinstance(value, str | bytes) or not isinstance(value, Iterable):
+            raise ParameterError(
+                f"{what}: must be a mapping by state name or a sequence of {self.dimension} "
+                f"values in the order {names}, got {value!r}"
+            )
+        entries = list(value)
+        if len(entries) != self.dimension:
+            raise ParameterError(
+                f"{what}: a sequence needs {self.dimension} values, in the order {names}; "
+                f"got {len(entries)}"
+            )
+        return tuple(entries)
 
     def control_affine(self) -> ControlAffineSplit:
         """Split ``f = f0 + sum_i u_i f_i`` and verify it exactly.
@@ -213,8 +269,9 @@ class ControlSystem:
             ranges={k: v for k, v in self.ranges.items() if k not in {s.name for s in subs}},
         )
 
-    def parameter_values(self, values: Mapping[str, object]) -> tuple[float, ...]:
-        """Validated numeric values for :attr:`parameters`, in order."""
+    def parameter_values(self, values: Mapping[str | sp.Symbol, object]) -> tuple[float, ...]:
+        """Validated numeric values for :attr:`parameters`, in order (keys: names or Symbols)."""
+        values = {k.name if isinstance(k, sp.Symbol) else k: v for k, v in dict(values).items()}
         out = []
         for p in self.parameters:
             if p.name not in values:
@@ -235,5 +292,18 @@ class ControlSystem:
                 )
 
     def _repr_latex_(self) -> str:
-        """The field ``f(z, u)`` as LaTeX (Jupyter)."""
-        return latex_display(self.field)
+        r"""``\dot{z} = f_0(z) + u f_1(z)`` in SymPy's own LaTeX (Jupyter).
+
+        The state vector's derivative equals the drift plus each control
+        times its input field (:meth:`control_affine`); a field that is not
+        control-affine is shown whole, ``\dot{z} = f(z, u)``.
+        """
+        try:
+            split = self.control_affine()
+        except NotControlAffineError:
+            terms = [sp.latex(self.field)]
+        else:
+            terms = [] if split.drift.is_zero_matrix else [sp.latex(split.drift)]
+            terms += [f"{sp.latex(u)} {sp.latex(g)}" for u, g in zip(self.controls, split.inputs)]
+        rhs = " + ".join(terms) or sp.latex(split.drift)
+        return rf"$$\frac{{d}}{{d t}} {sp.latex(sp.Matrix(self.states))} = {rhs}$$"

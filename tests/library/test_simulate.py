@@ -345,7 +345,8 @@ def test_integrator_validation(integrator, change, error, message) -> None:
 def test_valid_call_is_accepted(integrator) -> None:
     """The unmodified arguments of the validation tests integrate without error."""
     trajectory = integrator(**good_call())
-    assert trajectory.z.shape == (3, 3) and trajectory.states == ("x", "y", "theta")
+    assert trajectory.z.shape == (3, 3) and trajectory.names == ("x", "y", "theta")
+    assert trajectory.states.shape == (3, 3) and np.array_equal(trajectory.states, trajectory.z.T)
 
 
 def test_integrator_specific_validation() -> None:
