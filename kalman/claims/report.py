@@ -36,6 +36,7 @@ from kalman.claims.registry import (
 from kalman.claims.schedule import load_costs, record_costs, submission_order
 from kalman.errors import KalmanError
 from kalman.runtime.derivation_cache import run_cache
+from kalman.runtime.tasks import progress_bar
 
 __all__ = [
     "claim_records",
@@ -195,19 +196,31 @@ def run_claims(
             dataclasses.replace(r, claim=c) for r, c in zip(run.results, claims, strict=True)
         ]
     elif jobs <= 1:
-        results = [run_one(c, printed.get(c.id, c.printed_latex)) for c in claims]
+        bar = progress_bar(len(claims), "claims")
+        try:
+            results = []
+            for c in claims:
+                results.append(run_one(c, printed.get(c.id, c.printed_latex)))
+                bar.update(1)
+        finally:
+            bar.close()
     else:
         order = submission_order([c.id for c in claims], load_costs())
+        bar = progress_bar(len(claims), "claims")
         with run_cache():
             pool = multiprocessing.Pool(jobs, initializer=_ignore_interrupt)
             try:
-                ran = pool.map(_run_in_worker, [tasks[i] for i in order], chunksize=1)
+                ran = []
+                for result in pool.imap(_run_in_worker, [tasks[i] for i in order], chunksize=1):
+                    ran.append(result)
+                    bar.update(1)
                 pool.close()
             except BaseException:
                 pool.terminate()
                 raise
             finally:
                 pool.join()
+                bar.close()
         done = dict(zip(order, ran, strict=True))
         # the claims as loaded here (a notation does not cross processes)
         results = [dataclasses.replace(done[i], claim=c) for i, c in enumerate(claims)]

@@ -45,6 +45,7 @@ from kalman.export.jeffery_records import JEFFERY_GROUP, jeffery_records
 from kalman.export.paper_style import math_title, to_paper_latex
 from kalman.export.records import Assumption, Derived, Entry, Skipped
 from kalman.latex.notation import Notation
+from kalman.runtime.tasks import progress_bar
 from kalman.systems.canonical import canonical_matrix
 from kalman.systems.faxen import MEANINGS, E, r
 from kalman.systems.models import BUILTIN_FLOWS, swimmer_in_flow
@@ -387,10 +388,16 @@ def derive_all(
     outside any one system, such as a paper's) follow them.  ``notation`` and
     ``budget_seconds`` are passed to :func:`derive_system`.
     """
-    for label, system in (builtin_systems() if systems is None else systems).items():
-        entries = derive_system(system, label, budget_seconds=budget_seconds, notation=notation)
-        for entry in entries:
-            yield entry, record_meanings(system)
+    systems = builtin_systems() if systems is None else systems
+    bar = progress_bar(len(systems), "systems derived")  # a line now and then on a long run
+    try:
+        for label, system in systems.items():
+            entries = derive_system(system, label, budget_seconds=budget_seconds, notation=notation)
+            for entry in entries:
+                yield entry, record_meanings(system)
+            bar.update(1)
+    finally:
+        bar.close()
     for entry in records:
         yield (replace(entry, base=notation) if isinstance(entry, Derived) else entry), {}
 

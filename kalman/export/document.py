@@ -36,6 +36,7 @@ from __future__ import annotations
 import json
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import sympy as sp
 
@@ -57,6 +58,7 @@ from kalman.export.texlayout import (
 from kalman.latex.notation import Notation
 from kalman.latex.parser import parse_printed
 from kalman.latex.tex_text import breakable, code, tex_escape, tex_label
+from kalman.runtime.tasks import progress_bar
 
 __all__ = [
     "DisplayedEquation",
@@ -206,6 +208,7 @@ def _equations_block(expr: sp.Basic, notation: Notation, label: str, width: floa
     return _zero_entries(expr, shown) + "".join(render_equation(eq) for eq in shown)
 
 
+@lru_cache(maxsize=1024)  # the body and the provenance table show the same equations
 def record_equations(record: Derived, width: float = LINE_WIDTH) -> tuple[DisplayedEquation, ...]:
     """The equations showing one derived record (label ``eq:<name>``)."""
     return displayed_equations(record.expr, record.notation, f"eq:{record.name}", width)
@@ -235,7 +238,8 @@ def _detail(value: object, notation: Notation) -> str:
     if texts and len({v.count(" | ") for v in texts}) == 1 and " | " in texts[0]:
         rows = [[prose_latex(c.strip(), notation) for c in v.split(" | ")] for v in texts]
         columns = len(rows[0])
-        cell = f"p{{\\dimexpr(\\linewidth-{2 * (columns - 1)}\\tabcolsep)/{columns}\\relax}}"
+        cell = (">{\\raggedright\\arraybackslash}"
+                f"p{{\\dimexpr(\\linewidth-{2 * (columns - 1)}\\tabcolsep)/{columns}\\relax}}")  # fmt: skip
         spec = cell * columns
         body = [" & ".join(f"\\textbf{{{c}}}" for c in rows[0]) + " \\\\ \\hline \\endhead"]
         body += [" & ".join(r) + " \\\\" for r in rows[1:]]
@@ -243,8 +247,16 @@ def _detail(value: object, notation: Notation) -> str:
         return (
             f"\n{{\\small\\begin{{longtable}}{{@{{}}{spec}@{{}}}}\n{table}\n\\end{{longtable}}}}\n"
         )
-    if texts is not None:
-        return "; ".join(prose_latex(v, notation) for v in texts)
+    if isinstance(value, list):  # a list of values, of pairs...: no JSON quotes
+        return "; ".join(_listed(v, notation) for v in value)
+    return breakable(json.dumps(value, ensure_ascii=False))
+
+
+def _listed(value: object, notation: Notation) -> str:
+    if isinstance(value, list):
+        return "(" + ", ".join(_listed(v, notation) for v in value) + ")"
+    if isinstance(value, str):
+        return prose_latex(value, notation)
     return breakable(json.dumps(value, ensure_ascii=False))
 
 
@@ -330,6 +342,7 @@ _PREAMBLE = r"""% Written by `kalman latex`; do not edit.
 \usepackage{bm}
 \usepackage{graphicx}
 \usepackage{longtable}
+\usepackage{array}
 \newif\ifkalmansiunitx
 \IfFileExists{siunitx.sty}{\kalmansiunitxtrue}{}
 \ifkalmansiunitx
@@ -423,15 +436,21 @@ def _derivations(
         " Appendix~\\ref{sec:provenance} names the record and the function that derived each"
         " equation.",
     ]
+    bar = progress_bar(
+        sum(isinstance(e, Derived) for _, es in groups for e in es), "records typeset"
+    )
     for heading, entries in groups:
         out.append(f"\\subsection{{{prose_latex(heading, notation)}}}")
         skipped = [e for e in entries if isinstance(e, Skipped)]
-        out += [_record_block(e, width) for e in entries if isinstance(e, Derived)]
+        for record in (e for e in entries if isinstance(e, Derived)):
+            out.append(_record_block(record, width))
+            bar.update(1)
         if skipped:
             out += ["\\kalmanpart{Not derived.}", "\\begin{itemize}"]
             out += [f"\\item {record_title(s.title, notation)} ({code(s.name)}):"
                     f" {prose_latex(s.reason, notation)}" for s in skipped]  # fmt: skip
             out.append("\\end{itemize}")
+    bar.close()
     return "\n".join(out) + "\n"
 
 
@@ -449,7 +468,7 @@ def _provenance(groups: Sequence[tuple[str, Sequence[Entry]]], width: float) -> 
         "Each equation of Section~\\ref{sec:derived}, the record of \\texttt{kalman derive} that holds it"
         " (\\texttt{NAME.json} and \\texttt{NAME.tex} in the derivations folder) and the function"
         " that derived it.\n\n"
-        "\\begin{longtable}{@{}p{0.14\\linewidth}p{0.34\\linewidth}p{0.48\\linewidth}@{}}\n"
+        "\\begin{longtable}{@{}p{0.13\\linewidth}p{0.33\\linewidth}p{0.48\\linewidth}@{}}\n"
         "\\textbf{equation} & \\textbf{record} & \\textbf{derived by} \\\\ \\hline\n\\endhead\n"
         + "\n".join(rows)
         + "\n\\end{longtable}\n"
@@ -538,9 +557,14 @@ def derivation_groups(
     else:
         records = []
     groups = []
-    for label, system in systems.items():
-        entries = derive_system(system, label, budget_seconds=budget_seconds, notation=notation)
-        groups.append((label, list(entries)))
+    bar = progress_bar(len(systems), "systems derived")  # a line now and then on a long run
+    try:
+        for label, system in systems.items():
+            entries = derive_system(system, label, budget_seconds=budget_seconds, notation=notation)
+            groups.append((label, list(entries)))
+            bar.update(1)
+    finally:
+        bar.close()
     if records:
         groups.append((paper.records_title, [replace(r, base=notation) for r in records]))
     return groups

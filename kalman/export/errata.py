@@ -150,8 +150,13 @@ def corrected_formula(
     return lhs + text
 
 
-def witness_sentence(claim: Mapping[str, object], notation: Notation | None = None) -> str:
-    """The witness of a report, typeset: the point, and both values to 6 significant digits."""
+def witness_sentence(
+    claim: Mapping[str, object], notation: Notation | None = None, other: str = "derived"
+) -> str:
+    """The witness of a report, typeset: the point, and both values to 6 significant digits.
+
+    ``other`` names the second formula (``"derived"``; the errata say ``"corrected"``).
+    """
     witness = claim.get("witness")
     if not isinstance(witness, Mapping):
         return "The report gives no witness point."
@@ -159,7 +164,7 @@ def witness_sentence(claim: Mapping[str, object], notation: Notation | None = No
     where = ", ".join(prose_latex(f"{k} = {v}", notation) for k, v in point.items())
     printed, derived = (significant(witness.get(k)) for k in ("printed", "derived"))
     return (
-        f"At {where} the printed formula gives {printed} and the corrected one {derived}"
+        f"At {where} the printed formula gives {printed} and the {other} one {derived}"
         " (to 6 significant digits; the exact values are in the JSON report)."
     )
 
@@ -182,7 +187,7 @@ def _erratum(
         *([] if printed else ["\\emph{No formula is printed.}", ""]),
         "\\noindent\\textbf{Corrected:}",
         display_printed(corrected, width) if corrected else "\\emph{No derived formula.}\n",
-        f"\\noindent\\textbf{{Witness.}} {witness_sentence(claim, tokens)}",
+        f"\\noindent\\textbf{{Witness.}} {witness_sentence(claim, tokens, 'corrected')}",
         "",
         "\\noindent\\textbf{Does the conclusion survive?} "
         + (prose_latex(conclusion, tokens) if conclusion else "The check does not say.")

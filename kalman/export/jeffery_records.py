@@ -168,6 +168,10 @@ def jeffery_records(system: ControlSystem, label: str) -> Iterator[Entry]:
     if not delta.is_nonpositive:
         orbit = jeffery_orbit(eq)
         how = f"kalman.analysis.orientation.jeffery_orbit ({orbit.proof})"
+        if not is_zero(orbit.shift):  # the phase is measured from the axis psi/2
+            said["jeffery-ratio"] = (r"The substitution $\tan(", eq.angle, r" - \psi/2) = k \tan\phi$,"
+                                     r" with $\psi = ", orbit.shift, r"$, makes the Jeffery phase"
+                                     r" $\phi$ turn uniformly at a constant control, with $k =$")  # fmt: skip
         for (suffix, title), expr in zip(
             _JEFFERY[:2] + _JEFFERY[3:4],
             (orbit.ratio, orbit.phase_rate, orbit.theta_of_phase),

@@ -404,7 +404,7 @@ def prose_latex(text: object, notation: Notation | None = None) -> str:
     >>> prose_latex("the determinant of (B | B1 | B_{n-1}) at theta_0 = pi/2")
     'the determinant of $(B \\mid B_{1} \\mid B_{n-1})$ at $\\theta_{0} = \\pi/2$'
     >>> prose_latex("a semi-major axis a = 1, as in eq:motion")
-    'a semi-major axis $a = 1$, as in eq:motion'
+    'a semi-major axis $a = 1$, as in \\texttt{eq:motion}'
     """
     vocabulary = _Vocabulary(notation)
     tokens = _tokens(str(text))
@@ -429,7 +429,7 @@ def _text(tokens: list[tuple[str, str]]) -> str:
     """Escaped text; a long name (a code path) may break after ``_ . /``."""
     out = []
     for kind, tok in tokens:
-        if kind == "code":
+        if kind == "code" or (kind == "label" and ":" in tok):  # a name, a paper's TeX label
             out.append(code(tok.strip("`")))
         else:
             out.append(breakable(tok) if len(tok) > 24 else tex_escape(tok))

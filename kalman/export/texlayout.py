@@ -228,9 +228,9 @@ def _groups(text: str) -> list[tuple[int, int, int]]:
 def _atoms(text: str, cuts, a: int, b: int, level: int, width: float) -> list[tuple[int, int]]:
     """``text[a:b]`` as pieces never cut, cut at the outermost level where it is too wide.
 
-    Where ``text[a:b]`` has no operator to cut at its own level, only the
-    parentheses one level in that are themselves too wide are opened; a
-    bracketed factor that fits a line is never cut.
+    Where ``text[a:b]`` has no operator to cut at its own level, it is cut
+    between its bracketed factors, and only a factor itself too wide for a
+    line is opened: a bracketed factor that fits a line is never cut.
     """
     if estimated_width(text[a:b]) <= width:
         return [(a, b)]
@@ -244,7 +244,7 @@ def _atoms(text: str, cuts, a: int, b: int, level: int, width: float) -> list[tu
                 for atom in _atoms(text, cuts, x, y, level, width)
             ]
     inner = [(g0, g1) for g0, g1, lv in _groups(text) if lv == level + 1 and a <= g0 and g1 <= b]
-    if inner and any(estimated_width(text[g0:g1]) > width for g0, g1 in inner):
+    if inner:
         out, start = [], a  # the factors one by one: a wide one opened, the others whole
         for g0, g1 in inner:
             if g0 > start:
@@ -276,8 +276,7 @@ def break_lines(text: str, width: float = LINE_WIDTH) -> tuple[str, ...]:
     if estimated_width(text) <= width:
         return (text,)
     cuts = _cuts(text)
-    low = min((lv for _, _, lv in cuts), default=0)
-    atoms = _atoms(text, cuts, 0, len(text), low, width)  # (start, end) of pieces never cut
+    atoms = _atoms(text, cuts, 0, len(text), 0, width)  # (start, end) of pieces never cut
     lines: list[tuple[int, int]] = []
     start = end = 0
     for a, b in atoms:

@@ -153,11 +153,12 @@ PROGRESS_SECONDS = 10.0
 class ProgressLine:
     """Progress as plain lines on a stream that is not a terminal (a log, a pipe).
 
-    Nothing is printed during the first ``every`` seconds; after that, one line
-    every ``every`` seconds, ``kalman: claims 12/32 after 40 s`` (from a
-    background thread, so a run of a few long steps is reported too), and one
-    line when the run ends, ``kalman: claims 32/32 done in 95 s``.  A run
-    shorter than ``every`` prints nothing.
+    Nothing is printed during the first ``every`` seconds; after that a line
+    such as ``kalman: claims 12/32 after 40 s`` at ``every``, ``2 every``,
+    ``4 every`` ... seconds apart, at most ``6 every`` (from a background
+    thread, so a run of a few long steps is reported too), and one line when
+    the run ends, ``kalman: claims 32/32 done in 95 s``.  A run shorter than
+    ``every`` prints nothing.
 
     Parameters
     ----------
@@ -197,8 +198,10 @@ class ProgressLine:
             self._spoke = True
 
     def _beat(self) -> None:
-        while not self._stop.wait(self.every):
+        wait = self.every  # then twice as long each time, up to six times as long
+        while not self._stop.wait(wait):
             self._say(f"after {time.monotonic() - self._start:.0f} s")
+            wait = min(2 * wait, 6 * self.every)
 
     def update(self, n: int = 1) -> None:
         """Count ``n`` more steps done."""

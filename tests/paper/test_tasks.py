@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import logging
 import os
 import shutil
 import socket
@@ -144,22 +143,26 @@ def test_progress_bar_is_silent_off_a_terminal():
     assert stream.getvalue() == ""
 
 
-def _square(k: int) -> int:
-    return k * k
-
-
 @pytest.mark.slow
-def test_local_cluster_closes_cleanly(caplog):
-    """--scheduler local: results in order, and the workers exit on their own (no process is
-    killed with a 'still alive' warning when the run ends)."""
+def test_local_cluster_closes_cleanly(tmp_path):
+    """--scheduler local: results in order, and its workers exit on their own when the run ends
+    (no process killed with a 'still alive' warning). Run in a fresh process, as the CLI runs."""
     pytest.importorskip("distributed", reason="dask.distributed is not installed (extra 'dask')")
-    import cloudpickle
-
-    cloudpickle.register_pickle_by_value(sys.modules[__name__])
-    with caplog.at_level(logging.WARNING, logger="distributed"):
-        run = run_tasks(_square, range(6), scheduler="local")
-    assert run.results == (0, 1, 4, 9, 16, 25) and run.workers
-    assert not [r for r in caplog.records if "still alive" in r.getMessage()]
+    script = (
+        "import operator\n"
+        "from kalman.runtime.tasks import run_tasks\n"
+        "if __name__ == '__main__':\n"
+        "    run = run_tasks(operator.neg, range(6), scheduler='local')\n"
+        "    print(run.results, len(run.workers) > 0)\n"
+    )
+    (tmp_path / "local.py").write_text(script, encoding="utf-8")
+    done = subprocess.run(
+        [sys.executable, str(tmp_path / "local.py")], cwd=tmp_path, capture_output=True,
+        text=True, timeout=600, check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == "(0, -1, -2, -3, -4, -5) True"
+    assert "still alive" not in done.stderr and "killing" not in done.stderr
 
 
 def test_in_process_results_come_in_item_order():
