@@ -61,7 +61,7 @@ def lyndon_words(letters: int, max_length: int) -> list[tuple[int, ...]]:
     return sorted(words, key=lambda v: (len(v), v))
 
 
-def _standard_factorisation(word: tuple[int, ...]) -> tuple[tuple[int, ...], tuple[int, ...]]:
+def standard_factorisation(word: tuple[int, ...]) -> tuple[tuple[int, ...], tuple[int, ...]]:
     """Split a Lyndon word as ``uv`` with ``v`` its longest proper Lyndon suffix."""
     for i in range(1, len(word)):
         if _is_lyndon(word[i:]):
@@ -110,7 +110,7 @@ def iterated_brackets(
             cache[word] = sp.Matrix(fields[word[0]])
             labels[word] = names[word[0]]
         else:
-            left, right = _standard_factorisation(word)
+            left, right = standard_factorisation(word)
             cache[word] = lie_bracket(cache[left], cache[right], states)
             labels[word] = f"[{labels[left]}, {labels[right]}]"
         out.append(BracketTerm(word, labels[word], canonical_matrix(cache[word])))

@@ -14,7 +14,9 @@ derivations (``kalman derive``), figures and document.  See
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping, Sequence
+import os
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import cache
 from importlib.metadata import entry_points
@@ -24,10 +26,21 @@ from typing import Any
 from kalman.errors import KalmanError
 from kalman.latex.notation import Notation
 
-__all__ = ["ENTRY_POINT_GROUP", "Paper", "default_paper", "installed_papers", "read_paper_source"]
+__all__ = [
+    "ENTRY_POINT_GROUP",
+    "PAPER_VARIABLE",
+    "Paper",
+    "default_paper",
+    "installed_papers",
+    "read_paper_source",
+    "selected_paper",
+]
 
 #: the entry-point group under which installed papers register their :class:`Paper`
 ENTRY_POINT_GROUP = "kalman.papers"
+#: the environment variable holding the entry-point name of the selected paper
+#: (an environment variable, so that worker processes and Dask workers see the choice)
+PAPER_VARIABLE = "KALMAN_PAPER"
 
 
 def _nothing() -> tuple[()]:
@@ -93,8 +106,53 @@ def installed_papers() -> dict[str, Paper]:
     return out
 
 
+def _paper_named(name: str, option: str) -> Paper:
+    papers = installed_papers()
+    if name not in papers:
+        known = ", ".join(papers) if papers else "none"
+        raise KalmanError(f"{option}: no installed paper {name!r} (installed: {known})")
+    return papers[name]
+
+
+@contextmanager
+def selected_paper(name: str | None) -> Iterator[Paper | None]:
+    """Within the block, make the installed paper ``name`` the one :func:`default_paper` gives.
+
+    The choice is kept in the environment variable :data:`PAPER_VARIABLE`, so
+    the processes started inside the block (``-j``, ``--scheduler local``)
+    work on the same paper; the variable's former value is restored on exit,
+    so a command run in-process (``kalman.cli.main.main``) leaves no choice
+    behind.  ``None`` selects nothing and yields ``None``.
+
+    Raises
+    ------
+    KalmanError
+        If no installed paper has that entry-point name (the message lists them).
+    """
+    if not name:
+        yield None
+        return
+    paper = _paper_named(name, "--paper-package")
+    before = os.environ.get(PAPER_VARIABLE)
+    os.environ[PAPER_VARIABLE] = name
+    try:
+        yield paper
+    finally:
+        if before is None:
+            os.environ.pop(PAPER_VARIABLE, None)
+        else:
+            os.environ[PAPER_VARIABLE] = before
+
+
 def default_paper() -> Paper | None:
-    """The installed paper the command line works on (the first by name), or ``None``."""
+    """The installed paper the command line works on, or ``None``.
+
+    The one named by :data:`PAPER_VARIABLE` (see :func:`selected_paper`), else
+    the first installed paper by name.
+    """
+    chosen = os.environ.get(PAPER_VARIABLE)
+    if chosen:
+        return _paper_named(chosen, PAPER_VARIABLE)
     papers = installed_papers()
     return papers[min(papers)] if papers else None
 

@@ -13,6 +13,7 @@ if TYPE_CHECKING:  # only for the annotations: the command line imports lazily
 from kalman.cli.options import (
     add_claims_option,
     add_model_options,
+    add_paper_option,
     add_scheduler_option,
     budget_seconds,
     destination_for,
@@ -108,4 +109,5 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("-j", "--jobs", type=int, default=1, help="worker processes for the checks")
     add_claims_option(parser)
     add_scheduler_option(parser)
+    add_paper_option(parser)
     parser.set_defaults(run=run)

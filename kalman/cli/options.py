@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from contextlib import AbstractContextManager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -14,6 +15,8 @@ if TYPE_CHECKING:  # only for the annotations: the command line imports lazily
     from kalman.claims.report import Destination
 
 __all__ = [
+    "add_paper_option",
+    "paper_option",
     "MAX_BUDGET",
     "Parser",
     "RUNS_CODE",
@@ -151,3 +154,20 @@ def add_claims_option(parser: argparse.ArgumentParser) -> None:
         metavar="DIR",
         help="also load claims from DIR (imports its *.py check modules: use only folders you trust)",
     )
+
+
+def add_paper_option(*parsers: argparse.ArgumentParser) -> None:
+    """Give each of ``parsers`` the option ``--paper-package NAME``."""
+    for parser in parsers:
+        parser.add_argument(
+            "--paper-package",
+            metavar="NAME",
+            help="work on the installed paper registered as NAME (default: the first by name)",
+        )
+
+
+def paper_option(args: argparse.Namespace) -> AbstractContextManager[object]:
+    """The paper named by ``--paper-package`` selected for the command's run (restored after)."""
+    from kalman.claims.paper import selected_paper
+
+    return selected_paper(getattr(args, "paper_package", None))

@@ -2,10 +2,10 @@ r"""LaTeX in and out: the paper's printed formulas as SymPy, and SymPy as LaTeX.
 
 Two directions, both exact.
 
-* :func:`parse_printed` reads a formula as the paper prints it (Sections 2, 3
-  and Appendix B), e.g. the determinant ``\Delta`` of Section 3 or ``H_1`` of
-  eq. ``eq:hamiltonian``, and returns a SymPy expression over the library's
-  own symbols (assumptions included), chosen by a :class:`Notation`.
+* :func:`parse_printed` reads a formula as a paper prints it, e.g. a Kalman
+  determinant ``\Delta`` or a switching function ``H_1 = p . f_1``, and
+  returns a SymPy expression over the library's own symbols (assumptions
+  included), chosen by a :class:`Notation`.
 * :func:`to_latex` prints a derived expression so that it parses back, with
   :func:`parse_printed` and with SymPy's own parser
   (``sympy.parsing.latex.parse_latex(..., backend="lark")``, see
@@ -65,7 +65,8 @@ Conventions of the parser
 * ``[a, b, c]`` is a row matrix and ``[a, b, c]^T`` a column; ``^T``,
   ``^\top`` and ``^\intercal`` transpose a matrix; ``\begin{matrix}``,
   ``pmatrix``, ``bmatrix`` and ``array`` give matrices.
-* Decimal numbers are read as exact rationals (``0.5`` is ``1/2``).
+* Decimal numbers are read as exact rationals (``0.5`` is ``1/2``); ``\%`` is the
+  factor ``1/100`` (``65\%`` is ``13/20``).
 * ``=``, ``\neq``, ``<``, ``>``, ``\leq``, ``\geq`` (and ``\le``,
   ``\leqslant``...) and ``\approx`` give an unevaluated relation; a chain
   ``a = 0 = b`` is the conjunction of its links, ``t \in [a, b]`` a
@@ -75,7 +76,11 @@ Conventions of the parser
   increment of ``X`` (stochastic equations), ``\pm a`` a plus-minus form
   (all in :mod:`kalman.latex.forms`); a case array
   ``\left\{\begin{array} v & \text{if } c \\ ... \end{array}\right.`` is a
-  Piecewise; ``\SI{v}{units}`` is ``v`` times exact SI base units.
+  Piecewise; ``\SI{v}{units}`` is ``v`` times exact SI base units (siunitx's
+  ``\minute`` and ``\hour`` as 60 and 3600 seconds).
+* SymPy cancels as the formula is built (``\frac{u}{u}`` is 1);
+  :func:`~kalman.latex.parser.parse_with_denominators` also returns every
+  divisor the formula prints, so a caller can tell where it is undefined.
 * Hostile input is refused in one line before any work: nesting deeper than
   :data:`~kalman.latex.parser.MAX_NESTING` levels, powers of numbers of more
   than :data:`~kalman.latex.parser.MAX_POWER_BITS` bits (``10^{10^{10}}``).
