@@ -16,6 +16,7 @@ markup."""
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
@@ -78,6 +79,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KalmanError as exc:
         print(f"kalman: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader went away (``kalman check --list | head``): stop quietly
+        _silence_stdout()
+        return 141  # as a shell reports a process ended by SIGPIPE
     except OSError as exc:
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"kalman: error: {where}{exc.strerror or exc}", file=sys.stderr)
@@ -92,6 +96,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         text = str(exc).strip().splitlines()
         print(f"kalman: error: {text[0] if text else type(exc).__name__}", file=sys.stderr)
         return 2
+
+
+def _silence_stdout() -> None:
+    """Point standard output at the null device, so that flushing it at exit raises nothing."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # a captured stream: nothing to flush to a pipe
+        return
+    null = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, fd)
+    os.close(null)
 
 
 if __name__ == "__main__":  # pragma: no cover

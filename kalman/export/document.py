@@ -34,6 +34,7 @@ alone (no date).
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from functools import lru_cache
@@ -45,7 +46,7 @@ from kalman.errors import LatexParseError
 from kalman.export.errata import errata_section, witness_sentence
 from kalman.export.figures import FigureFile
 from kalman.export.paper_style import paper_latex, reads_back, to_paper_latex
-from kalman.export.prose import prose_latex
+from kalman.export.prose import prose_latex, reason_latex
 from kalman.export.records import Assumption, Derived, Entry, Skipped, relation_operator
 from kalman.export.texlayout import (
     LINE_WIDTH,
@@ -195,12 +196,27 @@ def _zero_entries(expr: sp.Basic, shown: Sequence[DisplayedEquation]) -> str:
 
 
 def render_equation(eq: DisplayedEquation) -> str:
-    """The LaTeX of one equation: ``equation`` for one line, ``multline`` for several."""
+    """The LaTeX of one equation: ``equation`` for one line, ``multline`` for several.
+
+    A fraction in a matrix entry is set at display size (``\\dfrac``), as in the
+    equation around it, not at the size of a fraction within a line.
+    """
     head = f"\\noindent {tex_escape(eq.caption)}:\n" if eq.caption else ""
-    if len(eq.lines) == 1:
-        return f"{head}\\begin{{equation}}\\label{{{tex_label(eq.label)}}}\n{eq.lines[0]}\n\\end{{equation}}\n"
-    body = " \\\\\n".join(eq.lines)
+    lines = [_display_fractions(line) for line in eq.lines]
+    if len(lines) == 1:
+        return f"{head}\\begin{{equation}}\\label{{{tex_label(eq.label)}}}\n{lines[0]}\n\\end{{equation}}\n"
+    body = " \\\\\n".join(lines)
     return f"{head}\\begin{{multline}}\\label{{{tex_label(eq.label)}}}\n{body}\n\\end{{multline}}\n"
+
+
+def _display_fractions(latex: str) -> str:
+    r"""``latex`` with ``\frac`` as ``\dfrac`` inside its matrices."""
+    return re.sub(
+        r"\\begin\{matrix\}.*?\\end\{matrix\}",
+        lambda m: m.group(0).replace(r"\frac{", r"\dfrac{"),
+        latex,
+        flags=re.S,
+    )
 
 
 def _equations_block(expr: sp.Basic, notation: Notation, label: str, width: float) -> str:
@@ -281,7 +297,12 @@ def _claim_section(claim: Mapping[str, object], width: float, notation: Notation
         else ["\\emph{No formula is printed.}"]
     )
     out += ["\\kalmanpart{Derived.}", _derived_block(claim, width, notation).rstrip()]
-    out += ["\\kalmanpart{How.}", f"Method: {prose('method')}.", "", f"Reason: {prose('reason')}."]
+    out += [
+        "\\kalmanpart{How.}",
+        f"Method: {prose('method')}.",
+        "",
+        f"Reason: {reason_latex(claim['reason'], notation)}.",
+    ]
     if claim.get("conclusion"):
         out += ["", f"Conclusion: {prose('conclusion')}"]
     if isinstance(claim.get("witness"), dict):

@@ -22,7 +22,7 @@ import sympy as sp
 
 from kalman.errors import KalmanError
 from kalman.export.paper_style import reads_back, to_paper_latex
-from kalman.export.prose import prose_latex, significant
+from kalman.export.prose import prose_latex, reason_latex, significant
 from kalman.export.texlayout import LINE_WIDTH, display_printed
 from kalman.latex.notation import Notation
 from kalman.latex.parser import parse_printed
@@ -191,7 +191,7 @@ def _erratum(
         "",
         "\\noindent\\textbf{Does the conclusion survive?} "
         + (prose_latex(conclusion, tokens) if conclusion else "The check does not say.")
-        + f" (Verdict reason: {prose_latex(claim['reason'], tokens)}.)",
+        + f" (Verdict reason: {reason_latex(claim['reason'], tokens, 'the corrected formula above')}.)",
     ]
     return "\n".join(out) + "\n"
 

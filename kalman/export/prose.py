@@ -29,7 +29,7 @@ import unicodedata
 from kalman.latex.notation import Notation
 from kalman.latex.tex_text import breakable, code, is_safe_math, tex_escape
 
-__all__ = ["prose_latex", "significant"]
+__all__ = ["prose_latex", "reason_latex", "significant", "tex_spans"]
 
 _GREEK = {
     "alpha", "beta", "gamma", "delta", "epsilon", "zeta", "eta", "theta", "iota", "kappa",
@@ -406,8 +406,82 @@ def prose_latex(text: object, notation: Notation | None = None) -> str:
     >>> prose_latex("a semi-major axis a = 1, as in eq:motion")
     'a semi-major axis $a = 1$, as in \\texttt{eq:motion}'
     """
+    text = str(text)
+    out, done = [], 0
+    for a, b in tex_spans(text):  # mathematics written as LaTeX source: typeset as it is
+        out += [_ascii_latex(text[done:a], notation), f"${text[a:b]}$"]
+        done = b
+    return "".join(out) + _ascii_latex(text[done:], notation)
+
+
+#: the start of LaTeX source in prose: a command, with the word it is joined to (``t\in``)
+_TEX_START = re.compile(r"[A-Za-z0-9_^*]*\\[A-Za-z]+")
+
+
+def tex_spans(text: str) -> list[tuple[int, int]]:
+    r"""Where ``text`` holds mathematics written as LaTeX source, such as ``t\in[0,5\pi]``.
+
+    A span starts at a command (with the word joined to it) and runs on over
+    letters, digits, ``_ ^ *``, further commands and whole bracketed groups; it
+    is kept only if its brackets balance and :func:`kalman.latex.tex_text.is_safe_math`
+    accepts it.
+
+    Examples
+    --------
+    >>> text = r"setting = t\in[0,3\pi + 2t^*], at r = 1.1"
+    >>> [text[a:b] for a, b in tex_spans(text)]
+    ['t\\in[0,3\\pi + 2t^*]']
+    """
+    spans: list[tuple[int, int]] = []
+    for match in _TEX_START.finditer(text):
+        if spans and match.start() < spans[-1][1]:
+            continue
+        end, depth = match.end(), 0
+        while end < len(text):
+            char = text[end]
+            if char in "([{":
+                depth += 1
+            elif char in ")]}":
+                if depth == 0:
+                    break
+                depth -= 1
+            elif depth == 0 and not (char.isalnum() or char in "\\_^*"):
+                break
+            end += 1
+        if depth == 0 and is_safe_math(text[match.start() : end]):
+            spans.append((match.start(), end))
+    return spans
+
+
+def reason_latex(
+    reason: object, notation: Notation | None = None, shown: str = "as displayed above"
+) -> str:
+    r"""A verdict's reason, typeset; its closing clause ``derived: <LaTeX>`` names the display.
+
+    A refuted claim's reason ends with the derived formula as LaTeX source
+    (``...; derived: \Delta = \frac{\bar{u}}{32} ...``); the document displays
+    that formula already, so the clause reads ``derived: as displayed above``
+    (``shown`` says where it is).
+
+    Examples
+    --------
+    >>> reason_latex(r"Delta: printed differs from derived; derived: \Delta = \frac{1}{2}")
+    '$\\Delta$: printed differs from derived; derived: as displayed above'
+    """
+    text = str(reason)
+    match = re.search(r"(?:^|;\s*)derived: (?=[^;]*\\)[^;]*$", text)
+    if match is None:
+        return prose_latex(text, notation)
+    head = prose_latex(text[: match.start()], notation)
+    return f"{head}{'; ' if head else ''}derived: {shown}"
+
+
+def _ascii_latex(text: str, notation: Notation | None) -> str:
+    """``text`` without LaTeX source, its ASCII mathematics typeset."""
+    if not text:
+        return ""
     vocabulary = _Vocabulary(notation)
-    tokens = _tokens(str(text))
+    tokens = _tokens(text)
     kinds = _classify(tokens, vocabulary)
     out: list[str] = []
     done = 0

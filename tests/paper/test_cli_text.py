@@ -4,6 +4,8 @@ terminal, the mintime header, and --printed showing the derived formula."""
 from __future__ import annotations
 
 import io
+import subprocess
+import sys
 
 import pytest
 
@@ -84,3 +86,16 @@ def test_printed_shows_the_derived_formula(capsys):
     out = capsys.readouterr().out
     assert code == 0 and "refuted" in out
     assert "derived (shape-parameter): " in out and "SymPy: " in out
+
+
+def test_a_closed_pipe_ends_quietly():
+    """``kalman check --list | true``: the reader closes the pipe; exit 141, nothing on stderr."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "kalman.cli.main", "check", "--list"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    proc.stdout.close()
+    err = proc.stderr.read()
+    proc.wait(timeout=120)
+    assert (proc.returncode, err) == (141, b"")

@@ -15,7 +15,7 @@ from kalman.cli.main import main
 from kalman.export.derive import derive_system
 from kalman.export.records import Derived, Skipped
 from kalman.latex.notation import notation_for
-from kalman.latex.printer import parse_with_sympy
+from kalman.latex.printer import parse_with_sympy, to_latex
 from kalman.systems.canonical import is_zero
 from kalman.systems.system import ControlSystem
 
@@ -348,9 +348,9 @@ def test_notation_for_user_symbols():
         r"\theta",
     ]
     expr = omega * x1 - vel * p_x1 + x1_bar_0**2
-    assert parse_with_sympy(derive.to_latex(expr, n), n) == expr
-    assert parse_with_sympy(derive.to_latex(expr, n), n) != expr + omega
+    assert parse_with_sympy(to_latex(expr, n), n) == expr
+    assert parse_with_sympy(to_latex(expr, n), n) != expr + omega
     plain = sp.Symbol("theta")  # the paper's name without its assumption: another token
     both = notation_for([plain, theta])
     assert both.token(theta) == r"\theta" and both.token(plain) == r"\mathrm{theta}"
-    assert parse_with_sympy(derive.to_latex(plain - theta, both), both) == plain - theta
+    assert parse_with_sympy(to_latex(plain - theta, both), both) == plain - theta
