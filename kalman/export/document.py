@@ -34,7 +34,6 @@ alone (no date).
 from __future__ import annotations
 
 import json
-import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from functools import lru_cache
@@ -51,6 +50,7 @@ from kalman.export.records import Assumption, Derived, Entry, Skipped, relation_
 from kalman.export.texlayout import (
     LINE_WIDTH,
     break_lines,
+    display_fractions,
     display_lines,
     display_printed,
     estimated_width,
@@ -202,21 +202,11 @@ def render_equation(eq: DisplayedEquation) -> str:
     equation around it, not at the size of a fraction within a line.
     """
     head = f"\\noindent {tex_escape(eq.caption)}:\n" if eq.caption else ""
-    lines = [_display_fractions(line) for line in eq.lines]
+    lines = [display_fractions(line) for line in eq.lines]
     if len(lines) == 1:
         return f"{head}\\begin{{equation}}\\label{{{tex_label(eq.label)}}}\n{lines[0]}\n\\end{{equation}}\n"
     body = " \\\\\n".join(lines)
     return f"{head}\\begin{{multline}}\\label{{{tex_label(eq.label)}}}\n{body}\n\\end{{multline}}\n"
-
-
-def _display_fractions(latex: str) -> str:
-    r"""``latex`` with ``\frac`` as ``\dfrac`` inside its matrices."""
-    return re.sub(
-        r"\\begin\{matrix\}.*?\\end\{matrix\}",
-        lambda m: m.group(0).replace(r"\frac{", r"\dfrac{"),
-        latex,
-        flags=re.S,
-    )
 
 
 def _equations_block(expr: sp.Basic, notation: Notation, label: str, width: float) -> str:

@@ -35,6 +35,7 @@ from kalman.latex.tex_text import fitted, is_safe_math
 __all__ = [
     "LINE_WIDTH",
     "break_lines",
+    "display_fractions",
     "display_lines",
     "display_printed",
     "estimated_width",
@@ -291,6 +292,16 @@ def break_lines(text: str, width: float = LINE_WIDTH) -> tuple[str, ...]:
         body = text[a:b].strip()
         out.append(r"\left. " * before + body + r" \right." * after)
     return tuple(out)
+
+
+def display_fractions(latex: str) -> str:
+    r"""``latex`` with ``\frac`` as ``\dfrac`` inside its matrices (display size in an entry)."""
+    return re.sub(
+        r"\\begin\{matrix\}.*?\\end\{matrix\}",
+        lambda m: m.group(0).replace(r"\frac{", r"\dfrac{"),
+        latex,
+        flags=re.S,
+    )
 
 
 def display_lines(expr: sp.Basic, notation: Notation, width: float = LINE_WIDTH) -> tuple[str, ...]:

@@ -506,3 +506,12 @@ def test_contents_page_numbers_are_final(tmp_path, shear_groups, subset_claims):
         cwd=tmp_path, stdout=subprocess.DEVNULL, check=True,
     )  # fmt: skip
     assert (out / "doc.aux").read_bytes() == aux
+
+
+def test_no_latex_source_is_printed_as_text(subset_claims):
+    """A refuted reason's closing 'derived: <LaTeX>' names the displayed formula (claims and
+    errata), and LaTeX written in a report's prose is typeset: no escaped backslash anywhere."""
+    text = build_document([], subset_claims, notation=paper_notation())
+    assert "derived: as displayed above" in text
+    assert "derived: the corrected formula above" in text
+    assert "textbackslash" not in text
