@@ -128,14 +128,21 @@ class _Vocabulary:
         out = self.head(head)
         if out is None:
             return None
+        subscripted = "_" in out  # a second subscript (theta_of_phase): a name, not mathematics
         for sub in subs:
             if sub == "bar":
                 out = rf"\bar{{{out}}}"
+                subscripted = False  # \bar{x_{1}}_0 is one subscript on the barred symbol
             elif sub in ("dot", "ddot", "hat", "tilde"):
                 out = rf"\{sub}{{{out}}}"
+                subscripted = False
+            elif subscripted:
+                return None
             elif sub.startswith("{"):
+                subscripted = True
                 out = f"{out}_{{{_inner(sub[1:-1], self)}}}"
             else:
+                subscripted = True
                 inner = self.head(sub) if len(sub) > 1 and sub in _GREEK else sub
                 out = f"{out}_{{{inner}}}"
         return out + power

@@ -33,3 +33,10 @@ def test_a_reasons_derived_formula_is_named_not_printed_as_source():
     assert reason_latex(reason, shown="the corrected formula above").endswith(
         "derived: the corrected formula above"
     )
+
+
+def test_a_name_with_two_subscripts_stays_a_name():
+    """theta_of_phase is a name (LaTeX refuses a double subscript); theta_bar_0 is a symbol."""
+    assert prose_latex("theta_of_phase") == r"theta\_of\_phase"
+    assert prose_latex("x1_0") == r"x1\_0"
+    assert prose_latex("theta_bar_0 = 1") == r"$\bar{\theta}_{0} = 1$"
