@@ -27,9 +27,14 @@ def run(args: argparse.Namespace) -> int:
     paper = installed_paper()
     specs = select_figures(() if paper is None else paper.figures(), args.names)
     if args.list:
+        import shutil
+        import textwrap
+
         width = max((len(s.name) for s in specs), default=0)
+        columns = shutil.get_terminal_size().columns  # COLUMNS, the terminal, else 80
         for spec in specs:
-            print(f"{spec.name.ljust(width)}  {spec.label}  {spec.caption}")
+            line = f"{spec.name.ljust(width)}  {spec.label}  {spec.caption}"
+            print(textwrap.fill(line, columns, subsequent_indent=" " * (width + 2)))
         return 0
     try:
         import matplotlib  # noqa: F401

@@ -143,6 +143,28 @@ def test_progress_bar_is_silent_off_a_terminal():
     assert stream.getvalue() == ""
 
 
+@pytest.mark.slow
+def test_local_cluster_closes_cleanly(tmp_path):
+    """--scheduler local: results in order, and its workers exit on their own when the run ends
+    (no process killed with a 'still alive' warning). Run in a fresh process, as the CLI runs."""
+    pytest.importorskip("distributed", reason="dask.distributed is not installed (extra 'dask')")
+    script = (
+        "import operator\n"
+        "from kalman.runtime.tasks import run_tasks\n"
+        "if __name__ == '__main__':\n"
+        "    run = run_tasks(operator.neg, range(6), scheduler='local')\n"
+        "    print(run.results, len(run.workers) > 0)\n"
+    )
+    (tmp_path / "local.py").write_text(script, encoding="utf-8")
+    done = subprocess.run(
+        [sys.executable, str(tmp_path / "local.py")], cwd=tmp_path, capture_output=True,
+        text=True, timeout=600, check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == "(0, -1, -2, -3, -4, -5) True"
+    assert "still alive" not in done.stderr and "killing" not in done.stderr
+
+
 def test_in_process_results_come_in_item_order():
     """Without a scheduler the items run here, in order, and no worker is named."""
     run = run_tasks(_draws, [(k, s) for k, s in enumerate(chunk_seeds(7, 6))])
@@ -182,7 +204,7 @@ def test_check_on_the_cluster_gives_the_serial_report(cluster_address, tmp_path,
 def test_latex_document_claims_on_the_cluster_equal_the_serial_ones(cluster_address):
     """``kalman latex --scheduler``'s claim records, from the cluster, equal the in-process ones."""
     from kalman.claims.registry import Registry, load_registry
-    from kalman.export.document import claim_records
+    from kalman.claims.report import claim_records
 
     every = load_registry()
     registry = Registry(tuple(every.get(i) for i in FAST_CLAIMS))
