@@ -18,16 +18,16 @@ skipped on closed-form arcs, as the paper's sweeps run) is labelled so.  Its exa
 control is re-integrated by :func:`kalman.simulation.simulate.simulate_mpmath` (30 digits)
 and the target miss ``delta`` converted to an error in ``T`` to first order,
 ``|p(T) . delta|`` (``dT/dz_f = p(T)`` for the normal scaling ``p0 = -1``).  CasADi is
-:mod:`kalman.export.opti` at ``N`` = 50, 100, 200, 400 intervals, RK4 multiple
+:mod:`kalman.export.interop.opti` at ``N`` = 50, 100, 200, 400 intervals, RK4 multiple
 shooting (4 substeps) and Gauss-Legendre collocation (degree 3), each from six
 constant-control cold starts; IPOPT settings are
-``kalman.export.opti.IPOPT_OPTIONS`` (tol = constr_viol_tol = 1e-10).  Times
+``kalman.export.interop.opti.IPOPT_OPTIONS`` (tol = constr_viol_tol = 1e-10).  Times
 are measured side by side in this one process, so their ratios do not depend
 on the machine; absolute seconds do.
 
 The headline ratio (issue 22) is the baseline a CasADi user writes, over ours: a
 ``casadi.Opti`` with RK4 multiple shooting at ``N = 200``
-(:func:`kalman.export.opti.min_time_opti`), IPOPT with its default options and
+(:func:`kalman.export.interop.opti.min_time_opti`), IPOPT with its default options and
 ``expand=True``, built and solved from its default guess (:func:`opti_solve`).  The
 ratio of issue 11, CasADi multiple shooting and collocation at ``N = 200`` with
 ``IPOPT_OPTIONS`` from the known-good cold start over ``global_step="auto"``, is printed
@@ -52,7 +52,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
 
-from kalman.export.opti import DirectResult, Guess, cold_starts, transcribe
+from kalman.export.interop.opti import DirectResult, Guess, cold_starts, transcribe
 from kalman.simulation.controls import PiecewiseConstant
 from kalman.simulation.simulate import simulate
 from kalman.simulation.trajectory import shape_parameters
@@ -199,11 +199,11 @@ def _auto_options():
 def opti_problem(problem, N: int = RATIO_N):
     """The CasADi baseline a user writes: ``min_time_opti`` with IPOPT's defaults, ``expand=True``.
 
-    :func:`kalman.export.opti.min_time_opti` builds the ``casadi.Opti`` (RK4
+    :func:`kalman.export.interop.opti.min_time_opti` builds the ``casadi.Opti`` (RK4
     multiple shooting, 4 substeps, its default guess); its solver is then set to IPOPT with
     no option but silence, and the expression graph expanded to ``SX``.
     """
-    from kalman.export.opti import min_time_opti
+    from kalman.export.interop.opti import min_time_opti
 
     built = min_time_opti(problem, N)
     built.opti.solver(

@@ -4,7 +4,7 @@ For each problem of the textbook client (``kalman.textbook``) it solves, in this
 process and side by side: :func:`kalman.solve_min_time` with its default options
 (the call a user makes; the first call of a system includes its one-off symbolic
 and compilation work, so each problem is solved twice and both walls are shown),
-and the CasADi direct transcription of :mod:`kalman.export.opti` at
+and the CasADi direct transcription of :mod:`kalman.export.interop.opti` at
 ``N = 400`` (RK4 multiple shooting, the default cold start, build and solve).
 It prints one line per problem: the times ``T`` found, the known ``T`` where it is
 known in closed form, and the wall times.  Run from the repository root:
@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 import time
 
-from kalman.export.opti import cold_starts, transcribe
+from kalman.export.interop.opti import cold_starts, transcribe
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.search import solve_min_time
 from kalman.textbook.systems import double_integrator, harmonic_oscillator

@@ -80,10 +80,10 @@ linearize = linearise
 #: exports that need an optional extra, imported on first use (not in ``__all__``, so
 #: ``import kalman`` and ``from kalman import *`` never need CasADi or python-control)
 _OPTIONAL = {
-    "min_time_opti": ("kalman.export.opti", "casadi"),
-    "to_casadi": ("kalman.export.casadi", "casadi"),
-    "to_control": ("kalman.export.control", "control"),
-    "to_state_space": ("kalman.export.control", "control"),
+    "min_time_opti": ("kalman.export.interop.opti", "casadi"),
+    "to_casadi": ("kalman.export.interop.casadi", "casadi"),
+    "to_control": ("kalman.export.interop.control", "control"),
+    "to_state_space": ("kalman.export.interop.control", "control"),
 }
 
 

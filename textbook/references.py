@@ -2,10 +2,10 @@
 
 Not run by the checks: it recomputes the values recorded in ``time_optimal.toml``
 (``casadi_T``), by direct transcription with CasADi and IPOPT
-(:func:`kalman.export.opti.transcribe`: RK4 multiple shooting, four
+(:func:`kalman.export.interop.opti.transcribe`: RK4 multiple shooting, four
 RK4 steps per interval, the control constant on ``N = 400`` equal intervals,
 IPOPT ``tol = 1e-10``), keeping the smallest ``T`` among the converged solves
-from the six cold starts of :func:`kalman.export.opti.cold_starts`.
+from the six cold starts of :func:`kalman.export.interop.opti.cold_starts`.
 Run it as ``python -m kalman.textbook.references`` (needs the ``casadi`` extra).
 """
 
@@ -19,7 +19,7 @@ N = 400
 
 def casadi_minimum_time(point, N: int = N) -> tuple[float, int]:
     """``(T, converged)``: the smallest ``T`` of the converged cold starts, and how many converged."""
-    from kalman.export.opti import cold_starts, transcribe
+    from kalman.export.interop.opti import cold_starts, transcribe
     from kalman.mintime.problem import MinTimeProblem
     from kalman.textbook.systems import harmonic_oscillator
 

@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _write_latex(args: argparse.Namespace, destination: Destination) -> int:
     """The work of ``kalman latex`` once its destination is known to be writable."""
-    from kalman.claims.report import claim_records, read_report
+    from kalman.claims.records import claim_records, read_report
     from kalman.export.document import build_document, derivation_groups
     from kalman.export.figures import find_figures
 

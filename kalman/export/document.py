@@ -35,26 +35,29 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, replace
-from functools import lru_cache
+from dataclasses import replace
 
 import sympy as sp
 
-from kalman.claims.report import validate_claim_records
+from kalman.claims.records import validate_claim_records
 from kalman.errors import LatexParseError
+from kalman.export.equations import (
+    DisplayedEquation,
+    equation_lines,
+    equations_block,
+    record_equations,
+    render_equation,
+    zero_entries,
+)
 from kalman.export.errata import errata_section, witness_sentence
 from kalman.export.figures import FigureFile
-from kalman.export.paper_style import paper_latex, reads_back, to_paper_latex
+from kalman.export.paper_style import to_paper_latex
 from kalman.export.prose import prose_latex, reason_latex
 from kalman.export.records import Assumption, Derived, Entry, Skipped, relation_operator
 from kalman.export.texlayout import (
     LINE_WIDTH,
-    break_lines,
-    display_fractions,
-    display_lines,
     display_printed,
     estimated_width,
-    joined,
 )
 from kalman.latex.notation import Notation
 from kalman.latex.parser import parse_printed
@@ -63,164 +66,12 @@ from kalman.runtime.tasks import progress_bar
 
 __all__ = [
     "FIRST_LINE",
-    "DisplayedEquation",
     "build_document",
     "derivation_groups",
-    "displayed_equations",
-    "equation_lines",
     "is_document",
     "iter_equations",
     "record_title",
-    "record_equations",
-    "render_equation",
 ]
-
-# --------------------------------------------------------------------------- equations
-
-
-@dataclass(frozen=True)
-class DisplayedEquation:
-    """One numbered equation of the document.
-
-    Attributes
-    ----------
-    label : str
-        Its ``\\label``.
-    caption : str
-        Text before it (``"entry (1, 2)"`` for a matrix shown entry by entry), or ``""``.
-    lines : tuple of str
-        The lines of :func:`kalman.export.texlayout.display_lines`; joined by a
-        space they parse back to :attr:`expr`.
-    expr : sympy expression or matrix
-        What the equation shows.
-    notation : Notation
-        The notation it is printed in.
-    """
-
-    label: str
-    caption: str
-    lines: tuple[str, ...]
-    expr: sp.Basic
-    notation: Notation
-
-
-def _matrix_width(matrix: sp.MatrixBase, notation: Notation) -> float:
-    widths = [
-        [estimated_width(to_paper_latex(e, notation)) for e in row] for row in matrix.tolist()
-    ]
-    return sum(max(col) + 2.0 for col in zip(*widths)) + 2.0 if widths else 0.0
-
-
-def _quotient_lines(expr: sp.Basic, notation: Notation, width: float) -> tuple[str, ...] | None:
-    r"""A wide quotient ``N/D`` as ``\frac{1}{D} N`` cut at the operators of ``N``, or ``None``.
-
-    A denominator too wide for half a line is written ``N \left(D\right)^{-1}`` and cut too.
-    """
-    if not isinstance(expr, sp.Expr):
-        return None
-    numer, denom = sp.fraction(expr)
-    if denom == 1 or not numer.free_symbols:
-        return None
-    sign = ""
-    if numer.could_extract_minus_sign():
-        sign, numer = "- ", -numer
-    body = to_paper_latex(numer, notation)
-    if isinstance(numer, sp.Add):
-        body = rf"\left({body}\right)"
-    bottom = to_paper_latex(denom, notation)
-    if estimated_width(bottom) > width / 2:  # a wide denominator is cut too, as (D)^{-1}
-        return break_lines(rf"{sign}{body} \left({bottom}\right)^{{-1}}", width)
-    return break_lines(rf"{sign}\frac{{1}}{{{bottom}}} {body}", width)
-
-
-def equation_lines(
-    expr: sp.Basic, notation: Notation, width: float = LINE_WIDTH
-) -> tuple[str, ...]:
-    """The lines of one displayed equation, in the paper style when they read back.
-
-    The paper-style text (:func:`kalman.export.paper_style.paper_latex`) is cut
-    by :func:`kalman.export.texlayout.break_lines`; a quotient too wide for a
-    line, whose fraction bar cannot be cut, is written ``\\frac{1}{D} N`` and
-    cut inside ``N``.  If the joined lines do not read back to ``expr`` with
-    :func:`parse_printed`, or still do not fit, the strict layout
-    (:func:`kalman.export.texlayout.display_lines`) is used instead.
-    """
-    paper = paper_latex(expr, notation)
-    if paper.style == "paper":
-        lines = break_lines(paper.latex, width)
-        if len(lines) == 1 and estimated_width(lines[0]) <= width:
-            return lines
-        if len(lines) == 1:
-            lines = _quotient_lines(expr, notation, width) or lines
-        if len(lines) > 1 and reads_back(joined(lines), expr, notation):
-            return lines
-    return display_lines(expr, notation, width)
-
-
-def displayed_equations(
-    expr: sp.Basic, notation: Notation, label: str, width: float = LINE_WIDTH
-) -> tuple[DisplayedEquation, ...]:
-    """The equations showing ``expr``: one, or one per non-zero entry of a wide matrix."""
-    if not isinstance(expr, sp.MatrixBase):
-        return (
-            DisplayedEquation(label, "", equation_lines(expr, notation, width), expr, notation),
-        )
-    matrix = sp.ImmutableMatrix(expr)
-    if _matrix_width(matrix, notation) <= width:
-        return (
-            DisplayedEquation(label, "", (to_paper_latex(matrix, notation),), matrix, notation),
-        )
-    out = []
-    column = matrix.cols == 1
-    for i in range(matrix.rows):
-        for j in range(matrix.cols):
-            entry = matrix[i, j]
-            if entry == 0:
-                continue
-            caption = f"component {i + 1}" if column else f"entry ({i + 1}, {j + 1})"
-            where = f"{i + 1}" if column else f"{i + 1}-{j + 1}"
-            lines = equation_lines(entry, notation, width)
-            out.append(DisplayedEquation(f"{label}:{where}", caption, lines, entry, notation))
-    return tuple(out)
-
-
-def _zero_entries(expr: sp.Basic, shown: Sequence[DisplayedEquation]) -> str:
-    if not isinstance(expr, sp.MatrixBase) or len(shown) == 1 and not shown[0].caption:
-        return ""
-    matrix = sp.ImmutableMatrix(expr)
-    zeros = [(i, j) for i in range(matrix.rows) for j in range(matrix.cols) if matrix[i, j] == 0]
-    if not zeros:
-        return ""
-    column = matrix.cols == 1
-    where = ", ".join(f"{i + 1}" if column else f"({i + 1}, {j + 1})" for i, j in zeros)
-    kind = "components" if column else "entries"
-    return f"The {matrix.rows}$\\times${matrix.cols} matrix is shown by its non-zero {kind}; {kind} {where} are 0.\n"
-
-
-def render_equation(eq: DisplayedEquation) -> str:
-    """The LaTeX of one equation: ``equation`` for one line, ``multline`` for several.
-
-    A fraction in a matrix entry is set at display size (``\\dfrac``), as in the
-    equation around it, not at the size of a fraction within a line.
-    """
-    head = f"\\noindent {tex_escape(eq.caption)}:\n" if eq.caption else ""
-    lines = [display_fractions(line) for line in eq.lines]
-    if len(lines) == 1:
-        return f"{head}\\begin{{equation}}\\label{{{tex_label(eq.label)}}}\n{lines[0]}\n\\end{{equation}}\n"
-    body = " \\\\\n".join(lines)
-    return f"{head}\\begin{{multline}}\\label{{{tex_label(eq.label)}}}\n{body}\n\\end{{multline}}\n"
-
-
-def _equations_block(expr: sp.Basic, notation: Notation, label: str, width: float) -> str:
-    shown = displayed_equations(expr, notation, label, width)
-    return _zero_entries(expr, shown) + "".join(render_equation(eq) for eq in shown)
-
-
-@lru_cache(maxsize=1024)  # the body and the provenance table show the same equations
-def record_equations(record: Derived, width: float = LINE_WIDTH) -> tuple[DisplayedEquation, ...]:
-    """The equations showing one derived record (label ``eq:<name>``)."""
-    return displayed_equations(record.expr, record.notation, f"eq:{record.name}", width)
-
 
 # --------------------------------------------------------------------------- claims
 
@@ -234,7 +85,7 @@ def _derived_block(claim: Mapping[str, object], width: float, notation: Notation
     except LatexParseError:
         expr = None
     if isinstance(expr, sp.Expr | sp.MatrixBase):
-        return _equations_block(expr, notation, f"eq:claim:{claim['id']}", width)
+        return equations_block(expr, notation, f"eq:claim:{claim['id']}", width)
     return display_printed(latex, width)
 
 
@@ -438,7 +289,7 @@ def _record_block(record: Derived, width: float) -> str:
     out = [
         f"\\subsubsection*{{{record_title(record.title, notation)}}}",
         f"\\noindent {said}",
-        (_zero_entries(record.expr, shown) + "".join(map(render_equation, shown))).rstrip(),
+        (zero_entries(record.expr, shown) + "".join(map(render_equation, shown))).rstrip(),
     ]
     items = [_assumption(a, notation, width) for a in record.assumptions]
     if len(items) == 1 and "\\begin" not in items[0]:

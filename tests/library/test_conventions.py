@@ -63,5 +63,5 @@ def test_the_optional_exports_are_top_level_and_lazy():
     """to_state_space and min_time_opti sit beside to_casadi and to_control, outside __all__."""
     for name in ("to_casadi", "to_control", "to_state_space", "min_time_opti"):
         assert name in dir(kalman) and name not in kalman.__all__
-    assert kalman.to_state_space.__module__ == "kalman.export.control"
-    assert kalman.min_time_opti.__module__ == "kalman.export.opti"
+    assert kalman.to_state_space.__module__ == "kalman.export.interop.control"
+    assert kalman.min_time_opti.__module__ == "kalman.export.interop.opti"

@@ -83,7 +83,7 @@ def test_a_costate_form_arc_needs_its_costate(logged):
 
 def test_casadi_converges_to_the_costate_form_optimum(logged):
     """CasADi RK4 multiple shooting approaches our T from above as N doubles."""
-    transcription = pytest.importorskip("kalman.export.opti")
+    transcription = pytest.importorskip("kalman.export.interop.opti")
     problem, solution, _ = logged
     gaps = []
     for N in (25, 50):

@@ -1,4 +1,4 @@
-"""Tests of the CasADi translator and direct transcription (``kalman.export.casadi``, ``.transcription``).
+"""Tests of the CasADi translator and direct transcription (``kalman.export.interop.casadi``, ``.transcription``).
 
 Every test is skipped, with the reason shown by ``-ra``, when CasADi is absent.
 """

@@ -18,9 +18,9 @@ from kalman.systems.system import ControlSystem
 ca = pytest.importorskip("casadi", reason="casadi is not installed (optional extra 'casadi')")
 ct = pytest.importorskip("control", reason="python-control is not installed (extra 'control')")
 
-from kalman.export.casadi import to_casadi  # noqa: E402
-from kalman.export.control import to_control, to_state_space  # noqa: E402
-from kalman.export.opti import min_time_opti  # noqa: E402
+from kalman.export.interop.casadi import to_casadi  # noqa: E402
+from kalman.export.interop.control import to_control, to_state_space  # noqa: E402
+from kalman.export.interop.opti import min_time_opti  # noqa: E402
 
 X, V, U = sp.symbols("x v u", real=True)
 

@@ -18,7 +18,7 @@ CERTIFIED = ("cross_current", "zermelo_ramp", "shear_rotation_swimmer")
 def test_transcription_approaches_the_certified_optimum_from_above(name: str) -> None:
     """At N = 50, 100 CasADi's best T is above ours (to 1e-9) and closer at the larger N."""
     pytest.importorskip("casadi")
-    from kalman.export.opti import cold_starts, transcribe
+    from kalman.export.interop.opti import cold_starts, transcribe
 
     problem = EXAMPLES[name]()
     solution = solve_min_time(problem, SEARCH)

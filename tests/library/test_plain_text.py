@@ -196,6 +196,7 @@ _DATA_READERS = [
     "kalman/runtime/files.py",
     "kalman/claims/registry.py",
     "kalman/claims/schedule.py",
+    "kalman/claims/records.py",
     "kalman/export/document.py",
     "kalman/export/folders.py",
     "kalman/systems/system.py",

@@ -69,7 +69,7 @@ def test_the_constrained_answer_keeps_its_singular_control_in_bounds(constrained
 def test_the_constrained_answer_agrees_with_direct_transcription(constrained) -> None:
     """CasADi multiple shooting at N = 100, 200 approaches the certified T from above."""
     pytest.importorskip("casadi")
-    from kalman.export.opti import cold_starts, transcribe
+    from kalman.export.interop.opti import cold_starts, transcribe
 
     problem, _, solution = constrained
     gaps = []
@@ -159,7 +159,7 @@ def test_poiseuille_entry_beyond_the_bound_is_repaired_by_a_min_arc(poiseuille) 
 def test_poiseuille_answer_agrees_with_direct_transcription(poiseuille) -> None:
     """CasADi multiple shooting at N = 100, 200, bounds enforced, approaches T from above."""
     pytest.importorskip("casadi")
-    from kalman.export.opti import cold_starts, transcribe
+    from kalman.export.interop.opti import cold_starts, transcribe
 
     problem, solution = poiseuille
     gaps = []

@@ -16,18 +16,13 @@ import sympy as sp
 
 from kalman.checks.derivations import derive_paper
 from kalman.checks.notation import paper_notation
+from kalman.claims.records import claim_records, read_report
 from kalman.claims.registry import load_registry
-from kalman.claims.report import claim_records, read_report
 from kalman.cli.main import main
 from kalman.errors import KalmanError, LatexCompileError
 from kalman.export.derive import derive_system
-from kalman.export.document import (
-    build_document,
-    displayed_equations,
-    equation_lines,
-    iter_equations,
-    render_equation,
-)
+from kalman.export.document import build_document, iter_equations
+from kalman.export.equations import displayed_equations, equation_lines, render_equation
 from kalman.export.errata import errata_section
 from kalman.export.figures import find_figures
 from kalman.export.pdflatex import compile_pdf

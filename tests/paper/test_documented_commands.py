@@ -85,6 +85,13 @@ def _readme_problem() -> str:
     return block
 
 
+def _readme_model() -> str:
+    """The README's model file (the Python block defining SYSTEM), as printed."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    (block,) = [b for b in re.findall(r"```python\n(.*?)```", text, flags=re.S) if "SYSTEM =" in b]
+    return block
+
+
 def _paper_tex(ids) -> str:
     """A LaTeX source holding the printed formulas of the claims ``ids``."""
     from kalman.claims.registry import load_registry
@@ -120,7 +127,7 @@ COMMANDS: dict[str, Run] = {
         ("check", *FEW), stdout=("2 claims:",), narrowed="two claims",
         full="tests/paper/test_claims.py::test_expected_verdicts"),
     "kalman check --list": Run(stdout=("shape-parameter", "kalman-det-full")),
-    "kalman check kalman-det-full": Run(stdout=("kalman-det-full", "refuted")),
+    "kalman check kalman-det-partial": Run(stdout=("kalman-det-partial", "refuted")),
     "kalman check --json report.json --markdown report.md": Run(
         ("check", *FEW, "--json", "report.json", "--markdown", "report.md"),
         writes=("report.json", "report.md"), narrowed="two claims",
@@ -152,13 +159,14 @@ COMMANDS: dict[str, Run] = {
         writes=("figures/leishmania.png", "figures/leishmania.pdf",
                 "figures/.kalman-manifest.json"),
         narrowed="one figure", full="tests/paper/test_figures_output.py::test_cli_writes_one_figure"),
-    "kalman latex --pdf --figures figures": _covered(
+    "kalman latex --pdf --figures figures --report report.json": _covered(
         "tests/paper/test_document.py::test_full_document_compiles", "every claim, pdflatex"),
     "kalman latex --scheduler local": _covered(
         "tests/paper/test_tasks.py::test_latex_document_claims_on_the_cluster_equal_the_serial_ones",
         "a Dask cluster"),
     "kalman mintime problem.toml --json answer.json": Run(
-        files={"problem.toml": "README"}, stdout=("T = ", "Pontryagin extremal"),
+        files={"problem.toml": "README", "my_swimmer.py": "README_MODEL"},
+        stdout=("T = ", "Pontryagin extremal"),
         writes=("answer.json",)),
     "kalman sweep --list": Run(stdout=("figure3.toml  75 points", "orientation.toml  24 points",
                                        "amplification.toml  27 points")),
@@ -168,10 +176,10 @@ COMMANDS: dict[str, Run] = {
     "kalman sweep my_sweep.toml": Run(
         files={"my_sweep.toml": MY_SWEEP}, stdout=("wrote my-sweep.csv (2 points)",),
         writes=("sweeps/my-sweep.csv", "sweeps/my-sweep.png", "sweeps/.kalman-manifest.json")),
-    "kalman check --scheduler tcp://head:8786 --json report.json": _covered(
+    "kalman check --scheduler tcp://10.0.0.1:8786 --json report.json": _covered(
         "tests/paper/test_tasks.py::test_check_on_the_cluster_gives_the_serial_report",
         "a Dask cluster"),
-    "kalman sweep amplification --scheduler tcp://head:8786": _covered(
+    "kalman sweep amplification --scheduler tcp://10.0.0.1:8786": _covered(
         "tests/paper/test_tasks.py::test_sweep_on_the_cluster_gives_the_serial_table",
         "a Dask cluster"),
     "kalman figures --scheduler local": _covered(
@@ -261,6 +269,8 @@ def test_every_documented_command_runs(line, tmp_path, monkeypatch, capsys, requ
     for name, text in run.files.items():
         if text == "README":
             text = _readme_problem()
+        elif text == "README_MODEL":
+            text = _readme_model()
         elif text == "FEW":
             text = _paper_tex(FEW)
         elif text == "REPORT":
@@ -296,7 +306,8 @@ def test_each_list_prints_what_it_lists(name, capsys):
         "figures": [s.name for s in paper.figures()],
         "sweep": ["amplification.toml", "figure3.toml", "orientation.toml"],
     }[name]
-    assert [line.split()[0] for line in out] == expected
+    entries = [line.split()[0] for line in out if line and not line[0].isspace()]
+    assert entries == expected  # wrapped descriptions continue on indented lines
 
 
 def test_sweep_lists_the_registered_experiments(capsys):

@@ -24,7 +24,7 @@ import sympy as sp
 from kalman.checks.client import PAPER
 from kalman.errors import LatexParseError
 from kalman.export.derive import paper_derivations
-from kalman.export.document import record_equations
+from kalman.export.equations import record_equations
 from kalman.export.paper_style import to_paper_latex
 from kalman.export.records import Derived
 from kalman.export.texlayout import joined

@@ -203,8 +203,8 @@ def test_check_on_the_cluster_gives_the_serial_report(cluster_address, tmp_path,
 @pytest.mark.slow
 def test_latex_document_claims_on_the_cluster_equal_the_serial_ones(cluster_address):
     """``kalman latex --scheduler``'s claim records, from the cluster, equal the in-process ones."""
+    from kalman.claims.records import claim_records
     from kalman.claims.registry import Registry, load_registry
-    from kalman.claims.report import claim_records
 
     every = load_registry()
     registry = Registry(tuple(every.get(i) for i in FAST_CLAIMS))

@@ -6,7 +6,7 @@ free final time ``T`` becomes a decision variable, time is scaled to
 bounded by ``[u_min, u_max]``, and the dynamics are imposed either by RK4
 multiple shooting or by direct collocation.  The field is taken from the
 :class:`~kalman.systems.system.ControlSystem` and converted from SymPy to CasADi ``SX``
-symbolically (:func:`kalman.export.casadi.to_casadi`), so nothing here is specific
+symbolically (:func:`kalman.export.interop.casadi.to_casadi`), so nothing here is specific
 to the swimmer.  :func:`min_time_opti` gives the same problem as a ready
 ``casadi.Opti``, for users who change it and solve their own variant.
 
@@ -32,7 +32,7 @@ import casadi as ca
 import numpy as np
 
 from kalman.errors import ModelError, ParameterError
-from kalman.export.casadi import casadi_field
+from kalman.export.interop.casadi import casadi_field
 from kalman.systems.system import ControlSystem, numeric_parameter
 
 __all__ = [
