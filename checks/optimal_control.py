@@ -18,7 +18,7 @@ from kalman.checks.figures import cached_families, care_needed, orientation
 from kalman.checks.policy import Case, digit_tolerances, sweep_outcome
 from kalman.claims.registry import Claim, Outcome, Verdict, check
 from kalman.errors import ClaimsError
-from kalman.mintime.certificate import certify
+from kalman.mintime.certificates.certificate import certify
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.solution import MinTimeSolution, states_at
 from kalman.systems.models import swimmer_in_shear

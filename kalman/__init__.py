@@ -46,7 +46,7 @@ from kalman.export.derive import derive_system
 from kalman.latex.notation import Notation
 from kalman.latex.parser import parse_printed
 from kalman.latex.printer import to_latex
-from kalman.mintime.certificate import Certificate, certify
+from kalman.mintime.certificates.certificate import Certificate, certify
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.search import solve_min_time
 from kalman.mintime.solution import MinTimeSolution, SearchOptions

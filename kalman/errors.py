@@ -83,7 +83,34 @@ class UsageError(InputError):
 
 
 class InfeasibleError(SolverError):
-    """No arc sequence of the search reaches the target (within ``t_max``)."""
+    """No arc sequence of the search reaches the target (within ``t_max``).
+
+    Attributes
+    ----------
+    order : int or None
+        The detected order of the singular arcs.
+    global_T : float or None
+        Final time of the global step's transcription, where it ran and converged
+        (an approximation of the optimum, certified by nothing).
+    transcription : object or None
+        That transcription (a :class:`kalman.mintime.global_step.Transcription`).
+    candidates : tuple of Candidate
+        Always empty: no extremal was found.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        order: int | None = None,
+        global_T: float | None = None,
+        transcription: object | None = None,
+    ) -> None:
+        super().__init__(message)
+        self.order = order
+        self.global_T = global_T
+        self.transcription = transcription
+        self.candidates = ()
 
 
 class UncertifiedError(SolverError):
@@ -100,6 +127,8 @@ class UncertifiedError(SolverError):
         (an approximation of the optimum, certified by nothing).
     candidates : tuple of Candidate
         The extremals found, each with its failed certificate.
+    transcription : object or None
+        The global step's transcription (a :class:`kalman.mintime.global_step.Transcription`).
     """
 
     def __init__(
@@ -110,12 +139,14 @@ class UncertifiedError(SolverError):
         fastest_T: float | None = None,
         global_T: float | None = None,
         candidates: tuple = (),
+        transcription: object | None = None,
     ) -> None:
         super().__init__(message)
         self.order = order
         self.fastest_T = fastest_T
         self.global_T = global_T
         self.candidates = candidates
+        self.transcription = transcription
 
 
 class LatexCompileError(SolverError):

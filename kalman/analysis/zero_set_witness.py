@@ -32,7 +32,7 @@ import sympy as sp
 
 from kalman.systems.canonical import is_zero
 
-__all__ = ["SeparatingPoint", "separating_point"]
+__all__ = ["SeparatingPoint", "interval_enclosure", "separating_point"]
 
 _GENERIC = (sp.Rational(1, 3), sp.Rational(1, 7), sp.S.Zero)
 
@@ -56,8 +56,23 @@ class SeparatingPoint:
     how: str
 
 
-def _enclose(expr: sp.Basic, env: Mapping[sp.Symbol, object]):
-    """An ``mpmath.iv`` enclosure of ``expr`` over the box ``env``; ``None`` if not supported."""
+def interval_enclosure(expr: sp.Basic, env: Mapping[sp.Symbol, object]):
+    """An ``mpmath.iv`` enclosure of ``expr`` over the box ``env``; ``None`` if not supported.
+
+    Parameters
+    ----------
+    expr : sympy.Basic
+        Built from symbols, rationals, ``pi``, ``E``, sums, products, integer powers,
+        square roots of non-negative boxes, ``sin``, ``cos`` and ``exp``.
+    env : Mapping[sympy.Symbol, mpmath.iv.mpf]
+        The interval of every symbol of ``expr`` (unbounded ends allowed).
+
+    Returns
+    -------
+    mpmath.iv.mpf or None
+        An interval containing every value of ``expr`` on the box (outward rounding),
+        or ``None`` where ``expr`` uses anything else.
+    """
     try:
         return _enclosure(expr, env)
     except (ArithmeticError, TypeError, ValueError):
@@ -138,17 +153,17 @@ def _vanishes(difference: sp.Expr, exact: Mapping, box: Mapping) -> bool | None:
     at = difference.subs(exact)
     if is_zero(at):
         return True
-    enclosure = _enclose(at, box)
+    enclosure = interval_enclosure(at, box)
     if enclosure is not None and (enclosure.a > 0 or enclosure.b < 0):
         return False
     return None
 
 
 def _box(exact: Mapping[sp.Symbol, sp.Expr], scanned=None) -> dict:
-    box = {s: _enclose(v, {}) for s, v in exact.items()}
+    box = {s: interval_enclosure(v, {}) for s, v in exact.items()}
     if scanned is not None:
         symbol, lo, hi = scanned
-        box[symbol] = mpmath.iv.mpf([_enclose(lo, {}).a, _enclose(hi, {}).b])
+        box[symbol] = mpmath.iv.mpf([interval_enclosure(lo, {}).a, interval_enclosure(hi, {}).b])
     return box
 
 
@@ -227,12 +242,12 @@ def _scan(h, v, fixed, bounds, atoms, first, second, pieces) -> SeparatingPoint 
     if is_zero(h_fixed):
         return None
     ends = [lo + (hi - lo) * sp.Rational(k, pieces) for k in range(pieces + 1)]
-    signs = [_sign(_enclose(h_fixed, _box({**fixed, v: x}))) for x in ends]
+    signs = [_sign(interval_enclosure(h_fixed, _box({**fixed, v: x}))) for x in ends]
     for k in range(pieces):
         if signs[k] * signs[k + 1] >= 0:
             continue
         box = _box(fixed, (v, ends[k], ends[k + 1]))
-        if not _finite(_enclose(h_fixed, box)):
+        if not _finite(interval_enclosure(h_fixed, box)):
             continue  # no enclosure: continuity on the interval is not shown
         zero = {}
         for a in atoms:

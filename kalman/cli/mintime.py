@@ -44,11 +44,12 @@ def run(args: argparse.Namespace) -> int:
 
     Exit status 0 with a certified Pontryagin extremal, 1 when the search ends
     without one (no arc sequence reaches the target, or none passes the
-    certificate: the message says which), 2 for bad input.
+    certificate: the message says which; ``--json`` then holds the candidates,
+    the conditions they fail and the global step's ``T``), 2 for bad input.
     """
     from kalman.claims.report import same_file
     from kalman.errors import InfeasibleError, KalmanError, UncertifiedError
-    from kalman.mintime.problem_file import load_problem_file, solution_record
+    from kalman.mintime.problem_file import failure_record, load_problem_file, solution_record
     from kalman.mintime.search import solve_min_time
 
     loaded = load_problem_file(args.file, budget_seconds=budget_of(args.budget))
@@ -63,6 +64,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         solution = solve_min_time(problem, loaded.options)
     except (InfeasibleError, UncertifiedError) as exc:
+        if out is not None:  # the record of what the search found, on this exit too
+            out.write(json.dumps(failure_record(problem, exc), indent=2, sort_keys=True) + "\n")
         print(f"kalman: no certified answer: {exc}", file=sys.stderr)
         return 1
     local = solution.second_order

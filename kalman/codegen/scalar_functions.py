@@ -111,9 +111,10 @@ def lambdified(
     items: list[sp.Symbol | tuple[sp.Symbol, ...]] = []
     for i, argument in enumerate(arguments):
         group = () if isinstance(argument, (sp.Symbol, str)) else tuple(_iterate(argument))
+        sequence = isinstance(argument, Sequence) and not isinstance(argument, str)
         if not isinstance(argument, sp.Symbol) and not (
-            group and all(isinstance(s, sp.Symbol) for s in group)
-        ):
+            (group or sequence) and all(isinstance(s, sp.Symbol) for s in group)
+        ):  # an empty sequence is an empty group (a system without parameters)
             raise ModelError(f"arguments: item {i} must be a symbol or a sequence of symbols")
         items.append(argument if isinstance(argument, sp.Symbol) else group)
     arguments = items

@@ -78,7 +78,9 @@ def solve_family(
         changed = False
         for i, problem in enumerate(problems):
             seeds = tuple(s.arcs for j, s in enumerate(best) if j != i)
-            seeded = dataclasses.replace(options.resolved(problem), starts=0, seeds=seeds)
+            seeded = dataclasses.replace(
+                options.resolved(problem), starts=0, seeds=seeds, continuation=False
+            )  # a seeded re-search that fails keeps the member's own answer
             try:
                 candidate = solve_min_time(problem, seeded)
             except KalmanError:

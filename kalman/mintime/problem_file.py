@@ -41,7 +41,7 @@ from kalman.errors import ParameterError
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.solution import MinTimeSolution, SearchOptions
 
-__all__ = ["ProblemFile", "load_problem_file", "solution_record"]
+__all__ = ["ProblemFile", "failure_record", "load_problem_file", "solution_record"]
 
 
 @dataclass(frozen=True)
@@ -166,6 +166,77 @@ def _number(value: float) -> float | str:
     return float(value) if math.isfinite(value) else repr(float(value))
 
 
+def _certificate_record(certificate) -> dict[str, Any]:
+    """A certificate as plain data: its kind, summary and every condition measured."""
+    return {
+        "kind": certificate.kind,
+        "summary": certificate.summary(),
+        "normal": bool(certificate.normal),
+        "conditions": [
+            {
+                "name": c.name,
+                "measure": c.measure,
+                "value": _number(c.value),
+                "rule": c.rule,
+                "tolerance": float(c.tolerance),
+                "holds": bool(c.passed),
+            }
+            for c in certificate.conditions
+        ],
+    }
+
+
+def _arcs_record(arcs) -> list[dict[str, Any]]:
+    return [
+        {"kind": a.kind, "duration": float(a.duration), "control": _number(a.control)} for a in arcs
+    ]
+
+
+def failure_record(problem: MinTimeProblem, error: Exception) -> dict[str, Any]:
+    """A search without a certified answer as plain data, for the JSON of ``kalman mintime``.
+
+    It holds the error and its message, the detected singular order, the global
+    step (its summary and ``T``, approximate and certified by nothing) and every
+    candidate found: its arcs, final time, starts and certificate, with the
+    conditions it fails.
+
+    Parameters
+    ----------
+    problem : MinTimeProblem
+    error : InfeasibleError or UncertifiedError
+    """
+    transcription = getattr(error, "transcription", None)
+    candidates = []
+    for c in getattr(error, "candidates", ()):
+        certificate = c.certificate
+        candidates.append(
+            {
+                "kinds": list(c.kinds),
+                "T": float(c.T),
+                "arcs": _arcs_record(c.arcs),
+                "starts": int(c.starts),
+                "variants": int(c.variants),
+                "residual": _number(c.residual),
+                "certificate": None if certificate is None else _certificate_record(certificate),
+                "fails": None if certificate is None else [f.name for f in certificate.failed()],
+            }
+        )
+    global_T = getattr(error, "global_T", None)
+    return {
+        "system": problem.system.name,
+        "certified": False,
+        "error": type(error).__name__,
+        "message": str(error),
+        "order": getattr(error, "order", None),
+        "global_step": None if transcription is None else transcription.summary(),
+        "global_T": None if global_T is None else _number(global_T),
+        "fastest_T": None
+        if getattr(error, "fastest_T", None) is None
+        else _number(error.fastest_T),
+        "candidates": candidates,
+    }
+
+
 def solution_record(solution: MinTimeSolution) -> dict[str, Any]:
     """The solution as plain data (numbers, text, lists) for a JSON file.
 
@@ -178,30 +249,13 @@ def solution_record(solution: MinTimeSolution) -> dict[str, Any]:
     problem = solution.problem
     return {
         "system": problem.system.name,
+        "certified": True,
         "T": float(solution.T),
-        "arcs": [
-            {"kind": a.kind, "duration": float(a.duration), "control": _number(a.control)}
-            for a in solution.arcs
-        ],
+        "arcs": _arcs_record(solution.arcs),
         "switching_times": list(solution.switching_times),
         "final_state": {k: float(v) for k, v in solution.final_state.items()},
         "costate_initial": [float(v) for v in solution.costate_initial],
-        "certificate": {
-            "kind": certificate.kind,
-            "summary": certificate.summary(),
-            "normal": bool(certificate.normal),
-            "conditions": [
-                {
-                    "name": c.name,
-                    "measure": c.measure,
-                    "value": _number(c.value),
-                    "rule": c.rule,
-                    "tolerance": float(c.tolerance),
-                    "holds": bool(c.passed),
-                }
-                for c in certificate.conditions
-            ],
-        },
+        "certificate": _certificate_record(certificate),
         "optimality": solution.optimality,
         "second_order": None if solution.second_order is None else solution.second_order.summary(),
         "search": coverage.summary(),

@@ -25,7 +25,7 @@ arc durations, and for every sequence up to a length:
 4. where a singular arc's control leaves the bounds at one of its ends, solves
    the sequence with the violated bound's arc inserted there
    (:mod:`kalman.mintime.saturation`);
-5. merges the extremals found, certifies them (:func:`kalman.mintime.certificate.certify`:
+5. merges the extremals found, certifies them (:func:`kalman.mintime.certificates.certificate.certify`:
    the necessary conditions, i.e. a Pontryagin extremal) in increasing final
    time, and returns the fastest certified one, with the other local
    extremals as runners-up and a record of the search;
@@ -54,9 +54,10 @@ import time
 import numpy as np
 
 from kalman.codegen.hamiltonian import symbolic_hamiltonian
-from kalman.errors import InfeasibleError, KalmanError, ParameterError, UncertifiedError
+from kalman.errors import InfeasibleError, ParameterError, UncertifiedError
 from kalman.mintime.angle_readings import other_readings
-from kalman.mintime.certificate import certify
+from kalman.mintime.certificates.ranking import Ranking
+from kalman.mintime.certificates.second_order import second_order_check
 from kalman.mintime.global_step import (
     Transcription,
     arcs_from_transcription,
@@ -66,23 +67,25 @@ from kalman.mintime.global_step import (
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
 from kalman.mintime.propagators.integrated_arcs import IntegratedArcs
+from kalman.mintime.refinement import (
+    neighbouring_seeds,
+    proposed_extremals,
+    switching_proposals,
+    without_unresolved_arcs,
+)
 from kalman.mintime.saturation import saturated_extremals
-from kalman.mintime.second_order import second_order_check
 from kalman.mintime.shooting import (
     Shooting,
     arc_sequences,
-    arc_start_costates,
     batch_of,
     extremal_key,
     extremal_keys,
     extremals,
     feasible_durations,
     merge_short_arcs,
-    sequence_arcs,
     time_scale,
 )
 from kalman.mintime.solution import (
-    Candidate,
     MinTimeSolution,
     SearchCoverage,
     SearchOptions,
@@ -147,6 +150,11 @@ def _unanswered(order: int | None, transcription: Transcription | None, singular
     return f"{chatter}; global step: {transcription.summary()} (approximate, not certified)"
 
 
+#: rounds of switching-function proposals, and the failing extremals each round starts from
+PROPOSAL_ROUNDS = 8
+PROPOSAL_EXTREMALS = 3
+
+
 def solve_min_time(
     problem: MinTimeProblem, options: SearchOptions | None = None
 ) -> MinTimeSolution:
@@ -181,6 +189,21 @@ def solve_min_time(
         raise ParameterError(f"problem: must be a MinTimeProblem, got {type(problem).__name__}")
     options = (SearchOptions() if options is None else options).resolved(problem)
     started = time.perf_counter()
+    try:
+        solution = _passes(problem, options, started)
+    except (InfeasibleError, UncertifiedError) as failure:
+        if not options.continuation:
+            raise
+        solution = _continued(problem, options, started, failure)
+    if not (options.other_readings and problem.angles):
+        return solution
+    alone = dataclasses.replace(options, other_readings=False)
+    readings = other_readings(problem, solution, lambda other: solve_min_time(other, alone))
+    return dataclasses.replace(solution, readings=readings, wall_time=time.perf_counter() - started)
+
+
+def _passes(problem: MinTimeProblem, options: SearchOptions, started: float) -> MinTimeSolution:
+    """The passes of :func:`solve_min_time`, the time scale escalated while none reaches."""
     prop = propagator_for(problem.system, problem.parameters, problem.bounds)
     scale = time_scale(problem, Shooting(problem, prop), options)
     first: InfeasibleError | None = None
@@ -199,8 +222,125 @@ def solve_min_time(
     raise first
 
 
-def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> MinTimeSolution:
-    """One pass of :func:`solve_min_time` at the time scale ``options.time_scale``."""
+#: continuation in the target: the first fraction of the way, the smallest step, and
+#: how many steps at most
+CONTINUATION_START = 1 / 16
+CONTINUATION_SMALLEST = 1 / 512
+CONTINUATION_STEPS = 64
+
+
+def _continued(
+    problem: MinTimeProblem,
+    options: SearchOptions,
+    started: float,
+    failure: InfeasibleError | UncertifiedError,
+) -> MinTimeSolution:
+    """The answer by continuation from a nearby problem the search answers.
+
+    Two paths are tried in turn (:func:`_continued_along`): the initial state moved
+    from near the target to its place (where the target can be held, e.g. a state of
+    rest, the minimal time then varies continuously along the path), then the
+    target moved from near the initial state to its place.  Raises ``failure``
+    when neither reaches the problem.
+    """
+    for moved in ("initial state", "target"):
+        try:
+            return _continued_along(problem, options, started, failure, moved)
+        except (InfeasibleError, UncertifiedError):
+            continue
+    raise failure
+
+
+def _continued_along(
+    problem: MinTimeProblem,
+    options: SearchOptions,
+    started: float,
+    failure: InfeasibleError | UncertifiedError,
+    moved: str,
+) -> MinTimeSolution:
+    """Continuation moving the ``"initial state"`` or the ``"target"`` (see :func:`_continued`).
+
+    With ``r(0)`` the terminal residual at ``t = 0`` (angles read as the problem reads
+    them), the targeted coordinates of the initial state are ``target + s r(0)``, or
+    the target is ``z(0) - s r(0)``; ``s = 1`` is the problem.  The search answers a
+    small ``s`` (:data:`CONTINUATION_START`, halved while it fails); each next step
+    is solved from the last answer's arcs alone, and where that fails from the
+    sequences next to it (:func:`kalman.mintime.refinement.neighbouring_seeds`: an arc
+    added or removed at either end; switching-function proposals add the arcs that
+    appear inside), the step doubling after a success and halved
+    after a failure, down to :data:`CONTINUATION_SMALLEST`.  The last step is the
+    problem itself, its answer compared with the global step of the failed passes.
+    """
+    z0 = problem.initial_state
+    r0 = problem.terminal_residual(z0[None, :])[0]
+    C = problem.constrained_indices
+    names = problem.state_names
+
+    def at(s: float) -> MinTimeProblem:
+        if moved == "target":
+            target = {names[i]: float(z0[i] - s * r) for i, r in zip(C, r0)}
+            return dataclasses.replace(problem, target=target)
+        initial = dict(problem.initial)
+        for i, r in zip(C, r0):
+            initial[names[i]] = float(z0[i] - (1.0 - s) * r)
+        return dataclasses.replace(problem, initial=initial)
+
+    quiet = dataclasses.replace(options, other_readings=False, continuation=False)
+    s, answer = CONTINUATION_START, None
+    while answer is None and s >= CONTINUATION_SMALLEST:
+        try:
+            answer = _passes(at(s), quiet, started)
+        except (InfeasibleError, UncertifiedError):
+            s /= 2
+    if answer is None:
+        raise failure
+    first = s
+    step, steps, halvings = s, 1, 0
+    while True:
+        goal = min(1.0, s + step)
+        steps += 1
+        here = problem if goal == 1.0 else at(goal)
+        given = failure.transcription if goal == 1.0 else None  # compared with the answer
+        found = None
+        for seeds in ((answer.arcs,), neighbouring_seeds(problem, answer.arcs)[1:]):
+            seeded = dataclasses.replace(quiet, seeds=seeds, starts=0, global_step="off")
+            try:
+                found = _search(here, seeded, started, given)
+                break
+            except (InfeasibleError, UncertifiedError):
+                continue
+        if found is None:
+            step = min(step, 1.0 - s) / 2
+            halvings += 1
+            if step < CONTINUATION_SMALLEST or steps >= CONTINUATION_STEPS:
+                raise failure
+            continue
+        answer, s = found, goal
+        if s == 1.0:
+            break
+        step *= 2
+    note = (
+        f"continued in the {moved} from {first:g} of the way in {steps} steps "
+        f"({halvings} halved), each from the last answer's arcs (and, where they fail, "
+        f"an arc added or removed at an end), after the search alone ended without a "
+        f"certified answer"
+    )
+    solution = answer
+    coverage = dataclasses.replace(solution.coverage, continuation=note)
+    return dataclasses.replace(solution, coverage=coverage)
+
+
+def _search(
+    problem: MinTimeProblem,
+    options: SearchOptions,
+    started: float,
+    transcription: Transcription | None = None,
+) -> MinTimeSolution:
+    """One pass of :func:`solve_min_time` at the time scale ``options.time_scale``.
+
+    A ``transcription`` already computed (a global step whose seeds were tried by an
+    earlier pass) is not run again: the answer is compared with it.
+    """
     prop = propagator_for(problem.system, problem.parameters, problem.bounds)
     shooting = Shooting(problem, prop)
     num = prop.numerics
@@ -215,10 +355,9 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
     closed_form = not isinstance(prop, IntegratedArcs)
     run_global = options.global_step == "on" or (options.global_step == "auto" and not closed_form)
     scale = time_scale(problem, shooting, options)
-    transcription = None
     seeds = options.seeds
     seed_proxy, transcribed = None, 0
-    if run_global:
+    if run_global and transcription is None:
         transcription = transcribe_min_time(problem, options.global_intervals, scale)
         readings = {
             arcs_from_transcription(problem, transcription, allow_singular),
@@ -303,47 +442,47 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
         per_sequence[entry["sequence"]][1] += 1
         per_sequence[entry["sequence"]][2] += 1
     entries += inserted
-    found: dict[tuple, dict] = {}
-    for entry in entries:
-        key = extremal_key(entry["sequence"], entry["tau"])
-        if key in found:
-            found[key]["starts"] += entry["starts"]
-            if entry["residual"] < found[key]["residual"]:
-                found[key].update({k: entry[k] for k in ("tau", "q", "residual")})
-        else:
-            found[key] = dict(entry)
-    ordered = sorted(found.values(), key=lambda e: (float(np.sum(e["tau"])), e["sequence"]))
-    candidates = []
-    best = None
-    certified = 0
-    unintegrable = 0
-    for entry in ordered:
-        kinds = sequences[entry["sequence"]]
-        need = best is None or len(candidates) < options.runners_up
-        try:  # alone, an arc may fail where its batch did not (other steps): not certifiable
-            costates = arc_start_costates(shooting, kinds, entry["tau"], entry["q"])
-            arcs = sequence_arcs(problem, kinds, entry["tau"], singular_value, costates)
-            cert = (
-                certify(
-                    problem,
-                    arcs,
-                    samples_per_arc=options.samples_per_arc,
-                    independent=options.independent_check,
-                )
-                if need
-                else None
+    # an arc whose effect on the target is at the scale of the miss: the shorter sequence
+    sequences, entries = without_unresolved_arcs(shooting, entries, sequences, singular_value)
+    for i in range(len(sequences)):
+        per_sequence.setdefault(i, [0, 0, 0])
+    listing = Ranking(shooting, sequences, options, singular_value)
+    listing.add(entries)
+    best, candidates, certified, unintegrable = listing.certified()
+    # H1 of the wrong sign on a bang arc of the fastest failing extremals: arcs inserted there
+    proposed: set[tuple] = set()
+    for _ in range(PROPOSAL_ROUNDS if best is None else 0):
+        pending = [
+            entry for key, entry in listing.ordered()
+            if key not in proposed and listing.fails_maximum_condition(key)
+        ][:PROPOSAL_EXTREMALS]  # fmt: skip
+        if not pending:
+            break
+        proposed |= {extremal_key(e["sequence"], e["tau"]) for e in pending}
+        starts = [
+            (kinds, tau, entry["q"])
+            for entry in pending
+            for kinds, tau in switching_proposals(
+                shooting, listing.sequences[entry["sequence"]], entry["tau"], entry["q"]
             )
-        except KalmanError:
-            unintegrable += 1
-            continue
-        T = float(sum(a.duration for a in arcs))
-        if cert is not None and cert.passed:
-            certified += 1
-        candidate = Candidate(kinds, arcs, T, entry["residual"], entry["starts"], cert)
-        if best is None and cert is not None and cert.passed:
-            best = (candidate, entry)
-        else:
-            candidates.append(candidate)
+        ]
+        sequences, new, attempts = proposed_extremals(
+            shooting, starts, listing.sequences, singular_value
+        )
+        sequences, new = without_unresolved_arcs(shooting, new, sequences, singular_value)
+        listing.sequences = sequences
+        for i, count in attempts.items():
+            per_sequence.setdefault(i, [0, 0, 0])[0] += count
+        for entry in new:
+            per_sequence.setdefault(entry["sequence"], [0, 0, 0])[1] += 1
+            per_sequence[entry["sequence"]][2] += 1
+        listing.add(new)
+        best, candidates, certified, unintegrable = listing.certified()
+        if best is not None:
+            break
+    sequences, found = listing.sequences, listing.found
+    for i in range(len(sequences)):
+        per_sequence.setdefault(i, [0, 0, 0])
     distinct_per = {}
     best_per = {}
     for entry in found.values():
@@ -388,6 +527,7 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
     )
     if best is None:
         order = symbolic_hamiltonian(problem.system).feedback.order
+        global_T = transcription.T if transcription is not None and transcription.success else None
         if not found:
             limit = "" if problem.t_max is None else f" within t_max = {problem.t_max:g}"
             what = (
@@ -398,20 +538,21 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
                 f"{limit} ({coverage.feasible} of {coverage.attempts} starts reached the target)"
             )
             raise InfeasibleError(
-                f"target: {what}" + _unanswered(order, transcription, allow_singular)
+                f"target: {what}" + _unanswered(order, transcription, allow_singular),
+                order=order,
+                global_T=global_T,
+                transcription=transcription,
             )
         if not candidates:
             raise UncertifiedError(
                 f"target: {len(found)} extremals found, none could be integrated alone for "
                 "its certificate" + _unanswered(order, transcription, allow_singular),
                 order=order,
-                global_T=transcription.T
-                if transcription is not None and transcription.success
-                else None,
+                global_T=global_T,
+                transcription=transcription,
             )
         first = candidates[0]
         failed = ", ".join(c.name for c in first.certificate.failed()) if first.certificate else ""
-        global_T = transcription.T if transcription is not None and transcription.success else None
         raise UncertifiedError(
             f"target: {len(found)} extremals found, none passes the certificate "
             f"(fastest T = {first.T:.12g} fails: {failed})"
@@ -420,6 +561,7 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
             fastest_T=first.T,
             global_T=global_T,
             candidates=tuple(candidates),
+            transcription=transcription,
         )
     winner, entry = best
     local = second_order_check(
@@ -446,8 +588,4 @@ def _search(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
         second_order=local,
         wall_time=time.perf_counter() - started,
     )
-    if not (options.other_readings and problem.angles):
-        return solution
-    alone = dataclasses.replace(options, other_readings=False)
-    readings = other_readings(problem, solution, lambda other: solve_min_time(other, alone))
-    return dataclasses.replace(solution, readings=readings, wall_time=time.perf_counter() - started)
+    return solution

@@ -17,7 +17,7 @@ from typing import Literal
 import numpy as np
 
 from kalman.errors import KalmanError, ModelError, ParameterError
-from kalman.mintime.certificate import Certificate
+from kalman.mintime.certificates.certificate import Certificate
 from kalman.mintime.global_step import Transcription
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
@@ -83,6 +83,9 @@ class SearchOptions:
         Extra starting points (e.g. the optima of neighbouring problems, for
         continuation); their sequences are searched even when longer than
         ``max_arcs``.
+    continuation : bool
+        Where the search ends without a certified answer, continue in the target
+        from a nearby target it answers (:func:`kalman.mintime.search.solve_min_time`).
     """
 
     max_arcs: int | None = None
@@ -97,6 +100,7 @@ class SearchOptions:
     global_step: Literal["auto", "on", "off"] = "on"
     global_intervals: int = 16
     other_readings: bool = True
+    continuation: bool = True
 
     def __post_init__(self) -> None:
         if self.global_step not in ("auto", "on", "off"):
@@ -151,6 +155,10 @@ class Candidate:
         How many starts converged to it.
     certificate : Certificate or None
         ``None`` when it was not certified (beyond the reported runners-up).
+    variants : int
+        How many distinct extremals of the search it stands for: extremals of the
+        same sequence with the same final time and nearly the same durations are
+        listed once (:func:`kalman.mintime.search.variant_of`).
     """
 
     kinds: tuple[str, ...]
@@ -159,6 +167,7 @@ class Candidate:
     residual: float
     starts: int
     certificate: Certificate | None = None
+    variants: int = 1
 
     @property
     def passed(self) -> bool | None:
@@ -213,6 +222,12 @@ class SearchCoverage:
         "closed form" (eq. (2)) or "integrated".
     time_scale : float
         The time scale of the starts.
+    seeds : int
+        Seeds among the starts.
+    global_step : str
+        The global step's summary, or "not run".
+    continuation : str
+        How the answer was reached by continuation in the target (empty when not).
     """
 
     max_arcs: int
@@ -228,6 +243,7 @@ class SearchCoverage:
     time_scale: float
     seeds: int = 0
     global_step: str = "not run"
+    continuation: str = ""
 
     def summary(self) -> str:
         """One line describing the search."""
@@ -238,6 +254,7 @@ class SearchCoverage:
             f"{self.feasible} reached the target, {self.extremals} converged to extremals, "
             f"{self.distinct} distinct, {self.certified} certified; {self.singular_arcs}; "
             f"{self.propagation} arcs; global step: {self.global_step}"
+            + (f"; {self.continuation}" if self.continuation else "")
         )
 
 
@@ -249,7 +266,7 @@ SAMPLES = 64
 class SecondOrderCheck:
     """What the second-order test of the switching-time problem established.
 
-    Computed by :func:`kalman.mintime.second_order.second_order_check`.
+    Computed by :func:`kalman.mintime.certificates.second_order.second_order_check`.
 
     Attributes
     ----------
@@ -367,7 +384,7 @@ class MinTimeSolution:
         The global step's best point, when it ran.
     second_order : SecondOrderCheck or None
         The second-order test of the switching-time problem
-        (:func:`kalman.mintime.second_order.second_order_check`): what it
+        (:func:`kalman.mintime.certificates.second_order.second_order_check`): what it
         establishes about local optimality is the last clause of ``optimality``.
     readings : tuple of OtherReading
         The answers with the angle targets read the other ways the model

@@ -10,7 +10,7 @@ import pytest
 from kalman.analysis.singular import singular_feedback
 from kalman.codegen.hamiltonian import cached_hamiltonian
 from kalman.errors import ParameterError
-from kalman.mintime.certificate import certify
+from kalman.mintime.certificates.certificate import certify
 from kalman.mintime.examples import cross_current, cross_current_log
 from kalman.mintime.propagators.propagation import Arc
 from kalman.mintime.search import solve_min_time

@@ -1,4 +1,4 @@
-"""Tests of :mod:`kalman.mintime`, :mod:`kalman.mintime.propagators.arcs` and :mod:`kalman.mintime.certificate`."""
+"""Tests of :mod:`kalman.mintime`, :mod:`kalman.mintime.propagators.arcs` and :mod:`kalman.mintime.certificates.certificate`."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import sympy as sp
 
 from kalman.codegen.hamiltonian import hamiltonian_numerics
 from kalman.errors import InfeasibleError, KalmanError, ParameterError
-from kalman.mintime.certificate import certify
+from kalman.mintime.certificates.certificate import certify
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
 from kalman.mintime.propagators.integrated_arcs import IntegratedArcs

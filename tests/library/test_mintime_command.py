@@ -148,9 +148,50 @@ def test_an_unreachable_target_is_exit_1_not_a_traceback(tmp_path, capsys):
         t_max = 0.1
         """,
     )
-    assert main(["mintime", str(path)]) == 1
+    out = tmp_path / "far.json"
+    assert main(["mintime", str(path), "--json", str(out)]) == 1
     err = capsys.readouterr().err
     assert err.startswith("kalman: no certified answer:") and "t_max = 0.1" in err
+    record = json.loads(out.read_text(encoding="utf-8"))  # written on exit 1 too
+    assert record["certified"] is False and record["error"] == "InfeasibleError"
+    assert record["candidates"] == [] and record["message"] in err
+    assert record["global_step"].startswith("direct transcription (N = 16")
+
+
+def test_json_on_exit_1_holds_the_candidates_their_failures_and_the_global_T(
+    cross, tmp_path, capsys, monkeypatch
+):
+    """An UncertifiedError's candidates (with the conditions they fail) and global step's T."""
+    import kalman.mintime.search as search
+    from kalman.errors import UncertifiedError
+    from kalman.mintime.certificates.certificate import certify
+    from kalman.mintime.propagators.propagation import Arc
+    from kalman.mintime.solution import Candidate
+
+    problem = load_problem_file(cross).problem
+    arcs = (Arc("max", 1.0, 1.0), Arc("min", 1.0, -1.0))  # misses the target
+    candidate = Candidate(("max", "min"), arcs, 2.0, 0.5, 3, certify(problem, arcs))
+
+    def uncertified(problem, options=None):
+        raise UncertifiedError(
+            "target: 1 extremals found, none passes the certificate",
+            order=1, fastest_T=2.0, global_T=4.348, candidates=(candidate,),
+        )  # fmt: skip
+
+    monkeypatch.setattr(search, "solve_min_time", uncertified)
+    out = tmp_path / "none.json"
+    assert main(["mintime", str(cross), "--json", str(out)]) == 1
+    assert "no certified answer" in capsys.readouterr().err
+    record = json.loads(out.read_text(encoding="utf-8"))
+    assert (record["error"], record["global_T"], record["fastest_T"]) == (
+        "UncertifiedError", 4.348, 2.0,
+    )  # fmt: skip
+    (found,) = record["candidates"]
+    assert found["kinds"] == ["max", "min"] and found["T"] == 2.0 and found["starts"] == 3
+    assert "terminal conditions" in found["fails"]
+    assert found["certificate"]["kind"] == "not an extremal"
+    failing = [c["name"] for c in found["certificate"]["conditions"] if not c["holds"]]
+    assert failing == found["fails"]
 
 
 def test_a_costate_form_singular_arc_is_not_called_state_feedback(tmp_path, capsys):

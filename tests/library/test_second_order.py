@@ -9,8 +9,8 @@ import pytest
 import sympy as sp
 
 import kalman
+from kalman.mintime.certificates.second_order import second_order_check
 from kalman.mintime.propagators.propagation import Arc
-from kalman.mintime.second_order import second_order_check
 from kalman.systems.system import ControlSystem
 
 x1, x2, u = sp.symbols("x1 x2 u", real=True)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from kalman.errors import KalmanError
-from kalman.mintime.certificate import certify
+from kalman.mintime.certificates.certificate import certify
 from kalman.mintime.examples import cross_current, cross_current_bounded
 from kalman.mintime.propagators.arcs import propagator_for
 from kalman.mintime.propagators.integrated_arcs import IntegratedArcs, abandon_band

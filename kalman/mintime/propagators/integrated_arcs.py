@@ -18,7 +18,7 @@ denominator ``{{H1, H0}, H1}`` vanishes) forces the whole batch's step size
 towards zero.  The band is wider than the bounds so that the integrator's
 trial stages near an arc that ends on a bound do not abandon it; whether an
 answer's singular control stays within the bounds themselves is decided by
-the certificate (:func:`kalman.mintime.certificate.certify`).
+the certificate (:func:`kalman.mintime.certificates.certificate.certify`).
 """
 
 from __future__ import annotations

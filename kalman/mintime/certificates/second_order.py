@@ -1,6 +1,6 @@
 r"""Second-order sufficient conditions for a minimum-time extremal: the switching-time problem.
 
-The certificate (:mod:`kalman.mintime.certificate`) shows that a candidate
+The certificate (:mod:`kalman.mintime.certificates.certificate`) shows that a candidate
 satisfies the maximum principle, which is necessary only.  For a control made
 of arcs with fixed laws, the final time is a function of the arc durations
 ``tau``, and the candidate is a point of the *induced problem*

@@ -35,7 +35,13 @@ necessary condition of the maximum principle for a free final time:
   (the extremal is *normal* when ``p0 < 0``, then scaled to ``p0 = -1``,
   *abnormal* when ``p0 = 0``); ``(p, p0)`` never vanishes.
 
-A candidate failing any condition is reported as failing it.
+and, where they all hold, that the candidate stands for an extremal that exists
+(:mod:`kalman.mintime.certificates.existence`): the terminal miss re-integrated
+at 20 digits, at least 100 times below the smallest effect of an arc on the
+target, and ``T`` not below a lower bound proved from the equations.
+
+A candidate failing any condition is reported as failing it; one that fails only
+the resolution of its arcs is *degenerate* (:attr:`Certificate.kind`).
 """
 
 from __future__ import annotations
@@ -45,19 +51,26 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
-from kalman.analysis.pontryagin import costate_equations
-from kalman.codegen.hamiltonian import cached_hamiltonian, symbolic_hamiltonian, system_key
+from kalman.codegen.hamiltonian import cached_hamiltonian, symbolic_hamiltonian
 from kalman.codegen.scalar_functions import lambdified
-from kalman.errors import KalmanError, ParameterError
-from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
-from kalman.mintime.propagators.propagation import (
-    INTEGRATION_TOLERANCE,
-    Arc,
-    Propagator,
-    arc_costates,
+from kalman.errors import ParameterError
+from kalman.mintime.certificates.existence import (
+    BOUND_TOLERANCE,
+    DIGITS,
+    RESOLUTION,
+    arc_effects,
+    high_precision_miss,
+    time_lower_bound,
 )
+from kalman.mintime.certificates.reconstruction import (
+    adjoint_basis,
+    generated_once,
+    sample_candidate,
+    transition_basis,
+)
+from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
+from kalman.mintime.propagators.propagation import Arc, arc_costates
 
 if TYPE_CHECKING:
     from kalman.mintime.problem import MinTimeProblem
@@ -68,6 +81,13 @@ __all__ = ["Certificate", "Condition", "certify"]
 TERMINAL_TOLERANCE = 1e-9
 CONDITION_TOLERANCE = 1e-9
 SINGULAR_TOLERANCE = 1e-8
+
+#: the existence checks (:mod:`kalman.mintime.certificates.existence`), by name
+HIGH_PRECISION_TERMINAL = f"terminal conditions at {DIGITS} digits (mpmath re-integration)"
+ARCS_RESOLVED = f"every arc acts on the target ({RESOLUTION:g} x the {DIGITS}-digit miss)"
+LOWER_BOUND = "final time >= proven lower bound"
+#: the maximum condition on bang arcs, by name
+MAXIMUM_CONDITION = "H1 sign on bang arcs (maximum condition)"
 
 
 @dataclass(frozen=True)
@@ -89,6 +109,7 @@ class Condition:
     passed: bool
     measure: str = "largest violation"
     rule: str = "<="
+    group: str = "necessary"
 
     def __str__(self) -> str:
         """``name: measure = value (needs rule tolerance): holds`` (or ``FAILS``)."""
@@ -133,18 +154,37 @@ class Certificate:
 
     @property
     def kind(self) -> str:
-        """What the certificate establishes: ``"Pontryagin extremal"`` or ``"not an extremal"``."""
-        return "Pontryagin extremal" if self.passed else "not an extremal"
+        """What the certificate establishes.
+
+        ``"Pontryagin extremal"`` (every condition holds); ``"degenerate"`` where the
+        necessary conditions hold to their tolerances but an arc is not resolved at the
+        precision the target is met (:mod:`kalman.mintime.certificates.existence`; the
+        other existence checks may fail too); ``"not an extremal"`` otherwise.
+        """
+        if self.passed:
+            return "Pontryagin extremal"
+        failed = self.failed()
+        unresolved = any(c.name == ARCS_RESOLVED for c in failed)
+        only_existence = all(c.group == "existence" for c in failed)
+        return "degenerate" if unresolved and only_existence else "not an extremal"
 
     def summary(self) -> str:
         """One line: what was established, and the failed conditions if any."""
         if self.passed:
             scaling = "normal, p0 = -1" if self.normal else "abnormal, p0 = 0"
+            necessary = sum(c.group == "necessary" for c in self.conditions)
+            existence = len(self.conditions) - necessary
             return (
-                f"Pontryagin extremal: all {len(self.conditions)} necessary conditions hold "
-                f"({scaling}); optimality is not implied"
+                f"Pontryagin extremal: all {necessary} necessary conditions and {existence} "
+                f"existence checks hold ({scaling}); optimality is not implied"
             )
-        return f"not an extremal: fails {', '.join(c.name for c in self.failed())}"
+        failed = ", ".join(c.name for c in self.failed())
+        if self.kind == "degenerate":
+            return (
+                f"degenerate: the necessary conditions hold to their tolerances, but fails "
+                f"{failed} (an arc is not resolved at the precision the target is met)"
+            )
+        return f"not an extremal: fails {failed}"
 
     def __str__(self) -> str:
         """The summary and every condition, one per line."""
@@ -169,148 +209,11 @@ def _condition(
     passed: bool | None = None,
     measure: str = "largest violation",
     rule: str = "<=",
+    group: str = "necessary",
 ) -> Condition:
     value = float(value)
     ok = bool(value <= tolerance) if passed is None else bool(passed)
-    return Condition(name, value, float(tolerance), ok, measure, rule)
-
-
-@dataclass(frozen=True)
-class _Sampled:
-    """Trajectory samples of a candidate: per arc, ``m`` samples from its start to its end."""
-
-    times: np.ndarray  # (N, m) absolute times
-    states: np.ndarray  # (N, m, n)
-    controls: np.ndarray  # (N, m)
-    boundaries: np.ndarray  # (N + 1, n)
-    durations: np.ndarray  # (N,)
-    driving: np.ndarray | None = None  # (N, m, n) the arcs' own costates (costate form)
-
-
-def _sample(
-    prop: Propagator,
-    z0: np.ndarray,
-    U: np.ndarray,
-    S: np.ndarray,
-    tau: np.ndarray,
-    m: int,
-    P: np.ndarray | None = None,
-) -> _Sampled:
-    """Samples of the candidate; ``P`` (costates at the arc starts) drives costate-form arcs."""
-    N = tau.size
-    bounds = [z0]
-    for i in range(N):
-        extra = {} if P is None else {"costate": P[i : i + 1]}
-        z1, _, _ = prop.state_step(
-            bounds[-1][None, :], U[i : i + 1], S[i : i + 1], tau[i : i + 1], **extra
-        )
-        bounds.append(z1[0])
-    boundaries = np.array(bounds)
-    fractions = np.linspace(0.0, 1.0, m)
-    local = tau[:, None] * fractions[None, :]
-    starts = np.concatenate([[0.0], np.cumsum(tau)[:-1]])
-    if P is None:
-        states = prop.states(boundaries[:-1], U, S, local)
-        driving = None
-    else:
-        joint = prop.joint_states(boundaries[:-1], P, U, S, local)
-        n = z0.size
-        states, driving = joint[..., :n].copy(), joint[..., n:]
-    states[:, -1, :] = boundaries[1:]  # the arc ends, exactly as chained
-    controls = prop.arc_controls(states, U, S, driving)
-    return _Sampled(starts[:, None] + local, states, controls, boundaries, tau, driving)
-
-
-def _basis_closed_form(prop: Propagator, sampled: _Sampled, U, S) -> np.ndarray:
-    """``G(t)`` (``p(t) = G(t) p(T)``) at every sample from transition matrices, shape (N, m, n, n)."""
-    N, m, n = sampled.states.shape
-    remaining = sampled.durations[:, None] - (sampled.times - sampled.times[:, :1])
-    remaining = np.maximum(remaining, 0.0)
-    flat_z = sampled.states.reshape(N * m, n)
-    flat_u = np.repeat(U, m)
-    flat_s = np.repeat(S, m)
-    _, Phi, _ = prop.state_step(flat_z, flat_u, flat_s, remaining.reshape(-1))
-    Phi = Phi.reshape(N, m, n, n)
-    G_end = np.eye(n)
-    out = np.empty((N, m, n, n))
-    for i in range(N - 1, -1, -1):
-        out[i] = np.einsum("mji,jk->mik", Phi[i], G_end)  # Phi^T G_end
-        G_end = out[i, 0]
-    return out
-
-
-_CACHE: dict[tuple, object] = {}
-
-
-def _cached(name: str, problem: MinTimeProblem, build):
-    """Generated code of ``problem.system`` (once per system; parameters are arguments)."""
-    key = (name, system_key(problem.system, ()))
-    if key not in _CACHE:
-        _CACHE[key] = build(problem.system)
-    return _CACHE[key]
-
-
-def _adjoint_function(system):
-    """``dp/dt = -dH/dz`` of :func:`kalman.analysis.pontryagin.costate_equations`, lambdified."""
-    ham = cached_hamiltonian(system)
-    rhs = costate_equations(ham)
-    args = [*system.states, *ham.costates, *system.controls, *system.parameters]
-    return lambdified(args, list(rhs), backend="numpy", cse=True)
-
-
-def _basis_integrated(
-    problem: MinTimeProblem, prop: Propagator, sampled: _Sampled, U, S
-) -> np.ndarray:
-    """``G(t)`` by integrating the adjoint equation backward along each arc (DOP853)."""
-    N, m, n = sampled.states.shape
-    adjoint = _cached("adjoint", problem, _adjoint_function)
-    numerics = prop.numerics
-    out = np.empty((N, m, n, n))
-    G_end = np.eye(n)
-    for i in range(N - 1, -1, -1):
-        t_start, t_end = sampled.times[i, 0], sampled.times[i, -1]
-
-        # a costate-form singular arc is driven by its own costate, carried along backward
-        driven = bool(S[i]) and sampled.driving is not None
-
-        def control_at(z: np.ndarray, y: np.ndarray, i: int = i) -> float:
-            if S[i] and numerics.singular_feedback is not None:
-                return float(numerics.singular_feedback(z[None, :])[0])
-            if S[i] and sampled.driving is not None:
-                q = y[n + n * n :]
-                return float(numerics.singular_costate_feedback(z[None, :], q[None, :])[0])
-            return float(U[i])
-
-        def rhs(t: float, y: np.ndarray, driven: bool = driven) -> np.ndarray:
-            z = y[:n]
-            G = y[n : n + n * n].reshape(n, n)
-            uu = control_at(z, y)
-            dz = numerics.field(z[None, :], np.array([uu]))[0]
-            cols = adjoint(*z, *G, uu, *problem.parameter_tuple)
-            dG = np.array([np.broadcast_to(np.asarray(c, dtype=float), (n,)) for c in cols])
-            if not driven:
-                return np.concatenate([dz, dG.ravel()])
-            dq = np.array(adjoint(*z, *y[n + n * n :], uu, *problem.parameter_tuple), dtype=float)
-            return np.concatenate([dz, dG.ravel(), dq])
-
-        y_end = np.concatenate([sampled.boundaries[i + 1], G_end.ravel()])
-        if driven:
-            y_end = np.concatenate([y_end, sampled.driving[i, -1]])
-        times = sampled.times[i][::-1]
-        sol = solve_ivp(
-            rhs,
-            (t_end, t_start),
-            y_end,
-            method="DOP853",
-            rtol=INTEGRATION_TOLERANCE,
-            atol=INTEGRATION_TOLERANCE,
-            t_eval=times,
-        )
-        if not sol.success:
-            raise KalmanError(f"certificate: the adjoint integration failed: {sol.message}")
-        out[i] = sol.y[n : n + n * n].T[::-1].reshape(m, n, n)
-        G_end = out[i, 0]
-    return out
+    return Condition(name, value, float(tolerance), ok, measure, rule, group)
 
 
 def _singular_formula(system):
@@ -333,6 +236,43 @@ def _singular_formula(system):
     h100 = lambdified(args, drift, backend="numpy")
     h101 = lambdified(args, inputs, backend="numpy")
     return h100, h101, order, sign
+
+
+def _existence(problem, prop, arcs, U, S, tau, starts, P) -> list[Condition]:
+    """The existence checks of :mod:`kalman.mintime.certificates.existence` as conditions.
+
+    ``starts`` are the costates at the arc starts rebuilt by the certificate; a
+    costate-form singular arc keeps its own (``P``).
+    """
+    miss = high_precision_miss(problem, prop, arcs)
+    costates = None
+    if P is not None:
+        costates = np.where(np.isnan(P), starts, P)[None]
+    effects, _ = arc_effects(
+        problem, prop, U[None], S[None], tau[None], np.array([tau.size]), costates
+    )
+    smallest = float(np.min(effects))
+    ratio = miss / smallest if smallest > 0 else np.inf
+    T = float(np.sum(tau))
+    bound = time_lower_bound(problem)
+    shortfall, measure = -1.0, "(0 - T)/T, no speed bound proved"
+    if bound is not None:
+        shortfall = (bound.value - T) / bound.value
+        measure = (
+            f"(bound - T)/bound, T >= {bound.value:.12g} from |d{bound.state}/dt| <= "
+            f"{bound.speed:.6g}"
+        )
+    return [
+        _condition(HIGH_PRECISION_TERMINAL, miss, TERMINAL_TOLERANCE, group="existence"),
+        _condition(
+            ARCS_RESOLVED,
+            ratio,
+            1 / RESOLUTION,
+            measure=f"miss / smallest effect ({smallest:.3g})",
+            group="existence",
+        ),  # fmt: skip
+        _condition(LOWER_BOUND, shortfall, BOUND_TOLERANCE, measure=measure, group="existence"),
+    ]
 
 
 def certify(
@@ -381,7 +321,7 @@ def certify(
     U = np.array([a.control for a in arcs], dtype=float)
     tau = np.array([a.duration for a in arcs])
     P = arc_costates(prop, arcs)
-    sampled = _sample(prop, problem.initial_state, U, S, tau, samples_per_arc, P)
+    sampled = sample_candidate(prop, problem.initial_state, U, S, tau, samples_per_arc, P)
     N, m, n = sampled.states.shape
     zT = sampled.boundaries[-1]
     conditions = []
@@ -407,9 +347,9 @@ def certify(
     conditions.append(_condition("bang arcs at the bounds", bang_offset, 0.0))
 
     G = (
-        _basis_closed_form(prop, sampled, U, S)
+        transition_basis(prop, sampled, U, S)
         if use_closed
-        else _basis_integrated(problem, prop, sampled, U, S)
+        else adjoint_basis(problem, prop, sampled, U, S)
     )
     method_text = (
         "closed-form transition matrices (p_x constant; p_y, p_theta transported)"
@@ -488,10 +428,8 @@ def certify(
     bang = kind_sign != 0
     violation = np.maximum(-kind_sign[:, None] * h1, 0.0)
     worst_sign = float(np.max(violation[bang])) / scale1 if np.any(bang) else 0.0
-    conditions.append(
-        _condition("H1 sign on bang arcs (maximum condition)", worst_sign, CONDITION_TOLERANCE)
-    )
-    h100_fn, h101_fn, order, sign = _cached("singular", problem, _singular_formula)
+    conditions.append(_condition(MAXIMUM_CONDITION, worst_sign, CONDITION_TOLERANCE))
+    h100_fn, h101_fn, order, sign = generated_once("singular", problem, _singular_formula)
     if np.any(S):
         zs, ps = sampled.states[S].reshape(-1, n), p[S].reshape(-1, n)
         on_singular = float(np.max(np.abs(h1[S]))) / scale1
@@ -558,6 +496,8 @@ def certify(
             ">",
         )
     )
+    if all(c.passed for c in conditions):  # existence, where the necessary conditions hold
+        conditions += _existence(problem, prop, arcs, U, S, tau, p[:, 0], P)
     if independent:
         from kalman.simulation.controls import PiecewiseConstant
         from kalman.simulation.simulate import simulate
