@@ -29,7 +29,6 @@ import sympy as sp
 
 from kalman.errors import ClaimsError
 from kalman.systems.canonical import canonical, is_zero
-from kalman.systems.faxen import PARAMETER_RANGES
 
 __all__ = [
     "Claim",
@@ -41,7 +40,9 @@ __all__ = [
     "check",
     "compare_identity",
     "find_witness",
+    "register_sampling",
     "load_registry",
+    "read_printed",
 ]
 
 #: significant digits of every witness value
@@ -96,6 +97,16 @@ class Claim:
         formula in the report).
     data : Mapping[str, object]
         Numbers the paper states (values, tolerances, parameters) for the check.
+    quantities : tuple of tuple of str
+        For each printed formula, the notation tokens of the quantities it is
+        about (``("\\Delta",)``); empty where the paper names none.  A formula
+        registered as a value may be given as ``Q = value`` with the first
+        token as ``Q``; a relation must depend on one of them
+        (:mod:`kalman.claims.statements`).
+    at : tuple of str
+        The claim's point, as printed equations ``symbol = value``
+        (``\\bar{u}=0``): where its formulas are evaluated, so where they must
+        be defined.
     """
 
     id: str
@@ -109,6 +120,8 @@ class Claim:
     source: str = ""
     data: Mapping[str, object] = field(default_factory=dict)
     notation: Any = field(default=None, compare=False, repr=False)
+    quantities: tuple[tuple[str, ...], ...] = ()
+    at: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -157,12 +170,26 @@ class Outcome:
 
 
 CheckFunction = Callable[[Claim, tuple[str, ...]], Outcome]
+#: reads a claim's printed formulas before any work, raising a one-line error if it cannot
+PrintedReader = Callable[[Claim, tuple[str, ...]], object]
 
 _CHECKS: dict[str, CheckFunction] = {}
+_READERS: dict[str, PrintedReader] = {}
 
 
-def check(name: str) -> Callable[[CheckFunction], CheckFunction]:
-    """Register ``function(claim, printed_latex) -> Outcome`` under ``name``."""
+def check(
+    name: str, *, reader: PrintedReader | None = None
+) -> Callable[[CheckFunction], CheckFunction]:
+    """Register ``function(claim, printed_latex) -> Outcome`` under ``name``.
+
+    ``reader(claim, printed_latex)``, if given, reads the printed formulas the way
+    the check will (its settings, their form) and raises a
+    :class:`~kalman.errors.ClaimsError` for formulas the check cannot use;
+    :func:`read_printed` runs it, so that ``kalman check --printed`` refuses them
+    in one line before any work.
+    """
+    if reader is not None:
+        _READERS[name] = reader
 
     def register(function: CheckFunction) -> CheckFunction:
         if name in _CHECKS and _CHECKS[name] is not function:
@@ -176,6 +203,19 @@ def check(name: str) -> Callable[[CheckFunction], CheckFunction]:
         return function
 
     return register
+
+
+def read_printed(claim: Claim, printed: tuple[str, ...]) -> None:
+    """Run the reader registered with ``claim``'s check on ``printed`` (nothing without one).
+
+    Raises
+    ------
+    ClaimsError
+        The reader's one-line reason why the check cannot use ``printed``.
+    """
+    reader = _READERS.get(claim.check)
+    if reader is not None:
+        reader(claim, tuple(printed))
 
 
 def registered_check(name: str) -> CheckFunction:
@@ -200,6 +240,11 @@ def _claim_from_record(record: Mapping[str, object], source: str) -> Claim:
     printed = record.get("printed_latex", ())
     if isinstance(printed, str):
         printed = (printed,)
+    quantities = _quantities(record, len(printed), source)
+    at = record.get("at", ())
+    at = (at,) if isinstance(at, str) else at
+    if not all(isinstance(a, str) for a in at):
+        raise ClaimsError(f"{source}: claim {record['id']!r}: at must be printed equations")
     return Claim(
         id=str(record["id"]),
         location=str(record["location"]),
@@ -211,7 +256,32 @@ def _claim_from_record(record: Mapping[str, object], source: str) -> Claim:
         budget_seconds=float(record.get("budget_seconds", 60.0)),
         source=source,
         data=dict(record.get("data", {})),
+        quantities=quantities,
+        at=tuple(" ".join(a.split()) for a in at),
     )
+
+
+def _quantities(
+    record: Mapping[str, object], count: int, source: str
+) -> tuple[tuple[str, ...], ...]:
+    """The ``quantities`` of a record: one token, or a list of them, per printed formula."""
+    given = record.get("quantities", ())
+    if not given:
+        return ()
+    if not isinstance(given, list) or len(given) != count:
+        raise ClaimsError(
+            f"{source}: claim {record['id']!r}: quantities needs one entry per printed formula "
+            f"({count})"
+        )
+    entries = []
+    for entry in given:
+        tokens = [entry] if isinstance(entry, str) else entry
+        if not (isinstance(tokens, list) and all(isinstance(t, str) for t in tokens)):
+            raise ClaimsError(
+                f"{source}: claim {record['id']!r}: a quantities entry is a token or a list of them"
+            )
+        entries.append(tuple(t for t in tokens if t.strip()))
+    return tuple(entries)
 
 
 @dataclass(frozen=True)
@@ -353,19 +423,41 @@ def _digits(value: object) -> str:
     return mpmath.nstr(mpmath.mpmathify(value), WITNESS_DIGITS, min_fixed=-1, max_fixed=-1)
 
 
+#: what witness searches sample, as registered by client packages (:func:`register_sampling`)
+_SAMPLING: dict[str, object] = {"ranges": {}, "seed": 0}
+
+
+def register_sampling(
+    ranges: Mapping[sp.Symbol, tuple[sp.Expr, sp.Expr]], seed: int | None = None
+) -> None:
+    """Declare the open intervals that witness searches draw ``symbols`` from, and their seed.
+
+    A client package calls this when it loads, for the symbols of its models whose physical
+    values are restricted (a shape parameter in ``(0, 1)``, say); symbols not declared are
+    drawn by their sign assumptions only.
+    """
+    merged = dict(_SAMPLING["ranges"])
+    merged.update(ranges)
+    _SAMPLING["ranges"] = merged
+    if seed is not None:
+        _SAMPLING["seed"] = int(seed)
+
+
 def find_witness(
     printed: sp.Expr,
     derived: sp.Expr,
     tries: int = 64,
-    seed: int = 20210601,
+    seed: int | None = None,
     ranges: Mapping[sp.Symbol, tuple[sp.Expr, sp.Expr]] | None = None,
 ) -> Witness | None:
     """A rational point where ``printed`` and ``derived`` differ, evaluated with mpmath.
 
-    ``ranges`` maps symbols to the open interval their values are drawn from
-    (default: :data:`kalman.systems.faxen.PARAMETER_RANGES`, the physical shape values).
+    ``ranges`` maps symbols to the open interval their values are drawn from, and
+    ``seed`` seeds the draws; both default to what the client packages registered with
+    :func:`register_sampling` (no ranges and seed 0 when none did).
     """
-    ranges = PARAMETER_RANGES if ranges is None else ranges
+    ranges = dict(_SAMPLING["ranges"]) if ranges is None else ranges
+    seed = int(_SAMPLING["seed"]) if seed is None else seed
     symbols = sorted(
         sp.sympify(printed - derived).free_symbols | sp.sympify(derived).free_symbols,
         key=lambda s: s.name,

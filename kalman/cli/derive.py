@@ -10,6 +10,7 @@ if TYPE_CHECKING:  # only for the annotations: the command line imports lazily
     pass
 from kalman.cli.options import (
     add_model_options,
+    add_paper_option,
     budget_seconds,
     installed_paper,
     model_systems,
@@ -57,4 +58,5 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="replace a non-empty --out folder that is not an earlier kalman parser output",
     )
+    add_paper_option(parser)
     parser.set_defaults(run=run)

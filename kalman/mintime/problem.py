@@ -1,4 +1,4 @@
-"""The minimum-time problem (``eq:ocp``): a single-input control-affine system, bounds, ends."""
+"""The minimum-time problem: a single-input control-affine system, bounds, ends."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import numpy as np
 import sympy as sp
 
 from kalman.codegen.hamiltonian import symbolic_hamiltonian
-from kalman.errors import ParameterError
+from kalman.errors import ModelError, ParameterError
 from kalman.systems.canonical import is_zero
 from kalman.systems.system import ControlSystem, numeric_parameter
 
@@ -115,21 +115,47 @@ def _readings(system: ControlSystem, names, target, periodic, angles) -> dict[st
     return out
 
 
+#: the systems solve_min_time takes, said wherever one is refused
+SOLVER_CLASS = (
+    "the minimum-time solver takes autonomous single-input control-affine systems "
+    "z' = f0(z) + u f1(z) with u_min <= u <= u_max"
+)
+
+
+def _refuse_outside_the_class(system: ControlSystem) -> None:
+    """Raise a one-line :class:`ModelError` naming the class when ``system`` is outside it."""
+    if len(system.controls) != 1:
+        raise ModelError(
+            f"system: {system.name} has {len(system.controls)} controls; {SOLVER_CLASS}"
+        )
+    if system.time in system.field.free_symbols:
+        raise ModelError(
+            f"system: the field of {system.name} depends on the time {system.time}; {SOLVER_CLASS}"
+        )
+    try:
+        system.control_affine()
+    except ModelError as exc:
+        raise ModelError(f"system: {exc}; {SOLVER_CLASS}") from None
+
+
 @dataclass(frozen=True)
 class MinTimeProblem:
-    """The minimum-time problem ``eq:ocp`` for a single-input control-affine system.
+    """The minimum-time problem for a single-input control-affine system.
+
+    Minimise ``T`` subject to ``dz/dt = f0(z) + u f1(z)``, ``u_min <= u <=
+    u_max``, the initial state and the terminal conditions.
 
     Parameters
     ----------
     system : ControlSystem
-        ``dz/dt = f0(z) + u f1(z)`` (eq. (2), ``eq:motion``, for the swimmer).
+        ``dz/dt = f0(z) + u f1(z)`` (e.g. the swimmer in shear of Moreau et al. (2021)).
     u_min, u_max : float
         Bounds of the control, ``u_min < 0 < u_max`` (the control can be switched off).
     initial : Mapping[str, float]
         ``z(0)``: a value for every state.
     target : Mapping[str, float]
         Terminal conditions ``z_k(T) = value`` on any non-empty subset of the
-        states (``x(T) = x_f, y(T) = y_f`` in ``eq:ocp``); the other final
+        states (e.g. ``x(T) = x_f, y(T) = y_f``); the other final
         states are free.
     parameters : Mapping[str, float]
         A value for every parameter of ``system`` (``{"E": 5/13}``).
@@ -171,10 +197,7 @@ class MinTimeProblem:
         system = self.system
         if not isinstance(system, ControlSystem):
             raise ParameterError(f"system: must be a ControlSystem, got {type(system).__name__}")
-        if len(system.controls) != 1:
-            raise ParameterError(
-                f"system: needs exactly one control, {system.name} has {len(system.controls)}"
-            )
+        _refuse_outside_the_class(system)
         symbolic_hamiltonian(system)  # control-affine, single input (cached per system)
         u_min = numeric_parameter("u_min", self.u_min)
         u_max = numeric_parameter("u_max", self.u_max)

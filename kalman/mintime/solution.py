@@ -19,6 +19,7 @@ import numpy as np
 from kalman.errors import KalmanError, ModelError, ParameterError
 from kalman.mintime.certificates.certificate import Certificate
 from kalman.mintime.global_step import Transcription
+from kalman.mintime.global_verdict import GlobalStepVerdict
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
 from kalman.mintime.propagators.propagation import Arc, arc_costates
@@ -68,11 +69,13 @@ class SearchOptions:
         Certificates also re-integrate the control with DOP853.
     global_step : {"on", "auto", "off"}
         Whether to run the coarse direct transcription
-        (:func:`kalman.mintime.global_step.transcribe_min_time`) that seeds
-        the search and checks its answer.  "on" (the default) runs it for every
-        system; "auto" skips it where the arcs have closed forms, for speed in
-        sweeps whose members are seeded by their neighbours (the answer is then
-        only the fastest extremal among the sequences searched, and says so).
+        (:mod:`kalman.mintime.global_step`) that seeds the search from cold
+        starts and checks its answer from a warm start at the answer's control
+        (:attr:`MinTimeSolution.global_step` says what it established).  "on"
+        (the default) runs it for every system; "auto" skips it where the arcs
+        have closed forms, for speed in sweeps whose members are seeded by their
+        neighbours (the answer is then only the fastest extremal among the
+        sequences searched, and says so).
     global_intervals : int
         Control intervals of that transcription.
     other_readings : bool
@@ -219,7 +222,7 @@ class SearchCoverage:
     singular_arcs : str
         Whether and with which control singular arcs were searched.
     propagation : str
-        "closed form" (eq. (2)) or "integrated".
+        "closed form" (the fields of Jeffery arcs) or "integrated".
     time_scale : float
         The time scale of the starts.
     seeds : int
@@ -257,6 +260,9 @@ class SearchCoverage:
             + (f"; {self.continuation}" if self.continuation else "")
         )
 
+
+#: the verdict of a solution built without a global step
+NOT_RUN = GlobalStepVerdict("not run", "no global step was run", None)
 
 #: samples per arc for the strict bang-bang property of :class:`SecondOrderCheck`
 SAMPLES = 64
@@ -382,6 +388,11 @@ class MinTimeSolution:
         it found a faster control (then the answer is said not to be optimal).
     transcription : Transcription or None
         The global step's best point, when it ran.
+    global_step : GlobalStepVerdict
+        What the global step established (``"agrees"``, ``"found a better
+        extremal"``, ``"not run"``, ...), computed from its numbers by
+        :func:`kalman.mintime.global_verdict.global_verdict`; its sentence
+        opens :attr:`optimality`.
     second_order : SecondOrderCheck or None
         The second-order test of the switching-time problem
         (:func:`kalman.mintime.certificates.second_order.second_order_check`): what it
@@ -403,6 +414,7 @@ class MinTimeSolution:
     costate_initial: np.ndarray
     optimality: str = ""
     transcription: Transcription | None = None
+    global_step: GlobalStepVerdict = NOT_RUN
     second_order: SecondOrderCheck | None = None
     readings: tuple[OtherReading, ...] = ()
     wall_time: float = field(default=0.0, compare=False)
@@ -436,7 +448,7 @@ class MinTimeSolution:
         return PiecewiseConstant(breaks, tuple(a.control for a in self.arcs))
 
     def trajectory(self, samples_per_arc: int = 64) -> Trajectory:
-        """The optimal trajectory, sampled on every arc (closed form for eq. (2))."""
+        """The optimal trajectory, sampled on every arc (in closed form for Jeffery arcs)."""
         return sample_trajectory(self.problem, self.arcs, samples_per_arc)
 
 
@@ -457,7 +469,7 @@ def sample_trajectory(
     S = np.array([a.kind == "singular" for a in arcs])
     tau = np.array([a.duration for a in arcs])
     P = arc_costates(prop, arcs)
-    z = _arc_starts(prop, problem.initial_state, U, S, tau, P)
+    z = arc_starts(prop, problem.initial_state, U, S, tau, P)
     fractions = np.linspace(0.0, 1.0, samples_per_arc + 1)[:-1]
     local = tau[:, None] * fractions
     if P is None:
@@ -467,7 +479,7 @@ def sample_trajectory(
     starts = np.concatenate([[0.0], np.cumsum(tau)[:-1]])
     times = (starts[:, None] + local).reshape(-1)
     states = states.reshape(-1, len(z[0]))
-    _require_finite(states)
+    require_finite(states)
     return Trajectory(
         t=np.append(times, float(np.sum(tau))),
         z=np.vstack([states, z[-1][None, :]]),
@@ -476,7 +488,7 @@ def sample_trajectory(
     )
 
 
-def _require_finite(states: np.ndarray) -> None:
+def require_finite(states: np.ndarray) -> None:
     """Raise :class:`KalmanError` where an integrated arc came back ``nan``."""
     if not np.all(np.isfinite(states)):
         raise KalmanError(
@@ -489,7 +501,7 @@ def states_at(problem: MinTimeProblem, arcs: Sequence[Arc], times: np.ndarray) -
     """States of ``problem.system`` under ``arcs`` from ``problem.initial`` at ``times``.
 
     ``times`` lie in ``[0, T]``; each is propagated from the start of its arc
-    (closed form for eq. (2), else integrated one time at a time).
+    (in closed form for Jeffery arcs, else integrated one time at a time).
     """
     times = np.asarray(times, dtype=float)
     prop = propagator_for(problem.system, problem.parameters, problem.bounds)
@@ -501,7 +513,7 @@ def states_at(problem: MinTimeProblem, arcs: Sequence[Arc], times: np.ndarray) -
         raise ParameterError("times: must lie in [0, T]")
     starts = ends - tau
     P = arc_costates(prop, arcs)
-    z = _arc_starts(prop, problem.initial_state, U, S, tau, P)
+    z = arc_starts(prop, problem.initial_state, U, S, tau, P)
     arc = np.minimum(np.searchsorted(ends, times, side="right"), len(arcs) - 1)
     local = np.clip(times - starts[arc], 0.0, tau[arc])
     z_start = np.array(z[:-1])[arc]
@@ -520,11 +532,11 @@ def states_at(problem: MinTimeProblem, arcs: Sequence[Arc], times: np.ndarray) -
                 local[k : k + 1, None],
                 **extra,
             )[0, -1]
-    _require_finite(out)
+    require_finite(out)
     return out
 
 
-def _arc_starts(prop, z0: np.ndarray, U, S, tau, P) -> list[np.ndarray]:
+def arc_starts(prop, z0: np.ndarray, U, S, tau, P) -> list[np.ndarray]:
     """The states at the arc boundaries, ``z(0)`` to ``z(T)`` (``P``: costate-form arcs' costates)."""
     z = [z0]
     for i in range(len(tau)):

@@ -28,7 +28,6 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from kalman.codegen.modules import numpy_function
 from kalman.errors import KalmanError, ModelError, ParameterError
@@ -68,7 +67,7 @@ def simulate_batch(
     Parameters
     ----------
     system : ControlSystem
-        A system with ``m`` controls (for the swimmer, eq. (2), ``eq:motion``).
+        A system with ``m`` controls (e.g. :func:`kalman.systems.models.swimmer_in_shear`).
     controls : callable
         ``controls(t)`` gives every trajectory's controls at time ``t``, shape
         ``(m, K)`` (or ``(K,)`` for one control); smooth in ``t`` (no
@@ -97,7 +96,7 @@ def simulate_batch(
 
     Examples
     --------
-    Two headings of the swimmer of eq. (2) with the flow off swim straight:
+    Two headings of the swimmer in shear with the flow off swim straight:
 
     >>> import numpy as np
     >>> from kalman.systems.models import swimmer_in_shear
@@ -150,6 +149,8 @@ def _integrate(
     largest: int,
 ) -> np.ndarray:
     """The trajectories ``first .. first + largest - 1`` of :func:`simulate_batch`, stacked."""
+    from scipy.integrate import solve_ivp
+
     total = start.shape[0]
     chosen = slice(first, min(first + largest, total))
     z0 = start[chosen]

@@ -56,12 +56,17 @@ class Ranking:
         self._certificates: dict[tuple, tuple | None] = {}
 
     def add(self, entries: list[dict]) -> None:
-        """Add extremals; one found again adds its starts (the smaller residual is kept)."""
+        """Add extremals; one found again adds its starts (the smaller residual is kept).
+
+        ``"own"`` (reached from the search's own starts, not only from the global
+        step's seeds) holds when it holds for either.
+        """
         for entry in entries:
             key = extremal_key(entry["sequence"], entry["tau"])
             if key in self.found:
                 known = self.found[key]
                 known["starts"] += entry["starts"]
+                known["own"] = known.get("own", True) or entry.get("own", True)
                 if entry["residual"] < known["residual"]:
                     known.update({k: entry[k] for k in ("tau", "q", "residual")})
             else:

@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from kalman.analysis.pontryagin import costate_equations
 from kalman.codegen.hamiltonian import cached_hamiltonian, system_key
@@ -116,6 +115,8 @@ def _adjoint_function(system):
 
 def adjoint_basis(problem: MinTimeProblem, prop: Propagator, sampled: Sampled, U, S) -> np.ndarray:
     """``G(t)`` by integrating the adjoint equation backward along each arc (DOP853)."""
+    from scipy.integrate import solve_ivp
+
     N, m, n = sampled.states.shape
     adjoint = generated_once("adjoint", problem, _adjoint_function)
     numerics = prop.numerics
