@@ -64,6 +64,7 @@ from kalman.errors import InfeasibleError, KalmanError, ParameterError, Uncertif
 from kalman.mintime.angle_readings import other_readings
 from kalman.mintime.certificates.ranking import Ranking
 from kalman.mintime.certificates.second_order import second_order_check
+from kalman.mintime.continuation import continued
 from kalman.mintime.global_step import (
     COLD_TOLERANCE,
     Transcription,
@@ -78,7 +79,6 @@ from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
 from kalman.mintime.propagators.integrated_arcs import IntegratedArcs
 from kalman.mintime.propagators.propagation import Arc, arc_costates
 from kalman.mintime.refinement import (
-    neighbouring_seeds,
     proposed_extremals,
     switching_proposals,
     without_unresolved_arcs,
@@ -204,7 +204,13 @@ def solve_min_time(
         except (InfeasibleError, UncertifiedError) as failure:
             if not options.continuation:
                 raise
-            solution = _continued(problem, options, started, failure)
+            solution = continued(
+                problem,
+                options,
+                failure,
+                lambda nearby, quiet: _passes(nearby, quiet, started),
+                lambda nearby, seeded, cold: _search(nearby, seeded, started, cold=cold),
+            )
     if not (options.other_readings and problem.angles):
         return solution
     alone = dataclasses.replace(options, other_readings=False)
@@ -230,114 +236,6 @@ def _passes(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
     passes = "1 pass" if k == 0 else f"{k + 1} passes"
     first.args = (f"{first} ({passes}, {covered})",)  # the same error, its attributes kept
     raise first
-
-
-#: continuation in the target: the first fraction of the way, the smallest step, and
-#: how many steps at most
-CONTINUATION_START = 1 / 16
-CONTINUATION_SMALLEST = 1 / 512
-CONTINUATION_STEPS = 64
-
-
-def _continued(
-    problem: MinTimeProblem,
-    options: SearchOptions,
-    started: float,
-    failure: InfeasibleError | UncertifiedError,
-) -> MinTimeSolution:
-    """The answer by continuation from a nearby problem the search answers.
-
-    Two paths are tried in turn (:func:`_continued_along`): the initial state moved
-    from near the target to its place (where the target can be held, e.g. a state of
-    rest, the minimal time then varies continuously along the path), then the
-    target moved from near the initial state to its place.  Raises ``failure``
-    when neither reaches the problem.
-    """
-    for moved in ("initial state", "target"):
-        try:
-            return _continued_along(problem, options, started, failure, moved)
-        except (InfeasibleError, UncertifiedError):
-            continue
-    raise failure
-
-
-def _continued_along(
-    problem: MinTimeProblem,
-    options: SearchOptions,
-    started: float,
-    failure: InfeasibleError | UncertifiedError,
-    moved: str,
-) -> MinTimeSolution:
-    """Continuation moving the ``"initial state"`` or the ``"target"`` (see :func:`_continued`).
-
-    With ``r(0)`` the terminal residual at ``t = 0`` (angles read as the problem reads
-    them), the targeted coordinates of the initial state are ``target + s r(0)``, or
-    the target is ``z(0) - s r(0)``; ``s = 1`` is the problem.  The search answers a
-    small ``s`` (:data:`CONTINUATION_START`, halved while it fails); each next step
-    is solved from the last answer's arcs alone, and where that fails from the
-    sequences next to it (:func:`kalman.mintime.refinement.neighbouring_seeds`: an arc
-    added or removed at either end; switching-function proposals add the arcs that
-    appear inside), the step doubling after a success and halved
-    after a failure, down to :data:`CONTINUATION_SMALLEST`.  The last step is the
-    problem itself, its answer compared with the global step of the failed passes.
-    """
-    z0 = problem.initial_state
-    r0 = problem.terminal_residual(z0[None, :])[0]
-    C = problem.constrained_indices
-    names = problem.state_names
-
-    def at(s: float) -> MinTimeProblem:
-        if moved == "target":
-            target = {names[i]: float(z0[i] - s * r) for i, r in zip(C, r0)}
-            return dataclasses.replace(problem, target=target)
-        initial = dict(problem.initial)
-        for i, r in zip(C, r0):
-            initial[names[i]] = float(z0[i] - (1.0 - s) * r)
-        return dataclasses.replace(problem, initial=initial)
-
-    quiet = dataclasses.replace(options, other_readings=False, continuation=False)
-    s, answer = CONTINUATION_START, None
-    while answer is None and s >= CONTINUATION_SMALLEST:
-        try:
-            answer = _passes(at(s), quiet, started)
-        except (InfeasibleError, UncertifiedError):
-            s /= 2
-    if answer is None:
-        raise failure
-    first = s
-    step, steps, halvings = s, 1, 0
-    while True:
-        goal = min(1.0, s + step)
-        steps += 1
-        here = problem if goal == 1.0 else at(goal)
-        given = failure.transcription if goal == 1.0 else None  # compared with the answer
-        found = None
-        for seeds in ((answer.arcs,), neighbouring_seeds(problem, answer.arcs)[1:]):
-            seeded = dataclasses.replace(quiet, seeds=seeds, starts=0, global_step="off")
-            try:
-                found = _search(here, seeded, started, cold=given)
-                break
-            except (InfeasibleError, UncertifiedError):
-                continue
-        if found is None:
-            step = min(step, 1.0 - s) / 2
-            halvings += 1
-            if step < CONTINUATION_SMALLEST or steps >= CONTINUATION_STEPS:
-                raise failure
-            continue
-        answer, s = found, goal
-        if s == 1.0:
-            break
-        step *= 2
-    note = (
-        f"continued in the {moved} from {first:g} of the way in {steps} steps "
-        f"({halvings} halved), each from the last answer's arcs (and, where they fail, "
-        f"an arc added or removed at an end), after the search alone ended without a "
-        f"certified answer"
-    )
-    solution = answer
-    coverage = dataclasses.replace(solution.coverage, continuation=note)
-    return dataclasses.replace(solution, coverage=coverage)
 
 
 def _search(

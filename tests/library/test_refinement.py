@@ -7,7 +7,14 @@ zeros are ``pi`` apart: a closed-form property).  The optimum has 6 arcs; the se
 the default ``max_arcs = 4`` ended with no certified answer (its fastest extremal, ``T =
 17.44``, failed the maximum condition), and so did the global step's seeds.
 
-Reference: CasADi + IPOPT, RK4 multiple shooting with 4 substeps, control constant on each of
+Reference, in closed form: with ``u = c`` constant the state turns clockwise about ``(c, 0)`` at
+unit rate, ``(x - c) + i v -> ((x - c) + i v) e^{-i t}``.  The sequence ``min``--``max``--...--``max``
+with the four inner arcs of length ``pi`` ends at rest for exactly one pair of end arcs with
+``0 < t_1, t_6 < pi``; ``mpmath.findroot`` at 40 digits on those two equations (from any start in
+``[1, 2.5]^2``) gives ``t_1 = 0.60128203496914562335``, ``t_6 = 1.82347658193697527272`` and
+``T = t_1 + 4 pi + t_6 = 14.991129231265293849913509832`` (:data:`CLOSED_FORM_T`).
+
+A second reference: CasADi + IPOPT, RK4 multiple shooting with 4 substeps, control constant on each of
 ``N`` intervals, warm-started from the bang-bang synthesis, IPOPT ``tol = 1e-12``:
 ``T = 14.991822933398153`` (N = 400), ``14.991257281859925`` (N = 800) and
 ``14.991174272851087`` (N = 1600), decreasing towards the exact optimum as ``N`` grows.
@@ -31,6 +38,9 @@ from kalman.systems.system import ControlSystem
 
 x, v, u = sp.symbols("x v u", real=True)
 
+#: the optimum from the closed-form flows (see the module docstring), and its end arcs
+CLOSED_FORM_T = 14.991129231265293849913509832
+CLOSED_FORM_ENDS = (0.60128203496914562335, 1.82347658193697527272)
 #: CasADi RK4 multiple shooting (see the module docstring), by number of intervals
 CASADI = {400: 14.991822933398153, 800: 14.991257281859925, 1600: 14.991174272851087}
 
@@ -75,5 +85,11 @@ def test_six_bang_arcs_far_from_rest_with_the_default_options():
     # CasADi approaches from above as N grows; ours is below its N = 1600 value, within its error
     assert CASADI[1600] - 1e-4 < solution.T < CASADI[1600]
     assert CASADI[1600] - solution.T < CASADI[800] - CASADI[1600]
+    assert abs(solution.T - CLOSED_FORM_T) < 1e-10
+    ends = (solution.arcs[0].duration, solution.arcs[-1].duration)
+    np.testing.assert_allclose(ends, CLOSED_FORM_ENDS, atol=1e-10)
     assert solution.certificate.passed
     assert "continued in the initial state" in solution.coverage.continuation
+    # the global step (N = 16) is far above the optimum: it is cited as no evidence
+    assert "no faster control was found" not in solution.optimality
+    assert not solution.global_step.no_faster_control

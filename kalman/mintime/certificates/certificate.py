@@ -37,7 +37,7 @@ necessary condition of the maximum principle for a free final time:
 
 and, where they all hold, that the candidate stands for an extremal that exists
 (:mod:`kalman.mintime.certificates.existence`): the terminal miss re-integrated
-at 20 digits, at least 100 times below the smallest effect of an arc on the
+at the digits the decision needs, at least 100 times below the smallest effect of an arc on the
 target, and ``T`` not below a lower bound proved from the equations.
 
 A candidate failing any condition is reported as failing it; one that fails only
@@ -57,9 +57,9 @@ from kalman.codegen.scalar_functions import lambdified
 from kalman.errors import ParameterError
 from kalman.mintime.certificates.existence import (
     BOUND_TOLERANCE,
-    DIGITS,
     RESOLUTION,
     arc_effects,
+    digits_needed,
     high_precision_miss,
     time_lower_bound,
 )
@@ -83,8 +83,8 @@ CONDITION_TOLERANCE = 1e-9
 SINGULAR_TOLERANCE = 1e-8
 
 #: the existence checks (:mod:`kalman.mintime.certificates.existence`), by name
-HIGH_PRECISION_TERMINAL = f"terminal conditions at {DIGITS} digits (mpmath re-integration)"
-ARCS_RESOLVED = f"every arc acts on the target ({RESOLUTION:g} x the {DIGITS}-digit miss)"
+HIGH_PRECISION_TERMINAL = "terminal conditions at high precision (mpmath re-integration)"
+ARCS_RESOLVED = f"every arc acts on the target ({RESOLUTION:g} x the high-precision miss)"
 LOWER_BOUND = "final time >= proven lower bound"
 #: the maximum condition on bang arcs, by name
 MAXIMUM_CONDITION = "H1 sign on bang arcs (maximum condition)"
@@ -244,7 +244,6 @@ def _existence(problem, prop, arcs, U, S, tau, starts, P) -> list[Condition]:
     ``starts`` are the costates at the arc starts rebuilt by the certificate; a
     costate-form singular arc keeps its own (``P``).
     """
-    miss = high_precision_miss(problem, prop, arcs)
     costates = None
     if P is not None:
         costates = np.where(np.isnan(P), starts, P)[None]
@@ -252,6 +251,8 @@ def _existence(problem, prop, arcs, U, S, tau, starts, P) -> list[Condition]:
         problem, prop, U[None], S[None], tau[None], np.array([tau.size]), costates
     )
     smallest = float(np.min(effects))
+    digits = digits_needed(TERMINAL_TOLERANCE, smallest)
+    miss = high_precision_miss(problem, prop, arcs, digits)
     ratio = miss / smallest if smallest > 0 else np.inf
     T = float(np.sum(tau))
     bound = time_lower_bound(problem)
@@ -263,7 +264,13 @@ def _existence(problem, prop, arcs, U, S, tau, starts, P) -> list[Condition]:
             f"{bound.speed:.6g}"
         )
     return [
-        _condition(HIGH_PRECISION_TERMINAL, miss, TERMINAL_TOLERANCE, group="existence"),
+        _condition(
+            HIGH_PRECISION_TERMINAL,
+            miss,
+            TERMINAL_TOLERANCE,
+            measure=f"largest violation, re-integrated at {digits} digits",
+            group="existence",
+        ),
         _condition(
             ARCS_RESOLVED,
             ratio,

@@ -12,8 +12,11 @@ but the last arc moves the end by about ``b^3/6 = 2e-9``, the same scale as the
 miss, and no exact solution exists in that sequence.  Three checks decide
 existence instead of closeness:
 
-* **the terminal miss at high precision**: the arcs are re-integrated at
-  :data:`DIGITS` digits by :func:`kalman.simulation.extrapolation.simulate_mpmath`
+* **the terminal miss at high precision**: the arcs are re-integrated at the
+  digits the decision needs (:func:`digits_needed`: three digits below the
+  smaller of the terminal tolerance and the smallest arc effect over
+  :data:`RESOLUTION`, at least :data:`DIGITS`) by
+  :func:`kalman.simulation.extrapolation.simulate_mpmath`
   (a Gragg--Bulirsch--Stoer extrapolation that shares nothing with the solver
   but the symbolic field; singular arcs under their own law, in costate form
   jointly with the costate equations from the arc's starting costate);
@@ -34,6 +37,7 @@ existence instead of closeness:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -55,16 +59,21 @@ if TYPE_CHECKING:
 __all__ = [
     "BOUND_TOLERANCE",
     "DIGITS",
+    "MAX_DIGITS",
     "RESOLUTION",
     "TimeBound",
     "arc_effects",
+    "digits_needed",
     "high_precision_miss",
     "time_lower_bound",
 ]
 
-#: digits of the high-precision re-integration of the terminal miss (carried with the
-#: integrator's guard digits; a miss of 1e-16 is then exact to about 1e-20)
-DIGITS = 20
+#: fewest and most digits of the high-precision re-integration of the terminal miss (the
+#: integrator carries its guard digits beyond them: at 12 digits it works at 22)
+DIGITS = 12
+MAX_DIGITS = 30
+#: digits beyond the accuracy a decision needs (a margin of a factor 1000)
+MARGIN_DIGITS = 3
 #: the smallest effect of an arc on the target must be this many times the terminal miss
 RESOLUTION = 100.0
 #: a final time below a proven lower bound by more than this (relative) is refused
@@ -115,24 +124,43 @@ def time_lower_bound(problem: MinTimeProblem) -> TimeBound | None:
     problem : MinTimeProblem
     """
     system = problem.system
-    iv = mpmath.iv
-    box = {s: iv.mpf(["-inf", "inf"]) for s in system.states}
-    box.update({c: iv.mpf([problem.u_min, problem.u_max]) for c in system.controls})
-    box.update({p: iv.mpf(problem.parameters[p.name]) for p in system.parameters})
+    speeds = _speed_bounds(system, problem.bounds, problem.parameter_tuple)
     distance = np.abs(problem.terminal_residual(problem.initial_state[None, :])[0])
     best = None
     for k, i in enumerate(problem.constrained_indices):
-        rate = system.field[i]
-        enclosure = interval_enclosure(rate, box)
-        if enclosure is None:
-            continue
-        speed = float(max(abs(enclosure.a), abs(enclosure.b)))
-        if not (np.isfinite(speed) and speed > 0):
+        speed = speeds[i]
+        if speed is None:
             continue
         value = float(distance[k]) / speed
         if value > 0 and (best is None or value > best.value):
-            best = TimeBound(value, system.states[i].name, speed, sp.sstr(rate))
+            best = TimeBound(value, system.states[i].name, speed, sp.sstr(system.field[i]))
     return best
+
+
+_SPEEDS: dict[tuple, tuple[float | None, ...]] = {}
+
+
+def _speed_bounds(
+    system: ControlSystem, bounds: tuple[float, float], values: tuple[float, ...]
+) -> tuple[float | None, ...]:
+    """``max |dz_i/dt|`` over every state and control in ``bounds`` (interval enclosure).
+
+    ``None`` for a rate without a finite enclosure; computed once per system,
+    bounds and parameter values.
+    """
+    key = (system_key(system, ()), tuple(map(float, bounds)), tuple(map(float, values)))
+    if key not in _SPEEDS:
+        iv = mpmath.iv
+        box = {s: iv.mpf(["-inf", "inf"]) for s in system.states}
+        box.update({c: iv.mpf([bounds[0], bounds[1]]) for c in system.controls})
+        box.update({p: iv.mpf(v) for p, v in zip(system.parameters, values)})
+        speeds: list[float | None] = []
+        for rate in system.field:
+            enclosure = interval_enclosure(rate, box)
+            speed = None if enclosure is None else float(max(abs(enclosure.a), abs(enclosure.b)))
+            speeds.append(speed if speed is not None and np.isfinite(speed) and speed > 0 else None)
+        _SPEEDS[key] = tuple(speeds)
+    return _SPEEDS[key]
 
 
 # -- the terminal miss at high precision -----------------------------------------------
@@ -163,8 +191,30 @@ def _closed_loop(system: ControlSystem, costate_form: bool) -> ControlSystem:
     return _CLOSED_LOOP[key]
 
 
-def high_precision_miss(problem: MinTimeProblem, prop: Propagator, arcs: Sequence[Arc]) -> float:
-    """The largest terminal residual of ``arcs``, re-integrated at :data:`DIGITS` digits.
+def digits_needed(tolerance: float, smallest_effect: float) -> int:
+    """Digits at which the miss decides ``miss <= tolerance`` and ``miss * RESOLUTION <= effect``.
+
+    :data:`MARGIN_DIGITS` digits below the smaller of the two thresholds (an
+    absolute accuracy: the targeted coordinates are of order one or smaller),
+    from :data:`DIGITS` to :data:`MAX_DIGITS`.
+
+    Parameters
+    ----------
+    tolerance : float
+        The terminal tolerance of the certificate.
+    smallest_effect : float
+        The smallest effect of an arc on the target (:func:`arc_effects`).
+    """
+    threshold = min(tolerance, smallest_effect / RESOLUTION)
+    if not (np.isfinite(threshold) and threshold > 0):
+        return MAX_DIGITS
+    return int(min(MAX_DIGITS, max(DIGITS, math.ceil(-math.log10(threshold)) + MARGIN_DIGITS)))
+
+
+def high_precision_miss(
+    problem: MinTimeProblem, prop: Propagator, arcs: Sequence[Arc], digits: int = DIGITS
+) -> float:
+    """The largest terminal residual of ``arcs``, re-integrated at ``digits`` digits.
 
     Bang arcs and constant singular arcs run the model at their control; other
     singular arcs run their law ``u_s(z)``, or ``u_s(z, p)`` jointly with the
@@ -177,6 +227,8 @@ def high_precision_miss(problem: MinTimeProblem, prop: Propagator, arcs: Sequenc
     prop : Propagator
         The problem's propagator (which singular law its arcs follow).
     arcs : sequence of Arc
+    digits : int
+        Decimal digits of the re-integration (:func:`digits_needed`).
     """
     system = problem.system
     numerics = prop.numerics
@@ -192,12 +244,12 @@ def high_precision_miss(problem: MinTimeProblem, prop: Propagator, arcs: Sequenc
         span = (0.0, float(arc.duration))
         trajectory = simulate_mpmath(
             run, PiecewiseConstant(span, (float(control),)), start, span, problem.parameters,
-            dps=DIGITS,
+            dps=digits,
         )  # fmt: skip
         z = list(trajectory.z[-1][:n])
     worst = mpmath.mpf(0)
     periods = {"2pi": 2 * mpmath.pi, "pi": mpmath.pi}
-    with mpmath.workdps(DIGITS):
+    with mpmath.workdps(digits):
         for i in problem.constrained_indices:
             name = system.states[i].name
             delta = z[i] - mpmath.mpf(problem.target[name])
