@@ -69,7 +69,7 @@ from kalman.mintime.certificates.reconstruction import (
     sample_candidate,
     transition_basis,
 )
-from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
+from kalman.mintime.propagators.arcs import propagator_for
 from kalman.mintime.propagators.propagation import Arc, arc_costates
 
 if TYPE_CHECKING:
@@ -320,7 +320,7 @@ def certify(
         raise ParameterError(f"method: must be auto, closed-form or integrate, got {method!r}")
     prop = propagator_for(problem.system, problem.parameters, problem.bounds)
     numerics = prop.numerics
-    closed = isinstance(prop, ShearSwimmerArcs)
+    closed = prop.closed_form
     if method == "closed-form" and not closed:
         raise ParameterError("method: no closed-form costate for this system (use 'integrate')")
     use_closed = closed and method != "integrate"
