@@ -8,8 +8,10 @@ lower bound on ``T``.  This benchmark times ``solve_min_time(problem)`` with its
 default options on the Figure 3 problems (``r in {1, 1.25, 1.5, 1.75, 2}``, the
 problems of :mod:`bench_mintime`) as a user calls it, and the same solve with the
 existence checks replaced by none (patched out for the measurement only), in turn
-in this one process, best of ``--repeat`` rounds.  The ratio is the price of the
-checks; the answers are compared (same sequence, same ``T``).
+in this one process, best of ``--repeat`` rounds, in CPU time of this process (the
+solve runs on one thread; wall time on a shared machine varies with the load by
+more than the difference measured).  The ratio is the price of the checks; the
+answers are compared (same sequence, same ``T``).
 
 Run ``python benchmarks/bench_existence.py [--repeat K]`` from the repository root.
 """
@@ -17,10 +19,12 @@ Run ``python benchmarks/bench_existence.py [--repeat K]`` from the repository ro
 from __future__ import annotations
 
 import argparse
+import math
+import time
 from collections.abc import Sequence
 from unittest import mock
 
-from bench_mintime import interleaved_seconds, problem_for
+from bench_mintime import problem_for
 
 import kalman.mintime.certificates.certificate as certificate
 from kalman.mintime.search import solve_min_time
@@ -39,6 +43,17 @@ def _solve_all_unchecked(problems) -> list:
         return _solve_all(problems)
 
 
+def interleaved_cpu_seconds(runs: dict, repeat: int) -> dict[str, float]:
+    """Best-of-``repeat`` CPU time of each run, the runs taken in turn in every round."""
+    best = dict.fromkeys(runs, math.inf)
+    for _ in range(repeat):
+        for name, run in runs.items():
+            start = time.process_time()
+            run()
+            best[name] = min(best[name], time.process_time() - start)
+    return best
+
+
 def main(argv: Sequence[str] | None = None) -> float:
     """Print the side-by-side times and return the ratio (with checks / without)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -50,7 +65,7 @@ def main(argv: Sequence[str] | None = None) -> float:
     for a, b in zip(checked, unchecked, strict=True):
         if a.kinds != b.kinds or abs(a.T - b.T) > 1e-12 * a.T:
             raise SystemExit(f"answers differ: {a.kinds} T = {a.T!r} vs {b.kinds} T = {b.T!r}")
-    best = interleaved_seconds(
+    best = interleaved_cpu_seconds(
         {
             "with existence checks": lambda: _solve_all(problems),
             "without": lambda: _solve_all_unchecked(problems),
@@ -59,7 +74,8 @@ def main(argv: Sequence[str] | None = None) -> float:
     )
     ratio = best["with existence checks"] / best["without"]
     print(
-        f"Figure 3, {len(problems)} default solves, best of {args.repeat} interleaved rounds: "
+        f"Figure 3, {len(problems)} default solves, CPU time, best of {args.repeat} interleaved "
+        f"rounds: "
         f"with existence checks {best['with existence checks']:.3f} s, without "
         f"{best['without']:.3f} s, ratio {ratio:.3f}"
     )
