@@ -172,9 +172,9 @@ def test_poiseuille_answer_agrees_with_direct_transcription(poiseuille) -> None:
 
 def test_an_extremal_that_cannot_be_integrated_alone_is_skipped_and_said(monkeypatch) -> None:
     """A candidate whose re-integration fails is not certified; the optimality text counts it."""
-    import kalman.mintime.search as search
+    import kalman.mintime.certificates.ranking as ranking
 
-    real = search.certify
+    real = ranking.certify
     calls = []
 
     def failing_first(*args, **kwargs):
@@ -183,7 +183,7 @@ def test_an_extremal_that_cannot_be_integrated_alone_is_skipped_and_said(monkeyp
             raise KalmanError("arcs: the trajectory could not be integrated")
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(search, "certify", failing_first)
+    monkeypatch.setattr(ranking, "certify", failing_first)
     solution = solve_min_time(cross_current(), SearchOptions(max_arcs=3, starts=3))
     assert solution.certificate.passed and len(calls) >= 2
     assert "1 extremal(s) of the search could not be integrated alone" in solution.optimality
@@ -193,15 +193,17 @@ def test_extremals_that_none_can_be_integrated_alone_end_in_an_uncertified_error
     monkeypatch,
 ) -> None:
     """When every extremal's re-integration fails, the error says so instead of certifying one."""
-    import kalman.mintime.search as search
+    import kalman.mintime.certificates.ranking as ranking
     from kalman.errors import UncertifiedError
 
     def failing(*args, **kwargs):
         raise KalmanError("arcs: the trajectory could not be integrated")
 
-    monkeypatch.setattr(search, "certify", failing)
+    monkeypatch.setattr(ranking, "certify", failing)
+    # no continuation: its nearby problems would fail alike, and the same error is raised
+    options = SearchOptions(max_arcs=2, starts=2, continuation=False)
     with pytest.raises(UncertifiedError, match="none could be integrated alone"):
-        solve_min_time(cross_current(), SearchOptions(max_arcs=2, starts=2))
+        solve_min_time(cross_current(), options)
 
 
 def test_closed_form_propagators_are_shared_across_bounds() -> None:
