@@ -21,7 +21,7 @@ from kalman.checks.printed import COMMAND_LAW, read
 from kalman.claims.registry import Claim, Outcome, Verdict, check
 from kalman.errors import ClaimsError
 from kalman.latex.plain_text import sympy_value
-from kalman.mintime.certificate import certify
+from kalman.mintime.certificates.certificate import certify
 from kalman.mintime.problem import MinTimeProblem
 
 __all__ = ["printed_command_law"]

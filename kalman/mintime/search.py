@@ -25,7 +25,7 @@ arc durations, and for every sequence up to a length:
 4. where a singular arc's control leaves the bounds at one of its ends, solves
    the sequence with the violated bound's arc inserted there
    (:mod:`kalman.mintime.saturation`);
-5. merges the extremals found, certifies them (:func:`kalman.mintime.certificate.certify`:
+5. merges the extremals found, certifies them (:func:`kalman.mintime.certificates.certificate.certify`:
    the necessary conditions, i.e. a Pontryagin extremal) in increasing final
    time, and returns the fastest certified one, with the other local
    extremals as runners-up and a record of the search;
@@ -62,7 +62,9 @@ import numpy as np
 from kalman.codegen.hamiltonian import symbolic_hamiltonian
 from kalman.errors import InfeasibleError, KalmanError, ParameterError, UncertifiedError
 from kalman.mintime.angle_readings import other_readings
-from kalman.mintime.certificate import certify
+from kalman.mintime.certificates.ranking import Ranking
+from kalman.mintime.certificates.second_order import second_order_check
+from kalman.mintime.continuation import continued
 from kalman.mintime.global_step import (
     COLD_ITERATIONS,
     COLD_TOLERANCE,
@@ -76,23 +78,24 @@ from kalman.mintime.global_verdict import global_verdict
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.propagators.arcs import propagator_for
 from kalman.mintime.propagators.propagation import Arc, arc_costates
+from kalman.mintime.refinement import (
+    proposed_extremals,
+    switching_proposals,
+    without_unresolved_arcs,
+)
 from kalman.mintime.saturation import saturated_extremals
-from kalman.mintime.second_order import second_order_check
 from kalman.mintime.shooting import (
     Shooting,
     arc_sequences,
-    arc_start_costates,
     batch_of,
     extremal_key,
     extremal_keys,
     extremals_by_length,
     feasible_by_length,
     merge_short_arcs,
-    sequence_arcs,
     time_scale,
 )
 from kalman.mintime.solution import (
-    Candidate,
     MinTimeSolution,
     SearchCoverage,
     SearchOptions,
@@ -156,6 +159,11 @@ def _unanswered(order: int | None, transcription: Transcription | None, singular
     return f"{chatter}; global step: {transcription.summary()} (approximate, not certified)"
 
 
+#: rounds of switching-function proposals, and the failing extremals each round starts from
+PROPOSAL_ROUNDS = 8
+PROPOSAL_EXTREMALS = 3
+
+
 def solve_min_time(
     problem: MinTimeProblem, options: SearchOptions | None = None
 ) -> MinTimeSolution:
@@ -189,13 +197,29 @@ def solve_min_time(
     if not isinstance(problem, MinTimeProblem):
         raise ParameterError(f"problem: must be a MinTimeProblem, got {type(problem).__name__}")
     options = (SearchOptions() if options is None else options).resolved(problem)
-    with single_threaded():  # small matrices: one BLAS thread (kalman.runtime.threads)
-        return _passes(problem, options)
-
-
-def _passes(problem: MinTimeProblem, options: SearchOptions) -> MinTimeSolution:
-    """The passes of :func:`solve_min_time`, the time scale escalated until a start succeeds."""
     started = time.perf_counter()
+    with single_threaded():  # small matrices: one BLAS thread (kalman.runtime.threads)
+        try:
+            solution = _passes(problem, options, started)
+        except (InfeasibleError, UncertifiedError) as failure:
+            if not options.continuation:
+                raise
+            solution = continued(
+                problem,
+                options,
+                failure,
+                lambda nearby, quiet: _passes(nearby, quiet, started),
+                lambda nearby, seeded, cold: _search(nearby, seeded, started, cold=cold),
+            )
+    if not (options.other_readings and problem.angles):
+        return solution
+    alone = dataclasses.replace(options, other_readings=False)
+    readings = other_readings(problem, solution, lambda other: solve_min_time(other, alone))
+    return dataclasses.replace(solution, readings=readings, wall_time=time.perf_counter() - started)
+
+
+def _passes(problem: MinTimeProblem, options: SearchOptions, started: float) -> MinTimeSolution:
+    """The passes of :func:`solve_min_time`, the time scale escalated while none reaches."""
     prop = propagator_for(problem.system, problem.parameters, problem.bounds)
     scale = time_scale(problem, Shooting(problem, prop), options)
     first: InfeasibleError | None = None
@@ -335,48 +359,47 @@ def _search(
         per_sequence[entry["sequence"]][1] += 1
         per_sequence[entry["sequence"]][2] += 1
     entries += inserted
-    found: dict[tuple, dict] = {}
-    for entry in entries:
-        key = extremal_key(entry["sequence"], entry["tau"])
-        if key in found:
-            found[key]["starts"] += entry["starts"]
-            found[key]["own"] = found[key].get("own", True) or entry.get("own", True)
-            if entry["residual"] < found[key]["residual"]:
-                found[key].update({k: entry[k] for k in ("tau", "q", "residual")})
-        else:
-            found[key] = dict(entry)
-    ordered = sorted(found.values(), key=lambda e: (float(np.sum(e["tau"])), e["sequence"]))
-    candidates = []
-    best = None
-    certified = 0
-    unintegrable = 0
-    for entry in ordered:
-        kinds = sequences[entry["sequence"]]
-        need = best is None or len(candidates) < options.runners_up
-        try:  # alone, an arc may fail where its batch did not (other steps): not certifiable
-            costates = arc_start_costates(shooting, kinds, entry["tau"], entry["q"])
-            arcs = sequence_arcs(problem, kinds, entry["tau"], singular_value, costates)
-            cert = (
-                certify(
-                    problem,
-                    arcs,
-                    samples_per_arc=options.samples_per_arc,
-                    independent=options.independent_check,
-                )
-                if need
-                else None
+    # an arc whose effect on the target is at the scale of the miss: the shorter sequence
+    sequences, entries = without_unresolved_arcs(shooting, entries, sequences, singular_value)
+    for i in range(len(sequences)):
+        per_sequence.setdefault(i, [0, 0, 0])
+    listing = Ranking(shooting, sequences, options, singular_value)
+    listing.add(entries)
+    best, candidates, certified, unintegrable = listing.certified()
+    # H1 of the wrong sign on a bang arc of the fastest failing extremals: arcs inserted there
+    proposed: set[tuple] = set()
+    for _ in range(PROPOSAL_ROUNDS if best is None else 0):
+        pending = [
+            entry for key, entry in listing.ordered()
+            if key not in proposed and listing.fails_maximum_condition(key)
+        ][:PROPOSAL_EXTREMALS]  # fmt: skip
+        if not pending:
+            break
+        proposed |= {extremal_key(e["sequence"], e["tau"]) for e in pending}
+        starts = [
+            (kinds, tau, entry["q"])
+            for entry in pending
+            for kinds, tau in switching_proposals(
+                shooting, listing.sequences[entry["sequence"]], entry["tau"], entry["q"]
             )
-        except KalmanError:
-            unintegrable += 1
-            continue
-        T = float(sum(a.duration for a in arcs))
-        if cert is not None and cert.passed:
-            certified += 1
-        candidate = Candidate(kinds, arcs, T, entry["residual"], entry["starts"], cert)
-        if best is None and cert is not None and cert.passed:
-            best = (candidate, entry)
-        else:
-            candidates.append(candidate)
+        ]
+        sequences, new, attempts = proposed_extremals(
+            shooting, starts, listing.sequences, singular_value
+        )
+        sequences, new = without_unresolved_arcs(shooting, new, sequences, singular_value)
+        listing.sequences = sequences
+        for i, count in attempts.items():
+            per_sequence.setdefault(i, [0, 0, 0])[0] += count
+        for entry in new:
+            per_sequence.setdefault(entry["sequence"], [0, 0, 0])[1] += 1
+            per_sequence[entry["sequence"]][2] += 1
+        listing.add(new)
+        best, candidates, certified, unintegrable = listing.certified()
+        if best is not None:
+            break
+    sequences, found = listing.sequences, listing.found
+    for i in range(len(sequences)):
+        per_sequence.setdefault(i, [0, 0, 0])
     distinct_per = {}
     best_per = {}
     for entry in found.values():
@@ -421,6 +444,7 @@ def _search(
     )
     if best is None:
         order = symbolic_hamiltonian(problem.system).feedback.order
+        global_T = transcription.T if transcription is not None and transcription.success else None
         if not found:
             limit = "" if problem.t_max is None else f" within t_max = {problem.t_max:g}"
             what = (
@@ -431,20 +455,21 @@ def _search(
                 f"{limit} ({coverage.feasible} of {coverage.attempts} starts reached the target)"
             )
             raise InfeasibleError(
-                f"target: {what}" + _unanswered(order, transcription, allow_singular)
+                f"target: {what}" + _unanswered(order, transcription, allow_singular),
+                order=order,
+                global_T=global_T,
+                transcription=transcription,
             )
         if not candidates:
             raise UncertifiedError(
                 f"target: {len(found)} extremals found, none could be integrated alone for "
                 "its certificate" + _unanswered(order, transcription, allow_singular),
                 order=order,
-                global_T=transcription.T
-                if transcription is not None and transcription.success
-                else None,
+                global_T=global_T,
+                transcription=transcription,
             )
         first = candidates[0]
         failed = ", ".join(c.name for c in first.certificate.failed()) if first.certificate else ""
-        global_T = transcription.T if transcription is not None and transcription.success else None
         raise UncertifiedError(
             f"target: {len(found)} extremals found, none passes the certificate "
             f"(fastest T = {first.T:.12g} fails: {failed})"
@@ -453,6 +478,7 @@ def _search(
             fastest_T=first.T,
             global_T=global_T,
             candidates=tuple(candidates),
+            transcription=transcription,
         )
     winner, entry = best
     checked = transcription
@@ -502,11 +528,7 @@ def _search(
         second_order=local,
         wall_time=time.perf_counter() - started,
     )
-    if not (options.other_readings and problem.angles):
-        return solution
-    alone = dataclasses.replace(options, other_readings=False)
-    readings = other_readings(problem, solution, lambda other: solve_min_time(other, alone))
-    return dataclasses.replace(solution, readings=readings, wall_time=time.perf_counter() - started)
+    return solution
 
 
 def _second_search(

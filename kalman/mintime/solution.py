@@ -17,7 +17,7 @@ from typing import Literal
 import numpy as np
 
 from kalman.errors import KalmanError, ModelError, ParameterError
-from kalman.mintime.certificate import Certificate
+from kalman.mintime.certificates.certificate import Certificate
 from kalman.mintime.global_step import Transcription
 from kalman.mintime.global_verdict import GlobalStepVerdict
 from kalman.mintime.problem import MinTimeProblem
@@ -86,6 +86,9 @@ class SearchOptions:
         Extra starting points (e.g. the optima of neighbouring problems, for
         continuation); their sequences are searched even when longer than
         ``max_arcs``.
+    continuation : bool
+        Where the search ends without a certified answer, continue in the target
+        from a nearby target it answers (:func:`kalman.mintime.search.solve_min_time`).
     """
 
     max_arcs: int | None = None
@@ -100,6 +103,7 @@ class SearchOptions:
     global_step: Literal["auto", "on", "off"] = "on"
     global_intervals: int = 16
     other_readings: bool = True
+    continuation: bool = True
 
     def __post_init__(self) -> None:
         if self.global_step not in ("auto", "on", "off"):
@@ -157,6 +161,10 @@ class Candidate:
         How many starts converged to it.
     certificate : Certificate or None
         ``None`` when it was not certified (beyond the reported runners-up).
+    variants : int
+        How many distinct extremals of the search it stands for: extremals of the
+        same sequence with the same final time and nearly the same durations are
+        listed once (:func:`kalman.mintime.search.variant_of`).
     """
 
     kinds: tuple[str, ...]
@@ -165,6 +173,7 @@ class Candidate:
     residual: float
     starts: int
     certificate: Certificate | None = None
+    variants: int = 1
 
     @property
     def passed(self) -> bool | None:
@@ -219,6 +228,12 @@ class SearchCoverage:
         "closed form" (the fields of Jeffery arcs) or "integrated".
     time_scale : float
         The time scale of the starts.
+    seeds : int
+        Seeds among the starts.
+    global_step : str
+        The global step's summary, or "not run".
+    continuation : str
+        How the answer was reached by continuation in the target (empty when not).
     """
 
     max_arcs: int
@@ -234,6 +249,7 @@ class SearchCoverage:
     time_scale: float
     seeds: int = 0
     global_step: str = "not run"
+    continuation: str = ""
 
     def summary(self) -> str:
         """One line describing the search."""
@@ -244,6 +260,7 @@ class SearchCoverage:
             f"{self.feasible} reached the target, {self.extremals} converged to extremals, "
             f"{self.distinct} distinct, {self.certified} certified; {self.singular_arcs}; "
             f"{self.propagation} arcs; global step: {self.global_step}"
+            + (f"; {self.continuation}" if self.continuation else "")
         )
 
 
@@ -258,7 +275,7 @@ SAMPLES = 64
 class SecondOrderCheck:
     """What the second-order test of the switching-time problem established.
 
-    Computed by :func:`kalman.mintime.second_order.second_order_check`.
+    Computed by :func:`kalman.mintime.certificates.second_order.second_order_check`.
 
     Attributes
     ----------
@@ -381,7 +398,7 @@ class MinTimeSolution:
         opens :attr:`optimality`.
     second_order : SecondOrderCheck or None
         The second-order test of the switching-time problem
-        (:func:`kalman.mintime.second_order.second_order_check`): what it
+        (:func:`kalman.mintime.certificates.second_order.second_order_check`): what it
         establishes about local optimality is the last clause of ``optimality``.
     readings : tuple of OtherReading
         The answers with the angle targets read the other ways the model
