@@ -48,6 +48,7 @@ import sympy as sp
 
 from kalman.analysis.zero_set_witness import interval_enclosure
 from kalman.codegen.hamiltonian import cached_hamiltonian, symbolic_hamiltonian, system_key
+from kalman.latex.plain_text import sympy_value
 from kalman.mintime.propagators.propagation import Arc, Propagator
 from kalman.simulation.controls import PiecewiseConstant
 from kalman.simulation.extrapolation import simulate_mpmath
@@ -184,7 +185,7 @@ def _closed_loop(system: ControlSystem, costate_form: bool) -> ControlSystem:
         if costate_form:
             rates += list(sym.costate_rhs)
             states += list(cached_hamiltonian(system).costates)
-        field = {s: sp.sympify(r).subs(u, law + u) for s, r in zip(states, rates)}
+        field = {s: sympy_value(r).subs(u, law + u) for s, r in zip(states, rates)}
         _CLOSED_LOOP[key] = ControlSystem.from_equations(
             f"{system.name}_singular", field, [u], system.parameters
         )
