@@ -13,7 +13,10 @@ orientation is ``theta_bar(t) + sqrt(D) W(t)`` exactly and ``Phi`` is obtained
 by successive quadratures.
 
 * :func:`small_noise_covariance` derives the coefficient exactly with SymPy for
-  a piecewise-constant control whose variational equations are triangular;
+  a piecewise-constant control whose variational equations are triangular
+  (when ``A(t)`` is a sum of ``t^k exp(lam t)`` on every segment, as for sines and
+  cosines of a linear reference, with the exact sums of
+  :mod:`kalman.stochastic.exponential_sums`; otherwise by successive quadrature);
 * :func:`small_noise_covariance_numeric` integrates the differential Lyapunov
   equation ``C' = A C + C A^T + b b^T`` with SciPy, for any control and shape;
 * :func:`small_noise_amplification` is the exact limit ``D -> 0`` of
@@ -39,6 +42,7 @@ from kalman.codegen.scalar_functions import lambdified
 from kalman.errors import KalmanError, ModelError, ParameterError
 from kalman.simulation.controls import PiecewiseConstant, as_control
 from kalman.simulation.trajectory import numeric_field
+from kalman.stochastic.exponential_sums import ExponentialSum
 from kalman.systems.system import ControlSystem, numeric_parameter
 
 __all__ = [
@@ -271,6 +275,91 @@ def _propagate(A: sp.Matrix, order: list[int], start: sp.Expr, v: sp.Matrix, t: 
     return sp.Matrix(out)
 
 
+def _quadrature_coefficient(segments, breaks, b, watch, t, s) -> sp.Matrix:
+    """The coefficient of ``D`` by successive quadrature of expressions (any integrable ``A``)."""
+    v = sp.Matrix(sp.symbols(f"v0:{b.shape[0]}", real=True))
+    full = []
+    for (A, order), (a, bnd) in zip(segments, pairwise(breaks)):
+        moved = _propagate(A, order, a, v, t).subs(t, bnd)
+        full.append(sp.Matrix(moved.jacobian(v)).applyfunc(sp.expand))
+    coefficient = sp.zeros(len(watch), len(watch))
+    for k, ((A, order), (a, bnd)) in enumerate(zip(segments, pairwise(breaks))):
+        phi = _propagate(A, order, s, v, t).subs(t, bnd).jacobian(v)
+        for later in full[k + 1 :]:
+            phi = later * phi
+        response = (phi * b).extract(list(watch), list(range(b.shape[1])))
+        for col in range(response.shape[1]):
+            coefficient += _gram(response[:, col], s, a, bnd)
+    return coefficient
+
+
+def _variational_basis(A: sp.Matrix, t: sp.Symbol) -> dict | None:
+    """The non-zero entries of ``A(t)`` as exponential sums in ``t``, or ``None`` if one is not."""
+    out = {}
+    for i in range(A.shape[0]):
+        for j in range(A.shape[1]):
+            if A[i, j] != 0:
+                basis = _exp_basis(A[i, j], t)
+                if basis is None:
+                    return None
+                out[i, j] = ExponentialSum.in_t(basis)
+    return out
+
+
+def _transition(basis: dict, order: list[int], n: int) -> list[list[ExponentialSum]]:
+    """``Phi(t, s)`` of ``dz' = A(t) dz`` (``Phi(s, s) = I``), column by column, in ``order``."""
+    phi: list[list[ExponentialSum]] = [[ExponentialSum()] * n for _ in range(n)]
+    for j in range(n):
+        for i in order:
+            rate = ExponentialSum()
+            for (row, col), entry in basis.items():
+                if row == i:
+                    rate = rate + entry * phi[col][j]
+            phi[i][j] = ExponentialSum.constant(int(i == j)) + rate.integral_from_s()
+    return phi
+
+
+def _real(expr: sp.Expr) -> sp.Expr:
+    """An exact expression with exponentials of imaginary arguments back in real form."""
+    return sp.expand(sp.expand_complex(sp.expand(expr)).rewrite(sp.cos))
+
+
+def _exponential_coefficient(segments, breaks, b, watch) -> sp.Matrix:
+    """The coefficient of ``D`` from exponential sums: exact products and integrals term by term.
+
+    ``Phi(T, s) = Phi(T, t_{k+1}) ... Phi(t_{k+1}, s)`` on segment ``k``; the Gramian of
+    its noise columns is integrated over the segment in closed form.
+    """
+    n, watch = b.shape[0], list(watch)
+    noisy = [next(i for i in range(n) if b[i, col] != 0) for col in range(b.shape[1])]
+    moved = []  # Phi(t_{k+1}, s) as sums in s, per segment
+    for (basis, order), (_, bnd) in zip(segments, pairwise(breaks)):
+        moved.append([[e.at_t(bnd) for e in row] for row in _transition(basis, order, n)])
+    # Phi(T, t_{k+1}): products of the segments' Phi(t_{j+1}, t_j) from the end
+    later = [sp.eye(n)]
+    for phi, a in zip(moved[:0:-1], breaks[-2:0:-1]):
+        step = sp.Matrix([[sp.expand(e.at_s(a)) for e in row] for row in phi])
+        later.insert(0, (later[0] * step).applyfunc(sp.expand))
+    total = [[sp.S.Zero] * len(watch) for _ in watch]
+    for phi, after, (a, bnd) in zip(moved, later, pairwise(breaks)):
+        for j in noisy:
+            response = []
+            for i in watch:
+                entry = ExponentialSum()
+                for m in range(n):
+                    if after[i, m] != 0:
+                        entry = entry + phi[m][j].scaled(after[i, m])
+                response.append(entry)
+            for p in range(len(watch)):
+                for q in range(p, len(watch)):
+                    total[p][q] += (response[p] * response[q]).integral_over_s(a, bnd)
+    out = sp.zeros(len(watch), len(watch))
+    for p in range(len(watch)):
+        for q in range(p, len(watch)):
+            out[p, q] = out[q, p] = _real(total[p][q])
+    return out
+
+
 def small_noise_covariance(
     system: ControlSystem,
     breaks: Sequence[object],
@@ -350,19 +439,13 @@ def small_noise_covariance(
         segments.append((A, _triangular_order(A)))
         end = breaks[len(segments)]
         start = {**start, **{z: sp.expand(r.subs(t, end)) for z, r in reference.items()}}
-    v = sp.Matrix(sp.symbols(f"v0:{exact.dimension}", real=True))
-    full = []
-    for (A, order), (a, bnd) in zip(segments, pairwise(breaks)):
-        moved = _propagate(A, order, a, v, t).subs(t, bnd)
-        full.append(sp.Matrix(moved.jacobian(v)).applyfunc(sp.expand))
-    coefficient = sp.zeros(len(watch), len(watch))
-    for k, ((A, order), (a, bnd)) in enumerate(zip(segments, pairwise(breaks))):
-        phi = _propagate(A, order, s, v, t).subs(t, bnd).jacobian(v)
-        for later in full[k + 1 :]:
-            phi = later * phi
-        response = (phi * b).extract(list(watch), list(range(b.shape[1])))
-        for col in range(response.shape[1]):
-            coefficient += _gram(response[:, col], s, a, bnd)
+    bases = [_variational_basis(A, t) for A, _ in segments]
+    if all(basis is not None for basis in bases):
+        coefficient = _exponential_coefficient(
+            [(basis, order) for basis, (_, order) in zip(bases, segments)], breaks, b, watch
+        )
+    else:
+        coefficient = _quadrature_coefficient(segments, breaks, b, watch, t, s)
     coefficient = sp.ImmutableMatrix(coefficient.applyfunc(lambda e: _tidy(e)))
     return SmallNoiseCovariance(
         system=exact,
