@@ -23,23 +23,18 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from kalman.runtime.derivation_cache import library_version
+from kalman.runtime.user_cache import CACHE_DIR_ENV, user_cache_folder
 
 __all__ = ["COSTS_ENV", "cost_file", "load_costs", "record_costs", "submission_order"]
 
 #: environment variable naming the cache directory ("" disables the history)
-COSTS_ENV = "KALMAN_CACHE_DIR"
+COSTS_ENV = CACHE_DIR_ENV
 
 
 def cost_file() -> Path | None:
     """The history file of this library version, or ``None`` when disabled."""
-    value = os.environ.get(COSTS_ENV)
-    if value == "":
-        return None
-    if value:
-        base = Path(value)
-    else:
-        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "kalman"
-    return base / f"costs-{library_version()}.json"
+    base = user_cache_folder()
+    return None if base is None else base / f"costs-{library_version()}.json"
 
 
 def load_costs(path: Path | None = None) -> dict[str, float]:

@@ -42,7 +42,11 @@ from kalman.codegen.scalar_functions import lambdified
 from kalman.errors import KalmanError, ModelError, ParameterError
 from kalman.simulation.controls import PiecewiseConstant, as_control
 from kalman.simulation.trajectory import numeric_field
-from kalman.stochastic.exponential_sums import ExponentialSum
+from kalman.stochastic.exponential_sums import (
+    exponential_basis,
+    exponential_gramian,
+    exponential_matrix,
+)
 from kalman.systems.system import ControlSystem, numeric_parameter
 
 __all__ = [
@@ -166,36 +170,6 @@ def _triangular_order(A: sp.Matrix) -> list[int]:
     return order
 
 
-def _exp_monomial(term: sp.Expr, var: sp.Symbol) -> tuple[sp.Expr, int, sp.Expr] | None:
-    """``term = c var^k exp(lam var)`` as ``(c, k, lam)``, or ``None`` if not of that form."""
-    coeff, rest = term.as_independent(var, as_Add=False)
-    power, arg = 0, sp.S.Zero
-    for factor in sp.Mul.make_args(sp.powsimp(rest, combine="exp")):
-        base, exponent = factor.as_base_exp()
-        if base == var and exponent.is_Integer and exponent >= 0:
-            power += int(exponent)
-        elif isinstance(factor, sp.exp):
-            arg += factor.args[0]
-        elif factor != 1:
-            return None
-    lam = sp.expand(sp.diff(arg, var))
-    if lam.has(var):
-        return None
-    return coeff * sp.exp(sp.expand(arg - lam * var)), power, lam
-
-
-def _exp_basis(expr: sp.Expr, var: sp.Symbol) -> dict[tuple[int, sp.Expr], sp.Expr] | None:
-    """``expr = sum c_(k, lam) var^k exp(lam var)`` (``sin``, ``cos`` rewritten), or ``None``."""
-    out: dict[tuple[int, sp.Expr], list[sp.Expr]] = {}
-    for term in sp.Add.make_args(sp.expand(sp.sympify(expr).rewrite(sp.exp))):
-        parsed = _exp_monomial(term, var)
-        if parsed is None:
-            return None
-        coeff, k, lam = parsed
-        out.setdefault((k, lam), []).append(coeff)
-    return {key: sp.Add(*terms) for key, terms in out.items()}
-
-
 def _basis_product(a: dict, b: dict) -> dict[tuple[int, sp.Expr], sp.Expr]:
     out: dict[tuple[int, sp.Expr], list[sp.Expr]] = {}
     for (k1, l1), c1 in a.items():
@@ -233,7 +207,7 @@ def _definite(expr: sp.Expr, var: sp.Symbol, lower: sp.Expr, upper: sp.Expr) -> 
     Each term is integrated in closed form after rewriting ``sin`` and ``cos``
     as exponentials; anything else falls back to :func:`sympy.integrate`.
     """
-    basis = _exp_basis(expr, var)
+    basis = exponential_basis(expr, var)
     if basis is None:
         return sp.integrate(expr, (var, lower, upper))
     return _basis_integral(basis, var, lower, upper)
@@ -242,7 +216,7 @@ def _definite(expr: sp.Expr, var: sp.Symbol, lower: sp.Expr, upper: sp.Expr) -> 
 def _gram(response: sp.Matrix, var: sp.Symbol, lower, upper) -> sp.Matrix:
     """``int response response^T dvar`` from the exponential bases of the entries."""
     n = response.shape[0]
-    bases = [_exp_basis(response[i, 0], var) for i in range(n)]
+    bases = [exponential_basis(response[i, 0], var) for i in range(n)]
     out = sp.zeros(n, n)
     for i in range(n):
         for j in range(i, n):
@@ -291,73 +265,6 @@ def _quadrature_coefficient(segments, breaks, b, watch, t, s) -> sp.Matrix:
         for col in range(response.shape[1]):
             coefficient += _gram(response[:, col], s, a, bnd)
     return coefficient
-
-
-def _variational_basis(A: sp.Matrix, t: sp.Symbol) -> dict | None:
-    """The non-zero entries of ``A(t)`` as exponential sums in ``t``, or ``None`` if one is not."""
-    out = {}
-    for i in range(A.shape[0]):
-        for j in range(A.shape[1]):
-            if A[i, j] != 0:
-                basis = _exp_basis(A[i, j], t)
-                if basis is None:
-                    return None
-                out[i, j] = ExponentialSum.in_t(basis)
-    return out
-
-
-def _transition(basis: dict, order: list[int], n: int) -> list[list[ExponentialSum]]:
-    """``Phi(t, s)`` of ``dz' = A(t) dz`` (``Phi(s, s) = I``), column by column, in ``order``."""
-    phi: list[list[ExponentialSum]] = [[ExponentialSum()] * n for _ in range(n)]
-    for j in range(n):
-        for i in order:
-            rate = ExponentialSum()
-            for (row, col), entry in basis.items():
-                if row == i:
-                    rate = rate + entry * phi[col][j]
-            phi[i][j] = ExponentialSum.constant(int(i == j)) + rate.integral_from_s()
-    return phi
-
-
-def _real(expr: sp.Expr) -> sp.Expr:
-    """An exact expression with exponentials of imaginary arguments back in real form."""
-    return sp.expand(sp.expand_complex(sp.expand(expr)).rewrite(sp.cos))
-
-
-def _exponential_coefficient(segments, breaks, b, watch) -> sp.Matrix:
-    """The coefficient of ``D`` from exponential sums: exact products and integrals term by term.
-
-    ``Phi(T, s) = Phi(T, t_{k+1}) ... Phi(t_{k+1}, s)`` on segment ``k``; the Gramian of
-    its noise columns is integrated over the segment in closed form.
-    """
-    n, watch = b.shape[0], list(watch)
-    noisy = [next(i for i in range(n) if b[i, col] != 0) for col in range(b.shape[1])]
-    moved = []  # Phi(t_{k+1}, s) as sums in s, per segment
-    for (basis, order), (_, bnd) in zip(segments, pairwise(breaks)):
-        moved.append([[e.at_t(bnd) for e in row] for row in _transition(basis, order, n)])
-    # Phi(T, t_{k+1}): products of the segments' Phi(t_{j+1}, t_j) from the end
-    later = [sp.eye(n)]
-    for phi, a in zip(moved[:0:-1], breaks[-2:0:-1]):
-        step = sp.Matrix([[sp.expand(e.at_s(a)) for e in row] for row in phi])
-        later.insert(0, (later[0] * step).applyfunc(sp.expand))
-    total = [[sp.S.Zero] * len(watch) for _ in watch]
-    for phi, after, (a, bnd) in zip(moved, later, pairwise(breaks)):
-        for j in noisy:
-            response = []
-            for i in watch:
-                entry = ExponentialSum()
-                for m in range(n):
-                    if after[i, m] != 0:
-                        entry = entry + phi[m][j].scaled(after[i, m])
-                response.append(entry)
-            for p in range(len(watch)):
-                for q in range(p, len(watch)):
-                    total[p][q] += (response[p] * response[q]).integral_over_s(a, bnd)
-    out = sp.zeros(len(watch), len(watch))
-    for p in range(len(watch)):
-        for q in range(p, len(watch)):
-            out[p, q] = out[q, p] = _real(total[p][q])
-    return out
 
 
 def small_noise_covariance(
@@ -439,10 +346,10 @@ def small_noise_covariance(
         segments.append((A, _triangular_order(A)))
         end = breaks[len(segments)]
         start = {**start, **{z: sp.expand(r.subs(t, end)) for z, r in reference.items()}}
-    bases = [_variational_basis(A, t) for A, _ in segments]
-    if all(basis is not None for basis in bases):
-        coefficient = _exponential_coefficient(
-            [(basis, order) for basis, (_, order) in zip(bases, segments)], breaks, b, watch
+    sums = [exponential_matrix(A, t) for A, _ in segments]
+    if all(entries is not None for entries in sums):
+        coefficient = exponential_gramian(
+            [(entries, order) for entries, (_, order) in zip(sums, segments)], breaks, b, watch
         )
     else:
         coefficient = _quadrature_coefficient(segments, breaks, b, watch, t, s)

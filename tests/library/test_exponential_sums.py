@@ -92,5 +92,5 @@ def test_the_exponential_path_equals_the_quadrature_path(
         return sp.srepr(result.covariance), sp.srepr(result.spread_coefficient)
 
     fast = derive()
-    monkeypatch.setattr(small_noise, "_variational_basis", lambda A, t: None)
+    monkeypatch.setattr(small_noise, "exponential_matrix", lambda A, t: None)
     assert derive() == fast
