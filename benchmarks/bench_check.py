@@ -8,9 +8,15 @@ else runs.
 The JSON reports of the runs are compared: they must be byte-identical (the
 verdicts do not depend on the number of workers), and ``--check`` fails if not.
 
-Run ``python benchmarks/bench_check.py [--jobs 1 2] [--check [SECONDS]]``;
+Each run starts as on a fresh install: ``KALMAN_CACHE_DIR`` points at a new empty
+folder, so there is no history of earlier runs (the claims are ordered by the
+estimate the paper ships, ``checks/claim-costs.json``) and no compiled step kernel;
+``--cold-numba`` also gives numba an empty cache (``NUMBA_CACHE_DIR``), so that the
+minimum-time kernels are compiled too.
+
+Run ``python benchmarks/bench_check.py [--jobs 1 2] [--cold-numba] [--check [SECONDS]]``;
 ``--check`` exits with status 1 if the run with the most workers takes longer
-than ``SECONDS`` (default 20, the target of issue 14).
+than ``SECONDS`` (default 20, the target of issues 14 and 22).
 """
 
 from __future__ import annotations
@@ -27,7 +33,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-#: the target of issue 14 for ``kalman check -j 2`` on two cores, in seconds
+#: the target of issues 14 and 22 for ``kalman check -j 2`` on two cores, in seconds
 TARGET = 20.0
 
 
@@ -48,10 +54,13 @@ def _kalman() -> list[str]:
     return [found] if found else [sys.executable, "-m", "kalman.cli.main"]
 
 
-def time_check(jobs: int) -> CheckRun:
-    """Run ``kalman check -j jobs --json FILE`` in a fresh process and time it."""
+def time_check(jobs: int, cold_numba: bool = False) -> CheckRun:
+    """Run ``kalman check -j jobs --json FILE`` in a fresh process, as on a fresh install."""
     with tempfile.TemporaryDirectory() as directory:
         report = Path(directory) / "report.json"
+        env = {**os.environ, "KALMAN_CACHE_DIR": str(Path(directory) / "cache")}
+        if cold_numba:
+            env["NUMBA_CACHE_DIR"] = str(Path(directory) / "numba")
         before = os.getloadavg()[0]
         usage = resource.getrusage(resource.RUSAGE_CHILDREN)
         start = time.perf_counter()
@@ -61,6 +70,7 @@ def time_check(jobs: int) -> CheckRun:
             stderr=subprocess.PIPE,
             text=True,
             check=False,
+            env=env,
         )
         seconds = time.perf_counter() - start
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -70,9 +80,11 @@ def time_check(jobs: int) -> CheckRun:
         return CheckRun(jobs, seconds, cpu, before, os.getloadavg()[0], report.read_bytes())
 
 
-def measure(jobs: Sequence[int] = (1, 2), keep: Path | None = None) -> list[CheckRun]:
+def measure(
+    jobs: Sequence[int] = (1, 2), keep: Path | None = None, cold_numba: bool = False
+) -> list[CheckRun]:
     """Time one run per entry of ``jobs``; ``keep`` receives the last JSON report."""
-    runs = [time_check(j) for j in jobs]
+    runs = [time_check(j, cold_numba) for j in jobs]
     if keep is not None and runs:
         keep.write_bytes(runs[-1].report)
     return runs
@@ -88,8 +100,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--jobs", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--check", type=float, nargs="?", const=TARGET, default=None)
+    parser.add_argument("--cold-numba", action="store_true", help="an empty numba cache too")
     args = parser.parse_args(argv)
-    runs = measure(args.jobs)
+    runs = measure(args.jobs, cold_numba=args.cold_numba)
     print(f"{'run':<22}{'wall (s)':>10}{'CPU (s)':>9}{'load before':>13}{'load after':>12}")
     for r in runs:
         print(f"{'kalman check -j ' + str(r.jobs):<22}{r.seconds:>10.1f}{r.cpu_seconds:>9.1f}"

@@ -32,7 +32,7 @@ from kalman.claims.registry import (
     load_registry,
     registered_check,
 )
-from kalman.claims.schedule import load_costs, record_costs, submission_order
+from kalman.claims.schedule import known_costs, record_costs, submission_order
 from kalman.errors import KalmanError
 from kalman.runtime.derivation_cache import run_cache
 
@@ -155,6 +155,16 @@ def worker_count(jobs: int, claims: int) -> int:
     return max(1, min(jobs, claims, os.cpu_count() or 1))
 
 
+def _claim_folders(folders: Sequence[str]) -> list:
+    """The folders the claims come from: the installed paper's package, then ``folders``."""
+    from importlib import resources
+
+    from kalman.claims.paper import default_paper
+
+    paper = default_paper()
+    return [*([resources.files(paper.package)] if paper else []), *map(Path, folders)]
+
+
 def run_claims(
     registry: Registry,
     *,
@@ -193,7 +203,7 @@ def run_claims(
     elif jobs <= 1:
         results = [run_one(c, printed.get(c.id, c.printed_latex)) for c in claims]
     else:
-        order = submission_order([c.id for c in claims], load_costs())
+        order = submission_order([c.id for c in claims], known_costs(_claim_folders(folders)))
         with run_cache():
             pool = multiprocessing.Pool(jobs, initializer=_ignore_interrupt)
             try:

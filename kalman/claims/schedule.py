@@ -8,6 +8,11 @@ no recorded time go first, in registry order, so that none of them is left to
 straggle at the end.  Only the order of submission changes: results are
 reported in registry order, so the report does not depend on the history.
 
+Before any run has been recorded (a fresh install), the costs a claims package
+ships beside its ``*.toml`` files are used instead (:func:`shipped_costs`, a
+file :data:`SHIPPED_COSTS` written by ``benchmarks/claim_costs.py`` from a
+measured run); a recorded time replaces the shipped one of its claim.
+
 The history is a JSON file ``costs-<version>.json`` in the user's cache
 directory (``$KALMAN_CACHE_DIR``, else ``$XDG_CACHE_HOME/kalman``, else
 ``~/.cache/kalman``); ``KALMAN_CACHE_DIR=""`` turns it off.  A history that
@@ -19,16 +24,29 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
+from importlib.resources.abc import Traversable
 from pathlib import Path
 
 from kalman.runtime.derivation_cache import library_version
 from kalman.runtime.user_cache import CACHE_DIR_ENV, user_cache_folder
 
-__all__ = ["COSTS_ENV", "cost_file", "load_costs", "record_costs", "submission_order"]
+__all__ = [
+    "COSTS_ENV",
+    "SHIPPED_COSTS",
+    "cost_file",
+    "known_costs",
+    "load_costs",
+    "record_costs",
+    "shipped_costs",
+    "submission_order",
+]
 
 #: environment variable naming the cache directory ("" disables the history)
 COSTS_ENV = CACHE_DIR_ENV
+
+#: the file of measured costs a claims package or folder may ship beside its ``*.toml`` claims
+SHIPPED_COSTS = "claim-costs.json"
 
 
 def cost_file() -> Path | None:
@@ -37,15 +55,8 @@ def cost_file() -> Path | None:
     return None if base is None else base / f"costs-{library_version()}.json"
 
 
-def load_costs(path: Path | None = None) -> dict[str, float]:
-    """Recorded wall times by claim id (empty when there is no readable history)."""
-    path = cost_file() if path is None else path
-    if path is None:
-        return {}
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return {}
+def _seconds(data: object) -> dict[str, float]:
+    """The non-negative numbers of a JSON object, by key (nothing for anything else)."""
     if not isinstance(data, dict):
         return {}
     return {
@@ -53,6 +64,36 @@ def load_costs(path: Path | None = None) -> dict[str, float]:
         for k, v in data.items()
         if isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0
     }
+
+
+def _read_json(path: Path | Traversable) -> object:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def load_costs(path: Path | None = None) -> dict[str, float]:
+    """Recorded wall times by claim id (empty when there is no readable history)."""
+    path = cost_file() if path is None else path
+    return {} if path is None else _seconds(_read_json(path))
+
+
+def shipped_costs(folders: Iterable[Path | Traversable]) -> dict[str, float]:
+    """Shipped costs by claim id: the ``"seconds"`` of :data:`SHIPPED_COSTS` in each folder.
+
+    A folder without the file, or a file that cannot be read, contributes nothing.
+    """
+    out: dict[str, float] = {}
+    for folder in folders:
+        data = _read_json(folder / SHIPPED_COSTS)
+        out.update(_seconds(data.get("seconds") if isinstance(data, dict) else None))
+    return out
+
+
+def known_costs(folders: Iterable[Path | Traversable]) -> dict[str, float]:
+    """The costs the scheduler uses: shipped ones, replaced by recorded ones where there are."""
+    return {**shipped_costs(folders), **load_costs()}
 
 
 def record_costs(seconds: Mapping[str, float], path: Path | None = None) -> None:

@@ -29,6 +29,7 @@ by successive quadratures.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -470,12 +471,14 @@ def small_noise_covariance_numeric(
 # ---------------------------------------------------------------------------
 
 
+@functools.cache
 def straight_swimming_variance() -> sp.Expr:
     """``Var x_e + Var y_e`` for ``u = 0``, ``theta = theta0 + sqrt(D) W``, exact in ``D`` and ``T``.
 
     ``x_e + i y_e = int_0^T exp(i theta) dt``, so the variance is
     ``E|Z|^2 - |E Z|^2`` with ``E exp(i (theta_t - theta_s)) = exp(-D |t - s| / 2)``
-    and ``E exp(i theta_t) = exp(i theta0 - D t / 2)``; both integrals are done by SymPy.
+    and ``E exp(i theta_t) = exp(i theta0 - D t / 2)``; both integrals are done by SymPy
+    (once per process: the expression is immutable).
     """
     s, t = sp.symbols("s t", nonnegative=True)
     second = 2 * sp.integrate(sp.integrate(sp.exp(-D * (t - s) / 2), (s, 0, t)), (t, 0, T))

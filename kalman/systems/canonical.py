@@ -18,6 +18,8 @@ from functools import reduce
 import sympy as sp
 from sympy.simplify.fu import TR8
 
+from kalman.systems.intervals import certainly_nonzero
+
 __all__ = ["canonical", "canonical_matrix", "is_zero", "multiple_angles"]
 
 
@@ -119,12 +121,17 @@ def is_zero(expr: sp.Expr) -> bool:
     for trigonometric polynomials whose angles are rational multiples of
     independent symbols this is a normal form.  If it is not 0 (radicals, for
     instance, are not normalised by it), ``sympy.simplify`` after
-    ``radsimp`` is tried.  ``True`` is a proof that the expression vanishes
-    identically (both steps preserve equality); ``False`` is not by itself a
-    proof of the contrary, and the claims checks back it with a numeric
-    witness.
+    ``radsimp`` is tried, unless interval arithmetic already proves the
+    expression non-zero at a point of its domain
+    (:func:`kalman.systems.intervals.certainly_nonzero`): then no
+    simplification could find it zero, and ``False`` is returned at once.
+    ``True`` is a proof that the expression vanishes identically (both steps
+    preserve equality); ``False`` is not by itself a proof of the contrary, and
+    the claims checks back it with a numeric witness.
     """
     expr = sp.sympify(expr)
     if multiple_angles(sp.cancel(sp.together(expr))) == 0:
         return True
+    if certainly_nonzero(expr):
+        return False
     return sp.simplify(sp.radsimp(expr)) == 0
