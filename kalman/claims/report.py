@@ -33,7 +33,7 @@ from kalman.claims.registry import (
     load_registry,
     registered_check,
 )
-from kalman.claims.schedule import load_costs, record_costs, submission_order
+from kalman.claims.schedule import known_costs, record_costs, submission_order
 from kalman.errors import KalmanError
 from kalman.runtime.derivation_cache import run_cache
 from kalman.runtime.files import refuse_foreign, replace_file
@@ -162,6 +162,16 @@ def worker_count(jobs: int, claims: int) -> int:
     return max(1, min(jobs, claims, os.cpu_count() or 1))
 
 
+def _claim_folders(folders: Sequence[str]) -> list:
+    """The folders the claims come from: the installed paper's package, then ``folders``."""
+    from importlib import resources
+
+    from kalman.claims.paper import default_paper
+
+    paper = default_paper()
+    return [*([resources.files(paper.package)] if paper else []), *map(Path, folders)]
+
+
 def run_claims(
     registry: Registry,
     *,
@@ -207,7 +217,7 @@ def run_claims(
         finally:
             bar.close()
     else:
-        order = submission_order([c.id for c in claims], load_costs())
+        order = submission_order([c.id for c in claims], known_costs(_claim_folders(folders)))
         bar = progress_bar(len(claims), "claims")
         with run_cache():
             pool = multiprocessing.Pool(jobs, initializer=_ignore_interrupt)

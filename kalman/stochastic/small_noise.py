@@ -13,7 +13,10 @@ orientation is ``theta_bar(t) + sqrt(D) W(t)`` exactly and ``Phi`` is obtained
 by successive quadratures.
 
 * :func:`small_noise_covariance` derives the coefficient exactly with SymPy for
-  a piecewise-constant control whose variational equations are triangular;
+  a piecewise-constant control whose variational equations are triangular
+  (when ``A(t)`` is a sum of ``t^k exp(lam t)`` on every segment, as for sines and
+  cosines of a linear reference, with the exact sums of
+  :mod:`kalman.stochastic.exponential_sums`; otherwise by successive quadrature);
 * :func:`small_noise_covariance_numeric` integrates the differential Lyapunov
   equation ``C' = A C + C A^T + b b^T`` with SciPy, for any control and shape;
 * :func:`small_noise_amplification` is the exact limit ``D -> 0`` of
@@ -26,6 +29,7 @@ by successive quadratures.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -40,6 +44,11 @@ from kalman.errors import InputError, KalmanError, ModelError, ParameterError
 from kalman.latex.plain_text import sympy_value
 from kalman.simulation.controls import PiecewiseConstant, as_control
 from kalman.simulation.trajectory import numeric_field
+from kalman.stochastic.exponential_sums import (
+    exponential_basis,
+    exponential_gramian,
+    exponential_matrix,
+)
 from kalman.systems.system import ControlSystem, numeric_parameter
 
 __all__ = [
@@ -164,36 +173,6 @@ def _triangular_order(A: sp.Matrix) -> list[int]:
     return order
 
 
-def _exp_monomial(term: sp.Expr, var: sp.Symbol) -> tuple[sp.Expr, int, sp.Expr] | None:
-    """``term = c var^k exp(lam var)`` as ``(c, k, lam)``, or ``None`` if not of that form."""
-    coeff, rest = term.as_independent(var, as_Add=False)
-    power, arg = 0, sp.S.Zero
-    for factor in sp.Mul.make_args(sp.powsimp(rest, combine="exp")):
-        base, exponent = factor.as_base_exp()
-        if base == var and exponent.is_Integer and exponent >= 0:
-            power += int(exponent)
-        elif isinstance(factor, sp.exp):
-            arg += factor.args[0]
-        elif factor != 1:
-            return None
-    lam = sp.expand(sp.diff(arg, var))
-    if lam.has(var):
-        return None
-    return coeff * sp.exp(sp.expand(arg - lam * var)), power, lam
-
-
-def _exp_basis(expr: sp.Expr, var: sp.Symbol) -> dict[tuple[int, sp.Expr], sp.Expr] | None:
-    """``expr = sum c_(k, lam) var^k exp(lam var)`` (``sin``, ``cos`` rewritten), or ``None``."""
-    out: dict[tuple[int, sp.Expr], list[sp.Expr]] = {}
-    for term in sp.Add.make_args(sp.expand(sympy_value(expr).rewrite(sp.exp))):
-        parsed = _exp_monomial(term, var)
-        if parsed is None:
-            return None
-        coeff, k, lam = parsed
-        out.setdefault((k, lam), []).append(coeff)
-    return {key: sp.Add(*terms) for key, terms in out.items()}
-
-
 def _basis_product(a: dict, b: dict) -> dict[tuple[int, sp.Expr], sp.Expr]:
     out: dict[tuple[int, sp.Expr], list[sp.Expr]] = {}
     for (k1, l1), c1 in a.items():
@@ -231,7 +210,7 @@ def _definite(expr: sp.Expr, var: sp.Symbol, lower: sp.Expr, upper: sp.Expr) -> 
     Each term is integrated in closed form after rewriting ``sin`` and ``cos``
     as exponentials; anything else falls back to :func:`sympy.integrate`.
     """
-    basis = _exp_basis(expr, var)
+    basis = exponential_basis(expr, var)
     if basis is None:
         return sp.integrate(expr, (var, lower, upper))
     return _basis_integral(basis, var, lower, upper)
@@ -240,7 +219,7 @@ def _definite(expr: sp.Expr, var: sp.Symbol, lower: sp.Expr, upper: sp.Expr) -> 
 def _gram(response: sp.Matrix, var: sp.Symbol, lower, upper) -> sp.Matrix:
     """``int response response^T dvar`` from the exponential bases of the entries."""
     n = response.shape[0]
-    bases = [_exp_basis(response[i, 0], var) for i in range(n)]
+    bases = [exponential_basis(response[i, 0], var) for i in range(n)]
     out = sp.zeros(n, n)
     for i in range(n):
         for j in range(i, n):
@@ -271,6 +250,24 @@ def _propagate(A: sp.Matrix, order: list[int], start: sp.Expr, v: sp.Matrix, t: 
         rate = sp.expand(sympy_value(rate).subs(t, sigma))
         out[i] = v[i] + _definite(rate, sigma, start, t)
     return sp.Matrix(out)
+
+
+def _quadrature_coefficient(segments, breaks, b, watch, t, s) -> sp.Matrix:
+    """The coefficient of ``D`` by successive quadrature of expressions (any integrable ``A``)."""
+    v = sp.Matrix(sp.symbols(f"v0:{b.shape[0]}", real=True))
+    full = []
+    for (A, order), (a, bnd) in zip(segments, pairwise(breaks)):
+        moved = _propagate(A, order, a, v, t).subs(t, bnd)
+        full.append(sp.Matrix(moved.jacobian(v)).applyfunc(sp.expand))
+    coefficient = sp.zeros(len(watch), len(watch))
+    for k, ((A, order), (a, bnd)) in enumerate(zip(segments, pairwise(breaks))):
+        phi = _propagate(A, order, s, v, t).subs(t, bnd).jacobian(v)
+        for later in full[k + 1 :]:
+            phi = later * phi
+        response = (phi * b).extract(list(watch), list(range(b.shape[1])))
+        for col in range(response.shape[1]):
+            coefficient += _gram(response[:, col], s, a, bnd)
+    return coefficient
 
 
 def small_noise_covariance(
@@ -352,19 +349,13 @@ def small_noise_covariance(
         segments.append((A, _triangular_order(A)))
         end = breaks[len(segments)]
         start = {**start, **{z: sp.expand(r.subs(t, end)) for z, r in reference.items()}}
-    v = sp.Matrix(sp.symbols(f"v0:{exact.dimension}", real=True))
-    full = []
-    for (A, order), (a, bnd) in zip(segments, pairwise(breaks)):
-        moved = _propagate(A, order, a, v, t).subs(t, bnd)
-        full.append(sp.Matrix(moved.jacobian(v)).applyfunc(sp.expand))
-    coefficient = sp.zeros(len(watch), len(watch))
-    for k, ((A, order), (a, bnd)) in enumerate(zip(segments, pairwise(breaks))):
-        phi = _propagate(A, order, s, v, t).subs(t, bnd).jacobian(v)
-        for later in full[k + 1 :]:
-            phi = later * phi
-        response = (phi * b).extract(list(watch), list(range(b.shape[1])))
-        for col in range(response.shape[1]):
-            coefficient += _gram(response[:, col], s, a, bnd)
+    sums = [exponential_matrix(A, t) for A, _ in segments]
+    if all(entries is not None for entries in sums):
+        coefficient = exponential_gramian(
+            [(entries, order) for entries, (_, order) in zip(sums, segments)], breaks, b, watch
+        )
+    else:
+        coefficient = _quadrature_coefficient(segments, breaks, b, watch, t, s)
     coefficient = sp.ImmutableMatrix(coefficient.applyfunc(lambda e: _tidy(e)))
     return SmallNoiseCovariance(
         system=exact,
@@ -482,12 +473,14 @@ def small_noise_covariance_numeric(
 # ---------------------------------------------------------------------------
 
 
+@functools.cache
 def straight_swimming_variance() -> sp.Expr:
     """``Var x_e + Var y_e`` for ``u = 0``, ``theta = theta0 + sqrt(D) W``, exact in ``D`` and ``T``.
 
     ``x_e + i y_e = int_0^T exp(i theta) dt``, so the variance is
     ``E|Z|^2 - |E Z|^2`` with ``E exp(i (theta_t - theta_s)) = exp(-D |t - s| / 2)``
-    and ``E exp(i theta_t) = exp(i theta0 - D t / 2)``; both integrals are done by SymPy.
+    and ``E exp(i theta_t) = exp(i theta0 - D t / 2)``; both integrals are done by SymPy
+    (once per process: the expression is immutable).
     """
     s, t = sp.symbols("s t", nonnegative=True)
     second = 2 * sp.integrate(sp.integrate(sp.exp(-D * (t - s) / 2), (s, 0, t)), (t, 0, T))

@@ -19,6 +19,7 @@ import sympy as sp
 from sympy.simplify.fu import TR8
 
 from kalman.latex.plain_text import sympy_value
+from kalman.systems.intervals import certainly_nonzero
 
 __all__ = ["canonical", "canonical_matrix", "is_zero", "multiple_angles"]
 
@@ -121,15 +122,21 @@ def is_zero(expr: sp.Expr) -> bool:
     for trigonometric polynomials whose angles are rational multiples of
     independent symbols this is a normal form.  If it is not 0 (radicals, for
     instance, are not normalised by it), ``sympy.simplify`` after
-    ``radsimp`` is tried, and for a constant made of inverse trigonometric
-    values the exact test of :func:`_angle_constant_is_zero`.  ``True`` is a proof that the expression vanishes
-    identically (both steps preserve equality); ``False`` is not by itself a
-    proof of the contrary, and the claims checks back it with a numeric
-    witness.
+    ``radsimp`` is tried, unless interval arithmetic already proves the
+    expression non-zero at a point of its domain
+    (:func:`kalman.systems.intervals.certainly_nonzero`): then no
+    simplification could find it zero, and ``False`` is returned at once.
+    Last, a constant made of inverse trigonometric values gets the exact test
+    of :func:`_angle_constant_is_zero`.  ``True`` is a proof that the
+    expression vanishes identically (every step preserves equality); ``False``
+    is not by itself a proof of the contrary, and the claims checks back it
+    with a numeric witness.
     """
     expr = sympy_value(expr)
     if multiple_angles(sp.cancel(sp.together(expr))) == 0:
         return True
+    if certainly_nonzero(expr):
+        return False
     if sp.simplify(sp.radsimp(expr)) == 0:
         return True
     return _angle_constant_is_zero(expr)
