@@ -82,9 +82,17 @@ def _derived_lines(results) -> str:
         witness = record["witness"]
         if witness:
             point = ", ".join(f"{k} = {v}" for k, v in witness["point"].items())
-            values = (f"{float(witness[k]):.6g}" for k in ("printed", "derived"))
-            lines.append(f"  at {point}: printed = {next(values)}, derived = {next(values)}")
+            printed, derived = (_witness_value(witness[k]) for k in ("printed", "derived"))
+            lines.append(f"  at {point}: printed = {printed}, derived = {derived}")
     return "\n".join(lines) + "\n" if lines else ""
+
+
+def _witness_value(value: str) -> str:
+    """A witness value to 6 significant digits, or as recorded when it is not a number."""
+    try:
+        return f"{float(value):.6g}"
+    except ValueError:  # a sentence ("the property, at every value of the set")
+        return value
 
 
 def run(args: argparse.Namespace) -> int:

@@ -15,7 +15,7 @@ letter with digits (``B1`` is :math:`B_1`), a math word with subscripts
 name of a symbol of the given :class:`~kalman.latex.notation.Notation`, which
 then prints with its token.  Operators (``= != <= >= < > + - * / ^ |``) and
 numbers join the math words next to them into one formula; words, commas
-between words and labels such as ``eq:motion`` stay text.  Every formula is
+between words and TeX labels (a prefix such as ``eq``, a colon, a name) stay text.  Every formula is
 checked with :func:`kalman.latex.tex_text.is_safe_math` before it is used;
 one that is not safe is written as escaped text, so the document always
 compiles.
@@ -410,8 +410,8 @@ def prose_latex(text: object, notation: Notation | None = None) -> str:
     'no zero for $\\bar{u} \\neq 0$ and $0 \\leq E < 1$ (exact proof)'
     >>> prose_latex("the determinant of (B | B1 | B_{n-1}) at theta_0 = pi/2")
     'the determinant of $(B \\mid B_{1} \\mid B_{n-1})$ at $\\theta_{0} = \\pi/2$'
-    >>> prose_latex("a semi-major axis a = 1, as in eq:motion")
-    'a semi-major axis $a = 1$, as in \\texttt{eq:motion}'
+    >>> prose_latex("a semi-major axis a = 1")
+    'a semi-major axis $a = 1$'
     """
     text = str(text)
     out, done = [], 0

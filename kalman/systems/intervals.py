@@ -17,6 +17,8 @@ from collections.abc import Callable, Mapping
 import mpmath
 import sympy as sp
 
+from kalman.latex.plain_text import sympy_value
+
 __all__ = ["certainly_nonzero", "interval_value"]
 
 #: working precision of the interval evaluation, in decimal digits
@@ -112,7 +114,7 @@ def interval_value(
     iv.dps = DIGITS
     try:
         values = {s: iv.mpf(int(v.p)) / iv.mpf(int(v.q)) for s, v in point.items()}
-        low, high = _evaluate(sp.sympify(expr), values)._mpi_
+        low, high = _evaluate(sympy_value(expr), values)._mpi_
     except (_Unknown, ZeroDivisionError, ValueError, TypeError, OverflowError):
         return None
     finally:
@@ -146,7 +148,7 @@ def certainly_nonzero(expr: sp.Expr, points: int = 4) -> bool:
     ``True`` proves that ``expr`` does not vanish identically; ``False`` proves
     nothing (the points may be zeros, or the evaluator may not know the expression).
     """
-    expr = sp.sympify(expr)
+    expr = sympy_value(expr)
     symbols = sorted(expr.free_symbols, key=sp.default_sort_key)
     if any(not isinstance(s, sp.Symbol) for s in symbols):
         return False

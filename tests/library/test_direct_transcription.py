@@ -21,8 +21,8 @@ pytest.importorskip(
     reason="casadi is not installed (optional extra 'casadi'): direct transcription skipped",
 )
 
-from kalman.export import casadi as kc  # noqa: E402
-from kalman.export import opti as dt  # noqa: E402
+from kalman.export.interop import casadi as kc  # noqa: E402
+from kalman.export.interop import opti as dt  # noqa: E402
 
 SCHEMES = ("multiple_shooting", "collocation")
 

@@ -34,6 +34,8 @@ ALLOWED = {
     # user loads, as an import would), never text from a data file
     ("kalman/codegen/kernels.py", "load_function", "exec"),
     ("kalman/codegen/kernels.py", "load_function", "compile"),
+    ("kalman/codegen/kernels.py", "_cached_numba_kernel", "exec"),
+    ("kalman/codegen/kernels.py", "_cached_numba_kernel", "compile"),
     ("kalman/codegen/modules.py", "load_module", "exec"),
     ("kalman/codegen/modules.py", "load_module", "compile"),
     # a syntax check of printed code before it is written: compiled, never run

@@ -86,7 +86,8 @@ def test_readme_problem_file_runs_as_written(tmp_path, capsys, monkeypatch):
     assert json.loads((tmp_path / "answer.json").read_text(encoding="utf-8"))
     out = capsys.readouterr().out
     assert out.startswith("problem.toml: system my_swimmer (file my_swimmer.py)")
-    assert "T = 2.0106804" in out and "all 14 necessary conditions hold" in out
+    assert "T = 2.0106804" in out
+    assert "all 14 necessary conditions and 3 existence checks hold" in out
 
 
 def test_readme_explains_every_verdict():
