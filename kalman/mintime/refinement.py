@@ -48,6 +48,16 @@ PROPOSAL_ITERATIONS = 40
 ZERO_ARC = 1e-9
 
 
+def _indexed(sequences: tuple, wanted) -> tuple[tuple, dict]:
+    """``sequences`` extended by the ``wanted`` arc sequences it lacks, and each one's index."""
+    index_of = {s: i for i, s in enumerate(sequences)}
+    for kinds in wanted:
+        if kinds not in index_of:
+            index_of[kinds] = len(index_of)
+            sequences = (*sequences, kinds)
+    return sequences, index_of
+
+
 def arc_start_costates_of(shooting: Shooting, batch, q: np.ndarray) -> np.ndarray | None:
     """``p`` at the start of every arc of a batch from ``p(0) = q`` (``None`` without costate form).
 
@@ -149,11 +159,7 @@ def without_unresolved_arcs(
                     todo.append((e, kinds, reduced))
         if not todo:
             break
-        index_of = {s: i for i, s in enumerate(sequences)}
-        for _, kinds, _ in todo:
-            if kinds not in index_of:
-                index_of[kinds] = len(index_of)
-                sequences = (*sequences, kinds)
+        sequences, index_of = _indexed(sequences, [k for _, k, _ in todo])
         shorter = batch_of(
             problem, sequences, [index_of[k] for _, k, _ in todo], [d for _, _, d in todo],
             max(len(k) for _, k, _ in todo), singular_value,
@@ -309,11 +315,7 @@ def proposed_extremals(
     for _ in range(2):
         if not proposals:
             break
-        index_of = {s: i for i, s in enumerate(sequences)}
-        for kinds, _, _ in proposals:
-            if kinds not in index_of:
-                index_of[kinds] = len(index_of)
-                sequences = (*sequences, kinds)
+        sequences, index_of = _indexed(sequences, [k for k, _, _ in proposals])
         members = [index_of[k] for k, _, _ in proposals]
         width = max(len(k) for k, _, _ in proposals)
         batch = batch_of(problem, sequences, members, [d for _, d, _ in proposals], width,
