@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
+import importlib
 import importlib.metadata as metadata
 import os
 import platform
@@ -102,12 +103,19 @@ def noise_rows(quick: bool) -> list[Row]:
     return rows
 
 
+def _casadi_bench(name: str, what: str):
+    """The benchmark module ``name``, or ``None`` (said) when CasADi, the "bench" extra, is missing."""
+    try:
+        return importlib.import_module(name)
+    except ImportError as error:
+        print(f"{what} skipped: {error}")
+        return None
+
+
 def mintime_rows(quick: bool) -> list[Row]:
     """Figure 3: the default solve against the CasADi Opti baseline, and the error in ``T``."""
-    try:
-        import bench_mintime
-    except ImportError as error:  # CasADi is the optional "bench" extra
-        print(f"minimum time skipped: {error}")
+    bench_mintime = _casadi_bench("bench_mintime", "minimum time")
+    if bench_mintime is None:
         return []
     ratios = bench_mintime.figure3(bench_mintime.TARGET_RATIOS, (bench_mintime.RATIO_N,),
                                    2 if quick else 3)  # fmt: skip
@@ -136,10 +144,8 @@ def mintime_rows(quick: bool) -> list[Row]:
 
 def singular_rows(quick: bool) -> list[Row]:
     """Textbook problems and the double integrator: the default solve against CasADi Opti."""
-    try:
-        import bench_singular
-    except ImportError as error:  # CasADi is the optional "bench" extra
-        print(f"textbook problems skipped: {error}")
+    bench_singular = _casadi_bench("bench_singular", "textbook problems")
+    if bench_singular is None:
         return []
     names = list(bench_singular.PROBLEMS)
     if quick:
