@@ -270,7 +270,7 @@ def endpoint_miss(problem, result: DirectResult) -> float:
         problem.parameters,
         t_eval=(0.0, result.T),
     )
-    final = dict(zip(trajectory.states, trajectory.final()))
+    final = dict(zip(trajectory.names, trajectory.final()))
     misses = []
     for name, value in problem.target.items():
         gap = final[name] - value

@@ -166,8 +166,8 @@ class _Pieces:
         self._at: np.ndarray | None = None
         self._fields: tuple[np.ndarray, np.ndarray] = ()
         self._jacobians: tuple[np.ndarray, np.ndarray] | None = None
-        self._terminal_jacobian = np.zeros((C.size, size))
-        self._terminal_jacobian[np.arange(C.size), n * N + C] = 1.0
+        self._jacobian = np.zeros((N * n + C.size, size))  # the defects' band, then the target's
+        self._jacobian[N * n + np.arange(C.size), n * N + C] = 1.0
         self._gradient = np.zeros(size)
         self._gradient[-1] = 1.0
         self.bounds = (
@@ -176,10 +176,9 @@ class _Pieces:
             + [(problem.u_min, problem.u_max)] * N
             + [(1e-6, problem.t_max)]
         )
-        self.constraints = [
-            {"type": "eq", "fun": self.defects, "jac": self.defects_jacobian},
-            {"type": "eq", "fun": self.terminal, "jac": lambda X: self._terminal_jacobian},
-        ]
+        # one equality constraint, the defects and then the terminal residual: SLSQP stacks its
+        # constraints in this order anyway, and one callback halves SciPy's wrapping per point
+        self.constraints = [{"type": "eq", "fun": self.equalities, "jac": self.equalities_jacobian}]
 
     def split(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
         """``(Z, U, T)``: the node states ``(N + 1, n)``, the controls ``(N,)`` and ``T``."""
@@ -215,18 +214,31 @@ class _Pieces:
 
     def defects_jacobian(self, X: np.ndarray) -> np.ndarray:
         """The exact Jacobian of :meth:`defects`, shape ``(N n, size)``."""
+        self._fill_jacobian(X)
+        return self._jacobian[: self.N * self.n].copy()
+
+    def _fill_jacobian(self, X: np.ndarray) -> None:
+        """Write the Jacobian of the defects at ``X`` into its band of ``self._jacobian``."""
         fa, fb, g = self._rates(X)
         if self._jacobians is None:
             Z = X[: self.nz].reshape(self.N + 1, self.n)
             self._jacobians = (self.numerics.drift_jacobian(Z), self.numerics.input_jacobian(Z))
         J0, J1 = self._jacobians
         U, h = X[self.nz : -1, None, None], X[-1] / self.N
-        D = np.zeros((self.N * self.n, self.size))
+        D = self._jacobian[: self.N * self.n]  # the band's entries are all rewritten: no zeroing
         D[self._rows, self._left] = -self._eye - 0.5 * h * (J0[:-1] + U * J1[:-1])
         D[self._rows, self._right] = self._eye - 0.5 * h * (J0[1:] + U * J1[1:])
         D[self._rows_u, self._cols_u] = -0.5 * h * g
         D[:, -1] = (-0.5 / self.N * (fa + fb)).ravel()
-        return D
+
+    def equalities(self, X: np.ndarray) -> np.ndarray:
+        """:meth:`defects` and then :meth:`terminal`, one vector."""
+        return np.concatenate([self.defects(X), self.terminal(X)])
+
+    def equalities_jacobian(self, X: np.ndarray) -> np.ndarray:
+        """The exact Jacobian of :meth:`equalities` (the target's rows are constant)."""
+        self._fill_jacobian(X)
+        return self._jacobian.copy()
 
     def terminal(self, X: np.ndarray) -> np.ndarray:
         """The terminal residual at ``z_N``."""

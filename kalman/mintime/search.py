@@ -74,7 +74,7 @@ from kalman.mintime.global_step import (
     refine_transcription,
     transcribe_min_time,
 )
-from kalman.mintime.global_verdict import global_verdict
+from kalman.mintime.global_verdict import AGREEMENT, global_verdict
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.propagators.arcs import propagator_for
 from kalman.mintime.propagators.propagation import Arc, arc_costates
@@ -266,6 +266,10 @@ def _search(
     run_global = options.global_step == "on" or (options.global_step == "auto" and not closed_form)
     scale = time_scale(problem, shooting, options)
     transcription = cold
+    if run_global and transcription is None:
+        answer, transcription = _own_starts_first(problem, options, started, scale)
+        if answer is not None:
+            return answer
     seeds = options.seeds
     seed_proxy, transcribed = None, 0
     if run_global:
@@ -529,6 +533,53 @@ def _search(
         wall_time=time.perf_counter() - started,
     )
     return solution
+
+
+def _own_starts_first(
+    problem: MinTimeProblem, options: SearchOptions, started: float, scale: float
+) -> tuple[MinTimeSolution | None, Transcription]:
+    """The search from its own starts, then the global step's cold starts from its answer's ``T``.
+
+    The cold starts keep their constant controls; only their first final time is
+    the answer's (instead of the time scale ``scale``), where they converge in a
+    few iterations instead of grinding from a final time too short to reach the
+    target.  The warm start from the answer's control then measures the
+    transcription's error there (:func:`refine_transcription`).
+
+    Returns
+    -------
+    (MinTimeSolution or None, Transcription)
+        The answer, with what the global step established, when no cold start
+        reached a ``T`` below the answer's basin (the warm start's ``T``, or the
+        answer's without one) by more than :data:`AGREEMENT` relative; otherwise
+        ``None`` and the cold transcription, whose readings then seed the search
+        again (and when the search's own starts reach nothing: the cold
+        transcription from ``scale``).
+    """
+    N = options.global_intervals
+    try:
+        own = _search(problem, dataclasses.replace(options, global_step="off"), started)
+    except KalmanError:
+        return None, transcribe_min_time(problem, N, scale, COLD_TOLERANCE, COLD_ITERATIONS)
+    cold = transcribe_min_time(problem, N, own.T, COLD_TOLERANCE, COLD_ITERATIONS)
+    try:
+        nodes = _node_states(problem, own.arcs, N)
+    except KalmanError:  # not integrable at the nodes: no warm start, the seeded search decides
+        return None, cold
+    checked = refine_transcription(problem, cold, N, nodes, own.T)
+    basin = checked.warm_T if math.isfinite(checked.warm_T) else own.T
+    if math.isfinite(checked.cold_T) and checked.cold_T < basin * (1 - AGREEMENT):
+        return None, cold  # a cold start found a faster point: its readings seed the search
+    verdict = global_verdict(own.T, checked)
+    answer = dataclasses.replace(
+        own,  # its optimality opens with the "not run" sentence of its global step
+        optimality=verdict.text + own.optimality.removeprefix(own.global_step.text),
+        coverage=dataclasses.replace(own.coverage, global_step=checked.summary()),
+        transcription=checked,
+        global_step=verdict,
+        wall_time=time.perf_counter() - started,
+    )
+    return answer, cold
 
 
 def _second_search(
