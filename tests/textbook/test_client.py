@@ -94,7 +94,7 @@ def test_kalman_check_decides_every_textbook_claim(monkeypatch, tmp_path, capsys
     report = tmp_path / "textbook.json"
     code = main(["check", "--paper-package", "textbook", "--strict", "--json", str(report)])
     verdicts = {c["id"]: c["verdict"] for c in json.loads(report.read_text())["claims"]}
-    assert len(verdicts) == 10
+    assert len(verdicts) == 11
     assert set(verdicts.values()) == {"confirmed"}, verdicts
     assert code == 0
 
