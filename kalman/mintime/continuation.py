@@ -4,7 +4,7 @@ Where :func:`kalman.mintime.search.solve_min_time` ends without a certified
 answer, :func:`continued` moves the problem along a path from a nearby problem
 it answers (the initial state moved from near the target, or the target moved
 from near the initial state) and solves each step from the last answer's arcs,
-or the sequences next to them (:func:`kalman.mintime.refinement.neighbouring_seeds`).
+or the sequences next to them (:func:`kalman.mintime.indirect.refinement.neighbouring_seeds`).
 Along such a path the optimal arc sequence changes one arc at a time, so a long
 sequence (a harmonic oscillator far from its target: arcs of length ``pi`` one
 after the other) is reached from a short one.
@@ -17,8 +17,8 @@ from collections.abc import Callable
 
 from kalman.errors import InfeasibleError, UncertifiedError
 from kalman.mintime.global_step import Transcription
+from kalman.mintime.indirect.refinement import neighbouring_seeds
 from kalman.mintime.problem import MinTimeProblem
-from kalman.mintime.refinement import neighbouring_seeds
 from kalman.mintime.solution import MinTimeSolution, SearchOptions
 
 __all__ = ["CONTINUATION_SMALLEST", "CONTINUATION_START", "CONTINUATION_STEPS", "continued"]

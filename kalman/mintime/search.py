@@ -24,7 +24,7 @@ arc durations, and for every sequence up to a length:
    their transition matrices (:mod:`kalman.mintime.propagators.arcs`);
 4. where a singular arc's control leaves the bounds at one of its ends, solves
    the sequence with the violated bound's arc inserted there
-   (:mod:`kalman.mintime.saturation`);
+   (:mod:`kalman.mintime.indirect.saturation`);
 5. merges the extremals found, certifies them (:func:`kalman.mintime.certificates.certificate.certify`:
    the necessary conditions, i.e. a Pontryagin extremal) in increasing final
    time, and returns the fastest certified one, with the other local
@@ -75,26 +75,26 @@ from kalman.mintime.global_step import (
     transcribe_min_time,
 )
 from kalman.mintime.global_verdict import global_verdict
-from kalman.mintime.problem import MinTimeProblem
-from kalman.mintime.propagators.arcs import propagator_for
-from kalman.mintime.propagators.propagation import Arc, arc_costates
-from kalman.mintime.refinement import (
+from kalman.mintime.indirect.extremal import Extremal
+from kalman.mintime.indirect.refinement import (
     proposed_extremals,
     switching_proposals,
     without_unresolved_arcs,
 )
-from kalman.mintime.saturation import saturated_extremals
-from kalman.mintime.shooting import (
+from kalman.mintime.indirect.saturation import saturated_extremals
+from kalman.mintime.indirect.shooting import (
     Shooting,
     arc_sequences,
     batch_of,
-    extremal_key,
     extremal_keys,
     extremals_by_length,
     feasible_by_length,
     merge_short_arcs,
     time_scale,
 )
+from kalman.mintime.problem import MinTimeProblem
+from kalman.mintime.propagators.arcs import propagator_for
+from kalman.mintime.propagators.propagation import Arc, arc_costates
 from kalman.mintime.solution import (
     MinTimeSolution,
     SearchCoverage,
@@ -339,14 +339,14 @@ def _search(
             i = int(sub.sequence[j])
             per_sequence[i][2] += counts[j]
             entries.append(
-                {
-                    "sequence": i,
-                    "tau": tau_x[j, : sub.L[j]].copy(),
-                    "q": q[j].copy(),
-                    "residual": float(res[j]),
-                    "starts": counts[j],
-                    "own": reached_own[j],
-                }
+                Extremal(
+                    i,
+                    tau_x[j, : sub.L[j]].copy(),
+                    q[j].copy(),
+                    float(res[j]),
+                    starts=counts[j],
+                    own=reached_own[j],
+                )
             )
     entries = merge_short_arcs(shooting, entries, sequences, index_of, width, singular_value)
     # a singular arc whose control leaves the bounds at an end: the bound's arc inserted there
@@ -356,8 +356,8 @@ def _search(
     for i, count in attempts.items():
         per_sequence.setdefault(i, [0, 0, 0])[0] += count
     for entry in inserted:
-        per_sequence[entry["sequence"]][1] += 1
-        per_sequence[entry["sequence"]][2] += 1
+        per_sequence[entry.sequence][1] += 1
+        per_sequence[entry.sequence][2] += 1
     entries += inserted
     # an arc whose effect on the target is at the scale of the miss: the shorter sequence
     sequences, entries = without_unresolved_arcs(shooting, entries, sequences, singular_value)
@@ -375,12 +375,12 @@ def _search(
         ][:PROPOSAL_EXTREMALS]  # fmt: skip
         if not pending:
             break
-        proposed |= {extremal_key(e["sequence"], e["tau"]) for e in pending}
+        proposed |= {e.key for e in pending}
         starts = [
-            (kinds, tau, entry["q"])
+            (kinds, tau, entry.q)
             for entry in pending
             for kinds, tau in switching_proposals(
-                shooting, listing.sequences[entry["sequence"]], entry["tau"], entry["q"]
+                shooting, listing.sequences[entry.sequence], entry.tau, entry.q
             )
         ]
         sequences, new, attempts = proposed_extremals(
@@ -391,8 +391,8 @@ def _search(
         for i, count in attempts.items():
             per_sequence.setdefault(i, [0, 0, 0])[0] += count
         for entry in new:
-            per_sequence.setdefault(entry["sequence"], [0, 0, 0])[1] += 1
-            per_sequence[entry["sequence"]][2] += 1
+            per_sequence.setdefault(entry.sequence, [0, 0, 0])[1] += 1
+            per_sequence[entry.sequence][2] += 1
         listing.add(new)
         best, candidates, certified, unintegrable = listing.certified()
         if best is not None:
@@ -403,10 +403,9 @@ def _search(
     distinct_per = {}
     best_per = {}
     for entry in found.values():
-        i = entry["sequence"]
+        i = entry.sequence
         distinct_per[i] = distinct_per.get(i, 0) + 1
-        T = float(np.sum(entry["tau"]))
-        best_per[i] = min(best_per.get(i, math.inf), T)
+        best_per[i] = min(best_per.get(i, math.inf), entry.T)
     coverage = SearchCoverage(
         max_arcs=options.max_arcs,
         starts_per_sequence=options.starts,
@@ -496,7 +495,7 @@ def _search(
     verdict = global_verdict(
         winner.T,
         checked,
-        seeded_only=not entry.get("own", True),
+        seeded_only=not entry.own,
         first_T=first if improved else None,
     )
     if verdict.status == "faster control found" and first is None and checked.T == checked.warm_T:
@@ -515,7 +514,7 @@ def _search(
         certificate=winner.certificate,
         runners_up=tuple(candidates[: options.runners_up]),
         coverage=coverage,
-        costate_initial=entry["q"],
+        costate_initial=entry.q,
         optimality=f"{verdict.text}; locally: {local.scope}"
         + (
             f"; {unintegrable} extremal(s) of the search could not be integrated alone and "

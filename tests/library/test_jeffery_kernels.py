@@ -1,4 +1,4 @@
-"""Tests of :mod:`kalman.mintime.propagators.jeffery_kernels` and :mod:`kalman.mintime.damped_steps`.
+"""Tests of :mod:`kalman.mintime.propagators.jeffery_kernels` and :mod:`kalman.mintime.indirect.damped_steps`.
 
 Each kernel is one text: compiled by numba it must give the bits of the same text
 run as plain Python, agree with the NumPy paths (a Gauss--Legendre ``G``, a
@@ -19,7 +19,7 @@ import sympy as sp
 
 from kalman.analysis.jeffery import jeffery_solution
 from kalman.mintime import damped_steps
-from kalman.mintime.damped_steps import accept, propose, running
+from kalman.mintime.indirect.damped_steps import accept, propose, running
 from kalman.mintime.propagators import jeffery_kernels
 from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
 from kalman.mintime.propagators.asinh_cos_series import TAIL, asinh_cos_series, evaluate_series

@@ -19,7 +19,7 @@ from kalman.mintime.propagators.integrated_arcs import IntegratedArcs
 from kalman.mintime.propagators.linear_arcs import LinearArcs
 from kalman.mintime.propagators.propagation import Arc
 from kalman.mintime.search import solve_min_time
-from kalman.mintime.shooting import arc_sequences
+from kalman.mintime.indirect.shooting import arc_sequences
 from kalman.mintime.solution import SearchOptions, states_at
 from kalman.simulation.controls import PiecewiseConstant
 from kalman.simulation.extrapolation import simulate_mpmath
@@ -287,7 +287,7 @@ def test_closed_form_arc_derivatives_match_the_integrated_variational_equation()
 
 def test_shooting_jacobian_is_exact() -> None:
     """The Jacobian of the Pontryagin residual equals central differences (no FD in the solver)."""
-    from kalman.mintime.shooting import Shooting, batch_of
+    from kalman.mintime.indirect.shooting import Shooting, batch_of
 
     problem = figure3()
     prop = propagator_for(problem.system, problem.parameters)

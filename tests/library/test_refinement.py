@@ -1,4 +1,4 @@
-"""kalman.mintime.refinement and the continuation of kalman.mintime.search: long sequences.
+"""kalman.mintime.indirect.refinement and the continuation of kalman.mintime.search: long sequences.
 
 The harmonic oscillator ``x' = v``, ``v' = -x + u``, ``|u| <= 1``, steered to rest at the
 origin from far away, ``(x, v) = (8, 5)``.  Its time-optimal control alternates between the
@@ -31,9 +31,9 @@ import sympy as sp
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.propagators.arcs import propagator_for
 from kalman.mintime.propagators.propagation import Arc
-from kalman.mintime.refinement import neighbouring_seeds, switching_proposals
+from kalman.mintime.indirect.refinement import neighbouring_seeds, switching_proposals
 from kalman.mintime.search import solve_min_time
-from kalman.mintime.shooting import Shooting
+from kalman.mintime.indirect.shooting import Shooting
 from kalman.systems.system import ControlSystem
 
 x, v, u = sp.symbols("x v u", real=True)

@@ -26,7 +26,7 @@ existence instead of closeness:
   smallest effect must be at least :data:`RESOLUTION` times the high-precision
   miss: otherwise the presence of the arc cannot be told from its absence at
   the precision the target is met, and the arc is *unresolved* (the search then
-  removes it and solves the shorter sequence, :mod:`kalman.mintime.refinement`);
+  removes it and solves the shorter sequence, :mod:`kalman.mintime.indirect.refinement`);
 * **a lower bound on the final time proved from the equations**
   (:func:`time_lower_bound`): where the rate of a targeted coordinate is
   enclosed, ``|dx_k/dt| <= c_k`` for every state and every admissible control
@@ -285,7 +285,7 @@ def arc_effects(
     problem : MinTimeProblem
     prop : Propagator
     control, singular, tau : numpy.ndarray, shape ``(B, N)``
-        Padded as in :class:`kalman.mintime.shooting.Batch` (empty arcs have duration 0).
+        Padded as in :class:`kalman.mintime.indirect.shooting.Batch` (empty arcs have duration 0).
     lengths : numpy.ndarray, shape ``(B,)``
         Real arcs of each member.
     costates : numpy.ndarray, shape ``(B, N, n)``, optional

@@ -18,7 +18,8 @@ import numpy as np
 
 from kalman.errors import KalmanError
 from kalman.mintime.certificates.certificate import MAXIMUM_CONDITION, certify
-from kalman.mintime.shooting import Shooting, arc_start_costates, extremal_key, sequence_arcs
+from kalman.mintime.indirect.extremal import Extremal
+from kalman.mintime.indirect.shooting import Shooting, arc_start_costates, sequence_arcs
 from kalman.mintime.solution import Candidate, SearchOptions
 
 __all__ = ["VARIANT_DURATIONS", "VARIANT_T", "Ranking", "variant_of"]
@@ -52,31 +53,18 @@ class Ranking:
         self.sequences = sequences
         self.options = options
         self.singular_value = singular_value
-        self.found: dict[tuple, dict] = {}
+        self.found: dict[tuple, Extremal] = {}
         self._certificates: dict[tuple, tuple | None] = {}
 
-    def add(self, entries: list[dict]) -> None:
-        """Add extremals; one found again adds its starts (the smaller residual is kept).
-
-        ``"own"`` (reached from the search's own starts, not only from the global
-        step's seeds) holds when it holds for either.
-        """
+    def add(self, entries: list[Extremal]) -> None:
+        """Add extremals; one found again adds its starts (:meth:`Extremal.found_again`)."""
         for entry in entries:
-            key = extremal_key(entry["sequence"], entry["tau"])
-            if key in self.found:
-                known = self.found[key]
-                known["starts"] += entry["starts"]
-                known["own"] = known.get("own", True) or entry.get("own", True)
-                if entry["residual"] < known["residual"]:
-                    known.update({k: entry[k] for k in ("tau", "q", "residual")})
-            else:
-                self.found[key] = dict(entry)
+            known = self.found.get(entry.key)
+            self.found[entry.key] = entry if known is None else known.found_again(entry)
 
-    def ordered(self) -> list[tuple[tuple, dict]]:
+    def ordered(self) -> list[tuple[tuple, Extremal]]:
         """``(key, extremal)`` by final time, then sequence."""
-        return sorted(
-            self.found.items(), key=lambda kv: (float(np.sum(kv[1]["tau"])), kv[1]["sequence"])
-        )
+        return sorted(self.found.items(), key=lambda kv: (kv[1].T, kv[1].sequence))
 
     def fails_maximum_condition(self, key: tuple) -> bool:
         """Whether the extremal was certified and fails the maximum condition."""
@@ -85,15 +73,15 @@ class Ranking:
             return False
         return any(c.name == MAXIMUM_CONDITION for c in known[1].failed())
 
-    def _certificate(self, key: tuple, entry: dict, need: bool):
+    def _certificate(self, key: tuple, entry: Extremal, need: bool):
         """``(arcs, certificate or None)``, or ``None`` where the arcs cannot be integrated alone."""
         known = self._certificates.get(key, ())
         if known == () or (need and known is not None and known[1] is None):
             problem, shooting = self.shooting.problem, self.shooting
-            kinds = self.sequences[entry["sequence"]]
+            kinds = self.sequences[entry.sequence]
             try:  # alone, an arc may fail where its batch did not (other steps)
-                costates = arc_start_costates(shooting, kinds, entry["tau"], entry["q"])
-                arcs = sequence_arcs(problem, kinds, entry["tau"], self.singular_value, costates)
+                costates = arc_start_costates(shooting, kinds, entry.tau, entry.q)
+                arcs = sequence_arcs(problem, kinds, entry.tau, self.singular_value, costates)
                 cert = (
                     certify(
                         problem,
@@ -122,12 +110,12 @@ class Ranking:
         best = None
         certified = unintegrable = 0
         for key, entry in self.ordered():
-            kinds = self.sequences[entry["sequence"]]
+            kinds = self.sequences[entry.sequence]
             kept = ([best[0]] if best is not None else []) + candidates
-            same = next((k for k, c in enumerate(kept) if variant_of(c, kinds, entry["tau"])), None)
+            same = next((k for k, c in enumerate(kept) if variant_of(c, kinds, entry.tau)), None)
             if same is not None:  # a variant of an extremal already listed: counted there
                 merged = dataclasses.replace(
-                    kept[same], starts=kept[same].starts + entry["starts"],
+                    kept[same], starts=kept[same].starts + entry.starts,
                     variants=kept[same].variants + 1,
                 )  # fmt: skip
                 if best is not None and same == 0:
@@ -146,7 +134,7 @@ class Ranking:
             T = float(sum(a.duration for a in arcs))
             if cert is not None and cert.passed:
                 certified += 1
-            candidate = Candidate(kinds, arcs, T, entry["residual"], entry["starts"], cert)
+            candidate = Candidate(kinds, arcs, T, entry.residual, entry.starts, cert)
             if best is None and cert is not None and cert.passed:
                 best = (candidate, entry)
             else:

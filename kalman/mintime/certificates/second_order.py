@@ -19,7 +19,7 @@ strict local minimum among controls with the same arc sequence and arc laws,
 and :class:`SecondOrderCheck` says so.
 
 The Hessian is a central difference of the exact Jacobian ``dg/dtau``
-(transported end rates, :mod:`kalman.mintime.shooting`); the strict
+(transported end rates, :mod:`kalman.mintime.indirect.shooting`); the strict
 bang-bang property is tested on samples of every arc.  Both are numerical:
 the check says "holds numerically", with its measured margins, not "proved".
 """
@@ -32,10 +32,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from kalman.errors import ParameterError
+from kalman.mintime.indirect.shooting import Batch, Shooting
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.propagators.arcs import propagator_for
 from kalman.mintime.propagators.propagation import Arc
-from kalman.mintime.shooting import Batch, Shooting
 from kalman.mintime.solution import SAMPLES, SecondOrderCheck
 
 __all__ = ["second_order_check"]

@@ -17,7 +17,8 @@ from itertools import product
 import numpy as np
 
 from kalman.errors import KalmanError
-from kalman.mintime.damped_steps import accept, propose, running
+from kalman.mintime.indirect.damped_steps import accept, propose, running
+from kalman.mintime.indirect.extremal import Extremal
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.propagators.propagation import ARC_KINDS, Arc, ArcKind, Propagator
 from kalman.mintime.solution import SearchOptions
@@ -376,14 +377,8 @@ def extremals_by_length(shooting: Shooting, batch: Batch, short: int, tolerance:
     return q, tau, res, ok
 
 
-def extremal_key(sequence: int, tau: np.ndarray) -> tuple:
-    """The sequence and its arc fractions ``tau / T`` to 6 digits: equal points share a key."""
-    T = float(np.sum(tau))
-    return (sequence, *np.round(tau / T, 6).tolist())
-
-
 def extremal_keys(sequence: np.ndarray, tau: np.ndarray, lengths: np.ndarray) -> list[tuple]:
-    """:func:`extremal_key` of every row of a padded ``(B, N)`` batch (``lengths`` real arcs each)."""
+    """:func:`~kalman.mintime.indirect.extremal.extremal_key` of every row of a padded ``(B, N)`` batch (``lengths`` real arcs each)."""
     T = np.sum(tau, axis=1, keepdims=True)  # the padded arcs add exact zeros
     fractions = np.round(tau / T, 6).tolist()
     return [(int(i), *f[:L]) for i, f, L in zip(sequence.tolist(), fractions, lengths.tolist())]
@@ -439,7 +434,14 @@ def _without_short_arcs(kinds: tuple[str, ...], tau: np.ndarray, short: np.ndarr
     return tuple(out_k), np.array(out_d)
 
 
-def merge_short_arcs(shooting, entries, sequences, index_of, width, singular_value):
+def merge_short_arcs(
+    shooting: Shooting,
+    entries: list[Extremal],
+    sequences,
+    index_of: dict,
+    width: int,
+    singular_value: float,
+) -> list[Extremal]:
     """Replace extremals with removable short arcs by the extremal of the shorter sequence.
 
     Arcs shorter than ``SHORT_ARC * T`` are dropped (all of them, else only the
@@ -452,8 +454,8 @@ def merge_short_arcs(shooting, entries, sequences, index_of, width, singular_val
     for _ in range(width):
         todo = []
         for e, entry in enumerate(entries):
-            tau = entry["tau"]
-            T = float(np.sum(tau))
+            tau = entry.tau
+            T = entry.T
             short = tau < SHORT_ARC * T
             if not np.any(short) or tau.size == 1:
                 continue
@@ -463,7 +465,7 @@ def merge_short_arcs(shooting, entries, sequences, index_of, width, singular_val
                 single[int(np.argmin(tau))] = True
                 options.append(single)
             for mask in options:
-                kinds, reduced = _without_short_arcs(sequences[entry["sequence"]], tau, mask)
+                kinds, reduced = _without_short_arcs(sequences[entry.sequence], tau, mask)
                 if kinds and kinds in index_of:
                     todo.append((e, index_of[kinds], reduced))
         if not todo:
@@ -471,22 +473,18 @@ def merge_short_arcs(shooting, entries, sequences, index_of, width, singular_val
         batch = batch_of(
             problem, sequences, [t[1] for t in todo], [t[2] for t in todo], width, singular_value
         )
-        q0 = np.array([entries[e]["q"] for e, _, _ in todo])
+        q0 = np.array([entries[e].q for e, _, _ in todo])
         q, tau, res, ok = extremals(shooting, batch, q0, 1e-13, MERGE_ITERATIONS)
         changed = set()
         for j, (e, i, _) in enumerate(todo):
             if e in changed:
                 continue
-            T_old = float(np.sum(entries[e]["tau"]))
+            T_old = entries[e].T
             T_new = float(np.sum(tau[j]))
             if ok[j] and abs(T_new - T_old) <= 1e-9 * T_old:
-                entries[e] = {
-                    "sequence": i,
-                    "tau": tau[j, : batch.L[j]].copy(),
-                    "q": q[j].copy(),
-                    "residual": float(res[j]),
-                    "starts": entries[e]["starts"],
-                }
+                entries[e] = entries[e].resolved_as(
+                    i, tau[j, : batch.L[j]].copy(), q[j].copy(), float(res[j])
+                )
                 changed.add(e)
         if not changed:
             return entries

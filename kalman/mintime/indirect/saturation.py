@@ -17,7 +17,7 @@ the entry).  No extra condition is imposed at the junction.
 bang arc at the violated bound inserted there (``max, singular, min`` with
 ``u_s < u_min`` at the singular arc's start gives ``max, min, singular,
 min``), and solves its boundary-value problem
-(:func:`kalman.mintime.shooting.extremals`) from the extremal's own costate
+(:func:`kalman.mintime.indirect.shooting.extremals`) from the extremal's own costate
 and durations, the inserted arc taking a fraction of the singular arc from
 the ladder :data:`INSERTED_FRACTIONS`.  The ladder is needed: on the
 Poiseuille swimmer of :mod:`kalman.mintime.examples` (``max, singular, min``
@@ -40,7 +40,8 @@ import math
 
 import numpy as np
 
-from kalman.mintime.shooting import Shooting, arc_controls, batch_of, extremal_key, extremals
+from kalman.mintime.indirect.extremal import Extremal
+from kalman.mintime.indirect.shooting import Shooting, arc_controls, batch_of, extremals
 
 __all__ = ["INSERTED_FRACTIONS", "saturated_extremals", "saturated_sequences"]
 
@@ -123,19 +124,19 @@ def saturated_sequences(
 
 def saturated_extremals(
     shooting: Shooting,
-    entries: list[dict],
+    entries: list[Extremal],
     sequences: tuple[tuple[str, ...], ...],
     singular_value: float,
-) -> tuple[tuple[tuple[str, ...], ...], list[dict], dict[int, int]]:
+) -> tuple[tuple[tuple[str, ...], ...], list[Extremal], dict[int, int]]:
     """Solve the inserted sequences of every extremal in ``entries`` (see the module docstring).
 
     Parameters
     ----------
     shooting : Shooting
-    entries : list of dict
-        The extremals of the search (``sequence``, ``tau``, ``q``, ``residual``, ``starts``).
+    entries : list of Extremal
+        The extremals of the search.
     sequences : tuple of tuple of str
-        The arc sequences that ``entry["sequence"]`` indexes.
+        The arc sequences that ``Extremal.sequence`` indexes.
     singular_value : float
         The singular control's constant value, ``nan`` when it depends on the state.
 
@@ -143,20 +144,20 @@ def saturated_extremals(
     -------
     sequences : tuple of tuple of str
         ``sequences`` with the inserted sequences not yet in it appended.
-    found : list of dict
-        The converged extremals of the inserted sequences, as entries (one per start).
+    found : list of Extremal
+        The converged extremals of the inserted sequences (one per start).
     attempts : dict
         How many starts each (new or old) sequence index received.
     """
     todo, seen = [], set()
     for entry in entries:
-        key = extremal_key(entry["sequence"], entry["tau"])
+        key = entry.key
         if key in seen:
             continue  # the same extremal, found from another start
         seen.add(key)
-        kinds = sequences[entry["sequence"]]
-        for new_kinds, new_tau in saturated_sequences(shooting, kinds, entry["tau"], entry["q"]):
-            todo.append((new_kinds, new_tau, entry["q"]))
+        kinds = sequences[entry.sequence]
+        for new_kinds, new_tau in saturated_sequences(shooting, kinds, entry.tau, entry.q):
+            todo.append((new_kinds, new_tau, entry.q))
     if not todo:
         return sequences, [], {}
     index_of = {s: i for i, s in enumerate(sequences)}
@@ -176,13 +177,5 @@ def saturated_extremals(
     for j, i in enumerate(members):
         attempts[i] = attempts.get(i, 0) + 1
         if ok[j]:
-            found.append(
-                {
-                    "sequence": i,
-                    "tau": tau[j, : batch.L[j]].copy(),
-                    "q": q[j].copy(),
-                    "residual": float(res[j]),
-                    "starts": 1,
-                }
-            )
+            found.append(Extremal(i, tau[j, : batch.L[j]].copy(), q[j].copy(), float(res[j])))
     return sequences, found, attempts

@@ -1,6 +1,6 @@
 """The iteration of the batched Levenberg--Marquardt solver, compiled where numba is installed.
 
-Each iteration of :func:`kalman.mintime.shooting._levenberg_marquardt`
+Each iteration of :func:`kalman.mintime.indirect.shooting._levenberg_marquardt`
 selects the members still running, forms and solves the damped normal
 equations of each, takes the step (clipped at the zero bound, optionally with
 an active set there), and accepts or rejects the result member by member.  On

@@ -27,8 +27,9 @@ import numpy as np
 
 from kalman.mintime.certificates.certificate import CONDITION_TOLERANCE
 from kalman.mintime.certificates.existence import RESOLUTION, arc_effects
+from kalman.mintime.indirect.extremal import Extremal
+from kalman.mintime.indirect.shooting import MERGE_ITERATIONS, Shooting, batch_of, extremals
 from kalman.mintime.propagators.propagation import Arc
-from kalman.mintime.shooting import MERGE_ITERATIONS, Shooting, batch_of, extremals
 
 __all__ = [
     "PROPOSAL_ITERATIONS",
@@ -97,10 +98,10 @@ def _dropped(kinds: tuple[str, ...], tau: np.ndarray, drop: np.ndarray):
 
 def without_unresolved_arcs(
     shooting: Shooting,
-    entries: list[dict],
+    entries: list[Extremal],
     sequences: tuple[tuple[str, ...], ...],
     singular_value: float,
-) -> tuple[tuple[tuple[str, ...], ...], list[dict]]:
+) -> tuple[tuple[tuple[str, ...], ...], list[Extremal]]:
     """Replace every extremal with an unresolved arc by the extremal of the shorter sequence.
 
     An arc is unresolved when its effect on the target is below
@@ -115,10 +116,9 @@ def without_unresolved_arcs(
     Parameters
     ----------
     shooting : Shooting
-    entries : list of dict
-        The extremals (``sequence``, ``tau``, ``q``, ``residual``, ``starts``).
+    entries : list of Extremal
     sequences : tuple of tuple of str
-        The arc sequences ``entry["sequence"]`` indexes.
+        The arc sequences ``Extremal.sequence`` indexes.
     singular_value : float
         The singular control's constant value, ``nan`` when it depends on the state.
 
@@ -126,18 +126,18 @@ def without_unresolved_arcs(
     -------
     sequences : tuple of tuple of str
         With the shorter sequences not yet in it appended.
-    entries : list of dict
+    entries : list of Extremal
     """
     problem = shooting.problem
     entries = list(entries)
-    for _ in range(max((len(sequences[e["sequence"]]) for e in entries), default=0)):
+    for _ in range(max((len(sequences[e.sequence]) for e in entries), default=0)):
         if not entries:
             break
-        width = max(len(sequences[e["sequence"]]) for e in entries)
-        members = [e["sequence"] for e in entries]
-        batch = batch_of(problem, sequences, members, [e["tau"] for e in entries], width,
+        width = max(len(sequences[e.sequence]) for e in entries)
+        members = [e.sequence for e in entries]
+        batch = batch_of(problem, sequences, members, [e.tau for e in entries], width,
                          singular_value)  # fmt: skip
-        q = np.array([e["q"] for e in entries])
+        q = np.array([e.q for e in entries])
         costates = arc_start_costates_of(shooting, batch, q)
         effects, misses = arc_effects(
             problem, shooting.prop, batch.U, batch.S, batch.tau, batch.L, costates
@@ -154,7 +154,7 @@ def without_unresolved_arcs(
                 least[int(np.argmin(effects[e, :L]))] = True
                 options.append(least)
             for drop in options:
-                kinds, reduced = _dropped(sequences[entry["sequence"]], entry["tau"], drop)
+                kinds, reduced = _dropped(sequences[entry.sequence], entry.tau, drop)
                 if kinds:
                     todo.append((e, kinds, reduced))
         if not todo:
@@ -164,19 +164,15 @@ def without_unresolved_arcs(
             problem, sequences, [index_of[k] for _, k, _ in todo], [d for _, _, d in todo],
             max(len(k) for _, k, _ in todo), singular_value,
         )  # fmt: skip
-        q0 = np.array([entries[e]["q"] for e, _, _ in todo])
+        q0 = np.array([entries[e].q for e, _, _ in todo])
         q_x, tau_x, res, ok = extremals(shooting, shorter, q0, 1e-13, MERGE_ITERATIONS)
         changed = set()
         for j, (e, kinds, _) in enumerate(todo):
             if e in changed or not ok[j]:
                 continue
-            entries[e] = {
-                "sequence": index_of[kinds],
-                "tau": tau_x[j, : shorter.L[j]].copy(),
-                "q": q_x[j].copy(),
-                "residual": float(res[j]),
-                "starts": entries[e]["starts"],
-            }
+            entries[e] = entries[e].resolved_as(
+                index_of[kinds], tau_x[j, : shorter.L[j]].copy(), q_x[j].copy(), float(res[j])
+            )
             changed.add(e)
         if not changed:
             break
@@ -294,7 +290,7 @@ def proposed_extremals(
     proposals: list[tuple[tuple[str, ...], np.ndarray, np.ndarray]],
     sequences: tuple[tuple[str, ...], ...],
     singular_value: float,
-) -> tuple[tuple[tuple[str, ...], ...], list[dict], dict[int, int]]:
+) -> tuple[tuple[tuple[str, ...], ...], list[Extremal], dict[int, int]]:
     """Solve proposed sequences ``(kinds, durations, p(0))``; an arc shrunk to zero is dropped.
 
     Members that converge with an arc shorter than :data:`ZERO_ARC` times ``T`` are
@@ -304,13 +300,13 @@ def proposed_extremals(
     -------
     sequences : tuple of tuple of str
         With the proposed sequences not yet in it appended.
-    found : list of dict
-        The converged extremals, as entries (one per start).
+    found : list of Extremal
+        The converged extremals (one per start).
     attempts : dict
         How many starts each sequence index received.
     """
     problem = shooting.problem
-    found: list[dict] = []
+    found: list[Extremal] = []
     attempts: dict[int, int] = {}
     for _ in range(2):
         if not proposals:
@@ -327,10 +323,7 @@ def proposed_extremals(
             attempts[i] = attempts.get(i, 0) + 1
             L = int(batch.L[j])
             if ok[j]:
-                found.append(
-                    {"sequence": i, "tau": tau[j, :L].copy(), "q": q[j].copy(),
-                     "residual": float(res[j]), "starts": 1}
-                )  # fmt: skip
+                found.append(Extremal(i, tau[j, :L].copy(), q[j].copy(), float(res[j])))
                 continue
             T = float(np.sum(tau[j, :L]))
             zero = tau[j, :L] <= ZERO_ARC * T
