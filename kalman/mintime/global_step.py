@@ -71,6 +71,12 @@ FEASIBILITY = 1e-7
 LADDER = 7
 #: a control within this fraction of ``u_max - u_min`` of a bound is at that bound
 BOUND_FRACTION = 1e-3
+#: the lower bound of ``T`` in the transcription; a start whose ``T`` falls to twice this while
+#: its constraints are violated is stopped there as not converged (SLSQP's first step from a
+#: constant control often takes ``T`` to the bound, where no trajectory leaves the initial
+#: state, and it then spent up to 130 iterations there without leaving it on the textbook
+#: problems and Figure 3)
+SHORTEST = 1e-6
 
 
 @dataclass(frozen=True)
@@ -174,7 +180,7 @@ class _Pieces:
             [(float(v), float(v)) for v in problem.initial_state]
             + [(None, None)] * (n * N)
             + [(problem.u_min, problem.u_max)] * N
-            + [(1e-6, problem.t_max)]
+            + [(SHORTEST, problem.t_max)]
         )
         # one equality constraint, the defects and then the terminal residual: SLSQP stacks its
         # constraints in this order anyway, and one callback halves SciPy's wrapping per point
@@ -260,6 +266,11 @@ class _Pieces:
 
         if not np.all(np.isfinite(X0)):
             return None
+
+        def collapsed(X: np.ndarray) -> None:
+            if X[-1] <= 2 * SHORTEST and self.violation(X) > FEASIBILITY:
+                raise StopIteration  # SciPy ends the run there (its status 99): not converged
+
         with np.errstate(all="ignore"):
             result = minimize(
                 self.objective,
@@ -269,6 +280,7 @@ class _Pieces:
                 constraints=self.constraints,
                 method="SLSQP",
                 options={"maxiter": iterations, "ftol": tolerance},
+                callback=collapsed,
             )
         X = result.x
         if not np.all(np.isfinite(X)) or X[-1] <= 0:
