@@ -65,6 +65,7 @@ from kalman.mintime.angle_readings import other_readings
 from kalman.mintime.certificates.ranking import Ranking
 from kalman.mintime.certificates.second_order import second_order_check
 from kalman.mintime.continuation import continued
+from kalman.mintime.global_order import node_states, own_starts_first
 from kalman.mintime.global_step import (
     COLD_ITERATIONS,
     COLD_TOLERANCE,
@@ -74,7 +75,7 @@ from kalman.mintime.global_step import (
     refine_transcription,
     transcribe_min_time,
 )
-from kalman.mintime.global_verdict import AGREEMENT, global_verdict
+from kalman.mintime.global_verdict import global_verdict
 from kalman.mintime.indirect.extremal import Extremal
 from kalman.mintime.indirect.refinement import (
     proposed_extremals,
@@ -94,14 +95,11 @@ from kalman.mintime.indirect.shooting import (
 )
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.propagators.arcs import propagator_for
-from kalman.mintime.propagators.propagation import Arc, arc_costates
 from kalman.mintime.solution import (
     MinTimeSolution,
     SearchCoverage,
     SearchOptions,
     SequenceCoverage,
-    arc_starts,
-    require_finite,
     sample_trajectory,
 )
 from kalman.runtime.threads import single_threaded
@@ -112,33 +110,6 @@ __all__ = ["solve_min_time"]
 def _optimality(T: float, transcription: Transcription | None) -> str:
     """What the global step establishes about the extremal of final time ``T`` (one sentence)."""
     return global_verdict(T, transcription).text
-
-
-def _node_states(problem: MinTimeProblem, arcs: tuple[Arc, ...], N: int) -> np.ndarray:
-    """The states of ``arcs`` at the ``N + 1`` times ``k T / N`` (one propagation per arc)."""
-    prop = propagator_for(problem.system, problem.parameters, problem.bounds)
-    U = np.array([a.control for a in arcs], dtype=float)
-    S = np.array([a.kind == "singular" for a in arcs])
-    tau = np.array([a.duration for a in arcs])
-    P = arc_costates(prop, arcs)
-    z = arc_starts(prop, problem.initial_state, U, S, tau, P)
-    ends = np.cumsum(tau)
-    times = ends[-1] * np.arange(N + 1) / N
-    arc = np.minimum(np.searchsorted(ends, times, side="right"), len(arcs) - 1)
-    out = np.empty((N + 1, problem.system.dimension))
-    for i in range(len(arcs)):
-        at = np.flatnonzero(arc == i)
-        if at.size == 0:
-            continue
-        local = np.clip(times[at] - (ends[i] - tau[i]), 0.0, tau[i])
-        if local[-1] <= 0.0:
-            out[at] = z[i]
-            continue
-        extra = {} if P is None else {"costate": P[i : i + 1]}
-        out[at] = prop.states(z[i][None, :], U[i : i + 1], S[i : i + 1], local[None, :], **extra)[0]
-    out[-1] = z[-1]
-    require_finite(out)
-    return out
 
 
 #: factor between the time scales of successive search passes, and how many passes at most
@@ -267,7 +238,7 @@ def _search(
     scale = time_scale(problem, shooting, options)
     transcription = cold
     if run_global and transcription is None:
-        answer, transcription = _own_starts_first(problem, options, started, scale)
+        answer, transcription = own_starts_first(problem, options, started, scale, _search)
         if answer is not None:
             return answer
     seeds = options.seeds
@@ -487,7 +458,7 @@ def _search(
     checked = transcription
     if run_global:
         try:
-            nodes = _node_states(problem, winner.arcs, options.global_intervals)
+            nodes = node_states(problem, winner.arcs, options.global_intervals)
         except KalmanError:  # not integrable at the nodes: no warm start
             nodes = None
         if nodes is not None:
@@ -532,53 +503,6 @@ def _search(
         wall_time=time.perf_counter() - started,
     )
     return solution
-
-
-def _own_starts_first(
-    problem: MinTimeProblem, options: SearchOptions, started: float, scale: float
-) -> tuple[MinTimeSolution | None, Transcription]:
-    """The search from its own starts, then the global step's cold starts from its answer's ``T``.
-
-    The cold starts keep their constant controls; only their first final time is
-    the answer's (instead of the time scale ``scale``), where they converge in a
-    few iterations instead of grinding from a final time too short to reach the
-    target.  The warm start from the answer's control then measures the
-    transcription's error there (:func:`refine_transcription`).
-
-    Returns
-    -------
-    (MinTimeSolution or None, Transcription)
-        The answer, with what the global step established, when no cold start
-        reached a ``T`` below the answer's basin (the warm start's ``T``, or the
-        answer's without one) by more than :data:`AGREEMENT` relative; otherwise
-        ``None`` and the cold transcription, whose readings then seed the search
-        again (and when the search's own starts reach nothing: the cold
-        transcription from ``scale``).
-    """
-    N = options.global_intervals
-    try:
-        own = _search(problem, dataclasses.replace(options, global_step="off"), started)
-    except KalmanError:
-        return None, transcribe_min_time(problem, N, scale, COLD_TOLERANCE, COLD_ITERATIONS)
-    cold = transcribe_min_time(problem, N, own.T, COLD_TOLERANCE, COLD_ITERATIONS)
-    try:
-        nodes = _node_states(problem, own.arcs, N)
-    except KalmanError:  # not integrable at the nodes: no warm start, the seeded search decides
-        return None, cold
-    checked = refine_transcription(problem, cold, N, nodes, own.T)
-    basin = checked.warm_T if math.isfinite(checked.warm_T) else own.T
-    if math.isfinite(checked.cold_T) and checked.cold_T < basin * (1 - AGREEMENT):
-        return None, cold  # a cold start found a faster point: its readings seed the search
-    verdict = global_verdict(own.T, checked)
-    answer = dataclasses.replace(
-        own,  # its optimality opens with the "not run" sentence of its global step
-        optimality=verdict.text + own.optimality.removeprefix(own.global_step.text),
-        coverage=dataclasses.replace(own.coverage, global_step=checked.summary()),
-        transcription=checked,
-        global_step=verdict,
-        wall_time=time.perf_counter() - started,
-    )
-    return answer, cold
 
 
 def _second_search(

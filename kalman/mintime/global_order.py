@@ -1,0 +1,117 @@
+"""The order of the global step and the arc search: the search's own starts first.
+
+:func:`own_starts_first` runs the arc search (``search``, one pass of
+:func:`kalman.mintime.search.solve_min_time`) without the global step, then the
+global step's cold starts (:func:`kalman.mintime.global_step.transcribe_min_time`,
+constant controls) from the answer's final time, and the warm start from the
+answer's control (:func:`kalman.mintime.global_step.refine_transcription`) at
+its states at the nodes (:func:`node_states`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from kalman.errors import KalmanError
+from kalman.mintime.global_step import (
+    COLD_ITERATIONS,
+    COLD_TOLERANCE,
+    Transcription,
+    refine_transcription,
+    transcribe_min_time,
+)
+from kalman.mintime.global_verdict import AGREEMENT, global_verdict
+from kalman.mintime.problem import MinTimeProblem
+from kalman.mintime.propagators.arcs import propagator_for
+from kalman.mintime.propagators.propagation import Arc, arc_costates
+from kalman.mintime.solution import (
+    MinTimeSolution,
+    SearchOptions,
+    arc_starts,
+    require_finite,
+)
+
+__all__ = ["node_states", "own_starts_first"]
+
+
+def node_states(problem: MinTimeProblem, arcs: tuple[Arc, ...], N: int) -> np.ndarray:
+    """The states of ``arcs`` at the ``N + 1`` times ``k T / N`` (one propagation per arc)."""
+    prop = propagator_for(problem.system, problem.parameters, problem.bounds)
+    U = np.array([a.control for a in arcs], dtype=float)
+    S = np.array([a.kind == "singular" for a in arcs])
+    tau = np.array([a.duration for a in arcs])
+    P = arc_costates(prop, arcs)
+    z = arc_starts(prop, problem.initial_state, U, S, tau, P)
+    ends = np.cumsum(tau)
+    times = ends[-1] * np.arange(N + 1) / N
+    arc = np.minimum(np.searchsorted(ends, times, side="right"), len(arcs) - 1)
+    out = np.empty((N + 1, problem.system.dimension))
+    for i in range(len(arcs)):
+        at = np.flatnonzero(arc == i)
+        if at.size == 0:
+            continue
+        local = np.clip(times[at] - (ends[i] - tau[i]), 0.0, tau[i])
+        if local[-1] <= 0.0:
+            out[at] = z[i]
+            continue
+        extra = {} if P is None else {"costate": P[i : i + 1]}
+        out[at] = prop.states(z[i][None, :], U[i : i + 1], S[i : i + 1], local[None, :], **extra)[0]
+    out[-1] = z[-1]
+    require_finite(out)
+    return out
+
+
+def own_starts_first(
+    problem: MinTimeProblem,
+    options: SearchOptions,
+    started: float,
+    scale: float,
+    search: Callable[[MinTimeProblem, SearchOptions, float], MinTimeSolution],
+) -> tuple[MinTimeSolution | None, Transcription]:
+    """The search from its own starts, then the global step's cold starts from its answer's ``T``.
+
+    The cold starts keep their constant controls; only their first final time is
+    the answer's (instead of the time scale ``scale``), where they converge in a
+    few iterations instead of grinding from a final time too short to reach the
+    target.  The warm start from the answer's control then measures the
+    transcription's error there (:func:`refine_transcription`).
+
+    Returns
+    -------
+    (MinTimeSolution or None, Transcription)
+        The answer, with what the global step established, when no cold start
+        reached a ``T`` below the answer's basin (the warm start's ``T``, or the
+        answer's without one) by more than :data:`AGREEMENT` relative; otherwise
+        ``None`` and the cold transcription, whose readings then seed the search
+        again (and when the search's own starts reach nothing: the cold
+        transcription from ``scale``).
+    """
+    N = options.global_intervals
+    try:
+        own = search(problem, dataclasses.replace(options, global_step="off"), started)
+    except KalmanError:
+        return None, transcribe_min_time(problem, N, scale, COLD_TOLERANCE, COLD_ITERATIONS)
+    cold = transcribe_min_time(problem, N, own.T, COLD_TOLERANCE, COLD_ITERATIONS)
+    try:
+        nodes = node_states(problem, own.arcs, N)
+    except KalmanError:  # not integrable at the nodes: no warm start, the seeded search decides
+        return None, cold
+    checked = refine_transcription(problem, cold, N, nodes, own.T)
+    basin = checked.warm_T if math.isfinite(checked.warm_T) else own.T
+    if math.isfinite(checked.cold_T) and checked.cold_T < basin * (1 - AGREEMENT):
+        return None, cold  # a cold start found a faster point: its readings seed the search
+    verdict = global_verdict(own.T, checked)
+    answer = dataclasses.replace(
+        own,  # its optimality opens with the "not run" sentence of its global step
+        optimality=verdict.text + own.optimality.removeprefix(own.global_step.text),
+        coverage=dataclasses.replace(own.coverage, global_step=checked.summary()),
+        transcription=checked,
+        global_step=verdict,
+        wall_time=time.perf_counter() - started,
+    )
+    return answer, cold
