@@ -129,6 +129,23 @@ def test_double_integrator_default_solve_is_the_textbook_answer(start, known):
     assert solution.global_step.status in ("agrees", "found a better extremal")
 
 
+def test_the_global_step_starts_its_ladder_at_the_answers_time():
+    """The search's own starts first; the cold starts from the answer's T converge on one rung.
+
+    From (2, 1) the time scale (distance / speed) is 2.24, below the minimum 4.16: a ladder
+    from it spent hundreds of SLSQP iterations on starts that cannot converge.  From the
+    answer's T one rung of three starts suffices, the two that collapse to T's lower bound
+    are stopped there, and the answer stands without seeds from the transcription.
+    """
+    solution = solve_min_time(_double_integrator(2.0, 1.0))
+    record = solution.transcription
+    assert record.cold == 3 and record.warm and record.converged == 2
+    assert solution.global_step.status == "agrees"
+    assert solution.coverage.seeds == 0
+    assert solution.T == pytest.approx(1 + 2 * math.sqrt(2.5), abs=1e-12)
+    assert "from 3 cold starts" in solution.optimality
+
+
 def test_interval_controls_read_the_bound_on_a_bang_trajectory():
     """x' = v, v' = a under a = -1 then +1: the fitted interval controls are the bounds."""
     problem = _double_integrator(1.0, 0.0)
