@@ -105,7 +105,9 @@ def test_default_figure3_solve_states_what_its_global_step_established():
     verdict = solution.global_step
     assert verdict.status == "agrees" and verdict.T == solution.T
     assert solution.optimality.startswith(verdict.text)
-    assert solution.transcription.warm and solution.transcription.cold == 3
+    record = solution.transcription
+    # the two starts leaning to opposite bounds reach the same point: the middle one is not run
+    assert record.warm and record.cold == 2 and record.converged == 3
     assert abs(verdict.measured_error) < GLOBAL_GAP / N
     assert verdict.cold_T == pytest.approx(verdict.warm_T, rel=2 * abs(verdict.measured_error))
     auto = solve_min_time(figure3(), SearchOptions(global_step="auto"))
@@ -134,8 +136,9 @@ def test_the_global_step_starts_its_ladder_at_the_answers_time():
 
     From (2, 1) the time scale (distance / speed) is 2.24, below the minimum 4.16: a ladder
     from it spent hundreds of SLSQP iterations on starts that cannot converge.  From the
-    answer's T one rung of three starts suffices, the two that collapse to T's lower bound
-    are stopped there, and the answer stands without seeds from the transcription.
+    answer's T one rung suffices: the start leaning to u_min converges, the two that
+    collapse to T's lower bound are stopped there (so the middle control runs too), and the
+    answer stands without seeds from the transcription.
     """
     solution = solve_min_time(_double_integrator(2.0, 1.0))
     record = solution.transcription
