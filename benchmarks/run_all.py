@@ -22,7 +22,7 @@ number in the table and in the closing note comes from this run.
 The prose of that file, above its marker line, is kept; everything below the
 marker is replaced.  Run it from the repository root so that the sibling
 benchmark modules import (``python benchmarks/run_all.py``):
-``[--quick] [--check] [--no-write] [--skip NAME ...]``;
+``[--quick] [--check] [--no-write] [--skip NAME ...] [--singular NAME ...]``;
 ``--check`` exits with status 1 if a measured value misses its target.
 """
 
@@ -147,7 +147,12 @@ def singular_rows(quick: bool) -> list[Row]:
     bench_singular = _casadi_bench("bench_singular", "textbook problems")
     if bench_singular is None:
         return []
-    names = list(bench_singular.PROBLEMS)
+    unknown = sorted(set(SINGULAR) - set(bench_singular.PROBLEMS))
+    if unknown:
+        raise SystemExit(
+            f"--singular: unknown problem(s) {unknown}; known: {sorted(bench_singular.PROBLEMS)}"
+        )
+    names = SINGULAR[:] or list(bench_singular.PROBLEMS)
     if quick:
         names = [n for n in names if n.startswith("double_integrator")]
     rows = []
@@ -181,6 +186,9 @@ CHECK_JOBS: list[int] = [1, 2]
 
 #: where to copy the last ``kalman check`` JSON report (``--keep-report``)
 KEEP: list[Path] = []
+
+#: the problems of ``bench_singular`` to time (``--singular``; empty: all of them)
+SINGULAR: list[str] = []
 
 
 def check_rows(quick: bool) -> list[Row]:
@@ -270,8 +278,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--check-jobs", type=int, nargs="+", default=[1, 2],
                         help="worker counts of the timed kalman check runs")  # fmt: skip
     parser.add_argument("--keep-report", type=Path, default=None, metavar="FILE")
+    parser.add_argument("--singular", nargs="+", default=[], metavar="NAME",
+                        help="time only these problems of bench_singular (default: all)")  # fmt: skip
     args = parser.parse_args(argv)
     CHECK_JOBS[:] = args.check_jobs
+    SINGULAR[:] = args.singular
     KEEP[:] = [args.keep_report] if args.keep_report else []
     rows: list[Row] = []
     for name in NAMES:
