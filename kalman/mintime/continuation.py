@@ -16,10 +16,11 @@ import dataclasses
 from collections.abc import Callable
 
 from kalman.errors import InfeasibleError, UncertifiedError
+from kalman.mintime.context import SolveContext
 from kalman.mintime.global_step import Transcription
 from kalman.mintime.indirect.refinement import neighbouring_seeds
 from kalman.mintime.problem import MinTimeProblem
-from kalman.mintime.solution import MinTimeSolution, SearchOptions
+from kalman.mintime.solution import MinTimeSolution
 
 __all__ = ["CONTINUATION_SMALLEST", "CONTINUATION_START", "CONTINUATION_STEPS", "continued"]
 
@@ -29,14 +30,13 @@ CONTINUATION_SMALLEST = 1 / 512
 CONTINUATION_STEPS = 64
 
 #: the search of a problem with given options (all its passes)
-Passes = Callable[[MinTimeProblem, SearchOptions], MinTimeSolution]
+Passes = Callable[[SolveContext], MinTimeSolution]
 #: one pass of the search of a problem, compared with a given global step (or ``None``)
-Pass = Callable[[MinTimeProblem, SearchOptions, Transcription | None], MinTimeSolution]
+Pass = Callable[[SolveContext, Transcription | None], MinTimeSolution]
 
 
 def continued(
-    problem: MinTimeProblem,
-    options: SearchOptions,
+    context: SolveContext,
     failure: InfeasibleError | UncertifiedError,
     passes: Passes,
     search: Pass,
@@ -50,9 +50,8 @@ def continued(
 
     Parameters
     ----------
-    problem : MinTimeProblem
-    options : SearchOptions
-        Resolved options of the failed search.
+    context : SolveContext
+        The failed solve: its problem and resolved options.
     failure : InfeasibleError or UncertifiedError
         How the search alone ended; raised again when neither path reaches the problem.
     passes, search : callable
@@ -66,15 +65,14 @@ def continued(
     """
     for moved in ("initial state", "target"):
         try:
-            return continued_along(problem, options, failure, passes, search, moved)
+            return continued_along(context, failure, passes, search, moved)
         except (InfeasibleError, UncertifiedError):
             continue
     raise failure
 
 
 def continued_along(
-    problem: MinTimeProblem,
-    options: SearchOptions,
+    context: SolveContext,
     failure: InfeasibleError | UncertifiedError,
     passes: Passes,
     search: Pass,
@@ -93,6 +91,7 @@ def continued_along(
     step is the problem itself, its answer compared with the global step of the
     failed search.  Raises ``failure`` when the path is not followed to its end.
     """
+    problem, options = context.problem, context.options
     z0 = problem.initial_state
     r0 = problem.terminal_residual(z0[None, :])[0]
     C = problem.constrained_indices
@@ -111,7 +110,7 @@ def continued_along(
     s, answer = CONTINUATION_START, None
     while answer is None and s >= CONTINUATION_SMALLEST:
         try:
-            answer = passes(at(s), quiet)
+            answer = passes(context.for_problem(at(s), quiet))
         except (InfeasibleError, UncertifiedError):
             s /= 2
     if answer is None:
@@ -127,7 +126,7 @@ def continued_along(
         for seeds in ((answer.arcs,), neighbouring_seeds(problem, answer.arcs)[1:]):
             seeded = dataclasses.replace(quiet, seeds=seeds, starts=0, global_step="off")
             try:
-                found = search(here, seeded, given if goal == 1.0 else None)
+                found = search(context.for_problem(here, seeded), given if goal == 1.0 else None)
                 break
             except (InfeasibleError, UncertifiedError):
                 continue

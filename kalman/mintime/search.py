@@ -55,7 +55,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 
 import numpy as np
 
@@ -64,6 +63,7 @@ from kalman.errors import InfeasibleError, KalmanError, ParameterError, Uncertif
 from kalman.mintime.angle_readings import other_readings
 from kalman.mintime.certificates.ranking import Ranking
 from kalman.mintime.certificates.second_order import second_order_check
+from kalman.mintime.context import SolveContext
 from kalman.mintime.continuation import continued
 from kalman.mintime.global_step import (
     COLD_ITERATIONS,
@@ -83,7 +83,6 @@ from kalman.mintime.indirect.refinement import (
 )
 from kalman.mintime.indirect.saturation import saturated_extremals
 from kalman.mintime.indirect.shooting import (
-    Shooting,
     arc_sequences,
     batch_of,
     extremal_keys,
@@ -93,7 +92,6 @@ from kalman.mintime.indirect.shooting import (
     time_scale,
 )
 from kalman.mintime.problem import MinTimeProblem
-from kalman.mintime.propagators.arcs import propagator_for
 from kalman.mintime.propagators.propagation import Arc, arc_costates
 from kalman.mintime.solution import (
     MinTimeSolution,
@@ -114,9 +112,9 @@ def _optimality(T: float, transcription: Transcription | None) -> str:
     return global_verdict(T, transcription).text
 
 
-def _node_states(problem: MinTimeProblem, arcs: tuple[Arc, ...], N: int) -> np.ndarray:
+def _node_states(context: SolveContext, arcs: tuple[Arc, ...], N: int) -> np.ndarray:
     """The states of ``arcs`` at the ``N + 1`` times ``k T / N`` (one propagation per arc)."""
-    prop = propagator_for(problem.system, problem.parameters, problem.bounds)
+    problem, prop = context.problem, context.propagator
     U = np.array([a.control for a in arcs], dtype=float)
     S = np.array([a.kind == "singular" for a in arcs])
     tau = np.array([a.duration for a in arcs])
@@ -196,36 +194,37 @@ def solve_min_time(
     """
     if not isinstance(problem, MinTimeProblem):
         raise ParameterError(f"problem: must be a MinTimeProblem, got {type(problem).__name__}")
-    options = (SearchOptions() if options is None else options).resolved(problem)
-    started = time.perf_counter()
+    context = SolveContext.of(problem, options)
     with single_threaded():  # small matrices: one BLAS thread (kalman.runtime.threads)
-        try:
-            solution = _passes(problem, options, started)
-        except (InfeasibleError, UncertifiedError) as failure:
-            if not options.continuation:
-                raise
-            solution = continued(
-                problem,
-                options,
-                failure,
-                lambda nearby, quiet: _passes(nearby, quiet, started),
-                lambda nearby, seeded, cold: _search(nearby, seeded, started, cold=cold),
-            )
+        return _solved(context)
+
+
+def _solved(context: SolveContext) -> MinTimeSolution:
+    """:func:`solve_min_time` in ``context``: the passes, continuation, the other readings."""
+    problem, options = context.problem, context.options
+    try:
+        solution = _passes(context)
+    except (InfeasibleError, UncertifiedError) as failure:
+        if not options.continuation:
+            raise
+        solution = continued(context, failure, _passes, _search)
     if not (options.other_readings and problem.angles):
         return solution
     alone = dataclasses.replace(options, other_readings=False)
-    readings = other_readings(problem, solution, lambda other: solve_min_time(other, alone))
-    return dataclasses.replace(solution, readings=readings, wall_time=time.perf_counter() - started)
+    readings = other_readings(
+        problem, solution, lambda other: _solved(context.for_problem(other, alone))
+    )
+    return dataclasses.replace(solution, readings=readings, wall_time=context.elapsed())
 
 
-def _passes(problem: MinTimeProblem, options: SearchOptions, started: float) -> MinTimeSolution:
+def _passes(context: SolveContext) -> MinTimeSolution:
     """The passes of :func:`solve_min_time`, the time scale escalated while none reaches."""
-    prop = propagator_for(problem.system, problem.parameters, problem.bounds)
-    scale = time_scale(problem, Shooting(problem, prop), options)
+    problem, options = context.problem, context.options
+    scale = time_scale(problem, context.shooting, options)
     first: InfeasibleError | None = None
     for k in range(PASSES if options.time_scale is None else 1):
         try:
-            return _search(problem, dataclasses.replace(options, time_scale=scale), started)
+            return _search(context.with_options(dataclasses.replace(options, time_scale=scale)))
         except InfeasibleError as exc:  # extremals failing the certificate are not retried
             first = first or exc
             low = 0.6 * scale / ESCALATION**k
@@ -239,9 +238,7 @@ def _passes(problem: MinTimeProblem, options: SearchOptions, started: float) -> 
 
 
 def _search(
-    problem: MinTimeProblem,
-    options: SearchOptions,
-    started: float,
+    context: SolveContext,
     cold: Transcription | None = None,
     first: float | None = None,
 ) -> MinTimeSolution:
@@ -251,19 +248,12 @@ def _search(
     computed, and ``first`` the first answer's ``T`` when this is the second
     search, seeded by a faster point of the global step.
     """
-    prop = propagator_for(problem.system, problem.parameters, problem.bounds)
-    shooting = Shooting(problem, prop)
-    num = prop.numerics
-    constant = num.singular_value
-    admissible = constant is None or problem.u_min <= constant <= problem.u_max
-    allow_singular = (
-        options.singular_arcs
-        and admissible
-        and (num.singular_feedback is not None or num.singular_costate_feedback is not None)
-    )
+    problem, options, shooting = context.problem, context.options, context.shooting
+    prop, num = context.propagator, context.propagator.numerics
+    constant, admissible = num.singular_value, context.singular_admissible
+    allow_singular = context.singular_arcs
     sequences = arc_sequences(options.max_arcs, allow_singular)
-    closed_form = prop.closed_form
-    run_global = options.global_step == "on" or (options.global_step == "auto" and not closed_form)
+    run_global = context.global_step
     scale = time_scale(problem, shooting, options)
     transcription = cold
     seeds = options.seeds
@@ -289,7 +279,7 @@ def _search(
             sequences = (*sequences, kinds)
     index_of = {s: i for i, s in enumerate(sequences)}
     rng = np.random.default_rng(options.seed)
-    singular_value = num.singular_value if num.singular_value is not None else math.nan
+    singular_value = context.singular_value
     K = options.starts
     totals = scale * np.geomspace(0.6, 3.0, K) if K > 1 else np.array([scale])
     members, durations = [], []
@@ -363,7 +353,7 @@ def _search(
     sequences, entries = without_unresolved_arcs(shooting, entries, sequences, singular_value)
     for i in range(len(sequences)):
         per_sequence.setdefault(i, [0, 0, 0])
-    listing = Ranking(shooting, sequences, options, singular_value)
+    listing = Ranking(context, sequences)
     listing.add(entries)
     best, candidates, certified, unintegrable = listing.certified()
     # H1 of the wrong sign on a bang arc of the fastest failing extremals: arcs inserted there
@@ -483,7 +473,7 @@ def _search(
     checked = transcription
     if run_global:
         try:
-            nodes = _node_states(problem, winner.arcs, options.global_intervals)
+            nodes = _node_states(context, winner.arcs, options.global_intervals)
         except KalmanError:  # not integrable at the nodes: no warm start
             nodes = None
         if nodes is not None:
@@ -499,13 +489,17 @@ def _search(
         first_T=first if improved else None,
     )
     if verdict.status == "faster control found" and first is None and checked.T == checked.warm_T:
-        again = _second_search(problem, options, started, transcription, checked, seeds, winner.T)
+        again = _second_search(context, transcription, checked, seeds, winner.T)
         if again is not None:
             return again
     local = second_order_check(
-        problem, winner.arcs, winner.certificate.costate_initial, normal=winner.certificate.normal
+        problem,
+        winner.arcs,
+        winner.certificate.costate_initial,
+        normal=winner.certificate.normal,
+        propagator=prop,
     )
-    trajectory_end = sample_trajectory(problem, winner.arcs, 2).final()
+    trajectory_end = sample_trajectory(problem, winner.arcs, 2, propagator=prop).final()
     solution = MinTimeSolution(
         problem=problem,
         T=winner.T,
@@ -525,15 +519,13 @@ def _search(
         transcription=checked,
         global_step=verdict,
         second_order=local,
-        wall_time=time.perf_counter() - started,
+        wall_time=context.elapsed(),
     )
     return solution
 
 
 def _second_search(
-    problem: MinTimeProblem,
-    options: SearchOptions,
-    started: float,
+    context: SolveContext,
     cold: Transcription | None,
     faster: Transcription,
     seeds: tuple,
@@ -544,6 +536,7 @@ def _second_search(
     Returns its answer when it is faster than ``first``, else ``None`` (the
     first answer stands, said not to be the global optimum).
     """
+    problem, options = context.problem, context.options
     readings = {
         arcs_from_transcription(problem, faster, options.singular_arcs),
         arcs_from_transcription(problem, faster, split=True),
@@ -559,7 +552,7 @@ def _second_search(
         extra = [r for r in extra if all(a.kind != "singular" for a in r)]
     seeded = dataclasses.replace(options, seeds=(*options.seeds, *extra))
     try:
-        again = _search(problem, seeded, started, cold=cold, first=first)
+        again = _search(context.with_options(seeded), cold=cold, first=first)
     except KalmanError:
         return None
     return again if again.T < first * (1 - 1e-9) else None

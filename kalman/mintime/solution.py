@@ -22,7 +22,7 @@ from kalman.mintime.global_step import Transcription
 from kalman.mintime.global_verdict import GlobalStepVerdict
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.propagators.arcs import propagator_for
-from kalman.mintime.propagators.propagation import Arc, arc_costates
+from kalman.mintime.propagators.propagation import Arc, Propagator, arc_costates
 from kalman.simulation.controls import PiecewiseConstant
 from kalman.simulation.trajectory import Trajectory
 from kalman.systems.system import numeric_parameter
@@ -479,18 +479,27 @@ class MinTimeSolution:
 
 
 def sample_trajectory(
-    problem: MinTimeProblem, arcs: Sequence[Arc], samples_per_arc: int = 64
+    problem: MinTimeProblem,
+    arcs: Sequence[Arc],
+    samples_per_arc: int = 64,
+    propagator: Propagator | None = None,
 ) -> Trajectory:
     """The trajectory of ``problem.system`` under ``arcs`` from ``problem.initial``.
 
     Each arc is sampled at ``samples_per_arc`` times from its start (its end is
     the next arc's start; the final time is added).  The parameters of
     ``problem`` are used, so a policy can be applied to another swimmer by
-    building a problem with other parameters.
+    building a problem with other parameters.  ``propagator`` is the problem's
+    propagator where the caller holds it (a solve's own), by default
+    :func:`~kalman.mintime.propagators.arcs.propagator_for`.
     """
     if samples_per_arc < 2:
         raise ParameterError(f"samples_per_arc: must be >= 2, got {samples_per_arc!r}")
-    prop = propagator_for(problem.system, problem.parameters, problem.bounds)
+    prop = (
+        propagator_for(problem.system, problem.parameters, problem.bounds)
+        if propagator is None
+        else propagator
+    )
     U = np.array([a.control for a in arcs], dtype=float)
     S = np.array([a.kind == "singular" for a in arcs])
     tau = np.array([a.duration for a in arcs])

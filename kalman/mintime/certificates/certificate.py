@@ -70,7 +70,7 @@ from kalman.mintime.certificates.reconstruction import (
     transition_basis,
 )
 from kalman.mintime.propagators.arcs import propagator_for
-from kalman.mintime.propagators.propagation import Arc, arc_costates
+from kalman.mintime.propagators.propagation import Arc, Propagator, arc_costates
 
 if TYPE_CHECKING:
     from kalman.mintime.problem import MinTimeProblem
@@ -289,6 +289,7 @@ def certify(
     samples_per_arc: int = 48,
     method: Literal["auto", "closed-form", "integrate"] = "auto",
     independent: bool = False,
+    propagator: Propagator | None = None,
 ) -> Certificate:
     """Check every necessary condition of the maximum principle for a candidate.
 
@@ -306,6 +307,10 @@ def certify(
     independent : bool
         Also integrate the candidate control with :func:`kalman.simulation.simulate.simulate`
         (DOP853) and compare the terminal state.
+    propagator : Propagator, optional
+        The propagator of ``problem`` (a solve passes its own,
+        :class:`~kalman.mintime.context.SolveContext`); by default
+        :func:`~kalman.mintime.propagators.arcs.propagator_for`.
 
     Returns
     -------
@@ -318,7 +323,11 @@ def certify(
         raise ParameterError(f"samples_per_arc: must be >= 2, got {samples_per_arc!r}")
     if method not in ("auto", "closed-form", "integrate"):
         raise ParameterError(f"method: must be auto, closed-form or integrate, got {method!r}")
-    prop = propagator_for(problem.system, problem.parameters, problem.bounds)
+    prop = (
+        propagator_for(problem.system, problem.parameters, problem.bounds)
+        if propagator is None
+        else propagator
+    )
     numerics = prop.numerics
     closed = prop.closed_form
     if method == "closed-form" and not closed:

@@ -18,9 +18,10 @@ import numpy as np
 
 from kalman.errors import KalmanError
 from kalman.mintime.certificates.certificate import MAXIMUM_CONDITION, certify
+from kalman.mintime.context import SolveContext
 from kalman.mintime.indirect.extremal import Extremal
-from kalman.mintime.indirect.shooting import Shooting, arc_start_costates, sequence_arcs
-from kalman.mintime.solution import Candidate, SearchOptions
+from kalman.mintime.indirect.shooting import arc_start_costates
+from kalman.mintime.solution import Candidate
 
 __all__ = ["VARIANT_DURATIONS", "VARIANT_T", "Ranking", "variant_of"]
 
@@ -48,11 +49,9 @@ class Ranking:
     the answer and the runners-up; extremals added later (proposals) join the order.
     """
 
-    def __init__(self, shooting: Shooting, sequences, options: SearchOptions, singular_value):
-        self.shooting = shooting
+    def __init__(self, context: SolveContext, sequences) -> None:
+        self.context = context
         self.sequences = sequences
-        self.options = options
-        self.singular_value = singular_value
         self.found: dict[tuple, Extremal] = {}
         self._certificates: dict[tuple, tuple | None] = {}
 
@@ -77,17 +76,18 @@ class Ranking:
         """``(arcs, certificate or None)``, or ``None`` where the arcs cannot be integrated alone."""
         known = self._certificates.get(key, ())
         if known == () or (need and known is not None and known[1] is None):
-            problem, shooting = self.shooting.problem, self.shooting
+            context = self.context
             kinds = self.sequences[entry.sequence]
             try:  # alone, an arc may fail where its batch did not (other steps)
-                costates = arc_start_costates(shooting, kinds, entry.tau, entry.q)
-                arcs = sequence_arcs(problem, kinds, entry.tau, self.singular_value, costates)
+                costates = arc_start_costates(context.shooting, kinds, entry.tau, entry.q)
+                arcs = context.arcs(kinds, entry.tau, costates)
                 cert = (
                     certify(
-                        problem,
+                        context.problem,
                         arcs,
-                        samples_per_arc=self.options.samples_per_arc,
-                        independent=self.options.independent_check,
+                        samples_per_arc=context.options.samples_per_arc,
+                        independent=context.options.independent_check,
+                        propagator=context.propagator,
                     )
                     if need
                     else None
@@ -123,7 +123,7 @@ class Ranking:
                 else:
                     candidates[same - (best is not None)] = merged
                 continue
-            need = best is None or len(candidates) < self.options.runners_up
+            need = best is None or len(candidates) < self.context.options.runners_up
             known = self._certificate(key, entry, need)
             if known is None:
                 unintegrable += 1

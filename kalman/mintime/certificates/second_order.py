@@ -35,7 +35,7 @@ from kalman.errors import ParameterError
 from kalman.mintime.indirect.shooting import Batch, Shooting
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.propagators.arcs import propagator_for
-from kalman.mintime.propagators.propagation import Arc
+from kalman.mintime.propagators.propagation import Arc, Propagator
 from kalman.mintime.solution import SAMPLES, SecondOrderCheck
 
 __all__ = ["second_order_check"]
@@ -48,9 +48,8 @@ FEASIBLE = 1e-9
 REGULAR_SWITCH = 1e-6
 
 
-def _jacobians(problem: MinTimeProblem, arcs: Sequence[Arc], tau: np.ndarray):
+def _jacobians(problem: MinTimeProblem, prop: Propagator, arcs: Sequence[Arc], tau: np.ndarray):
     """``g(tau)``'s largest entry, ``dg/dtau`` at ``tau`` and ``tau +- h e_j`` (one batch), ``h``."""
-    prop = propagator_for(problem.system, problem.parameters, problem.bounds)
     shooting = Shooting(problem, prop)
     N = tau.size
     h = STEP * float(np.sum(tau))
@@ -64,7 +63,7 @@ def _jacobians(problem: MinTimeProblem, arcs: Sequence[Arc], tau: np.ndarray):
     S = np.tile([a.kind == "singular" for a in arcs], (B, 1))
     batch = Batch(np.zeros(B, dtype=int), U, S, np.full(B, N), taus)
     r, J, _ = shooting.terminal(batch, taus)
-    return prop, float(np.max(np.abs(r[0]))), J, h
+    return float(np.max(np.abs(r[0]))), J, h
 
 
 def _bang_bang_margins(problem, prop, arcs, costate_initial) -> tuple[float, float]:
@@ -98,7 +97,12 @@ def _bang_bang_margins(problem, prop, arcs, costate_initial) -> tuple[float, flo
 
 
 def second_order_check(
-    problem: MinTimeProblem, arcs: Sequence[Arc], costate_initial: np.ndarray, *, normal: bool
+    problem: MinTimeProblem,
+    arcs: Sequence[Arc],
+    costate_initial: np.ndarray,
+    *,
+    normal: bool,
+    propagator: Propagator | None = None,
 ) -> SecondOrderCheck:
     """Test the second-order sufficient conditions of the switching-time problem.
 
@@ -111,6 +115,9 @@ def second_order_check(
         ``p(0)`` in the normal scaling ``p0 = -1`` (``solution.certificate.costate_initial``).
     normal : bool
         Whether the extremal is normal; for an abnormal one nothing is established.
+    propagator : Propagator, optional
+        The propagator of ``problem`` (a solve passes its own); by default
+        :func:`~kalman.mintime.propagators.arcs.propagator_for`.
 
     Returns
     -------
@@ -131,7 +138,12 @@ def second_order_check(
             switching_margin=math.nan, switch_slope=math.nan,
         )  # fmt: skip
     T = float(np.sum(tau))
-    prop, miss, J, h = _jacobians(problem, arcs, tau)
+    prop = (
+        propagator_for(problem.system, problem.parameters, problem.bounds)
+        if propagator is None
+        else propagator
+    )
+    miss, J, h = _jacobians(problem, prop, arcs, tau)
     J0 = J[0]
     lam, *_ = np.linalg.lstsq(J0.T, -np.ones(tau.size), rcond=None)
     first_order = float(np.max(np.abs(1.0 + J0.T @ lam)))
