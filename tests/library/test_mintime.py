@@ -13,13 +13,13 @@ import sympy as sp
 from kalman.codegen.hamiltonian import hamiltonian_numerics
 from kalman.errors import InfeasibleError, KalmanError, ParameterError
 from kalman.mintime.certificates.certificate import certify
+from kalman.mintime.indirect.shooting import arc_sequences
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
 from kalman.mintime.propagators.integrated_arcs import IntegratedArcs
 from kalman.mintime.propagators.linear_arcs import LinearArcs
 from kalman.mintime.propagators.propagation import Arc
 from kalman.mintime.search import solve_min_time
-from kalman.mintime.indirect.shooting import arc_sequences
 from kalman.mintime.solution import SearchOptions, states_at
 from kalman.simulation.controls import PiecewiseConstant
 from kalman.simulation.extrapolation import simulate_mpmath

@@ -28,12 +28,12 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from kalman.mintime.indirect.refinement import neighbouring_seeds, switching_proposals
+from kalman.mintime.indirect.shooting import Shooting
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.propagators.arcs import propagator_for
 from kalman.mintime.propagators.propagation import Arc
-from kalman.mintime.indirect.refinement import neighbouring_seeds, switching_proposals
 from kalman.mintime.search import solve_min_time
-from kalman.mintime.indirect.shooting import Shooting
 from kalman.systems.system import ControlSystem
 
 x, v, u = sp.symbols("x v u", real=True)
