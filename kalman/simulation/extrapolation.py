@@ -16,7 +16,7 @@ import mpmath
 import numpy as np
 
 from kalman.errors import KalmanError, ModelError, ParameterError
-from kalman.simulation.controls import Control, controls_for
+from kalman.simulation.controls import Control, PiecewiseConstant, controls_for
 from kalman.simulation.trajectory import (
     Trajectory,
     check_output_size,
@@ -62,11 +62,12 @@ def _extrapolated_step(
     for j in range(1, MAX_COLUMNS + 1):
         n = 2 * j
         h = H / n
+        twice = 2 * h  # the same rounding as ``2 * h * b`` evaluated left to right
         previous = z
         current = [a + h * b for a, b in zip(z, f0, strict=True)]
         for m in range(1, n):
             slope = rate(t + m * h, current)
-            advanced = [a + 2 * h * b for a, b in zip(previous, slope, strict=True)]
+            advanced = [a + twice * b for a, b in zip(previous, slope, strict=True)]
             previous, current = current, advanced
         slope = rate(t + H, current)
         row = [[(a + b + h * c) / 2 for a, b, c in zip(current, previous, slope, strict=True)]]
@@ -132,6 +133,11 @@ def _segment_rate(
                 "control: must accept an mpmath.mpf time for simulate_mpmath "
                 "(use mpmath functions in SmoothControl)"
             ) from None
+
+    if all(isinstance(c, PiecewiseConstant) for c in controls):
+        # constant inside the segment (segments end at the breaks): evaluated once
+        values = [mpmath.mpf(c(midpoint)) for c in controls]
+        return lambda t, z: raw(t, z, values, p)
 
     def rate(t: mpmath.mpf, z: list) -> list:
         inside = min(max(t, lo), hi)

@@ -252,7 +252,19 @@ class ControlSystem:
         ------
         NotControlAffineError
             If some ``df/du_i`` still depends on a control.
+
+        Notes
+        -----
+        The split is computed once per system (a system is immutable) and kept on it.
         """
+        known = self.__dict__.get("_control_affine")
+        if known is None:
+            known = self._split_control_affine()
+            object.__setattr__(self, "_control_affine", known)
+        return known
+
+    def _split_control_affine(self) -> ControlAffineSplit:
+        """:meth:`control_affine`, computed."""
         zero = dict.fromkeys(self.controls, 0)
         drift = sp.ImmutableMatrix(self.field.subs(zero))
         inputs = []
@@ -266,7 +278,10 @@ class ControlSystem:
         rebuilt = drift + sum(
             (u * g for u, g in zip(self.controls, inputs)), sp.zeros(self.dimension, 1)
         )
-        if sp.simplify(rebuilt - self.field) != sp.zeros(self.dimension, 1):
+        difference = rebuilt - self.field
+        if difference.expand() != sp.zeros(self.dimension, 1) and sp.simplify(
+            difference
+        ) != sp.zeros(self.dimension, 1):
             raise NotControlAffineError("field: f0 + u f1 does not reproduce f")
         return ControlAffineSplit(drift, tuple(inputs))
 
