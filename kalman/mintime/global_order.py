@@ -1,7 +1,8 @@
 """The order of the global step and the arc search: the search's own starts first.
 
 :func:`own_starts_first` runs the arc search (``search``, one pass of
-:func:`kalman.mintime.search.solve_min_time`) without the global step, then the
+:func:`kalman.mintime.search.solve_min_time` in a
+:class:`~kalman.mintime.context.SolveContext`) without the global step, then the
 global step's cold starts (:func:`kalman.mintime.global_step.transcribe_min_time`,
 constant controls) from the answer's final time, and the warm start from the
 answer's control (:func:`kalman.mintime.global_step.refine_transcription`) at
@@ -12,12 +13,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 from collections.abc import Callable
 
 import numpy as np
 
 from kalman.errors import KalmanError
+from kalman.mintime.context import SolveContext
 from kalman.mintime.global_step import (
     COLD_ITERATIONS,
     COLD_TOLERANCE,
@@ -26,22 +27,15 @@ from kalman.mintime.global_step import (
     transcribe_min_time,
 )
 from kalman.mintime.global_verdict import AGREEMENT, global_verdict
-from kalman.mintime.problem import MinTimeProblem
-from kalman.mintime.propagators.arcs import propagator_for
 from kalman.mintime.propagators.propagation import Arc, arc_costates
-from kalman.mintime.solution import (
-    MinTimeSolution,
-    SearchOptions,
-    arc_starts,
-    require_finite,
-)
+from kalman.mintime.solution import MinTimeSolution, arc_starts, require_finite
 
 __all__ = ["node_states", "own_starts_first"]
 
 
-def node_states(problem: MinTimeProblem, arcs: tuple[Arc, ...], N: int) -> np.ndarray:
+def node_states(context: SolveContext, arcs: tuple[Arc, ...], N: int) -> np.ndarray:
     """The states of ``arcs`` at the ``N + 1`` times ``k T / N`` (one propagation per arc)."""
-    prop = propagator_for(problem.system, problem.parameters, problem.bounds)
+    problem, prop = context.problem, context.propagator
     U = np.array([a.control for a in arcs], dtype=float)
     S = np.array([a.kind == "singular" for a in arcs])
     tau = np.array([a.duration for a in arcs])
@@ -67,11 +61,7 @@ def node_states(problem: MinTimeProblem, arcs: tuple[Arc, ...], N: int) -> np.nd
 
 
 def own_starts_first(
-    problem: MinTimeProblem,
-    options: SearchOptions,
-    started: float,
-    scale: float,
-    search: Callable[[MinTimeProblem, SearchOptions, float], MinTimeSolution],
+    context: SolveContext, scale: float, search: Callable[[SolveContext], MinTimeSolution]
 ) -> tuple[MinTimeSolution | None, Transcription]:
     """The search from its own starts, then the global step's cold starts from its answer's ``T``.
 
@@ -91,14 +81,15 @@ def own_starts_first(
         again (and when the search's own starts reach nothing: the cold
         transcription from ``scale``).
     """
+    problem, options = context.problem, context.options
     N = options.global_intervals
     try:
-        own = search(problem, dataclasses.replace(options, global_step="off"), started)
+        own = search(context.with_options(dataclasses.replace(options, global_step="off")))
     except KalmanError:
         return None, transcribe_min_time(problem, N, scale, COLD_TOLERANCE, COLD_ITERATIONS)
     cold = transcribe_min_time(problem, N, own.T, COLD_TOLERANCE, COLD_ITERATIONS)
     try:
-        nodes = node_states(problem, own.arcs, N)
+        nodes = node_states(context, own.arcs, N)
     except KalmanError:  # not integrable at the nodes: no warm start, the seeded search decides
         return None, cold
     checked = refine_transcription(problem, cold, N, nodes, own.T)
@@ -112,6 +103,6 @@ def own_starts_first(
         coverage=dataclasses.replace(own.coverage, global_step=checked.summary()),
         transcription=checked,
         global_step=verdict,
-        wall_time=time.perf_counter() - started,
+        wall_time=context.elapsed(),
     )
     return answer, cold
