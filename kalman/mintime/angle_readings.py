@@ -10,16 +10,17 @@ heading of the swimmer in shear (Moreau et al. 2021) is an example: modulo ``2
 pi`` the headings ``0`` and ``pi`` are different targets, read as the axis of
 the body they are one.
 
-:func:`other_readings` answers each other reading of each angle target of a
+:func:`other_readings` lists each other reading of each angle target of a
 solved problem.  A finer reading (a smaller target set) is settled without a
 new search when the answer found already ends in it; otherwise, and for every
-coarser reading, the problem is solved again in that reading.
+coarser reading, it is a :class:`PendingReading`: the problem in that reading,
+which the search solves and :meth:`PendingReading.answered` reports.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from dataclasses import dataclass
 
 import sympy as sp
 
@@ -27,7 +28,7 @@ from kalman.errors import KalmanError
 from kalman.mintime.problem import ANGLE_READINGS, MinTimeProblem, shift_invariant
 from kalman.mintime.solution import MinTimeSolution, OtherReading, spoken_reading
 
-__all__ = ["admissible_readings", "other_readings"]
+__all__ = ["PendingReading", "admissible_readings", "other_readings"]
 
 #: a final angle within this of a target of the finer reading meets it
 MEETS = 1e-9
@@ -54,30 +55,75 @@ def admissible_readings(problem: MinTimeProblem, state: str) -> tuple[str, ...]:
     return tuple(allowed)
 
 
+@dataclass(frozen=True)
+class PendingReading:
+    """An other reading of an angle target that needs a search of its own.
+
+    Attributes
+    ----------
+    state : str
+        The angle.
+    reading : {"literal", "2pi", "pi"}
+    problem : MinTimeProblem
+        The problem with ``state`` read as ``reading``.
+    finer : bool
+        Whether ``reading`` is finer (a smaller target set) than the chosen one.
+    """
+
+    state: str
+    reading: str
+    problem: MinTimeProblem
+    finer: bool
+
+    def answered(
+        self, solution: MinTimeSolution, answer: MinTimeSolution | KalmanError
+    ) -> OtherReading:
+        """The reading answered by ``answer`` (or the error its search ended with)."""
+        state, reading = self.state, self.reading
+        if isinstance(answer, KalmanError):
+            return OtherReading(
+                state, reading, None, None, None, False,
+                f"no answer: {type(answer).__name__}: {answer}",
+            )  # fmt: skip
+        final = float(solution.final_state[state])
+        end = float(answer.final_state[state])
+        if not self.finer and answer.T >= solution.T * (1 - SAME_T):
+            note = (
+                f"no faster control was found, T = {solution.T:.12g} as in the chosen "
+                f"reading (the search in this reading reached T = {answer.T:.12g})"
+            )
+            return OtherReading(state, reading, solution.T, solution.kinds, final, True, note)
+        relative = (answer.T - solution.T) / solution.T
+        return OtherReading(
+            state, reading, answer.T, answer.kinds, end, False,
+            f"T = {answer.T:.12g} ({relative:+.3%} relative to the chosen reading), "
+            f"{'-'.join(answer.kinds)}, ending at {state}(T) = {end:.12g}",
+        )  # fmt: skip
+
+
 def other_readings(
-    problem: MinTimeProblem,
-    solution: MinTimeSolution,
-    solve: Callable[[MinTimeProblem], MinTimeSolution],
-) -> tuple[OtherReading, ...]:
-    """Every other reading of every angle target of ``problem``, answered.
+    problem: MinTimeProblem, solution: MinTimeSolution
+) -> tuple[OtherReading | PendingReading, ...]:
+    """Every other reading of every angle target of ``problem``: settled, or to be searched.
 
     Parameters
     ----------
     problem : MinTimeProblem
     solution : MinTimeSolution
         The answer in the readings of ``problem.angles``.
-    solve : callable
-        Solves a problem in another reading (the same search).
 
     Returns
     -------
-    tuple of OtherReading
+    tuple of OtherReading or PendingReading
         One per state and other reading, in state order and from the finest
-        reading to the coarsest.
+        reading to the coarsest: an :class:`OtherReading` where the answer found
+        settles it (it already ends in the finer target), else a
+        :class:`PendingReading` that the search answers
+        (:meth:`PendingReading.answered`).
     """
     order = list(ANGLE_READINGS)
     given = problem.given_target
-    out = []
+    out: list[OtherReading | PendingReading] = []
     for state, chosen in problem.angles.items():
         final = float(solution.final_state[state])
         for reading in admissible_readings(problem, state):
@@ -97,32 +143,5 @@ def other_readings(
             angles = {**problem.angles, state: reading}
             periodic = tuple(n for n in problem.periodic if n != state)
             other = dataclasses.replace(problem, target=given, angles=angles, periodic=periodic)
-            try:
-                answer = solve(other)
-            except KalmanError as error:
-                out.append(
-                    OtherReading(
-                        state, reading, None, None, None, False,
-                        f"no answer: {type(error).__name__}: {error}",
-                    )
-                )  # fmt: skip
-                continue
-            end = float(answer.final_state[state])
-            if not finer and answer.T >= solution.T * (1 - SAME_T):
-                note = (
-                    f"no faster control was found, T = {solution.T:.12g} as in the chosen "
-                    f"reading (the search in this reading reached T = {answer.T:.12g})"
-                )
-                out.append(
-                    OtherReading(state, reading, solution.T, solution.kinds, final, True, note)
-                )
-                continue
-            relative = (answer.T - solution.T) / solution.T
-            out.append(
-                OtherReading(
-                    state, reading, answer.T, answer.kinds, end, False,
-                    f"T = {answer.T:.12g} ({relative:+.3%} relative to the chosen reading), "
-                    f"{'-'.join(answer.kinds)}, ending at {state}(T) = {end:.12g}",
-                )
-            )  # fmt: skip
+            out.append(PendingReading(state, reading, other, finer))
     return tuple(out)

@@ -60,7 +60,7 @@ import numpy as np
 
 from kalman.codegen.hamiltonian import symbolic_hamiltonian
 from kalman.errors import InfeasibleError, KalmanError, ParameterError, UncertifiedError
-from kalman.mintime.angle_readings import other_readings
+from kalman.mintime.angle_readings import PendingReading, other_readings
 from kalman.mintime.certificates.ranking import Ranking
 from kalman.mintime.certificates.second_order import second_order_check
 from kalman.mintime.context import SolveContext
@@ -211,10 +211,16 @@ def _solved(context: SolveContext) -> MinTimeSolution:
     if not (options.other_readings and problem.angles):
         return solution
     alone = dataclasses.replace(options, other_readings=False)
-    readings = other_readings(
-        problem, solution, lambda other: _solved(context.for_problem(other, alone))
-    )
-    return dataclasses.replace(solution, readings=readings, wall_time=context.elapsed())
+    readings = []
+    for reading in other_readings(problem, solution):
+        if isinstance(reading, PendingReading):
+            try:
+                answer = _solved(context.for_problem(reading.problem, alone))
+            except KalmanError as error:
+                answer = error
+            reading = reading.answered(solution, answer)
+        readings.append(reading)
+    return dataclasses.replace(solution, readings=tuple(readings), wall_time=context.elapsed())
 
 
 def _passes(context: SolveContext) -> MinTimeSolution:
