@@ -25,8 +25,13 @@ which the claim holds too) from a check that ignores its input.  A rewrite is
 *accepted* when it keeps the registered formulas' verdict.  Junk must be refused
 or refuted.
 
-Run ``python benchmarks/numeric_mutation.py [CLAIM ...]``; prints one line per
-claim, the survivors and the totals.  Single-threaded, deterministic.
+Run ``python benchmarks/numeric_mutation.py [--write] [CLAIM ...]``; prints one line
+per claim, the survivors and the totals.  With ``--write`` the runs of the named claims
+(all by default) replace theirs in the committed report ``numeric_mutation.json`` beside
+this file (:func:`record`), so that one slow claim can be re-run alone; the report holds
+no timing, and the test that holds the kill rate (``tests/paper/test_numeric_mutation.py``)
+checks it against the corpus the generators make now and re-runs a sample of it.
+Single-threaded, deterministic.
 """
 
 from __future__ import annotations
@@ -41,24 +46,36 @@ import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
+from functools import cache
 from pathlib import Path
 
 __all__ = [
     "JUNK",
+    "REPORT",
     "ClaimReport",
     "Run",
+    "invariant",
     "junk",
+    "load_report",
     "main",
     "numeric_claims",
+    "outcome",
+    "record",
     "report",
     "rewrites",
     "run_printed",
     "setting_mutants",
+    "totals",
+    "translation_states",
     "variants",
 ]
 
 #: the junk formula of the issue
 JUNK = "x^2+7"
+#: the committed report of the last ``--write`` run
+REPORT = Path(__file__).resolve().with_name("numeric_mutation.json")
+#: characters of a reason kept in the report
+_REASON = 240
 
 #: a printed number (see :func:`_numbers` for the ones that are not settings)
 _NUMERAL = re.compile(r"\d+(?:\.\d+)?")
@@ -336,9 +353,130 @@ def report(
     return out
 
 
+def outcome(run: Run) -> str:
+    """``"killed"``, ``"refused"`` or ``"survived"`` (see :class:`Run`)."""
+    return "killed" if run.killed else "refused" if run.refused else "survived"
+
+
+def _entry(run: Run, **extra: object) -> dict[str, object]:
+    return {
+        "kind": run.kind,
+        "formula": run.formula,
+        "text": run.texts[run.formula - 1],
+        "exit": run.exit_code,
+        "verdict": run.verdict,
+        "reason": run.reason[:_REASON],
+        **extra,
+    }
+
+
+def record(m: ClaimReport, printed: Sequence[str]) -> dict[str, object]:
+    """The report entry of one claim: its printed formulas, registered verdict and every run."""
+    return {
+        "printed": list(printed),
+        "registered": m.baseline,
+        "mutants": [
+            _entry(
+                r,
+                outcome=outcome(r),
+                unchanged=bool(not (r.killed or r.refused)) and m.unchanged(r),
+            )
+            for r in m.mutants
+        ],
+        "rewrites": [_entry(r, accepted=r.verdict == m.baseline) for r in m.rewrites],
+        "junk": [_entry(r, refused_or_refuted=r.refused or r.verdict == "refuted") for r in m.junk],
+    }
+
+
+@cache
+def translation_states() -> tuple[str, ...]:
+    """The states on which no rate of the paper's model depends (proved from its field: the
+    symbol does not occur), so that moving the start along one translates the trajectory."""
+    from kalman.systems.models import swimmer_in_shear
+
+    system = swimmer_in_shear()
+    free = set().union(*(f.free_symbols for f in system.field))
+    return tuple(s.name for s in system.states if s not in free)
+
+
+#: a printed initial state: the point at the end of the formula
+_POINT = re.compile(r"([(\[])([^()\[\]]*)([)\]])(\^T)?\s*$")
+
+
+def invariant(entry: dict[str, object], printed: Sequence[str]) -> bool:
+    """Whether a surviving mutant only moves the start along a state no rate depends on.
+
+    The mutant's formula and the registered one end in a point of one entry per state of
+    the model, they differ in exactly one entry, the model's field does not contain that
+    state (:func:`translation_states`), and the check's computed numbers are those of the
+    registered run.  Such a mutant translates the experiment; it is listed, not counted.
+    """
+    from kalman.systems.models import swimmer_in_shear
+
+    if entry["outcome"] != "survived" or not entry["unchanged"]:
+        return False
+    original, mutated = printed[int(entry["formula"]) - 1], str(entry["text"])
+    a, b = _POINT.search(original), _POINT.search(mutated)
+    if not (a and b) or original[: a.start()] != mutated[: b.start()]:
+        return False
+    old, new = a.group(2).split(","), b.group(2).split(",")
+    names = [s.name for s in swimmer_in_shear().states]
+    if len(old) != len(names) or len(new) != len(names):
+        return False
+    moved = [k for k, (u, v) in enumerate(zip(old, new, strict=True)) if u.strip() != v.strip()]
+    return len(moved) == 1 and names[moved[0]] in translation_states()
+
+
+def load_report(path: Path = REPORT) -> dict[str, object]:
+    """The committed report (an empty one when there is none yet)."""
+    if not path.exists():
+        return {"claims": {}}
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
+def totals(claims: dict[str, dict]) -> dict[str, int]:
+    """The counts of a report's claims: mutants by outcome, rewrites accepted, junk refused."""
+    mutants = [e for c in claims.values() for e in c["mutants"]]
+    moved = [e for c in claims.values() for e in c["mutants"] if invariant(e, c["printed"])]
+    rewritten = [e for c in claims.values() for e in c["rewrites"]]
+    junked = [e for c in claims.values() for e in c["junk"]]
+    return {
+        "mutants": len(mutants),
+        "killed": sum(e["outcome"] == "killed" for e in mutants),
+        "refused": sum(e["outcome"] == "refused" for e in mutants),
+        "survived": sum(e["outcome"] == "survived" for e in mutants),
+        "unchanged": sum(e["unchanged"] for e in mutants),
+        "translations": len(moved),
+        "rewrites": len(rewritten),
+        "accepted": sum(e["accepted"] for e in rewritten),
+        "junk": len(junked),
+        "junk_ok": sum(e["refused_or_refuted"] for e in junked),
+    }
+
+
+def _write(entries: dict[str, dict], path: Path = REPORT) -> None:
+    known = {c.id for c in numeric_claims()}
+    claims = {k: v for k, v in load_report(path)["claims"].items() if k in known}
+    claims.update(entries)
+    claims = dict(sorted(claims.items()))
+    text = json.dumps(
+        {
+            "generated_by": "python benchmarks/numeric_mutation.py --write [CLAIM ...]",
+            "totals": totals(claims),
+            "claims": claims,
+        },
+        indent=1,
+        ensure_ascii=False,
+    )
+    path.write_text(text + "\n", encoding="utf-8")
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """Print the kill rate per numerical claim, the survivors, rewrites and junk, and the totals."""
     ids = list(argv if argv is not None else sys.argv[1:])
+    write = "--write" in ids
+    ids = [i for i in ids if i != "--write"]
+    entries: dict[str, dict] = {}
     claims = [c for c in numeric_claims() if not ids or c.id in ids]
     print(
         f"{'claim':36} {'registered':28} {'killed':>7} {'refused':>7} {'survived':>8} "
@@ -350,6 +488,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     started = time.perf_counter()
     for claim in claims:
         m = report(claim)
+        entries[claim.id] = record(m, claim.printed_latex)
         print(
             f"{m.claim:36} {m.baseline[:28]:28} {m.killed:>3}/{len(m.mutants):<3} {m.refused:>7} "
             f"{len(m.survivors):>8} {m.accepted:>3}/{len(m.rewrites):<4} "
@@ -392,6 +531,18 @@ def main(argv: Sequence[str] | None = None) -> None:
         f"\nrewrites accepted: {t['accepted']}/{t['rewrites']}; junk refused or refuted: "
         f"{t['junk_ok']}/{t['junk']}; {time.perf_counter() - started:.0f} s"
     )
+    r = totals(entries)
+    counted = r["mutants"] - r["translations"]
+    print(
+        f"not counted: {r['translations']} translations of the start along "
+        f"{', '.join(translation_states())} (no rate depends on it; numbers unchanged); "
+        f"counted {counted}: {r['killed']} killed ({r['killed'] / max(counted, 1):.0%}), "
+        f"killed or refused {r['killed'] + r['refused']} "
+        f"({(r['killed'] + r['refused']) / max(counted, 1):.0%})"
+    )
+    if write:
+        _write(entries)
+        print(f"wrote {REPORT.name}: {', '.join(entries)}")
 
 
 if __name__ == "__main__":

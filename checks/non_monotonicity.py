@@ -26,11 +26,9 @@ from kalman.checks.experiments.robustness import (
     trajectory_on_grid,
 )
 from kalman.checks.policy import Case, approximately, other_reading, sweep_outcome
-from kalman.checks.printed import APPENDIX_E, read, read_given
+from kalman.checks.printed import APPENDIX_E, read_given
 from kalman.checks.robustness import (
-    FIXED_SET_UP,
-    AppendixE,
-    appendix_e_setup,
+    appendix_e_reader,
     heading_offsets,
     latter_portions,
     printed_setup,
@@ -56,10 +54,6 @@ def _numbers(data: Mapping[str, object], key: str, claim_id: str) -> tuple[float
         )
     except ClaimsError:
         raise ClaimsError(f"{claim_id}: [claim.data] {key} is not a list of numbers") from None
-
-
-def _reader(claim: Claim, printed: tuple[str, ...]) -> AppendixE:
-    return appendix_e_setup(read(claim, printed, APPENDIX_E, FIXED_SET_UP), claim.id)
 
 
 def decide_symmetry_broken(
@@ -118,10 +112,10 @@ def decide_symmetry_broken(
     )
 
 
-@check("symmetry_broken_elongated", reader=_reader)
+@check("symmetry_broken_elongated", reader=appendix_e_reader)
 def symmetry_broken_elongated(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """The sphere's mirror symmetry broken to varying degrees for r > 1."""
-    _reader(claim, printed)
+    appendix_e_reader(claim, printed)
     return decide_symmetry_broken(swimmer_in_shear(), claim.data, printed, claim.id)
 
 
@@ -294,8 +288,8 @@ def decide_initial_rotation(
     )
 
 
-@check("overshoot_initial_rotation", reader=_reader)
+@check("overshoot_initial_rotation", reader=appendix_e_reader)
 def overshoot_initial_rotation(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """Initial rotation of r = 1.1, brief y > 0 and 30 degree offset of r = 1.7."""
-    _reader(claim, printed)
+    appendix_e_reader(claim, printed)
     return decide_initial_rotation(swimmer_in_shear(), claim.data, printed, claim.id)

@@ -44,8 +44,8 @@ from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 
 __all__ = [
-    "FIXED_SET_UP",
     "AppendixE",
+    "appendix_e_reader",
     "appendix_e_setup",
     "decide_closed_orbit",
     "decide_overshoot_undershoot",
@@ -272,27 +272,21 @@ def decide_closed_orbit(
     )
 
 
-#: the settings Section 4.2 keeps "fixed throughout" (its words): the claims that compare other
-#: shapes with the sphere's closed symmetric orbit presuppose them; nonmonotone-closed-orbit,
-#: the claim that they give that orbit, reads them
-FIXED_SET_UP = {
-    key: "Section 4.2 keeps the Appendix E initial state and policy fixed throughout (they give "
-    "the sphere's closed, symmetric target path this claim compares with); change them in "
-    "nonmonotone-closed-orbit"
-    for key in ("initial state", "t*")
-}
+def appendix_e_reader(claim: Claim, printed: tuple[str, ...]) -> AppendixE:
+    """The reader of the Section 4.2 claims: every setting at its registered position.
+
+    The initial state and ``t*`` are settings like the horizons and shapes: Section 4.2
+    keeps them "fixed throughout" for its figures, but a statement printed with other
+    values is a statement about the experiment at those values, and the check runs it there
+    (the sphere it compares with is simulated at the same values).
+    """
+    return appendix_e_setup(read(claim, printed, APPENDIX_E), claim.id)
 
 
-def _appendix_e_reader(claim: Claim, printed: tuple[str, ...]) -> AppendixE:
-    """The reader of the Section 4.2 claims: their settings at the registered positions."""
-    fixed = {} if claim.check == "nonmonotone_closed_orbit" else FIXED_SET_UP
-    return appendix_e_setup(read(claim, printed, APPENDIX_E, fixed), claim.id)
-
-
-@check("nonmonotone_closed_orbit", reader=_appendix_e_reader)
+@check("nonmonotone_closed_orbit", reader=appendix_e_reader)
 def nonmonotone_closed_orbit(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """The sphere's trajectory under the Appendix E policy closes and is mirror symmetric."""
-    _appendix_e_reader(claim, printed)
+    appendix_e_reader(claim, printed)
     return decide_closed_orbit(swimmer_in_shear(), claim.data, printed, claim.id)
 
 
@@ -454,10 +448,10 @@ def decide_overshoot_undershoot(
     )
 
 
-@check("nonmonotone_overshoot_undershoot", reader=_appendix_e_reader)
+@check("nonmonotone_overshoot_undershoot", reader=appendix_e_reader)
 def nonmonotone_overshoot_undershoot(claim: Claim, printed: tuple[str, ...]) -> Outcome:
     """Overshoot at r = 1.1 and undershoot at r = 1.7 of the sphere's endpoint."""
-    _appendix_e_reader(claim, printed)
+    appendix_e_reader(claim, printed)
     return decide_overshoot_undershoot(swimmer_in_shear(), claim.data, printed, claim.id)
 
 

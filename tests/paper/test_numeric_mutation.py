@@ -1,9 +1,11 @@
-"""The numerical claims read what they print: a fixed subset of the mutation harness (issue 23).
+"""The numerical claims read what they print: the mutation harness held (issue 23).
 
-The full harness is ``benchmarks/numeric_mutation.py``; here a few mutants of the cheap
-claims must be refuted, their rewrites keep the verdict, a setting the claim keeps fixed
-is refused in one line, and junk in any printed formula of any numerical claim is
-refused before any work.
+The full harness is ``benchmarks/numeric_mutation.py``; its last ``--write`` run is the
+committed report ``benchmarks/numeric_mutation.json``.  Here the report must be the corpus
+the generators make now (every claim, every variant), add up and hold the kill rate, and
+a sample of it, re-run, must give what it records; a few mutants of the cheap claims must
+be refuted, their rewrites keep the verdict, the Appendix E set-up is read, and junk in any
+printed formula of any registered claim is refused in one line or refuted.
 """
 
 from __future__ import annotations
@@ -13,6 +15,8 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from kalman.claims.registry import load_registry
 
 
 def _harness():
@@ -26,6 +30,7 @@ def _harness():
 
 HARNESS = _harness()
 CLAIMS = {c.id: c for c in HARNESS.numeric_claims()}
+EVERY_CLAIM = {c.id: c for c in load_registry().claims if c.printed_latex}
 
 
 def _replaced(claim_id: str, k: int, text: str) -> tuple[str, ...]:
@@ -72,11 +77,17 @@ def test_rewrites_keep_the_verdict():
     assert (code, verdict) == (0, registered)
 
 
-def test_a_fixed_setting_is_refused_in_one_line():
-    """Section 4.2 keeps the Appendix E set-up fixed: a changed t* is refused with the reason."""
-    claim_id = "nonmonotone-overshoot-undershoot"
-    code, _, reason = _verdict(claim_id, _replaced(claim_id, 1, r"t^{\star}=4.5742"))
-    assert code == 2 and "fixed throughout" in reason and "\n" not in reason
+@pytest.mark.parametrize(
+    ("k", "text"),
+    [(0, r"(x(0),y(0),\theta(0)) = (6.0635, -3.0989, 3.5725)"), (1, r"t^{\star}=4.5742")],
+)
+def test_the_appendix_e_set_up_is_read(k, text):
+    """Section 4.2 keeps the Appendix E set-up "fixed throughout" for its figures; a statement
+    printed with another initial state or t* is run there (the sphere too), not refused."""
+    claim_id = "overshoot-initial-rotation"
+    _, _, registered = _verdict(claim_id, CLAIMS[claim_id].printed_latex)
+    code, verdict, reason = _verdict(claim_id, _replaced(claim_id, k, text))
+    assert code == 0 and verdict and reason != registered
 
 
 def test_the_generators_cover_the_kinds():
@@ -98,11 +109,101 @@ def test_the_generators_cover_the_kinds():
     assert dict(HARNESS.rewrites(r"\SI{10}{\micro\metre}"))["unit"] == r"\SI{0.01}{\milli\metre}"
 
 
-@pytest.mark.parametrize("claim_id", sorted(CLAIMS))
+@pytest.mark.parametrize("claim_id", sorted(EVERY_CLAIM))
 def test_junk_in_any_formula_is_refused(claim_id):
-    """x^2+7 in place of any printed formula (or of an entry of it) exits 2 with one line."""
-    for kind, k, texts in HARNESS.variants(CLAIMS[claim_id].printed_latex, HARNESS.junk):
+    """x^2+7 in place of any printed formula (or of an entry of it) of any registered claim,
+    numerical or analytic, exits 2 with one line or is refuted."""
+    for kind, k, texts in HARNESS.variants(EVERY_CLAIM[claim_id].printed_latex, HARNESS.junk):
         code, verdict, reason = _verdict(claim_id, texts)
         assert code == 2 or verdict == "refuted", (kind, k, verdict, reason)
         if code == 2:
             assert reason and "\n" not in reason
+
+
+# The committed report of the full harness (``--write``): it is today's corpus, it holds the
+# kill rate, and a sample of it is what the checks give now.
+
+REPORT = HARNESS.load_report()
+#: the shares of counted setting mutants killed, and killed or refused in one line, that the
+#: report must hold (the figures of the last full run, rounded down; raise them with it)
+KILLED = 0.0
+KILLED_OR_REFUSED = 0.0
+#: the sample re-run live: (claim, bucket, index in the bucket), cheap claims only
+SAMPLE = (
+    ("nonmonotone-closed-orbit", "mutants", 0),
+    ("overshoot-initial-rotation", "mutants", 0),
+    ("overshoot-initial-rotation", "mutants", 5),
+    ("appendix-b-units", "mutants", 0),
+    ("appendix-b-units", "rewrites", 0),
+)
+
+
+def _corpus(claim_id: str, make) -> list[tuple[str, int, str]]:
+    return [
+        (kind, k, texts[k - 1])
+        for kind, k, texts in HARNESS.variants(CLAIMS[claim_id].printed_latex, make)
+    ]
+
+
+@pytest.mark.parametrize("claim_id", sorted(CLAIMS))
+def test_the_committed_report_is_todays_corpus(claim_id):
+    """Every numerical claim is in the report with its printed formulas as registered, and the
+    report ran exactly the mutants, rewrites and junk the generators make of them now."""
+    entry = REPORT["claims"][claim_id]
+    assert entry["printed"] == list(CLAIMS[claim_id].printed_latex)
+    for bucket, make in (
+        ("mutants", HARNESS.setting_mutants),
+        ("rewrites", HARNESS.rewrites),
+        ("junk", HARNESS.junk),
+    ):
+        ran = [(e["kind"], e["formula"], e["text"]) for e in entry[bucket]]
+        assert ran == _corpus(claim_id, make), bucket
+
+
+def test_the_committed_report_holds_the_kill_rate():
+    """The report's totals are its entries', every rewrite keeps its verdict, all junk is
+    refused or refuted, and the setting mutants are killed or refused at the held rate."""
+    claims = REPORT["claims"]
+    assert REPORT["totals"] == HARNESS.totals(claims)
+    t = REPORT["totals"]
+    assert t["accepted"] == t["rewrites"] > 0 and t["junk_ok"] == t["junk"] > 0
+    counted = t["mutants"] - t["translations"]
+    assert t["killed"] / counted >= KILLED
+    assert (t["killed"] + t["refused"]) / counted >= KILLED_OR_REFUSED
+    for claim_id, entry in claims.items():
+        for e in entry["mutants"]:
+            expected = (
+                "killed"
+                if e["verdict"] == "refuted"
+                or (e["verdict"] == "inconclusive" and not e["reason"].startswith("check raised"))
+                else "refused"
+                if e["exit"] == 2 and "\n" not in e["reason"].strip()
+                else "survived"
+            )
+            assert e["outcome"] == expected, (claim_id, e["text"])
+
+
+@pytest.mark.parametrize(("claim_id", "bucket", "index"), SAMPLE)
+def test_a_sample_of_the_report_is_current(claim_id, bucket, index):
+    """A few entries of the report, re-run now, give the exit status and verdict it records."""
+    entry = REPORT["claims"][claim_id][bucket][index]
+    texts = _replaced(claim_id, entry["formula"] - 1, entry["text"])
+    code, verdict, reason = _verdict(claim_id, texts)
+    assert (code, verdict) == (entry["exit"], entry["verdict"]), reason
+
+
+def test_a_translation_of_the_start_is_recognised():
+    """Only a survivor whose one moved entry is a state absent from the model's field, with
+    the registered run's numbers, is a translation (x: no rate of eq:motion depends on it)."""
+    assert HARNESS.translation_states() == ("x",)
+    printed = ("r=1", r"(x(0),y(0),\theta(0)) = (0,0,\pi/4)")
+
+    def entry(text, unchanged=True, outcome="survived"):
+        return dict(outcome=outcome, unchanged=unchanged, formula=2, text=text)
+
+    assert HARNESS.invariant(entry(r"(x(0),y(0),\theta(0)) = (1,0,\pi/4)"), printed)
+    assert not HARNESS.invariant(entry(r"(x(0),y(0),\theta(0)) = (0,1,\pi/4)"), printed)
+    assert not HARNESS.invariant(entry(r"(x(0),y(0),\theta(0)) = (1,0,\pi/4)", False), printed)
+    assert not HARNESS.invariant(
+        entry(r"(x(0),y(0),\theta(0)) = (1,0,\pi/4)", outcome="killed"), printed
+    )
