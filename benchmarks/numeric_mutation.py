@@ -435,18 +435,34 @@ def load_report(path: Path = REPORT) -> dict[str, object]:
 
 
 def totals(claims: dict[str, dict]) -> dict[str, int]:
-    """The counts of a report's claims: mutants by outcome, rewrites accepted, junk refused."""
+    """The counts of a report's claims: mutants by outcome, rewrites accepted, junk refused.
+
+    ``counted``, ``counted_killed`` and ``counted_refused`` are the kill rate's: the mutants
+    of the claims whose registered formulas are not refuted (a mutant of a wrong statement
+    is expected to stay refuted, as in the analytic harness), translations left out.
+    """
     mutants = [e for c in claims.values() for e in c["mutants"]]
-    moved = [e for c in claims.values() for e in c["mutants"] if invariant(e, c["printed"])]
     rewritten = [e for c in claims.values() for e in c["rewrites"]]
     junked = [e for c in claims.values() for e in c["junk"]]
+    counted = [
+        e
+        for c in claims.values()
+        if c["registered"] != "refuted"
+        for e in c["mutants"]
+        if not invariant(e, c["printed"])
+    ]
     return {
         "mutants": len(mutants),
         "killed": sum(e["outcome"] == "killed" for e in mutants),
         "refused": sum(e["outcome"] == "refused" for e in mutants),
         "survived": sum(e["outcome"] == "survived" for e in mutants),
         "unchanged": sum(e["unchanged"] for e in mutants),
-        "translations": len(moved),
+        "translations": sum(
+            invariant(e, c["printed"]) for c in claims.values() for e in c["mutants"]
+        ),
+        "counted": len(counted),
+        "counted_killed": sum(e["outcome"] == "killed" for e in counted),
+        "counted_refused": sum(e["outcome"] == "refused" for e in counted),
         "rewrites": len(rewritten),
         "accepted": sum(e["accepted"] for e in rewritten),
         "junk": len(junked),
@@ -532,13 +548,13 @@ def main(argv: Sequence[str] | None = None) -> None:
         f"{t['junk_ok']}/{t['junk']}; {time.perf_counter() - started:.0f} s"
     )
     r = totals(entries)
-    counted = r["mutants"] - r["translations"]
     print(
-        f"not counted: {r['translations']} translations of the start along "
-        f"{', '.join(translation_states())} (no rate depends on it; numbers unchanged); "
-        f"counted {counted}: {r['killed']} killed ({r['killed'] / max(counted, 1):.0%}), "
-        f"killed or refused {r['killed'] + r['refused']} "
-        f"({(r['killed'] + r['refused']) / max(counted, 1):.0%})"
+        f"kill rate (claims not registered refuted; {r['translations']} translations of the "
+        f"start along {', '.join(translation_states())} not counted: no rate depends on it, "
+        f"numbers unchanged): {r['counted_killed']}/{r['counted']} killed "
+        f"({r['counted_killed'] / max(r['counted'], 1):.0%}), killed or refused "
+        f"{r['counted_killed'] + r['counted_refused']}/{r['counted']} "
+        f"({(r['counted_killed'] + r['counted_refused']) / max(r['counted'], 1):.0%})"
     )
     if write:
         _write(entries)

@@ -126,8 +126,8 @@ def test_junk_in_any_formula_is_refused(claim_id):
 REPORT = HARNESS.load_report()
 #: the shares of counted setting mutants killed, and killed or refused in one line, that the
 #: report must hold (the figures of the last full run, rounded down; raise them with it)
-KILLED = 0.0
-KILLED_OR_REFUSED = 0.0
+KILLED = 0.33
+KILLED_OR_REFUSED = 0.57
 #: the sample re-run live: (claim, bucket, index in the bucket), cheap claims only
 SAMPLE = (
     ("nonmonotone-closed-orbit", "mutants", 0),
@@ -167,9 +167,9 @@ def test_the_committed_report_holds_the_kill_rate():
     assert REPORT["totals"] == HARNESS.totals(claims)
     t = REPORT["totals"]
     assert t["accepted"] == t["rewrites"] > 0 and t["junk_ok"] == t["junk"] > 0
-    counted = t["mutants"] - t["translations"]
-    assert t["killed"] / counted >= KILLED
-    assert (t["killed"] + t["refused"]) / counted >= KILLED_OR_REFUSED
+    assert t["killed"] + t["refused"] + t["survived"] == t["mutants"]
+    assert t["counted_killed"] / t["counted"] >= KILLED
+    assert (t["counted_killed"] + t["counted_refused"]) / t["counted"] >= KILLED_OR_REFUSED
     for claim_id, entry in claims.items():
         for e in entry["mutants"]:
             expected = (
