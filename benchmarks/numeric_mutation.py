@@ -9,7 +9,8 @@ the check, the report):
 * *setting mutants* (:func:`setting_mutants`): a number changed at its leading
   digit, a sign flipped, the ends of an interval or the entries of a point
   swapped, ``min``/``max``, ``<``/``>``, ``\sin``/``\cos`` exchanged, a unit prefix
-  changed;
+  changed; and two formulas of one name exchanged (the two shapes ``r=1.1`` and
+  ``r=1.7``, the starts of two panels);
 * *rewrites* (:func:`rewrites`): the same value in another form (a decimal as a
   fraction, ``\pi/2`` as ``\frac{\pi}{2}``, the sides of an equation exchanged, a
   quantity in another unit, a percentage as a decimal);
@@ -38,6 +39,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import itertools
 import json
 import re
 import sys
@@ -54,10 +56,12 @@ __all__ = [
     "REPORT",
     "ClaimReport",
     "Run",
+    "exchanges",
     "invariant",
     "junk",
     "load_report",
     "main",
+    "mutant_variants",
     "numeric_claims",
     "outcome",
     "record",
@@ -332,6 +336,25 @@ def variants(printed: tuple[str, ...], make) -> Iterator[tuple[str, int, tuple[s
             yield kind, k + 1, printed[:k] + (new,) + printed[k + 1 :]
 
 
+def exchanges(printed: tuple[str, ...]) -> Iterator[tuple[str, int, tuple[str, ...]]]:
+    """``("exchanged settings", i, printed formulas)`` with two different formulas of one name
+    exchanged (``r=1.1`` and ``r=1.7``: the overshooting and the undershooting shape; the
+    starts of two panels), formula ``i`` the first of the two."""
+    names = [t.split("=")[0].strip() if t.count("=") == 1 else "" for t in printed]
+    for i, j in itertools.combinations(range(len(printed)), 2):
+        if names[i] and names[i] == names[j] and printed[i] != printed[j]:
+            texts = list(printed)
+            texts[i], texts[j] = printed[j], printed[i]
+            yield "exchanged settings", i + 1, tuple(texts)
+
+
+def mutant_variants(printed: tuple[str, ...]) -> Iterator[tuple[str, int, tuple[str, ...]]]:
+    """Every setting mutant of a claim's printed formulas: one formula changed
+    (:func:`setting_mutants`), then two of one name exchanged (:func:`exchanges`)."""
+    yield from variants(printed, setting_mutants)
+    yield from exchanges(printed)
+
+
 def report(
     claim, *, mutants: bool = True, rewritten: bool = True, junked: bool = True
 ) -> ClaimReport:
@@ -340,14 +363,14 @@ def report(
     code, verdict, reason, values = run_printed(claim.id, claim.printed_latex)
     out = ClaimReport(claim.id, verdict if code == 0 else f"exit {code}: {reason}", values)
     printed = claim.printed_latex
-    for flag, make, bucket in (
-        (mutants, setting_mutants, out.mutants),
-        (rewritten, rewrites, out.rewrites),
-        (junked, junk, out.junk),
+    for flag, corpus, bucket in (
+        (mutants, mutant_variants(printed), out.mutants),
+        (rewritten, variants(printed, rewrites), out.rewrites),
+        (junked, variants(printed, junk), out.junk),
     ):
         if not flag:
             continue
-        for kind, k, texts in variants(printed, make):
+        for kind, k, texts in corpus:
             bucket.append(Run(kind, k, texts, *run_printed(claim.id, texts)))
     out.seconds = time.perf_counter() - start
     return out
@@ -498,7 +521,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         f"{'claim':36} {'registered':28} {'killed':>7} {'refused':>7} {'survived':>8} "
         f"{'rewrites':>8} {'junk':>6} {'s':>5}"
     )
-    totals = dict(
+    sums = dict(
         mutants=0, killed=0, refused=0, unchanged=0, rewrites=0, accepted=0, junk=0, junk_ok=0
     )
     started = time.perf_counter()
@@ -530,15 +553,15 @@ def main(argv: Sequence[str] | None = None) -> None:
                 print(
                     f"    junk kept [{run.kind}, formula {run.formula}] {run.verdict}: {run.reason[:200]}"
                 )
-        totals["mutants"] += len(m.mutants)
-        totals["killed"] += m.killed
-        totals["refused"] += m.refused
-        totals["unchanged"] += sum(m.unchanged(r) for r in m.survivors)
-        totals["rewrites"] += len(m.rewrites)
-        totals["accepted"] += m.accepted
-        totals["junk"] += len(m.junk)
-        totals["junk_ok"] += m.junk_ok
-    t = totals
+        sums["mutants"] += len(m.mutants)
+        sums["killed"] += m.killed
+        sums["refused"] += m.refused
+        sums["unchanged"] += sum(m.unchanged(r) for r in m.survivors)
+        sums["rewrites"] += len(m.rewrites)
+        sums["accepted"] += m.accepted
+        sums["junk"] += len(m.junk)
+        sums["junk_ok"] += m.junk_ok
+    t = sums
     print(
         f"\nmutants: {t['killed']}/{t['mutants']} killed (refuted or inconclusive from the "
         f"computation), {t['refused']} refused in one line, "

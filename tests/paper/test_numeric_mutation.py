@@ -103,6 +103,8 @@ def test_the_generators_cover_the_kinds():
         for kind, _ in HARNESS.setting_mutants(text)
     }
     assert {"number", "sign", "swapped bounds", "moved target", "swap"} <= kinds
+    exchanged = list(HARNESS.exchanges(("r=1.1", "t^{\\star}=3", "r=1.7")))
+    assert exchanged == [("exchanged settings", 1, ("r=1.7", "t^{\\star}=3", "r=1.1"))]
     assert (
         dict(HARNESS.rewrites(r"t^{\star}=3.5742"))["fraction"] == r"t^{\star}=\frac{17871}{5000}"
     )
@@ -126,7 +128,7 @@ def test_junk_in_any_formula_is_refused(claim_id):
 REPORT = HARNESS.load_report()
 #: the shares of counted setting mutants killed, and killed or refused in one line, that the
 #: report must hold (the figures of the last full run, rounded down; raise them with it)
-KILLED = 0.33
+KILLED = 0.34
 KILLED_OR_REFUSED = 0.57
 #: the sample re-run live: (claim, bucket, index in the bucket), cheap claims only
 SAMPLE = (
@@ -138,11 +140,14 @@ SAMPLE = (
 )
 
 
-def _corpus(claim_id: str, make) -> list[tuple[str, int, str]]:
-    return [
-        (kind, k, texts[k - 1])
-        for kind, k, texts in HARNESS.variants(CLAIMS[claim_id].printed_latex, make)
-    ]
+def _corpus(claim_id: str, bucket: str) -> list[tuple[str, int, str]]:
+    printed = CLAIMS[claim_id].printed_latex
+    made = {
+        "mutants": HARNESS.mutant_variants(printed),
+        "rewrites": HARNESS.variants(printed, HARNESS.rewrites),
+        "junk": HARNESS.variants(printed, HARNESS.junk),
+    }[bucket]
+    return [(kind, k, texts[k - 1]) for kind, k, texts in made]
 
 
 @pytest.mark.parametrize("claim_id", sorted(CLAIMS))
@@ -151,13 +156,9 @@ def test_the_committed_report_is_todays_corpus(claim_id):
     report ran exactly the mutants, rewrites and junk the generators make of them now."""
     entry = REPORT["claims"][claim_id]
     assert entry["printed"] == list(CLAIMS[claim_id].printed_latex)
-    for bucket, make in (
-        ("mutants", HARNESS.setting_mutants),
-        ("rewrites", HARNESS.rewrites),
-        ("junk", HARNESS.junk),
-    ):
+    for bucket in ("mutants", "rewrites", "junk"):
         ran = [(e["kind"], e["formula"], e["text"]) for e in entry[bucket]]
-        assert ran == _corpus(claim_id, make), bucket
+        assert ran == _corpus(claim_id, bucket), bucket
 
 
 def test_the_committed_report_holds_the_kill_rate():
