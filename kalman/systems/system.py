@@ -151,6 +151,17 @@ class ControlSystem:
                 raise ModelError(f"ranges: the range of {key} must be a sympy Set, got {domain!r}")
         object.__setattr__(self, "ranges", ranges)
 
+    def __repr__(self) -> str:
+        """The name and the symbols, not the field (which may run to pages; see :attr:`field`)."""
+
+        def names(group: tuple[sp.Symbol, ...]) -> str:
+            return "(" + ", ".join(s.name for s in group) + ("," if len(group) == 1 else "") + ")"
+
+        return (
+            f"ControlSystem({self.name!r}, states={names(self.states)}, "
+            f"controls={names(self.controls)}, parameters={names(self.parameters)})"
+        )
+
     @classmethod
     def from_equations(
         cls,

@@ -89,3 +89,15 @@ def test_missing_and_extra_parameters():
         s.parameter_values({})
     with pytest.raises(ParameterError, match="unknown names"):
         s.parameter_values({"E": 0.1, "zz": 1})
+
+
+def test_repr_names_the_symbols_not_the_field():
+    """``repr`` of a system is one short line: its name and symbols, never the field."""
+    from kalman.systems.faxen import Flow, swimmer_system
+
+    x, y, u = sp.symbols("x y u", real=True)
+    system = swimmer_system(Flow("poiseuille", sp.ImmutableMatrix([u * (1 - y**2), 0, 0])))
+    text = repr(system)
+    assert "\n" not in text and len(text) < 120
+    assert text.startswith("ControlSystem(") and "states=(x, y, theta)" in text
+    assert "controls=(u,)" in text
