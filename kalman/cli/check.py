@@ -68,6 +68,7 @@ def _derived_lines(results) -> str:
     """The derived formula each ``--printed`` formula was checked against, and the witness."""
     from kalman.claims.report import result_record
     from kalman.export.paper_style import to_paper_latex
+    from kalman.export.prose import rounded
 
     lines = []
     for result in results:
@@ -82,17 +83,9 @@ def _derived_lines(results) -> str:
         witness = record["witness"]
         if witness:
             point = ", ".join(f"{k} = {v}" for k, v in witness["point"].items())
-            printed, derived = (_witness_value(witness[k]) for k in ("printed", "derived"))
+            printed, derived = (rounded(witness[k]) or witness[k] for k in ("printed", "derived"))
             lines.append(f"  at {point}: printed = {printed}, derived = {derived}")
     return "\n".join(lines) + "\n" if lines else ""
-
-
-def _witness_value(value: str) -> str:
-    """A witness value to 6 significant digits, or as recorded when it is not a number."""
-    try:
-        return f"{float(value):.6g}"
-    except ValueError:  # a sentence ("the property, at every value of the set")
-        return value
 
 
 def run(args: argparse.Namespace) -> int:

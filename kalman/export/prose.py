@@ -29,7 +29,7 @@ import unicodedata
 from kalman.latex.notation import Notation
 from kalman.latex.tex_text import breakable, code, is_safe_math, tex_escape
 
-__all__ = ["prose_latex", "reason_latex", "significant", "tex_spans"]
+__all__ = ["prose_latex", "reason_latex", "rounded", "significant", "tex_spans"]
 
 _GREEK = {
     "alpha", "beta", "gamma", "delta", "epsilon", "zeta", "eta", "theta", "iota", "kappa",
@@ -517,6 +517,22 @@ def _text(tokens: list[tuple[str, str]]) -> str:
     return "".join(out)
 
 
+def rounded(value: object, digits: int = 6) -> str | None:
+    """``value`` read as a number, in plain text to ``digits`` significant digits; ``None`` if not one.
+
+    Examples
+    --------
+    >>> rounded("4.5723762168197916743898074014543e-1")
+    '0.457238'
+    >>> rounded("the property, at every value of the set") is None
+    True
+    """
+    try:
+        return f"{float(str(value)):.{digits}g}"
+    except ValueError:
+        return None
+
+
 def significant(value: object, digits: int = 6) -> str:
     r"""A number of a report (``"-2.2402262771414765931117681429027"``) typeset to ``digits``.
 
@@ -529,11 +545,9 @@ def significant(value: object, digits: int = 6) -> str:
     >>> significant("not a number")
     'not a number'
     """
-    try:
-        number = float(str(value))
-    except ValueError:
+    text = rounded(value, digits)
+    if text is None:
         return tex_escape(value)
-    text = f"{number:.{digits}g}"
     mantissa, _, exponent = text.partition("e")
     if exponent:
         power = f"10^{{{int(exponent)}}}"

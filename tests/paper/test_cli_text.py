@@ -99,3 +99,17 @@ def test_a_closed_pipe_ends_quietly():
     err = proc.stderr.read()
     proc.wait(timeout=120)
     assert (proc.returncode, err) == (141, b"")
+
+
+def test_printed_witness_values_to_six_digits(capsys):
+    """A refuted --printed formula shows its witness point and both values, rounded to 6 digits."""
+    import re
+
+    claim = load_registry().get("kalman-det-full")
+    wrong = claim.printed_latex[0].replace(r"\frac{1}{32}", r"\frac{1}{16}", 1)
+    main(["check", "kalman-det-full", "--printed", wrong])
+    out = capsys.readouterr().out
+    line = next(s for s in out.splitlines() if s.startswith("  at "))
+    printed, derived = re.search(r"printed = (\S+), derived = (\S+)$", line).groups()
+    assert float(printed) != float(derived)
+    assert all(len(v.lstrip("-").replace(".", "")) <= 6 for v in (printed, derived))
