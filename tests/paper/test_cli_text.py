@@ -112,4 +112,7 @@ def test_printed_witness_values_to_six_digits(capsys):
     line = next(s for s in out.splitlines() if s.startswith("  at "))
     printed, derived = re.search(r"printed = (\S+), derived = (\S+)$", line).groups()
     assert float(printed) != float(derived)
-    assert all(len(v.lstrip("-").replace(".", "")) <= 6 for v in (printed, derived))
+    digits = [
+        re.sub("e.*", "", v).lstrip("-").replace(".", "").lstrip("0") for v in (printed, derived)
+    ]
+    assert all(0 < len(d) <= 6 for d in digits)
