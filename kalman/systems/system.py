@@ -151,6 +151,10 @@ class ControlSystem:
                 raise ModelError(f"ranges: the range of {key} must be a sympy Set, got {domain!r}")
         object.__setattr__(self, "ranges", ranges)
 
+    def __getstate__(self) -> dict:
+        """The fields only: the control-affine split kept by :meth:`control_affine` is not sent."""
+        return {k: v for k, v in self.__dict__.items() if k != "_control_affine"}
+
     def __repr__(self) -> str:
         """The name and the symbols, not the field (which may run to pages; see :attr:`field`)."""
 

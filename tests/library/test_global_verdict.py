@@ -168,7 +168,7 @@ def test_solve_min_time_runs_single_threaded(monkeypatch):
     """The whole solve runs inside single_threaded()."""
     seen = []
 
-    def record(problem, options, started):
+    def record(context):
         seen.append(set(thread_limits().values()))
         return "solved"
 

@@ -101,3 +101,17 @@ def test_repr_names_the_symbols_not_the_field():
     assert "\n" not in text and len(text) < 120
     assert text.startswith("ControlSystem(") and "states=(x, y, theta)" in text
     assert "controls=(u,)" in text
+
+
+def test_control_affine_split_is_computed_once_and_not_pickled():
+    """The split is kept on the system, equal to a fresh one, and a pickle holds fields only."""
+    import pickle
+
+    from kalman.systems.models import swimmer_in_shear
+
+    system = swimmer_in_shear()
+    first = system.control_affine()
+    assert system.control_affine() is first
+    copy = pickle.loads(pickle.dumps(system))
+    assert "_control_affine" not in copy.__dict__
+    assert copy.control_affine() == first
