@@ -110,7 +110,12 @@ class SingularFeedback:
 
 def _simplified(expr: sp.Expr) -> sp.Expr:
     """A compact form (``cancel`` then trigonometric simplification)."""
-    out = sp.cancel(sp.together(expr))
+    return _trigonometric_compact(sp.cancel(sp.together(expr)))
+
+
+def _trigonometric_compact(cancelled: sp.Expr) -> sp.Expr:
+    """:func:`_simplified` of an expression already in cancelled form."""
+    out = cancelled
     if out.has(sp.sin, sp.cos, sp.tan):
         out = sp.trigsimp(out)
     return sp.factor_terms(out)
@@ -155,12 +160,24 @@ def _linear_rows(exprs, p) -> sp.Matrix:
 #: expressions with more operations than this are left unsimplified (structure, not timing)
 SIMPLIFY_OPS = 400
 
+#: cancelled forms with more operations than this are not given to ``trigsimp``, whose cost
+#: grows steeply with the size of its input (structure, not timing): a small product whose
+#: factors ``cancel`` multiplies out is kept as a product
+TRIGSIMP_OPS = 1000
+
 
 def _compact(expr: sp.Expr) -> sp.Expr:
-    """:func:`_simplified` for small expressions; larger ones are only made common-denominator."""
-    if sp.count_ops(expr) <= SIMPLIFY_OPS:
-        return _simplified(expr)
-    return sp.together(expr)
+    """:func:`_simplified` for small expressions; larger ones are only made common-denominator.
+
+    An expression is large when it has more than :data:`SIMPLIFY_OPS` operations, or when its
+    cancelled form (what ``trigsimp`` would be given) has more than :data:`TRIGSIMP_OPS`.
+    """
+    if sp.count_ops(expr) > SIMPLIFY_OPS:
+        return sp.together(expr)
+    cancelled = sp.cancel(sp.together(expr))
+    if sp.count_ops(cancelled) > TRIGSIMP_OPS:
+        return sp.together(expr)
+    return _trigonometric_compact(cancelled)
 
 
 def _generic_rank(A: sp.Matrix, symbols) -> int:
