@@ -7,8 +7,12 @@ registered profile can be chosen with ``HYPOTHESIS_PROFILE``.
 
 from __future__ import annotations
 
+import dataclasses
+import fcntl
 import os
+import pickle
 import tempfile
+from pathlib import Path
 
 # BLAS and OpenMP run one thread per process: the suite's matrices are tiny, and a thread per
 # core on each of them, beside the suite's own worker processes, only oversubscribes the cores.
@@ -21,6 +25,7 @@ os.environ.setdefault(
     "NUMBA_CACHE_DIR", os.path.join(tempfile.gettempdir(), f"kalman-numba-{os.getuid()}")
 )
 
+import pytest  # noqa: E402
 from hypothesis import settings  # noqa: E402
 
 # the suite never writes the user's cost history (kalman.claims.schedule); tests that need
@@ -32,3 +37,50 @@ os.environ.setdefault("PYTHONSAFEPATH", "1")
 
 settings.register_profile("ci", derandomize=True, deadline=None, max_examples=15)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
+
+def _shared_folder(tmp_path_factory) -> Path:
+    """A folder of this test session that every pytest-xdist worker of the session sees."""
+    base = tmp_path_factory.getbasetemp()
+    # a worker's base folder (popen-gwN) sits in the session's; without xdist it is the session's
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+def session_value(tmp_path_factory, name: str, compute):
+    """``compute()``, computed once per test session and shared by its xdist workers.
+
+    The first worker to ask computes it holding a lock on ``name`` and stores it (a pickle,
+    written whole then renamed); the others wait for the lock and read it.
+    """
+    folder = _shared_folder(tmp_path_factory)
+    stored = folder / f"{name}.pickle"
+    with open(folder / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            if stored.exists():
+                with stored.open("rb") as stream:
+                    return pickle.load(stream)
+            value = compute()
+            partial = folder / f".{name}.pickle.{os.getpid()}"
+            with partial.open("wb") as stream:
+                pickle.dump(value, stream, protocol=pickle.HIGHEST_PROTOCOL)
+            partial.replace(stored)
+            return value
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+@pytest.fixture(scope="session")
+def registry_results(tmp_path_factory):
+    """The results of every registered claim (``run_claims`` of the whole registry, serially),
+    run once per test session: the tests that need the whole registry's verdicts share them."""
+    from kalman.claims.registry import load_registry
+    from kalman.claims.report import run_claims
+
+    registry = load_registry()
+
+    def run() -> list:  # stored without the claims (their notation does not pickle)
+        return [(r.claim.id, dataclasses.replace(r, claim=None)) for r in run_claims(registry)]
+
+    stored = session_value(tmp_path_factory, "registry-results", run)
+    return [dataclasses.replace(r, claim=registry.get(claim_id)) for claim_id, r in stored]

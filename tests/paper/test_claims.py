@@ -31,8 +31,9 @@ def registry():
 
 
 @pytest.fixture(scope="module")
-def results(registry):
-    return {r.claim.id: r for r in run_claims(registry)}
+def results(registry_results):
+    """Every claim's result, from the session's one run of the whole registry."""
+    return {r.claim.id: r for r in registry_results}
 
 
 def test_every_required_claim_is_registered(registry):

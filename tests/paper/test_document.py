@@ -18,6 +18,7 @@ from kalman.checks.derivations import derive_paper
 from kalman.checks.notation import paper_notation
 from kalman.claims.records import claim_records, read_report
 from kalman.claims.registry import load_registry
+from kalman.claims.report import render_json, result_record
 from kalman.cli.main import main
 from kalman.errors import KalmanError, LatexCompileError
 from kalman.export.derive import derive_system
@@ -389,10 +390,18 @@ def test_cli_bad_input_exits_2_and_writes_nothing(tmp_path, args, message, repor
 
 @pytest.mark.slow
 @needs_pdflatex
-def test_full_document_compiles(tmp_path):
-    """The whole document (built-in flows, paper's records, every claim) compiles (CI)."""
+def test_full_document_compiles(tmp_path, registry_results):
+    """The whole document (built-in flows, paper's records, every claim) compiles (CI).
+
+    The verdicts come from the session's run of the whole registry, as a report: the records
+    read from it are those `kalman latex` computes without one (``claim_records``).
+    """
+    report = tmp_path / "report.json"
+    report.write_text(render_json(registry_results), encoding="utf-8")
+    assert read_report(report) == [result_record(r, timings=False) for r in registry_results]
     out = tmp_path / "kalman.tex"
-    assert main(["latex", "--out", str(out), "--pdf", "--figures", str(tmp_path)]) == 0
+    figures = ["--figures", str(tmp_path)]
+    assert main(["latex", "--out", str(out), "--pdf", *figures, "--report", str(report)]) == 0
     assert (tmp_path / "kalman.pdf").read_bytes().startswith(b"%PDF")
     text = out.read_text(encoding="utf-8")
     assert text.count("\\begin{equation}") + text.count("\\begin{multline}") > 80
