@@ -9,7 +9,8 @@ the check, the report):
 * *setting mutants* (:func:`setting_mutants`): a number changed at its leading
   digit, a sign flipped, the ends of an interval or the entries of a point
   swapped, ``min``/``max``, ``<``/``>``, ``\sin``/``\cos`` exchanged, a unit prefix
-  changed;
+  changed; and two formulas of one name exchanged (the two shapes ``r=1.1`` and
+  ``r=1.7``, the starts of two panels);
 * *rewrites* (:func:`rewrites`): the same value in another form (a decimal as a
   fraction, ``\pi/2`` as ``\frac{\pi}{2}``, the sides of an equation exchanged, a
   quantity in another unit, a percentage as a decimal);
@@ -25,14 +26,20 @@ which the claim holds too) from a check that ignores its input.  A rewrite is
 *accepted* when it keeps the registered formulas' verdict.  Junk must be refused
 or refuted.
 
-Run ``python benchmarks/numeric_mutation.py [CLAIM ...]``; prints one line per
-claim, the survivors and the totals.  Single-threaded, deterministic.
+Run ``python benchmarks/numeric_mutation.py [--write] [CLAIM ...]``; prints one line
+per claim, the survivors and the totals.  With ``--write`` the runs of the named claims
+(all by default) replace theirs in the committed report ``numeric_mutation.json`` beside
+this file (:func:`record`), so that one slow claim can be re-run alone; the report holds
+no timing, and the test that holds the kill rate (``tests/paper/test_numeric_mutation.py``)
+checks it against the corpus the generators make now and re-runs a sample of it.
+Single-threaded, deterministic.
 """
 
 from __future__ import annotations
 
 import contextlib
 import io
+import itertools
 import json
 import re
 import sys
@@ -41,24 +48,38 @@ import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
+from functools import cache
 from pathlib import Path
 
 __all__ = [
     "JUNK",
+    "REPORT",
     "ClaimReport",
     "Run",
+    "exchanges",
+    "invariant",
     "junk",
+    "load_report",
     "main",
+    "mutant_variants",
     "numeric_claims",
+    "outcome",
+    "record",
     "report",
     "rewrites",
     "run_printed",
     "setting_mutants",
+    "totals",
+    "translation_states",
     "variants",
 ]
 
 #: the junk formula of the issue
 JUNK = "x^2+7"
+#: the committed report of the last ``--write`` run
+REPORT = Path(__file__).resolve().with_name("numeric_mutation.json")
+#: characters of a reason kept in the report
+_REASON = 240
 
 #: a printed number (see :func:`_numbers` for the ones that are not settings)
 _NUMERAL = re.compile(r"\d+(?:\.\d+)?")
@@ -315,6 +336,25 @@ def variants(printed: tuple[str, ...], make) -> Iterator[tuple[str, int, tuple[s
             yield kind, k + 1, printed[:k] + (new,) + printed[k + 1 :]
 
 
+def exchanges(printed: tuple[str, ...]) -> Iterator[tuple[str, int, tuple[str, ...]]]:
+    """``("exchanged settings", i, printed formulas)`` with two different formulas of one name
+    exchanged (``r=1.1`` and ``r=1.7``: the overshooting and the undershooting shape; the
+    starts of two panels), formula ``i`` the first of the two."""
+    names = [t.split("=")[0].strip() if t.count("=") == 1 else "" for t in printed]
+    for i, j in itertools.combinations(range(len(printed)), 2):
+        if names[i] and names[i] == names[j] and printed[i] != printed[j]:
+            texts = list(printed)
+            texts[i], texts[j] = printed[j], printed[i]
+            yield "exchanged settings", i + 1, tuple(texts)
+
+
+def mutant_variants(printed: tuple[str, ...]) -> Iterator[tuple[str, int, tuple[str, ...]]]:
+    """Every setting mutant of a claim's printed formulas: one formula changed
+    (:func:`setting_mutants`), then two of one name exchanged (:func:`exchanges`)."""
+    yield from variants(printed, setting_mutants)
+    yield from exchanges(printed)
+
+
 def report(
     claim, *, mutants: bool = True, rewritten: bool = True, junked: bool = True
 ) -> ClaimReport:
@@ -323,33 +363,171 @@ def report(
     code, verdict, reason, values = run_printed(claim.id, claim.printed_latex)
     out = ClaimReport(claim.id, verdict if code == 0 else f"exit {code}: {reason}", values)
     printed = claim.printed_latex
-    for flag, make, bucket in (
-        (mutants, setting_mutants, out.mutants),
-        (rewritten, rewrites, out.rewrites),
-        (junked, junk, out.junk),
+    for flag, corpus, bucket in (
+        (mutants, mutant_variants(printed), out.mutants),
+        (rewritten, variants(printed, rewrites), out.rewrites),
+        (junked, variants(printed, junk), out.junk),
     ):
         if not flag:
             continue
-        for kind, k, texts in variants(printed, make):
+        for kind, k, texts in corpus:
             bucket.append(Run(kind, k, texts, *run_printed(claim.id, texts)))
     out.seconds = time.perf_counter() - start
     return out
 
 
+def outcome(run: Run) -> str:
+    """``"killed"``, ``"refused"`` or ``"survived"`` (see :class:`Run`)."""
+    return "killed" if run.killed else "refused" if run.refused else "survived"
+
+
+def _entry(run: Run, **extra: object) -> dict[str, object]:
+    return {
+        "kind": run.kind,
+        "formula": run.formula,
+        "text": run.texts[run.formula - 1],
+        "exit": run.exit_code,
+        "verdict": run.verdict,
+        "reason": run.reason[:_REASON],
+        **extra,
+    }
+
+
+def record(m: ClaimReport, printed: Sequence[str]) -> dict[str, object]:
+    """The report entry of one claim: its printed formulas, registered verdict and every run."""
+    return {
+        "printed": list(printed),
+        "registered": m.baseline,
+        "mutants": [
+            _entry(
+                r,
+                outcome=outcome(r),
+                unchanged=bool(not (r.killed or r.refused)) and m.unchanged(r),
+            )
+            for r in m.mutants
+        ],
+        "rewrites": [_entry(r, accepted=r.verdict == m.baseline) for r in m.rewrites],
+        "junk": [_entry(r, refused_or_refuted=r.refused or r.verdict == "refuted") for r in m.junk],
+    }
+
+
+@cache
+def translation_states() -> tuple[str, ...]:
+    """The states on which no rate of the paper's model depends (proved from its field: the
+    symbol does not occur), so that moving the start along one translates the trajectory."""
+    from kalman.systems.models import swimmer_in_shear
+
+    system = swimmer_in_shear()
+    free = set().union(*(f.free_symbols for f in system.field))
+    return tuple(s.name for s in system.states if s not in free)
+
+
+#: a printed initial state: the point at the end of the formula
+_POINT = re.compile(r"([(\[])([^()\[\]]*)([)\]])(\^T)?\s*$")
+
+
+def invariant(entry: dict[str, object], printed: Sequence[str]) -> bool:
+    """Whether a surviving mutant only moves the start along a state no rate depends on.
+
+    The mutant's formula and the registered one end in a point of one entry per state of
+    the model, they differ in exactly one entry, the model's field does not contain that
+    state (:func:`translation_states`), and the check's computed numbers are those of the
+    registered run.  Such a mutant translates the experiment; it is listed, not counted.
+    """
+    from kalman.systems.models import swimmer_in_shear
+
+    if entry["outcome"] != "survived" or not entry["unchanged"]:
+        return False
+    original, mutated = printed[int(entry["formula"]) - 1], str(entry["text"])
+    a, b = _POINT.search(original), _POINT.search(mutated)
+    if not (a and b) or original[: a.start()] != mutated[: b.start()]:
+        return False
+    old, new = a.group(2).split(","), b.group(2).split(",")
+    names = [s.name for s in swimmer_in_shear().states]
+    if len(old) != len(names) or len(new) != len(names):
+        return False
+    moved = [k for k, (u, v) in enumerate(zip(old, new, strict=True)) if u.strip() != v.strip()]
+    return len(moved) == 1 and names[moved[0]] in translation_states()
+
+
+def load_report(path: Path = REPORT) -> dict[str, object]:
+    """The committed report (an empty one when there is none yet)."""
+    if not path.exists():
+        return {"claims": {}}
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
+def totals(claims: dict[str, dict]) -> dict[str, int]:
+    """The counts of a report's claims: mutants by outcome, rewrites accepted, junk refused.
+
+    ``counted``, ``counted_killed`` and ``counted_refused`` are the kill rate's: the mutants
+    of the claims whose registered formulas are not refuted (a mutant of a wrong statement
+    is expected to stay refuted, as in the analytic harness), translations left out.
+    """
+    mutants = [e for c in claims.values() for e in c["mutants"]]
+    rewritten = [e for c in claims.values() for e in c["rewrites"]]
+    junked = [e for c in claims.values() for e in c["junk"]]
+    counted = [
+        e
+        for c in claims.values()
+        if c["registered"] != "refuted"
+        for e in c["mutants"]
+        if not invariant(e, c["printed"])
+    ]
+    return {
+        "mutants": len(mutants),
+        "killed": sum(e["outcome"] == "killed" for e in mutants),
+        "refused": sum(e["outcome"] == "refused" for e in mutants),
+        "survived": sum(e["outcome"] == "survived" for e in mutants),
+        "unchanged": sum(e["unchanged"] for e in mutants),
+        "translations": sum(
+            invariant(e, c["printed"]) for c in claims.values() for e in c["mutants"]
+        ),
+        "counted": len(counted),
+        "counted_killed": sum(e["outcome"] == "killed" for e in counted),
+        "counted_refused": sum(e["outcome"] == "refused" for e in counted),
+        "rewrites": len(rewritten),
+        "accepted": sum(e["accepted"] for e in rewritten),
+        "junk": len(junked),
+        "junk_ok": sum(e["refused_or_refuted"] for e in junked),
+    }
+
+
+def _write(entries: dict[str, dict], path: Path = REPORT) -> None:
+    known = {c.id for c in numeric_claims()}
+    claims = {k: v for k, v in load_report(path)["claims"].items() if k in known}
+    claims.update(entries)
+    claims = dict(sorted(claims.items()))
+    text = json.dumps(
+        {
+            "generated_by": "python benchmarks/numeric_mutation.py --write [CLAIM ...]",
+            "totals": totals(claims),
+            "claims": claims,
+        },
+        indent=1,
+        ensure_ascii=False,
+    )
+    path.write_text(text + "\n", encoding="utf-8")
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """Print the kill rate per numerical claim, the survivors, rewrites and junk, and the totals."""
     ids = list(argv if argv is not None else sys.argv[1:])
+    write = "--write" in ids
+    ids = [i for i in ids if i != "--write"]
+    entries: dict[str, dict] = {}
     claims = [c for c in numeric_claims() if not ids or c.id in ids]
     print(
         f"{'claim':36} {'registered':28} {'killed':>7} {'refused':>7} {'survived':>8} "
         f"{'rewrites':>8} {'junk':>6} {'s':>5}"
     )
-    totals = dict(
+    sums = dict(
         mutants=0, killed=0, refused=0, unchanged=0, rewrites=0, accepted=0, junk=0, junk_ok=0
     )
     started = time.perf_counter()
     for claim in claims:
         m = report(claim)
+        entries[claim.id] = record(m, claim.printed_latex)
         print(
             f"{m.claim:36} {m.baseline[:28]:28} {m.killed:>3}/{len(m.mutants):<3} {m.refused:>7} "
             f"{len(m.survivors):>8} {m.accepted:>3}/{len(m.rewrites):<4} "
@@ -375,15 +553,15 @@ def main(argv: Sequence[str] | None = None) -> None:
                 print(
                     f"    junk kept [{run.kind}, formula {run.formula}] {run.verdict}: {run.reason[:200]}"
                 )
-        totals["mutants"] += len(m.mutants)
-        totals["killed"] += m.killed
-        totals["refused"] += m.refused
-        totals["unchanged"] += sum(m.unchanged(r) for r in m.survivors)
-        totals["rewrites"] += len(m.rewrites)
-        totals["accepted"] += m.accepted
-        totals["junk"] += len(m.junk)
-        totals["junk_ok"] += m.junk_ok
-    t = totals
+        sums["mutants"] += len(m.mutants)
+        sums["killed"] += m.killed
+        sums["refused"] += m.refused
+        sums["unchanged"] += sum(m.unchanged(r) for r in m.survivors)
+        sums["rewrites"] += len(m.rewrites)
+        sums["accepted"] += m.accepted
+        sums["junk"] += len(m.junk)
+        sums["junk_ok"] += m.junk_ok
+    t = sums
     print(
         f"\nmutants: {t['killed']}/{t['mutants']} killed (refuted or inconclusive from the "
         f"computation), {t['refused']} refused in one line, "
@@ -392,6 +570,18 @@ def main(argv: Sequence[str] | None = None) -> None:
         f"\nrewrites accepted: {t['accepted']}/{t['rewrites']}; junk refused or refuted: "
         f"{t['junk_ok']}/{t['junk']}; {time.perf_counter() - started:.0f} s"
     )
+    r = totals(entries)
+    print(
+        f"kill rate (claims not registered refuted; {r['translations']} translations of the "
+        f"start along {', '.join(translation_states())} not counted: no rate depends on it, "
+        f"numbers unchanged): {r['counted_killed']}/{r['counted']} killed "
+        f"({r['counted_killed'] / max(r['counted'], 1):.0%}), killed or refused "
+        f"{r['counted_killed'] + r['counted_refused']}/{r['counted']} "
+        f"({(r['counted_killed'] + r['counted_refused']) / max(r['counted'], 1):.0%})"
+    )
+    if write:
+        _write(entries)
+        print(f"wrote {REPORT.name}: {', '.join(entries)}")
 
 
 if __name__ == "__main__":
