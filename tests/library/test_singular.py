@@ -183,8 +183,11 @@ def test_order_two_failure_names_the_order_and_the_global_step() -> None:
 @pytest.mark.slow
 def test_jet_is_not_certified_and_the_error_says_why() -> None:
     """The order-2 jet: no certified answer, and the error carries the order and the global T."""
+    # no continuation: its nearby problems end alike and the search's own error is raised
+    # (the same error; with continuation the test took 480 of its 522 s in 83 more searches)
+    options = SearchOptions(max_arcs=3, starts=4, global_step="on", continuation=False)
     with pytest.raises(UncertifiedError, match="order 2") as info:
-        solve_min_time(jet(), SearchOptions(max_arcs=3, starts=4, global_step="on"))
+        solve_min_time(jet(), options)
     error = info.value
     assert error.order == 2 and error.global_T is not None and error.global_T > 0
     assert f"T = {error.global_T:.6g}" in str(error) and "\n" not in str(error)
