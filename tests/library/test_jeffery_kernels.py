@@ -18,7 +18,7 @@ import pytest
 import sympy as sp
 
 from kalman.analysis.jeffery import jeffery_solution
-from kalman.mintime import damped_steps
+from kalman.mintime.indirect import damped_steps
 from kalman.mintime.indirect.damped_steps import accept, propose, running
 from kalman.mintime.propagators import jeffery_kernels
 from kalman.mintime.propagators.arcs import ShearSwimmerArcs, propagator_for
