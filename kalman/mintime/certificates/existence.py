@@ -58,6 +58,7 @@ if TYPE_CHECKING:
     from kalman.mintime.problem import MinTimeProblem
 
 __all__ = [
+    "ARC_ENDS_KEPT",
     "BOUND_TOLERANCE",
     "DIGITS",
     "MAX_DIGITS",
@@ -212,6 +213,42 @@ def digits_needed(tolerance: float, smallest_effect: float) -> int:
     return int(min(MAX_DIGITS, max(DIGITS, math.ceil(-math.log10(threshold)) + MARGIN_DIGITS)))
 
 
+#: the end of an arc integrated at high precision, by system, start, control, duration,
+#: parameters and digits (extremals found again, by other searches or passes, share them)
+_ARC_ENDS: dict[tuple, tuple] = {}
+
+#: entries of ``_ARC_ENDS`` kept before it is emptied
+ARC_ENDS_KEPT = 4096
+
+
+def _arc_end(
+    run: ControlSystem,
+    start: list,
+    control: float,
+    duration: float,
+    problem: MinTimeProblem,
+    digits: int,
+) -> tuple:
+    """The state at the end of one arc run at a constant ``control``, at ``digits`` digits.
+
+    Computed by :func:`kalman.simulation.extrapolation.simulate_mpmath` once per key: the
+    same inputs give the same ``mpmath.mpf`` values, so a repeated call reads them.
+    """
+    values = tuple(run.parameter_values(problem.parameters))
+    key = (system_key(run, values), tuple(start), control, duration, digits)
+    known = _ARC_ENDS.get(key)
+    if known is None:
+        span = (0.0, duration)
+        trajectory = simulate_mpmath(
+            run, PiecewiseConstant(span, (control,)), start, span, problem.parameters, dps=digits
+        )
+        known = tuple(trajectory.z[-1])
+        if len(_ARC_ENDS) >= ARC_ENDS_KEPT:
+            _ARC_ENDS.clear()
+        _ARC_ENDS[key] = known
+    return known
+
+
 def high_precision_miss(
     problem: MinTimeProblem, prop: Propagator, arcs: Sequence[Arc], digits: int = DIGITS
 ) -> float:
@@ -242,12 +279,7 @@ def high_precision_miss(
             run, control = _closed_loop(system, costate_form), 0.0
             if costate_form:
                 start = [*z, *(mpmath.mpf(c) for c in arc.costate)]
-        span = (0.0, float(arc.duration))
-        trajectory = simulate_mpmath(
-            run, PiecewiseConstant(span, (float(control),)), start, span, problem.parameters,
-            dps=digits,
-        )  # fmt: skip
-        z = list(trajectory.z[-1][:n])
+        z = list(_arc_end(run, start, float(control), float(arc.duration), problem, digits)[:n])
     worst = mpmath.mpf(0)
     periods = {"2pi": 2 * mpmath.pi, "pi": mpmath.pi}
     with mpmath.workdps(digits):
