@@ -41,7 +41,37 @@ def _backend_namespace(backend: str) -> dict[str, object]:
         return {**vars(np), "I": 1j}
     import mpmath
 
-    return {**vars(mpmath), "I": mpmath.mpc(0, 1)}
+    cos, sin = _paired_cos_sin(mpmath)
+    return {**vars(mpmath), "I": mpmath.mpc(0, 1), "cos": cos, "sin": sin}
+
+
+def _paired_cos_sin(mpmath) -> tuple[Callable, Callable]:
+    """``mpmath.cos`` and ``mpmath.sin`` sharing one evaluation for one real argument.
+
+    Both are ``mpf_cos_sin`` of the argument at the context's precision and rounding,
+    which computes the pair and rounds each; the pair computed once for the last
+    ``mpf`` argument (by value, precision and rounding) gives the same values as the
+    two separate calls.  Other arguments or keyword options go to mpmath's own.
+    """
+    context = mpmath.mp
+    real = context.mpf
+    last: list[tuple] = [((), None)]
+
+    def pair(x):
+        key = (x._mpf_, *context._prec_rounding)
+        known = last[0]
+        if known[0] != key:
+            known = (key, context.cos_sin(x))
+            last[0] = known
+        return known[1]
+
+    def cos(x, **options):
+        return pair(x)[0] if type(x) is real and not options else mpmath.cos(x, **options)
+
+    def sin(x, **options):
+        return pair(x)[1] if type(x) is real and not options else mpmath.sin(x, **options)
+
+    return cos, sin
 
 
 def _iterate(value: object) -> Iterable[object]:

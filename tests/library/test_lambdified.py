@@ -138,3 +138,20 @@ def test_bad_input_raises_model_errors():
         lambdified([[x, 2]], x)
     with pytest.raises(ModelError, match="arguments"):
         lambdified(x, x)
+
+
+def test_mpmath_cos_and_sin_of_one_argument_are_mpmaths_to_the_last_bit():
+    """cos and sin of one argument share one evaluation and keep mpmath's values."""
+    t = sp.Symbol("t")
+    f = lambdified(
+        [t], [sp.cos(t), sp.sin(t), sp.sin(t) ** 2 + sp.cos(2 * t)], backend="mpmath", cse=True
+    )
+    rng = np.random.default_rng(RNG_SEED)
+    for dps in (15, 40, 63):
+        with mpmath.workdps(dps):
+            for value, power in zip(rng.uniform(-50, 50, 300), rng.integers(-20, 4, 300)):
+                x = mpmath.mpf(float(value)) * mpmath.mpf(10) ** int(power)
+                expected = [mpmath.cos(x), mpmath.sin(x), mpmath.sin(x) ** 2 + mpmath.cos(2 * x)]
+                assert [v._mpf_ for v in f(x)] == [v._mpf_ for v in expected]
+    z = mpmath.mpc(1, 2)
+    assert f(z)[:2] == [mpmath.cos(z), mpmath.sin(z)]
