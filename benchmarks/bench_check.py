@@ -14,7 +14,10 @@ estimate the paper ships, ``checks/claim-costs.json``) and no compiled step kern
 ``--cold-numba`` also gives numba an empty cache (``NUMBA_CACHE_DIR``), so that the
 minimum-time kernels are compiled too.
 
-Run ``python benchmarks/bench_check.py [--jobs 1 2] [--cold-numba] [--check [SECONDS]]``;
+``--warm`` runs the last command once more on the cache the first run of it left (its
+cost history and compiled kernels), as a user's second run.
+
+Run ``python benchmarks/bench_check.py [--jobs 1 2] [--cold-numba] [--warm] [--check [SECONDS]]``;
 ``--check`` exits with status 1 if the run with the most workers takes longer
 than ``SECONDS`` (default 20, the target of issues 14 and 22).
 """
@@ -42,6 +45,7 @@ class CheckRun:
     """One timed ``kalman check -j jobs`` and the load average around it."""
 
     jobs: int
+    warm: bool
     seconds: float
     cpu_seconds: float
     load_before: float
@@ -54,11 +58,18 @@ def _kalman() -> list[str]:
     return [found] if found else [sys.executable, "-m", "kalman.cli.main"]
 
 
-def time_check(jobs: int, cold_numba: bool = False) -> CheckRun:
-    """Run ``kalman check -j jobs --json FILE`` in a fresh process, as on a fresh install."""
+def time_check(
+    jobs: int, cold_numba: bool = False, cache: Path | None = None, warm: bool = False
+) -> CheckRun:
+    """Run ``kalman check -j jobs --json FILE`` in a fresh process, as on a fresh install.
+
+    ``cache`` is the user cache folder to use (by default a new empty one); ``warm``
+    labels a run on a folder an earlier run filled.
+    """
     with tempfile.TemporaryDirectory() as directory:
         report = Path(directory) / "report.json"
-        env = {**os.environ, "KALMAN_CACHE_DIR": str(Path(directory) / "cache")}
+        folder = cache if cache is not None else Path(directory) / "cache"
+        env = {**os.environ, "KALMAN_CACHE_DIR": str(folder)}
         if cold_numba:
             env["NUMBA_CACHE_DIR"] = str(Path(directory) / "numba")
         before = os.getloadavg()[0]
@@ -77,14 +88,28 @@ def time_check(jobs: int, cold_numba: bool = False) -> CheckRun:
         cpu = (after.ru_utime - usage.ru_utime) + (after.ru_stime - usage.ru_stime)
         if done.returncode != 0:
             raise SystemExit(f"kalman check -j {jobs} failed: {done.stderr.strip()[-300:]}")
-        return CheckRun(jobs, seconds, cpu, before, os.getloadavg()[0], report.read_bytes())
+        return CheckRun(jobs, warm, seconds, cpu, before, os.getloadavg()[0], report.read_bytes())
 
 
 def measure(
-    jobs: Sequence[int] = (1, 2), keep: Path | None = None, cold_numba: bool = False
+    jobs: Sequence[int] = (1, 2),
+    keep: Path | None = None,
+    cold_numba: bool = False,
+    warm: bool = False,
 ) -> list[CheckRun]:
-    """Time one run per entry of ``jobs``; ``keep`` receives the last JSON report."""
-    runs = [time_check(j, cold_numba) for j in jobs]
+    """Time one run per entry of ``jobs``; ``keep`` receives the last JSON report.
+
+    With ``warm``, the last entry runs twice on one cache folder: empty, then as the
+    first run left it.
+    """
+    runs = [time_check(j, cold_numba) for j in jobs[:-1]] if warm else []
+    if warm and jobs:
+        with tempfile.TemporaryDirectory() as directory:
+            cache = Path(directory) / "cache"
+            runs.append(time_check(jobs[-1], cold_numba, cache))
+            runs.append(time_check(jobs[-1], cold_numba, cache, warm=True))
+    elif not warm:
+        runs = [time_check(j, cold_numba) for j in jobs]
     if keep is not None and runs:
         keep.write_bytes(runs[-1].report)
     return runs
@@ -101,15 +126,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--check", type=float, nargs="?", const=TARGET, default=None)
     parser.add_argument("--cold-numba", action="store_true", help="an empty numba cache too")
+    parser.add_argument("--warm", action="store_true", help="the last run again, cache kept")
     args = parser.parse_args(argv)
-    runs = measure(args.jobs, cold_numba=args.cold_numba)
+    runs = measure(args.jobs, cold_numba=args.cold_numba, warm=args.warm)
     print(f"{'run':<22}{'wall (s)':>10}{'CPU (s)':>9}{'load before':>13}{'load after':>12}")
     for r in runs:
-        print(f"{'kalman check -j ' + str(r.jobs):<22}{r.seconds:>10.1f}{r.cpu_seconds:>9.1f}"
+        label = f"kalman check -j {r.jobs}" + (", warm" if r.warm else "")
+        print(f"{label:<22}{r.seconds:>10.1f}{r.cpu_seconds:>9.1f}"
               f"{r.load_before:>13.2f}{r.load_after:>12.2f}")  # fmt: skip
     same = identical(runs)
     print(f"{os.cpu_count()} logical cores; reports identical across runs: {same}")
-    last = max(runs, key=lambda r: r.jobs)
+    last = max((r for r in runs if not r.warm), key=lambda r: r.jobs)
     if args.check is not None and (last.seconds > args.check or not same):
         print(f"-j {last.jobs}: {last.seconds:.1f} s (target {args.check:g} s), "
               f"identical reports: {same}", file=sys.stderr)  # fmt: skip
