@@ -42,6 +42,23 @@ GUARD_DIGITS = 10
 MAX_DPS = 1000
 
 
+#: ``(n / (n - 2 k))**2 - 1`` by ``n``, ``k`` and the working precision and rounding
+_FACTORS: dict[tuple, mpmath.mpf] = {}
+
+
+def _neville_factor(n: int, k: int) -> mpmath.mpf:
+    """``(n / (n - 2 k))**2 - 1`` at the working precision, computed once per precision.
+
+    The same operations at the same precision and rounding give the same ``mpf``.
+    """
+    key = (n, k, *mpmath.mp._prec_rounding)
+    factor = _FACTORS.get(key)
+    if factor is None:
+        factor = (mpmath.mpf(n) / (n - 2 * k)) ** 2 - 1
+        _FACTORS[key] = factor
+    return factor
+
+
 def _extrapolated_step(
     rate: Callable[[mpmath.mpf, list], list],
     t: mpmath.mpf,
@@ -72,7 +89,7 @@ def _extrapolated_step(
         slope = rate(t + H, current)
         row = [[(a + b + h * c) / 2 for a, b, c in zip(current, previous, slope, strict=True)]]
         for k in range(1, j):
-            factor = (mpmath.mpf(n) / (n - 2 * k)) ** 2 - 1
+            factor = _neville_factor(n, k)
             pairs = zip(row[k - 1], rows[-1][k - 1], strict=True)
             row.append([a + (a - b) / factor for a, b in pairs])
         rows.append(row)
