@@ -82,6 +82,23 @@ class ControlAffineSplit:
     inputs: tuple[sp.ImmutableMatrix, ...]
 
 
+#: whether a number lies in a declared range, by range and value (SymPy's test is not free)
+_INSIDE: dict[tuple[sp.Set, float], bool] = {}
+
+
+def _inside(domain: sp.Set, value: float) -> bool:
+    """Whether ``value`` lies in ``domain``, by SymPy's ``contains``; remembered for a float or int."""
+    if type(value) not in (float, int):
+        return bool(domain.contains(sp.Float(value)))
+    key = (domain, value)
+    known = _INSIDE.get(key)
+    if known is None:
+        known = bool(domain.contains(sp.Float(value)))
+        if len(_INSIDE) < 4096:
+            _INSIDE[key] = known
+    return known
+
+
 @dataclass(frozen=True)
 class ControlSystem:
     """A control system ``dz/dt = f(z, u)`` with symbolic parameters.
@@ -342,7 +359,7 @@ class ControlSystem:
     def check_ranges(self, values: Mapping[str, float]) -> None:
         """Raise :class:`ParameterError` for a value outside its declared :attr:`ranges`."""
         for name, domain in self.ranges.items():
-            if name in values and not bool(domain.contains(sp.Float(values[name]))):
+            if name in values and not _inside(domain, values[name]):
                 raise ParameterError(
                     f"{name}: {values[name]:g} is outside its range {_interval_text(domain)} "
                     f"declared by {self.name}"
