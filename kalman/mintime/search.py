@@ -65,6 +65,7 @@ from kalman.mintime.certificates.ranking import Ranking
 from kalman.mintime.certificates.second_order import second_order_check
 from kalman.mintime.context import SolveContext
 from kalman.mintime.continuation import continued
+from kalman.mintime.global_order import node_states, own_starts_first
 from kalman.mintime.global_step import (
     COLD_ITERATIONS,
     COLD_TOLERANCE,
@@ -92,14 +93,11 @@ from kalman.mintime.indirect.shooting import (
     time_scale,
 )
 from kalman.mintime.problem import MinTimeProblem
-from kalman.mintime.propagators.propagation import Arc, arc_costates
 from kalman.mintime.solution import (
     MinTimeSolution,
     SearchCoverage,
     SearchOptions,
     SequenceCoverage,
-    arc_starts,
-    require_finite,
     sample_trajectory,
 )
 from kalman.runtime.threads import single_threaded
@@ -110,33 +108,6 @@ __all__ = ["solve_min_time"]
 def _optimality(T: float, transcription: Transcription | None) -> str:
     """What the global step establishes about the extremal of final time ``T`` (one sentence)."""
     return global_verdict(T, transcription).text
-
-
-def _node_states(context: SolveContext, arcs: tuple[Arc, ...], N: int) -> np.ndarray:
-    """The states of ``arcs`` at the ``N + 1`` times ``k T / N`` (one propagation per arc)."""
-    problem, prop = context.problem, context.propagator
-    U = np.array([a.control for a in arcs], dtype=float)
-    S = np.array([a.kind == "singular" for a in arcs])
-    tau = np.array([a.duration for a in arcs])
-    P = arc_costates(prop, arcs)
-    z = arc_starts(prop, problem.initial_state, U, S, tau, P)
-    ends = np.cumsum(tau)
-    times = ends[-1] * np.arange(N + 1) / N
-    arc = np.minimum(np.searchsorted(ends, times, side="right"), len(arcs) - 1)
-    out = np.empty((N + 1, problem.system.dimension))
-    for i in range(len(arcs)):
-        at = np.flatnonzero(arc == i)
-        if at.size == 0:
-            continue
-        local = np.clip(times[at] - (ends[i] - tau[i]), 0.0, tau[i])
-        if local[-1] <= 0.0:
-            out[at] = z[i]
-            continue
-        extra = {} if P is None else {"costate": P[i : i + 1]}
-        out[at] = prop.states(z[i][None, :], U[i : i + 1], S[i : i + 1], local[None, :], **extra)[0]
-    out[-1] = z[-1]
-    require_finite(out)
-    return out
 
 
 #: factor between the time scales of successive search passes, and how many passes at most
@@ -262,6 +233,10 @@ def _search(
     run_global = context.global_step
     scale = time_scale(problem, shooting, options)
     transcription = cold
+    if run_global and transcription is None:
+        answer, transcription = own_starts_first(context, scale, _search)
+        if answer is not None:
+            return answer
     seeds = options.seeds
     seed_proxy, transcribed = None, 0
     if run_global:
@@ -479,7 +454,7 @@ def _search(
     checked = transcription
     if run_global:
         try:
-            nodes = _node_states(context, winner.arcs, options.global_intervals)
+            nodes = node_states(context, winner.arcs, options.global_intervals)
         except KalmanError:  # not integrable at the nodes: no warm start
             nodes = None
         if nodes is not None:

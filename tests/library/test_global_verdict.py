@@ -105,7 +105,9 @@ def test_default_figure3_solve_states_what_its_global_step_established():
     verdict = solution.global_step
     assert verdict.status == "agrees" and verdict.T == solution.T
     assert solution.optimality.startswith(verdict.text)
-    assert solution.transcription.warm and solution.transcription.cold == 3
+    record = solution.transcription
+    # the two starts leaning to opposite bounds reach the same point: the middle one is not run
+    assert record.warm and record.cold == 2 and record.converged == 3
     assert abs(verdict.measured_error) < GLOBAL_GAP / N
     assert verdict.cold_T == pytest.approx(verdict.warm_T, rel=2 * abs(verdict.measured_error))
     auto = solve_min_time(figure3(), SearchOptions(global_step="auto"))
@@ -127,6 +129,24 @@ def test_double_integrator_default_solve_is_the_textbook_answer(start, known):
     assert solution.kinds == ("min", "max")
     assert solution.T == pytest.approx(known, abs=1e-12)
     assert solution.global_step.status in ("agrees", "found a better extremal")
+
+
+def test_the_global_step_starts_its_ladder_at_the_answers_time():
+    """The search's own starts first; the cold starts from the answer's T converge on one rung.
+
+    From (2, 1) the time scale (distance / speed) is 2.24, below the minimum 4.16: a ladder
+    from it spent hundreds of SLSQP iterations on starts that cannot converge.  From the
+    answer's T one rung suffices: the start leaning to u_min converges, the two that
+    collapse to T's lower bound are stopped there (so the middle control runs too), and the
+    answer stands without seeds from the transcription.
+    """
+    solution = solve_min_time(_double_integrator(2.0, 1.0))
+    record = solution.transcription
+    assert record.cold == 3 and record.warm and record.converged == 2
+    assert solution.global_step.status == "agrees"
+    assert solution.coverage.seeds == 0
+    assert solution.T == pytest.approx(1 + 2 * math.sqrt(2.5), abs=1e-12)
+    assert "from 3 cold starts" in solution.optimality
 
 
 def test_interval_controls_read_the_bound_on_a_bang_trajectory():
