@@ -28,7 +28,13 @@ import numpy as np
 from kalman.mintime.certificates.certificate import CONDITION_TOLERANCE
 from kalman.mintime.certificates.existence import RESOLUTION, arc_effects
 from kalman.mintime.indirect.extremal import Extremal
-from kalman.mintime.indirect.shooting import MERGE_ITERATIONS, Shooting, batch_of, extremals
+from kalman.mintime.indirect.shooting import (
+    MERGE_ITERATIONS,
+    Shooting,
+    batch_of,
+    extremals,
+    without_arcs,
+)
 from kalman.mintime.propagators.propagation import Arc
 
 __all__ = [
@@ -83,17 +89,7 @@ def _dropped(kinds: tuple[str, ...], tau: np.ndarray, drop: np.ndarray):
             tau[before[-1]] += tau[j]
         elif after.size:
             tau[j + 1 + after[0]] += tau[j]
-    out_k: list[str] = []
-    out_d: list[float] = []
-    for kind, duration, kept in zip(kinds, tau, keep):
-        if not kept:
-            continue
-        if out_k and out_k[-1] == kind:
-            out_d[-1] += float(duration)
-        else:
-            out_k.append(kind)
-            out_d.append(float(duration))
-    return tuple(out_k), np.array(out_d)
+    return without_arcs(kinds, tau, drop)
 
 
 def without_unresolved_arcs(

@@ -419,18 +419,18 @@ def arc_start_costates(shooting: Shooting, kinds, tau: np.ndarray, q: np.ndarray
     return out
 
 
-def _without_short_arcs(kinds: tuple[str, ...], tau: np.ndarray, short: np.ndarray):
-    """``kinds`` without the arcs flagged ``short``, equal neighbours merged."""
+def without_arcs(kinds: tuple[str, ...], tau: np.ndarray, drop: np.ndarray):
+    """``kinds`` and durations ``tau`` without the arcs flagged ``drop``, equal neighbours joined."""
     out_k: list[str] = []
     out_d: list[float] = []
-    for kind, dur, drop in zip(kinds, tau, short):
-        if drop:
+    for kind, duration, dropped in zip(kinds, tau, drop):
+        if dropped:
             continue
         if out_k and out_k[-1] == kind:
-            out_d[-1] += dur
+            out_d[-1] += float(duration)
         else:
             out_k.append(kind)
-            out_d.append(float(dur))
+            out_d.append(float(duration))
     return tuple(out_k), np.array(out_d)
 
 
@@ -465,7 +465,7 @@ def merge_short_arcs(
                 single[int(np.argmin(tau))] = True
                 options.append(single)
             for mask in options:
-                kinds, reduced = _without_short_arcs(sequences[entry.sequence], tau, mask)
+                kinds, reduced = without_arcs(sequences[entry.sequence], tau, mask)
                 if kinds and kinds in index_of:
                     todo.append((e, index_of[kinds], reduced))
         if not todo:
