@@ -63,12 +63,12 @@ def node_states(context: SolveContext, arcs: tuple[Arc, ...], N: int) -> np.ndar
 def own_starts_first(
     context: SolveContext, scale: float, search: Callable[[SolveContext], MinTimeSolution]
 ) -> tuple[MinTimeSolution | None, Transcription]:
-    """The search from its own starts, then the global step's cold starts from its answer's ``T``.
+    """The search from its own starts, then the global step's cold starts.
 
-    The cold starts keep their constant controls; only their first final time is
-    the answer's (instead of the time scale ``scale``), where they converge in a
-    few iterations instead of grinding from a final time too short to reach the
-    target.  The warm start from the answer's control then measures the
+    The cold starts keep their constant controls and their ladder of final times
+    from the time scale ``scale`` (or from the answer's ``T`` where that is
+    shorter): started at the answer's ``T`` alone they stay in its basin and miss
+    a faster one below it.  The warm start from the answer's control then measures the
     transcription's error there (:func:`refine_transcription`).
 
     Returns
@@ -87,7 +87,10 @@ def own_starts_first(
         own = search(context.with_options(dataclasses.replace(options, global_step="off")))
     except KalmanError:
         return None, transcribe_min_time(problem, N, scale, COLD_TOLERANCE, COLD_ITERATIONS)
-    cold = transcribe_min_time(problem, N, own.T, COLD_TOLERANCE, COLD_ITERATIONS)
+    # the ladder starts at the time scale, as without an answer, or at the answer's T where
+    # that is shorter: a start at the answer's T alone stays in its basin (the swimmer from
+    # (0, 0, 0) to (0.5, 0.5, 0), E = 0: 34.74 kept while rungs from the time scale reach 24.6)
+    cold = transcribe_min_time(problem, N, min(scale, own.T), COLD_TOLERANCE, COLD_ITERATIONS)
     try:
         nodes = node_states(context, own.arcs, N)
     except KalmanError:  # not integrable at the nodes: no warm start, the seeded search decides

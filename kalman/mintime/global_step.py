@@ -69,19 +69,8 @@ COLD_ITERATIONS = 200
 FEASIBILITY = 1e-7
 #: rungs of the ladder of starting final times (``2^k`` times the time scale)
 LADDER = 7
-#: the starts of a rung end when the first two (controls leaning to opposite bounds) reach
-#: final times within this relative gap of each other: the third, the middle control, runs
-#: only where they disagree (the accuracy of a start at :data:`COLD_TOLERANCE`, ``2e-5``,
-#: with a margin; the same point as :data:`kalman.mintime.global_verdict.AGREEMENT`)
-CONCORD = 1e-4
 #: a control within this fraction of ``u_max - u_min`` of a bound is at that bound
 BOUND_FRACTION = 1e-3
-#: the lower bound of ``T`` in the transcription; a start whose ``T`` falls to twice this while
-#: its constraints are violated is stopped there as not converged (SLSQP's first step from a
-#: constant control often takes ``T`` to the bound, where no trajectory leaves the initial
-#: state, and it then spent up to 130 iterations there without leaving it on the textbook
-#: problems and Figure 3)
-SHORTEST = 1e-6
 
 
 @dataclass(frozen=True)
@@ -185,7 +174,7 @@ class _Pieces:
             [(float(v), float(v)) for v in problem.initial_state]
             + [(None, None)] * (n * N)
             + [(problem.u_min, problem.u_max)] * N
-            + [(SHORTEST, problem.t_max)]
+            + [(1e-6, problem.t_max)]
         )
         # one equality constraint, the defects and then the terminal residual: SLSQP stacks its
         # constraints in this order anyway, and one callback halves SciPy's wrapping per point
@@ -271,11 +260,6 @@ class _Pieces:
 
         if not np.all(np.isfinite(X0)):
             return None
-
-        def collapsed(X: np.ndarray) -> None:
-            if X[-1] <= 2 * SHORTEST and self.violation(X) > FEASIBILITY:
-                raise StopIteration  # SciPy ends the run there (its status 99): not converged
-
         with np.errstate(all="ignore"):
             result = minimize(
                 self.objective,
@@ -285,7 +269,6 @@ class _Pieces:
                 constraints=self.constraints,
                 method="SLSQP",
                 options={"maxiter": iterations, "ftol": tolerance},
-                callback=collapsed,
             )
         X = result.x
         if not np.all(np.isfinite(X)) or X[-1] <= 0:
@@ -327,11 +310,10 @@ def transcribe_min_time(
         Control intervals (``>= 4``).
     time_scale : float
         Typical final time.  The starts use the constant controls ``u_min/2``,
-        ``u_max/2`` and, unless those two reach final times within
-        :data:`CONCORD` of each other, ``0``, with ``T`` on the ladder
-        ``2^k * time_scale``, ``k = 0, 1, ...`` (at most :data:`LADDER` rungs,
-        capped by ``t_max``), climbing until a rung where a start converges: a
-        target that needs a detour much longer than the time scale is found too.
+        ``0`` and ``u_max/2`` with ``T`` on the ladder ``2^k * time_scale``,
+        ``k = 0, 1, ...`` (at most :data:`LADDER` rungs, capped by ``t_max``),
+        climbing until a rung where a start converges: a target that needs a
+        detour much longer than the time scale is found too.
     tolerance, iterations : float, int
         SLSQP's ``ftol`` and iteration limit per start (:data:`TOLERANCE`,
         :data:`ITERATIONS`; the search uses :data:`COLD_TOLERANCE` and
@@ -343,8 +325,7 @@ def transcribe_min_time(
     """
     if isinstance(N, bool) or not isinstance(N, int) or N < 4:
         raise ParameterError(f"N: must be an integer >= 4, got {N!r}")
-    # the two controls leaning to opposite bounds first; the middle one where they disagree
-    controls = (0.5 * problem.u_min, 0.5 * problem.u_max, 0.0)
+    controls = (0.5 * problem.u_min, 0.0, 0.5 * problem.u_max)
     pieces = _Pieces(problem, N)
     best = None
     starts = converged = 0
@@ -353,16 +334,12 @@ def transcribe_min_time(
         last = problem.t_max is not None and T >= problem.t_max
         if last:
             T = problem.t_max  # the last rung: longer ones are not admissible
-        reached: list[float] = []
         for u in controls:
-            if len(reached) == 2 and abs(reached[0] - reached[1]) <= CONCORD * min(reached):
-                break  # two starts from opposite turns reached the same point
             starts += 1
             X = pieces.solve(_start(problem, pieces.numerics, N, u, T), tolerance, iterations)
             if X is None:
                 continue
             converged += 1
-            reached.append(float(X[-1]))
             if best is None or X[-1] < best[-1]:
                 best = X
         if converged or last:

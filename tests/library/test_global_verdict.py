@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
+import kalman
 from kalman.mintime import search
 from kalman.mintime.global_step import Transcription, interval_controls
 from kalman.mintime.global_verdict import AGREEMENT, GLOBAL_GAP, global_verdict
@@ -105,9 +106,7 @@ def test_default_figure3_solve_states_what_its_global_step_established():
     verdict = solution.global_step
     assert verdict.status == "agrees" and verdict.T == solution.T
     assert solution.optimality.startswith(verdict.text)
-    record = solution.transcription
-    # the two starts leaning to opposite bounds reach the same point: the middle one is not run
-    assert record.warm and record.cold == 2 and record.converged == 3
+    assert solution.transcription.warm and solution.transcription.cold == 3
     assert abs(verdict.measured_error) < GLOBAL_GAP / N
     assert verdict.cold_T == pytest.approx(verdict.warm_T, rel=2 * abs(verdict.measured_error))
     auto = solve_min_time(figure3(), SearchOptions(global_step="auto"))
@@ -131,14 +130,13 @@ def test_double_integrator_default_solve_is_the_textbook_answer(start, known):
     assert solution.global_step.status in ("agrees", "found a better extremal")
 
 
-def test_the_global_step_starts_its_ladder_at_the_answers_time():
-    """The search's own starts first; the cold starts from the answer's T converge on one rung.
+def test_the_search_runs_first_and_the_global_step_checks_its_answer():
+    """The search's own starts first; the cold starts then climb their ladder from the time scale.
 
-    From (2, 1) the time scale (distance / speed) is 2.24, below the minimum 4.16: a ladder
-    from it spent hundreds of SLSQP iterations on starts that cannot converge.  From the
-    answer's T one rung suffices: the start leaning to u_min converges, the two that
-    collapse to T's lower bound are stopped there (so the middle control runs too), and the
-    answer stands without seeds from the transcription.
+    From (2, 1) the time scale (distance / speed) is 2.24, below the minimum 4.16.  The
+    ladder starts there all the same (started at the answer's T alone, the cold starts stay
+    in its basin: a faster basin below it is missed), and the answer stands, without seeds
+    from the transcription, when no cold start beats it.
     """
     solution = solve_min_time(_double_integrator(2.0, 1.0))
     record = solution.transcription
@@ -195,3 +193,16 @@ def test_solve_min_time_runs_single_threaded(monkeypatch):
     monkeypatch.setattr(search, "_passes", record)
     assert solve_min_time(figure3()) == "solved"
     assert seen and seen[0] <= {1}
+
+
+def test_the_cold_ladder_finds_a_faster_basin_below_the_answers():
+    """The swimmer (E = 0) from (0, 0, 0) to (0.5, 0.5, 0): the search's own starts reach
+    only a slow max-min-max extremal (T = 34.74); the cold starts, climbing from the time
+    scale, reach T = 24.62 and their readings seed the search to the faster one."""
+    problem = kalman.MinTimeProblem(
+        kalman.swimmer_in_shear(), -1.0, 1.0, {"x": 0, "y": 0, "theta": 0.0},
+        {"x": 0.5, "y": 0.5, "theta": 0.0}, parameters={"E": 0.0},
+    )  # fmt: skip
+    solution = solve_min_time(problem, SearchOptions(other_readings=False))
+    assert solution.T < 25.0 and solution.certificate.passed
+    assert solution.kinds == ("max", "min", "max")
