@@ -104,7 +104,8 @@ def printed_tolerance(text: str, exact: float) -> float:
 
 
 def combine(parts: Sequence[Outcome], method: str, what: str, derived=None, **details) -> Outcome:
-    """One verdict from several parts: any refuted part refutes, all confirmed confirm."""
+    """One verdict from several parts: any refuted part refutes, all confirmed confirm, and
+    confirmed parts with evidence give evidence."""
     verdicts = [p.verdict for p in parts]
     reasons = [p.reason for p in parts]
     shown = {"parts": reasons, **details}
@@ -129,5 +130,10 @@ def combine(parts: Sequence[Outcome], method: str, what: str, derived=None, **de
             Verdict.CONFIRMED_UP_TO_CONVENTION, method, f"{what}: confirmed up to convention",
             derived, details=shown,
         )  # fmt: skip
+    if all(v in (Verdict.CONFIRMED, Verdict.EVIDENCE) for v in verdicts):
+        evidence = [p.reason for p in parts if p.verdict == Verdict.EVIDENCE]
+        return Outcome(
+            Verdict.EVIDENCE, method, f"{what}: {'; '.join(evidence)}", derived, details=shown
+        )
     open_parts = [p.reason for p in parts if p.verdict not in (Verdict.CONFIRMED,)]
     return Outcome(Verdict.INCONCLUSIVE, method, f"{what}: {open_parts[0]}", derived, details=shown)

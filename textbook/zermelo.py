@@ -19,8 +19,9 @@ and then solves the problem from the fastest transfer's initial heading with
 :func:`kalman.solve_min_time` (default options, final heading free), whose
 certified extremal must have the printed arcs and the same time.  A printed
 control law that is not the derived one is refuted; a printed arc structure
-that is not the fastest transfer found is not confirmed (the root search is a
-grid, evidence and not a proof that no other transfer exists).
+that is not the fastest transfer found is not confirmed, and the printed one is
+evidence, not proved (the root search is a grid, and the solver certifies a
+Pontryagin extremal, a necessary condition).
 """
 
 from __future__ import annotations
@@ -170,7 +171,9 @@ def zermelo_free_headings(claim: Claim, printed: tuple[str, ...]) -> Outcome:
             else "a bang arc"
         )
         parts.append(Outcome(
-            Verdict.CONFIRMED, method,
+            Verdict.EVIDENCE, method,
+            "evidence, not a proof (the one-arc transfers come from a grid of starts, and a "
+            "certified extremal is a necessary condition): "
             f"one {best} arc {where}; kalman.solve_min_time certifies the same extremal "
             f"({how}), T = {T:.12g}, within {tolerance:g}; {ends}; other one-arc laws: {found}",
         ))  # fmt: skip

@@ -10,6 +10,7 @@ segment between control discontinuities.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from functools import cache
 from itertools import pairwise
 
 import mpmath
@@ -42,21 +43,16 @@ GUARD_DIGITS = 10
 MAX_DPS = 1000
 
 
-#: ``(n / (n - 2 k))**2 - 1`` by ``n``, ``k`` and the working precision and rounding
-_FACTORS: dict[tuple, mpmath.mpf] = {}
+@cache
+def _factor_at(n: int, k: int, precision: int, rounding: str) -> mpmath.mpf:
+    """``(n / (n - 2 k))**2 - 1`` in the current context, whose precision and rounding are
+    the key (the same operations at the same precision give the same ``mpf``)."""
+    return (mpmath.mpf(n) / (n - 2 * k)) ** 2 - 1
 
 
 def _neville_factor(n: int, k: int) -> mpmath.mpf:
-    """``(n / (n - 2 k))**2 - 1`` at the working precision, computed once per precision.
-
-    The same operations at the same precision and rounding give the same ``mpf``.
-    """
-    key = (n, k, *mpmath.mp._prec_rounding)
-    factor = _FACTORS.get(key)
-    if factor is None:
-        factor = (mpmath.mpf(n) / (n - 2 * k)) ** 2 - 1
-        _FACTORS[key] = factor
-    return factor
+    """``(n / (n - 2 k))**2 - 1`` at the working precision, computed once per precision."""
+    return _factor_at(n, k, *mpmath.mp._prec_rounding)
 
 
 def _extrapolated_step(

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from functools import lru_cache
 from numbers import Real
 
 import sympy as sp
@@ -82,21 +83,17 @@ class ControlAffineSplit:
     inputs: tuple[sp.ImmutableMatrix, ...]
 
 
-#: whether a number lies in a declared range, by range and value (SymPy's test is not free)
-_INSIDE: dict[tuple[sp.Set, float], bool] = {}
-
-
 def _inside(domain: sp.Set, value: float) -> bool:
     """Whether ``value`` lies in ``domain``, by SymPy's ``contains``; remembered for a float or int."""
     if type(value) not in (float, int):
         return bool(domain.contains(sp.Float(value)))
-    key = (domain, value)
-    known = _INSIDE.get(key)
-    if known is None:
-        known = bool(domain.contains(sp.Float(value)))
-        if len(_INSIDE) < 4096:
-            _INSIDE[key] = known
-    return known
+    return _inside_number(domain, value)
+
+
+@lru_cache(maxsize=4096)
+def _inside_number(domain: sp.Set, value: float) -> bool:
+    """:func:`_inside` for a plain number (SymPy's test is not free)."""
+    return bool(domain.contains(sp.Float(value)))
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """The textbook client: installed beside the paper, not imported by the library, deciding its claims.
 
-Every claim of ``kalman.textbook`` must come back confirmed from ``kalman check
+Every claim of ``kalman.textbook`` must come back confirmed (or, decided on a grid, evidence) from ``kalman check
 --paper-package textbook``, and a slightly wrong answer (a coefficient, a time,
 the STLC verdict, a rank) must be refuted by the same check.
 """
@@ -89,13 +89,16 @@ def test_a_command_run_in_process_leaves_no_paper_chosen(monkeypatch, capsys):
 
 @pytest.mark.slow
 def test_kalman_check_decides_every_textbook_claim(monkeypatch, tmp_path, capsys):
-    """The whole client, from the command line: every claim confirmed, with --strict."""
+    """The whole client, from the command line: every claim confirmed (the free-heading
+    synthesis, decided on a grid, is evidence), with --strict."""
     monkeypatch.delenv(PAPER_VARIABLE, raising=False)
     report = tmp_path / "textbook.json"
     code = main(["check", "--paper-package", "textbook", "--strict", "--json", str(report)])
     verdicts = {c["id"]: c["verdict"] for c in json.loads(report.read_text())["claims"]}
     assert len(verdicts) == 11
-    assert set(verdicts.values()) == {"confirmed"}, verdicts
+    evidence = {"zermelo-shear-free-headings"}
+    assert {k for k, v in verdicts.items() if v != "confirmed"} == evidence, verdicts
+    assert {verdicts[k] for k in evidence} == {"evidence"}
     assert code == 0
 
 

@@ -33,8 +33,10 @@ def test_one_arc_transfers_find_the_exact_bang_arc():
 
 
 def test_the_free_heading_optimum_is_one_singular_arc(claim):
+    """Evidence, not a proof: a grid of one-arc transfers and a certified (necessary) extremal."""
     outcome = decide(claim)
-    assert outcome.verdict == Verdict.CONFIRMED, outcome.reason
+    assert outcome.verdict == Verdict.EVIDENCE, outcome.reason
+    assert outcome.reason.startswith("Zermelo with free headings: evidence, not a proof")
     assert "one singular arc" in outcome.reason and "p_theta = 0 at both ends" in outcome.reason
 
 
