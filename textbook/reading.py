@@ -64,15 +64,20 @@ def decide(
 ) -> Outcome:
     """Decide the printed relation once its symbols are replaced by what the library derived.
 
-    ``lhs = rhs`` is :func:`~kalman.claims.registry.compare_identity` of the two
-    sides after ``substitution``; ``lhs != rhs`` is its negation.
+    ``lhs = rhs`` is :func:`~kalman.claims.registry.compare_identity` of the printed side
+    and the derived one (the side naming a substituted symbol) after ``substitution``;
+    ``lhs != rhs`` is its negation.
     """
     try:
         relation = _relation(text)
     except PrintedError as exc:
         return Outcome(Verdict.INCONCLUSIVE, "reading the printed formula", str(exc))
-    lhs, rhs = (side.subs(substitution, simultaneous=True) for side in relation.args)
-    outcome = compare_identity(lhs, rhs, what=what, symbols=symbols)
+    # the side naming the derived quantity is the derivation, the other side the printed
+    # formula (``u_s = sin^2 theta`` or ``sin^2 theta = u_s``): the witness says which is which
+    names = [bool(side.free_symbols & set(substitution)) for side in relation.args]
+    order = (1, 0) if names == [False, True] else (0, 1)
+    derived, printed = (relation.args[i].subs(substitution, simultaneous=True) for i in order)
+    outcome = compare_identity(printed, derived, what=what, symbols=symbols)
     return outcome if isinstance(relation, sp.Equality) else negate(outcome)
 
 

@@ -51,3 +51,19 @@ def test_a_wrong_structure_is_not_confirmed(claim, arcs):
     outcome = decide(claim, arcs=arcs)
     assert outcome.verdict == Verdict.INCONCLUSIVE
     assert "the fastest transfer found is one singular arc" in outcome.reason
+
+
+@pytest.mark.parametrize("printed", [r"u_s = \cos^2\theta", r"\cos^2\theta = u_s"])
+def test_a_wrong_law_is_refuted_with_the_printed_value_as_printed(printed):
+    """The witness gives the printed formula's value as printed and the derived one as derived."""
+    import sympy as sp
+
+    from kalman.textbook.reading import decide
+    from kalman.textbook.singular import U_S
+
+    theta = zermelo_shear().states[2]
+    outcome = decide(printed, {U_S: sp.sin(theta) ** 2}, what="singular control")
+    assert outcome.verdict == Verdict.REFUTED
+    at = float(sp.Rational(outcome.witness.point["theta"]))
+    assert float(outcome.witness.printed) == pytest.approx(math.cos(at) ** 2, rel=1e-5)
+    assert float(outcome.witness.derived) == pytest.approx(math.sin(at) ** 2, rel=1e-5)
