@@ -84,3 +84,26 @@ def registry_results(tmp_path_factory):
 
     stored = session_value(tmp_path_factory, "registry-results", run)
     return [dataclasses.replace(r, claim=registry.get(claim_id)) for claim_id, r in stored]
+
+
+@pytest.fixture(scope="session")
+def session_derivation_folder(tmp_path_factory) -> str:
+    """The folder of the session's derivation cache, shared by its xdist workers."""
+    folder = _shared_folder(tmp_path_factory) / "derivation-cache"
+    folder.mkdir(exist_ok=True)
+    return str(folder)
+
+
+@pytest.fixture
+def shared_derivations(session_derivation_folder, monkeypatch):
+    """The test session as one run of the derivation cache (``kalman.runtime.derivation_cache``).
+
+    The tests that derive the paper's systems and print their records in the paper style (the
+    document, the exports, the documented commands) take it: each derivation step and each
+    paper-style form is computed by the first of them and read by the others, as the worker
+    processes of one ``kalman`` run share them.  Tests of determinism, of budgets or of a patched
+    library do not take it, so they compute everything themselves.
+    """
+    from kalman.runtime.derivation_cache import CACHE_ENV
+
+    monkeypatch.setenv(CACHE_ENV, session_derivation_folder)

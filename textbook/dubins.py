@@ -21,6 +21,7 @@ Turning angles are taken in ``[0, 2 pi)`` and times are exact SymPy numbers;
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import sympy as sp
 
@@ -130,11 +131,20 @@ def shortest_paths(
         raise ValueError(f"{system.name} is not a car (s cos theta, s sin theta, k u)")
     speed, gain = geometry
     rho = speed / (gain * sympy_value(u_max, "u_max"))
-    x0, y0, th0 = (sp.nsimplify(c, rational=True) for c in start)
-    dx, dy = (
-        sp.nsimplify(target[0], rational=True) - x0,
-        sp.nsimplify(target[1], rational=True) - y0,
-    )
+    begin = tuple(sp.nsimplify(c, rational=True) for c in start)
+    end = tuple(sp.nsimplify(c, rational=True) for c in target[:2])
+    return list(_car_paths(speed, rho, begin, end))
+
+
+@lru_cache(maxsize=256)
+def _car_paths(speed: sp.Expr, rho: sp.Expr, start: tuple, target: tuple) -> tuple[DubinsPath, ...]:
+    """The paths of :func:`shortest_paths` for a car of ``speed`` and turning radius ``rho``.
+
+    Exact and deterministic, so computed once per car, start and target in a process (a
+    check decides several printed statements against the same paths).
+    """
+    x0, y0, th0 = start
+    dx, dy = target[0] - x0, target[1] - y0
     ahead = sp.simplify(dx * sp.cos(th0) + dy * sp.sin(th0))
     side = sp.simplify(-dx * sp.sin(th0) + dy * sp.cos(th0))
     paths = []
@@ -143,7 +153,7 @@ def shortest_paths(
             senses = (sense,) if family == "CS" else (sense, -sense)
             arcs = (sp.simplify(first / speed), sp.simplify(second / speed))
             paths.append(DubinsPath(family, senses, arcs, sp.simplify(sum(arcs))))
-    return sorted(paths, key=lambda p: (p.time.evalf(_DIGITS), p.family, p.senses))
+    return tuple(sorted(paths, key=lambda p: (p.time.evalf(_DIGITS), p.family, p.senses)))
 
 
 def _family(arcs) -> str:

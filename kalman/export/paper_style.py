@@ -15,12 +15,19 @@ Every output is read back with the project's own parser
 conventions) and compared with the expression; a form that does not read back
 to an equal expression is never printed, and when none does the strict form
 is returned (:attr:`PaperLatex.style` says which).
+
+Choosing the form costs trigonometric simplification and a parse per candidate,
+and a document prints the same expression several times (its record, its
+equations, its assumptions), so :func:`paper_latex` remembers its answers: per
+process (a bounded memo), and in the current run's derivation cache where one is
+open (:func:`kalman.runtime.derivation_cache.run_cached`), so the worker
+processes of a run choose each form once.
 """
 
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import sympy as sp
@@ -33,6 +40,7 @@ from kalman.latex.notation import Notation
 from kalman.latex.parser import parse_printed
 from kalman.latex.plain_text import sympy_value
 from kalman.latex.printer import to_latex
+from kalman.runtime.derivation_cache import run_cached
 
 __all__ = ["PaperLatex", "math_title", "paper_latex", "reads_back", "to_paper_latex"]
 
@@ -216,6 +224,40 @@ def paper_latex(expr: object, notation: Notation | None = None) -> PaperLatex:
         original: sp.Basic = sp.ImmutableMatrix(expr)
     else:
         original = sympy_value(expr)
+    return _remembered(original, _NotationKey.of(notation))
+
+
+@dataclass(frozen=True)
+class _NotationKey:
+    """A notation as a hashable key: its tokens and symbols in order, and its time token."""
+
+    symbols: tuple[tuple[str, sp.Symbol], ...]
+    time: str
+    notation: Notation | None = field(compare=False, hash=False)
+
+    @classmethod
+    def of(cls, notation: Notation | None) -> _NotationKey:
+        if notation is None:
+            return cls((), "", None)
+        return cls(tuple(notation.symbols.items()), notation.time, notation)
+
+    def text(self) -> str:
+        """The key as text, for the run's derivation cache."""
+        if self.notation is None:
+            return "notation none"
+        pairs = "\n".join(f"{token} {sp.srepr(symbol)}" for token, symbol in self.symbols)
+        return f"notation time {self.time}\n{pairs}"
+
+
+@lru_cache(maxsize=4096)
+def _remembered(original: sp.Basic, key: _NotationKey) -> PaperLatex:
+    """:func:`_chosen`, remembered per process and in the run's cache."""
+    content = f"{sp.srepr(original)}\n{key.text()}"
+    return run_cached("paper-latex", content, lambda: _chosen(original, key.notation))
+
+
+def _chosen(original: sp.Basic, notation: Notation | None) -> PaperLatex:
+    """The shortest paper-style form of ``original`` that reads back equal, else the strict one."""
     printer = _printer(_symbol_names(original, notation))
     if isinstance(original, sp.MatrixBase):
         entries = []

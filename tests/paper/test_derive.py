@@ -71,7 +71,7 @@ def _write(folder: Path, name: str, text: str) -> Path:
     return path
 
 
-def test_committed_derivations_match_a_fresh_run(tmp_path):
+def test_committed_derivations_match_a_fresh_run(tmp_path, shared_derivations):
     """A fresh `kalman derive` reproduces the committed derivations/ byte for byte."""
     assert main(["derive", "--out", str(tmp_path / "d")]) == 0
     assert _snapshot(tmp_path / "d") == _snapshot(COMMITTED)

@@ -390,7 +390,7 @@ def test_cli_bad_input_exits_2_and_writes_nothing(tmp_path, args, message, repor
 
 @pytest.mark.slow
 @needs_pdflatex
-def test_full_document_compiles(tmp_path, registry_results):
+def test_full_document_compiles(tmp_path, registry_results, shared_derivations):
     """The whole document (built-in flows, paper's records, every claim) compiles (CI).
 
     The verdicts come from the session's run of the whole registry, as a report: the records

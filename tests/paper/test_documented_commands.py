@@ -260,7 +260,9 @@ def report(tmp_path_factory) -> str:
 @pytest.mark.parametrize(
     "line", sorted(k for k, v in COMMANDS.items() if v.argv != ()), ids=lambda line: line[:60]
 )
-def test_every_documented_command_runs(line, tmp_path, monkeypatch, capsys, request):
+def test_every_documented_command_runs(
+    line, tmp_path, monkeypatch, capsys, request, shared_derivations
+):
     """The line (or its narrowed form) exits as documented, prints and writes what it says."""
     if "figures" in line or "sweep my_sweep" in line:
         pytest.importorskip("matplotlib")

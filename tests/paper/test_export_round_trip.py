@@ -30,6 +30,7 @@ from kalman.export.records import Derived
 from kalman.export.texlayout import joined
 from kalman.latex.parser import parse_printed
 from kalman.latex.printer import parse_with_sympy
+from kalman.runtime.derivation_cache import CACHE_ENV
 from kalman.systems.canonical import is_zero
 
 COMMITTED = Path(__file__).resolve().parents[2] / "derivations"
@@ -52,9 +53,12 @@ BY_NAME = _by_name()
 
 
 @pytest.fixture(scope="module")
-def records() -> dict[str, Derived]:
-    """Every record of a fresh derivation (the same set as the committed folder)."""
-    return {e.name: e for e, _ in paper_derivations(PAPER) if isinstance(e, Derived)}
+def records(session_derivation_folder) -> dict[str, Derived]:
+    """Every record of a fresh derivation (the same set as the committed folder), derived once
+    in the session's derivation cache (``shared_derivations`` in conftest.py)."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv(CACHE_ENV, session_derivation_folder)
+        return {e.name: e for e, _ in paper_derivations(PAPER) if isinstance(e, Derived)}
 
 
 def _equal(parsed: object, expected: object) -> bool:
@@ -68,11 +72,12 @@ def _equal(parsed: object, expected: object) -> bool:
     if isinstance(parsed, sp.MatrixBase):
         return False
     difference = sp.sympify(parsed - expected)
-    if difference == 0 or sp.expand(difference) == 0:
+    if difference == 0:
         return True
+    # the seeded numerical disproof first: expanding a long wrong difference takes a minute
     if _clearly_nonzero(difference):
         return False
-    return is_zero(difference)
+    return sp.expand(difference) == 0 or is_zero(difference)
 
 
 def _clearly_nonzero(expr: sp.Expr, seed: int = 6) -> bool:
