@@ -95,6 +95,7 @@ __all__ = [
     "numpy_function",
     "numpy_module",
     "print_module",
+    "scalar_statements",
     "write_module",
 ]
 
@@ -187,8 +188,22 @@ def _reduce(
     return sp.cse(exprs, symbols=symbols, order="canonical")
 
 
-def _print_function(q: NumericQuantity, options: PrintOptions) -> tuple[str, set[str]]:
-    """The source of one function, and the modules it needs."""
+@dataclass(frozen=True)
+class _Printed:
+    """One quantity reduced for printing: names, shared subexpressions, nonzero entries."""
+
+    names: dict[sp.Symbol, str]
+    entries: list[sp.Expr]
+    exprs: list[sp.Expr]
+    nonzero: list[tuple[tuple[int, ...], sp.Expr]]
+    replacements: list[tuple[sp.Symbol, sp.Expr]]
+    reduced: list[sp.Expr]
+    show: Callable[..., str]
+    printer: BroadcastingNumPyPrinter
+
+
+def _printed(q: NumericQuantity, options: PrintOptions) -> _Printed:
+    """Reduce ``q`` (shared sines and cosines, common subexpressions) and bind its printer."""
     names = _argument_names(q)
     entries = q.entries
     indices = list(itertools.product(*map(range, q.shape)))
@@ -210,6 +225,65 @@ def _print_function(q: NumericQuantity, options: PrintOptions) -> tuple[str, set
             first = str(error).splitlines()[0]
             raise ModelError(f"{q.name}: cannot print with NumPy ({first})") from None
 
+    return _Printed(names, entries, exprs, nonzero, replacements, reduced, show, printer)
+
+
+def scalar_statements(
+    expr: object,
+    arguments: Sequence[sp.Symbol],
+    target: Callable[[int], str],
+    options: PrintOptions | None = None,
+) -> tuple[dict[sp.Symbol, str], list[str]]:
+    """The body of :func:`numpy_function` as straight-line scalar statements.
+
+    The same reduction, the same printer and so the same operations in the same
+    order as the vectorised function (a ufunc called with ``out=`` becomes an
+    assignment of the same call), on scalars: the text of a compiled loop over a
+    batch that gives the vectorised function's bits.
+
+    Parameters
+    ----------
+    expr : sympy.Matrix or list of sympy.Expr
+        The quantity, as for :func:`numpy_function`.
+    arguments : sequence of sympy.Symbol
+        Its arguments; the statements read them under the names returned.
+    target : callable
+        ``target(k)``: where entry ``k`` (in the order of the flattened quantity)
+        is stored, e.g. ``"out[k]"``; zero entries store ``0.0``.
+    options : PrintOptions, optional
+        As for :func:`numpy_function` (default: the default options).
+
+    Returns
+    -------
+    names : dict
+        The Python name of every argument.
+    lines : list of str
+        The statements (without indentation).
+    """
+    quantity = NumericQuantity("quantity", expr, list(arguments), "")
+    printed = _printed(quantity, options or PrintOptions())
+    lines = [f"{printed.names[s]} = {printed.show(v)}" for s, v in printed.replacements]
+    values = dict(zip((index for index, _ in printed.nonzero), printed.reduced, strict=True))
+    indices = list(itertools.product(*map(range, quantity.shape)))
+    for k, index in enumerate(indices):
+        where = target(k)
+        if index not in values:
+            lines.append(f"{where} = 0.0")
+            continue
+        text = printed.show(values[index], where)
+        tail = f", out={where})"
+        if text.endswith(tail):  # np.<ufunc>(operands, out=where): the same call, assigned
+            text = f"{where} = {text[: -len(tail)]})"
+        lines.append(text)
+    return {s: printed.names[s] for s in quantity.symbols}, lines
+
+
+def _print_function(q: NumericQuantity, options: PrintOptions) -> tuple[str, set[str]]:
+    """The source of one function, and the modules it needs."""
+    printed = _printed(q, options)
+    names, entries, exprs = printed.names, printed.entries, printed.exprs
+    nonzero, replacements, reduced = printed.nonzero, printed.replacements, printed.reduced
+    show, printer = printed.show, printed.printer
     arguments = [names[s] for s in q.symbols]
     signature = ", ".join(arguments)
     doc = _function_doc(q, names)

@@ -24,6 +24,7 @@ the certificate (:func:`kalman.mintime.certificates.certificate.certify`).
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 
 import numpy as np
 import sympy as sp
@@ -35,6 +36,8 @@ from kalman.codegen.hamiltonian import (
     system_key,
     vectorised,
 )
+from kalman.codegen.kernels import numba_available, step_kernel
+from kalman.codegen.modules import scalar_statements
 from kalman.errors import ModelError, ParameterError
 from kalman.mintime.propagators.propagation import (
     INTEGRATION_TOLERANCE,
@@ -63,6 +66,46 @@ def abandon_band(bounds: tuple[float, float]) -> tuple[float, float]:
 _AUGMENTED: dict[tuple, tuple] = {}
 
 
+@dataclass(frozen=True)
+class _Expressions:
+    """The symbolic pieces of :func:`_augmented`, each with its arguments.
+
+    ``parts[k]`` is ``(field, jacobian, arguments)`` of the Hamiltonian system
+    (``k = 0``, in ``w = (z, p)``) and of the state equation (``k = 1``, in ``z``);
+    ``law`` and ``gradient`` the singular control and its gradient in ``w``
+    (``None`` without one), of ``law_arguments``.
+    """
+
+    parts: tuple[tuple[list, list, list], tuple[list, list, list]]
+    control: sp.Symbol
+    law: sp.Expr | None
+    gradient: list | None
+    law_arguments: list
+    costate_form: bool
+    n: int
+
+
+def _expressions(system: ControlSystem) -> _Expressions:
+    """The fields, Jacobians, singular control and gradient integrated by :class:`IntegratedArcs`."""
+    sym = symbolic_hamiltonian(system)
+    ham = cached_hamiltonian(system)
+    z, p = list(system.states), list(ham.costates)
+    (u,) = system.controls
+    w = z + p
+    params = list(system.parameters)
+    rhs = sp.Matrix([*system.field, *sym.costate_rhs])
+    field = sp.Matrix(system.field)
+    parts = (
+        (list(rhs), list(rhs.jacobian(w)), w + [u] + params),
+        (list(field), list(field.jacobian(z)), z + [u] + params),
+    )
+    costate_form = sym.singular_costate is not None
+    law = sym.singular_costate if costate_form else sym.singular
+    gradient = None if law is None else list(sp.Matrix([law]).jacobian(w))
+    variables = w if costate_form else z
+    return _Expressions(parts, u, law, gradient, variables + params, costate_form, len(z))
+
+
 def _augmented(system: ControlSystem) -> tuple:
     """NumPy code of ``F(w)`` and ``DF(w)`` of the Hamiltonian system, generated once per system.
 
@@ -80,41 +123,127 @@ def _augmented(system: ControlSystem) -> tuple:
     key = system_key(system, ())
     if key in _AUGMENTED:
         return _AUGMENTED[key]
-    sym = symbolic_hamiltonian(system)
-    ham = cached_hamiltonian(system)
-    z, p = list(system.states), list(ham.costates)
-    (u,) = system.controls
-    w = z + p
-    params = list(system.parameters)
-    rhs = sp.Matrix([*system.field, *sym.costate_rhs])
-
-    def generate(expr: sp.Matrix, extra: list) -> tuple[Callable, Callable]:
-        return (
-            vectorised(list(expr), w + extra + params),
-            vectorised(list(expr.jacobian(w)), w + extra + params),
-        )
-
-    def generate_states(expr: sp.Matrix, extra: list) -> tuple[Callable, Callable]:
-        return (
-            vectorised(list(expr), z + extra + params),
-            vectorised(list(expr.jacobian(z)), z + extra + params),
-        )
-
-    field = sp.Matrix(system.field)
-    bang = (generate(rhs, [u]), generate_states(field, [u]))
+    e = _expressions(system)
+    bang = tuple(
+        (vectorised(field, arguments), vectorised(jacobian, arguments))
+        for field, jacobian, arguments in e.parts
+    )
     singular = None
-    costate_form = sym.singular_costate is not None
-    law = sym.singular_costate if costate_form else sym.singular
-    if law is not None:
-        variables = w if costate_form else z
-        gradient = sp.Matrix([law]).jacobian(w)
+    if e.law is not None:
         singular = (
-            vectorised([law], variables + params),
-            vectorised(list(gradient), variables + params),
-            costate_form,
+            vectorised([e.law], e.law_arguments),
+            vectorised(e.gradient, e.law_arguments),
+            e.costate_form,
         )
     _AUGMENTED[key] = (bang, singular)
     return bang, singular
+
+
+_KERNELS: dict[tuple, Callable | None] = {}
+
+
+def _kernel_source(e: _Expressions, part: int) -> str:
+    """A loop over a batch computing what :meth:`IntegratedArcs._fields` computes with NumPy.
+
+    Every quantity is printed by :func:`kalman.codegen.modules.scalar_statements`, the
+    same operations in the same order as its vectorised function, and combined as the
+    NumPy code combines them (``dF/du = F(w, 1) - F(w, 0)``, ``F = F(w, 0) + u_s dF/du``,
+    ``DF = DF(w, u_s) + (dF/du) (du_s/dw)^T``), so that the two give the same bits.
+    Arguments ``(W, U, S, P, F, DF, US, jac)``: the batch ``(B, m)``, its controls,
+    its singular flags, the parameter values; the outputs ``F``, ``DF`` (written
+    when ``jac``) and the singular control ``US`` (``nan`` on bang arcs).
+    """
+    field, jacobian, arguments = e.parts[part]
+    m = len(field)
+    singular = e.law is not None and not (part == 1 and e.costate_form)
+
+    def body(expr, args, target, indent):
+        names, lines = scalar_statements(sp.Matrix(expr), args, target)
+        read = [
+            f"{names[s]} = _W[_b, {i}]" if i < m else f"{names[s]} = _P[{i - m - 1}]"
+            for i, s in enumerate(args)
+            if s != e.control
+        ]
+        return [indent + line for line in read + lines], names.get(e.control)
+
+    def rows(target_of, control_value, indent):
+        lines, name = body(field, arguments, target_of, indent)
+        return [indent + f"{name} = {control_value}", *lines] if name else lines
+
+    def jacobian_rows(control_value, indent):
+        lines, name = body(jacobian, arguments, lambda k: f"_DF[_b, {k // m}, {k % m}]", indent)
+        return [indent + f"{name} = {control_value}", *lines] if name else lines
+
+    out = [
+        "def kernel(_W, _U, _S, _P, _F, _DF, _US, _jac):",
+        f"    _d = np.empty({m})",
+        f"    _r = np.empty({m})",
+        f"    _g = np.empty({2 * e.n})",
+        "    for _b in range(_W.shape[0]):",
+        "        _US[_b] = np.nan",
+    ]
+    bang = [
+        *rows(lambda k: f"_F[_b, {k}]", "_U[_b]", "            "),
+        "            if _jac:",
+        *jacobian_rows("_U[_b]", "                "),
+    ]
+    if not singular:
+        out += [line[4:] for line in bang]
+        return "\n".join(out) + "\n"
+    law_args = e.law_arguments
+    read_law = []
+    names, law_lines = scalar_statements(sp.Matrix([e.law]), law_args, lambda k: "_us")
+    n_vars = len(law_args) - (len(arguments) - m - 1)
+    for i, s in enumerate(law_args):
+        read_law.append(
+            f"{names[s]} = _W[_b, {i}]" if i < n_vars else f"{names[s]} = _P[{i - n_vars}]"
+        )
+    _, grad_lines = scalar_statements(sp.Matrix(e.gradient), law_args, lambda k: f"_g[{k}]")
+    ind = "            "
+    out += [
+        "        if _S[_b]:",
+        *(ind + line for line in read_law + law_lines),
+        ind + "_US[_b] = _us",
+        *rows(lambda k: f"_d[{k}]", "0.0", ind),
+        *rows(lambda k: f"_r[{k}]", "1.0", ind),
+        ind + f"for _i in range({m}):",
+        ind + "    _r[_i] = _r[_i] - _d[_i]",
+        ind + "    _F[_b, _i] = _d[_i] + _us * _r[_i]",
+        ind + "if _jac:",
+        *jacobian_rows("_us", ind + "    "),
+        *(ind + "    " + line for line in read_law + grad_lines),
+        ind + f"    for _i in range({m}):",
+        ind + f"        for _j in range({m}):",
+        ind + "            _DF[_b, _i, _j] = _DF[_b, _i, _j] + _r[_i] * _g[_j]",
+        "        else:",
+        *bang,
+    ]
+    return "\n".join(out) + "\n"
+
+
+def _kernel(system: ControlSystem, part: int) -> Callable | None:
+    """The compiled :func:`_kernel_source` of ``system`` (cached), or ``None``.
+
+    ``None`` without numba, or where the quantities do not print or compile as
+    scalar code: :class:`IntegratedArcs` then evaluates the vectorised NumPy code.
+    """
+    key = (system_key(system, ()), part)
+    if key not in _KERNELS:
+        _KERNELS[key] = None
+        if numba_available():
+            e = _expressions(system)
+            m = len(e.parts[part][0])
+            try:
+                kernel = step_kernel(_kernel_source(e, part), "numba")
+                P = np.zeros(len(system.parameters))
+                for flag in (False, True):  # compile now: a failure falls back to NumPy
+                    W, S = np.full((1, m), 0.5), np.array([flag and e.law is not None])
+                    kernel(W, np.zeros(1), S, P, np.empty((1, m)), np.empty((1, m, m)),
+                           np.empty(1), True)  # fmt: skip
+            except Exception:  # noqa: BLE001 - any failure of printing or numba: NumPy instead
+                kernel = None
+            _KERNELS[key] = kernel
+    return _KERNELS[key]
 
 
 def _nan_safe(fields, finite: np.ndarray, B: int, m: int):
@@ -173,6 +302,11 @@ class IntegratedArcs(Propagator):
         if numerics.singular_feedback is None and not self.costate_form:
             self._singular = None
         self.n = system.dimension
+        self._system = system
+        self._P = np.array(self.values, dtype=float)
+        real = self._P.dtype == np.float64 and self._P.shape == (len(self.values),)
+        #: the compiled field of each part (``None``: the NumPy code), made on first use
+        self._kernels: dict[int, Callable | None] = {} if real else {0: None, 1: None}
 
     def _integrate(
         self,
@@ -219,6 +353,29 @@ class IntegratedArcs(Propagator):
             return ws, Psis, _nan_safe(sub[2] if finite.any() else None, finite, B, m)
 
         abandoned = np.zeros(B, dtype=bool)
+        if part not in self._kernels:
+            self._kernels[part] = _kernel(self._system, part)
+        kernel = self._kernels[part]
+        no_jacobian = np.empty((0, m, m))
+        u_c, sing_c = np.ascontiguousarray(u), np.ascontiguousarray(sing)
+
+        def compiled(w: np.ndarray, jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+            if self._singular is None and sing.any():
+                raise ModelError("singular: this system has no singular control")
+            F = np.empty((B, m))
+            DF = np.empty((B, m, m)) if jacobian else no_jacobian
+            us = np.empty(B)
+            kernel(np.ascontiguousarray(w, dtype=float), u_c, sing_c, self._P, F, DF, us, jacobian)
+            if self._singular is not None and not (part == 1 and self.costate_form):
+                outside = ~np.isfinite(us[sing])
+                if self.band is not None:
+                    outside |= (us[sing] < self.band[0]) | (us[sing] > self.band[1])
+                abandoned[np.flatnonzero(sing)[outside]] = True
+            if abandoned.any():
+                F[abandoned] = 0.0
+                if jacobian:
+                    DF[abandoned] = 0.0
+            return F, DF if jacobian else None
 
         def fields(w: np.ndarray, jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
             cols = list(w.T)
@@ -247,6 +404,9 @@ class IntegratedArcs(Propagator):
                 if jacobian:
                     DF[abandoned] = 0.0
             return F, DF
+
+        if kernel is not None:
+            fields = compiled  # noqa: F811 - the same values, compiled
 
         def rhs(s: float, y: np.ndarray) -> np.ndarray:
             w = y[: B * m].reshape(B, m)
