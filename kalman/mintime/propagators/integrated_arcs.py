@@ -358,19 +358,24 @@ class IntegratedArcs(Propagator):
         kernel = self._kernels[part]
         no_jacobian = np.empty((0, m, m))
         u_c, sing_c = np.ascontiguousarray(u), np.ascontiguousarray(sing)
+        rows = np.flatnonzero(sing)
+        # the singular control is watched where it is one (not on arcs taking a stand-in control)
+        watched = rows.size > 0 and self._singular is not None
+        watched = watched and not (part == 1 and self.costate_form)
 
         def compiled(w: np.ndarray, jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
-            if self._singular is None and sing.any():
+            if self._singular is None and rows.size:
                 raise ModelError("singular: this system has no singular control")
             F = np.empty((B, m))
             DF = np.empty((B, m, m)) if jacobian else no_jacobian
             us = np.empty(B)
             kernel(np.ascontiguousarray(w, dtype=float), u_c, sing_c, self._P, F, DF, us, jacobian)
-            if self._singular is not None and not (part == 1 and self.costate_form):
-                outside = ~np.isfinite(us[sing])
+            if watched:
+                us = us[rows]
+                outside = ~np.isfinite(us)
                 if self.band is not None:
-                    outside |= (us[sing] < self.band[0]) | (us[sing] > self.band[1])
-                abandoned[np.flatnonzero(sing)[outside]] = True
+                    outside |= (us < self.band[0]) | (us > self.band[1])
+                abandoned[rows[outside]] = True
             if abandoned.any():
                 F[abandoned] = 0.0
                 if jacobian:
@@ -408,15 +413,17 @@ class IntegratedArcs(Propagator):
         if kernel is not None:
             fields = compiled  # noqa: F811 - the same values, compiled
 
+        tau_rows, tau_blocks, cut = tau[:, None], tau[:, None, None], B * m
+
         def rhs(s: float, y: np.ndarray) -> np.ndarray:
-            w = y[: B * m].reshape(B, m)
+            w = y[:cut].reshape(B, m)
             if not variational:
-                return (tau[:, None] * fields(w, False)[0]).ravel()
-            Psi = y[B * m :].reshape(B, m, m)
+                return (tau_rows * fields(w, False)[0]).ravel()
             F, DF = fields(w)
-            dw = tau[:, None] * F
-            dPsi = tau[:, None, None] * (DF @ Psi)
-            return np.concatenate([dw.ravel(), dPsi.ravel()])
+            out = np.empty(y.size)  # (tau F, tau DF Psi), written in place
+            np.multiply(tau_rows, F, out=out[:cut].reshape(B, m))
+            np.multiply(tau_blocks, DF @ y[cut:].reshape(B, m, m), out=out[cut:].reshape(B, m, m))
+            return out
 
         y0 = w0.ravel()
         if variational:
