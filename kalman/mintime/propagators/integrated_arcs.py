@@ -143,7 +143,7 @@ _KERNELS: dict[tuple, Callable | None] = {}
 
 
 def _kernel_source(e: _Expressions, part: int) -> str:
-    """A loop over a batch computing what :meth:`IntegratedArcs._fields` computes with NumPy.
+    """A loop over a batch computing what the NumPy code of :meth:`IntegratedArcs._integrate` computes.
 
     Every quantity is printed by :func:`kalman.codegen.modules.scalar_statements`, the
     same operations in the same order as its vectorised function, and combined as the
