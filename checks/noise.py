@@ -179,6 +179,14 @@ def small_noise_factor(system: ControlSystem, setup: Mapping[str, sp.Expr]):
     )
 
 
+#: the parts of "by approximately 65 %": the one number the paper gives is the small-noise
+#: amplification (at leading order in D both spreads grow as sqrt(D), so the two curves of
+#: fig:amplification e are parallel and their ratio is the D-independent factor derived here),
+#: which must hold; the ratios at the plotted D say how far that number carries over the range
+LIMIT_PART = "the amplification (the small-noise factor)"
+PLOTTED_PART = "at the plotted D"
+
+
 def decide_noise_amplification(
     system: ControlSystem, data: Mapping[str, object], printed: Sequence[str], claim_id: str = ""
 ) -> Outcome:
@@ -188,6 +196,9 @@ def decide_noise_amplification(
     fig:amplification e, the quantity the paper plots), within half the grid the printed
     number was rounded to (65 % to a multiple of 5 %: +-2.5 %); the ratio of ``sigma_e^2``
     and the narrow tolerance (half the last digit) are reported with their verdicts.  The
+    statement has two parts (``LIMIT_PART``, ``PLOTTED_PART``): the small-noise factor, the one
+    number the parallel curves share, must be within the tolerance (else refuted, whatever
+    the finite-``D`` rows say); the plotted ``D`` show how far it carries.  The
     finite-``D`` ratios are exact for the sphere, Monte Carlo otherwise; Monte Carlo must
     extrapolate to the limit within its 95 % interval widened by its time-step effect.
     """
@@ -308,8 +319,9 @@ def decide_noise_amplification(
                 abs(ratio**power - 1 - stated),
                 tol,
                 "<",
+                part=LIMIT_PART if k == 0 else PLOTTED_PART,
             )
-            for setting, ratio in settings
+            for k, (setting, ratio) in enumerate(settings)
         ]
 
     details["other reading: sigma_e^2 ratio (an effective diffusion coefficient)"] = other_reading(

@@ -423,6 +423,17 @@ def test_noise_amplification_refutes_the_short_horizon(claim):
     assert "58.59 %" in outcome.reason
 
 
+def test_noise_amplification_decides_on_the_small_noise_factor(claim):
+    """Over [0, 6 pi] the small-noise value is 68.05 %, outside 65 +- 2.5 %: refuted, although
+    the ratio at D = 1e-2 happens to fall inside (the part of the plotted D is evidence)."""
+    from kalman.checks.noise import decide_noise_amplification
+
+    printed = claim.printed_latex[:2] + (r"t\in[0,6\pi]",) + claim.printed_latex[3:]
+    outcome = decide_noise_amplification(swimmer_in_shear(), claim.data, printed)
+    assert outcome.verdict == Verdict.REFUTED
+    assert "68.05 %" in outcome.reason and "'at the plotted D' (evidence)" in outcome.reason
+
+
 def test_noise_amplification_printed_value_is_read(claim, paper_outcome):
     """A printed 70 % (rounded to 10 %: +-5 %) holds wherever 65 % did: no row turns to refuted."""
     from kalman.checks.noise import decide_noise_amplification
