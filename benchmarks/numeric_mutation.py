@@ -54,21 +54,26 @@ from pathlib import Path
 __all__ = [
     "JUNK",
     "REPORT",
+    "annotated",
     "ClaimReport",
     "Run",
+    "beyond_precision",
+    "equivalence",
+    "is_result",
     "exchanges",
-    "invariant",
     "junk",
     "load_report",
     "main",
     "mutant_variants",
     "numeric_claims",
     "outcome",
+    "rates",
     "record",
     "report",
     "rewrites",
     "run_printed",
     "setting_mutants",
+    "shift_states",
     "totals",
     "translation_states",
     "variants",
@@ -131,8 +136,45 @@ def _leading_bumped(numeral: str) -> str:
     return "1"
 
 
+#: a printed result (a value the claim reports, not a setting of its experiment)
+_RESULT = re.compile(r"\\approx|\\%|\\degree")
+
+
+def is_result(text: str) -> bool:
+    """Whether a printed formula is a value the claim reports (``y\\approx1.4``, ``65\\%``,
+    ``\\SI{30}{\\degree}``), not a setting of its experiment."""
+    return bool(_RESULT.search(text))
+
+
+def beyond_precision(text: str) -> list[str]:
+    """A printed result moved two steps of the grid it was rounded to, either way
+    (:func:`kalman.claims.settings.rounding_grid`: 65 % to 55 % and 75 %, 1.4 to 1.2 and
+    1.6, 30 degrees to 10 and 50).  Where the registered value holds within half a grid,
+    the moved one is at least one and a half grids away: false by construction."""
+    import sympy as sp
+
+    from kalman.claims.settings import rounding_grid
+
+    if not is_result(text):
+        return []
+    moved = []
+    for match in _numbers(text):
+        value = Fraction(match.group())
+        grid = rounding_grid(sp.Rational(value.numerator, value.denominator), match.group())
+        if grid is None:
+            continue
+        places = len(match.group().split(".")[1]) if "." in match.group() else 0
+        for sign in (-1, 1):
+            new = value + sign * 2 * Fraction(grid).limit_denominator(10**places)
+            if new > 0:
+                numeral = f"{float(new):.{places}f}"
+                moved.append(text[: match.start()] + numeral + text[match.end() :])
+    return moved
+
+
 def setting_mutants(text: str) -> list[tuple[str, str]]:
-    """``(kind, mutated formula)`` for every single change of a printed setting of ``text``."""
+    """``(kind, mutated formula)`` for every single change of a printed setting of ``text``,
+    and every printed result moved beyond its printed precision (:func:`beyond_precision`)."""
     seen, found = {text}, []
 
     def add(kind: str, mutated: str) -> None:
@@ -159,6 +201,8 @@ def setting_mutants(text: str) -> list[tuple[str, str]]:
             add("swap", text.replace(old, "\0").replace(new, old).replace("\0", new))
         elif new in text and old not in text and old.startswith(("u_", "H_")):
             add("swap", text.replace(new, old))
+    for mutated in beyond_precision(text):
+        add("beyond precision", mutated)
     return found
 
 
@@ -394,8 +438,9 @@ def _entry(run: Run, **extra: object) -> dict[str, object]:
 
 
 def record(m: ClaimReport, printed: Sequence[str]) -> dict[str, object]:
-    """The report entry of one claim: its printed formulas, registered verdict and every run."""
-    return {
+    """The report entry of one claim: its printed formulas, registered verdict and every run,
+    each mutant with its ``equivalent`` argument (:func:`annotated`)."""
+    entry = {
         "printed": list(printed),
         "registered": m.baseline,
         "mutants": [
@@ -409,45 +454,115 @@ def record(m: ClaimReport, printed: Sequence[str]) -> dict[str, object]:
         "rewrites": [_entry(r, accepted=r.verdict == m.baseline) for r in m.rewrites],
         "junk": [_entry(r, refused_or_refuted=r.refused or r.verdict == "refuted") for r in m.junk],
     }
+    return annotated({m.claim: entry})[m.claim]
+
+
+def _model():
+    from kalman.systems.models import swimmer_in_shear
+
+    return swimmer_in_shear()
 
 
 @cache
 def translation_states() -> tuple[str, ...]:
     """The states on which no rate of the paper's model depends (proved from its field: the
     symbol does not occur), so that moving the start along one translates the trajectory."""
-    from kalman.systems.models import swimmer_in_shear
-
-    system = swimmer_in_shear()
+    system = _model()
     free = set().union(*(f.free_symbols for f in system.field))
     return tuple(s.name for s in system.states if s not in free)
+
+
+@cache
+def shift_states() -> dict[str, str]:
+    """Per state along which moving the start moves every path of a given control rigidly,
+    the argument, proved from the model's field with SymPy.
+
+    A translation state (:func:`translation_states`) occurs in no rate.  A *shift* state
+    ``s`` enters the field affinely, with a column ``df/ds`` free of every state and nonzero
+    only in the rates of translation states: moving ``s(0)`` by ``c`` then adds ``c`` to
+    ``s`` and ``c`` times the integral of that column to those states along every path of
+    one control (``y`` of ``u y + cos theta``: ``c`` in ``y``, ``c`` times the integral of
+    ``u`` in ``x``), so that a spread about the paths of one control is unchanged.
+    """
+    import sympy as sp
+
+    system = _model()
+    states = list(system.states)
+    moved = set(translation_states())
+    argued = {
+        name: f"no rate of {system.name} depends on {name} (the symbol is absent from its field)"
+        for name in moved
+    }
+    for state in states:
+        if state.name in moved:
+            continue
+        column = system.field.diff(state)
+        rows = [i for i, entry in enumerate(column) if sp.simplify(entry) != 0]
+        if not rows or any(column[i].free_symbols & set(states) for i in rows):
+            continue
+        if all(states[i].name in moved for i in rows):
+            shown = ", ".join(sp.sstr(e) for e in column)
+            argued[state.name] = (
+                f"d f / d {state.name} = ({shown}) is free of the states and enters only the "
+                f"rate of {', '.join(states[i].name for i in rows)}, on which no rate depends: "
+                f"moving {state.name}(0) moves every path of one control rigidly"
+            )
+    return argued
 
 
 #: a printed initial state: the point at the end of the formula
 _POINT = re.compile(r"([(\[])([^()\[\]]*)([)\]])(\^T)?\s*$")
 
+#: the verdicts under which a claim holds (every case of its sweep, or proved)
+_HOLDS = ("confirmed", "confirmed-up-to-convention")
 
-def invariant(entry: dict[str, object], printed: Sequence[str]) -> bool:
-    """Whether a surviving mutant only moves the start along a state no rate depends on.
 
-    The mutant's formula and the registered one end in a point of one entry per state of
-    the model, they differ in exactly one entry, the model's field does not contain that
-    state (:func:`translation_states`), and the check's computed numbers are those of the
-    registered run.  Such a mutant translates the experiment; it is listed, not counted.
-    """
-    from kalman.systems.models import swimmer_in_shear
-
-    if entry["outcome"] != "survived" or not entry["unchanged"]:
-        return False
-    original, mutated = printed[int(entry["formula"]) - 1], str(entry["text"])
+def _moved_state(original: str, mutated: str) -> str | None:
+    """The one state whose entry differs between two printed initial states, if so."""
     a, b = _POINT.search(original), _POINT.search(mutated)
     if not (a and b) or original[: a.start()] != mutated[: b.start()]:
-        return False
+        return None
     old, new = a.group(2).split(","), b.group(2).split(",")
-    names = [s.name for s in swimmer_in_shear().states]
+    names = [s.name for s in _model().states]
     if len(old) != len(names) or len(new) != len(names):
-        return False
+        return None
     moved = [k for k, (u, v) in enumerate(zip(old, new, strict=True)) if u.strip() != v.strip()]
-    return len(moved) == 1 and names[moved[0]] in translation_states()
+    return names[moved[0]] if len(moved) == 1 else None
+
+
+def equivalence(entry: dict[str, object], printed: Sequence[str]) -> dict[str, str] | None:
+    """Why a surviving mutant is equivalent (the statement is as true at its setting), or
+    ``None``: ``{"class": ..., "argument": ...}``, the argument computed, never assumed.
+
+    - ``symmetry``: the mutant only moves the start along a state of :func:`shift_states`
+      (proved from the model's field), and the run's computed numbers are the registered
+      run's (the claim's quantities are of the kind the symmetry leaves alone);
+    - ``holds there``: the mutated formula is a setting, not a printed result
+      (:func:`is_result`), the run's numbers differ from the registered run's (the setting
+      is read and the experiment re-run), and the claim holds at the mutated setting under
+      its own readings (``confirmed``: every case of its sweep holds, or it is proved).
+
+    A result moved beyond its precision is never equivalent, nor a survivor whose numbers
+    are unchanged without a symmetry to say why (the setting may be unread).
+    """
+    if entry["outcome"] != "survived":
+        return None
+    original, mutated = printed[int(entry["formula"]) - 1], str(entry["text"])
+    state = _moved_state(original, mutated)
+    if entry["unchanged"] and state in shift_states():
+        return {
+            "class": "symmetry",
+            "argument": f"moves the start along {state}: {shift_states()[state]}; the run's "
+            "numbers are the registered run's",
+        }
+    if not (entry["unchanged"] or is_result(original)) and entry["verdict"] in _HOLDS:
+        return {
+            "class": "holds there",
+            "argument": "re-run at the mutated setting (its sweep table, where it has one, "
+            f"differs from the registered run's) and {entry['verdict']} there: "
+            f"{str(entry['reason'])[:160]}",
+        }
+    return None
 
 
 def load_report(path: Path = REPORT) -> dict[str, object]:
@@ -457,35 +572,43 @@ def load_report(path: Path = REPORT) -> dict[str, object]:
     return json.loads(path.read_text(encoding="utf-8"))
 
 
-def totals(claims: dict[str, dict]) -> dict[str, int]:
+def totals(claims: dict[str, dict]) -> dict[str, object]:
     """The counts of a report's claims: mutants by outcome, rewrites accepted, junk refused.
 
-    ``counted``, ``counted_killed`` and ``counted_refused`` are the kill rate's: the mutants
-    of the claims whose registered formulas are not refuted (a mutant of a wrong statement
-    is expected to stay refuted, as in the analytic harness), translations left out.
+    ``counted``, ``counted_killed`` and ``counted_refused`` are the raw kill rate's: every
+    mutant of the claims whose registered formulas are not refuted (a mutant of a wrong
+    statement is expected to stay refuted, as in the analytic harness).  ``equivalent``
+    counts the counted survivors that :func:`equivalence` shows equivalent, by class, and
+    ``non_equivalent*`` the kill rate over the rest.
     """
     mutants = [e for c in claims.values() for e in c["mutants"]]
     rewritten = [e for c in claims.values() for e in c["rewrites"]]
     junked = [e for c in claims.values() for e in c["junk"]]
     counted = [
-        e
+        (e, equivalence(e, c["printed"]))
         for c in claims.values()
         if c["registered"] != "refuted"
         for e in c["mutants"]
-        if not invariant(e, c["printed"])
     ]
+    classes: dict[str, int] = {}
+    for _, why in counted:
+        if why:
+            classes[why["class"]] = classes.get(why["class"], 0) + 1
+    rest = [e for e, why in counted if not why]
     return {
         "mutants": len(mutants),
         "killed": sum(e["outcome"] == "killed" for e in mutants),
         "refused": sum(e["outcome"] == "refused" for e in mutants),
         "survived": sum(e["outcome"] == "survived" for e in mutants),
         "unchanged": sum(e["unchanged"] for e in mutants),
-        "translations": sum(
-            invariant(e, c["printed"]) for c in claims.values() for e in c["mutants"]
-        ),
+        "beyond_precision": sum(e["kind"] == "beyond precision" for e in mutants),
         "counted": len(counted),
-        "counted_killed": sum(e["outcome"] == "killed" for e in counted),
-        "counted_refused": sum(e["outcome"] == "refused" for e in counted),
+        "counted_killed": sum(e["outcome"] == "killed" for e, _ in counted),
+        "counted_refused": sum(e["outcome"] == "refused" for e, _ in counted),
+        "equivalent": dict(sorted(classes.items())),
+        "non_equivalent": len(rest),
+        "non_equivalent_killed": sum(e["outcome"] == "killed" for e in rest),
+        "non_equivalent_refused": sum(e["outcome"] == "refused" for e in rest),
         "rewrites": len(rewritten),
         "accepted": sum(e["accepted"] for e in rewritten),
         "junk": len(junked),
@@ -493,11 +616,41 @@ def totals(claims: dict[str, dict]) -> dict[str, int]:
     }
 
 
+def annotated(claims: dict[str, dict]) -> dict[str, dict]:
+    """The claims with every mutant's ``equivalent`` (:func:`equivalence`) written beside it."""
+    return {
+        k: {
+            **c,
+            "mutants": [{**e, "equivalent": equivalence(e, c["printed"])} for e in c["mutants"]],
+        }
+        for k, c in claims.items()
+    }
+
+
+def rates(t: dict[str, object]) -> str:
+    """The raw kill rate and the one over non-equivalent mutants, as one line."""
+
+    def share(killed: int, refused: int, n: int) -> str:
+        n = max(n, 1)
+        return (
+            f"killed {killed}/{n} ({killed / n:.0%}), killed or refused {killed + refused}/{n} "
+            f"({(killed + refused) / n:.0%})"
+        )
+
+    classes = ", ".join(f"{v} {k}" for k, v in t["equivalent"].items()) or "none"
+    return (
+        f"raw (claims not registered refuted): "
+        f"{share(t['counted_killed'], t['counted_refused'], t['counted'])}; over the "
+        f"{t['non_equivalent']} non-equivalent (equivalent: {classes}): "
+        f"{share(t['non_equivalent_killed'], t['non_equivalent_refused'], t['non_equivalent'])}"
+    )
+
+
 def _write(entries: dict[str, dict], path: Path = REPORT) -> None:
     known = {c.id for c in numeric_claims()}
     claims = {k: v for k, v in load_report(path)["claims"].items() if k in known}
     claims.update(entries)
-    claims = dict(sorted(claims.items()))
+    claims = annotated(dict(sorted(claims.items())))
     text = json.dumps(
         {
             "generated_by": "python benchmarks/numeric_mutation.py --write [CLAIM ...]",
@@ -533,10 +686,16 @@ def main(argv: Sequence[str] | None = None) -> None:
             f"{len(m.survivors):>8} {m.accepted:>3}/{len(m.rewrites):<4} "
             f"{m.junk_ok:>2}/{len(m.junk):<3} {m.seconds:>5.0f}"
         )
+        why = {
+            (e["kind"], e["formula"], e["text"]): e["equivalent"]
+            for e in entries[claim.id]["mutants"]
+        }
         for run in m.survivors:
             same = " (numbers unchanged)" if m.unchanged(run) else ""
+            argued = why[run.kind, run.formula, run.texts[run.formula - 1]]
+            label = f"equivalent ({argued['class']})" if argued else "survived"
             print(
-                f"    survived  [{run.kind}, formula {run.formula}] "
+                f"    {label}  [{run.kind}, formula {run.formula}] "
                 f"{run.texts[run.formula - 1]}{same}"
             )
             print(f"              {run.verdict}: {run.reason[:300]}")
@@ -570,18 +729,11 @@ def main(argv: Sequence[str] | None = None) -> None:
         f"\nrewrites accepted: {t['accepted']}/{t['rewrites']}; junk refused or refuted: "
         f"{t['junk_ok']}/{t['junk']}; {time.perf_counter() - started:.0f} s"
     )
-    r = totals(entries)
-    print(
-        f"kill rate (claims not registered refuted; {r['translations']} translations of the "
-        f"start along {', '.join(translation_states())} not counted: no rate depends on it, "
-        f"numbers unchanged): {r['counted_killed']}/{r['counted']} killed "
-        f"({r['counted_killed'] / max(r['counted'], 1):.0%}), killed or refused "
-        f"{r['counted_killed'] + r['counted_refused']}/{r['counted']} "
-        f"({(r['counted_killed'] + r['counted_refused']) / max(r['counted'], 1):.0%})"
-    )
+    print(f"kill rate of these claims: {rates(totals(entries))}")
     if write:
         _write(entries)
         print(f"wrote {REPORT.name}: {', '.join(entries)}")
+        print(f"kill rate of the whole report: {rates(load_report()['totals'])}")
 
 
 if __name__ == "__main__":

@@ -103,6 +103,16 @@ def test_the_generators_cover_the_kinds():
         for kind, _ in HARNESS.setting_mutants(text)
     }
     assert {"number", "sign", "swapped bounds", "moved target", "swap"} <= kinds
+    beyond = {
+        text: [t for kind, t in HARNESS.setting_mutants(text) if kind == "beyond precision"]
+        for text in ("65\\%", "y\\approx1.4", r"\SI{30}{\degree}", "r=1.5")
+    }
+    assert beyond == {
+        "65\\%": ["55\\%"],  # 75 % is the leading-digit mutant already
+        "y\\approx1.4": ["y\\approx1.2", "y\\approx1.6"],
+        r"\SI{30}{\degree}": [r"\SI{10}{\degree}", r"\SI{50}{\degree}"],
+        "r=1.5": [],  # a setting, not a printed result
+    }
     exchanged = list(HARNESS.exchanges(("r=1.1", "t^{\\star}=3", "r=1.7")))
     assert exchanged == [("exchanged settings", 1, ("r=1.7", "t^{\\star}=3", "r=1.1"))]
     assert (
@@ -127,9 +137,12 @@ def test_junk_in_any_formula_is_refused(claim_id):
 
 REPORT = HARNESS.load_report()
 #: the shares of counted setting mutants killed, and killed or refused in one line, that the
-#: report must hold (the figures of the last full run, rounded down; raise them with it)
+#: report must hold, raw and over the mutants not shown equivalent (the figures of the last
+#: full run, rounded down; raise them with it)
 KILLED = 0.34
-KILLED_OR_REFUSED = 0.57
+KILLED_OR_REFUSED = 0.55
+NON_EQUIVALENT_KILLED = 0.45
+NON_EQUIVALENT_KILLED_OR_REFUSED = 0.73
 #: the sample re-run live: (claim, bucket, index in the bucket), cheap claims only
 SAMPLE = (
     ("nonmonotone-closed-orbit", "mutants", 0),
@@ -171,8 +184,22 @@ def test_the_committed_report_holds_the_kill_rate():
     assert t["killed"] + t["refused"] + t["survived"] == t["mutants"]
     assert t["counted_killed"] / t["counted"] >= KILLED
     assert (t["counted_killed"] + t["counted_refused"]) / t["counted"] >= KILLED_OR_REFUSED
+    rest = t["non_equivalent"]
+    assert rest + sum(t["equivalent"].values()) == t["counted"]
+    assert t["non_equivalent_killed"] / rest >= NON_EQUIVALENT_KILLED
+    assert (
+        t["non_equivalent_killed"] + t["non_equivalent_refused"]
+    ) / rest >= NON_EQUIVALENT_KILLED_OR_REFUSED
+    assert t["beyond_precision"] > 0
     for claim_id, entry in claims.items():
         for e in entry["mutants"]:
+            # an equivalent mutant carries the argument computed for it, and only a survivor
+            assert e["equivalent"] == HARNESS.equivalence(e, entry["printed"]), e["text"]
+            assert not e["equivalent"] or (
+                e["outcome"] == "survived" and e["equivalent"]["argument"]
+            )
+            if e["kind"] == "beyond precision":
+                assert e["outcome"] != "survived" or entry["registered"] == "refuted", e
             expected = (
                 "killed"
                 if e["verdict"] == "refuted"
@@ -193,18 +220,38 @@ def test_a_sample_of_the_report_is_current(claim_id, bucket, index):
     assert (code, verdict) == (entry["exit"], entry["verdict"]), reason
 
 
-def test_a_translation_of_the_start_is_recognised():
-    """Only a survivor whose one moved entry is a state absent from the model's field, with
-    the registered run's numbers, is a translation (x: no rate of eq:motion depends on it)."""
+def test_an_equivalent_mutant_carries_its_argument():
+    """A survivor is equivalent by a symmetry proved from the model's field (x occurs in no
+    rate; y enters affinely, d f / d y = (u, 0, 0), only in the rate of x) with the
+    registered run's numbers, or by holding at a mutated setting that is re-run; a moved
+    result, a killed mutant or unchanged numbers without a symmetry never are."""
     assert HARNESS.translation_states() == ("x",)
-    printed = ("r=1", r"(x(0),y(0),\theta(0)) = (0,0,\pi/4)")
+    assert set(HARNESS.shift_states()) == {"x", "y"}
+    assert "(u, 0, 0)" in HARNESS.shift_states()["y"]
+    printed = ("r=1", r"(x(0),y(0),\theta(0)) = (0,0,\pi/4)", "65\\%")
 
-    def entry(text, unchanged=True, outcome="survived"):
-        return dict(outcome=outcome, unchanged=unchanged, formula=2, text=text)
+    def entry(text, unchanged=True, outcome="survived", verdict="evidence", formula=2):
+        return dict(
+            outcome=outcome,
+            unchanged=unchanged,
+            formula=formula,
+            text=text,
+            verdict=verdict,
+            reason="holds in all 3 cases",
+        )
 
-    assert HARNESS.invariant(entry(r"(x(0),y(0),\theta(0)) = (1,0,\pi/4)"), printed)
-    assert not HARNESS.invariant(entry(r"(x(0),y(0),\theta(0)) = (0,1,\pi/4)"), printed)
-    assert not HARNESS.invariant(entry(r"(x(0),y(0),\theta(0)) = (1,0,\pi/4)", False), printed)
-    assert not HARNESS.invariant(
-        entry(r"(x(0),y(0),\theta(0)) = (1,0,\pi/4)", outcome="killed"), printed
+    def why(*args, **kwargs):
+        argued = HARNESS.equivalence(entry(*args, **kwargs), printed)
+        return argued and argued["class"]
+
+    assert why(r"(x(0),y(0),\theta(0)) = (1,0,\pi/4)") == "symmetry"
+    assert why(r"(x(0),y(0),\theta(0)) = (0,1,\pi/4)") == "symmetry"
+    assert why(r"(x(0),y(0),\theta(0)) = (0,0,\pi/3)") is None  # theta occurs in the field
+    assert why(r"(x(0),y(0),\theta(0)) = (1,0,\pi/4)", False) is None  # numbers changed
+    assert why(r"(x(0),y(0),\theta(0)) = (1,0,\pi/4)", outcome="killed") is None
+    assert why(r"(x(0),y(0),\theta(0)) = (0,0,\pi/3)", False, verdict="confirmed") == (
+        "holds there"
     )
+    assert why(r"(x(0),y(0),\theta(0)) = (0,0,\pi/3)", True, verdict="confirmed") is None
+    assert why("r=2", True, verdict="confirmed", formula=1) is None  # unchanged, unexplained
+    assert why("75\\%", False, verdict="confirmed", formula=3) is None  # a moved result
