@@ -150,6 +150,8 @@ SAMPLE = (
     ("overshoot-initial-rotation", "mutants", 5),
     ("appendix-b-units", "mutants", 0),
     ("appendix-b-units", "rewrites", 0),
+    ("noise-amplification", "mutants", 5),  # [0, 6 pi]: 68.05 %, refuted on the limit
+    ("noise-amplification", "mutants", 8),  # 55 %: a result moved beyond its precision
 )
 
 
