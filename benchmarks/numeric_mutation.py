@@ -290,6 +290,7 @@ class Run:
     verdict: str
     reason: str
     values: tuple[str, ...] = ()
+    table: tuple[str, ...] = ()
 
     @property
     def refused(self) -> bool:
@@ -304,15 +305,28 @@ class Run:
         return self.verdict == "inconclusive" and not self.reason.startswith("check raised")
 
 
-def _values(record: dict) -> tuple[str, ...]:
+def _table(record: dict) -> tuple[str, ...]:
     """The computed numbers of a report's sweep table (the 'value vs threshold' column)."""
     rows = record.get("details", {}).get("sweep table", [])[1:]
     return tuple(row.split(" | ")[2] for row in rows if row.count(" | ") >= 4)
 
 
-def run_printed(claim_id: str, texts: Sequence[str]) -> tuple[int, str, str, tuple[str, ...]]:
-    """``(exit code, verdict, reason, table values)`` of ``kalman check claim_id --printed ...``,
-    run in this process."""
+def _values(record: dict) -> tuple[str, ...]:
+    """The computed numbers of a report: its sweep table's (:func:`_table`), then every other
+    entry of its details in order (their values, not their names, which name the setting).
+    Empty when the report has no sweep table."""
+    table = _table(record)
+    if not table:
+        return ()
+    details = record["details"].items()
+    return table + tuple(json.dumps(v, sort_keys=True) for k, v in details if k != "sweep table")
+
+
+def run_printed(
+    claim_id: str, texts: Sequence[str]
+) -> tuple[int, str, str, tuple[str, ...], tuple[str, ...]]:
+    """``(exit code, verdict, reason, computed numbers, sweep-table numbers)`` of ``kalman
+    check claim_id --printed ...``, run in this process (:func:`_values`, :func:`_table`)."""
     from kalman.cli.main import main
 
     with tempfile.TemporaryDirectory() as folder:
@@ -323,9 +337,9 @@ def run_printed(claim_id: str, texts: Sequence[str]) -> tuple[int, str, str, tup
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             code = main(argv)
         if code != 0 or not target.exists():
-            return code, "", err.getvalue().strip(), ()
+            return code, "", err.getvalue().strip(), (), ()
         record = json.loads(target.read_text(encoding="utf-8"))["claims"][0]
-        return code, record["verdict"], record["reason"], _values(record)
+        return code, record["verdict"], record["reason"], _values(record), _table(record)
 
 
 @dataclass
@@ -335,6 +349,7 @@ class ClaimReport:
     claim: str
     baseline: str
     values: tuple[str, ...] = ()
+    table: tuple[str, ...] = ()
     mutants: list[Run] = field(default_factory=list)
     rewrites: list[Run] = field(default_factory=list)
     junk: list[Run] = field(default_factory=list)
@@ -353,9 +368,15 @@ class ClaimReport:
         return [r for r in self.mutants if not (r.killed or r.refused)]
 
     def unchanged(self, run: Run) -> bool:
-        """Whether a survivor's computed numbers are those of the registered run (its setting
-        changed nothing the check computes: an invariance of the model, or an unread setting)."""
+        """Whether a survivor's computed numbers (:func:`_values`: its sweep table and every
+        detail) are those of the registered run (its setting changed nothing the check
+        computes: an invariance of the model, or an unread setting)."""
         return bool(run.values) and run.values == self.values
+
+    def table_unchanged(self, run: Run) -> bool:
+        """Whether a survivor's sweep table holds the registered run's numbers (the quantities
+        the claim is decided on; the details, such as absolute positions, may differ)."""
+        return bool(run.table) and run.table == self.table
 
     @property
     def accepted(self) -> int:
@@ -404,8 +425,8 @@ def report(
 ) -> ClaimReport:
     """Run every variant of ``claim``'s printed formulas; the registered ones first."""
     start = time.perf_counter()
-    code, verdict, reason, values = run_printed(claim.id, claim.printed_latex)
-    out = ClaimReport(claim.id, verdict if code == 0 else f"exit {code}: {reason}", values)
+    code, verdict, reason, values, table = run_printed(claim.id, claim.printed_latex)
+    out = ClaimReport(claim.id, verdict if code == 0 else f"exit {code}: {reason}", values, table)
     printed = claim.printed_latex
     for flag, corpus, bucket in (
         (mutants, mutant_variants(printed), out.mutants),
@@ -448,6 +469,7 @@ def record(m: ClaimReport, printed: Sequence[str]) -> dict[str, object]:
                 r,
                 outcome=outcome(r),
                 unchanged=bool(not (r.killed or r.refused)) and m.unchanged(r),
+                table_unchanged=bool(not (r.killed or r.refused)) and m.table_unchanged(r),
             )
             for r in m.mutants
         ],
@@ -535,8 +557,10 @@ def equivalence(entry: dict[str, object], printed: Sequence[str]) -> dict[str, s
     ``None``: ``{"class": ..., "argument": ...}``, the argument computed, never assumed.
 
     - ``symmetry``: the mutant only moves the start along a state of :func:`shift_states`
-      (proved from the model's field), and the run's computed numbers are the registered
-      run's (the claim's quantities are of the kind the symmetry leaves alone);
+      (proved from the model's field), and the run's numbers are the registered run's: its
+      sweep table for a translation (every path of every control moves alike, so the
+      details may hold moved absolute positions), every number it reports for a shift
+      (which moves the paths of different controls by different amounts);
     - ``holds there``: the mutated formula is a setting, not a printed result
       (:func:`is_result`), the run's numbers differ from the registered run's (the setting
       is read and the experiment re-run), and the claim holds at the mutated setting under
@@ -549,11 +573,19 @@ def equivalence(entry: dict[str, object], printed: Sequence[str]) -> dict[str, s
         return None
     original, mutated = printed[int(entry["formula"]) - 1], str(entry["text"])
     state = _moved_state(original, mutated)
-    if entry["unchanged"] and state in shift_states():
+    # a translation moves every path of every control alike: the decided quantities (the
+    # sweep table) must be the registered ones; a shift moves the paths of one control
+    # alike, by an amount that depends on the control: every number must be unchanged
+    same = entry["table_unchanged"] if state in translation_states() else entry["unchanged"]
+    if same and state in shift_states():
         return {
             "class": "symmetry",
-            "argument": f"moves the start along {state}: {shift_states()[state]}; the run's "
-            "numbers are the registered run's",
+            "argument": f"moves the start along {state}: {shift_states()[state]}; "
+            + (
+                "the run's sweep table is the registered run's"
+                if state in translation_states()
+                else "every number the run reports is the registered run's"
+            ),
         }
     if not (entry["unchanged"] or is_result(original)) and entry["verdict"] in _HOLDS:
         return {

@@ -39,7 +39,7 @@ def _replaced(claim_id: str, k: int, text: str) -> tuple[str, ...]:
 
 
 def _verdict(claim_id: str, texts) -> tuple[int, str, str]:
-    code, verdict, reason, _ = HARNESS.run_printed(claim_id, texts)
+    code, verdict, reason, *_ = HARNESS.run_printed(claim_id, texts)
     return code, verdict, reason
 
 
@@ -236,6 +236,7 @@ def test_an_equivalent_mutant_carries_its_argument():
         return dict(
             outcome=outcome,
             unchanged=unchanged,
+            table_unchanged=unchanged,
             formula=formula,
             text=text,
             verdict=verdict,
@@ -251,6 +252,11 @@ def test_an_equivalent_mutant_carries_its_argument():
     assert why(r"(x(0),y(0),\theta(0)) = (0,0,\pi/3)") is None  # theta occurs in the field
     assert why(r"(x(0),y(0),\theta(0)) = (1,0,\pi/4)", False) is None  # numbers changed
     assert why(r"(x(0),y(0),\theta(0)) = (1,0,\pi/4)", outcome="killed") is None
+    # a translation needs the sweep table unchanged, a shift along y every number
+    moved = dict(entry(r"(x(0),y(0),\theta(0)) = (1,0,\pi/4)", False), table_unchanged=True)
+    assert HARNESS.equivalence(moved, printed)["class"] == "symmetry"
+    moved = dict(entry(r"(x(0),y(0),\theta(0)) = (0,1,\pi/4)", False), table_unchanged=True)
+    assert HARNESS.equivalence(moved, printed) is None
     assert why(r"(x(0),y(0),\theta(0)) = (0,0,\pi/3)", False, verdict="confirmed") == (
         "holds there"
     )
