@@ -13,7 +13,7 @@ The form depends on the expression alone, so every run prints the same text.
 
 from __future__ import annotations
 
-from functools import reduce
+from functools import lru_cache, reduce
 
 import sympy as sp
 from sympy.simplify.fu import TR8
@@ -131,8 +131,16 @@ def is_zero(expr: sp.Expr) -> bool:
     expression vanishes identically (every step preserves equality); ``False``
     is not by itself a proof of the contrary, and the claims checks back it
     with a numeric witness.
+
+    The answer is remembered per expression (the test is exact and deterministic,
+    and a check deciding several statements asks it the same question again).
     """
-    expr = sympy_value(expr)
+    return _is_zero(sympy_value(expr))
+
+
+@lru_cache(maxsize=4096)
+def _is_zero(expr: sp.Basic) -> bool:
+    """:func:`is_zero` of a SymPy value."""
     if multiple_angles(sp.cancel(sp.together(expr))) == 0:
         return True
     if certainly_nonzero(expr):
