@@ -11,6 +11,7 @@ import dataclasses
 import fcntl
 import os
 import pickle
+import re
 import tempfile
 from pathlib import Path
 
@@ -107,3 +108,17 @@ def shared_derivations(session_derivation_folder, monkeypatch):
     from kalman.runtime.derivation_cache import CACHE_ENV
 
     monkeypatch.setenv(CACHE_ENV, session_derivation_folder)
+
+
+@pytest.fixture(scope="session")
+def documented_flow() -> str:
+    """``my_flow.py`` as ``docs/derive-and-latex.md`` prints it (a swimmer's user flow ``u k y^2``).
+
+    The documented ``kalman derive --model my_flow.py`` and ``kalman latex --model my_flow.py``
+    lines run it, and so does the test of a swimmer in a user's flow: one file, derived once
+    in a session that shares its derivations (``shared_derivations``).
+    """
+    docs = Path(__file__).resolve().parents[1] / "docs" / "derive-and-latex.md"
+    match = re.search(r"```python\n# my_flow\.py\n(.*?)```", docs.read_text(encoding="utf-8"), re.S)
+    assert match, "docs/derive-and-latex.md no longer shows my_flow.py"
+    return match.group(1)

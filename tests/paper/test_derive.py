@@ -32,17 +32,9 @@ SYSTEM = ControlSystem.from_equations(
     "oscillator", {q: v, v: -omega**2 * q + a}, controls=(a,), parameters=(omega,)
 )
 """
+
+
 #: a swimmer in a user-defined polynomial flow u k y^2 e_x
-QUADRATIC_FLOW = """\
-import sympy as sp
-from kalman.systems.faxen import Flow, u, y
-k = sp.Symbol("k", positive=True)
-FLOW = Flow("quadratic", sp.ImmutableMatrix([u * k * y**2, 0, 0]), parameters=(k,),
-            meanings={"k": "curvature of the flow"})
-LABEL = "quad"
-"""
-
-
 def _snapshot(folder: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
 
@@ -181,17 +173,18 @@ def test_user_model_records_round_trip(oscillator_out):
     )
 
 
-def test_swimmer_in_a_user_flow(tmp_path):
-    """A swimmer in the user's flow u k y^2: the Faxén x-rate, meanings kept, Jeffery skipped."""
-    model = _write(tmp_path, "quadratic_flow.py", QUADRATIC_FLOW)
+def test_swimmer_in_a_user_flow(tmp_path, documented_flow, shared_derivations):
+    """A swimmer in the user's flow u k y^2 (the documented my_flow.py): the Faxén x-rate,
+    meanings kept, Jeffery skipped."""
+    model = _write(tmp_path, "my_flow.py", documented_flow)
     out = tmp_path / "quad"
     assert main(["derive", "--model", str(model), "--out", str(out)]) == 0
     index = json.loads((out / "index.json").read_text(encoding="utf-8"))
-    wanted = {"quad-field", "quad-kalman-det", "quad-partial-kalman-det", "quad-singular-control"}
-    assert wanted <= set(index["records"])
-    field = _record(out, "quad-field")
+    wanted = {"my-flow-field", "my-flow-kalman-det", "my-flow-partial-kalman-det"}
+    assert wanted | {"my-flow-singular-control"} <= set(index["records"])
+    field = _record(out, "my-flow-field")
     assert {"name": "k", "meaning": "curvature of the flow"} in field["symbols"]
-    x_rate = _expr(out, "quad-field")[0]
+    x_rate = _expr(out, "my-flow-field")[0]
     k, E = _SYMBOLS["k"], _SYMBOLS["E"]
     y, u, th = (sp.Symbol(n, real=True) for n in ("y", "u", "theta"))
     # Appendix B for u_inf = u k y^2 e_x: the segment mean of (y + xi sin theta)^2 is
@@ -200,7 +193,7 @@ def test_swimmer_in_a_user_flow(tmp_path):
     expected = sp.cos(th) + k * u * (y**2 + e2 * sp.sin(th) ** 2 / 3 + (1 - e2) / 3)
     assert is_zero(x_rate - expected)
     assert not is_zero(x_rate - (expected - k * u * (1 - e2) / 3))  # without the Laplacian term
-    assert any(s["name"] == "quad-jeffery" for s in index["skipped"])
+    assert any(s["name"] == "my-flow-jeffery" for s in index["skipped"])
 
 
 #: a car with drift: it always moves forward at unit speed, the control turns it

@@ -34,14 +34,6 @@ q, v, a = sp.symbols("q v a", real=True)
 SYSTEM = ControlSystem.from_equations("oscillator", {q: v, v: -q + a}, controls=(a,))
 """
 
-#: a user's flow for the documented my_flow.py lines
-MY_FLOW = """\
-import sympy as sp
-from kalman.systems.faxen import Flow, u, y
-
-FLOW = Flow("my-flow", sp.ImmutableMatrix([u * y**2, 0, 0]))
-"""
-
 #: a small sweep file for ``kalman sweep my_sweep.toml`` (a registered experiment)
 MY_SWEEP = """\
 [sweep]
@@ -189,7 +181,7 @@ COMMANDS: dict[str, Run] = {
         "tests/paper/test_derive.py::test_committed_derivations_match_a_fresh_run",
         "every derivation of the paper (minutes)"),
     "kalman derive --model my_flow.py": Run(
-        files={"my_flow.py": MY_FLOW}, stdout=("derived quantities to derivations-my-flow/",),
+        files={"my_flow.py": "MY_FLOW"}, stdout=("derived quantities to derivations-my-flow/",),
         writes=("derivations-my-flow/my-flow-field.json",)),
     "kalman derive --model oscillator.py --out osc --budget 60": Run(
         files={"oscillator.py": OSCILLATOR}, stdout=("derived quantities to osc/",),
@@ -209,7 +201,7 @@ COMMANDS: dict[str, Run] = {
         "tests/paper/test_document.py::test_full_document_compiles", "every claim, pdflatex"),
     "kalman latex --model my_flow.py --out my_flow.tex": Run(
         ("latex", "--model", "my_flow.py", "--out", "my_flow.tex", "--report", "report.json"),
-        files={"my_flow.py": MY_FLOW, "report.json": "REPORT"}, stdout=("wrote my_flow.tex",),
+        files={"my_flow.py": "MY_FLOW", "report.json": "REPORT"}, stdout=("wrote my_flow.tex",),
         writes=("my_flow.tex",), narrowed="claims from a two-claim report",
         full="tests/paper/test_document.py::test_full_document_compiles"),
 }  # fmt: skip
@@ -277,6 +269,8 @@ def test_every_documented_command_runs(
             text = _paper_tex(FEW)
         elif text == "REPORT":
             text = request.getfixturevalue("report")
+        elif text == "MY_FLOW":  # the file as docs/derive-and-latex.md prints it
+            text = request.getfixturevalue("documented_flow")
         (tmp_path / name).write_text(text, encoding="utf-8")
     argv = list(run.argv) if run.argv is not None else shlex.split(line)[1:]
     code = main(argv)
