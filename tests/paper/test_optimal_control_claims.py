@@ -223,9 +223,11 @@ def test_orientation_figure_plots_the_computed_data(small_grids) -> None:
 
 
 @pytest.mark.slow
-def test_the_registered_claims_run(registry) -> None:
-    """The full claims: Appendix D confirmed, the command law evidence, Figure 3 evidence."""
-    outcomes = {claim_id: _run(registry.get(claim_id)) for claim_id in IDS}
+def test_the_registered_claims_run(registry_results) -> None:
+    """The full claims: Appendix D confirmed, the command law evidence, Figure 3 evidence
+    (from the session's run of the registry, ``registry_results`` in conftest.py)."""
+    outcomes = {r.claim.id: r.outcome for r in registry_results if r.claim.id in IDS}
+    assert sorted(outcomes) == sorted(IDS)
     assert outcomes["orientation-min-time"].verdict == Verdict.CONFIRMED
     assert outcomes["command-law-numerics"].verdict == Verdict.EVIDENCE
     assert outcomes["robustness-asymmetry"].verdict == Verdict.EVIDENCE
