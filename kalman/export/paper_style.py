@@ -41,7 +41,7 @@ from kalman.latex.parser import parse_printed
 from kalman.latex.plain_text import sympy_value
 from kalman.latex.printer import to_latex
 from kalman.runtime.derivation_cache import run_cached
-from kalman.systems.canonical import multiple_angles
+from kalman.systems.canonical import zero_in_normal_form
 from kalman.systems.intervals import certainly_nonzero
 
 __all__ = ["PaperLatex", "math_title", "paper_latex", "reads_back", "to_paper_latex"]
@@ -159,8 +159,8 @@ def _equal(parsed: object, original: sp.Basic) -> bool:
     if isinstance(parsed, sp.MatrixBase) or not isinstance(parsed, sp.Expr):
         return False
     difference = parsed - original
-    if difference == 0 or multiple_angles(sp.cancel(sp.together(difference))) == 0:
-        return True  # the multiple-angle normal form (kalman.systems.canonical.is_zero's first test)
+    if difference == 0 or zero_in_normal_form(difference):
+        return True
     if certainly_nonzero(difference):
         return False  # proved non-zero at a point: no simplification could give 0
     difference = sp.expand(sp.expand_trig(difference))

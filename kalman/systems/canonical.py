@@ -21,7 +21,7 @@ from sympy.simplify.fu import TR8
 from kalman.latex.plain_text import sympy_value
 from kalman.systems.intervals import certainly_nonzero
 
-__all__ = ["canonical", "canonical_matrix", "is_zero", "multiple_angles"]
+__all__ = ["canonical", "canonical_matrix", "is_zero", "multiple_angles", "zero_in_normal_form"]
 
 
 def multiple_angles(expr: sp.Expr) -> sp.Expr:
@@ -114,6 +114,14 @@ def canonical_matrix(matrix: sp.MatrixBase) -> sp.ImmutableMatrix:
     return sp.ImmutableMatrix(sp.Matrix(matrix).applyfunc(canonical))
 
 
+def zero_in_normal_form(expr: sp.Expr) -> bool:
+    """Whether ``expr`` is 0 in the multiple-angle normal form (the first test of :func:`is_zero`).
+
+    ``True`` is a proof that ``expr`` vanishes identically; ``False`` proves nothing.
+    """
+    return multiple_angles(sp.cancel(sp.together(sympy_value(expr)))) == 0
+
+
 def is_zero(expr: sp.Expr) -> bool:
     """Exact zero test, for trigonometric and algebraic expressions.
 
@@ -141,7 +149,7 @@ def is_zero(expr: sp.Expr) -> bool:
 @lru_cache(maxsize=4096)
 def _is_zero(expr: sp.Basic) -> bool:
     """:func:`is_zero` of a SymPy value."""
-    if multiple_angles(sp.cancel(sp.together(expr))) == 0:
+    if zero_in_normal_form(expr):
         return True
     if certainly_nonzero(expr):
         return False
