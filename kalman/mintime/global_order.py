@@ -6,7 +6,9 @@
 global step's cold starts (:func:`kalman.mintime.global_step.transcribe_min_time`,
 constant controls) from the answer's final time, and the warm start from the
 answer's control (:func:`kalman.mintime.global_step.refine_transcription`) at
-its states at the nodes (:func:`node_states`).
+its states at the nodes (:func:`node_states`).  Where a theorem proves the
+answer the unique optimum (:func:`kalman.mintime.linear_optimality.linear_sufficiency`:
+a normal linear system steered to an equilibrium), neither is run.
 """
 
 from __future__ import annotations
@@ -27,10 +29,17 @@ from kalman.mintime.global_step import (
     transcribe_min_time,
 )
 from kalman.mintime.global_verdict import AGREEMENT, global_verdict
+from kalman.mintime.linear_optimality import linear_sufficiency, sufficiency_verdict
 from kalman.mintime.propagators.propagation import Arc, arc_costates
 from kalman.mintime.solution import MinTimeSolution, arc_starts, require_finite
 
-__all__ = ["node_states", "own_starts_first"]
+__all__ = ["NOT_NEEDED", "node_states", "own_starts_first"]
+
+#: the search record's line on a global step that a theorem made unnecessary
+NOT_NEEDED = (
+    "not needed (a normal linear system steered to an equilibrium: the extremal is the "
+    "unique optimum)"
+)
 
 
 def node_states(context: SolveContext, arcs: tuple[Arc, ...], N: int) -> np.ndarray:
@@ -62,7 +71,7 @@ def node_states(context: SolveContext, arcs: tuple[Arc, ...], N: int) -> np.ndar
 
 def own_starts_first(
     context: SolveContext, scale: float, search: Callable[[SolveContext], MinTimeSolution]
-) -> tuple[MinTimeSolution | None, Transcription]:
+) -> tuple[MinTimeSolution | None, Transcription | None]:
     """The search from its own starts, then the global step's cold starts.
 
     The cold starts keep their constant controls and their ladder of final times
@@ -73,10 +82,11 @@ def own_starts_first(
 
     Returns
     -------
-    (MinTimeSolution or None, Transcription)
+    (MinTimeSolution or None, Transcription or None)
         The answer, with what the global step established, when no cold start
         reached a ``T`` below the answer's basin (the warm start's ``T``, or the
-        answer's without one) by more than :data:`AGREEMENT` relative; otherwise
+        answer's without one) by more than :data:`AGREEMENT` relative, or when the
+        answer is proved optimal (then with no transcription: ``None``); otherwise
         ``None`` and the cold transcription, whose readings then seed the search
         again (and when the search's own starts reach nothing: the cold
         transcription from ``scale``).
@@ -87,6 +97,17 @@ def own_starts_first(
         own = search(context.with_options(dataclasses.replace(options, global_step="off")))
     except KalmanError:
         return None, transcribe_min_time(problem, N, scale, COLD_TOLERANCE, COLD_ITERATIONS)
+    hypotheses = linear_sufficiency(problem)
+    if hypotheses is not None:  # the answer is the unique optimum: no start can do better
+        verdict = sufficiency_verdict(own.T, hypotheses)
+        answer = dataclasses.replace(
+            own,
+            optimality=verdict.text + own.optimality.removeprefix(own.global_step.text),
+            coverage=dataclasses.replace(own.coverage, global_step=NOT_NEEDED),
+            global_step=verdict,
+            wall_time=context.elapsed(),
+        )
+        return answer, None
     # the ladder starts at the time scale, as without an answer, or at the answer's T where
     # that is shorter: a start at the answer's T alone stays in its basin (the swimmer from
     # (0, 0, 0) to (0.5, 0.5, 0), E = 0: 34.74 kept while rungs from the time scale reach 24.6)

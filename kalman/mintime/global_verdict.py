@@ -26,6 +26,11 @@ Statuses (:attr:`GlobalStepVerdict.status`):
 ``"not run"``
     No global step (``SearchOptions(global_step="off")``, or ``"auto"`` on
     closed-form arcs).
+``"not needed"``
+    Not run: the extremal is proved the unique optimum by a theorem whose
+    hypotheses were decided for the problem (a normal linear system steered
+    to an equilibrium, :mod:`kalman.mintime.linear_optimality`), so no start
+    could find a faster control.
 ``"agrees"``
     Its cold starts reached this extremal's basin (or, without a warm
     start, a ``T`` within the allowance): no faster control was found.
@@ -68,6 +73,7 @@ AGREEMENT = 1e-4
 
 Status = Literal[
     "not run",
+    "not needed",
     "agrees",
     "agrees locally",
     "found a better extremal",
