@@ -113,10 +113,10 @@ def test_default_figure3_solve_states_what_its_global_step_established():
     assert auto.global_step.status == "not run" and auto.T == pytest.approx(solution.T, rel=1e-12)
 
 
-def _double_integrator(x0: float, v0: float) -> MinTimeProblem:
+def _double_integrator(x0: float, v0: float, v_final: float = 0.0) -> MinTimeProblem:
     x, v, a = sp.symbols("x v a", real=True)
     system = ControlSystem.from_equations("double_integrator", {x: v, v: a}, [a])
-    return MinTimeProblem(system, -1.0, 1.0, {"x": x0, "v": v0}, {"x": 0, "v": 0})
+    return MinTimeProblem(system, -1.0, 1.0, {"x": x0, "v": v0}, {"x": 0, "v": v_final})
 
 
 @pytest.mark.parametrize(
@@ -127,24 +127,26 @@ def test_double_integrator_default_solve_is_the_textbook_answer(start, known):
     solution = solve_min_time(_double_integrator(*start))
     assert solution.kinds == ("min", "max")
     assert solution.T == pytest.approx(known, abs=1e-12)
-    assert solution.global_step.status in ("agrees", "found a better extremal")
+    # a normal linear system steered to rest: the extremal is the unique optimum, no global step
+    assert solution.global_step.status == "not needed"
 
 
 def test_the_search_runs_first_and_the_global_step_checks_its_answer():
     """The search's own starts first; the cold starts then climb their ladder from the time scale.
 
-    From (2, 1) the time scale (distance / speed) is 2.24, below the minimum 4.16.  The
+    From (2, 1) to (0, 1/2), a target that is no equilibrium (so the global step runs), the
+    time scale (distance / speed) is 2.06, below the minimum 1.5 + 2 sqrt(2.625) = 4.74.  The
     ladder starts there all the same (started at the answer's T alone, the cold starts stay
     in its basin: a faster basin below it is missed), and the answer stands, without seeds
     from the transcription, when no cold start beats it.
     """
-    solution = solve_min_time(_double_integrator(2.0, 1.0))
+    solution = solve_min_time(_double_integrator(2.0, 1.0, 0.5))
     record = solution.transcription
-    assert record.cold == 3 and record.warm and record.converged == 2
+    assert record.cold == 6 and record.warm and record.converged == 2
     assert solution.global_step.status == "agrees"
     assert solution.coverage.seeds == 0
-    assert solution.T == pytest.approx(1 + 2 * math.sqrt(2.5), abs=1e-12)
-    assert "from 3 cold starts" in solution.optimality
+    assert solution.T == pytest.approx(1.5 + 2 * math.sqrt(2.625), abs=1e-12)
+    assert "from 6 cold starts" in solution.optimality
 
 
 def test_interval_controls_read_the_bound_on_a_bang_trajectory():
