@@ -6,7 +6,8 @@ flow and in a rotating shear, the jet, ...) and the double integrator
 ``x' = v, v' = a, |a| <= 1`` to the origin from ``(1, 0)`` and from ``(2, 1)``,
 whose minimal times ``2`` and ``1 + 2 sqrt(2.5)`` follow from the switching
 curve ``x = -v |v| / 2`` (Pontryagin et al. 1962): :func:`double_integrator_T`;
-and the textbook client's harmonic oscillator (from ``(3, 1)``) and Dubins' car
+and the textbook client's harmonic oscillator (from ``(3, 1)``, known from the closed-form
+flows of its synthesis: :func:`oscillator_T`) and Dubins' car
 (to ``(2, 2)`` and ``(-1, 3)``, heading free, known from the exact CS/CC paths).
 
 For each, measured side by side in this one process, in turn ``--repeat`` times
@@ -84,6 +85,33 @@ def oscillator(x0: float, v0: float) -> MinTimeProblem:
     return MinTimeProblem(system, -1.0, 1.0, {"x": x0, "v": v0}, {"x": 0.0, "v": 0.0})
 
 
+def oscillator_T(x0: float, v0: float, first: int, arcs: int) -> float:
+    """The minimal time to the origin along the synthesis' bang arcs, from their closed-form flows.
+
+    With ``u = c`` constant the state turns clockwise about ``(c, 0)`` at unit rate,
+    ``(x - c) + i v -> ((x - c) + i v) e^{-i t}``; the optimal control alternates between
+    the bounds, starting at ``first``, with every inner arc exactly ``pi`` long (``H1 = p_v``
+    solves ``p_v'' = -p_v``: Pontryagin et al. 1962).  The two end arcs ``t_1, t_k`` in
+    ``(0, pi]`` that end at rest solve two equations, found by ``mpmath.findroot`` at 30
+    digits from ``(1, 1)``; ``T = t_1 + (k - 2) pi + t_k``.
+    """
+    import mpmath
+
+    mpmath.mp.dps = 30
+
+    def end(t1, tk):
+        z, c = mpmath.mpc(x0, v0), first
+        for t in [t1, *[mpmath.pi] * (arcs - 2), tk]:
+            z = c + (z - c) * mpmath.exp(-1j * t)
+            c = -c
+        return [z.real, z.imag]
+
+    t1, tk = mpmath.findroot(end, (mpmath.mpf(1), mpmath.mpf(1)))
+    if not (0 < t1 <= mpmath.pi and 0 < tk <= mpmath.pi):
+        raise ValueError(f"end arcs outside (0, pi]: {t1}, {tk}")
+    return float(t1 + (arcs - 2) * mpmath.pi + tk)
+
+
 def dubins(x: float, y: float) -> MinTimeProblem:
     """Dubins' car from ``(0, 0, 0)`` to ``(x, y)``, heading free (the textbook client)."""
     start = {"x": 0.0, "y": 0.0, "theta": 0.0}
@@ -100,7 +128,8 @@ PROBLEMS: dict[str, tuple[Callable[[], MinTimeProblem], float | None]] = {
     **{name: (make, None) for name, make in EXAMPLES.items()},
     "double_integrator (1, 0)": (partial(double_integrator, 1.0, 0.0), double_integrator_T(1, 0)),
     "double_integrator (2, 1)": (partial(double_integrator, 2.0, 1.0), double_integrator_T(2, 1)),
-    "oscillator (3, 1)": (partial(oscillator, 3.0, 1.0), None),
+    # (3, 1) lies above the switching curve: u = -1, +1, -1 (the synthesis of Pontryagin et al.)
+    "oscillator (3, 1)": (partial(oscillator, 3.0, 1.0), oscillator_T(3.0, 1.0, -1, 3)),
     "dubins (2, 2)": (partial(dubins, 2.0, 2.0), dubins_T(2, 2)),
     "dubins (-1, 3)": (partial(dubins, -1.0, 3.0), dubins_T(-1, 3)),
 }
