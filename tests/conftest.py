@@ -100,8 +100,8 @@ def shared_derivations(session_derivation_folder, monkeypatch):
     """The test session as one run of the derivation cache (``kalman.runtime.derivation_cache``).
 
     The tests that derive the paper's systems and print their records in the paper style (the
-    document, the exports, the documented commands) take it: each paper-style form is chosen
-    by the first of them and read by the others, as the worker
+    document, the exports, the documented commands) take it: each derivation step and each
+    paper-style form is computed by the first of them and read by the others, as the worker
     processes of one ``kalman`` run share them.  Tests of determinism, of budgets or of a patched
     library do not take it, so they compute everything themselves.
     """

@@ -45,6 +45,7 @@ from kalman.export.jeffery_records import JEFFERY_GROUP, jeffery_records
 from kalman.export.paper_style import math_title, to_paper_latex
 from kalman.export.records import Assumption, Derived, Entry, Skipped
 from kalman.latex.notation import Notation
+from kalman.runtime.derivation_cache import model_content, run_cached
 from kalman.runtime.tasks import progress_bar
 from kalman.systems.canonical import canonical_matrix
 from kalman.systems.faxen import MEANINGS, E, r
@@ -164,9 +165,14 @@ def derive_system(
         Tokens the records are printed with (a paper's notation); a symbol
         it lacks gets a token from its name (:func:`notation_for`).
 
-    Records are never read back from a pickle: an expression SymPy holds unevaluated
-    (``(E cos 2theta - 1)/2`` as a product) comes back evaluated (the sum), and the
-    paper-style form printed from it would differ.
+    Notes
+    -----
+    Inside a run of the derivation cache
+    (:func:`kalman.runtime.derivation_cache.run_cache`) each step's records are
+    stored under the system's content, so the processes of one run derive a
+    system once.  They are stored ``exact``: a record read back holds the very
+    expression trees that were derived (an unevaluated ``(E cos 2theta - 1)/2``
+    stays a product), or it is derived again.
     """
     if budget_seconds is not None and not (
         isinstance(budget_seconds, int | float) and 0 < budget_seconds < math.inf
@@ -175,7 +181,12 @@ def derive_system(
     for names, step in _steps(system, label):
         try:
             with _time_budget(budget_seconds):
-                entries = list(step())
+                entries = run_cached(
+                    "derive-step",
+                    f"label {label}\nnames {names!r}\n{model_content(system)}",
+                    lambda step=step: list(step()),
+                    exact=True,
+                )
         except _OverBudget:
             reason = f"took longer than the time budget of {budget_seconds:g} s"
             entries = [Skipped(f"{label}-{suffix}", title, reason) for suffix, title in names]

@@ -13,7 +13,14 @@ the function.
 
 Entries are pickles written atomically (temporary file, then ``os.replace``), so
 two processes deriving the same quantity at once both write a complete file and
-a reader never sees half of one; an unreadable entry is derived again.
+a reader never sees half of one; an unreadable entry is derived again.  SymPy's
+own pickles rebuild a sum or product by calling its class, which evaluates it:
+a product SymPy holds unevaluated (``(E cos 2theta - 1)/2``) would come back as
+the sum.  The store therefore writes ``Add``, ``Mul`` and ``Pow`` by their
+arguments and reads them back unevaluated, as they were; and an entry stored
+with ``exact=True`` (:func:`run_cached`) also holds the ``srepr`` of every SymPy
+object in it (:func:`structure`), so a read that does not rebuild exactly the
+same trees counts as absent and is computed again.
 
 :func:`run_cached` is the same store for any value with a text describing its
 inputs (a minimum-time family, for instance: the problems and the options of its
@@ -27,6 +34,7 @@ only while it holds no lock itself, so waits cannot form a cycle.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import os
@@ -57,6 +65,7 @@ __all__ = [
     "run_cache",
     "run_cached",
     "run_cached_all",
+    "structure",
 ]
 
 #: environment variable holding the directory of the current run's cache (inherited by workers)
@@ -135,11 +144,62 @@ def _load(path: Path) -> tuple[bool, object]:
         return False, None
 
 
+def _unevaluated_operation(cls: type, args: tuple) -> sp.Basic:
+    """``cls(*args)`` as it was stored: its arguments as they are, nothing evaluated."""
+    return cls._from_args(args)
+
+
+def _unevaluated_power(base: sp.Basic, exponent: sp.Basic) -> sp.Basic:
+    """``base**exponent`` as it was stored, not evaluated."""
+    return sp.Pow(base, exponent, evaluate=False)
+
+
+class _StructurePickler(pickle.Pickler):
+    """A pickler that writes sums, products and powers so that they read back unevaluated."""
+
+    def reducer_override(self, obj: object) -> object:
+        kind = type(obj)
+        if kind is sp.Add or kind is sp.Mul:
+            return _unevaluated_operation, (kind, obj.args)
+        if kind is sp.Pow:
+            return _unevaluated_power, obj.args
+        return NotImplemented
+
+
+def structure(value: object) -> tuple[str, ...]:
+    """The ``srepr`` of every SymPy object in ``value``, in order.
+
+    Walks dataclasses (every field), tuples, lists and dicts; any other object
+    contributes its ``repr``.  Two values with the same structure hold the same
+    expression trees, as SymPy's printers see them.
+    """
+    out: list[str] = []
+
+    def walk(item: object) -> None:
+        if isinstance(item, sp.Basic | sp.MatrixBase):
+            out.append(sp.srepr(item))
+        elif dataclasses.is_dataclass(item) and not isinstance(item, type):
+            for f in dataclasses.fields(item):
+                walk(getattr(item, f.name))
+        elif isinstance(item, list | tuple):
+            for element in item:
+                walk(element)
+        elif isinstance(item, dict):
+            for key, element in item.items():
+                walk(key)
+                walk(element)
+        else:
+            out.append(repr(item))
+
+    walk(value)
+    return tuple(out)
+
+
 def _store(path: Path, value: object) -> None:
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(handle, "wb") as stream:
-            pickle.dump(value, stream, protocol=pickle.HIGHEST_PROTOCOL)
+            _StructurePickler(stream, protocol=pickle.HIGHEST_PROTOCOL).dump(value)
         os.replace(temporary, path)
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
@@ -187,7 +247,7 @@ def _compute_and_store(path: Path, compute: Callable[[], T]) -> T:
     return value
 
 
-def run_cached(kind: str, content: str, compute: Callable[[], T]) -> T:
+def run_cached(kind: str, content: str, compute: Callable[[], T], *, exact: bool = False) -> T:
     """``compute()``, stored in the current run's cache under ``kind`` and ``content``.
 
     Parameters
@@ -199,6 +259,10 @@ def run_cached(kind: str, content: str, compute: Callable[[], T]) -> T:
         (floats by ``repr``).  A different text is a different entry.
     compute : callable
         Computes the value; called only when no worker of the run has stored it.
+    exact : bool
+        Store the value's :func:`structure` beside it, and count a read whose
+        SymPy objects do not rebuild it as absent (for values whose printed form
+        matters, such as derived records).
 
     Outside a run (no :func:`run_cache`) this is ``compute()``.  Inside one, a
     value stored by any worker is read; one that another worker is computing is
@@ -210,14 +274,30 @@ def run_cached(kind: str, content: str, compute: Callable[[], T]) -> T:
         return compute()
     if path in _VALUES:
         return _VALUES[path]
-    found, value = _load(path)
+    read = _exact_load if exact else _load
+
+    def stored() -> object:
+        value = compute()
+        return (value, structure(value)) if exact else value
+
+    found, value = read(path)
     if not found:
         with _claimed(path, wait=True):
-            found, value = _load(path)  # stored while this process waited
+            found, value = read(path)  # stored while this process waited
             if not found:
-                value = _compute_and_store(path, compute)
+                value = _compute_and_store(path, stored)
+                value = value[0] if exact else value
     _VALUES[path] = value
     return value
+
+
+def _exact_load(path: Path) -> tuple[bool, object]:
+    """:func:`_load` of an entry stored with its structure, kept only if it rebuilds it."""
+    found, pair = _load(path)
+    if not found or not (isinstance(pair, tuple) and len(pair) == 2):
+        return False, None
+    value, expected = pair
+    return (True, value) if structure(value) == expected else (False, None)
 
 
 def run_cached_all(entries: Sequence[tuple[str, str, Callable[[], T]]]) -> list[T]:

@@ -5,12 +5,20 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import pickle
 
 import sympy as sp
 
 import kalman.runtime.derivation_cache as derivation_cache
 from kalman.claims.schedule import load_costs, record_costs, submission_order
-from kalman.runtime.derivation_cache import CACHE_ENV, cached_derivation, model_hash, run_cache
+from kalman.runtime.derivation_cache import (
+    CACHE_ENV,
+    cached_derivation,
+    model_hash,
+    run_cache,
+    run_cached,
+    structure,
+)
 from kalman.systems.models import swimmer_in_shear
 from kalman.systems.system import ControlSystem
 
@@ -81,6 +89,38 @@ def test_a_corrupt_entry_is_derived_again():
         value = _traced_jacobian(system)
         again = _traced_jacobian(system)
     assert len(CALLS) == 1 and value == again
+
+
+def _unevaluated_half() -> sp.Expr:
+    """``(E cos 2 theta - 1)/2`` held as a product, as the Jeffery rate is printed."""
+    E, theta = sp.symbols("E theta")
+    return sp.Mul(sp.Rational(1, 2), E * sp.cos(2 * theta) - 1, evaluate=False)
+
+
+def test_an_unevaluated_product_reads_back_as_it_was_stored():
+    """A pickle of SymPy's own evaluates the product into a sum; the run's store does not."""
+    half = _unevaluated_half()
+    assert sp.srepr(pickle.loads(pickle.dumps(half))) != sp.srepr(half)  # SymPy's own pickle
+    calls = []
+    with run_cache():
+        first = run_cached("test-exact", "half", lambda: calls.append(1) or [half], exact=True)
+        derivation_cache._VALUES.clear()  # as in another worker process
+        second = run_cached("test-exact", "half", lambda: calls.append(1) or [half], exact=True)
+    assert calls == [1]
+    assert structure(second) == structure(first) == (sp.srepr(half),)
+
+
+def test_an_exact_entry_that_reads_back_changed_is_computed_again():
+    """An exact entry whose trees differ from the structure stored with it counts as absent."""
+    half = _unevaluated_half()
+    calls = []
+    with run_cache() as directory:
+        run_cached("test-exact", "half", lambda: [half], exact=True)
+        (path,) = directory.glob("test-exact-*.pickle")
+        path.write_bytes(pickle.dumps(([sp.expand(half)], structure([half]))))
+        derivation_cache._VALUES.clear()
+        value = run_cached("test-exact", "half", lambda: calls.append(1) or [half], exact=True)
+    assert calls == [1] and structure(value) == (sp.srepr(half),)
 
 
 def test_submission_order_is_longest_first_after_unknown_claims():
