@@ -238,8 +238,12 @@ def test_time_limit_above_the_optimum_keeps_it(nominal) -> None:
 
 
 def test_periodic_target_is_matched_modulo_two_pi() -> None:
-    """theta_f and theta_f + 2 pi give the same optimum (Appendix D setting, theta_f = 3 pi/8)."""
-    options = SearchOptions(max_arcs=3, starts=8)
+    """theta_f and theta_f + 2 pi give the same optimum (Appendix D setting, theta_f = 3 pi/8).
+
+    The other readings of the heading (literal, modulo pi) are not what this tests, and they
+    cost 18 of the 19 s of the two solves (tests/library/test_angle_readings.py holds them).
+    """
+    options = SearchOptions(max_arcs=3, starts=8, other_readings=False)
 
     def problem(theta_f):
         return figure3(u_min=-5.0, u_max=5.0, target={"x": 1.0, "y": 2.0, "theta": theta_f})
