@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import pytest
 
@@ -92,8 +93,9 @@ def test_a_mutated_shape_relation_changes_the_dependent_verdict():
     assert mutated["faxen-shear"] == baseline["faxen-shear"]
 
 
+@functools.cache
 def _bench():
-    """The mutation benchmark module (its model-bracket predicate), loaded from its file."""
+    """The mutation benchmark module (its model-bracket predicate), loaded from its file once."""
     import importlib.util
     from pathlib import Path
 
@@ -102,6 +104,16 @@ def _bench():
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+@functools.cache
+def _model_report(claim_id: str, model_brackets: bool):
+    """``mutation_report`` of a registered claim, with the model's zero brackets or without.
+
+    Computed once per module: two tests read the same report of ``singular-control-zero``.
+    """
+    zero = _bench().zero_bracket if model_brackets else None
+    return mutation_report(REGISTRY.get(claim_id), NOTATION, zero_bracket=zero)
 
 
 @pytest.mark.parametrize(
@@ -117,16 +129,15 @@ def _bench():
 )
 def test_the_former_survivors_are_refuted_or_proved_harmless(claim_id):
     """Every counted mutant of these claims is refuted; none is refused; every rewrite accepted."""
-    report = mutation_report(REGISTRY.get(claim_id), NOTATION, zero_bracket=_bench().zero_bracket)
+    report = _model_report(claim_id, True)
     assert report.counted > 0 and report.survived == () and report.refused == ()
     assert report.accepted > 0 and report.rejected == ()
 
 
 def test_a_mutant_true_only_in_the_model_is_reported_apart():
     """{{H1,H1},H0} + u {{H1,H0},H1}: the registered chain once the model's zero bracket is dropped."""
-    claim = REGISTRY.get("singular-control-zero")
-    without = mutation_report(claim, NOTATION)
-    within = mutation_report(claim, NOTATION, zero_bracket=_bench().zero_bracket)
+    without = _model_report("singular-control-zero", False)
+    within = _model_report("singular-control-zero", True)
     assert len(within.true) == len(without.true) + 1
     assert within.counted == without.counted - 1
 
