@@ -228,7 +228,13 @@ def decide_clouds(
     Each panel's statement is a part of the claim (its two readings, the amplitude
     exponent and the shape of the cloud, are alternatives); the shape is measured
     with lengths and angles each on their own scale (:func:`unit_free_ratio`), so no
-    threshold depends on the units.
+    threshold depends on the units.  The amplitude exponent is the reading the paper's
+    words support (:attr:`~kalman.checks.policy.Case.supported`): the figure illustrates
+    local (partial) controllability, whose test is whether a direction is reached at
+    first order in the control (exponent 1) or only at second order (exponent 2), and it
+    names the lack of partial controllability by the linearisation's own conditions
+    (cos theta0 = 0, or sin theta0 = 0 and y0 = 0).  A panel whose exponent fails at every
+    horizon is refuted whatever its shape gives; confirming it needs both readings.
     """
     setup = cloud_setup(read_given(claim_id, printed, CLOUDS), claim_id)
     r = data_value(data, "aspect_ratio", claim_id)
@@ -280,6 +286,7 @@ def decide_clouds(
                     exponent_limit,
                     sense,
                     part=part,
+                    supported=True,
                 )
             )
             cases.append(

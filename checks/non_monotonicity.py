@@ -32,6 +32,7 @@ from kalman.checks.robustness import (
     heading_offsets,
     latter_portions,
     printed_setup,
+    rounding_floor,
 )
 from kalman.claims.registry import Claim, Outcome, check
 from kalman.errors import ClaimsError
@@ -59,7 +60,14 @@ def _numbers(data: Mapping[str, object], key: str, claim_id: str) -> tuple[float
 def decide_symmetry_broken(
     system: ControlSystem, data: Mapping[str, object], printed: Sequence[str], claim_id: str = ""
 ) -> Outcome:
-    """Mirror error of each shape against the sphere's, and its spread over the shapes."""
+    """Mirror error of each shape against the sphere's, and its spread over the shapes.
+
+    The statement breaks "the symmetry of the r = 1 trajectory", the symmetric path the
+    section sets the sphere on: that the sphere's path is mirror symmetric (its mirror
+    error within the rounding floor of the printed digits, as ``nonmonotone-closed-orbit``
+    decides it) is a part of the statement, so at a start or horizon where the sphere's
+    path has no such symmetry there is none to break.
+    """
     setup = printed_setup(printed, claim_id)
     z0, t_star = setup.initial_state, setup.t_star
     reference = _numbers(data, "reference_ratio", claim_id)[0]
@@ -67,11 +75,30 @@ def decide_symmetry_broken(
     policy = switching_policy(t_star)
     cases, details = [], {}
     for text, t_final in setup.horizon_ends().items():
-        errors = {}
-        for r in (reference, *shapes):
-            run = trajectory_on_grid(system, policy, z0, t_final, shape_parameters(r))
-            errors[r] = mirror_symmetry(run).planar / closure(run).path_length
+        runs = {
+            r: trajectory_on_grid(system, policy, z0, t_final, shape_parameters(r))
+            for r in (reference, *shapes)
+        }
+        errors = {
+            r: mirror_symmetry(run).planar / closure(run).path_length for r, run in runs.items()
+        }
         floor = errors[reference]
+        sphere = runs[reference]
+        rounding = rounding_floor(system, setup, text, shape_parameters(reference))
+        details[f"{text}: the sphere's mirror error in the plane, rounding floor"] = [
+            f"{mirror_symmetry(sphere).planar:.4g}",
+            f"{rounding:.4g}",
+        ]
+        cases.append(
+            Case(
+                f"{text}, r = {reference:g}",
+                "the symmetry to break: the sphere's mirror error within the rounding floor",
+                mirror_symmetry(sphere).planar,
+                rounding,
+                "<",
+                part="the sphere's path symmetric",
+            )
+        )
         details[f"{text}: mirror error / path length, r = {reference:g} then {list(shapes)}"] = [
             f"{errors[r]:.4g}" for r in (reference, *shapes)
         ]
@@ -95,7 +122,7 @@ def decide_symmetry_broken(
                 part="to varying degrees",
             )
         )
-    floors = [c.threshold for c in cases if c.setting.endswith("all r")]
+    floors = [c.threshold for c in cases if c.part == "to varying degrees"]
     conclusion = (
         "the sphere's own mirror error is "
         + ", ".join(f"{f:.2g}" for f in floors)

@@ -15,6 +15,10 @@ into a verdict:
   the case closest to holding;
 - ``evidence``: some cases hold and some fail; the reason names which.
 
+Where a part has several natural readings and the paper's words support one
+(:attr:`Case.supported`), that reading failing at every setting refutes the part
+(the others are reported beside it); confirming still needs every reading.
+
 A claim that asserts several things at once (an overshoot *and* an undershoot)
 has *parts*: the readings of one part are alternatives, the parts a conjunction,
 so a part that fails at every setting refutes the claim.
@@ -117,6 +121,11 @@ class Case:
         at once (``"overshoot"`` and ``"undershoot"``); the readings of one part are
         alternatives, the parts a conjunction (:func:`decide_sweep`).  Empty: the claim
         is one statement.
+    supported : bool
+        Whether this is the reading the paper's words support, where a part has several
+        natural readings.  Such a reading failing at every setting refutes the part, whatever
+        the other readings give (they are reported beside it); confirming the part still
+        needs every reading to hold (:func:`decide_sweep`).
     """
 
     setting: str
@@ -125,6 +134,7 @@ class Case:
     threshold: float
     sense: Literal[">", "<"] = ">"
     part: str = ""
+    supported: bool = False
 
     def __post_init__(self) -> None:
         if self.sense not in (">", "<"):
@@ -196,6 +206,7 @@ def _decide_one(cases: Sequence[Case]) -> tuple[Verdict, str, Witness | None]:
     """The verdict of one statement over its readings and settings."""
     held = [c for c in cases if c.holds]
     failed = [c for c in cases if not c.holds]
+    supported = [c for c in cases if c.supported]
     settings, readings = _names(cases, "setting"), _names(cases, "reading")
     size = f"{len(readings)} reading(s) x {len(settings)} setting(s)"
     witness = None
@@ -205,6 +216,21 @@ def _decide_one(cases: Sequence[Case]) -> tuple[Verdict, str, Witness | None]:
         reason = (
             f"holds in all {len(cases)} cases of the declared sweep ({size}); smallest margin "
             f"{_g(worst.margin)} on {_g(worst.threshold)} ({worst.reading}, {worst.setting})"
+        )
+    elif supported and not any(c.holds for c in supported):
+        verdict = Verdict.REFUTED
+        best = max(supported, key=lambda c: c.relative_margin)
+        witness = Witness(
+            {"setting": best.setting, "reading": best.reading},
+            f"{best.sense} {_g(best.threshold)}",
+            _g(best.value),
+        )
+        others = [c for c in cases if not c.supported]
+        beside = f"; reported beside it: {_describe(others)}" if others else ""
+        reason = (
+            f"the reading the paper's words support fails in all {len(supported)} of its cases "
+            f"({size}); closest: {best.reading} at {best.setting}, {_g(best.value)} vs "
+            f"{best.sense} {_g(best.threshold)}{beside}"
         )
     elif not held:
         verdict = Verdict.REFUTED
