@@ -291,6 +291,7 @@ class Run:
     reason: str
     values: tuple[str, ...] = ()
     table: tuple[str, ...] = ()
+    cases: tuple[str, ...] = ()
 
     @property
     def refused(self) -> bool:
@@ -311,6 +312,12 @@ def _table(record: dict) -> tuple[str, ...]:
     return tuple(row.split(" | ")[2] for row in rows if row.count(" | ") >= 4)
 
 
+def _cases(record: dict) -> tuple[str, ...]:
+    """The outcome of every case of a report's sweep table, in its order (``holds``/``fails``)."""
+    rows = record.get("details", {}).get("sweep table", [])[1:]
+    return tuple(row.split(" | ")[-1] for row in rows if row.count(" | ") >= 4)
+
+
 def _values(record: dict) -> tuple[str, ...]:
     """The computed numbers of a report: its sweep table's (:func:`_table`), then every other
     entry of its details in order (their values, not their names, which name the setting).
@@ -324,9 +331,10 @@ def _values(record: dict) -> tuple[str, ...]:
 
 def run_printed(
     claim_id: str, texts: Sequence[str]
-) -> tuple[int, str, str, tuple[str, ...], tuple[str, ...]]:
-    """``(exit code, verdict, reason, computed numbers, sweep-table numbers)`` of ``kalman
-    check claim_id --printed ...``, run in this process (:func:`_values`, :func:`_table`)."""
+) -> tuple[int, str, str, tuple[str, ...], tuple[str, ...], tuple[str, ...]]:
+    """``(exit code, verdict, reason, computed numbers, sweep-table numbers, case outcomes)`` of
+    ``kalman check claim_id --printed ...``, run in this process (:func:`_values`,
+    :func:`_table`, :func:`_cases`)."""
     from kalman.cli.main import main
 
     with tempfile.TemporaryDirectory() as folder:
@@ -337,9 +345,16 @@ def run_printed(
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             code = main(argv)
         if code != 0 or not target.exists():
-            return code, "", err.getvalue().strip(), (), ()
+            return code, "", err.getvalue().strip(), (), (), ()
         record = json.loads(target.read_text(encoding="utf-8"))["claims"][0]
-        return code, record["verdict"], record["reason"], _values(record), _table(record)
+        return (
+            code,
+            record["verdict"],
+            record["reason"],
+            _values(record),
+            _table(record),
+            _cases(record),
+        )
 
 
 @dataclass
@@ -350,6 +365,7 @@ class ClaimReport:
     baseline: str
     values: tuple[str, ...] = ()
     table: tuple[str, ...] = ()
+    cases: tuple[str, ...] = ()
     mutants: list[Run] = field(default_factory=list)
     rewrites: list[Run] = field(default_factory=list)
     junk: list[Run] = field(default_factory=list)
@@ -425,8 +441,10 @@ def report(
 ) -> ClaimReport:
     """Run every variant of ``claim``'s printed formulas; the registered ones first."""
     start = time.perf_counter()
-    code, verdict, reason, values, table = run_printed(claim.id, claim.printed_latex)
-    out = ClaimReport(claim.id, verdict if code == 0 else f"exit {code}: {reason}", values, table)
+    code, verdict, reason, values, table, cases = run_printed(claim.id, claim.printed_latex)
+    out = ClaimReport(
+        claim.id, verdict if code == 0 else f"exit {code}: {reason}", values, table, cases
+    )
     printed = claim.printed_latex
     for flag, corpus, bucket in (
         (mutants, mutant_variants(printed), out.mutants),
@@ -458,18 +476,25 @@ def _entry(run: Run, **extra: object) -> dict[str, object]:
     }
 
 
+def _pattern(cases: Sequence[str]) -> str:
+    """The outcomes of a sweep table's cases as one string, ``+`` holds and ``-`` fails."""
+    return "".join("+" if c == "holds" else "-" for c in cases)
+
+
 def record(m: ClaimReport, printed: Sequence[str]) -> dict[str, object]:
     """The report entry of one claim: its printed formulas, registered verdict and every run,
     each mutant with its ``equivalent`` argument (:func:`annotated`)."""
     entry = {
         "printed": list(printed),
         "registered": m.baseline,
+        "registered_cases": _pattern(m.cases),
         "mutants": [
             _entry(
                 r,
                 outcome=outcome(r),
                 unchanged=bool(not (r.killed or r.refused)) and m.unchanged(r),
                 table_unchanged=bool(not (r.killed or r.refused)) and m.table_unchanged(r),
+                cases=_pattern(r.cases),
             )
             for r in m.mutants
         ],
@@ -552,7 +577,12 @@ def _moved_state(original: str, mutated: str) -> str | None:
     return names[moved[0]] if len(moved) == 1 else None
 
 
-def equivalence(entry: dict[str, object], printed: Sequence[str]) -> dict[str, str] | None:
+def equivalence(
+    entry: dict[str, object],
+    printed: Sequence[str],
+    registered: str = "",
+    registered_cases: str = "",
+) -> dict[str, str] | None:
     """Why a surviving mutant is equivalent (the statement is as true at its setting), or
     ``None``: ``{"class": ..., "argument": ...}``, the argument computed, never assumed.
 
@@ -564,7 +594,12 @@ def equivalence(entry: dict[str, object], printed: Sequence[str]) -> dict[str, s
     - ``holds there``: the mutated formula is a setting, not a printed result
       (:func:`is_result`), the run's numbers differ from the registered run's (the setting
       is read and the experiment re-run), and the claim holds at the mutated setting under
-      its own readings (``confirmed``: every case of its sweep holds, or it is proved).
+      its own readings (``confirmed``: every case of its sweep holds, or it is proved);
+    - ``same cases``: as for ``holds there`` (a setting, re-run, numbers differ), and the
+      run's verdict is the ``registered`` one with every case of its sweep table holding or
+      failing as the registered run's does, position by position (``registered_cases``,
+      :func:`_pattern`): every part that held holds, every part that failed fails, so the
+      mutated statement is exactly as true as the registered one.
 
     A result moved beyond its precision is never equivalent, nor a survivor whose numbers
     are unchanged without a symmetry to say why (the setting may be unread).
@@ -594,6 +629,21 @@ def equivalence(entry: dict[str, object], printed: Sequence[str]) -> dict[str, s
             f"differs from the registered run's) and {entry['verdict']} there: "
             f"{str(entry['reason'])[:160]}",
         }
+    cases = str(entry.get("cases", ""))
+    if (
+        not (entry["unchanged"] or is_result(original))
+        and cases
+        and cases == registered_cases
+        and entry["verdict"] == registered
+    ):
+        held = cases.count("+")
+        return {
+            "class": "same cases",
+            "argument": f"re-run at the mutated setting (its numbers differ from the registered "
+            f"run's) and {registered} as registered, each of the {len(cases)} cases of its sweep "
+            f"table holding or failing as in the registered run ({held} hold, "
+            f"{len(cases) - held} fail, position by position: {cases})",
+        }
     return None
 
 
@@ -617,7 +667,7 @@ def totals(claims: dict[str, dict]) -> dict[str, object]:
     rewritten = [e for c in claims.values() for e in c["rewrites"]]
     junked = [e for c in claims.values() for e in c["junk"]]
     counted = [
-        (e, equivalence(e, c["printed"]))
+        (e, equivalence(e, c["printed"], c["registered"], c.get("registered_cases", "")))
         for c in claims.values()
         if c["registered"] != "refuted"
         for e in c["mutants"]
@@ -653,7 +703,15 @@ def annotated(claims: dict[str, dict]) -> dict[str, dict]:
     return {
         k: {
             **c,
-            "mutants": [{**e, "equivalent": equivalence(e, c["printed"])} for e in c["mutants"]],
+            "mutants": [
+                {
+                    **e,
+                    "equivalent": equivalence(
+                        e, c["printed"], c["registered"], c.get("registered_cases", "")
+                    ),
+                }
+                for e in c["mutants"]
+            ],
         }
         for k, c in claims.items()
     }

@@ -250,7 +250,15 @@ def _length(path: np.ndarray) -> float:
 
 @check("early_switch_off_shorter_paths", reader=_figure3_reader)
 def early_switch_off_shorter_paths(claim: Claim, printed: tuple[str, ...]) -> Outcome:
-    """Kendall's tau between the switch-off time of each Figure 3 policy and its path length."""
+    """Kendall's tau between the switch-off time of each Figure 3 policy and its path length.
+
+    The paths of the readings the paper's words support are panel (b)'s: "policies that
+    switched off the background flow at earlier times resulting in shorter swimmer
+    trajectories" compares the trajectories the figure draws under different policies, and
+    those are the nominal swimmer's under each policy; both readings of "switch off" are
+    natural.  Those two failing at every heading refute the claim
+    (:attr:`~kalman.checks.policy.Case.supported`); confirming needs all four.
+    """
     from scipy.stats import kendalltau
 
     setup = _figure3_reader(claim, printed)
@@ -273,16 +281,20 @@ def early_switch_off_shorter_paths(claim: Claim, printed: tuple[str, ...]) -> Ou
             times = np.linspace(0.0, s.T, care_needed.PATH_SAMPLES)
             problem = care_needed.figure3_problem(r, heading, setup)
             own.append(_length(states_at(problem, s.arcs, times)[:, :2]))
+        # path name -> (lengths, whether the paper's words support the reading): the
+        # trajectories Figure 3 draws under different policies are panel (b)'s; a policy on
+        # its own swimmer is drawn for r = nominal only
         lengths = {
-            f"r = {setup.nominal:g} swimmer under each policy (panel b)": np.array(
-                [_length(p) for p in data.path_b]
+            f"r = {setup.nominal:g} swimmer under each policy (panel b)": (
+                np.array([_length(p) for p in data.path_b]),
+                True,
             ),
-            "each policy on its own swimmer": np.array(own),
+            "each policy on its own swimmer": (np.array(own), False),
         }
         details[f"theta_0 = {text}: first switch-off, last time on"] = [
             [number_text(a), number_text(b)] for a, b in off
         ]
-        for path_name, length in lengths.items():
+        for path_name, (length, supported) in lengths.items():
             details[f"theta_0 = {text}: path lengths, {path_name}"] = [
                 number_text(v) for v in length
             ]
@@ -299,6 +311,7 @@ def early_switch_off_shorter_paths(claim: Claim, printed: tuple[str, ...]) -> Ou
                         f"Kendall tau({off_name}, length of {path_name})",
                         tau,
                         0.0,
+                        supported=supported,
                     )
                 )
     return sweep_outcome(

@@ -246,8 +246,19 @@ def test_clouds_claim_fails_for_a_wrong_initial_angle(model, small_claim_data):
     """Panel (d) from pi/4 instead of pi/2 is covered in (x, y): its thin rows fail."""
     printed = tuple(p.replace(r"\pi/2", r"\pi/4") for p in PRINTED)
     outcome = checks.decide_clouds(model, small_claim_data, printed)
-    assert outcome.verdict != Verdict.CONFIRMED
+    assert outcome.verdict == Verdict.REFUTED, outcome.reason  # its order reading fails throughout
     assert all(r.endswith("fails") for r in _rows(outcome, "(d) x/y | thin"))
+
+
+def test_panel_e_off_the_midline_is_refuted(model, small_claim_data):
+    """The paper names the lack of partial control at sin theta0 = 0 *and* y0 = 0: from
+    [0, 1, 0] the thin axis of panel (e) is first order, the reading the paper's words
+    support fails at every horizon, and the claim is refuted whatever the shape gives."""
+    printed = PRINTED[:3] + ("[0,1,0]^T",) + PRINTED[4:]
+    outcome = checks.decide_clouds(model, small_claim_data, printed)
+    assert outcome.verdict == Verdict.REFUTED, outcome.reason
+    assert outcome.witness.point["reading"].startswith("thin: thin-axis amplitude exponent")
+    assert all(r.endswith("fails") for r in _rows(outcome, "(e) x/y | thin: thin-axis"))
 
 
 def test_clouds_claim_numbers_change_for_a_flipped_flow(model, small_claim_data):

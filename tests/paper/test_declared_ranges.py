@@ -131,6 +131,23 @@ def test_symmetry_broken_one_shape(registry):
     assert out.verdict == Verdict.REFUTED
 
 
+def test_symmetry_broken_needs_the_spheres_symmetry(registry):
+    """The statement breaks the sphere's mirror symmetry: over the Appendix E horizon the
+    sphere's path has it (within the rounding floor), over a horizon where it has none the
+    part fails, and with both printed horizons changed so the claim is refuted."""
+    claim = registry.get("symmetry-broken-elongated")
+    model = swimmer_in_shear()
+    full = non_monotonicity.decide_symmetry_broken(model, claim.data, claim.printed_latex)
+    sphere = [r for r in _rows(full) if "the symmetry to break" in r]
+    assert [r.rsplit(" | ", 1)[1] for r in sphere] == ["holds", "fails"]
+    assert full.verdict == Verdict.EVIDENCE
+    printed = list(claim.printed_latex)
+    printed[2] = r"t\in[0,4\pi+2t^{\star}]"
+    out = non_monotonicity.decide_symmetry_broken(model, claim.data, printed)
+    assert out.verdict == Verdict.REFUTED, out.reason
+    assert out.witness.point["reading"].startswith("the symmetry to break")
+
+
 def test_initial_rotation_one_horizon_and_the_printed_angle(registry):
     """Either horizon alone gives rows of the full table; 30 deg is rounded to 10 (+-5 deg)."""
     claim = registry.get("overshoot-initial-rotation")

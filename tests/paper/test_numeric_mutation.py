@@ -196,7 +196,9 @@ def test_the_committed_report_holds_the_kill_rate():
     for claim_id, entry in claims.items():
         for e in entry["mutants"]:
             # an equivalent mutant carries the argument computed for it, and only a survivor
-            assert e["equivalent"] == HARNESS.equivalence(e, entry["printed"]), e["text"]
+            assert e["equivalent"] == HARNESS.equivalence(
+                e, entry["printed"], entry["registered"], entry["registered_cases"]
+            ), e["text"]
             assert not e["equivalent"] or (
                 e["outcome"] == "survived" and e["equivalent"]["argument"]
             )

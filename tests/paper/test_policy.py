@@ -43,6 +43,27 @@ def test_some_hold_is_evidence_naming_where():
     assert "y: holds at no setting" in decision.reason
 
 
+def test_the_supported_reading_refutes_when_it_fails_everywhere():
+    """A reading the paper's words support, failing at every setting, refutes its part whatever
+    the other reading gives (reported beside it); confirming still needs every reading."""
+
+    def cases(supported: float, other: float) -> list[Case]:
+        return [Case(s, "order", supported, 1.0, supported=True) for s in ("T = 0.5", "T = 1")] + [
+            Case(s, "shape", other, 1.0) for s in ("T = 0.5", "T = 1")
+        ]
+
+    refuted = decide_sweep(cases(0.5, 2.0))
+    assert refuted.verdict == Verdict.REFUTED
+    assert refuted.witness.point["reading"] == "order"
+    assert "paper's words support" in refuted.reason and "shape: holds at every setting" in (
+        refuted.reason
+    )
+    assert decide_sweep(cases(2.0, 0.5)).verdict == Verdict.EVIDENCE  # not confirmed
+    assert decide_sweep(cases(2.0, 2.0)).verdict == Verdict.CONFIRMED
+    mixed = cases(2.0, 0.5)[:1] + cases(0.5, 0.5)[1:]
+    assert decide_sweep(mixed).verdict == Verdict.EVIDENCE  # holds at one setting
+
+
 def test_sense_below_and_margins():
     """A '<' case holds below its threshold; the margin is positive on the holding side."""
     case = Case("s", "r", 0.3, 0.5, "<")
