@@ -251,6 +251,33 @@ def _decide_one(cases: Sequence[Case]) -> tuple[Verdict, str, Witness | None]:
     return verdict, reason, witness
 
 
+def _part_fails(cases: Sequence[Case]) -> bool:
+    """Whether one part fails at one setting: every reading fails, or every supported one."""
+    supported = [c for c in cases if c.supported]
+    return not any(c.holds for c in (supported or cases))
+
+
+def _fails_at_every_common_setting(cases: Sequence[Case], parts: Sequence[str]) -> dict[str, Case]:
+    """Per setting at which every part has a case, the failing part's case closest to holding,
+    if some part fails at every such setting (:func:`_part_fails`); else empty."""
+    common = [
+        s
+        for s in _names(cases, "setting")
+        if all(any(c.setting == s and c.part == p for c in cases) for p in parts)
+    ]
+    found: dict[str, Case] = {}
+    for setting in common:
+        failing: list[Case] = []
+        for part in parts:
+            mine = [c for c in cases if c.setting == setting and c.part == part]
+            if _part_fails(mine):
+                failing += [c for c in mine if c.supported] or mine
+        if not failing:
+            return {}
+        found[setting] = max(failing, key=lambda c: c.relative_margin)
+    return found
+
+
 def decide_sweep(cases: Sequence[Case]) -> SweepDecision:
     """The verdict of ``docs/claims.md`` for a table of cases (all hold, none hold, or some).
 
@@ -258,6 +285,13 @@ def decide_sweep(cases: Sequence[Case]) -> SweepDecision:
     is decided on its own and the statement is their conjunction: ``refuted`` if a part
     fails at every setting under every reading (that part's closest case is the
     witness), ``confirmed`` if every part is, ``evidence`` otherwise.
+
+    A setting at which every part is decided (a declared value crossed with the parts,
+    such as an initial heading the paper does not print) is one experiment, and the
+    statement there is the conjunction of its parts: when at each such setting some part
+    fails (under every reading, or under every reading the paper's words support), no
+    declared value makes the statement true, and it is ``refuted``; the witness is the
+    failing case closest to holding over those settings.
     """
     if not cases:
         raise ClaimsError("decide_sweep: needs at least one case")
@@ -279,6 +313,25 @@ def decide_sweep(cases: Sequence[Case]) -> SweepDecision:
         reason = (
             f"part '{first}' {decided[first][1]}; the statement asserts it together with "
             + ", ".join(f"'{p}' ({decided[p][0].value})" for p in others)
+        )
+    elif joint := _fails_at_every_common_setting(cases, parts):
+        verdict = Verdict.REFUTED
+        best = max(joint.values(), key=lambda c: c.relative_margin)
+        witness = Witness(
+            {"setting": best.setting, "reading": best.reading},
+            f"{best.sense} {_g(best.threshold)}",
+            _g(best.value),
+        )
+        reason = (
+            f"at each of the {len(joint)} settings at which every part is decided, some part "
+            "fails (under every reading, or every reading the paper's words support), so no "
+            "setting of the sweep makes the conjunction true: "
+            + "; ".join(
+                f"{s}: '{c.part}' {c.reading} {_g(c.value)} vs {c.sense} {_g(c.threshold)}"
+                for s, c in joint.items()
+            )
+            + "; per part: "
+            + "; ".join(f"'{p}' ({decided[p][0].value})" for p in parts)
         )
     elif all(decided[p][0] == Verdict.CONFIRMED for p in parts):
         verdict, witness = Verdict.CONFIRMED, None

@@ -64,6 +64,30 @@ def test_the_supported_reading_refutes_when_it_fails_everywhere():
     assert decide_sweep(mixed).verdict == Verdict.EVIDENCE  # holds at one setting
 
 
+def test_no_setting_makes_the_conjunction_true_is_refuted():
+    """Parts decided at one declared setting (an unprinted heading) are one experiment: when at
+    each heading some part fails, no heading makes the statement true, though each part holds
+    at some heading; one heading where every part holds keeps it evidence."""
+
+    def cases(a: tuple[float, float], b: tuple[float, float]) -> list[Case]:
+        return [
+            Case(s, "level", v, 1.0, part="A") for s, v in zip(("pi/2", "0"), a, strict=True)
+        ] + [Case(s, "spread", v, 1.0, part="B") for s, v in zip(("pi/2", "0"), b, strict=True)]
+
+    crossed = decide_sweep(cases((2.0, 0.5), (0.5, 2.0)))
+    assert crossed.verdict == Verdict.REFUTED
+    assert "no setting of the sweep makes the conjunction true" in crossed.reason
+    assert crossed.witness.point["setting"] in ("pi/2", "0")
+    assert decide_sweep(cases((2.0, 0.5), (2.0, 0.5))).verdict == Verdict.EVIDENCE
+    apart = [
+        Case("T = 1, (a)", "x", 2.0, 1.0, part="A"),
+        Case("T = 1, (b)", "x", 0.5, 1.0, part="B"),
+    ]
+    assert decide_sweep(apart + [Case("T = 2, (b)", "x", 2.0, 1.0, part="B")]).verdict == (
+        Verdict.EVIDENCE
+    )  # no setting shared by the parts: each part decided on its own
+
+
 def test_sense_below_and_margins():
     """A '<' case holds below its threshold; the margin is positive on the holding side."""
     case = Case("s", "r", 0.3, 0.5, "<")
