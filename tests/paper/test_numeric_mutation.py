@@ -139,10 +139,10 @@ REPORT = HARNESS.load_report()
 #: the shares of counted setting mutants killed, and killed or refused in one line, that the
 #: report must hold, raw and over the mutants not shown equivalent (the figures of the last
 #: full run, rounded down; raise them with it)
-KILLED = 0.34
-KILLED_OR_REFUSED = 0.55
-NON_EQUIVALENT_KILLED = 0.45
-NON_EQUIVALENT_KILLED_OR_REFUSED = 0.73
+KILLED = 0.37
+KILLED_OR_REFUSED = 0.58
+NON_EQUIVALENT_KILLED = 0.57
+NON_EQUIVALENT_KILLED_OR_REFUSED = 0.89
 #: the sample re-run live: (claim, bucket, index in the bucket), cheap claims only
 SAMPLE = (
     ("nonmonotone-closed-orbit", "mutants", 0),
@@ -227,8 +227,9 @@ def test_a_sample_of_the_report_is_current(claim_id, bucket, index):
 def test_an_equivalent_mutant_carries_its_argument():
     """A survivor is equivalent by a symmetry proved from the model's field (x occurs in no
     rate; y enters affinely, d f / d y = (u, 0, 0), only in the rate of x) with the
-    registered run's numbers, or by holding at a mutated setting that is re-run; a moved
-    result, a killed mutant or unchanged numbers without a symmetry never are."""
+    registered run's numbers, by holding at a mutated setting that is re-run, or by the
+    registered verdict with every case of its sweep holding or failing as registered; a
+    moved result, a killed mutant or unchanged numbers without a symmetry never are."""
     assert HARNESS.translation_states() == ("x",)
     assert set(HARNESS.shift_states()) == {"x", "y"}
     assert "(u, 0, 0)" in HARNESS.shift_states()["y"]
@@ -265,3 +266,11 @@ def test_an_equivalent_mutant_carries_its_argument():
     assert why(r"(x(0),y(0),\theta(0)) = (0,0,\pi/3)", True, verdict="confirmed") is None
     assert why("r=2", True, verdict="confirmed", formula=1) is None  # unchanged, unexplained
     assert why("75\\%", False, verdict="confirmed", formula=3) is None  # a moved result
+    # the same verdict with every case holding or failing as registered, the setting re-run
+    same = dict(entry("r=2", False, formula=1), cases="+-+")
+    assert HARNESS.equivalence(same, printed, "evidence", "+-+")["class"] == "same cases"
+    assert HARNESS.equivalence(same, printed, "evidence", "++-") is None  # other cases hold
+    assert HARNESS.equivalence(same, printed, "refuted", "+-+") is None  # another verdict
+    assert HARNESS.equivalence({**same, "unchanged": True}, printed, "evidence", "+-+") is None
+    moved = dict(entry("55\\%", False, formula=3), cases="+-+")
+    assert HARNESS.equivalence(moved, printed, "evidence", "+-+") is None  # a moved result
