@@ -258,13 +258,12 @@ def _part_fails(cases: Sequence[Case]) -> bool:
 
 
 def _fails_at_every_common_setting(cases: Sequence[Case], parts: Sequence[str]) -> dict[str, Case]:
-    """Per setting at which every part has a case, the failing part's case closest to holding,
-    if some part fails at every such setting (:func:`_part_fails`); else empty."""
-    common = [
-        s
-        for s in _names(cases, "setting")
-        if all(any(c.setting == s and c.part == p for c in cases) for p in parts)
-    ]
+    """Per setting, the failing part's case closest to holding, if every part is decided at
+    every setting (the sweep crosses its settings with the parts) and some part fails at
+    each (:func:`_part_fails`); else empty."""
+    common = _names(cases, "setting")
+    if not all(any(c.setting == s and c.part == p for c in cases) for s in common for p in parts):
+        return {}
     found: dict[str, Case] = {}
     for setting in common:
         failing: list[Case] = []
@@ -286,9 +285,9 @@ def decide_sweep(cases: Sequence[Case]) -> SweepDecision:
     fails at every setting under every reading (that part's closest case is the
     witness), ``confirmed`` if every part is, ``evidence`` otherwise.
 
-    A setting at which every part is decided (a declared value crossed with the parts,
-    such as an initial heading the paper does not print) is one experiment, and the
-    statement there is the conjunction of its parts: when at each such setting some part
+    Where every part is decided at every setting (declared values crossed with the parts,
+    such as an initial heading the paper does not print), a setting is one experiment and
+    the statement there is the conjunction of its parts: when at each setting some part
     fails (under every reading, or under every reading the paper's words support), no
     declared value makes the statement true, and it is ``refuted``; the witness is the
     failing case closest to holding over those settings.
