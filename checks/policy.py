@@ -15,6 +15,10 @@ into a verdict:
   the case closest to holding;
 - ``evidence``: some cases hold and some fail; the reason names which.
 
+Where a part has several natural readings and the paper's words support one
+(:attr:`Case.supported`), that reading failing at every setting refutes the part
+(the others are reported beside it); confirming still needs every reading.
+
 A claim that asserts several things at once (an overshoot *and* an undershoot)
 has *parts*: the readings of one part are alternatives, the parts a conjunction,
 so a part that fails at every setting refutes the claim.
@@ -117,6 +121,11 @@ class Case:
         at once (``"overshoot"`` and ``"undershoot"``); the readings of one part are
         alternatives, the parts a conjunction (:func:`decide_sweep`).  Empty: the claim
         is one statement.
+    supported : bool
+        Whether this is the reading the paper's words support, where a part has several
+        natural readings.  Such a reading failing at every setting refutes the part, whatever
+        the other readings give (they are reported beside it); confirming the part still
+        needs every reading to hold (:func:`decide_sweep`).
     """
 
     setting: str
@@ -125,6 +134,7 @@ class Case:
     threshold: float
     sense: Literal[">", "<"] = ">"
     part: str = ""
+    supported: bool = False
 
     def __post_init__(self) -> None:
         if self.sense not in (">", "<"):
@@ -196,6 +206,7 @@ def _decide_one(cases: Sequence[Case]) -> tuple[Verdict, str, Witness | None]:
     """The verdict of one statement over its readings and settings."""
     held = [c for c in cases if c.holds]
     failed = [c for c in cases if not c.holds]
+    supported = [c for c in cases if c.supported]
     settings, readings = _names(cases, "setting"), _names(cases, "reading")
     size = f"{len(readings)} reading(s) x {len(settings)} setting(s)"
     witness = None
@@ -205,6 +216,21 @@ def _decide_one(cases: Sequence[Case]) -> tuple[Verdict, str, Witness | None]:
         reason = (
             f"holds in all {len(cases)} cases of the declared sweep ({size}); smallest margin "
             f"{_g(worst.margin)} on {_g(worst.threshold)} ({worst.reading}, {worst.setting})"
+        )
+    elif supported and not any(c.holds for c in supported):
+        verdict = Verdict.REFUTED
+        best = max(supported, key=lambda c: c.relative_margin)
+        witness = Witness(
+            {"setting": best.setting, "reading": best.reading},
+            f"{best.sense} {_g(best.threshold)}",
+            _g(best.value),
+        )
+        others = [c for c in cases if not c.supported]
+        beside = f"; reported beside it: {_describe(others)}" if others else ""
+        reason = (
+            f"the reading the paper's words support fails in all {len(supported)} of its cases "
+            f"({size}); closest: {best.reading} at {best.setting}, {_g(best.value)} vs "
+            f"{best.sense} {_g(best.threshold)}{beside}"
         )
     elif not held:
         verdict = Verdict.REFUTED
@@ -225,6 +251,32 @@ def _decide_one(cases: Sequence[Case]) -> tuple[Verdict, str, Witness | None]:
     return verdict, reason, witness
 
 
+def _part_fails(cases: Sequence[Case]) -> bool:
+    """Whether one part fails at one setting: every reading fails, or every supported one."""
+    supported = [c for c in cases if c.supported]
+    return not any(c.holds for c in (supported or cases))
+
+
+def _fails_at_every_common_setting(cases: Sequence[Case], parts: Sequence[str]) -> dict[str, Case]:
+    """Per setting, the failing part's case closest to holding, if every part is decided at
+    every setting (the sweep crosses its settings with the parts) and some part fails at
+    each (:func:`_part_fails`); else empty."""
+    common = _names(cases, "setting")
+    if not all(any(c.setting == s and c.part == p for c in cases) for s in common for p in parts):
+        return {}
+    found: dict[str, Case] = {}
+    for setting in common:
+        failing: list[Case] = []
+        for part in parts:
+            mine = [c for c in cases if c.setting == setting and c.part == part]
+            if _part_fails(mine):
+                failing += [c for c in mine if c.supported] or mine
+        if not failing:
+            return {}
+        found[setting] = max(failing, key=lambda c: c.relative_margin)
+    return found
+
+
 def decide_sweep(cases: Sequence[Case]) -> SweepDecision:
     """The verdict of ``docs/claims.md`` for a table of cases (all hold, none hold, or some).
 
@@ -232,6 +284,13 @@ def decide_sweep(cases: Sequence[Case]) -> SweepDecision:
     is decided on its own and the statement is their conjunction: ``refuted`` if a part
     fails at every setting under every reading (that part's closest case is the
     witness), ``confirmed`` if every part is, ``evidence`` otherwise.
+
+    Where every part is decided at every setting (declared values crossed with the parts,
+    such as an initial heading the paper does not print), a setting is one experiment and
+    the statement there is the conjunction of its parts: when at each setting some part
+    fails (under every reading, or under every reading the paper's words support), no
+    declared value makes the statement true, and it is ``refuted``; the witness is the
+    failing case closest to holding over those settings.
     """
     if not cases:
         raise ClaimsError("decide_sweep: needs at least one case")
@@ -253,6 +312,25 @@ def decide_sweep(cases: Sequence[Case]) -> SweepDecision:
         reason = (
             f"part '{first}' {decided[first][1]}; the statement asserts it together with "
             + ", ".join(f"'{p}' ({decided[p][0].value})" for p in others)
+        )
+    elif joint := _fails_at_every_common_setting(cases, parts):
+        verdict = Verdict.REFUTED
+        best = max(joint.values(), key=lambda c: c.relative_margin)
+        witness = Witness(
+            {"setting": best.setting, "reading": best.reading},
+            f"{best.sense} {_g(best.threshold)}",
+            _g(best.value),
+        )
+        reason = (
+            f"at each of the {len(joint)} settings at which every part is decided, some part "
+            "fails (under every reading, or every reading the paper's words support), so no "
+            "setting of the sweep makes the conjunction true: "
+            + "; ".join(
+                f"{s}: '{c.part}' {c.reading} {_g(c.value)} vs {c.sense} {_g(c.threshold)}"
+                for s, c in joint.items()
+            )
+            + "; per part: "
+            + "; ".join(f"'{p}' ({decided[p][0].value})" for p in parts)
         )
     elif all(decided[p][0] == Verdict.CONFIRMED for p in parts):
         verdict, witness = Verdict.CONFIRMED, None
