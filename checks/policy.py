@@ -202,6 +202,17 @@ def _describe(cases: Sequence[Case]) -> str:
     return "; ".join(parts)
 
 
+def _closest(cases: Iterable[Case]) -> tuple[Case, Witness]:
+    """The case closest to holding (largest relative margin), and it as a witness."""
+    best = max(cases, key=lambda c: c.relative_margin)
+    witness = Witness(
+        {"setting": best.setting, "reading": best.reading},
+        f"{best.sense} {_g(best.threshold)}",
+        _g(best.value),
+    )
+    return best, witness
+
+
 def _decide_one(cases: Sequence[Case]) -> tuple[Verdict, str, Witness | None]:
     """The verdict of one statement over its readings and settings."""
     held = [c for c in cases if c.holds]
@@ -219,12 +230,7 @@ def _decide_one(cases: Sequence[Case]) -> tuple[Verdict, str, Witness | None]:
         )
     elif supported and not any(c.holds for c in supported):
         verdict = Verdict.REFUTED
-        best = max(supported, key=lambda c: c.relative_margin)
-        witness = Witness(
-            {"setting": best.setting, "reading": best.reading},
-            f"{best.sense} {_g(best.threshold)}",
-            _g(best.value),
-        )
+        best, witness = _closest(supported)
         others = [c for c in cases if not c.supported]
         beside = f"; reported beside it: {_describe(others)}" if others else ""
         reason = (
@@ -234,12 +240,7 @@ def _decide_one(cases: Sequence[Case]) -> tuple[Verdict, str, Witness | None]:
         )
     elif not held:
         verdict = Verdict.REFUTED
-        best = max(cases, key=lambda c: c.relative_margin)
-        witness = Witness(
-            {"setting": best.setting, "reading": best.reading},
-            f"{best.sense} {_g(best.threshold)}",
-            _g(best.value),
-        )
+        best, witness = _closest(cases)
         reason = (
             f"fails in all {len(cases)} cases of the declared sweep ({size}); closest: "
             f"{best.reading} at {best.setting}, {_g(best.value)} vs {best.sense} "
@@ -315,12 +316,7 @@ def decide_sweep(cases: Sequence[Case]) -> SweepDecision:
         )
     elif joint := _fails_at_every_common_setting(cases, parts):
         verdict = Verdict.REFUTED
-        best = max(joint.values(), key=lambda c: c.relative_margin)
-        witness = Witness(
-            {"setting": best.setting, "reading": best.reading},
-            f"{best.sense} {_g(best.threshold)}",
-            _g(best.value),
-        )
+        best, witness = _closest(joint.values())
         reason = (
             f"at each of the {len(joint)} settings at which every part is decided, some part "
             "fails (under every reading, or every reading the paper's words support), so no "

@@ -31,6 +31,7 @@ import sympy as sp
 
 from kalman.mintime.global_verdict import EXTREMAL, GlobalStepVerdict
 from kalman.mintime.problem import MinTimeProblem
+from kalman.mintime.propagators.linear_arcs import affine_coefficients
 
 __all__ = ["LinearSufficiency", "linear_sufficiency", "sufficiency_verdict"]
 
@@ -74,16 +75,11 @@ def linear_sufficiency(problem: MinTimeProblem) -> LinearSufficiency | None:
     system = problem.system
     if len(system.controls) != 1 or problem.free_indices or problem.angle_periods:
         return None
-    (u,) = system.controls
     values = {p: _exact(problem.parameters[p.name]) for p in system.parameters}
-    z = sp.Matrix(system.states)
-    field = sp.Matrix(system.field).subs(values)
-    A, b = field.jacobian(z), field.diff(u)
-    if A.free_symbols or b.free_symbols:
+    coefficients = affine_coefficients(system, values)
+    if coefficients is None:
         return None
-    d = field.subs({**dict.fromkeys(system.states, 0), u: 0})
-    if d.free_symbols:
-        return None
+    A, b, d = coefficients
     n = len(system.states)
     columns = [b]
     for _ in range(n - 1):

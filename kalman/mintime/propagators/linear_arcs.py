@@ -30,7 +30,33 @@ from kalman.codegen.hamiltonian import HamiltonianNumerics
 from kalman.mintime.propagators.propagation import ArcStep, Propagator
 from kalman.systems.system import ControlSystem
 
-__all__ = ["LinearArcs", "linear_coefficients"]
+__all__ = ["LinearArcs", "affine_coefficients", "linear_coefficients"]
+
+
+def affine_coefficients(
+    system: ControlSystem, values: Mapping[sp.Symbol, object]
+) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix] | None:
+    """``(A, b, d)`` as SymPy matrices if the field at the parameter ``values`` is
+    ``A z + b u + d`` with coefficients free of every symbol, else ``None``.
+
+    Parameters
+    ----------
+    system : ControlSystem
+        With one control.
+    values : mapping of sympy.Symbol to number
+        A value for every parameter (floats, or exact numbers for an exact decision).
+    """
+    if len(system.controls) != 1:
+        return None
+    field = sp.Matrix(system.field).subs(dict(values))
+    z, (u,) = sp.Matrix(system.states), system.controls
+    A, b = field.jacobian(z), field.diff(u)
+    if A.free_symbols or b.free_symbols:
+        return None
+    d = field.subs({**dict.fromkeys(system.states, 0), u: 0})
+    if d.free_symbols:
+        return None
+    return A, b, d
 
 
 def linear_coefficients(
@@ -44,14 +70,10 @@ def linear_coefficients(
     if len(system.controls) != 1:
         return None
     values = dict(zip(system.parameters, system.parameter_values(parameters)))
-    field = sp.Matrix(system.field).subs(values)
-    z, (u,) = sp.Matrix(system.states), system.controls
-    A, b = field.jacobian(z), field.diff(u)
-    if A.free_symbols or b.free_symbols:
+    coefficients = affine_coefficients(system, values)
+    if coefficients is None:
         return None
-    d = field.subs({**dict.fromkeys(system.states, 0), u: 0})
-    if d.free_symbols:
-        return None
+    A, b, d = coefficients
     return tuple(
         np.array(m.tolist(), dtype=float).reshape(shape)
         for m, shape in ((A, A.shape), (b, (-1,)), (d, (-1,)))
