@@ -599,7 +599,11 @@ def equivalence(
       run's verdict is the ``registered`` one with every case of its sweep table holding or
       failing as the registered run's does, position by position (``registered_cases``,
       :func:`_pattern`): every part that held holds, every part that failed fails, so the
-      mutated statement is exactly as true as the registered one.
+      mutated statement is exactly as true as the registered one;
+    - ``no case lost``: as for ``same cases``, but some case that fails in the registered run
+      holds here and none that holds there fails: by the check's own sweep the mutated
+      statement is true wherever the printed one is, and somewhere else besides, so it is not
+      a wrong statement the check failed to refute.
 
     A result moved beyond its precision is never equivalent, nor a survivor whose numbers
     are unchanged without a symmetry to say why (the setting may be unread).
@@ -633,17 +637,29 @@ def equivalence(
     if (
         not (entry["unchanged"] or is_result(original))
         and cases
-        and cases == registered_cases
+        and len(cases) == len(registered_cases)
         and entry["verdict"] == registered
     ):
         held = cases.count("+")
-        return {
-            "class": "same cases",
-            "argument": f"re-run at the mutated setting (its numbers differ from the registered "
-            f"run's) and {registered} as registered, each of the {len(cases)} cases of its sweep "
-            f"table holding or failing as in the registered run ({held} hold, "
-            f"{len(cases) - held} fail, position by position: {cases})",
-        }
+        if cases == registered_cases:
+            return {
+                "class": "same cases",
+                "argument": f"re-run at the mutated setting (its numbers differ from the "
+                f"registered run's) and {registered} as registered, each of the {len(cases)} "
+                f"cases of its sweep table holding or failing as in the registered run ({held} "
+                f"hold, {len(cases) - held} fail, position by position: {cases})",
+            }
+        gained = [k for k, (a, b) in enumerate(zip(cases, registered_cases)) if a == "+" != b]
+        lost = [k for k, (a, b) in enumerate(zip(cases, registered_cases)) if b == "+" != a]
+        if gained and not lost:
+            return {
+                "class": "no case lost",
+                "argument": f"re-run at the mutated setting (its numbers differ from the "
+                f"registered run's) and {registered} as registered; every case that holds in "
+                f"the registered run holds here, and {len(gained)} more (position(s) "
+                f"{', '.join(map(str, gained))}: {cases} against {registered_cases}): no part "
+                "the check decides is made false by the mutation",
+            }
     return None
 
 

@@ -33,9 +33,13 @@ def test_scalar_statements_compute_the_vectorised_entries():
 @pytest.mark.skipif(not numba_available(), reason="numba is not installed")
 @pytest.mark.parametrize("make", [zermelo_ramp, cross_current_log], ids=["feedback", "costate"])
 @pytest.mark.parametrize("part", [0, 1])
-def test_compiled_arcs_match_the_numpy_arcs_bit_for_bit(make, part):
+def test_compiled_arcs_match_the_numpy_arcs(make, part):
     """Bang and singular members (state feedback and costate form), with their transition
-    matrices, some of them abandoned (their singular control leaves the band): the same bits."""
+    matrices (an element whose singular control leaves the band is abandoned).
+
+    The compiled field gives the NumPy code's bits wherever both evaluate it; the compiled
+    DOP853 (each element on its own steps) and SciPy's (the batch on shared steps) lose the
+    same elements and agree on the others to the integration tolerance."""
     problem = make()
     system = problem.system
     assert _kernel(system, part) is not None
@@ -52,8 +56,15 @@ def test_compiled_arcs_match_the_numpy_arcs_bit_for_bit(make, part):
     runs = []
     for kernels in ({}, {0: None, 1: None}):  # compiled, then the NumPy code
         prop._kernels = dict(kernels)
-        ws, Psis, fields = prop._integrate(w0, control, singular, tau, np.array([0.5, 1.0]), part)
-        runs.append((ws, Psis, *fields(ws[-1])))
+        runs.append(prop._integrate(w0, control, singular, tau, np.array([0.5, 1.0]), part))
     assert prop._kernels == {0: None, 1: None}
-    for compiled, numpy in zip(*runs, strict=True):
-        assert np.array_equal(compiled, numpy, equal_nan=True)
+    (ws, Psis, compiled_fields), (ws_np, Psis_np, numpy_fields) = runs
+    lost = np.isnan(ws[-1]).any(axis=1)
+    assert np.array_equal(lost, np.isnan(ws_np[-1]).any(axis=1))
+    assert not lost.all()
+    kept = ~lost
+    assert np.allclose(ws[:, kept], ws_np[:, kept], rtol=1e-9, atol=1e-9)
+    assert np.allclose(Psis[:, kept], Psis_np[:, kept], rtol=1e-8, atol=1e-8)
+    # the fields at the same points (the compiled DOP853's ends): the same bits
+    for compiled, numpy in zip(compiled_fields(ws[-1]), numpy_fields(ws[-1]), strict=True):
+        assert np.array_equal(compiled[kept], numpy[kept], equal_nan=True)

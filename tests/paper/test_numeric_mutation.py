@@ -270,6 +270,12 @@ def test_an_equivalent_mutant_carries_its_argument():
     same = dict(entry("r=2", False, formula=1), cases="+-+")
     assert HARNESS.equivalence(same, printed, "evidence", "+-+")["class"] == "same cases"
     assert HARNESS.equivalence(same, printed, "evidence", "++-") is None  # other cases hold
+    # one more case holds and none that held fails: no case lost; one lost: not equivalent
+    more = dict(same, cases="+++")
+    assert HARNESS.equivalence(more, printed, "evidence", "+-+")["class"] == "no case lost"
+    assert HARNESS.equivalence(dict(same, cases="+--"), printed, "evidence", "+-+") is None
+    assert HARNESS.equivalence(more, printed, "refuted", "+-+") is None  # another verdict
+    assert HARNESS.equivalence(more, printed, "evidence", "+-++") is None  # another sweep
     assert HARNESS.equivalence(same, printed, "refuted", "+-+") is None  # another verdict
     assert HARNESS.equivalence({**same, "unchanged": True}, printed, "evidence", "+-+") is None
     moved = dict(entry("55\\%", False, formula=3), cases="+-+")

@@ -23,6 +23,7 @@ the certificate (:func:`kalman.mintime.certificates.certificate.certify`).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
@@ -39,6 +40,7 @@ from kalman.codegen.hamiltonian import (
 from kalman.codegen.kernels import numba_available, step_kernel
 from kalman.codegen.modules import scalar_statements
 from kalman.errors import ModelError, ParameterError
+from kalman.mintime.propagators.dop853 import compiled_integrator, integrator_call
 from kalman.mintime.propagators.propagation import (
     INTEGRATION_TOLERANCE,
     ROUGH_TOLERANCE,
@@ -246,6 +248,21 @@ def _kernel(system: ControlSystem, part: int) -> Callable | None:
     return _KERNELS[key]
 
 
+def _integrator(kernel: Callable | None) -> Callable | None:
+    """The compiled DOP853 loop of :mod:`~kalman.mintime.propagators.dop853` bound to the
+    field ``kernel`` (:func:`_kernel`), or ``None`` (no kernel, no numba, or the kernel does
+    not compile for the loop's signature: SciPy's DOP853 is used instead)."""
+    compiled = compiled_integrator() if kernel is not None else None
+    if compiled is None:
+        return None
+    integrate, signature = compiled
+    try:
+        kernel.compile(signature)
+    except Exception:  # noqa: BLE001 - numba could not type it so: SciPy's DOP853
+        return None
+    return functools.partial(integrator_call, integrate, kernel)
+
+
 def _nan_safe(fields, finite: np.ndarray, B: int, m: int):
     """The field evaluator of a batch of which only the ``finite`` elements were integrated."""
 
@@ -307,6 +324,8 @@ class IntegratedArcs(Propagator):
         real = self._P.dtype == np.float64 and self._P.shape == (len(self.values),)
         #: the compiled field of each part (``None``: the NumPy code), made on first use
         self._kernels: dict[int, Callable | None] = {} if real else {0: None, 1: None}
+        #: the compiled DOP853 loop on each part's kernel (``None``: SciPy's), made on first use
+        self._integrators: dict[int, Callable | None] = {}
 
     def _integrate(
         self,
@@ -412,6 +431,23 @@ class IntegratedArcs(Propagator):
 
         if kernel is not None:
             fields = compiled  # noqa: F811 - the same values, compiled
+
+        if kernel is not None and part not in self._integrators:
+            self._integrators[part] = _integrator(kernel)
+        integrator = self._integrators.get(part) if kernel is not None else None
+        if integrator is not None:
+            if self._singular is None and rows.size:
+                raise ModelError("singular: this system has no singular control")
+            watch = np.zeros(B, dtype=bool)
+            if watched:
+                watch[rows] = True
+            ws, Psis = integrator(
+                w0, u_c, sing_c, self._P, tau, s_eval, variational,
+                tolerance or INTEGRATION_TOLERANCE, watch,
+                (-np.inf, np.inf) if self.band is None else self.band,
+            )  # fmt: skip
+            lost = ~np.all(np.isfinite(ws[-1]), axis=1)
+            return ws, Psis, (_abandoned_nan(fields, lost) if lost.any() else fields)
 
         tau_rows, tau_blocks, cut = tau[:, None], tau[:, None, None], B * m
 
