@@ -142,7 +142,7 @@ REPORT = HARNESS.load_report()
 KILLED = 0.37
 KILLED_OR_REFUSED = 0.58
 NON_EQUIVALENT_KILLED = 0.57
-NON_EQUIVALENT_KILLED_OR_REFUSED = 0.89
+NON_EQUIVALENT_KILLED_OR_REFUSED = 0.90
 #: the sample re-run live: (claim, bucket, index in the bucket), cheap claims only
 SAMPLE = (
     ("nonmonotone-closed-orbit", "mutants", 0),

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+import sympy as sp
 
 from kalman.analysis.pontryagin import costate_equations
 from kalman.codegen.hamiltonian import cached_hamiltonian, system_key
@@ -113,12 +114,27 @@ def _adjoint_function(system):
     return lambdified(args, list(rhs), backend="numpy", cse=True)
 
 
+def _adjoint_flow_function(system):
+    """``(dz/dt, dG/dt)`` as one list: ``dz/dt = f(z, u)``, and every column of ``G`` a
+    costate of :func:`kalman.analysis.pontryagin.costate_equations` (``dG/dt = -(df/dz)^T G``),
+    lambdified on ``(z, G row by row, u, parameters)``."""
+    ham = cached_hamiltonian(system)
+    rhs = sp.Matrix(list(costate_equations(ham)))
+    n = system.dimension
+    G = sp.Matrix(n, n, lambda i, j: sp.Symbol(f"_adjoint_G_{i}_{j}", real=True))
+    columns = [list(rhs.xreplace(dict(zip(ham.costates, G[:, j], strict=True)))) for j in range(n)]
+    values = [*system.field, *(columns[j][i] for i in range(n) for j in range(n))]
+    args = [*system.states, *G, *system.controls, *system.parameters]
+    return lambdified(args, values, backend="numpy", cse=True)
+
+
 def adjoint_basis(problem: MinTimeProblem, prop: Propagator, sampled: Sampled, U, S) -> np.ndarray:
     """``G(t)`` by integrating the adjoint equation backward along each arc (DOP853)."""
     from scipy.integrate import solve_ivp
 
     N, m, n = sampled.states.shape
     adjoint = generated_once("adjoint", problem, _adjoint_function)
+    flow = generated_once("adjoint flow", problem, _adjoint_flow_function)
     numerics = prop.numerics
     out = np.empty((N, m, n, n))
     G_end = np.eye(n)
@@ -138,15 +154,12 @@ def adjoint_basis(problem: MinTimeProblem, prop: Propagator, sampled: Sampled, U
 
         def rhs(t: float, y: np.ndarray, driven: bool = driven) -> np.ndarray:
             z = y[:n]
-            G = y[n : n + n * n].reshape(n, n)
             uu = control_at(z, y)
-            dz = numerics.field(z[None, :], np.array([uu]))[0]
-            cols = adjoint(*z, *G, uu, *problem.parameter_tuple)
-            dG = np.array([np.broadcast_to(np.asarray(c, dtype=float), (n,)) for c in cols])
+            dzG = np.array(flow(*y[: n + n * n], uu, *problem.parameter_tuple), dtype=float)
             if not driven:
-                return np.concatenate([dz, dG.ravel()])
+                return dzG
             dq = np.array(adjoint(*z, *y[n + n * n :], uu, *problem.parameter_tuple), dtype=float)
-            return np.concatenate([dz, dG.ravel(), dq])
+            return np.concatenate([dzG, dq])
 
         y_end = np.concatenate([sampled.boundaries[i + 1], G_end.ravel()])
         if driven:
