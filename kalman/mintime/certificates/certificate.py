@@ -63,6 +63,7 @@ from kalman.mintime.certificates.existence import (
     high_precision_miss,
     time_lower_bound,
 )
+from kalman.mintime.certificates.multipliers import sign_keeping_multiplier
 from kalman.mintime.certificates.reconstruction import (
     adjoint_basis,
     generated_once,
@@ -407,9 +408,6 @@ def certify(
     )
 
     # -- sign and scale of the multipliers ---------------------------------------------------
-    p_T, p0 = v[:n], float(v[n])
-    normal = abs(p0) > 1e-9 * max(1.0, float(np.max(np.abs(p_T))))
-
     def dense(p_T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p = np.einsum("amij,j->ami", G, p_T)
         h1 = np.einsum("...i,...i->...", p.reshape(-1, n), f1_flat).reshape(N, m)  # p . f1
@@ -418,20 +416,48 @@ def certify(
     kind_sign = np.array(
         [1.0 if a.kind == "max" else -1.0 if a.kind == "min" else 0.0 for a in arcs]
     )
-    if normal:
-        p_T, p0 = p_T / -p0, -1.0
-    else:
-        p_T, p0 = p_T / np.linalg.norm(p_T), 0.0
-        _, h1 = dense(p_T)
-        if np.sum(np.minimum(kind_sign[:, None] * h1, 0)) < np.sum(
-            np.minimum(-kind_sign[:, None] * h1, 0)
-        ):
-            p_T = -p_T
-    p, h1 = dense(p_T)
-    flat_p = p.reshape(-1, n)
     f1_norm = np.linalg.norm(f1_flat, axis=-1).reshape(N, m)
+    bang = kind_sign != 0
+
+    def scaled(v: np.ndarray):
+        """``(p(T), p0, normal, p, H1, scale of H1, worst sign violation)`` of ``v``."""
+        p_T, p0 = v[:n], float(v[n])
+        normal = abs(p0) > 1e-9 * max(1.0, float(np.max(np.abs(p_T))))
+        if normal:
+            p_T, p0 = p_T / -p0, -1.0
+        else:
+            p_T, p0 = p_T / np.linalg.norm(p_T), 0.0
+            _, h1 = dense(p_T)
+            if np.sum(np.minimum(kind_sign[:, None] * h1, 0)) < np.sum(
+                np.minimum(-kind_sign[:, None] * h1, 0)
+            ):
+                p_T = -p_T
+        p, h1 = dense(p_T)
+        scale1 = max(float(np.max(np.linalg.norm(p, axis=-1) * f1_norm)), 1e-300)
+        violation = np.maximum(-kind_sign[:, None] * h1, 0.0)
+        worst = float(np.max(violation[bang])) / scale1 if np.any(bang) else 0.0
+        return p_T, p0, normal, p, h1, scale1, worst
+
+    p_T, p0, normal, p, h1, scale1, worst_sign = scaled(v)
+    null = Vt[[j for j in range(n + 1) if sigma_full[j] <= CONDITION_TOLERANCE]]
+    if worst_sign > 0 and null.shape[0] >= 2:  # the conditions leave v free: the best member
+        g = np.einsum("amij,ami->amj", G, f1_flat.reshape(N, m, n))
+        better = sign_keeping_multiplier(null, g, kind_sign, S, v)
+        if better is not None and scaled(better)[-1] < worst_sign:
+            v = better / np.linalg.norm(better)
+            consistency = max(consistency, float(np.linalg.norm(M @ v)))
+            conditions[-1] = _condition(
+                "multipliers consistent (transversality, H1 = 0 at switches, H(T) = 0)",
+                consistency,
+                CONDITION_TOLERANCE,
+            )
+            method_text += (
+                f"; the multipliers form a {null.shape[0]}-dimensional set: the member that best "
+                "keeps the sign of H1 on the bang arcs (a linear programme, HiGHS)"
+            )
+            p_T, p0, normal, p, h1, scale1, worst_sign = scaled(v)
+    flat_p = p.reshape(-1, n)
     p_norm = np.linalg.norm(p, axis=-1)
-    scale1 = max(float(np.max(p_norm * f1_norm)), 1e-300)
 
     switch_values = [abs(h1[j, 0]) if j < N else abs(h1[N - 1, -1]) for j in switch_points]
     conditions.append(
@@ -441,9 +467,6 @@ def certify(
             CONDITION_TOLERANCE,
         )
     )
-    bang = kind_sign != 0
-    violation = np.maximum(-kind_sign[:, None] * h1, 0.0)
-    worst_sign = float(np.max(violation[bang])) / scale1 if np.any(bang) else 0.0
     conditions.append(_condition(MAXIMUM_CONDITION, worst_sign, CONDITION_TOLERANCE))
     h100_fn, h101_fn, order, sign = generated_once("singular", problem, _singular_formula)
     if np.any(S):

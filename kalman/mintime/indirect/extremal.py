@@ -2,7 +2,7 @@
 
 The search (:func:`kalman.mintime.search.solve_min_time`) solves the
 boundary-value problem of many arc sequences from many starts; every converged
-start is an :class:`Extremal`.  Equal points (the same sequence and the same arc
+start is an :class:`Extremal`.  Equal points (the same sequence, final time and arc
 fractions to six digits) share a :meth:`Extremal.key`, so that the search
 certifies each distinct extremal once.
 """
@@ -18,9 +18,15 @@ __all__ = ["Extremal", "extremal_key"]
 
 
 def extremal_key(sequence: int, tau: np.ndarray) -> tuple:
-    """The sequence and its arc fractions ``tau / T`` to 6 digits: equal points share a key."""
+    """The sequence, its final time ``T`` to 6 significant digits and its arc fractions
+    ``tau / T`` to 6 digits: equal points share a key.
+
+    ``T`` is part of it: the fractions alone do not tell apart two extremals of one sequence
+    whose durations are proportional, such as one arc of a periodic flow run for one or for
+    three half-periods (the car's half turn and one and a half turns to the same point).
+    """
     T = float(np.sum(tau))
-    return (sequence, *np.round(tau / T, 6).tolist())
+    return (sequence, float(f"{T:.6g}"), *np.round(tau / T, 6).tolist())
 
 
 @dataclass(frozen=True)

@@ -381,7 +381,10 @@ def extremal_keys(sequence: np.ndarray, tau: np.ndarray, lengths: np.ndarray) ->
     """:func:`~kalman.mintime.indirect.extremal.extremal_key` of every row of a padded ``(B, N)`` batch (``lengths`` real arcs each)."""
     T = np.sum(tau, axis=1, keepdims=True)  # the padded arcs add exact zeros
     fractions = np.round(tau / T, 6).tolist()
-    return [(int(i), *f[:L]) for i, f, L in zip(sequence.tolist(), fractions, lengths.tolist())]
+    return [
+        (int(i), float(f"{t:.6g}"), *f[:L])
+        for i, t, f, L in zip(sequence.tolist(), T[:, 0].tolist(), fractions, lengths.tolist())
+    ]
 
 
 #: arcs shorter than this fraction of T are tested for removal
