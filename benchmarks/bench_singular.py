@@ -31,6 +31,7 @@ Run ``python benchmarks/bench_singular.py [--repeat K] [--check] [--detail] [NAM
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import sys
 import time
@@ -42,6 +43,7 @@ import sympy as sp
 from bench_mintime import interleaved_seconds, opti_solve
 from direct_transcription import cold_starts, transcribe
 
+from kalman.analysis.pontryagin import hamiltonian
 from kalman.analysis.singular import singular_feedback
 from kalman.codegen.hamiltonian import cached_hamiltonian, symbolic_hamiltonian
 from kalman.errors import KalmanError
@@ -51,7 +53,8 @@ from kalman.mintime.search import solve_min_time
 from kalman.mintime.solution import SearchOptions
 from kalman.systems.system import ControlSystem
 from kalman.textbook.dubins import shortest_paths
-from kalman.textbook.systems import dubins_car, harmonic_oscillator
+from kalman.textbook.systems import dubins_car, harmonic_oscillator, zermelo_shear
+from kalman.textbook.zermelo import one_arc_transfers
 
 #: the search of the ``--detail`` table (sequences up to 3 arcs, 4 starts, global step on)
 SEARCH = SearchOptions(max_arcs=3, starts=4, global_step="on")
@@ -123,8 +126,30 @@ def dubins_T(x: float, y: float) -> float:
     return float(shortest_paths(dubins_car(), (0, 0, 0), (x, y))[0].time)
 
 
-#: every problem, with its known minimal time where there is a closed form
-PROBLEMS: dict[str, tuple[Callable[[], MinTimeProblem], float | None]] = {
+@functools.cache
+def zermelo_transfer_root() -> tuple[float, float]:
+    """``(theta_0, T)`` of the fastest one-arc singular transfer of Zermelo's problem in a
+    linear shear from ``(0, 0)`` to ``(1, 0)`` (:func:`kalman.textbook.zermelo.one_arc_transfers`:
+    Newton's method on the singular flow ``u = sin^2 theta``, integrated at ``1e-12``)."""
+    system = zermelo_shear()
+    law = singular_feedback(hamiltonian(system)).control
+    roots = one_arc_transfers(
+        system, law, {"x": 0.0, "y": 0.0, "theta": 0.0}, {"x": 1.0, "y": 0.0}, "theta"
+    )
+    return roots[0]
+
+
+def zermelo_transfer() -> MinTimeProblem:
+    """The textbook client's Zermelo transfer: from ``(0, 0)`` at the fastest one-arc heading
+    to ``(1, 0)``, the final heading free (``textbook/zermelo.py``)."""
+    theta0, _ = zermelo_transfer_root()
+    start = {"x": 0.0, "y": 0.0, "theta": theta0}
+    return MinTimeProblem(zermelo_shear(), -1.0, 1.0, start, {"x": 1.0, "y": 0.0})
+
+
+#: every problem, with its known minimal time where there is a closed form (or, for the
+#: Zermelo transfer, an independent root of its one-arc problem, computed when compared)
+PROBLEMS: dict[str, tuple[Callable[[], MinTimeProblem], float | Callable[[], float] | None]] = {
     **{name: (make, None) for name, make in EXAMPLES.items()},
     "double_integrator (1, 0)": (partial(double_integrator, 1.0, 0.0), double_integrator_T(1, 0)),
     "double_integrator (2, 1)": (partial(double_integrator, 2.0, 1.0), double_integrator_T(2, 1)),
@@ -132,6 +157,7 @@ PROBLEMS: dict[str, tuple[Callable[[], MinTimeProblem], float | None]] = {
     "oscillator (3, 1)": (partial(oscillator, 3.0, 1.0), oscillator_T(3.0, 1.0, -1, 3)),
     "dubins (2, 2)": (partial(dubins, 2.0, 2.0), dubins_T(2, 2)),
     "dubins (-1, 3)": (partial(dubins, -1.0, 3.0), dubins_T(-1, 3)),
+    "zermelo_shear (0, 0) -> (1, 0)": (zermelo_transfer, lambda: zermelo_transfer_root()[1]),
 }
 
 
@@ -176,6 +202,7 @@ def _ours(problem: MinTimeProblem) -> tuple[float, str]:
 def compare(name: str, repeat: int) -> Comparison:
     """Time the default solve and the CasADi Opti baseline on problem ``name``, in turn."""
     make, known = PROBLEMS[name]
+    known = known() if callable(known) else known
     problem = make()
     ours_T, status = _ours(problem)  # also the first solve: derivation and code generation
     casadi_T, casadi_status = opti_solve(problem)
