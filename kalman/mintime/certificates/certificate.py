@@ -399,13 +399,6 @@ def certify(
     v = Vt[-1]
     consistency = float(sigma_full[n])
     unique = bool(sigma_full[n - 1] > 1e-6) if n >= 1 else True
-    conditions.append(
-        _condition(
-            "multipliers consistent (transversality, H1 = 0 at switches, H(T) = 0)",
-            consistency,
-            CONDITION_TOLERANCE,
-        )
-    )
 
     # -- sign and scale of the multipliers ---------------------------------------------------
     def dense(p_T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -446,16 +439,18 @@ def certify(
         if better is not None and scaled(better)[-1] < worst_sign:
             v = better / np.linalg.norm(better)
             consistency = max(consistency, float(np.linalg.norm(M @ v)))
-            conditions[-1] = _condition(
-                "multipliers consistent (transversality, H1 = 0 at switches, H(T) = 0)",
-                consistency,
-                CONDITION_TOLERANCE,
-            )
             method_text += (
                 f"; the multipliers form a {null.shape[0]}-dimensional set: the member that best "
                 "keeps the sign of H1 on the bang arcs (a linear programme, HiGHS)"
             )
             p_T, p0, normal, p, h1, scale1, worst_sign = scaled(v)
+    conditions.append(
+        _condition(
+            "multipliers consistent (transversality, H1 = 0 at switches, H(T) = 0)",
+            consistency,
+            CONDITION_TOLERANCE,
+        )
+    )
     flat_p = p.reshape(-1, n)
     p_norm = np.linalg.norm(p, axis=-1)
 

@@ -5,9 +5,11 @@ Hamiltonian field of a general system (and its variational equation) over many s
 arcs.  SciPy's ``solve_ivp`` spends most of that time in its Python step loop, so
 this module prints the same method, Dormand and Prince's explicit Runge--Kutta
 pair of order 8(5,3) with its dense output of order 7 (Hairer, Nørsett and Wanner
-1993, Sec. II.10), as a loop that numba compiles together with the system's field
-kernel (:func:`kalman.mintime.propagators.integrated_arcs._kernel_source`), into one
-module cached on disk by :func:`kalman.codegen.kernels.cached_numba_function`.
+1993, Sec. II.10), as a loop (:func:`integrate`) that numba compiles once for every
+system (:func:`compiled_integrator`, cached on disk beside this file).  The field is
+each system's compiled kernel
+(:func:`kalman.mintime.propagators.integrated_arcs._kernel_source`), passed as a
+first-class function argument.
 
 The method is SciPy's: its coefficients
 (``scipy.integrate._ivp.dop853_coefficients``), its initial step (Hairer et al.
@@ -24,8 +26,8 @@ Two things differ, both by design:
   steps, is ``nan`` at every sample and the others are unaffected (SciPy's batch
   fails as a whole and is integrated again element by element).
 
-The loop reads and writes arrays only, in a subset of Python that numba compiles;
-:data:`DOP853_SOURCE` is its text.
+The loop reads and writes arrays only, in a subset of Python that numba compiles; run
+by the interpreter on a plain-Python kernel it gives the same bits.
 """
 
 from __future__ import annotations
