@@ -237,8 +237,10 @@ def numba_available() -> bool:
 
 
 def _kernel_namespace(scalar: bool) -> dict[str, object]:
+    """The names a printed kernel may use, as :func:`kernel_module_text` imports them: the
+    scalar functions of :data:`FUNCTIONS`, ``pi``, ``e``, ``np`` and ``floor``."""
     names: dict[str, object] = {n: pair[0 if scalar else 1] for n, pair in FUNCTIONS.items()}
-    names.update(pi=math.pi, e=math.e)
+    names.update(pi=math.pi, e=math.e, np=np, floor=np.floor)
     return names
 
 

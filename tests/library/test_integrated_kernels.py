@@ -68,3 +68,29 @@ def test_compiled_arcs_match_the_numpy_arcs(make, part):
     # the fields at the same points (the compiled DOP853's ends): the same bits
     for compiled, numpy in zip(compiled_fields(ws[-1]), numpy_fields(ws[-1]), strict=True):
         assert np.array_equal(compiled[kept], numpy[kept], equal_nan=True)
+
+
+@pytest.mark.skipif(not numba_available(), reason="numba is not installed")
+def test_a_kernel_compiles_in_memory_without_a_cache_folder(monkeypatch):
+    """With every cache folder off (``KALMAN_CACHE_DIR=""``, no ``NUMBA_CACHE_DIR``) the field
+    is compiled in memory, with the names the cached module imports, and gives its bits."""
+    from kalman.codegen import kernels
+    from kalman.mintime.propagators.integrated_arcs import _expressions, _kernel_source
+
+    problem = zermelo_ramp()
+    e = _expressions(problem.system)
+    source = _kernel_source(e, 0)
+    monkeypatch.setenv("KALMAN_CACHE_DIR", "")
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    assert kernels.kernel_folder() is None
+    in_memory = kernels.step_kernel.__wrapped__(source, "numba")
+    cached = _kernel(problem.system, 0)
+    m = len(e.parts[0][0])
+    W = np.random.default_rng(5).normal(size=(4, m))
+    P = np.array([float(v) for v in problem.parameter_tuple])
+    runs = []
+    for kernel in (in_memory, cached):
+        F, DF, US = np.empty((4, m)), np.empty((4, m, m)), np.empty(4)
+        kernel(W, np.array([1.0, -1.0, 1.0, -1.0]), np.zeros(4, bool), P, F, DF, US, True)
+        runs.append((F, DF))
+    assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
