@@ -119,3 +119,20 @@ def test_the_text_is_plain_python_with_the_same_bits(compiled):
     )  # fmt: skip
     assert np.array_equal(out[:, :, :2], ws)
     assert np.array_equal(out[:, :, 2:].reshape(2, 1, 2, 2), Psis)
+
+
+def test_an_arc_of_no_duration_is_its_start(compiled):
+    """``tau = 0`` (the padding of a shorter sequence): the start and ``Psi = I`` at every
+    sample, as the steps leave them; lost where its singular control is outside the band."""
+    s = np.array([0.0, 0.5, 1.0])
+    w0 = np.array([[1.5, -2.0], [0.9, 0.0], [0.2, 0.0]])
+    singular = np.array([False, True, True])
+    ws, Psis = _run(*compiled, w0, [1.0, 0.0, 0.0], [0.0, 0.0, 0.0], s, singular, (-0.5, 0.5),
+                    (0.7, 1.0))  # fmt: skip
+    for b in (0, 2):
+        assert np.array_equal(ws[:, b], np.broadcast_to(w0[b], (3, 2)))
+        assert np.array_equal(Psis[:, b], np.broadcast_to(np.eye(2), (3, 2, 2)))
+    assert np.all(np.isnan(ws[:, 1])) and np.all(np.isnan(Psis[:, 1]))  # u_s = 0.9 > 0.5
+    # a tiny duration takes steps and ends within rounding of the start
+    near, _ = _run(*compiled, w0[:1], [1.0], [1e-300], s)
+    assert np.array_equal(near[-1, 0], w0[0])

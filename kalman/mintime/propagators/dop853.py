@@ -16,11 +16,14 @@ The method is SciPy's: its coefficients
 1993, Sec. II.4), its error norm (the fifth- and third-order estimates combined),
 its step control (safety 0.9, factors in ``[0.2, 10]``, exponent ``-1/8``, no growth
 after a rejected step) and its smallest step (ten spacings of the floats at ``t``).
-Two things differ, both by design:
+Three things differ, all by design:
 
 * every element of the batch is integrated on its own steps, its error measured
   on its own components, so an element's result does not depend on the others in
   its batch (SciPy's batch shares one step sequence, controlled by all elements);
+* an arc of zero duration (the padding of a shorter sequence in a batch) is its start
+  without steps, where its field is finite and its singular control in the band (the
+  steps would leave it there, bit for bit);
 * an element whose singular control leaves its domain or the abandon band, or whose
   step falls below the smallest one, or which takes more than :data:`MAX_STEPS`
   steps, is ``nan`` at every sample and the others are unaffected (SciPy's batch
@@ -78,6 +81,14 @@ def _rate(kernel, y, K, s, element) -> bool:
     return True
 
 
+def _finite(K) -> bool:
+    """Whether the rate ``K[0]`` is finite."""
+    for i in range(K.shape[1]):
+        if not np.isfinite(K[0, i]):
+            return False
+    return True
+
+
 def _stages(kernel, first, last, y, h, K, A, ys, element) -> bool:
     """The stages ``first <= s < last``: ``K[s] = f(y + h sum_j A[s, j] K[j])``."""
     N = y.size
@@ -86,6 +97,8 @@ def _stages(kernel, first, last, y, h, K, A, ys, element) -> bool:
             ys[i] = 0.0
         for j in range(s):
             a = A[s, j]
+            if a == 0.0:  # a zero of the tableau adds nothing
+                continue
             for i in range(N):
                 ys[i] += K[j, i] * a
         for i in range(N):
@@ -198,6 +211,14 @@ def integrate(
         while k < n_eval and SEVAL[k] <= 0.0:
             OUT[k, b, :] = y
             k += 1
+        if TAU[b] == 0.0:
+            # an arc of no duration is its start (a padded arc of a shorter sequence), as the
+            # steps would give it: lost where its field is not finite or leaves the band
+            ok = _rate(kernel, y, K, 0, element) and _finite(K)
+            for j in range(0 if not ok else k, n_eval):
+                for i in range(N):
+                    OUT[j, b, i] = y[i] + 0.0 if ok else np.nan
+            continue
         h_abs = _initial_step(kernel, y, K, ys, scale, work, rtol, atol, element)
         ok = h_abs >= 0.0
         t = 0.0
@@ -290,7 +311,7 @@ def compiled_integrator() -> tuple[Callable, object] | None:
     except ImportError:
         return None
     try:
-        for function in (_rate, _stages, _rms, _initial_step, _error, _dense):
+        for function in (_rate, _finite, _stages, _rms, _initial_step, _error, _dense):
             register_jitable(error_model="numpy", fastmath=False)(function)
         kernel, whole = _signatures()
         jit = numba.njit(whole, cache=True, error_model="numpy", fastmath=False)
