@@ -225,7 +225,7 @@ def lambdify_printer(backend: str, names: Mapping[sp.Symbol, str]):
     ``NumPyPrinter`` or ``MpmathPrinter`` with lambdify's settings, so that the
     printed arithmetic, and hence every rounding, is lambdify's.
     """
-    base = NumPyPrinter if backend == "numpy" else MpmathPrinter
+    base = NumPyPrinter if backend == "numpy" else MpmathPrinter  # mpmath's text for mpfr too
 
     class Printer(base):
         def _print_Symbol(self, expr: sp.Symbol) -> str:

@@ -31,14 +31,27 @@ __all__ = ["clear_functions", "lambdified"]
 _CACHE_SIZE = 256
 
 
-#: Printer and namespace of each backend of :func:`lambdified`, as :func:`sympy.lambdify` has them.
-_BACKENDS = ("numpy", "mpmath")
+#: Printer and namespace of each backend of :func:`lambdified`, as :func:`sympy.lambdify` has
+#: them; ``mpfr`` is the mpmath text run on gmpy2's MPFR numbers (:data:`MPFR_FUNCTIONS`)
+_BACKENDS = ("numpy", "mpmath", "mpfr")
+
+#: the functions of mpmath's printed text that the ``mpfr`` backend runs on gmpy2 (a name
+#: outside them, such as ``pi``, is a ``NameError`` when the function is called)
+MPFR_FUNCTIONS = (
+    "acos", "acosh", "asin", "asinh", "atan", "atan2", "atanh", "cos", "cosh", "exp",
+    "log", "sin", "sinh", "sqrt", "tan", "tanh",
+)  # fmt: skip
 
 
 @functools.cache
 def _backend_namespace(backend: str) -> dict[str, object]:
     if backend == "numpy":
         return {**vars(np), "I": 1j}
+    if backend == "mpfr":
+        import gmpy2
+
+        functions = {name: getattr(gmpy2, name) for name in MPFR_FUNCTIONS}
+        return {**functions, "mpf": gmpy2.mpfr, "fabs": abs}
     import mpmath
 
     cos, sin = _paired_cos_sin(mpmath)
@@ -113,8 +126,9 @@ def lambdified(
         The positional arguments; a nested sequence is unpacked (``[x, y] = arg``).
     expr : sympy expression, Matrix or list of them
         The value.
-    backend : {"numpy", "mpmath"}
-        The numeric library.
+    backend : {"numpy", "mpmath", "mpfr"}
+        The numeric library (``"mpfr"``: mpmath's text on gmpy2's MPFR numbers, whose
+        arithmetic is correctly rounded at the context's precision, as mpmath's is).
     cse : bool
         Share common subexpressions.
     name : str

@@ -10,8 +10,10 @@ segment between control discontinuities.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from functools import cache
 from itertools import pairwise
+from typing import Literal
 
 import mpmath
 import numpy as np
@@ -55,6 +57,61 @@ def _neville_factor(n: int, k: int) -> mpmath.mpf:
     return _factor_at(n, k, *mpmath.mp._prec_rounding)
 
 
+@dataclass(frozen=True)
+class _Arithmetic:
+    """The numbers of one run: ``number`` builds one (from an int, float, string or, for
+    mpmath, an ``mpf``), at the binary precision ``prec`` of the context the run is in."""
+
+    number: Callable[[object], object]
+    prec: int
+    neville: Callable[[int, int], object]
+
+
+def _mpmath_arithmetic() -> _Arithmetic:
+    """mpmath's ``mpf`` at the current context's precision."""
+    return _Arithmetic(mpmath.mpf, mpmath.mp.prec, _neville_factor)
+
+
+@cache
+def _gmpy2():
+    """gmpy2, or ``None`` where it is not installed."""
+    try:
+        import gmpy2
+    except ImportError:
+        return None
+    return gmpy2
+
+
+@cache
+def _mpfr_neville(prec: int) -> dict[tuple[int, int], object]:
+    """The factors ``(n / (n - 2 k))**2 - 1`` of the table, in MPFR at ``prec`` bits."""
+    gmpy2 = _gmpy2()
+    with gmpy2.context(gmpy2.get_context(), precision=prec):
+        return {
+            (2 * j, k): (gmpy2.mpfr(2 * j) / (2 * j - 2 * k)) ** 2 - 1
+            for j in range(1, MAX_COLUMNS + 1)
+            for k in range(1, j)
+        }
+
+
+def _to_mpfr(value: mpmath.mpf):
+    """``value`` as an MPFR number, rounded to nearest at the context's precision (as ``+value``
+    rounds an ``mpf`` in mpmath)."""
+    if not mpmath.isfinite(value):
+        raise ValueError("not a finite number")  # the run is then made in mpmath
+    gmpy2 = _gmpy2()
+    sign, man, exp, _ = value._mpf_
+    magnitude = gmpy2.mul_2exp(gmpy2.mpfr(man), exp)
+    return -magnitude if sign else magnitude
+
+
+def _to_mpf(value) -> mpmath.mpf:
+    """An MPFR number as the ``mpf`` of the same value (exactly, in a context of at least
+    its precision)."""
+    man, exp = value.as_mantissa_exp()
+    return mpmath.mpf((int(man), int(exp)))
+
+
 def _extrapolated_step(
     rate: Callable[[mpmath.mpf, list], list],
     t: mpmath.mpf,
@@ -62,6 +119,7 @@ def _extrapolated_step(
     f0: list,
     H: mpmath.mpf,
     tol: mpmath.mpf,
+    neville: Callable[[int, int], object],
 ) -> tuple[list | None, int]:
     """One Gragg--Bulirsch--Stoer step of length ``H`` from ``(t, z)``.
 
@@ -70,6 +128,7 @@ def _extrapolated_step(
     Aitken--Neville table extrapolates it to ``h -> 0``.  Returns the most
     extrapolated value and its column once two successive diagonal entries
     agree to ``tol`` (relative to ``1 + |z|``), else ``(None, MAX_COLUMNS)``.
+    ``neville(n, k)`` is the factor of the table in the arithmetic of the run.
     """
     rows: list[list[list]] = []
     for j in range(1, MAX_COLUMNS + 1):
@@ -85,7 +144,7 @@ def _extrapolated_step(
         slope = rate(t + H, current)
         row = [[(a + b + h * c) / 2 for a, b, c in zip(current, previous, slope, strict=True)]]
         for k in range(1, j):
-            factor = _neville_factor(n, k)
+            factor = neville(n, k)
             pairs = zip(row[k - 1], rows[-1][k - 1], strict=True)
             row.append([a + (a - b) / factor for a, b in pairs])
         rows.append(row)
@@ -103,14 +162,16 @@ def _integrate_segment_mp(
     stops: list,
     tol: mpmath.mpf,
     step: mpmath.mpf,
+    arithmetic: _Arithmetic,
 ) -> tuple[list[list], mpmath.mpf]:
     """States at each of ``stops`` (increasing, the last is the segment end); also the next step."""
     t, out = a, []
-    smallest = (stops[-1] - a) * mpmath.mpf(2) ** (-mpmath.mp.prec // 2)
+    number = arithmetic.number
+    smallest = (stops[-1] - a) * number(2) ** (-arithmetic.prec // 2)
     for stop in stops:
         while t < stop:
             h = min(step, stop - t)
-            new, column = _extrapolated_step(rate, t, z, rate(t, z), h, tol)
+            new, column = _extrapolated_step(rate, t, z, rate(t, z), h, tol, arithmetic.neville)
             if new is None:
                 step = h / 2
                 if step < smallest:
@@ -121,7 +182,7 @@ def _integrate_segment_mp(
             if column <= MAX_COLUMNS // 2:
                 step = max(step, 2 * h)
             elif column >= MAX_COLUMNS - 2:
-                step = h * mpmath.mpf("0.6")
+                step = h * number("0.6")
         out.append(z)
     return out, step
 
@@ -159,6 +220,77 @@ def _segment_rate(
     return rate
 
 
+def _samples(
+    rates: Callable, z: list, ends: list, times: np.ndarray, dps: int, arithmetic: _Arithmetic
+) -> list[list]:
+    """The states at ``times``, segment by segment between ``ends`` (``rates(a, b)`` is the
+    rate inside ``[a, b]``), in ``arithmetic``, inside the run's context."""
+    number = arithmetic.number
+    tol = number(10) ** (-(dps + 3))
+    step = number(min(ends[-1] - ends[0], 1.0))
+    samples = []
+    for (a, b), out_times in zip(pairwise(ends), split_outputs(times, ends), strict=True):
+        a_n, b_n = number(a), number(b)
+        rate = rates(a_n, b_n)
+        stops = sorted(set([number(s) for s in out_times if s > a] + [b_n]))
+        states, step = _integrate_segment_mp(rate, a_n, z, stops, tol, step, arithmetic)
+        at = dict(zip(stops, states, strict=True))
+        for s in out_times:
+            samples.append(z if s == a else at[number(s)])
+        z = states[-1]
+    return samples
+
+
+def _mpfr_samples(
+    system: ControlSystem,
+    controls: tuple[Control, ...],
+    entries: Sequence,
+    values: Sequence[float],
+    ends: list,
+    times: np.ndarray,
+    dps: int,
+) -> list[list] | None:
+    """:func:`_samples` in MPFR (gmpy2) at the precision mpmath would work at, as ``mpf``.
+
+    ``None`` (the run is then made in mpmath) without gmpy2, for a control that is not
+    piecewise constant, where the field uses a name the ``mpfr`` backend lacks, or where
+    anything fails or a value is not finite (a division by zero, a square root of a
+    negative number: mpmath's own run then decides what happens).
+    """
+    gmpy2 = _gmpy2()
+    if gmpy2 is None or not all(isinstance(c, PiecewiseConstant) for c in controls):
+        return None
+    prec = mpmath.libmp.dps_to_prec(dps + GUARD_DIGITS)
+    try:
+        raw = lambdified_field(system, "mpfr")
+        with mpmath.workdps(dps + GUARD_DIGITS):  # the inputs as the mpmath run rounds them
+            z_mp = [v if isinstance(v, mpmath.mpf) else mpmath.mpf(float(v)) for v in entries]
+            z_mp = [+v for v in z_mp]
+            inputs = {
+                (a, b): [mpmath.mpf(c((mpmath.mpf(a) + mpmath.mpf(b)) / 2)) for c in controls]
+                for a, b in pairwise(ends)
+            }
+        with gmpy2.context(gmpy2.get_context(), precision=prec):
+            z = [_to_mpfr(v) for v in z_mp]
+            p = [gmpy2.mpfr(float(v)) for v in values]
+            known = {(gmpy2.mpfr(a), gmpy2.mpfr(b)): [_to_mpfr(v) for v in u]
+                     for (a, b), u in inputs.items()}  # fmt: skip
+
+            def rates(a, b) -> Callable:
+                u = known[(a, b)]
+                return lambda t, z: raw(t, z, u, p)
+
+            table = _mpfr_neville(prec)
+            arithmetic = _Arithmetic(gmpy2.mpfr, prec, lambda n, k: table[(n, k)])
+            samples = _samples(rates, z, ends, times, dps, arithmetic)
+            if not all(gmpy2.is_finite(v) for row in samples for v in row):
+                return None
+        with mpmath.workprec(prec):  # exact: the values have ``prec`` bits
+            return [[_to_mpf(v) for v in row] for row in samples]
+    except Exception:  # noqa: BLE001 - the mpmath run decides what a failure is
+        return None
+
+
 def simulate_mpmath(
     system: ControlSystem,
     control: object,
@@ -168,6 +300,7 @@ def simulate_mpmath(
     *,
     dps: int = 30,
     t_eval: Sequence[float] | np.ndarray | None = None,
+    arithmetic: Literal["mpmath", "mpfr"] = "mpmath",
 ) -> Trajectory:
     """Integrate ``dz/dt = f(z, u(t))`` in ``dps``-digit arithmetic with mpmath.
 
@@ -187,6 +320,14 @@ def simulate_mpmath(
     t_eval : array_like, optional
         Output times (strictly increasing, inside ``t_span``); by default the
         segment ends only, to keep the cost low.
+    arithmetic : {"mpmath", "mpfr"}
+        ``"mpfr"`` runs the same scheme, at the same binary precision, on gmpy2's MPFR
+        numbers (about five times faster: their arithmetic and elementary functions are
+        correctly rounded, so the states agree with mpmath's run far below ``dps``
+        digits, the last bits aside).  It falls back to mpmath without gmpy2, for a
+        control that is not piecewise constant, for a field using a function outside
+        :data:`kalman.codegen.scalar_functions.MPFR_FUNCTIONS`, and where a value
+        is not finite.
 
     Returns
     -------
@@ -200,29 +341,27 @@ def simulate_mpmath(
     t0, tf = time_span(t_span)
     if isinstance(dps, bool) or not isinstance(dps, int) or not 5 <= dps <= MAX_DPS:
         raise ParameterError(f"dps: must be an integer from 5 to {MAX_DPS}, got {dps!r}")
+    if arithmetic not in ("mpmath", "mpfr"):
+        raise ParameterError(f"arithmetic: must be 'mpmath' or 'mpfr', got {arithmetic!r}")
     values = system.parameter_values(parameters)
     ends = segment_ends(controls, t0, tf)
     times = np.asarray(ends) if t_eval is None else output_times(t_eval, t0, tf)
     # an mpf holds a Python integer mantissa of about dps / 2.4 bytes plus ~200 bytes of objects
     check_output_size(len(times), system.dimension, 200 + dps // 2, "an mpmath trajectory")
-    raw = lambdified_field(system, "mpmath")
-    samples = []
-    with mpmath.workdps(dps + GUARD_DIGITS):
-        z = [v if isinstance(v, mpmath.mpf) else mpmath.mpf(float(v)) for v in entries]
-        z = [+v for v in z]
-        p = [mpmath.mpf(v) for v in values]
-        tol = mpmath.mpf(10) ** (-(dps + 3))
-        step = mpmath.mpf(min(tf - t0, 1.0))
-        for (a, b), out_times in zip(pairwise(ends), split_outputs(times, ends), strict=True):
-            a_mp, b_mp = mpmath.mpf(a), mpmath.mpf(b)
-            rate = _segment_rate(raw, controls, p, a_mp, b_mp)
-            stops = [mpmath.mpf(s) for s in out_times if s > a] + [b_mp]
-            stops = sorted(set(stops))
-            states, step = _integrate_segment_mp(rate, a_mp, z, stops, tol, step)
-            at = dict(zip(stops, states, strict=True))
-            for s in out_times:
-                samples.append(z if s == a else at[mpmath.mpf(s)])
-            z = states[-1]
+    samples = None
+    if arithmetic == "mpfr":
+        samples = _mpfr_samples(system, controls, entries, values, ends, times, dps)
+    if samples is None:
+        raw = lambdified_field(system, "mpmath")
+        with mpmath.workdps(dps + GUARD_DIGITS):
+            z = [v if isinstance(v, mpmath.mpf) else mpmath.mpf(float(v)) for v in entries]
+            z = [+v for v in z]
+            p = [mpmath.mpf(v) for v in values]
+
+            def rates(a: mpmath.mpf, b: mpmath.mpf) -> Callable:
+                return _segment_rate(raw, controls, p, a, b)
+
+            samples = _samples(rates, z, ends, times, dps, _mpmath_arithmetic())
     with mpmath.workdps(dps):
         rounded = [[+v for v in row] for row in samples]
     z_out = np.empty((len(rounded), system.dimension), dtype=object)

@@ -13,7 +13,7 @@ import sympy as sp
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from kalman.errors import ModelError, ParameterError
+from kalman.errors import KalmanError, ModelError, ParameterError
 from kalman.simulation.controls import PiecewiseConstant, PiecewiseLinear, SmoothControl, as_control
 from kalman.simulation.extrapolation import simulate_mpmath
 from kalman.simulation.simulate import simulate
@@ -620,3 +620,62 @@ def test_mpmath_precision_is_capped() -> None:
 
     with pytest.raises(ParameterError, match=rf"^dps: must be an integer from 5 to {MAX_DPS}"):
         simulate_mpmath(**good_call(), dps=MAX_DPS + 1)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("gmpy2") is None, reason="gmpy2 is not installed")
+@pytest.mark.parametrize("dps", [12, 20, 30])
+def test_mpfr_arithmetic_gives_the_bits_of_mpmath(dps) -> None:
+    """The same extrapolation on gmpy2's MPFR numbers: at every sample the very ``mpf`` values
+    of mpmath's run (swimmer bang arcs with a switch, and a field with sqrt, exp and tanh)."""
+    q, v, a = sp.symbols("q v a", real=True)
+    other = ControlSystem.from_equations(
+        "smooth", {q: v + sp.sqrt(1 + q**2) / 3, v: -sp.tanh(q) + a * sp.exp(-(v**2))}, [a]
+    )
+    cases = [
+        (swimmer_in_shear(), PiecewiseConstant((0.0, 0.6, 1.7), (1.0, -1.0)),
+         [0.1, -0.2, 1.3], {"E": 0.3}),
+        (other, PiecewiseConstant((0.0, 1.0, 2.0), (-1.0, 0.5)), [0.4, -0.7], {}),
+    ]  # fmt: skip
+    for system, control, z0, params in cases:
+        span = (0.0, control.breaks[-1])
+        times = [0.0, 0.3, 0.6, span[1]]
+        runs = [
+            simulate_mpmath(system, control, z0, span, params, dps=dps, t_eval=times, arithmetic=a)
+            for a in ("mpmath", "mpfr")
+        ]
+        assert all(x == y for x, y in zip(runs[0].z.ravel(), runs[1].z.ravel(), strict=True))
+        assert all(isinstance(x, mpmath.mpf) for x in runs[1].z.ravel())
+
+
+def test_mpfr_arithmetic_falls_back_to_mpmath(monkeypatch) -> None:
+    """A smooth control, a field using ``pi`` (not an MPFR function here) and a run whose value
+    is not finite in MPFR are made in mpmath: the same values, the same errors."""
+    from kalman.simulation import extrapolation
+
+    calls = []
+    real = extrapolation._mpfr_samples
+
+    def counted(*args):
+        calls.append(real(*args))
+        return calls[-1]
+
+    monkeypatch.setattr(extrapolation, "_mpfr_samples", counted)
+    x, a = sp.symbols("x a", real=True)
+    with_pi = ControlSystem.from_equations("with_pi", {x: sp.pi * x + a}, [a])
+    smooth = SmoothControl(lambda t: mpmath.sin(t) if isinstance(t, mpmath.mpf) else np.sin(t))
+    for system, control in ((with_pi, PiecewiseConstant((0.0, 1.0), (1.0,))), (with_pi, smooth)):
+        runs = [simulate_mpmath(system, control, [0.5], (0.0, 1.0), {}, dps=15, arithmetic=k)
+                for k in ("mpmath", "mpfr")]  # fmt: skip
+        assert list(runs[0].z.ravel()) == list(runs[1].z.ravel())
+    assert calls == [None, None]
+    blow_up = ControlSystem.from_equations("blow_up", {x: x**2 + a}, [a])  # x(t) = 1/(1 - t)
+    failures = []
+    for kind in ("mpmath", "mpfr"):
+        with pytest.raises(KalmanError) as caught:
+            simulate_mpmath(blow_up, PiecewiseConstant((0.0, 2.0), (0.0,)), [1.0], (0.0, 2.0), {},
+                            dps=12, arithmetic=kind)  # fmt: skip
+        failures.append((type(caught.value), str(caught.value)))
+    assert failures[0] == failures[1] and "step size underflow" in failures[0][1]
+    assert calls[-1] is None
+    with pytest.raises(ParameterError, match="arithmetic"):
+        simulate_mpmath(blow_up, 0.0, [1.0], (0.0, 1.0), {}, arithmetic="float")

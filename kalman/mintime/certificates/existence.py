@@ -18,7 +18,8 @@ existence instead of closeness:
   :data:`RESOLUTION`, at least :data:`DIGITS`) by
   :func:`kalman.simulation.extrapolation.simulate_mpmath`
   (a Gragg--Bulirsch--Stoer extrapolation that shares nothing with the solver
-  but the symbolic field; singular arcs under their own law, in costate form
+  but the symbolic field, run on MPFR numbers through gmpy2 where it can be, mpmath's
+  otherwise; singular arcs under their own law, in costate form
   jointly with the costate equations from the arc's starting costate);
 * **the effect of every arc on the target**: how far the end of the same
   control moves when that arc's law is replaced by a neighbour's, its duration
@@ -240,8 +241,9 @@ def _arc_end(
     if known is None:
         span = (0.0, duration)
         trajectory = simulate_mpmath(
-            run, PiecewiseConstant(span, (control,)), start, span, problem.parameters, dps=digits
-        )
+            run, PiecewiseConstant(span, (control,)), start, span, problem.parameters,
+            dps=digits, arithmetic="mpfr",
+        )  # fmt: skip
         known = tuple(trajectory.z[-1])
         if len(_ARC_ENDS) >= ARC_ENDS_KEPT:
             _ARC_ENDS.clear()
