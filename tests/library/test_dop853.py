@@ -136,3 +136,18 @@ def test_an_arc_of_no_duration_is_its_start(compiled):
     # a tiny duration takes steps and ends within rounding of the start
     near, _ = _run(*compiled, w0[:1], [1.0], [1e-300], s)
     assert np.array_equal(near[-1, 0], w0[0])
+
+
+def test_a_bound_kernel_gives_the_dispatchers_bits(compiled):
+    """The kernel handed over by its address (``bound_kernel``) gives the bits of the dispatcher."""
+    import numba
+
+    integrate, _ = compiled
+    _, signature = dop853.compiled_integrator()
+    kernel = numba.njit(_linear_kernel)
+    bound = dop853.bound_kernel(kernel, signature)
+    assert bound is not kernel
+    s = np.array([0.3, 1.0])
+    w0 = np.array([[1.0, 2.0], [0.5, -1.0]])
+    runs = [_run(integrate, k, w0, [1.0, -1.0], [0.7, 2.0], s) for k in (kernel, bound)]
+    assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])

@@ -40,7 +40,14 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["MAX_STEPS", "coefficients", "compiled_integrator", "integrate", "integrator_call"]
+__all__ = [
+    "MAX_STEPS",
+    "bound_kernel",
+    "coefficients",
+    "compiled_integrator",
+    "integrate",
+    "integrator_call",
+]
 
 #: the most steps one element may take over ``s in [0, 1]`` before it is given up (``nan``)
 MAX_STEPS = 100_000
@@ -318,6 +325,34 @@ def compiled_integrator() -> tuple[Callable, object] | None:
         return jit(integrate), kernel
     except RuntimeError:  # e.g. no writable cache location for numba
         return None
+
+
+def bound_kernel(kernel: Callable, signature: object) -> object:
+    """``kernel`` compiled for ``signature``, as the loop's first-class function argument.
+
+    numba looks up a dispatcher's compiled address at every call of the loop (about 0.1 ms);
+    the address is read here once and handed over through numba's wrapper address protocol.
+    The dispatcher itself where that fails (the same calls, each with the lookup).
+    """
+    kernel.compile(signature)
+    try:
+        from numba.core.types import WrapperAddressProtocol
+        from numba.experimental.function_type import _get_wrapper_address
+
+        address = _get_wrapper_address(kernel, signature)
+    except Exception:  # noqa: BLE001 - another numba: the dispatcher
+        return kernel
+
+    class Bound(WrapperAddressProtocol):
+        def __wrapper_address__(self) -> int:
+            return address
+
+        def signature(self) -> object:
+            return signature
+
+    bound = Bound()
+    bound.dispatcher = kernel  # keeps the compiled code (and its address) alive
+    return bound
 
 
 def integrator_call(

@@ -40,7 +40,7 @@ from kalman.codegen.hamiltonian import (
 from kalman.codegen.kernels import numba_available, step_kernel
 from kalman.codegen.modules import scalar_statements
 from kalman.errors import ModelError, ParameterError
-from kalman.mintime.propagators.dop853 import compiled_integrator, integrator_call
+from kalman.mintime.propagators.dop853 import bound_kernel, compiled_integrator, integrator_call
 from kalman.mintime.propagators.propagation import (
     INTEGRATION_TOLERANCE,
     ROUGH_TOLERANCE,
@@ -257,10 +257,10 @@ def _integrator(kernel: Callable | None) -> Callable | None:
         return None
     integrate, signature = compiled
     try:
-        kernel.compile(signature)
+        bound = bound_kernel(kernel, signature)
     except Exception:  # noqa: BLE001 - numba could not type it so: SciPy's DOP853
         return None
-    return functools.partial(integrator_call, integrate, kernel)
+    return functools.partial(integrator_call, integrate, bound)
 
 
 def _nan_safe(fields, finite: np.ndarray, B: int, m: int):
