@@ -25,7 +25,7 @@ from kalman.codegen.printers import lambdify_printer
 from kalman.errors import ModelError
 from kalman.latex.plain_text import sympy_value
 
-__all__ = ["clear_functions", "lambdified"]
+__all__ = ["MPFR_FUNCTIONS", "clear_functions", "lambdified", "mpfr_number"]
 
 #: the most functions kept by the cache
 _CACHE_SIZE = 256
@@ -36,7 +36,7 @@ _CACHE_SIZE = 256
 _BACKENDS = ("numpy", "mpmath", "mpfr")
 
 #: the functions of mpmath's printed text that the ``mpfr`` backend runs on gmpy2 (a name
-#: outside them, such as ``pi``, is a ``NameError`` when the function is called)
+#: outside them, such as ``pi`` or ``e``, is a ``NameError`` when the function is called)
 MPFR_FUNCTIONS = (
     "acos", "acosh", "asin", "asinh", "atan", "atan2", "atanh", "cos", "cosh", "exp",
     "log", "sin", "sinh", "sqrt", "tan", "tanh",
@@ -51,11 +51,30 @@ def _backend_namespace(backend: str) -> dict[str, object]:
         import gmpy2
 
         functions = {name: getattr(gmpy2, name) for name in MPFR_FUNCTIONS}
-        return {**functions, "mpf": gmpy2.mpfr, "fabs": abs}
+        # MPFR keeps the sign of a zero, mpmath has one zero: atan2(-0, x < 0) is -pi in MPFR
+        # and pi in mpmath; adding +0 (round to nearest) makes every zero +0
+        functions["atan2"] = lambda y, x: gmpy2.atan2(y + 0, x + 0)
+        return {**functions, "mpf": mpfr_number, "fabs": abs}
     import mpmath
 
     cos, sin = _paired_cos_sin(mpmath)
     return {**vars(mpmath), "I": mpmath.mpc(0, 1), "cos": cos, "sin": sin}
+
+
+def mpfr_number(value: object):
+    """``mpf(...)`` of mpmath's printed text as an MPFR number, at the context's precision.
+
+    A Float is printed as its raw ``(sign, mantissa, exponent, bits)`` (an ``mpf``'s
+    ``_mpf_``): the mantissa is rounded to nearest, then scaled exactly, as ``+x`` rounds an
+    ``mpf`` in mpmath; other values go through ``gmpy2.mpfr``.
+    """
+    import gmpy2
+
+    if isinstance(value, tuple):
+        sign, man, exp, _ = value
+        magnitude = gmpy2.mul_2exp(gmpy2.mpfr(man), exp)
+        return -magnitude if sign else magnitude
+    return gmpy2.mpfr(value)
 
 
 def _paired_cos_sin(mpmath) -> tuple[Callable, Callable]:
@@ -127,8 +146,10 @@ def lambdified(
     expr : sympy expression, Matrix or list of them
         The value.
     backend : {"numpy", "mpmath", "mpfr"}
-        The numeric library (``"mpfr"``: mpmath's text on gmpy2's MPFR numbers, whose
-        arithmetic is correctly rounded at the context's precision, as mpmath's is).
+        The numeric library (``"mpfr"``: mpmath's printed text run on gmpy2's MPFR numbers
+        at the context's precision; their operations and elementary functions are
+        correctly rounded, mpmath's arithmetic is and its functions are accurate to about
+        an ulp, so the two agree up to the last bits of a function value).
     cse : bool
         Share common subexpressions.
     name : str

@@ -18,6 +18,7 @@ from typing import Literal
 import mpmath
 import numpy as np
 
+from kalman.codegen.scalar_functions import mpfr_number
 from kalman.errors import KalmanError, ModelError, ParameterError
 from kalman.simulation.controls import Control, PiecewiseConstant, controls_for
 from kalman.simulation.trajectory import (
@@ -86,7 +87,7 @@ def _gmpy2():
 def _mpfr_neville(prec: int) -> dict[tuple[int, int], object]:
     """The factors ``(n / (n - 2 k))**2 - 1`` of the table, in MPFR at ``prec`` bits."""
     gmpy2 = _gmpy2()
-    with gmpy2.context(gmpy2.get_context(), precision=prec):
+    with _mpfr_context(prec):
         return {
             (2 * j, k): (gmpy2.mpfr(2 * j) / (2 * j - 2 * k)) ** 2 - 1
             for j in range(1, MAX_COLUMNS + 1)
@@ -94,15 +95,21 @@ def _mpfr_neville(prec: int) -> dict[tuple[int, int], object]:
         }
 
 
+def _mpfr_context(prec: int):
+    """A fresh MPFR context at ``prec`` bits (not the caller's: its rounding, exponent range and
+    traps), rounding to nearest, in which an invalid operation (a square root or logarithm
+    of a negative number, where mpmath goes complex), a division by zero and an overflow
+    raise instead of giving ``nan`` or ``inf``: the run is then made in mpmath."""
+    gmpy2 = _gmpy2()
+    return gmpy2.context(precision=prec, trap_invalid=True, trap_divzero=True, trap_overflow=True)
+
+
 def _to_mpfr(value: mpmath.mpf):
     """``value`` as an MPFR number, rounded to nearest at the context's precision (as ``+value``
     rounds an ``mpf`` in mpmath)."""
     if not mpmath.isfinite(value):
         raise ValueError("not a finite number")  # the run is then made in mpmath
-    gmpy2 = _gmpy2()
-    sign, man, exp, _ = value._mpf_
-    magnitude = gmpy2.mul_2exp(gmpy2.mpfr(man), exp)
-    return -magnitude if sign else magnitude
+    return mpfr_number(value._mpf_)
 
 
 def _to_mpf(value) -> mpmath.mpf:
@@ -253,9 +260,10 @@ def _mpfr_samples(
     """:func:`_samples` in MPFR (gmpy2) at the precision mpmath would work at, as ``mpf``.
 
     ``None`` (the run is then made in mpmath) without gmpy2, for a control that is not
-    piecewise constant, where the field uses a name the ``mpfr`` backend lacks, or where
-    anything fails or a value is not finite (a division by zero, a square root of a
-    negative number: mpmath's own run then decides what happens).
+    piecewise constant, where the field uses a name the ``mpfr`` backend lacks, and where
+    anything fails: an operation whose result is not a finite real number raises in the
+    context of :func:`_mpfr_context`, and a step that underflows raises; mpmath's own run
+    then decides what happens (so a failing run is made twice).
     """
     gmpy2 = _gmpy2()
     if gmpy2 is None or not all(isinstance(c, PiecewiseConstant) for c in controls):
@@ -270,7 +278,7 @@ def _mpfr_samples(
                 (a, b): [mpmath.mpf(c((mpmath.mpf(a) + mpmath.mpf(b)) / 2)) for c in controls]
                 for a, b in pairwise(ends)
             }
-        with gmpy2.context(gmpy2.get_context(), precision=prec):
+        with _mpfr_context(prec):
             z = [_to_mpfr(v) for v in z_mp]
             p = [gmpy2.mpfr(float(v)) for v in values]
             known = {(gmpy2.mpfr(a), gmpy2.mpfr(b)): [_to_mpfr(v) for v in u]
@@ -283,8 +291,6 @@ def _mpfr_samples(
             table = _mpfr_neville(prec)
             arithmetic = _Arithmetic(gmpy2.mpfr, prec, lambda n, k: table[(n, k)])
             samples = _samples(rates, z, ends, times, dps, arithmetic)
-            if not all(gmpy2.is_finite(v) for row in samples for v in row):
-                return None
         with mpmath.workprec(prec):  # exact: the values have ``prec`` bits
             return [[_to_mpf(v) for v in row] for row in samples]
     except Exception:  # noqa: BLE001 - the mpmath run decides what a failure is
@@ -322,12 +328,14 @@ def simulate_mpmath(
         segment ends only, to keep the cost low.
     arithmetic : {"mpmath", "mpfr"}
         ``"mpfr"`` runs the same scheme, at the same binary precision, on gmpy2's MPFR
-        numbers (about five times faster: their arithmetic and elementary functions are
-        correctly rounded, so the states agree with mpmath's run far below ``dps``
-        digits, the last bits aside).  It falls back to mpmath without gmpy2, for a
-        control that is not piecewise constant, for a field using a function outside
-        :data:`kalman.codegen.scalar_functions.MPFR_FUNCTIONS`, and where a value
-        is not finite.
+        numbers (3.3 to 3.7 times faster on the swimmer's arcs).  Their operations are
+        rounded as mpmath's; their elementary functions are correctly rounded and
+        mpmath's accurate to about an ulp, so a function value may differ in its last
+        bit, which the guard digits absorb: the results were the same ``mpf`` values in
+        every case tested, but that is not guaranteed.  It falls back to mpmath without
+        gmpy2, for a control that is not piecewise constant, for a field using a name
+        outside :data:`kalman.codegen.scalar_functions.MPFR_FUNCTIONS` (``pi``, ``e``),
+        and wherever a value is not a finite real number.
 
     Returns
     -------

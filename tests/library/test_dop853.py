@@ -151,3 +151,17 @@ def test_a_bound_kernel_gives_the_dispatchers_bits(compiled):
     w0 = np.array([[1.0, 2.0], [0.5, -1.0]])
     runs = [_run(integrate, k, w0, [1.0, -1.0], [0.7, 2.0], s) for k in (kernel, bound)]
     assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
+
+
+def test_an_infinite_singular_control_is_lost_without_a_band(compiled):
+    """With no band (``(-inf, inf)``) a watched singular control that is infinite loses its
+    element, as a ``nan`` one does; the finite one is integrated."""
+    s = np.array([1.0])
+    w0 = np.array([[0.5, 0.0], [0.5, 0.0]])
+    singular = np.array([True, True])
+    ws, _ = _run(*compiled, w0, [0.0, 0.0], [0.3, 0.3], s, singular, (-np.inf, np.inf),
+                 (0.7, 1.0))  # fmt: skip
+    assert np.all(np.isfinite(ws[:, 0]))
+    lost, _ = _run(*compiled, w0[:1], [0.0], [0.3], s, singular[:1], (-np.inf, np.inf),
+                   (0.7, np.inf))  # fmt: skip
+    assert np.all(np.isnan(lost))

@@ -71,20 +71,24 @@ def test_compiled_arcs_match_the_numpy_arcs(make, part):
 
 
 @pytest.mark.skipif(not numba_available(), reason="numba is not installed")
-def test_a_kernel_compiles_in_memory_without_a_cache_folder(monkeypatch):
+def test_a_kernel_compiles_in_memory_without_a_cache_folder(monkeypatch, tmp_path):
     """With every cache folder off (``KALMAN_CACHE_DIR=""``, no ``NUMBA_CACHE_DIR``) the field
-    is compiled in memory, with the names the cached module imports, and gives its bits."""
+    is compiled in memory, with the names the cached module imports, and gives the bits of
+    the kernel loaded from its generated module on disk."""
     from kalman.codegen import kernels
     from kalman.mintime.propagators.integrated_arcs import _expressions, _kernel_source
 
     problem = zermelo_ramp()
     e = _expressions(problem.system)
     source = _kernel_source(e, 0)
+    monkeypatch.setenv("KALMAN_CACHE_DIR", str(tmp_path))
+    cached = kernels._cached_numba_kernel(source)  # from the module written to tmp_path
+    assert cached is not None and kernels.kernel_folder() == tmp_path / "kernels"
     monkeypatch.setenv("KALMAN_CACHE_DIR", "")
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
     assert kernels.kernel_folder() is None
     in_memory = kernels.step_kernel.__wrapped__(source, "numba")
-    cached = _kernel(problem.system, 0)
+    assert in_memory is not cached
     m = len(e.parts[0][0])
     W = np.random.default_rng(5).normal(size=(4, m))
     P = np.array([float(v) for v in problem.parameter_tuple])

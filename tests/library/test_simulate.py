@@ -622,19 +622,40 @@ def test_mpmath_precision_is_capped() -> None:
         simulate_mpmath(**good_call(), dps=MAX_DPS + 1)
 
 
+def _spy_mpfr(monkeypatch) -> list:
+    """What every MPFR run returned (``None``: the run was made in mpmath)."""
+    from kalman.simulation import extrapolation
+
+    returned = []
+    real = extrapolation._mpfr_samples
+
+    def spied(*args):
+        returned.append(real(*args))
+        return returned[-1]
+
+    monkeypatch.setattr(extrapolation, "_mpfr_samples", spied)
+    return returned
+
+
 @pytest.mark.skipif(importlib.util.find_spec("gmpy2") is None, reason="gmpy2 is not installed")
 @pytest.mark.parametrize("dps", [12, 20, 30])
-def test_mpfr_arithmetic_gives_the_bits_of_mpmath(dps) -> None:
+def test_mpfr_arithmetic_gives_the_bits_of_mpmath(dps, monkeypatch) -> None:
     """The same extrapolation on gmpy2's MPFR numbers: at every sample the very ``mpf`` values
-    of mpmath's run (swimmer bang arcs with a switch, and a field with sqrt, exp and tanh)."""
+    of mpmath's run (swimmer bang arcs with a switch; a field with sqrt, exp, tanh and Float
+    coefficients; atan2 at a signed zero, which MPFR keeps and mpmath does not)."""
+    returned = _spy_mpfr(monkeypatch)
     q, v, a = sp.symbols("q v a", real=True)
     other = ControlSystem.from_equations(
-        "smooth", {q: v + sp.sqrt(1 + q**2) / 3, v: -sp.tanh(q) + a * sp.exp(-(v**2))}, [a]
+        "smooth",
+        {q: v + sp.sqrt(1 + q**2) / 3, v: -sp.tanh(q) + sp.Float(0.7) * a * sp.exp(-(v**2))},
+        [a],
     )
+    angle = ControlSystem.from_equations("angle", {q: sp.atan2(-a * q**2, q - 2)}, [a])
     cases = [
         (swimmer_in_shear(), PiecewiseConstant((0.0, 0.6, 1.7), (1.0, -1.0)),
          [0.1, -0.2, 1.3], {"E": 0.3}),
         (other, PiecewiseConstant((0.0, 1.0, 2.0), (-1.0, 0.5)), [0.4, -0.7], {}),
+        (angle, PiecewiseConstant((0.0, 1.0), (0.0,)), [-0.5], {}),  # -0 * q^2 = -0 in MPFR
     ]  # fmt: skip
     for system, control, z0, params in cases:
         span = (0.0, control.breaks[-1])
@@ -643,31 +664,31 @@ def test_mpfr_arithmetic_gives_the_bits_of_mpmath(dps) -> None:
             simulate_mpmath(system, control, z0, span, params, dps=dps, t_eval=times, arithmetic=a)
             for a in ("mpmath", "mpfr")
         ]
+        assert returned[-1] is not None  # the MPFR run was made, not mpmath's again
         assert all(x == y for x, y in zip(runs[0].z.ravel(), runs[1].z.ravel(), strict=True))
         assert all(isinstance(x, mpmath.mpf) for x in runs[1].z.ravel())
 
 
 def test_mpfr_arithmetic_falls_back_to_mpmath(monkeypatch) -> None:
-    """A smooth control, a field using ``pi`` (not an MPFR function here) and a run whose value
-    is not finite in MPFR are made in mpmath: the same values, the same errors."""
-    from kalman.simulation import extrapolation
-
-    calls = []
-    real = extrapolation._mpfr_samples
-
-    def counted(*args):
-        calls.append(real(*args))
-        return calls[-1]
-
-    monkeypatch.setattr(extrapolation, "_mpfr_samples", counted)
+    """A field using ``pi`` (not an MPFR name here), a smooth control, a square root of a
+    negative number (complex in mpmath) and a run whose step underflows are made in mpmath:
+    the same values, the same error."""
+    returned = _spy_mpfr(monkeypatch)
     x, a = sp.symbols("x a", real=True)
     with_pi = ControlSystem.from_equations("with_pi", {x: sp.pi * x + a}, [a])
+    draining = ControlSystem.from_equations("draining", {x: -sp.sqrt(x) + a}, [a])  # x = 0 at 2
     smooth = SmoothControl(lambda t: mpmath.sin(t) if isinstance(t, mpmath.mpf) else np.sin(t))
-    for system, control in ((with_pi, PiecewiseConstant((0.0, 1.0), (1.0,))), (with_pi, smooth)):
-        runs = [simulate_mpmath(system, control, [0.5], (0.0, 1.0), {}, dps=15, arithmetic=k)
+    constant = PiecewiseConstant((0.0, 3.0), (0.0,))
+    for system, control, z0, span in (
+        (with_pi, PiecewiseConstant((0.0, 1.0), (1.0,)), [0.5], (0.0, 1.0)),
+        (with_pi, smooth, [0.5], (0.0, 1.0)),
+        (draining, constant, [1.0], (0.0, 3.0)),
+    ):
+        runs = [simulate_mpmath(system, control, z0, span, {}, dps=15, arithmetic=k)
                 for k in ("mpmath", "mpfr")]  # fmt: skip
         assert list(runs[0].z.ravel()) == list(runs[1].z.ravel())
-    assert calls == [None, None]
+    assert isinstance(runs[0].z[-1, 0], mpmath.mpc)  # beyond x = 0 mpmath's run is complex
+    assert returned == [None, None, None]
     blow_up = ControlSystem.from_equations("blow_up", {x: x**2 + a}, [a])  # x(t) = 1/(1 - t)
     failures = []
     for kind in ("mpmath", "mpfr"):
@@ -676,6 +697,6 @@ def test_mpfr_arithmetic_falls_back_to_mpmath(monkeypatch) -> None:
                             dps=12, arithmetic=kind)  # fmt: skip
         failures.append((type(caught.value), str(caught.value)))
     assert failures[0] == failures[1] and "step size underflow" in failures[0][1]
-    assert calls[-1] is None
+    assert returned[-1] is None
     with pytest.raises(ParameterError, match="arithmetic"):
         simulate_mpmath(blow_up, 0.0, [1.0], (0.0, 1.0), {}, arithmetic="float")

@@ -398,7 +398,6 @@ def certify(
     sigma_full = np.concatenate([sigma, np.zeros(max(0, n + 1 - sigma.size))])
     v = Vt[-1]
     consistency = float(sigma_full[n])
-    unique = bool(sigma_full[n - 1] > 1e-6) if n >= 1 else True
 
     # -- sign and scale of the multipliers ---------------------------------------------------
     def dense(p_T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -432,18 +431,21 @@ def certify(
         return p_T, p0, normal, p, h1, scale1, worst
 
     p_T, p0, normal, p, h1, scale1, worst_sign = scaled(v)
+    # the multipliers the conditions leave free: the singular directions within their tolerance
     null = Vt[[j for j in range(n + 1) if sigma_full[j] <= CONDITION_TOLERANCE]]
-    if worst_sign > 0 and null.shape[0] >= 2:  # the conditions leave v free: the best member
+    unique = null.shape[0] <= 1
+    if worst_sign > CONDITION_TOLERANCE and not unique:  # the member that best keeps the sign
         g = np.einsum("amij,ami->amj", G, f1_flat.reshape(N, m, n))
         better = sign_keeping_multiplier(null, g, kind_sign, S, v)
-        if better is not None and scaled(better)[-1] < worst_sign:
+        chosen = None if better is None else scaled(better / np.linalg.norm(better))
+        if chosen is not None and chosen[-1] < worst_sign:
             v = better / np.linalg.norm(better)
             consistency = max(consistency, float(np.linalg.norm(M @ v)))
             method_text += (
                 f"; the multipliers form a {null.shape[0]}-dimensional set: the member that best "
                 "keeps the sign of H1 on the bang arcs (a linear programme, HiGHS)"
             )
-            p_T, p0, normal, p, h1, scale1, worst_sign = scaled(v)
+            p_T, p0, normal, p, h1, scale1, worst_sign = chosen
     conditions.append(
         _condition(
             "multipliers consistent (transversality, H1 = 0 at switches, H(T) = 0)",

@@ -14,7 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Extremal", "extremal_key"]
+__all__ = ["Extremal", "extremal_key", "key_time"]
+
+
+def key_time(T: float) -> float:
+    """The final time as extremal keys hold it: to 6 significant digits."""
+    return float(f"{T:.6g}")
 
 
 def extremal_key(sequence: int, tau: np.ndarray) -> tuple:
@@ -26,7 +31,7 @@ def extremal_key(sequence: int, tau: np.ndarray) -> tuple:
     three half-periods (the car's half turn and one and a half turns to the same point).
     """
     T = float(np.sum(tau))
-    return (sequence, float(f"{T:.6g}"), *np.round(tau / T, 6).tolist())
+    return (sequence, key_time(T), *np.round(tau / T, 6).tolist())
 
 
 @dataclass(frozen=True)

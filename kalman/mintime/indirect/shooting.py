@@ -18,7 +18,7 @@ import numpy as np
 
 from kalman.errors import KalmanError
 from kalman.mintime.indirect.damped_steps import accept, propose, running
-from kalman.mintime.indirect.extremal import Extremal
+from kalman.mintime.indirect.extremal import Extremal, key_time
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.propagators.propagation import ARC_KINDS, Arc, ArcKind, Propagator
 from kalman.mintime.solution import SearchOptions
@@ -382,7 +382,7 @@ def extremal_keys(sequence: np.ndarray, tau: np.ndarray, lengths: np.ndarray) ->
     T = np.sum(tau, axis=1, keepdims=True)  # the padded arcs add exact zeros
     fractions = np.round(tau / T, 6).tolist()
     return [
-        (int(i), float(f"{t:.6g}"), *f[:L])
+        (int(i), key_time(t), *f[:L])
         for i, t, f, L in zip(sequence.tolist(), T[:, 0].tolist(), fractions, lengths.tolist())
     ]
 

@@ -74,7 +74,7 @@ def _rate(kernel, y, K, s, element) -> bool:
     for i in range(m):
         W[0, i] = y[i]
     kernel(W, U, S, P, F, DF, US, variational)
-    if watched and not (US[0] >= lo and US[0] <= hi):  # nan, or outside the band: lost
+    if watched and not (np.isfinite(US[0]) and US[0] >= lo and US[0] <= hi):  # lost
         return False
     for i in range(m):
         K[s, i] = tau * F[0, i]
@@ -238,6 +238,7 @@ def integrate(
             accepted = False
             h = 0.0
             t_new = t
+            h_abs = max(h_abs, min_step)  # as SciPy: a carried step is raised to the smallest
             while ok and not accepted:
                 if h_abs < min_step:
                     ok = False
@@ -323,7 +324,7 @@ def compiled_integrator() -> tuple[Callable, object] | None:
         kernel, whole = _signatures()
         jit = numba.njit(whole, cache=True, error_model="numpy", fastmath=False)
         return jit(integrate), kernel
-    except RuntimeError:  # e.g. no writable cache location for numba
+    except Exception:  # noqa: BLE001 - no cache location, or numba cannot type it: SciPy's
         return None
 
 
@@ -378,7 +379,7 @@ def integrator_call(
     """
     B, m = w0.shape
     N = m + m * m if variational else m
-    out = np.empty((len(s_eval), B, N))
+    out = np.full((len(s_eval), B, N), np.nan)  # a sample outside [0, 1] is never written
     A, E3, E5, D = coefficients()
     integrate(
         kernel,
