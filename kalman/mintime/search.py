@@ -91,6 +91,7 @@ from kalman.mintime.indirect.shooting import (
     feasible_by_length,
     merge_short_arcs,
     time_scale,
+    without_arcs,
 )
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.solution import (
@@ -289,6 +290,11 @@ def _search(
     for i in members:
         per_sequence[i][0] += 1
     own = len(members) - transcribed  # members from here on are the global step's seeds
+
+    def reducible(i: int, drop: np.ndarray) -> bool:  # the sequence without them is searched
+        kinds, _ = without_arcs(sequences[i], np.zeros(drop.size), drop)
+        return kinds in index_of
+
     # stage 1: reach the target; equal feasible points are solved once
     tau, feasible = feasible_by_length(shooting, batch, options.max_arcs)
     weight: dict[tuple, list[int]] = {}
@@ -305,7 +311,7 @@ def _search(
         reached_own = [min(group) < own for group in weight.values()]
         sub = batch.take(reps)
         sub.tau = tau[reps]
-        q, tau_x, res, ok = extremals_by_length(shooting, sub, options.max_arcs, 1e-13)
+        q, tau_x, res, ok = extremals_by_length(shooting, sub, options.max_arcs, 1e-13, reducible)
         for j in np.flatnonzero(ok):
             i = int(sub.sequence[j])
             per_sequence[i][2] += counts[j]

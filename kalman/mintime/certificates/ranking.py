@@ -23,12 +23,14 @@ from kalman.mintime.indirect.extremal import Extremal
 from kalman.mintime.indirect.shooting import arc_start_costates
 from kalman.mintime.solution import Candidate
 
-__all__ = ["VARIANT_DURATIONS", "VARIANT_T", "Ranking", "variant_of"]
+__all__ = ["EQUAL_T", "VARIANT_DURATIONS", "VARIANT_T", "Ranking", "variant_of"]
 
 #: extremals of one sequence whose final times agree to this (relative) and durations to
 #: VARIANT_DURATIONS times T are variants of one extremal, listed once
 VARIANT_T = 1e-8
 VARIANT_DURATIONS = 1e-2
+#: final times that agree to this (relative) are equal as far as a search establishes them
+EQUAL_T = 1e-12
 
 
 def variant_of(candidate: Candidate, kinds: tuple[str, ...], tau: np.ndarray) -> bool:
@@ -62,8 +64,16 @@ class Ranking:
             self.found[entry.key] = entry if known is None else known.found_again(entry)
 
     def ordered(self) -> list[tuple[tuple, Extremal]]:
-        """``(key, extremal)`` by final time, then sequence."""
-        return sorted(self.found.items(), key=lambda kv: (kv[1].T, kv[1].sequence))
+        """``(key, extremal)`` by final time, then sequence; final times within ``EQUAL_T``
+        (relative) of the first of their group count as equal, so the lower sequence index
+        comes first there: round-off does not choose between equal optima (mirror images)."""
+        by_time = sorted(self.found.items(), key=lambda kv: (kv[1].T, kv[1].sequence))
+        out: list[tuple[tuple, Extremal]] = []
+        while len(out) < len(by_time):
+            first = by_time[len(out)][1].T
+            group = [kv for kv in by_time[len(out) :] if kv[1].T <= first + EQUAL_T * abs(first)]
+            out += sorted(group, key=lambda kv: (kv[1].sequence, kv[1].T))
+        return out
 
     def fails_maximum_condition(self, key: tuple) -> bool:
         """Whether the extremal was certified and fails the maximum condition."""

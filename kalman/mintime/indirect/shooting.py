@@ -10,6 +10,7 @@ Pontryagin boundary-value problem in ``(p(0), tau)`` with exact Jacobians
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 from itertools import product
@@ -165,6 +166,15 @@ class Shooting:
         return r, J
 
 
+#: arcs shorter than this fraction of T are tested for removal
+SHORT_ARC = 1e-4
+#: an arc whose duration halved (a ratio within HALVING of 1/2) at this many accepted steps
+#: in a row is held at 0 (:func:`shrinking_arcs`)
+COLLAPSE_HALVINGS = 3
+HALVING = 0.1
+#: an element whose step fails while its residuals are below FLOOR tolerances stops: that is
+#: the round-off of its integration, which no step gets below
+FLOOR = 100.0
 #: an element stops when its squared residual has not halved for this many iterations
 STALL_ITERATIONS = 5
 #: iteration limits of the two stages and of the re-solve of shortened sequences
@@ -173,16 +183,21 @@ SHOOTING_ITERATIONS = 20
 MERGE_ITERATIONS = 12
 
 
-def _levenberg_marquardt(residual, x, lower, fixed, iterations, tolerance, bound_set=False):
+def _levenberg_marquardt(
+    residual, x, lower, fixed, iterations, tolerance, bound_set=False, collapse=None
+):
     """Batched damped Gauss--Newton on ``x`` (``(B, k)``).
 
     ``lower`` (``(k,)``) marks entries kept ``>= 0``; ``fixed`` (``(B, k)``)
     entries that do not move.  An element stops once its largest residual is
-    below ``tolerance``, or when it stalls.  With ``bound_set``, the entries at
+    below ``tolerance``, when it stalls, or when a step fails with every residual below
+    ``FLOOR * tolerance``.  With ``bound_set``, the entries at
     ``0`` whose step points below it are held at ``0`` and the step is solved
     again on the others (an active set renewed at every iteration, so an entry
     leaves the bound when the step points inward); otherwise the step is only
-    clipped at the bound.  Returns ``x`` and the largest residual of each element.
+    clipped at the bound.  ``collapse(x, r, idx)``, if given, marks (``(len(idx), k)`` bool)
+    entries of the running elements ``idx`` that go to ``0`` and stay there: those elements are
+    evaluated there and continue from it.  Returns ``x`` and the largest residual of each element.
     """
     B, k = x.shape
     r, J = residual(x, np.arange(B))
@@ -199,6 +214,10 @@ def _levenberg_marquardt(residual, x, lower, fixed, iterations, tolerance, bound
         idx = running(r, mu, progress, active, it, tolerance, STALL_ITERATIONS)
         if idx.size == 0:
             break
+        if collapse is not None:
+            moved = _collapse(residual, collapse(x[idx], r[idx], idx), idx, x, r, J, fixed)
+            cost[moved] = (r[moved] * r[moved]).sum(axis=1)
+            reference[moved], progress[moved] = cost[moved], it  # a new start
         trial = propose(x, J, r, mu, fixed, lower, idx, bound_set)
         try:
             r_new, J_new = residual(trial, idx)
@@ -206,8 +225,28 @@ def _levenberg_marquardt(residual, x, lower, fixed, iterations, tolerance, bound
             if idx.size != 1:  # as a failing member of a larger batch is (nan)
                 raise
             r_new, J_new = np.full((1, *r.shape[1:]), np.nan), np.full((1, *J.shape[1:]), np.nan)
+        before = cost[idx]
         accept(x, r, J, cost, mu, reference, progress, idx, trial, r_new, J_new, it)
+        # a step that fails within FLOOR * tolerance: the integration's own error is reached
+        active[idx[(cost[idx] == before) & (before < (FLOOR * tolerance) ** 2)]] = False
     return x, np.abs(r).max(axis=1)
+
+
+def _collapse(residual, mask, idx, x, r, J, fixed) -> np.ndarray:
+    """Hold the entries ``mask`` of the elements ``idx`` at ``0`` and evaluate those elements
+    there; returns their indices."""
+    moved = idx[np.flatnonzero(mask.any(axis=1))]
+    if moved.size:
+        rows = mask[mask.any(axis=1)]
+        x[moved] = np.where(rows, 0.0, x[moved])
+        fixed[moved] |= rows
+        try:
+            r[moved], J[moved] = residual(x[moved], moved)
+        except KalmanError:  # as a trial of a lone member: it stops (nan)
+            if moved.size != 1:
+                raise
+            r[moved], J[moved] = np.nan, np.nan
+    return moved
 
 
 def time_scale(problem: MinTimeProblem, shooting: Shooting, options: SearchOptions) -> float:
@@ -293,14 +332,58 @@ def feasible_durations(shooting: Shooting, batch: Batch) -> tuple[np.ndarray, np
     return tau, ok
 
 
+def shrinking_arcs(batch: Batch, offset: int, reducible: Callable[[int, np.ndarray], bool]):
+    """The ``collapse`` rule of :func:`_levenberg_marquardt` for the durations of ``batch``
+    (the unknowns from ``offset`` on): an arc whose duration halved, to within ``HALVING``,
+    at ``COLLAPSE_HALVINGS`` accepted steps in a row goes to ``0``, if ``reducible`` says the
+    sequence without it (and its other arcs at ``0``) is searched too.
+
+    Gauss--Newton halves the distance to a root at which the residual is quadratic in the
+    unknown: an arc converging to the bound ``0`` where its switching function and its
+    derivative both vanish (a bang arc beside a singular arc that starts at once) does that,
+    and would take some twenty iterations to get within ``1e-6``.
+    """
+    B, N = batch.tau.shape
+    last = np.full((B, N), np.nan)
+    halvings = np.zeros((B, N), dtype=int)
+
+    def collapse(x, r, idx):
+        tau = x[:, offset:]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = tau / last[idx]
+        moved = tau != last[idx]
+        halved = np.abs(ratio - 0.5) < HALVING
+        count = np.where(moved, np.where(halved, halvings[idx] + 1, 0), halvings[idx])
+        halvings[idx], last[idx] = count, tau
+        shrinking = (tau > 0) & (count >= COLLAPSE_HALVINGS) & batch.active[idx]
+        mask = np.zeros_like(x, dtype=bool)
+        for t in np.flatnonzero(shrinking.any(axis=1) & (batch.L[idx] > 1)):
+            L = batch.L[idx[t]]
+            drop = shrinking[t, :L] | (tau[t, :L] == 0)
+            if not drop.all() and reducible(int(batch.sequence[idx[t]]), drop):
+                mask[t, offset:] = shrinking[t]
+        return mask
+
+    return collapse
+
+
 def extremals(
     shooting: Shooting,
     batch: Batch,
     q0: np.ndarray | None,
     tolerance: float,
     iterations: int = SHOOTING_ITERATIONS,
+    reducible: Callable[[int, np.ndarray], bool] | None = None,
 ):
     """Solve the boundary-value problem from ``batch`` (stages 2 and 3).
+
+    With ``reducible`` (a sequence index and a mask of its arcs -> whether the sequence
+    without them is searched), an arc whose duration halves at every step is held at ``0``
+    (:func:`shrinking_arcs`), where the problem is that of the shorter sequence: converging
+    to the bound ``tau = 0`` where the residual is quadratic in it, the Gauss--Newton steps
+    only halve it; held there, they converge as on the shorter sequence.  Such an element
+    counts as converged with its arc of duration ``0``; :func:`merge_short_arcs` then
+    re-solves it as the shorter sequence and keeps that only if its final time is the same.
 
     Returns ``(q, tau, residual, converged)``.
     """
@@ -323,10 +406,12 @@ def extremals(
     def pmp(x, idx):
         return shooting.pmp(batch.take(idx), x[:, :n], x[:, n:])
 
-    x, res = _levenberg_marquardt(pmp, x0, lower, fixed, iterations, tolerance)
+    held = fixed.copy()
+    collapse = None if reducible is None else shrinking_arcs(batch, n, reducible)
+    x, res = _levenberg_marquardt(pmp, x0, lower, held, iterations, tolerance, collapse=collapse)
     q, tau = x[:, :n], x[:, n:]
     T = np.sum(tau, axis=1, keepdims=True)
-    positive = np.all((tau > 1e-9 * T) | ~batch.active, axis=1)
+    positive = np.all((tau > 1e-9 * T) | ~batch.active | (held & ~fixed)[:, n:], axis=1)
     ok = (res < 1e-9) & positive & np.all(np.isfinite(x), axis=1)
     if shooting.problem.t_max is not None:
         ok &= T[:, 0] <= shooting.problem.t_max * (1 + 1e-12)
@@ -364,7 +449,9 @@ def feasible_by_length(
     return tau, ok
 
 
-def extremals_by_length(shooting: Shooting, batch: Batch, short: int, tolerance: float):
+def extremals_by_length(
+    shooting: Shooting, batch: Batch, short: int, tolerance: float, reducible=None
+):
     """:func:`extremals` (from no costate) on each group of :func:`length_groups`."""
     B, N = batch.tau.shape
     q = np.zeros((B, shooting.n))
@@ -372,7 +459,9 @@ def extremals_by_length(shooting: Shooting, batch: Batch, short: int, tolerance:
     res = np.zeros(B)
     ok = np.zeros(B, dtype=bool)
     for idx in length_groups(batch, short):
-        qq, t, r, o = extremals(shooting, narrowed(batch, idx), None, tolerance)
+        qq, t, r, o = extremals(
+            shooting, narrowed(batch, idx), None, tolerance, reducible=reducible
+        )
         q[idx], tau[idx, : t.shape[1]], res[idx], ok[idx] = qq, t, r, o
     return q, tau, res, ok
 
@@ -385,10 +474,6 @@ def extremal_keys(sequence: np.ndarray, tau: np.ndarray, lengths: np.ndarray) ->
         (int(i), key_time(t), *f[:L])
         for i, t, f, L in zip(sequence.tolist(), T[:, 0].tolist(), fractions, lengths.tolist())
     ]
-
-
-#: arcs shorter than this fraction of T are tested for removal
-SHORT_ARC = 1e-4
 
 
 def sequence_arcs(
