@@ -326,6 +326,8 @@ def _search(
                 )
             )
     entries = merge_short_arcs(shooting, entries, sequences, index_of, width, singular_value)
+    # an arc held at 0 that the shorter sequence did not take over: not an extremal of its own
+    entries = [e for e in entries if np.all(e.tau > 0)]
     # a singular arc whose control leaves the bounds at an end: the bound's arc inserted there
     sequences, inserted, attempts = saturated_extremals(
         shooting, entries, sequences, singular_value
