@@ -28,7 +28,9 @@ on the machine; absolute seconds do.
 The headline ratio (issue 22) is the baseline a CasADi user writes, over ours: a
 ``casadi.Opti`` with RK4 multiple shooting at ``N = 200``
 (:func:`kalman.export.interop.opti.min_time_opti`), IPOPT with its default options and
-``expand=True``, built and solved from its default guess (:func:`opti_solve`).  The
+``expand=True``, built and solved from its default guess, and where IPOPT fails there
+from six constant-control cold starts in turn, the failed solves timed too
+(:func:`opti_solve`).  The
 ratio of issue 11, CasADi multiple shooting and collocation at ``N = 200`` with
 ``IPOPT_OPTIONS`` from the known-good cold start over ``global_step="auto"``, is printed
 too.  The runs are taken in turn ``--repeat`` times and the best time of each is kept,
@@ -196,16 +198,16 @@ def _auto_options():
     return SearchOptions(global_step="auto")
 
 
-def opti_problem(problem, N: int = RATIO_N):
+def opti_problem(problem, N: int = RATIO_N, guess: Guess | None = None):
     """The CasADi baseline a user writes: ``min_time_opti`` with IPOPT's defaults, ``expand=True``.
 
     :func:`kalman.export.interop.opti.min_time_opti` builds the ``casadi.Opti`` (RK4
-    multiple shooting, 4 substeps, its default guess); its solver is then set to IPOPT with
-    no option but silence, and the expression graph expanded to ``SX``.
+    multiple shooting, 4 substeps, its default guess, or ``guess``); its solver is then set
+    to IPOPT with no option but silence, and the expression graph expanded to ``SX``.
     """
     from kalman.export.interop.opti import min_time_opti
 
-    built = min_time_opti(problem, N)
+    built = min_time_opti(problem, N, guess=guess)
     built.opti.solver(
         "ipopt",
         {"expand": True, "print_time": False, "error_on_fail": False},
@@ -214,9 +216,8 @@ def opti_problem(problem, N: int = RATIO_N):
     return built
 
 
-def opti_solve(problem, N: int = RATIO_N) -> tuple[float, str]:
-    """Build and solve :func:`opti_problem`: ``(T, IPOPT status)``, ``T = nan`` on failure."""
-    built = opti_problem(problem, N)
+def _opti_attempt(problem, N: int, guess: Guess | None) -> tuple[float, str]:
+    built = opti_problem(problem, N, guess)
     try:
         solved = built.opti.solve()
         T = float(solved.value(built.T))
@@ -224,6 +225,26 @@ def opti_solve(problem, N: int = RATIO_N) -> tuple[float, str]:
         T = math.nan
     status = str(built.opti.stats().get("return_status", "unknown"))
     return (T if status == "Solve_Succeeded" else math.nan), status
+
+
+def opti_solve(problem, N: int = RATIO_N) -> tuple[float, str]:
+    """Build and solve :func:`opti_problem` as a user does: ``(T, IPOPT status)``.
+
+    From the default guess first; where IPOPT does not succeed there, from each of the six
+    constant-control cold starts of :func:`~kalman.export.interop.opti.cold_starts` in turn
+    (a new ``Opti`` each), until one succeeds.  The time of a call includes the failed
+    solves; the status says which start succeeded.  ``T = nan`` if none does.
+    """
+    T, status = _opti_attempt(problem, N, None)
+    if math.isfinite(T):
+        return T, status
+    first = status
+    starts = cold_starts(problem)
+    for k, guess in enumerate(starts, 1):
+        T, status = _opti_attempt(problem, N, guess)
+        if math.isfinite(T):
+            return T, f"{status} from cold start {k} of {len(starts)} (default guess: {first})"
+    return math.nan, f"{first}, and from every cold start"
 
 
 def solve_ours(problem, repeat: int) -> Ours:

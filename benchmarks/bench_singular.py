@@ -17,7 +17,8 @@ For each, measured side by side in this one process, in turn ``--repeat`` times
   it, ``solve_min_time(problem)``, with its default options (global step on);
 * CasADi: the ``casadi.Opti`` baseline of ``bench_mintime.opti_solve`` (RK4
   multiple shooting, ``N = 200``, IPOPT's defaults, ``expand=True``, its
-  default guess), built and solved.
+  default guess; where IPOPT fails from it, the six constant-control cold starts in turn,
+  as a user retries), built and solved, failed solves included in its time.
 
 The targets (issue 22): ours no slower than CasADi, and the same ``T`` to
 ``1e-6``.  Both are printed with the ratio CasADi / ours and ``|T - T_CasADi|``;
@@ -218,15 +219,23 @@ def measure(names: Sequence[str], repeat: int) -> list[Comparison]:
     """:func:`compare` every problem of ``names``, printing a table row as each finishes."""
     print(
         "| problem | ours: T (default solve_min_time) | global step | ours s | "
-        "CasADi Opti N=200: T | CasADi s | CasADi / ours | abs(T - T_CasADi) | known T | met |"
+        "CasADi Opti N=200: T | CasADi s | CasADi / ours | abs(T - T_CasADi) | known T (errors) | met |"
     )
     print("|" + "---|" * 10)
     out = []
     for name in names:
         c = compare(name, repeat)
-        known = "-" if c.known_T is None else f"{c.known_T:.12g} ({abs(c.ours_T - c.known_T):.1e})"
+        known = (
+            "-"
+            if c.known_T is None
+            else f"{c.known_T:.12g} (ours {abs(c.ours_T - c.known_T):.1e}, "
+            f"CasADi {abs(c.casadi_T - c.known_T):.1e})"
+        )
         casadi = (
-            f"{c.casadi_T:.10g}" if math.isfinite(c.casadi_T) else f"failed ({c.casadi_status})"
+            f"{c.casadi_T:.10g}"
+            + ("" if c.casadi_status == "Solve_Succeeded" else f" ({c.casadi_status})")
+            if math.isfinite(c.casadi_T)
+            else f"failed ({c.casadi_status})"
         )
         print(
             f"| {name} | {c.ours_T:.12g} | {c.status} | {c.ours_seconds:.3g} | {casadi} | "

@@ -157,13 +157,18 @@ def singular_rows(quick: bool) -> list[Row]:
         names = [n for n in names if n.startswith("double_integrator")]
     rows = []
     for c in bench_singular.measure(names, 1):
+        retried = "" if c.casadi_status == "Solve_Succeeded" else f"; CasADi: {c.casadi_status}"
         rows.append(Row(f"{c.name}: CasADi Opti (MS, N = 200, IPOPT defaults) / "
-                        "solve_min_time(problem), default options", c.ratio, " x",
+                        f"solve_min_time(problem), default options{retried}", c.ratio, " x",
                         f">= {bench_singular.SPEED_TARGET:g}",
                         c.ratio >= bench_singular.SPEED_TARGET))  # fmt: skip
         rows.append(Row(f"{c.name}: abs(T - T_CasADi)", c.gap, "",
                         f"<= {bench_singular.T_TARGET:g}",
                         bool(c.gap <= bench_singular.T_TARGET)))  # fmt: skip
+        if c.known_T is not None:  # where CasADi's own error is what the row above measures
+            casadi_error = abs(c.casadi_T - c.known_T)
+            rows.append(Row(f"{c.name}: abs(T - T_known) (CasADi's: {casadi_error:.1e})",
+                            abs(c.ours_T - c.known_T), "", "-", None))  # fmt: skip
     return rows
 
 
