@@ -186,16 +186,35 @@ class Comparison:
         return abs(self.ours_T - self.casadi_T)
 
     @property
+    def refused(self) -> bool:
+        """Whether ours refused by name: singular arcs of order >= 2, where the optimum
+        chatters and neither target applies (CasADi's ``T`` is that of a chattering
+        control's approximation on its grid)."""
+        return self.status.startswith(CHATTERING)
+
+    @property
     def met(self) -> bool:
-        """Both targets met."""
-        return self.ratio >= SPEED_TARGET and self.gap <= T_TARGET
+        """Both targets met, or refused by name (:attr:`refused`)."""
+        return self.refused or (self.ratio >= SPEED_TARGET and self.gap <= T_TARGET)
+
+
+#: how a refusal that names singular arcs of order >= 2 begins (:func:`_ours`)
+CHATTERING = "refused: singular arcs of order"
 
 
 def _ours(problem: MinTimeProblem) -> tuple[float, str]:
-    """``(T, what the global step established)`` of the default solve, ``nan`` on failure."""
+    """``(T, what the global step established)`` of the default solve, ``nan`` on failure.
+
+    A failure that names singular arcs of order ``k >= 2`` (no finite bang/singular
+    sequence is optimal where they join bang arcs: the control chatters) reads
+    ``"refused: singular arcs of order k (chattering)"``.
+    """
     try:
         solution = solve_min_time(problem)
     except KalmanError as error:
+        order = getattr(error, "order", None)
+        if order is not None and order >= 2:
+            return math.nan, f"{CHATTERING} {order} (chattering)"
         return math.nan, type(error).__name__
     return solution.T, solution.global_step.status
 

@@ -157,6 +157,11 @@ def singular_rows(quick: bool) -> list[Row]:
         names = [n for n in names if n.startswith("double_integrator")]
     rows = []
     for c in bench_singular.measure(names, 1):
+        if c.refused:  # the optimum chatters: no finite arc sequence, no T to compare
+            rows.append(Row(f"{c.name}: solve_min_time(problem) {c.status}, seconds to refuse "
+                            f"(CasADi Opti N = 200: T = {c.casadi_T:.6g}, a chattering "
+                            "control's grid approximation)", c.ours_seconds, " s", "-", None))  # fmt: skip
+            continue
         retried = "" if c.casadi_status == "Solve_Succeeded" else f"; CasADi: {c.casadi_status}"
         rows.append(Row(f"{c.name}: CasADi Opti (MS, N = 200, IPOPT defaults) / "
                         f"solve_min_time(problem), default options{retried}", c.ratio, " x",
