@@ -10,7 +10,9 @@ Runs, in this one process (the ``kalman check`` runs as timed child processes):
   with the error in ``T``; and ``global_step="auto"`` (labelled) against multiple shooting
   with ``IPOPT_OPTIONS`` (wall time, side by side);
 * :mod:`bench_singular` -- the default solve on the textbook problems and the double
-  integrator against the same CasADi baseline (wall time, side by side; same ``T``);
+  integrator against the same CasADi baseline (wall time, side by side, best of
+  ``SINGULAR_REPEAT``; same ``T``), and on the problems with a known answer that answer
+  to ``1e-10`` in under 0.5 s (issue 26);
 * :mod:`bench_claims` -- every claim alone in a forked child (CPU time): the
   costliest one and the sum;
 * :mod:`bench_check` -- the whole ``kalman check``, serial and ``-j 2`` (wall time).
@@ -156,7 +158,7 @@ def singular_rows(quick: bool) -> list[Row]:
     if quick:
         names = [n for n in names if n.startswith("double_integrator")]
     rows = []
-    for c in bench_singular.measure(names, 1):
+    for c in bench_singular.measure(names, SINGULAR_REPEAT):
         if c.refused:  # the optimum chatters: no finite arc sequence, no T to compare
             rows.append(Row(f"{c.name}: solve_min_time(problem) {c.status}, seconds to refuse "
                             f"(CasADi Opti N = 200: T = {c.casadi_T:.6g}, a chattering "
@@ -170,10 +172,14 @@ def singular_rows(quick: bool) -> list[Row]:
         rows.append(Row(f"{c.name}: abs(T - T_CasADi)", c.gap, "",
                         f"<= {bench_singular.T_TARGET:g}",
                         bool(c.gap <= bench_singular.T_TARGET)))  # fmt: skip
-        if c.known_T is not None:  # where CasADi's own error is what the row above measures
+        if c.known_T is not None:  # a textbook answer: issue 26's targets, and CasADi's error
             casadi_error = abs(c.casadi_T - c.known_T)
+            error = abs(c.ours_T - c.known_T)
             rows.append(Row(f"{c.name}: abs(T - T_known) (CasADi's: {casadi_error:.1e})",
-                            abs(c.ours_T - c.known_T), "", "-", None))  # fmt: skip
+                            error, "", f"<= {TEXTBOOK_T:g}", bool(error <= TEXTBOOK_T)))  # fmt: skip
+            rows.append(Row(f"{c.name}: solve_min_time(problem), default options, wall",
+                            c.ours_seconds, " s", f"< {TEXTBOOK_SECONDS:g} s",
+                            c.ours_seconds < TEXTBOOK_SECONDS))  # fmt: skip
     return rows
 
 
@@ -196,6 +202,13 @@ CHECK_JOBS: list[int] = [1, 2]
 
 #: where to copy the last ``kalman check`` JSON report (``--keep-report``)
 KEEP: list[Path] = []
+
+#: issue 26: a textbook problem with a known answer is solved by the default call in under
+#: this many seconds, with the known T to TEXTBOOK_T
+TEXTBOOK_SECONDS = 0.5
+TEXTBOOK_T = 1e-10
+#: best of this many interleaved runs of ours and CasADi on each problem of ``bench_singular``
+SINGULAR_REPEAT = 2
 
 #: the problems of ``bench_singular`` to time (``--singular``; empty: all of them)
 SINGULAR: list[str] = []
