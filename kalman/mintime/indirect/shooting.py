@@ -197,12 +197,16 @@ def _levenberg_marquardt(
     leaves the bound when the step points inward); otherwise the step is only
     clipped at the bound.  ``collapse(x, r, idx)``, if given, marks (``(len(idx), k)`` bool)
     entries of the running elements ``idx`` that go to ``0`` and stay there: those elements are
-    evaluated there and continue from it.  Returns ``x`` and the largest residual of each element.
+    evaluated there and continue from it, and the entries are set in ``fixed``, which must
+    then be a C-contiguous bool array (it is updated in place, so the caller sees which
+    entries were held).  Returns ``x`` and the largest residual of each element.
     """
     B, k = x.shape
     r, J = residual(x, np.arange(B))
     r, J = np.ascontiguousarray(r, dtype=float), np.ascontiguousarray(J, dtype=float)
     x = np.ascontiguousarray(x, dtype=float)
+    if collapse is not None and not (fixed.dtype == bool and fixed.flags.c_contiguous):
+        raise KalmanError("fixed: must be a C-contiguous bool array where entries are held")
     fixed = np.ascontiguousarray(fixed, dtype=bool)
     lower = np.ascontiguousarray(lower, dtype=bool)
     cost = (r * r).sum(axis=1)
@@ -406,7 +410,7 @@ def extremals(
     def pmp(x, idx):
         return shooting.pmp(batch.take(idx), x[:, :n], x[:, n:])
 
-    held = fixed.copy()
+    held = fixed.copy()  # C-contiguous bool: the entries held at 0 are set in it, in place
     collapse = None if reducible is None else shrinking_arcs(batch, n, reducible)
     x, res = _levenberg_marquardt(pmp, x0, lower, held, iterations, tolerance, collapse=collapse)
     q, tau = x[:, :n], x[:, n:]
