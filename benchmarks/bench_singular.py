@@ -174,6 +174,7 @@ class Comparison:
     casadi_status: str
     casadi_seconds: float
     known_T: float | None
+    order: int | None = None
 
     @property
     def ratio(self) -> float:
@@ -187,10 +188,10 @@ class Comparison:
 
     @property
     def refused(self) -> bool:
-        """Whether ours refused by name: singular arcs of order >= 2, where the optimum
-        chatters and neither target applies (CasADi's ``T`` is that of a chattering
-        control's approximation on its grid)."""
-        return self.status.startswith(CHATTERING)
+        """Whether ours refused by naming singular arcs of order ``>= 2`` (the error's
+        ``order``), where the optimum chatters and neither target applies (CasADi's ``T``
+        is its grid's approximation of a chattering control)."""
+        return self.order is not None and self.order >= 2
 
     @property
     def met(self) -> bool:
@@ -198,25 +199,17 @@ class Comparison:
         return self.refused or (self.ratio >= SPEED_TARGET and self.gap <= T_TARGET)
 
 
-#: how a refusal that names singular arcs of order >= 2 begins (:func:`_ours`)
-CHATTERING = "refused: singular arcs of order"
-
-
-def _ours(problem: MinTimeProblem) -> tuple[float, str]:
-    """``(T, what the global step established)`` of the default solve, ``nan`` on failure.
-
-    A failure that names singular arcs of order ``k >= 2`` (no finite bang/singular
-    sequence is optimal where they join bang arcs: the control chatters) reads
-    ``"refused: singular arcs of order k (chattering)"``.
-    """
+def _ours(problem: MinTimeProblem) -> tuple[float, str, int | None]:
+    """``(T, what the global step established, None)`` of the default solve; on failure
+    ``(nan, why, the order of the singular arcs the error names)``."""
     try:
         solution = solve_min_time(problem)
     except KalmanError as error:
         order = getattr(error, "order", None)
         if order is not None and order >= 2:
-            return math.nan, f"{CHATTERING} {order} (chattering)"
-        return math.nan, type(error).__name__
-    return solution.T, solution.global_step.status
+            return math.nan, f"refused: singular arcs of order {order} (chattering)", order
+        return math.nan, type(error).__name__, order
+    return solution.T, solution.global_step.status, None
 
 
 def compare(name: str, repeat: int) -> Comparison:
@@ -224,13 +217,13 @@ def compare(name: str, repeat: int) -> Comparison:
     make, known = PROBLEMS[name]
     known = known() if callable(known) else known
     problem = make()
-    ours_T, status = _ours(problem)  # also the first solve: derivation and code generation
+    ours_T, status, order = _ours(problem)  # also the first solve: derivation, code generation
     casadi_T, casadi_status = opti_solve(problem)
     best = interleaved_seconds(
         {"ours": partial(_ours, problem), "casadi": partial(opti_solve, problem)}, repeat
     )
     return Comparison(
-        name, ours_T, best["ours"], status, casadi_T, casadi_status, best["casadi"], known
+        name, ours_T, best["ours"], status, casadi_T, casadi_status, best["casadi"], known, order
     )
 
 

@@ -10,8 +10,8 @@ from kalman.mintime.indirect.shooting import (
     COLLAPSE_HALVINGS,
     FLOOR,
     Batch,
+    ShrinkingArcs,
     _levenberg_marquardt,
-    shrinking_arcs,
 )
 
 
@@ -63,8 +63,10 @@ def test_an_arc_converging_to_zero_is_held_there():
     member converges exactly, in a few evaluations instead of twenty."""
     batch = _two_arcs()
     residual = _Quadratic()
-    x, miss = _solve(batch, residual, shrinking_arcs(batch, 0, lambda i, drop: True))
+    rule = ShrinkingArcs(batch, 0, lambda i, drop: True)
+    x, miss = _solve(batch, residual, rule)
     assert x[0, 1] == 0.0 and x[0, 0] == 1.0 and miss[0] == 0.0
+    assert rule.held.tolist() == [[False, True]]
     assert residual.evaluations <= COLLAPSE_HALVINGS + 4
 
 
@@ -77,9 +79,10 @@ def test_an_arc_whose_shorter_sequence_is_not_searched_is_not_held():
         asked.append((i, drop.tolist()))
         return False
 
-    x, _ = _solve(batch, _Quadratic(), shrinking_arcs(batch, 0, reducible), iterations=12)
+    rule = ShrinkingArcs(batch, 0, reducible)
+    x, _ = _solve(batch, _Quadratic(), rule, iterations=12)
     assert asked and asked[0] == (0, [False, True])
-    assert x[0, 1] > 0.0
+    assert x[0, 1] > 0.0 and not rule.held.any()
 
 
 def test_a_member_stops_once_a_step_fails_at_its_floor(monkeypatch):
@@ -103,3 +106,32 @@ def test_a_member_stops_once_a_step_fails_at_its_floor(monkeypatch):
         runs[floor] = residual.evaluations, float(miss[0])
     assert runs[FLOOR][1] < FLOOR * 1e-13 and runs[0.0][1] < FLOOR * 1e-13
     assert runs[FLOOR][0] == 7 and runs[0.0][0] == 11  # the first failed step ends it
+
+
+def test_the_search_holds_the_degenerate_arcs_of_zermelos_transfer(monkeypatch):
+    """In the default solve of the textbook Zermelo transfer (one singular arc from a start
+    on the singular surface), arcs beside it converging to 0 are held there, and the answer
+    is the one-arc transfer at the independent root's time."""
+    from kalman.analysis.pontryagin import hamiltonian
+    from kalman.analysis.singular import singular_feedback
+    from kalman.mintime.problem import MinTimeProblem
+    from kalman.mintime.search import solve_min_time
+    from kalman.textbook.systems import zermelo_shear
+    from kalman.textbook.zermelo import one_arc_transfers
+
+    rules: list[ShrinkingArcs] = []
+
+    class Recorded(ShrinkingArcs):
+        def __init__(self, *args) -> None:
+            super().__init__(*args)
+            rules.append(self)
+
+    monkeypatch.setattr(shooting, "ShrinkingArcs", Recorded)
+    system = zermelo_shear()
+    law = singular_feedback(hamiltonian(system)).control
+    start, target = {"x": 0.0, "y": 0.0, "theta": 0.0}, {"x": 1.0, "y": 0.0}
+    theta0, T = one_arc_transfers(system, law, start, target, "theta")[0]
+    problem = MinTimeProblem(system, -1.0, 1.0, {**start, "theta": theta0}, target)
+    solution = solve_min_time(problem)
+    assert sum(int(rule.held.sum()) for rule in rules) > 0
+    assert solution.kinds == ("singular",) and abs(solution.T - T) < 1e-10

@@ -169,7 +169,7 @@ class Shooting:
 #: arcs shorter than this fraction of T are tested for removal
 SHORT_ARC = 1e-4
 #: an arc whose duration halved (a ratio within HALVING of 1/2) at this many accepted steps
-#: in a row is held at 0 (:func:`shrinking_arcs`)
+#: in a row is held at 0 (:class:`ShrinkingArcs`)
 COLLAPSE_HALVINGS = 3
 HALVING = 0.1
 #: an element whose step fails while its residuals are below FLOOR tolerances stops: that is
@@ -197,17 +197,13 @@ def _levenberg_marquardt(
     leaves the bound when the step points inward); otherwise the step is only
     clipped at the bound.  ``collapse(x, r, idx)``, if given, marks (``(len(idx), k)`` bool)
     entries of the running elements ``idx`` that go to ``0`` and stay there: those elements are
-    evaluated there and continue from it, and the entries are set in ``fixed``, which must
-    then be a C-contiguous bool array (it is updated in place, so the caller sees which
-    entries were held).  Returns ``x`` and the largest residual of each element.
+    evaluated there and continue from it.  Returns ``x`` and the largest residual of each element.
     """
     B, k = x.shape
     r, J = residual(x, np.arange(B))
     r, J = np.ascontiguousarray(r, dtype=float), np.ascontiguousarray(J, dtype=float)
     x = np.ascontiguousarray(x, dtype=float)
-    if collapse is not None and not (fixed.dtype == bool and fixed.flags.c_contiguous):
-        raise KalmanError("fixed: must be a C-contiguous bool array where entries are held")
-    fixed = np.ascontiguousarray(fixed, dtype=bool)
+    fixed = np.array(fixed, dtype=bool)  # a copy: entries held at 0 join it
     lower = np.ascontiguousarray(lower, dtype=bool)
     cost = (r * r).sum(axis=1)
     mu = np.full(B, 1e-3)
@@ -336,39 +332,46 @@ def feasible_durations(shooting: Shooting, batch: Batch) -> tuple[np.ndarray, np
     return tau, ok
 
 
-def shrinking_arcs(batch: Batch, offset: int, reducible: Callable[[int, np.ndarray], bool]):
+class ShrinkingArcs:
     """The ``collapse`` rule of :func:`_levenberg_marquardt` for the durations of ``batch``
     (the unknowns from ``offset`` on): an arc whose duration halved, to within ``HALVING``,
     at ``COLLAPSE_HALVINGS`` accepted steps in a row goes to ``0``, if ``reducible`` says the
-    sequence without it (and its other arcs at ``0``) is searched too.
+    sequence without it (and its other arcs at ``0``) is searched too.  :attr:`held`
+    (``(B, N)`` bool) records the arcs it held.
 
     Gauss--Newton halves the distance to a root at which the residual is quadratic in the
     unknown: an arc converging to the bound ``0`` where its switching function and its
     derivative both vanish (a bang arc beside a singular arc that starts at once) does that,
     and would take some twenty iterations to get within ``1e-6``.
     """
-    B, N = batch.tau.shape
-    last = np.full((B, N), np.nan)
-    halvings = np.zeros((B, N), dtype=int)
 
-    def collapse(x, r, idx):
-        tau = x[:, offset:]
+    def __init__(
+        self, batch: Batch, offset: int, reducible: Callable[[int, np.ndarray], bool]
+    ) -> None:
+        self.batch, self.offset, self.reducible = batch, offset, reducible
+        B, N = batch.tau.shape
+        self.held = np.zeros((B, N), dtype=bool)
+        self._last = np.full((B, N), np.nan)
+        self._halvings = np.zeros((B, N), dtype=int)
+
+    def __call__(self, x: np.ndarray, r: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        batch = self.batch
+        tau = x[:, self.offset :]
         with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = tau / last[idx]
-        moved = tau != last[idx]
+            ratio = tau / self._last[idx]
+        moved = tau != self._last[idx]  # an accepted step (a rejected one leaves tau)
         halved = np.abs(ratio - 0.5) < HALVING
-        count = np.where(moved, np.where(halved, halvings[idx] + 1, 0), halvings[idx])
-        halvings[idx], last[idx] = count, tau
+        count = np.where(moved, np.where(halved, self._halvings[idx] + 1, 0), self._halvings[idx])
+        self._halvings[idx], self._last[idx] = count, tau
         shrinking = (tau > 0) & (count >= COLLAPSE_HALVINGS) & batch.active[idx]
         mask = np.zeros_like(x, dtype=bool)
         for t in np.flatnonzero(shrinking.any(axis=1) & (batch.L[idx] > 1)):
             L = batch.L[idx[t]]
             drop = shrinking[t, :L] | (tau[t, :L] == 0)
-            if not drop.all() and reducible(int(batch.sequence[idx[t]]), drop):
-                mask[t, offset:] = shrinking[t]
+            if not drop.all() and self.reducible(int(batch.sequence[idx[t]]), drop):
+                mask[t, self.offset :] = shrinking[t]
+                self.held[idx[t]] |= shrinking[t]
         return mask
-
-    return collapse
 
 
 def extremals(
@@ -383,7 +386,7 @@ def extremals(
 
     With ``reducible`` (a sequence index and a mask of its arcs -> whether the sequence
     without them is searched), an arc whose duration halves at every step is held at ``0``
-    (:func:`shrinking_arcs`), where the problem is that of the shorter sequence: converging
+    (:class:`ShrinkingArcs`), where the problem is that of the shorter sequence: converging
     to the bound ``tau = 0`` where the residual is quadratic in it, the Gauss--Newton steps
     only halve it; held there, they converge as on the shorter sequence.  Such an element
     counts as converged with its arc of duration ``0``; :func:`merge_short_arcs` then
@@ -410,12 +413,12 @@ def extremals(
     def pmp(x, idx):
         return shooting.pmp(batch.take(idx), x[:, :n], x[:, n:])
 
-    held = fixed.copy()  # C-contiguous bool: the entries held at 0 are set in it, in place
-    collapse = None if reducible is None else shrinking_arcs(batch, n, reducible)
-    x, res = _levenberg_marquardt(pmp, x0, lower, held, iterations, tolerance, collapse=collapse)
+    collapse = None if reducible is None else ShrinkingArcs(batch, n, reducible)
+    x, res = _levenberg_marquardt(pmp, x0, lower, fixed, iterations, tolerance, collapse=collapse)
     q, tau = x[:, :n], x[:, n:]
     T = np.sum(tau, axis=1, keepdims=True)
-    positive = np.all((tau > 1e-9 * T) | ~batch.active | (held & ~fixed)[:, n:], axis=1)
+    held = np.zeros_like(tau, dtype=bool) if collapse is None else collapse.held
+    positive = np.all((tau > 1e-9 * T) | ~batch.active | held, axis=1)
     ok = (res < 1e-9) & positive & np.all(np.isfinite(x), axis=1)
     if shooting.problem.t_max is not None:
         ok &= T[:, 0] <= shooting.problem.t_max * (1 + 1e-12)
