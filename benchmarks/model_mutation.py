@@ -18,7 +18,7 @@ from unittest import mock
 import sympy as sp
 
 from kalman.analysis import controllability, pontryagin
-from kalman.analysis.linearise import linearise
+from kalman.analysis.linearise import total_derivative
 from kalman.checks.reading import MODEL_DEPENDENCIES
 from kalman.claims.registry import load_registry, registered_check
 from kalman.systems.models import clear_cache as clear_model_cache
@@ -41,7 +41,7 @@ def _faxen_mutated() -> ControlSystem:
 def _signed_recursion(lin, order):
     blocks = [controllability.canonical_matrix(lin.B)]
     for _ in range(order):
-        nxt = linearise.total_derivative(blocks[-1], lin) + lin.A * blocks[-1]
+        nxt = total_derivative(blocks[-1], lin) + lin.A * blocks[-1]
         blocks.append(controllability.canonical_matrix(nxt))
     return tuple(blocks)
 

@@ -93,6 +93,16 @@ def test_a_mutated_shape_relation_changes_the_dependent_verdict():
     assert mutated["faxen-shear"] == baseline["faxen-shear"]
 
 
+def test_a_mutated_recursion_sign_is_run_not_crashed():
+    """The recursion-sign mutant (B_{k+1} = dB_k/dt + A B_k) runs, and the partial Kalman
+    determinant it gives differs: a mutant that raises would count as a change without
+    testing anything."""
+    claims = [REGISTRY.get("kalman-det-partial")]
+    baseline, mutated = _verdicts_under("recursion sign", claims)
+    assert not mutated["kalman-det-partial"][0].startswith("error")
+    assert mutated["kalman-det-partial"] != baseline["kalman-det-partial"]
+
+
 @functools.cache
 def _bench():
     """The mutation benchmark module (its model-bracket predicate), loaded from its file once."""
