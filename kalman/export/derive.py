@@ -21,7 +21,7 @@ import os
 import shutil
 import signal
 import threading
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Callable, Collection, Iterable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import replace
 from functools import cache
@@ -56,6 +56,7 @@ __all__ = [
     "builtin_systems",
     "derive_all",
     "derive_system",
+    "derivation_steps",
     "paper_derivations",
     "record_meanings",
     "write_derivations",
@@ -136,6 +137,7 @@ def derive_system(
     *,
     budget_seconds: float | None = None,
     notation: Notation | None = None,
+    only: Collection[str] | None = None,
 ) -> Iterator[Entry]:
     """Every derived quantity of ``system`` that applies to it, under the names ``label-*``.
 
@@ -164,6 +166,11 @@ def derive_system(
     notation : Notation, optional
         Tokens the records are printed with (a paper's notation); a symbol
         it lacks gets a token from its name (:func:`notation_for`).
+    only : collection of str, optional
+        Derive only these steps (names of :func:`derivation_steps`): a step
+        runs if it gives one of them, and only the entries named ``label-NAME``
+        or ``label-NAME-*`` for a selected ``NAME`` are yielded.  ``None``
+        (default): every step.
 
     Notes
     -----
@@ -178,7 +185,10 @@ def derive_system(
         isinstance(budget_seconds, int | float) and 0 < budget_seconds < math.inf
     ):
         raise KalmanError(f"budget_seconds: must be a positive number, got {budget_seconds!r}")
+    selected = None if only is None else frozenset(only)
     for names, step in _steps(system, label):
+        if selected is not None and not selected & {suffix for suffix, _ in names}:
+            continue
         try:
             with _time_budget(budget_seconds):
                 entries = run_cached(
@@ -191,7 +201,25 @@ def derive_system(
             reason = f"took longer than the time budget of {budget_seconds:g} s"
             entries = [Skipped(f"{label}-{suffix}", title, reason) for suffix, title in names]
         for entry in entries:
+            if selected is not None and not _selected(entry.name, label, selected):
+                continue
             yield replace(entry, base=notation) if isinstance(entry, Derived) else entry
+
+
+def _selected(name: str, label: str, selected: frozenset[str]) -> bool:
+    """Whether the entry ``name`` is ``label-KEY`` or ``label-KEY-...`` for a key in ``selected``."""
+    suffix = name.removeprefix(f"{label}-")
+    return any(suffix == key or suffix.startswith(f"{key}-") for key in selected)
+
+
+def derivation_steps(system: ControlSystem) -> tuple[str, ...]:
+    """The names of the derivation steps of ``system``, in the order they run.
+
+    Each is the suffix of a record name (``field``, ``A``, ``B``, ``B1``, ...,
+    ``kalman-det``, ..., ``singular-control``, ``jeffery``): what the ``only``
+    of :func:`derive_system` and ``kalman derive --only`` select.
+    """
+    return tuple(suffix for names, _ in _steps(system, "") for suffix, _ in names)
 
 
 def _steps(system: ControlSystem, label: str) -> list[_Step]:
@@ -401,24 +429,28 @@ def derive_all(
     records: Iterable[Entry] = (),
     notation: Notation | None = None,
     budget_seconds: float | None = None,
+    only: Collection[str] | None = None,
 ) -> Iterator[tuple[Entry, Mapping[str, str]]]:
     """Every entry of every system, each with the meanings of its system's symbols.
 
     ``systems`` defaults to :func:`builtin_systems`; ``records`` (entries
-    outside any one system, such as a paper's) follow them.  ``notation`` and
-    ``budget_seconds`` are passed to :func:`derive_system`.
+    outside any one system, such as a paper's) follow them, except with
+    ``only``, which selects steps of the systems alone.  ``notation``,
+    ``budget_seconds`` and ``only`` are passed to :func:`derive_system`.
     """
     systems = builtin_systems() if systems is None else systems
     bar = progress_bar(len(systems), "systems derived")  # a line now and then on a long run
     try:
         for label, system in systems.items():
-            entries = derive_system(system, label, budget_seconds=budget_seconds, notation=notation)
+            entries = derive_system(
+                system, label, budget_seconds=budget_seconds, notation=notation, only=only
+            )
             for entry in entries:
                 yield entry, record_meanings(system)
             bar.update(1)
     finally:
         bar.close()
-    for entry in records:
+    for entry in records if only is None else ():
         yield (replace(entry, base=notation) if isinstance(entry, Derived) else entry), {}
 
 
@@ -448,6 +480,7 @@ def write_derivations(
     notation: Notation | None = None,
     budget_seconds: float | None = None,
     force: bool = False,
+    only: Collection[str] | None = None,
 ) -> list[str]:
     """Rewrite the folder ``out`` from scratch; returns the names written.
 
@@ -472,6 +505,9 @@ def write_derivations(
         Also replace files of an earlier run edited since.  A file kalman did
         not write is never deleted, even with ``force`` (the ownership rule of
         :mod:`kalman.export.folders`, which also keeps the folder's mode).
+    only : collection of str, optional
+        Derive only these steps of each system (see :func:`derive_system`;
+        ``records`` are then left out).  The index says which were chosen.
 
     Raises
     ------
@@ -489,8 +525,12 @@ def write_derivations(
     try:
         index = ["# Derived results", "", "Regenerated by `kalman derive`; do not edit.", "",
                  "| quantity | title | files |", "|---|---|---|"]  # fmt: skip
+        if only is not None:
+            steps = ", ".join(f"`{key}`" for key in only)
+            which = "step" if len(only) == 1 else "steps"
+            index[2:2] = [f"Only the {which} {steps} were derived (`kalman derive --only`).", ""]
         for entry, meanings in derive_all(
-            systems, records=records, notation=notation, budget_seconds=budget_seconds
+            systems, records=records, notation=notation, budget_seconds=budget_seconds, only=only
         ):
             if isinstance(entry, Skipped):
                 skipped.append(entry)
@@ -515,6 +555,8 @@ def write_derivations(
             "records": names,
             "skipped": [{"name": s.name, "title": s.title, "reason": s.reason} for s in skipped],
         }
+        if only is not None:
+            machine["only"] = list(only)
         (staging / "index.json").write_text(json.dumps(machine, indent=2) + "\n", encoding="utf-8")
         install_folder(staging, out, force=force)  # sealed with its manifest, then swapped in
     except OSError as exc:  # name the user's folder, not the hidden staging one

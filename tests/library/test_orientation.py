@@ -183,13 +183,15 @@ LABEL = "{label}"
     ],
 )
 def test_derive_gives_jeffery_records_for_user_flows(tmp_path, label, vx, vy, records) -> None:
-    """`kalman derive --model` writes Jeffery records for shear + rotation and extension + rotation."""
+    """`kalman derive --model` writes Jeffery records for shear + rotation and extension + rotation
+    (its Jeffery step alone, ``--only jeffery``: the other steps are the same for every flow)."""
     path = tmp_path / f"{label}.py"
     path.write_text(MODEL.format(name=label, vx=vx, vy=vy, label=label), encoding="utf-8")
     out = tmp_path / "out"
-    assert main(["derive", "--model", str(path), "--out", str(out)]) == 0
+    assert main(["derive", "--model", str(path), "--out", str(out), "--only", "jeffery"]) == 0
     index = json.loads((out / "index.json").read_text(encoding="utf-8"))
     names = set(index["records"])
+    assert index["only"] == ["jeffery"] and all(n.startswith(f"{label}-jeffery-") for n in names)
     assert {f"{label}-jeffery-{r}" for r in records | {"coefficients", "discriminant"}} <= names
     assert not any(s["name"] == f"{label}-jeffery" for s in index["skipped"])
     period = json.loads((out / f"{label}-jeffery-period.json").read_text(encoding="utf-8"))

@@ -156,6 +156,33 @@ def test_two_state_system_is_derived(oscillator_out):
     assert a_matrix["latex"] == r"\left[\begin{matrix}0 & 1\\- \omega^{2} & 0\end{matrix}\right]"
 
 
+def test_only_derives_the_chosen_steps_and_says_so(tmp_path, oscillator_out, capsys):
+    """`--only kalman-det,B` writes those records, byte-identical to the full run's, and the
+    index names the steps; a name that is no step exits 2 and writes nothing."""
+    model = _write(tmp_path, "oscillator.py", OSCILLATOR)
+    out = tmp_path / "only"
+    argv = ["derive", "--model", str(model), "--out", str(out)]
+    assert main([*argv, "--only", "kalman-det,B", "--only", "singular-control"]) == 0
+    index = json.loads((out / "index.json").read_text(encoding="utf-8"))
+    assert index["only"] == ["kalman-det", "B", "singular-control"]
+    assert index["records"] == ["oscillator-B", "oscillator-kalman-det"]  # not A of the same step
+    assert [s["name"] for s in index["skipped"]] == ["oscillator-singular-control"]
+    for name in index["records"]:
+        for ext in ("json", "tex"):
+            assert (out / f"{name}.{ext}").read_bytes() == (
+                oscillator_out / f"{name}.{ext}"
+            ).read_bytes()
+    assert "Only the steps `kalman-det`, `B`, `singular-control` were derived" in (
+        out / "README.md"
+    ).read_text(encoding="utf-8")
+    capsys.readouterr()
+    wrong = tmp_path / "wrong"
+    assert main([*argv[:3], "--out", str(wrong), "--only", "kalman"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no derivation step kalman; the steps are field, A, B" in err
+    assert not wrong.exists()
+
+
 def test_user_model_records_round_trip(oscillator_out):
     """Every record of the user model parses back from its LaTeX, in its own notation (omega, p_v)."""
     names = json.loads((oscillator_out / "index.json").read_text(encoding="utf-8"))["records"]

@@ -183,6 +183,9 @@ COMMANDS: dict[str, Run] = {
     "kalman derive --model my_flow.py": Run(
         files={"my_flow.py": "MY_FLOW"}, stdout=("derived quantities to derivations-my-flow/",),
         writes=("derivations-my-flow/my-flow-field.json",)),
+    "kalman derive --model my_flow.py --only jeffery,kalman-det": Run(
+        files={"my_flow.py": "MY_FLOW"}, stdout=("derived quantities to derivations-my-flow/",),
+        writes=("derivations-my-flow/my-flow-kalman-det.json",)),
     "kalman derive --model oscillator.py --out osc --budget 60": Run(
         files={"oscillator.py": OSCILLATOR}, stdout=("derived quantities to osc/",),
         writes=("osc/oscillator-kalman-det.json",)),
