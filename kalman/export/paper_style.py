@@ -260,19 +260,23 @@ class _NotationKey:
 def _remembered(original: sp.Basic, key: _NotationKey) -> PaperLatex:
     """:func:`_chosen`, remembered per process and in the run's cache."""
     content = f"{sp.srepr(original)}\n{key.text()}"
-    return run_cached("paper-latex", content, lambda: _chosen(original, key.notation))
+    return run_cached("paper-latex", content, lambda: _chosen(original, key))
 
 
-def _chosen(original: sp.Basic, notation: Notation | None) -> PaperLatex:
-    """The shortest paper-style form of ``original`` that reads back equal, else the strict one."""
-    printer = _printer(_symbol_names(original, notation))
+def _chosen(original: sp.Basic, key: _NotationKey) -> PaperLatex:
+    """The shortest paper-style form of ``original`` that reads back equal, else the strict one.
+
+    A matrix's entries are chosen one by one, each remembered as a formula of its own: the
+    document typesets a wide matrix entry by entry, and finds them there.
+    """
+    notation = key.notation
     if isinstance(original, sp.MatrixBase):
         entries = []
         for entry in original:
-            best = _best(entry, printer, notation)
-            if best is None:
+            chosen = _remembered(entry, key)
+            if chosen.style != "paper":
                 return PaperLatex(to_latex(original, notation), "strict")
-            entries.append(best)
+            entries.append(chosen.latex)
         rows = [
             " & ".join(entries[i * original.cols : (i + 1) * original.cols])
             for i in range(original.rows)
@@ -281,7 +285,7 @@ def _chosen(original: sp.Basic, notation: Notation | None) -> PaperLatex:
         if reads_back(text, original, notation):
             return PaperLatex(text, "paper")
         return PaperLatex(to_latex(original, notation), "strict")
-    best = _best(original, printer, notation)
+    best = _best(original, _printer(_symbol_names(original, notation)), notation)
     if best is None:
         return PaperLatex(to_latex(original, notation), "strict")
     return PaperLatex(best, "paper")
