@@ -7,7 +7,9 @@ import json
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # only for the annotations: the command line imports lazily
-    pass
+    from collections.abc import Mapping
+
+    from kalman.systems.system import ControlSystem
 from kalman.cli.options import (
     add_model_options,
     add_paper_option,
@@ -20,7 +22,7 @@ from kalman.cli.options import (
 __all__ = ["add_parser", "run"]
 
 
-def _only(given: list[str], systems) -> tuple[str, ...]:
+def _only(given: list[str], systems: Mapping[str, ControlSystem]) -> tuple[str, ...]:
     """The steps named by ``--only`` (repeated or comma-separated), each a step of some system."""
     from kalman.errors import KalmanError
     from kalman.export.derive import derivation_steps
