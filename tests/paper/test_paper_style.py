@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 import sympy as sp
 from hypothesis import given
 from hypothesis import strategies as st
@@ -35,6 +36,44 @@ def test_the_shortest_equal_form_is_chosen():
     latex = to_paper_latex(SYSTEM.field[2], NOTATION)
     assert latex == r"\frac{u}{2} \left(E \cos 2\theta - 1\right)"
     assert len(latex) < len(to_latex(SYSTEM.field[2], NOTATION))
+
+
+@pytest.fixture
+def fresh_forms():
+    """The paper style's remembered forms emptied before and after (a patched choice stays here)."""
+    import kalman.export.paper_style as style
+
+    style._remembered.cache_clear()
+    yield style
+    style._remembered.cache_clear()
+
+
+def test_a_matrix_entry_is_chosen_once_and_found_alone(fresh_forms, monkeypatch):
+    """A matrix's entries are chosen one by one and remembered: the entry asked alone afterwards
+    (as the document typesets a wide matrix) is not chosen again, and reads as in the matrix."""
+    matrix = sp.ImmutableMatrix([[U * Y + sp.cos(THETA), U * (E * sp.cos(2 * THETA) - 1) / 2]])
+    chosen = []
+    best = fresh_forms._best
+    monkeypatch.setattr(fresh_forms, "_best", lambda e, p, n: chosen.append(e) or best(e, p, n))
+    whole = paper_latex(matrix, NOTATION)
+    alone = [to_paper_latex(entry, NOTATION) for entry in matrix]
+    assert chosen == list(matrix)
+    assert whole.style == "paper"
+    assert whole.latex == r"\left[\begin{matrix}" + " & ".join(alone) + r"\end{matrix}\right]"
+
+
+def test_a_matrix_with_an_entry_of_no_paper_form_is_strict(fresh_forms, monkeypatch):
+    """If one entry has no paper-style form that reads back, the whole matrix is printed strict."""
+    matrix = sp.ImmutableMatrix([[U * Y, sp.cos(THETA)]])
+    reads = fresh_forms.reads_back
+    monkeypatch.setattr(
+        fresh_forms,
+        "reads_back",
+        lambda text, original, n: original != sp.cos(THETA) and reads(text, original, n),
+    )
+    printed = paper_latex(matrix, NOTATION)
+    assert printed.style == "strict" and printed.latex == to_latex(matrix, NOTATION)
+    assert paper_latex(U * Y, NOTATION).style == "paper"
 
 
 def test_every_shear_record_is_paper_style_and_reads_back():
