@@ -186,6 +186,9 @@ COMMANDS: dict[str, Run] = {
     "kalman derive --model my_flow.py --only jeffery,kalman-det": Run(
         files={"my_flow.py": "MY_FLOW"}, stdout=("derived quantities to derivations-my-flow/",),
         writes=("derivations-my-flow/my-flow-kalman-det.json",)),
+    "kalman derive --model my_model.py --only kalman-det,singular-control": Run(
+        files={"my_model.py": OSCILLATOR}, stdout=("wrote 1 derived quantities",),
+        writes=("derivations-my-model/my-model-kalman-det.json",)),
     "kalman derive --model oscillator.py --out osc --budget 60": Run(
         files={"oscillator.py": OSCILLATOR}, stdout=("derived quantities to osc/",),
         writes=("osc/oscillator-kalman-det.json",)),
