@@ -385,8 +385,9 @@ def test_swimmer_in_extensional_flow_is_solved_and_certified() -> None:
     assert sol.coverage.propagation == "integrated"
 
 
-def test_poiseuille_singular_control_is_integrated_in_its_smaller_form() -> None:
-    """Poiseuille: the costate is eliminated, but u_s(z, p) is smaller, so it is integrated."""
+def test_poiseuille_singular_control_is_integrated_in_its_smaller_form(shared_derivations) -> None:
+    """Poiseuille: the costate is eliminated, but u_s(z, p) is smaller, so it is integrated
+    (its symbolic Hamiltonian read from the session's derivation cache when derived there)."""
     numerics = hamiltonian_numerics(swimmer_in_flow("poiseuille"), {"E": 0.3})
     assert numerics.singular_feedback is None
     assert numerics.singular_costate_feedback is not None

@@ -131,11 +131,15 @@ def test_a_constant_singular_control_outside_the_bounds_is_not_searched() -> Non
 
 
 @pytest.fixture(scope="module")
-def poiseuille():
-    """The Poiseuille swimmer solved once (sequences of up to three arcs, four starts each)."""
+def poiseuille(session_derivation_folder):
+    """The Poiseuille swimmer solved once (sequences of up to three arcs, four starts each); its
+    symbolic Hamiltonian is read from the session's derivation cache when derived there."""
     from kalman.mintime.examples import poiseuille_swimmer
+    from kalman.runtime.derivation_cache import CACHE_ENV
 
-    problem = poiseuille_swimmer()
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv(CACHE_ENV, session_derivation_folder)
+        problem = poiseuille_swimmer()
     return problem, solve_min_time(problem, SearchOptions(max_arcs=3, starts=4))
 
 

@@ -7,6 +7,10 @@ of each ``NAME.tex`` and every equation of the LaTeX document (its lines
 joined), both parsed with the project's own ``parse_printed``.  Each is read
 in the record's notation and compared exactly with the record's expression
 (``kalman.systems.canonical.is_zero`` of the difference).
+
+The tests read the session's derivation cache (``shared_derivations``), so the paper-style
+form of a record that ``kalman derive`` or the document chose in this session is read, not
+chosen again.
 """
 
 from __future__ import annotations
@@ -126,7 +130,7 @@ def test_index_lists_every_record(records):
 
 
 @pytest.mark.parametrize("name", BY_NAME)
-def test_record_round_trips(name, records):
+def test_record_round_trips(name, records, shared_derivations):
     """The record's LaTeX (committed .json and .tex) parses back to the derived expression."""
     record = records[name]
     committed = json.loads((COMMITTED / f"{name}.json").read_text(encoding="utf-8"))
@@ -145,7 +149,7 @@ def test_record_round_trips(name, records):
 
 
 @pytest.mark.parametrize("name", BY_NAME)
-def test_document_equations_round_trip(name, records):
+def test_document_equations_round_trip(name, records, shared_derivations):
     """Each equation the document shows for the record (lines joined) parses back exactly."""
     record = records[name]
     shown = record_equations(record)
@@ -161,7 +165,7 @@ def test_document_equations_round_trip(name, records):
 
 
 @pytest.mark.parametrize("name", BY_NAME)
-def test_corrupted_export_fails(name, records):
+def test_corrupted_export_fails(name, records, shared_derivations):
     """Flipping the first sign of the exported LaTeX (or scaling it) no longer round-trips."""
     record = records[name]
     flipped = _flip_first_sign(record.latex)
