@@ -275,6 +275,24 @@ def test_multi_control_system_skips_single_input_quantities():
     assert entries["uni-accessibility-minors"].expr == sp.ImmutableMatrix([1])  # full rank
 
 
+def test_only_selects_steps_and_leaves_out_the_records_outside_any_system():
+    """``derive_all(only=...)``: the named steps' entries, in step order, and none of ``records``;
+    ``derivation_steps`` lists every step ``only`` may name."""
+    x, y, th, v, w = sp.symbols("x y theta v w", real=True)
+    unicycle = ControlSystem.from_equations(
+        "unicycle", {x: v * sp.cos(th), y: v * sp.sin(th), th: w}, controls=(v, w)
+    )
+    steps = derive.derivation_steps(unicycle)
+    assert steps[:5] == ("field", "A", "B", "B1", "B2") and steps[-1] == "jeffery"
+    assert {"kalman-det", "partial-kalman-rank", "H101", "singular-control"} <= set(steps)
+    extra = Derived("paper-extra", "a record outside any system", sp.Integer(1), "a test")
+    chosen = [e.name for e, _ in derive.derive_all({"uni": unicycle}, records=[extra],
+                                                   only=("kalman-det", "field"))]  # fmt: skip
+    assert chosen == ["uni-field", "uni-kalman-det"]
+    everything = [e.name for e, _ in derive.derive_all({"uni": unicycle}, records=[extra])]
+    assert everything[-1] == "paper-extra" and {"uni-field", "uni-kalman-det"} < set(everything)
+
+
 def test_non_affine_system_skips_brackets():
     """A field not affine in the control: brackets and Hamiltonian skipped, linearisation kept."""
     x, y, u = sp.symbols("x y u", real=True)
