@@ -457,7 +457,11 @@ def feasible_by_length(
 
 
 def extremals_by_length(
-    shooting: Shooting, batch: Batch, short: int, tolerance: float, reducible=None
+    shooting: Shooting,
+    batch: Batch,
+    short: int,
+    tolerance: float,
+    reducible: Callable[[int, np.ndarray], bool] | None = None,
 ):
     """:func:`extremals` (from no costate) on each group of :func:`length_groups`."""
     B, N = batch.tau.shape
