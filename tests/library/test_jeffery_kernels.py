@@ -143,18 +143,37 @@ def test_compiled_series_equals_the_numpy_evaluation() -> None:
     assert np.array_equal(compiled, evaluate_series(series, phases))
 
 
+#: the C library's functions, which numba's compiled ``sin``... call.  NumPy's own ufuncs on a
+#: scalar may take another implementation (its SIMD kernels on AVX-512 machines differ in the
+#: last bit), so the plain text is run with these.
+LIBM = {
+    "sin": math.sin, "cos": math.cos, "arctan": math.atan, "arcsinh": math.asinh,
+    "arcsin": math.asin, "sqrt": math.sqrt,
+}  # fmt: skip
+
+
+def _plain(functions: dict) -> dict:
+    """Every function of jeffery_kernels, private ones included, re-made with ``functions``."""
+    namespace = {**vars(jeffery_kernels), **functions}
+    for name, value in vars(jeffery_kernels).items():
+        if isinstance(value, types.FunctionType) and value.__module__ == jeffery_kernels.__name__:
+            namespace[name] = types.FunctionType(value.__code__, namespace, name)
+    return namespace
+
+
 @pytest.mark.parametrize("E_value", SHAPES)
 def test_chains_as_plain_python_equal_the_compiled_bit_for_bit(E_value: float) -> None:
-    """terminal_chain and boundary_chain run as plain Python give the compiled bits."""
+    """terminal_chain and boundary_chain run as plain Python (with libm) give the compiled bits."""
     prop = _propagator(E_value)
     _, constants, series = prop._kernel()
     z0, U, tau, L, p0 = _batch(10, B=6)
     W = np.ascontiguousarray(U)
     chains = compiled_chains()
-    plain = jeffery_kernels.terminal_chain(z0, W, W, tau, L, constants, series)
+    plain_text = _plain(LIBM)
+    plain = plain_text["terminal_chain"](z0, W, W, tau, L, constants, series)
     for a, b in zip(plain, chains.terminal_chain(z0, W, W, tau, L, constants, series)):
         assert np.array_equal(a, b)
-    plain = jeffery_kernels.boundary_chain(z0, p0, W, W, tau, L, constants, series)
+    plain = plain_text["boundary_chain"](z0, p0, W, W, tau, L, constants, series)
     for a, b in zip(plain, chains.boundary_chain(z0, p0, W, W, tau, L, constants, series)):
         assert np.array_equal(a, b)
 

@@ -34,7 +34,10 @@ search with an independent evaluation; and the NumPy path computes ``sin
 epsilon = 0`` either way).
 
 Compiled with ``error_model="numpy"`` and without ``fastmath`` (so the roundings
-are those of the plain-Python text), and cached on disk by numba next to this
+are those of the plain-Python text run with the C library's ``sin``, ``cos``,
+``atan``, ``asinh`` and ``asin``, which the compiled code calls; NumPy's own
+ufuncs may differ from these in the last bit, on machines where NumPy uses its
+SIMD kernels, such as AVX-512), and cached on disk by numba next to this
 file (``__pycache__``), or in numba's user cache directory where that is not
 writable; every process of an install shares that cache.
 
