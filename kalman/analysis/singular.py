@@ -35,11 +35,13 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from kalman.analysis.pontryagin import Hamiltonian
+from kalman.analysis.pontryagin import Hamiltonian, hamiltonian
 from kalman.latex.printer import latex_display
+from kalman.runtime.derivation_cache import cached_derivation
 from kalman.systems.canonical import canonical
+from kalman.systems.system import ControlSystem
 
-__all__ = ["SingularFeedback", "singular_feedback"]
+__all__ = ["SingularFeedback", "singular_feedback", "system_singular_feedback"]
 
 #: highest order of singular arc looked for (``q``); ``D_k`` up to ``k = 2 MAX_ORDER - 1``
 MAX_ORDER = 3
@@ -313,3 +315,21 @@ def singular_feedback(ham: Hamiltonian) -> SingularFeedback:
         bracket_drift=drift_part,
         bracket_input=input_part,
     )
+
+
+@cached_derivation("singular-feedback")
+def system_singular_feedback(system: ControlSystem) -> SingularFeedback:
+    """:func:`singular_feedback` of the minimum-time Hamiltonian of ``system``.
+
+    Derived once per run: ``kalman derive``'s singular-control record, the minimum-time
+    solver (:func:`kalman.codegen.hamiltonian.symbolic_hamiltonian`) and ``kalman show``
+    read it from the run's derivation cache
+    (:func:`kalman.runtime.derivation_cache.cached_derivation`) where there is one.
+
+    Raises
+    ------
+    KalmanError
+        As :func:`kalman.analysis.pontryagin.hamiltonian` (several controls, a field not
+        affine in the control).
+    """
+    return singular_feedback(hamiltonian(system))

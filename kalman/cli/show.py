@@ -46,12 +46,11 @@ def run(args: argparse.Namespace) -> int:
             print(f"  {sp.sstr(derive())}")
         except KalmanError as exc:  # a model it does not apply to (several controls, no x, y)
             print(f"  not applicable: {exc}")
-    from kalman.analysis.pontryagin import hamiltonian
-    from kalman.analysis.singular import singular_feedback
+    from kalman.analysis.singular import system_singular_feedback
 
     print("Singular arcs of the minimum-time problem (H1 = 0 on an interval):")
     try:
-        print(f"  {singular_feedback(hamiltonian(system)).note}")
+        print(f"  {system_singular_feedback(system).note}")
     except KalmanError as exc:  # several controls, or not control-affine
         print(f"  not applicable: {exc}")
     from kalman.analysis.stlc import stlc

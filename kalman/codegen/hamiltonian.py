@@ -18,7 +18,7 @@ import numpy as np
 import sympy as sp
 
 from kalman.analysis.pontryagin import Hamiltonian, costate_equations, hamiltonian, singular_control
-from kalman.analysis.singular import SingularFeedback, singular_feedback
+from kalman.analysis.singular import SingularFeedback, system_singular_feedback
 from kalman.codegen.modules import numpy_function
 from kalman.errors import ModelError
 from kalman.runtime.derivation_cache import cached_derivation
@@ -222,7 +222,7 @@ def symbolic_hamiltonian(system: ControlSystem) -> SymbolicHamiltonian:
     split = system.control_affine()
     ham = cached_hamiltonian(system)
     sing = singular_control(ham)
-    feedback = singular_feedback(ham)
+    feedback = system_singular_feedback(system)
     singular = feedback.control
     note = feedback.note
     costate_form = None

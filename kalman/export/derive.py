@@ -38,7 +38,7 @@ from kalman.analysis.controllability import (
 )
 from kalman.analysis.linearise import linearise, reference_trajectory
 from kalman.analysis.pontryagin import hamiltonian, singular_control
-from kalman.analysis.singular import singular_feedback
+from kalman.analysis.singular import system_singular_feedback
 from kalman.errors import KalmanError, NotControlAffineError
 from kalman.export.folders import check_out_folder, clean_stale, install_folder, staging_folder
 from kalman.export.jeffery_records import JEFFERY_GROUP, jeffery_records
@@ -386,7 +386,7 @@ def _pontryagin(system: ControlSystem, label: str) -> Iterator[Entry]:
         here,
         sentence=(r"and $\{\{H_1, H_0\}, H_1\} =$",),
     )
-    feedback = singular_feedback(ham)
+    feedback = system_singular_feedback(system)
     if feedback.order is None:
         yield Skipped(f"{label}-singular-control", "singular control", feedback.note)
     else:

@@ -44,6 +44,7 @@ import importlib.util
 import io
 import math
 import multiprocessing
+import multiprocessing.forkserver
 import os
 import pickle
 import re
@@ -217,12 +218,26 @@ def _not_real(system: ControlSystem) -> str | None:
 
 
 def _context():
-    """Fork where it is safe (Linux, this process single-threaded: no lock held elsewhere), so
-    the library is already imported in the child; otherwise a fresh interpreter."""
-    forkable = sys.platform == "linux" and "fork" in multiprocessing.get_all_start_methods()
-    return multiprocessing.get_context(
-        "fork" if forkable and threading.active_count() == 1 else "spawn"
-    )
+    """How the child starts, with the library already imported where that is safe.
+
+    * Fork on Linux when this process is single-threaded (no lock held elsewhere), as a
+      command is.
+    * Where this process has threads (a notebook's kernel, a test runner, a Dask worker),
+      fork from the fork server: one single-threaded process, started once, that has
+      imported this module (added to the server's preloaded modules before it starts).
+    * Otherwise a fresh interpreter, which imports the library for every file.
+    """
+    methods = multiprocessing.get_all_start_methods()
+    if sys.platform == "linux" and "fork" in methods and threading.active_count() == 1:
+        return multiprocessing.get_context("fork")
+    if "forkserver" not in methods:
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    server = multiprocessing.forkserver._forkserver  # the one server of this process
+    preload = list(getattr(server, "_preload_modules", ()))
+    if __name__ not in preload:  # no effect once the server runs, which is then as it was
+        context.set_forkserver_preload([*preload, __name__])
+    return context
 
 
 def _kill(process) -> None:
