@@ -120,3 +120,33 @@ def test_only_sympy_classes_and_control_systems_are_unpickled():
         model_file._SystemUnpickler(io.BytesIO(pickle.dumps(sp.Symbol("x") + 1))).load()
         == sp.Symbol("x") + 1
     )
+
+
+def test_a_process_with_threads_loads_from_the_fork_server(tmp_path):
+    """With a thread running here, the child forks from the fork server, which has this module
+    imported once: the system comes back equal, and a second file is served by the same server."""
+    stop = threading.Event()
+    worker = threading.Thread(target=stop.wait, daemon=True)
+    worker.start()
+    try:
+        context = model_file._context()
+        assert context.get_start_method() == "forkserver"
+        import multiprocessing.forkserver
+
+        server = multiprocessing.forkserver._forkserver
+        assert model_file.__name__ in server._preload_modules
+        q, v, a = sp.symbols("q v a", real=True)
+        first = load_model_file(_model(tmp_path, OSCILLATOR, "one.py"))
+        assert first.system.field == sp.ImmutableMatrix([v, -q + a])
+        pid = server._forkserver_pid
+        second = load_model_file(_model(tmp_path, OSCILLATOR, "two.py"))
+        assert second.label == "two" and server._forkserver_pid == pid
+    finally:
+        stop.set()
+        worker.join()
+
+
+def test_a_single_threaded_process_forks(monkeypatch):
+    """A command (one thread) forks the child from itself, where the library is imported."""
+    monkeypatch.setattr(threading, "active_count", lambda: 1)
+    assert model_file._context().get_start_method() == "fork"

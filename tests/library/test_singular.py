@@ -191,3 +191,30 @@ def test_jet_is_not_certified_and_the_error_says_why() -> None:
     error = info.value
     assert error.order == 2 and error.global_T is not None and error.global_T > 0
     assert f"T = {error.global_T:.6g}" in str(error) and "\n" not in str(error)
+
+
+def test_one_run_derives_a_systems_singular_feedback_once(monkeypatch):
+    """In one run (its derivation cache), derive's singular-control record, the solver's symbolic
+    Hamiltonian and ``kalman show`` share one elimination, and give what it gives."""
+    import kalman.analysis.singular as singular
+    from kalman.analysis.singular import system_singular_feedback
+    from kalman.codegen.hamiltonian import symbolic_hamiltonian
+    from kalman.export.derive import derive_system
+    from kalman.runtime.derivation_cache import run_cache
+    from kalman.systems.system import ControlSystem
+
+    x, y, th, u = sp.symbols("x y theta u", real=True)
+    c = sp.Rational(7, 5)  # a current of its own, so no earlier test derived this system
+    system = ControlSystem.from_equations(
+        "boat", {x: sp.cos(th) + c * (1 - y**2), y: sp.sin(th), th: u}, controls=(u,)
+    )
+    calls = []  # the elimination's tests of a bracket, counted however it is reached
+    vanishes = singular._vanishes
+    monkeypatch.setattr(singular, "_vanishes", lambda e: calls.append(1) or vanishes(e))
+    expected = singular_feedback(hamiltonian(system))
+    once = len(calls)
+    with run_cache():
+        records = {e.name: e for e in derive_system(system, "boat", only=("singular-control",))}
+        assert symbolic_hamiltonian(system).feedback == system_singular_feedback(system)
+    assert once > 0 and len(calls) == 2 * once  # the elimination above, and one in the run
+    assert records["boat-singular-control"].expr == expected.control
