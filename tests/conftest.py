@@ -29,6 +29,11 @@ os.environ.setdefault(
 import pytest  # noqa: E402
 from hypothesis import settings  # noqa: E402
 
+from kalman.runtime.collector import tune_for_symbolic_work  # noqa: E402
+
+# the suite's processes collect garbage as a ``kalman`` command does (kalman.runtime.collector)
+tune_for_symbolic_work()
+
 # the suite never writes the user's cost history (kalman.claims.schedule); tests that need
 # one point KALMAN_CACHE_DIR at a temporary folder themselves
 os.environ.setdefault("KALMAN_CACHE_DIR", "")

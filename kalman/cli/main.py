@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from kalman.errors import KalmanError, UsageError
+from kalman.runtime.collector import tune_for_symbolic_work
 
 if TYPE_CHECKING:  # only for the annotations: the command line imports lazily
     pass
@@ -65,6 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``kalman`` console script."""
+    tune_for_symbolic_work()  # fewer collector passes over SymPy's short-lived objects
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
