@@ -44,6 +44,7 @@ from kalman.codegen.hamiltonian import hamiltonian_numerics
 from kalman.errors import ParameterError
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.propagators.propagation import Arc
+from kalman.runtime.threads import single_threaded
 
 __all__ = [
     "Transcription",
@@ -260,7 +261,8 @@ class _Pieces:
 
         if not np.all(np.isfinite(X0)):
             return None
-        with np.errstate(all="ignore"):
+        # SciPy's own BLAS, loaded by the import above, is limited too (kalman.runtime.threads)
+        with np.errstate(all="ignore"), single_threaded():
             result = minimize(
                 self.objective,
                 X0,

@@ -14,52 +14,66 @@ The limits are process-wide, so the context is reference-counted under a lock:
 the first of several concurrent entries (threads of one Dask worker, say)
 sets the limit and the last one out restores it, and a nested entry (a solve
 inside a family) costs a counter increment.  The controller, whose
-construction inspects every loaded library (about 2 ms), is built once per
-process (again after a fork).  Without threadpoolctl the context does nothing.
+construction inspects every loaded library (about 2 ms), is built again only
+when modules were imported since it was built (or after a fork): NumPy and
+SciPy each ship their own OpenBLAS, and SciPy's loads only when
+``scipy.linalg`` or ``scipy.optimize`` is first imported, often after the first
+solve began.  An entry that finds such a library while a limit holds limits it
+too, and the last one out restores every limit it set, newest first.  Without
+threadpoolctl the context does nothing.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import sys
 import threading
 from collections.abc import Iterator
 
 __all__ = ["single_threaded", "thread_limits"]
 
 _LOCK = threading.Lock()
-_STATE: dict[str, object] = {"pid": None, "controller": None, "depth": 0, "limiter": None}
+_STATE: dict[str, object] = {
+    "pid": None, "modules": -1, "controller": None, "depth": 0, "limiters": [],
+}  # fmt: skip
 
 
 def _controller():
-    """The process's ThreadpoolController (``None`` without threadpoolctl)."""
+    """The process's ThreadpoolController (``None`` without threadpoolctl) and whether it was
+    built anew (first use, a forked child, or modules imported since it was built)."""
     if _STATE["pid"] != os.getpid():  # first use, or a forked child: its own libraries and count
-        try:
-            from threadpoolctl import ThreadpoolController
-        except ImportError:  # pragma: no cover - threadpoolctl is a dependency
-            controller = None
-        else:
-            controller = ThreadpoolController()
-        _STATE.update(pid=os.getpid(), controller=controller, depth=0, limiter=None)
-    return _STATE["controller"]
+        _STATE.update(pid=os.getpid(), modules=-1, controller=None, depth=0, limiters=[])
+    if _STATE["modules"] == len(sys.modules):
+        return _STATE["controller"], False
+    try:
+        from threadpoolctl import ThreadpoolController
+    except ImportError:  # pragma: no cover - threadpoolctl is a dependency
+        controller = None
+    else:
+        controller = ThreadpoolController()
+    _STATE.update(modules=len(sys.modules), controller=controller)
+    return controller, True
 
 
 @contextlib.contextmanager
 def single_threaded() -> Iterator[None]:
     """Run the block with every BLAS and OpenMP pool of the process limited to one thread."""
     with _LOCK:
-        controller = _controller()
-        if _STATE["depth"] == 0 and controller is not None:
-            _STATE["limiter"] = controller.limit(limits=1)
+        controller, built = _controller()
+        limiters: list = _STATE["limiters"]  # type: ignore[assignment]
+        if controller is not None and (_STATE["depth"] == 0 or built):
+            limiters.append(controller.limit(limits=1))  # a library loaded since: limited too
         _STATE["depth"] = int(_STATE["depth"]) + 1
     try:
         yield
     finally:
         with _LOCK:
             _STATE["depth"] = int(_STATE["depth"]) - 1
-            if _STATE["depth"] == 0 and _STATE["limiter"] is not None:
-                _STATE["limiter"].restore_original_limits()
-                _STATE["limiter"] = None
+            if _STATE["depth"] == 0:
+                limiters = _STATE["limiters"]  # type: ignore[assignment]
+                while limiters:  # newest first: each restores what it found
+                    limiters.pop().restore_original_limits()
 
 
 def thread_limits() -> dict[str, int]:

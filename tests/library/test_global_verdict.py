@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import threading
 
 import numpy as np
@@ -182,6 +183,46 @@ def test_single_threaded_limits_blas_and_restores_it_across_threads():
     other.join(10)
     assert all(s <= {1} for s in seen)
     assert thread_limits() == before
+
+
+LOADED_LATER = """
+import sys
+import numpy
+from kalman.runtime.threads import single_threaded, thread_limits
+assert "scipy.linalg" not in sys.modules
+with single_threaded():  # built when NumPy's BLAS alone is loaded
+    import scipy.linalg  # SciPy's own OpenBLAS loads now
+    with single_threaded():  # a nested entry finds it and limits it too
+        inside = thread_limits()
+print(len(inside), sorted(set(inside.values())))
+with single_threaded():  # the next block limits every library from the start
+    print(sorted(set(thread_limits().values())))
+print(sorted(thread_limits().items()))
+"""
+
+#: the libraries' own limits, nothing limited
+ORIGINAL = "import numpy, scipy.linalg\nfrom kalman.runtime.threads import thread_limits\nprint(sorted(thread_limits().items()))"
+
+
+def test_a_library_loaded_after_the_first_block_is_limited_too():
+    """SciPy's OpenBLAS, loaded inside a block (after the controller was built), is limited by
+    the next entry, nested or not, and every library's own limit is back after the last exit."""
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if not k.endswith("_NUM_THREADS")}
+
+    def run(code: str) -> list[str]:
+        done = subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
+        )
+        return done.stdout.splitlines()
+
+    out = run(LOADED_LATER)
+    libraries, limits = out[0].split(" ", 1)
+    assert int(libraries) >= 1 and limits == "[1]"
+    assert out[1] == "[1]"
+    assert out[2] == run(ORIGINAL)[0]
 
 
 def test_solve_min_time_runs_single_threaded(monkeypatch):
