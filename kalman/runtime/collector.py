@@ -3,9 +3,10 @@
 SymPy builds and drops millions of small objects (expressions, polynomial terms, the
 items of the Earley chart of SymPy's LaTeX parser).  CPython's cyclic collector
 runs its youngest generation every 700 net allocations by default, and each run
-walks every young object; on this work that is about a tenth of the CPU time
-(``docs/performance.md``: a Lark parse of three derivation records 12 % faster,
-``kalman derive --model my_flow.py`` 5 %).  :func:`tune_for_symbolic_work` raises
+walks every young object.  Measured with ``gc.callbacks`` (``docs/performance.md``):
+the collector took 15 % of the CPU time of Lark parses of derivation records, and
+2.5 % of ``kalman derive --model my_flow.py`` (0.82 s in 492 passes; 0.20 s in 21
+passes at the thresholds below).  :func:`tune_for_symbolic_work` raises
 the youngest generation's threshold, as type checkers that build large trees do
 (mypy sets 200 000): cycles are still collected, in fewer and larger passes.
 
