@@ -44,7 +44,6 @@ import importlib.util
 import io
 import math
 import multiprocessing
-import multiprocessing.forkserver
 import os
 import pickle
 import re
@@ -232,8 +231,10 @@ def _context():
         return multiprocessing.get_context("fork")
     if "forkserver" not in methods:
         return multiprocessing.get_context("spawn")
+    from multiprocessing import forkserver  # POSIX only
+
     context = multiprocessing.get_context("forkserver")
-    server = multiprocessing.forkserver._forkserver  # the one server of this process
+    server = forkserver._forkserver  # the one server of this process
     preload = list(getattr(server, "_preload_modules", ()))
     if __name__ not in preload:  # no effect once the server runs, which is then as it was
         context.set_forkserver_preload([*preload, __name__])

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import sys
 import threading
 import time
 
@@ -146,6 +147,7 @@ def test_a_process_with_threads_loads_from_the_fork_server(tmp_path):
         worker.join()
 
 
+@pytest.mark.skipif(sys.platform != "linux", reason="fork is chosen on Linux only")
 def test_a_single_threaded_process_forks(monkeypatch):
     """A command (one thread) forks the child from itself, where the library is imported."""
     monkeypatch.setattr(threading, "active_count", lambda: 1)
