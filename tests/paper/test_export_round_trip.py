@@ -101,11 +101,6 @@ def _parse(latex: str, notation) -> object:
         return exc
 
 
-def _reads_as(latex: str, expected: object, notation) -> bool:
-    parsed = _parse(latex, notation)
-    return not isinstance(parsed, LatexParseError) and _equal(parsed, expected)
-
-
 def _reads_as_printed(latex: str, expected: object, notation) -> bool:
     """The project's own parser (the paper style's reader) gives back ``expected``."""
     try:
@@ -166,7 +161,13 @@ def test_document_equations_round_trip(name, records, shared_derivations):
 
 @pytest.mark.parametrize("name", BY_NAME)
 def test_corrupted_export_fails(name, records, shared_derivations):
-    """Flipping the first sign of the exported LaTeX (or scaling it) no longer round-trips."""
+    """Flipping the first sign of the exported LaTeX (or scaling it) no longer round-trips.
+
+    The corrupted copy must be read, by the project's own parser (it reads the strict form as
+    well as the paper style), and what it reads must differ from the record: a comparison that
+    accepted it fails the test, and so does a reader that refused it.  SymPy's Earley parser
+    reads every uncorrupted record in :func:`test_record_round_trips`.
+    """
     record = records[name]
     flipped = _flip_first_sign(record.latex)
     if flipped is None:  # no binary sign: corrupt by doubling instead
@@ -175,4 +176,5 @@ def test_corrupted_export_fails(name, records, shared_derivations):
             isinstance(record.expr, sp.MatrixBase) and record.expr == sp.zeros(*record.expr.shape)
         ):
             flipped = "1"
-    assert not _reads_as(flipped, record.expr, record.notation)
+    parsed = parse_printed(flipped, record.notation, max_terms=None)  # raises if unread
+    assert not _equal(parsed, record.expr)
