@@ -54,6 +54,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
 
+import numpy as np
+
 from kalman.export.interop.opti import DirectResult, Guess, cold_starts, transcribe
 from kalman.simulation.controls import PiecewiseConstant
 from kalman.simulation.simulate import simulate
@@ -216,7 +218,8 @@ def opti_problem(problem, N: int = RATIO_N, guess: Guess | None = None):
     return built
 
 
-def _opti_attempt(problem, N: int, guess: Guess | None) -> tuple[float, str]:
+def _opti_attempt(problem, N: int, guess: Guess | None):
+    """``(T, IPOPT status, (u, states))`` of one solve; ``T = nan`` and no values if it failed."""
     built = opti_problem(problem, N, guess)
     try:
         solved = built.opti.solve()
@@ -224,27 +227,37 @@ def _opti_attempt(problem, N: int, guess: Guess | None) -> tuple[float, str]:
     except RuntimeError:  # a failed solve raises in some CasADi versions
         T = math.nan
     status = str(built.opti.stats().get("return_status", "unknown"))
-    return (T if status == "Solve_Succeeded" else math.nan), status
+    if status != "Solve_Succeeded" or not math.isfinite(T):
+        return math.nan, status, None
+    u = np.asarray(solved.value(built.u), dtype=float).ravel()
+    return T, status, (u, np.asarray(solved.value(built.z), dtype=float).T)
 
 
-def opti_solve(problem, N: int = RATIO_N) -> tuple[float, str]:
-    """Build and solve :func:`opti_problem` as a user does: ``(T, IPOPT status)``.
+def opti_solution(problem, N: int = RATIO_N) -> tuple[float, str, tuple | None]:
+    """Build and solve :func:`opti_problem` as a user does: ``(T, IPOPT status, (u, states))``.
 
     From the default guess first; where IPOPT does not succeed there, from each of the six
     constant-control cold starts of :func:`~kalman.export.interop.opti.cold_starts` in turn
     (a new ``Opti`` each), until one succeeds.  The time of a call includes the failed
-    solves; the status says which start succeeded.  ``T = nan`` if none does.
+    solves; the status says which start succeeded.  ``T = nan`` and no values if none does.
     """
-    T, status = _opti_attempt(problem, N, None)
+    T, status, values = _opti_attempt(problem, N, None)
     if math.isfinite(T):
-        return T, status
+        return T, status, values
     first = status
     starts = cold_starts(problem)
     for k, guess in enumerate(starts, 1):
-        T, status = _opti_attempt(problem, N, guess)
+        T, status, values = _opti_attempt(problem, N, guess)
         if math.isfinite(T):
-            return T, f"{status} from cold start {k} of {len(starts)} (default guess: {first})"
-    return math.nan, f"{first}, and from every cold start"
+            status = f"{status} from cold start {k} of {len(starts)} (default guess: {first})"
+            return T, status, values
+    return math.nan, f"{first}, and from every cold start", None
+
+
+def opti_solve(problem, N: int = RATIO_N) -> tuple[float, str]:
+    """``(T, IPOPT status)`` of :func:`opti_solution`, the baseline's call as a user makes it."""
+    T, status, _ = opti_solution(problem, N)
+    return T, status
 
 
 def solve_ours(problem, repeat: int) -> Ours:
@@ -280,16 +293,24 @@ def endpoint_miss(problem, result: DirectResult) -> float:
     Periodic states are compared modulo ``2 pi``; this checks the transcription's
     answer independently of its own discretisation.
     """
-    system = problem.system
     breaks = tuple(result.T * k / result.N for k in range(result.N + 1))
+    return piecewise_miss(problem, breaks, result.u)
+
+
+def piecewise_miss(problem, breaks: Sequence[float], u: Sequence[float]) -> float:
+    """Largest target miss of the control ``u[k]`` on ``[breaks[k], breaks[k + 1])``, integrated
+    by DOP853 at 1e-12 (periodic states modulo ``2 pi``): :func:`endpoint_miss` on any grid."""
+    system = problem.system
+    breaks = tuple(float(b) for b in breaks)
+    result_T = breaks[-1]
     z0 = [problem.initial[s.name] for s in system.states]
     trajectory = simulate(
         system,
-        PiecewiseConstant(breaks, tuple(float(v) for v in result.u)),
+        PiecewiseConstant(breaks, tuple(float(v) for v in u)),
         z0,
-        (0.0, result.T),
+        (0.0, result_T),
         problem.parameters,
-        t_eval=(0.0, result.T),
+        t_eval=(0.0, result_T),
     )
     final = dict(zip(trajectory.names, trajectory.final()))
     misses = []

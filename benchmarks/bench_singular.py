@@ -20,9 +20,18 @@ For each, measured side by side in this one process, in turn ``--repeat`` times
   default guess; where IPOPT fails from it, the six constant-control cold starts in turn,
   as a user retries), built and solved, failed solves included in its time.
 
-The targets (issue 22): ours no slower than CasADi, and the same ``T`` to
-``1e-6``.  Both are printed with the ratio CasADi / ours and ``|T - T_CasADi|``;
-``--check`` exits 1 if one is missed.  ``--detail`` also prints the older table:
+On equal intervals a switch falls inside an interval, and CasADi's ``T`` converges slowly
+in ``N`` (on the double integrator from ``(2, 1)`` it stays ``7e-6``, ``4e-6``, ``3.5e-6``
+above the closed form at ``N = 200, 400, 800``).  So CasADi's answer is then refined on a
+free grid of the same ``N`` (:func:`kalman.export.interop.free_grid.refine_on_free_grid`:
+interval lengths free, started from its own equal-interval solution, not from ours), and
+the refined control is re-integrated by DOP853 at ``1e-12`` to check it reaches the target.
+The refinement is timed apart and is not in CasADi's time.
+
+The targets (issue 22): ours no slower than CasADi's equal-interval solve, and the same
+``T`` to ``1e-6`` as CasADi's refined one (its equal-interval ``T`` where the refinement
+does not succeed).  Both are printed with the ratio CasADi / ours and the gaps to both of
+CasADi's ``T``; ``--check`` exits 1 if one is missed.  ``--detail`` also prints the older table:
 the search with ``SearchOptions(max_arcs=3, starts=4)`` against CasADi at
 ``N = 50, 100, 200`` from four constant-control cold starts.
 
@@ -41,13 +50,14 @@ from dataclasses import dataclass
 from functools import partial
 
 import sympy as sp
-from bench_mintime import interleaved_seconds, opti_solve
+from bench_mintime import interleaved_seconds, opti_solution, opti_solve, piecewise_miss
 from direct_transcription import cold_starts, transcribe
 
 from kalman.analysis.pontryagin import hamiltonian
 from kalman.analysis.singular import singular_feedback
 from kalman.codegen.hamiltonian import cached_hamiltonian, symbolic_hamiltonian
 from kalman.errors import KalmanError
+from kalman.export.interop.free_grid import refine_on_free_grid
 from kalman.mintime.examples import EXAMPLES
 from kalman.mintime.problem import MinTimeProblem
 from kalman.mintime.search import solve_min_time
@@ -175,6 +185,22 @@ class Comparison:
     casadi_seconds: float
     known_T: float | None
     order: int | None = None
+    #: CasADi's answer refined on a free grid (nan if its equal-interval solve failed)
+    refined_T: float = math.nan
+    refined_status: str = "not run"
+    refined_seconds: float = math.nan
+    #: the refined control's largest target miss, re-integrated by DOP853 at 1e-12
+    refined_miss: float = math.nan
+
+    @property
+    def refined(self) -> bool:
+        """Whether IPOPT solved the free-grid refinement (``Solve_Succeeded``)."""
+        return self.refined_status == "Solve_Succeeded"
+
+    @property
+    def reference_T(self) -> float:
+        """CasADi's ``T`` the agreement target reads: the refined one, else the equal-interval one."""
+        return self.refined_T if self.refined else self.casadi_T
 
     @property
     def ratio(self) -> float:
@@ -183,7 +209,12 @@ class Comparison:
 
     @property
     def gap(self) -> float:
-        """``|T - T_CasADi|`` (``nan`` if either failed)."""
+        """``|T - T_CasADi|`` to :attr:`reference_T` (``nan`` if either failed)."""
+        return abs(self.ours_T - self.reference_T)
+
+    @property
+    def uniform_gap(self) -> float:
+        """``|T - T_CasADi|`` to CasADi's equal-interval ``T``."""
         return abs(self.ours_T - self.casadi_T)
 
     @property
@@ -218,22 +249,34 @@ def compare(name: str, repeat: int) -> Comparison:
     known = known() if callable(known) else known
     problem = make()
     ours_T, status, order = _ours(problem)  # also the first solve: derivation, code generation
-    casadi_T, casadi_status = opti_solve(problem)
+    casadi_T, casadi_status, values = opti_solution(problem)
+    refined = {}
+    if values is not None:  # from CasADi's own solution, timed apart
+        result = refine_on_free_grid(problem, casadi_T, *values)
+        refined = {
+            "refined_T": result.T,
+            "refined_status": result.status,
+            "refined_seconds": result.seconds,
+            "refined_miss": piecewise_miss(problem, result.breaks, result.u),
+        }
     best = interleaved_seconds(
         {"ours": partial(_ours, problem), "casadi": partial(opti_solve, problem)}, repeat
     )
     return Comparison(
-        name, ours_T, best["ours"], status, casadi_T, casadi_status, best["casadi"], known, order
-    )
+        name, ours_T, best["ours"], status, casadi_T, casadi_status, best["casadi"], known, order,
+        **refined,
+    )  # fmt: skip
 
 
 def measure(names: Sequence[str], repeat: int) -> list[Comparison]:
     """:func:`compare` every problem of ``names``, printing a table row as each finishes."""
     print(
         "| problem | ours: T (default solve_min_time) | global step | ours s | "
-        "CasADi Opti N=200: T | CasADi s | CasADi / ours | abs(T - T_CasADi) | known T (errors) | met |"
+        "CasADi Opti N=200: T | CasADi s | CasADi / ours | abs(T - T_CasADi) | "
+        "CasADi on a free grid: T (status, s, miss) | abs(T - T_CasADi free) | "
+        "known T (errors) | met |"
     )
-    print("|" + "---|" * 10)
+    print("|" + "---|" * 12)
     out = []
     for name in names:
         c = compare(name, repeat)
@@ -241,7 +284,7 @@ def measure(names: Sequence[str], repeat: int) -> list[Comparison]:
             "-"
             if c.known_T is None
             else f"{c.known_T:.12g} (ours {abs(c.ours_T - c.known_T):.1e}, "
-            f"CasADi {abs(c.casadi_T - c.known_T):.1e})"
+            f"CasADi {abs(c.casadi_T - c.known_T):.1e}, free grid {abs(c.refined_T - c.known_T):.1e})"
         )
         casadi = (
             f"{c.casadi_T:.10g}"
@@ -251,7 +294,9 @@ def measure(names: Sequence[str], repeat: int) -> list[Comparison]:
         )
         print(
             f"| {name} | {c.ours_T:.12g} | {c.status} | {c.ours_seconds:.3g} | {casadi} | "
-            f"{c.casadi_seconds:.3g} | {c.ratio:.2f} | {c.gap:.1e} | {known} | "
+            f"{c.casadi_seconds:.3g} | {c.ratio:.2f} | {c.uniform_gap:.1e} | "
+            f"{c.refined_T:.10g} ({c.refined_status}, {c.refined_seconds:.3g}, "
+            f"{c.refined_miss:.1e}) | {abs(c.ours_T - c.refined_T):.1e} | {known} | "
             f"{'yes' if c.met else 'no'} |",
             flush=True,
         )
@@ -339,7 +384,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     names = args.names or list(PROBLEMS)
     rows = measure(names, args.repeat)
     missed = [c.name for c in rows if not c.met]
-    print(f"targets (CasADi / ours >= {SPEED_TARGET:g}, |T - T_CasADi| <= {T_TARGET:g}): " + (
+    print(f"targets (CasADi / ours >= {SPEED_TARGET:g}, |T - T_CasADi| <= {T_TARGET:g}, "
+          "T_CasADi refined on a free grid where IPOPT solves it): " + (
         "met by every problem" if not missed else "missed by " + ", ".join(missed)
     ))  # fmt: skip
     if args.detail:

@@ -11,8 +11,8 @@ Runs, in this one process (the ``kalman check`` runs as timed child processes):
   with ``IPOPT_OPTIONS`` (wall time, side by side);
 * :mod:`bench_singular` -- the default solve on the textbook problems and the double
   integrator against the same CasADi baseline (wall time, side by side, best of
-  ``SINGULAR_REPEAT``; same ``T``), and on the problems with a known answer that answer
-  to ``1e-10`` in under 0.5 s (issue 26);
+  ``SINGULAR_REPEAT``; the same ``T`` as CasADi's answer refined on a free grid), and on
+  the problems with a known answer that answer to ``1e-10`` in under 0.5 s (issue 26);
 * :mod:`bench_claims` -- every claim alone in a forked child (CPU time): the
   costliest one and the sum;
 * :mod:`bench_check` -- the whole ``kalman check``, serial and ``-j 2`` (wall time).
@@ -169,13 +169,20 @@ def singular_rows(quick: bool) -> list[Row]:
                         f"solve_min_time(problem), default options{retried}", c.ratio, " x",
                         f">= {bench_singular.SPEED_TARGET:g}",
                         c.ratio >= bench_singular.SPEED_TARGET))  # fmt: skip
-        rows.append(Row(f"{c.name}: abs(T - T_CasADi)", c.gap, "",
+        reference = (
+            f"CasADi refined on a free grid, N = 200, from its own solve (target miss "
+            f"{c.refined_miss:.0e} re-integrated; equal intervals: {c.uniform_gap:.1e})"
+            if c.refined
+            else f"CasADi Opti N = 200 (its free-grid refinement: {c.refined_status})"
+        )
+        rows.append(Row(f"{c.name}: abs(T - T_CasADi), {reference}", c.gap, "",
                         f"<= {bench_singular.T_TARGET:g}",
                         bool(c.gap <= bench_singular.T_TARGET)))  # fmt: skip
         if c.known_T is not None:  # a textbook answer: issue 26's targets, and CasADi's error
             casadi_error = abs(c.casadi_T - c.known_T)
             error = abs(c.ours_T - c.known_T)
-            rows.append(Row(f"{c.name}: abs(T - T_known) (CasADi's: {casadi_error:.1e})",
+            rows.append(Row(f"{c.name}: abs(T - T_known) (CasADi's: {casadi_error:.1e}, "
+                            f"refined: {abs(c.refined_T - c.known_T):.1e})",
                             error, "", f"<= {TEXTBOOK_T:g}", bool(error <= TEXTBOOK_T)))  # fmt: skip
             rows.append(Row(f"{c.name}: solve_min_time(problem), default options, wall",
                             c.ours_seconds, " s", f"< {TEXTBOOK_SECONDS:g} s",

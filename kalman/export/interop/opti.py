@@ -175,7 +175,7 @@ def _bounds(problem: MinTimeLike) -> tuple[float, float]:
 
 
 @dataclass(frozen=True)
-class _Specification:
+class Specification:
     """The validated numbers of a problem, shared by :func:`transcribe` and :func:`min_time_opti`."""
 
     u_min: float
@@ -186,7 +186,15 @@ class _Specification:
     field: ca.Function
 
 
-def _specification(problem: MinTimeLike) -> _Specification:
+def specification(problem: MinTimeLike) -> Specification:
+    """The validated bounds, start, terminal conditions, time limit and CasADi field of ``problem``.
+
+    Raises
+    ------
+    ModelError, ParameterError
+        If the system has more than one control, a state has no initial value, no state is
+        prescribed at the end, or a number is not finite.
+    """
     system = problem.system
     if len(system.controls) != 1:
         raise ModelError(f"system: needs exactly one control, got {len(system.controls)}")
@@ -214,10 +222,10 @@ def _specification(problem: MinTimeLike) -> _Specification:
     if t_max is not None and t_max <= 0:
         raise ParameterError(f"t_max: must be positive, got {t_max}")
     f = casadi_field(system, system.parameter_values(problem.parameters))
-    return _Specification(lo, hi, z0, terminal, t_max, f)
+    return Specification(lo, hi, z0, terminal, t_max, f)
 
 
-def _terminal_gap(final: object, value: float, period: float) -> object:
+def terminal_gap(final: object, value: float, period: float) -> object:
     """``z_i(T) - target_i``, or ``sin(pi (z_i(T) - target_i) / period)`` for an angle."""
     gap = final - value
     return ca.sin(math.pi * gap / period) if period else gap
@@ -380,7 +388,7 @@ def transcribe(
     if points not in ("legendre", "radau"):
         raise ParameterError(f"points: must be 'legendre' or 'radau', got {points!r}")
     system = problem.system
-    spec = _specification(problem)
+    spec = specification(problem)
     lo, hi, z0, t_max = spec.u_min, spec.u_max, spec.z0, spec.t_max
     n = len(system.states)
     f = spec.field
@@ -400,7 +408,7 @@ def transcribe(
         interval = _collocation_interval(f, n, degree, tau, N)
         continuity, collocation = interval.map(N)(Z[:, :N], Zc, U.T, T, s_grid)
         gaps = [ca.vec(Z[:, 1:] - continuity), ca.vec(collocation)]
-    gaps += [_terminal_gap(Z[i, N], value, wrap) for i, value, wrap in spec.terminal]
+    gaps += [terminal_gap(Z[i, N], value, wrap) for i, value, wrap in spec.terminal]
     g = ca.vertcat(*gaps)
     w = ca.vertcat(T, U, ca.vec(Z), ca.vec(Zc))
 
@@ -527,7 +535,7 @@ def min_time_opti(
     for name, value in (("N", N), ("substeps", substeps)):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise ParameterError(f"{name}: must be an integer >= 1, got {value!r}")
-    spec = _specification(problem)
+    spec = specification(problem)
     n = len(problem.system.states)
     step = _rk4(spec.field, n, substeps, N)
     opti = ca.Opti()
@@ -541,7 +549,7 @@ def min_time_opti(
     for k in range(N):
         opti.subject_to(z[:, k + 1] == step(z[:, k], u[0, k], T, k / N))
     for i, value, wrap in spec.terminal:
-        opti.subject_to(_terminal_gap(z[i, N], value, wrap) == 0)
+        opti.subject_to(terminal_gap(z[i, N], value, wrap) == 0)
     start = cold_starts(problem, 1)[0] if guess is None else guess
     opti.set_initial(T, start.T)
     opti.set_initial(u, start.u)
