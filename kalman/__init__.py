@@ -9,7 +9,8 @@ ships as :mod:`kalman.checks`.  Everything else is in the subpackages
 :mod:`kalman.claims` and :mod:`kalman.export`.  ``kalman.to_casadi`` and
 ``kalman.to_control`` export a system to CasADi and python-control,
 ``kalman.to_state_space`` its linearisation to a ``control.StateSpace`` and
-``kalman.min_time_opti`` a minimum-time problem to a ``casadi.Opti``; they
+``kalman.min_time_opti`` a minimum-time problem to a ``casadi.Opti``, and
+``kalman.refine_on_free_grid`` solves it again with the interval lengths free; they
 need the optional extras ``casadi`` and ``control`` and are imported on first use.
 """
 
@@ -81,6 +82,7 @@ linearize = linearise
 #: ``import kalman`` and ``from kalman import *`` never need CasADi or python-control)
 _OPTIONAL = {
     "min_time_opti": ("kalman.export.interop.opti", "casadi"),
+    "refine_on_free_grid": ("kalman.export.interop.free_grid", "casadi"),
     "to_casadi": ("kalman.export.interop.casadi", "casadi"),
     "to_control": ("kalman.export.interop.control", "control"),
     "to_state_space": ("kalman.export.interop.control", "control"),
@@ -92,7 +94,8 @@ def __dir__() -> list[str]:
 
 
 def __getattr__(name: str) -> object:
-    """``kalman.to_casadi``, ``to_control``, ``to_state_space`` and ``min_time_opti``, on first use."""
+    """``kalman.to_casadi``, ``to_control``, ``to_state_space``, ``min_time_opti`` and
+    ``refine_on_free_grid``, on first use."""
     if name not in _OPTIONAL:
         raise AttributeError(f"module 'kalman' has no attribute {name!r}")
     import importlib

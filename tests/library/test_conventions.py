@@ -60,8 +60,16 @@ def test_names_are_strings_or_symbols():
 
 
 def test_the_optional_exports_are_top_level_and_lazy():
-    """to_state_space and min_time_opti sit beside to_casadi and to_control, outside __all__."""
-    for name in ("to_casadi", "to_control", "to_state_space", "min_time_opti"):
+    """to_state_space, min_time_opti and refine_on_free_grid sit beside to_casadi and
+    to_control, outside __all__."""
+    for name in (
+        "to_casadi",
+        "to_control",
+        "to_state_space",
+        "min_time_opti",
+        "refine_on_free_grid",
+    ):
         assert name in dir(kalman) and name not in kalman.__all__
     assert kalman.to_state_space.__module__ == "kalman.export.interop.control"
     assert kalman.min_time_opti.__module__ == "kalman.export.interop.opti"
+    assert kalman.refine_on_free_grid.__module__ == "kalman.export.interop.free_grid"
