@@ -30,6 +30,7 @@ from kalman.errors import ParameterError
 from kalman.export.interop.opti import (
     IPOPT_OPTIONS,
     MinTimeLike,
+    rk4_steps,
     specification,
     terminal_gap,
 )
@@ -72,16 +73,8 @@ class FreeGridResult:
 def _interval(field: ca.Function, n: int, substeps: int) -> ca.Function:
     """``z_{k+1} = Phi(z_k, u_k, h_k, t_k)``: ``substeps`` RK4 steps over a length ``h_k``."""
     z, u, h, t = ca.SX.sym("z", n), ca.SX.sym("u"), ca.SX.sym("h"), ca.SX.sym("t")
-    dt = h / substeps
-    zz = z
-    for i in range(substeps):
-        ti = t + i * dt
-        k1 = field(zz, u, ti)
-        k2 = field(zz + dt / 2 * k1, u, ti + dt / 2)
-        k3 = field(zz + dt / 2 * k2, u, ti + dt / 2)
-        k4 = field(zz + dt * k3, u, ti + dt)
-        zz = zz + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ca.Function("Phi", [z, u, h, t], [zz])
+    end = rk4_steps(lambda zz, tt: field(zz, u, tt), z, t, h / substeps, substeps)
+    return ca.Function("Phi", [z, u, h, t], [end])
 
 
 def refine_on_free_grid(

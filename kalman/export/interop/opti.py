@@ -231,20 +231,24 @@ def terminal_gap(final: object, value: float, period: float) -> object:
     return ca.sin(math.pi * gap / period) if period else gap
 
 
+def rk4_steps(rate, z: object, t: object, dt: object, substeps: int) -> object:
+    """``substeps`` classical RK4 steps of ``dz/dt = rate(z, t)`` from ``(z, t)``, step ``dt``
+    (CasADi expressions: the end state)."""
+    for i in range(substeps):
+        ti = t + i * dt
+        k1 = rate(z, ti)
+        k2 = rate(z + dt / 2 * k1, ti + dt / 2)
+        k3 = rate(z + dt / 2 * k2, ti + dt / 2)
+        k4 = rate(z + dt * k3, ti + dt)
+        z = z + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return z
+
+
 def _rk4(f: ca.Function, n: int, substeps: int, N: int) -> ca.Function:
     """One control interval in scaled time: ``z_{k+1} = Phi(z_k, u_k, T, s_k)``."""
     z, u, T, s = ca.SX.sym("z", n), ca.SX.sym("u"), ca.SX.sym("T"), ca.SX.sym("s")
-    ds = 1.0 / (N * substeps)
-    rate = lambda zz, ss: T * f(zz, u, T * ss)
-    zz = z
-    for i in range(substeps):
-        si = s + i * ds
-        k1 = rate(zz, si)
-        k2 = rate(zz + ds / 2 * k1, si + ds / 2)
-        k3 = rate(zz + ds / 2 * k2, si + ds / 2)
-        k4 = rate(zz + ds * k3, si + ds)
-        zz = zz + ds / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ca.Function("Phi", [z, u, T, s], [zz])
+    end = rk4_steps(lambda zz, ss: T * f(zz, u, T * ss), z, s, 1.0 / (N * substeps), substeps)
+    return ca.Function("Phi", [z, u, T, s], [end])
 
 
 def _collocation_interval(
