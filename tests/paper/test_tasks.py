@@ -85,15 +85,23 @@ def dask_cluster(workers: int = 2, *, cwd: Path | None = None) -> Iterator[str]:
                 time.sleep(0.5)
         yield address
     finally:
-        for p in reversed(processes):
-            p.terminate()
-        for p in reversed(processes):
-            try:
-                p.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+        # the workers first, then the scheduler: a worker stopped while its scheduler goes away
+        # waits for it (8 s on a loaded machine, against 0.8 s for the whole cluster this way)
+        _stop(processes[1:])
+        _stop(processes[:1])
         shutil.rmtree(links, ignore_errors=True)
+
+
+def _stop(processes: list[subprocess.Popen]) -> None:
+    """Terminate ``processes`` and wait for each (killed if it has not exited in 30 s)."""
+    for p in processes:
+        p.terminate()
+    for p in processes:
+        try:
+            p.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
 
 
 @pytest.fixture(scope="module")
