@@ -30,9 +30,9 @@ from kalman.errors import ParameterError
 from kalman.export.interop.opti import (
     IPOPT_OPTIONS,
     MinTimeLike,
+    end_conditions,
     rk4_steps,
     specification,
-    terminal_gap,
 )
 
 __all__ = ["FreeGridResult", "refine_on_free_grid"]
@@ -121,13 +121,12 @@ def refine_on_free_grid(
         raise ParameterError(f"substeps: must be an integer >= 1, got {substeps!r}")
     spec = specification(problem)
     step = _interval(spec.field, n, substeps)
+    # the interval lengths' constraints before the control's bounds: IPOPT's path depends on
+    # the order (the other way round, the oscillator's refinement from (3, 1) stopped at
+    # Solved_To_Acceptable_Level, 1.5e-8 from the closed form instead of 1.9e-9)
     opti = ca.Opti()
-    T_var, s, u_var, z = (
-        opti.variable(),
-        opti.variable(1, N),
-        opti.variable(1, N),
-        opti.variable(n, N + 1),
-    )
+    T_var, s = opti.variable(), opti.variable(1, N)  # interval k lasts T s_k / N
+    u_var, z = opti.variable(1, N), opti.variable(n, N + 1)
     opti.minimize(T_var)
     opti.subject_to(T_var >= 0)
     if spec.t_max is not None:
@@ -141,8 +140,7 @@ def refine_on_free_grid(
         h = T_var * s[0, k] / N
         opti.subject_to(z[:, k + 1] == step(z[:, k], u_var[0, k], h, t))
         t = t + h
-    for i, value, period in spec.terminal:
-        opti.subject_to(terminal_gap(z[i, N], value, period) == 0)
+    end_conditions(opti, spec, z)
     opti.set_initial(T_var, float(T))
     opti.set_initial(s, 1.0)
     opti.set_initial(u_var, u)

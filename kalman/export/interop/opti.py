@@ -231,6 +231,13 @@ def terminal_gap(final: object, value: float, period: float) -> object:
     return ca.sin(math.pi * gap / period) if period else gap
 
 
+def end_conditions(opti: ca.Opti, spec: Specification, z: object) -> None:
+    """The prescribed final states of ``spec`` on the last column of ``z`` (angles modulo
+    their period, :func:`terminal_gap`)."""
+    for i, value, period in spec.terminal:
+        opti.subject_to(terminal_gap(z[i, -1], value, period) == 0)
+
+
 def rk4_steps(rate, z: object, t: object, dt: object, substeps: int) -> object:
     """``substeps`` classical RK4 steps of ``dz/dt = rate(z, t)`` from ``(z, t)``, step ``dt``
     (CasADi expressions: the end state)."""
@@ -552,8 +559,7 @@ def min_time_opti(
     opti.subject_to(z[:, 0] == spec.z0)
     for k in range(N):
         opti.subject_to(z[:, k + 1] == step(z[:, k], u[0, k], T, k / N))
-    for i, value, wrap in spec.terminal:
-        opti.subject_to(terminal_gap(z[i, N], value, wrap) == 0)
+    end_conditions(opti, spec, z)
     start = cold_starts(problem, 1)[0] if guess is None else guess
     opti.set_initial(T, start.T)
     opti.set_initial(u, start.u)
