@@ -98,3 +98,13 @@ def test_a_kernel_compiles_in_memory_without_a_cache_folder(monkeypatch, tmp_pat
         kernel(W, np.array([1.0, -1.0, 1.0, -1.0]), np.zeros(4, bool), P, F, DF, US, True)
         runs.append((F, DF))
     assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
+
+
+@pytest.mark.parametrize("make", [zermelo_ramp, cross_current_log], ids=["feedback", "costate"])
+@pytest.mark.parametrize("part", [0, 1])
+def test_the_kernel_allocates_no_array_per_call(make, part):
+    """The kernel runs at every stage of every step: its intermediates are scalar locals."""
+    from kalman.mintime.propagators.integrated_arcs import _expressions, _kernel_source
+
+    source = _kernel_source(_expressions(make().system), part)
+    assert "np.empty" not in source and "np.zeros" not in source and " for _i" not in source

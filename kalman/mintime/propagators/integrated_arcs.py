@@ -154,6 +154,11 @@ def _kernel_source(e: _Expressions, part: int) -> str:
     Arguments ``(W, U, S, P, F, DF, US, jac)``: the batch ``(B, m)``, its controls,
     its singular flags, the parameter values; the outputs ``F``, ``DF`` (written
     when ``jac``) and the singular control ``US`` (``nan`` on bang arcs).
+
+    The kernel is called at every stage of every step, one element at a time, so its
+    intermediates (``F(w, 0)``, ``dF/du``, ``du_s/dw``) are scalar locals and its loops
+    over them are written out: no array is allocated per call (that was a third of the
+    time of a singular arc's integration), and every entry is the same operation as before.
     """
     field, jacobian, arguments = e.parts[part]
     m = len(field)
@@ -178,9 +183,6 @@ def _kernel_source(e: _Expressions, part: int) -> str:
 
     out = [
         "def kernel(_W, _U, _S, _P, _F, _DF, _US, _jac):",
-        f"    _d = np.empty({m})",
-        f"    _r = np.empty({m})",
-        f"    _g = np.empty({2 * e.n})",
         "    for _b in range(_W.shape[0]):",
         "        _US[_b] = np.nan",
     ]
@@ -200,23 +202,24 @@ def _kernel_source(e: _Expressions, part: int) -> str:
         read_law.append(
             f"{names[s]} = _W[_b, {i}]" if i < n_vars else f"{names[s]} = _P[{i - n_vars}]"
         )
-    _, grad_lines = scalar_statements(sp.Matrix(e.gradient), law_args, lambda k: f"_g[{k}]")
+    _, grad_lines = scalar_statements(sp.Matrix(e.gradient), law_args, lambda k: f"_g{k}")
     ind = "            "
     out += [
         "        if _S[_b]:",
         *(ind + line for line in read_law + law_lines),
         ind + "_US[_b] = _us",
-        *rows(lambda k: f"_d[{k}]", "0.0", ind),
-        *rows(lambda k: f"_r[{k}]", "1.0", ind),
-        ind + f"for _i in range({m}):",
-        ind + "    _r[_i] = _r[_i] - _d[_i]",
-        ind + "    _F[_b, _i] = _d[_i] + _us * _r[_i]",
+        *rows(lambda k: f"_d{k}", "0.0", ind),
+        *rows(lambda k: f"_r{k}", "1.0", ind),
+        *(ind + f"_r{i} = _r{i} - _d{i}" for i in range(m)),
+        *(ind + f"_F[_b, {i}] = _d{i} + _us * _r{i}" for i in range(m)),
         ind + "if _jac:",
         *jacobian_rows("_us", ind + "    "),
         *(ind + "    " + line for line in read_law + grad_lines),
-        ind + f"    for _i in range({m}):",
-        ind + f"        for _j in range({m}):",
-        ind + "            _DF[_b, _i, _j] = _DF[_b, _i, _j] + _r[_i] * _g[_j]",
+        *(
+            ind + f"    _DF[_b, {i}, {j}] = _DF[_b, {i}, {j}] + _r{i} * _g{j}"
+            for i in range(m)
+            for j in range(m)
+        ),
         "        else:",
         *bang,
     ]
