@@ -159,6 +159,8 @@ def _kernel_source(e: _Expressions, part: int) -> str:
     intermediates (``F(w, 0)``, ``dF/du``, ``du_s/dw``) are scalar locals and its loops
     over them are written out: no array is allocated per call (that was a third of the
     time of a singular arc's integration), and every entry is the same operation as before.
+    The chain-rule term ``(dF/du)_i (du_s/dw)_j`` is added only where neither factor is
+    identically 0 (for a vehicle steered by its heading rate, one entry of the 36).
     """
     field, jacobian, arguments = e.parts[part]
     m = len(field)
@@ -203,6 +205,9 @@ def _kernel_source(e: _Expressions, part: int) -> str:
             f"{names[s]} = _W[_b, {i}]" if i < n_vars else f"{names[s]} = _P[{i - n_vars}]"
         )
     _, grad_lines = scalar_statements(sp.Matrix(e.gradient), law_args, lambda k: f"_g{k}")
+    # dF_i/du (the difference F(w, 1) - F(w, 0), of the same statements where F_i has no u)
+    # or du_s/dw_j identically 0: the product is 0 and the entry of DF is left as it is
+    moved = [sp.diff(f, e.control) != 0 for f in field]
     ind = "            "
     out += [
         "        if _S[_b]:",
@@ -219,6 +224,7 @@ def _kernel_source(e: _Expressions, part: int) -> str:
             ind + f"    _DF[_b, {i}, {j}] = _DF[_b, {i}, {j}] + _r{i} * _g{j}"
             for i in range(m)
             for j in range(m)
+            if moved[i] and e.gradient[j] != 0
         ),
         "        else:",
         *bang,
