@@ -10,7 +10,8 @@ from kalman.codegen.hamiltonian import hamiltonian_numerics
 from kalman.codegen.kernels import numba_available
 from kalman.codegen.modules import numpy_function, scalar_statements
 from kalman.mintime.examples import cross_current_log, zermelo_ramp
-from kalman.mintime.propagators.integrated_arcs import IntegratedArcs, _kernel
+from kalman.mintime.propagators.arc_fields import arc_expressions, field_kernel, kernel_source
+from kalman.mintime.propagators.integrated_arcs import IntegratedArcs
 
 x, y, theta, u, c = sp.symbols("x y theta u c", real=True)
 
@@ -42,7 +43,7 @@ def test_compiled_arcs_match_the_numpy_arcs(make, part):
     same elements and agree on the others to the integration tolerance."""
     problem = make()
     system = problem.system
-    assert _kernel(system, part) is not None
+    assert field_kernel(system, part) is not None
     numerics = hamiltonian_numerics(system, problem.parameters)
     prop = IntegratedArcs(system, problem.parameters, numerics, (problem.u_min, problem.u_max))
     n = system.dimension
@@ -76,11 +77,10 @@ def test_a_kernel_compiles_in_memory_without_a_cache_folder(monkeypatch, tmp_pat
     is compiled in memory, with the names the cached module imports, and gives the bits of
     the kernel loaded from its generated module on disk."""
     from kalman.codegen import kernels
-    from kalman.mintime.propagators.integrated_arcs import _expressions, _kernel_source
 
     problem = zermelo_ramp()
-    e = _expressions(problem.system)
-    source = _kernel_source(e, 0)
+    e = arc_expressions(problem.system)
+    source = kernel_source(e, 0)
     monkeypatch.setenv("KALMAN_CACHE_DIR", str(tmp_path))
     cached = kernels._cached_numba_kernel(source)  # from the module written to tmp_path
     assert cached is not None and kernels.kernel_folder() == tmp_path / "kernels"
@@ -104,7 +104,5 @@ def test_a_kernel_compiles_in_memory_without_a_cache_folder(monkeypatch, tmp_pat
 @pytest.mark.parametrize("part", [0, 1])
 def test_the_kernel_allocates_no_array_per_call(make, part):
     """The kernel runs at every stage of every step: its intermediates are scalar locals."""
-    from kalman.mintime.propagators.integrated_arcs import _expressions, _kernel_source
-
-    source = _kernel_source(_expressions(make().system), part)
+    source = kernel_source(arc_expressions(make().system), part)
     assert "np.empty" not in source and "np.zeros" not in source and " for _i" not in source

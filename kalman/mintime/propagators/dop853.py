@@ -8,7 +8,7 @@ pair of order 8(5,3) with its dense output of order 7 (Hairer, Nørsett and Wann
 1993, Sec. II.10), as a loop (:func:`integrate`) that numba compiles once for every
 system (:func:`compiled_integrator`, cached on disk beside this file).  The field is
 each system's compiled kernel
-(:func:`kalman.mintime.propagators.integrated_arcs._kernel_source`), passed as a
+(:func:`kalman.mintime.propagators.arc_fields.kernel_source`), passed as a
 first-class function argument.
 
 The method is SciPy's: its coefficients

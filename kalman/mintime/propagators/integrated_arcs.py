@@ -1,7 +1,8 @@
 """Arcs of any single-input control-affine system, integrated with their variational equation.
 
 The Hamiltonian field ``F(w) = (f(z, u), -(df/dz)^T p)`` and its Jacobian are
-generated with SymPy once per system (:func:`_augmented`) and integrated with
+generated with SymPy once per system
+(:func:`~kalman.mintime.propagators.arc_fields.numpy_fields`) and integrated with
 SciPy's ``DOP853`` (the integrator of :func:`kalman.simulation.simulate.simulate`).
 Singular arcs use the singular control in state-feedback form ``u_s(z)`` or,
 where the costate cannot be eliminated, in costate form ``u_s(z, p)``
@@ -23,24 +24,13 @@ the certificate (:func:`kalman.mintime.certificates.certificate.certify`).
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
 
 import numpy as np
-import sympy as sp
 
-from kalman.codegen.hamiltonian import (
-    HamiltonianNumerics,
-    cached_hamiltonian,
-    symbolic_hamiltonian,
-    system_key,
-    vectorised,
-)
-from kalman.codegen.kernels import numba_available, step_kernel
-from kalman.codegen.modules import scalar_statements
+from kalman.codegen.hamiltonian import HamiltonianNumerics
 from kalman.errors import ModelError, ParameterError
-from kalman.mintime.propagators.dop853 import bound_kernel, compiled_integrator, integrator_call
+from kalman.mintime.propagators.arc_fields import bound_integrator, field_kernel, numpy_fields
 from kalman.mintime.propagators.propagation import (
     INTEGRATION_TOLERANCE,
     ROUGH_TOLERANCE,
@@ -63,213 +53,6 @@ def abandon_band(bounds: tuple[float, float]) -> tuple[float, float]:
     low, high = (float(b) for b in bounds)
     width = high - low
     return low - width, high + width
-
-
-_AUGMENTED: dict[tuple, tuple] = {}
-
-
-@dataclass(frozen=True)
-class _Expressions:
-    """The symbolic pieces of :func:`_augmented`, each with its arguments.
-
-    ``parts[k]`` is ``(field, jacobian, arguments)`` of the Hamiltonian system
-    (``k = 0``, in ``w = (z, p)``) and of the state equation (``k = 1``, in ``z``);
-    ``law`` and ``gradient`` the singular control and its gradient in ``w``
-    (``None`` without one), of ``law_arguments``.
-    """
-
-    parts: tuple[tuple[list, list, list], tuple[list, list, list]]
-    control: sp.Symbol
-    law: sp.Expr | None
-    gradient: list | None
-    law_arguments: list
-    costate_form: bool
-    n: int
-
-
-def _expressions(system: ControlSystem) -> _Expressions:
-    """The fields, Jacobians, singular control and gradient integrated by :class:`IntegratedArcs`."""
-    sym = symbolic_hamiltonian(system)
-    ham = cached_hamiltonian(system)
-    z, p = list(system.states), list(ham.costates)
-    (u,) = system.controls
-    w = z + p
-    params = list(system.parameters)
-    rhs = sp.Matrix([*system.field, *sym.costate_rhs])
-    field = sp.Matrix(system.field)
-    parts = (
-        (list(rhs), list(rhs.jacobian(w)), w + [u] + params),
-        (list(field), list(field.jacobian(z)), z + [u] + params),
-    )
-    costate_form = sym.singular_costate is not None
-    law = sym.singular_costate if costate_form else sym.singular
-    gradient = None if law is None else list(sp.Matrix([law]).jacobian(w))
-    variables = w if costate_form else z
-    return _Expressions(parts, u, law, gradient, variables + params, costate_form, len(z))
-
-
-def _augmented(system: ControlSystem) -> tuple:
-    """NumPy code of ``F(w)`` and ``DF(w)`` of the Hamiltonian system, generated once per system.
-
-    Returns ``(bang, singular)``.  ``bang`` holds ``(F, DF)`` of the Hamiltonian
-    system (part 0, arguments ``(w, u, parameters)``) and of the state equation
-    (part 1, ``(z, u, parameters)``).  ``singular`` is ``None`` or ``(law, gradient,
-    costate_form)``: the singular control ``u_s`` (of ``z``, or of ``w = (z, p)`` in
-    costate form) and its gradient in ``w``.  On a singular arc the field is the
-    bang field at ``u = u_s`` (the control substituted after the costate equations
-    are formed) and, the field being affine in ``u``, its Jacobian is
-    ``DF(w, u_s) + (dF/du) (du_s/dw)^T`` by the chain rule: only ``u_s`` and its
-    gradient are generated, not the Jacobian of the substituted field, which for
-    a large ``u_s`` is far larger.
-    """
-    key = system_key(system, ())
-    if key in _AUGMENTED:
-        return _AUGMENTED[key]
-    e = _expressions(system)
-    bang = tuple(
-        (vectorised(field, arguments), vectorised(jacobian, arguments))
-        for field, jacobian, arguments in e.parts
-    )
-    singular = None
-    if e.law is not None:
-        singular = (
-            vectorised([e.law], e.law_arguments),
-            vectorised(e.gradient, e.law_arguments),
-            e.costate_form,
-        )
-    _AUGMENTED[key] = (bang, singular)
-    return bang, singular
-
-
-_KERNELS: dict[tuple, Callable | None] = {}
-
-
-def _kernel_source(e: _Expressions, part: int) -> str:
-    """A loop over a batch computing what the NumPy code of :meth:`IntegratedArcs._integrate` computes.
-
-    Every quantity is printed by :func:`kalman.codegen.modules.scalar_statements`, the
-    same operations in the same order as its vectorised function, and combined as the
-    NumPy code combines them (``dF/du = F(w, 1) - F(w, 0)``, ``F = F(w, 0) + u_s dF/du``,
-    ``DF = DF(w, u_s) + (dF/du) (du_s/dw)^T``), so that the two give the same bits.
-    Arguments ``(W, U, S, P, F, DF, US, jac)``: the batch ``(B, m)``, its controls,
-    its singular flags, the parameter values; the outputs ``F``, ``DF`` (written
-    when ``jac``) and the singular control ``US`` (``nan`` on bang arcs).
-
-    The kernel is called at every stage of every step, one element at a time, so its
-    intermediates (``F(w, 0)``, ``dF/du``, ``du_s/dw``) are scalar locals and its loops
-    over them are written out: no array is allocated per call (that was a third of the
-    time of a singular arc's integration), and every entry is the same operation as before.
-    The chain-rule term ``(dF/du)_i (du_s/dw)_j`` is added only where neither factor is
-    identically 0 (for a vehicle steered by its heading rate, one entry of the 36).
-    """
-    field, jacobian, arguments = e.parts[part]
-    m = len(field)
-    singular = e.law is not None and not (part == 1 and e.costate_form)
-
-    def body(expr, args, target, indent):
-        names, lines = scalar_statements(sp.Matrix(expr), args, target)
-        read = [
-            f"{names[s]} = _W[_b, {i}]" if i < m else f"{names[s]} = _P[{i - m - 1}]"
-            for i, s in enumerate(args)
-            if s != e.control
-        ]
-        return [indent + line for line in read + lines], names.get(e.control)
-
-    def rows(target_of, control_value, indent):
-        lines, name = body(field, arguments, target_of, indent)
-        return [indent + f"{name} = {control_value}", *lines] if name else lines
-
-    def jacobian_rows(control_value, indent):
-        lines, name = body(jacobian, arguments, lambda k: f"_DF[_b, {k // m}, {k % m}]", indent)
-        return [indent + f"{name} = {control_value}", *lines] if name else lines
-
-    out = [
-        "def kernel(_W, _U, _S, _P, _F, _DF, _US, _jac):",
-        "    for _b in range(_W.shape[0]):",
-        "        _US[_b] = np.nan",
-    ]
-    bang = [
-        *rows(lambda k: f"_F[_b, {k}]", "_U[_b]", "            "),
-        "            if _jac:",
-        *jacobian_rows("_U[_b]", "                "),
-    ]
-    if not singular:
-        out += [line[4:] for line in bang]
-        return "\n".join(out) + "\n"
-    law_args = e.law_arguments
-    read_law = []
-    names, law_lines = scalar_statements(sp.Matrix([e.law]), law_args, lambda k: "_us")
-    n_vars = len(law_args) - (len(arguments) - m - 1)
-    for i, s in enumerate(law_args):
-        read_law.append(
-            f"{names[s]} = _W[_b, {i}]" if i < n_vars else f"{names[s]} = _P[{i - n_vars}]"
-        )
-    _, grad_lines = scalar_statements(sp.Matrix(e.gradient), law_args, lambda k: f"_g{k}")
-    # dF_i/du (the difference F(w, 1) - F(w, 0), of the same statements where F_i has no u)
-    # or du_s/dw_j identically 0: the product is 0 and the entry of DF is left as it is
-    moved = [sp.diff(f, e.control) != 0 for f in field]
-    ind = "            "
-    out += [
-        "        if _S[_b]:",
-        *(ind + line for line in read_law + law_lines),
-        ind + "_US[_b] = _us",
-        *rows(lambda k: f"_d{k}", "0.0", ind),
-        *rows(lambda k: f"_r{k}", "1.0", ind),
-        *(ind + f"_r{i} = _r{i} - _d{i}" for i in range(m)),
-        *(ind + f"_F[_b, {i}] = _d{i} + _us * _r{i}" for i in range(m)),
-        ind + "if _jac:",
-        *jacobian_rows("_us", ind + "    "),
-        *(ind + "    " + line for line in read_law + grad_lines),
-        *(
-            ind + f"    _DF[_b, {i}, {j}] = _DF[_b, {i}, {j}] + _r{i} * _g{j}"
-            for i in range(m)
-            for j in range(m)
-            if moved[i] and e.gradient[j] != 0
-        ),
-        "        else:",
-        *bang,
-    ]
-    return "\n".join(out) + "\n"
-
-
-def _kernel(system: ControlSystem, part: int) -> Callable | None:
-    """The compiled :func:`_kernel_source` of ``system`` (cached), or ``None``.
-
-    ``None`` without numba, or where the quantities do not print or compile as
-    scalar code: :class:`IntegratedArcs` then evaluates the vectorised NumPy code.
-    """
-    key = (system_key(system, ()), part)
-    if key not in _KERNELS:
-        _KERNELS[key] = None
-        if numba_available():
-            e = _expressions(system)
-            m = len(e.parts[part][0])
-            try:
-                kernel = step_kernel(_kernel_source(e, part), "numba")
-                P = np.zeros(len(system.parameters))
-                for flag in (False, True):  # compile now: a failure falls back to NumPy
-                    W, S = np.full((1, m), 0.5), np.array([flag and e.law is not None])
-                    kernel(W, np.zeros(1), S, P, np.empty((1, m)), np.empty((1, m, m)),
-                           np.empty(1), True)  # fmt: skip
-            except Exception:  # noqa: BLE001 - any failure of printing or numba: NumPy instead
-                kernel = None
-            _KERNELS[key] = kernel
-    return _KERNELS[key]
-
-
-def _integrator(kernel: Callable | None) -> Callable | None:
-    """The compiled DOP853 loop of :mod:`~kalman.mintime.propagators.dop853` bound to the
-    field ``kernel`` (:func:`_kernel`), or ``None`` (no kernel, no numba, or the kernel does
-    not compile for the loop's signature: SciPy's DOP853 is used instead)."""
-    compiled = compiled_integrator() if kernel is not None else None
-    if compiled is None:
-        return None
-    integrate, signature = compiled
-    try:
-        bound = bound_kernel(kernel, signature)
-    except Exception:  # noqa: BLE001 - numba could not type it so: SciPy's DOP853
-        return None
-    return functools.partial(integrator_call, integrate, bound)
 
 
 def _nan_safe(fields, finite: np.ndarray, B: int, m: int):
@@ -323,7 +106,7 @@ class IntegratedArcs(Propagator):
         self.numerics = numerics
         self.band = None if bounds is None else abandon_band(bounds)
         self.values = system.parameter_values(parameters)
-        self._bang, self._singular = _augmented(system)
+        self._bang, self._singular = numpy_fields(system)
         self.costate_form = numerics.singular_costate_feedback is not None
         if numerics.singular_feedback is None and not self.costate_form:
             self._singular = None
@@ -382,7 +165,7 @@ class IntegratedArcs(Propagator):
 
         abandoned = np.zeros(B, dtype=bool)
         if part not in self._kernels:
-            self._kernels[part] = _kernel(self._system, part)
+            self._kernels[part] = field_kernel(self._system, part)
         kernel = self._kernels[part]
         no_jacobian = np.empty((0, m, m))
         u_c, sing_c = np.ascontiguousarray(u), np.ascontiguousarray(sing)
@@ -442,7 +225,7 @@ class IntegratedArcs(Propagator):
             fields = compiled  # noqa: F811 - the same values, compiled
 
         if kernel is not None and part not in self._integrators:
-            self._integrators[part] = _integrator(kernel)
+            self._integrators[part] = bound_integrator(kernel)
         integrator = self._integrators.get(part) if kernel is not None else None
         if integrator is not None:
             if self._singular is None and rows.size:
@@ -510,7 +293,8 @@ class IntegratedArcs(Propagator):
         return ws, Psis, fields
 
     def _singular_fields(self, cols: list, given: np.ndarray, part: int):
-        """``F``, ``DF`` and ``u_s`` on singular arcs (see :func:`_augmented`).
+        """``F``, ``DF`` and ``u_s`` on singular arcs (see
+        :func:`~kalman.mintime.propagators.arc_fields.numpy_fields`).
 
         ``cols`` are the columns of ``w`` (part 0) or ``z`` (part 1).  In costate
         form the state alone (part 1) takes the ``given`` constant control: the
