@@ -135,8 +135,9 @@ def kernel_source(e: ArcExpressions, part: int) -> str:
     intermediates (``F(w, 0)``, ``dF/du``, ``du_s/dw``) are scalar locals and its loops
     over them are written out: no array is allocated per call (that was a third of the
     time of a singular arc's integration), and every entry is the same operation as before.
-    The chain-rule term ``(dF/du)_i (du_s/dw)_j`` is added only where neither factor is
-    identically 0 (for a vehicle steered by its heading rate, one entry of the 36).
+    The chain-rule term ``(dF/du)_i (du_s/dw)_j`` is added only where ``F_i`` depends on
+    ``u`` and ``du_s/dw_j`` is not identically 0 (for a vehicle steered by its heading
+    rate, one entry of the 36).
     """
     field, jacobian, arguments = e.parts[part]
     m = len(field)
@@ -181,9 +182,9 @@ def kernel_source(e: ArcExpressions, part: int) -> str:
             f"{names[s]} = _W[_b, {i}]" if i < n_vars else f"{names[s]} = _P[{i - n_vars}]"
         )
     _, grad_lines = scalar_statements(sp.Matrix(e.gradient), law_args, lambda k: f"_g{k}")
-    # dF_i/du (the difference F(w, 1) - F(w, 0), of the same statements where F_i has no u)
-    # or du_s/dw_j identically 0: the product is 0 and the entry of DF is left as it is
-    moved = [sp.diff(f, e.control) != 0 for f in field]
+    # where F_i has no u, dF_i/du = F_i(w, 1) - F_i(w, 0) is the difference of the same
+    # statements, 0; where du_s/dw_j is identically 0 so is g_j: the entry of DF is left as it is
+    moved = [e.control in sp.sympify(f).free_symbols for f in field]
     ind = "            "
     out += [
         "        if _S[_b]:",
