@@ -184,7 +184,7 @@ def kernel_source(e: ArcExpressions, part: int) -> str:
     _, grad_lines = scalar_statements(sp.Matrix(e.gradient), law_args, lambda k: f"_g{k}")
     # where F_i has no u, dF_i/du = F_i(w, 1) - F_i(w, 0) is the difference of the same
     # statements, 0; where du_s/dw_j is identically 0 so is g_j: the entry of DF is left as it is
-    moved = [e.control in sp.sympify(f).free_symbols for f in field]
+    moved = [e.control in f.free_symbols for f in field]
     ind = "            "
     out += [
         "        if _S[_b]:",
