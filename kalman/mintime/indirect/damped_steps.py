@@ -79,7 +79,8 @@ def _solve_in_place(A, g):
             if abs(A[i, c]) > abs(A[pivot, c]):
                 pivot = i
         if A[pivot, c] == 0.0:
-            g[:] = np.nan
+            for i in range(k):
+                g[i] = np.nan
             return
         if pivot != c:
             for j in range(k):
@@ -148,15 +149,19 @@ def propose_loop(x, J, r, mu, fixed, lower, idx, bound_set):
 
 def accept_loop(x, r, J, cost, mu, reference, progress, idx, trial, r_new, J_new, it):
     """:func:`accept`, one member at a time."""
+    R, k = J.shape[1], J.shape[2]
     for t in range(idx.size):
         b = idx[t]
         total = 0.0
         for m in range(r_new.shape[1]):
             total += r_new[t, m] * r_new[t, m]
         if np.isfinite(total) and total < cost[b]:
-            x[b] = trial[t]
-            r[b] = r_new[t]
-            J[b] = J_new[t]
+            for i in range(x.shape[1]):
+                x[b, i] = trial[t, i]
+            for m in range(R):
+                r[b, m] = r_new[t, m]
+                for i in range(k):
+                    J[b, m, i] = J_new[t, m, i]
             cost[b] = total
             mu[b] = max(mu[b] / 5, 1e-12)
             if total < 0.5 * reference[b]:

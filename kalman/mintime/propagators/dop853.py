@@ -216,7 +216,8 @@ def integrate(
                 y[m + i * m + i] = 1.0
         k = 0
         while k < n_eval and SEVAL[k] <= 0.0:
-            OUT[k, b, :] = y
+            for i in range(N):
+                OUT[k, b, i] = y[i]
             k += 1
         if TAU[b] == 0.0:
             # an arc of no duration is its start (a padded arc of a shorter sequence), as the
@@ -261,7 +262,8 @@ def integrate(
                     rejected = True
             if not ok:
                 break
-            y_new[:] = ys
+            for i in range(N):
+                y_new[i] = ys[i]
             if k < n_eval and SEVAL[k] <= t_new:  # the dense output of the step
                 ok = _stages(kernel, 13, 16, y, h, K, A, ys, element)
                 if not ok:
@@ -269,7 +271,8 @@ def integrate(
                 _dense(y, y_new, h, K, D, Fd)
                 while k < n_eval and SEVAL[k] <= t_new:
                     if SEVAL[k] == t_new:
-                        OUT[k, b, :] = y_new
+                        for i in range(N):
+                            OUT[k, b, i] = y_new[i]
                     else:
                         x = (SEVAL[k] - t) / h
                         for i in range(N):
@@ -280,10 +283,13 @@ def integrate(
                             OUT[k, b, i] = v + y[i]
                     k += 1
             t = t_new
-            y[:] = y_new
-            K[0, :] = K[12, :]
+            for i in range(N):
+                y[i] = y_new[i]
+                K[0, i] = K[12, i]
         if not ok:
-            OUT[:, b, :] = np.nan
+            for j in range(OUT.shape[0]):
+                for i in range(N):
+                    OUT[j, b, i] = np.nan
 
 
 def _signatures():

@@ -354,6 +354,13 @@ def terminal_chain(z0, W, Sh, tau, lengths, constants, g):
     return zT, D
 
 
+def _store(Ds, m, j, D):
+    """``Ds[m, j] = D``, entry by entry (numba compiles an array assignment slowly)."""
+    for i in range(D.shape[0]):
+        for c in range(D.shape[1]):
+            Ds[m, j, i, c] = D[i, c]
+
+
 def boundary_chain(z0, q, W, Sh, tau, lengths, constants, g):
     """``(z, p)`` at the arc boundaries and ``d(z, p)/d(p(0), tau)`` there.
 
@@ -371,12 +378,14 @@ def boundary_chain(z0, q, W, Sh, tau, lengths, constants, g):
         px, py, pt = q[m, 0], q[m, 1], q[m, 2]
         s0, c0, cos2 = _start(th, Ev)
         sin2 = sin(2 * th) if Ev != 0.0 else 0.0
-        D[:, :] = 0.0
+        for i in range(6):
+            for c in range(3 + N):
+                D[i, c] = 0.0
         for i in range(3):
             D[3 + i, i] = 1.0
         zs[m, 0, 0], zs[m, 0, 1], zs[m, 0, 2] = x, y, th
         ps[m, 0, 0], ps[m, 0, 1], ps[m, 0, 2] = px, py, pt
-        Ds[m, 0] = D
+        _store(Ds, m, 0, D)
         L = lengths[m]
         for j in range(L):
             w, sh, t = W[m, j], Sh[m, j], tau[m, j]
@@ -412,11 +421,12 @@ def boundary_chain(z0, q, W, Sh, tau, lengths, constants, g):
             py, pt = py1, pt1
             zs[m, j + 1, 0], zs[m, j + 1, 1], zs[m, j + 1, 2] = x, y, th
             ps[m, j + 1, 0], ps[m, j + 1, 1], ps[m, j + 1, 2] = px, py, pt
-            Ds[m, j + 1] = D
+            _store(Ds, m, j + 1, D)
         for j in range(L, N):
-            zs[m, j + 1] = zs[m, L]
-            ps[m, j + 1] = ps[m, L]
-            Ds[m, j + 1] = D
+            for i in range(3):
+                zs[m, j + 1, i] = zs[m, L, i]
+                ps[m, j + 1, i] = ps[m, L, i]
+            _store(Ds, m, j + 1, D)
     return zs, ps, Ds
 
 
@@ -429,7 +439,7 @@ _INLINED = (
     jeffery_costate_end, straight_costate_end, costate_rate,
 )  # fmt: skip
 #: the other functions the chains call (compiled with them, not inlined)
-_CALLED = (asinh_cos_series_value, _arc, _start)
+_CALLED = (asinh_cos_series_value, _arc, _start, _store)
 
 
 class CompiledChains(NamedTuple):
