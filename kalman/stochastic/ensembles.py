@@ -40,6 +40,7 @@ from kalman.codegen.kernels import (
     step_kernel,
 )
 from kalman.errors import ModelError, ParameterError
+from kalman.runtime.compile_lock import locked_first_call
 from kalman.simulation.controls import Control, as_control
 from kalman.systems.system import ControlSystem, numeric_parameter
 
@@ -331,6 +332,8 @@ def _run(
         setup.program, n, len(setup.controls), setup.noisy_index, vectorised=backend == "numpy"
     )
     kernel = step_kernel(source, backend)
+    if backend == "numba":  # compiled at its first call: one process compiles, the others load
+        kernel = locked_first_call(kernel)
     steps, n_steps = grid.steps, grid.steps.size
     amp = np.sqrt(np.outer(steps / draws_per_step, np.asarray(setup.diffusion)))
     amp = amp.reshape(n_steps, m)

@@ -38,6 +38,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from kalman.runtime.compile_lock import locked_first_call
+
 __all__ = ["accept", "propose", "running"]
 
 #: numba's options for every loop of this module (the roundings of the plain text)
@@ -195,7 +197,8 @@ def _compiled() -> _Loops | None:
         for function in (_solve_in_place, _step):
             register_jitable(**JIT_OPTIONS)(function)
         jit = numba.njit(cache=True, **JIT_OPTIONS)
-        return _Loops(jit(running_loop), jit(propose_loop), jit(accept_loop))
+        loops = (running_loop, propose_loop, accept_loop)
+        return _Loops(*(locked_first_call(jit(loop)) for loop in loops))
     except RuntimeError:  # e.g. no writable cache location for numba
         return None
 

@@ -29,6 +29,7 @@ from kalman.codegen.hamiltonian import (
 from kalman.codegen.kernels import numba_available, step_kernel
 from kalman.codegen.modules import scalar_statements
 from kalman.mintime.propagators.dop853 import bound_kernel, compiled_integrator, integrator_call
+from kalman.runtime.compile_lock import dispatcher_lock
 from kalman.systems.system import ControlSystem
 
 __all__ = [
@@ -224,10 +225,11 @@ def field_kernel(system: ControlSystem, part: int) -> Callable | None:
             try:
                 kernel = step_kernel(kernel_source(e, part), "numba")
                 P = np.zeros(len(system.parameters))
-                for flag in (False, True):  # compile now: a failure falls back to NumPy
-                    W, S = np.full((1, m), 0.5), np.array([flag and e.law is not None])
-                    kernel(W, np.zeros(1), S, P, np.empty((1, m)), np.empty((1, m, m)),
-                           np.empty(1), True)  # fmt: skip
+                with dispatcher_lock(kernel):  # one process compiles, the others load
+                    for flag in (False, True):  # compile now: a failure falls back to NumPy
+                        W, S = np.full((1, m), 0.5), np.array([flag and e.law is not None])
+                        kernel(W, np.zeros(1), S, P, np.empty((1, m)), np.empty((1, m, m)),
+                               np.empty(1), True)  # fmt: skip
             except Exception:  # noqa: BLE001 - any failure of printing or numba: NumPy instead
                 kernel = None
             _KERNELS[key] = kernel

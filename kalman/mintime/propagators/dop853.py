@@ -40,6 +40,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from kalman.runtime.compile_lock import compile_lock, dispatcher_lock, function_key
+
 __all__ = [
     "MAX_STEPS",
     "bound_kernel",
@@ -329,7 +331,8 @@ def compiled_integrator() -> tuple[Callable, object] | None:
             register_jitable(error_model="numpy", fastmath=False)(function)
         kernel, whole = _signatures()
         jit = numba.njit(whole, cache=True, error_model="numpy", fastmath=False)
-        return jit(integrate), kernel
+        with compile_lock(function_key(integrate)):  # one process compiles, the others load
+            return jit(integrate), kernel
     except Exception:  # noqa: BLE001 - no cache location, or numba cannot type it: SciPy's
         return None
 
@@ -341,7 +344,8 @@ def bound_kernel(kernel: Callable, signature: object) -> object:
     the address is read here once and handed over through numba's wrapper address protocol.
     The dispatcher itself where that fails (the same calls, each with the lookup).
     """
-    kernel.compile(signature)
+    with dispatcher_lock(kernel):
+        kernel.compile(signature)
     try:
         from numba.core.types import WrapperAddressProtocol
         from numba.experimental.function_type import _get_wrapper_address

@@ -64,6 +64,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy import arcsin, arcsinh, arctan, cos, floor, sin
 
+from kalman.runtime.compile_lock import locked_first_call
+
 __all__ = [
     "CompiledChains",
     "asinh_cos_series_value",
@@ -469,6 +471,7 @@ def compiled_chains() -> CompiledChains | None:
         for function in _CALLED:
             register_jitable(**JIT_OPTIONS)(function)
         jit = numba.njit(cache=True, **JIT_OPTIONS)
-        return CompiledChains(jit(terminal_chain), jit(boundary_chain), jit(asinh_cos_series_value))
+        functions = (terminal_chain, boundary_chain, asinh_cos_series_value)
+        return CompiledChains(*(locked_first_call(jit(f)) for f in functions))
     except RuntimeError:  # e.g. no writable cache location for numba
         return None
