@@ -7,10 +7,11 @@ install, or the worker processes of the test suite, start the same solvers toget
 :func:`compile_lock` makes the second one wait for the first, then load its entry.
 
 The locks are ``flock`` locks on files in a folder of the system's temporary directory
-(``kalman-compile-locks-<uid>``), released by the system if their holder dies.  A lock that
-cannot be made or is not had within :data:`WAIT_SECONDS` is only a chance of compiling
-twice, never an error: the wait is a safety net, and the compiled code is the same either
-way.  Without ``fcntl`` (Windows) nothing is locked.
+(``kalman-compile-locks-<uid>``, used only if it is this user's and writable by no one
+else), released by the system if their holder dies.  A lock that cannot be made or is not
+had within :data:`WAIT_SECONDS` is only a chance of compiling twice, never an error: the
+wait is a safety net, and the compiled code is the same either way.  Without ``fcntl``
+(Windows) nothing is locked.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
+import stat
 import tempfile
 import time
 from collections.abc import Callable, Iterator
@@ -35,9 +37,22 @@ __all__ = ["WAIT_SECONDS", "compile_lock", "dispatcher_lock", "function_key", "l
 WAIT_SECONDS = 120.0
 
 
-def _lock_folder() -> Path:
-    uid = os.getuid() if hasattr(os, "getuid") else 0
-    return Path(tempfile.gettempdir()) / f"kalman-compile-locks-{uid}"
+def _lock_folder() -> Path | None:
+    """The folder of the locks, made if absent; ``None`` unless it is this user's own.
+
+    In a temporary directory other users share, a folder of that name made by someone else
+    (or a link to one) could hold locks for ever or point the lock files elsewhere, so
+    only a real folder owned by this user and writable by no one else is used.
+    """
+    uid = os.getuid()
+    folder = Path(tempfile.gettempdir()) / f"kalman-compile-locks-{uid}"
+    try:
+        folder.mkdir(mode=0o700, exist_ok=True)
+        info = os.lstat(folder)
+    except OSError:
+        return None
+    own = stat.S_ISDIR(info.st_mode) and info.st_uid == uid
+    return folder if own and not info.st_mode & (stat.S_IWGRP | stat.S_IWOTH) else None
 
 
 def _acquire(handle: int) -> bool:
@@ -73,8 +88,9 @@ def compile_lock(key: str) -> Iterator[None]:
     folder = _lock_folder()
     name = hashlib.sha256(key.encode("utf-8")).hexdigest()[:32] + ".lock"
     try:
-        folder.mkdir(mode=0o700, exist_ok=True)
-        handle = os.open(folder / name, os.O_CREAT | os.O_RDWR, 0o600)
+        if folder is None:
+            raise OSError("no folder of this user's own for the locks")
+        handle = os.open(folder / name, os.O_CREAT | os.O_RDWR | os.O_NOFOLLOW, 0o600)
     except OSError:
         yield  # no lock: perhaps two compiles, the same code
         return

@@ -6,6 +6,8 @@ holders, as two processes are.
 
 from __future__ import annotations
 
+import os
+import stat
 import threading
 import uuid
 
@@ -84,3 +86,31 @@ def test_a_function_numba_does_not_cache_is_not_locked(monkeypatch):
     monkeypatch.setattr(locks, "compile_lock", lambda key: pytest.fail("locked"))
     square = locks.locked_first_call(numba.njit(_square))
     assert square(3.0) == 9.0
+
+
+@pytest.mark.parametrize("made_by", ["a link", "a shared folder"])
+def test_a_lock_folder_that_is_not_the_users_own_is_not_used(made_by, tmp_path, monkeypatch):
+    """A link, or a folder others may write to, in its place: nothing is locked or written."""
+    monkeypatch.setattr(locks.tempfile, "gettempdir", lambda: str(tmp_path))
+    folder = tmp_path / f"kalman-compile-locks-{os.getuid()}"
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    if made_by == "a link":
+        folder.symlink_to(elsewhere, target_is_directory=True)
+    else:
+        folder.mkdir()
+        folder.chmod(0o777)
+    with locks.compile_lock("anything"):
+        pass
+    assert list(elsewhere.iterdir()) == []
+    assert made_by == "a link" or list(folder.iterdir()) == []
+
+
+def test_the_users_own_folder_holds_the_lock_files(tmp_path, monkeypatch):
+    """Made fresh, the folder is private (0700) and holds one lock file per key."""
+    monkeypatch.setattr(locks.tempfile, "gettempdir", lambda: str(tmp_path))
+    with locks.compile_lock("one"), locks.compile_lock("two"):
+        pass
+    folder = tmp_path / f"kalman-compile-locks-{os.getuid()}"
+    assert stat.S_IMODE(folder.stat().st_mode) == 0o700
+    assert len(list(folder.glob("*.lock"))) == 2
