@@ -95,7 +95,19 @@ def canonical(expr: sp.Expr, collect: tuple[sp.Symbol, ...] = ()) -> sp.Expr:
     >>> canonical(E * sp.sin(t)**2 * sp.cos(t) - sp.cos(t))
     -(E*cos(2*theta) - E + 2)*cos(theta)/2
     """
-    expr = sympy_value(expr)
+    expr, collect = sympy_value(expr), tuple(collect)
+    try:
+        hash(expr)
+    except TypeError:  # a mutable matrix: not remembered
+        return _canonical.__wrapped__(expr, collect)
+    return _canonical(expr, collect)
+
+
+@lru_cache(maxsize=4096)
+def _canonical(expr: sp.Basic, collect: tuple[sp.Symbol, ...]) -> sp.Expr:
+    """:func:`canonical` of a SymPy value, remembered per process: a derivation asks for the
+    same form more than once (``det K`` for the Kalman determinant and again as the maximal
+    minor of the Kalman rank)."""
     if collect:
         poly = sp.Poly(sp.expand(expr), *collect)
         terms = [

@@ -145,3 +145,17 @@ def test_kalman_rank_of_user_system():
     lin = linearise(s, 0)
     assert kalman_determinant(lin) != 0
     assert kalman_rank(sp.Matrix([[1, 0], [0, 0]])).rank == 1
+
+
+def test_canonical_is_remembered_and_equals_the_form_computed_afresh():
+    """A repeated canonical form is the remembered one, equal to the form computed anew;
+    a different input (another symbol, a collected variable) is computed for itself."""
+    from kalman.systems.canonical import _canonical
+
+    expr = E * sp.sin(theta) ** 2 * sp.cos(theta) - sp.cos(theta) + y
+    first = canonical(expr)
+    assert canonical(expr) is first
+    assert first == _canonical.__wrapped__(expr, ())
+    assert canonical(expr.subs(y, 2 * y)) != first
+    assert canonical(expr, collect=(y,)) == _canonical.__wrapped__(expr, (y,))
+    assert canonical(sp.Matrix([[expr]])[0]) is first  # the entry of a matrix, as the expression
