@@ -13,7 +13,7 @@ after, pytest's last line and its slowest tests.  A timing is a measurement, nev
 assertion: the target (the test command under 6 minutes on the 2-core machine) is read
 off the printed figure.
 
-The same machine has run the same commit's suite in 5 min 24 s and in 7 min 40 s within
+The same machine has run the same commit's pytest in 5 min 24 s and in 6 min 50 s within
 an hour, so a fixed reference workload (:data:`REFERENCE`: SymPy simplification and
 factoring, and SymPy's Lark parser, the suite's two largest costs) is timed in the new
 environment just before and just after pytest.  ``pytest / reference`` compares
