@@ -6,9 +6,9 @@ cache at the same moment both compile: the two workers of ``kalman check -j 2`` 
 install, or the worker processes of the test suite, start the same solvers together.
 :func:`compile_lock` makes the second one wait for the first, then load its entry.
 
-The locks are ``flock`` locks on files in a folder of the system's temporary directory
-(``kalman-compile-locks-<uid>``, used only if it is this user's and writable by no one
-else), released by the system if their holder dies.  A lock that cannot be made or is not
+The locks are :func:`kalman.runtime.file_lock.file_lock` locks on files in a folder of
+the system's temporary directory (``kalman-compile-locks-<uid>``, used only if it is this
+user's and writable by no one else), released by the system if their holder dies.  A lock that cannot be made or is not
 had within :data:`WAIT_SECONDS` is only a chance of compiling twice, never an error: the
 wait is a safety net, and the compiled code is the same either way.  Without ``fcntl``
 (Windows) nothing is locked.
@@ -21,15 +21,11 @@ import hashlib
 import os
 import stat
 import tempfile
-import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-try:
-    import fcntl
-except ImportError:  # pragma: no cover - not POSIX
-    fcntl = None  # type: ignore[assignment]
+from kalman.runtime.file_lock import file_lock
 
 __all__ = ["WAIT_SECONDS", "compile_lock", "dispatcher_lock", "function_key", "locked_first_call"]
 
@@ -55,23 +51,6 @@ def _lock_folder() -> Path | None:
     return folder if own and not info.st_mode & (stat.S_IWGRP | stat.S_IWOTH) else None
 
 
-def _acquire(handle: int) -> bool:
-    """Take the lock on ``handle``, waiting up to :data:`WAIT_SECONDS`."""
-    deadline = time.monotonic() + WAIT_SECONDS
-    delay = 0.005
-    while True:
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            return True
-        except BlockingIOError:
-            if time.monotonic() >= deadline:
-                return False
-            time.sleep(delay)
-            delay = min(2 * delay, 0.1)
-        except OSError:  # a file system without locks
-            return False
-
-
 @contextlib.contextmanager
 def compile_lock(key: str) -> Iterator[None]:
     """Hold the machine-wide lock of ``key`` (a function's identity) while it compiles.
@@ -82,27 +61,13 @@ def compile_lock(key: str) -> Iterator[None]:
         What is compiled: the same text in every process that compiles the same function
         (its module file and name, or the digest of a generated kernel's text).
     """
-    if fcntl is None:
+    folder = _lock_folder()
+    if folder is None:  # no folder of this user's own for the locks: perhaps two compiles
         yield
         return
-    folder = _lock_folder()
     name = hashlib.sha256(key.encode("utf-8")).hexdigest()[:32] + ".lock"
-    try:
-        if folder is None:
-            raise OSError("no folder of this user's own for the locks")
-        handle = os.open(folder / name, os.O_CREAT | os.O_RDWR | os.O_NOFOLLOW, 0o600)
-    except OSError:
-        yield  # no lock: perhaps two compiles, the same code
-        return
-    try:
-        held = _acquire(handle)
-        try:
-            yield
-        finally:
-            if held:
-                fcntl.flock(handle, fcntl.LOCK_UN)
-    finally:
-        os.close(handle)
+    with file_lock(folder / name, WAIT_SECONDS):  # not had in time: compile all the same
+        yield
 
 
 def function_key(function: Callable[..., Any]) -> str:

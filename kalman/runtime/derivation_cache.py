@@ -25,7 +25,7 @@ same trees counts as absent and is computed again.
 :func:`run_cached` is the same store for any value with a text describing its
 inputs (a minimum-time family, for instance: the problems and the options of its
 search).  While a worker computes an entry it holds an advisory lock on it
-(``fcntl.flock``, released by the system if the worker dies), so another worker
+(:func:`kalman.runtime.file_lock.file_lock`, released if the worker dies), so another worker
 needing the same entry waits for the file instead of computing it a second time;
 :func:`run_cached_all` first computes the entries of a list that no other worker
 holds, so that two workers needing the same list share it out.  A worker waits
@@ -37,6 +37,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
+import math
 import os
 import pickle
 import tempfile
@@ -48,12 +49,8 @@ from typing import TypeVar
 
 import sympy as sp
 
+from kalman.runtime.file_lock import file_lock
 from kalman.systems.system import ControlSystem
-
-try:  # POSIX; elsewhere entries are not locked (workers may then compute one twice)
-    import fcntl
-except ImportError:  # pragma: no cover - not POSIX
-    fcntl = None
 
 __all__ = [
     "CACHE_ENV",
@@ -211,21 +208,11 @@ def _claimed(path: Path, wait: bool) -> Iterator[bool]:
     """Hold the lock of the entry ``path``; yields whether it was acquired.
 
     Waits for it only if ``wait`` and this process holds no other lock; otherwise
-    yields ``False`` at once when another process holds it.
+    yields ``False`` at once when another process holds it.  A lock that cannot be made
+    counts as acquired: it is only a chance of computing twice.
     """
-    if fcntl is None:
-        yield True
-        return
-    try:
-        handle = os.open(path.with_suffix(".lock"), os.O_CREAT | os.O_RDWR, 0o600)
-    except OSError:
-        yield True  # a lock that cannot be made is only a chance of computing twice
-        return
-    try:
-        flags = fcntl.LOCK_EX if wait and not _HELD[0] else fcntl.LOCK_EX | fcntl.LOCK_NB
-        try:
-            fcntl.flock(handle, flags)
-        except OSError:  # held by another process (BlockingIOError) or not lockable
+    with file_lock(path.with_suffix(".lock"), math.inf if wait and not _HELD[0] else 0.0) as mine:
+        if not mine:
             yield False
             return
         _HELD[0] += 1
@@ -233,9 +220,6 @@ def _claimed(path: Path, wait: bool) -> Iterator[bool]:
             yield True
         finally:
             _HELD[0] -= 1
-            fcntl.flock(handle, fcntl.LOCK_UN)
-    finally:
-        os.close(handle)
 
 
 def _compute_and_store(path: Path, compute: Callable[[], T]) -> T:

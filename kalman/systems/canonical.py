@@ -95,12 +95,7 @@ def canonical(expr: sp.Expr, collect: tuple[sp.Symbol, ...] = ()) -> sp.Expr:
     >>> canonical(E * sp.sin(t)**2 * sp.cos(t) - sp.cos(t))
     -(E*cos(2*theta) - E + 2)*cos(theta)/2
     """
-    expr, collect = sympy_value(expr), tuple(collect)
-    try:
-        hash(expr)
-    except TypeError:  # a mutable matrix: not remembered
-        return _canonical.__wrapped__(expr, collect)
-    return _canonical(expr, collect)
+    return _canonical(sympy_value(expr), tuple(collect))  # a SymPy value: immutable, hashable
 
 
 @lru_cache(maxsize=4096)

@@ -114,3 +114,39 @@ def test_the_users_own_folder_holds_the_lock_files(tmp_path, monkeypatch):
     folder = tmp_path / f"kalman-compile-locks-{os.getuid()}"
     assert stat.S_IMODE(folder.stat().st_mode) == 0o700
     assert len(list(folder.glob("*.lock"))) == 2
+
+
+def test_file_lock_waits_as_long_as_asked_and_no_longer(tmp_path):
+    """Held by another holder: ``wait=0`` is refused at once, a short wait times out, and
+    once the other lets go the lock is had; a link in the lock's place is not followed."""
+    import math
+    import time
+
+    from kalman.runtime.file_lock import file_lock
+
+    path = tmp_path / "entry.lock"
+    inside, release = threading.Event(), threading.Event()
+
+    def hold() -> None:
+        with file_lock(path) as mine:
+            assert mine
+            inside.set()
+            release.wait(30)
+
+    holder = threading.Thread(target=hold, daemon=True)
+    holder.start()
+    assert inside.wait(30)
+    with file_lock(path, 0.0) as mine:
+        assert mine is False
+    start = time.monotonic()
+    with file_lock(path, 0.3) as mine:
+        assert mine is False
+    assert 0.25 < time.monotonic() - start < 5
+    release.set()
+    holder.join(30)
+    with file_lock(path, math.inf) as mine:
+        assert mine is True
+    (tmp_path / "link.lock").symlink_to(tmp_path / "elsewhere")
+    with file_lock(tmp_path / "link.lock", 0.0) as mine:  # not opened: nothing locked
+        assert mine is True
+    assert not (tmp_path / "elsewhere").exists()
