@@ -147,15 +147,21 @@ def test_kalman_rank_of_user_system():
     assert kalman_rank(sp.Matrix([[1, 0], [0, 0]])).rank == 1
 
 
-def test_canonical_is_remembered_and_equals_the_form_computed_afresh():
-    """A repeated canonical form is the remembered one, equal to the form computed anew;
-    a different input (another symbol, a collected variable) is computed for itself."""
-    from kalman.systems.canonical import _canonical
+def test_canonical_is_remembered_and_equals_the_form_computed_afresh(monkeypatch):
+    """A repeated canonical form is not computed again (SymPy's own cache returns the same
+    objects either way, so the work itself is counted), and equals the form computed anew;
+    a different input (another coefficient, a collected variable) is computed for itself."""
+    import kalman.systems.canonical as module
 
-    expr = E * sp.sin(theta) ** 2 * sp.cos(theta) - sp.cos(theta) + y
+    factorings = []
+    factor_trig = module._factor_trig
+    monkeypatch.setattr(module, "_factor_trig", lambda e: factorings.append(e) or factor_trig(e))
+    w = sp.Symbol("w_remembered", real=True)  # a form no other test has asked for
+    expr = E * sp.sin(theta) ** 2 * sp.cos(theta) - sp.cos(theta) + w
     first = canonical(expr)
-    assert canonical(expr) is first
-    assert first == _canonical.__wrapped__(expr, ())
-    assert canonical(expr.subs(y, 2 * y)) != first
-    assert canonical(expr, collect=(y,)) == _canonical.__wrapped__(expr, (y,))
-    assert canonical(sp.Matrix([[expr]])[0]) is first  # the entry of a matrix, as the expression
+    computed = len(factorings)
+    assert computed > 0
+    assert canonical(expr) == first and len(factorings) == computed  # remembered
+    assert first == module._canonical.__wrapped__(expr, ())
+    assert canonical(expr.subs(w, 2 * w)) != first and len(factorings) > computed
+    assert canonical(expr, collect=(w,)) == module._canonical.__wrapped__(expr, (w,))
