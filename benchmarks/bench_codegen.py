@@ -19,7 +19,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,35 +104,53 @@ def quantities() -> list[NumericQuantity]:
 
 @dataclass(frozen=True)
 class Timing:
-    """Best CPU times of one quantity, in seconds."""
+    """Best CPU times of one quantity, in seconds.
+
+    ``hand_again`` is the hand-written function timed a second time, as if it were a third
+    function: ``hand_again / hand`` (:attr:`resolution`) is what the measurement gives for two
+    identical codes, so a ratio within that distance of 1 is a tie, not a verdict.
+    """
 
     name: str
     generated: float
     hand: float
+    hand_again: float
 
     @property
     def ratio(self) -> float:
         """``generated / hand``; at most 1 when the generated code is at least as fast."""
         return self.generated / self.hand
 
+    @property
+    def resolution(self) -> float:
+        """``hand_again / hand``: the ratio the measurement gives for identical code."""
+        return self.hand_again / self.hand
+
 
 def best_times(
-    generated: Callable, hand: Callable, arguments: tuple, repeat: int
-) -> tuple[float, float]:
-    """Minimum CPU time over ``repeat`` interleaved runs of each function.
+    functions: Sequence[Callable], arguments: tuple, repeat: int, calls: int = 3
+) -> list[float]:
+    """Minimum CPU time of each function over ``repeat`` rounds of ``calls`` calls in a row.
+
+    Each round calls every function ``calls`` times in a row before the next, so each is timed
+    in its own steady state: NumPy hands a large array freed by one function to the next one's
+    allocation, and a function timed right after a different one pays for, or gains from, that
+    one's memory.  Timed call by call in alternation, the hand-written ``B`` against itself gave
+    a ratio of 1.11-1.16; timed in rounds, 0.99-1.00.  The order of the functions alternates
+    between rounds.
 
     CPU time of this process (:func:`time.process_time`) rather than wall-clock
     time, so that other processes sharing the cores do not inflate one side.
     """
-    best_g = best_h = float("inf")
-    for _ in range(repeat):
-        start = time.process_time()
-        generated(*arguments)
-        best_g = min(best_g, time.process_time() - start)
-        start = time.process_time()
-        hand(*arguments)
-        best_h = min(best_h, time.process_time() - start)
-    return best_g, best_h
+    best = [float("inf")] * len(functions)
+    for round_ in range(repeat):
+        order = range(len(functions)) if round_ % 2 == 0 else reversed(range(len(functions)))
+        for k in order:
+            for _ in range(calls):
+                start = time.process_time()
+                functions[k](*arguments)
+                best[k] = min(best[k], time.process_time() - start)
+    return best
 
 
 def random_points(points: int, seed: int) -> tuple:
@@ -163,7 +181,8 @@ def run(points: int, repeat: int, seed: int) -> list[Timing]:
         scale = max(1.0, float(np.max(np.abs(h))))
         if g.shape != h.shape or not np.allclose(g, h, rtol=1e-12, atol=1e-12 * scale):
             raise SystemExit(f"{name}: generated and hand-written values disagree")
-        timings.append(Timing(name, *best_times(generated, hand, arguments, repeat)))
+        again = lambda *a, hand=hand: hand(*a)  # noqa: E731 - the same code, timed apart
+        timings.append(Timing(name, *best_times((generated, hand, again), arguments, repeat)))
     return timings
 
 
@@ -176,10 +195,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--check", action="store_true")
     args = parser.parse_args(argv)
     timings = run(args.points, args.repeat, args.seed)
-    print(f"{args.points} points, best CPU time of {args.repeat} runs")
-    print(f"{'quantity':<22}{'generated (ms)':>16}{'hand (ms)':>12}{'ratio':>8}")
+    print(f"{args.points} points, best CPU time of {args.repeat} rounds of 3 calls")
+    print(f"{'quantity':<22}{'generated (ms)':>16}{'hand (ms)':>12}{'ratio':>8}{'hand/hand':>11}")
     for t in timings:
-        print(f"{t.name:<22}{1e3 * t.generated:>16.2f}{1e3 * t.hand:>12.2f}{t.ratio:>8.3f}")
+        print(
+            f"{t.name:<22}{1e3 * t.generated:>16.2f}{1e3 * t.hand:>12.2f}{t.ratio:>8.3f}"
+            f"{t.resolution:>11.3f}"
+        )
     slower = [t.name for t in timings if t.ratio > 1.0]
     if slower:
         print(f"generated code slower for: {', '.join(slower)}")
