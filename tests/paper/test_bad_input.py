@@ -702,20 +702,36 @@ def _listener(reply: bytes | None):
     ids=["silent", "http", "hangs-up"],
 )
 def test_a_scheduler_that_is_not_dask_fails_within_ten_seconds(reply, message, capsys):
-    """A silent peer, an HTTP server or one that hangs up: one line naming it, within 10 s."""
+    """A silent peer, an HTTP server or one that hangs up: one line naming it, within 10 s.
+
+    The probe alone (timed) runs in a thread beside the command, so a silent peer's two waits
+    for the handshake overlap.
+    """
     from kalman.runtime.tasks import check_scheduler
 
     server, address = _listener(reply)
-    try:
+    probe: dict[str, object] = {}
+
+    def probe_alone() -> None:
         start = time.perf_counter()
-        with pytest.raises(KalmanError, match=re.escape(message)):
+        try:
             check_scheduler(address)
-        assert time.perf_counter() - start < 10
+        except KalmanError as exc:
+            probe["error"] = exc
+        probe["seconds"] = time.perf_counter() - start
+
+    thread = threading.Thread(target=probe_alone)
+    try:
+        thread.start()
         assert main(["check", "shape-parameter", "--scheduler", address]) == 2
+        thread.join()
+        assert re.search(re.escape(message), str(probe.get("error", ""))), probe
+        assert probe["seconds"] < 10
         err = capsys.readouterr().err
         assert len(err.splitlines()) == 1 and message in err and "out of memory" not in err
     finally:
         server.close()
+        thread.join()
 
 
 # --------------------------------------------------------------------------- fuzz
