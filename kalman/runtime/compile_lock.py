@@ -8,10 +8,10 @@ install, or the worker processes of the test suite, start the same solvers toget
 
 The locks are :func:`kalman.runtime.file_lock.file_lock` locks on files in a folder of
 the system's temporary directory (``kalman-compile-locks-<uid>``, used only if it is this
-user's and writable by no one else), released by the system if their holder dies.  A lock that cannot be made or is not
-had within :data:`WAIT_SECONDS` is only a chance of compiling twice, never an error: the
-wait is a safety net, and the compiled code is the same either way.  Without ``fcntl``
-(Windows) nothing is locked.
+user's and writable by no one else), released by the system if their holder dies.  A lock
+that cannot be made or is not had within :data:`WAIT_SECONDS` is only a chance of compiling
+twice, never an error: the wait is a safety net, and the compiled code is the same either
+way.  Without ``fcntl`` (Windows) nothing is locked.
 """
 
 from __future__ import annotations

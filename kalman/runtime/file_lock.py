@@ -46,7 +46,9 @@ def _take(handle: int, wait: float) -> bool | None:
 
 @contextlib.contextmanager
 def file_lock(path: Path, wait: float = math.inf) -> Iterator[bool]:
-    """Hold the exclusive lock of the file ``path`` (created ``0600`` if absent, never through a link).
+    """Hold the exclusive lock of the file ``path``.
+
+    The file is created ``0600`` if absent, and never opened through a link.
 
     Parameters
     ----------
